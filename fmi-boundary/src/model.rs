@@ -1,0 +1,155 @@
+//! The model side of the boundary: a trait and a variable table, no C types.
+
+use serde::{Serialize, de::DeserializeOwned};
+
+/// FMI 2.0 causality of a scalar variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+}
+
+/// FMI 2.0 variability of a scalar variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variability {
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+/// How a variable is read and written, by type. Getters compute calculated values
+/// on the fly from the model, so they are never stale.
+pub enum Access<M> {
+    Real { get: fn(&M) -> f64, set: Option<fn(&mut M, f64)> },
+    Integer { get: fn(&M) -> i32, set: Option<fn(&mut M, i32)> },
+    Boolean { get: fn(&M) -> bool, set: Option<fn(&mut M, bool)> },
+}
+
+/// FMI 2.0 base type names, for messages and the XML.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BaseType {
+    Real,
+    Integer,
+    Boolean,
+}
+
+impl BaseType {
+    pub fn name(self) -> &'static str {
+        match self {
+            BaseType::Real => "Real",
+            BaseType::Integer => "Integer",
+            BaseType::Boolean => "Boolean",
+        }
+    }
+}
+
+/// One row of a model's variable table.
+pub struct Variable<M> {
+    pub name: &'static str,
+    pub value_reference: u32,
+    pub causality: Causality,
+    pub variability: Variability,
+    pub description: &'static str,
+    pub unit: Option<&'static str>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    /// For outputs: the names of the inputs the output depends on directly at the
+    /// same communication point (ModelStructure/Outputs dependencies).
+    pub depends_on: &'static [&'static str],
+    pub access: Access<M>,
+}
+
+impl<M> Variable<M> {
+    pub fn base_type(&self) -> BaseType {
+        match self.access {
+            Access::Real { .. } => BaseType::Real,
+            Access::Integer { .. } => BaseType::Integer,
+            Access::Boolean { .. } => BaseType::Boolean,
+        }
+    }
+
+    /// Whether the variable has a start value in the modelDescription (FMI 2.0:
+    /// parameters and inputs have one, calculated variables do not).
+    pub fn has_start(&self) -> bool {
+        matches!(self.causality, Causality::Parameter | Causality::Input)
+    }
+}
+
+/// A unit used by the variable table, with its SI base-unit exponents
+/// (kg, m, s, A, K, mol, cd, rad), for UnitDefinitions.
+pub struct Unit {
+    pub name: &'static str,
+    pub exponents: [(&'static str, i32); 8],
+}
+
+impl Unit {
+    pub const fn new(name: &'static str, kg: i32, m: i32, s: i32, rad: i32) -> Unit {
+        Unit {
+            name,
+            exponents: [("kg", kg), ("m", m), ("s", s), ("A", 0), ("K", 0), ("mol", 0), ("cd", 0), ("rad", rad)],
+        }
+    }
+}
+
+/// Outcome of a failed communication step.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepError {
+    /// fmi2Discard: the step could not be completed; `terminate` asks the master to stop.
+    Discard { message: String, terminate: bool },
+    /// fmi2Error: the instance cannot go on.
+    Error(String),
+}
+
+/// Messages a model wants logged under the `logEvents` category.
+#[derive(Default)]
+pub struct Events {
+    pub enabled: bool,
+    pub messages: Vec<String>,
+}
+
+impl Events {
+    /// Log a message; the closure is only called when event logging is on, so the hot
+    /// path pays no formatting cost.
+    pub fn log(&mut self, message: impl FnOnce() -> String) {
+        if self.enabled {
+            self.messages.push(message());
+        }
+    }
+}
+
+/// Default experiment written to the modelDescription.
+pub struct DefaultExperiment {
+    pub start_time: f64,
+    pub stop_time: f64,
+    pub step_size: f64,
+}
+
+/// A co-simulation model in plain Rust. `Default` is the state after fmi2Instantiate
+/// and fmi2Reset; it also supplies the start values in the modelDescription.
+pub trait Model: Default + Clone + Serialize + DeserializeOwned + Send + 'static {
+    const MODEL_NAME: &'static str;
+    const MODEL_IDENTIFIER: &'static str;
+    const GUID: &'static str;
+    const DESCRIPTION: &'static str;
+    /// The FMU can take communication steps of any size.
+    const VARIABLE_STEP: bool;
+
+    fn variables() -> &'static [Variable<Self>];
+    fn units() -> &'static [Unit];
+    fn default_experiment() -> DefaultExperiment;
+
+    /// fmi2ExitInitializationMode: check every parameter and prepare the step.
+    /// The message names the offending parameter and what was expected.
+    fn exit_initialization(&mut self, start_time: f64, stop_time: Option<f64>) -> Result<(), String>;
+
+    /// fmi2DoStep from `time` over `step` (already checked: finite, > 0, continuing
+    /// the previous communication point).
+    fn do_step(&mut self, time: f64, step: f64, events: &mut Events) -> Result<(), StepError>;
+
+    /// Called when the instance enters the error state (for example after a
+    /// non-finite input): put the outputs into a safe state.
+    fn fail_safe(&mut self) {}
+}

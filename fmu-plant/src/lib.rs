@@ -1,0 +1,18 @@
+//! `FesPlant`: the paper's plant, muscle and arm-robot in series (eqs 2 to 5.8).
+//!
+//! * [`arm_robot`]: eq 3 (b_a3 from the anthropometric data of Table 1) and the
+//!   arm-robot transfer function of eqs 2 and 4, 1 / ((b_a3 + K_M2) s^2 + K_B2 s).
+//! * [`muscle`]: the linearised Hill muscle of eqs 5.7 and 5.8, wn^2 / (s^2 + 2 zeta wn s + wn^2).
+//! * [`plant`]: both in series as one state-space model, integrated exactly over each
+//!   communication step for a held stimulation (ZOH via the matrix exponential).
+//! * [`variables`]: the FMI variable table, the single truth for the modelDescription.
+#![deny(unsafe_code)]
+
+pub mod arm_robot;
+pub mod muscle;
+pub mod plant;
+pub mod variables;
+
+pub use plant::FesPlant;
+
+fmi_boundary::export_fmu!(crate::plant::FesPlant);

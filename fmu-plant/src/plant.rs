@@ -1,0 +1,233 @@
+//! Muscle and arm-robot in series, exact over each communication step.
+
+use crate::arm_robot::ArmRobotParameters;
+use crate::muscle::MuscleParameters;
+use fmi_boundary::model::{DefaultExperiment, Events, Model, StepError, Unit, Variable};
+use linear_dynamics::{Discretisation, StateSpace};
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+/// Index of each state in the plant's state vector.
+pub const TORQUE: usize = 0;
+pub const TORQUE_RATE: usize = 1;
+pub const POSITION: usize = 2;
+pub const VELOCITY: usize = 3;
+
+/// The plant's dynamics discretised for one step size, as fixed arrays for the hot path.
+#[derive(Clone, Debug)]
+struct DiscretePlant {
+    step: f64,
+    a: [[f64; 4]; 4],
+    b: [f64; 4],
+}
+
+/// The FesPlant model: parameters, inputs and the state [T_beta, dT_beta/dt, position, velocity].
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct FesPlant {
+    pub arm_robot: ArmRobotParameters,
+    pub muscle: MuscleParameters,
+    /// W_PD, the stimulation input, held over each step
+    pub stimulation: f64,
+    /// while true over a step, the arm is back at rest at the start of the line at its end
+    pub reset: bool,
+    pub state: [f64; 4],
+    #[serde(skip)]
+    discrete: Option<DiscretePlant>,
+}
+
+impl Default for FesPlant {
+    fn default() -> Self {
+        FesPlant {
+            arm_robot: ArmRobotParameters::default(),
+            muscle: MuscleParameters::default(),
+            stimulation: 0.0,
+            reset: false,
+            state: [0.0; 4],
+            discrete: None,
+        }
+    }
+}
+
+impl FesPlant {
+    /// Continuous-time model from W_PD to [position, velocity, torque]:
+    /// T'' = wn^2 (W - T) - 2 zeta wn T', J p'' + K_B2 p' = T.
+    pub fn state_space(&self) -> StateSpace {
+        let wn = self.muscle.natural_frequency;
+        let zeta = self.muscle.damping_ratio;
+        let j = self.arm_robot.total_inertia();
+        let damping = self.arm_robot.virtual_damping;
+        #[rustfmt::skip]
+        let a = DMatrix::from_row_slice(4, 4, &[
+            0.0,      1.0,               0.0, 0.0,
+            -wn * wn, -2.0 * zeta * wn,  0.0, 0.0,
+            0.0,      0.0,               0.0, 1.0,
+            1.0 / j,  0.0,               0.0, -damping / j,
+        ]);
+        let b = DVector::from_row_slice(&[0.0, wn * wn, 0.0, 0.0]);
+        #[rustfmt::skip]
+        let c = DMatrix::from_row_slice(3, 4, &[
+            0.0, 0.0, 1.0, 0.0,
+            0.0, 0.0, 0.0, 1.0,
+            1.0, 0.0, 0.0, 0.0,
+        ]);
+        StateSpace::new(a, b, c, DVector::zeros(3))
+    }
+
+    fn discrete_for(&mut self, step: f64) -> &DiscretePlant {
+        let stale = self.discrete.as_ref().is_none_or(|d| d.step != step);
+        if stale {
+            let d = self.state_space().discretise(step, Discretisation::ZeroOrderHold);
+            let mut a = [[0.0; 4]; 4];
+            for (i, row) in a.iter_mut().enumerate() {
+                for (j, entry) in row.iter_mut().enumerate() {
+                    *entry = d.a[(i, j)];
+                }
+            }
+            let b = [d.b[0], d.b[1], d.b[2], d.b[3]];
+            self.discrete = Some(DiscretePlant { step, a, b });
+        }
+        self.discrete.as_ref().expect("just set")
+    }
+
+    /// Advance the state over `step` with the stimulation held (or reset to rest).
+    pub fn advance(&mut self, step: f64) {
+        if self.reset {
+            self.state = [0.0; 4];
+            return;
+        }
+        let w = self.stimulation;
+        let x = self.state;
+        let d = self.discrete_for(step);
+        let mut next = [0.0; 4];
+        for (i, out) in next.iter_mut().enumerate() {
+            *out = d.a[i][0] * x[0] + d.a[i][1] * x[1] + d.a[i][2] * x[2] + d.a[i][3] * x[3] + d.b[i] * w;
+        }
+        self.state = next;
+    }
+
+    pub fn position(&self) -> f64 {
+        self.state[POSITION]
+    }
+    pub fn velocity(&self) -> f64 {
+        self.state[VELOCITY]
+    }
+    pub fn torque(&self) -> f64 {
+        self.state[TORQUE]
+    }
+}
+
+impl Model for FesPlant {
+    const MODEL_NAME: &'static str = "FesPlant";
+    const MODEL_IDENTIFIER: &'static str = "FesPlant";
+    const GUID: &'static str = "{5f1e2c3a-8b4d-4e6f-9a01-fe5b1a7e0001}";
+    const DESCRIPTION: &'static str = "Linearised Hill-type muscle (eq 5.8) in series with the arm-robot interaction model (eqs 2-4) of the FES + PULSR rehabilitation scheme";
+    const VARIABLE_STEP: bool = true;
+
+    fn variables() -> &'static [Variable<Self>] {
+        crate::variables::VARIABLES
+    }
+
+    fn units() -> &'static [Unit] {
+        crate::variables::UNITS
+    }
+
+    fn default_experiment() -> DefaultExperiment {
+        DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 0.05 }
+    }
+
+    fn exit_initialization(&mut self, _start_time: f64, _stop_time: Option<f64>) -> Result<(), String> {
+        self.arm_robot.validate()?;
+        self.muscle.validate()?;
+        self.discrete = None;
+        Ok(())
+    }
+
+    fn do_step(&mut self, _time: f64, step: f64, _events: &mut Events) -> Result<(), StepError> {
+        self.advance(step);
+        if self.state.iter().all(|x| x.is_finite()) {
+            Ok(())
+        } else {
+            Err(StepError::Error("the plant state became non-finite".into()))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Closed-form unit-step response of position for zeta = 1:
+    /// Y(s) = K / (s^2 (s + a)^2 (s + b)), K = wn^2 / J, a = wn, b = K_B2 / J,
+    /// by partial fractions.
+    fn step_position(t: f64, wn: f64, j: f64, damping: f64) -> f64 {
+        let k = wn * wn / j;
+        let (a, b) = (wn, damping / j);
+        let c1 = k / (a * a * b);
+        let c2 = k * (-2.0 / (a * a * a * b) - 1.0 / (a * a * b * b));
+        let d1 = k / (a * a * (b - a));
+        let d2 = k * (2.0 / (a * a * a * (b - a)) - 1.0 / (a * a * (b - a) * (b - a)));
+        let f = k / (b * b * (a - b) * (a - b));
+        c1 * t + c2 + d1 * t * (-a * t).exp() + d2 * (-a * t).exp() + f * (-b * t).exp()
+    }
+
+    /// Its derivative, the velocity.
+    fn step_velocity(t: f64, wn: f64, j: f64, damping: f64) -> f64 {
+        let k = wn * wn / j;
+        let (a, b) = (wn, damping / j);
+        let c1 = k / (a * a * b);
+        let d1 = k / (a * a * (b - a));
+        let d2 = k * (2.0 / (a * a * a * (b - a)) - 1.0 / (a * a * (b - a) * (b - a)));
+        let f = k / (b * b * (a - b) * (a - b));
+        c1 + d1 * (1.0 - a * t) * (-a * t).exp() - a * d2 * (-a * t).exp() - b * f * (-b * t).exp()
+    }
+
+    #[test]
+    fn unit_step_matches_closed_form() {
+        let mut plant = FesPlant::default();
+        let (wn, j, damping) =
+            (plant.muscle.natural_frequency, plant.arm_robot.total_inertia(), plant.arm_robot.virtual_damping);
+        plant.stimulation = 1.0;
+        let h = 0.05;
+        let mut worst: f64 = 0.0;
+        for n in 1..=400 {
+            plant.advance(h);
+            let t = n as f64 * h;
+            worst = worst.max((plant.position() - step_position(t, wn, j, damping)).abs());
+            worst = worst.max((plant.velocity() - step_velocity(t, wn, j, damping)).abs());
+        }
+        assert!(worst < 1e-12, "worst deviation {worst:e}");
+    }
+
+    #[test]
+    fn held_ramp_matches_superposition_of_closed_form_steps() {
+        // Input W(t_k) = 0.3 t_k held over each step: a staircase, whose exact response
+        // is the sum of closed-form step responses of height 0.3 h delayed by t_k.
+        let mut plant = FesPlant::default();
+        let (wn, j, damping) =
+            (plant.muscle.natural_frequency, plant.arm_robot.total_inertia(), plant.arm_robot.virtual_damping);
+        let h = 0.05;
+        let slope = 0.3;
+        let mut worst: f64 = 0.0;
+        for n in 0..200 {
+            plant.stimulation = slope * n as f64 * h;
+            plant.advance(h);
+            let t = (n + 1) as f64 * h;
+            // steps of height slope*h at t_k = k h for k = 1..=n (the k = 0 step has height 0)
+            let expected: f64 = (1..=n).map(|k| slope * h * step_position(t - k as f64 * h, wn, j, damping)).sum();
+            worst = worst.max((plant.position() - expected).abs());
+        }
+        assert!(worst < 1e-12, "worst deviation {worst:e}");
+    }
+
+    #[test]
+    fn reset_returns_to_rest_and_cache_follows_step_size() {
+        let mut plant = FesPlant::default();
+        plant.stimulation = 1.0;
+        plant.advance(0.05);
+        plant.advance(0.1);
+        assert!(plant.position() > 0.0);
+        plant.reset = true;
+        plant.advance(0.05);
+        assert_eq!(plant.state, [0.0; 4]);
+    }
+}
