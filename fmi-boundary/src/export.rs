@@ -230,20 +230,6 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    fn check_range(variable: &Variable<M>, value: f64) -> Result<(), String> {
-        let below = variable.min.is_some_and(|min| value < min);
-        let above = variable.max.is_some_and(|max| value > max);
-        if below || above {
-            return Err(format!(
-                "{} = {value} is outside its range [{}, {}]",
-                variable.name,
-                variable.min.map_or("-inf".into(), |v| v.to_string()),
-                variable.max.map_or("inf".into(), |v| v.to_string())
-            ));
-        }
-        Ok(())
-    }
-
     fn snapshot(&self) -> Snapshot<M> {
         Snapshot {
             guid: M::GUID.to_string(),
@@ -576,7 +562,6 @@ pub unsafe fn set_real<M: Model>(
             if !v.is_finite() {
                 return Err(format!("fmi2SetReal: {} = {v} is not a finite number", variable.name));
             }
-            Instance::<M>::check_range(variable, *v).map_err(|e| format!("fmi2SetReal: {e}"))?;
             if let Access::Real { set: Some(set), .. } = variable.access {
                 set(&mut instance.model, *v);
             }
@@ -599,7 +584,6 @@ pub unsafe fn set_integer<M: Model>(
         for (r, v) in references.iter().zip(values) {
             let variable = instance.variable(BaseType::Integer, *r)?;
             instance.check_settable(variable)?;
-            Instance::<M>::check_range(variable, *v as f64).map_err(|e| format!("fmi2SetInteger: {e}"))?;
             if let Access::Integer { set: Some(set), .. } = variable.access {
                 set(&mut instance.model, *v);
             }

@@ -1,0 +1,377 @@
+//! Trial sequencing: one FMU runs PD, P-ILC and the velocity constraint over
+//! repeated trials (reset-test-run) at a fixed communication step.
+//!
+//! A trial is `trialDuration + h` long: the samples t = 0, h, ..., trialDuration
+//! (S + 1 of them, S = trialDuration / h), the last of which starts a step in which
+//! `resetPlant` is raised and the plant returns to rest. At the end of that step the
+//! controller learns (U, V), clears its lead state and starts the next trial. The
+//! sample index is derived from the communication point by rounding, never by
+//! accumulating time.
+
+use crate::lead_compensator::{LeadCompensator, LeadGains};
+use crate::learning::{LearningLaw, QFilter};
+use crate::reference::{Profile, TaskLine};
+use crate::velocity_constraint::{UpdateRule, VelocityConstraint};
+use fmi_boundary::model::{DefaultExperiment, Events, Model, StepError, Unit, Variable};
+use linear_dynamics::Discretisation;
+use serde::{Deserialize, Serialize};
+
+/// The controller's configuration: one field per FMI parameter.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Parameters {
+    /// 0 PD only, 1 PD + P-ILC, 2 PD + P-ILC + learning velocity constraint
+    pub mode: i32,
+    pub gains: LeadGains,
+    /// 0 bilinear (Tustin), 1 exact zero-order hold
+    pub lead_discretisation: i32,
+    pub learning_gain: f64,
+    /// 0 none, 1 causal low-pass, 2 zero-phase low-pass
+    pub q_filter: i32,
+    pub q_cutoff: f64,
+    pub phase_lead: i32,
+    /// 0 peak, 1 paper
+    pub constraint_update: i32,
+    pub psi: f64,
+    /// r_max given by the user (m/s); 0 identifies it in trial 0
+    pub velocity_limit: f64,
+    /// V_0 given by the user; 0 identifies it in trial 0
+    pub initial_constraint: f64,
+    pub max_stimulation: f64,
+    pub trial_duration: f64,
+    pub communication_step: f64,
+    pub start_x: f64,
+    pub start_y: f64,
+    pub end_x: f64,
+    pub end_y: f64,
+    /// 0 ramp (constant velocity), 1 minimum jerk
+    pub reference_profile: i32,
+}
+
+impl Default for Parameters {
+    fn default() -> Self {
+        Parameters {
+            mode: 2,
+            gains: LeadGains::default(),
+            lead_discretisation: 0,
+            learning_gain: 0.1,
+            q_filter: 0,
+            q_cutoff: 0.4,
+            phase_lead: 0,
+            constraint_update: 0,
+            psi: 10.0,
+            velocity_limit: 0.0,
+            initial_constraint: 0.0,
+            max_stimulation: 5.0,
+            trial_duration: 10.0,
+            communication_step: 0.05,
+            start_x: 0.0,
+            start_y: 0.1,
+            end_x: 0.2,
+            end_y: 0.3,
+            reference_profile: 0,
+        }
+    }
+}
+
+/// What the controller is running, built from the parameters at fmi2ExitInitializationMode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Runtime {
+    pub line: TaskLine,
+    pub lead: LeadCompensator,
+    pub law: LearningLaw,
+    /// communication points per trial: S + 1
+    pub samples: usize,
+    pub step: f64,
+    pub start_time: f64,
+    /// index of the current communication point since the start
+    pub index: u64,
+    /// U_k over the trial's samples
+    pub offset: Vec<f64>,
+    /// e_k, |velocity| and the PD output recorded during the current trial
+    pub errors: Vec<f64>,
+    pub speeds: Vec<f64>,
+    pub pd_outputs: Vec<f64>,
+    /// the constraint learner, once its limits are known
+    pub constraint: Option<VelocityConstraint>,
+    /// r_max given by the user, waiting for V_0 to be identified
+    pub pending_limit: Option<f64>,
+}
+
+/// Values of the outputs at the current communication point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outputs {
+    pub reference: f64,
+    pub learned_offset: f64,
+    pub pd_output: f64,
+    pub stimulation: f64,
+    pub constraint: f64,
+    pub constraint_applied: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FesController {
+    pub parameters: Parameters,
+    pub position: f64,
+    pub velocity: f64,
+    /// after an error the stimulation is held at 0 until fmi2Reset
+    pub halted: bool,
+    pub runtime: Runtime,
+}
+
+impl Default for FesController {
+    fn default() -> Self {
+        let parameters = Parameters::default();
+        let runtime = Runtime::new(&parameters, 0.0).expect("the default parameters are valid");
+        FesController { parameters, position: 0.0, velocity: 0.0, halted: false, runtime }
+    }
+}
+
+fn positive(name: &str, value: f64) -> Result<(), String> {
+    if value > 0.0 { Ok(()) } else { Err(format!("parameter {name} must be > 0, got {value}")) }
+}
+
+fn non_negative(name: &str, value: f64) -> Result<(), String> {
+    if value >= 0.0 { Ok(()) } else { Err(format!("parameter {name} must be >= 0, got {value}")) }
+}
+
+impl Runtime {
+    /// Check the parameters (naming the offending one) and build the runtime.
+    pub fn new(p: &Parameters, start_time: f64) -> Result<Runtime, String> {
+        positive("trialDuration", p.trial_duration)?;
+        positive("communicationStep", p.communication_step)?;
+        positive("maxStimulation", p.max_stimulation)?;
+        non_negative("psi", p.psi)?;
+        non_negative("velocityLimit", p.velocity_limit)?;
+        non_negative("initialConstraint", p.initial_constraint)?;
+        p.gains.validate()?;
+        for (name, value, max) in [
+            ("mode", p.mode, 2),
+            ("leadDiscretisation", p.lead_discretisation, 1),
+            ("qFilter", p.q_filter, 2),
+            ("constraintUpdate", p.constraint_update, 1),
+            ("referenceProfile", p.reference_profile, 1),
+        ] {
+            if !(0..=max).contains(&value) {
+                return Err(format!("parameter {name} must be one of 0..={max}, got {value}"));
+            }
+        }
+        let ratio = p.trial_duration / p.communication_step;
+        let intervals = ratio.round();
+        if intervals < 1.0 || (ratio - intervals).abs() > 1e-9 * ratio.max(1.0) {
+            return Err(format!(
+                "parameter communicationStep = {} must divide trialDuration = {} into a whole number of steps",
+                p.communication_step, p.trial_duration
+            ));
+        }
+        let samples = intervals as usize + 1;
+        if p.phase_lead < 0 {
+            return Err(format!("parameter phaseLead must be >= 0, got {}", p.phase_lead));
+        }
+        let law = LearningLaw {
+            gain: p.learning_gain,
+            q_filter: QFilter::from_index(p.q_filter),
+            cutoff: p.q_cutoff,
+            phase_lead: p.phase_lead as usize,
+        };
+        law.validate(samples)?;
+        let line = TaskLine {
+            start: (p.start_x, p.start_y),
+            end: (p.end_x, p.end_y),
+            duration: p.trial_duration,
+            profile: Profile::from_index(p.reference_profile),
+        };
+        if !(line.magnitude() > 1e-12) {
+            return Err(format!(
+                "parameters startX, startY, endX, endY: the start point ({}, {}) equals the end point",
+                p.start_x, p.start_y
+            ));
+        }
+        let method = if p.lead_discretisation == 1 { Discretisation::ZeroOrderHold } else { Discretisation::Tustin };
+        let rule = UpdateRule::from_index(p.constraint_update);
+        let (constraint, pending_limit) = match (p.velocity_limit > 0.0, p.initial_constraint > 0.0) {
+            (true, true) => (
+                Some(VelocityConstraint::new(rule, p.psi, p.velocity_limit, p.initial_constraint, samples)),
+                None,
+            ),
+            (true, false) => (None, Some(p.velocity_limit)),
+            _ => (None, None),
+        };
+        Ok(Runtime {
+            line,
+            lead: LeadCompensator::new(&p.gains, p.communication_step, method),
+            law,
+            samples,
+            step: p.communication_step,
+            start_time,
+            index: 0,
+            offset: vec![0.0; samples],
+            errors: vec![0.0; samples],
+            speeds: vec![0.0; samples],
+            pd_outputs: vec![0.0; samples],
+            constraint,
+            pending_limit,
+        })
+    }
+
+    pub fn trial(&self) -> u64 {
+        self.index / self.samples as u64
+    }
+
+    pub fn sample(&self) -> usize {
+        (self.index % self.samples as u64) as usize
+    }
+
+    pub fn is_reset_step(&self) -> bool {
+        self.sample() == self.samples - 1
+    }
+}
+
+impl FesController {
+    fn learns(&self) -> bool {
+        self.parameters.mode >= 1
+    }
+
+    fn constrains(&self) -> bool {
+        self.parameters.mode >= 2
+    }
+
+    /// The outputs at the current communication point, from the state and the inputs.
+    pub fn outputs(&self) -> Outputs {
+        let r = &self.runtime;
+        let j = r.sample();
+        let reference = r.line.along(j as f64 * r.step);
+        let learned_offset = if self.learns() { r.offset[j] } else { 0.0 };
+        let pd_output = r.lead.output(reference + learned_offset - self.position);
+        let max = self.parameters.max_stimulation;
+        let (saturated, constraint, constraint_applied) = match (&r.constraint, self.constrains()) {
+            (Some(c), true) => (c.saturate(pd_output), c.level.min(max), true),
+            _ => (pd_output, max, false),
+        };
+        // The hard limit of the stimulator, whatever the learners did; never NaN.
+        let stimulation = if self.halted || !saturated.is_finite() { 0.0 } else { saturated.clamp(-max, max) };
+        Outputs { reference, learned_offset, pd_output, stimulation, constraint, constraint_applied }
+    }
+
+    pub fn reference_point(&self) -> (f64, f64) {
+        self.runtime.line.point(self.outputs().reference)
+    }
+
+    pub fn plant_point(&self) -> (f64, f64) {
+        self.runtime.line.point(self.position)
+    }
+
+    pub fn identified_velocity_limit(&self) -> f64 {
+        self.runtime.constraint.as_ref().map_or(0.0, |c| c.velocity_limit)
+    }
+
+    pub fn identified_initial_constraint(&self) -> f64 {
+        self.runtime.constraint.as_ref().map_or(0.0, |c| c.initial_constraint)
+    }
+
+    /// End of a trial: learn U and V, clear the lead state.
+    fn end_trial(&mut self, events: &mut Events) -> Result<(), StepError> {
+        let trial = self.runtime.trial();
+        let constrains = self.constrains();
+        let learns = self.learns();
+        let p = &self.parameters;
+        let r = &mut self.runtime;
+        if constrains {
+            match &mut r.constraint {
+                Some(c) => c.update(&r.speeds),
+                None => {
+                    // trial 0 under PD alone identifies r_max and V_0 (unless given)
+                    let peak_speed = r.speeds.iter().fold(0.0f64, |m, v| m.max(*v));
+                    let peak_pd = r.pd_outputs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    let limit = r.pending_limit.unwrap_or(peak_speed);
+                    let initial = if p.initial_constraint > 0.0 { p.initial_constraint } else { peak_pd };
+                    let mut c = VelocityConstraint::new(UpdateRule::from_index(p.constraint_update), p.psi, limit, initial, r.samples);
+                    c.update(&r.speeds);
+                    events.log(|| format!("trial {trial}: identified velocity limit {limit} m/s and initial constraint {initial}"));
+                    r.constraint = Some(c);
+                }
+            }
+        }
+        if learns {
+            r.law.update(&mut r.offset, &r.errors, r.step);
+        }
+        r.lead.clear();
+        let finite = r.offset.iter().all(|v| v.is_finite())
+            && r.constraint.as_ref().is_none_or(|c| c.level.is_finite());
+        if !finite {
+            return Err(StepError::Error(format!("the learning memory became non-finite at the end of trial {trial}")));
+        }
+        events.log(|| {
+            let rmse = (r.errors.iter().map(|e| e * e).sum::<f64>() / r.samples as f64).sqrt();
+            format!(
+                "trial {trial} done: RMSE {rmse:.6} m, constraint for the next trial {}",
+                r.constraint.as_ref().map_or("none".to_string(), |c| format!("{:.6}", c.level))
+            )
+        });
+        Ok(())
+    }
+}
+
+impl Model for FesController {
+    const MODEL_NAME: &'static str = "FesController";
+    const MODEL_IDENTIFIER: &'static str = "FesController";
+    const GUID: &'static str = "{5f1e2c3a-8b4d-4e6f-9a01-fe5b1a7e0002}";
+    const DESCRIPTION: &'static str = "Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)";
+    const VARIABLE_STEP: bool = false;
+
+    fn variables() -> &'static [Variable<Self>] {
+        crate::variables::VARIABLES
+    }
+
+    fn units() -> &'static [Unit] {
+        crate::variables::UNITS
+    }
+
+    fn default_experiment() -> DefaultExperiment {
+        let p = Parameters::default();
+        // 16 trials of trialDuration + h
+        DefaultExperiment {
+            start_time: 0.0,
+            stop_time: 16.0 * (p.trial_duration + p.communication_step),
+            step_size: p.communication_step,
+        }
+    }
+
+    fn exit_initialization(&mut self, start_time: f64, _stop_time: Option<f64>) -> Result<(), String> {
+        self.runtime = Runtime::new(&self.parameters, start_time)?;
+        Ok(())
+    }
+
+    fn do_step(&mut self, time: f64, step: f64, events: &mut Events) -> Result<(), StepError> {
+        let h = self.runtime.step;
+        if (step - h).abs() > 1e-9 * h {
+            return Err(StepError::Error(format!(
+                "expected communicationStepSize = {h} (parameter communicationStep) but got {step}"
+            )));
+        }
+        let elapsed = (time - self.runtime.start_time) / h;
+        let index = elapsed.round();
+        if index < 0.0 || (elapsed - index).abs() > 1e-6 || index as u64 != self.runtime.index {
+            return Err(StepError::Error(format!(
+                "expected the communication point {} (sample {} since the start) but got {time}",
+                self.runtime.start_time + self.runtime.index as f64 * h,
+                self.runtime.index
+            )));
+        }
+        let out = self.outputs();
+        let j = self.runtime.sample();
+        let r = &mut self.runtime;
+        r.errors[j] = out.reference - self.position;
+        r.speeds[j] = self.velocity.abs();
+        r.pd_outputs[j] = out.pd_output;
+        r.lead.advance(out.reference + out.learned_offset - self.position);
+        if r.is_reset_step() {
+            self.end_trial(events)?;
+        }
+        self.runtime.index += 1;
+        Ok(())
+    }
+
+    fn fail_safe(&mut self) {
+        self.halted = true;
+    }
+}

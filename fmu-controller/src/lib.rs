@@ -1,0 +1,20 @@
+//! `FesController`: the paper's controller (sections 3.3.1 to 3.3.3, Fig. 16) and task.
+//!
+//! * [`reference`]: the straight task line of eqs 20 to 22 and its time profile.
+//! * [`lead_compensator`]: the feedback lead/PD of eqs 6 to 8, discretised at h.
+//! * [`learning`]: the P-ILC update of eq 10 with its Q filter (eq 13) and phase lead.
+//! * [`velocity_constraint`]: the learning velocity constraint, eqs 15 to 19.
+//! * [`controller`]: the trial sequencing that ties them together as one FMU.
+//! * [`variables`]: the FMI variable table.
+#![deny(unsafe_code)]
+
+pub mod controller;
+pub mod lead_compensator;
+pub mod learning;
+pub mod reference;
+pub mod variables;
+pub mod velocity_constraint;
+
+pub use controller::FesController;
+
+fmi_boundary::export_fmu!(crate::controller::FesController);
