@@ -14,6 +14,7 @@
 
 pub mod description;
 pub mod export;
+#[cfg(feature = "import")]
 pub mod import;
 pub mod model;
 

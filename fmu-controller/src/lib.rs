@@ -6,7 +6,7 @@
 //! * [`velocity_constraint`]: the learning velocity constraint, eqs 15 to 19.
 //! * [`controller`]: the trial sequencing that ties them together as one FMU.
 //! * [`variables`]: the FMI variable table.
-#![deny(unsafe_code)]
+#![forbid(unsafe_code)]
 
 pub mod controller;
 pub mod lead_compensator;
@@ -17,4 +17,6 @@ pub mod velocity_constraint;
 
 pub use controller::FesController;
 
-fmi_boundary::export_fmu!(crate::controller::FesController);
+/// The FMU documentation (documentation/index.html), before the generated variable table.
+pub const DOCUMENTATION: &str = include_str!("../documentation.html");
+

@@ -6,7 +6,7 @@
 //! * [`plant`]: both in series as one state-space model, integrated exactly over each
 //!   communication step for a held stimulation (ZOH via the matrix exponential).
 //! * [`variables`]: the FMI variable table, the single truth for the modelDescription.
-#![deny(unsafe_code)]
+#![forbid(unsafe_code)]
 
 pub mod arm_robot;
 pub mod muscle;
@@ -15,4 +15,6 @@ pub mod variables;
 
 pub use plant::FesPlant;
 
-fmi_boundary::export_fmu!(crate::plant::FesPlant);
+/// The FMU documentation (documentation/index.html), before the generated variable table.
+pub const DOCUMENTATION: &str = include_str!("../documentation.html");
+

@@ -1,0 +1,208 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="FesController" guid="{5f1e2c3a-8b4d-4e6f-9a01-fe5b1a7e0002}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="FesController" canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="m">
+      <BaseUnit m="1"/>
+    </Unit>
+    <Unit name="m/s">
+      <BaseUnit m="1" s="-1"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+    </Unit>
+    <Unit name="Hz">
+      <BaseUnit s="-1"/>
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="Trial boundaries, learning updates and other model events"/>
+    <Category name="logStatusWarning" description="Warnings (always logged)"/>
+    <Category name="logStatusError" description="Errors (always logged)"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0.0" stopTime="160.8" stepSize="0.05"/>
+  <ModelVariables>
+    <!-- index 1 -->
+    <ScalarVariable name="position" valueReference="0" causality="input" variability="continuous" description="Plant displacement along the task line (y_k)">
+      <Real unit="m" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 2 -->
+    <ScalarVariable name="velocity" valueReference="1" causality="input" variability="continuous" description="Plant velocity along the task line; its magnitude is the resultant velocity r_i of eqs 15-17">
+      <Real unit="m/s" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 3 -->
+    <ScalarVariable name="stimulation" valueReference="10" causality="output" variability="continuous" initial="calculated" description="W_PD to the muscle: the PD output after SAT (eq 19), clamped to +-maxStimulation, 0 after an error">
+      <Real/>
+    </ScalarVariable>
+    <!-- index 4 -->
+    <ScalarVariable name="pdOutput" valueReference="11" causality="output" variability="continuous" initial="calculated" description="u_pd: the lead/PD output before SAT">
+      <Real/>
+    </ScalarVariable>
+    <!-- index 5 -->
+    <ScalarVariable name="reference" valueReference="12" causality="output" variability="continuous" initial="calculated" description="y_d: the reference displacement along the task line">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- index 6 -->
+    <ScalarVariable name="learnedOffset" valueReference="13" causality="output" variability="continuous" initial="calculated" description="U_k: the P-ILC feed-forward added to the reference of the feedback loop">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- index 7 -->
+    <ScalarVariable name="constraint" valueReference="14" causality="output" variability="discrete" initial="calculated" description="V: the SAT level on the PD output in force (maxStimulation while no constraint is applied)">
+      <Real/>
+    </ScalarVariable>
+    <!-- index 8 -->
+    <ScalarVariable name="constraintApplied" valueReference="15" causality="output" variability="discrete" initial="calculated" description="Whether the learning velocity constraint's SAT is applied in this trial">
+      <Boolean/>
+    </ScalarVariable>
+    <!-- index 9 -->
+    <ScalarVariable name="trial" valueReference="16" causality="output" variability="discrete" initial="calculated" description="Index of the current trial, from 0">
+      <Integer/>
+    </ScalarVariable>
+    <!-- index 10 -->
+    <ScalarVariable name="resetPlant" valueReference="17" causality="output" variability="discrete" initial="calculated" description="True during the last step of each trial, in which the plant must return to rest">
+      <Boolean/>
+    </ScalarVariable>
+    <!-- index 11 -->
+    <ScalarVariable name="identifiedVelocityLimit" valueReference="18" causality="output" variability="discrete" initial="calculated" description="r_max: the patient-specific maximum velocity (identified in trial 0 or given); 0 until known">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- index 12 -->
+    <ScalarVariable name="initialConstraint" valueReference="19" causality="output" variability="discrete" initial="calculated" description="V_0: the initial constraint (peak |PD output| of trial 0, or given); 0 until known">
+      <Real/>
+    </ScalarVariable>
+    <!-- index 13 -->
+    <ScalarVariable name="referenceX" valueReference="20" causality="output" variability="continuous" initial="calculated" description="Task-plane x of the reference point">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- index 14 -->
+    <ScalarVariable name="referenceY" valueReference="21" causality="output" variability="continuous" initial="calculated" description="Task-plane y of the reference point">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- index 15 -->
+    <ScalarVariable name="plantX" valueReference="22" causality="output" variability="continuous" initial="calculated" description="Task-plane x of the plant's point on the line">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- index 16 -->
+    <ScalarVariable name="plantY" valueReference="23" causality="output" variability="continuous" initial="calculated" description="Task-plane y of the plant's point on the line">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- index 17 -->
+    <ScalarVariable name="mode" valueReference="100" causality="parameter" variability="fixed" initial="exact" description="0: PD only; 1: PD + P-ILC; 2: PD + P-ILC + learning velocity constraint">
+      <Integer min="0" max="2" start="2"/>
+    </ScalarVariable>
+    <!-- index 18 -->
+    <ScalarVariable name="Kp" valueReference="101" causality="parameter" variability="fixed" initial="exact" description="Proportional gain of the lead compensator (eq 6); 10 from eq 9">
+      <Real min="0.0" start="10.0"/>
+    </ScalarVariable>
+    <!-- index 19 -->
+    <ScalarVariable name="Kd" valueReference="102" causality="parameter" variability="fixed" initial="exact" description="Derivative gain; tau = Kd/Kp (eq 7); 2 from eq 9">
+      <Real min="0.0" start="2.0"/>
+    </ScalarVariable>
+    <!-- index 20 -->
+    <ScalarVariable name="varpi" valueReference="103" causality="parameter" variability="fixed" initial="exact" description="Lead ratio 0 &lt; varpi &lt; 1 (eq 7); 0.05 from eq 9">
+      <Real min="0.0" max="1.0" start="0.05"/>
+    </ScalarVariable>
+    <!-- index 21 -->
+    <ScalarVariable name="leadDiscretisation" valueReference="104" causality="parameter" variability="fixed" initial="exact" description="0: bilinear (Tustin) at the communication step; 1: exact zero-order hold">
+      <Integer min="0" max="1" start="0"/>
+    </ScalarVariable>
+    <!-- index 22 -->
+    <ScalarVariable name="L" valueReference="105" causality="parameter" variability="fixed" initial="exact" description="P-ILC proportional learning gain (eq 10)">
+      <Real min="0.0" max="2.0" start="0.1"/>
+    </ScalarVariable>
+    <!-- index 23 -->
+    <ScalarVariable name="qFilter" valueReference="106" causality="parameter" variability="fixed" initial="exact" description="Q of eq 10: 0 none (Q = 1); 1 causal first-order low-pass (eq 13); 2 zero-phase (forward-backward)">
+      <Integer min="0" max="2" start="0"/>
+    </ScalarVariable>
+    <!-- index 24 -->
+    <ScalarVariable name="qCutoff" valueReference="107" causality="parameter" variability="fixed" initial="exact" description="Cutoff of the Q filter (eq 12: 0.40 Hz)">
+      <Real unit="Hz" min="0.0" start="0.4"/>
+    </ScalarVariable>
+    <!-- index 25 -->
+    <ScalarVariable name="phaseLead" valueReference="108" causality="parameter" variability="fixed" initial="exact" description="m: learn from e_k(t + m h) (phase-lead ILC); 1 compensates the delay of a Jacobi master">
+      <Integer min="0" start="0"/>
+    </ScalarVariable>
+    <!-- index 26 -->
+    <ScalarVariable name="constraintUpdate" valueReference="109" causality="parameter" variability="fixed" initial="exact" description="Update of V: 0 peak (scalar, tightens when violated); 1 paper (eqs 15, 17, 18 as printed)">
+      <Integer min="0" max="1" start="0"/>
+    </ScalarVariable>
+    <!-- index 27 -->
+    <ScalarVariable name="psi" valueReference="110" causality="parameter" variability="fixed" initial="exact" description="Slow derivative learning gain psi of eq 15 (the paper gives none)">
+      <Real min="0.0" start="10.0"/>
+    </ScalarVariable>
+    <!-- index 28 -->
+    <ScalarVariable name="velocityLimit" valueReference="111" causality="parameter" variability="fixed" initial="exact" description="r_max; 0 identifies it as the peak |velocity| of trial 0 under PD alone">
+      <Real unit="m/s" min="0.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 29 -->
+    <ScalarVariable name="initialConstraintGiven" valueReference="112" causality="parameter" variability="fixed" initial="exact" description="V_0; 0 identifies it as the peak |PD output| of trial 0">
+      <Real min="0.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 30 -->
+    <ScalarVariable name="maxStimulation" valueReference="113" causality="parameter" variability="fixed" initial="exact" description="Hard limit on |stimulation|: what the stimulator may ever deliver">
+      <Real min="0.0" start="5.0"/>
+    </ScalarVariable>
+    <!-- index 31 -->
+    <ScalarVariable name="trialDuration" valueReference="114" causality="parameter" variability="fixed" initial="exact" description="Duration of the task in each trial (a trial lasts trialDuration + communicationStep)">
+      <Real unit="s" min="0.0" start="10.0"/>
+    </ScalarVariable>
+    <!-- index 32 -->
+    <ScalarVariable name="communicationStep" valueReference="115" causality="parameter" variability="fixed" initial="exact" description="The fixed communication step h the controller runs at; must divide trialDuration">
+      <Real unit="s" min="0.0" start="0.05"/>
+    </ScalarVariable>
+    <!-- index 33 -->
+    <ScalarVariable name="startX" valueReference="116" causality="parameter" variability="fixed" initial="exact" description="Task-plane x of the line's start point (eqs 20-22)">
+      <Real unit="m" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 34 -->
+    <ScalarVariable name="startY" valueReference="117" causality="parameter" variability="fixed" initial="exact" description="Task-plane y of the line's start point">
+      <Real unit="m" start="0.1"/>
+    </ScalarVariable>
+    <!-- index 35 -->
+    <ScalarVariable name="endX" valueReference="118" causality="parameter" variability="fixed" initial="exact" description="Task-plane x of the line's end point">
+      <Real unit="m" start="0.2"/>
+    </ScalarVariable>
+    <!-- index 36 -->
+    <ScalarVariable name="endY" valueReference="119" causality="parameter" variability="fixed" initial="exact" description="Task-plane y of the line's end point">
+      <Real unit="m" start="0.3"/>
+    </ScalarVariable>
+    <!-- index 37 -->
+    <ScalarVariable name="referenceProfile" valueReference="120" causality="parameter" variability="fixed" initial="exact" description="0: constant velocity (ramp); 1: minimum jerk">
+      <Integer min="0" max="1" start="0"/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="3" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="4" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="5" dependencies="" dependenciesKind=""/>
+      <Unknown index="6" dependencies="" dependenciesKind=""/>
+      <Unknown index="7" dependencies="" dependenciesKind=""/>
+      <Unknown index="8" dependencies="" dependenciesKind=""/>
+      <Unknown index="9" dependencies="" dependenciesKind=""/>
+      <Unknown index="10" dependencies="" dependenciesKind=""/>
+      <Unknown index="11" dependencies="" dependenciesKind=""/>
+      <Unknown index="12" dependencies="" dependenciesKind=""/>
+      <Unknown index="13" dependencies="" dependenciesKind=""/>
+      <Unknown index="14" dependencies="" dependenciesKind=""/>
+      <Unknown index="15" dependencies="1" dependenciesKind="dependent"/>
+      <Unknown index="16" dependencies="1" dependenciesKind="dependent"/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="3"/>
+      <Unknown index="4"/>
+      <Unknown index="5"/>
+      <Unknown index="6"/>
+      <Unknown index="7"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+      <Unknown index="11"/>
+      <Unknown index="12"/>
+      <Unknown index="13"/>
+      <Unknown index="14"/>
+      <Unknown index="15"/>
+      <Unknown index="16"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

@@ -1,0 +1,112 @@
+//! Helpers for tests through the packaged FMUs.
+#![forbid(unsafe_code)]
+
+use fmi_boundary::import::{Instance, Library, LogMessage, LogSink};
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex, OnceLock};
+
+pub const PLANT_GUID: &str = "{5f1e2c3a-8b4d-4e6f-9a01-fe5b1a7e0001}";
+pub const CONTROLLER_GUID: &str = "{5f1e2c3a-8b4d-4e6f-9a01-fe5b1a7e0002}";
+
+pub fn workspace() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// Unpack target/fmu/<name>.fmu once per test process and load its library.
+pub fn library(name: &str) -> Arc<Library> {
+    static UNPACKED: OnceLock<tempfile::TempDir> = OnceLock::new();
+    let dir = UNPACKED.get_or_init(|| {
+        let dir = tempfile::tempdir().expect("temporary folder");
+        for model in ["FesPlant", "FesController"] {
+            let fmu = workspace().join("target/fmu").join(format!("{model}.fmu"));
+            let file = std::fs::File::open(&fmu)
+                .unwrap_or_else(|e| panic!("{}: {e}; build the FMUs first with scripts/build-fmus", fmu.display()));
+            zip::ZipArchive::new(file).unwrap().extract(dir.path().join(model)).unwrap();
+        }
+        dir
+    });
+    let so = dir.path().join(name).join("binaries/linux64").join(format!("{name}.so"));
+    Library::load(&so).unwrap()
+}
+
+/// A log sink that keeps every message, for assertions.
+pub fn recording_sink() -> (LogSink, Arc<Mutex<Vec<LogMessage>>>) {
+    let messages = Arc::new(Mutex::new(Vec::new()));
+    let keep = messages.clone();
+    (LogSink::new(move |m| keep.lock().unwrap().push(m.clone())), messages)
+}
+
+pub fn instantiate(name: &str, instance_name: &str) -> (Instance, Arc<Mutex<Vec<LogMessage>>>) {
+    let guid = if name == "FesPlant" { PLANT_GUID } else { CONTROLLER_GUID };
+    let (sink, messages) = recording_sink();
+    let instance = Instance::instantiate(library(name), instance_name, guid, "", sink, false).unwrap();
+    (instance, messages)
+}
+
+/// Value references, as in modelDescription/*.xml.
+pub mod vr {
+    pub const PLANT_STIMULATION: u32 = 0;
+    pub const PLANT_RESET: u32 = 0;
+    pub const PLANT_POSITION: u32 = 1;
+    pub const PLANT_VELOCITY: u32 = 2;
+    pub const PLANT_K_M2: u32 = 19;
+    pub const CONTROLLER_POSITION: u32 = 0;
+    pub const CONTROLLER_VELOCITY: u32 = 1;
+    pub const STIMULATION: u32 = 10;
+    pub const PD_OUTPUT: u32 = 11;
+    pub const REFERENCE: u32 = 12;
+    pub const LEARNED_OFFSET: u32 = 13;
+    pub const CONSTRAINT: u32 = 14;
+    pub const TRIAL: u32 = 16;
+    pub const RESET_PLANT: u32 = 17;
+    pub const MODE: u32 = 100;
+    pub const L: u32 = 105;
+    pub const TRIAL_DURATION: u32 = 114;
+    pub const START_X: u32 = 116;
+    pub const START_Y: u32 = 117;
+    pub const END_X: u32 = 118;
+    pub const END_Y: u32 = 119;
+}
+
+/// Plant + controller connected in dependency order, stepped through the C API.
+pub struct Loop {
+    pub plant: Instance,
+    pub controller: Instance,
+    pub index: u64,
+    pub step: f64,
+}
+
+impl Loop {
+    pub fn new(mode: i32, gain: f64) -> Loop {
+        let (mut plant, _) = instantiate("FesPlant", "plant");
+        let (mut controller, _) = instantiate("FesController", "controller");
+        for i in [&mut plant, &mut controller] {
+            i.setup_experiment(0.0, None).unwrap();
+            i.enter_initialization_mode().unwrap();
+        }
+        controller.set_integer(&[vr::MODE], &[mode]).unwrap();
+        controller.set_real(&[vr::L], &[gain]).unwrap();
+        for i in [&mut plant, &mut controller] {
+            i.exit_initialization_mode().unwrap();
+        }
+        Loop { plant, controller, index: 0, step: 0.05 }
+    }
+
+    /// One communication step; returns (reference, position, stimulation, learned offset) at its start.
+    pub fn step(&mut self) -> [f64; 4] {
+        let mut y = [0.0; 2];
+        self.plant.get_real(&[vr::PLANT_POSITION, vr::PLANT_VELOCITY], &mut y).unwrap();
+        self.controller.set_real(&[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY], &y).unwrap();
+        let mut u = [0.0; 3];
+        self.controller.get_real(&[vr::STIMULATION, vr::REFERENCE, vr::LEARNED_OFFSET], &mut u).unwrap();
+        let mut reset = [0];
+        self.controller.get_boolean(&[vr::RESET_PLANT], &mut reset).unwrap();
+        self.plant.set_real(&[vr::PLANT_STIMULATION], &[u[0]]).unwrap();
+        self.plant.set_boolean(&[vr::PLANT_RESET], &reset).unwrap();
+        let t = self.index as f64 * self.step;
+        self.controller.do_step(t, self.step).unwrap();
+        self.plant.do_step(t, self.step).unwrap();
+        self.index += 1;
+        [u[1], y[0], u[0], u[2]]
+    }
+}
