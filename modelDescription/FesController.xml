@@ -119,7 +119,7 @@
       <Real unit="Hz" min="0.0" start="0.4"/>
     </ScalarVariable>
     <!-- index 25 -->
-    <ScalarVariable name="phaseLead" valueReference="108" causality="parameter" variability="fixed" initial="exact" description="m: learn from e_k(t + m h) (phase-lead ILC); 1 compensates the delay of a Jacobi master">
+    <ScalarVariable name="phaseLead" valueReference="108" causality="parameter" variability="fixed" initial="exact" description="m: learn from e_k(t + m h) (phase-lead ILC, the paper's ref 14); default 0">
       <Integer min="0" start="0"/>
     </ScalarVariable>
     <!-- index 26 -->

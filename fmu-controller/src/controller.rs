@@ -235,13 +235,27 @@ impl FesController {
         self.parameters.mode >= 2
     }
 
+    /// The position the controller acts on. At the first sample of every trial the
+    /// plant is at rest at the start of the line by construction (the reset step just
+    /// ended), so the controller uses 0 there whatever its input holds: a Jacobi
+    /// master delivers the post-reset position one step late, and acting on the
+    /// previous trial's final position would kick the muscle at every trial start.
+    /// With a Gauss-Seidel master the input is exactly 0 there anyway.
+    pub fn measured_position(&self) -> f64 {
+        if self.runtime.sample() == 0 { 0.0 } else { self.position }
+    }
+
+    pub fn measured_velocity(&self) -> f64 {
+        if self.runtime.sample() == 0 { 0.0 } else { self.velocity }
+    }
+
     /// The outputs at the current communication point, from the state and the inputs.
     pub fn outputs(&self) -> Outputs {
         let r = &self.runtime;
         let j = r.sample();
         let reference = r.line.along(j as f64 * r.step);
         let learned_offset = if self.learns() { r.offset[j] } else { 0.0 };
-        let pd_output = r.lead.output(reference + learned_offset - self.position);
+        let pd_output = r.lead.output(reference + learned_offset - self.measured_position());
         let max = self.parameters.max_stimulation;
         let (saturated, constraint, constraint_applied) = match (&r.constraint, self.constrains()) {
             (Some(c), true) => (c.saturate(pd_output), c.level.min(max), true),
@@ -359,11 +373,12 @@ impl Model for FesController {
         }
         let out = self.outputs();
         let j = self.runtime.sample();
+        let (position, velocity) = (self.measured_position(), self.measured_velocity());
         let r = &mut self.runtime;
-        r.errors[j] = out.reference - self.position;
-        r.speeds[j] = self.velocity.abs();
+        r.errors[j] = out.reference - position;
+        r.speeds[j] = velocity.abs();
         r.pd_outputs[j] = out.pd_output;
-        r.lead.advance(out.reference + out.learned_offset - self.position);
+        r.lead.advance(out.reference + out.learned_offset - position);
         if r.is_reset_step() {
             self.end_trial(events)?;
         }

@@ -87,7 +87,7 @@ pub static VARIABLES: &[Variable<FesController>] = &[
     real_parameter!("L", 105, None, Some(0.0), Some(2.0), "P-ILC proportional learning gain (eq 10)", learning_gain),
     integer_parameter!("qFilter", 106, 0.0, Some(2.0), "Q of eq 10: 0 none (Q = 1); 1 causal first-order low-pass (eq 13); 2 zero-phase (forward-backward)", q_filter),
     real_parameter!("qCutoff", 107, Some("Hz"), Some(0.0), None, "Cutoff of the Q filter (eq 12: 0.40 Hz)", q_cutoff),
-    integer_parameter!("phaseLead", 108, 0.0, None, "m: learn from e_k(t + m h) (phase-lead ILC); 1 compensates the delay of a Jacobi master", phase_lead),
+    integer_parameter!("phaseLead", 108, 0.0, None, "m: learn from e_k(t + m h) (phase-lead ILC, the paper's ref 14); default 0", phase_lead),
     integer_parameter!("constraintUpdate", 109, 0.0, Some(1.0), "Update of V: 0 peak (scalar, tightens when violated); 1 paper (eqs 15, 17, 18 as printed)", constraint_update),
     real_parameter!("psi", 110, None, Some(0.0), None, "Slow derivative learning gain psi of eq 15 (the paper gives none)", psi),
     real_parameter!("velocityLimit", 111, Some("m/s"), Some(0.0), None, "r_max; 0 identifies it as the peak |velocity| of trial 0 under PD alone", velocity_limit),

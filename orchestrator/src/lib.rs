@@ -1,0 +1,38 @@
+//! `fes-ilc`: a general FMI 2.0 co-simulation master, and the paper's experiment on it.
+//!
+//! Layers, top to bottom: the commands ([`paper`], [`simulate`], [`info`]) ->
+//! [`simulation`] (a system description made runnable) -> [`master`] (the fixed-step
+//! algorithm over a `Slave` trait, tested with mocks) -> [`archive`] and
+//! `fmi_boundary::import` (the only code that touches the FMI C API).
+#![forbid(unsafe_code)]
+
+pub mod archive;
+pub mod csv;
+pub mod info;
+pub mod logging;
+pub mod master;
+pub mod metrics;
+pub mod model_description;
+pub mod paper;
+pub mod plots;
+pub mod simulate;
+pub mod simulation;
+pub mod system;
+
+/// Errors by kind: bad input (exit status 2) or a failed simulation (exit status 1).
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("{0}")]
+    Input(String),
+    #[error("{0}")]
+    Simulation(String),
+}
+
+impl Error {
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::Input(_) => 2,
+            Error::Simulation(_) => 1,
+        }
+    }
+}

@@ -1,0 +1,178 @@
+//! fes-ilc: the command line.
+#![forbid(unsafe_code)]
+
+use clap::{Args, Parser, Subcommand};
+use orchestrator::master::{Ordering, RunEnd};
+use orchestrator::paper::{self, PaperOptions};
+use orchestrator::simulate::{self, SimulateOptions};
+use orchestrator::simulation::{LoadedSystem, RunOptions};
+use orchestrator::system::System;
+use orchestrator::{Error, csv, info, metrics};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "fes-ilc", version, about = "An FMI 2.0 co-simulation master for the FES + ILC rehabilitation scheme")]
+struct Cli {
+    #[command(flatten)]
+    verbosity: Verbosity,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Args)]
+struct Verbosity {
+    /// More log output (-v info, -vv debug); FMU log categories are switched on with -vv
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
+    /// Only errors
+    #[arg(short, long, global = true)]
+    quiet: bool,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the paper's three scenarios (16 trials each) and write tables, CSV, figures and a report
+    #[command(after_help = "Example:\n  fes-ilc paper --out results/paper\n  fes-ilc paper --step 0.01 --out results/paper-h0.01")]
+    Paper {
+        /// Output folder
+        #[arg(long, default_value = "results/paper")]
+        out: PathBuf,
+        /// Communication step (s); must divide the 10 s trial
+        #[arg(long, default_value_t = 0.05)]
+        step: f64,
+        /// The system description to run
+        #[arg(long, default_value = "orchestrator/systems/paper.toml")]
+        system: PathBuf,
+        /// Take every input from the previous step's outputs (as libcosim does)
+        #[arg(long)]
+        jacobi: bool,
+        /// The paper's tables as JSON (default: ../shared/paper-tables.json)
+        #[arg(long)]
+        tables: Option<PathBuf>,
+    },
+    /// Run any system description; write its recorded signals (and per-trial metrics)
+    #[command(after_help = "Example:\n  fes-ilc run orchestrator/systems/paper.toml --out results/run")]
+    Run {
+        system: PathBuf,
+        #[arg(long, default_value = "results/run")]
+        out: PathBuf,
+        /// Override the communication step (s)
+        #[arg(long)]
+        step: Option<f64>,
+        #[arg(long)]
+        jacobi: bool,
+    },
+    /// Simulate one FMU alone, as fmpy's simulate_fmu does
+    #[command(after_help = "Example:\n  fes-ilc simulate target/fmu/FesPlant.fmu --stop 10 --step 0.05 --set K_B2=4.0 --input stimulation.csv --out plant.csv")]
+    Simulate {
+        fmu: PathBuf,
+        #[arg(long)]
+        start: Option<f64>,
+        #[arg(long)]
+        stop: Option<f64>,
+        #[arg(long)]
+        step: Option<f64>,
+        /// name=value, a parameter or start value (repeatable)
+        #[arg(long = "set")]
+        set: Vec<String>,
+        /// CSV with a time column and one column per input
+        #[arg(long)]
+        input: Option<PathBuf>,
+        /// Comma-separated variables to record (default: all outputs)
+        #[arg(long, value_delimiter = ',')]
+        output: Option<Vec<String>>,
+        /// Output CSV (default: <model>_out.csv)
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Show an FMU's variables, default experiment and capabilities
+    #[command(after_help = "Example:\n  fes-ilc info target/fmu/FesController.fmu")]
+    Info { fmu: PathBuf },
+}
+
+fn ordering(jacobi: bool) -> Ordering {
+    if jacobi { Ordering::Jacobi } else { Ordering::GaussSeidel }
+}
+
+fn run(cli: Cli) -> Result<(), Error> {
+    let logging_on = cli.verbosity.verbose >= 2;
+    match cli.command {
+        Command::Paper { out, step, system, jacobi, tables } => {
+            if !(step.is_finite() && step > 0.0) {
+                return Err(Error::Input(format!("--step must be a positive number of seconds, got {step}")));
+            }
+            let options = PaperOptions {
+                system,
+                out: out.clone(),
+                step,
+                ordering: ordering(jacobi),
+                tables,
+                progress: std::io::stderr().is_terminal() && !cli.verbosity.quiet,
+                logging_on,
+            };
+            let started = std::time::Instant::now();
+            let (summary, text) = paper::run(&options)?;
+            if !cli.verbosity.quiet {
+                println!("{text}");
+                println!("Scenario 3:\n{}", paper::scenario3_checks(&summary));
+                println!("Wrote {} ({:.2} s)", out.display(), started.elapsed().as_secs_f64());
+            }
+            Ok(())
+        }
+        Command::Run { system, out, step, jacobi } => {
+            let system = System::load(&system)?;
+            let loaded = LoadedSystem::load(system, orchestrator::archive::DEFAULT_MAX_UNPACKED_BYTES)?;
+            let options = RunOptions { ordering: Some(ordering(jacobi)), step, logging_on, ..Default::default() };
+            let result = loaded.run(&options, |_| {})?;
+            std::fs::create_dir_all(&out).map_err(|e| Error::Input(format!("{}: {e}", out.display())))?;
+            let r = &result.recording;
+            let mut header = vec!["time"];
+            header.extend(r.names.iter().map(String::as_str));
+            let mut columns: Vec<&[f64]> = vec![&r.time];
+            columns.extend(r.columns.iter().map(Vec::as_slice));
+            csv::write_columns(&out.join("signals.csv"), &header, &columns, false)?;
+            if let Some(m) = &loaded.system.spec.metrics {
+                let column = |name: &str| {
+                    r.column(name.trim()).ok_or_else(|| {
+                        Error::Input(format!("{}: [metrics] uses {name}, which is not in record", loaded.system.file.display()))
+                    })
+                };
+                let trials = metrics::complete_trials(metrics::per_trial(column(m.trial.get_ref())?, column(m.reference.get_ref())?, column(m.output.get_ref())?));
+                let json = serde_json::to_string_pretty(&trials).map_err(|e| Error::Input(e.to_string()))?;
+                std::fs::write(out.join("trials.json"), json).map_err(|e| Error::Input(e.to_string()))?;
+                for t in &trials {
+                    log::info!("trial {}: RMSE {:.6} NRMSE {:.6} ({} samples)", t.trial, t.rmse, t.nrmse, t.samples);
+                }
+            }
+            match result.end {
+                RunEnd::Completed | RunEnd::Terminated { .. } => Ok(()),
+                RunEnd::Failed { time, message } => Err(Error::Simulation(format!("the run failed at t = {time}: {message}"))),
+            }
+        }
+        Command::Simulate { fmu, start, stop, step, set, input, output, out } => {
+            simulate::simulate(&SimulateOptions { fmu, start, stop, step, set, input, output, out, logging_on }).map(|_| ())
+        }
+        Command::Info { fmu } => {
+            print!("{}", info::info(&fmu)?);
+            Ok(())
+        }
+    }
+}
+
+fn main() {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            std::process::exit(code);
+        }
+    };
+    let verbosity = if cli.verbosity.quiet { -1 } else { cli.verbosity.verbose as i32 };
+    orchestrator::logging::init(verbosity);
+    if let Err(e) = run(cli) {
+        eprintln!("error: {e}");
+        std::process::exit(e.exit_code());
+    }
+}

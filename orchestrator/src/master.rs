@@ -1,0 +1,506 @@
+//! The master algorithm: a fixed-step co-simulation over [`Slave`]s, which it knows
+//! only through this trait (FMUs, or mocks in tests). Connections are resolved once
+//! to value references; time is the step index times h, never accumulated.
+
+use std::collections::HashMap;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Kind {
+    Real,
+    Integer,
+    Boolean,
+}
+
+/// A variable of one slave: (slave index, type, value reference).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct VariableRef {
+    pub slave: usize,
+    pub kind: Kind,
+    pub vr: u32,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlaveError {
+    pub message: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepResult {
+    Completed,
+    Discarded { terminate: bool },
+}
+
+/// What the master needs of a simulator.
+pub trait Slave {
+    fn name(&self) -> &str;
+    fn get_real(&mut self, vr: &[u32], values: &mut [f64]) -> Result<(), SlaveError>;
+    fn set_real(&mut self, vr: &[u32], values: &[f64]) -> Result<(), SlaveError>;
+    fn get_integer(&mut self, vr: &[u32], values: &mut [i32]) -> Result<(), SlaveError>;
+    fn set_integer(&mut self, vr: &[u32], values: &[i32]) -> Result<(), SlaveError>;
+    fn get_boolean(&mut self, vr: &[u32], values: &mut [bool]) -> Result<(), SlaveError>;
+    fn set_boolean(&mut self, vr: &[u32], values: &[bool]) -> Result<(), SlaveError>;
+    fn do_step(&mut self, time: f64, step: f64) -> Result<StepResult, SlaveError>;
+}
+
+/// A connection from an output to an input, with a label for messages.
+#[derive(Debug, Clone)]
+pub struct Connection {
+    pub from: VariableRef,
+    pub to: VariableRef,
+    pub label: String,
+}
+
+/// Direct feedthrough inside a slave: `output` depends on `input` at the same point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Feedthrough {
+    pub input: VariableRef,
+    pub output: VariableRef,
+}
+
+/// Order the connections so that each output is read only after every input it
+/// depends on directly has been set (Gauss-Seidel in dependency order). A cycle
+/// through direct feedthrough is an algebraic loop: the error lists it.
+pub fn exchange_order(
+    connections: &[Connection],
+    feedthrough: &[Feedthrough],
+    name_of: &dyn Fn(VariableRef) -> String,
+) -> Result<Vec<usize>, String> {
+    // connection j must come before connection i when j feeds an input on which
+    // i's source output depends
+    let feeding: HashMap<VariableRef, usize> = connections.iter().enumerate().map(|(i, c)| (c.to, i)).collect();
+    let before: Vec<Vec<usize>> = connections
+        .iter()
+        .map(|c| {
+            feedthrough
+                .iter()
+                .filter(|f| f.output == c.from)
+                .filter_map(|f| feeding.get(&f.input).copied())
+                .collect()
+        })
+        .collect();
+    #[derive(Clone, Copy, PartialEq)]
+    enum Mark {
+        New,
+        Open,
+        Done,
+    }
+    let mut marks = vec![Mark::New; connections.len()];
+    let mut order = Vec::with_capacity(connections.len());
+    let mut path: Vec<usize> = Vec::new();
+    fn visit(
+        i: usize,
+        before: &[Vec<usize>],
+        marks: &mut [Mark],
+        order: &mut Vec<usize>,
+        path: &mut Vec<usize>,
+    ) -> Result<(), Vec<usize>> {
+        match marks[i] {
+            Mark::Done => return Ok(()),
+            Mark::Open => {
+                let start = path.iter().position(|p| *p == i).unwrap_or(0);
+                return Err(path[start..].to_vec());
+            }
+            Mark::New => {}
+        }
+        marks[i] = Mark::Open;
+        path.push(i);
+        for j in &before[i] {
+            visit(*j, before, marks, order, path)?;
+        }
+        path.pop();
+        marks[i] = Mark::Done;
+        order.push(i);
+        Ok(())
+    }
+    for i in 0..connections.len() {
+        visit(i, &before, &mut marks, &mut order, &mut path).map_err(|cycle| {
+            let mut names: Vec<String> = Vec::new();
+            for c in cycle.iter().rev() {
+                names.push(name_of(connections[*c].from));
+                names.push(name_of(connections[*c].to));
+            }
+            names.push(names[0].clone());
+            format!("algebraic loop through direct feedthrough: {}", names.join(" -> "))
+        })?;
+    }
+    Ok(order)
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ordering {
+    /// exchange in dependency order at each communication point (no added delay)
+    GaussSeidel,
+    /// every input from the outputs read before any input is set at that point
+    Jacobi,
+}
+
+#[derive(Debug, Clone)]
+pub struct RunConfig {
+    pub start_time: f64,
+    pub step: f64,
+    pub steps: u64,
+    pub ordering: Ordering,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunEnd {
+    Completed,
+    /// a slave asked to terminate (fmi2Discard with fmi2Terminated); the run stops cleanly
+    Terminated { time: f64, slave: String },
+    /// a slave failed, or a value became NaN or infinite
+    Failed { time: f64, message: String },
+}
+
+/// Recorded signals, column by column; row n is the communication point n.
+#[derive(Debug, Clone, Default)]
+pub struct Recording {
+    pub time: Vec<f64>,
+    pub names: Vec<String>,
+    pub columns: Vec<Vec<f64>>,
+}
+
+impl Recording {
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        self.names.iter().position(|n| n == name).map(|i| self.columns[i].as_slice())
+    }
+}
+
+/// Values read or written in one batch: one call per slave and type.
+struct Batch {
+    slave: usize,
+    kind: Kind,
+    vrs: Vec<u32>,
+}
+
+fn batches_positions(record: &[(String, VariableRef)]) -> (Vec<Batch>, Vec<(usize, usize)>) {
+    batches(&record.iter().map(|(_, v)| *v).collect::<Vec<_>>())
+}
+
+fn batches(variables: &[VariableRef]) -> (Vec<Batch>, Vec<(usize, usize)>) {
+    // map each variable to (batch, position)
+    let mut list: Vec<Batch> = Vec::new();
+    let mut at = Vec::with_capacity(variables.len());
+    for v in variables {
+        let b = match list.iter().position(|b| b.slave == v.slave && b.kind == v.kind) {
+            Some(b) => b,
+            None => {
+                list.push(Batch { slave: v.slave, kind: v.kind, vrs: Vec::new() });
+                list.len() - 1
+            }
+        };
+        at.push((b, list[b].vrs.len()));
+        list[b].vrs.push(v.vr);
+    }
+    (list, at)
+}
+
+/// Scratch buffers for typed batch calls.
+#[derive(Default)]
+struct Buffers {
+    integers: Vec<i32>,
+    booleans: Vec<bool>,
+}
+
+fn read(slave: &mut dyn Slave, kind: Kind, vrs: &[u32], out: &mut [f64], buffers: &mut Buffers) -> Result<(), SlaveError> {
+    match kind {
+        Kind::Real => slave.get_real(vrs, out),
+        Kind::Integer => {
+            buffers.integers.resize(vrs.len(), 0);
+            slave.get_integer(vrs, &mut buffers.integers)?;
+            for (o, v) in out.iter_mut().zip(&buffers.integers) {
+                *o = *v as f64;
+            }
+            Ok(())
+        }
+        Kind::Boolean => {
+            buffers.booleans.resize(vrs.len(), false);
+            slave.get_boolean(vrs, &mut buffers.booleans)?;
+            for (o, v) in out.iter_mut().zip(&buffers.booleans) {
+                *o = if *v { 1.0 } else { 0.0 };
+            }
+            Ok(())
+        }
+    }
+}
+
+fn write(slave: &mut dyn Slave, kind: Kind, vrs: &[u32], values: &[f64], buffers: &mut Buffers) -> Result<(), SlaveError> {
+    match kind {
+        Kind::Real => slave.set_real(vrs, values),
+        Kind::Integer => {
+            buffers.integers.clear();
+            buffers.integers.extend(values.iter().map(|v| *v as i32));
+            slave.set_integer(vrs, &buffers.integers)
+        }
+        Kind::Boolean => {
+            buffers.booleans.clear();
+            buffers.booleans.extend(values.iter().map(|v| *v != 0.0));
+            slave.set_boolean(vrs, &buffers.booleans)
+        }
+    }
+}
+
+/// A system ready to run: slaves, connections in exchange order, signals to record.
+pub struct Execution<'a> {
+    pub slaves: Vec<Box<dyn Slave + 'a>>,
+    pub connections: Vec<Connection>,
+    pub order: Vec<usize>,
+    pub record: Vec<(String, VariableRef)>,
+}
+
+fn push(recording: &mut Recording, time: f64, values: &[Vec<f64>], at: &[(usize, usize)]) {
+    recording.time.push(time);
+    for (column, (b, p)) in recording.columns.iter_mut().zip(at) {
+        column.push(values[*b][*p]);
+    }
+}
+
+impl<'a> Execution<'a> {
+    /// Read every recorded signal, refusing NaN and infinities.
+    fn sample(&mut self, batches: &[Batch], values: &mut [Vec<f64>], buffers: &mut Buffers) -> Result<(), String> {
+        for (b, out) in batches.iter().zip(values.iter_mut()) {
+            read(self.slaves[b.slave].as_mut(), b.kind, &b.vrs, out, buffers)
+                .map_err(|e| format!("{}: {}", self.slaves[b.slave].name(), e.message))?;
+        }
+        let (_, at) = batches_positions(&self.record);
+        for (i, (b, p)) in at.iter().enumerate() {
+            let value = values[*b][*p];
+            if !value.is_finite() {
+                return Err(format!("{} is {value}", self.record[i].0));
+            }
+        }
+        Ok(())
+    }
+
+    /// Run `config.steps` steps. The observer sees the step index after each
+    /// communication point (for progress). Whatever happens, the recording holds
+    /// every communication point completed so far.
+    pub fn run(&mut self, config: &RunConfig, mut observer: impl FnMut(u64)) -> (Recording, RunEnd) {
+        let mut recording = Recording {
+            names: self.record.iter().map(|(n, _)| n.clone()).collect(),
+            columns: vec![Vec::with_capacity(config.steps as usize + 1); self.record.len()],
+            time: Vec::with_capacity(config.steps as usize + 1),
+        };
+        let ordered: Vec<Connection> = self.order.iter().map(|i| self.connections[*i].clone()).collect();
+        let recorded: Vec<VariableRef> = self.record.iter().map(|(_, v)| *v).collect();
+        let (record_batches, record_at) = batches(&recorded);
+        let mut record_values: Vec<Vec<f64>> = record_batches.iter().map(|b| vec![0.0; b.vrs.len()]).collect();
+        // Jacobi: all sources in one batched read, then all destinations written
+        let sources: Vec<VariableRef> = ordered.iter().map(|c| c.from).collect();
+        let (source_batches, source_at) = batches(&sources);
+        let mut source_values: Vec<Vec<f64>> = source_batches.iter().map(|b| vec![0.0; b.vrs.len()]).collect();
+        let mut buffers = Buffers::default();
+        let mut one = [0.0];
+        for n in 0..=config.steps {
+            let time = config.start_time + n as f64 * config.step;
+            let fail = |message: String| RunEnd::Failed { time, message };
+            // 1. exchange
+            match config.ordering {
+                Ordering::GaussSeidel => {
+                    for c in &ordered {
+                        if let Err(e) = read(self.slaves[c.from.slave].as_mut(), c.from.kind, &[c.from.vr], &mut one, &mut buffers) {
+                            return (recording, fail(format!("{}: {}", self.slaves[c.from.slave].name(), e.message)));
+                        }
+                        if !one[0].is_finite() {
+                            return (recording, fail(format!("{} is {} (connection {})", c.label.split(" -> ").next().unwrap_or(""), one[0], c.label)));
+                        }
+                        if let Err(e) = write(self.slaves[c.to.slave].as_mut(), c.to.kind, &[c.to.vr], &one, &mut buffers) {
+                            return (recording, fail(format!("{}: {}", self.slaves[c.to.slave].name(), e.message)));
+                        }
+                    }
+                }
+                Ordering::Jacobi => {
+                    // record what the outputs are before any input changes: the values
+                    // the other slaves receive
+                    if let Err(message) = self.sample(&record_batches, &mut record_values, &mut buffers) {
+                        return (recording, fail(message));
+                    }
+                    push(&mut recording, time, &record_values, &record_at);
+                    for (b, values) in source_batches.iter().zip(source_values.iter_mut()) {
+                        if let Err(e) = read(self.slaves[b.slave].as_mut(), b.kind, &b.vrs, values, &mut buffers) {
+                            return (recording, fail(format!("{}: {}", self.slaves[b.slave].name(), e.message)));
+                        }
+                    }
+                    for (c, (b, p)) in ordered.iter().zip(&source_at) {
+                        let value = source_values[*b][*p];
+                        if !value.is_finite() {
+                            return (recording, fail(format!("{} is {value} (connection {})", c.label.split(" -> ").next().unwrap_or(""), c.label)));
+                        }
+                        if let Err(e) = write(self.slaves[c.to.slave].as_mut(), c.to.kind, &[c.to.vr], &[value], &mut buffers) {
+                            return (recording, fail(format!("{}: {}", self.slaves[c.to.slave].name(), e.message)));
+                        }
+                    }
+                }
+            }
+            // 2. record (Gauss-Seidel: the consistent values after the exchange)
+            if config.ordering == Ordering::GaussSeidel {
+                if let Err(message) = self.sample(&record_batches, &mut record_values, &mut buffers) {
+                    return (recording, fail(message));
+                }
+                push(&mut recording, time, &record_values, &record_at);
+            }
+            observer(n);
+            if n == config.steps {
+                break;
+            }
+            // 3. step every slave from this point
+            for slave in self.slaves.iter_mut() {
+                match slave.do_step(time, config.step) {
+                    Ok(StepResult::Completed) => {}
+                    Ok(StepResult::Discarded { terminate: true }) => {
+                        return (recording, RunEnd::Terminated { time, slave: slave.name().to_string() });
+                    }
+                    Ok(StepResult::Discarded { terminate: false }) => {
+                        return (recording, fail(format!("{}: fmi2DoStep returned fmi2Discard", slave.name())));
+                    }
+                    Err(e) => return (recording, fail(format!("{}: {}", slave.name(), e.message))),
+                }
+            }
+        }
+        (recording, RunEnd::Completed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A mock slave: y = gain * u + state (feedthrough when gain != 0); state += increment each step.
+    struct Mock {
+        name: String,
+        gain: f64,
+        u: f64,
+        state: f64,
+        increment: f64,
+        fail_at: Option<f64>,
+    }
+
+    impl Slave for Mock {
+        fn name(&self) -> &str {
+            &self.name
+        }
+        fn get_real(&mut self, _vr: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
+            values[0] = self.gain * self.u + self.state;
+            Ok(())
+        }
+        fn set_real(&mut self, _vr: &[u32], values: &[f64]) -> Result<(), SlaveError> {
+            self.u = values[0];
+            Ok(())
+        }
+        fn get_integer(&mut self, _: &[u32], _: &mut [i32]) -> Result<(), SlaveError> {
+            Ok(())
+        }
+        fn set_integer(&mut self, _: &[u32], _: &[i32]) -> Result<(), SlaveError> {
+            Ok(())
+        }
+        fn get_boolean(&mut self, _: &[u32], _: &mut [bool]) -> Result<(), SlaveError> {
+            Ok(())
+        }
+        fn set_boolean(&mut self, _: &[u32], _: &[bool]) -> Result<(), SlaveError> {
+            Ok(())
+        }
+        fn do_step(&mut self, time: f64, _step: f64) -> Result<StepResult, SlaveError> {
+            if self.fail_at.is_some_and(|t| (t - time).abs() < 1e-9) {
+                return Err(SlaveError { message: "boom".into() });
+            }
+            self.state += self.increment;
+            Ok(StepResult::Completed)
+        }
+    }
+
+    fn mock(name: &str, gain: f64, state: f64, increment: f64) -> Box<dyn Slave> {
+        Box::new(Mock { name: name.into(), gain, u: 0.0, state, increment, fail_at: None })
+    }
+
+    fn var(slave: usize, vr: u32) -> VariableRef {
+        VariableRef { slave, kind: Kind::Real, vr }
+    }
+
+    #[test]
+    fn dependency_order_puts_the_feedthrough_output_after_its_input() {
+        // 0 (plant): output vr 1, input vr 0, no feedthrough; 1 (controller): output 1 depends on input 0
+        let connections = vec![
+            Connection { from: var(1, 1), to: var(0, 0), label: "c.y -> p.u".into() },
+            Connection { from: var(0, 1), to: var(1, 0), label: "p.y -> c.u".into() },
+        ];
+        let feedthrough = [Feedthrough { input: var(1, 0), output: var(1, 1) }];
+        let order = exchange_order(&connections, &feedthrough, &|v| format!("{}.{}", v.slave, v.vr)).unwrap();
+        assert_eq!(order, vec![1, 0]);
+    }
+
+    #[test]
+    fn algebraic_loop_is_named() {
+        let connections = vec![
+            Connection { from: var(1, 1), to: var(0, 0), label: "b.y -> a.u".into() },
+            Connection { from: var(0, 1), to: var(1, 0), label: "a.y -> b.u".into() },
+        ];
+        let feedthrough = [
+            Feedthrough { input: var(1, 0), output: var(1, 1) },
+            Feedthrough { input: var(0, 0), output: var(0, 1) },
+        ];
+        let names = |v: VariableRef| format!("{}.{}", ["a", "b"][v.slave], if v.vr == 0 { "u" } else { "y" });
+        let e = exchange_order(&connections, &feedthrough, &names).unwrap_err();
+        assert!(e.contains("algebraic loop"), "{e}");
+        assert!(e.contains("a.y -> b.u") && e.contains("b.y -> a.u"), "{e}");
+    }
+
+    fn two_mocks(ordering: Ordering) -> Recording {
+        // a: a counter 1, 2, 3, ... without feedthrough; b: y = 2 u and c: y = u, direct feedthrough
+        let mut e = Execution {
+            slaves: vec![mock("a", 0.0, 1.0, 1.0), mock("b", 2.0, 0.0, 0.0), mock("c", 1.0, 0.0, 0.0)],
+            connections: vec![
+                Connection { from: var(1, 1), to: var(2, 0), label: "b.y -> c.u".into() },
+                Connection { from: var(0, 1), to: var(1, 0), label: "a.y -> b.u".into() },
+            ],
+            order: vec![1, 0],
+            record: vec![("c.y".into(), var(2, 1))],
+        };
+        let (r, end) = e.run(&RunConfig { start_time: 0.0, step: 0.1, steps: 3, ordering }, |_| {});
+        assert_eq!(end, RunEnd::Completed);
+        r
+    }
+
+    #[test]
+    fn gauss_seidel_has_no_delay_and_jacobi_one_sample() {
+        let gs = two_mocks(Ordering::GaussSeidel);
+        assert_eq!(gs.column("c.y").unwrap(), &[2.0, 4.0, 6.0, 8.0]);
+        // time is start + n h, not accumulated
+        assert_eq!(gs.time, vec![0.0, 0.1, 0.2, 3.0 * 0.1]);
+        // Jacobi: every input from the outputs read before any is set, one sample late
+        let j = two_mocks(Ordering::Jacobi);
+        // c.y recorded before c's input is set: one more sample late
+        assert_eq!(j.column("c.y").unwrap(), &[0.0, 0.0, 2.0, 4.0]);
+    }
+
+    #[test]
+    fn a_failing_step_keeps_what_was_recorded() {
+        let mut e = Execution {
+            slaves: vec![Box::new(Mock { name: "a".into(), gain: 0.0, u: 0.0, state: 1.0, increment: 0.0, fail_at: Some(0.2) })],
+            connections: vec![],
+            order: vec![],
+            record: vec![("a.y".into(), var(0, 1))],
+        };
+        let (r, end) = e.run(&RunConfig { start_time: 0.0, step: 0.1, steps: 10, ordering: Ordering::GaussSeidel }, |_| {});
+        assert_eq!(r.time.len(), 3);
+        match end {
+            RunEnd::Failed { time, message } => {
+                assert!((time - 0.2).abs() < 1e-12);
+                assert_eq!(message, "a: boom");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn nan_stops_the_run() {
+        let mut e = Execution {
+            slaves: vec![mock("a", 0.0, f64::NAN, 0.0)],
+            connections: vec![],
+            order: vec![],
+            record: vec![("a.y".into(), var(0, 1))],
+        };
+        let (r, end) = e.run(&RunConfig { start_time: 0.0, step: 0.1, steps: 10, ordering: Ordering::GaussSeidel }, |_| {});
+        assert!(r.time.is_empty());
+        assert!(matches!(end, RunEnd::Failed { ref message, .. } if message.contains("a.y is NaN")), "{end:?}");
+    }
+}

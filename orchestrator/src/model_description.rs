@@ -1,0 +1,368 @@
+//! modelDescription.xml of an FMI 2.0 FMU, read with quick-xml. Every error names the
+//! element or attribute and its line.
+
+use quick_xml::XmlVersion;
+use quick_xml::events::{BytesStart, Event};
+use std::collections::HashMap;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VariableType {
+    Real,
+    Integer,
+    Boolean,
+    String,
+    Enumeration,
+}
+
+impl VariableType {
+    pub fn name(self) -> &'static str {
+        match self {
+            VariableType::Real => "Real",
+            VariableType::Integer => "Integer",
+            VariableType::Boolean => "Boolean",
+            VariableType::String => "String",
+            VariableType::Enumeration => "Enumeration",
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct ScalarVariable {
+    pub name: String,
+    pub value_reference: u32,
+    pub causality: String,
+    pub variability: String,
+    pub initial: Option<String>,
+    pub kind: VariableType,
+    pub start: Option<String>,
+    pub unit: Option<String>,
+    pub description: Option<String>,
+    pub line: usize,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct CoSimulation {
+    pub model_identifier: String,
+    pub can_handle_variable_communication_step_size: bool,
+    pub can_get_and_set_fmu_state: bool,
+    pub can_serialize_fmu_state: bool,
+    pub can_interpolate_inputs: bool,
+    pub provides_directional_derivative: bool,
+    pub can_be_instantiated_only_once_per_process: bool,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct DefaultExperiment {
+    pub start_time: Option<f64>,
+    pub stop_time: Option<f64>,
+    pub step_size: Option<f64>,
+}
+
+/// An output in ModelStructure/Outputs: its variable (0-based) and the variables it
+/// depends on directly (None: the attribute is absent, so it depends on all inputs).
+#[derive(Debug, Clone)]
+pub struct OutputDependencies {
+    pub variable: usize,
+    pub dependencies: Option<Vec<usize>>,
+}
+
+#[derive(Debug, Clone)]
+pub struct ModelDescription {
+    pub fmi_version: String,
+    pub model_name: String,
+    pub guid: String,
+    pub description: Option<String>,
+    pub generation_tool: Option<String>,
+    pub co_simulation: CoSimulation,
+    pub default_experiment: DefaultExperiment,
+    pub variables: Vec<ScalarVariable>,
+    pub outputs: Vec<OutputDependencies>,
+}
+
+impl ModelDescription {
+    pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
+        self.variables.iter().find(|v| v.name == name)
+    }
+
+    /// The inputs (variable indices) each output depends on directly.
+    pub fn feedthrough(&self) -> Vec<(usize, Vec<usize>)> {
+        let inputs: Vec<usize> =
+            (0..self.variables.len()).filter(|i| self.variables[*i].causality == "input").collect();
+        self.outputs
+            .iter()
+            .map(|o| {
+                let deps = match &o.dependencies {
+                    Some(list) => list.iter().copied().filter(|d| inputs.contains(d)).collect(),
+                    None => inputs.clone(),
+                };
+                (o.variable, deps)
+            })
+            .collect()
+    }
+}
+
+/// A problem with modelDescription.xml.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DescriptionError {
+    pub line: usize,
+    pub message: String,
+}
+
+impl std::fmt::Display for DescriptionError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "modelDescription.xml, line {}: {}", self.line, self.message)
+    }
+}
+
+fn line_of(text: &str, position: u64) -> usize {
+    let end = (position as usize).min(text.len());
+    text.as_bytes()[..end].iter().filter(|b| **b == b'\n').count() + 1
+}
+
+fn attributes(element: &BytesStart, line: usize) -> Result<HashMap<String, String>, DescriptionError> {
+    let mut map = HashMap::new();
+    let tag = element.name().as_ref().to_string();
+    for attribute in element.attributes() {
+        let attribute = attribute
+            .map_err(|e| DescriptionError { line, message: format!("malformed attribute in <{tag}>: {e}") })?;
+        let key = attribute.key.as_ref().to_string();
+        let value = attribute
+            .normalized_value(XmlVersion::Implicit1_0)
+            .map_err(|e| DescriptionError { line, message: format!("<{tag}> attribute {key}: {e}") })?;
+        map.insert(key, value.into_owned());
+    }
+    Ok(map)
+}
+
+fn flag(map: &HashMap<String, String>, name: &str) -> bool {
+    map.get(name).is_some_and(|v| v == "true" || v == "1")
+}
+
+fn number(map: &HashMap<String, String>, name: &str, tag: &str, line: usize) -> Result<Option<f64>, DescriptionError> {
+    map.get(name)
+        .map(|v| {
+            v.trim().parse::<f64>().map_err(|_| DescriptionError {
+                line,
+                message: format!("<{tag}> attribute {name}=\"{v}\" is not a number"),
+            })
+        })
+        .transpose()
+}
+
+/// Parse and check modelDescription.xml text.
+pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
+    let mut reader = quick_xml::Reader::from_str(text);
+    let mut root: Option<HashMap<String, String>> = None;
+    let mut co_simulation: Option<CoSimulation> = None;
+    let mut experiment = DefaultExperiment::default();
+    let mut variables: Vec<ScalarVariable> = Vec::new();
+    let mut outputs = Vec::new();
+    let mut stack: Vec<String> = Vec::new();
+    let mut output_lines = Vec::new();
+    loop {
+        let position = reader.buffer_position();
+        let event = reader.read_event().map_err(|e| DescriptionError {
+            line: line_of(text, reader.error_position()),
+            message: format!("malformed XML: {e}"),
+        })?;
+        let line = line_of(text, position);
+        let (element, empty) = match &event {
+            Event::Start(e) => (e, false),
+            Event::Empty(e) => (e, true),
+            Event::End(_) => {
+                stack.pop();
+                continue;
+            }
+            Event::Eof => break,
+            _ => continue,
+        };
+        let tag = element.name().as_ref().to_string();
+        let map = attributes(element, line)?;
+        let parent = stack.last().map(String::as_str);
+        match (tag.as_str(), parent) {
+            ("fmiModelDescription", None) => root = Some(map),
+            ("CoSimulation", Some("fmiModelDescription")) => {
+                let model_identifier = map.get("modelIdentifier").cloned().ok_or_else(|| DescriptionError {
+                    line,
+                    message: "<CoSimulation> has no modelIdentifier attribute".into(),
+                })?;
+                co_simulation = Some(CoSimulation {
+                    model_identifier,
+                    can_handle_variable_communication_step_size: flag(&map, "canHandleVariableCommunicationStepSize"),
+                    can_get_and_set_fmu_state: flag(&map, "canGetAndSetFMUstate"),
+                    can_serialize_fmu_state: flag(&map, "canSerializeFMUstate"),
+                    can_interpolate_inputs: flag(&map, "canInterpolateInputs"),
+                    provides_directional_derivative: flag(&map, "providesDirectionalDerivative"),
+                    can_be_instantiated_only_once_per_process: flag(&map, "canBeInstantiatedOnlyOncePerProcess"),
+                });
+            }
+            ("DefaultExperiment", Some("fmiModelDescription")) => {
+                experiment = DefaultExperiment {
+                    start_time: number(&map, "startTime", &tag, line)?,
+                    stop_time: number(&map, "stopTime", &tag, line)?,
+                    step_size: number(&map, "stepSize", &tag, line)?,
+                };
+            }
+            ("ScalarVariable", Some("ModelVariables")) => {
+                let name = map.get("name").cloned().ok_or_else(|| DescriptionError {
+                    line,
+                    message: "<ScalarVariable> has no name attribute".into(),
+                })?;
+                let value_reference = map
+                    .get("valueReference")
+                    .ok_or_else(|| DescriptionError {
+                        line,
+                        message: format!("<ScalarVariable name=\"{name}\"> has no valueReference attribute"),
+                    })?
+                    .trim()
+                    .parse::<u32>()
+                    .map_err(|_| DescriptionError {
+                        line,
+                        message: format!("<ScalarVariable name=\"{name}\"> attribute valueReference is not an unsigned integer"),
+                    })?;
+                if variables.iter().any(|v| v.name == name) {
+                    return Err(DescriptionError { line, message: format!("variable name {name} is used twice") });
+                }
+                variables.push(ScalarVariable {
+                    name,
+                    value_reference,
+                    causality: map.get("causality").cloned().unwrap_or_else(|| "local".into()),
+                    variability: map.get("variability").cloned().unwrap_or_else(|| "continuous".into()),
+                    initial: map.get("initial").cloned(),
+                    kind: VariableType::Real,
+                    start: None,
+                    unit: None,
+                    description: map.get("description").cloned(),
+                    line,
+                });
+                // the type element is required; mark as missing until seen
+                variables.last_mut().expect("pushed").start = Some("\u{0}missing".into());
+            }
+            ("Real" | "Integer" | "Boolean" | "String" | "Enumeration", Some("ScalarVariable")) => {
+                let variable = variables.last_mut().expect("inside a ScalarVariable");
+                variable.kind = match tag.as_str() {
+                    "Real" => VariableType::Real,
+                    "Integer" => VariableType::Integer,
+                    "Boolean" => VariableType::Boolean,
+                    "String" => VariableType::String,
+                    _ => VariableType::Enumeration,
+                };
+                variable.start = map.get("start").cloned();
+                variable.unit = map.get("unit").cloned();
+            }
+            ("Unknown", Some("Outputs")) => {
+                let index = map
+                    .get("index")
+                    .and_then(|v| v.trim().parse::<usize>().ok())
+                    .ok_or_else(|| DescriptionError {
+                        line,
+                        message: "<Unknown> in <Outputs> needs an integer index attribute".into(),
+                    })?;
+                let dependencies = match map.get("dependencies") {
+                    None => None,
+                    Some(list) => Some(
+                        list.split_whitespace()
+                            .map(|d| d.parse::<usize>().ok().filter(|d| *d >= 1).map(|d| d - 1))
+                            .collect::<Option<Vec<usize>>>()
+                            .ok_or_else(|| DescriptionError {
+                                line,
+                                message: format!("<Unknown index=\"{index}\"> attribute dependencies=\"{list}\" is not a list of indices"),
+                            })?,
+                    ),
+                };
+                if index == 0 {
+                    return Err(DescriptionError { line, message: "<Unknown> index must be >= 1".into() });
+                }
+                outputs.push(OutputDependencies { variable: index - 1, dependencies });
+                output_lines.push(line);
+            }
+            _ => {}
+        }
+        if !empty {
+            stack.push(tag);
+        }
+    }
+    let root = root.ok_or(DescriptionError { line: 1, message: "no <fmiModelDescription> root element".into() })?;
+    let fmi_version = root.get("fmiVersion").cloned().unwrap_or_default();
+    if fmi_version != "2.0" {
+        return Err(DescriptionError {
+            line: 1,
+            message: format!("fmiVersion=\"{fmi_version}\": only FMI 2.0 is supported"),
+        });
+    }
+    let guid = root.get("guid").cloned().ok_or(DescriptionError {
+        line: 1,
+        message: "<fmiModelDescription> has no guid attribute".into(),
+    })?;
+    let co_simulation = co_simulation.ok_or(DescriptionError {
+        line: 1,
+        message: "no <CoSimulation> element: the FMU does not support co-simulation".into(),
+    })?;
+    for v in &variables {
+        if v.start.as_deref() == Some("\u{0}missing") {
+            return Err(DescriptionError {
+                line: v.line,
+                message: format!("<ScalarVariable name=\"{}\"> has no type element (Real, Integer, ...)", v.name),
+            });
+        }
+    }
+    for (o, line) in outputs.iter().zip(output_lines) {
+        let bad = o.variable >= variables.len()
+            || o.dependencies.as_ref().is_some_and(|d| d.iter().any(|i| *i >= variables.len()));
+        if bad {
+            return Err(DescriptionError { line, message: "<Unknown> refers to a variable index that does not exist".into() });
+        }
+    }
+    Ok(ModelDescription {
+        fmi_version,
+        model_name: root.get("modelName").cloned().unwrap_or_default(),
+        guid,
+        description: root.get("description").cloned(),
+        generation_tool: root.get("generationTool").cloned(),
+        co_simulation,
+        default_experiment: experiment,
+        variables,
+        outputs,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_our_plant_description() {
+        let text = include_str!("../../modelDescription/FesPlant.xml");
+        let d = parse(text).unwrap();
+        assert_eq!(d.co_simulation.model_identifier, "FesPlant");
+        let position = d.variable("position").unwrap();
+        assert_eq!(position.causality, "output");
+        assert_eq!(position.unit.as_deref(), Some("m"));
+        assert_eq!(d.default_experiment.step_size, Some(0.05));
+        // no output of the plant depends on an input
+        assert!(d.feedthrough().iter().all(|(_, deps)| deps.is_empty()));
+    }
+
+    #[test]
+    fn controller_stimulation_depends_on_position() {
+        let d = parse(include_str!("../../modelDescription/FesController.xml")).unwrap();
+        let stimulation = d.variables.iter().position(|v| v.name == "stimulation").unwrap();
+        let position = d.variables.iter().position(|v| v.name == "position").unwrap();
+        let f = d.feedthrough();
+        let (_, deps) = f.iter().find(|(o, _)| *o == stimulation).unwrap();
+        assert_eq!(deps, &vec![position]);
+    }
+
+    #[test]
+    fn errors_name_the_line() {
+        let e = parse("<?xml version=\"1.0\"?>\n<fmiModelDescription fmiVersion=\"3.0\" guid=\"x\"/>").unwrap_err();
+        assert!(e.message.contains("only FMI 2.0"));
+        let e = parse("<fmiModelDescription fmiVersion=\"2.0\" guid=\"x\">\n<ModelVariables>\n<ScalarVariable name=\"a\"/>\n</ModelVariables></fmiModelDescription>").unwrap_err();
+        assert_eq!(e.line, 3);
+        assert!(e.message.contains("valueReference"), "{e}");
+        let e = parse("<fmiModelDescription fmiVersion=\"2.0\" guid=\"x\">\n<ModelVariables>\n</fmiModelDescription>").unwrap_err();
+        assert!(e.message.contains("malformed XML"), "{e}");
+        let e = parse("<fmiModelDescription fmiVersion=\"2.0\" guid=\"x\"><ModelExchange modelIdentifier=\"m\"/></fmiModelDescription>").unwrap_err();
+        assert!(e.message.contains("no <CoSimulation>"), "{e}");
+    }
+}
