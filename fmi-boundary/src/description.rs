@@ -5,7 +5,10 @@ use std::fmt::Write;
 
 /// Log categories every FMU of this layer declares.
 pub const LOG_CATEGORIES: [(&str, &str); 3] = [
-    ("logEvents", "Trial boundaries, learning updates and other model events"),
+    (
+        "logEvents",
+        "Trial boundaries, learning updates and other model events",
+    ),
     ("logStatusWarning", "Warnings (always logged)"),
     ("logStatusError", "Errors (always logged)"),
 ];
@@ -97,7 +100,11 @@ pub fn model_description<M: Model>() -> String {
     let _ = writeln!(w, "  </UnitDefinitions>");
     let _ = writeln!(w, "  <LogCategories>");
     for (name, description) in LOG_CATEGORIES {
-        let _ = writeln!(w, r#"    <Category name="{name}" description="{}"/>"#, escape(description));
+        let _ = writeln!(
+            w,
+            r#"    <Category name="{name}" description="{}"/>"#,
+            escape(description)
+        );
     }
     let _ = writeln!(w, "  </LogCategories>");
     let _ = writeln!(
@@ -118,14 +125,24 @@ pub fn model_description<M: Model>() -> String {
         if let Some(initial) = initial(variable) {
             let _ = write!(attributes, r#" initial="{initial}""#);
         }
-        let _ = write!(attributes, r#" description="{}""#, escape(variable.description));
+        let _ = write!(
+            attributes,
+            r#" description="{}""#,
+            escape(variable.description)
+        );
         let mut type_attributes = String::new();
         if let Some(unit) = variable.unit {
             let _ = write!(type_attributes, r#" unit="{}""#, escape(unit));
         }
         if variable.base_type() != BaseType::Boolean {
             let integer = variable.base_type() == BaseType::Integer;
-            let number = |v: f64| if integer { format!("{}", v as i64) } else { format!("{v:?}") };
+            let number = |v: f64| {
+                if integer {
+                    format!("{}", v as i64)
+                } else {
+                    format!("{v:?}")
+                }
+            };
             if let Some(min) = variable.min {
                 let _ = write!(type_attributes, r#" min="{}""#, number(min));
             }
@@ -134,10 +151,18 @@ pub fn model_description<M: Model>() -> String {
             }
         }
         if variable.has_start() {
-            let _ = write!(type_attributes, r#" start="{}""#, start_text(variable, &defaults));
+            let _ = write!(
+                type_attributes,
+                r#" start="{}""#,
+                start_text(variable, &defaults)
+            );
         }
         let _ = writeln!(w, "    <ScalarVariable {attributes}>");
-        let _ = writeln!(w, "      <{}{type_attributes}/>", variable.base_type().name());
+        let _ = writeln!(
+            w,
+            "      <{}{type_attributes}/>",
+            variable.base_type().name()
+        );
         let _ = writeln!(w, "    </ScalarVariable>");
     }
     let _ = writeln!(w, "  </ModelVariables>");
@@ -154,7 +179,11 @@ pub fn model_description<M: Model>() -> String {
         .collect();
     let _ = writeln!(w, "    <Outputs>");
     for i in &outputs {
-        let mut dependencies: Vec<usize> = variables[*i].depends_on.iter().map(|n| index_of(n)).collect();
+        let mut dependencies: Vec<usize> = variables[*i]
+            .depends_on
+            .iter()
+            .map(|n| index_of(n))
+            .collect();
         dependencies.sort_unstable();
         let list: Vec<String> = dependencies.iter().map(|d| d.to_string()).collect();
         let kinds: Vec<&str> = dependencies.iter().map(|_| "dependent").collect();
@@ -172,7 +201,10 @@ pub fn model_description<M: Model>() -> String {
     // unspecified (depend on all knowns), which is always correct.
     let _ = writeln!(w, "    <InitialUnknowns>");
     for (i, variable) in variables.iter().enumerate() {
-        if matches!(variable.causality, Causality::Output | Causality::CalculatedParameter) {
+        if matches!(
+            variable.causality,
+            Causality::Output | Causality::CalculatedParameter
+        ) {
             let _ = writeln!(w, r#"      <Unknown index="{}"/>"#, i + 1);
         }
     }
@@ -203,12 +235,18 @@ pub fn check_table<M: Model>() -> Vec<String> {
         for dependency in a.depends_on {
             match variables.iter().find(|v| v.name == *dependency) {
                 Some(v) if v.causality == Causality::Input => {}
-                _ => problems.push(format!("{} depends on {dependency}, which is not an input", a.name)),
+                _ => problems.push(format!(
+                    "{} depends on {dependency}, which is not an input",
+                    a.name
+                )),
             }
         }
         if let Some(unit) = a.unit {
             if !M::units().iter().any(|u| u.name == unit) {
-                problems.push(format!("{} uses unit {unit}, which is not declared", a.name));
+                problems.push(format!(
+                    "{} uses unit {unit}, which is not declared",
+                    a.name
+                ));
             }
         }
         let settable = match a.access {

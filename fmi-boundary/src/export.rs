@@ -58,15 +58,24 @@ impl Function {
     pub fn allowed(self, state: MachineState) -> bool {
         use MachineState::*;
         let states: &[MachineState] = match self {
-            Function::SetDebugLogging | Function::Reset | Function::FmuState => {
-                &[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error]
-            }
+            Function::SetDebugLogging | Function::Reset | Function::FmuState => &[
+                Instantiated,
+                InitializationMode,
+                StepComplete,
+                StepFailed,
+                Terminated,
+                Error,
+            ],
             Function::SetupExperiment | Function::EnterInitializationMode => &[Instantiated],
             Function::ExitInitializationMode => &[InitializationMode],
             Function::Terminate => &[StepComplete, StepFailed],
-            Function::GetVariable | Function::GetDirectionalDerivative => {
-                &[InitializationMode, StepComplete, StepFailed, Terminated, Error]
-            }
+            Function::GetVariable | Function::GetDirectionalDerivative => &[
+                InitializationMode,
+                StepComplete,
+                StepFailed,
+                Terminated,
+                Error,
+            ],
             Function::SetVariable | Function::SetRealInputDerivatives => {
                 &[Instantiated, InitializationMode, StepComplete]
             }
@@ -105,7 +114,10 @@ impl Function {
 static LIVE_INSTANCES: Mutex<Vec<usize>> = Mutex::new(Vec::new());
 
 fn is_live(address: usize) -> bool {
-    LIVE_INSTANCES.lock().unwrap_or_else(|e| e.into_inner()).contains(&address)
+    LIVE_INSTANCES
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .contains(&address)
 }
 
 /// What fmi2GetFMUstate saves: the model (with its learning memory) and the
@@ -183,7 +195,11 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    fn variable(&self, base_type: BaseType, vr: fmi2ValueReference) -> Result<&'static Variable<M>, String> {
+    fn variable(
+        &self,
+        base_type: BaseType,
+        vr: fmi2ValueReference,
+    ) -> Result<&'static Variable<M>, String> {
         self.index[type_slot(base_type)]
             .get(vr as usize)
             .copied()
@@ -192,7 +208,13 @@ impl<M: Model> Instance<M> {
             .ok_or_else(|| {
                 let other = [BaseType::Real, BaseType::Integer, BaseType::Boolean]
                     .into_iter()
-                    .find(|t| self.index[type_slot(*t)].get(vr as usize).copied().flatten().is_some());
+                    .find(|t| {
+                        self.index[type_slot(*t)]
+                            .get(vr as usize)
+                            .copied()
+                            .flatten()
+                            .is_some()
+                    });
                 match other {
                     Some(t) => format!(
                         "value reference {vr} is a {} variable ({}), not {}",
@@ -210,13 +232,20 @@ impl<M: Model> Instance<M> {
             Causality::Input => true,
             Causality::Parameter => match variable.variability {
                 Variability::Tunable => true,
-                _ => matches!(self.state, MachineState::Instantiated | MachineState::InitializationMode),
+                _ => matches!(
+                    self.state,
+                    MachineState::Instantiated | MachineState::InitializationMode
+                ),
             },
             Causality::CalculatedParameter | Causality::Output => {
                 return Err(format!(
                     "{} is a {} and cannot be set",
                     variable.name,
-                    if variable.causality == Causality::Output { "calculated output" } else { "calculated parameter" }
+                    if variable.causality == Causality::Output {
+                        "calculated output"
+                    } else {
+                        "calculated parameter"
+                    }
                 ));
             }
         };
@@ -295,7 +324,11 @@ unsafe fn text(pointer: fmi2String) -> Option<String> {
     if pointer.is_null() {
         None
     } else {
-        Some(unsafe { CStr::from_ptr(pointer) }.to_string_lossy().into_owned())
+        Some(
+            unsafe { CStr::from_ptr(pointer) }
+                .to_string_lossy()
+                .into_owned(),
+        )
     }
 }
 
@@ -303,7 +336,9 @@ unsafe fn slice<'a, T>(pointer: *const T, n: usize, what: &str) -> Result<&'a [T
     if n == 0 {
         Ok(&[])
     } else if pointer.is_null() {
-        Err(format!("{what} is a null pointer but {n} values were announced"))
+        Err(format!(
+            "{what} is a null pointer but {n} values were announced"
+        ))
     } else {
         Ok(unsafe { std::slice::from_raw_parts(pointer, n) })
     }
@@ -313,7 +348,9 @@ unsafe fn slice_mut<'a, T>(pointer: *mut T, n: usize, what: &str) -> Result<&'a 
     if n == 0 {
         Ok(&mut [])
     } else if pointer.is_null() {
-        Err(format!("{what} is a null pointer but {n} values were announced"))
+        Err(format!(
+            "{what} is a null pointer but {n} values were announced"
+        ))
     } else {
         Ok(unsafe { std::slice::from_raw_parts_mut(pointer, n) })
     }
@@ -358,8 +395,12 @@ pub unsafe fn instantiate<M: Model>(
         let instance = Instance::<M> {
             model: M::default(),
             state: MachineState::Instantiated,
-            name: CString::new(if name.is_empty() { M::MODEL_IDENTIFIER.to_string() } else { name.clone() })
-                .unwrap_or_default(),
+            name: CString::new(if name.is_empty() {
+                M::MODEL_IDENTIFIER.to_string()
+            } else {
+                name.clone()
+            })
+            .unwrap_or_default(),
             logger,
             environment,
             log_events: logging_on != 0,
@@ -398,7 +439,10 @@ pub unsafe fn instantiate<M: Model>(
             }
         }
         let pointer = Box::into_raw(Box::new(instance));
-        LIVE_INSTANCES.lock().unwrap_or_else(|e| e.into_inner()).push(pointer as usize);
+        LIVE_INSTANCES
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(pointer as usize);
         pointer as fmi2Component
     })
 }
@@ -430,13 +474,19 @@ pub unsafe fn set_debug_logging<M: Model>(
     enter::<M>(c, Function::SetDebugLogging, |instance| {
         let names = unsafe { slice(categories, n_categories, "categories") }?;
         for pointer in names {
-            let name = unsafe { text(*pointer) }.ok_or("fmi2SetDebugLogging: a category is a null pointer")?;
-            if !crate::description::LOG_CATEGORIES.iter().any(|(c, _)| *c == name) {
+            let name = unsafe { text(*pointer) }
+                .ok_or("fmi2SetDebugLogging: a category is a null pointer")?;
+            if !crate::description::LOG_CATEGORIES
+                .iter()
+                .any(|(c, _)| *c == name)
+            {
                 return Err(format!("fmi2SetDebugLogging: unknown log category {name}"));
             }
         }
         let events_named = names.is_empty()
-            || names.iter().any(|p| unsafe { text(*p) }.as_deref() == Some("logEvents"));
+            || names
+                .iter()
+                .any(|p| unsafe { text(*p) }.as_deref() == Some("logEvents"));
         if events_named {
             instance.log_events = logging_on != 0;
         }
@@ -456,7 +506,9 @@ pub unsafe fn setup_experiment<M: Model>(
 ) -> fmi2Status {
     enter::<M>(c, Function::SetupExperiment, |instance| {
         if !start_time.is_finite() {
-            return Err(format!("fmi2SetupExperiment: startTime must be finite, got {start_time}"));
+            return Err(format!(
+                "fmi2SetupExperiment: startTime must be finite, got {start_time}"
+            ));
         }
         if stop_time_defined != 0 && !(stop_time.is_finite() && stop_time >= start_time) {
             return Err(format!(
@@ -542,8 +594,20 @@ macro_rules! getter {
 }
 
 getter!(get_real, fmi2Real, BaseType::Real, Real, |v: f64| v);
-getter!(get_integer, fmi2Integer, BaseType::Integer, Integer, |v: i32| v);
-getter!(get_boolean, fmi2Boolean, BaseType::Boolean, Boolean, |v: bool| v as fmi2Boolean);
+getter!(
+    get_integer,
+    fmi2Integer,
+    BaseType::Integer,
+    Integer,
+    |v: i32| v
+);
+getter!(
+    get_boolean,
+    fmi2Boolean,
+    BaseType::Boolean,
+    Boolean,
+    |v: bool| v as fmi2Boolean
+);
 
 /// # Safety
 /// FMI 2.0 pointers.
@@ -560,7 +624,10 @@ pub unsafe fn set_real<M: Model>(
             let variable = instance.variable(BaseType::Real, *r)?;
             instance.check_settable(variable)?;
             if !v.is_finite() {
-                return Err(format!("fmi2SetReal: {} = {v} is not a finite number", variable.name));
+                return Err(format!(
+                    "fmi2SetReal: {} = {v} is not a finite number",
+                    variable.name
+                ));
             }
             if let Access::Real { set: Some(set), .. } = variable.access {
                 set(&mut instance.model, *v);
@@ -625,7 +692,10 @@ pub unsafe fn get_string<M: Model>(
     enter::<M>(c, Function::GetVariable, |_| {
         let references = unsafe { slice(vr, nvr, "vr") }?;
         match references.first() {
-            Some(r) => Err(format!("unknown String value reference {r}: {} has no String variables", M::MODEL_NAME)),
+            Some(r) => Err(format!(
+                "unknown String value reference {r}: {} has no String variables",
+                M::MODEL_NAME
+            )),
             None => Ok(OK),
         }
     })
@@ -642,7 +712,10 @@ pub unsafe fn set_string<M: Model>(
     enter::<M>(c, Function::SetVariable, |_| {
         let references = unsafe { slice(vr, nvr, "vr") }?;
         match references.first() {
-            Some(r) => Err(format!("unknown String value reference {r}: {} has no String variables", M::MODEL_NAME)),
+            Some(r) => Err(format!(
+                "unknown String value reference {r}: {} has no String variables",
+                M::MODEL_NAME
+            )),
             None => Ok(OK),
         }
     })
@@ -668,10 +741,16 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
     })
 }
 
-fn known_snapshot<M: Model>(instance: &Instance<M>, state: fmi2FMUstate, function: &str) -> Result<usize, String> {
+fn known_snapshot<M: Model>(
+    instance: &Instance<M>,
+    state: fmi2FMUstate,
+    function: &str,
+) -> Result<usize, String> {
     let address = state as usize;
     if address == 0 || !instance.snapshots.contains(&address) {
-        return Err(format!("{function}: the FMUstate was not created by this instance or was already freed"));
+        return Err(format!(
+            "{function}: the FMUstate was not created by this instance or was already freed"
+        ));
     }
     Ok(address)
 }
@@ -702,7 +781,11 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
     })
 }
 
-fn serialize<M: Model>(instance: &Instance<M>, state: fmi2FMUstate, function: &str) -> Result<Vec<u8>, String> {
+fn serialize<M: Model>(
+    instance: &Instance<M>,
+    state: fmi2FMUstate,
+    function: &str,
+) -> Result<Vec<u8>, String> {
     let address = known_snapshot(instance, state, function)?;
     let snapshot = unsafe { &*(address as *const Snapshot<M>) };
     serde_json::to_vec(snapshot).map_err(|e| format!("{function}: {e}"))
@@ -741,7 +824,8 @@ pub unsafe fn serialize_fmu_state<M: Model>(
                 bytes.len()
             ));
         }
-        let out = unsafe { slice_mut(serialized_state as *mut u8, bytes.len(), "serializedState") }?;
+        let out =
+            unsafe { slice_mut(serialized_state as *mut u8, bytes.len(), "serializedState") }?;
         out.copy_from_slice(&bytes);
         Ok(OK)
     })
@@ -760,8 +844,12 @@ pub unsafe fn de_serialize_fmu_state<M: Model>(
             return Err("fmi2DeSerializeFMUstate: FMUstate is a null pointer".into());
         }
         let bytes = unsafe { slice(serialized_state as *const u8, size, "serializedState") }?;
-        let snapshot: Snapshot<M> = serde_json::from_slice(bytes)
-            .map_err(|e| format!("fmi2DeSerializeFMUstate: not a serialized {} state: {e}", M::MODEL_NAME))?;
+        let snapshot: Snapshot<M> = serde_json::from_slice(bytes).map_err(|e| {
+            format!(
+                "fmi2DeSerializeFMUstate: not a serialized {} state: {e}",
+                M::MODEL_NAME
+            )
+        })?;
         if snapshot.guid != M::GUID {
             return Err(format!(
                 "fmi2DeSerializeFMUstate: the state belongs to GUID {}, expected {}",
@@ -796,7 +884,10 @@ pub unsafe fn get_directional_derivative<M: Model>(c: fmi2Component) -> fmi2Stat
 /// FMI 2.0 pointers.
 pub unsafe fn set_real_input_derivatives<M: Model>(c: fmi2Component) -> fmi2Status {
     enter::<M>(c, Function::SetRealInputDerivatives, |_| {
-        Err(format!("fmi2SetRealInputDerivatives: {} cannot interpolate inputs (canInterpolateInputs=\"false\")", M::MODEL_NAME))
+        Err(format!(
+            "fmi2SetRealInputDerivatives: {} cannot interpolate inputs (canInterpolateInputs=\"false\")",
+            M::MODEL_NAME
+        ))
     })
 }
 
@@ -804,7 +895,10 @@ pub unsafe fn set_real_input_derivatives<M: Model>(c: fmi2Component) -> fmi2Stat
 /// FMI 2.0 pointers.
 pub unsafe fn get_real_output_derivatives<M: Model>(c: fmi2Component) -> fmi2Status {
     enter::<M>(c, Function::GetRealOutputDerivatives, |_| {
-        Err(format!("fmi2GetRealOutputDerivatives: {} provides no output derivatives (maxOutputDerivativeOrder=\"0\")", M::MODEL_NAME))
+        Err(format!(
+            "fmi2GetRealOutputDerivatives: {} provides no output derivatives (maxOutputDerivativeOrder=\"0\")",
+            M::MODEL_NAME
+        ))
     })
 }
 
@@ -819,7 +913,9 @@ pub unsafe fn do_step<M: Model>(
     enter::<M>(c, Function::DoStep, |instance| {
         let (t, h) = (current_communication_point, communication_step_size);
         if !(h.is_finite() && h > 0.0) {
-            return Err(format!("fmi2DoStep: expected communicationStepSize > 0 but was {h}"));
+            return Err(format!(
+                "fmi2DoStep: expected communicationStepSize > 0 but was {h}"
+            ));
         }
         let tolerance = 1e-9 * instance.time.abs().max(h).max(1.0);
         if !t.is_finite() || (t - instance.time).abs() > tolerance {
@@ -830,7 +926,10 @@ pub unsafe fn do_step<M: Model>(
         }
         if let Some(stop) = instance.stop_time {
             if t + h > stop + tolerance {
-                return Err(format!("fmi2DoStep: the step to {} goes past stopTime = {stop}", t + h));
+                return Err(format!(
+                    "fmi2DoStep: the step to {} goes past stopTime = {stop}",
+                    t + h
+                ));
             }
         }
         instance.events.enabled = instance.log_events;
@@ -844,7 +943,11 @@ pub unsafe fn do_step<M: Model>(
                 Ok(OK)
             }
             Err(StepError::Discard { message, terminate }) => {
-                instance.log(DISCARD, "logStatusWarning", &format!("fmi2DoStep at t = {t}: {message}"));
+                instance.log(
+                    DISCARD,
+                    "logStatusWarning",
+                    &format!("fmi2DoStep at t = {t}: {message}"),
+                );
                 instance.terminate_requested = terminate;
                 instance.state = MachineState::StepFailed;
                 Ok(DISCARD)
@@ -862,24 +965,42 @@ pub unsafe fn cancel_step<M: Model>(c: fmi2Component) -> fmi2Status {
 
 /// # Safety
 /// FMI 2.0 pointers.
-pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
+pub unsafe fn get_status<M: Model>(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Status,
+) -> fmi2Status {
     enter::<M>(c, Function::GetStatus, |instance| {
         if value.is_null() {
             return Err("fmi2GetStatus: value is a null pointer".into());
         }
         if kind == fmi2StatusKind_fmi2DoStepStatus {
             // fmi2DoStep is never asynchronous here: report the state it left.
-            unsafe { *value = if instance.state == MachineState::StepFailed { DISCARD } else { OK } };
+            unsafe {
+                *value = if instance.state == MachineState::StepFailed {
+                    DISCARD
+                } else {
+                    OK
+                }
+            };
             return Ok(OK);
         }
-        instance.log(WARNING, "logStatusWarning", &format!("fmi2GetStatus: status kind {kind} is not provided"));
+        instance.log(
+            WARNING,
+            "logStatusWarning",
+            &format!("fmi2GetStatus: status kind {kind} is not provided"),
+        );
         Ok(DISCARD)
     })
 }
 
 /// # Safety
 /// FMI 2.0 pointers.
-pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
+pub unsafe fn get_real_status<M: Model>(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Real,
+) -> fmi2Status {
     enter::<M>(c, Function::GetStatus, |instance| {
         if value.is_null() {
             return Err("fmi2GetRealStatus: value is a null pointer".into());
@@ -929,73 +1050,280 @@ macro_rules! export_fmu {
             type M = $model;
 
             #[unsafe(no_mangle)]
-            pub extern "C" fn fmi2GetTypesPlatform() -> *const ::std::ffi::c_char { e::get_types_platform() }
+            pub extern "C" fn fmi2GetTypesPlatform() -> *const ::std::ffi::c_char {
+                e::get_types_platform()
+            }
             #[unsafe(no_mangle)]
-            pub extern "C" fn fmi2GetVersion() -> *const ::std::ffi::c_char { e::get_version() }
+            pub extern "C" fn fmi2GetVersion() -> *const ::std::ffi::c_char {
+                e::get_version()
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Instantiate(name: fmi2String, kind: fmi2Type, guid: fmi2String, resources: fmi2String, functions: *const fmi2CallbackFunctions, visible: fmi2Boolean, logging: fmi2Boolean) -> fmi2Component { unsafe { e::instantiate::<M>(name, kind, guid, resources, functions, visible, logging) } }
+            pub unsafe extern "C" fn fmi2Instantiate(
+                name: fmi2String,
+                kind: fmi2Type,
+                guid: fmi2String,
+                resources: fmi2String,
+                functions: *const fmi2CallbackFunctions,
+                visible: fmi2Boolean,
+                logging: fmi2Boolean,
+            ) -> fmi2Component {
+                unsafe {
+                    e::instantiate::<M>(name, kind, guid, resources, functions, visible, logging)
+                }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) { unsafe { e::free_instance::<M>(c) } }
+            pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+                unsafe { e::free_instance::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetDebugLogging(c: fmi2Component, on: fmi2Boolean, n: usize, categories: *const fmi2String) -> fmi2Status { unsafe { e::set_debug_logging::<M>(c, on, n, categories) } }
+            pub unsafe extern "C" fn fmi2SetDebugLogging(
+                c: fmi2Component,
+                on: fmi2Boolean,
+                n: usize,
+                categories: *const fmi2String,
+            ) -> fmi2Status {
+                unsafe { e::set_debug_logging::<M>(c, on, n, categories) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetupExperiment(c: fmi2Component, tolerance_defined: fmi2Boolean, tolerance: fmi2Real, start: fmi2Real, stop_defined: fmi2Boolean, stop: fmi2Real) -> fmi2Status { unsafe { e::setup_experiment::<M>(c, tolerance_defined, tolerance, start, stop_defined, stop) } }
+            pub unsafe extern "C" fn fmi2SetupExperiment(
+                c: fmi2Component,
+                tolerance_defined: fmi2Boolean,
+                tolerance: fmi2Real,
+                start: fmi2Real,
+                stop_defined: fmi2Boolean,
+                stop: fmi2Real,
+            ) -> fmi2Status {
+                unsafe {
+                    e::setup_experiment::<M>(
+                        c,
+                        tolerance_defined,
+                        tolerance,
+                        start,
+                        stop_defined,
+                        stop,
+                    )
+                }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status { unsafe { e::enter_initialization_mode::<M>(c) } }
+            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+                unsafe { e::enter_initialization_mode::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status { unsafe { e::exit_initialization_mode::<M>(c) } }
+            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+                unsafe { e::exit_initialization_mode::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status { unsafe { e::terminate::<M>(c) } }
+            pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+                unsafe { e::terminate::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status { unsafe { e::reset::<M>(c) } }
+            pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+                unsafe { e::reset::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Real) -> fmi2Status { unsafe { e::get_real::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2GetReal(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2Real,
+            ) -> fmi2Status {
+                unsafe { e::get_real::<M>(c, vr, n, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetInteger(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Integer) -> fmi2Status { unsafe { e::get_integer::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2GetInteger(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2Integer,
+            ) -> fmi2Status {
+                unsafe { e::get_integer::<M>(c, vr, n, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2Boolean) -> fmi2Status { unsafe { e::get_boolean::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2GetBoolean(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2Boolean,
+            ) -> fmi2Status {
+                unsafe { e::get_boolean::<M>(c, vr, n, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetString(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *mut fmi2String) -> fmi2Status { unsafe { e::get_string::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2GetString(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2String,
+            ) -> fmi2Status {
+                unsafe { e::get_string::<M>(c, vr, n, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Real) -> fmi2Status { unsafe { e::set_real::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2SetReal(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2Real,
+            ) -> fmi2Status {
+                unsafe { e::set_real::<M>(c, vr, n, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Integer) -> fmi2Status { unsafe { e::set_integer::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2SetInteger(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2Integer,
+            ) -> fmi2Status {
+                unsafe { e::set_integer::<M>(c, vr, n, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetBoolean(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2Boolean) -> fmi2Status { unsafe { e::set_boolean::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2SetBoolean(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2Boolean,
+            ) -> fmi2Status {
+                unsafe { e::set_boolean::<M>(c, vr, n, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetString(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, v: *const fmi2String) -> fmi2Status { unsafe { e::set_string::<M>(c, vr, n, v) } }
+            pub unsafe extern "C" fn fmi2SetString(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2String,
+            ) -> fmi2Status {
+                unsafe { e::set_string::<M>(c, vr, n, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status { unsafe { e::get_fmu_state::<M>(c, s) } }
+            pub unsafe extern "C" fn fmi2GetFMUstate(
+                c: fmi2Component,
+                s: *mut fmi2FMUstate,
+            ) -> fmi2Status {
+                unsafe { e::get_fmu_state::<M>(c, s) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, s: fmi2FMUstate) -> fmi2Status { unsafe { e::set_fmu_state::<M>(c, s) } }
+            pub unsafe extern "C" fn fmi2SetFMUstate(
+                c: fmi2Component,
+                s: fmi2FMUstate,
+            ) -> fmi2Status {
+                unsafe { e::set_fmu_state::<M>(c, s) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status { unsafe { e::free_fmu_state::<M>(c, s) } }
+            pub unsafe extern "C" fn fmi2FreeFMUstate(
+                c: fmi2Component,
+                s: *mut fmi2FMUstate,
+            ) -> fmi2Status {
+                unsafe { e::free_fmu_state::<M>(c, s) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, s: fmi2FMUstate, size: *mut usize) -> fmi2Status { unsafe { e::serialized_fmu_state_size::<M>(c, s, size) } }
+            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+                c: fmi2Component,
+                s: fmi2FMUstate,
+                size: *mut usize,
+            ) -> fmi2Status {
+                unsafe { e::serialized_fmu_state_size::<M>(c, s, size) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SerializeFMUstate(c: fmi2Component, s: fmi2FMUstate, bytes: *mut fmi2Byte, size: usize) -> fmi2Status { unsafe { e::serialize_fmu_state::<M>(c, s, bytes, size) } }
+            pub unsafe extern "C" fn fmi2SerializeFMUstate(
+                c: fmi2Component,
+                s: fmi2FMUstate,
+                bytes: *mut fmi2Byte,
+                size: usize,
+            ) -> fmi2Status {
+                unsafe { e::serialize_fmu_state::<M>(c, s, bytes, size) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(c: fmi2Component, bytes: *const fmi2Byte, size: usize, s: *mut fmi2FMUstate) -> fmi2Status { unsafe { e::de_serialize_fmu_state::<M>(c, bytes, size, s) } }
+            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+                c: fmi2Component,
+                bytes: *const fmi2Byte,
+                size: usize,
+                s: *mut fmi2FMUstate,
+            ) -> fmi2Status {
+                unsafe { e::de_serialize_fmu_state::<M>(c, bytes, size, s) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(c: fmi2Component, _u: *const fmi2ValueReference, _nu: usize, _z: *const fmi2ValueReference, _nz: usize, _dv: *const fmi2Real, _dz: *mut fmi2Real) -> fmi2Status { unsafe { e::get_directional_derivative::<M>(c) } }
+            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+                c: fmi2Component,
+                _u: *const fmi2ValueReference,
+                _nu: usize,
+                _z: *const fmi2ValueReference,
+                _nz: usize,
+                _dv: *const fmi2Real,
+                _dz: *mut fmi2Real,
+            ) -> fmi2Status {
+                unsafe { e::get_directional_derivative::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(c: fmi2Component, _vr: *const fmi2ValueReference, _n: usize, _order: *const fmi2Integer, _v: *const fmi2Real) -> fmi2Status { unsafe { e::set_real_input_derivatives::<M>(c) } }
+            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+                c: fmi2Component,
+                _vr: *const fmi2ValueReference,
+                _n: usize,
+                _order: *const fmi2Integer,
+                _v: *const fmi2Real,
+            ) -> fmi2Status {
+                unsafe { e::set_real_input_derivatives::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(c: fmi2Component, _vr: *const fmi2ValueReference, _n: usize, _order: *const fmi2Integer, _v: *mut fmi2Real) -> fmi2Status { unsafe { e::get_real_output_derivatives::<M>(c) } }
+            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+                c: fmi2Component,
+                _vr: *const fmi2ValueReference,
+                _n: usize,
+                _order: *const fmi2Integer,
+                _v: *mut fmi2Real,
+            ) -> fmi2Status {
+                unsafe { e::get_real_output_derivatives::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2DoStep(c: fmi2Component, t: fmi2Real, h: fmi2Real, no_prior: fmi2Boolean) -> fmi2Status { unsafe { e::do_step::<M>(c, t, h, no_prior) } }
+            pub unsafe extern "C" fn fmi2DoStep(
+                c: fmi2Component,
+                t: fmi2Real,
+                h: fmi2Real,
+                no_prior: fmi2Boolean,
+            ) -> fmi2Status {
+                unsafe { e::do_step::<M>(c, t, h, no_prior) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status { unsafe { e::cancel_step::<M>(c) } }
+            pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+                unsafe { e::cancel_step::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, kind: fmi2StatusKind, v: *mut fmi2Status) -> fmi2Status { unsafe { e::get_status::<M>(c, kind, v) } }
+            pub unsafe extern "C" fn fmi2GetStatus(
+                c: fmi2Component,
+                kind: fmi2StatusKind,
+                v: *mut fmi2Status,
+            ) -> fmi2Status {
+                unsafe { e::get_status::<M>(c, kind, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, kind: fmi2StatusKind, v: *mut fmi2Real) -> fmi2Status { unsafe { e::get_real_status::<M>(c, kind, v) } }
+            pub unsafe extern "C" fn fmi2GetRealStatus(
+                c: fmi2Component,
+                kind: fmi2StatusKind,
+                v: *mut fmi2Real,
+            ) -> fmi2Status {
+                unsafe { e::get_real_status::<M>(c, kind, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, _kind: fmi2StatusKind, _v: *mut fmi2Integer) -> fmi2Status { unsafe { e::get_integer_status::<M>(c) } }
+            pub unsafe extern "C" fn fmi2GetIntegerStatus(
+                c: fmi2Component,
+                _kind: fmi2StatusKind,
+                _v: *mut fmi2Integer,
+            ) -> fmi2Status {
+                unsafe { e::get_integer_status::<M>(c) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, kind: fmi2StatusKind, v: *mut fmi2Boolean) -> fmi2Status { unsafe { e::get_boolean_status::<M>(c, kind, v) } }
+            pub unsafe extern "C" fn fmi2GetBooleanStatus(
+                c: fmi2Component,
+                kind: fmi2StatusKind,
+                v: *mut fmi2Boolean,
+            ) -> fmi2Status {
+                unsafe { e::get_boolean_status::<M>(c, kind, v) }
+            }
             #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, _kind: fmi2StatusKind, _v: *mut fmi2String) -> fmi2Status { unsafe { e::get_integer_status::<M>(c) } }
+            pub unsafe extern "C" fn fmi2GetStringStatus(
+                c: fmi2Component,
+                _kind: fmi2StatusKind,
+                _v: *mut fmi2String,
+            ) -> fmi2Status {
+                unsafe { e::get_integer_status::<M>(c) }
+            }
         }
     };
 }

@@ -38,9 +38,16 @@ pub enum LoadError {
 impl std::fmt::Display for LoadError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            LoadError::Open { path, message } => write!(f, "cannot load {}: {message}", path.display()),
+            LoadError::Open { path, message } => {
+                write!(f, "cannot load {}: {message}", path.display())
+            }
             LoadError::MissingSymbols { path, symbols } => {
-                write!(f, "{} does not export the required functions {}", path.display(), symbols.join(", "))
+                write!(
+                    f,
+                    "{} does not export the required functions {}",
+                    path.display(),
+                    symbols.join(", ")
+                )
             }
         }
     }
@@ -112,7 +119,10 @@ pub struct LogSink {
 
 impl LogSink {
     pub fn new(forward: impl Fn(&LogMessage) + Send + Sync + 'static) -> Self {
-        LogSink { last_error: Mutex::new(None), forward: Box::new(forward) }
+        LogSink {
+            last_error: Mutex::new(None),
+            forward: Box::new(forward),
+        }
     }
 
     /// Forward to the `log` crate, target `fmu`, with the instance name.
@@ -128,7 +138,10 @@ impl LogSink {
     }
 
     fn take_error(&self) -> Option<String> {
-        self.last_error.lock().unwrap_or_else(|e| e.into_inner()).take()
+        self.last_error
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take()
     }
 }
 
@@ -157,7 +170,11 @@ extern "C" fn fmi_boundary_log_sink(
         }
         let sink = unsafe { &*(environment as *const LogSink) };
         let text = |p: *const c_char| {
-            if p.is_null() { String::new() } else { unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned() }
+            if p.is_null() {
+                String::new()
+            } else {
+                unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+            }
         };
         let entry = LogMessage {
             instance: text(instance_name),
@@ -165,8 +182,12 @@ extern "C" fn fmi_boundary_log_sink(
             category: text(category),
             message: text(message),
         };
-        if matches!(entry.status, Status::Discard | Status::Error | Status::Fatal) {
-            *sink.last_error.lock().unwrap_or_else(|e| e.into_inner()) = Some(entry.message.clone());
+        if matches!(
+            entry.status,
+            Status::Discard | Status::Error | Status::Fatal
+        ) {
+            *sink.last_error.lock().unwrap_or_else(|e| e.into_inner()) =
+                Some(entry.message.clone());
         }
         (sink.forward)(&entry);
     });
@@ -181,26 +202,41 @@ pub struct Library {
 impl Library {
     /// Load `path` and check that every [`REQUIRED_SYMBOLS`] is exported.
     pub fn load(path: &Path) -> Result<Arc<Library>, LoadError> {
-        let library = unsafe { libloading::Library::new(path) }
-            .map_err(|e| LoadError::Open { path: path.to_path_buf(), message: e.to_string() })?;
+        let library = unsafe { libloading::Library::new(path) }.map_err(|e| LoadError::Open {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
         let missing: Vec<String> = REQUIRED_SYMBOLS
             .iter()
             .filter(|name| unsafe { library.get::<*const c_void>(name.as_bytes()) }.is_err())
             .map(|s| s.to_string())
             .collect();
         if !missing.is_empty() {
-            return Err(LoadError::MissingSymbols { path: path.to_path_buf(), symbols: missing });
+            return Err(LoadError::MissingSymbols {
+                path: path.to_path_buf(),
+                symbols: missing,
+            });
         }
-        let binding = unsafe { Fmi2Binding::from_library(library) }
-            .map_err(|e| LoadError::Open { path: path.to_path_buf(), message: e.to_string() })?;
-        Ok(Arc::new(Library { binding, path: path.to_path_buf() }))
+        let binding =
+            unsafe { Fmi2Binding::from_library(library) }.map_err(|e| LoadError::Open {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })?;
+        Ok(Arc::new(Library {
+            binding,
+            path: path.to_path_buf(),
+        }))
     }
 
     pub fn version(&self) -> String {
         match &self.binding.fmi2GetVersion {
             Ok(f) => {
                 let p = unsafe { f() };
-                if p.is_null() { String::new() } else { unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned() }
+                if p.is_null() {
+                    String::new()
+                } else {
+                    unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+                }
             }
             Err(_) => String::new(),
         }
@@ -212,7 +248,9 @@ impl Library {
 pub enum StepOutcome {
     Completed,
     /// fmi2Discard; `terminate` when the FMU asks the master to stop (fmi2Terminated)
-    Discarded { terminate: bool },
+    Discarded {
+        terminate: bool,
+    },
 }
 
 /// An fmi2FMUstate owned by an [`Instance`]; freed with it or by `free_state`.
@@ -252,16 +290,31 @@ impl Instance {
         sink: LogSink,
         logging_on: bool,
     ) -> Result<Instance, CallError> {
-        let fail = |message: String| CallError { function: "fmi2Instantiate", status: Status::Error, message: Some(message) };
-        let f = library.binding.fmi2Instantiate.as_ref().map_err(|_| fail("not exported".into()))?;
+        let fail = |message: String| CallError {
+            function: "fmi2Instantiate",
+            status: Status::Error,
+            message: Some(message),
+        };
+        let f = library
+            .binding
+            .fmi2Instantiate
+            .as_ref()
+            .map_err(|_| fail("not exported".into()))?;
         let strings = (
             CString::new(name).map_err(|_| fail("the instance name contains a NUL".into()))?,
             CString::new(guid).map_err(|_| fail("the GUID contains a NUL".into()))?,
-            CString::new(resource_location).map_err(|_| fail("the resource location contains a NUL".into()))?,
+            CString::new(resource_location)
+                .map_err(|_| fail("the resource location contains a NUL".into()))?,
         );
         let sink = Box::new(sink);
-        let logger: unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...) =
-            fmi_boundary_logger;
+        let logger: unsafe extern "C" fn(
+            *mut c_void,
+            *const c_char,
+            c_int,
+            *const c_char,
+            *const c_char,
+            ...
+        ) = fmi_boundary_logger;
         let callbacks = Box::new(fmi2CallbackFunctions {
             // same ABI; fmi2Status is an unsigned int in the binding, int in C
             logger: Some(unsafe { std::mem::transmute(logger) }),
@@ -282,20 +335,42 @@ impl Instance {
             )
         };
         if component.is_null() {
-            return Err(fail(sink.take_error().unwrap_or_else(|| "fmi2Instantiate returned NULL".into())));
+            return Err(fail(
+                sink.take_error()
+                    .unwrap_or_else(|| "fmi2Instantiate returned NULL".into()),
+            ));
         }
-        Ok(Instance { library, component, name: name.to_string(), sink, _callbacks: callbacks, _strings: strings })
+        Ok(Instance {
+            library,
+            component,
+            name: name.to_string(),
+            sink,
+            _callbacks: callbacks,
+            _strings: strings,
+        })
     }
 
     fn check(&self, function: &'static str, status: fmi2Status) -> Result<(), CallError> {
         match Status::from_raw(status) {
             Status::Ok | Status::Warning => Ok(()),
-            other => Err(CallError { function, status: other, message: self.sink.take_error() }),
+            other => Err(CallError {
+                function,
+                status: other,
+                message: self.sink.take_error(),
+            }),
         }
     }
 
     pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), CallError> {
-        call!(self, fmi2SetupExperiment, 0, 0.0, start, stop.is_some() as fmi2Boolean, stop.unwrap_or(0.0))
+        call!(
+            self,
+            fmi2SetupExperiment,
+            0,
+            0.0,
+            start,
+            stop.is_some() as fmi2Boolean,
+            stop.unwrap_or(0.0)
+        )
     }
 
     pub fn enter_initialization_mode(&mut self) -> Result<(), CallError> {
@@ -319,7 +394,9 @@ impl Instance {
             return Err(CallError {
                 function,
                 status: Status::Error,
-                message: Some(format!("expected as many values as value references ({a}) but got {b}")),
+                message: Some(format!(
+                    "expected as many values as value references ({a}) but got {b}"
+                )),
             });
         }
         Ok(())
@@ -327,7 +404,13 @@ impl Instance {
 
     pub fn get_real(&mut self, vr: &[u32], values: &mut [f64]) -> Result<(), CallError> {
         Self::lengths("fmi2GetReal", vr.len(), values.len())?;
-        call!(self, fmi2GetReal, vr.as_ptr(), vr.len(), values.as_mut_ptr())
+        call!(
+            self,
+            fmi2GetReal,
+            vr.as_ptr(),
+            vr.len(),
+            values.as_mut_ptr()
+        )
     }
 
     pub fn set_real(&mut self, vr: &[u32], values: &[f64]) -> Result<(), CallError> {
@@ -337,7 +420,13 @@ impl Instance {
 
     pub fn get_integer(&mut self, vr: &[u32], values: &mut [i32]) -> Result<(), CallError> {
         Self::lengths("fmi2GetInteger", vr.len(), values.len())?;
-        call!(self, fmi2GetInteger, vr.as_ptr(), vr.len(), values.as_mut_ptr())
+        call!(
+            self,
+            fmi2GetInteger,
+            vr.as_ptr(),
+            vr.len(),
+            values.as_mut_ptr()
+        )
     }
 
     pub fn set_integer(&mut self, vr: &[u32], values: &[i32]) -> Result<(), CallError> {
@@ -348,7 +437,13 @@ impl Instance {
     /// Booleans as fmi2Boolean (C int: 0 false, anything else true).
     pub fn get_boolean(&mut self, vr: &[u32], values: &mut [i32]) -> Result<(), CallError> {
         Self::lengths("fmi2GetBoolean", vr.len(), values.len())?;
-        call!(self, fmi2GetBoolean, vr.as_ptr(), vr.len(), values.as_mut_ptr())
+        call!(
+            self,
+            fmi2GetBoolean,
+            vr.as_ptr(),
+            vr.len(),
+            values.as_mut_ptr()
+        )
     }
 
     pub fn set_boolean(&mut self, vr: &[u32], values: &[i32]) -> Result<(), CallError> {
@@ -358,11 +453,16 @@ impl Instance {
 
     /// fmi2DoStep. Discard is an outcome (with fmi2Terminated asked when available).
     pub fn do_step(&mut self, time: f64, step: f64) -> Result<StepOutcome, CallError> {
-        let f = self.library.binding.fmi2DoStep.as_ref().map_err(|_| CallError {
-            function: "fmi2DoStep",
-            status: Status::Error,
-            message: Some("not exported".into()),
-        })?;
+        let f = self
+            .library
+            .binding
+            .fmi2DoStep
+            .as_ref()
+            .map_err(|_| CallError {
+                function: "fmi2DoStep",
+                status: Status::Error,
+                message: Some("not exported".into()),
+            })?;
         let status = unsafe { f(self.component, time, step, 1) };
         match Status::from_raw(status) {
             Status::Ok | Status::Warning => Ok(StepOutcome::Completed),
@@ -370,7 +470,11 @@ impl Instance {
                 let terminate = self.terminated_status().unwrap_or(false);
                 Ok(StepOutcome::Discarded { terminate })
             }
-            other => Err(CallError { function: "fmi2DoStep", status: other, message: self.sink.take_error() }),
+            other => Err(CallError {
+                function: "fmi2DoStep",
+                status: other,
+                message: self.sink.take_error(),
+            }),
         }
     }
 
@@ -390,7 +494,13 @@ impl Instance {
     pub fn last_successful_time(&mut self) -> Option<f64> {
         let f = self.library.binding.fmi2GetRealStatus.as_ref().ok()?;
         let mut value = 0.0;
-        let status = unsafe { f(self.component, fmi2StatusKind_fmi2LastSuccessfulTime, &mut value) };
+        let status = unsafe {
+            f(
+                self.component,
+                fmi2StatusKind_fmi2LastSuccessfulTime,
+                &mut value,
+            )
+        };
         (status == fmi2Status_fmi2OK).then_some(value)
     }
 
@@ -412,13 +522,25 @@ impl Instance {
         let mut size = 0usize;
         call!(self, fmi2SerializedFMUstateSize, state.0, &mut size)?;
         let mut bytes = vec![0u8; size];
-        call!(self, fmi2SerializeFMUstate, state.0, bytes.as_mut_ptr() as *mut fmi2Byte, size)?;
+        call!(
+            self,
+            fmi2SerializeFMUstate,
+            state.0,
+            bytes.as_mut_ptr() as *mut fmi2Byte,
+            size
+        )?;
         Ok(bytes)
     }
 
     pub fn deserialize_state(&mut self, bytes: &[u8]) -> Result<FmuState, CallError> {
         let mut state: fmi2FMUstate = std::ptr::null_mut();
-        call!(self, fmi2DeSerializeFMUstate, bytes.as_ptr() as *const fmi2Byte, bytes.len(), &mut state)?;
+        call!(
+            self,
+            fmi2DeSerializeFMUstate,
+            bytes.as_ptr() as *const fmi2Byte,
+            bytes.len(),
+            &mut state
+        )?;
         Ok(FmuState(state))
     }
 

@@ -23,9 +23,18 @@ pub enum Variability {
 /// How a variable is read and written, by type. Getters compute calculated values
 /// on the fly from the model, so they are never stale.
 pub enum Access<M> {
-    Real { get: fn(&M) -> f64, set: Option<fn(&mut M, f64)> },
-    Integer { get: fn(&M) -> i32, set: Option<fn(&mut M, i32)> },
-    Boolean { get: fn(&M) -> bool, set: Option<fn(&mut M, bool)> },
+    Real {
+        get: fn(&M) -> f64,
+        set: Option<fn(&mut M, f64)>,
+    },
+    Integer {
+        get: fn(&M) -> i32,
+        set: Option<fn(&mut M, i32)>,
+    },
+    Boolean {
+        get: fn(&M) -> bool,
+        set: Option<fn(&mut M, bool)>,
+    },
 }
 
 /// FMI 2.0 base type names, for messages and the XML.
@@ -89,7 +98,16 @@ impl Unit {
     pub const fn new(name: &'static str, kg: i32, m: i32, s: i32, rad: i32) -> Unit {
         Unit {
             name,
-            exponents: [("kg", kg), ("m", m), ("s", s), ("A", 0), ("K", 0), ("mol", 0), ("cd", 0), ("rad", rad)],
+            exponents: [
+                ("kg", kg),
+                ("m", m),
+                ("s", s),
+                ("A", 0),
+                ("K", 0),
+                ("mol", 0),
+                ("cd", 0),
+                ("rad", rad),
+            ],
         }
     }
 }
@@ -143,7 +161,11 @@ pub trait Model: Default + Clone + Serialize + DeserializeOwned + Send + 'static
 
     /// fmi2ExitInitializationMode: check every parameter and prepare the step.
     /// The message names the offending parameter and what was expected.
-    fn exit_initialization(&mut self, start_time: f64, stop_time: Option<f64>) -> Result<(), String>;
+    fn exit_initialization(
+        &mut self,
+        start_time: f64,
+        stop_time: Option<f64>,
+    ) -> Result<(), String>;
 
     /// fmi2DoStep from `time` over `step` (already checked: finite, > 0, continuing
     /// the previous communication point).

@@ -122,16 +122,30 @@ impl Default for FesController {
     fn default() -> Self {
         let parameters = Parameters::default();
         let runtime = Runtime::new(&parameters, 0.0).expect("the default parameters are valid");
-        FesController { parameters, position: 0.0, velocity: 0.0, halted: false, runtime }
+        FesController {
+            parameters,
+            position: 0.0,
+            velocity: 0.0,
+            halted: false,
+            runtime,
+        }
     }
 }
 
 fn positive(name: &str, value: f64) -> Result<(), String> {
-    if value > 0.0 { Ok(()) } else { Err(format!("parameter {name} must be > 0, got {value}")) }
+    if value > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("parameter {name} must be > 0, got {value}"))
+    }
 }
 
 fn non_negative(name: &str, value: f64) -> Result<(), String> {
-    if value >= 0.0 { Ok(()) } else { Err(format!("parameter {name} must be >= 0, got {value}")) }
+    if value >= 0.0 {
+        Ok(())
+    } else {
+        Err(format!("parameter {name} must be >= 0, got {value}"))
+    }
 }
 
 impl Runtime {
@@ -152,7 +166,9 @@ impl Runtime {
             ("referenceProfile", p.reference_profile, 1),
         ] {
             if !(0..=max).contains(&value) {
-                return Err(format!("parameter {name} must be one of 0..={max}, got {value}"));
+                return Err(format!(
+                    "parameter {name} must be one of 0..={max}, got {value}"
+                ));
             }
         }
         let ratio = p.trial_duration / p.communication_step;
@@ -165,7 +181,10 @@ impl Runtime {
         }
         let samples = intervals as usize + 1;
         if p.phase_lead < 0 {
-            return Err(format!("parameter phaseLead must be >= 0, got {}", p.phase_lead));
+            return Err(format!(
+                "parameter phaseLead must be >= 0, got {}",
+                p.phase_lead
+            ));
         }
         let law = LearningLaw {
             gain: p.learning_gain,
@@ -186,11 +205,22 @@ impl Runtime {
                 p.start_x, p.start_y
             ));
         }
-        let method = if p.lead_discretisation == 1 { Discretisation::ZeroOrderHold } else { Discretisation::Tustin };
+        let method = if p.lead_discretisation == 1 {
+            Discretisation::ZeroOrderHold
+        } else {
+            Discretisation::Tustin
+        };
         let rule = UpdateRule::from_index(p.constraint_update);
-        let (constraint, pending_limit) = match (p.velocity_limit > 0.0, p.initial_constraint > 0.0) {
+        let (constraint, pending_limit) = match (p.velocity_limit > 0.0, p.initial_constraint > 0.0)
+        {
             (true, true) => (
-                Some(VelocityConstraint::new(rule, p.psi, p.velocity_limit, p.initial_constraint, samples)),
+                Some(VelocityConstraint::new(
+                    rule,
+                    p.psi,
+                    p.velocity_limit,
+                    p.initial_constraint,
+                    samples,
+                )),
                 None,
             ),
             (true, false) => (None, Some(p.velocity_limit)),
@@ -242,11 +272,19 @@ impl FesController {
     /// previous trial's final position would kick the muscle at every trial start.
     /// With a Gauss-Seidel master the input is exactly 0 there anyway.
     pub fn measured_position(&self) -> f64 {
-        if self.runtime.sample() == 0 { 0.0 } else { self.position }
+        if self.runtime.sample() == 0 {
+            0.0
+        } else {
+            self.position
+        }
     }
 
     pub fn measured_velocity(&self) -> f64 {
-        if self.runtime.sample() == 0 { 0.0 } else { self.velocity }
+        if self.runtime.sample() == 0 {
+            0.0
+        } else {
+            self.velocity
+        }
     }
 
     /// The outputs at the current communication point, from the state and the inputs.
@@ -255,15 +293,28 @@ impl FesController {
         let j = r.sample();
         let reference = r.line.along(j as f64 * r.step);
         let learned_offset = if self.learns() { r.offset[j] } else { 0.0 };
-        let pd_output = r.lead.output(reference + learned_offset - self.measured_position());
+        let pd_output = r
+            .lead
+            .output(reference + learned_offset - self.measured_position());
         let max = self.parameters.max_stimulation;
         let (saturated, constraint, constraint_applied) = match (&r.constraint, self.constrains()) {
             (Some(c), true) => (c.saturate(pd_output), c.level.min(max), true),
             _ => (pd_output, max, false),
         };
         // The hard limit of the stimulator, whatever the learners did; never NaN.
-        let stimulation = if self.halted || !saturated.is_finite() { 0.0 } else { saturated.clamp(-max, max) };
-        Outputs { reference, learned_offset, pd_output, stimulation, constraint, constraint_applied }
+        let stimulation = if self.halted || !saturated.is_finite() {
+            0.0
+        } else {
+            saturated.clamp(-max, max)
+        };
+        Outputs {
+            reference,
+            learned_offset,
+            pd_output,
+            stimulation,
+            constraint,
+            constraint_applied,
+        }
     }
 
     pub fn reference_point(&self) -> (f64, f64) {
@@ -275,11 +326,17 @@ impl FesController {
     }
 
     pub fn identified_velocity_limit(&self) -> f64 {
-        self.runtime.constraint.as_ref().map_or(0.0, |c| c.velocity_limit)
+        self.runtime
+            .constraint
+            .as_ref()
+            .map_or(0.0, |c| c.velocity_limit)
     }
 
     pub fn identified_initial_constraint(&self) -> f64 {
-        self.runtime.constraint.as_ref().map_or(0.0, |c| c.initial_constraint)
+        self.runtime
+            .constraint
+            .as_ref()
+            .map_or(0.0, |c| c.initial_constraint)
     }
 
     /// End of a trial: learn U and V, clear the lead state.
@@ -297,8 +354,18 @@ impl FesController {
                     let peak_speed = r.speeds.iter().fold(0.0f64, |m, v| m.max(*v));
                     let peak_pd = r.pd_outputs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
                     let limit = r.pending_limit.unwrap_or(peak_speed);
-                    let initial = if p.initial_constraint > 0.0 { p.initial_constraint } else { peak_pd };
-                    let mut c = VelocityConstraint::new(UpdateRule::from_index(p.constraint_update), p.psi, limit, initial, r.samples);
+                    let initial = if p.initial_constraint > 0.0 {
+                        p.initial_constraint
+                    } else {
+                        peak_pd
+                    };
+                    let mut c = VelocityConstraint::new(
+                        UpdateRule::from_index(p.constraint_update),
+                        p.psi,
+                        limit,
+                        initial,
+                        r.samples,
+                    );
                     c.update(&r.speeds);
                     events.log(|| format!("trial {trial}: identified velocity limit {limit} m/s and initial constraint {initial}"));
                     r.constraint = Some(c);
@@ -312,13 +379,17 @@ impl FesController {
         let finite = r.offset.iter().all(|v| v.is_finite())
             && r.constraint.as_ref().is_none_or(|c| c.level.is_finite());
         if !finite {
-            return Err(StepError::Error(format!("the learning memory became non-finite at the end of trial {trial}")));
+            return Err(StepError::Error(format!(
+                "the learning memory became non-finite at the end of trial {trial}"
+            )));
         }
         events.log(|| {
             let rmse = (r.errors.iter().map(|e| e * e).sum::<f64>() / r.samples as f64).sqrt();
             format!(
                 "trial {trial} done: RMSE {rmse:.6} m, constraint for the next trial {}",
-                r.constraint.as_ref().map_or("none".to_string(), |c| format!("{:.6}", c.level))
+                r.constraint
+                    .as_ref()
+                    .map_or("none".to_string(), |c| format!("{:.6}", c.level))
             )
         });
         Ok(())
@@ -350,7 +421,11 @@ impl Model for FesController {
         }
     }
 
-    fn exit_initialization(&mut self, start_time: f64, _stop_time: Option<f64>) -> Result<(), String> {
+    fn exit_initialization(
+        &mut self,
+        start_time: f64,
+        _stop_time: Option<f64>,
+    ) -> Result<(), String> {
         self.runtime = Runtime::new(&self.parameters, start_time)?;
         Ok(())
     }
@@ -378,7 +453,8 @@ impl Model for FesController {
         r.errors[j] = out.reference - position;
         r.speeds[j] = velocity.abs();
         r.pd_outputs[j] = out.pd_output;
-        r.lead.advance(out.reference + out.learned_offset - position);
+        r.lead
+            .advance(out.reference + out.learned_offset - position);
         if r.is_reset_step() {
             self.end_trial(events)?;
         }

@@ -17,7 +17,11 @@ pub struct LeadGains {
 
 impl Default for LeadGains {
     fn default() -> Self {
-        LeadGains { kp: 10.0, kd: 2.0, varpi: 0.05 }
+        LeadGains {
+            kp: 10.0,
+            kd: 2.0,
+            varpi: 0.05,
+        }
     }
 }
 
@@ -34,7 +38,10 @@ impl LeadGains {
             return Err(format!("parameter Kd must be > 0, got {}", self.kd));
         }
         if !(self.varpi > 0.0 && self.varpi < 1.0) {
-            return Err(format!("parameter varpi must be in (0, 1) (eq 7), got {}", self.varpi));
+            return Err(format!(
+                "parameter varpi must be in (0, 1) (eq 7), got {}",
+                self.varpi
+            ));
         }
         Ok(())
     }
@@ -110,15 +117,25 @@ mod tests {
         let muscle_den = Polynomial::new(&[1.0, 2.0 * 7.129f64.sqrt(), 7.129]);
         let arm_den = Polynomial::new(&[0.5571, 5.78, 0.0]);
         let forward_num = Polynomial::new(&lead_num).multiply(&muscle_num);
-        let forward_den = Polynomial::new(&lead_den).multiply(&muscle_den).multiply(&arm_den);
+        let forward_den = Polynomial::new(&lead_den)
+            .multiply(&muscle_den)
+            .multiply(&arm_den);
         let (num, den) = unity_feedback(&forward_num, &forward_den);
         let paper_num = [14.26, 71.29];
         let paper_den = [0.005571, 0.6447, 9.103, 35.25, 55.46, 71.29];
         assert_eq!(num.0.len(), 2);
         assert_eq!(den.0.len(), 6);
         // the paper prints four significant figures: agree to 0.1 %
-        for (ours, paper) in num.0.iter().zip(paper_num).chain(den.0.iter().zip(paper_den)) {
-            assert!(((ours - paper) / paper).abs() < 1e-3, "ours {ours} vs paper {paper}");
+        for (ours, paper) in num
+            .0
+            .iter()
+            .zip(paper_num)
+            .chain(den.0.iter().zip(paper_den))
+        {
+            assert!(
+                ((ours - paper) / paper).abs() < 1e-3,
+                "ours {ours} vs paper {paper}"
+            );
         }
     }
 

@@ -40,7 +40,12 @@ pub struct LearningLaw {
 
 impl Default for LearningLaw {
     fn default() -> Self {
-        LearningLaw { gain: 0.1, q_filter: QFilter::None, cutoff: 0.4, phase_lead: 0 }
+        LearningLaw {
+            gain: 0.1,
+            q_filter: QFilter::None,
+            cutoff: 0.4,
+            phase_lead: 0,
+        }
     }
 }
 
@@ -56,7 +61,9 @@ fn low_pass_pass(signal: &mut [f64], cutoff: f64, step: f64) {
     )
     .discretise(step, Discretisation::Tustin);
     let (a, b, c, d) = (filter.a[(0, 0)], filter.b[0], filter.c[(0, 0)], filter.d[0]);
-    let Some(first) = signal.first().copied() else { return };
+    let Some(first) = signal.first().copied() else {
+        return;
+    };
     let mut x = b * first / (1.0 - a);
     for value in signal.iter_mut() {
         let u = *value;
@@ -71,7 +78,10 @@ impl LearningLaw {
             return Err(format!("parameter L must be in [0, 2], got {}", self.gain));
         }
         if self.q_filter != QFilter::None && !(self.cutoff > 0.0) {
-            return Err(format!("parameter qCutoff must be > 0 Hz, got {}", self.cutoff));
+            return Err(format!(
+                "parameter qCutoff must be > 0 Hz, got {}",
+                self.cutoff
+            ));
         }
         if self.phase_lead >= samples {
             return Err(format!(
@@ -108,7 +118,10 @@ mod tests {
 
     #[test]
     fn proportional_update_without_filter() {
-        let law = LearningLaw { gain: 0.5, ..Default::default() };
+        let law = LearningLaw {
+            gain: 0.5,
+            ..Default::default()
+        };
         let mut u = vec![1.0, 2.0, 3.0];
         law.update(&mut u, &[2.0, -2.0, 4.0], 0.05);
         assert_eq!(u, vec![2.0, 1.0, 5.0]);
@@ -116,7 +129,11 @@ mod tests {
 
     #[test]
     fn phase_lead_learns_from_later_error_and_holds_the_end() {
-        let law = LearningLaw { gain: 1.0, phase_lead: 2, ..Default::default() };
+        let law = LearningLaw {
+            gain: 1.0,
+            phase_lead: 2,
+            ..Default::default()
+        };
         let mut u = vec![0.0; 4];
         law.update(&mut u, &[1.0, 2.0, 3.0, 4.0], 0.05);
         assert_eq!(u, vec![3.0, 4.0, 4.0, 4.0]);
@@ -126,14 +143,23 @@ mod tests {
     fn low_pass_keeps_constants_and_attenuates_high_frequency() {
         let h = 0.05;
         for q in [QFilter::Causal, QFilter::ZeroPhase] {
-            let law = LearningLaw { gain: 1.0, q_filter: q, ..Default::default() };
+            let law = LearningLaw {
+                gain: 1.0,
+                q_filter: q,
+                ..Default::default()
+            };
             let mut u = vec![0.0; 201];
             law.update(&mut u, &vec![0.7; 201], h);
-            assert!(u.iter().all(|v| (v - 0.7).abs() < 1e-12), "{q:?} changed a constant");
+            assert!(
+                u.iter().all(|v| (v - 0.7).abs() < 1e-12),
+                "{q:?} changed a constant"
+            );
             // Nyquist-rate alternation (10 Hz) is far above the 0.4 Hz cutoff;
             // the bilinear filter has a zero at Nyquist, so it all but vanishes.
             let mut u = vec![0.0; 201];
-            let alternating: Vec<f64> = (0..201).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+            let alternating: Vec<f64> = (0..201)
+                .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+                .collect();
             law.update(&mut u, &alternating, h);
             let tail = u[100..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
             assert!(tail < 1e-4, "{q:?}: {tail}");
@@ -145,12 +171,24 @@ mod tests {
         // 0.1 Hz sine, well inside the passband: zero phase keeps the peak in place,
         // the causal pass delays it.
         let h = 0.05;
-        let sine: Vec<f64> = (0..401).map(|i| (2.0 * std::f64::consts::PI * 0.1 * i as f64 * h).sin()).collect();
+        let sine: Vec<f64> = (0..401)
+            .map(|i| (2.0 * std::f64::consts::PI * 0.1 * i as f64 * h).sin())
+            .collect();
         let peak_of = |v: &[f64]| (100..300).max_by(|a, b| v[*a].total_cmp(&v[*b])).unwrap();
         let mut zero_phase = vec![0.0; 401];
-        LearningLaw { gain: 1.0, q_filter: QFilter::ZeroPhase, ..Default::default() }.update(&mut zero_phase, &sine, h);
+        LearningLaw {
+            gain: 1.0,
+            q_filter: QFilter::ZeroPhase,
+            ..Default::default()
+        }
+        .update(&mut zero_phase, &sine, h);
         let mut causal = vec![0.0; 401];
-        LearningLaw { gain: 1.0, q_filter: QFilter::Causal, ..Default::default() }.update(&mut causal, &sine, h);
+        LearningLaw {
+            gain: 1.0,
+            q_filter: QFilter::Causal,
+            ..Default::default()
+        }
+        .update(&mut causal, &sine, h);
         assert_eq!(peak_of(&zero_phase), peak_of(&sine));
         assert!(peak_of(&causal) > peak_of(&sine));
     }

@@ -19,4 +19,3 @@ pub use controller::FesController;
 
 /// The FMU documentation (documentation/index.html), before the generated variable table.
 pub const DOCUMENTATION: &str = include_str!("../documentation.html");
-

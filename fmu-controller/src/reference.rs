@@ -13,7 +13,11 @@ pub enum Profile {
 
 impl Profile {
     pub fn from_index(index: i32) -> Profile {
-        if index == 1 { Profile::MinimumJerk } else { Profile::Ramp }
+        if index == 1 {
+            Profile::MinimumJerk
+        } else {
+            Profile::Ramp
+        }
     }
 }
 
@@ -45,7 +49,10 @@ impl TaskLine {
     /// The task-plane point at distance `d` along the line.
     pub fn point(&self, d: f64) -> (f64, f64) {
         let m = self.magnitude();
-        let (ux, uy) = ((self.end.0 - self.start.0) / m, (self.end.1 - self.start.1) / m);
+        let (ux, uy) = (
+            (self.end.0 - self.start.0) / m,
+            (self.end.1 - self.start.1) / m,
+        );
         (self.start.0 + d * ux, self.start.1 + d * uy)
     }
 }
@@ -56,7 +63,12 @@ mod tests {
 
     #[test]
     fn default_line_spans_paper_range() {
-        let line = TaskLine { start: (0.0, 0.1), end: (0.2, 0.3), duration: 10.0, profile: Profile::Ramp };
+        let line = TaskLine {
+            start: (0.0, 0.1),
+            end: (0.2, 0.3),
+            duration: 10.0,
+            profile: Profile::Ramp,
+        };
         assert!((line.magnitude() - 0.2828).abs() < 5e-5);
         assert_eq!(line.along(0.0), 0.0);
         assert!((line.along(5.0) - line.magnitude() / 2.0).abs() < 1e-15);
@@ -67,7 +79,12 @@ mod tests {
 
     #[test]
     fn minimum_jerk_is_smooth_at_ends() {
-        let line = TaskLine { start: (0.0, 0.0), end: (1.0, 0.0), duration: 1.0, profile: Profile::MinimumJerk };
+        let line = TaskLine {
+            start: (0.0, 0.0),
+            end: (1.0, 0.0),
+            duration: 1.0,
+            profile: Profile::MinimumJerk,
+        };
         assert_eq!(line.along(0.0), 0.0);
         assert!((line.along(1.0) - 1.0).abs() < 1e-15);
         assert!((line.along(0.5) - 0.5).abs() < 1e-15);

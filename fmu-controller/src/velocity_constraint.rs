@@ -18,7 +18,11 @@ pub enum UpdateRule {
 
 impl UpdateRule {
     pub fn from_index(index: i32) -> UpdateRule {
-        if index == 1 { UpdateRule::Paper } else { UpdateRule::Peak }
+        if index == 1 {
+            UpdateRule::Paper
+        } else {
+            UpdateRule::Peak
+        }
     }
 }
 
@@ -28,7 +32,9 @@ impl UpdateRule {
 /// strict reading would declare every trial violated.
 pub fn bound_holds(speeds: &[f64], velocity_limit: f64) -> bool {
     let minimum_speed = 0.0;
-    speeds.iter().all(|r| *r < velocity_limit && *r >= minimum_speed)
+    speeds
+        .iter()
+        .all(|r| *r < velocity_limit && *r >= minimum_speed)
 }
 
 /// The constraint learner's memory, carried from trial to trial.
@@ -48,7 +54,13 @@ pub struct VelocityConstraint {
 }
 
 impl VelocityConstraint {
-    pub fn new(rule: UpdateRule, psi: f64, velocity_limit: f64, initial_constraint: f64, samples: usize) -> Self {
+    pub fn new(
+        rule: UpdateRule,
+        psi: f64,
+        velocity_limit: f64,
+        initial_constraint: f64,
+        samples: usize,
+    ) -> Self {
         VelocityConstraint {
             rule,
             psi,
@@ -67,7 +79,11 @@ impl VelocityConstraint {
                 self.level = (self.level + self.psi * (self.velocity_limit - peak)).max(0.0);
             }
             UpdateRule::Paper => {
-                let sign = if bound_holds(speeds, self.velocity_limit) { 1.0 } else { -1.0 };
+                let sign = if bound_holds(speeds, self.velocity_limit) {
+                    1.0
+                } else {
+                    -1.0
+                };
                 for (v, r) in self.profile.iter_mut().zip(speeds) {
                     *v = (*v + sign * self.psi * (self.velocity_limit - r)).max(0.0);
                 }

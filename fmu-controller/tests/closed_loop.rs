@@ -21,7 +21,12 @@ fn run(configure: impl Fn(&mut FesController), trials: usize) -> Trials {
     let h = controller.parameters.communication_step;
     let samples = controller.runtime.samples;
     let mut events = Events::default();
-    let mut out = Trials { rmse: vec![], peak_speed: vec![], peak_pd: vec![], velocity_limit: 0.0 };
+    let mut out = Trials {
+        rmse: vec![],
+        peak_speed: vec![],
+        peak_pd: vec![],
+        velocity_limit: 0.0,
+    };
     let (mut sum, mut speed, mut pd) = (0.0, 0.0f64, 0.0f64);
     for n in 0..(trials * samples) as u64 {
         let t = n as f64 * h;
@@ -51,13 +56,20 @@ fn run(configure: impl Fn(&mut FesController), trials: usize) -> Trials {
 }
 
 fn paper_tables() -> serde_json::Value {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/paper-tables.json");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../shared/paper-tables.json"
+    );
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
     serde_json::from_str(&text).unwrap()
 }
 
 fn numbers(v: &serde_json::Value) -> Vec<f64> {
-    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
 }
 
 #[test]
@@ -66,7 +78,11 @@ fn table_2_pd_only() {
     let paper = numbers(&tables["table2_pd_only"]["rmse"]);
     let ours = run(|c| c.parameters.mode = 0, paper.len());
     for (k, (o, p)) in ours.rmse.iter().zip(&paper).enumerate() {
-        assert!((o - p).abs() <= 0.0005, "trial {}: ours {o:.5} paper {p}", k + 1);
+        assert!(
+            (o - p).abs() <= 0.0005,
+            "trial {}: ours {o:.5} paper {p}",
+            k + 1
+        );
     }
     // PD alone does not change from trial to trial: every trial starts from rest
     assert!(ours.rmse.iter().all(|r| (r - ours.rmse[0]).abs() < 1e-15));
@@ -86,7 +102,11 @@ fn table_3_p_ilc() {
             paper.len(),
         );
         for (k, (o, p)) in ours.rmse.iter().zip(&paper).enumerate() {
-            assert!((o - p).abs() <= 0.0005, "L = {l}, trial {}: ours {o:.5} paper {p}", k + 1);
+            assert!(
+                (o - p).abs() <= 0.0005,
+                "L = {l}, trial {}: ours {o:.5} paper {p}",
+                k + 1
+            );
         }
     }
 }
@@ -100,7 +120,11 @@ fn zero_order_hold_lead_is_the_documented_alternative() {
         },
         1,
     );
-    assert!((ours.rmse[0] - 0.0154).abs() < 0.0005, "ZOH PD RMSE {}", ours.rmse[0]);
+    assert!(
+        (ours.rmse[0] - 0.0154).abs() < 0.0005,
+        "ZOH PD RMSE {}",
+        ours.rmse[0]
+    );
 }
 
 #[test]
@@ -116,11 +140,22 @@ fn constrained_runs_keep_the_identified_velocity() {
         let limit = ours.velocity_limit;
         assert!((limit - ours.peak_speed[0]).abs() < 1e-15);
         for (k, v) in ours.peak_speed.iter().enumerate().skip(7) {
-            assert!(*v <= 1.02 * limit, "L = {l}, trial {}: peak {v} > 1.02 * {limit}", k + 1);
+            assert!(
+                *v <= 1.02 * limit,
+                "L = {l}, trial {}: peak {v} > 1.02 * {limit}",
+                k + 1
+            );
         }
         let pd_only = run(|c| c.parameters.mode = 0, 1).rmse[0];
-        assert!(ours.rmse[15] < pd_only, "L = {l}: final RMSE {} vs PD {pd_only}", ours.rmse[15]);
-        eprintln!("L = {l}: rmse {:?}\n peak speeds {:?} limit {limit}", ours.rmse, ours.peak_speed);
+        assert!(
+            ours.rmse[15] < pd_only,
+            "L = {l}: final RMSE {} vs PD {pd_only}",
+            ours.rmse[15]
+        );
+        eprintln!(
+            "L = {l}: rmse {:?}\n peak speeds {:?} limit {limit}",
+            ours.rmse, ours.peak_speed
+        );
     }
 }
 
@@ -135,5 +170,9 @@ fn unconstrained_high_gain_shows_transient_growth() {
     );
     let best = ours.rmse.iter().cloned().fold(f64::INFINITY, f64::min);
     eprintln!("L = 0.8 unconstrained: {:?}", ours.rmse);
-    assert!(ours.rmse[15] >= 2.0 * best, "trial 16 {} vs best {best}", ours.rmse[15]);
+    assert!(
+        ours.rmse[15] >= 2.0 * best,
+        "trial 16 {} vs best {best}",
+        ours.rmse[15]
+    );
 }

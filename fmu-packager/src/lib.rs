@@ -29,13 +29,17 @@ pub fn fmus() -> [FmuSpec; 2] {
             model_identifier: fes_controller::FesController::MODEL_IDENTIFIER,
             library: "libFesController.so",
             model_description: model_description::<fes_controller::FesController>,
-            documentation: || documentation::<fes_controller::FesController>(fes_controller::DOCUMENTATION),
+            documentation: || {
+                documentation::<fes_controller::FesController>(fes_controller::DOCUMENTATION)
+            },
         },
     ]
 }
 
 fn escape(text: &str) -> String {
-    text.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 /// documentation/index.html: the model's own text, then its variables from the table.
@@ -49,7 +53,11 @@ pub fn documentation<M: Model>(body: &str) -> String {
             Causality::Input => "input",
             Causality::Output => "output",
         };
-        let start = if v.has_start() { start_text(v, &defaults) } else { String::new() };
+        let start = if v.has_start() {
+            start_text(v, &defaults)
+        } else {
+            String::new()
+        };
         rows.push_str(&format!(
             "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
             escape(v.name),
@@ -73,27 +81,37 @@ pub fn documentation<M: Model>(body: &str) -> String {
 /// Write `<out>/<modelIdentifier>.fmu` from the library in `library_dir`.
 pub fn package(spec: &FmuSpec, library_dir: &Path, out: &Path) -> Result<std::path::PathBuf> {
     let library_path = library_dir.join(spec.library);
-    let library = std::fs::read(&library_path)
-        .with_context(|| format!("reading {} (build it first: cargo build --release)", library_path.display()))?;
+    let library = std::fs::read(&library_path).with_context(|| {
+        format!(
+            "reading {} (build it first: cargo build --release)",
+            library_path.display()
+        )
+    })?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let target = out.join(format!("{}.fmu", spec.model_identifier));
     // write to a temporary name and rename, so a failed run leaves no half-written FMU
     let partial = out.join(format!(".{}.fmu.partial", spec.model_identifier));
     {
-        let file = std::fs::File::create(&partial).with_context(|| format!("creating {}", partial.display()))?;
+        let file = std::fs::File::create(&partial)
+            .with_context(|| format!("creating {}", partial.display()))?;
         let mut zip = zip::ZipWriter::new(file);
-        let options = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+        let options = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated);
         zip.start_file("modelDescription.xml", options)?;
         zip.write_all((spec.model_description)().as_bytes())?;
         zip.add_directory("binaries/", options)?;
         zip.add_directory("binaries/linux64/", options)?;
-        zip.start_file(format!("binaries/linux64/{}.so", spec.model_identifier), options.unix_permissions(0o755))?;
+        zip.start_file(
+            format!("binaries/linux64/{}.so", spec.model_identifier),
+            options.unix_permissions(0o755),
+        )?;
         zip.write_all(&library)?;
         zip.add_directory("documentation/", options)?;
         zip.start_file("documentation/index.html", options)?;
         zip.write_all((spec.documentation)().as_bytes())?;
         zip.finish()?;
     }
-    std::fs::rename(&partial, &target).with_context(|| format!("renaming to {}", target.display()))?;
+    std::fs::rename(&partial, &target)
+        .with_context(|| format!("renaming to {}", target.display()))?;
     Ok(target)
 }

@@ -8,12 +8,19 @@ fn main() -> Result<()> {
     let mut descriptions: Option<PathBuf> = None;
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
-        let mut value = |name: &str| args.next().ok_or_else(|| anyhow::anyhow!("{name} needs a value"));
+        let mut value = |name: &str| {
+            args.next()
+                .ok_or_else(|| anyhow::anyhow!("{name} needs a value"))
+        };
         match arg.as_str() {
             "--library-dir" => library_dir = value("--library-dir")?.into(),
             "--out" => out = value("--out")?.into(),
-            "--write-model-descriptions" => descriptions = Some(value("--write-model-descriptions")?.into()),
-            other => bail!("unknown argument {other}; usage: fmu-packager [--library-dir DIR] [--out DIR] [--write-model-descriptions DIR]"),
+            "--write-model-descriptions" => {
+                descriptions = Some(value("--write-model-descriptions")?.into())
+            }
+            other => bail!(
+                "unknown argument {other}; usage: fmu-packager [--library-dir DIR] [--out DIR] [--write-model-descriptions DIR]"
+            ),
         }
     }
     for spec in fmu_packager::fmus() {

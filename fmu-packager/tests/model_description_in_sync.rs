@@ -7,7 +7,11 @@ use fmi_boundary::description::check_table;
 #[test]
 fn checked_in_model_descriptions_match_the_code() {
     for spec in fmu_packager::fmus() {
-        let path = format!("{}/../modelDescription/{}.xml", env!("CARGO_MANIFEST_DIR"), spec.model_identifier);
+        let path = format!(
+            "{}/../modelDescription/{}.xml",
+            env!("CARGO_MANIFEST_DIR"),
+            spec.model_identifier
+        );
         let checked_in = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
         assert!(
             checked_in == (spec.model_description)(),
@@ -19,5 +23,8 @@ fn checked_in_model_descriptions_match_the_code() {
 #[test]
 fn variable_tables_are_consistent() {
     assert_eq!(check_table::<fes_plant::FesPlant>(), Vec::<String>::new());
-    assert_eq!(check_table::<fes_controller::FesController>(), Vec::<String>::new());
+    assert_eq!(
+        check_table::<fes_controller::FesController>(),
+        Vec::<String>::new()
+    );
 }

@@ -125,7 +125,9 @@ mod tests {
     fn defaults_reproduce_eq_4() {
         let p = ArmRobotParameters::default();
         // b_a3 by hand: 0.84 * 0.041209 + 0.12 + 0.15 * (0.8660254 / 0.75)^2
-        let by_hand = 0.84 * 0.203 * 0.203 + 0.12 + 0.15 * ((1.0472f64).sin() / (1.0 - (1.0472f64).cos().powi(2))).powi(2);
+        let by_hand = 0.84 * 0.203 * 0.203
+            + 0.12
+            + 0.15 * ((1.0472f64).sin() / (1.0 - (1.0472f64).cos().powi(2))).powi(2);
         assert!((p.b_a3() - by_hand).abs() < 1e-15);
         assert!((p.b_a3() - 0.35461).abs() < 1e-4, "b_a3 = {}", p.b_a3());
         assert!((p.total_inertia() - 0.5571).abs() < 1e-15);
@@ -134,7 +136,10 @@ mod tests {
 
     #[test]
     fn refuses_non_positive_inertia() {
-        let p = ArmRobotParameters { virtual_mass: -1.0, ..Default::default() };
+        let p = ArmRobotParameters {
+            virtual_mass: -1.0,
+            ..Default::default()
+        };
         let e = p.validate().unwrap_err();
         assert!(e.contains("K_M2"), "{e}");
     }

@@ -17,4 +17,3 @@ pub use plant::FesPlant;
 
 /// The FMU documentation (documentation/index.html), before the generated variable table.
 pub const DOCUMENTATION: &str = include_str!("../documentation.html");
-

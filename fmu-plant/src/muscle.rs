@@ -13,17 +13,26 @@ pub struct MuscleParameters {
 
 impl Default for MuscleParameters {
     fn default() -> Self {
-        MuscleParameters { natural_frequency: 7.129f64.sqrt(), damping_ratio: 1.0 }
+        MuscleParameters {
+            natural_frequency: 7.129f64.sqrt(),
+            damping_ratio: 1.0,
+        }
     }
 }
 
 impl MuscleParameters {
     pub fn validate(&self) -> Result<(), String> {
         if !(self.natural_frequency > 0.0) {
-            return Err(format!("parameter wn must be > 0, got {}", self.natural_frequency));
+            return Err(format!(
+                "parameter wn must be > 0, got {}",
+                self.natural_frequency
+            ));
         }
         if !(self.damping_ratio > 0.0) {
-            return Err(format!("parameter zeta must be > 0, got {}", self.damping_ratio));
+            return Err(format!(
+                "parameter zeta must be > 0, got {}",
+                self.damping_ratio
+            ));
         }
         Ok(())
     }

@@ -76,7 +76,9 @@ impl FesPlant {
     fn discrete_for(&mut self, step: f64) -> &DiscretePlant {
         let stale = self.discrete.as_ref().is_none_or(|d| d.step != step);
         if stale {
-            let d = self.state_space().discretise(step, Discretisation::ZeroOrderHold);
+            let d = self
+                .state_space()
+                .discretise(step, Discretisation::ZeroOrderHold);
             let mut a = [[0.0; 4]; 4];
             for (i, row) in a.iter_mut().enumerate() {
                 for (j, entry) in row.iter_mut().enumerate() {
@@ -100,7 +102,11 @@ impl FesPlant {
         let d = self.discrete_for(step);
         let mut next = [0.0; 4];
         for (i, out) in next.iter_mut().enumerate() {
-            *out = d.a[i][0] * x[0] + d.a[i][1] * x[1] + d.a[i][2] * x[2] + d.a[i][3] * x[3] + d.b[i] * w;
+            *out = d.a[i][0] * x[0]
+                + d.a[i][1] * x[1]
+                + d.a[i][2] * x[2]
+                + d.a[i][3] * x[3]
+                + d.b[i] * w;
         }
         self.state = next;
     }
@@ -132,10 +138,18 @@ impl Model for FesPlant {
     }
 
     fn default_experiment() -> DefaultExperiment {
-        DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 0.05 }
+        DefaultExperiment {
+            start_time: 0.0,
+            stop_time: 10.0,
+            step_size: 0.05,
+        }
     }
 
-    fn exit_initialization(&mut self, _start_time: f64, _stop_time: Option<f64>) -> Result<(), String> {
+    fn exit_initialization(
+        &mut self,
+        _start_time: f64,
+        _stop_time: Option<f64>,
+    ) -> Result<(), String> {
         self.arm_robot.validate()?;
         self.muscle.validate()?;
         self.discrete = None;
@@ -184,8 +198,11 @@ mod tests {
     #[test]
     fn unit_step_matches_closed_form() {
         let mut plant = FesPlant::default();
-        let (wn, j, damping) =
-            (plant.muscle.natural_frequency, plant.arm_robot.total_inertia(), plant.arm_robot.virtual_damping);
+        let (wn, j, damping) = (
+            plant.muscle.natural_frequency,
+            plant.arm_robot.total_inertia(),
+            plant.arm_robot.virtual_damping,
+        );
         plant.stimulation = 1.0;
         let h = 0.05;
         let mut worst: f64 = 0.0;
@@ -203,8 +220,11 @@ mod tests {
         // Input W(t_k) = 0.3 t_k held over each step: a staircase, whose exact response
         // is the sum of closed-form step responses of height 0.3 h delayed by t_k.
         let mut plant = FesPlant::default();
-        let (wn, j, damping) =
-            (plant.muscle.natural_frequency, plant.arm_robot.total_inertia(), plant.arm_robot.virtual_damping);
+        let (wn, j, damping) = (
+            plant.muscle.natural_frequency,
+            plant.arm_robot.total_inertia(),
+            plant.arm_robot.virtual_damping,
+        );
         let h = 0.05;
         let slope = 0.3;
         let mut worst: f64 = 0.0;
@@ -213,7 +233,9 @@ mod tests {
             plant.advance(h);
             let t = (n + 1) as f64 * h;
             // steps of height slope*h at t_k = k h for k = 1..=n (the k = 0 step has height 0)
-            let expected: f64 = (1..=n).map(|k| slope * h * step_position(t - k as f64 * h, wn, j, damping)).sum();
+            let expected: f64 = (1..=n)
+                .map(|k| slope * h * step_position(t - k as f64 * h, wn, j, damping))
+                .sum();
             worst = worst.max((plant.position() - expected).abs());
         }
         assert!(worst < 1e-12, "worst deviation {worst:e}");

@@ -93,7 +93,13 @@ impl StateSpace {
         let b = &inverse * &self.b * h;
         let c = &self.c * &inverse;
         let d = &self.d + &c * &self.b * (h / 2.0);
-        DiscreteStateSpace { a, b, c, d, step: h }
+        DiscreteStateSpace {
+            a,
+            b,
+            c,
+            d,
+            step: h,
+        }
     }
 }
 
@@ -160,14 +166,21 @@ impl Polynomial {
 
     /// Drop leading zero coefficients.
     pub fn trimmed(&self) -> Polynomial {
-        let first = self.0.iter().position(|c| *c != 0.0).unwrap_or(self.0.len() - 1);
+        let first = self
+            .0
+            .iter()
+            .position(|c| *c != 0.0)
+            .unwrap_or(self.0.len() - 1);
         Polynomial(self.0[first..].to_vec())
     }
 }
 
 /// Closed loop of a forward path `numerator/denominator` with unity negative feedback:
 /// `N / (D + N)`.
-pub fn unity_feedback(numerator: &Polynomial, denominator: &Polynomial) -> (Polynomial, Polynomial) {
+pub fn unity_feedback(
+    numerator: &Polynomial,
+    denominator: &Polynomial,
+) -> (Polynomial, Polynomial) {
     (numerator.trimmed(), denominator.add(numerator).trimmed())
 }
 
@@ -230,6 +243,9 @@ mod tests {
         let p = Polynomial::new(&[1.0, 2.0]);
         let q = Polynomial::new(&[1.0, -2.0]);
         assert_eq!(p.multiply(&q), Polynomial::new(&[1.0, 0.0, -4.0]));
-        assert_eq!(p.add(&Polynomial::new(&[3.0])), Polynomial::new(&[1.0, 5.0]));
+        assert_eq!(
+            p.add(&Polynomial::new(&[3.0])),
+            Polynomial::new(&[1.0, 5.0])
+        );
     }
 }

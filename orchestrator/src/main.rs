@@ -12,10 +12,17 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "fes-ilc", version, about = "An FMI 2.0 co-simulation master for the FES + ILC rehabilitation scheme")]
+#[command(
+    name = "fes-ilc",
+    version,
+    about = "An FMI 2.0 co-simulation master for the FES + ILC rehabilitation scheme"
+)]
 struct Cli {
     #[command(flatten)]
     verbosity: Verbosity,
+    /// Refuse FMU archives whose unpacked size exceeds this many bytes
+    #[arg(long, global = true, default_value_t = orchestrator::archive::DEFAULT_MAX_UNPACKED_BYTES)]
+    max_unpacked_bytes: u64,
     #[command(subcommand)]
     command: Command,
 }
@@ -33,7 +40,9 @@ struct Verbosity {
 #[derive(Subcommand)]
 enum Command {
     /// Run the paper's three scenarios (16 trials each) and write tables, CSV, figures and a report
-    #[command(after_help = "Example:\n  fes-ilc paper --out results/paper\n  fes-ilc paper --step 0.01 --out results/paper-h0.01")]
+    #[command(
+        after_help = "Example:\n  fes-ilc paper --out results/paper\n  fes-ilc paper --step 0.01 --out results/paper-h0.01"
+    )]
     Paper {
         /// Output folder
         #[arg(long, default_value = "results/paper")]
@@ -52,7 +61,9 @@ enum Command {
         tables: Option<PathBuf>,
     },
     /// Run any system description; write its recorded signals (and per-trial metrics)
-    #[command(after_help = "Example:\n  fes-ilc run orchestrator/systems/paper.toml --out results/run")]
+    #[command(
+        after_help = "Example:\n  fes-ilc run orchestrator/systems/paper.toml --out results/run"
+    )]
     Run {
         system: PathBuf,
         #[arg(long, default_value = "results/run")]
@@ -64,7 +75,9 @@ enum Command {
         jacobi: bool,
     },
     /// Simulate one FMU alone, as fmpy's simulate_fmu does
-    #[command(after_help = "Example:\n  fes-ilc simulate target/fmu/FesPlant.fmu --stop 10 --step 0.05 --set K_B2=4.0 --input stimulation.csv --out plant.csv")]
+    #[command(
+        after_help = "Example:\n  fes-ilc simulate target/fmu/FesPlant.fmu --stop 10 --step 0.05 --set K_B2=4.0 --input stimulation.csv --out plant.csv"
+    )]
     Simulate {
         fmu: PathBuf,
         #[arg(long)]
@@ -92,15 +105,27 @@ enum Command {
 }
 
 fn ordering(jacobi: bool) -> Ordering {
-    if jacobi { Ordering::Jacobi } else { Ordering::GaussSeidel }
+    if jacobi {
+        Ordering::Jacobi
+    } else {
+        Ordering::GaussSeidel
+    }
 }
 
 fn run(cli: Cli) -> Result<(), Error> {
     let logging_on = cli.verbosity.verbose >= 2;
     match cli.command {
-        Command::Paper { out, step, system, jacobi, tables } => {
+        Command::Paper {
+            out,
+            step,
+            system,
+            jacobi,
+            tables,
+        } => {
             if !(step.is_finite() && step > 0.0) {
-                return Err(Error::Input(format!("--step must be a positive number of seconds, got {step}")));
+                return Err(Error::Input(format!(
+                    "--step must be a positive number of seconds, got {step}"
+                )));
             }
             let options = PaperOptions {
                 system,
@@ -110,22 +135,38 @@ fn run(cli: Cli) -> Result<(), Error> {
                 tables,
                 progress: std::io::stderr().is_terminal() && !cli.verbosity.quiet,
                 logging_on,
+                max_unpacked_bytes: cli.max_unpacked_bytes,
             };
             let started = std::time::Instant::now();
             let (summary, text) = paper::run(&options)?;
             if !cli.verbosity.quiet {
                 println!("{text}");
                 println!("Scenario 3:\n{}", paper::scenario3_checks(&summary));
-                println!("Wrote {} ({:.2} s)", out.display(), started.elapsed().as_secs_f64());
+                println!(
+                    "Wrote {} ({:.2} s)",
+                    out.display(),
+                    started.elapsed().as_secs_f64()
+                );
             }
             Ok(())
         }
-        Command::Run { system, out, step, jacobi } => {
+        Command::Run {
+            system,
+            out,
+            step,
+            jacobi,
+        } => {
             let system = System::load(&system)?;
-            let loaded = LoadedSystem::load(system, orchestrator::archive::DEFAULT_MAX_UNPACKED_BYTES)?;
-            let options = RunOptions { ordering: Some(ordering(jacobi)), step, logging_on, ..Default::default() };
+            let loaded = LoadedSystem::load(system, cli.max_unpacked_bytes)?;
+            let options = RunOptions {
+                ordering: Some(ordering(jacobi)),
+                step,
+                logging_on,
+                ..Default::default()
+            };
             let result = loaded.run(&options, |_| {})?;
-            std::fs::create_dir_all(&out).map_err(|e| Error::Input(format!("{}: {e}", out.display())))?;
+            std::fs::create_dir_all(&out)
+                .map_err(|e| Error::Input(format!("{}: {e}", out.display())))?;
             let r = &result.recording;
             let mut header = vec!["time"];
             header.extend(r.names.iter().map(String::as_str));
@@ -135,26 +176,62 @@ fn run(cli: Cli) -> Result<(), Error> {
             if let Some(m) = &loaded.system.spec.metrics {
                 let column = |name: &str| {
                     r.column(name.trim()).ok_or_else(|| {
-                        Error::Input(format!("{}: [metrics] uses {name}, which is not in record", loaded.system.file.display()))
+                        Error::Input(format!(
+                            "{}: [metrics] uses {name}, which is not in record",
+                            loaded.system.file.display()
+                        ))
                     })
                 };
-                let trials = metrics::complete_trials(metrics::per_trial(column(m.trial.get_ref())?, column(m.reference.get_ref())?, column(m.output.get_ref())?));
-                let json = serde_json::to_string_pretty(&trials).map_err(|e| Error::Input(e.to_string()))?;
-                std::fs::write(out.join("trials.json"), json).map_err(|e| Error::Input(e.to_string()))?;
+                let trials = metrics::complete_trials(metrics::per_trial(
+                    column(m.trial.get_ref())?,
+                    column(m.reference.get_ref())?,
+                    column(m.output.get_ref())?,
+                ));
+                let json = serde_json::to_string_pretty(&trials)
+                    .map_err(|e| Error::Input(e.to_string()))?;
+                std::fs::write(out.join("trials.json"), json)
+                    .map_err(|e| Error::Input(e.to_string()))?;
                 for t in &trials {
-                    log::info!("trial {}: RMSE {:.6} NRMSE {:.6} ({} samples)", t.trial, t.rmse, t.nrmse, t.samples);
+                    log::info!(
+                        "trial {}: RMSE {:.6} NRMSE {:.6} ({} samples)",
+                        t.trial,
+                        t.rmse,
+                        t.nrmse,
+                        t.samples
+                    );
                 }
             }
             match result.end {
                 RunEnd::Completed | RunEnd::Terminated { .. } => Ok(()),
-                RunEnd::Failed { time, message } => Err(Error::Simulation(format!("the run failed at t = {time}: {message}"))),
+                RunEnd::Failed { time, message } => Err(Error::Simulation(format!(
+                    "the run failed at t = {time}: {message}"
+                ))),
             }
         }
-        Command::Simulate { fmu, start, stop, step, set, input, output, out } => {
-            simulate::simulate(&SimulateOptions { fmu, start, stop, step, set, input, output, out, logging_on }).map(|_| ())
-        }
+        Command::Simulate {
+            fmu,
+            start,
+            stop,
+            step,
+            set,
+            input,
+            output,
+            out,
+        } => simulate::simulate(&SimulateOptions {
+            fmu,
+            start,
+            stop,
+            step,
+            set,
+            input,
+            output,
+            out,
+            logging_on,
+            max_unpacked_bytes: cli.max_unpacked_bytes,
+        })
+        .map(|_| ()),
         Command::Info { fmu } => {
-            print!("{}", info::info(&fmu)?);
+            print!("{}", info::info(&fmu, cli.max_unpacked_bytes)?);
             Ok(())
         }
     }
@@ -169,7 +246,11 @@ fn main() {
             std::process::exit(code);
         }
     };
-    let verbosity = if cli.verbosity.quiet { -1 } else { cli.verbosity.verbose as i32 };
+    let verbosity = if cli.verbosity.quiet {
+        -1
+    } else {
+        cli.verbosity.verbose as i32
+    };
     orchestrator::logging::init(verbosity);
     if let Err(e) = run(cli) {
         eprintln!("error: {e}");

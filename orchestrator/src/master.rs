@@ -67,7 +67,11 @@ pub fn exchange_order(
 ) -> Result<Vec<usize>, String> {
     // connection j must come before connection i when j feeds an input on which
     // i's source output depends
-    let feeding: HashMap<VariableRef, usize> = connections.iter().enumerate().map(|(i, c)| (c.to, i)).collect();
+    let feeding: HashMap<VariableRef, usize> = connections
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (c.to, i))
+        .collect();
     let before: Vec<Vec<usize>> = connections
         .iter()
         .map(|c| {
@@ -120,7 +124,10 @@ pub fn exchange_order(
                 names.push(name_of(connections[*c].to));
             }
             names.push(names[0].clone());
-            format!("algebraic loop through direct feedthrough: {}", names.join(" -> "))
+            format!(
+                "algebraic loop through direct feedthrough: {}",
+                names.join(" -> ")
+            )
         })?;
     }
     Ok(order)
@@ -147,9 +154,15 @@ pub struct RunConfig {
 pub enum RunEnd {
     Completed,
     /// a slave asked to terminate (fmi2Discard with fmi2Terminated); the run stops cleanly
-    Terminated { time: f64, slave: String },
+    Terminated {
+        time: f64,
+        slave: String,
+    },
     /// a slave failed, or a value became NaN or infinite
-    Failed { time: f64, message: String },
+    Failed {
+        time: f64,
+        message: String,
+    },
 }
 
 /// Recorded signals, column by column; row n is the communication point n.
@@ -162,7 +175,10 @@ pub struct Recording {
 
 impl Recording {
     pub fn column(&self, name: &str) -> Option<&[f64]> {
-        self.names.iter().position(|n| n == name).map(|i| self.columns[i].as_slice())
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| self.columns[i].as_slice())
     }
 }
 
@@ -182,10 +198,17 @@ fn batches(variables: &[VariableRef]) -> (Vec<Batch>, Vec<(usize, usize)>) {
     let mut list: Vec<Batch> = Vec::new();
     let mut at = Vec::with_capacity(variables.len());
     for v in variables {
-        let b = match list.iter().position(|b| b.slave == v.slave && b.kind == v.kind) {
+        let b = match list
+            .iter()
+            .position(|b| b.slave == v.slave && b.kind == v.kind)
+        {
             Some(b) => b,
             None => {
-                list.push(Batch { slave: v.slave, kind: v.kind, vrs: Vec::new() });
+                list.push(Batch {
+                    slave: v.slave,
+                    kind: v.kind,
+                    vrs: Vec::new(),
+                });
                 list.len() - 1
             }
         };
@@ -202,7 +225,13 @@ struct Buffers {
     booleans: Vec<bool>,
 }
 
-fn read(slave: &mut dyn Slave, kind: Kind, vrs: &[u32], out: &mut [f64], buffers: &mut Buffers) -> Result<(), SlaveError> {
+fn read(
+    slave: &mut dyn Slave,
+    kind: Kind,
+    vrs: &[u32],
+    out: &mut [f64],
+    buffers: &mut Buffers,
+) -> Result<(), SlaveError> {
     match kind {
         Kind::Real => slave.get_real(vrs, out),
         Kind::Integer => {
@@ -224,7 +253,13 @@ fn read(slave: &mut dyn Slave, kind: Kind, vrs: &[u32], out: &mut [f64], buffers
     }
 }
 
-fn write(slave: &mut dyn Slave, kind: Kind, vrs: &[u32], values: &[f64], buffers: &mut Buffers) -> Result<(), SlaveError> {
+fn write(
+    slave: &mut dyn Slave,
+    kind: Kind,
+    vrs: &[u32],
+    values: &[f64],
+    buffers: &mut Buffers,
+) -> Result<(), SlaveError> {
     match kind {
         Kind::Real => slave.set_real(vrs, values),
         Kind::Integer => {
@@ -257,7 +292,12 @@ fn push(recording: &mut Recording, time: f64, values: &[Vec<f64>], at: &[(usize,
 
 impl<'a> Execution<'a> {
     /// Read every recorded signal, refusing NaN and infinities.
-    fn sample(&mut self, batches: &[Batch], values: &mut [Vec<f64>], buffers: &mut Buffers) -> Result<(), String> {
+    fn sample(
+        &mut self,
+        batches: &[Batch],
+        values: &mut [Vec<f64>],
+        buffers: &mut Buffers,
+    ) -> Result<(), String> {
         for (b, out) in batches.iter().zip(values.iter_mut()) {
             read(self.slaves[b.slave].as_mut(), b.kind, &b.vrs, out, buffers)
                 .map_err(|e| format!("{}: {}", self.slaves[b.slave].name(), e.message))?;
@@ -275,20 +315,34 @@ impl<'a> Execution<'a> {
     /// Run `config.steps` steps. The observer sees the step index after each
     /// communication point (for progress). Whatever happens, the recording holds
     /// every communication point completed so far.
-    pub fn run(&mut self, config: &RunConfig, mut observer: impl FnMut(u64)) -> (Recording, RunEnd) {
+    pub fn run(
+        &mut self,
+        config: &RunConfig,
+        mut observer: impl FnMut(u64),
+    ) -> (Recording, RunEnd) {
         let mut recording = Recording {
             names: self.record.iter().map(|(n, _)| n.clone()).collect(),
             columns: vec![Vec::with_capacity(config.steps as usize + 1); self.record.len()],
             time: Vec::with_capacity(config.steps as usize + 1),
         };
-        let ordered: Vec<Connection> = self.order.iter().map(|i| self.connections[*i].clone()).collect();
+        let ordered: Vec<Connection> = self
+            .order
+            .iter()
+            .map(|i| self.connections[*i].clone())
+            .collect();
         let recorded: Vec<VariableRef> = self.record.iter().map(|(_, v)| *v).collect();
         let (record_batches, record_at) = batches(&recorded);
-        let mut record_values: Vec<Vec<f64>> = record_batches.iter().map(|b| vec![0.0; b.vrs.len()]).collect();
+        let mut record_values: Vec<Vec<f64>> = record_batches
+            .iter()
+            .map(|b| vec![0.0; b.vrs.len()])
+            .collect();
         // Jacobi: all sources in one batched read, then all destinations written
         let sources: Vec<VariableRef> = ordered.iter().map(|c| c.from).collect();
         let (source_batches, source_at) = batches(&sources);
-        let mut source_values: Vec<Vec<f64>> = source_batches.iter().map(|b| vec![0.0; b.vrs.len()]).collect();
+        let mut source_values: Vec<Vec<f64>> = source_batches
+            .iter()
+            .map(|b| vec![0.0; b.vrs.len()])
+            .collect();
         let mut buffers = Buffers::default();
         let mut one = [0.0];
         for n in 0..=config.steps {
@@ -298,43 +352,101 @@ impl<'a> Execution<'a> {
             match config.ordering {
                 Ordering::GaussSeidel => {
                     for c in &ordered {
-                        if let Err(e) = read(self.slaves[c.from.slave].as_mut(), c.from.kind, &[c.from.vr], &mut one, &mut buffers) {
-                            return (recording, fail(format!("{}: {}", self.slaves[c.from.slave].name(), e.message)));
+                        if let Err(e) = read(
+                            self.slaves[c.from.slave].as_mut(),
+                            c.from.kind,
+                            &[c.from.vr],
+                            &mut one,
+                            &mut buffers,
+                        ) {
+                            return (
+                                recording,
+                                fail(format!(
+                                    "{}: {}",
+                                    self.slaves[c.from.slave].name(),
+                                    e.message
+                                )),
+                            );
                         }
                         if !one[0].is_finite() {
-                            return (recording, fail(format!("{} is {} (connection {})", c.label.split(" -> ").next().unwrap_or(""), one[0], c.label)));
+                            return (
+                                recording,
+                                fail(format!(
+                                    "{} is {} (connection {})",
+                                    c.label.split(" -> ").next().unwrap_or(""),
+                                    one[0],
+                                    c.label
+                                )),
+                            );
                         }
-                        if let Err(e) = write(self.slaves[c.to.slave].as_mut(), c.to.kind, &[c.to.vr], &one, &mut buffers) {
-                            return (recording, fail(format!("{}: {}", self.slaves[c.to.slave].name(), e.message)));
+                        if let Err(e) = write(
+                            self.slaves[c.to.slave].as_mut(),
+                            c.to.kind,
+                            &[c.to.vr],
+                            &one,
+                            &mut buffers,
+                        ) {
+                            return (
+                                recording,
+                                fail(format!("{}: {}", self.slaves[c.to.slave].name(), e.message)),
+                            );
                         }
                     }
                 }
                 Ordering::Jacobi => {
                     // record what the outputs are before any input changes: the values
                     // the other slaves receive
-                    if let Err(message) = self.sample(&record_batches, &mut record_values, &mut buffers) {
+                    if let Err(message) =
+                        self.sample(&record_batches, &mut record_values, &mut buffers)
+                    {
                         return (recording, fail(message));
                     }
                     push(&mut recording, time, &record_values, &record_at);
                     for (b, values) in source_batches.iter().zip(source_values.iter_mut()) {
-                        if let Err(e) = read(self.slaves[b.slave].as_mut(), b.kind, &b.vrs, values, &mut buffers) {
-                            return (recording, fail(format!("{}: {}", self.slaves[b.slave].name(), e.message)));
+                        if let Err(e) = read(
+                            self.slaves[b.slave].as_mut(),
+                            b.kind,
+                            &b.vrs,
+                            values,
+                            &mut buffers,
+                        ) {
+                            return (
+                                recording,
+                                fail(format!("{}: {}", self.slaves[b.slave].name(), e.message)),
+                            );
                         }
                     }
                     for (c, (b, p)) in ordered.iter().zip(&source_at) {
                         let value = source_values[*b][*p];
                         if !value.is_finite() {
-                            return (recording, fail(format!("{} is {value} (connection {})", c.label.split(" -> ").next().unwrap_or(""), c.label)));
+                            return (
+                                recording,
+                                fail(format!(
+                                    "{} is {value} (connection {})",
+                                    c.label.split(" -> ").next().unwrap_or(""),
+                                    c.label
+                                )),
+                            );
                         }
-                        if let Err(e) = write(self.slaves[c.to.slave].as_mut(), c.to.kind, &[c.to.vr], &[value], &mut buffers) {
-                            return (recording, fail(format!("{}: {}", self.slaves[c.to.slave].name(), e.message)));
+                        if let Err(e) = write(
+                            self.slaves[c.to.slave].as_mut(),
+                            c.to.kind,
+                            &[c.to.vr],
+                            &[value],
+                            &mut buffers,
+                        ) {
+                            return (
+                                recording,
+                                fail(format!("{}: {}", self.slaves[c.to.slave].name(), e.message)),
+                            );
                         }
                     }
                 }
             }
             // 2. record (Gauss-Seidel: the consistent values after the exchange)
             if config.ordering == Ordering::GaussSeidel {
-                if let Err(message) = self.sample(&record_batches, &mut record_values, &mut buffers) {
+                if let Err(message) = self.sample(&record_batches, &mut record_values, &mut buffers)
+                {
                     return (recording, fail(message));
                 }
                 push(&mut recording, time, &record_values, &record_at);
@@ -348,10 +460,19 @@ impl<'a> Execution<'a> {
                 match slave.do_step(time, config.step) {
                     Ok(StepResult::Completed) => {}
                     Ok(StepResult::Discarded { terminate: true }) => {
-                        return (recording, RunEnd::Terminated { time, slave: slave.name().to_string() });
+                        return (
+                            recording,
+                            RunEnd::Terminated {
+                                time,
+                                slave: slave.name().to_string(),
+                            },
+                        );
                     }
                     Ok(StepResult::Discarded { terminate: false }) => {
-                        return (recording, fail(format!("{}: fmi2DoStep returned fmi2Discard", slave.name())));
+                        return (
+                            recording,
+                            fail(format!("{}: fmi2DoStep returned fmi2Discard", slave.name())),
+                        );
                     }
                     Err(e) => return (recording, fail(format!("{}: {}", slave.name(), e.message))),
                 }
@@ -401,7 +522,9 @@ mod tests {
         }
         fn do_step(&mut self, time: f64, _step: f64) -> Result<StepResult, SlaveError> {
             if self.fail_at.is_some_and(|t| (t - time).abs() < 1e-9) {
-                return Err(SlaveError { message: "boom".into() });
+                return Err(SlaveError {
+                    message: "boom".into(),
+                });
             }
             self.state += self.increment;
             Ok(StepResult::Completed)
@@ -409,36 +532,81 @@ mod tests {
     }
 
     fn mock(name: &str, gain: f64, state: f64, increment: f64) -> Box<dyn Slave> {
-        Box::new(Mock { name: name.into(), gain, u: 0.0, state, increment, fail_at: None })
+        Box::new(Mock {
+            name: name.into(),
+            gain,
+            u: 0.0,
+            state,
+            increment,
+            fail_at: None,
+        })
     }
 
     fn var(slave: usize, vr: u32) -> VariableRef {
-        VariableRef { slave, kind: Kind::Real, vr }
+        VariableRef {
+            slave,
+            kind: Kind::Real,
+            vr,
+        }
     }
 
     #[test]
     fn dependency_order_puts_the_feedthrough_output_after_its_input() {
         // 0 (plant): output vr 1, input vr 0, no feedthrough; 1 (controller): output 1 depends on input 0
         let connections = vec![
-            Connection { from: var(1, 1), to: var(0, 0), label: "c.y -> p.u".into() },
-            Connection { from: var(0, 1), to: var(1, 0), label: "p.y -> c.u".into() },
+            Connection {
+                from: var(1, 1),
+                to: var(0, 0),
+                label: "c.y -> p.u".into(),
+            },
+            Connection {
+                from: var(0, 1),
+                to: var(1, 0),
+                label: "p.y -> c.u".into(),
+            },
         ];
-        let feedthrough = [Feedthrough { input: var(1, 0), output: var(1, 1) }];
-        let order = exchange_order(&connections, &feedthrough, &|v| format!("{}.{}", v.slave, v.vr)).unwrap();
+        let feedthrough = [Feedthrough {
+            input: var(1, 0),
+            output: var(1, 1),
+        }];
+        let order = exchange_order(&connections, &feedthrough, &|v| {
+            format!("{}.{}", v.slave, v.vr)
+        })
+        .unwrap();
         assert_eq!(order, vec![1, 0]);
     }
 
     #[test]
     fn algebraic_loop_is_named() {
         let connections = vec![
-            Connection { from: var(1, 1), to: var(0, 0), label: "b.y -> a.u".into() },
-            Connection { from: var(0, 1), to: var(1, 0), label: "a.y -> b.u".into() },
+            Connection {
+                from: var(1, 1),
+                to: var(0, 0),
+                label: "b.y -> a.u".into(),
+            },
+            Connection {
+                from: var(0, 1),
+                to: var(1, 0),
+                label: "a.y -> b.u".into(),
+            },
         ];
         let feedthrough = [
-            Feedthrough { input: var(1, 0), output: var(1, 1) },
-            Feedthrough { input: var(0, 0), output: var(0, 1) },
+            Feedthrough {
+                input: var(1, 0),
+                output: var(1, 1),
+            },
+            Feedthrough {
+                input: var(0, 0),
+                output: var(0, 1),
+            },
         ];
-        let names = |v: VariableRef| format!("{}.{}", ["a", "b"][v.slave], if v.vr == 0 { "u" } else { "y" });
+        let names = |v: VariableRef| {
+            format!(
+                "{}.{}",
+                ["a", "b"][v.slave],
+                if v.vr == 0 { "u" } else { "y" }
+            )
+        };
         let e = exchange_order(&connections, &feedthrough, &names).unwrap_err();
         assert!(e.contains("algebraic loop"), "{e}");
         assert!(e.contains("a.y -> b.u") && e.contains("b.y -> a.u"), "{e}");
@@ -447,15 +615,35 @@ mod tests {
     fn two_mocks(ordering: Ordering) -> Recording {
         // a: a counter 1, 2, 3, ... without feedthrough; b: y = 2 u and c: y = u, direct feedthrough
         let mut e = Execution {
-            slaves: vec![mock("a", 0.0, 1.0, 1.0), mock("b", 2.0, 0.0, 0.0), mock("c", 1.0, 0.0, 0.0)],
+            slaves: vec![
+                mock("a", 0.0, 1.0, 1.0),
+                mock("b", 2.0, 0.0, 0.0),
+                mock("c", 1.0, 0.0, 0.0),
+            ],
             connections: vec![
-                Connection { from: var(1, 1), to: var(2, 0), label: "b.y -> c.u".into() },
-                Connection { from: var(0, 1), to: var(1, 0), label: "a.y -> b.u".into() },
+                Connection {
+                    from: var(1, 1),
+                    to: var(2, 0),
+                    label: "b.y -> c.u".into(),
+                },
+                Connection {
+                    from: var(0, 1),
+                    to: var(1, 0),
+                    label: "a.y -> b.u".into(),
+                },
             ],
             order: vec![1, 0],
             record: vec![("c.y".into(), var(2, 1))],
         };
-        let (r, end) = e.run(&RunConfig { start_time: 0.0, step: 0.1, steps: 3, ordering }, |_| {});
+        let (r, end) = e.run(
+            &RunConfig {
+                start_time: 0.0,
+                step: 0.1,
+                steps: 3,
+                ordering,
+            },
+            |_| {},
+        );
         assert_eq!(end, RunEnd::Completed);
         r
     }
@@ -475,12 +663,27 @@ mod tests {
     #[test]
     fn a_failing_step_keeps_what_was_recorded() {
         let mut e = Execution {
-            slaves: vec![Box::new(Mock { name: "a".into(), gain: 0.0, u: 0.0, state: 1.0, increment: 0.0, fail_at: Some(0.2) })],
+            slaves: vec![Box::new(Mock {
+                name: "a".into(),
+                gain: 0.0,
+                u: 0.0,
+                state: 1.0,
+                increment: 0.0,
+                fail_at: Some(0.2),
+            })],
             connections: vec![],
             order: vec![],
             record: vec![("a.y".into(), var(0, 1))],
         };
-        let (r, end) = e.run(&RunConfig { start_time: 0.0, step: 0.1, steps: 10, ordering: Ordering::GaussSeidel }, |_| {});
+        let (r, end) = e.run(
+            &RunConfig {
+                start_time: 0.0,
+                step: 0.1,
+                steps: 10,
+                ordering: Ordering::GaussSeidel,
+            },
+            |_| {},
+        );
         assert_eq!(r.time.len(), 3);
         match end {
             RunEnd::Failed { time, message } => {
@@ -499,8 +702,19 @@ mod tests {
             order: vec![],
             record: vec![("a.y".into(), var(0, 1))],
         };
-        let (r, end) = e.run(&RunConfig { start_time: 0.0, step: 0.1, steps: 10, ordering: Ordering::GaussSeidel }, |_| {});
+        let (r, end) = e.run(
+            &RunConfig {
+                start_time: 0.0,
+                step: 0.1,
+                steps: 10,
+                ordering: Ordering::GaussSeidel,
+            },
+            |_| {},
+        );
         assert!(r.time.is_empty());
-        assert!(matches!(end, RunEnd::Failed { ref message, .. } if message.contains("a.y is NaN")), "{end:?}");
+        assert!(
+            matches!(end, RunEnd::Failed { ref message, .. } if message.contains("a.y is NaN")),
+            "{end:?}"
+        );
     }
 }

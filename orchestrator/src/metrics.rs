@@ -18,13 +18,26 @@ pub fn per_trial(trial: &[f64], reference: &[f64], output: &[f64]) -> Vec<TrialM
     let mut start = 0;
     while start < trial.len() {
         let k = trial[start];
-        let end = (start..trial.len()).find(|i| trial[*i] != k).unwrap_or(trial.len());
+        let end = (start..trial.len())
+            .find(|i| trial[*i] != k)
+            .unwrap_or(trial.len());
         let n = end - start;
-        let sum: f64 = (start..end).map(|i| (reference[i] - output[i]).powi(2)).sum();
+        let sum: f64 = (start..end)
+            .map(|i| (reference[i] - output[i]).powi(2))
+            .sum();
         let rmse = (sum / n as f64).sqrt();
-        let (lo, hi) = reference[start..end].iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(*v), b.max(*v)));
+        let (lo, hi) = reference[start..end]
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(*v), b.max(*v))
+            });
         let range = hi - lo;
-        out.push(TrialMetrics { trial: k as usize + 1, rmse, nrmse: if range > 0.0 { rmse / range } else { f64::NAN }, samples: n });
+        out.push(TrialMetrics {
+            trial: k as usize + 1,
+            rmse,
+            nrmse: if range > 0.0 { rmse / range } else { f64::NAN },
+            samples: n,
+        });
         start = end;
     }
     out

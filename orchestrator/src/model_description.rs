@@ -86,13 +86,18 @@ impl ModelDescription {
 
     /// The inputs (variable indices) each output depends on directly.
     pub fn feedthrough(&self) -> Vec<(usize, Vec<usize>)> {
-        let inputs: Vec<usize> =
-            (0..self.variables.len()).filter(|i| self.variables[*i].causality == "input").collect();
+        let inputs: Vec<usize> = (0..self.variables.len())
+            .filter(|i| self.variables[*i].causality == "input")
+            .collect();
         self.outputs
             .iter()
             .map(|o| {
                 let deps = match &o.dependencies {
-                    Some(list) => list.iter().copied().filter(|d| inputs.contains(d)).collect(),
+                    Some(list) => list
+                        .iter()
+                        .copied()
+                        .filter(|d| inputs.contains(d))
+                        .collect(),
                     None => inputs.clone(),
                 };
                 (o.variable, deps)
@@ -110,25 +115,41 @@ pub struct DescriptionError {
 
 impl std::fmt::Display for DescriptionError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "modelDescription.xml, line {}: {}", self.line, self.message)
+        write!(
+            f,
+            "modelDescription.xml, line {}: {}",
+            self.line, self.message
+        )
     }
 }
 
 fn line_of(text: &str, position: u64) -> usize {
     let end = (position as usize).min(text.len());
-    text.as_bytes()[..end].iter().filter(|b| **b == b'\n').count() + 1
+    text.as_bytes()[..end]
+        .iter()
+        .filter(|b| **b == b'\n')
+        .count()
+        + 1
 }
 
-fn attributes(element: &BytesStart, line: usize) -> Result<HashMap<String, String>, DescriptionError> {
+fn attributes(
+    element: &BytesStart,
+    line: usize,
+) -> Result<HashMap<String, String>, DescriptionError> {
     let mut map = HashMap::new();
     let tag = element.name().as_ref().to_string();
     for attribute in element.attributes() {
-        let attribute = attribute
-            .map_err(|e| DescriptionError { line, message: format!("malformed attribute in <{tag}>: {e}") })?;
+        let attribute = attribute.map_err(|e| DescriptionError {
+            line,
+            message: format!("malformed attribute in <{tag}>: {e}"),
+        })?;
         let key = attribute.key.as_ref().to_string();
         let value = attribute
             .normalized_value(XmlVersion::Implicit1_0)
-            .map_err(|e| DescriptionError { line, message: format!("<{tag}> attribute {key}: {e}") })?;
+            .map_err(|e| DescriptionError {
+                line,
+                message: format!("<{tag}> attribute {key}: {e}"),
+            })?;
         map.insert(key, value.into_owned());
     }
     Ok(map)
@@ -138,7 +159,12 @@ fn flag(map: &HashMap<String, String>, name: &str) -> bool {
     map.get(name).is_some_and(|v| v == "true" || v == "1")
 }
 
-fn number(map: &HashMap<String, String>, name: &str, tag: &str, line: usize) -> Result<Option<f64>, DescriptionError> {
+fn number(
+    map: &HashMap<String, String>,
+    name: &str,
+    tag: &str,
+    line: usize,
+) -> Result<Option<f64>, DescriptionError> {
     map.get(name)
         .map(|v| {
             v.trim().parse::<f64>().map_err(|_| DescriptionError {
@@ -182,18 +208,27 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
         match (tag.as_str(), parent) {
             ("fmiModelDescription", None) => root = Some(map),
             ("CoSimulation", Some("fmiModelDescription")) => {
-                let model_identifier = map.get("modelIdentifier").cloned().ok_or_else(|| DescriptionError {
-                    line,
-                    message: "<CoSimulation> has no modelIdentifier attribute".into(),
-                })?;
+                let model_identifier =
+                    map.get("modelIdentifier")
+                        .cloned()
+                        .ok_or_else(|| DescriptionError {
+                            line,
+                            message: "<CoSimulation> has no modelIdentifier attribute".into(),
+                        })?;
                 co_simulation = Some(CoSimulation {
                     model_identifier,
-                    can_handle_variable_communication_step_size: flag(&map, "canHandleVariableCommunicationStepSize"),
+                    can_handle_variable_communication_step_size: flag(
+                        &map,
+                        "canHandleVariableCommunicationStepSize",
+                    ),
                     can_get_and_set_fmu_state: flag(&map, "canGetAndSetFMUstate"),
                     can_serialize_fmu_state: flag(&map, "canSerializeFMUstate"),
                     can_interpolate_inputs: flag(&map, "canInterpolateInputs"),
                     provides_directional_derivative: flag(&map, "providesDirectionalDerivative"),
-                    can_be_instantiated_only_once_per_process: flag(&map, "canBeInstantiatedOnlyOncePerProcess"),
+                    can_be_instantiated_only_once_per_process: flag(
+                        &map,
+                        "canBeInstantiatedOnlyOncePerProcess",
+                    ),
                 });
             }
             ("DefaultExperiment", Some("fmiModelDescription")) => {
@@ -221,13 +256,22 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                         message: format!("<ScalarVariable name=\"{name}\"> attribute valueReference is not an unsigned integer"),
                     })?;
                 if variables.iter().any(|v| v.name == name) {
-                    return Err(DescriptionError { line, message: format!("variable name {name} is used twice") });
+                    return Err(DescriptionError {
+                        line,
+                        message: format!("variable name {name} is used twice"),
+                    });
                 }
                 variables.push(ScalarVariable {
                     name,
                     value_reference,
-                    causality: map.get("causality").cloned().unwrap_or_else(|| "local".into()),
-                    variability: map.get("variability").cloned().unwrap_or_else(|| "continuous".into()),
+                    causality: map
+                        .get("causality")
+                        .cloned()
+                        .unwrap_or_else(|| "local".into()),
+                    variability: map
+                        .get("variability")
+                        .cloned()
+                        .unwrap_or_else(|| "continuous".into()),
                     initial: map.get("initial").cloned(),
                     kind: VariableType::Real,
                     start: None,
@@ -271,9 +315,15 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                     ),
                 };
                 if index == 0 {
-                    return Err(DescriptionError { line, message: "<Unknown> index must be >= 1".into() });
+                    return Err(DescriptionError {
+                        line,
+                        message: "<Unknown> index must be >= 1".into(),
+                    });
                 }
-                outputs.push(OutputDependencies { variable: index - 1, dependencies });
+                outputs.push(OutputDependencies {
+                    variable: index - 1,
+                    dependencies,
+                });
                 output_lines.push(line);
             }
             _ => {}
@@ -282,7 +332,10 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
             stack.push(tag);
         }
     }
-    let root = root.ok_or(DescriptionError { line: 1, message: "no <fmiModelDescription> root element".into() })?;
+    let root = root.ok_or(DescriptionError {
+        line: 1,
+        message: "no <fmiModelDescription> root element".into(),
+    })?;
     let fmi_version = root.get("fmiVersion").cloned().unwrap_or_default();
     if fmi_version != "2.0" {
         return Err(DescriptionError {
@@ -302,15 +355,23 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
         if v.start.as_deref() == Some("\u{0}missing") {
             return Err(DescriptionError {
                 line: v.line,
-                message: format!("<ScalarVariable name=\"{}\"> has no type element (Real, Integer, ...)", v.name),
+                message: format!(
+                    "<ScalarVariable name=\"{}\"> has no type element (Real, Integer, ...)",
+                    v.name
+                ),
             });
         }
     }
     for (o, line) in outputs.iter().zip(output_lines) {
         let bad = o.variable >= variables.len()
-            || o.dependencies.as_ref().is_some_and(|d| d.iter().any(|i| *i >= variables.len()));
+            || o.dependencies
+                .as_ref()
+                .is_some_and(|d| d.iter().any(|i| *i >= variables.len()));
         if bad {
-            return Err(DescriptionError { line, message: "<Unknown> refers to a variable index that does not exist".into() });
+            return Err(DescriptionError {
+                line,
+                message: "<Unknown> refers to a variable index that does not exist".into(),
+            });
         }
     }
     Ok(ModelDescription {
@@ -346,8 +407,16 @@ mod tests {
     #[test]
     fn controller_stimulation_depends_on_position() {
         let d = parse(include_str!("../../modelDescription/FesController.xml")).unwrap();
-        let stimulation = d.variables.iter().position(|v| v.name == "stimulation").unwrap();
-        let position = d.variables.iter().position(|v| v.name == "position").unwrap();
+        let stimulation = d
+            .variables
+            .iter()
+            .position(|v| v.name == "stimulation")
+            .unwrap();
+        let position = d
+            .variables
+            .iter()
+            .position(|v| v.name == "position")
+            .unwrap();
         let f = d.feedthrough();
         let (_, deps) = f.iter().find(|(o, _)| *o == stimulation).unwrap();
         assert_eq!(deps, &vec![position]);
@@ -355,7 +424,9 @@ mod tests {
 
     #[test]
     fn errors_name_the_line() {
-        let e = parse("<?xml version=\"1.0\"?>\n<fmiModelDescription fmiVersion=\"3.0\" guid=\"x\"/>").unwrap_err();
+        let e =
+            parse("<?xml version=\"1.0\"?>\n<fmiModelDescription fmiVersion=\"3.0\" guid=\"x\"/>")
+                .unwrap_err();
         assert!(e.message.contains("only FMI 2.0"));
         let e = parse("<fmiModelDescription fmiVersion=\"2.0\" guid=\"x\">\n<ModelVariables>\n<ScalarVariable name=\"a\"/>\n</ModelVariables></fmiModelDescription>").unwrap_err();
         assert_eq!(e.line, 3);

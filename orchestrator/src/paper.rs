@@ -24,6 +24,7 @@ pub struct PaperOptions {
     pub tables: Option<PathBuf>,
     pub progress: bool,
     pub logging_on: bool,
+    pub max_unpacked_bytes: u64,
 }
 
 /// One scenario: a run of the paper system with these controller settings.
@@ -47,12 +48,18 @@ impl Scenario {
             "pilc" => 1,
             _ => 2,
         };
-        let mut out = vec![c("mode", Value::Integer(mode)), c("communicationStep", Value::Real(step))];
+        let mut out = vec![
+            c("mode", Value::Integer(mode)),
+            c("communicationStep", Value::Real(step)),
+        ];
         if let Some(l) = self.gain {
             out.push(c("L", Value::Real(l)));
         }
         if let Some(u) = self.update {
-            out.push(c("constraintUpdate", Value::Integer(if u == "paper" { 1 } else { 0 })));
+            out.push(c(
+                "constraintUpdate",
+                Value::Integer(if u == "paper" { 1 } else { 0 }),
+            ));
         }
         out
     }
@@ -60,14 +67,34 @@ impl Scenario {
 
 /// The scenarios of the paper, in order.
 pub fn scenarios() -> Vec<Scenario> {
-    let mut s = vec![Scenario { name: "scenario1_pd".into(), mode: "pd", gain: None, update: None }];
+    let mut s = vec![Scenario {
+        name: "scenario1_pd".into(),
+        mode: "pd",
+        gain: None,
+        update: None,
+    }];
     for l in [0.1, 0.2, 0.8, 0.9] {
-        s.push(Scenario { name: format!("scenario2_pilc_L{l}"), mode: "pilc", gain: Some(l), update: None });
+        s.push(Scenario {
+            name: format!("scenario2_pilc_L{l}"),
+            mode: "pilc",
+            gain: Some(l),
+            update: None,
+        });
     }
     for l in [0.1, 0.8] {
-        s.push(Scenario { name: format!("scenario3_peak_L{l}"), mode: "pilc_constraint", gain: Some(l), update: Some("peak") });
+        s.push(Scenario {
+            name: format!("scenario3_peak_L{l}"),
+            mode: "pilc_constraint",
+            gain: Some(l),
+            update: Some("peak"),
+        });
     }
-    s.push(Scenario { name: "scenario3_paper_L0.1".into(), mode: "pilc_constraint", gain: Some(0.1), update: Some("paper") });
+    s.push(Scenario {
+        name: "scenario3_paper_L0.1".into(),
+        mode: "pilc_constraint",
+        gain: Some(0.1),
+        update: Some("paper"),
+    });
     s
 }
 
@@ -123,7 +150,10 @@ pub struct ScenarioRun {
 
 impl ScenarioRun {
     pub fn column(&self, name: &str) -> &[f64] {
-        &self.recording.column(name).unwrap_or_else(|| panic!("the paper system records {name}"))[..self.rows]
+        &self
+            .recording
+            .column(name)
+            .unwrap_or_else(|| panic!("the paper system records {name}"))[..self.rows]
     }
 
     /// Rows of trial k (0-based).
@@ -138,7 +168,9 @@ fn summarise(run: &ScenarioRun, step: f64) -> ScenarioSummary {
     let position = run.column("plant.position");
     // RMSE at the paper's instants t = 0, 0.05, ..., 10 s of each trial
     let stride = ((PAPER_SAMPLING / step).round() as usize).max(1);
-    let keep: Vec<usize> = (0..run.rows).filter(|n| (n % run.points_per_trial) % stride == 0).collect();
+    let keep: Vec<usize> = (0..run.rows)
+        .filter(|n| (n % run.points_per_trial) % stride == 0)
+        .collect();
     let pick = |c: &[f64]| keep.iter().map(|n| c[*n]).collect::<Vec<f64>>();
     let per_trial = metrics::per_trial(&pick(trial), &pick(reference), &pick(position));
     let velocity = metrics::peaks(trial, run.column("plant.velocity"));
@@ -180,7 +212,9 @@ fn summarise(run: &ScenarioRun, step: f64) -> ScenarioSummary {
 
 fn write_csv(run: &ScenarioRun, path: &Path) -> Result<(), Error> {
     let time = &run.recording.time[..run.rows];
-    let sample: Vec<f64> = (0..run.rows).map(|n| (n % run.points_per_trial) as f64).collect();
+    let sample: Vec<f64> = (0..run.rows)
+        .map(|n| (n % run.points_per_trial) as f64)
+        .collect();
     let columns: Vec<&[f64]> = vec![
         time,
         run.column("controller.trial"),
@@ -193,7 +227,18 @@ fn write_csv(run: &ScenarioRun, path: &Path) -> Result<(), Error> {
         run.column("controller.learnedOffset"),
         run.column("controller.constraint"),
     ];
-    let header = ["time", "trial", "sample", "reference", "position", "velocity", "pd_output", "stimulation", "learned_offset", "constraint"];
+    let header = [
+        "time",
+        "trial",
+        "sample",
+        "reference",
+        "position",
+        "velocity",
+        "pd_output",
+        "stimulation",
+        "learned_offset",
+        "constraint",
+    ];
     crate::csv::write_columns(path, &header, &columns, false)
 }
 
@@ -202,30 +247,41 @@ pub fn paper_tables(explicit: Option<&Path>) -> Option<serde_json::Value> {
     let candidates: Vec<PathBuf> = match explicit {
         Some(p) => vec![p.to_path_buf()],
         None => vec![
-            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/paper-tables.json")),
+            PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../shared/paper-tables.json"
+            )),
             PathBuf::from("../shared/paper-tables.json"),
         ],
     };
-    candidates.iter().find_map(|p| std::fs::read_to_string(p).ok()).and_then(|t| serde_json::from_str(&t).ok())
+    candidates
+        .iter()
+        .find_map(|p| std::fs::read_to_string(p).ok())
+        .and_then(|t| serde_json::from_str(&t).ok())
 }
 
 fn numbers(v: &serde_json::Value) -> Vec<f64> {
-    v.as_array().map(|a| a.iter().filter_map(|x| x.as_f64()).collect()).unwrap_or_default()
+    v.as_array()
+        .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
+        .unwrap_or_default()
 }
 
 /// Run every scenario and write the outputs. Returns the summary and the tables text.
 pub fn run(options: &PaperOptions) -> Result<(Summary, String), Error> {
     let system = System::load(&options.system)?;
-    let loaded = LoadedSystem::load(system, crate::archive::DEFAULT_MAX_UNPACKED_BYTES)?;
+    let loaded = LoadedSystem::load(system, options.max_unpacked_bytes)?;
     let trial_duration = loaded.system.spec.trial_duration.unwrap_or(10.0);
     let points_per_trial = (trial_duration / options.step).round() as usize + 1;
-    std::fs::create_dir_all(&options.out).map_err(|e| Error::Input(format!("{}: {e}", options.out.display())))?;
+    std::fs::create_dir_all(&options.out)
+        .map_err(|e| Error::Input(format!("{}: {e}", options.out.display())))?;
     let list = scenarios();
     let bar = if options.progress {
         let bar = indicatif::ProgressBar::new((list.len() * TRIALS) as u64);
         bar.set_style(
-            indicatif::ProgressStyle::with_template("{msg:28} [{bar:40}] {pos}/{len} trials, {elapsed} elapsed, eta {eta}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            indicatif::ProgressStyle::with_template(
+                "{msg:28} [{bar:40}] {pos}/{len} trials, {elapsed} elapsed, eta {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         bar
     } else {
@@ -240,7 +296,6 @@ pub fn run(options: &PaperOptions) -> Result<(Summary, String), Error> {
             step: Some(options.step),
             overrides: scenario.overrides(options.step),
             logging_on: options.logging_on,
-            max_unpacked_bytes: None,
         };
         let base = (i * TRIALS) as u64;
         let result = loaded.run(&run_options, |n| {
@@ -250,14 +305,22 @@ pub fn run(options: &PaperOptions) -> Result<(Summary, String), Error> {
         })?;
         stepping += result.stepping_seconds;
         let rows = (TRIALS * points_per_trial).min(result.recording.time.len());
-        let run = ScenarioRun { scenario: scenario.clone(), recording: result.recording, rows, points_per_trial };
+        let run = ScenarioRun {
+            scenario: scenario.clone(),
+            recording: result.recording,
+            rows,
+            points_per_trial,
+        };
         if let RunEnd::Failed { time, message } = &result.end {
             // keep what was recorded, then stop
             if rows > 0 {
                 write_csv(&run, &options.out.join(format!("{}.csv", scenario.name)))?;
             }
             bar.finish_and_clear();
-            return Err(Error::Simulation(format!("{}: the run failed at t = {time}: {message}", scenario.name)));
+            return Err(Error::Simulation(format!(
+                "{}: the run failed at t = {time}: {message}",
+                scenario.name
+            )));
         }
         write_csv(&run, &options.out.join(format!("{}.csv", scenario.name)))?;
         runs.push(run);
@@ -275,7 +338,9 @@ pub fn run(options: &PaperOptions) -> Result<(Summary, String), Error> {
             q_filter: "none (Q = 1)".into(),
             psi: 10.0,
             trials: TRIALS,
-            rmse_instants: format!("t = 0, {PAPER_SAMPLING}, ..., {trial_duration} s of each trial"),
+            rmse_instants: format!(
+                "t = 0, {PAPER_SAMPLING}, ..., {trial_duration} s of each trial"
+            ),
         },
         scenarios: runs.iter().map(|r| summarise(r, options.step)).collect(),
     };
@@ -291,12 +356,17 @@ pub fn run(options: &PaperOptions) -> Result<(Summary, String), Error> {
 
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
     let partial = path.with_extension("partial");
-    std::fs::write(&partial, bytes).map_err(|e| Error::Input(format!("{}: {e}", partial.display())))?;
+    std::fs::write(&partial, bytes)
+        .map_err(|e| Error::Input(format!("{}: {e}", partial.display())))?;
     std::fs::rename(&partial, path).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
 }
 
 fn find<'a>(summary: &'a Summary, name: &str) -> &'a ScenarioSummary {
-    summary.scenarios.iter().find(|s| s.name == name).unwrap_or_else(|| panic!("scenario {name} is run"))
+    summary
+        .scenarios
+        .iter()
+        .find(|s| s.name == name)
+        .unwrap_or_else(|| panic!("scenario {name} is run"))
 }
 
 fn signed(v: f64) -> String {
@@ -308,10 +378,17 @@ pub fn tables_text(summary: &Summary, tables: Option<&serde_json::Value>) -> Str
     let mut t = String::new();
     let pd = find(summary, "scenario1_pd");
     let _ = writeln!(t, "Table 2: PD only, RMSE (NRMSE) per trial\n");
-    let _ = writeln!(t, "| trial | paper RMSE | ours RMSE | difference | paper NRMSE | ours NRMSE |");
+    let _ = writeln!(
+        t,
+        "| trial | paper RMSE | ours RMSE | difference | paper NRMSE | ours NRMSE |"
+    );
     let _ = writeln!(t, "|---|---|---|---|---|---|");
-    let paper_rmse = tables.map(|j| numbers(&j["table2_pd_only"]["rmse"])).unwrap_or_default();
-    let paper_nrmse = tables.map(|j| numbers(&j["table2_pd_only"]["nrmse"])).unwrap_or_default();
+    let paper_rmse = tables
+        .map(|j| numbers(&j["table2_pd_only"]["rmse"]))
+        .unwrap_or_default();
+    let paper_nrmse = tables
+        .map(|j| numbers(&j["table2_pd_only"]["nrmse"]))
+        .unwrap_or_default();
     for (k, trial) in pd.trials.iter().enumerate() {
         let (p, pn) = (paper_rmse.get(k), paper_nrmse.get(k));
         let _ = writeln!(
@@ -325,14 +402,24 @@ pub fn tables_text(summary: &Summary, tables: Option<&serde_json::Value>) -> Str
             trial.nrmse
         );
     }
-    let _ = writeln!(t, "\nTable 3: PD + P-ILC, RMSE per trial at learning gain L (paper / ours / difference)\n");
+    let _ = writeln!(
+        t,
+        "\nTable 3: PD + P-ILC, RMSE per trial at learning gain L (paper / ours / difference)\n"
+    );
     let gains = ["0.1", "0.2", "0.8", "0.9"];
-    let _ = writeln!(t, "| trial | {} |", gains.map(|g| format!("L = {g}")).join(" | "));
+    let _ = writeln!(
+        t,
+        "| trial | {} |",
+        gains.map(|g| format!("L = {g}")).join(" | ")
+    );
     let _ = writeln!(t, "|---|{}", "---|".repeat(gains.len()));
     for k in 0..TRIALS {
         let mut row = format!("| {} |", k + 1);
         for g in gains {
-            let ours = find(summary, &format!("scenario2_pilc_L{g}")).trials.get(k).map(|x| x.rmse);
+            let ours = find(summary, &format!("scenario2_pilc_L{g}"))
+                .trials
+                .get(k)
+                .map(|x| x.rmse);
             let paper = tables.and_then(|j| numbers(&j["table3_p_ilc"]["rmse"][g]).get(k).copied());
             let cell = match (paper, ours) {
                 (Some(p), Some(o)) => format!(" {p:.4} / {o:.4} / {} |", signed(o - p)),
@@ -355,15 +442,27 @@ pub fn tables_text(summary: &Summary, tables: Option<&serde_json::Value>) -> Str
     let _ = writeln!(
         t,
         "Identification (trial 1 = our trial 0, PD alone): paper PD energy 0.4615, velocity 0.4791; ours V_0 = {}, r_max = {} m/s.\n",
-        peak.initial_constraint.map_or("-".into(), |v| format!("{v:.4}")),
-        peak.velocity_limit.map_or("-".into(), |v| format!("{v:.5}"))
+        peak.initial_constraint
+            .map_or("-".into(), |v| format!("{v:.4}")),
+        peak.velocity_limit
+            .map_or("-".into(), |v| format!("{v:.5}"))
     );
-    let _ = writeln!(t, "| trial | paper PD with P-ILC | ours PD (peak rule) | paper constraint | ours V (peak) | ours V (paper rule) | paper velocity | ours velocity (peak) | ours velocity (paper rule) | ours velocity (unconstrained) |");
+    let _ = writeln!(
+        t,
+        "| trial | paper PD with P-ILC | ours PD (peak rule) | paper constraint | ours V (peak) | ours V (paper rule) | paper velocity | ours velocity (peak) | ours velocity (paper rule) | ours velocity (unconstrained) |"
+    );
     let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|");
-    let paper_rows = tables.and_then(|j| j["table4_d_ilc_bea"]["trials"].as_array().cloned()).unwrap_or_default();
+    let paper_rows = tables
+        .and_then(|j| j["table4_d_ilc_bea"]["trials"].as_array().cloned())
+        .unwrap_or_default();
     for k in 1..TRIALS {
-        let p = paper_rows.iter().find(|r| r["trial"].as_u64() == Some(k as u64));
-        let f = |key: &str| p.and_then(|r| r[key].as_f64()).map_or("-".into(), |v| format!("{v:.4}"));
+        let p = paper_rows
+            .iter()
+            .find(|r| r["trial"].as_u64() == Some(k as u64));
+        let f = |key: &str| {
+            p.and_then(|r| r[key].as_f64())
+                .map_or("-".into(), |v| format!("{v:.4}"))
+        };
         let o = &peak.trials[k];
         let r = &paper_rule.trials[k];
         let u = &unconstrained.trials[k];
@@ -391,17 +490,30 @@ pub fn scenario3_checks(summary: &Summary) -> String {
     let mut t = String::new();
     let pd_rmse = find(summary, "scenario1_pd").trials[0].rmse;
     let free = find(summary, "scenario2_pilc_L0.8");
-    let best = free.trials.iter().map(|x| x.rmse).fold(f64::INFINITY, f64::min);
+    let best = free
+        .trials
+        .iter()
+        .map(|x| x.rmse)
+        .fold(f64::INFINITY, f64::min);
     let last = free.trials.last().map_or(f64::NAN, |x| x.rmse);
     let _ = writeln!(
         t,
         "- Unconstrained P-ILC at L = 0.8: best RMSE {best:.4} m, trial 16 RMSE {last:.4} m, ratio {:.1} (transient growth).",
         last / best
     );
-    for name in ["scenario3_peak_L0.1", "scenario3_peak_L0.8", "scenario3_paper_L0.1"] {
+    for name in [
+        "scenario3_peak_L0.1",
+        "scenario3_peak_L0.8",
+        "scenario3_paper_L0.1",
+    ] {
         let s = find(summary, name);
         let limit = s.velocity_limit.unwrap_or(f64::NAN);
-        let worst = s.trials.iter().skip(7).map(|x| x.peak_velocity / limit).fold(0.0, f64::max);
+        let worst = s
+            .trials
+            .iter()
+            .skip(7)
+            .map(|x| x.peak_velocity / limit)
+            .fold(0.0, f64::max);
         let _ = writeln!(
             t,
             "- {name}: r_max = {limit:.5} m/s; worst peak velocity over trials 8-16 = {:.2} % of r_max; trial 16 RMSE {:.4} m (PD only {pd_rmse:.4} m).",
@@ -415,41 +527,108 @@ pub fn scenario3_checks(summary: &Summary) -> String {
 fn report(summary: &Summary, tables: Option<&serde_json::Value>, tables_text: &str) -> String {
     let c = &summary.configuration;
     let mut r = String::new();
-    let _ = writeln!(r, "# FES + ILC rehabilitation scheme: the paper's scenarios, reproduced\n");
-    let _ = writeln!(r, "Produced by `fes-ilc paper` with the FMUs FesPlant and FesController.\n");
+    let _ = writeln!(
+        r,
+        "# FES + ILC rehabilitation scheme: the paper's scenarios, reproduced\n"
+    );
+    let _ = writeln!(
+        r,
+        "Produced by `fes-ilc paper` with the FMUs FesPlant and FesController.\n"
+    );
     let _ = writeln!(r, "## Configuration\n");
-    let _ = writeln!(r, "- communication step h = {} s, {} trials per scenario (a trial is 10 s + one reset step)", c.step, c.trials);
+    let _ = writeln!(
+        r,
+        "- communication step h = {} s, {} trials per scenario (a trial is 10 s + one reset step)",
+        c.step, c.trials
+    );
     let _ = writeln!(r, "- master ordering: {}", c.ordering);
-    let _ = writeln!(r, "- lead compensator Kp = 10, Kd = 2, varpi = 0.05 (from eq 9), {}", c.lead_discretisation);
-    let _ = writeln!(r, "- Q filter: {}; constraint learning gain psi = {} (the paper gives none)", c.q_filter, c.psi);
-    let _ = writeln!(r, "- constraint update rule: `peak` (scalar, tightens when the limit is exceeded) unless the scenario says `paper` (eqs 15, 17, 18 as printed)");
-    let _ = writeln!(r, "- RMSE and NRMSE (eqs 23, 24) at {}; NRMSE is RMSE over the reference range (0.2828 m)\n", c.rmse_instants);
+    let _ = writeln!(
+        r,
+        "- lead compensator Kp = 10, Kd = 2, varpi = 0.05 (from eq 9), {}",
+        c.lead_discretisation
+    );
+    let _ = writeln!(
+        r,
+        "- Q filter: {}; constraint learning gain psi = {} (the paper gives none)",
+        c.q_filter, c.psi
+    );
+    let _ = writeln!(
+        r,
+        "- constraint update rule: `peak` (scalar, tightens when the limit is exceeded) unless the scenario says `paper` (eqs 15, 17, 18 as printed)"
+    );
+    let _ = writeln!(
+        r,
+        "- RMSE and NRMSE (eqs 23, 24) at {}; NRMSE is RMSE over the reference range (0.2828 m)\n",
+        c.rmse_instants
+    );
     if tables.is_none() {
-        let _ = writeln!(r, "The paper's tables (shared/paper-tables.json) were not found: only our values are shown.\n");
+        let _ = writeln!(
+            r,
+            "The paper's tables (shared/paper-tables.json) were not found: only our values are shown.\n"
+        );
     }
     let _ = writeln!(r, "## Tables\n\n{tables_text}");
-    let _ = writeln!(r, "The paper's NRMSE for L = 0.1 at trial 5 reads 0.4066, a typo for 0.0406 (0.0115 / 0.2828).\n");
-    let _ = writeln!(r, "## Scenario 3, measured\n\n{}", scenario3_checks(summary));
+    let _ = writeln!(
+        r,
+        "The paper's NRMSE for L = 0.1 at trial 5 reads 0.4066, a typo for 0.0406 (0.0115 / 0.2828).\n"
+    );
+    let _ = writeln!(
+        r,
+        "## Scenario 3, measured\n\n{}",
+        scenario3_checks(summary)
+    );
     let _ = writeln!(r, "## Figures\n");
     for (file, caption) in FIGURES {
         let _ = writeln!(r, "### {caption}\n\n![{caption}]({file})\n");
     }
-    let _ = writeln!(r, "## Files\n\n- `summary.json`: every scenario's per-trial metrics\n- one CSV of signals per scenario: {}", summary.scenarios.iter().map(|s| format!("`{}`", s.csv)).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(
+        r,
+        "## Files\n\n- `summary.json`: every scenario's per-trial metrics\n- one CSV of signals per scenario: {}",
+        summary
+            .scenarios
+            .iter()
+            .map(|s| format!("`{}`", s.csv))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     r
 }
 
 pub const FIGURES: [(&str, &str); 7] = [
-    ("fig09_pd_task_plane.svg", "Fig. 9: PD only, reference and plant in the task plane (trial 1; dots every second)"),
-    ("fig10_rmse_per_trial.svg", "Fig. 10: RMSE per trial for each learning gain (dashed: the paper's Table 3)"),
-    ("fig11_pilc_task_plane.svg", "Fig. 11: PD + P-ILC at L = 0.1, task plane, trials 1, 2 and 16 (dots every second)"),
-    ("fig12_pd_output_trial2.svg", "Fig. 12: PD output at trial 2, L = 0.8: unconstrained, and constrained by SAT"),
-    ("fig13_pd_output_trial13.svg", "Fig. 13: PD output at trial 13, L = 0.1: unconstrained, and constrained by SAT"),
-    ("fig14_velocity_limit.svg", "Fig. 14: peak velocity per trial against the identified limit"),
-    ("fig15_constrained_task_plane.svg", "Fig. 15: PD + P-ILC + constraint at L = 0.1, task plane, trials 1 and 16 (dots every second)"),
+    (
+        "fig09_pd_task_plane.svg",
+        "Fig. 9: PD only, reference and plant in the task plane (trial 1; dots every second)",
+    ),
+    (
+        "fig10_rmse_per_trial.svg",
+        "Fig. 10: RMSE per trial for each learning gain (dashed: the paper's Table 3)",
+    ),
+    (
+        "fig11_pilc_task_plane.svg",
+        "Fig. 11: PD + P-ILC at L = 0.1, task plane, trials 1, 2 and 16 (dots every second)",
+    ),
+    (
+        "fig12_pd_output_trial2.svg",
+        "Fig. 12: PD output at trial 2, L = 0.8: unconstrained, and constrained by SAT",
+    ),
+    (
+        "fig13_pd_output_trial13.svg",
+        "Fig. 13: PD output at trial 13, L = 0.1: unconstrained, and constrained by SAT",
+    ),
+    (
+        "fig14_velocity_limit.svg",
+        "Fig. 14: peak velocity per trial against the identified limit (constrained runs and unconstrained P-ILC at L = 0.1)",
+    ),
+    (
+        "fig15_constrained_task_plane.svg",
+        "Fig. 15: PD + P-ILC + constraint at L = 0.1, task plane, trials 1 and 16 (dots every second)",
+    ),
 ];
 
 fn run_named<'a>(runs: &'a [ScenarioRun], name: &str) -> &'a ScenarioRun {
-    runs.iter().find(|r| r.scenario.name == name).unwrap_or_else(|| panic!("scenario {name} is run"))
+    runs.iter()
+        .find(|r| r.scenario.name == name)
+        .unwrap_or_else(|| panic!("scenario {name} is run"))
 }
 
 fn draw_figures(runs: &[ScenarioRun], summary: &Summary, out: &Path) -> Result<(), Error> {
@@ -457,36 +636,80 @@ fn draw_figures(runs: &[ScenarioRun], summary: &Summary, out: &Path) -> Result<(
     let per_second = (1.0 / step).round() as usize;
     let plane = |run: &ScenarioRun, k: usize, color_index: usize, label: &str| {
         let rows = run.trial_rows(k);
-        let (x, y) = (run.column("controller.plantX"), run.column("controller.plantY"));
-        let mut s = Series::line(label, rows.map(|n| (x[n], y[n])).collect(), PALETTE[color_index]);
+        let (x, y) = (
+            run.column("controller.plantX"),
+            run.column("controller.plantY"),
+        );
+        let mut s = Series::line(
+            label,
+            rows.map(|n| (x[n], y[n])).collect(),
+            PALETTE[color_index],
+        );
         s.markers_every = Some(per_second);
         s
     };
     let reference_plane = |run: &ScenarioRun| {
         let rows = run.trial_rows(0);
-        let (x, y) = (run.column("controller.referenceX"), run.column("controller.referenceY"));
-        let mut s = Series::dashed("reference", rows.map(|n| (x[n], y[n])).collect(), plots::RGBColor(0, 0, 0));
+        let (x, y) = (
+            run.column("controller.referenceX"),
+            run.column("controller.referenceY"),
+        );
+        let mut s = Series::dashed(
+            "reference",
+            rows.map(|n| (x[n], y[n])).collect(),
+            plots::RGBColor(0, 0, 0),
+        );
         s.markers_every = Some(per_second);
         s
     };
     let pd = run_named(runs, "scenario1_pd");
-    plots::line_chart(&out.join(FIGURES[0].0), "PD only: task plane", "x (m)", "y (m)", &[reference_plane(pd), plane(pd, 0, 0, "plant, trial 1")])?;
+    plots::line_chart(
+        &out.join(FIGURES[0].0),
+        "PD only: task plane",
+        "x (m)",
+        "y (m)",
+        &[reference_plane(pd), plane(pd, 0, 0, "plant, trial 1")],
+        plots::SeriesLabelPosition::UpperLeft,
+    )?;
 
     let mut rmse = Vec::new();
-    for (i, s) in summary.scenarios.iter().filter(|s| s.mode != "pilc_constraint").enumerate() {
+    for (i, s) in summary
+        .scenarios
+        .iter()
+        .filter(|s| s.mode != "pilc_constraint")
+        .enumerate()
+    {
         let label = match s.gain {
             Some(l) => format!("P-ILC L = {l}"),
             None => "PD only".into(),
         };
-        rmse.push(Series::line(label, s.trials.iter().map(|t| (t.trial as f64, t.rmse)).collect(), PALETTE[i]));
+        rmse.push(Series::line(
+            label,
+            s.trials.iter().map(|t| (t.trial as f64, t.rmse)).collect(),
+            PALETTE[i],
+        ));
     }
     if let Some(tables) = paper_tables(None) {
         for (i, g) in ["0.1", "0.2", "0.8", "0.9"].iter().enumerate() {
             let p = numbers(&tables["table3_p_ilc"]["rmse"][*g]);
-            rmse.push(Series::dashed(format!("paper L = {g}"), p.iter().enumerate().map(|(k, v)| ((k + 1) as f64, *v)).collect(), PALETTE[i + 1]));
+            rmse.push(Series::dashed(
+                format!("paper L = {g}"),
+                p.iter()
+                    .enumerate()
+                    .map(|(k, v)| ((k + 1) as f64, *v))
+                    .collect(),
+                PALETTE[i + 1],
+            ));
         }
     }
-    plots::line_chart(&out.join(FIGURES[1].0), "RMSE per trial", "trial", "RMSE (m)", &rmse)?;
+    plots::line_chart(
+        &out.join(FIGURES[1].0),
+        "RMSE per trial",
+        "trial",
+        "RMSE (m)",
+        &rmse,
+        plots::SeriesLabelPosition::UpperLeft,
+    )?;
 
     let pilc = run_named(runs, "scenario2_pilc_L0.1");
     plots::line_chart(
@@ -494,16 +717,27 @@ fn draw_figures(runs: &[ScenarioRun], summary: &Summary, out: &Path) -> Result<(
         "PD + P-ILC (L = 0.1): task plane",
         "x (m)",
         "y (m)",
-        &[reference_plane(pilc), plane(pilc, 0, 0, "trial 1"), plane(pilc, 1, 1, "trial 2"), plane(pilc, 15, 2, "trial 16")],
+        &[
+            reference_plane(pilc),
+            plane(pilc, 0, 0, "trial 1"),
+            plane(pilc, 1, 1, "trial 2"),
+            plane(pilc, 15, 2, "trial 16"),
+        ],
+        plots::SeriesLabelPosition::UpperLeft,
     )?;
 
-    let over_time = |run: &ScenarioRun, k: usize, column: &str, label: &str, color: usize, dashed: bool| {
-        let rows = run.trial_rows(k);
-        let t0 = run.recording.time[rows.start];
-        let c = run.column(column);
-        let points = rows.map(|n| (run.recording.time[n] - t0, c[n])).collect();
-        if dashed { Series::dashed(label, points, PALETTE[color]) } else { Series::line(label, points, PALETTE[color]) }
-    };
+    let over_time =
+        |run: &ScenarioRun, k: usize, column: &str, label: &str, color: usize, dashed: bool| {
+            let rows = run.trial_rows(k);
+            let t0 = run.recording.time[rows.start];
+            let c = run.column(column);
+            let points = rows.map(|n| (run.recording.time[n] - t0, c[n])).collect();
+            if dashed {
+                Series::dashed(label, points, PALETTE[color])
+            } else {
+                Series::line(label, points, PALETTE[color])
+            }
+        };
     for (figure, k, free, constrained, gain) in [
         (3, 1, "scenario2_pilc_L0.8", "scenario3_peak_L0.8", "0.8"),
         (4, 12, "scenario2_pilc_L0.1", "scenario3_peak_L0.1", "0.1"),
@@ -518,25 +752,80 @@ fn draw_figures(runs: &[ScenarioRun], summary: &Summary, out: &Path) -> Result<(
             "time in trial (s)",
             "PD output",
             &[
-                over_time(a, k, "controller.pdOutput", "unconstrained P-ILC: PD output", 1, false),
-                over_time(b, k, "controller.pdOutput", "constrained: PD output before SAT", 0, false),
-                over_time(b, k, "controller.stimulation", "constrained: stimulation after SAT", 2, false),
-                Series::dashed(format!("constraint V = {limit:.4}"), vec![(0.0, limit), (duration, limit)], plots::RGBColor(0, 0, 0)),
+                over_time(
+                    a,
+                    k,
+                    "controller.pdOutput",
+                    "unconstrained P-ILC: PD output",
+                    1,
+                    false,
+                ),
+                over_time(
+                    b,
+                    k,
+                    "controller.pdOutput",
+                    "constrained: PD output before SAT",
+                    0,
+                    false,
+                ),
+                over_time(
+                    b,
+                    k,
+                    "controller.stimulation",
+                    "constrained: stimulation after SAT",
+                    2,
+                    false,
+                ),
+                Series::dashed(
+                    format!("constraint V = {limit:.4}"),
+                    vec![(0.0, limit), (duration, limit)],
+                    plots::RGBColor(0, 0, 0),
+                ),
             ],
+            plots::SeriesLabelPosition::LowerRight,
         )?;
     }
 
     let mut velocity = Vec::new();
-    let names = ["scenario3_peak_L0.1", "scenario3_peak_L0.8", "scenario3_paper_L0.1", "scenario2_pilc_L0.8"];
+    // the unconstrained L = 0.8 run grows twentyfold and would flatten the rest: it is
+    // in summary.json; the unconstrained L = 0.1 run shows the growth the constraint stops
+    let names = [
+        "scenario3_peak_L0.1",
+        "scenario3_peak_L0.8",
+        "scenario3_paper_L0.1",
+        "scenario2_pilc_L0.1",
+    ];
     for (i, name) in names.iter().enumerate() {
         let s = find(summary, name);
-        velocity.push(Series::line(*name, s.trials.iter().map(|t| (t.trial as f64, t.peak_velocity)).collect(), PALETTE[i]));
+        velocity.push(Series::line(
+            *name,
+            s.trials
+                .iter()
+                .map(|t| (t.trial as f64, t.peak_velocity))
+                .collect(),
+            PALETTE[i],
+        ));
     }
     if let Some(limit) = find(summary, "scenario3_peak_L0.1").velocity_limit {
-        velocity.push(Series::dashed("identified limit r_max", vec![(1.0, limit), (TRIALS as f64, limit)], plots::RGBColor(0, 0, 0)));
-        velocity.push(Series::dashed("r_max + 2 %", vec![(1.0, 1.02 * limit), (TRIALS as f64, 1.02 * limit)], plots::RGBColor(128, 128, 128)));
+        velocity.push(Series::dashed(
+            "identified limit r_max",
+            vec![(1.0, limit), (TRIALS as f64, limit)],
+            plots::RGBColor(0, 0, 0),
+        ));
+        velocity.push(Series::dashed(
+            "r_max + 2 %",
+            vec![(1.0, 1.02 * limit), (TRIALS as f64, 1.02 * limit)],
+            plots::RGBColor(128, 128, 128),
+        ));
     }
-    plots::line_chart(&out.join(FIGURES[5].0), "Peak velocity per trial", "trial", "peak |velocity| (m/s)", &velocity)?;
+    plots::line_chart(
+        &out.join(FIGURES[5].0),
+        "Peak velocity per trial",
+        "trial",
+        "peak |velocity| (m/s)",
+        &velocity,
+        plots::SeriesLabelPosition::UpperLeft,
+    )?;
 
     let constrained = run_named(runs, "scenario3_peak_L0.1");
     plots::line_chart(
@@ -544,7 +833,12 @@ fn draw_figures(runs: &[ScenarioRun], summary: &Summary, out: &Path) -> Result<(
         "PD + P-ILC + constraint (L = 0.1): task plane",
         "x (m)",
         "y (m)",
-        &[reference_plane(constrained), plane(constrained, 0, 0, "trial 1"), plane(constrained, 15, 2, "trial 16")],
+        &[
+            reference_plane(constrained),
+            plane(constrained, 0, 0, "trial 1"),
+            plane(constrained, 15, 2, "trial 16"),
+        ],
+        plots::SeriesLabelPosition::UpperLeft,
     )?;
     Ok(())
 }

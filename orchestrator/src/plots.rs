@@ -1,6 +1,7 @@
 //! SVG figures with plotters.
 
 use crate::Error;
+pub use plotters::chart::SeriesLabelPosition;
 use plotters::prelude::*;
 pub use plotters::style::RGBColor;
 use std::path::Path;
@@ -17,11 +18,20 @@ pub struct Series {
 
 impl Series {
     pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>, color: RGBColor) -> Series {
-        Series { label: label.into(), points, color, dashed: false, markers_every: None }
+        Series {
+            label: label.into(),
+            points,
+            color,
+            dashed: false,
+            markers_every: None,
+        }
     }
 
     pub fn dashed(label: impl Into<String>, points: Vec<(f64, f64)>, color: RGBColor) -> Series {
-        Series { dashed: true, ..Series::line(label, points, color) }
+        Series {
+            dashed: true,
+            ..Series::line(label, points, color)
+        }
     }
 }
 
@@ -56,7 +66,14 @@ fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
 }
 
 /// Draw a line chart to an SVG file.
-pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<(), Error> {
+pub fn line_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    legend: SeriesLabelPosition,
+) -> Result<(), Error> {
     let fail = |e: String| Error::Input(format!("{}: cannot draw the figure: {e}", path.display()));
     let ((x0, x1), (y0, y1)) = bounds(series);
     let root = SVGBackend::new(path, (900, 560)).into_drawing_area();
@@ -77,7 +94,11 @@ pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series
         .map_err(|e| fail(e.to_string()))?;
     for s in series {
         let color = s.color;
-        let style = ShapeStyle { color: color.to_rgba(), filled: false, stroke_width: 2 };
+        let style = ShapeStyle {
+            color: color.to_rgba(),
+            filled: false,
+            stroke_width: 2,
+        };
         let drawn = if s.dashed {
             chart.draw_series(DashedLineSeries::new(s.points.iter().copied(), 6, 4, style))
         } else {
@@ -86,10 +107,24 @@ pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series
         drawn
             .map_err(|e| fail(e.to_string()))?
             .label(s.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], ShapeStyle { color: color.to_rgba(), filled: false, stroke_width: 2 }));
+            .legend(move |(x, y)| {
+                PathElement::new(
+                    vec![(x, y), (x + 20, y)],
+                    ShapeStyle {
+                        color: color.to_rgba(),
+                        filled: false,
+                        stroke_width: 2,
+                    },
+                )
+            });
         if let Some(every) = s.markers_every {
             chart
-                .draw_series(s.points.iter().step_by(every.max(1)).map(|p| Circle::new(*p, 3, color.filled())))
+                .draw_series(
+                    s.points
+                        .iter()
+                        .step_by(every.max(1))
+                        .map(|p| Circle::new(*p, 3, color.filled())),
+                )
                 .map_err(|e| fail(e.to_string()))?;
         }
     }
@@ -97,7 +132,7 @@ pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(legend)
         .draw()
         .map_err(|e| fail(e.to_string()))?;
     root.present().map_err(|e| fail(e.to_string()))?;

@@ -14,7 +14,7 @@ use fmi_boundary::import::StepOutcome;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct SimulateOptions {
     pub fmu: PathBuf,
     pub start: Option<f64>,
@@ -25,6 +25,7 @@ pub struct SimulateOptions {
     pub output: Option<Vec<String>>,
     pub out: Option<PathBuf>,
     pub logging_on: bool,
+    pub max_unpacked_bytes: u64,
 }
 
 /// A table of input signals over time.
@@ -41,8 +42,15 @@ impl InputTable {
         let n = self.time.len();
         if t <= self.time[0] {
             // at a repeated first time, take the value after the event
-            let last_at_start = (0..n).take_while(|i| self.time[*i] == self.time[0]).last().unwrap_or(0);
-            return if t == self.time[0] { values[last_at_start] } else { values[0] };
+            let last_at_start = (0..n)
+                .take_while(|i| self.time[*i] == self.time[0])
+                .last()
+                .unwrap_or(0);
+            return if t == self.time[0] {
+                values[last_at_start]
+            } else {
+                values[0]
+            };
         }
         if t >= self.time[n - 1] {
             return values[n - 1];
@@ -58,16 +66,29 @@ impl InputTable {
 }
 
 fn parse_value(variable: &ScalarVariable, text: &str) -> Result<Value, Error> {
-    let bad = || Error::Input(format!("--set {}={text}: expected a {} value", variable.name, variable.kind.name()));
+    let bad = || {
+        Error::Input(format!(
+            "--set {}={text}: expected a {} value",
+            variable.name,
+            variable.kind.name()
+        ))
+    };
     Ok(match variable.kind {
         VariableType::Real => Value::Real(text.trim().parse().map_err(|_| bad())?),
-        VariableType::Integer | VariableType::Enumeration => Value::Integer(text.trim().parse().map_err(|_| bad())?),
+        VariableType::Integer | VariableType::Enumeration => {
+            Value::Integer(text.trim().parse().map_err(|_| bad())?)
+        }
         VariableType::Boolean => Value::Boolean(match text.trim() {
             "true" | "1" => true,
             "false" | "0" => false,
             _ => return Err(bad()),
         }),
-        VariableType::String => return Err(Error::Input(format!("--set {}: String variables are not supported", variable.name))),
+        VariableType::String => {
+            return Err(Error::Input(format!(
+                "--set {}: String variables are not supported",
+                variable.name
+            )));
+        }
     })
 }
 
@@ -80,43 +101,80 @@ pub struct SimulationResult {
 }
 
 pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
-    let fmu = Arc::new(archive::load(&options.fmu, archive::DEFAULT_MAX_UNPACKED_BYTES)?);
+    let fmu = Arc::new(archive::load(&options.fmu, options.max_unpacked_bytes)?);
     let d = &fmu.description;
-    let start = options.start.or(d.default_experiment.start_time).unwrap_or(0.0);
-    let stop = options.stop.or(d.default_experiment.stop_time).unwrap_or(start + 1.0);
+    let start = options
+        .start
+        .or(d.default_experiment.start_time)
+        .unwrap_or(0.0);
+    let stop = options
+        .stop
+        .or(d.default_experiment.stop_time)
+        .unwrap_or(start + 1.0);
     if !(stop > start) {
-        return Err(Error::Input(format!("--stop {stop} must be after --start {start}")));
+        return Err(Error::Input(format!(
+            "--stop {stop} must be after --start {start}"
+        )));
     }
     let step = match options.step.or(d.default_experiment.step_size) {
         Some(h) if h > 0.0 && h.is_finite() => h,
-        Some(h) => return Err(Error::Input(format!("--step must be a positive number, got {h}"))),
+        Some(h) => {
+            return Err(Error::Input(format!(
+                "--step must be a positive number, got {h}"
+            )));
+        }
         None => (stop - start) / 500.0,
     };
     let outputs: Vec<usize> = match &options.output {
-        None => (0..d.variables.len()).filter(|i| d.variables[*i].causality == "output").collect(),
+        None => (0..d.variables.len())
+            .filter(|i| d.variables[*i].causality == "output")
+            .collect(),
         Some(names) => names
             .iter()
             .map(|n| {
-                d.variables.iter().position(|v| &v.name == n).ok_or_else(|| {
-                    Error::Input(format!("--output {n}: {} has no variable {n}", d.model_name))
-                })
+                d.variables
+                    .iter()
+                    .position(|v| &v.name == n)
+                    .ok_or_else(|| {
+                        Error::Input(format!(
+                            "--output {n}: {} has no variable {n}",
+                            d.model_name
+                        ))
+                    })
             })
             .collect::<Result<_, _>>()?,
     };
-    if let Some(i) = outputs.iter().find(|i| d.variables[**i].kind == VariableType::String) {
-        return Err(Error::Input(format!("--output {}: String variables cannot be recorded", d.variables[*i].name)));
+    if let Some(i) = outputs
+        .iter()
+        .find(|i| d.variables[**i].kind == VariableType::String)
+    {
+        return Err(Error::Input(format!(
+            "--output {}: String variables cannot be recorded",
+            d.variables[*i].name
+        )));
     }
     let mut assignments = Vec::new();
     for s in &options.set {
         let (name, value) = s
             .split_once('=')
             .ok_or_else(|| Error::Input(format!("--set {s}: expected name=value")))?;
-        let i = d.variables.iter().position(|v| v.name == name.trim()).ok_or_else(|| {
-            Error::Input(format!("--set {s}: {} has no variable {}", d.model_name, name.trim()))
-        })?;
+        let i = d
+            .variables
+            .iter()
+            .position(|v| v.name == name.trim())
+            .ok_or_else(|| {
+                Error::Input(format!(
+                    "--set {s}: {} has no variable {}",
+                    d.model_name,
+                    name.trim()
+                ))
+            })?;
         let v = &d.variables[i];
         if !matches!(v.causality.as_str(), "parameter" | "input") || v.variability == "constant" {
-            return Err(Error::Input(format!("--set {s}: {} is a {} {} and cannot be set", v.name, v.variability, v.causality)));
+            return Err(Error::Input(format!(
+                "--set {s}: {} is a {} {} and cannot be set",
+                v.name, v.variability, v.causality
+            )));
         }
         assignments.push((i, parse_value(v, value)?));
     }
@@ -125,29 +183,55 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
         Some(path) => {
             let (header, columns) = crate::csv::read_columns(path)?;
             if header.first().map(String::as_str) != Some("time") {
-                return Err(Error::Input(format!("{}: the first column must be time", path.display())));
+                return Err(Error::Input(format!(
+                    "{}: the first column must be time",
+                    path.display()
+                )));
             }
             let time = columns[0].clone();
             if time.is_empty() || time.windows(2).any(|w| w[1] < w[0]) {
-                return Err(Error::Input(format!("{}: time must be non-empty and non-decreasing", path.display())));
+                return Err(Error::Input(format!(
+                    "{}: time must be non-empty and non-decreasing",
+                    path.display()
+                )));
             }
             let mut signals = Vec::new();
             for (name, values) in header.iter().zip(columns).skip(1) {
-                let i = d.variables.iter().position(|v| &v.name == name).ok_or_else(|| {
-                    Error::Input(format!("{}: column {name}: {} has no variable {name}", path.display(), d.model_name))
-                })?;
+                let i = d
+                    .variables
+                    .iter()
+                    .position(|v| &v.name == name)
+                    .ok_or_else(|| {
+                        Error::Input(format!(
+                            "{}: column {name}: {} has no variable {name}",
+                            path.display(),
+                            d.model_name
+                        ))
+                    })?;
                 if d.variables[i].causality != "input" {
-                    return Err(Error::Input(format!("{}: column {name} is not an input of {}", path.display(), d.model_name)));
+                    return Err(Error::Input(format!(
+                        "{}: column {name} is not an input of {}",
+                        path.display(),
+                        d.model_name
+                    )));
                 }
-                let held = d.variables[i].kind != VariableType::Real || d.variables[i].variability == "discrete";
+                let held = d.variables[i].kind != VariableType::Real
+                    || d.variables[i].variability == "discrete";
                 signals.push((i, values, held));
             }
             Some(InputTable { time, signals })
         }
     };
-    let mut slave = FmuSlave::instantiate(fmu.clone(), d.co_simulation.model_identifier.as_str(), options.logging_on)?;
+    let mut slave = FmuSlave::instantiate(
+        fmu.clone(),
+        d.co_simulation.model_identifier.as_str(),
+        options.logging_on,
+    )?;
     let fail = |e: fmi_boundary::import::CallError| Error::Simulation(e.to_string());
-    slave.instance.setup_experiment(start, Some(stop)).map_err(fail)?;
+    slave
+        .instance
+        .setup_experiment(start, Some(stop))
+        .map_err(fail)?;
     slave.instance.enter_initialization_mode().map_err(fail)?;
     for (i, value) in &assignments {
         slave.set_value(*i, value)?;
@@ -162,43 +246,55 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
                     VariableType::Boolean => Value::Boolean(x != 0.0),
                     _ => Value::Integer(x.round() as i64),
                 };
-                slave.set_value(*i, &value).map_err(|e| Error::Simulation(format!("t = {t}: {e}")))?;
+                slave
+                    .set_value(*i, &value)
+                    .map_err(|e| Error::Simulation(format!("t = {t}: {e}")))?;
             }
         }
         Ok(())
     };
     apply(&mut slave, start)?;
-    slave.instance.exit_initialization_mode().map_err(|e| Error::Input(e.to_string()))?;
+    slave
+        .instance
+        .exit_initialization_mode()
+        .map_err(|e| Error::Input(e.to_string()))?;
     let mut result = SimulationResult {
-        names: outputs.iter().map(|i| d.variables[*i].name.clone()).collect(),
+        names: outputs
+            .iter()
+            .map(|i| d.variables[*i].name.clone())
+            .collect(),
         time: Vec::new(),
         columns: vec![Vec::new(); outputs.len()],
         terminated_early: false,
     };
-    let sample = |slave: &mut FmuSlave, t: f64, result: &mut SimulationResult| -> Result<(), Error> {
-        result.time.push(t);
-        for (c, i) in outputs.iter().enumerate() {
-            let v = &d.variables[*i];
-            let vr = [v.value_reference];
-            let x = match v.kind {
-                VariableType::Real => {
-                    let mut x = [0.0];
-                    slave.instance.get_real(&vr, &mut x).map(|_| x[0])
+    let sample =
+        |slave: &mut FmuSlave, t: f64, result: &mut SimulationResult| -> Result<(), Error> {
+            result.time.push(t);
+            for (c, i) in outputs.iter().enumerate() {
+                let v = &d.variables[*i];
+                let vr = [v.value_reference];
+                let x = match v.kind {
+                    VariableType::Real => {
+                        let mut x = [0.0];
+                        slave.instance.get_real(&vr, &mut x).map(|_| x[0])
+                    }
+                    VariableType::Boolean => {
+                        let mut x = [0];
+                        slave
+                            .instance
+                            .get_boolean(&vr, &mut x)
+                            .map(|_| (x[0] != 0) as i32 as f64)
+                    }
+                    _ => {
+                        let mut x = [0];
+                        slave.instance.get_integer(&vr, &mut x).map(|_| x[0] as f64)
+                    }
                 }
-                VariableType::Boolean => {
-                    let mut x = [0];
-                    slave.instance.get_boolean(&vr, &mut x).map(|_| (x[0] != 0) as i32 as f64)
-                }
-                _ => {
-                    let mut x = [0];
-                    slave.instance.get_integer(&vr, &mut x).map(|_| x[0] as f64)
-                }
+                .map_err(|e| Error::Simulation(format!("t = {t}: {e}")))?;
+                result.columns[c].push(x);
             }
-            .map_err(|e| Error::Simulation(format!("t = {t}: {e}")))?;
-            result.columns[c].push(x);
-        }
-        Ok(())
-    };
+            Ok(())
+        };
     sample(&mut slave, start, &mut result)?;
     let steps = ((stop - start) / step - 1e-9).ceil() as u64;
     for n in 0..steps {
@@ -216,7 +312,9 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
             }
             Ok(StepOutcome::Discarded { terminate: false }) => {
                 write(options, &result)?;
-                return Err(Error::Simulation(format!("fmi2DoStep at t = {t} returned fmi2Discard")));
+                return Err(Error::Simulation(format!(
+                    "fmi2DoStep at t = {t} returned fmi2Discard"
+                )));
             }
             Err(e) => {
                 write(options, &result)?;
@@ -231,7 +329,11 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
 
 fn write(options: &SimulateOptions, result: &SimulationResult) -> Result<(), Error> {
     let out = options.out.clone().unwrap_or_else(|| {
-        let stem = options.fmu.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "result".into());
+        let stem = options
+            .fmu
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "result".into());
         PathBuf::from(format!("{stem}_out.csv"))
     });
     let mut header: Vec<&str> = vec!["time"];

@@ -3,7 +3,10 @@
 
 use crate::Error;
 use crate::archive::{self, LoadedFmu};
-use crate::master::{self, Connection, Execution, Feedthrough, Kind, Ordering, Recording, RunConfig, RunEnd, Slave, SlaveError, StepResult, VariableRef};
+use crate::master::{
+    self, Connection, Execution, Feedthrough, Kind, Ordering, Recording, RunConfig, RunEnd, Slave,
+    SlaveError, StepResult, VariableRef,
+};
 use crate::model_description::{ModelDescription, VariableType};
 use crate::system::{System, Value};
 use fmi_boundary::import::{Instance, LogSink, StepOutcome};
@@ -16,12 +19,18 @@ pub struct FmuSlave {
 }
 
 fn slave_error(e: fmi_boundary::import::CallError) -> SlaveError {
-    SlaveError { message: e.to_string() }
+    SlaveError {
+        message: e.to_string(),
+    }
 }
 
 impl FmuSlave {
     /// fmi2Instantiate with a logger that forwards to this program's log.
-    pub fn instantiate(fmu: Arc<LoadedFmu>, name: &str, logging_on: bool) -> Result<FmuSlave, Error> {
+    pub fn instantiate(
+        fmu: Arc<LoadedFmu>,
+        name: &str,
+        logging_on: bool,
+    ) -> Result<FmuSlave, Error> {
         let instance = Instance::instantiate(
             fmu.library.clone(),
             name,
@@ -42,13 +51,28 @@ impl FmuSlave {
             (VariableType::Real, Value::Real(x)) => self.instance.set_real(&vr, &[*x]),
             (VariableType::Real, Value::Integer(x)) => self.instance.set_real(&vr, &[*x as f64]),
             (VariableType::Integer | VariableType::Enumeration, Value::Integer(x)) => {
-                let x = i32::try_from(*x).map_err(|_| Error::Input(format!("{} = {x} does not fit an Integer", v.name)))?;
+                let x = i32::try_from(*x).map_err(|_| {
+                    Error::Input(format!("{} = {x} does not fit an Integer", v.name))
+                })?;
                 self.instance.set_integer(&vr, &[x])
             }
-            (VariableType::Boolean, Value::Boolean(b)) => self.instance.set_boolean(&vr, &[*b as i32]),
-            _ => return Err(Error::Input(format!("{} is {} but the value {value} is not", v.name, v.kind.name()))),
+            (VariableType::Boolean, Value::Boolean(b)) => {
+                self.instance.set_boolean(&vr, &[*b as i32])
+            }
+            _ => {
+                return Err(Error::Input(format!(
+                    "{} is {} but the value {value} is not",
+                    v.name,
+                    v.kind.name()
+                )));
+            }
         };
-        result.map_err(|e| Error::Input(format!("{}: setting {} = {value} was refused: {e}", self.instance.name, v.name)))
+        result.map_err(|e| {
+            Error::Input(format!(
+                "{}: setting {} = {value} was refused: {e}",
+                self.instance.name, v.name
+            ))
+        })
     }
 }
 
@@ -70,7 +94,9 @@ impl Slave for FmuSlave {
     }
     fn get_boolean(&mut self, vr: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
         let mut raw = vec![0; vr.len()];
-        self.instance.get_boolean(vr, &mut raw).map_err(slave_error)?;
+        self.instance
+            .get_boolean(vr, &mut raw)
+            .map_err(slave_error)?;
         for (v, r) in values.iter_mut().zip(raw) {
             *v = r != 0;
         }
@@ -104,7 +130,6 @@ pub struct RunOptions {
     /// extra parameters per FMU name, applied after the file's
     pub overrides: Vec<(String, String, Value)>,
     pub logging_on: bool,
-    pub max_unpacked_bytes: Option<u64>,
 }
 
 /// A loaded system, ready to be run any number of times (with different overrides).
@@ -130,7 +155,10 @@ impl LoadedSystem {
             let path = system.fmu_path(i);
             if !path.is_file() {
                 let entry = &system.spec.fmu[i];
-                return Err(system.error(entry.path.span(), format!("FMU file {} does not exist", path.display())));
+                return Err(system.error(
+                    entry.path.span(),
+                    format!("FMU file {} does not exist", path.display()),
+                ));
             }
             fmus.push(Arc::new(archive::load(&path, max_unpacked_bytes)?));
         }
@@ -149,15 +177,28 @@ impl LoadedSystem {
         self.fmus.iter().map(|f| &f.description).collect()
     }
 
-    fn recorded(&self, descriptions: &[&ModelDescription]) -> Result<Vec<(String, VariableRef)>, Error> {
+    fn recorded(
+        &self,
+        descriptions: &[&ModelDescription],
+    ) -> Result<Vec<(String, VariableRef)>, Error> {
         let mut out = Vec::new();
         for r in &self.system.spec.record {
             let e = self.system.endpoint(r.get_ref(), r.span(), descriptions)?;
             let v = &descriptions[e.component].variables[e.variable];
             if matches!(v.kind, VariableType::String) {
-                return Err(self.system.error(r.span(), format!("{} is a String and cannot be recorded", r.get_ref())));
+                return Err(self.system.error(
+                    r.span(),
+                    format!("{} is a String and cannot be recorded", r.get_ref()),
+                ));
             }
-            out.push((r.get_ref().trim().to_string(), VariableRef { slave: e.component, kind: kind(v.kind), vr: v.value_reference }));
+            out.push((
+                r.get_ref().trim().to_string(),
+                VariableRef {
+                    slave: e.component,
+                    kind: kind(v.kind),
+                    vr: v.value_reference,
+                },
+            ));
         }
         Ok(out)
     }
@@ -167,8 +208,17 @@ impl LoadedSystem {
         options
             .step
             .or(self.system.spec.step)
-            .or_else(|| self.fmus.iter().find_map(|f| f.description.default_experiment.step_size))
-            .ok_or_else(|| Error::Input(format!("{}: no step given and no FMU has a default step size", self.system.file.display())))
+            .or_else(|| {
+                self.fmus
+                    .iter()
+                    .find_map(|f| f.description.default_experiment.step_size)
+            })
+            .ok_or_else(|| {
+                Error::Input(format!(
+                    "{}: no step given and no FMU has a default step size",
+                    self.system.file.display()
+                ))
+            })
     }
 
     /// Instantiate, initialise and run the system once.
@@ -179,12 +229,19 @@ impl LoadedSystem {
         let start = spec.start_time.unwrap_or(0.0);
         let stop = match (spec.stop_time, spec.trials) {
             (Some(stop), _) => stop,
-            (None, Some(trials)) => start + trials as f64 * (spec.trial_duration.unwrap_or(0.0) + step),
+            (None, Some(trials)) => {
+                start + trials as f64 * (spec.trial_duration.unwrap_or(0.0) + step)
+            }
             (None, None) => self
                 .fmus
                 .iter()
                 .find_map(|f| f.description.default_experiment.stop_time)
-                .ok_or_else(|| Error::Input(format!("{}: give stop_time or trials", self.system.file.display())))?,
+                .ok_or_else(|| {
+                    Error::Input(format!(
+                        "{}: give stop_time or trials",
+                        self.system.file.display()
+                    ))
+                })?,
         };
         let steps = ((stop - start) / step).round();
         if !(steps >= 0.0 && ((stop - start) / step - steps).abs() < 1e-6) {
@@ -198,57 +255,110 @@ impl LoadedSystem {
         for (i, fmu) in self.fmus.iter().enumerate() {
             let name = spec.fmu[i].name.get_ref();
             let mut slave = FmuSlave::instantiate(fmu.clone(), name, options.logging_on)?;
-            let fail = |e: fmi_boundary::import::CallError| Error::Simulation(format!("{name}: {e}"));
-            slave.instance.setup_experiment(start, Some(stop)).map_err(fail)?;
+            let fail =
+                |e: fmi_boundary::import::CallError| Error::Simulation(format!("{name}: {e}"));
+            slave
+                .instance
+                .setup_experiment(start, Some(stop))
+                .map_err(fail)?;
             slave.instance.enter_initialization_mode().map_err(fail)?;
             for (variable, value) in self.system.parameters(i, &fmu.description)? {
                 slave.set_value(variable, &value)?;
             }
             for (fmu_name, parameter, value) in &options.overrides {
                 if fmu_name == name {
-                    let v = fmu.description.variables.iter().position(|x| &x.name == parameter).ok_or_else(|| {
-                        Error::Input(format!("{name} ({}) has no parameter {parameter}", fmu.description.model_name))
-                    })?;
+                    let v = fmu
+                        .description
+                        .variables
+                        .iter()
+                        .position(|x| &x.name == parameter)
+                        .ok_or_else(|| {
+                            Error::Input(format!(
+                                "{name} ({}) has no parameter {parameter}",
+                                fmu.description.model_name
+                            ))
+                        })?;
                     slave.set_value(v, value)?;
                 }
             }
-            slave.instance.exit_initialization_mode().map_err(|e| Error::Input(format!("{name}: {e}")))?;
+            slave
+                .instance
+                .exit_initialization_mode()
+                .map_err(|e| Error::Input(format!("{name}: {e}")))?;
             slaves.push(slave);
         }
         let resolved = self.system.connections(&descriptions)?;
         let reference = |e: &crate::system::Endpoint| {
             let v = &descriptions[e.component].variables[e.variable];
-            VariableRef { slave: e.component, kind: kind(v.kind), vr: v.value_reference }
+            VariableRef {
+                slave: e.component,
+                kind: kind(v.kind),
+                vr: v.value_reference,
+            }
         };
-        let connections: Vec<Connection> =
-            resolved.iter().map(|(f, t, label)| Connection { from: reference(f), to: reference(t), label: label.clone() }).collect();
+        let connections: Vec<Connection> = resolved
+            .iter()
+            .map(|(f, t, label)| Connection {
+                from: reference(f),
+                to: reference(t),
+                label: label.clone(),
+            })
+            .collect();
         let mut feedthrough = Vec::new();
         for (c, d) in descriptions.iter().enumerate() {
             for (output, inputs) in d.feedthrough() {
                 for input in inputs {
-                    let make = |i: usize| VariableRef { slave: c, kind: kind(d.variables[i].kind), vr: d.variables[i].value_reference };
-                    feedthrough.push(Feedthrough { input: make(input), output: make(output) });
+                    let make = |i: usize| VariableRef {
+                        slave: c,
+                        kind: kind(d.variables[i].kind),
+                        vr: d.variables[i].value_reference,
+                    };
+                    feedthrough.push(Feedthrough {
+                        input: make(input),
+                        output: make(output),
+                    });
                 }
             }
         }
         let name_of = |v: VariableRef| {
             let d = descriptions[v.slave];
-            let var = d.variables.iter().find(|x| x.value_reference == v.vr && kind(x.kind) == v.kind);
-            format!("{}.{}", spec.fmu[v.slave].name.get_ref(), var.map_or("?", |x| x.name.as_str()))
+            let var = d
+                .variables
+                .iter()
+                .find(|x| x.value_reference == v.vr && kind(x.kind) == v.kind);
+            format!(
+                "{}.{}",
+                spec.fmu[v.slave].name.get_ref(),
+                var.map_or("?", |x| x.name.as_str())
+            )
         };
         let order = master::exchange_order(&connections, &feedthrough, &name_of)
             .map_err(|e| Error::Input(format!("{}: {e}", self.system.file.display())))?;
         let record = self.recorded(&descriptions)?;
         let mut execution = Execution {
-            slaves: slaves.into_iter().map(|s| Box::new(s) as Box<dyn Slave>).collect(),
+            slaves: slaves
+                .into_iter()
+                .map(|s| Box::new(s) as Box<dyn Slave>)
+                .collect(),
             connections,
             order,
             record,
         };
-        let config = RunConfig { start_time: start, step, steps, ordering: options.ordering.unwrap_or(Ordering::GaussSeidel) };
+        let config = RunConfig {
+            start_time: start,
+            step,
+            steps,
+            ordering: options.ordering.unwrap_or(Ordering::GaussSeidel),
+        };
         let started = std::time::Instant::now();
         let (recording, end) = execution.run(&config, progress);
         let stepping_seconds = started.elapsed().as_secs_f64();
-        Ok(RunResult { recording, end, step, steps, stepping_seconds })
+        Ok(RunResult {
+            recording,
+            end,
+            step,
+            steps,
+            stepping_seconds,
+        })
     }
 }

@@ -99,7 +99,8 @@ pub struct Endpoint {
 
 impl System {
     pub fn load(path: &Path) -> Result<System, Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
         Self::parse(path, text)
     }
 
@@ -108,13 +109,21 @@ impl System {
             let line = e.span().map(|s| line_of(&text, s.start)).unwrap_or(0);
             Error::Input(format!("{}, line {line}: {}", path.display(), e.message()))
         })?;
-        let system = System { file: path.to_path_buf(), text, spec };
+        let system = System {
+            file: path.to_path_buf(),
+            text,
+            spec,
+        };
         system.check_experiment()?;
         Ok(system)
     }
 
     pub fn error(&self, span: Range<usize>, message: impl std::fmt::Display) -> Error {
-        Error::Input(format!("{}, line {}: {message}", self.file.display(), line_of(&self.text, span.start)))
+        Error::Input(format!(
+            "{}, line {}: {message}",
+            self.file.display(),
+            line_of(&self.text, span.start)
+        ))
     }
 
     fn check_experiment(&self) -> Result<(), Error> {
@@ -122,13 +131,19 @@ impl System {
         let whole = |m: String| Error::Input(format!("{}: {m}", self.file.display()));
         if let Some(h) = s.step {
             if !(h.is_finite() && h > 0.0) {
-                return Err(whole(format!("step must be a positive number of seconds, got {h}")));
+                return Err(whole(format!(
+                    "step must be a positive number of seconds, got {h}"
+                )));
             }
         }
         match (s.stop_time, s.trials) {
-            (Some(_), Some(_)) => return Err(whole("give either stop_time or trials, not both".into())),
+            (Some(_), Some(_)) => {
+                return Err(whole("give either stop_time or trials, not both".into()));
+            }
             (None, Some(_)) if s.trial_duration.is_none() => {
-                return Err(whole("trials needs trial_duration (a trial is trial_duration + step)".into()));
+                return Err(whole(
+                    "trials needs trial_duration (a trial is trial_duration + step)".into(),
+                ));
             }
             _ => {}
         }
@@ -142,10 +157,22 @@ impl System {
         }
         for (i, a) in s.fmu.iter().enumerate() {
             if a.name.get_ref().contains('.') || a.name.get_ref().is_empty() {
-                return Err(self.error(a.name.span(), format!("FMU name {:?} must be non-empty and contain no '.'", a.name.get_ref())));
+                return Err(self.error(
+                    a.name.span(),
+                    format!(
+                        "FMU name {:?} must be non-empty and contain no '.'",
+                        a.name.get_ref()
+                    ),
+                ));
             }
-            if s.fmu[..i].iter().any(|b| b.name.get_ref() == a.name.get_ref()) {
-                return Err(self.error(a.name.span(), format!("FMU name {} is used twice", a.name.get_ref())));
+            if s.fmu[..i]
+                .iter()
+                .any(|b| b.name.get_ref() == a.name.get_ref())
+            {
+                return Err(self.error(
+                    a.name.span(),
+                    format!("FMU name {} is used twice", a.name.get_ref()),
+                ));
             }
         }
         Ok(())
@@ -154,38 +181,70 @@ impl System {
     /// The FMU path, relative to the system file.
     pub fn fmu_path(&self, index: usize) -> PathBuf {
         let p = PathBuf::from(self.spec.fmu[index].path.get_ref());
-        if p.is_absolute() { p } else { self.file.parent().unwrap_or(Path::new(".")).join(p) }
+        if p.is_absolute() {
+            p
+        } else {
+            self.file.parent().unwrap_or(Path::new(".")).join(p)
+        }
     }
 
     /// Resolve `component.variable` in `text` (at `span`).
-    pub fn endpoint(&self, text: &str, span: Range<usize>, descriptions: &[&ModelDescription]) -> Result<Endpoint, Error> {
-        let (component, variable) = text
-            .trim()
-            .split_once('.')
-            .ok_or_else(|| self.error(span.clone(), format!("{text:?} is not of the form fmu.variable")))?;
+    pub fn endpoint(
+        &self,
+        text: &str,
+        span: Range<usize>,
+        descriptions: &[&ModelDescription],
+    ) -> Result<Endpoint, Error> {
+        let (component, variable) = text.trim().split_once('.').ok_or_else(|| {
+            self.error(
+                span.clone(),
+                format!("{text:?} is not of the form fmu.variable"),
+            )
+        })?;
         let c = self
             .spec
             .fmu
             .iter()
             .position(|f| f.name.get_ref() == component)
-            .ok_or_else(|| self.error(span.clone(), format!("no FMU named {component} (in {text})")))?;
+            .ok_or_else(|| {
+                self.error(
+                    span.clone(),
+                    format!("no FMU named {component} (in {text})"),
+                )
+            })?;
         let v = descriptions[c]
             .variables
             .iter()
             .position(|x| x.name == variable)
-            .ok_or_else(|| self.error(span.clone(), format!("{component} ({}) has no variable {variable}", descriptions[c].model_name)))?;
-        Ok(Endpoint { component: c, variable: v })
+            .ok_or_else(|| {
+                self.error(
+                    span.clone(),
+                    format!(
+                        "{component} ({}) has no variable {variable}",
+                        descriptions[c].model_name
+                    ),
+                )
+            })?;
+        Ok(Endpoint {
+            component: c,
+            variable: v,
+        })
     }
 
     /// Check and resolve the connections: output to input, same type, each input fed once.
-    pub fn connections(&self, descriptions: &[&ModelDescription]) -> Result<Vec<(Endpoint, Endpoint, String)>, Error> {
+    pub fn connections(
+        &self,
+        descriptions: &[&ModelDescription],
+    ) -> Result<Vec<(Endpoint, Endpoint, String)>, Error> {
         let mut out: Vec<(Endpoint, Endpoint, String)> = Vec::new();
         for c in &self.spec.connections {
             let span = c.span();
-            let (from, to) = c
-                .get_ref()
-                .split_once("->")
-                .ok_or_else(|| self.error(span.clone(), format!("connection {:?} is not of the form a.x -> b.y", c.get_ref())))?;
+            let (from, to) = c.get_ref().split_once("->").ok_or_else(|| {
+                self.error(
+                    span.clone(),
+                    format!("connection {:?} is not of the form a.x -> b.y", c.get_ref()),
+                )
+            })?;
             let from = self.endpoint(from, span.clone(), descriptions)?;
             let to = self.endpoint(to, span.clone(), descriptions)?;
             let source = &descriptions[from.component].variables[from.variable];
@@ -198,22 +257,55 @@ impl System {
                 destination.name
             );
             if source.causality != "output" {
-                return Err(self.error(span, format!("{label}: {} is not an output (causality {})", source.name, source.causality)));
+                return Err(self.error(
+                    span,
+                    format!(
+                        "{label}: {} is not an output (causality {})",
+                        source.name, source.causality
+                    ),
+                ));
             }
             if destination.causality != "input" {
-                return Err(self.error(span, format!("{label}: {} is not an input (causality {})", destination.name, destination.causality)));
+                return Err(self.error(
+                    span,
+                    format!(
+                        "{label}: {} is not an input (causality {})",
+                        destination.name, destination.causality
+                    ),
+                ));
             }
             if source.kind != destination.kind {
                 return Err(self.error(
                     span,
-                    format!("{label}: type mismatch, {} is {} but {} is {}", source.name, source.kind.name(), destination.name, destination.kind.name()),
+                    format!(
+                        "{label}: type mismatch, {} is {} but {} is {}",
+                        source.name,
+                        source.kind.name(),
+                        destination.name,
+                        destination.kind.name()
+                    ),
                 ));
             }
-            if matches!(source.kind, VariableType::String | VariableType::Enumeration) {
-                return Err(self.error(span, format!("{label}: {} variables cannot be connected", source.kind.name())));
+            if matches!(
+                source.kind,
+                VariableType::String | VariableType::Enumeration
+            ) {
+                return Err(self.error(
+                    span,
+                    format!(
+                        "{label}: {} variables cannot be connected",
+                        source.kind.name()
+                    ),
+                ));
             }
             if let Some((_, _, first)) = out.iter().find(|(_, t, _)| *t == to) {
-                return Err(self.error(span, format!("{label}: input {} is fed twice (already by {first})", destination.name)));
+                return Err(self.error(
+                    span,
+                    format!(
+                        "{label}: input {} is fed twice (already by {first})",
+                        destination.name
+                    ),
+                ));
             }
             out.push((from, to, label));
         }
@@ -222,7 +314,11 @@ impl System {
 
     /// Check the parameters of FMU `index`: each must exist, be a parameter or an
     /// input, and have a value of its type. Returns (variable, value).
-    pub fn parameters(&self, index: usize, description: &ModelDescription) -> Result<Vec<(usize, Value)>, Error> {
+    pub fn parameters(
+        &self,
+        index: usize,
+        description: &ModelDescription,
+    ) -> Result<Vec<(usize, Value)>, Error> {
         let entry = &self.spec.fmu[index];
         let mut out = Vec::new();
         for (name, value) in &entry.parameters {
@@ -231,24 +327,46 @@ impl System {
                 .variables
                 .iter()
                 .position(|x| &x.name == name.get_ref())
-                .ok_or_else(|| self.error(name.span(), format!("{fmu} ({}) has no parameter {}", description.model_name, name.get_ref())))?;
+                .ok_or_else(|| {
+                    self.error(
+                        name.span(),
+                        format!(
+                            "{fmu} ({}) has no parameter {}",
+                            description.model_name,
+                            name.get_ref()
+                        ),
+                    )
+                })?;
             let variable = &description.variables[v];
-            if !matches!(variable.causality.as_str(), "parameter" | "input") || variable.variability == "constant" {
+            if !matches!(variable.causality.as_str(), "parameter" | "input")
+                || variable.variability == "constant"
+            {
                 return Err(self.error(
                     name.span(),
-                    format!("{fmu}.{} cannot be set: it is a {} {}", variable.name, variable.variability, variable.causality),
+                    format!(
+                        "{fmu}.{} cannot be set: it is a {} {}",
+                        variable.name, variable.variability, variable.causality
+                    ),
                 ));
             }
             let fits = matches!(
                 (variable.kind, value.get_ref()),
                 (VariableType::Real, Value::Real(_) | Value::Integer(_))
-                    | (VariableType::Integer | VariableType::Enumeration, Value::Integer(_))
+                    | (
+                        VariableType::Integer | VariableType::Enumeration,
+                        Value::Integer(_)
+                    )
                     | (VariableType::Boolean, Value::Boolean(_))
             );
             if !fits {
                 return Err(self.error(
                     value.span(),
-                    format!("{fmu}.{} is {} but the value {} is not", variable.name, variable.kind.name(), value.get_ref()),
+                    format!(
+                        "{fmu}.{} is {} but the value {} is not",
+                        variable.name,
+                        variable.kind.name(),
+                        value.get_ref()
+                    ),
                 ));
             }
             out.push((v, value.get_ref().clone()));
@@ -258,5 +376,9 @@ impl System {
 }
 
 pub fn line_of(text: &str, offset: usize) -> usize {
-    text.as_bytes()[..offset.min(text.len())].iter().filter(|b| **b == b'\n').count() + 1
+    text.as_bytes()[..offset.min(text.len())]
+        .iter()
+        .filter(|b| **b == b'\n')
+        .count()
+        + 1
 }

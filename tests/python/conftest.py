@@ -25,3 +25,10 @@ def controller_fmu():
 @pytest.fixture(scope="session")
 def paper_tables():
     return json.loads((ROOT.parent / "shared" / "paper-tables.json").read_text())
+
+
+@pytest.fixture(scope="session")
+def fes_ilc():
+    path = ROOT / "target" / "release" / "fes-ilc"
+    assert path.exists(), f"{path} missing: run cargo build --release -p orchestrator"
+    return str(path)

@@ -19,13 +19,24 @@ pub fn library(name: &str) -> Arc<Library> {
         let dir = tempfile::tempdir().expect("temporary folder");
         for model in ["FesPlant", "FesController"] {
             let fmu = workspace().join("target/fmu").join(format!("{model}.fmu"));
-            let file = std::fs::File::open(&fmu)
-                .unwrap_or_else(|e| panic!("{}: {e}; build the FMUs first with scripts/build-fmus", fmu.display()));
-            zip::ZipArchive::new(file).unwrap().extract(dir.path().join(model)).unwrap();
+            let file = std::fs::File::open(&fmu).unwrap_or_else(|e| {
+                panic!(
+                    "{}: {e}; build the FMUs first with scripts/build-fmus",
+                    fmu.display()
+                )
+            });
+            zip::ZipArchive::new(file)
+                .unwrap()
+                .extract(dir.path().join(model))
+                .unwrap();
         }
         dir
     });
-    let so = dir.path().join(name).join("binaries/linux64").join(format!("{name}.so"));
+    let so = dir
+        .path()
+        .join(name)
+        .join("binaries/linux64")
+        .join(format!("{name}.so"));
     Library::load(&so).unwrap()
 }
 
@@ -33,13 +44,21 @@ pub fn library(name: &str) -> Arc<Library> {
 pub fn recording_sink() -> (LogSink, Arc<Mutex<Vec<LogMessage>>>) {
     let messages = Arc::new(Mutex::new(Vec::new()));
     let keep = messages.clone();
-    (LogSink::new(move |m| keep.lock().unwrap().push(m.clone())), messages)
+    (
+        LogSink::new(move |m| keep.lock().unwrap().push(m.clone())),
+        messages,
+    )
 }
 
 pub fn instantiate(name: &str, instance_name: &str) -> (Instance, Arc<Mutex<Vec<LogMessage>>>) {
-    let guid = if name == "FesPlant" { PLANT_GUID } else { CONTROLLER_GUID };
+    let guid = if name == "FesPlant" {
+        PLANT_GUID
+    } else {
+        CONTROLLER_GUID
+    };
     let (sink, messages) = recording_sink();
-    let instance = Instance::instantiate(library(name), instance_name, guid, "", sink, false).unwrap();
+    let instance =
+        Instance::instantiate(library(name), instance_name, guid, "", sink, false).unwrap();
     (instance, messages)
 }
 
@@ -89,19 +108,37 @@ impl Loop {
         for i in [&mut plant, &mut controller] {
             i.exit_initialization_mode().unwrap();
         }
-        Loop { plant, controller, index: 0, step: 0.05 }
+        Loop {
+            plant,
+            controller,
+            index: 0,
+            step: 0.05,
+        }
     }
 
     /// One communication step; returns (reference, position, stimulation, learned offset) at its start.
     pub fn step(&mut self) -> [f64; 4] {
         let mut y = [0.0; 2];
-        self.plant.get_real(&[vr::PLANT_POSITION, vr::PLANT_VELOCITY], &mut y).unwrap();
-        self.controller.set_real(&[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY], &y).unwrap();
+        self.plant
+            .get_real(&[vr::PLANT_POSITION, vr::PLANT_VELOCITY], &mut y)
+            .unwrap();
+        self.controller
+            .set_real(&[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY], &y)
+            .unwrap();
         let mut u = [0.0; 3];
-        self.controller.get_real(&[vr::STIMULATION, vr::REFERENCE, vr::LEARNED_OFFSET], &mut u).unwrap();
+        self.controller
+            .get_real(
+                &[vr::STIMULATION, vr::REFERENCE, vr::LEARNED_OFFSET],
+                &mut u,
+            )
+            .unwrap();
         let mut reset = [0];
-        self.controller.get_boolean(&[vr::RESET_PLANT], &mut reset).unwrap();
-        self.plant.set_real(&[vr::PLANT_STIMULATION], &[u[0]]).unwrap();
+        self.controller
+            .get_boolean(&[vr::RESET_PLANT], &mut reset)
+            .unwrap();
+        self.plant
+            .set_real(&[vr::PLANT_STIMULATION], &[u[0]])
+            .unwrap();
         self.plant.set_boolean(&[vr::PLANT_RESET], &reset).unwrap();
         let t = self.index as f64 * self.step;
         self.controller.do_step(t, self.step).unwrap();

@@ -7,12 +7,23 @@ use integration_tests::*;
 fn assert_same(a: &[[f64; 4]], b: &[[f64; 4]], what: &str) {
     assert_eq!(a.len(), b.len());
     if let Some(i) = (0..a.len()).find(|i| a[*i] != b[*i]) {
-        panic!("{what}: first difference at step {i}: {:?} vs {:?}", a[i], b[i]);
+        panic!(
+            "{what}: first difference at step {i}: {:?} vs {:?}",
+            a[i], b[i]
+        );
     }
 }
 
-fn messages_text(messages: &std::sync::Arc<std::sync::Mutex<Vec<fmi_boundary::import::LogMessage>>>) -> String {
-    messages.lock().unwrap().iter().map(|m| m.message.clone()).collect::<Vec<_>>().join("\n")
+fn messages_text(
+    messages: &std::sync::Arc<std::sync::Mutex<Vec<fmi_boundary::import::LogMessage>>>,
+) -> String {
+    messages
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|m| m.message.clone())
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 #[test]
@@ -21,7 +32,11 @@ fn do_step_before_exit_initialization_is_refused() {
     c.setup_experiment(0.0, None).unwrap();
     let e = c.do_step(0.0, 0.05).unwrap_err();
     assert_eq!(e.status, Status::Error);
-    assert!(messages_text(&messages).contains("fmi2DoStep may not be called in state Instantiated"), "{}", messages_text(&messages));
+    assert!(
+        messages_text(&messages).contains("fmi2DoStep may not be called in state Instantiated"),
+        "{}",
+        messages_text(&messages)
+    );
     // the instance is still usable in the right order
     c.enter_initialization_mode().unwrap();
     c.exit_initialization_mode().unwrap();
@@ -51,7 +66,8 @@ fn unknown_value_reference_and_wrong_type_are_refused() {
     let mut i = [0];
     assert!(c.get_integer(&[vr::STIMULATION], &mut i).is_err());
     assert!(
-        messages_text(&messages).contains("value reference 10 is a Real variable (stimulation), not Integer"),
+        messages_text(&messages)
+            .contains("value reference 10 is a Real variable (stimulation), not Integer"),
         "{}",
         messages_text(&messages)
     );
@@ -66,7 +82,10 @@ fn null_pointers_are_refused() {
     let step = binding.fmi2DoStep.as_ref().unwrap();
     unsafe {
         assert_eq!(set(component, std::ptr::null(), 2, [1.0, 2.0].as_ptr()), 3);
-        assert_eq!(get(std::ptr::null_mut(), [0u32].as_ptr(), 1, [0.0].as_mut_ptr()), 3);
+        assert_eq!(
+            get(std::ptr::null_mut(), [0u32].as_ptr(), 1, [0.0].as_mut_ptr()),
+            3
+        );
         assert_eq!(step(std::ptr::null_mut(), 0.0, 0.05, 0), 3);
     }
     assert!(messages_text(&messages).contains("vr is a null pointer but 2 values were announced"));
@@ -78,7 +97,10 @@ fn a_freed_instance_is_not_dereferenced() {
     let (sink, _) = recording_sink();
     let p = Instance::instantiate(lib.clone(), "p", PLANT_GUID, "", sink, false).unwrap();
     let (binding, component) = unsafe { p.raw() };
-    let (free, step) = (*binding.fmi2FreeInstance.as_ref().unwrap(), *binding.fmi2DoStep.as_ref().unwrap());
+    let (free, step) = (
+        *binding.fmi2FreeInstance.as_ref().unwrap(),
+        *binding.fmi2DoStep.as_ref().unwrap(),
+    );
     unsafe {
         free(component);
         // use after free, double free: refused, no crash
@@ -91,7 +113,9 @@ fn a_freed_instance_is_not_dereferenced() {
 #[test]
 fn wrong_guid_is_refused_with_a_message() {
     let (sink, _) = recording_sink();
-    let e = Instance::instantiate(library("FesPlant"), "p", "{not-the-guid}", "", sink, false).err().unwrap();
+    let e = Instance::instantiate(library("FesPlant"), "p", "{not-the-guid}", "", sink, false)
+        .err()
+        .unwrap();
     assert!(e.message.unwrap().contains("expected GUID {5f1e2c3a"));
 }
 
@@ -104,9 +128,16 @@ fn nan_input_gives_error_and_zero_stimulation() {
     let mut s = [0.0];
     l.controller.get_real(&[vr::STIMULATION], &mut s).unwrap();
     assert!(s[0].abs() > 0.0);
-    let e = l.controller.set_real(&[vr::CONTROLLER_POSITION], &[f64::NAN]).unwrap_err();
+    let e = l
+        .controller
+        .set_real(&[vr::CONTROLLER_POSITION], &[f64::NAN])
+        .unwrap_err();
     assert_eq!(e.status, Status::Error);
-    assert!(e.message.unwrap().contains("position = NaN is not a finite number"));
+    assert!(
+        e.message
+            .unwrap()
+            .contains("position = NaN is not a finite number")
+    );
     // in the error state outputs can still be read, and the stimulation is 0
     l.controller.get_real(&[vr::STIMULATION], &mut s).unwrap();
     assert_eq!(s[0], 0.0);
@@ -122,11 +153,22 @@ fn huge_inputs_keep_the_stimulation_bounded_and_finite() {
     let (mut c, _) = instantiate("FesController", "c");
     c.enter_initialization_mode().unwrap();
     c.exit_initialization_mode().unwrap();
-    for (n, y) in [1e300, -1e300, 1e308, -f64::MAX, 0.0, 5e307].iter().enumerate() {
-        c.set_real(&[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY], &[*y, *y]).unwrap();
+    for (n, y) in [1e300, -1e300, 1e308, -f64::MAX, 0.0, 5e307]
+        .iter()
+        .enumerate()
+    {
+        c.set_real(
+            &[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY],
+            &[*y, *y],
+        )
+        .unwrap();
         let mut s = [0.0];
         c.get_real(&[vr::STIMULATION], &mut s).unwrap();
-        assert!(s[0].is_finite() && s[0].abs() <= 5.0, "stimulation {} for input {y}", s[0]);
+        assert!(
+            s[0].is_finite() && s[0].abs() <= 5.0,
+            "stimulation {} for input {y}",
+            s[0]
+        );
         if c.do_step(n as f64 * 0.05, 0.05).is_err() {
             break;
         }
@@ -144,18 +186,31 @@ fn exit_error(model: &str, set: impl FnOnce(&mut Instance)) -> String {
 
 #[test]
 fn invalid_parameters_are_refused_at_exit_initialization_naming_them() {
-    let m = exit_error("FesPlant", |p| p.set_real(&[vr::PLANT_K_M2], &[-1.0]).unwrap());
+    let m = exit_error("FesPlant", |p| {
+        p.set_real(&[vr::PLANT_K_M2], &[-1.0]).unwrap()
+    });
     assert!(m.contains("total inertia") && m.contains("K_M2"), "{m}");
-    let m = exit_error("FesController", |c| c.set_real(&[vr::TRIAL_DURATION], &[0.0]).unwrap());
+    let m = exit_error("FesController", |c| {
+        c.set_real(&[vr::TRIAL_DURATION], &[0.0]).unwrap()
+    });
     assert!(m.contains("parameter trialDuration must be > 0"), "{m}");
     let m = exit_error("FesController", |c| c.set_real(&[vr::L], &[3.0]).unwrap());
     assert!(m.contains("parameter L must be in [0, 2], got 3"), "{m}");
     let m = exit_error("FesController", |c| {
-        c.set_real(&[vr::START_X, vr::START_Y, vr::END_X, vr::END_Y], &[0.1, 0.1, 0.1, 0.1]).unwrap()
+        c.set_real(
+            &[vr::START_X, vr::START_Y, vr::END_X, vr::END_Y],
+            &[0.1, 0.1, 0.1, 0.1],
+        )
+        .unwrap()
     });
     assert!(m.contains("startX, startY, endX, endY"), "{m}");
-    let m = exit_error("FesController", |c| c.set_integer(&[vr::MODE], &[7]).unwrap());
-    assert!(m.contains("parameter mode must be one of 0..=2, got 7"), "{m}");
+    let m = exit_error("FesController", |c| {
+        c.set_integer(&[vr::MODE], &[7]).unwrap()
+    });
+    assert!(
+        m.contains("parameter mode must be one of 0..=2, got 7"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -164,14 +219,19 @@ fn controller_requires_its_communication_step() {
     c.enter_initialization_mode().unwrap();
     c.exit_initialization_mode().unwrap();
     let e = c.do_step(0.0, 0.1).unwrap_err();
-    assert!(e.message.unwrap().contains("expected communicationStepSize = 0.05 (parameter communicationStep) but got 0.1"));
+    assert!(e.message.unwrap().contains(
+        "expected communicationStepSize = 0.05 (parameter communicationStep) but got 0.1"
+    ));
     // a step within 1e-9 relative, as masters counting integer nanoseconds pass it
     let (mut c, _) = instantiate("FesController", "c");
     c.enter_initialization_mode().unwrap();
     c.exit_initialization_mode().unwrap();
     let mut t = 0.0;
     for _ in 0..500 {
-        assert_eq!(c.do_step(t, 0.049999999999999989).unwrap(), StepOutcome::Completed);
+        assert_eq!(
+            c.do_step(t, 0.049999999999999989).unwrap(),
+            StepOutcome::Completed
+        );
         t += 0.049999999999999989;
     }
     let mut trial = [0];
@@ -188,7 +248,10 @@ fn saved_state_gives_identical_continuation() {
     let plant_state = original.plant.get_state().unwrap();
     let controller_state = original.controller.get_state().unwrap();
     let plant_bytes = original.plant.serialize_state(&plant_state).unwrap();
-    let controller_bytes = original.controller.serialize_state(&controller_state).unwrap();
+    let controller_bytes = original
+        .controller
+        .serialize_state(&controller_state)
+        .unwrap();
     let first: Vec<[f64; 4]> = (0..400).map(|_| original.step()).collect();
     // restore in place
     original.plant.set_state(&plant_state).unwrap();
@@ -199,7 +262,10 @@ fn saved_state_gives_identical_continuation() {
     // restore serialized state into fresh instances
     let mut fresh = Loop::new(2, 0.1);
     let p = fresh.plant.deserialize_state(&plant_bytes).unwrap();
-    let c = fresh.controller.deserialize_state(&controller_bytes).unwrap();
+    let c = fresh
+        .controller
+        .deserialize_state(&controller_bytes)
+        .unwrap();
     fresh.plant.set_state(&p).unwrap();
     fresh.controller.set_state(&c).unwrap();
     fresh.index = 301;
@@ -208,7 +274,12 @@ fn saved_state_gives_identical_continuation() {
     fresh.plant.free_state(p).unwrap();
     original.plant.free_state(plant_state).unwrap();
     // garbage is refused
-    assert!(fresh.controller.deserialize_state(b"{\"not\": \"a state\"}").is_err());
+    assert!(
+        fresh
+            .controller
+            .deserialize_state(b"{\"not\": \"a state\"}")
+            .is_err()
+    );
 }
 
 #[test]

@@ -1,0 +1,565 @@
+//! The fes-ilc binary: refusals of bad archives and system files (message, exit
+//! status, nothing written outside the temporary folder), failures, and the paper's
+//! acceptance numbers against ../shared/paper-tables.json.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn workspace() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn fmu(name: &str) -> PathBuf {
+    let p = workspace().join("target/fmu").join(format!("{name}.fmu"));
+    assert!(
+        p.is_file(),
+        "{} missing: run scripts/build-fmus",
+        p.display()
+    );
+    p
+}
+
+struct Outcome {
+    code: i32,
+    stderr: String,
+    stdout: String,
+}
+
+/// Run fes-ilc with TMPDIR set to a private folder, which must be empty afterwards.
+fn fes_ilc(args: &[&str]) -> Outcome {
+    let tmp = tempfile::tempdir().unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_fes-ilc"))
+        .args(args)
+        .env("TMPDIR", tmp.path())
+        .output()
+        .unwrap();
+    let left: Vec<_> = std::fs::read_dir(tmp.path()).unwrap().collect();
+    assert!(
+        left.is_empty(),
+        "fes-ilc left {} entries in its temporary folder",
+        left.len()
+    );
+    Outcome {
+        code: output.status.code().unwrap_or(-1),
+        stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
+        stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
+    }
+}
+
+enum Entry<'a> {
+    File(&'a str, Vec<u8>),
+    Link(&'a str, &'a str),
+}
+
+fn archive(dir: &Path, name: &str, entries: Vec<Entry>) -> PathBuf {
+    let path = dir.join(name);
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(&path).unwrap());
+    let options = zip::write::SimpleFileOptions::default();
+    for e in entries {
+        match e {
+            Entry::File(n, bytes) => {
+                zip.start_file(n, options).unwrap();
+                zip.write_all(&bytes).unwrap();
+            }
+            Entry::Link(n, target) => zip.add_symlink(n, target, options).unwrap(),
+        }
+    }
+    zip.finish().unwrap();
+    path
+}
+
+fn plant_description() -> Vec<u8> {
+    std::fs::read(workspace().join("modelDescription/FesPlant.xml")).unwrap()
+}
+
+fn refused(fmu: &Path, extra: &[&str], expected: &str) {
+    let path = fmu.to_str().unwrap();
+    let mut args = extra.to_vec();
+    args.extend(["info", path]);
+    let o = fes_ilc(&args);
+    assert_eq!(o.code, 2, "exit status for {path}: {}", o.stderr);
+    assert!(
+        o.stderr.contains(expected),
+        "expected {expected:?} in: {}",
+        o.stderr
+    );
+    assert!(
+        o.stderr.contains(path),
+        "the message names the file: {}",
+        o.stderr
+    );
+}
+
+#[test]
+fn entries_escaping_the_folder_are_refused_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let outside = dir.path().join("outside");
+    std::fs::create_dir(&outside).unwrap();
+    let a = archive(
+        dir.path(),
+        "parent.fmu",
+        vec![Entry::File("../../outside/evil.txt", b"x".to_vec())],
+    );
+    refused(&a, &[], "has an absolute path or a '..' component");
+    let absolute = outside.join("absolute.txt");
+    let b = archive(
+        dir.path(),
+        "absolute.fmu",
+        vec![Entry::File(absolute.to_str().unwrap(), b"x".to_vec())],
+    );
+    refused(&b, &[], "has an absolute path or a '..' component");
+    assert_eq!(std::fs::read_dir(&outside).unwrap().count(), 0);
+}
+
+#[test]
+fn links_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = archive(
+        dir.path(),
+        "link.fmu",
+        vec![Entry::Link("modelDescription.xml", "/etc/passwd")],
+    );
+    refused(&a, &[], "is a symbolic link");
+}
+
+#[test]
+fn archives_over_the_size_limit_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = archive(
+        dir.path(),
+        "big.fmu",
+        vec![
+            Entry::File("modelDescription.xml", plant_description()),
+            Entry::File("zeros", vec![0; 20_000]),
+        ],
+    );
+    refused(
+        &a,
+        &["--max-unpacked-bytes", "10000"],
+        "exceeds the limit of 10000 bytes",
+    );
+}
+
+#[test]
+fn bad_model_descriptions_are_refused_with_their_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let none = archive(
+        dir.path(),
+        "none.fmu",
+        vec![Entry::File("binaries/linux64/x.so", vec![1])],
+    );
+    refused(&none, &[], "no modelDescription.xml");
+    let broken = b"<?xml version=\"1.0\"?>\n<fmiModelDescription fmiVersion=\"2.0\" guid=\"g\">\n<ModelVariables>\n</fmiModelDescription>\n".to_vec();
+    let a = archive(
+        dir.path(),
+        "malformed.fmu",
+        vec![Entry::File("modelDescription.xml", broken)],
+    );
+    refused(&a, &[], "line 4: malformed XML");
+    let no_vr = b"<fmiModelDescription fmiVersion=\"2.0\" guid=\"g\">\n<CoSimulation modelIdentifier=\"m\"/>\n<ModelVariables>\n<ScalarVariable name=\"x\"><Real/></ScalarVariable>\n</ModelVariables>\n</fmiModelDescription>\n".to_vec();
+    let a = archive(
+        dir.path(),
+        "novr.fmu",
+        vec![Entry::File("modelDescription.xml", no_vr)],
+    );
+    refused(
+        &a,
+        &[],
+        "line 4: <ScalarVariable name=\"x\"> has no valueReference attribute",
+    );
+    let fmi3 = String::from_utf8(plant_description())
+        .unwrap()
+        .replace("fmiVersion=\"2.0\"", "fmiVersion=\"3.0\"");
+    let a = archive(
+        dir.path(),
+        "fmi3.fmu",
+        vec![Entry::File("modelDescription.xml", fmi3.into_bytes())],
+    );
+    refused(&a, &[], "fmiVersion=\"3.0\": only FMI 2.0 is supported");
+    let me = b"<fmiModelDescription fmiVersion=\"2.0\" guid=\"g\">\n<ModelExchange modelIdentifier=\"m\"/>\n</fmiModelDescription>\n".to_vec();
+    let a = archive(
+        dir.path(),
+        "me.fmu",
+        vec![Entry::File("modelDescription.xml", me)],
+    );
+    refused(&a, &[], "no <CoSimulation> element");
+}
+
+#[test]
+fn missing_binaries_and_symbols_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = archive(
+        dir.path(),
+        "win.fmu",
+        vec![
+            Entry::File("modelDescription.xml", plant_description()),
+            Entry::File("binaries/win64/FesPlant.dll", vec![0; 10]),
+        ],
+    );
+    refused(
+        &a,
+        &[],
+        "no binary for this platform: expected binaries/linux64/FesPlant.so (the archive has binaries for win64)",
+    );
+    // a real shared library that is not an FMU
+    let libm = [
+        "/lib/x86_64-linux-gnu/libm.so.6",
+        "/usr/lib/x86_64-linux-gnu/libm.so.6",
+    ]
+    .into_iter()
+    .find(|p| Path::new(p).exists());
+    let library = std::fs::read(libm.expect("libm on this machine")).unwrap();
+    let a = archive(
+        dir.path(),
+        "nosymbols.fmu",
+        vec![
+            Entry::File("modelDescription.xml", plant_description()),
+            Entry::File("binaries/linux64/FesPlant.so", library),
+        ],
+    );
+    refused(
+        &a,
+        &[],
+        "does not export the required functions fmi2GetVersion, fmi2Instantiate",
+    );
+}
+
+/// The paper system with absolute FMU paths and `edit` applied to its text.
+fn system_file(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
+    let text =
+        std::fs::read_to_string(workspace().join("orchestrator/systems/paper.toml")).unwrap();
+    let text = text
+        .replace(
+            "../../target/fmu/FesPlant.fmu",
+            fmu("FesPlant").to_str().unwrap(),
+        )
+        .replace(
+            "../../target/fmu/FesController.fmu",
+            fmu("FesController").to_str().unwrap(),
+        );
+    let path = dir.join("system.toml");
+    std::fs::write(&path, edit(text)).unwrap();
+    path
+}
+
+fn line_of(path: &Path, needle: &str) -> usize {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .position(|l| l.contains(needle))
+        .expect("needle in file")
+        + 1
+}
+
+fn system_refused(edit: impl Fn(String) -> String, needle: &str, expected: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let system = system_file(dir.path(), edit);
+    let out = dir.path().join("out");
+    let o = fes_ilc(&[
+        "run",
+        system.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    let line = line_of(&system, needle);
+    let location = format!("{}, line {line}:", system.display());
+    assert!(
+        o.stderr.contains(&location),
+        "expected {location:?} in: {}",
+        o.stderr
+    );
+    assert!(
+        o.stderr.contains(expected),
+        "expected {expected:?} in: {}",
+        o.stderr
+    );
+    assert!(!out.exists(), "nothing is written for a refused system");
+}
+
+#[test]
+fn system_errors_name_file_line_and_variable() {
+    system_refused(
+        |t| {
+            t.replace(
+                "\"plant.position -> controller.position\"",
+                "\"plant.positon -> controller.position\"",
+            )
+        },
+        "plant.positon",
+        "plant (FesPlant) has no variable positon",
+    );
+    system_refused(
+        |t| {
+            t.replace(
+                "\"controller.stimulation -> plant.stimulation\"",
+                "\"controller.trial -> plant.stimulation\"",
+            )
+        },
+        "controller.trial -> plant.stimulation",
+        "type mismatch, trial is Integer but stimulation is Real",
+    );
+    system_refused(
+        |t| {
+            t.replace(
+                "\"plant.velocity -> controller.velocity\"",
+                "\"plant.velocity -> controller.position\"",
+            )
+        },
+        "plant.velocity -> controller.position",
+        "input position is fed twice (already by plant.position -> controller.position)",
+    );
+    system_refused(
+        |t| t.replace("mode = 1, L = 0.1", "mode = 1, Lx = 0.1"),
+        "Lx = 0.1",
+        "controller (FesController) has no parameter Lx",
+    );
+    system_refused(
+        |t| t.replace("mode = 1, L = 0.1", "mode = 1.5, L = 0.1"),
+        "mode = 1.5",
+        "controller.mode is Integer but the value 1.5 is not",
+    );
+    system_refused(
+        |t| {
+            t.replace(
+                "\"plant.position -> controller.position\"",
+                "\"controller.position -> plant.stimulation\"",
+            )
+        },
+        "controller.position -> plant.stimulation",
+        "position is not an output (causality input)",
+    );
+}
+
+#[test]
+fn an_algebraic_loop_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = fmu("FesController");
+    let text = format!(
+        "step = 0.05\nstop_time = 1.0\nconnections = [\"a.stimulation -> b.position\", \"b.stimulation -> a.position\"]\n\
+         [[fmu]]\nname = \"a\"\npath = {c:?}\n[[fmu]]\nname = \"b\"\npath = {c:?}\n"
+    );
+    let system = dir.path().join("loop.toml");
+    std::fs::write(&system, text).unwrap();
+    let o = fes_ilc(&[
+        "run",
+        system.to_str().unwrap(),
+        "--out",
+        dir.path().join("out").to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr
+            .contains("algebraic loop through direct feedthrough"),
+        "{}",
+        o.stderr
+    );
+    assert!(
+        o.stderr.contains("a.stimulation -> b.position")
+            && o.stderr.contains("b.stimulation -> a.position"),
+        "{}",
+        o.stderr
+    );
+}
+
+#[test]
+fn a_failing_fmu_step_ends_the_run_with_its_message_and_keeps_the_record() {
+    let dir = tempfile::tempdir().unwrap();
+    // the controller requires h = 0.05 s; the system asks for 0.1 s
+    let system = system_file(dir.path(), |t| {
+        t.replace("step = 0.05", "step = 0.1")
+            .replace("communicationStep = 0.05, ", "")
+    });
+    let out = dir.path().join("out");
+    let o = fes_ilc(&[
+        "run",
+        system.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 1, "{}", o.stderr);
+    assert!(o.stderr.contains("the run failed at t = 0"), "{}", o.stderr);
+    assert!(
+        o.stderr.contains(
+            "expected communicationStepSize = 0.05 (parameter communicationStep) but got 0.1"
+        ),
+        "{}",
+        o.stderr
+    );
+    let csv = std::fs::read_to_string(out.join("signals.csv")).unwrap();
+    assert_eq!(
+        csv.lines().count(),
+        2,
+        "the header and the one point recorded before the failure"
+    );
+}
+
+#[test]
+fn usage_errors_exit_with_2_and_help_has_an_example() {
+    let o = fes_ilc(&["paper", "--step", "nope"]);
+    assert_eq!(o.code, 2);
+    let o = fes_ilc(&["simulate", "--help"]);
+    assert_eq!(o.code, 0);
+    assert!(o.stdout.contains("Example:"), "{}", o.stdout);
+    let o = fes_ilc(&["info", "/no/such.fmu"]);
+    assert_eq!(o.code, 2);
+    assert!(o.stderr.contains("/no/such.fmu"), "{}", o.stderr);
+}
+
+fn paper_tables() -> serde_json::Value {
+    let path = workspace().join("../shared/paper-tables.json");
+    serde_json::from_str(
+        &std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+    )
+    .unwrap()
+}
+
+fn numbers(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+fn run_paper(step: &str) -> serde_json::Value {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("paper");
+    let system = workspace().join("orchestrator/systems/paper.toml");
+    let o = fes_ilc(&[
+        "-q",
+        "paper",
+        "--step",
+        step,
+        "--system",
+        system.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    for file in [
+        "summary.json",
+        "report.md",
+        "scenario1_pd.csv",
+        "fig10_rmse_per_trial.svg",
+        "fig14_velocity_limit.svg",
+    ] {
+        assert!(out.join(file).is_file(), "{file} written");
+    }
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+fn scenario<'a>(summary: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    summary["scenarios"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["name"] == name)
+        .unwrap_or_else(|| panic!("{name}"))
+}
+
+fn check_tables(summary: &serde_json::Value, rmse_tolerance: f64) {
+    let tables = paper_tables();
+    let pd = &scenario(summary, "scenario1_pd")["trials"];
+    for (k, (p, pn)) in numbers(&tables["table2_pd_only"]["rmse"])
+        .iter()
+        .zip(numbers(&tables["table2_pd_only"]["nrmse"]))
+        .enumerate()
+    {
+        let (o, on) = (
+            pd[k]["rmse"].as_f64().unwrap(),
+            pd[k]["nrmse"].as_f64().unwrap(),
+        );
+        assert!(
+            (o - p).abs() <= rmse_tolerance,
+            "Table 2 trial {}: ours {o} paper {p}",
+            k + 1
+        );
+        assert!(
+            (on - pn).abs() <= 0.002,
+            "Table 2 trial {} NRMSE: ours {on} paper {pn}",
+            k + 1
+        );
+    }
+    for (gain, column) in tables["table3_p_ilc"]["rmse"].as_object().unwrap() {
+        let ours = &scenario(summary, &format!("scenario2_pilc_L{gain}"))["trials"];
+        let nrmse = numbers(&tables["table3_p_ilc"]["nrmse"][gain]);
+        for (k, p) in numbers(column).iter().enumerate() {
+            let o = ours[k]["rmse"].as_f64().unwrap();
+            assert!(
+                (o - p).abs() <= rmse_tolerance,
+                "Table 3 L = {gain} trial {}: ours {o} paper {p}",
+                k + 1
+            );
+            // the paper's 0.4066 at L = 0.1, trial 5 is a typo for 0.0406 (noted in the JSON)
+            let pn = if gain == "0.1" && k == 4 {
+                p / 0.2828
+            } else {
+                nrmse[k]
+            };
+            let on = ours[k]["nrmse"].as_f64().unwrap();
+            assert!(
+                (on - pn).abs() <= 0.002,
+                "Table 3 L = {gain} trial {} NRMSE: ours {on} paper {pn}",
+                k + 1
+            );
+        }
+    }
+}
+
+#[test]
+fn paper_acceptance_at_the_default_step() {
+    let summary = run_paper("0.05");
+    check_tables(&summary, 0.0005);
+    let rmse = |s: &serde_json::Value| {
+        s["trials"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t["rmse"].as_f64().unwrap())
+            .collect::<Vec<_>>()
+    };
+    let pd_only = rmse(scenario(&summary, "scenario1_pd"))[0];
+    // unconstrained P-ILC at L = 0.8: transient growth
+    let free = rmse(scenario(&summary, "scenario2_pilc_L0.8"));
+    let best = free.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!(
+        free[15] >= 2.0 * best,
+        "L = 0.8 unconstrained: trial 16 {} vs best {best}",
+        free[15]
+    );
+    for name in ["scenario3_peak_L0.1", "scenario3_peak_L0.8"] {
+        let s = scenario(&summary, name);
+        assert_eq!(s["constrained"], true);
+        assert_eq!(s["update"], "peak");
+        let limit = s["velocity_limit"].as_f64().unwrap();
+        for t in &s["trials"].as_array().unwrap()[7..] {
+            let v = t["peak_velocity"].as_f64().unwrap();
+            assert!(
+                (v / limit - 1.0).abs() <= 0.02,
+                "{name} trial {}: peak {v} vs limit {limit}",
+                t["trial"]
+            );
+            assert!(
+                t["constraint"].as_f64().is_some(),
+                "{name}: the constraint is applied"
+            );
+        }
+        let last = rmse(s)[15];
+        assert!(
+            last < pd_only,
+            "{name}: trial 16 RMSE {last} vs PD only {pd_only}"
+        );
+    }
+    assert_eq!(
+        scenario(&summary, "scenario3_paper_L0.1")["update"],
+        "paper"
+    );
+    assert!(scenario(&summary, "scenario1_pd")["L"].is_null());
+}
+
+#[test]
+fn paper_acceptance_at_a_finer_step() {
+    check_tables(&run_paper("0.01"), 0.0002);
+}
