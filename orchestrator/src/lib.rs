@@ -7,6 +7,7 @@
 #![forbid(unsafe_code)]
 
 pub mod archive;
+pub mod bench;
 pub mod csv;
 pub mod info;
 pub mod logging;
@@ -17,6 +18,7 @@ pub mod paper;
 pub mod plots;
 pub mod simulate;
 pub mod simulation;
+pub mod sweep;
 pub mod system;
 
 /// Errors by kind: bad input (exit status 2) or a failed simulation (exit status 1).

@@ -99,9 +99,63 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Measure the cost of a step: models in process, fes-ilc through the C API, an fmpy master
+    #[command(
+        after_help = "Example:\n  fes-ilc bench --python .venv/bin/python --out results/bench"
+    )]
+    Bench {
+        #[arg(long, default_value = "orchestrator/systems/paper.toml")]
+        system: PathBuf,
+        /// Python with fmpy, for the fmpy master
+        #[arg(long, default_value = ".venv/bin/python")]
+        python: PathBuf,
+        #[arg(long, default_value = "tests/python/fmpy_master.py")]
+        fmpy_master: PathBuf,
+        /// Samples per measurement (the median is reported)
+        #[arg(long, default_value_t = 7)]
+        repeats: usize,
+        /// Write bench.json here
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Run a parameter sweep (grid or Monte-Carlo) of a system, in parallel; or merge shards
+    #[command(
+        args_conflicts_with_subcommands = true,
+        after_help = "Examples:\n  fes-ilc sweep orchestrator/sweeps/gain_psi.toml --out results/sweep-gain-psi\n  \
+                      fes-ilc sweep orchestrator/sweeps/gain_psi.toml --shard 0/4 --out results/shard0\n  \
+                      fes-ilc sweep merge results/shard0 results/shard1 results/shard2 results/shard3 --out results/merged"
+    )]
+    Sweep {
+        #[command(subcommand)]
+        action: Option<SweepAction>,
+        /// The sweep description (TOML)
+        file: Option<PathBuf>,
+        #[arg(long, default_value = "results/sweep")]
+        out: PathBuf,
+        /// Worker threads (default: one per core)
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Run only every N-th configuration starting at I (0-based): I/N
+        #[arg(long)]
+        shard: Option<orchestrator::sweep::Shard>,
+    },
     /// Show an FMU's variables, default experiment and capabilities
     #[command(after_help = "Example:\n  fes-ilc info target/fmu/FesController.fmu")]
     Info { fmu: PathBuf },
+}
+
+#[derive(Subcommand)]
+enum SweepAction {
+    /// Join shard folders into the file a single run would have written
+    Merge {
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        #[arg(long, default_value = "results/sweep")]
+        out: PathBuf,
+        /// The sweep description, to draw its figures
+        #[arg(long)]
+        sweep: Option<PathBuf>,
+    },
 }
 
 fn ordering(jacobi: bool) -> Ordering {
@@ -138,10 +192,10 @@ fn run(cli: Cli) -> Result<(), Error> {
                 max_unpacked_bytes: cli.max_unpacked_bytes,
             };
             let started = std::time::Instant::now();
-            let (summary, text) = paper::run(&options)?;
+            let outcome = paper::run(&options)?;
             if !cli.verbosity.quiet {
-                println!("{text}");
-                println!("Scenario 3:\n{}", paper::scenario3_checks(&summary));
+                println!("{}", outcome.tables);
+                println!("Scenario 3:\n{}", paper::scenario3_checks(&outcome.summary));
                 println!(
                     "Wrote {} ({:.2} s)",
                     out.display(),
@@ -230,6 +284,81 @@ fn run(cli: Cli) -> Result<(), Error> {
             max_unpacked_bytes: cli.max_unpacked_bytes,
         })
         .map(|_| ()),
+        Command::Bench {
+            system,
+            python,
+            fmpy_master,
+            repeats,
+            out,
+        } => {
+            let report = orchestrator::bench::run(&orchestrator::bench::BenchOptions {
+                system,
+                python,
+                fmpy_master,
+                repeats: repeats.max(1),
+                trials: 16,
+                gain: 0.1,
+            })?;
+            println!("{}", orchestrator::bench::describe(&report));
+            if let Some(out) = out {
+                std::fs::create_dir_all(&out)
+                    .map_err(|e| Error::Input(format!("{}: {e}", out.display())))?;
+                let json = serde_json::to_string_pretty(&report)
+                    .map_err(|e| Error::Input(e.to_string()))?;
+                std::fs::write(out.join("bench.json"), json)
+                    .map_err(|e| Error::Input(e.to_string()))?;
+            }
+            Ok(())
+        }
+        Command::Sweep {
+            action: Some(SweepAction::Merge { dirs, out, sweep }),
+            ..
+        } => {
+            let (csv, n) = orchestrator::sweep::merge(&dirs, &out)?;
+            println!("merged {n} configurations into {}", csv.display());
+            if let Some(file) = sweep {
+                let sweep = orchestrator::sweep::Sweep::load(&file, cli.max_unpacked_bytes)?;
+                print!("{}", orchestrator::sweep::figures(&sweep, &csv, &out)?);
+            }
+            Ok(())
+        }
+        Command::Sweep {
+            action: None,
+            file,
+            out,
+            threads,
+            shard,
+        } => {
+            let file = file.ok_or_else(|| {
+                Error::Input("sweep: give a sweep file (or: sweep merge DIR...)".into())
+            })?;
+            let sweep = orchestrator::sweep::Sweep::load(&file, cli.max_unpacked_bytes)?;
+            let outcome = orchestrator::sweep::run(
+                &sweep,
+                &orchestrator::sweep::SweepOptions {
+                    out: out.clone(),
+                    threads,
+                    shard,
+                    progress: std::io::stderr().is_terminal() && !cli.verbosity.quiet,
+                },
+            )?;
+            let figures = match shard {
+                None => orchestrator::sweep::figures(&sweep, &outcome.csv, &out)?,
+                Some(_) => String::new(),
+            };
+            if !cli.verbosity.quiet {
+                println!(
+                    "{} configurations: {} run ({} failed), {} already done, in {:.2} s",
+                    outcome.configurations,
+                    outcome.ran,
+                    outcome.failed,
+                    outcome.skipped,
+                    outcome.seconds
+                );
+                print!("{figures}");
+            }
+            Ok(())
+        }
         Command::Info { fmu } => {
             print!("{}", info::info(&fmu, cli.max_unpacked_bytes)?);
             Ok(())

@@ -266,8 +266,17 @@ fn numbers(v: &serde_json::Value) -> Vec<f64> {
         .unwrap_or_default()
 }
 
-/// Run every scenario and write the outputs. Returns the summary and the tables text.
-pub fn run(options: &PaperOptions) -> Result<(Summary, String), Error> {
+/// What `run` produced.
+pub struct PaperOutcome {
+    pub summary: Summary,
+    /// Tables 2, 3 and 4 as markdown
+    pub tables: String,
+    /// seconds spent stepping the FMUs, over all scenarios
+    pub stepping_seconds: f64,
+}
+
+/// Run every scenario and write the outputs.
+pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     let system = System::load(&options.system)?;
     let loaded = LoadedSystem::load(system, options.max_unpacked_bytes)?;
     let trial_duration = loaded.system.spec.trial_duration.unwrap_or(10.0);
@@ -351,7 +360,11 @@ pub fn run(options: &PaperOptions) -> Result<(Summary, String), Error> {
     let text = tables_text(&summary, tables.as_ref());
     let report = report(&summary, tables.as_ref(), &text);
     write_atomically(&options.out.join("report.md"), report.as_bytes())?;
-    Ok((summary, text))
+    Ok(PaperOutcome {
+        summary,
+        tables: text,
+        stepping_seconds: stepping,
+    })
 }
 
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {

@@ -138,3 +138,186 @@ pub fn line_chart(
     root.present().map_err(|e| fail(e.to_string()))?;
     Ok(())
 }
+
+/// A colour from a viridis-like ramp for t in [0, 1].
+fn ramp(t: f64) -> RGBColor {
+    const STOPS: [(f64, (u8, u8, u8)); 5] = [
+        (0.0, (68, 1, 84)),
+        (0.25, (59, 82, 139)),
+        (0.5, (33, 145, 140)),
+        (0.75, (94, 201, 98)),
+        (1.0, (253, 231, 37)),
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    for w in STOPS.windows(2) {
+        let ((a, ca), (b, cb)) = (w[0], w[1]);
+        if t <= b {
+            let f = (t - a) / (b - a);
+            let mix = |x: u8, y: u8| (x as f64 + f * (y as f64 - x as f64)).round() as u8;
+            return RGBColor(mix(ca.0, cb.0), mix(ca.1, cb.1), mix(ca.2, cb.2));
+        }
+    }
+    RGBColor(253, 231, 37)
+}
+
+/// A heatmap of `value[i][j]` over the grid `xs` x `ys` (NaN cells grey), with a
+/// colour scale from the finite minimum to the finite maximum.
+pub fn heatmap(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    xs: &[f64],
+    ys: &[f64],
+    value: &dyn Fn(usize, usize) -> f64,
+) -> Result<(), Error> {
+    let fail = |e: String| Error::Input(format!("{}: cannot draw the figure: {e}", path.display()));
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for i in 0..xs.len() {
+        for j in 0..ys.len() {
+            let v = value(i, j);
+            if v.is_finite() {
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+        }
+    }
+    let half = |v: &[f64], k: usize| {
+        if v.len() > 1 {
+            (v[v.len() - 1] - v[0]).abs() / (v.len() - 1) as f64 / 2.0
+                * if k == 0 { -1.0 } else { 1.0 }
+        } else if k == 0 {
+            -0.5
+        } else {
+            0.5
+        }
+    };
+    let (x0, x1) = (xs[0] + half(xs, 0), xs[xs.len() - 1] + half(xs, 1));
+    let (y0, y1) = (ys[0] + half(ys, 0), ys[ys.len() - 1] + half(ys, 1));
+    let root = SVGBackend::new(path, (900, 640)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
+    let (main, scale) = root.split_horizontally(780);
+    let mut chart = ChartBuilder::on(&main)
+        .caption(
+            format!("{title} (from {lo:.4} to {hi:.4})"),
+            ("sans-serif", 20),
+        )
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| fail(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .disable_mesh()
+        .draw()
+        .map_err(|e| fail(e.to_string()))?;
+    let (dx, dy) = (half(xs, 1), half(ys, 1));
+    let span = if hi > lo { hi - lo } else { 1.0 };
+    let mut cells = Vec::new();
+    for (i, x) in xs.iter().enumerate() {
+        for (j, y) in ys.iter().enumerate() {
+            let v = value(i, j);
+            let color = if v.is_finite() {
+                ramp((v - lo) / span)
+            } else {
+                RGBColor(190, 190, 190)
+            };
+            cells.push(Rectangle::new(
+                [(x - dx, y - dy), (x + dx, y + dy)],
+                color.filled(),
+            ));
+        }
+    }
+    chart.draw_series(cells).map_err(|e| fail(e.to_string()))?;
+    // colour scale
+    let mut bar = ChartBuilder::on(&scale)
+        .margin_top(40)
+        .margin_bottom(50)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..1.0, lo..(if hi > lo { hi } else { lo + 1.0 }))
+        .map_err(|e| fail(e.to_string()))?;
+    bar.configure_mesh()
+        .disable_x_axis()
+        .disable_mesh()
+        .draw()
+        .map_err(|e| fail(e.to_string()))?;
+    let steps = 64;
+    bar.draw_series((0..steps).map(|k| {
+        let a = lo + span * k as f64 / steps as f64;
+        let b = lo + span * (k + 1) as f64 / steps as f64;
+        Rectangle::new(
+            [(0.0, a), (1.0, b)],
+            ramp((k as f64 + 0.5) / steps as f64).filled(),
+        )
+    }))
+    .map_err(|e| fail(e.to_string()))?;
+    root.present().map_err(|e| fail(e.to_string()))?;
+    Ok(())
+}
+
+/// A histogram of `values` (finite ones) in `bins` bins.
+pub fn histogram(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    values: &[f64],
+    bins: usize,
+) -> Result<(), Error> {
+    let fail = |e: String| Error::Input(format!("{}: cannot draw the figure: {e}", path.display()));
+    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    let (lo, hi) = finite
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    let (lo, hi) = if finite.is_empty() {
+        (0.0, 1.0)
+    } else if hi > lo {
+        (lo, hi)
+    } else {
+        (lo - 0.5, hi + 0.5)
+    };
+    let width = (hi - lo) / bins as f64;
+    let mut counts = vec![0usize; bins];
+    for v in &finite {
+        counts[(((v - lo) / width) as usize).min(bins - 1)] += 1;
+    }
+    let top = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
+    let root = SVGBackend::new(path, (900, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("{title} ({} values)", finite.len()),
+            ("sans-serif", 20),
+        )
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(lo..hi, 0.0..top * 1.05)
+        .map_err(|e| fail(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc("configurations")
+        .draw()
+        .map_err(|e| fail(e.to_string()))?;
+    chart
+        .draw_series(counts.iter().enumerate().map(|(k, c)| {
+            let a = lo + k as f64 * width;
+            Rectangle::new(
+                [(a, 0.0), (a + width, *c as f64)],
+                PALETTE[0].mix(0.8).filled(),
+            )
+        }))
+        .map_err(|e| fail(e.to_string()))?;
+    root.present().map_err(|e| fail(e.to_string()))?;
+    Ok(())
+}

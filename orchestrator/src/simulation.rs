@@ -221,10 +221,9 @@ impl LoadedSystem {
             })
     }
 
-    /// Instantiate, initialise and run the system once.
-    pub fn run(&self, options: &RunOptions, progress: impl FnMut(u64)) -> Result<RunResult, Error> {
+    /// The run's start, stop, step and number of steps.
+    fn timing(&self, options: &RunOptions) -> Result<(f64, f64, f64, u64), Error> {
         let spec = &self.system.spec;
-        let descriptions = self.descriptions();
         let step = self.step(options)?;
         let start = spec.start_time.unwrap_or(0.0);
         let stop = match (spec.stop_time, spec.trials) {
@@ -250,7 +249,13 @@ impl LoadedSystem {
                 self.system.file.display()
             )));
         }
-        let steps = steps as u64;
+        Ok((start, stop, step, steps as u64))
+    }
+
+    /// Instantiate every FMU, apply the parameters and overrides, and initialise.
+    pub fn initialise(&self, options: &RunOptions) -> Result<Vec<FmuSlave>, Error> {
+        let spec = &self.system.spec;
+        let (start, stop, _, _) = self.timing(options)?;
         let mut slaves: Vec<FmuSlave> = Vec::new();
         for (i, fmu) in self.fmus.iter().enumerate() {
             let name = spec.fmu[i].name.get_ref();
@@ -287,6 +292,15 @@ impl LoadedSystem {
                 .map_err(|e| Error::Input(format!("{name}: {e}")))?;
             slaves.push(slave);
         }
+        Ok(slaves)
+    }
+
+    /// Instantiate, initialise and run the system once.
+    pub fn run(&self, options: &RunOptions, progress: impl FnMut(u64)) -> Result<RunResult, Error> {
+        let spec = &self.system.spec;
+        let descriptions = self.descriptions();
+        let (start, _, step, steps) = self.timing(options)?;
+        let slaves = self.initialise(options)?;
         let resolved = self.system.connections(&descriptions)?;
         let reference = |e: &crate::system::Endpoint| {
             let v = &descriptions[e.component].variables[e.variable];

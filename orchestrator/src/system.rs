@@ -65,6 +65,10 @@ pub struct TrialMetrics {
     pub trial: Spanned<String>,
     pub reference: Spanned<String>,
     pub output: Spanned<String>,
+    /// for sweeps: the velocity whose peak is compared with the limit
+    pub velocity: Option<Spanned<String>>,
+    /// for sweeps: the identified velocity limit (else the first trial's peak velocity)
+    pub velocity_limit: Option<Spanned<String>>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
