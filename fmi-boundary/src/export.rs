@@ -15,7 +15,6 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 use std::ffi::{CStr, CString, c_char};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::Mutex;
 
 const OK: fmi2Status = fmi2Status_fmi2OK;
 const WARNING: fmi2Status = fmi2Status_fmi2Warning;
@@ -54,37 +53,52 @@ pub enum Function {
 }
 
 impl Function {
-    /// The state table: in which states each function may be called.
-    pub fn allowed(self, state: MachineState) -> bool {
+    /// The state table: in which states each function may be called, as a bit mask
+    /// over [`MachineState`] (checked on every call, so one AND).
+    pub const fn states(self) -> u8 {
         use MachineState::*;
-        let states: &[MachineState] = match self {
-            Function::SetDebugLogging | Function::Reset | Function::FmuState => &[
+        const fn bits(states: &[MachineState]) -> u8 {
+            let mut mask = 0;
+            let mut i = 0;
+            while i < states.len() {
+                mask |= 1 << states[i] as u8;
+                i += 1;
+            }
+            mask
+        }
+        match self {
+            Function::SetDebugLogging | Function::Reset | Function::FmuState => bits(&[
                 Instantiated,
                 InitializationMode,
                 StepComplete,
                 StepFailed,
                 Terminated,
                 Error,
-            ],
-            Function::SetupExperiment | Function::EnterInitializationMode => &[Instantiated],
-            Function::ExitInitializationMode => &[InitializationMode],
-            Function::Terminate => &[StepComplete, StepFailed],
-            Function::GetVariable | Function::GetDirectionalDerivative => &[
+            ]),
+            Function::SetupExperiment | Function::EnterInitializationMode => bits(&[Instantiated]),
+            Function::ExitInitializationMode => bits(&[InitializationMode]),
+            Function::Terminate => bits(&[StepComplete, StepFailed]),
+            Function::GetVariable | Function::GetDirectionalDerivative => bits(&[
                 InitializationMode,
                 StepComplete,
                 StepFailed,
                 Terminated,
                 Error,
-            ],
+            ]),
             Function::SetVariable | Function::SetRealInputDerivatives => {
-                &[Instantiated, InitializationMode, StepComplete]
+                bits(&[Instantiated, InitializationMode, StepComplete])
             }
-            Function::GetRealOutputDerivatives => &[StepComplete, StepFailed, Terminated, Error],
-            Function::DoStep => &[StepComplete],
-            Function::CancelStep => &[],
-            Function::GetStatus => &[StepComplete, StepFailed, Terminated],
-        };
-        states.contains(&state)
+            Function::GetRealOutputDerivatives => {
+                bits(&[StepComplete, StepFailed, Terminated, Error])
+            }
+            Function::DoStep => bits(&[StepComplete]),
+            Function::CancelStep => 0,
+            Function::GetStatus => bits(&[StepComplete, StepFailed, Terminated]),
+        }
+    }
+
+    pub fn allowed(self, state: MachineState) -> bool {
+        self.states() & (1 << state as u8) != 0
     }
 
     pub fn name(self) -> &'static str {
@@ -108,17 +122,7 @@ impl Function {
     }
 }
 
-/// Live instances of this shared library, so a freed or foreign component pointer
-/// is refused rather than dereferenced. Holds addresses only: no model state is
-/// shared between instances.
-static LIVE_INSTANCES: Mutex<Vec<usize>> = Mutex::new(Vec::new());
-
-fn is_live(address: usize) -> bool {
-    LIVE_INSTANCES
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .contains(&address)
-}
+use crate::registry;
 
 /// What fmi2GetFMUstate saves: the model (with its learning memory) and the
 /// instance's time and state.
@@ -186,6 +190,7 @@ impl<M: Model> Instance<M> {
     fn enter_error(&mut self) {
         self.state = MachineState::Error;
         self.model.fail_safe();
+        self.model.refresh();
     }
 
     fn flush_events(&mut self) {
@@ -273,6 +278,7 @@ impl<M: Model> Instance<M> {
 
     fn restore(&mut self, snapshot: &Snapshot<M>) {
         self.model = snapshot.model.clone();
+        self.model.refresh();
         self.time = snapshot.time;
         self.start_time = snapshot.start_time;
         self.stop_time = snapshot.stop_time;
@@ -292,7 +298,7 @@ fn enter<M: Model>(
     body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, String>,
 ) -> fmi2Status {
     guard(ERROR, || {
-        if c.is_null() || !is_live(c as usize) {
+        if c.is_null() || !registry::contains(c as usize) {
             return ERROR;
         }
         let instance = unsafe { &mut *(c as *mut Instance<M>) };
@@ -439,10 +445,12 @@ pub unsafe fn instantiate<M: Model>(
             }
         }
         let pointer = Box::into_raw(Box::new(instance));
-        LIVE_INSTANCES
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .push(pointer as usize);
+        if !registry::insert(pointer as usize) {
+            let instance = unsafe { Box::from_raw(pointer) };
+            instance.log_error("fmi2Instantiate: too many live instances in this process (4096)");
+            return std::ptr::null_mut();
+        }
+        unsafe { (*pointer).model.refresh() };
         pointer as fmi2Component
     })
 }
@@ -451,10 +459,7 @@ pub unsafe fn instantiate<M: Model>(
 /// `c` as returned by [`instantiate`]; a foreign or freed pointer is ignored.
 pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
     guard((), || {
-        let mut live = LIVE_INSTANCES.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(position) = live.iter().position(|a| *a == c as usize) {
-            live.swap_remove(position);
-            drop(live);
+        if registry::remove(c as usize) {
             let instance = unsafe { Box::from_raw(c as *mut Instance<M>) };
             for snapshot in &instance.snapshots {
                 drop(unsafe { Box::from_raw(*snapshot as *mut Snapshot<M>) });
@@ -539,6 +544,7 @@ pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status
             .model
             .exit_initialization(instance.start_time, instance.stop_time)
             .map_err(|e| format!("fmi2ExitInitializationMode: {e}"))?;
+        instance.model.refresh();
         instance.time = instance.start_time;
         instance.state = MachineState::StepComplete;
         Ok(OK)
@@ -559,6 +565,7 @@ pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
 pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
     enter::<M>(c, Function::Reset, |instance| {
         instance.model = M::default();
+        instance.model.refresh();
         instance.state = MachineState::Instantiated;
         instance.start_time = 0.0;
         instance.stop_time = None;
@@ -633,6 +640,7 @@ pub unsafe fn set_real<M: Model>(
                 set(&mut instance.model, *v);
             }
         }
+        instance.model.refresh();
         Ok(OK)
     })
 }
@@ -655,6 +663,7 @@ pub unsafe fn set_integer<M: Model>(
                 set(&mut instance.model, *v);
             }
         }
+        instance.model.refresh();
         Ok(OK)
     })
 }
@@ -677,6 +686,7 @@ pub unsafe fn set_boolean<M: Model>(
                 set(&mut instance.model, *v != 0);
             }
         }
+        instance.model.refresh();
         Ok(OK)
     })
 }
@@ -935,6 +945,7 @@ pub unsafe fn do_step<M: Model>(
         instance.events.enabled = instance.log_events;
         let mut events = std::mem::take(&mut instance.events);
         let outcome = instance.model.do_step(t, h, &mut events);
+        instance.model.refresh();
         instance.events = events;
         instance.flush_events();
         match outcome {

@@ -17,5 +17,6 @@ pub mod export;
 #[cfg(feature = "import")]
 pub mod import;
 pub mod model;
+mod registry;
 
 pub use fmi_sys::fmi2 as sys;

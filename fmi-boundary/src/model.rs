@@ -174,4 +174,9 @@ pub trait Model: Default + Clone + Serialize + DeserializeOwned + Send + 'static
     /// Called when the instance enters the error state (for example after a
     /// non-finite input): put the outputs into a safe state.
     fn fail_safe(&mut self) {}
+
+    /// Called after anything that changes the inputs or the state (fmi2Set*, fmi2DoStep,
+    /// initialisation, state restore): a model may compute its outputs here once, so
+    /// that its getters only read them.
+    fn refresh(&mut self) {}
 }

@@ -98,7 +98,7 @@ pub struct Runtime {
 }
 
 /// Values of the outputs at the current communication point.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Outputs {
     pub reference: f64,
     pub learned_offset: f64,
@@ -106,6 +106,15 @@ pub struct Outputs {
     pub stimulation: f64,
     pub constraint: f64,
     pub constraint_applied: bool,
+}
+
+/// The outputs as the FMI getters read them, computed once per change of the
+/// inputs or the state ([`Model::refresh`]).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct CachedOutputs {
+    pub outputs: Outputs,
+    pub reference_point: (f64, f64),
+    pub plant_point: (f64, f64),
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -116,19 +125,24 @@ pub struct FesController {
     /// after an error the stimulation is held at 0 until fmi2Reset
     pub halted: bool,
     pub runtime: Runtime,
+    #[serde(skip)]
+    pub cached: CachedOutputs,
 }
 
 impl Default for FesController {
     fn default() -> Self {
         let parameters = Parameters::default();
         let runtime = Runtime::new(&parameters, 0.0).expect("the default parameters are valid");
-        FesController {
+        let mut controller = FesController {
             parameters,
             position: 0.0,
             velocity: 0.0,
             halted: false,
             runtime,
-        }
+            cached: CachedOutputs::default(),
+        };
+        controller.refresh();
+        controller
     }
 }
 
@@ -317,14 +331,6 @@ impl FesController {
         }
     }
 
-    pub fn reference_point(&self) -> (f64, f64) {
-        self.runtime.line.point(self.outputs().reference)
-    }
-
-    pub fn plant_point(&self) -> (f64, f64) {
-        self.runtime.line.point(self.position)
-    }
-
     pub fn identified_velocity_limit(&self) -> f64 {
         self.runtime
             .constraint
@@ -446,7 +452,9 @@ impl Model for FesController {
                 self.runtime.index
             )));
         }
-        let out = self.outputs();
+        // the outputs at this point, as refreshed after the last change of the inputs
+        // (the FMI layer calls refresh after every fmi2Set*; in-process callers must too)
+        let out = self.cached.outputs;
         let j = self.runtime.sample();
         let (position, velocity) = (self.measured_position(), self.measured_velocity());
         let r = &mut self.runtime;
@@ -464,5 +472,14 @@ impl Model for FesController {
 
     fn fail_safe(&mut self) {
         self.halted = true;
+    }
+
+    fn refresh(&mut self) {
+        let outputs = self.outputs();
+        self.cached = CachedOutputs {
+            outputs,
+            reference_point: self.runtime.line.point(outputs.reference),
+            plant_point: self.runtime.line.point(self.position),
+        };
     }
 }

@@ -103,7 +103,7 @@ pub static VARIABLES: &[Variable<FesController>] = &[
         ON_POSITION,
         "W_PD to the muscle: the PD output after SAT (eq 19), clamped to +-maxStimulation, 0 after an error",
         Real,
-        |m| m.outputs().stimulation
+        |m| m.cached.outputs.stimulation
     ),
     output!(
         "pdOutput",
@@ -113,7 +113,7 @@ pub static VARIABLES: &[Variable<FesController>] = &[
         ON_POSITION,
         "u_pd: the lead/PD output before SAT",
         Real,
-        |m| m.outputs().pd_output
+        |m| m.cached.outputs.pd_output
     ),
     output!(
         "reference",
@@ -123,7 +123,7 @@ pub static VARIABLES: &[Variable<FesController>] = &[
         &[],
         "y_d: the reference displacement along the task line",
         Real,
-        |m| m.outputs().reference
+        |m| m.cached.outputs.reference
     ),
     output!(
         "learnedOffset",
@@ -133,7 +133,7 @@ pub static VARIABLES: &[Variable<FesController>] = &[
         &[],
         "U_k: the P-ILC feed-forward added to the reference of the feedback loop",
         Real,
-        |m| m.outputs().learned_offset
+        |m| m.cached.outputs.learned_offset
     ),
     output!(
         "constraint",
@@ -143,7 +143,7 @@ pub static VARIABLES: &[Variable<FesController>] = &[
         &[],
         "V: the SAT level on the PD output in force (maxStimulation while no constraint is applied)",
         Real,
-        |m| m.outputs().constraint
+        |m| m.cached.outputs.constraint
     ),
     output!(
         "constraintApplied",
@@ -153,7 +153,7 @@ pub static VARIABLES: &[Variable<FesController>] = &[
         &[],
         "Whether the learning velocity constraint's SAT is applied in this trial",
         Boolean,
-        |m| m.outputs().constraint_applied
+        |m| m.cached.outputs.constraint_applied
     ),
     output!(
         "trial",
@@ -203,7 +203,7 @@ pub static VARIABLES: &[Variable<FesController>] = &[
         &[],
         "Task-plane x of the reference point",
         Real,
-        |m| m.reference_point().0
+        |m| m.cached.reference_point.0
     ),
     output!(
         "referenceY",
@@ -213,7 +213,7 @@ pub static VARIABLES: &[Variable<FesController>] = &[
         &[],
         "Task-plane y of the reference point",
         Real,
-        |m| m.reference_point().1
+        |m| m.cached.reference_point.1
     ),
     output!(
         "plantX",
@@ -223,7 +223,7 @@ pub static VARIABLES: &[Variable<FesController>] = &[
         ON_POSITION,
         "Task-plane x of the plant's point on the line",
         Real,
-        |m| m.plant_point().0
+        |m| m.cached.plant_point.0
     ),
     output!(
         "plantY",
@@ -233,7 +233,7 @@ pub static VARIABLES: &[Variable<FesController>] = &[
         ON_POSITION,
         "Task-plane y of the plant's point on the line",
         Real,
-        |m| m.plant_point().1
+        |m| m.cached.plant_point.1
     ),
     integer_parameter!(
         "mode",

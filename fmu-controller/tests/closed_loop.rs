@@ -32,7 +32,8 @@ fn run(configure: impl Fn(&mut FesController), trials: usize) -> Trials {
         let t = n as f64 * h;
         controller.position = plant.position();
         controller.velocity = plant.velocity();
-        let o = controller.outputs();
+        controller.refresh();
+        let o = controller.cached.outputs;
         if controller.runtime.sample() < samples {
             let e = o.reference - plant.position();
             sum += e * e;

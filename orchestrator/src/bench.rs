@@ -68,7 +68,8 @@ pub fn floor_run(trials: usize, gain: f64) -> (u64, f64) {
         let t = n as f64 * h;
         controller.position = plant.position();
         controller.velocity = plant.velocity();
-        let o = controller.outputs();
+        controller.refresh();
+        let o = controller.cached.outputs;
         plant.stimulation = o.stimulation;
         plant.reset = controller.runtime.is_reset_step();
         sum += (o.reference - plant.position()).powi(2);
@@ -98,18 +99,10 @@ fn machine() -> String {
 }
 
 pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
-    // 1. the floor: many runs per sample, the timer is coarse against 3216 steps
-    let per_sample = 50;
-    let mut floor = Vec::new();
-    let mut steps_per_run = 0;
-    for _ in 0..options.repeats {
-        let started = Instant::now();
-        for _ in 0..per_sample {
-            steps_per_run = floor_run(options.trials, options.gain).0;
-        }
-        floor.push(started.elapsed().as_secs_f64() / (per_sample as f64 * steps_per_run as f64));
-    }
-    // 2. the orchestrator through the C API, every signal of the paper system recorded
+    // 1. and 2., interleaved sample by sample so that drift in the machine's speed
+    // affects both alike: the floor (many runs per sample, the timer is coarse
+    // against 3216 steps) and the orchestrator through the C API with every signal
+    // of the paper system recorded
     let system = System::load(&options.system)?;
     let loaded = LoadedSystem::load(system, crate::archive::DEFAULT_MAX_UNPACKED_BYTES)?;
     let run_options = RunOptions {
@@ -119,8 +112,16 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
         ],
         ..Default::default()
     };
+    let per_sample = 50;
+    let mut floor = Vec::new();
     let mut orchestrator = Vec::new();
+    let mut steps_per_run = 0;
     for _ in 0..options.repeats {
+        let started = Instant::now();
+        for _ in 0..per_sample {
+            steps_per_run = floor_run(options.trials, options.gain).0;
+        }
+        floor.push(started.elapsed().as_secs_f64() / (per_sample as f64 * steps_per_run as f64));
         let result = loaded.run(&run_options, |_| {})?;
         orchestrator.push(result.stepping_seconds / result.steps as f64);
     }

@@ -348,12 +348,16 @@ fn run(cli: Cli) -> Result<(), Error> {
             };
             if !cli.verbosity.quiet {
                 println!(
-                    "{} configurations: {} run ({} failed), {} already done, in {:.2} s",
+                    "{} configurations: {} run ({} failed), {} already done, in {:.2} s{}",
                     outcome.configurations,
                     outcome.ran,
                     outcome.failed,
                     outcome.skipped,
-                    outcome.seconds
+                    outcome.seconds,
+                    outcome.peak_memory.map_or(String::new(), |m| format!(
+                        ", peak memory {:.1} MB",
+                        m as f64 / 1e6
+                    ))
                 );
                 print!("{figures}");
             }

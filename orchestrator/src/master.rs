@@ -57,14 +57,16 @@ pub struct Feedthrough {
     pub output: VariableRef,
 }
 
-/// Order the connections so that each output is read only after every input it
-/// depends on directly has been set (Gauss-Seidel in dependency order). A cycle
-/// through direct feedthrough is an algebraic loop: the error lists it.
+/// Schedule the connections in levels so that each output is read only after every
+/// input it depends on directly has been set (Gauss-Seidel in dependency order):
+/// level 0 holds the connections whose source depends on no connected input, level
+/// k those that wait for level k - 1. Within a level, reads and writes are batched.
+/// A cycle through direct feedthrough is an algebraic loop: the error lists it.
 pub fn exchange_order(
     connections: &[Connection],
     feedthrough: &[Feedthrough],
     name_of: &dyn Fn(VariableRef) -> String,
-) -> Result<Vec<usize>, String> {
+) -> Result<Vec<Vec<usize>>, String> {
     // connection j must come before connection i when j feeds an input on which
     // i's source output depends
     let feeding: HashMap<VariableRef, usize> = connections
@@ -130,7 +132,17 @@ pub fn exchange_order(
             )
         })?;
     }
-    Ok(order)
+    // in topological order every predecessor's level is known
+    let mut level = vec![0usize; connections.len()];
+    for i in &order {
+        level[*i] = before[*i].iter().map(|j| level[*j] + 1).max().unwrap_or(0);
+    }
+    let depth = level.iter().copied().max().map_or(0, |d| d + 1);
+    let mut levels = vec![Vec::new(); depth];
+    for i in order {
+        levels[level[i]].push(i);
+    }
+    Ok(levels)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -279,8 +291,70 @@ fn write(
 pub struct Execution<'a> {
     pub slaves: Vec<Box<dyn Slave + 'a>>,
     pub connections: Vec<Connection>,
-    pub order: Vec<usize>,
+    pub order: Vec<Vec<usize>>,
     pub record: Vec<(String, VariableRef)>,
+}
+
+/// One level of the exchange: its sources read in batches, then its destinations
+/// written in batches (one call per slave and type each).
+struct Stage {
+    connections: Vec<usize>,
+    sources: Vec<Batch>,
+    source_at: Vec<(usize, usize)>,
+    source_values: Vec<Vec<f64>>,
+    destinations: Vec<Batch>,
+    destination_at: Vec<(usize, usize)>,
+    destination_values: Vec<Vec<f64>>,
+}
+
+impl Stage {
+    fn new(level: &[usize], connections: &[Connection]) -> Stage {
+        let from: Vec<VariableRef> = level.iter().map(|i| connections[*i].from).collect();
+        let to: Vec<VariableRef> = level.iter().map(|i| connections[*i].to).collect();
+        let (sources, source_at) = batches(&from);
+        let (destinations, destination_at) = batches(&to);
+        Stage {
+            connections: level.to_vec(),
+            source_values: sources.iter().map(|b| vec![0.0; b.vrs.len()]).collect(),
+            destination_values: destinations
+                .iter()
+                .map(|b| vec![0.0; b.vrs.len()])
+                .collect(),
+            sources,
+            source_at,
+            destinations,
+            destination_at,
+        }
+    }
+
+    fn exchange(
+        &mut self,
+        slaves: &mut [Box<dyn Slave + '_>],
+        connections: &[Connection],
+        buffers: &mut Buffers,
+    ) -> Result<(), String> {
+        for (b, values) in self.sources.iter().zip(self.source_values.iter_mut()) {
+            read(slaves[b.slave].as_mut(), b.kind, &b.vrs, values, buffers)
+                .map_err(|e| format!("{}: {}", slaves[b.slave].name(), e.message))?;
+        }
+        for (k, ((sb, sp), (db, dp))) in self.source_at.iter().zip(&self.destination_at).enumerate()
+        {
+            let value = self.source_values[*sb][*sp];
+            if !value.is_finite() {
+                let label = &connections[self.connections[k]].label;
+                return Err(format!(
+                    "{} is {value} (connection {label})",
+                    label.split(" -> ").next().unwrap_or("")
+                ));
+            }
+            self.destination_values[*db][*dp] = value;
+        }
+        for (b, values) in self.destinations.iter().zip(&self.destination_values) {
+            write(slaves[b.slave].as_mut(), b.kind, &b.vrs, values, buffers)
+                .map_err(|e| format!("{}: {}", slaves[b.slave].name(), e.message))?;
+        }
+        Ok(())
+    }
 }
 
 fn push(recording: &mut Recording, time: f64, values: &[Vec<f64>], at: &[(usize, usize)]) {
@@ -302,6 +376,10 @@ impl<'a> Execution<'a> {
             read(self.slaves[b.slave].as_mut(), b.kind, &b.vrs, out, buffers)
                 .map_err(|e| format!("{}: {}", self.slaves[b.slave].name(), e.message))?;
         }
+        if values.iter().flatten().all(|v| v.is_finite()) {
+            return Ok(());
+        }
+        // the error path: find which signal it was
         let (_, at) = batches_positions(&self.record);
         for (i, (b, p)) in at.iter().enumerate() {
             let value = values[*b][*p];
@@ -322,13 +400,20 @@ impl<'a> Execution<'a> {
     ) -> (Recording, RunEnd) {
         let mut recording = Recording {
             names: self.record.iter().map(|(n, _)| n.clone()).collect(),
-            columns: vec![Vec::with_capacity(config.steps as usize + 1); self.record.len()],
+            columns: (0..self.record.len())
+                .map(|_| Vec::with_capacity(config.steps as usize + 1))
+                .collect(),
             time: Vec::with_capacity(config.steps as usize + 1),
         };
-        let ordered: Vec<Connection> = self
-            .order
+        // Gauss-Seidel: one stage per level; Jacobi: every connection in one stage,
+        // all sources read before any destination is written
+        let levels: Vec<Vec<usize>> = match config.ordering {
+            Ordering::GaussSeidel => self.order.clone(),
+            Ordering::Jacobi => vec![self.order.iter().flatten().copied().collect()],
+        };
+        let mut stages: Vec<Stage> = levels
             .iter()
-            .map(|i| self.connections[*i].clone())
+            .map(|level| Stage::new(level, &self.connections))
             .collect();
         let recorded: Vec<VariableRef> = self.record.iter().map(|(_, v)| *v).collect();
         let (record_batches, record_at) = batches(&recorded);
@@ -336,111 +421,25 @@ impl<'a> Execution<'a> {
             .iter()
             .map(|b| vec![0.0; b.vrs.len()])
             .collect();
-        // Jacobi: all sources in one batched read, then all destinations written
-        let sources: Vec<VariableRef> = ordered.iter().map(|c| c.from).collect();
-        let (source_batches, source_at) = batches(&sources);
-        let mut source_values: Vec<Vec<f64>> = source_batches
-            .iter()
-            .map(|b| vec![0.0; b.vrs.len()])
-            .collect();
         let mut buffers = Buffers::default();
-        let mut one = [0.0];
         for n in 0..=config.steps {
             let time = config.start_time + n as f64 * config.step;
             let fail = |message: String| RunEnd::Failed { time, message };
-            // 1. exchange
-            match config.ordering {
-                Ordering::GaussSeidel => {
-                    for c in &ordered {
-                        if let Err(e) = read(
-                            self.slaves[c.from.slave].as_mut(),
-                            c.from.kind,
-                            &[c.from.vr],
-                            &mut one,
-                            &mut buffers,
-                        ) {
-                            return (
-                                recording,
-                                fail(format!(
-                                    "{}: {}",
-                                    self.slaves[c.from.slave].name(),
-                                    e.message
-                                )),
-                            );
-                        }
-                        if !one[0].is_finite() {
-                            return (
-                                recording,
-                                fail(format!(
-                                    "{} is {} (connection {})",
-                                    c.label.split(" -> ").next().unwrap_or(""),
-                                    one[0],
-                                    c.label
-                                )),
-                            );
-                        }
-                        if let Err(e) = write(
-                            self.slaves[c.to.slave].as_mut(),
-                            c.to.kind,
-                            &[c.to.vr],
-                            &one,
-                            &mut buffers,
-                        ) {
-                            return (
-                                recording,
-                                fail(format!("{}: {}", self.slaves[c.to.slave].name(), e.message)),
-                            );
-                        }
-                    }
+            if config.ordering == Ordering::Jacobi {
+                // record what the outputs are before any input changes: the values
+                // the other slaves receive
+                if let Err(message) = self.sample(&record_batches, &mut record_values, &mut buffers)
+                {
+                    return (recording, fail(message));
                 }
-                Ordering::Jacobi => {
-                    // record what the outputs are before any input changes: the values
-                    // the other slaves receive
-                    if let Err(message) =
-                        self.sample(&record_batches, &mut record_values, &mut buffers)
-                    {
-                        return (recording, fail(message));
-                    }
-                    push(&mut recording, time, &record_values, &record_at);
-                    for (b, values) in source_batches.iter().zip(source_values.iter_mut()) {
-                        if let Err(e) = read(
-                            self.slaves[b.slave].as_mut(),
-                            b.kind,
-                            &b.vrs,
-                            values,
-                            &mut buffers,
-                        ) {
-                            return (
-                                recording,
-                                fail(format!("{}: {}", self.slaves[b.slave].name(), e.message)),
-                            );
-                        }
-                    }
-                    for (c, (b, p)) in ordered.iter().zip(&source_at) {
-                        let value = source_values[*b][*p];
-                        if !value.is_finite() {
-                            return (
-                                recording,
-                                fail(format!(
-                                    "{} is {value} (connection {})",
-                                    c.label.split(" -> ").next().unwrap_or(""),
-                                    c.label
-                                )),
-                            );
-                        }
-                        if let Err(e) = write(
-                            self.slaves[c.to.slave].as_mut(),
-                            c.to.kind,
-                            &[c.to.vr],
-                            &[value],
-                            &mut buffers,
-                        ) {
-                            return (
-                                recording,
-                                fail(format!("{}: {}", self.slaves[c.to.slave].name(), e.message)),
-                            );
-                        }
-                    }
+                push(&mut recording, time, &record_values, &record_at);
+            }
+            // 1. exchange
+            for stage in stages.iter_mut() {
+                if let Err(message) =
+                    stage.exchange(&mut self.slaves, &self.connections, &mut buffers)
+                {
+                    return (recording, fail(message));
                 }
             }
             // 2. record (Gauss-Seidel: the consistent values after the exchange)
@@ -573,7 +572,7 @@ mod tests {
             format!("{}.{}", v.slave, v.vr)
         })
         .unwrap();
-        assert_eq!(order, vec![1, 0]);
+        assert_eq!(order, vec![vec![1], vec![0]]);
     }
 
     #[test]
@@ -632,7 +631,7 @@ mod tests {
                     label: "a.y -> b.u".into(),
                 },
             ],
-            order: vec![1, 0],
+            order: vec![vec![1], vec![0]],
             record: vec![("c.y".into(), var(2, 1))],
         };
         let (r, end) = e.run(

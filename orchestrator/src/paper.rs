@@ -305,6 +305,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
             step: Some(options.step),
             overrides: scenario.overrides(options.step),
             logging_on: options.logging_on,
+            record_only: None,
         };
         let base = (i * TRIALS) as u64;
         let result = loaded.run(&run_options, |n| {

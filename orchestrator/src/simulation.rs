@@ -16,6 +16,8 @@ use std::sync::Arc;
 pub struct FmuSlave {
     pub instance: Instance,
     pub fmu: Arc<LoadedFmu>,
+    /// fmi2Boolean scratch, so a step allocates nothing
+    booleans: Vec<i32>,
 }
 
 fn slave_error(e: fmi_boundary::import::CallError) -> SlaveError {
@@ -40,7 +42,11 @@ impl FmuSlave {
             logging_on,
         )
         .map_err(|e| Error::Simulation(format!("{}: {e}", fmu.path.display())))?;
-        Ok(FmuSlave { instance, fmu })
+        Ok(FmuSlave {
+            instance,
+            fmu,
+            booleans: Vec::new(),
+        })
     }
 
     /// Set a start value or parameter by variable index (before initialisation ends).
@@ -93,18 +99,21 @@ impl Slave for FmuSlave {
         self.instance.set_integer(vr, values).map_err(slave_error)
     }
     fn get_boolean(&mut self, vr: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
-        let mut raw = vec![0; vr.len()];
+        self.booleans.resize(vr.len(), 0);
         self.instance
-            .get_boolean(vr, &mut raw)
+            .get_boolean(vr, &mut self.booleans)
             .map_err(slave_error)?;
-        for (v, r) in values.iter_mut().zip(raw) {
-            *v = r != 0;
+        for (v, r) in values.iter_mut().zip(&self.booleans) {
+            *v = *r != 0;
         }
         Ok(())
     }
     fn set_boolean(&mut self, vr: &[u32], values: &[bool]) -> Result<(), SlaveError> {
-        let raw: Vec<i32> = values.iter().map(|b| *b as i32).collect();
-        self.instance.set_boolean(vr, &raw).map_err(slave_error)
+        self.booleans.clear();
+        self.booleans.extend(values.iter().map(|b| *b as i32));
+        self.instance
+            .set_boolean(vr, &self.booleans)
+            .map_err(slave_error)
     }
     fn do_step(&mut self, time: f64, step: f64) -> Result<StepResult, SlaveError> {
         match self.instance.do_step(time, step).map_err(slave_error)? {
@@ -130,6 +139,8 @@ pub struct RunOptions {
     /// extra parameters per FMU name, applied after the file's
     pub overrides: Vec<(String, String, Value)>,
     pub logging_on: bool,
+    /// record only these of the system's signals (None: all)
+    pub record_only: Option<Vec<String>>,
 }
 
 /// A loaded system, ready to be run any number of times (with different overrides).
@@ -348,7 +359,10 @@ impl LoadedSystem {
         };
         let order = master::exchange_order(&connections, &feedthrough, &name_of)
             .map_err(|e| Error::Input(format!("{}: {e}", self.system.file.display())))?;
-        let record = self.recorded(&descriptions)?;
+        let mut record = self.recorded(&descriptions)?;
+        if let Some(keep) = &options.record_only {
+            record.retain(|(name, _)| keep.iter().any(|k| k.trim() == name));
+        }
         let mut execution = Execution {
             slaves: slaves
                 .into_iter()

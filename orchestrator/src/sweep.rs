@@ -393,9 +393,9 @@ impl Sweep {
                         ("normal", None) => match (p.mean, p.sd) {
                             (Some(mean), Some(sd)) if sd >= 0.0 => Draw::Normal { mean, sd },
                             _ => {
-                                return Err(
-                                    err("normal needs relative, or mean and sd >= 0".into()),
-                                );
+                                return Err(err(
+                                    "normal needs relative, or mean and sd >= 0".into()
+                                ));
                             }
                         },
                         (other, _) => {
@@ -705,6 +705,8 @@ pub struct SweepOptions {
 }
 
 pub struct SweepOutcome {
+    /// peak resident memory of this process (VmHWM), in bytes, where known
+    pub peak_memory: Option<u64>,
     pub configurations: usize,
     pub ran: usize,
     pub skipped: usize,
@@ -803,6 +805,7 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
     let csv = write_sorted(&options.out, &header, &rows)?;
     let _ = std::fs::remove_file(&partial_path);
     Ok(SweepOutcome {
+        peak_memory: peak_memory(),
         configurations: mine.len(),
         ran: todo.len(),
         skipped: mine.len() - todo.len(),
@@ -810,6 +813,14 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
         seconds: started.elapsed().as_secs_f64(),
         csv,
     })
+}
+
+/// The process's peak resident set (VmHWM in /proc/self/status).
+pub fn peak_memory() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }
 
 /// `fes-ilc sweep merge DIR...`: join shard folders into `out`/sweep.csv.

@@ -318,3 +318,29 @@ fn reset_returns_to_instantiated() {
     let second: Vec<[f64; 4]> = (0..250).map(|_| l.step()).collect();
     assert_same(&first, &second, "after reset");
 }
+
+#[test]
+fn instances_in_parallel_threads_are_independent() {
+    let sequential: Vec<Vec<[f64; 4]>> = [0.1, 0.3, 0.5, 0.9]
+        .iter()
+        .map(|l| {
+            let mut lp = Loop::new(1, *l);
+            (0..603).map(|_| lp.step()).collect()
+        })
+        .collect();
+    let parallel: Vec<Vec<[f64; 4]>> = std::thread::scope(|s| {
+        let handles: Vec<_> = [0.1, 0.3, 0.5, 0.9]
+            .iter()
+            .map(|l| {
+                s.spawn(move || {
+                    let mut lp = Loop::new(1, *l);
+                    (0..603).map(|_| lp.step()).collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (a, b) in sequential.iter().zip(&parallel) {
+        assert_same(a, b, "parallel");
+    }
+}

@@ -1,0 +1,237 @@
+//! fes-ilc sweep: the same file whatever the threads or shards, resumption, refusals
+//! before any run, failed configurations recorded.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn workspace() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+struct Outcome {
+    code: i32,
+    stdout: String,
+    stderr: String,
+}
+
+fn fes_ilc(args: &[&str]) -> Outcome {
+    let o = Command::new(env!("CARGO_BIN_EXE_fes-ilc"))
+        .args(args)
+        .output()
+        .unwrap();
+    Outcome {
+        code: o.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&o.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
+    }
+}
+
+/// A sweep file next to a copy of the paper system (with absolute FMU paths).
+fn sweep_file(dir: &Path, body: &str) -> PathBuf {
+    let system =
+        std::fs::read_to_string(workspace().join("orchestrator/systems/paper.toml")).unwrap();
+    let fmu = |n: &str| {
+        workspace()
+            .join("target/fmu")
+            .join(n)
+            .to_str()
+            .unwrap()
+            .to_string()
+    };
+    let system = system
+        .replace("../../target/fmu/FesPlant.fmu", &fmu("FesPlant.fmu"))
+        .replace(
+            "../../target/fmu/FesController.fmu",
+            &fmu("FesController.fmu"),
+        );
+    std::fs::write(dir.join("system.toml"), system).unwrap();
+    let path = dir.join("sweep.toml");
+    std::fs::write(
+        &path,
+        format!("system = \"system.toml\"\ntrials = 3\n{body}"),
+    )
+    .unwrap();
+    path
+}
+
+const GRID: &str = "set = { \"controller.mode\" = 2 }\n\
+[[grid]]\nparameter = \"controller.L\"\nvalues = [0.1, 0.5, 0.9]\n\
+[[grid]]\nparameter = \"controller.psi\"\nrange = { from = 0.0, to = 10.0, count = 2 }\n";
+
+fn run(sweep: &Path, out: &Path, extra: &[&str]) -> Outcome {
+    let mut args = vec![
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    let o = fes_ilc(&args);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    o
+}
+
+#[test]
+fn the_file_is_the_same_whatever_the_threads_shards_or_resumption() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(dir.path(), GRID);
+    let one = dir.path().join("one");
+    let two = dir.path().join("two");
+    run(&sweep, &one, &["--threads", "1"]);
+    run(&sweep, &two, &["--threads", "2"]);
+    let a = std::fs::read_to_string(one.join("sweep.csv")).unwrap();
+    assert_eq!(a, std::fs::read_to_string(two.join("sweep.csv")).unwrap());
+    assert_eq!(a.lines().count(), 1 + 6);
+    assert!(
+        a.lines()
+            .next()
+            .unwrap()
+            .starts_with("index,controller.L,controller.psi,status,rmse_first,rmse_last")
+    );
+    assert!(a.lines().skip(1).all(|l| l.contains(",ok,")), "{a}");
+    assert!(one.join("heatmap_final_rmse.svg").is_file());
+    // shards, merged
+    let s0 = dir.path().join("s0");
+    let s1 = dir.path().join("s1");
+    run(&sweep, &s0, &["--shard", "0/2"]);
+    run(&sweep, &s1, &["--shard", "1/2"]);
+    assert_eq!(
+        std::fs::read_to_string(s0.join("sweep.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        1 + 3
+    );
+    let merged = dir.path().join("merged");
+    let o = fes_ilc(&[
+        "sweep",
+        "merge",
+        s0.to_str().unwrap(),
+        s1.to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert_eq!(
+        a,
+        std::fs::read_to_string(merged.join("sweep.csv")).unwrap()
+    );
+    // resumption: keep the header and two rows, run again
+    let lines: Vec<&str> = a.lines().collect();
+    std::fs::write(
+        one.join("sweep.csv"),
+        format!("{}\n{}\n{}\n", lines[0], lines[1], lines[4]),
+    )
+    .unwrap();
+    let o = run(&sweep, &one, &[]);
+    assert!(
+        o.stdout
+            .contains("6 configurations: 4 run (0 failed), 2 already done"),
+        "{}",
+        o.stdout
+    );
+    assert_eq!(a, std::fs::read_to_string(one.join("sweep.csv")).unwrap());
+}
+
+#[test]
+fn monte_carlo_is_seeded_and_relative() {
+    let dir = tempfile::tempdir().unwrap();
+    let body = "[monte_carlo]\nsamples = 4\nseed = 7\n[[monte_carlo.parameter]]\nparameter = \"plant.K_B2\"\ndistribution = \"uniform\"\nrelative = 0.3\n";
+    let sweep = sweep_file(dir.path(), body);
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    run(&sweep, &a, &["--threads", "2"]);
+    run(&sweep, &b, &["--threads", "1"]);
+    let text = std::fs::read_to_string(a.join("sweep.csv")).unwrap();
+    assert_eq!(text, std::fs::read_to_string(b.join("sweep.csv")).unwrap());
+    for line in text.lines().skip(1) {
+        let k: f64 = line.split(',').nth(1).unwrap().parse().unwrap();
+        assert!((5.78 * 0.7..=5.78 * 1.3).contains(&k), "K_B2 = {k}");
+    }
+    assert!(a.join("histogram_final_rmse.svg").is_file());
+}
+
+fn refused(body: &str, expected: &str, line: Option<usize>) {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(dir.path(), body);
+    let out = dir.path().join("out");
+    let o = fes_ilc(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains(expected),
+        "expected {expected:?} in {}",
+        o.stderr
+    );
+    if let Some(line) = line {
+        assert!(
+            o.stderr.contains(&format!("sweep.toml, line {line}:")),
+            "{}",
+            o.stderr
+        );
+    }
+    assert!(
+        !out.join("sweep.csv").exists() && !out.join("sweep.partial.csv").exists(),
+        "no run started"
+    );
+}
+
+#[test]
+fn bad_sweeps_are_refused_before_any_run() {
+    refused(
+        "[[grid]]\nparameter = \"controller.Lx\"\nvalues = [0.1]\n",
+        "controller (FesController) has no parameter Lx",
+        Some(4),
+    );
+    refused(
+        "[[grid]]\nparameter = \"controller.L\"\nrange = { from = 0.1, to = 0.2, count = 0 }\n",
+        "controller.L: the range is empty",
+        Some(5),
+    );
+    refused(
+        "[[grid]]\nparameter = \"controller.L\"\nvalues = []\n",
+        "controller.L: the list of values is empty",
+        Some(4),
+    );
+    refused(
+        "[[grid]]\nparameter = \"controller.L\"\nvalues = [0.5, 3.0]\n",
+        "configuration 1 (controller.L = 3) is refused: controller: fmi2ExitInitializationMode returned Error: fmi2ExitInitializationMode: parameter L must be in [0, 2], got 3",
+        None,
+    );
+    refused(
+        "[[grid]]\nparameter = \"plant.position\"\nvalues = [0.1]\n",
+        "plant.position is a continuous Real output, not a Real or Integer parameter",
+        Some(4),
+    );
+}
+
+#[test]
+fn a_failing_configuration_is_recorded_and_the_sweep_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    // the controller refuses a communication step other than its own at the first fmi2DoStep
+    let sweep = sweep_file(
+        dir.path(),
+        "[[grid]]\nparameter = \"controller.communicationStep\"\nvalues = [0.05, 0.1, 0.05]\n",
+    );
+    let out = dir.path().join("out");
+    let o = run(&sweep, &out, &[]);
+    assert!(
+        o.stdout.contains("3 configurations: 3 run (1 failed)"),
+        "{}",
+        o.stdout
+    );
+    let text = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert!(rows[0].contains(",ok,") && rows[2].contains(",ok,"));
+    assert!(rows[1].contains(",failed,"), "{}", rows[1]);
+    assert!(
+        rows[1].contains(
+            "expected communicationStepSize = 0.1 (parameter communicationStep) but got 0.05"
+        ),
+        "{}",
+        rows[1]
+    );
+}
