@@ -1,9 +1,11 @@
 //! `fes-ilc simulate`: one FMU alone, as fmpy's `simulate_fmu` runs a co-simulation
 //! FMU: default experiment where options are absent, start values applied before
 //! initialisation, inputs from a CSV applied at each communication point (continuous
-//! Real inputs interpolated linearly, discrete ones held), every output recorded at
-//! each communication point, fmi2Discard with fmi2Terminated ending the run cleanly
-//! at the FMU's last successful time.
+//! Real inputs interpolated linearly, discrete ones held, the value after an event at
+//! a repeated time), regular points start + n h, a variable-step FMU also stepped to
+//! input events and to the stop time, every output recorded at each communication
+//! point, fmi2Discard with fmi2Terminated ending the run cleanly at the FMU's last
+//! successful time. A Discard without it is an error, never a silent retry.
 
 use crate::Error;
 use crate::archive;
@@ -35,33 +37,79 @@ struct InputTable {
     signals: Vec<(usize, Vec<f64>, bool)>,
 }
 
+/// Python's math.isclose with its defaults, as fmpy compares times.
+fn isclose(a: f64, b: f64) -> bool {
+    a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
+}
+
 impl InputTable {
-    /// Value of signal `s` at `t`: after an event (a repeated time) the later value.
-    fn value(&self, s: usize, t: f64) -> f64 {
-        let (_, values, held) = &self.signals[s];
-        let n = self.time.len();
-        if t <= self.time[0] {
-            // at a repeated first time, take the value after the event
-            let last_at_start = (0..n)
-                .take_while(|i| self.time[*i] == self.time[0])
-                .last()
-                .unwrap_or(0);
-            return if t == self.time[0] {
-                values[last_at_start]
-            } else {
-                values[0]
-            };
+    /// Value of signal `s` at `time`, as fmpy's Input.interpolate computes it with
+    /// after_event: the first value before the table, the last after it; discrete
+    /// signals hold the last row at or before `time`; continuous ones take the value
+    /// after a time event (a repeated time) and interpolate linearly otherwise.
+    fn value(&self, s: usize, time: f64) -> f64 {
+        let (_, v, discrete) = &self.signals[s];
+        let t = &self.time;
+        let n = t.len();
+        if n < 2 {
+            return v[0];
         }
-        if t >= self.time[n - 1] {
-            return values[n - 1];
+        let i0 = t.partition_point(|x| *x < time);
+        if i0 == 0 {
+            return v[0];
         }
-        // last row with time <= t
-        let i = self.time.partition_point(|x| *x <= t) - 1;
-        if *held || self.time[i] == t {
-            return values[i];
+        if i0 == n {
+            return v[n - 1];
         }
-        let (t0, t1) = (self.time[i], self.time[i + 1]);
-        values[i] + (values[i + 1] - values[i]) * (t - t0) / (t1 - t0)
+        if *discrete {
+            let mut i = i0 - 1;
+            while i + 1 < n && (t[i + 1] < time || isclose(time, t[i + 1])) {
+                i += 1;
+            }
+            return v[i];
+        }
+        if isclose(time, t[i0]) && i0 < n - 1 && isclose(t[i0], t[i0 + 1]) {
+            let mut i = i0;
+            while i < n - 1 && isclose(t[i], t[i + 1]) {
+                i += 1;
+            }
+            return v[i];
+        }
+        let (a, b) = (i0 - 1, i0);
+        let w0 = (t[b] - time) / (t[b] - t[a]);
+        let w1 = 1.0 - w0;
+        w0 * v[a] + w1 * v[b]
+    }
+
+    /// Times of input events, as fmpy finds them: repeated times, and the rows where
+    /// a discrete input changes.
+    fn events(&self) -> Vec<f64> {
+        let t = &self.time;
+        let mut events: Vec<f64> = (0..t.len().saturating_sub(1))
+            .filter(|i| t[i + 1] == t[*i])
+            .map(|i| t[i])
+            .collect();
+        for (_, v, discrete) in &self.signals {
+            if *discrete {
+                events.extend(
+                    (0..v.len().saturating_sub(1))
+                        .filter(|i| v[i + 1] != v[*i])
+                        .map(|i| t[i + 1]),
+                );
+            }
+        }
+        events.push(f64::INFINITY);
+        events.sort_by(f64::total_cmp);
+        events.dedup();
+        events
+    }
+
+    fn next_event(events: &[f64], time: f64) -> f64 {
+        events
+            .iter()
+            .copied()
+            .find(|e| *e > time && !isclose(*e, time))
+            .unwrap_or(f64::INFINITY)
     }
 }
 
@@ -296,15 +344,40 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
             Ok(())
         };
     sample(&mut slave, start, &mut result)?;
-    let steps = ((stop - start) / step - 1e-9).ceil() as u64;
-    for n in 0..steps {
-        let t = start + n as f64 * step;
-        let next = (start + (n + 1) as f64 * step).min(stop);
-        apply(&mut slave, t)?;
-        match slave.instance.do_step(t, next - t) {
-            Ok(StepOutcome::Completed) => sample(&mut slave, next, &mut result)?,
+    // fmpy's co-simulation loop: regular points start + n h; a variable-step FMU
+    // also stops at input events and at the stop time
+    let variable_step = d.co_simulation.can_handle_variable_communication_step_size;
+    let events = inputs
+        .as_ref()
+        .map(|t| t.events())
+        .unwrap_or_else(|| vec![f64::INFINITY]);
+    let mut time = start;
+    let mut regular = 0u64;
+    loop {
+        if time > stop || isclose(time, stop) {
+            break;
+        }
+        let next_regular = start + (regular + 1) as f64 * step;
+        let mut next = next_regular;
+        let event = InputTable::next_event(&events, time);
+        if variable_step && next > event && !isclose(next, event) {
+            next = event;
+        }
+        if next > stop && !isclose(next, stop) {
+            if variable_step {
+                next = stop;
+            } else {
+                break;
+            }
+        }
+        apply(&mut slave, time)?;
+        match slave.instance.do_step(time, next - time) {
+            Ok(StepOutcome::Completed) => {
+                time = next;
+                sample(&mut slave, time, &mut result)?;
+            }
             Ok(StepOutcome::Discarded { terminate: true }) => {
-                let last = slave.instance.last_successful_time().unwrap_or(t);
+                let last = slave.instance.last_successful_time().unwrap_or(time);
                 sample(&mut slave, last, &mut result)?;
                 result.terminated_early = true;
                 log::info!("the FMU ended the simulation at t = {last}");
@@ -313,13 +386,16 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
             Ok(StepOutcome::Discarded { terminate: false }) => {
                 write(options, &result)?;
                 return Err(Error::Simulation(format!(
-                    "fmi2DoStep at t = {t} returned fmi2Discard"
+                    "fmi2DoStep at t = {time} returned fmi2Discard"
                 )));
             }
             Err(e) => {
                 write(options, &result)?;
-                return Err(Error::Simulation(format!("t = {t}: {e}")));
+                return Err(Error::Simulation(format!("t = {time}: {e}")));
             }
+        }
+        if isclose(time, next_regular) {
+            regular += 1;
         }
     }
     let _ = slave.instance.terminate();

@@ -109,8 +109,11 @@ def test_simulate_matches_fmpy_on_a_pythonfmu_fmu(fes_ilc, tmp_path):
     subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", "FirstOrder.py", "-d", "."],
                    cwd=tmp_path, check=True, capture_output=True)
     fmu = str(tmp_path / "FirstOrder.fmu")
-    (tmp_path / "input.csv").write_text("time,u,enabled\n0,0,1\n0.5,1,1\n1.25,1,0\n2,-0.5,0\n")
-    signals = np.array([(0.0, 0.0, True), (0.5, 1.0, True), (1.25, 1.0, False), (2.0, -0.5, False)],
+    # a time event at 0.73 s (repeated time) and a discrete change at 1.25 s
+    (tmp_path / "input.csv").write_text(
+        "time,u,enabled\n0,0,1\n0.5,1,1\n0.73,1,1\n0.73,0.25,1\n1.25,1,0\n2,-0.5,0\n")
+    signals = np.array([(0.0, 0.0, True), (0.5, 1.0, True), (0.73, 1.0, True), (0.73, 0.25, True),
+                        (1.25, 1.0, False), (2.0, -0.5, False)],
                        dtype=[("time", np.float64), ("u", np.float64), ("enabled", np.bool_)])
     expected = simulate_fmu(fmu, start_time=0.0, stop_time=2.0, step_size=0.05, output_interval=0.05,
                             input=signals, start_values={"k": 1.5})
@@ -130,13 +133,17 @@ def test_simulate_matches_fmpy_on_a_pythonfmu_fmu(fes_ilc, tmp_path):
         assert difference <= 1e-12, f"{name}: max difference {difference}"
     # the input really drove the model: y moved and the counter stopped when disabled
     assert ours[:, header.index("y")].max() > 0.5
-    at_1_25 = 25  # t = 1.25 s, where `enabled` drops to false
+    # fmpy stepped to the time event at 0.73 s, and so did we
+    assert np.any(np.isclose(ours[:, 0], 0.73))
+    at_1_25 = int(np.argmin(np.abs(ours[:, 0] - 1.25)))  # where `enabled` drops to false
     assert ours[-1, header.index("count")] == ours[at_1_25, header.index("count")] > 0
 
 
 def test_simulate_plant_like_fmpy(fes_ilc, plant_fmu, tmp_path):
-    (tmp_path / "input.csv").write_text("time,stimulation\n0,0\n1,0.5\n4,0.5\n6,-0.2\n10,0\n")
-    signals = np.array([(0.0, 0.0), (1.0, 0.5), (4.0, 0.5), (6.0, -0.2), (10.0, 0.0)],
+    # ramps, and a discontinuity at 2.02 s (off the 0.05 s grid) that the plant,
+    # which takes any step size, is stepped to
+    (tmp_path / "input.csv").write_text("time,stimulation\n0,0\n1,0.5\n2.02,0.5\n2.02,1.0\n4,0.5\n6,-0.2\n10,0\n")
+    signals = np.array([(0.0, 0.0), (1.0, 0.5), (2.02, 0.5), (2.02, 1.0), (4.0, 0.5), (6.0, -0.2), (10.0, 0.0)],
                        dtype=[("time", np.float64), ("stimulation", np.float64)])
     expected = simulate_fmu(plant_fmu, step_size=0.05, output_interval=0.05, input=signals,
                             start_values={"K_B2": 4.0})
@@ -145,6 +152,7 @@ def test_simulate_plant_like_fmpy(fes_ilc, plant_fmu, tmp_path):
                     "--input", str(tmp_path / "input.csv"), "--out", str(out)], check=True)
     header, ours = read_csv(out)
     assert header == list(expected.dtype.names)
+    assert ours.shape[0] == len(expected) == 202  # 201 regular points and the event
     for i, name in enumerate(header):
         difference = np.max(np.abs(ours[:, i] - expected[name].astype(float)))
         assert difference <= 1e-12, f"{name}: max difference {difference}"
