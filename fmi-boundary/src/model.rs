@@ -180,3 +180,138 @@ pub trait Model: Default + Clone + Serialize + DeserializeOwned + Send + 'static
     /// that its getters only read them.
     fn refresh(&mut self) {}
 }
+
+/// Builders for the rows of a variable table (usable in a `static`).
+impl<M> Variable<M> {
+    const fn row(
+        name: &'static str,
+        value_reference: u32,
+        causality: Causality,
+        variability: Variability,
+        description: &'static str,
+        access: Access<M>,
+    ) -> Self {
+        Variable {
+            name,
+            value_reference,
+            causality,
+            variability,
+            description,
+            unit: None,
+            min: None,
+            max: None,
+            depends_on: &[],
+            access,
+        }
+    }
+
+    /// A fixed parameter (initial exact, start from the model's default).
+    pub const fn parameter(
+        name: &'static str,
+        value_reference: u32,
+        description: &'static str,
+        access: Access<M>,
+    ) -> Self {
+        Self::row(
+            name,
+            value_reference,
+            Causality::Parameter,
+            Variability::Fixed,
+            description,
+            access,
+        )
+    }
+
+    /// A fixed calculated parameter (initial calculated): read only.
+    pub const fn calculated_parameter(
+        name: &'static str,
+        value_reference: u32,
+        description: &'static str,
+        access: Access<M>,
+    ) -> Self {
+        Self::row(
+            name,
+            value_reference,
+            Causality::CalculatedParameter,
+            Variability::Fixed,
+            description,
+            access,
+        )
+    }
+
+    pub const fn input(
+        name: &'static str,
+        value_reference: u32,
+        variability: Variability,
+        description: &'static str,
+        access: Access<M>,
+    ) -> Self {
+        Self::row(
+            name,
+            value_reference,
+            Causality::Input,
+            variability,
+            description,
+            access,
+        )
+    }
+
+    /// An output (initial calculated); by default it depends on no input directly.
+    pub const fn output(
+        name: &'static str,
+        value_reference: u32,
+        variability: Variability,
+        description: &'static str,
+        access: Access<M>,
+    ) -> Self {
+        Self::row(
+            name,
+            value_reference,
+            Causality::Output,
+            variability,
+            description,
+            access,
+        )
+    }
+
+    pub const fn unit(mut self, unit: &'static str) -> Self {
+        self.unit = Some(unit);
+        self
+    }
+
+    pub const fn range(mut self, min: Option<f64>, max: Option<f64>) -> Self {
+        self.min = min;
+        self.max = max;
+        self
+    }
+
+    /// The inputs this output depends on directly at the same communication point.
+    pub const fn depends_on(mut self, inputs: &'static [&'static str]) -> Self {
+        self.depends_on = inputs;
+        self
+    }
+}
+
+/// Read-write access to a Real field of the model: `real_field!(Model, path.to.field)`.
+#[macro_export]
+macro_rules! real_field {
+    ($model:ty, $($field:ident).+) => {
+        $crate::model::Access::Real { get: |m: &$model| m.$($field).+, set: Some(|m: &mut $model, v| m.$($field).+ = v) }
+    };
+}
+
+/// Read-write access to an Integer field of the model.
+#[macro_export]
+macro_rules! integer_field {
+    ($model:ty, $($field:ident).+) => {
+        $crate::model::Access::Integer { get: |m: &$model| m.$($field).+, set: Some(|m: &mut $model, v| m.$($field).+ = v) }
+    };
+}
+
+/// Read-write access to a Boolean field of the model.
+#[macro_export]
+macro_rules! boolean_field {
+    ($model:ty, $($field:ident).+) => {
+        $crate::model::Access::Boolean { get: |m: &$model| m.$($field).+, set: Some(|m: &mut $model, v| m.$($field).+ = v) }
+    };
+}
