@@ -127,6 +127,9 @@ pub struct ScenarioSummary {
 pub struct Configuration {
     pub step: f64,
     pub ordering: String,
+    pub kp: f64,
+    pub kd: f64,
+    pub varpi: f64,
     pub lead_discretisation: String,
     pub q_filter: String,
     pub psi: f64,
@@ -344,9 +347,25 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
                 Ordering::GaussSeidel => "Gauss-Seidel (dependency order)".into(),
                 Ordering::Jacobi => "Jacobi".into(),
             },
-            lead_discretisation: "bilinear (Tustin) at the communication step".into(),
-            q_filter: "none (Q = 1)".into(),
-            psi: 10.0,
+            kp: controller_setting(&loaded, "Kp"),
+            kd: controller_setting(&loaded, "Kd"),
+            varpi: controller_setting(&loaded, "varpi"),
+            lead_discretisation: match controller_setting(&loaded, "leadDiscretisation") as i64 {
+                1 => "exact zero-order hold".into(),
+                _ => "bilinear (Tustin) at the communication step".into(),
+            },
+            q_filter: match controller_setting(&loaded, "qFilter") as i64 {
+                1 => format!(
+                    "causal first-order low-pass, cutoff {} Hz",
+                    controller_setting(&loaded, "qCutoff")
+                ),
+                2 => format!(
+                    "zero-phase first-order low-pass, cutoff {} Hz",
+                    controller_setting(&loaded, "qCutoff")
+                ),
+                _ => "none (Q = 1)".into(),
+            },
+            psi: controller_setting(&loaded, "psi"),
             trials: TRIALS,
             rmse_instants: format!(
                 "t = 0, {PAPER_SAMPLING}, ..., {trial_duration} s of each trial"
@@ -366,6 +385,38 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
         tables: text,
         stepping_seconds: stepping,
     })
+}
+
+/// A controller parameter as the runs used it: the system file's value, else the
+/// FMU's start value (NaN when neither exists).
+fn controller_setting(loaded: &LoadedSystem, name: &str) -> f64 {
+    let Some(i) = loaded
+        .system
+        .spec
+        .fmu
+        .iter()
+        .position(|f| f.name.get_ref() == "controller")
+    else {
+        return f64::NAN;
+    };
+    let configured = loaded.system.spec.fmu[i]
+        .parameters
+        .iter()
+        .find(|(k, _)| k.get_ref() == name)
+        .map(|(_, v)| match v.get_ref() {
+            Value::Real(x) => *x,
+            Value::Integer(x) => *x as f64,
+            Value::Boolean(b) => *b as i32 as f64,
+        });
+    configured
+        .or_else(|| {
+            loaded.fmus[i]
+                .description
+                .variable(name)
+                .and_then(|v| v.start.as_deref())
+                .and_then(|s| s.parse().ok())
+        })
+        .unwrap_or(f64::NAN)
 }
 
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
@@ -558,8 +609,8 @@ fn report(summary: &Summary, tables: Option<&serde_json::Value>, tables_text: &s
     let _ = writeln!(r, "- master ordering: {}", c.ordering);
     let _ = writeln!(
         r,
-        "- lead compensator Kp = 10, Kd = 2, varpi = 0.05 (from eq 9), {}",
-        c.lead_discretisation
+        "- lead compensator Kp = {}, Kd = {}, varpi = {} (eq 9 gives 10, 2, 0.05), {}",
+        c.kp, c.kd, c.varpi, c.lead_discretisation
     );
     let _ = writeln!(
         r,
