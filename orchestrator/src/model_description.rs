@@ -124,12 +124,7 @@ impl std::fmt::Display for DescriptionError {
 }
 
 fn line_of(text: &str, position: u64) -> usize {
-    let end = (position as usize).min(text.len());
-    text.as_bytes()[..end]
-        .iter()
-        .filter(|b| **b == b'\n')
-        .count()
-        + 1
+    crate::system::line_of(text, position as usize)
 }
 
 fn attributes(

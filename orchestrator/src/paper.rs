@@ -399,24 +399,7 @@ fn controller_setting(loaded: &LoadedSystem, name: &str) -> f64 {
     else {
         return f64::NAN;
     };
-    let configured = loaded.system.spec.fmu[i]
-        .parameters
-        .iter()
-        .find(|(k, _)| k.get_ref() == name)
-        .map(|(_, v)| match v.get_ref() {
-            Value::Real(x) => *x,
-            Value::Integer(x) => *x as f64,
-            Value::Boolean(b) => *b as i32 as f64,
-        });
-    configured
-        .or_else(|| {
-            loaded.fmus[i]
-                .description
-                .variable(name)
-                .and_then(|v| v.start.as_deref())
-                .and_then(|s| s.parse().ok())
-        })
-        .unwrap_or(f64::NAN)
+    loaded.value_in_force(i, name).unwrap_or(f64::NAN)
 }
 
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {

@@ -184,6 +184,27 @@ impl LoadedSystem {
         Ok(loaded)
     }
 
+    /// A parameter's value as runs use it before overrides: the system file's value,
+    /// else the FMU's start value; None when neither is a number.
+    pub fn value_in_force(&self, fmu: usize, name: &str) -> Option<f64> {
+        let configured = self.system.spec.fmu[fmu]
+            .parameters
+            .iter()
+            .find(|(k, _)| k.get_ref() == name)
+            .map(|(_, v)| match v.get_ref() {
+                Value::Real(x) => *x,
+                Value::Integer(x) => *x as f64,
+                Value::Boolean(b) => *b as i32 as f64,
+            });
+        configured.or_else(|| {
+            self.fmus[fmu]
+                .description
+                .variable(name)
+                .and_then(|v| v.start.as_deref())
+                .and_then(|s| s.parse().ok())
+        })
+    }
+
     pub fn descriptions(&self) -> Vec<&ModelDescription> {
         self.fmus.iter().map(|f| &f.description).collect()
     }

@@ -255,18 +255,7 @@ impl Sweep {
                     v.causality
                 )));
             }
-            // the value in force: the system file's, else the start value
-            let configured = loaded.system.spec.fmu[index]
-                .parameters
-                .iter()
-                .find(|(k, _)| k.get_ref() == variable)
-                .map(|(_, v)| match v.get_ref() {
-                    Value::Real(x) => *x,
-                    Value::Integer(i) => *i as f64,
-                    Value::Boolean(b) => *b as i32 as f64,
-                });
-            let start =
-                configured.or_else(|| v.start.as_deref().and_then(|s| s.parse::<f64>().ok()));
+            let start = loaded.value_in_force(index, variable);
             Ok((
                 Varied {
                     label: name.get_ref().clone(),
