@@ -14,6 +14,21 @@
     <Unit name="Hz">
       <BaseUnit s="-1"/>
     </Unit>
+    <Unit name="kg">
+      <BaseUnit kg="1"/>
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+    </Unit>
+    <Unit name="kg.m2">
+      <BaseUnit kg="1" m="2"/>
+    </Unit>
+    <Unit name="N.m.s">
+      <BaseUnit kg="1" m="2" s="-1"/>
+    </Unit>
   </UnitDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Trial boundaries, learning updates and other model events"/>
@@ -169,6 +184,62 @@
     <!-- index 37 -->
     <ScalarVariable name="referenceProfile" valueReference="120" causality="parameter" variability="fixed" initial="exact" description="0: constant velocity (ramp); 1: minimum jerk">
       <Integer min="0" max="1" start="0"/>
+    </ScalarVariable>
+    <!-- index 38 -->
+    <ScalarVariable name="feedthrough" valueReference="121" causality="parameter" variability="fixed" initial="exact" description="When stimulation is computed. 0 direct: from position at the same communication point (the paper's loop; needs a master that orders the exchange by the declared dependency). 1 predicted: at the end of fmi2DoStep, from the inputs of the step's start and a one-step position prediction by the plantModel.* parameters (ordering-independent; equal to 0 with the nominal model). 2 delayed: at the end of fmi2DoStep, the output for the inputs of the step's start (ordering-independent; a one-sample computation delay)">
+      <Integer min="0" max="2" start="0"/>
+    </ScalarVariable>
+    <!-- index 39 -->
+    <ScalarVariable name="plantModel.m_f" valueReference="200" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Mass of forearm (Table 1)">
+      <Real unit="kg" start="0.84"/>
+    </ScalarVariable>
+    <!-- index 40 -->
+    <ScalarVariable name="plantModel.l_f1" valueReference="201" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Length of forearm from the olecranon joint to the forearm centre of gravity (Table 1)">
+      <Real unit="m" start="0.203"/>
+    </ScalarVariable>
+    <!-- index 41 -->
+    <ScalarVariable name="plantModel.l_f2" valueReference="202" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Length of forearm from the centre of gravity to the thumb web (Table 1)">
+      <Real unit="m" start="0.203"/>
+    </ScalarVariable>
+    <!-- index 42 -->
+    <ScalarVariable name="plantModel.l_u1" valueReference="203" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Length of upper arm from the shoulder joint to its centre of gravity (Table 1; not used by eq 3)">
+      <Real unit="m" start="0.154"/>
+    </ScalarVariable>
+    <!-- index 43 -->
+    <ScalarVariable name="plantModel.l_u2" valueReference="204" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Length of upper arm from its centre of gravity to the olecranon (Table 1; not used by eq 3)">
+      <Real unit="m" start="0.154"/>
+    </ScalarVariable>
+    <!-- index 44 -->
+    <ScalarVariable name="plantModel.I_f" valueReference="205" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Inertia of forearm (Table 1)">
+      <Real unit="kg.m2" start="0.12"/>
+    </ScalarVariable>
+    <!-- index 45 -->
+    <ScalarVariable name="plantModel.I_e" valueReference="206" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Moment of forearm (Table 1)">
+      <Real unit="kg.m2" start="0.15"/>
+    </ScalarVariable>
+    <!-- index 46 -->
+    <ScalarVariable name="plantModel.gamma" valueReference="207" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Constrained forearm elevation angle (Table 1)">
+      <Real unit="rad" start="1.0472"/>
+    </ScalarVariable>
+    <!-- index 47 -->
+    <ScalarVariable name="plantModel.elbowAngle" valueReference="208" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Elbow angle at which eq 3's c_f is evaluated">
+      <Real unit="rad" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 48 -->
+    <ScalarVariable name="plantModel.K_M2" valueReference="209" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Robot end-effector virtual mass gain; the default makes b_a3 + K_M2 = 0.5571 (eq 4)">
+      <Real unit="kg.m2" start="0.20248500552452275"/>
+    </ScalarVariable>
+    <!-- index 49 -->
+    <ScalarVariable name="plantModel.K_B2" valueReference="210" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Robot end-effector virtual damping gain; the default 5.78 is eq 4's">
+      <Real unit="N.m.s" start="5.78"/>
+    </ScalarVariable>
+    <!-- index 50 -->
+    <ScalarVariable name="plantModel.wn" valueReference="211" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Muscle natural frequency; the default sqrt(7.129) is eq 5.8's">
+      <Real unit="rad/s" start="2.6700187265260893"/>
+    </ScalarVariable>
+    <!-- index 51 -->
+    <ScalarVariable name="plantModel.zeta" valueReference="212" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Muscle damping ratio; the default 1 gives eq 5.8's 5.34 = 2 zeta wn">
+      <Real start="1.0"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

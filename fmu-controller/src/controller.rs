@@ -10,6 +10,7 @@
 
 use crate::lead_compensator::{LeadCompensator, LeadGains};
 use crate::learning::{LearningLaw, QFilter};
+use crate::plant_model::{PlantModel, PositionPredictor};
 use crate::reference::{Profile, TaskLine};
 use crate::velocity_constraint::{UpdateRule, VelocityConstraint};
 use fmi_boundary::model::{DefaultExperiment, Events, Model, StepError, Unit, Variable};
@@ -45,6 +46,35 @@ pub struct Parameters {
     pub end_y: f64,
     /// 0 ramp (constant velocity), 1 minimum jerk
     pub reference_profile: i32,
+    /// 0 direct, 1 predicted, 2 delayed ([`Feedthrough`])
+    pub feedthrough: i32,
+    /// the controller's nominal model of the plant, for the predicted feedthrough
+    pub plant_model: PlantModel,
+}
+
+/// When `stimulation` is computed, and so whether it depends on the inputs set at the
+/// same communication point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Feedthrough {
+    /// From the position at the same communication point: the paper's loop, in a master
+    /// that orders the exchange by the declared dependencies (Gauss-Seidel).
+    Direct,
+    /// At the end of fmi2DoStep, from the inputs of the step's start and a one-step
+    /// prediction of the position by the controller's nominal plant model.
+    Predicted,
+    /// At the end of fmi2DoStep, the output computed from the inputs of the step's start:
+    /// a one-sample computation delay.
+    Delayed,
+}
+
+impl Feedthrough {
+    pub fn from_index(index: i32) -> Feedthrough {
+        match index {
+            1 => Feedthrough::Predicted,
+            2 => Feedthrough::Delayed,
+            _ => Feedthrough::Direct,
+        }
+    }
 }
 
 impl Default for Parameters {
@@ -69,6 +99,8 @@ impl Default for Parameters {
             end_x: 0.2,
             end_y: 0.3,
             reference_profile: 0,
+            feedthrough: 0,
+            plant_model: PlantModel::default(),
         }
     }
 }
@@ -95,6 +127,12 @@ pub struct Runtime {
     pub constraint: Option<VelocityConstraint>,
     /// r_max given by the user, waiting for V_0 to be identified
     pub pending_limit: Option<f64>,
+    pub feedthrough: Feedthrough,
+    /// the position predictor (feedthrough predicted only)
+    pub predictor: Option<PositionPredictor>,
+    /// the PD output for the current communication point, fixed at the end of the
+    /// previous fmi2DoStep (feedthrough predicted and delayed)
+    pub held_pd_output: f64,
 }
 
 /// Values of the outputs at the current communication point.
@@ -178,6 +216,7 @@ impl Runtime {
             ("qFilter", p.q_filter, 2),
             ("constraintUpdate", p.constraint_update, 1),
             ("referenceProfile", p.reference_profile, 1),
+            ("feedthrough", p.feedthrough, 2),
         ] {
             if !(0..=max).contains(&value) {
                 return Err(format!(
@@ -224,6 +263,17 @@ impl Runtime {
         } else {
             Discretisation::Tustin
         };
+        let feedthrough = Feedthrough::from_index(p.feedthrough);
+        // the nominal model is checked in every mode, so that a bad value is refused
+        // whatever mode is chosen later; the predictor is only built when it is used
+        p.plant_model.validate()?;
+        let predictor = match feedthrough {
+            Feedthrough::Predicted => Some(PositionPredictor::new(
+                &p.plant_model,
+                p.communication_step,
+            )?),
+            _ => None,
+        };
         let rule = UpdateRule::from_index(p.constraint_update);
         let (constraint, pending_limit) = match (p.velocity_limit > 0.0, p.initial_constraint > 0.0)
         {
@@ -240,7 +290,7 @@ impl Runtime {
             (true, false) => (None, Some(p.velocity_limit)),
             _ => (None, None),
         };
-        Ok(Runtime {
+        let mut runtime = Runtime {
             line,
             lead: LeadCompensator::new(&p.gains, p.communication_step, method),
             law,
@@ -254,7 +304,25 @@ impl Runtime {
             pd_outputs: vec![0.0; samples],
             constraint,
             pending_limit,
-        })
+            feedthrough,
+            predictor,
+            held_pd_output: 0.0,
+        };
+        runtime.held_pd_output = runtime.trial_start_pd_output(p.mode >= 1);
+        Ok(runtime)
+    }
+
+    /// The feedback input r + U - y at sample j for the position y.
+    fn feedback_input(&self, j: usize, learns: bool, position: f64) -> f64 {
+        let learned_offset = if learns { self.offset[j] } else { 0.0 };
+        self.line.along(j as f64 * self.step) + learned_offset - position
+    }
+
+    /// The PD output at the first sample of a trial: the plant is at rest at the start
+    /// of the line and the lead state is cleared, so it needs no measurement and every
+    /// feedthrough gives the direct one.
+    fn trial_start_pd_output(&self, learns: bool) -> f64 {
+        self.lead.output(self.feedback_input(0, learns, 0.0))
     }
 
     pub fn trial(&self) -> u64 {
@@ -307,9 +375,12 @@ impl FesController {
         let j = r.sample();
         let reference = r.line.along(j as f64 * r.step);
         let learned_offset = if self.learns() { r.offset[j] } else { 0.0 };
-        let pd_output = r
-            .lead
-            .output(reference + learned_offset - self.measured_position());
+        let pd_output = match r.feedthrough {
+            Feedthrough::Direct => r
+                .lead
+                .output(reference + learned_offset - self.measured_position()),
+            Feedthrough::Predicted | Feedthrough::Delayed => r.held_pd_output,
+        };
         let max = self.parameters.max_stimulation;
         let (saturated, constraint, constraint_applied) = match (&r.constraint, self.constrains()) {
             (Some(c), true) => (c.saturate(pd_output), c.level.min(max), true),
@@ -456,17 +527,41 @@ impl Model for FesController {
         // (the FMI layer calls refresh after every fmi2Set*; in-process callers must too)
         let out = self.cached.outputs;
         let j = self.runtime.sample();
+        let learns = self.learns();
         let (position, velocity) = (self.measured_position(), self.measured_velocity());
         let r = &mut self.runtime;
         r.errors[j] = out.reference - position;
         r.speeds[j] = velocity.abs();
         r.pd_outputs[j] = out.pd_output;
-        r.lead
-            .advance(out.reference + out.learned_offset - position);
+        let measured_input = out.reference + out.learned_offset - position;
+        // the direct PD output for this sample's measurement, before the state moves on
+        let measured_pd_output = r.lead.output(measured_input);
+        let predicted_position = r
+            .predictor
+            .as_mut()
+            .map(|p| p.predict(position, velocity, out.stimulation));
+        r.lead.advance(measured_input);
         if r.is_reset_step() {
             self.end_trial(events)?;
         }
-        self.runtime.index += 1;
+        let r = &mut self.runtime;
+        r.index += 1;
+        if r.feedthrough != Feedthrough::Direct {
+            let next = r.sample();
+            r.held_pd_output = if next == 0 {
+                if let Some(p) = r.predictor.as_mut() {
+                    p.clear();
+                }
+                r.trial_start_pd_output(learns)
+            } else {
+                match (r.feedthrough, predicted_position) {
+                    (Feedthrough::Predicted, Some(y)) => {
+                        r.lead.output(r.feedback_input(next, learns, y))
+                    }
+                    _ => measured_pd_output,
+                }
+            };
+        }
         Ok(())
     }
 

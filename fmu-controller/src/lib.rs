@@ -4,6 +4,8 @@
 //! * [`lead_compensator`]: the feedback lead/PD of eqs 6 to 8, discretised at h.
 //! * [`learning`]: the P-ILC update of eq 10 with its Q filter (eq 13) and phase lead.
 //! * [`velocity_constraint`]: the learning velocity constraint, eqs 15 to 19.
+//! * [`plant_model`]: the controller's nominal plant model and its one-step position
+//!   prediction (the `predicted` feedthrough, for masters of any ordering).
 //! * [`controller`]: the trial sequencing that ties them together as one FMU.
 //! * [`variables`]: the FMI variable table.
 #![forbid(unsafe_code)]
@@ -11,6 +13,7 @@
 pub mod controller;
 pub mod lead_compensator;
 pub mod learning;
+pub mod plant_model;
 pub mod reference;
 pub mod variables;
 pub mod velocity_constraint;

@@ -4,11 +4,17 @@ use crate::controller::FesController;
 use fmi_boundary::model::{Access, Unit, Variability, Variable};
 use fmi_boundary::{integer_field, real_field};
 
+/// The controller's own units, then those of the plant parameters its nominal model repeats.
 pub static UNITS: &[Unit] = &[
     Unit::new("m", 0, 1, 0, 0),
     Unit::new("m/s", 0, 1, -1, 0),
     Unit::new("s", 0, 0, 1, 0),
     Unit::new("Hz", 0, 0, -1, 0),
+    Unit::new("kg", 1, 0, 0, 0),
+    Unit::new("rad", 0, 0, 0, 1),
+    Unit::new("rad/s", 0, 0, -1, 1),
+    Unit::new("kg.m2", 1, 2, 0, 0),
+    Unit::new("N.m.s", 1, 2, -1, 0),
 ];
 
 type C = FesController;
@@ -22,7 +28,8 @@ const fn real(get: fn(&C) -> f64) -> Access<C> {
     Access::Real { get, set: None }
 }
 
-pub static VARIABLES: &[V] = &[
+pub static VARIABLES: &[V] = fes_plant::plant_parameter_table!(C, [parameters.plant_model], "plantModel.",
+    "The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): ", 200, [
     V::input("position", 0, CONTINUOUS, "Plant displacement along the task line (y_k)", real_field!(C, position)).unit("m"),
     V::input("velocity", 1, CONTINUOUS,
         "Plant velocity along the task line; its magnitude is the resultant velocity r_i of eqs 15-17",
@@ -97,4 +104,7 @@ pub static VARIABLES: &[V] = &[
     V::parameter("endY", 119, "Task-plane y of the line's end point", real_field!(C, parameters.end_y)).unit("m"),
     V::parameter("referenceProfile", 120, "0: constant velocity (ramp); 1: minimum jerk",
         integer_field!(C, parameters.reference_profile)).range(NON_NEGATIVE, Some(1.0)),
-];
+    V::parameter("feedthrough", 121,
+        "When stimulation is computed. 0 direct: from position at the same communication point (the paper's loop; needs a master that orders the exchange by the declared dependency). 1 predicted: at the end of fmi2DoStep, from the inputs of the step's start and a one-step position prediction by the plantModel.* parameters (ordering-independent; equal to 0 with the nominal model). 2 delayed: at the end of fmi2DoStep, the output for the inputs of the step's start (ordering-independent; a one-sample computation delay)",
+        integer_field!(C, parameters.feedthrough)).range(NON_NEGATIVE, Some(2.0)),
+], []);

@@ -1,11 +1,22 @@
-//! The controller and plant models in process (no FFI), in Gauss-Seidel order,
-//! against the paper's Tables 2 and 3 (../shared/paper-tables.json).
+//! The controller and plant models in process (no FFI), in Gauss-Seidel and Jacobi
+//! order, against the paper's Tables 2 and 3 (orchestrator/data/paper-tables.json).
 
 use fes_controller::FesController;
 use fes_plant::FesPlant;
 use fmi_boundary::model::{Events, Model};
 
+#[derive(Clone, Copy, PartialEq, Debug)]
+enum Ordering {
+    /// plant outputs, then the controller's inputs, then its outputs to the plant
+    GaussSeidel,
+    /// every input from the outputs read before any input is set
+    Jacobi,
+}
+
 struct Trials {
+    /// position and stimulation at every communication point
+    position: Vec<f64>,
+    stimulation: Vec<f64>,
     rmse: Vec<f64>,
     peak_speed: Vec<f64>,
     peak_pd: Vec<f64>,
@@ -13,15 +24,23 @@ struct Trials {
 }
 
 fn run(configure: impl Fn(&mut FesController), trials: usize) -> Trials {
+    run_in(Ordering::GaussSeidel, configure, trials)
+}
+
+fn run_in(ordering: Ordering, configure: impl Fn(&mut FesController), trials: usize) -> Trials {
     let mut controller = FesController::default();
     configure(&mut controller);
     let mut plant = FesPlant::default();
     plant.exit_initialization(0.0, None).unwrap();
     controller.exit_initialization(0.0, None).unwrap();
+    // as the FMI layer does after initialisation and after every fmi2DoStep and fmi2Set*
+    controller.refresh();
     let h = controller.parameters.communication_step;
     let samples = controller.runtime.samples;
     let mut events = Events::default();
     let mut out = Trials {
+        position: vec![],
+        stimulation: vec![],
         rmse: vec![],
         peak_speed: vec![],
         peak_pd: vec![],
@@ -30,10 +49,17 @@ fn run(configure: impl Fn(&mut FesController), trials: usize) -> Trials {
     let (mut sum, mut speed, mut pd) = (0.0, 0.0f64, 0.0f64);
     for n in 0..(trials * samples) as u64 {
         let t = n as f64 * h;
+        // Jacobi reads the controller's outputs before its inputs are set
+        let before = controller.cached.outputs;
         controller.position = plant.position();
         controller.velocity = plant.velocity();
         controller.refresh();
-        let o = controller.cached.outputs;
+        let o = match ordering {
+            Ordering::GaussSeidel => controller.cached.outputs,
+            Ordering::Jacobi => before,
+        };
+        out.position.push(plant.position());
+        out.stimulation.push(o.stimulation);
         if controller.runtime.sample() < samples {
             let e = o.reference - plant.position();
             sum += e * e;
@@ -44,6 +70,7 @@ fn run(configure: impl Fn(&mut FesController), trials: usize) -> Trials {
         plant.reset = controller.runtime.is_reset_step();
         let last = controller.runtime.is_reset_step();
         controller.do_step(t, h, &mut events).unwrap();
+        controller.refresh();
         plant.do_step(t, h, &mut events).unwrap();
         if last {
             out.rmse.push((sum / samples as f64).sqrt());
@@ -59,7 +86,7 @@ fn run(configure: impl Fn(&mut FesController), trials: usize) -> Trials {
 fn paper_tables() -> serde_json::Value {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/paper-tables.json"
+        "/../orchestrator/data/paper-tables.json"
     );
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
     serde_json::from_str(&text).unwrap()
@@ -176,4 +203,98 @@ fn unconstrained_high_gain_shows_transient_growth() {
         "trial 16 {} vs best {best}",
         ours.rmse[15]
     );
+}
+
+fn max_difference(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+fn pilc(feedthrough: i32, gain: f64) -> impl Fn(&mut FesController) {
+    move |c| {
+        c.parameters.mode = 1;
+        c.parameters.learning_gain = gain;
+        c.parameters.feedthrough = feedthrough;
+    }
+}
+
+#[test]
+fn predicted_and_delayed_feedthrough_do_not_depend_on_the_ordering() {
+    for feedthrough in [1, 2] {
+        for mode in [0, 1, 2] {
+            let configure = |c: &mut FesController| {
+                c.parameters.mode = mode;
+                c.parameters.feedthrough = feedthrough;
+            };
+            let a = run_in(Ordering::GaussSeidel, configure, 16);
+            let b = run_in(Ordering::Jacobi, configure, 16);
+            // the same arithmetic in either order: equal to the last bit
+            assert_eq!(a.position, b.position, "feedthrough {feedthrough}, mode {mode}");
+            assert_eq!(a.stimulation, b.stimulation, "feedthrough {feedthrough}, mode {mode}");
+        }
+    }
+    // while the direct feedthrough does depend on it (the reason for the other two)
+    let a = run_in(Ordering::GaussSeidel, pilc(0, 0.1), 2);
+    let b = run_in(Ordering::Jacobi, pilc(0, 0.1), 2);
+    assert!(max_difference(&a.position, &b.position) > 1e-3);
+}
+
+#[test]
+fn predicted_feedthrough_with_the_nominal_model_is_the_direct_loop() {
+    // the prediction is the plant's own discretisation, so mode 1 in any order gives the
+    // paper's loop (mode 0 in Gauss-Seidel order); the tolerance is rounding level
+    for (mode, gain) in [(0, 0.1), (1, 0.1), (1, 0.9), (2, 0.1), (2, 0.8)] {
+        let configure = |f: i32| {
+            move |c: &mut FesController| {
+                c.parameters.mode = mode;
+                c.parameters.learning_gain = gain;
+                c.parameters.feedthrough = f;
+            }
+        };
+        let direct = run_in(Ordering::GaussSeidel, configure(0), 16);
+        let predicted = run_in(Ordering::Jacobi, configure(1), 16);
+        let dp = max_difference(&direct.position, &predicted.position);
+        let ds = max_difference(&direct.stimulation, &predicted.stimulation);
+        eprintln!("mode {mode}, L = {gain}: predicted vs direct: position {dp:e} m, stimulation {ds:e}");
+        assert!(dp <= 1e-12 && ds <= 1e-10, "mode {mode}, L = {gain}: {dp:e} m, {ds:e}");
+    }
+}
+
+#[test]
+fn predicted_feedthrough_in_jacobi_order_reproduces_table_3() {
+    let tables = paper_tables();
+    for (gain, column) in tables["table3_p_ilc"]["rmse"].as_object().unwrap() {
+        let paper = numbers(column);
+        let l: f64 = gain.parse().unwrap();
+        let ours = run_in(Ordering::Jacobi, pilc(1, l), paper.len());
+        for (k, (o, p)) in ours.rmse.iter().zip(&paper).enumerate() {
+            assert!((o - p).abs() <= 0.0005, "L = {l}, trial {}: ours {o:.5} paper {p}", k + 1);
+        }
+    }
+}
+
+#[test]
+fn delayed_feedthrough_is_a_one_sample_delay_of_the_direct_output() {
+    // with the plant removed from the picture (position held at 0, as a test bench
+    // would), delayed stimulation at sample j is the direct one at j - 1 within a trial
+    let run_open = |feedthrough: i32| {
+        let mut c = FesController::default();
+        c.parameters.mode = 0;
+        c.parameters.feedthrough = feedthrough;
+        c.exit_initialization(0.0, None).unwrap();
+        let mut events = Events::default();
+        let mut out = vec![];
+        for n in 0..201u64 {
+            c.position = 0.01 * (n as f64 * 0.3).sin();
+            c.refresh();
+            out.push(c.cached.outputs.stimulation);
+            c.do_step(n as f64 * 0.05, 0.05, &mut events).unwrap();
+        }
+        out
+    };
+    let (direct, delayed) = (run_open(0), run_open(2));
+    assert_eq!(delayed[0], direct[0], "the first sample needs no measurement");
+    for j in 2..200 {
+        assert_eq!(delayed[j], direct[j - 1], "sample {j}");
+    }
 }

@@ -13,12 +13,78 @@ pub const TORQUE_RATE: usize = 1;
 pub const POSITION: usize = 2;
 pub const VELOCITY: usize = 3;
 
-/// The plant's dynamics discretised for one step size, as fixed arrays for the hot path.
-#[derive(Clone, Debug)]
-struct DiscretePlant {
-    step: f64,
+/// Two communication steps that differ by less than this (relative) share one
+/// discretisation: masters that compute the step as a difference of time points pass
+/// 0.05 as anything from 0.04999999999998 to 0.05000000000001, and the error of reusing
+/// the matrix exponential over such a difference is below the rounding of the state.
+pub const STEP_REUSE_TOLERANCE: f64 = 1e-9;
+
+/// The plant's dynamics discretised for one step size (exact for a held stimulation),
+/// as fixed arrays for the hot path. The controller's position predictor uses the same
+/// type, so that with the nominal parameters its prediction is the plant's next state
+/// to the last bit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DiscretePlant {
+    pub step: f64,
     a: [[f64; 4]; 4],
     b: [f64; 4],
+}
+
+impl DiscretePlant {
+    pub fn new(arm_robot: &ArmRobotParameters, muscle: &MuscleParameters, step: f64) -> Self {
+        let d = dynamics(arm_robot, muscle).discretise(step, Discretisation::ZeroOrderHold);
+        let mut a = [[0.0; 4]; 4];
+        for (i, row) in a.iter_mut().enumerate() {
+            for (j, entry) in row.iter_mut().enumerate() {
+                *entry = d.a[(i, j)];
+            }
+        }
+        let b = [d.b[0], d.b[1], d.b[2], d.b[3]];
+        DiscretePlant { step, a, b }
+    }
+
+    /// Whether this discretisation serves a step of `step` (equal within
+    /// [`STEP_REUSE_TOLERANCE`], relative).
+    pub fn serves(&self, step: f64) -> bool {
+        (self.step - step).abs() <= STEP_REUSE_TOLERANCE * self.step
+    }
+
+    /// The state one step later with the stimulation `w` held over the step.
+    pub fn next(&self, x: &[f64; 4], w: f64) -> [f64; 4] {
+        let mut next = [0.0; 4];
+        for (i, out) in next.iter_mut().enumerate() {
+            *out = self.a[i][0] * x[0]
+                + self.a[i][1] * x[1]
+                + self.a[i][2] * x[2]
+                + self.a[i][3] * x[3]
+                + self.b[i] * w;
+        }
+        next
+    }
+}
+
+/// Continuous-time model of muscle and arm-robot in series, from W_PD to
+/// [position, velocity, torque]: T'' = wn^2 (W - T) - 2 zeta wn T', J p'' + K_B2 p' = T.
+pub fn dynamics(arm_robot: &ArmRobotParameters, muscle: &MuscleParameters) -> StateSpace {
+    let wn = muscle.natural_frequency;
+    let zeta = muscle.damping_ratio;
+    let j = arm_robot.total_inertia();
+    let damping = arm_robot.virtual_damping;
+    #[rustfmt::skip]
+    let a = DMatrix::from_row_slice(4, 4, &[
+        0.0,      1.0,               0.0, 0.0,
+        -wn * wn, -2.0 * zeta * wn,  0.0, 0.0,
+        0.0,      0.0,               0.0, 1.0,
+        1.0 / j,  0.0,               0.0, -damping / j,
+    ]);
+    let b = DVector::from_row_slice(&[0.0, wn * wn, 0.0, 0.0]);
+    #[rustfmt::skip]
+    let c = DMatrix::from_row_slice(3, 4, &[
+        0.0, 0.0, 1.0, 0.0,
+        0.0, 0.0, 0.0, 1.0,
+        1.0, 0.0, 0.0, 0.0,
+    ]);
+    StateSpace::new(a, b, c, DVector::zeros(3))
 }
 
 /// The FesPlant model: parameters, inputs and the state [T_beta, dT_beta/dt, position, velocity].
@@ -33,6 +99,8 @@ pub struct FesPlant {
     pub state: [f64; 4],
     #[serde(skip)]
     discrete: Option<DiscretePlant>,
+    #[serde(skip)]
+    discretisations: u64,
 }
 
 impl Default for FesPlant {
@@ -44,51 +112,29 @@ impl Default for FesPlant {
             reset: false,
             state: [0.0; 4],
             discrete: None,
+            discretisations: 0,
         }
     }
 }
 
 impl FesPlant {
-    /// Continuous-time model from W_PD to [position, velocity, torque]:
-    /// T'' = wn^2 (W - T) - 2 zeta wn T', J p'' + K_B2 p' = T.
+    /// Continuous-time model from W_PD to [position, velocity, torque] ([`dynamics`]).
     pub fn state_space(&self) -> StateSpace {
-        let wn = self.muscle.natural_frequency;
-        let zeta = self.muscle.damping_ratio;
-        let j = self.arm_robot.total_inertia();
-        let damping = self.arm_robot.virtual_damping;
-        #[rustfmt::skip]
-        let a = DMatrix::from_row_slice(4, 4, &[
-            0.0,      1.0,               0.0, 0.0,
-            -wn * wn, -2.0 * zeta * wn,  0.0, 0.0,
-            0.0,      0.0,               0.0, 1.0,
-            1.0 / j,  0.0,               0.0, -damping / j,
-        ]);
-        let b = DVector::from_row_slice(&[0.0, wn * wn, 0.0, 0.0]);
-        #[rustfmt::skip]
-        let c = DMatrix::from_row_slice(3, 4, &[
-            0.0, 0.0, 1.0, 0.0,
-            0.0, 0.0, 0.0, 1.0,
-            1.0, 0.0, 0.0, 0.0,
-        ]);
-        StateSpace::new(a, b, c, DVector::zeros(3))
+        dynamics(&self.arm_robot, &self.muscle)
     }
 
     fn discrete_for(&mut self, step: f64) -> &DiscretePlant {
-        let stale = self.discrete.as_ref().is_none_or(|d| d.step != step);
-        if stale {
-            let d = self
-                .state_space()
-                .discretise(step, Discretisation::ZeroOrderHold);
-            let mut a = [[0.0; 4]; 4];
-            for (i, row) in a.iter_mut().enumerate() {
-                for (j, entry) in row.iter_mut().enumerate() {
-                    *entry = d.a[(i, j)];
-                }
-            }
-            let b = [d.b[0], d.b[1], d.b[2], d.b[3]];
-            self.discrete = Some(DiscretePlant { step, a, b });
+        if !self.discrete.as_ref().is_some_and(|d| d.serves(step)) {
+            self.discrete = Some(DiscretePlant::new(&self.arm_robot, &self.muscle, step));
+            self.discretisations += 1;
         }
         self.discrete.as_ref().expect("just set")
+    }
+
+    /// How many times the discretisation was computed since initialisation (for the
+    /// bench and the tests of step reuse).
+    pub fn discretisations(&self) -> u64 {
+        self.discretisations
     }
 
     /// Advance the state over `step` with the stimulation held (or reset to rest).
@@ -99,16 +145,7 @@ impl FesPlant {
         }
         let w = self.stimulation;
         let x = self.state;
-        let d = self.discrete_for(step);
-        let mut next = [0.0; 4];
-        for (i, out) in next.iter_mut().enumerate() {
-            *out = d.a[i][0] * x[0]
-                + d.a[i][1] * x[1]
-                + d.a[i][2] * x[2]
-                + d.a[i][3] * x[3]
-                + d.b[i] * w;
-        }
-        self.state = next;
+        self.state = self.discrete_for(step).next(&x, w);
     }
 
     pub fn position(&self) -> f64 {
@@ -153,6 +190,7 @@ impl Model for FesPlant {
         self.arm_robot.validate()?;
         self.muscle.validate()?;
         self.discrete = None;
+        self.discretisations = 0;
         Ok(())
     }
 
@@ -239,6 +277,26 @@ mod tests {
             worst = worst.max((plant.position() - expected).abs());
         }
         assert!(worst < 1e-12, "worst deviation {worst:e}");
+    }
+
+    #[test]
+    fn steps_equal_to_the_last_bits_share_one_discretisation() {
+        // libcosim passes h as a difference of integer-nanosecond time points converted to
+        // seconds: steps between 0.04999999999998 and 0.05000000000001
+        let jittered = [0.05, 0.04999999999998, 0.05000000000001, 0.049999999999999989, 0.05];
+        let mut plant = FesPlant::default();
+        let mut reference = FesPlant::default();
+        plant.stimulation = 1.0;
+        reference.stimulation = 1.0;
+        for n in 0..400 {
+            plant.advance(jittered[n % jittered.len()]);
+            reference.advance(0.05);
+        }
+        assert_eq!(plant.discretisations(), 1);
+        assert_eq!(plant.state, reference.state);
+        // a step that really differs gets its own discretisation
+        plant.advance(0.05 * (1.0 + 1e-6));
+        assert_eq!(plant.discretisations(), 2);
     }
 
     #[test]

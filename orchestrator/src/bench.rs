@@ -179,6 +179,7 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
             step: 0.05,
             ordering: crate::master::Ordering::GaussSeidel,
             tables: None,
+            feedthrough: paper::Feedthrough::Direct,
             progress: false,
             logging_on: false,
             max_unpacked_bytes: crate::archive::DEFAULT_MAX_UNPACKED_BYTES,

@@ -15,6 +15,7 @@ pub mod master;
 pub mod metrics;
 pub mod model_description;
 pub mod paper;
+pub mod paper_tables;
 pub mod plots;
 pub mod simulate;
 pub mod simulation;

@@ -50,15 +50,20 @@ enum Command {
         /// Communication step (s); must divide the 10 s trial
         #[arg(long, default_value_t = 0.05)]
         step: f64,
-        /// The system description to run
-        #[arg(long, default_value = "orchestrator/systems/paper.toml")]
-        system: PathBuf,
+        /// The system description to run (default: orchestrator/systems/paper.toml of
+        /// this checkout, found from the working folder or from the fes-ilc binary)
+        #[arg(long)]
+        system: Option<PathBuf>,
         /// Take every input from the previous step's outputs (as libcosim does)
         #[arg(long)]
         jacobi: bool,
-        /// The paper's tables as JSON (default: ../shared/paper-tables.json)
+        /// The paper's tables as JSON, in the layout of orchestrator/data/paper-tables.json (default: that file, compiled in)
         #[arg(long)]
         tables: Option<PathBuf>,
+        /// When the controller computes the stimulation: direct (the paper's loop, needs
+        /// dependency ordering), predicted or delayed (both ordering-independent)
+        #[arg(long, value_enum, default_value = "direct")]
+        feedthrough: paper::Feedthrough,
     },
     /// Run any system description; write its recorded signals (and per-trial metrics)
     #[command(
@@ -158,6 +163,20 @@ enum SweepAction {
     },
 }
 
+/// The paper's system description of this checkout: relative to the working folder if
+/// it is the checkout, else relative to the binary (target/<profile>/fes-ilc).
+fn default_paper_system() -> PathBuf {
+    let relative = PathBuf::from("orchestrator/systems/paper.toml");
+    if relative.exists() {
+        return relative;
+    }
+    std::env::current_exe()
+        .ok()
+        .and_then(|exe| exe.parent()?.parent()?.parent().map(|root| root.join(&relative)))
+        .filter(|p| p.exists())
+        .unwrap_or(relative)
+}
+
 fn ordering(jacobi: bool) -> Ordering {
     if jacobi {
         Ordering::Jacobi
@@ -175,6 +194,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             system,
             jacobi,
             tables,
+            feedthrough,
         } => {
             if !(step.is_finite() && step > 0.0) {
                 return Err(Error::Input(format!(
@@ -182,11 +202,12 @@ fn run(cli: Cli) -> Result<(), Error> {
                 )));
             }
             let options = PaperOptions {
-                system,
+                system: system.unwrap_or_else(default_paper_system),
                 out: out.clone(),
                 step,
                 ordering: ordering(jacobi),
                 tables,
+                feedthrough,
                 progress: std::io::stderr().is_terminal() && !cli.verbosity.quiet,
                 logging_on,
                 max_unpacked_bytes: cli.max_unpacked_bytes,

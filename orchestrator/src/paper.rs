@@ -4,6 +4,7 @@
 use crate::Error;
 use crate::master::{Ordering, Recording, RunEnd};
 use crate::metrics;
+use crate::paper_tables::PaperTables;
 use crate::plots::{self, PALETTE, Series};
 use crate::simulation::{LoadedSystem, RunOptions};
 use crate::system::{System, Value};
@@ -22,9 +23,44 @@ pub struct PaperOptions {
     pub step: f64,
     pub ordering: Ordering,
     pub tables: Option<PathBuf>,
+    pub feedthrough: Feedthrough,
     pub progress: bool,
     pub logging_on: bool,
     pub max_unpacked_bytes: u64,
+}
+
+/// The controller's `feedthrough` parameter: when `stimulation` is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Feedthrough {
+    /// from the position at the same communication point (the paper's loop; needs
+    /// dependency (Gauss-Seidel) ordering)
+    Direct,
+    /// at the end of each step, with a one-step position prediction by the controller's
+    /// nominal plant model (ordering-independent)
+    Predicted,
+    /// at the end of each step, from the step's start: a one-sample computation delay
+    /// (ordering-independent)
+    Delayed,
+}
+
+impl Feedthrough {
+    /// The FMU parameter's value.
+    pub fn index(self) -> i64 {
+        match self {
+            Feedthrough::Direct => 0,
+            Feedthrough::Predicted => 1,
+            Feedthrough::Delayed => 2,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Feedthrough::Direct => "direct",
+            Feedthrough::Predicted => "predicted",
+            Feedthrough::Delayed => "delayed",
+        }
+    }
 }
 
 /// One scenario: a run of the paper system with these controller settings.
@@ -34,6 +70,10 @@ pub struct Scenario {
     pub mode: &'static str,
     pub gain: Option<f64>,
     pub update: Option<&'static str>,
+    pub feedthrough: Feedthrough,
+    /// a run beside the paper's scenarios (scenario 2 with the delayed feedthrough),
+    /// reported in its own table and left out of the paper's figures
+    pub extra: bool,
 }
 
 impl Scenario {
@@ -51,6 +91,7 @@ impl Scenario {
         let mut out = vec![
             c("mode", Value::Integer(mode)),
             c("communicationStep", Value::Real(step)),
+            c("feedthrough", Value::Integer(self.feedthrough.index())),
         ];
         if let Some(l) = self.gain {
             out.push(c("L", Value::Real(l)));
@@ -65,36 +106,47 @@ impl Scenario {
     }
 }
 
-/// The scenarios of the paper, in order.
-pub fn scenarios() -> Vec<Scenario> {
-    let mut s = vec![Scenario {
-        name: "scenario1_pd".into(),
-        mode: "pd",
-        gain: None,
-        update: None,
-    }];
+/// The scenarios of the paper, in order, with the controller's feedthrough; then, unless
+/// that is already `delayed`, scenario 2 again with the delayed feedthrough.
+pub fn scenarios(feedthrough: Feedthrough) -> Vec<Scenario> {
+    let scenario = |name: String, mode, gain, update| Scenario {
+        name,
+        mode,
+        gain,
+        update,
+        feedthrough,
+        extra: false,
+    };
+    let mut s = vec![scenario("scenario1_pd".into(), "pd", None, None)];
     for l in [0.1, 0.2, 0.8, 0.9] {
-        s.push(Scenario {
-            name: format!("scenario2_pilc_L{l}"),
-            mode: "pilc",
-            gain: Some(l),
-            update: None,
-        });
+        s.push(scenario(format!("scenario2_pilc_L{l}"), "pilc", Some(l), None));
     }
     for l in [0.1, 0.8] {
-        s.push(Scenario {
-            name: format!("scenario3_peak_L{l}"),
-            mode: "pilc_constraint",
-            gain: Some(l),
-            update: Some("peak"),
-        });
+        s.push(scenario(
+            format!("scenario3_peak_L{l}"),
+            "pilc_constraint",
+            Some(l),
+            Some("peak"),
+        ));
     }
-    s.push(Scenario {
-        name: "scenario3_paper_L0.1".into(),
-        mode: "pilc_constraint",
-        gain: Some(0.1),
-        update: Some("paper"),
-    });
+    s.push(scenario(
+        "scenario3_paper_L0.1".into(),
+        "pilc_constraint",
+        Some(0.1),
+        Some("paper"),
+    ));
+    if feedthrough != Feedthrough::Delayed {
+        for l in [0.1, 0.2, 0.8, 0.9] {
+            s.push(Scenario {
+                name: format!("scenario2_pilc_L{l}_delayed"),
+                mode: "pilc",
+                gain: Some(l),
+                update: None,
+                feedthrough: Feedthrough::Delayed,
+                extra: true,
+            });
+        }
+    }
     s
 }
 
@@ -113,6 +165,7 @@ pub struct TrialSummary {
 pub struct ScenarioSummary {
     pub name: String,
     pub mode: String,
+    pub feedthrough: Feedthrough,
     #[serde(rename = "L")]
     pub gain: Option<f64>,
     pub update: Option<String>,
@@ -127,6 +180,7 @@ pub struct ScenarioSummary {
 pub struct Configuration {
     pub step: f64,
     pub ordering: String,
+    pub feedthrough: Feedthrough,
     pub kp: f64,
     pub kd: f64,
     pub varpi: f64,
@@ -203,6 +257,7 @@ fn summarise(run: &ScenarioRun, step: f64) -> ScenarioSummary {
     ScenarioSummary {
         name: run.scenario.name.clone(),
         mode: run.scenario.mode.to_string(),
+        feedthrough: run.scenario.feedthrough,
         gain: run.scenario.gain,
         update: run.scenario.update.map(str::to_string),
         constrained: run.scenario.constrained(),
@@ -245,30 +300,6 @@ fn write_csv(run: &ScenarioRun, path: &Path) -> Result<(), Error> {
     crate::csv::write_columns(path, &header, &columns, false)
 }
 
-/// The paper's published tables, if the JSON transcription can be found.
-pub fn paper_tables(explicit: Option<&Path>) -> Option<serde_json::Value> {
-    let candidates: Vec<PathBuf> = match explicit {
-        Some(p) => vec![p.to_path_buf()],
-        None => vec![
-            PathBuf::from(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../../shared/paper-tables.json"
-            )),
-            PathBuf::from("../shared/paper-tables.json"),
-        ],
-    };
-    candidates
-        .iter()
-        .find_map(|p| std::fs::read_to_string(p).ok())
-        .and_then(|t| serde_json::from_str(&t).ok())
-}
-
-fn numbers(v: &serde_json::Value) -> Vec<f64> {
-    v.as_array()
-        .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
-        .unwrap_or_default()
-}
-
 /// What `run` produced.
 pub struct PaperOutcome {
     pub summary: Summary,
@@ -280,13 +311,15 @@ pub struct PaperOutcome {
 
 /// Run every scenario and write the outputs.
 pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
+    // the tables first: a bad --tables file stops the run before anything is written
+    let tables = PaperTables::load(options.tables.as_deref())?;
     let system = System::load(&options.system)?;
     let loaded = LoadedSystem::load(system, options.max_unpacked_bytes)?;
     let trial_duration = loaded.system.spec.trial_duration.unwrap_or(10.0);
     let points_per_trial = (trial_duration / options.step).round() as usize + 1;
     std::fs::create_dir_all(&options.out)
         .map_err(|e| Error::Input(format!("{}: {e}", options.out.display())))?;
-    let list = scenarios();
+    let list = scenarios(options.feedthrough);
     let bar = if options.progress {
         let bar = indicatif::ProgressBar::new((list.len() * TRIALS) as u64);
         bar.set_style(
@@ -347,6 +380,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
                 Ordering::GaussSeidel => "Gauss-Seidel (dependency order)".into(),
                 Ordering::Jacobi => "Jacobi".into(),
             },
+            feedthrough: options.feedthrough,
             kp: controller_setting(&loaded, "Kp"),
             kd: controller_setting(&loaded, "Kd"),
             varpi: controller_setting(&loaded, "varpi"),
@@ -375,10 +409,9 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     };
     let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Input(e.to_string()))?;
     write_atomically(&options.out.join("summary.json"), json.as_bytes())?;
-    draw_figures(&runs, &summary, &options.out)?;
-    let tables = paper_tables(options.tables.as_deref());
-    let text = tables_text(&summary, tables.as_ref());
-    let report = report(&summary, tables.as_ref(), &text);
+    draw_figures(&runs, &summary, &tables, &options.out)?;
+    let text = tables_text(&summary, &tables);
+    let report = report(&summary, &tables, &text);
     write_atomically(&options.out.join("report.md"), report.as_bytes())?;
     Ok(PaperOutcome {
         summary,
@@ -422,7 +455,7 @@ fn signed(v: f64) -> String {
 }
 
 /// Tables 2, 3 and 4 with the paper's values beside ours (markdown).
-pub fn tables_text(summary: &Summary, tables: Option<&serde_json::Value>) -> String {
+pub fn tables_text(summary: &Summary, tables: &PaperTables) -> String {
     let mut t = String::new();
     let pd = find(summary, "scenario1_pd");
     let _ = writeln!(t, "Table 2: PD only, RMSE (NRMSE) per trial\n");
@@ -431,12 +464,8 @@ pub fn tables_text(summary: &Summary, tables: Option<&serde_json::Value>) -> Str
         "| trial | paper RMSE | ours RMSE | difference | paper NRMSE | ours NRMSE |"
     );
     let _ = writeln!(t, "|---|---|---|---|---|---|");
-    let paper_rmse = tables
-        .map(|j| numbers(&j["table2_pd_only"]["rmse"]))
-        .unwrap_or_default();
-    let paper_nrmse = tables
-        .map(|j| numbers(&j["table2_pd_only"]["nrmse"]))
-        .unwrap_or_default();
+    let paper_rmse = &tables.table2_pd_only.rmse;
+    let paper_nrmse = &tables.table2_pd_only.nrmse;
     for (k, trial) in pd.trials.iter().enumerate() {
         let (p, pn) = (paper_rmse.get(k), paper_nrmse.get(k));
         let _ = writeln!(
@@ -468,7 +497,7 @@ pub fn tables_text(summary: &Summary, tables: Option<&serde_json::Value>) -> Str
                 .trials
                 .get(k)
                 .map(|x| x.rmse);
-            let paper = tables.and_then(|j| numbers(&j["table3_p_ilc"]["rmse"][g]).get(k).copied());
+            let paper = tables.table3_rmse(g).get(k).copied();
             let cell = match (paper, ours) {
                 (Some(p), Some(o)) => format!(" {p:.4} / {o:.4} / {} |", signed(o - p)),
                 (None, Some(o)) => format!(" - / {o:.4} |"),
@@ -477,6 +506,37 @@ pub fn tables_text(summary: &Summary, tables: Option<&serde_json::Value>) -> Str
             row.push_str(&cell);
         }
         let _ = writeln!(t, "{row}");
+    }
+    if summary.configuration.feedthrough != Feedthrough::Delayed {
+        let _ = writeln!(
+            t,
+            "\nTable 3 with the delayed feedthrough (`feedthrough = 2`: the stimulation at each point is computed from the \
+             previous point's measurement, a real controller's one-sample computation delay; any master ordering), \
+             RMSE per trial (paper / ours delayed / difference)\n"
+        );
+        let _ = writeln!(
+            t,
+            "| trial | {} |",
+            gains.map(|g| format!("L = {g}")).join(" | ")
+        );
+        let _ = writeln!(t, "|---|{}", "---|".repeat(gains.len()));
+        for k in 0..TRIALS {
+            let mut row = format!("| {} |", k + 1);
+            for g in gains {
+                let ours = find(summary, &format!("scenario2_pilc_L{g}_delayed"))
+                    .trials
+                    .get(k)
+                    .map(|x| x.rmse);
+                let paper = tables.table3_rmse(g).get(k).copied();
+                let cell = match (paper, ours) {
+                    (Some(p), Some(o)) => format!(" {p:.4} / {o:.4} / {} |", signed(o - p)),
+                    (None, Some(o)) => format!(" - / {o:.4} |"),
+                    _ => " |".into(),
+                };
+                row.push_str(&cell);
+            }
+            let _ = writeln!(t, "{row}");
+        }
     }
     let peak = find(summary, "scenario3_peak_L0.1");
     let paper_rule = find(summary, "scenario3_paper_L0.1");
@@ -500,16 +560,11 @@ pub fn tables_text(summary: &Summary, tables: Option<&serde_json::Value>) -> Str
         "| trial | paper PD with P-ILC | ours PD (peak rule) | paper constraint | ours V (peak) | ours V (paper rule) | paper velocity | ours velocity (peak) | ours velocity (paper rule) | ours velocity (unconstrained) |"
     );
     let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|");
-    let paper_rows = tables
-        .and_then(|j| j["table4_d_ilc_bea"]["trials"].as_array().cloned())
-        .unwrap_or_default();
+    let paper_rows = &tables.table4_d_ilc_bea.trials;
     for k in 1..TRIALS {
-        let p = paper_rows
-            .iter()
-            .find(|r| r["trial"].as_u64() == Some(k as u64));
-        let f = |key: &str| {
-            p.and_then(|r| r[key].as_f64())
-                .map_or("-".into(), |v| format!("{v:.4}"))
+        let p = paper_rows.iter().find(|r| r.trial == k);
+        let f = |value: fn(&crate::paper_tables::Table4Row) -> f64| {
+            p.map_or("-".into(), |r| format!("{:.4}", value(r)))
         };
         let o = &peak.trials[k];
         let r = &paper_rule.trials[k];
@@ -519,12 +574,12 @@ pub fn tables_text(summary: &Summary, tables: Option<&serde_json::Value>) -> Str
             t,
             "| {} | {} | {:.4} | {} | {} | {} | {} | {:.5} | {:.5} | {:.5} |",
             k,
-            f("pd_energy_with_pilc"),
+            f(|r| r.pd_energy_with_pilc),
             o.peak_pd_output,
-            f("applied_constraint"),
+            f(|r| r.applied_constraint),
             v(o.constraint),
             v(r.constraint),
-            f("resulting_velocity"),
+            f(|r| r.resulting_velocity),
             o.peak_velocity,
             r.peak_velocity,
             u.peak_velocity
@@ -572,7 +627,7 @@ pub fn scenario3_checks(summary: &Summary) -> String {
     t
 }
 
-fn report(summary: &Summary, tables: Option<&serde_json::Value>, tables_text: &str) -> String {
+fn report(summary: &Summary, tables: &PaperTables, tables_text: &str) -> String {
     let c = &summary.configuration;
     let mut r = String::new();
     let _ = writeln!(
@@ -592,6 +647,17 @@ fn report(summary: &Summary, tables: Option<&serde_json::Value>, tables_text: &s
     let _ = writeln!(r, "- master ordering: {}", c.ordering);
     let _ = writeln!(
         r,
+        "- controller feedthrough: {} (`feedthrough = {}`){}",
+        c.feedthrough.name(),
+        c.feedthrough.index(),
+        match c.feedthrough {
+            Feedthrough::Direct => ": stimulation from the position at the same communication point, the paper's loop when the master orders the exchange by the declared dependency",
+            Feedthrough::Predicted => ": stimulation fixed at the end of each step from a one-step position prediction by the controller's nominal plant model; the same in any master ordering",
+            Feedthrough::Delayed => ": stimulation fixed at the end of each step from the previous point's measurement (a one-sample delay); the same in any master ordering",
+        }
+    );
+    let _ = writeln!(
+        r,
         "- lead compensator Kp = {}, Kd = {}, varpi = {} (eq 9 gives 10, 2, 0.05), {}",
         c.kp, c.kd, c.varpi, c.lead_discretisation
     );
@@ -609,12 +675,7 @@ fn report(summary: &Summary, tables: Option<&serde_json::Value>, tables_text: &s
         "- RMSE and NRMSE (eqs 23, 24) at {}; NRMSE is RMSE over the reference range (0.2828 m)\n",
         c.rmse_instants
     );
-    if tables.is_none() {
-        let _ = writeln!(
-            r,
-            "The paper's tables (shared/paper-tables.json) were not found: only our values are shown.\n"
-        );
-    }
+    let _ = writeln!(r, "The paper: {}.\n", tables.reference);
     let _ = writeln!(r, "## Tables\n\n{tables_text}");
     let _ = writeln!(
         r,
@@ -679,7 +740,12 @@ fn run_named<'a>(runs: &'a [ScenarioRun], name: &str) -> &'a ScenarioRun {
         .unwrap_or_else(|| panic!("scenario {name} is run"))
 }
 
-fn draw_figures(runs: &[ScenarioRun], summary: &Summary, out: &Path) -> Result<(), Error> {
+fn draw_figures(
+    runs: &[ScenarioRun],
+    summary: &Summary,
+    tables: &PaperTables,
+    out: &Path,
+) -> Result<(), Error> {
     let step = summary.configuration.step;
     let per_second = (1.0 / step).round() as usize;
     let plane = |run: &ScenarioRun, k: usize, color_index: usize, label: &str| {
@@ -724,7 +790,7 @@ fn draw_figures(runs: &[ScenarioRun], summary: &Summary, out: &Path) -> Result<(
     for (i, s) in summary
         .scenarios
         .iter()
-        .filter(|s| s.mode != "pilc_constraint")
+        .filter(|s| s.mode != "pilc_constraint" && !s.name.ends_with("_delayed"))
         .enumerate()
     {
         let label = match s.gain {
@@ -737,18 +803,17 @@ fn draw_figures(runs: &[ScenarioRun], summary: &Summary, out: &Path) -> Result<(
             PALETTE[i],
         ));
     }
-    if let Some(tables) = paper_tables(None) {
-        for (i, g) in ["0.1", "0.2", "0.8", "0.9"].iter().enumerate() {
-            let p = numbers(&tables["table3_p_ilc"]["rmse"][*g]);
-            rmse.push(Series::dashed(
-                format!("paper L = {g}"),
-                p.iter()
-                    .enumerate()
-                    .map(|(k, v)| ((k + 1) as f64, *v))
-                    .collect(),
-                PALETTE[i + 1],
-            ));
-        }
+    for (i, g) in ["0.1", "0.2", "0.8", "0.9"].iter().enumerate() {
+        rmse.push(Series::dashed(
+            format!("paper L = {g}"),
+            tables
+                .table3_rmse(g)
+                .iter()
+                .enumerate()
+                .map(|(k, v)| ((k + 1) as f64, *v))
+                .collect(),
+            PALETTE[i + 1],
+        ));
     }
     plots::line_chart(
         &out.join(FIGURES[1].0),

@@ -1,6 +1,6 @@
 //! The fes-ilc binary: refusals of bad archives and system files (message, exit
 //! status, nothing written outside the temporary folder), failures, and the paper's
-//! acceptance numbers against ../shared/paper-tables.json.
+//! acceptance numbers against orchestrator/data/paper-tables.json.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -408,7 +408,7 @@ fn usage_errors_exit_with_2_and_help_has_an_example() {
 }
 
 fn paper_tables() -> serde_json::Value {
-    let path = workspace().join("../shared/paper-tables.json");
+    let path = workspace().join("orchestrator/data/paper-tables.json");
     serde_json::from_str(
         &std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
     )

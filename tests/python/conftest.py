@@ -24,7 +24,7 @@ def controller_fmu():
 
 @pytest.fixture(scope="session")
 def paper_tables():
-    return json.loads((ROOT.parent / "shared" / "paper-tables.json").read_text())
+    return json.loads((ROOT / "orchestrator" / "data" / "paper-tables.json").read_text())
 
 
 @pytest.fixture(scope="session")
