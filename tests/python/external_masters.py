@@ -1,0 +1,152 @@
+"""Run the two FMUs in other tools' co-simulation masters, libcosim (libcosimpy) and
+ecos (ecospy), connected as the README says, and write one CSV of the series.
+
+    python external_masters.py {libcosim|ecos} PLANT.fmu CONTROLLER.fmu OUT.csv trials name=value ...
+
+Each master runs in its own process (this script), so that a native failure cannot take
+the test process with it, and so that its log can be searched for FMU errors: both
+masters are run at their debug log level, where they print every message the FMUs log
+(ecos otherwise ignores a failed fmi2DoStep and carries on silently).
+
+The CSV has one row per communication point t_k = k h, k = 0 .. trials x 201 - 1, with
+the sample index `k` (computed by rounding t / h, never by counting rows), the plant's
+position at t_k, the stimulation the plant received over [t_k, t_k + h], the
+controller's reference and trial at t_k.
+"""
+
+import csv
+import ctypes
+import glob
+import os
+import sys
+
+STEP = 0.05
+SAMPLES_PER_TRIAL = 201  # t = 0, h, ..., 10 s: the last one is the reset step
+
+# value references of the two FMUs (modelDescription/*.xml)
+PLANT = {"stimulation": 0, "position": 1, "velocity": 2, "reset": 0}
+CONTROLLER = {"position": 0, "velocity": 1, "stimulation": 10, "reference": 12, "trial": 16, "resetPlant": 17}
+CONTROLLER_PARAMETERS = {
+    "mode": ("integer", 100),
+    "L": ("real", 105),
+    "communicationStep": ("real", 115),
+    "feedthrough": ("integer", 121),
+}
+
+
+def parse_settings(pairs):
+    settings = {}
+    for pair in pairs:
+        name, value = pair.split("=", 1)
+        kind, _ = CONTROLLER_PARAMETERS[name]
+        settings[name] = int(value) if kind == "integer" else float(value)
+    return settings
+
+
+def run_libcosim(plant_fmu, controller_fmu, trials, settings):
+    from libcosimpy.CosimEnums import CosimVariableType  # noqa: F401
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.DEBUG)
+    step_ns = int(round(STEP * 1e9))
+    execution = CosimExecution.from_step_size(step_size=step_ns)
+    plant = execution.add_local_slave(CosimLocalSlave(fmu_path=plant_fmu, instance_name="plant"))
+    controller = execution.add_local_slave(CosimLocalSlave(fmu_path=controller_fmu, instance_name="controller"))
+    assert plant >= 0 and controller >= 0, "libcosim refused an FMU"
+    connected = [
+        execution.connect_real_variables(plant, PLANT["position"], controller, CONTROLLER["position"]),
+        execution.connect_real_variables(plant, PLANT["velocity"], controller, CONTROLLER["velocity"]),
+        execution.connect_real_variables(controller, CONTROLLER["stimulation"], plant, PLANT["stimulation"]),
+        execution.connect_boolean_variables(controller, CONTROLLER["resetPlant"], plant, PLANT["reset"]),
+    ]
+    assert all(c == 0 for c in connected), f"libcosim refused a connection: {connected}"
+    for name, value in settings.items():
+        kind, vr = CONTROLLER_PARAMETERS[name]
+        ok = (execution.integer_initial_value if kind == "integer" else execution.real_initial_value)(controller, vr, value)
+        assert ok, f"libcosim refused controller.{name} = {value}"
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    points = trials * SAMPLES_PER_TRIAL
+    # libcosim's last-value observer samples after each step, before the exchange: the
+    # plant's input then still holds the stimulation it received over that step, and the
+    # outputs are those at the step's end. Row k takes the outputs at t_k from step k and
+    # the received stimulation from step k + 1. At t_0 nothing has been observed yet: the
+    # plant is at rest (position 0) and the controller's start values are used.
+    observed = {}
+    for n in range(1, points + 1):
+        assert execution.step(1), f"libcosim: step {n} failed"
+        ns = execution.status().current_time
+        k = round(ns / step_ns)
+        position, received = observer.last_real_values(plant, [PLANT["position"], PLANT["stimulation"]])
+        (reference,) = observer.last_real_values(controller, [CONTROLLER["reference"]])
+        (trial,) = observer.last_integer_values(controller, [CONTROLLER["trial"]])
+        observed.setdefault(k, {}).update(position=position, reference=reference, trial=trial)
+        observed.setdefault(k - 1, {})["stimulation"] = received
+    observed[0].update(position=0.0, reference=0.0, trial=0)
+    return [dict(k=k, **observed[k]) for k in range(points)]
+
+
+def run_ecos(plant_fmu, controller_fmu, trials, settings):
+    # ecospy's native library needs the tbb wheel's libtbb.so.12 loaded globally first
+    candidates = glob.glob(os.path.join(sys.prefix, "lib", "libtbb.so.12*"))
+    assert candidates, f"libtbb.so.12 not found under {sys.prefix}/lib (pip package tbb)"
+    ctypes.CDLL(sorted(candidates)[0], mode=ctypes.RTLD_GLOBAL)
+    from ecospy.EcosSimulation import EcosSimulation, SimulationListener
+    from ecospy.EcosSimulationStructure import EcosSimulationStructure
+    from ecospy.lib import EcosLib
+
+    EcosLib.set_log_level("debug")
+    structure = EcosSimulationStructure()
+    structure.add_model("plant", plant_fmu)
+    structure.add_model("controller", controller_fmu)
+    structure.make_real_connection("plant::position", "controller::position")
+    structure.make_real_connection("plant::velocity", "controller::velocity")
+    structure.make_real_connection("controller::stimulation", "plant::stimulation")
+    structure.make_bool_connection("controller::resetPlant", "plant::reset")
+    structure.add_parameter_set("initialValues", {f"controller::{k}": v for k, v in settings.items()})
+    simulation = EcosSimulation(structure=structure, step_size=STEP)
+    observed = {}
+
+    def sample():
+        # ecos accumulates time (10.050000000000008): the sample index is rounded
+        k = round(simulation.get_time() / STEP)
+        observed[k] = dict(
+            position=simulation.get_real("plant::position"),
+            # listeners run after ecos's exchange: the plant's input is what it receives
+            # over the coming step
+            stimulation=simulation.get_real("plant::stimulation"),
+            reference=simulation.get_real("controller::reference"),
+            trial=simulation.get_integer("controller::trial"),
+        )
+
+    class Recorder(SimulationListener):
+        def post(self, info):
+            sample()
+
+    simulation.add_listener("recorder", Recorder())
+    simulation.init(parameter_set="initialValues")
+    sample()  # t = 0, after initialisation and the first exchange
+    points = trials * SAMPLES_PER_TRIAL
+    simulation.step(points - 1)
+    simulation.terminate()
+    return [dict(k=k, **observed[k]) for k in range(points)]
+
+
+def main():
+    master, plant_fmu, controller_fmu, out, trials = sys.argv[1:6]
+    settings = parse_settings(sys.argv[6:])
+    run = {"libcosim": run_libcosim, "ecos": run_ecos}[master]
+    rows = run(os.path.abspath(plant_fmu), os.path.abspath(controller_fmu), int(trials), settings)
+    with open(out, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=["k", "position", "stimulation", "reference", "trial"])
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({key: repr(value) if isinstance(value, float) else value for key, value in row.items()})
+    print(f"{master}: wrote {len(rows)} points to {out}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
