@@ -174,8 +174,11 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
         None => (stop - start) / 500.0,
     };
     let outputs: Vec<usize> = match &options.output {
+        // by default every output but the String ones, as fmpy records by default
         None => (0..d.variables.len())
-            .filter(|i| d.variables[*i].causality == "output")
+            .filter(|i| {
+                d.variables[*i].causality == "output" && d.variables[*i].kind != VariableType::String
+            })
             .collect(),
         Some(names) => names
             .iter()

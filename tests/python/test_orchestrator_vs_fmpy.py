@@ -66,7 +66,7 @@ def shared_libpython():
 
 
 PYTHON_FMU = '''
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, Integer, Boolean
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, Integer, Boolean, String
 
 
 class FirstOrder(Fmi2Slave):
@@ -90,6 +90,10 @@ class FirstOrder(Fmi2Slave):
         self.register_variable(Integer("count", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete))
         self.register_variable(Real("k", causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable))
         self.register_variable(Real("tau", causality=Fmi2Causality.parameter, variability=Fmi2Variability.tunable))
+        # a String output, as the Reference FMU Feedthrough has: left out of the default
+        # recording by fmpy, and so by fes-ilc
+        self.state = "idle"
+        self.register_variable(String("state", causality=Fmi2Causality.output, variability=Fmi2Variability.discrete))
 
     def do_step(self, current_time, step_size):
         dt = step_size / 10
@@ -97,6 +101,7 @@ class FirstOrder(Fmi2Slave):
             self.y += dt * (self.k * self.u - self.y) / self.tau
         if self.enabled:
             self.count += 1
+        self.state = "counting" if self.enabled else "idle"
         return True
 '''
 
@@ -137,6 +142,14 @@ def test_simulate_matches_fmpy_on_a_pythonfmu_fmu(fes_ilc, tmp_path):
     assert np.any(np.isclose(ours[:, 0], 0.73))
     at_1_25 = int(np.argmin(np.abs(ours[:, 0] - 1.25)))  # where `enabled` drops to false
     assert ours[-1, header.index("count")] == ours[at_1_25, header.index("count")] > 0
+    # the String output is not in fmpy's default recording, nor in ours
+    assert "state" not in header and "state" not in expected.dtype.names
+    # asked for explicitly, it is refused with a message that says why
+    refused = subprocess.run([fes_ilc, "-q", "simulate", fmu, "--stop", "1", "--output", "y,state",
+                              "--out", str(tmp_path / "refused.csv")], env=environment, capture_output=True, text=True)
+    assert refused.returncode == 2, refused.stderr
+    assert "--output state: String variables cannot be recorded" in refused.stderr, refused.stderr
+    assert not (tmp_path / "refused.csv").exists()
 
 
 def test_simulate_plant_like_fmpy(fes_ilc, plant_fmu, tmp_path):
