@@ -34,6 +34,49 @@ pub struct BenchReport {
     pub paper_stepping: f64,
     pub orchestrator_over_floor: f64,
     pub fmpy_over_orchestrator: Option<f64>,
+    /// the plant model alone, seconds per step: constant h, a libcosim-like sequence
+    /// of steps (differences of time points), and that sequence with the
+    /// discretisation recomputed whenever the step changes in any bit (as before)
+    pub plant_constant_step: f64,
+    pub plant_libcosim_steps: f64,
+    pub plant_libcosim_steps_recomputed: f64,
+    /// distinct step values in the libcosim-like sequence
+    pub libcosim_distinct_steps: usize,
+}
+
+/// The steps a master that keeps time as integer nanoseconds passes: t_k = k 50 ms as
+/// a count, converted to seconds, and h_k = t_(k+1) - t_k in floating point (libcosim
+/// passes 0.04999999999998 .. 0.05000000000001 this way).
+pub fn libcosim_like_steps(count: usize) -> Vec<f64> {
+    let seconds = |k: usize| (k as u64 * 50_000_000) as f64 * 1e-9;
+    (0..count).map(|k| seconds(k + 1) - seconds(k)).collect()
+}
+
+/// The plant model stepped over `steps` under a held sinusoidal stimulation; with
+/// `recompute_on_any_change` the discretisation is rebuilt whenever the step differs
+/// from the previous one in any bit. Returns the final position (kept so the work is
+/// not optimised away).
+pub fn plant_run(steps: &[f64], recompute_on_any_change: bool) -> f64 {
+    let mut plant = FesPlant::default();
+    plant
+        .exit_initialization(0.0, None)
+        .expect("default plant parameters are valid");
+    let mut events = Events::default();
+    let mut own: Option<fes_plant::plant::DiscretePlant> = None;
+    let mut state = [0.0; 4];
+    for (k, h) in steps.iter().enumerate() {
+        let w = (k as f64 * 0.01).sin();
+        if recompute_on_any_change {
+            if own.as_ref().is_none_or(|d| d.step != *h) {
+                own = Some(fes_plant::plant::DiscretePlant::new(&plant.arm_robot, &plant.muscle, *h));
+            }
+            state = own.as_ref().expect("just set").next(&state, w);
+        } else {
+            plant.stimulation = w;
+            let _ = plant.do_step(0.0, *h, &mut events);
+        }
+    }
+    std::hint::black_box(if recompute_on_any_change { state[2] } else { plant.position() })
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -167,6 +210,28 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
             options.python.display()
         );
     }
+    // 5. the plant alone under a constant step and under a libcosim-like sequence
+    let count = steps_per_run.max(1) as usize;
+    let constant = vec![0.05; count];
+    let jittered = libcosim_like_steps(count);
+    let mut distinct = jittered.clone();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup();
+    let (mut plant_constant, mut plant_jittered, mut plant_recomputed) = (vec![], vec![], vec![]);
+    let per_plant_sample = 20;
+    for _ in 0..options.repeats {
+        for (steps, recompute, out) in [
+            (&constant, false, &mut plant_constant),
+            (&jittered, false, &mut plant_jittered),
+            (&jittered, true, &mut plant_recomputed),
+        ] {
+            let started = Instant::now();
+            for _ in 0..per_plant_sample {
+                plant_run(steps, recompute);
+            }
+            out.push(started.elapsed().as_secs_f64() / (per_plant_sample * count) as f64);
+        }
+    }
     // 4. fes-ilc paper as a whole
     let out = tempfile::tempdir().map_err(|e| Error::Input(e.to_string()))?;
     let mut wall = Vec::new();
@@ -200,6 +265,10 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
         paper_stepping: median(stepping),
         orchestrator_over_floor: orchestrator_step / floor_step,
         fmpy_over_orchestrator: fmpy_step.map(|f| f / orchestrator_step),
+        plant_constant_step: median(plant_constant),
+        plant_libcosim_steps: median(plant_jittered),
+        plant_libcosim_steps_recomputed: median(plant_recomputed),
+        libcosim_distinct_steps: distinct.len(),
     })
 }
 
@@ -236,5 +305,15 @@ pub fn describe(r: &BenchReport) -> String {
     if let Some(x) = r.fmpy_over_orchestrator {
         t.push_str(&format!("ratio 3/2 (target >= 50):  {x:.1}\n"));
     }
+    t.push_str(&format!(
+        "\n5. the plant model alone, per step: constant h {}; libcosim-like steps ({} distinct values) {}, ratio {:.2} \
+         (target about 1); the same steps with the discretisation recomputed on any change {}, ratio {:.1}\n",
+        us(r.plant_constant_step),
+        r.libcosim_distinct_steps,
+        us(r.plant_libcosim_steps),
+        r.plant_libcosim_steps / r.plant_constant_step,
+        us(r.plant_libcosim_steps_recomputed),
+        r.plant_libcosim_steps_recomputed / r.plant_constant_step,
+    ));
     t
 }
