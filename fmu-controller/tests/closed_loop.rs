@@ -207,7 +207,10 @@ fn unconstrained_high_gain_shows_transient_growth() {
 
 fn max_difference(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 fn pilc(feedthrough: i32, gain: f64) -> impl Fn(&mut FesController) {
@@ -229,8 +232,14 @@ fn predicted_and_delayed_feedthrough_do_not_depend_on_the_ordering() {
             let a = run_in(Ordering::GaussSeidel, configure, 16);
             let b = run_in(Ordering::Jacobi, configure, 16);
             // the same arithmetic in either order: equal to the last bit
-            assert_eq!(a.position, b.position, "feedthrough {feedthrough}, mode {mode}");
-            assert_eq!(a.stimulation, b.stimulation, "feedthrough {feedthrough}, mode {mode}");
+            assert_eq!(
+                a.position, b.position,
+                "feedthrough {feedthrough}, mode {mode}"
+            );
+            assert_eq!(
+                a.stimulation, b.stimulation,
+                "feedthrough {feedthrough}, mode {mode}"
+            );
         }
     }
     // while the direct feedthrough does depend on it (the reason for the other two)
@@ -255,8 +264,13 @@ fn predicted_feedthrough_with_the_nominal_model_is_the_direct_loop() {
         let predicted = run_in(Ordering::Jacobi, configure(1), 16);
         let dp = max_difference(&direct.position, &predicted.position);
         let ds = max_difference(&direct.stimulation, &predicted.stimulation);
-        eprintln!("mode {mode}, L = {gain}: predicted vs direct: position {dp:e} m, stimulation {ds:e}");
-        assert!(dp <= 1e-12 && ds <= 1e-10, "mode {mode}, L = {gain}: {dp:e} m, {ds:e}");
+        eprintln!(
+            "mode {mode}, L = {gain}: predicted vs direct: position {dp:e} m, stimulation {ds:e}"
+        );
+        assert!(
+            dp <= 1e-12 && ds <= 1e-10,
+            "mode {mode}, L = {gain}: {dp:e} m, {ds:e}"
+        );
     }
 }
 
@@ -268,7 +282,11 @@ fn predicted_feedthrough_in_jacobi_order_reproduces_table_3() {
         let l: f64 = gain.parse().unwrap();
         let ours = run_in(Ordering::Jacobi, pilc(1, l), paper.len());
         for (k, (o, p)) in ours.rmse.iter().zip(&paper).enumerate() {
-            assert!((o - p).abs() <= 0.0005, "L = {l}, trial {}: ours {o:.5} paper {p}", k + 1);
+            assert!(
+                (o - p).abs() <= 0.0005,
+                "L = {l}, trial {}: ours {o:.5} paper {p}",
+                k + 1
+            );
         }
     }
 }
@@ -293,7 +311,10 @@ fn delayed_feedthrough_is_a_one_sample_delay_of_the_direct_output() {
         out
     };
     let (direct, delayed) = (run_open(0), run_open(2));
-    assert_eq!(delayed[0], direct[0], "the first sample needs no measurement");
+    assert_eq!(
+        delayed[0], direct[0],
+        "the first sample needs no measurement"
+    );
     for j in 2..200 {
         assert_eq!(delayed[j], direct[j - 1], "sample {j}");
     }

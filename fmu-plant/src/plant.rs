@@ -283,7 +283,13 @@ mod tests {
     fn steps_equal_to_the_last_bits_share_one_discretisation() {
         // libcosim passes h as a difference of integer-nanosecond time points converted to
         // seconds: steps between 0.04999999999998 and 0.05000000000001
-        let jittered = [0.05, 0.04999999999998, 0.05000000000001, 0.049999999999999989, 0.05];
+        let jittered = [
+            0.05,
+            0.04999999999998,
+            0.05000000000001,
+            0.049999999999999989,
+            0.05,
+        ];
         let mut plant = FesPlant::default();
         let mut reference = FesPlant::default();
         plant.stimulation = 1.0;

@@ -76,21 +76,66 @@ macro_rules! plant_parameter_table {
     };
 }
 
-pub static VARIABLES: &[V] = plant_parameter_table!(FesPlant, [], "", "", 10, [
-    V::input("stimulation", 0, Variability::Continuous,
-        "W_PD: stimulation from the controller (pulse-width duty, dimensionless), held over each step",
-        real_field!(FesPlant, stimulation)),
-    V::input("reset", 0, Variability::Discrete,
-        "While true over a step, the arm is returned to rest at the start of the task line by the end of that step (the reset of the reset-test-run trials)",
-        boolean_field!(FesPlant, reset)),
-    V::output("position", 1, Variability::Continuous,
-        "Displacement along the task line (the plant output of eqs 2 and 4)", read(|m| m.position())).unit("m"),
-    V::output("velocity", 2, Variability::Continuous, "Velocity along the task line", read(|m| m.velocity())).unit("m/s"),
-    V::output("torque", 3, Variability::Continuous,
-        "T_beta: muscle activation produced by the stimulation (eq 5.7)", read(|m| m.torque())).unit("N.m"),
-], [
-    V::calculated_parameter("b_a3", 30, "Eq 3: m_f l_f1^2 + I_f + I_e (sin gamma / (1 - cos^2 elbowAngle cos^2 gamma))^2",
-        read(|m| m.arm_robot.b_a3())).unit("kg.m2"),
-    V::calculated_parameter("inertia", 31, "Total inertia b_a3 + K_M2, the s^2 coefficient of eq 2 (0.5571 in eq 4)",
-        read(|m| m.arm_robot.total_inertia())).unit("kg.m2"),
-]);
+pub static VARIABLES: &[V] = plant_parameter_table!(
+    FesPlant,
+    [],
+    "",
+    "",
+    10,
+    [
+        V::input(
+            "stimulation",
+            0,
+            Variability::Continuous,
+            "W_PD: stimulation from the controller (pulse-width duty, dimensionless), held over each step",
+            real_field!(FesPlant, stimulation)
+        ),
+        V::input(
+            "reset",
+            0,
+            Variability::Discrete,
+            "While true over a step, the arm is returned to rest at the start of the task line by the end of that step (the reset of the reset-test-run trials)",
+            boolean_field!(FesPlant, reset)
+        ),
+        V::output(
+            "position",
+            1,
+            Variability::Continuous,
+            "Displacement along the task line (the plant output of eqs 2 and 4)",
+            read(|m| m.position())
+        )
+        .unit("m"),
+        V::output(
+            "velocity",
+            2,
+            Variability::Continuous,
+            "Velocity along the task line",
+            read(|m| m.velocity())
+        )
+        .unit("m/s"),
+        V::output(
+            "torque",
+            3,
+            Variability::Continuous,
+            "T_beta: muscle activation produced by the stimulation (eq 5.7)",
+            read(|m| m.torque())
+        )
+        .unit("N.m"),
+    ],
+    [
+        V::calculated_parameter(
+            "b_a3",
+            30,
+            "Eq 3: m_f l_f1^2 + I_f + I_e (sin gamma / (1 - cos^2 elbowAngle cos^2 gamma))^2",
+            read(|m| m.arm_robot.b_a3())
+        )
+        .unit("kg.m2"),
+        V::calculated_parameter(
+            "inertia",
+            31,
+            "Total inertia b_a3 + K_M2, the s^2 coefficient of eq 2 (0.5571 in eq 4)",
+            read(|m| m.arm_robot.total_inertia())
+        )
+        .unit("kg.m2"),
+    ]
+);

@@ -68,7 +68,11 @@ pub fn plant_run(steps: &[f64], recompute_on_any_change: bool) -> f64 {
         let w = (k as f64 * 0.01).sin();
         if recompute_on_any_change {
             if own.as_ref().is_none_or(|d| d.step != *h) {
-                own = Some(fes_plant::plant::DiscretePlant::new(&plant.arm_robot, &plant.muscle, *h));
+                own = Some(fes_plant::plant::DiscretePlant::new(
+                    &plant.arm_robot,
+                    &plant.muscle,
+                    *h,
+                ));
             }
             state = own.as_ref().expect("just set").next(&state, w);
         } else {
@@ -76,7 +80,11 @@ pub fn plant_run(steps: &[f64], recompute_on_any_change: bool) -> f64 {
             let _ = plant.do_step(0.0, *h, &mut events);
         }
     }
-    std::hint::black_box(if recompute_on_any_change { state[2] } else { plant.position() })
+    std::hint::black_box(if recompute_on_any_change {
+        state[2]
+    } else {
+        plant.position()
+    })
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

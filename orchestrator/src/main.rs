@@ -172,7 +172,12 @@ fn default_paper_system() -> PathBuf {
     }
     std::env::current_exe()
         .ok()
-        .and_then(|exe| exe.parent()?.parent()?.parent().map(|root| root.join(&relative)))
+        .and_then(|exe| {
+            exe.parent()?
+                .parent()?
+                .parent()
+                .map(|root| root.join(&relative))
+        })
         .filter(|p| p.exists())
         .unwrap_or(relative)
 }

@@ -119,7 +119,12 @@ pub fn scenarios(feedthrough: Feedthrough) -> Vec<Scenario> {
     };
     let mut s = vec![scenario("scenario1_pd".into(), "pd", None, None)];
     for l in [0.1, 0.2, 0.8, 0.9] {
-        s.push(scenario(format!("scenario2_pilc_L{l}"), "pilc", Some(l), None));
+        s.push(scenario(
+            format!("scenario2_pilc_L{l}"),
+            "pilc",
+            Some(l),
+            None,
+        ));
     }
     for l in [0.1, 0.8] {
         s.push(scenario(
@@ -651,9 +656,12 @@ fn report(summary: &Summary, tables: &PaperTables, tables_text: &str) -> String 
         c.feedthrough.name(),
         c.feedthrough.index(),
         match c.feedthrough {
-            Feedthrough::Direct => ": stimulation from the position at the same communication point, the paper's loop when the master orders the exchange by the declared dependency",
-            Feedthrough::Predicted => ": stimulation fixed at the end of each step from a one-step position prediction by the controller's nominal plant model; the same in any master ordering",
-            Feedthrough::Delayed => ": stimulation fixed at the end of each step from the previous point's measurement (a one-sample delay); the same in any master ordering",
+            Feedthrough::Direct =>
+                ": stimulation from the position at the same communication point, the paper's loop when the master orders the exchange by the declared dependency",
+            Feedthrough::Predicted =>
+                ": stimulation fixed at the end of each step from a one-step position prediction by the controller's nominal plant model; the same in any master ordering",
+            Feedthrough::Delayed =>
+                ": stimulation fixed at the end of each step from the previous point's measurement (a one-sample delay); the same in any master ordering",
         }
     );
     let _ = writeln!(

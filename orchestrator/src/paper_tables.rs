@@ -108,6 +108,9 @@ mod tests {
         let bad = dir.path().join("bad.json");
         std::fs::write(&bad, "{\"table2_pd_only\": 3}").unwrap();
         let e = PaperTables::load(Some(&bad)).unwrap_err();
-        assert!(e.to_string().contains("bad.json") && e.to_string().contains("not the paper's tables"), "{e}");
+        assert!(
+            e.to_string().contains("bad.json") && e.to_string().contains("not the paper's tables"),
+            "{e}"
+        );
     }
 }

@@ -177,7 +177,8 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
         // by default every output but the String ones, as fmpy records by default
         None => (0..d.variables.len())
             .filter(|i| {
-                d.variables[*i].causality == "output" && d.variables[*i].kind != VariableType::String
+                d.variables[*i].causality == "output"
+                    && d.variables[*i].kind != VariableType::String
             })
             .collect(),
         Some(names) => names

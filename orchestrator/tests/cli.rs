@@ -563,3 +563,91 @@ fn paper_acceptance_at_the_default_step() {
 fn paper_acceptance_at_a_finer_step() {
     check_tables(&run_paper("0.01"), 0.0002);
 }
+
+#[test]
+fn paper_tables_given_explicitly_must_be_readable() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("paper");
+    let missing = dir.path().join("no-tables.json");
+    let o = fes_ilc(&[
+        "-q",
+        "paper",
+        "--tables",
+        missing.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(o.stderr.contains("no-tables.json"), "{}", o.stderr);
+    assert!(
+        !out.exists(),
+        "nothing is written before the tables are read"
+    );
+    let malformed = dir.path().join("tables.json");
+    std::fs::write(&malformed, "{\"table2_pd_only\": []}").unwrap();
+    let o = fes_ilc(&[
+        "-q",
+        "paper",
+        "--tables",
+        malformed.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("tables.json") && o.stderr.contains("not the paper's tables"),
+        "{}",
+        o.stderr
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn paper_runs_from_any_folder_with_the_embedded_tables_and_reports_the_feedthrough() {
+    // no system given, working folder outside the checkout: the paper system is found
+    // from the binary, the tables are compiled in
+    let dir = tempfile::tempdir().unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_fes-ilc"))
+        .args([
+            "-q",
+            "paper",
+            "--feedthrough",
+            "predicted",
+            "--jacobi",
+            "--out",
+            "here",
+        ])
+        .current_dir(dir.path())
+        .env("TMPDIR", tmp.path())
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report = std::fs::read_to_string(dir.path().join("here/report.md")).unwrap();
+    assert!(
+        report.contains("controller feedthrough: predicted (`feedthrough = 1`)"),
+        "{report}"
+    );
+    assert!(
+        report.contains("Table 3 with the delayed feedthrough"),
+        "{report}"
+    );
+    // the paper's values are in the report (the table rows carry paper / ours / difference)
+    assert!(
+        report.contains("| 16 | 0.0066 / 0.0071 / +0.0005 |"),
+        "{report}"
+    );
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("here/summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(summary["configuration"]["feedthrough"], "predicted");
+    // predicted in Jacobi order gives Tables 2 and 3
+    check_tables(&summary, 0.0005);
+    let delayed = scenario(&summary, "scenario2_pilc_L0.1_delayed");
+    assert_eq!(delayed["feedthrough"], "delayed");
+}
