@@ -167,19 +167,19 @@
     </ScalarVariable>
     <!-- index 33 -->
     <ScalarVariable name="startX" valueReference="116" causality="parameter" variability="fixed" initial="exact" description="Task-plane x of the line's start point (eqs 20-22)">
-      <Real unit="m" start="0.0"/>
+      <Real unit="m" min="-10.0" max="10.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 34 -->
     <ScalarVariable name="startY" valueReference="117" causality="parameter" variability="fixed" initial="exact" description="Task-plane y of the line's start point">
-      <Real unit="m" start="0.1"/>
+      <Real unit="m" min="-10.0" max="10.0" start="0.1"/>
     </ScalarVariable>
     <!-- index 35 -->
     <ScalarVariable name="endX" valueReference="118" causality="parameter" variability="fixed" initial="exact" description="Task-plane x of the line's end point">
-      <Real unit="m" start="0.2"/>
+      <Real unit="m" min="-10.0" max="10.0" start="0.2"/>
     </ScalarVariable>
     <!-- index 36 -->
     <ScalarVariable name="endY" valueReference="119" causality="parameter" variability="fixed" initial="exact" description="Task-plane y of the line's end point">
-      <Real unit="m" start="0.3"/>
+      <Real unit="m" min="-10.0" max="10.0" start="0.3"/>
     </ScalarVariable>
     <!-- index 37 -->
     <ScalarVariable name="referenceProfile" valueReference="120" causality="parameter" variability="fixed" initial="exact" description="0: constant velocity (ramp); 1: minimum jerk">
@@ -191,55 +191,55 @@
     </ScalarVariable>
     <!-- index 39 -->
     <ScalarVariable name="plantModel.m_f" valueReference="200" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Mass of forearm (Table 1)">
-      <Real unit="kg" start="0.84"/>
+      <Real unit="kg" min="0.0" max="50.0" start="0.84"/>
     </ScalarVariable>
     <!-- index 40 -->
     <ScalarVariable name="plantModel.l_f1" valueReference="201" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Length of forearm from the olecranon joint to the forearm centre of gravity (Table 1)">
-      <Real unit="m" start="0.203"/>
+      <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
     <!-- index 41 -->
     <ScalarVariable name="plantModel.l_f2" valueReference="202" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Length of forearm from the centre of gravity to the thumb web (Table 1)">
-      <Real unit="m" start="0.203"/>
+      <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
     <!-- index 42 -->
     <ScalarVariable name="plantModel.l_u1" valueReference="203" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Length of upper arm from the shoulder joint to its centre of gravity (Table 1; not used by eq 3)">
-      <Real unit="m" start="0.154"/>
+      <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
     <!-- index 43 -->
     <ScalarVariable name="plantModel.l_u2" valueReference="204" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Length of upper arm from its centre of gravity to the olecranon (Table 1; not used by eq 3)">
-      <Real unit="m" start="0.154"/>
+      <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
     <!-- index 44 -->
     <ScalarVariable name="plantModel.I_f" valueReference="205" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Inertia of forearm (Table 1)">
-      <Real unit="kg.m2" start="0.12"/>
+      <Real unit="kg.m2" min="0.0" max="10.0" start="0.12"/>
     </ScalarVariable>
     <!-- index 45 -->
     <ScalarVariable name="plantModel.I_e" valueReference="206" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Moment of forearm (Table 1)">
-      <Real unit="kg.m2" start="0.15"/>
+      <Real unit="kg.m2" min="0.0" max="10.0" start="0.15"/>
     </ScalarVariable>
     <!-- index 46 -->
     <ScalarVariable name="plantModel.gamma" valueReference="207" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Constrained forearm elevation angle (Table 1)">
-      <Real unit="rad" start="1.0472"/>
+      <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="1.0472"/>
     </ScalarVariable>
     <!-- index 47 -->
     <ScalarVariable name="plantModel.elbowAngle" valueReference="208" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Elbow angle at which eq 3's c_f is evaluated">
-      <Real unit="rad" start="0.0"/>
+      <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="0.0"/>
     </ScalarVariable>
     <!-- index 48 -->
     <ScalarVariable name="plantModel.K_M2" valueReference="209" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Robot end-effector virtual mass gain; the default makes b_a3 + K_M2 = 0.5571 (eq 4)">
-      <Real unit="kg.m2" start="0.20248500552452275"/>
+      <Real unit="kg.m2" min="-10.0" max="10.0" start="0.20248500552452275"/>
     </ScalarVariable>
     <!-- index 49 -->
     <ScalarVariable name="plantModel.K_B2" valueReference="210" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Robot end-effector virtual damping gain; the default 5.78 is eq 4's">
-      <Real unit="N.m.s" start="5.78"/>
+      <Real unit="N.m.s" min="0.0" max="1000.0" start="5.78"/>
     </ScalarVariable>
     <!-- index 50 -->
     <ScalarVariable name="plantModel.wn" valueReference="211" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Muscle natural frequency; the default sqrt(7.129) is eq 5.8's">
-      <Real unit="rad/s" start="2.6700187265260893"/>
+      <Real unit="rad/s" min="0.0" max="1000.0" start="2.6700187265260893"/>
     </ScalarVariable>
     <!-- index 51 -->
     <ScalarVariable name="plantModel.zeta" valueReference="212" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Muscle damping ratio; the default 1 gives eq 5.8's 5.34 = 2 zeta wn">
-      <Real start="1.0"/>
+      <Real min="0.0" max="100.0" start="1.0"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -56,55 +56,55 @@
     </ScalarVariable>
     <!-- index 6 -->
     <ScalarVariable name="m_f" valueReference="10" causality="parameter" variability="fixed" initial="exact" description="Mass of forearm (Table 1)">
-      <Real unit="kg" start="0.84"/>
+      <Real unit="kg" min="0.0" max="50.0" start="0.84"/>
     </ScalarVariable>
     <!-- index 7 -->
     <ScalarVariable name="l_f1" valueReference="11" causality="parameter" variability="fixed" initial="exact" description="Length of forearm from the olecranon joint to the forearm centre of gravity (Table 1)">
-      <Real unit="m" start="0.203"/>
+      <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
     <!-- index 8 -->
     <ScalarVariable name="l_f2" valueReference="12" causality="parameter" variability="fixed" initial="exact" description="Length of forearm from the centre of gravity to the thumb web (Table 1)">
-      <Real unit="m" start="0.203"/>
+      <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
     <!-- index 9 -->
     <ScalarVariable name="l_u1" valueReference="13" causality="parameter" variability="fixed" initial="exact" description="Length of upper arm from the shoulder joint to its centre of gravity (Table 1; not used by eq 3)">
-      <Real unit="m" start="0.154"/>
+      <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
     <!-- index 10 -->
     <ScalarVariable name="l_u2" valueReference="14" causality="parameter" variability="fixed" initial="exact" description="Length of upper arm from its centre of gravity to the olecranon (Table 1; not used by eq 3)">
-      <Real unit="m" start="0.154"/>
+      <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
     <!-- index 11 -->
     <ScalarVariable name="I_f" valueReference="15" causality="parameter" variability="fixed" initial="exact" description="Inertia of forearm (Table 1)">
-      <Real unit="kg.m2" start="0.12"/>
+      <Real unit="kg.m2" min="0.0" max="10.0" start="0.12"/>
     </ScalarVariable>
     <!-- index 12 -->
     <ScalarVariable name="I_e" valueReference="16" causality="parameter" variability="fixed" initial="exact" description="Moment of forearm (Table 1)">
-      <Real unit="kg.m2" start="0.15"/>
+      <Real unit="kg.m2" min="0.0" max="10.0" start="0.15"/>
     </ScalarVariable>
     <!-- index 13 -->
     <ScalarVariable name="gamma" valueReference="17" causality="parameter" variability="fixed" initial="exact" description="Constrained forearm elevation angle (Table 1)">
-      <Real unit="rad" start="1.0472"/>
+      <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="1.0472"/>
     </ScalarVariable>
     <!-- index 14 -->
     <ScalarVariable name="elbowAngle" valueReference="18" causality="parameter" variability="fixed" initial="exact" description="Elbow angle at which eq 3's c_f is evaluated">
-      <Real unit="rad" start="0.0"/>
+      <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="0.0"/>
     </ScalarVariable>
     <!-- index 15 -->
     <ScalarVariable name="K_M2" valueReference="19" causality="parameter" variability="fixed" initial="exact" description="Robot end-effector virtual mass gain; the default makes b_a3 + K_M2 = 0.5571 (eq 4)">
-      <Real unit="kg.m2" start="0.20248500552452275"/>
+      <Real unit="kg.m2" min="-10.0" max="10.0" start="0.20248500552452275"/>
     </ScalarVariable>
     <!-- index 16 -->
     <ScalarVariable name="K_B2" valueReference="20" causality="parameter" variability="fixed" initial="exact" description="Robot end-effector virtual damping gain; the default 5.78 is eq 4's">
-      <Real unit="N.m.s" start="5.78"/>
+      <Real unit="N.m.s" min="0.0" max="1000.0" start="5.78"/>
     </ScalarVariable>
     <!-- index 17 -->
     <ScalarVariable name="wn" valueReference="21" causality="parameter" variability="fixed" initial="exact" description="Muscle natural frequency; the default sqrt(7.129) is eq 5.8's">
-      <Real unit="rad/s" start="2.6700187265260893"/>
+      <Real unit="rad/s" min="0.0" max="1000.0" start="2.6700187265260893"/>
     </ScalarVariable>
     <!-- index 18 -->
     <ScalarVariable name="zeta" valueReference="22" causality="parameter" variability="fixed" initial="exact" description="Muscle damping ratio; the default 1 gives eq 5.8's 5.34 = 2 zeta wn">
-      <Real start="1.0"/>
+      <Real min="0.0" max="100.0" start="1.0"/>
     </ScalarVariable>
     <!-- index 19 -->
     <ScalarVariable name="b_a3" valueReference="30" causality="calculatedParameter" variability="fixed" initial="calculated" description="Eq 3: m_f l_f1^2 + I_f + I_e (sin gamma / (1 - cos^2 elbowAngle cos^2 gamma))^2">

@@ -287,7 +287,42 @@ impl<M: Model> Instance<M> {
     }
 }
 
+thread_local! {
+    /// The message of the last panic on this thread, for the log (see [`silence_panics`]).
+    static LAST_PANIC: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
+}
+
+/// The FMU runs inside someone else's process: a panic must neither cross the C
+/// boundary (every entry catches it) nor print to the host's stderr. The default hook
+/// prints a message and maybe a backtrace; this one keeps the message for the logger.
+/// The hook belongs to this library's copy of std, so the host's own is untouched.
+fn silence_panics() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        std::panic::set_hook(Box::new(|info| {
+            let text = info
+                .payload()
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| info.payload().downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            let place = info
+                .location()
+                .map(|l| format!(" at {}:{}", l.file(), l.line()))
+                .unwrap_or_default();
+            LAST_PANIC.with(|p| *p.borrow_mut() = Some(format!("{text}{place}")));
+        }));
+    });
+}
+
+fn last_panic() -> String {
+    LAST_PANIC
+        .with(|p| p.borrow_mut().take())
+        .unwrap_or_else(|| "no message".into())
+}
+
 fn guard<T>(fallback: T, body: impl FnOnce() -> T) -> T {
+    silence_panics();
     catch_unwind(AssertUnwindSafe(body)).unwrap_or(fallback)
 }
 
@@ -303,11 +338,19 @@ fn enter<M: Model>(
         }
         let instance = unsafe { &mut *(c as *mut Instance<M>) };
         if !function.allowed(instance.state) {
+            // FMI 2.0, section 2.1.3: after fmi2Error "the simulation cannot be continued
+            // with this FMU instance"; only fmi2SetFMUstate (of a state saved before),
+            // fmi2Reset and fmi2FreeInstance (and getters, for debugging) may follow.
+            // A call out of sequence is such an error: the instance enters the error
+            // state rather than carrying on as if nothing happened.
             instance.log_error(&format!(
-                "{} may not be called in state {:?}",
+                "{} may not be called in state {:?}; the instance is now in the error state (fmi2Reset or fmi2FreeInstance)",
                 function.name(),
                 instance.state
             ));
+            if instance.state != MachineState::Error {
+                instance.enter_error();
+            }
             return ERROR;
         }
         match catch_unwind(AssertUnwindSafe(|| body(instance))) {
@@ -318,7 +361,11 @@ fn enter<M: Model>(
                 ERROR
             }
             Err(_) => {
-                instance.log_error(&format!("internal error (panic) in {}", function.name()));
+                instance.log_error(&format!(
+                    "internal error (panic) in {}: {}",
+                    function.name(),
+                    last_panic()
+                ));
                 instance.enter_error();
                 ERROR
             }
@@ -591,13 +638,89 @@ macro_rules! getter {
                 for (r, out) in references.iter().zip(values.iter_mut()) {
                     let variable = instance.variable($base, *r)?;
                     if let Access::$variant { get, .. } = variable.access {
-                        *out = $convert(get(&instance.model));
+                        let value = get(&instance.model);
+                        check_output(variable, &value)?;
+                        *out = $convert(value);
                     }
                 }
                 Ok(OK)
             })
         }
     };
+}
+
+/// A value leaves the FMU only if it is a number: a non-finite Real is an error named
+/// after its variable, never an fmi2OK.
+trait CheckedValue {
+    fn non_finite(&self) -> bool;
+}
+
+impl CheckedValue for f64 {
+    fn non_finite(&self) -> bool {
+        !self.is_finite()
+    }
+}
+
+impl CheckedValue for i32 {
+    fn non_finite(&self) -> bool {
+        false
+    }
+}
+
+impl CheckedValue for bool {
+    fn non_finite(&self) -> bool {
+        false
+    }
+}
+
+fn check_output<M, T: CheckedValue + std::fmt::Display>(
+    variable: &Variable<M>,
+    value: &T,
+) -> Result<(), String> {
+    if value.non_finite() {
+        Err(format!(
+            "fmi2GetReal: {} is {value}, not a finite number",
+            variable.name
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// A number for a message: whole numbers of moderate size without a fraction, the
+/// rest in Rust's shortest round-trip form (1e300, not three hundred digits).
+fn number(x: f64) -> String {
+    if x.fract() == 0.0 && x.abs() < 1e15 {
+        format!("{}", x as i64)
+    } else {
+        format!("{x:?}")
+    }
+}
+
+/// A value a setter would store must lie within the variable's declared min and max
+/// (modelDescription), so that no model sees a value outside its documented range.
+fn check_range<M>(function: &str, variable: &Variable<M>, value: f64) -> Result<(), String> {
+    if let Some(min) = variable.min {
+        if value < min {
+            return Err(format!(
+                "{function}: {} = {} is below its minimum {}",
+                variable.name,
+                number(value),
+                number(min)
+            ));
+        }
+    }
+    if let Some(max) = variable.max {
+        if value > max {
+            return Err(format!(
+                "{function}: {} = {} is above its maximum {}",
+                variable.name,
+                number(value),
+                number(max)
+            ));
+        }
+    }
+    Ok(())
 }
 
 getter!(get_real, fmi2Real, BaseType::Real, Real, |v: f64| v);
@@ -636,6 +759,7 @@ pub unsafe fn set_real<M: Model>(
                     variable.name
                 ));
             }
+            check_range("fmi2SetReal", variable, *v)?;
             if let Access::Real { set: Some(set), .. } = variable.access {
                 set(&mut instance.model, *v);
             }
@@ -659,6 +783,7 @@ pub unsafe fn set_integer<M: Model>(
         for (r, v) in references.iter().zip(values) {
             let variable = instance.variable(BaseType::Integer, *r)?;
             instance.check_settable(variable)?;
+            check_range("fmi2SetInteger", variable, *v as f64)?;
             if let Access::Integer { set: Some(set), .. } = variable.access {
                 set(&mut instance.model, *v);
             }

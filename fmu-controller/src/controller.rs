@@ -17,6 +17,11 @@ use fmi_boundary::model::{DefaultExperiment, Events, Model, StepError, Unit, Var
 use linear_dynamics::Discretisation;
 use serde::{Deserialize, Serialize};
 
+/// The most samples a trial may have: trialDuration / communicationStep. The learning
+/// memory holds five numbers per sample (about 40 MB at this bound); a larger request is
+/// refused at fmi2ExitInitializationMode before anything is allocated.
+pub const MAX_SAMPLES_PER_TRIAL: usize = 1_000_000;
+
 /// The controller's configuration: one field per FMI parameter.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Parameters {
@@ -225,6 +230,15 @@ impl Runtime {
             }
         }
         let ratio = p.trial_duration / p.communication_step;
+        // the per-trial memory (errors, speeds, PD outputs, U and V) is sized by
+        // trialDuration / communicationStep: bound it before anything is allocated
+        if !(ratio <= MAX_SAMPLES_PER_TRIAL as f64) {
+            return Err(format!(
+                "parameters trialDuration = {} and communicationStep = {} give {ratio:e} samples per trial; \
+                 at most {MAX_SAMPLES_PER_TRIAL} are allowed (the learning memory holds every sample of a trial)",
+                p.trial_duration, p.communication_step
+            ));
+        }
         let intervals = ratio.round();
         if intervals < 1.0 || (ratio - intervals).abs() > 1e-9 * ratio.max(1.0) {
             return Err(format!(
@@ -292,7 +306,7 @@ impl Runtime {
         };
         let mut runtime = Runtime {
             line,
-            lead: LeadCompensator::new(&p.gains, p.communication_step, method),
+            lead: LeadCompensator::new(&p.gains, p.communication_step, method)?,
             law,
             samples,
             step: p.communication_step,

@@ -77,15 +77,20 @@ pub struct LeadCompensator {
 }
 
 impl LeadCompensator {
-    pub fn new(gains: &LeadGains, step: f64, method: Discretisation) -> Self {
-        let discrete = gains.state_space().discretise(step, method);
-        LeadCompensator {
+    pub fn new(gains: &LeadGains, step: f64, method: Discretisation) -> Result<Self, String> {
+        let discrete = gains.state_space().discretise(step, method).map_err(|e| {
+            format!(
+                "the lead compensator (parameters Kp = {}, Kd = {}, varpi = {}) cannot be discretised: {e}",
+                gains.kp, gains.kd, gains.varpi
+            )
+        })?;
+        Ok(LeadCompensator {
             a: discrete.a[(0, 0)],
             b: discrete.b[0],
             c: discrete.c[(0, 0)],
             d: discrete.d[0],
             state: 0.0,
-        }
+        })
     }
 
     /// W_PD at the current sample for the error input u (direct feedthrough).
@@ -142,7 +147,7 @@ mod tests {
     #[test]
     fn discretised_lead_keeps_dc_gain_kp() {
         for method in [Discretisation::Tustin, Discretisation::ZeroOrderHold] {
-            let lead = LeadCompensator::new(&LeadGains::default(), 0.05, method);
+            let lead = LeadCompensator::new(&LeadGains::default(), 0.05, method).unwrap();
             let dc = lead.c * lead.b / (1.0 - lead.a) + lead.d;
             assert!((dc - 10.0).abs() < 1e-12, "{method:?}: {dc}");
         }

@@ -60,6 +60,11 @@ fn low_pass_pass(signal: &mut [f64], cutoff: f64, step: f64) {
         DVector::from_element(1, 0.0),
     )
     .discretise(step, Discretisation::Tustin);
+    // validate() bounds the cutoff, so the bilinear form of a stable first-order filter
+    // always exists; were it refused, the signal is left unfiltered rather than lost
+    let Ok(filter) = filter else {
+        return;
+    };
     let (a, b, c, d) = (filter.a[(0, 0)], filter.b[0], filter.c[(0, 0)], filter.d[0]);
     let Some(first) = signal.first().copied() else {
         return;

@@ -40,7 +40,8 @@ pub struct PositionPredictor {
 impl PositionPredictor {
     pub fn new(model: &PlantModel, step: f64) -> Result<Self, String> {
         model.validate()?;
-        let discrete = DiscretePlant::new(&model.arm_robot, &model.muscle, step);
+        let discrete = DiscretePlant::new(&model.arm_robot, &model.muscle, step)
+            .map_err(|e| format!("the controller's plant model (plantModel.*): {e}"))?;
         Ok(PositionPredictor {
             discrete,
             muscle: [0.0; 2],
@@ -75,7 +76,7 @@ mod tests {
             let w = (n as f64 * 0.07).sin() * 2.0;
             let predicted = predictor.predict(plant.position(), plant.velocity(), w);
             plant.stimulation = w;
-            plant.advance(0.05);
+            plant.advance(0.05).unwrap();
             assert_eq!(predicted, plant.position(), "step {n}");
         }
     }
@@ -91,7 +92,7 @@ mod tests {
         for _ in 0..200 {
             let predicted = predictor.predict(plant.position(), plant.velocity(), 1.0);
             plant.stimulation = 1.0;
-            plant.advance(0.05);
+            plant.advance(0.05).unwrap();
             worst = worst.max((predicted - plant.position()).abs());
         }
         assert!(worst > 0.0 && worst < 1e-3, "worst one-step error {worst}");

@@ -23,6 +23,9 @@ const CONTINUOUS: Variability = Variability::Continuous;
 const DISCRETE: Variability = Variability::Discrete;
 const ON_POSITION: &[&str] = &["position"];
 const NON_NEGATIVE: Option<f64> = Some(0.0);
+/// The task plane of an upper-limb robot: a few metres at most either way.
+const TASK_PLANE_MIN: Option<f64> = Some(-10.0);
+const TASK_PLANE_MAX: Option<f64> = Some(10.0);
 
 const fn real(get: fn(&C) -> f64) -> Access<C> {
     Access::Real { get, set: None }
@@ -98,10 +101,10 @@ pub static VARIABLES: &[V] = fes_plant::plant_parameter_table!(C, [parameters.pl
         real_field!(C, parameters.trial_duration)).unit("s").range(NON_NEGATIVE, None),
     V::parameter("communicationStep", 115, "The fixed communication step h the controller runs at; must divide trialDuration",
         real_field!(C, parameters.communication_step)).unit("s").range(NON_NEGATIVE, None),
-    V::parameter("startX", 116, "Task-plane x of the line's start point (eqs 20-22)", real_field!(C, parameters.start_x)).unit("m"),
-    V::parameter("startY", 117, "Task-plane y of the line's start point", real_field!(C, parameters.start_y)).unit("m"),
-    V::parameter("endX", 118, "Task-plane x of the line's end point", real_field!(C, parameters.end_x)).unit("m"),
-    V::parameter("endY", 119, "Task-plane y of the line's end point", real_field!(C, parameters.end_y)).unit("m"),
+    V::parameter("startX", 116, "Task-plane x of the line's start point (eqs 20-22)", real_field!(C, parameters.start_x)).unit("m").range(TASK_PLANE_MIN, TASK_PLANE_MAX),
+    V::parameter("startY", 117, "Task-plane y of the line's start point", real_field!(C, parameters.start_y)).unit("m").range(TASK_PLANE_MIN, TASK_PLANE_MAX),
+    V::parameter("endX", 118, "Task-plane x of the line's end point", real_field!(C, parameters.end_x)).unit("m").range(TASK_PLANE_MIN, TASK_PLANE_MAX),
+    V::parameter("endY", 119, "Task-plane y of the line's end point", real_field!(C, parameters.end_y)).unit("m").range(TASK_PLANE_MIN, TASK_PLANE_MAX),
     V::parameter("referenceProfile", 120, "0: constant velocity (ramp); 1: minimum jerk",
         integer_field!(C, parameters.reference_profile)).range(NON_NEGATIVE, Some(1.0)),
     V::parameter("feedthrough", 121,

@@ -4,6 +4,11 @@ use serde::{Deserialize, Serialize};
 
 /// Eq 4's printed inertia term b_a3 + K_M2 (kg m^2).
 pub const PAPER_TOTAL_INERTIA: f64 = 0.5571;
+/// The smallest total inertia b_a3 + K_M2 accepted (kg m^2): a thousandth of the
+/// paper's 0.5571. Below it the arm's time constant J / K_B2 would be far faster than
+/// any communication step.
+pub const MIN_TOTAL_INERTIA: f64 = 1e-3;
+
 /// Eq 4's printed damping term K_B2.
 pub const PAPER_DAMPING: f64 = 5.78;
 
@@ -83,9 +88,9 @@ impl ArmRobotParameters {
             ));
         }
         let inertia = self.total_inertia();
-        if !(inertia > 0.0) {
+        if !(inertia >= MIN_TOTAL_INERTIA) {
             return Err(format!(
-                "the total inertia b_a3 + K_M2 must be > 0, got {inertia} (b_a3 = {}, parameter K_M2 = {})",
+                "the total inertia b_a3 + K_M2 must be >= {MIN_TOTAL_INERTIA} kg m^2, got {inertia} (b_a3 = {}, parameter K_M2 = {})",
                 self.b_a3(),
                 self.virtual_mass
             ));

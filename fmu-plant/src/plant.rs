@@ -31,8 +31,22 @@ pub struct DiscretePlant {
 }
 
 impl DiscretePlant {
-    pub fn new(arm_robot: &ArmRobotParameters, muscle: &MuscleParameters, step: f64) -> Self {
-        let d = dynamics(arm_robot, muscle).discretise(step, Discretisation::ZeroOrderHold);
+    pub fn new(
+        arm_robot: &ArmRobotParameters,
+        muscle: &MuscleParameters,
+        step: f64,
+    ) -> Result<Self, String> {
+        let d = dynamics(arm_robot, muscle)
+            .discretise(step, Discretisation::ZeroOrderHold)
+            .map_err(|e| {
+                format!(
+                    "the plant (inertia b_a3 + K_M2 = {}, K_B2 = {}, wn = {}, zeta = {}) cannot be discretised: {e}",
+                    arm_robot.total_inertia(),
+                    arm_robot.virtual_damping,
+                    muscle.natural_frequency,
+                    muscle.damping_ratio
+                )
+            })?;
         let mut a = [[0.0; 4]; 4];
         for (i, row) in a.iter_mut().enumerate() {
             for (j, entry) in row.iter_mut().enumerate() {
@@ -40,7 +54,7 @@ impl DiscretePlant {
             }
         }
         let b = [d.b[0], d.b[1], d.b[2], d.b[3]];
-        DiscretePlant { step, a, b }
+        Ok(DiscretePlant { step, a, b })
     }
 
     /// Whether this discretisation serves a step of `step` (equal within
@@ -123,12 +137,15 @@ impl FesPlant {
         dynamics(&self.arm_robot, &self.muscle)
     }
 
-    fn discrete_for(&mut self, step: f64) -> &DiscretePlant {
+    fn discrete_for(&mut self, step: f64) -> Result<&DiscretePlant, String> {
         if !self.discrete.as_ref().is_some_and(|d| d.serves(step)) {
-            self.discrete = Some(DiscretePlant::new(&self.arm_robot, &self.muscle, step));
+            self.discrete = None;
+            self.discrete = Some(DiscretePlant::new(&self.arm_robot, &self.muscle, step)?);
             self.discretisations += 1;
         }
-        self.discrete.as_ref().expect("just set")
+        self.discrete
+            .as_ref()
+            .ok_or_else(|| "no discretisation".to_string())
     }
 
     /// How many times the discretisation was computed since initialisation (for the
@@ -138,14 +155,15 @@ impl FesPlant {
     }
 
     /// Advance the state over `step` with the stimulation held (or reset to rest).
-    pub fn advance(&mut self, step: f64) {
+    pub fn advance(&mut self, step: f64) -> Result<(), String> {
         if self.reset {
             self.state = [0.0; 4];
-            return;
+            return Ok(());
         }
         let w = self.stimulation;
         let x = self.state;
-        self.state = self.discrete_for(step).next(&x, w);
+        self.state = self.discrete_for(step)?.next(&x, w);
+        Ok(())
     }
 
     pub fn position(&self) -> f64 {
@@ -195,7 +213,7 @@ impl Model for FesPlant {
     }
 
     fn do_step(&mut self, _time: f64, step: f64, _events: &mut Events) -> Result<(), StepError> {
-        self.advance(step);
+        self.advance(step).map_err(StepError::Error)?;
         if self.state.iter().all(|x| x.is_finite()) {
             Ok(())
         } else {
@@ -245,7 +263,7 @@ mod tests {
         let h = 0.05;
         let mut worst: f64 = 0.0;
         for n in 1..=400 {
-            plant.advance(h);
+            plant.advance(h).unwrap();
             let t = n as f64 * h;
             worst = worst.max((plant.position() - step_position(t, wn, j, damping)).abs());
             worst = worst.max((plant.velocity() - step_velocity(t, wn, j, damping)).abs());
@@ -268,7 +286,7 @@ mod tests {
         let mut worst: f64 = 0.0;
         for n in 0..200 {
             plant.stimulation = slope * n as f64 * h;
-            plant.advance(h);
+            plant.advance(h).unwrap();
             let t = (n + 1) as f64 * h;
             // steps of height slope*h at t_k = k h for k = 1..=n (the k = 0 step has height 0)
             let expected: f64 = (1..=n)
@@ -295,13 +313,13 @@ mod tests {
         plant.stimulation = 1.0;
         reference.stimulation = 1.0;
         for n in 0..400 {
-            plant.advance(jittered[n % jittered.len()]);
-            reference.advance(0.05);
+            plant.advance(jittered[n % jittered.len()]).unwrap();
+            reference.advance(0.05).unwrap();
         }
         assert_eq!(plant.discretisations(), 1);
         assert_eq!(plant.state, reference.state);
         // a step that really differs gets its own discretisation
-        plant.advance(0.05 * (1.0 + 1e-6));
+        plant.advance(0.05 * (1.0 + 1e-6)).unwrap();
         assert_eq!(plant.discretisations(), 2);
     }
 
@@ -309,11 +327,11 @@ mod tests {
     fn reset_returns_to_rest_and_cache_follows_step_size() {
         let mut plant = FesPlant::default();
         plant.stimulation = 1.0;
-        plant.advance(0.05);
-        plant.advance(0.1);
+        plant.advance(0.05).unwrap();
+        plant.advance(0.1).unwrap();
         assert!(plant.position() > 0.0);
         plant.reset = true;
-        plant.advance(0.05);
+        plant.advance(0.05).unwrap();
         assert_eq!(plant.state, [0.0; 4]);
     }
 }

@@ -68,13 +68,12 @@ pub fn plant_run(steps: &[f64], recompute_on_any_change: bool) -> f64 {
         let w = (k as f64 * 0.01).sin();
         if recompute_on_any_change {
             if own.as_ref().is_none_or(|d| d.step != *h) {
-                own = Some(fes_plant::plant::DiscretePlant::new(
-                    &plant.arm_robot,
-                    &plant.muscle,
-                    *h,
-                ));
+                own =
+                    fes_plant::plant::DiscretePlant::new(&plant.arm_robot, &plant.muscle, *h).ok();
             }
-            state = own.as_ref().expect("just set").next(&state, w);
+            if let Some(d) = own.as_ref() {
+                state = d.next(&state, w);
+            }
         } else {
             plant.stimulation = w;
             let _ = plant.do_step(0.0, *h, &mut events);

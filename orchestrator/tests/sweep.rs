@@ -198,7 +198,7 @@ fn bad_sweeps_are_refused_before_any_run() {
     );
     refused(
         "[[grid]]\nparameter = \"controller.L\"\nvalues = [0.5, 3.0]\n",
-        "configuration 1 (controller.L = 3) is refused: controller: fmi2ExitInitializationMode returned Error: fmi2ExitInitializationMode: parameter L must be in [0, 2], got 3",
+        "configuration 1 (controller.L = 3) is refused: controller: setting L = 3 was refused: fmi2SetReal returned Error: fmi2SetReal: L = 3 is above its maximum 2",
         None,
     );
     refused(

@@ -69,6 +69,8 @@ pub mod vr {
     pub const PLANT_POSITION: u32 = 1;
     pub const PLANT_VELOCITY: u32 = 2;
     pub const PLANT_K_M2: u32 = 19;
+    pub const PLANT_K_B2: u32 = 20;
+    pub const PLANT_WN: u32 = 21;
     pub const CONTROLLER_POSITION: u32 = 0;
     pub const CONTROLLER_VELOCITY: u32 = 1;
     pub const STIMULATION: u32 = 10;
@@ -80,7 +82,10 @@ pub mod vr {
     pub const RESET_PLANT: u32 = 17;
     pub const MODE: u32 = 100;
     pub const L: u32 = 105;
+    pub const MAX_STIMULATION: u32 = 113;
     pub const TRIAL_DURATION: u32 = 114;
+    pub const COMMUNICATION_STEP: u32 = 115;
+    pub const FEEDTHROUGH: u32 = 121;
     pub const START_X: u32 = 116;
     pub const START_Y: u32 = 117;
     pub const END_X: u32 = 118;

@@ -37,10 +37,35 @@ fn do_step_before_exit_initialization_is_refused() {
         "{}",
         messages_text(&messages)
     );
-    // the instance is still usable in the right order
+    // FMI 2.0, 2.1.3: after fmi2Error the instance cannot go on; it is in the error
+    // state, where only getters, fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance work
+    assert!(c.enter_initialization_mode().is_err());
+    assert!(c.setup_experiment(0.0, None).is_err());
+    let mut v = [f64::NAN];
+    c.get_real(&[vr::STIMULATION], &mut v).unwrap();
+    assert_eq!(v[0], 0.0, "the stimulation is held at 0 in the error state");
+    // after fmi2Reset it works again in the right order
+    c.reset().unwrap();
+    c.setup_experiment(0.0, None).unwrap();
     c.enter_initialization_mode().unwrap();
     c.exit_initialization_mode().unwrap();
     assert_eq!(c.do_step(0.0, 0.05).unwrap(), StepOutcome::Completed);
+}
+
+#[test]
+fn values_outside_the_declared_range_are_refused_without_a_panic() {
+    let (mut c, messages) = instantiate("FesController", "c");
+    let e = c.set_real(&[vr::MAX_STIMULATION], &[-1.0]).unwrap_err();
+    assert_eq!(e.status, Status::Error);
+    let text = messages_text(&messages);
+    assert!(
+        text.contains("fmi2SetReal: maxStimulation = -1 is below its minimum 0"),
+        "{text}"
+    );
+    assert!(!text.contains("panic"), "{text}");
+    let (mut c, messages) = instantiate("FesController", "c");
+    assert!(c.set_integer(&[vr::MODE], &[3]).is_err());
+    assert!(messages_text(&messages).contains("fmi2SetInteger: mode = 3 is above its maximum 2"));
 }
 
 #[test]
@@ -48,6 +73,9 @@ fn getting_before_initialization_and_setting_outputs_are_refused() {
     let (mut p, messages) = instantiate("FesPlant", "p");
     let mut v = [0.0];
     assert!(p.get_real(&[vr::PLANT_POSITION], &mut v).is_err());
+    // the out-of-sequence call left the instance in the error state
+    assert!(p.enter_initialization_mode().is_err());
+    p.reset().unwrap();
     p.enter_initialization_mode().unwrap();
     let e = p.set_real(&[vr::PLANT_POSITION], &[1.0]).unwrap_err();
     assert_eq!(e.status, Status::Error);
@@ -194,8 +222,10 @@ fn invalid_parameters_are_refused_at_exit_initialization_naming_them() {
         c.set_real(&[vr::TRIAL_DURATION], &[0.0]).unwrap()
     });
     assert!(m.contains("parameter trialDuration must be > 0"), "{m}");
-    let m = exit_error("FesController", |c| c.set_real(&[vr::L], &[3.0]).unwrap());
-    assert!(m.contains("parameter L must be in [0, 2], got 3"), "{m}");
+    // outside the declared min/max: refused by the setter, before initialisation
+    let (mut c, messages) = instantiate("FesController", "c");
+    assert!(c.set_real(&[vr::L], &[3.0]).is_err());
+    assert!(messages_text(&messages).contains("fmi2SetReal: L = 3 is above its maximum 2"));
     let m = exit_error("FesController", |c| {
         c.set_real(
             &[vr::START_X, vr::START_Y, vr::END_X, vr::END_Y],
@@ -204,11 +234,16 @@ fn invalid_parameters_are_refused_at_exit_initialization_naming_them() {
         .unwrap()
     });
     assert!(m.contains("startX, startY, endX, endY"), "{m}");
+    // the per-trial memory is bounded before it is allocated
     let m = exit_error("FesController", |c| {
-        c.set_integer(&[vr::MODE], &[7]).unwrap()
+        c.set_real(&[vr::COMMUNICATION_STEP], &[1e-9]).unwrap()
+    });
+    assert!(m.contains("at most 1000000 are allowed"), "{m}");
+    let m = exit_error("FesController", |c| {
+        c.set_real(&[vr::TRIAL_DURATION], &[1e9]).unwrap()
     });
     assert!(
-        m.contains("parameter mode must be one of 0..=2, got 7"),
+        m.contains("trialDuration = 1000000000") && m.contains("samples per trial"),
         "{m}"
     );
 }
@@ -343,4 +378,49 @@ fn instances_in_parallel_threads_are_independent() {
     for (a, b) in sequential.iter().zip(&parallel) {
         assert_same(a, b, "parallel");
     }
+}
+
+#[test]
+fn plant_dynamics_beyond_the_declared_ranges_are_refused_and_steps_return() {
+    // K_B2 = 1e40 used to make fmi2DoStep square a matrix forever: now the setter
+    // refuses it, and within the ranges every discretisation is bounded work
+    let (mut p, messages) = instantiate("FesPlant", "p");
+    assert!(p.set_real(&[vr::PLANT_K_B2], &[1e40]).is_err());
+    assert!(
+        messages_text(&messages).contains("fmi2SetReal: K_B2 = 1e40 is above its maximum 1000")
+    );
+    let (mut p, _) = instantiate("FesPlant", "p");
+    p.set_real(&[vr::PLANT_K_B2, vr::PLANT_WN], &[1000.0, 1000.0])
+        .unwrap();
+    p.enter_initialization_mode().unwrap();
+    p.exit_initialization_mode().unwrap();
+    p.set_real(&[vr::PLANT_STIMULATION], &[1.0]).unwrap();
+    for n in 0..10 {
+        p.do_step(n as f64 * 0.05, 0.05).unwrap();
+    }
+    let mut v = [f64::NAN; 2];
+    p.get_real(&[vr::PLANT_POSITION, vr::PLANT_VELOCITY], &mut v)
+        .unwrap();
+    assert!(v.iter().all(|x| x.is_finite()), "{v:?}");
+}
+
+#[test]
+fn a_non_finite_output_is_an_error_never_ok() {
+    // a position input of -1e308 makes the PD output overflow: reading it is an error
+    // naming the variable, and the stimulation stays finite and bounded
+    let (mut c, messages) = instantiate("FesController", "c");
+    c.enter_initialization_mode().unwrap();
+    c.exit_initialization_mode().unwrap();
+    c.do_step(0.0, 0.05).unwrap();
+    c.set_real(&[vr::CONTROLLER_POSITION], &[-1e308]).unwrap();
+    let mut v = [0.0];
+    let e = c.get_real(&[vr::PD_OUTPUT], &mut v).unwrap_err();
+    assert_eq!(e.status, Status::Error);
+    assert!(
+        messages_text(&messages).contains("fmi2GetReal: pdOutput is inf, not a finite number"),
+        "{}",
+        messages_text(&messages)
+    );
+    c.get_real(&[vr::STIMULATION], &mut v).unwrap();
+    assert!(v[0].is_finite() && v[0].abs() <= 5.0, "{}", v[0]);
 }
