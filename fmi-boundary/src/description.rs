@@ -63,8 +63,44 @@ pub fn start_text<M: Model>(variable: &Variable<M>, defaults: &M) -> String {
     }
 }
 
+/// The GUID of a model: derived from its modelDescription (written with a placeholder
+/// in the guid attribute), so that any change of the interface (a variable, a unit, a
+/// default, a description) changes the GUID, and no GUID is typed by hand. 128 bits of
+/// two FNV-1a hashes, written as {8-4-4-4-12} hexadecimal digits.
+pub fn guid<M: Model>() -> String {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    static CACHE: OnceLock<Mutex<HashMap<&'static str, String>>> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    let mut cache = cache.lock().unwrap_or_else(|e| e.into_inner());
+    cache
+        .entry(M::MODEL_IDENTIFIER)
+        .or_insert_with(|| {
+            let text = description_with_guid::<M>("{}");
+            let fnv = |offset: u64| {
+                text.bytes().fold(offset, |h, b| {
+                    (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01B3)
+                })
+            };
+            let (a, b) = (fnv(0xcbf2_9ce4_8422_2325), fnv(0x6c62_272e_07bb_0142));
+            format!(
+                "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+                a >> 32,
+                (a >> 16) & 0xffff,
+                a & 0xffff,
+                b >> 48,
+                b & 0xffff_ffff_ffff
+            )
+        })
+        .clone()
+}
+
 /// Generate the complete modelDescription.xml.
 pub fn model_description<M: Model>() -> String {
+    description_with_guid::<M>(&guid::<M>())
+}
+
+fn description_with_guid<M: Model>(guid: &str) -> String {
     let defaults = M::default();
     let variables = M::variables();
     let experiment = M::default_experiment();
@@ -75,7 +111,7 @@ pub fn model_description<M: Model>() -> String {
         w,
         r#"<fmiModelDescription fmiVersion="2.0" modelName="{}" guid="{}" description="{}" generationTool="fes-ilc fmi-boundary {}" variableNamingConvention="flat" numberOfEventIndicators="0">"#,
         escape(M::MODEL_NAME),
-        escape(M::GUID),
+        escape(guid),
         escape(M::DESCRIPTION),
         env!("CARGO_PKG_VERSION")
     );

@@ -124,11 +124,24 @@ impl Function {
 
 use crate::registry;
 
+/// The layout of a serialized FMU state (fmi2SerializeFMUstate): raised whenever the
+/// snapshot's fields change, so that an old state is refused with a message instead of
+/// being misread.
+pub const SNAPSHOT_FORMAT: u32 = 1;
+
+/// The part of a serialized state read before the rest, to refuse other formats clearly.
+#[derive(Deserialize)]
+struct SnapshotHeader {
+    format_version: Option<u32>,
+}
+
 /// What fmi2GetFMUstate saves: the model (with its learning memory) and the
 /// instance's time and state.
 #[derive(Clone, Serialize, Deserialize)]
 #[serde(bound = "M: Model")]
 struct Snapshot<M: Model> {
+    /// [`SNAPSHOT_FORMAT`]: a serialized state of another layout is refused by name
+    format_version: u32,
     guid: String,
     model: M,
     time: f64,
@@ -190,6 +203,20 @@ impl<M: Model> Instance<M> {
     fn enter_error(&mut self) {
         self.state = MachineState::Error;
         self.model.fail_safe();
+        self.model.refresh();
+    }
+
+    /// After fmi2Set*: a parameter set before initialisation ends may change outputs
+    /// that derive from it (see [`Model::parameters_changed`]).
+    fn after_set(&mut self, parameter: bool) {
+        if parameter
+            && matches!(
+                self.state,
+                MachineState::Instantiated | MachineState::InitializationMode
+            )
+        {
+            self.model.parameters_changed();
+        }
         self.model.refresh();
     }
 
@@ -266,7 +293,8 @@ impl<M: Model> Instance<M> {
 
     fn snapshot(&self) -> Snapshot<M> {
         Snapshot {
-            guid: M::GUID.to_string(),
+            format_version: SNAPSHOT_FORMAT,
+            guid: crate::description::guid::<M>(),
             model: self.model.clone(),
             time: self.time,
             start_time: self.start_time,
@@ -482,11 +510,11 @@ pub unsafe fn instantiate<M: Model>(
             ));
         }
         match unsafe { text(guid) } {
-            Some(g) if g == M::GUID => {}
+            Some(g) if g == crate::description::guid::<M>() => {}
             other => {
                 return refuse(format!(
                     "fmi2Instantiate: expected GUID {} but got {}",
-                    M::GUID,
+                    crate::description::guid::<M>(),
                     other.unwrap_or_else(|| "a null pointer".into())
                 ));
             }
@@ -750,6 +778,7 @@ pub unsafe fn set_real<M: Model>(
     enter::<M>(c, Function::SetVariable, |instance| {
         let references = unsafe { slice(vr, nvr, "vr") }?;
         let values = unsafe { slice(value, nvr, "value") }?;
+        let mut parameter = false;
         for (r, v) in references.iter().zip(values) {
             let variable = instance.variable(BaseType::Real, *r)?;
             instance.check_settable(variable)?;
@@ -763,8 +792,9 @@ pub unsafe fn set_real<M: Model>(
             if let Access::Real { set: Some(set), .. } = variable.access {
                 set(&mut instance.model, *v);
             }
+            parameter |= variable.causality == Causality::Parameter;
         }
-        instance.model.refresh();
+        instance.after_set(parameter);
         Ok(OK)
     })
 }
@@ -780,6 +810,7 @@ pub unsafe fn set_integer<M: Model>(
     enter::<M>(c, Function::SetVariable, |instance| {
         let references = unsafe { slice(vr, nvr, "vr") }?;
         let values = unsafe { slice(value, nvr, "value") }?;
+        let mut parameter = false;
         for (r, v) in references.iter().zip(values) {
             let variable = instance.variable(BaseType::Integer, *r)?;
             instance.check_settable(variable)?;
@@ -787,8 +818,9 @@ pub unsafe fn set_integer<M: Model>(
             if let Access::Integer { set: Some(set), .. } = variable.access {
                 set(&mut instance.model, *v);
             }
+            parameter |= variable.causality == Causality::Parameter;
         }
-        instance.model.refresh();
+        instance.after_set(parameter);
         Ok(OK)
     })
 }
@@ -804,14 +836,16 @@ pub unsafe fn set_boolean<M: Model>(
     enter::<M>(c, Function::SetVariable, |instance| {
         let references = unsafe { slice(vr, nvr, "vr") }?;
         let values = unsafe { slice(value, nvr, "value") }?;
+        let mut parameter = false;
         for (r, v) in references.iter().zip(values) {
             let variable = instance.variable(BaseType::Boolean, *r)?;
             instance.check_settable(variable)?;
             if let Access::Boolean { set: Some(set), .. } = variable.access {
                 set(&mut instance.model, *v != 0);
             }
+            parameter |= variable.causality == Causality::Parameter;
         }
-        instance.model.refresh();
+        instance.after_set(parameter);
         Ok(OK)
     })
 }
@@ -979,17 +1013,31 @@ pub unsafe fn de_serialize_fmu_state<M: Model>(
             return Err("fmi2DeSerializeFMUstate: FMUstate is a null pointer".into());
         }
         let bytes = unsafe { slice(serialized_state as *const u8, size, "serializedState") }?;
+        let header: SnapshotHeader = serde_json::from_slice(bytes).map_err(|e| {
+            format!(
+                "fmi2DeSerializeFMUstate: not a serialized {} state: {e}",
+                M::MODEL_NAME
+            )
+        })?;
+        if header.format_version != Some(SNAPSHOT_FORMAT) {
+            return Err(format!(
+                "fmi2DeSerializeFMUstate: the serialized state has format version {}, this FMU reads version {SNAPSHOT_FORMAT}",
+                header
+                    .format_version
+                    .map_or("(none)".to_string(), |v| v.to_string())
+            ));
+        }
         let snapshot: Snapshot<M> = serde_json::from_slice(bytes).map_err(|e| {
             format!(
                 "fmi2DeSerializeFMUstate: not a serialized {} state: {e}",
                 M::MODEL_NAME
             )
         })?;
-        if snapshot.guid != M::GUID {
+        if snapshot.guid != crate::description::guid::<M>() {
             return Err(format!(
                 "fmi2DeSerializeFMUstate: the state belongs to GUID {}, expected {}",
                 snapshot.guid,
-                M::GUID
+                crate::description::guid::<M>()
             ));
         }
         let existing = unsafe { *state } as usize;
@@ -1151,6 +1199,27 @@ pub unsafe fn get_real_status<M: Model>(
 
 /// # Safety
 /// FMI 2.0 pointers.
+/// fmi2GetStringStatus: only fmi2PendingStatus has a string status, and this FMU never
+/// runs a step asynchronously, so every kind gets fmi2Discard (FMI 2.0, 4.2.3) and an
+/// empty string where the pointer allows.
+///
+/// # Safety
+/// `value` is null or points to writable storage for one fmi2String.
+pub unsafe fn get_string_status<M: Model>(
+    c: fmi2Component,
+    _kind: fmi2StatusKind,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    enter::<M>(c, Function::GetStatus, |_| {
+        if !value.is_null() {
+            unsafe { *value = c"".as_ptr() };
+        }
+        Ok(DISCARD)
+    })
+}
+
+/// # Safety
+/// `c` as returned by fmi2Instantiate.
 pub unsafe fn get_integer_status<M: Model>(c: fmi2Component) -> fmi2Status {
     enter::<M>(c, Function::GetStatus, |_| Ok(DISCARD))
 }
@@ -1455,10 +1524,10 @@ macro_rules! export_fmu {
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi2GetStringStatus(
                 c: fmi2Component,
-                _kind: fmi2StatusKind,
-                _v: *mut fmi2String,
+                kind: fmi2StatusKind,
+                value: *mut fmi2String,
             ) -> fmi2Status {
-                unsafe { e::get_integer_status::<M>(c) }
+                unsafe { e::get_string_status::<M>(c, kind, value) }
             }
         }
     };

@@ -150,7 +150,6 @@ pub struct DefaultExperiment {
 pub trait Model: Default + Clone + Serialize + DeserializeOwned + Send + 'static {
     const MODEL_NAME: &'static str;
     const MODEL_IDENTIFIER: &'static str;
-    const GUID: &'static str;
     const DESCRIPTION: &'static str;
     /// The FMU can take communication steps of any size.
     const VARIABLE_STEP: bool;
@@ -179,6 +178,12 @@ pub trait Model: Default + Clone + Serialize + DeserializeOwned + Send + 'static
     /// initialisation, state restore): a model may compute its outputs here once, so
     /// that its getters only read them.
     fn refresh(&mut self) {}
+
+    /// Called after fmi2Set* changed a parameter before fmi2ExitInitializationMode,
+    /// before [`Model::refresh`]: a model whose outputs derive from its parameters
+    /// (through state built at initialisation) updates them here, so that outputs read
+    /// in Initialization Mode reflect the parameters just set.
+    fn parameters_changed(&mut self) {}
 }
 
 /// Builders for the rows of a variable table (usable in a `static`).

@@ -490,7 +490,6 @@ impl FesController {
 impl Model for FesController {
     const MODEL_NAME: &'static str = "FesController";
     const MODEL_IDENTIFIER: &'static str = "FesController";
-    const GUID: &'static str = "{5f1e2c3a-8b4d-4e6f-9a01-fe5b1a7e0002}";
     const DESCRIPTION: &'static str = "Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)";
     const VARIABLE_STEP: bool = false;
 
@@ -581,6 +580,16 @@ impl Model for FesController {
 
     fn fail_safe(&mut self) {
         self.halted = true;
+    }
+
+    /// Outputs read in Initialization Mode follow the parameters just set (the reference
+    /// line, the lead's direct term, the limits): the runtime is rebuilt when the
+    /// parameters are consistent, and kept as it was while they are not (the error is
+    /// then reported, naming the parameter, at fmi2ExitInitializationMode).
+    fn parameters_changed(&mut self) {
+        if let Ok(runtime) = Runtime::new(&self.parameters, self.runtime.start_time) {
+            self.runtime = runtime;
+        }
     }
 
     fn refresh(&mut self) {

@@ -180,7 +180,6 @@ impl FesPlant {
 impl Model for FesPlant {
     const MODEL_NAME: &'static str = "FesPlant";
     const MODEL_IDENTIFIER: &'static str = "FesPlant";
-    const GUID: &'static str = "{5f1e2c3a-8b4d-4e6f-9a01-fe5b1a7e0001}";
     const DESCRIPTION: &'static str = "Linearised Hill-type muscle (eq 5.8) in series with the arm-robot interaction model (eqs 2-4) of the FES + PULSR rehabilitation scheme";
     const VARIABLE_STEP: bool = true;
 

@@ -5,8 +5,14 @@ use fmi_boundary::import::{Instance, Library, LogMessage, LogSink};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
 
-pub const PLANT_GUID: &str = "{5f1e2c3a-8b4d-4e6f-9a01-fe5b1a7e0001}";
-pub const CONTROLLER_GUID: &str = "{5f1e2c3a-8b4d-4e6f-9a01-fe5b1a7e0002}";
+/// The GUIDs, derived from the modelDescription as the FMUs derive them.
+pub fn plant_guid() -> String {
+    fmi_boundary::description::guid::<fes_plant::FesPlant>()
+}
+
+pub fn controller_guid() -> String {
+    fmi_boundary::description::guid::<fes_controller::FesController>()
+}
 
 pub fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -52,13 +58,13 @@ pub fn recording_sink() -> (LogSink, Arc<Mutex<Vec<LogMessage>>>) {
 
 pub fn instantiate(name: &str, instance_name: &str) -> (Instance, Arc<Mutex<Vec<LogMessage>>>) {
     let guid = if name == "FesPlant" {
-        PLANT_GUID
+        plant_guid()
     } else {
-        CONTROLLER_GUID
+        controller_guid()
     };
     let (sink, messages) = recording_sink();
     let instance =
-        Instance::instantiate(library(name), instance_name, guid, "", sink, false).unwrap();
+        Instance::instantiate(library(name), instance_name, &guid, "", sink, false).unwrap();
     (instance, messages)
 }
 

@@ -123,7 +123,7 @@ fn null_pointers_are_refused() {
 fn a_freed_instance_is_not_dereferenced() {
     let lib = library("FesPlant");
     let (sink, _) = recording_sink();
-    let p = Instance::instantiate(lib.clone(), "p", PLANT_GUID, "", sink, false).unwrap();
+    let p = Instance::instantiate(lib.clone(), "p", &plant_guid(), "", sink, false).unwrap();
     let (binding, component) = unsafe { p.raw() };
     let (free, step) = (
         *binding.fmi2FreeInstance.as_ref().unwrap(),
@@ -144,7 +144,29 @@ fn wrong_guid_is_refused_with_a_message() {
     let e = Instance::instantiate(library("FesPlant"), "p", "{not-the-guid}", "", sink, false)
         .err()
         .unwrap();
-    assert!(e.message.unwrap().contains("expected GUID {5f1e2c3a"));
+    let message = e.message.unwrap();
+    assert!(
+        message.contains(&format!(
+            "expected GUID {} but got {{not-the-guid}}",
+            plant_guid()
+        )),
+        "{message}"
+    );
+}
+
+#[test]
+fn guids_are_derived_from_the_model_description() {
+    // the GUID in the checked-in modelDescription is the hash of that description
+    for (file, guid) in [
+        ("FesPlant", plant_guid()),
+        ("FesController", controller_guid()),
+    ] {
+        let xml = std::fs::read_to_string(workspace().join(format!("modelDescription/{file}.xml")))
+            .unwrap();
+        assert!(xml.contains(&format!("guid=\"{guid}\"")), "{file}: {guid}");
+        assert_eq!(guid.len(), 38);
+    }
+    assert_ne!(plant_guid(), controller_guid());
 }
 
 #[test]
@@ -423,4 +445,55 @@ fn a_non_finite_output_is_an_error_never_ok() {
     );
     c.get_real(&[vr::STIMULATION], &mut v).unwrap();
     assert!(v[0].is_finite() && v[0].abs() <= 5.0, "{}", v[0]);
+}
+
+#[test]
+fn outputs_in_initialization_mode_follow_the_parameters_just_set() {
+    let (mut c, _) = instantiate("FesController", "c");
+    c.enter_initialization_mode().unwrap();
+    c.set_real(&[vr::START_Y], &[0.25]).unwrap();
+    let mut y = [0.0];
+    c.get_real(&[REFERENCE_Y], &mut y).unwrap();
+    assert_eq!(y[0], 0.25);
+}
+
+const REFERENCE_Y: u32 = 21;
+
+#[test]
+fn serialized_states_of_another_format_are_refused_by_name() {
+    let (mut c, messages) = instantiate("FesController", "c");
+    c.enter_initialization_mode().unwrap();
+    c.exit_initialization_mode().unwrap();
+    let state = c.get_state().unwrap();
+    let bytes = c.serialize_state(&state).unwrap();
+    let text = String::from_utf8(bytes).unwrap();
+    assert!(
+        text.contains("\"format_version\":1"),
+        "{}",
+        &text[..80.min(text.len())]
+    );
+    let other = text.replacen("\"format_version\":1", "\"format_version\":7", 1);
+    assert!(c.deserialize_state(other.as_bytes()).is_err());
+    assert!(
+        messages_text(&messages)
+            .contains("the serialized state has format version 7, this FMU reads version 1")
+    );
+}
+
+#[test]
+fn string_status_is_its_own_function() {
+    let (mut c, messages) = instantiate("FesController", "c");
+    c.enter_initialization_mode().unwrap();
+    c.exit_initialization_mode().unwrap();
+    let (binding, component) = unsafe { c.raw() };
+    let f = binding.fmi2GetStringStatus.as_ref().unwrap();
+    let mut text: *const std::ffi::c_char = std::ptr::null();
+    // fmi2PendingStatus = 1: no asynchronous step ever runs, so fmi2Discard (2)
+    assert_eq!(unsafe { f(component, 1, &mut text) }, 2);
+    assert!(!text.is_null());
+    assert_eq!(
+        unsafe { std::ffi::CStr::from_ptr(text) }.to_str().unwrap(),
+        ""
+    );
+    assert!(messages_text(&messages).is_empty());
 }

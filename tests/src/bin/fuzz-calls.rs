@@ -37,7 +37,7 @@ static STEPPABLE: AtomicUsize = AtomicUsize::new(0);
 /// What the fuzzer knows of each FMU: its GUID and value references by type.
 struct Target {
     name: &'static str,
-    guid: &'static str,
+    guid: fn() -> String,
     reals: &'static [u32],
     integers: &'static [u32],
     booleans: &'static [u32],
@@ -49,7 +49,7 @@ struct Target {
 
 const PLANT: Target = Target {
     name: "FesPlant",
-    guid: integration_tests::PLANT_GUID,
+    guid: integration_tests::plant_guid,
     reals: &[
         0, 1, 2, 3, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 30, 31,
     ],
@@ -61,7 +61,7 @@ const PLANT: Target = Target {
 
 const CONTROLLER: Target = Target {
     name: "FesController",
-    guid: integration_tests::CONTROLLER_GUID,
+    guid: integration_tests::controller_guid,
     reals: &[
         0, 1, 10, 11, 12, 13, 14, 18, 19, 20, 21, 22, 23, 101, 102, 103, 105, 107, 110, 111, 112,
         113, 114, 115, 116, 117, 118, 119, 200, 201, 202, 203, 204, 205, 206, 207, 208, 209, 210,
@@ -152,9 +152,9 @@ struct Child<'a> {
 impl Child<'_> {
     fn instantiate(&mut self) {
         let guid = if self.random.chance(10) {
-            "{wrong}"
+            "{wrong}".to_string()
         } else {
-            self.target.guid
+            (self.target.guid)()
         };
         let name = format!("i{}", self.instances.len());
         let logging = self.random.chance(2);
@@ -162,7 +162,7 @@ impl Child<'_> {
         if let Ok(instance) = Instance::instantiate(
             self.library.clone(),
             &name,
-            guid,
+            &guid,
             "file:///tmp",
             sink,
             logging,
