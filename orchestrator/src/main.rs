@@ -411,6 +411,17 @@ fn main() {
         cli.verbosity.verbose as i32
     };
     orchestrator::logging::init(verbosity);
+    // SIGINT and SIGTERM: remove this process's unpacked FMUs, then stop; folders that
+    // a SIGKILL or an abort left behind are removed by the next run
+    let _ = ctrlc::set_handler(|| {
+        orchestrator::archive::remove_live_folders();
+        eprintln!("interrupted");
+        std::process::exit(130);
+    });
+    let stale = orchestrator::archive::remove_stale_folders();
+    if stale > 0 {
+        log::info!("removed {stale} temporary FMU folders left by processes that no longer run");
+    }
     if let Err(e) = run(cli) {
         eprintln!("error: {e}");
         std::process::exit(e.exit_code());

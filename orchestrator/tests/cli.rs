@@ -651,3 +651,152 @@ fn paper_runs_from_any_folder_with_the_embedded_tables_and_reports_the_feedthrou
     let delayed = scenario(&summary, "scenario2_pilc_L0.1_delayed");
     assert_eq!(delayed["feedthrough"], "delayed");
 }
+
+#[test]
+fn a_model_identifier_that_is_not_a_c_identifier_is_refused_before_loading() {
+    // the library outside the archive must never be opened (its constructor would run)
+    let dir = tempfile::tempdir().unwrap();
+    let evil = String::from_utf8(plant_description())
+        .unwrap()
+        .replace("modelIdentifier=\"FesPlant\"", "modelIdentifier=\"../../../../tmp/x/evil\"");
+    let a = archive(
+        dir.path(),
+        "evil.fmu",
+        vec![
+            Entry::File("modelDescription.xml", evil.into_bytes()),
+            Entry::File("binaries/linux64/anything.so", vec![0; 10]),
+        ],
+    );
+    refused(&a, &[], "modelIdentifier \"../../../../tmp/x/evil\" is not a C identifier");
+}
+
+/// A ZIP archive written by hand (stored entries), so that it may hold what a
+/// well-behaved writer refuses: two entries of the same name.
+fn raw_zip(dir: &Path, name: &str, entries: &[(&str, &[u8])]) -> PathBuf {
+    fn crc32(data: &[u8]) -> u32 {
+        let mut crc = 0xFFFF_FFFFu32;
+        for byte in data {
+            crc ^= *byte as u32;
+            for _ in 0..8 {
+                crc = if crc & 1 != 0 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
+            }
+        }
+        !crc
+    }
+    let (mut out, mut central) = (Vec::new(), Vec::new());
+    for (entry, data) in entries {
+        let offset = out.len() as u32;
+        let (crc, size, n) = (crc32(data), data.len() as u32, entry.len() as u16);
+        out.extend(0x0403_4b50u32.to_le_bytes());
+        out.extend([20, 0, 0, 0, 0, 0, 0, 0, 0, 0]);
+        out.extend(crc.to_le_bytes());
+        out.extend(size.to_le_bytes());
+        out.extend(size.to_le_bytes());
+        out.extend(n.to_le_bytes());
+        out.extend(0u16.to_le_bytes());
+        out.extend(entry.as_bytes());
+        out.extend(*data);
+        central.extend(0x0201_4b50u32.to_le_bytes());
+        central.extend([20, 0, 20, 0, 0, 0, 0, 0, 0, 0, 0, 0]);
+        central.extend(crc.to_le_bytes());
+        central.extend(size.to_le_bytes());
+        central.extend(size.to_le_bytes());
+        central.extend(n.to_le_bytes());
+        central.extend([0u8; 12]);
+        central.extend(offset.to_le_bytes());
+        central.extend(entry.as_bytes());
+    }
+    let (start, length) = (out.len() as u32, central.len() as u32);
+    out.extend(&central);
+    out.extend(0x0605_4b50u32.to_le_bytes());
+    out.extend([0, 0, 0, 0]);
+    out.extend((entries.len() as u16).to_le_bytes());
+    out.extend((entries.len() as u16).to_le_bytes());
+    out.extend(length.to_le_bytes());
+    out.extend(start.to_le_bytes());
+    out.extend([0, 0]);
+    let path = dir.join(name);
+    std::fs::write(&path, out).unwrap();
+    path
+}
+
+#[test]
+fn duplicate_entries_non_utf8_descriptions_and_folders_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let description = plant_description();
+    let twice = raw_zip(
+        dir.path(),
+        "twice.fmu",
+        &[("modelDescription.xml", &description), ("modelDescription.xml", b"<x/>")],
+    );
+    refused(&twice, &[], "the archive has two entries for \"modelDescription.xml\"");
+    let mixed = raw_zip(
+        dir.path(),
+        "mixed.fmu",
+        &[("modelDescription.xml", &description), ("resources", b"a file"), ("resources/", b"")],
+    );
+    refused(&mixed, &[], "the archive has two entries for \"resources\"");
+    // UTF-16 (with its byte-order mark) is valid XML but not what FMI 2.0 allows
+    let text = String::from_utf8(plant_description()).unwrap();
+    let mut utf16 = vec![0xFF, 0xFE];
+    for unit in text.encode_utf16() {
+        utf16.extend(unit.to_le_bytes());
+    }
+    let a = archive(dir.path(), "utf16.fmu", vec![Entry::File("modelDescription.xml", utf16)]);
+    refused(&a, &[], "modelDescription.xml is not UTF-8");
+    let folder = dir.path().join("folder.fmu");
+    std::fs::create_dir(&folder).unwrap();
+    let o = fes_ilc(&["info", folder.to_str().unwrap()]);
+    assert_eq!(o.code, 2);
+    assert!(o.stderr.contains("is a folder, not an FMU archive"), "{}", o.stderr);
+}
+
+#[test]
+fn temporary_folders_are_removed_on_sigterm_and_after_a_sigkill() {
+    let sweep = workspace().join("orchestrator/sweeps/virtual_patients.toml");
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let ours = |dir: &Path| {
+        std::fs::read_dir(dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().starts_with("fes-ilc-fmu-"))
+            .count()
+    };
+    let start = |out: &Path| {
+        let child = Command::new(env!("CARGO_BIN_EXE_fes-ilc"))
+            .args(["-q", "sweep", sweep.to_str().unwrap(), "--threads", "1", "--out"])
+            .arg(out)
+            .env("TMPDIR", tmp.path())
+            .spawn()
+            .unwrap();
+        // wait until it has unpacked its FMUs
+        let started = std::time::Instant::now();
+        while ours(tmp.path()) < 2 && started.elapsed().as_secs() < 20 {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        child
+    };
+    let signal = |pid: u32, name: &str| {
+        let status = Command::new("kill").args(["-s", name, &pid.to_string()]).status().unwrap();
+        assert!(status.success());
+    };
+    let mut child = start(&out.path().join("a"));
+    assert_eq!(ours(tmp.path()), 2, "two FMUs unpacked");
+    signal(child.id(), "TERM");
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130));
+    assert_eq!(ours(tmp.path()), 0, "SIGTERM removes the unpacked FMUs");
+    let mut child = start(&out.path().join("b"));
+    signal(child.id(), "KILL");
+    child.wait().unwrap();
+    assert_eq!(ours(tmp.path()), 2, "a SIGKILL leaves them");
+    // the next run removes what a dead process left
+    let o = Command::new(env!("CARGO_BIN_EXE_fes-ilc"))
+        .args(["-q", "info", fmu("FesPlant").to_str().unwrap()])
+        .env("TMPDIR", tmp.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert_eq!(ours(tmp.path()), 0);
+}
