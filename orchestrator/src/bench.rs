@@ -42,6 +42,26 @@ pub struct BenchReport {
     pub plant_libcosim_steps_recomputed: f64,
     /// distinct step values in the libcosim-like sequence
     pub libcosim_distinct_steps: usize,
+    /// seconds to parse a modelDescription of 100,000 variables (target < 1 s)
+    pub description_100k_parse: f64,
+}
+
+/// A modelDescription.xml with `count` Real variables, for the parser's benchmark.
+pub fn large_description(count: usize) -> String {
+    let mut text = String::from(
+        "<fmiModelDescription fmiVersion=\"2.0\" guid=\"g\">\n<CoSimulation modelIdentifier=\"m\"/>\n<ModelVariables>\n",
+    );
+    for i in 0..count {
+        text.push_str(&format!(
+            "<ScalarVariable name=\"x{i}\" valueReference=\"{i}\" causality=\"output\"><Real/></ScalarVariable>\n"
+        ));
+    }
+    text.push_str("</ModelVariables>\n<ModelStructure>\n<Outputs>\n");
+    for i in 0..count {
+        text.push_str(&format!("<Unknown index=\"{}\"/>\n", i + 1));
+    }
+    text.push_str("</Outputs>\n</ModelStructure>\n</fmiModelDescription>\n");
+    text
 }
 
 /// The steps a master that keeps time as integer nanoseconds passes: t_k = k 50 ms as
@@ -239,6 +259,14 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
             out.push(started.elapsed().as_secs_f64() / (per_plant_sample * count) as f64);
         }
     }
+    // 6. the modelDescription parser on 100,000 variables
+    let text = large_description(100_000);
+    let mut parse = Vec::new();
+    for _ in 0..3 {
+        let started = Instant::now();
+        crate::model_description::parse(&text).map_err(|e| Error::Input(e.to_string()))?;
+        parse.push(started.elapsed().as_secs_f64());
+    }
     // 4. fes-ilc paper as a whole
     let out = tempfile::tempdir().map_err(|e| Error::Input(e.to_string()))?;
     let mut wall = Vec::new();
@@ -276,6 +304,7 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
         plant_libcosim_steps: median(plant_jittered),
         plant_libcosim_steps_recomputed: median(plant_recomputed),
         libcosim_distinct_steps: distinct.len(),
+        description_100k_parse: median(parse),
     })
 }
 
@@ -321,6 +350,10 @@ pub fn describe(r: &BenchReport) -> String {
         r.plant_libcosim_steps / r.plant_constant_step,
         us(r.plant_libcosim_steps_recomputed),
         r.plant_libcosim_steps_recomputed / r.plant_constant_step,
+    ));
+    t.push_str(&format!(
+        "6. parsing a modelDescription of 100,000 variables (and 100,000 outputs): {:.3} s (target < 1 s)\n",
+        r.description_100k_parse
     ));
     t
 }

@@ -123,6 +123,9 @@ impl std::fmt::Display for DescriptionError {
     }
 }
 
+/// The deepest element nesting accepted (a modelDescription needs five).
+pub const MAX_DEPTH: usize = 64;
+
 fn line_of(text: &str, position: u64) -> usize {
     crate::system::line_of(text, position as usize)
 }
@@ -180,13 +183,23 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
     let mut outputs = Vec::new();
     let mut stack: Vec<String> = Vec::new();
     let mut output_lines = Vec::new();
+    let mut names = std::collections::HashSet::new();
+    // the line of each event, counted as the reader advances (linear in the text)
+    let (mut counted_to, mut line) = (0usize, 1usize);
     loop {
-        let position = reader.buffer_position();
+        let position = reader.buffer_position() as usize;
         let event = reader.read_event().map_err(|e| DescriptionError {
             line: line_of(text, reader.error_position()),
             message: format!("malformed XML: {e}"),
         })?;
-        let line = line_of(text, position);
+        let upto = position.min(text.len());
+        if upto > counted_to {
+            line += text.as_bytes()[counted_to..upto]
+                .iter()
+                .filter(|b| **b == b'\n')
+                .count();
+            counted_to = upto;
+        }
         let (element, empty) = match &event {
             Event::Start(e) => (e, false),
             Event::Empty(e) => (e, true),
@@ -198,6 +211,12 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
             _ => continue,
         };
         let tag = element.name().as_ref().to_string();
+        if stack.len() >= MAX_DEPTH {
+            return Err(DescriptionError {
+                line,
+                message: format!("<{tag}> is nested deeper than {MAX_DEPTH} elements"),
+            });
+        }
         let map = attributes(element, line)?;
         let parent = stack.last().map(String::as_str);
         match (tag.as_str(), parent) {
@@ -250,7 +269,7 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                         line,
                         message: format!("<ScalarVariable name=\"{name}\"> attribute valueReference is not an unsigned integer"),
                     })?;
-                if variables.iter().any(|v| v.name == name) {
+                if !names.insert(name.clone()) {
                     return Err(DescriptionError {
                         line,
                         message: format!("variable name {name} is used twice"),
@@ -275,10 +294,23 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                     line,
                 });
                 // the type element is required; mark as missing until seen
-                variables.last_mut().expect("pushed").start = Some("\u{0}missing".into());
+                if let Some(v) = variables.last_mut() {
+                    v.start = Some("\u{0}missing".into());
+                }
+            }
+            ("ScalarVariable", _) => {
+                return Err(DescriptionError {
+                    line,
+                    message: "<ScalarVariable> outside <ModelVariables>".into(),
+                });
             }
             ("Real" | "Integer" | "Boolean" | "String" | "Enumeration", Some("ScalarVariable")) => {
-                let variable = variables.last_mut().expect("inside a ScalarVariable");
+                let Some(variable) = variables.last_mut() else {
+                    return Err(DescriptionError {
+                        line,
+                        message: format!("<{tag}> outside a <ScalarVariable> of <ModelVariables>"),
+                    });
+                };
                 variable.kind = match tag.as_str() {
                     "Real" => VariableType::Real,
                     "Integer" => VariableType::Integer,
@@ -415,6 +447,32 @@ mod tests {
         let f = d.feedthrough();
         let (_, deps) = f.iter().find(|(o, _)| *o == stimulation).unwrap();
         assert_eq!(deps, &vec![position]);
+    }
+
+    #[test]
+    fn scalar_variables_outside_model_variables_and_deep_nesting_are_errors() {
+        let e = parse("<fmiModelDescription fmiVersion=\"2.0\" guid=\"g\">\n<ScalarVariable name=\"x\" valueReference=\"1\"><Real/></ScalarVariable>\n</fmiModelDescription>").unwrap_err();
+        assert_eq!(e.line, 2);
+        assert!(e.message.contains("<ScalarVariable> outside <ModelVariables>"), "{}", e.message);
+        let deep = format!("<fmiModelDescription fmiVersion=\"2.0\" guid=\"g\">{}{}</fmiModelDescription>", "<a>".repeat(100), "</a>".repeat(100));
+        let e = parse(&deep).unwrap_err();
+        assert!(e.message.contains("nested deeper than 64"), "{}", e.message);
+    }
+
+    #[test]
+    fn a_hundred_thousand_variables_parse_in_linear_time() {
+        let mut text = String::from("<fmiModelDescription fmiVersion=\"2.0\" guid=\"g\">\n<CoSimulation modelIdentifier=\"m\"/>\n<ModelVariables>\n");
+        for i in 0..100_000 {
+            text.push_str(&format!("<ScalarVariable name=\"x{i}\" valueReference=\"{i}\" causality=\"local\"><Real/></ScalarVariable>\n"));
+        }
+        text.push_str("</ModelVariables>\n<ModelStructure/>\n</fmiModelDescription>\n");
+        // not a timing assertion: the parse must finish and find the right lines; the
+        // time is printed (well under a second in release builds on the CI machine)
+        let started = std::time::Instant::now();
+        let d = parse(&text).unwrap();
+        eprintln!("100,000 variables parsed in {:.3} s", started.elapsed().as_secs_f64());
+        assert_eq!(d.variables.len(), 100_000);
+        assert_eq!(d.variables[99_999].line, 100_003);
     }
 
     #[test]

@@ -314,11 +314,67 @@ pub struct PaperOutcome {
     pub stepping_seconds: f64,
 }
 
+/// The signals the report, the CSVs and the figures read.
+pub const REQUIRED_SIGNALS: [&str; 15] = [
+    "controller.trial",
+    "controller.reference",
+    "plant.position",
+    "plant.velocity",
+    "controller.pdOutput",
+    "controller.stimulation",
+    "controller.learnedOffset",
+    "controller.constraint",
+    "controller.constraintApplied",
+    "controller.identifiedVelocityLimit",
+    "controller.initialConstraint",
+    "controller.referenceX",
+    "controller.referenceY",
+    "controller.plantX",
+    "controller.plantY",
+];
+
+/// A system given to `paper` must be the paper's: two FMUs named plant and controller,
+/// at least 16 trials, and every signal the report reads recorded. Checked before any
+/// run, with a message naming the file and what is missing.
+fn check_paper_system(system: &System) -> Result<(), Error> {
+    let file = system.file.display();
+    for name in ["plant", "controller"] {
+        if !system.spec.fmu.iter().any(|f| f.name.get_ref() == name) {
+            return Err(Error::Input(format!(
+                "{file}: the paper's scenarios need an FMU named {name:?}"
+            )));
+        }
+    }
+    match system.spec.trials {
+        Some(n) if n >= TRIALS as u64 => {}
+        other => {
+            return Err(Error::Input(format!(
+                "{file}: the paper's scenarios need trials >= {TRIALS}, the system gives {}",
+                other.map_or("none".to_string(), |n| n.to_string())
+            )));
+        }
+    }
+    let recorded: Vec<&str> = system.spec.record.iter().map(|r| r.get_ref().as_str()).collect();
+    let missing: Vec<&str> = REQUIRED_SIGNALS
+        .iter()
+        .copied()
+        .filter(|s| !recorded.contains(s))
+        .collect();
+    if !missing.is_empty() {
+        return Err(Error::Input(format!(
+            "{file}: the paper's report needs these signals recorded: {}",
+            missing.join(", ")
+        )));
+    }
+    Ok(())
+}
+
 /// Run every scenario and write the outputs.
 pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     // the tables first: a bad --tables file stops the run before anything is written
     let tables = PaperTables::load(options.tables.as_deref())?;
     let system = System::load(&options.system)?;
+    check_paper_system(&system)?;
     let loaded = LoadedSystem::load(system, options.max_unpacked_bytes)?;
     let trial_duration = loaded.system.spec.trial_duration.unwrap_or(10.0);
     let points_per_trial = (trial_duration / options.step).round() as usize + 1;
