@@ -77,7 +77,10 @@ pub fn remove_stale_folders() -> usize {
     };
     for entry in entries.filter_map(|e| e.ok()) {
         let path = entry.path();
-        let is_ours = entry.file_name().to_string_lossy().starts_with(FOLDER_PREFIX);
+        let is_ours = entry
+            .file_name()
+            .to_string_lossy()
+            .starts_with(FOLDER_PREFIX);
         if !is_ours || !path.is_dir() {
             continue;
         }
@@ -105,7 +108,11 @@ fn refuse(path: &Path, reason: impl std::fmt::Display) -> Error {
 /// the directory cannot be read this way (ZIP64: the reader's own checks apply).
 fn duplicate_entry(archive: &Path) -> Option<String> {
     let bytes = std::fs::read(archive).ok()?;
-    let u16_at = |i: usize| bytes.get(i..i + 2).map(|b| u16::from_le_bytes([b[0], b[1]]) as usize);
+    let u16_at = |i: usize| {
+        bytes
+            .get(i..i + 2)
+            .map(|b| u16::from_le_bytes([b[0], b[1]]) as usize)
+    };
     let u32_at = |i: usize| {
         bytes
             .get(i..i + 4)

@@ -10,6 +10,7 @@ pub mod archive;
 pub mod bench;
 pub mod csv;
 pub mod info;
+pub mod limits;
 pub mod logging;
 pub mod master;
 pub mod metrics;

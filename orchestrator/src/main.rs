@@ -358,6 +358,14 @@ fn run(cli: Cli) -> Result<(), Error> {
             let file = file.ok_or_else(|| {
                 Error::Input("sweep: give a sweep file (or: sweep merge DIR...)".into())
             })?;
+            if let Some(n) = threads {
+                if n == 0 || n > orchestrator::limits::MAX_THREADS {
+                    return Err(Error::Input(format!(
+                        "--threads {n}: give 1 to {} worker threads",
+                        orchestrator::limits::MAX_THREADS
+                    )));
+                }
+            }
             let sweep = orchestrator::sweep::Sweep::load(&file, cli.max_unpacked_bytes)?;
             let outcome = orchestrator::sweep::run(
                 &sweep,

@@ -40,6 +40,9 @@ pub trait Slave {
     fn get_boolean(&mut self, vr: &[u32], values: &mut [bool]) -> Result<(), SlaveError>;
     fn set_boolean(&mut self, vr: &[u32], values: &[bool]) -> Result<(), SlaveError>;
     fn do_step(&mut self, time: f64, step: f64) -> Result<StepResult, SlaveError>;
+    /// The end of the run (fmi2Terminate), before the slave is freed; a slave that
+    /// cannot terminate (it failed) is left to be freed.
+    fn terminate(&mut self) {}
 }
 
 /// A connection from an output to an input, with a label for messages.
@@ -478,6 +481,14 @@ impl<'a> Execution<'a> {
             }
         }
         (recording, RunEnd::Completed)
+    }
+
+    /// End the run for every slave (fmi2Terminate), whatever the outcome, before they
+    /// are freed.
+    pub fn terminate(&mut self) {
+        for slave in &mut self.slaves {
+            slave.terminate();
+        }
     }
 }
 

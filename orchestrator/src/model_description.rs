@@ -36,6 +36,9 @@ pub struct ScalarVariable {
     pub kind: VariableType,
     pub start: Option<String>,
     pub unit: Option<String>,
+    /// the declared min and max of the type element, where given
+    pub min: Option<f64>,
+    pub max: Option<f64>,
     pub description: Option<String>,
     pub line: usize,
 }
@@ -290,6 +293,8 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                     kind: VariableType::Real,
                     start: None,
                     unit: None,
+                    min: None,
+                    max: None,
                     description: map.get("description").cloned(),
                     line,
                 });
@@ -320,6 +325,8 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                 };
                 variable.start = map.get("start").cloned();
                 variable.unit = map.get("unit").cloned();
+                variable.min = number(&map, "min", &tag, line)?;
+                variable.max = number(&map, "max", &tag, line)?;
             }
             ("Unknown", Some("Outputs")) => {
                 let index = map
@@ -453,15 +460,26 @@ mod tests {
     fn scalar_variables_outside_model_variables_and_deep_nesting_are_errors() {
         let e = parse("<fmiModelDescription fmiVersion=\"2.0\" guid=\"g\">\n<ScalarVariable name=\"x\" valueReference=\"1\"><Real/></ScalarVariable>\n</fmiModelDescription>").unwrap_err();
         assert_eq!(e.line, 2);
-        assert!(e.message.contains("<ScalarVariable> outside <ModelVariables>"), "{}", e.message);
-        let deep = format!("<fmiModelDescription fmiVersion=\"2.0\" guid=\"g\">{}{}</fmiModelDescription>", "<a>".repeat(100), "</a>".repeat(100));
+        assert!(
+            e.message
+                .contains("<ScalarVariable> outside <ModelVariables>"),
+            "{}",
+            e.message
+        );
+        let deep = format!(
+            "<fmiModelDescription fmiVersion=\"2.0\" guid=\"g\">{}{}</fmiModelDescription>",
+            "<a>".repeat(100),
+            "</a>".repeat(100)
+        );
         let e = parse(&deep).unwrap_err();
         assert!(e.message.contains("nested deeper than 64"), "{}", e.message);
     }
 
     #[test]
     fn a_hundred_thousand_variables_parse_in_linear_time() {
-        let mut text = String::from("<fmiModelDescription fmiVersion=\"2.0\" guid=\"g\">\n<CoSimulation modelIdentifier=\"m\"/>\n<ModelVariables>\n");
+        let mut text = String::from(
+            "<fmiModelDescription fmiVersion=\"2.0\" guid=\"g\">\n<CoSimulation modelIdentifier=\"m\"/>\n<ModelVariables>\n",
+        );
         for i in 0..100_000 {
             text.push_str(&format!("<ScalarVariable name=\"x{i}\" valueReference=\"{i}\" causality=\"local\"><Real/></ScalarVariable>\n"));
         }
@@ -470,7 +488,10 @@ mod tests {
         // time is printed (well under a second in release builds on the CI machine)
         let started = std::time::Instant::now();
         let d = parse(&text).unwrap();
-        eprintln!("100,000 variables parsed in {:.3} s", started.elapsed().as_secs_f64());
+        eprintln!(
+            "100,000 variables parsed in {:.3} s",
+            started.elapsed().as_secs_f64()
+        );
         assert_eq!(d.variables.len(), 100_000);
         assert_eq!(d.variables[99_999].line, 100_003);
     }

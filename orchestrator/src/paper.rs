@@ -354,7 +354,12 @@ fn check_paper_system(system: &System) -> Result<(), Error> {
             )));
         }
     }
-    let recorded: Vec<&str> = system.spec.record.iter().map(|r| r.get_ref().as_str()).collect();
+    let recorded: Vec<&str> = system
+        .spec
+        .record
+        .iter()
+        .map(|r| r.get_ref().as_str())
+        .collect();
     let missing: Vec<&str> = REQUIRED_SIGNALS
         .iter()
         .copied()

@@ -159,20 +159,11 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
         .stop
         .or(d.default_experiment.stop_time)
         .unwrap_or(start + 1.0);
-    if !(stop > start) {
-        return Err(Error::Input(format!(
-            "--stop {stop} must be after --start {start}"
-        )));
-    }
-    let step = match options.step.or(d.default_experiment.step_size) {
-        Some(h) if h > 0.0 && h.is_finite() => h,
-        Some(h) => {
-            return Err(Error::Input(format!(
-                "--step must be a positive number, got {h}"
-            )));
-        }
-        None => (stop - start) / 500.0,
-    };
+    let step = options
+        .step
+        .or(d.default_experiment.step_size)
+        .unwrap_or((stop - start) / 500.0);
+    let steps = crate::limits::steps("--start/--stop/--step", start, stop, step)?;
     let outputs: Vec<usize> = match &options.output {
         // by default every output but the String ones, as fmpy records by default
         None => (0..d.variables.len())
@@ -205,6 +196,7 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
             d.variables[*i].name
         )));
     }
+    crate::limits::recorded("--start/--stop/--step", steps, outputs.len())?;
     let mut assignments = Vec::new();
     for s in &options.set {
         let (name, value) = s
@@ -344,10 +336,16 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
                 }
                 .map_err(|e| Error::Simulation(format!("t = {t}: {e}")))?;
                 result.columns[c].push(x);
+                if !x.is_finite() {
+                    return Err(Error::Simulation(format!("t = {t}: {} is {x}", v.name)));
+                }
             }
             Ok(())
         };
-    sample(&mut slave, start, &mut result)?;
+    if let Err(e) = sample(&mut slave, start, &mut result) {
+        write(options, &result)?;
+        return Err(e);
+    }
     // fmpy's co-simulation loop: regular points start + n h; a variable-step FMU
     // also stops at input events and at the stop time
     let variable_step = d.co_simulation.can_handle_variable_communication_step_size;
@@ -378,7 +376,10 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
         match slave.instance.do_step(time, next - time) {
             Ok(StepOutcome::Completed) => {
                 time = next;
-                sample(&mut slave, time, &mut result)?;
+                if let Err(e) = sample(&mut slave, time, &mut result) {
+                    write(options, &result)?;
+                    return Err(e);
+                }
             }
             Ok(StepOutcome::Discarded { terminate: true }) => {
                 let last = slave.instance.last_successful_time().unwrap_or(time);

@@ -86,6 +86,12 @@ impl Slave for FmuSlave {
     fn name(&self) -> &str {
         &self.instance.name
     }
+
+    fn terminate(&mut self) {
+        // refused (and logged by the FMU) only in states where it is not allowed,
+        // after a failure: the instance is freed either way
+        let _ = self.instance.terminate();
+    }
     fn get_real(&mut self, vr: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
         self.instance.get_real(vr, values).map_err(slave_error)
     }
@@ -260,6 +266,12 @@ impl LoadedSystem {
         let start = spec.start_time.unwrap_or(0.0);
         let stop = match (spec.stop_time, spec.trials) {
             (Some(stop), _) => stop,
+            (None, Some(0)) => {
+                return Err(Error::Input(format!(
+                    "{}: trials must be at least 1",
+                    self.system.file.display()
+                )));
+            }
             (None, Some(trials)) => {
                 start + trials as f64 * (spec.trial_duration.unwrap_or(0.0) + step)
             }
@@ -274,8 +286,11 @@ impl LoadedSystem {
                     ))
                 })?,
         };
-        let steps = ((stop - start) / step).round();
-        if !(steps >= 0.0 && ((stop - start) / step - steps).abs() < 1e-6) {
+        let file = self.system.file.display().to_string();
+        let count = crate::limits::steps(&file, start, stop, step)?;
+        crate::limits::recorded(&file, count, spec.record.len())?;
+        let steps = count as f64;
+        if ((stop - start) / step - steps).abs() >= 1e-6 {
             return Err(Error::Input(format!(
                 "{}: the step {step} does not divide the run from {start} to {stop} into whole steps",
                 self.system.file.display()
@@ -402,6 +417,11 @@ impl LoadedSystem {
         let started = std::time::Instant::now();
         let (recording, end) = execution.run(&config, progress);
         let stepping_seconds = started.elapsed().as_secs_f64();
+        // fmi2Terminate after a completed run; after a failure the instances are in
+        // the error state, from which FMI 2.0 allows only fmi2FreeInstance (or a reset)
+        if matches!(end, RunEnd::Completed) {
+            execution.terminate();
+        }
         Ok(RunResult {
             recording,
             end,

@@ -180,6 +180,25 @@ impl Design {
     }
 }
 
+/// The declared min and max of a varied parameter (unbounded sides as infinities), if
+/// it declares either.
+fn declared_range(loaded: &LoadedSystem, v: &Varied) -> Option<(f64, f64)> {
+    let index = loaded
+        .system
+        .spec
+        .fmu
+        .iter()
+        .position(|f| f.name.get_ref() == &v.fmu)?;
+    let d = loaded.fmus[index].description.variable(&v.variable)?;
+    if d.min.is_none() && d.max.is_none() {
+        return None;
+    }
+    Some((
+        d.min.unwrap_or(f64::NEG_INFINITY),
+        d.max.unwrap_or(f64::INFINITY),
+    ))
+}
+
 fn line_error(
     file: &Path,
     text: &str,
@@ -288,16 +307,25 @@ impl Sweep {
                         (Some(values), None) => values.clone(),
                         (None, Some(range)) => {
                             let r = range.get_ref();
-                            if r.count == 0 || !(r.from.is_finite() && r.to.is_finite()) {
-                                return Err(line_error(
-                                    path,
-                                    &text,
-                                    range.span(),
-                                    format!(
-                                        "{}: the range is empty (count = {})",
-                                        v.label, r.count
-                                    ),
-                                ));
+                            let refuse = |m: String| {
+                                line_error(path, &text, range.span(), format!("{}: {m}", v.label))
+                            };
+                            if !(r.from.is_finite() && r.to.is_finite()) {
+                                return Err(refuse(format!(
+                                    "the range's from = {} and to = {} must be finite numbers",
+                                    crate::limits::show(r.from),
+                                    crate::limits::show(r.to)
+                                )));
+                            }
+                            if r.count == 0 {
+                                return Err(refuse("the range is empty (count = 0)".into()));
+                            }
+                            if r.count as u64 > crate::limits::MAX_CONFIGURATIONS {
+                                return Err(refuse(format!(
+                                    "count = {} is more than the {} configurations a sweep may have",
+                                    r.count,
+                                    crate::limits::MAX_CONFIGURATIONS
+                                )));
                             }
                             if r.count == 1 {
                                 vec![r.from]
@@ -326,6 +354,21 @@ impl Sweep {
                             format!("{}: the list of values is empty", v.label),
                         ));
                     }
+                    if v.kind == VariableType::Integer {
+                        if let Some(x) = values.iter().find(|x| x.fract() != 0.0 || !x.is_finite())
+                        {
+                            return Err(line_error(
+                                path,
+                                &text,
+                                axis.parameter.span(),
+                                format!(
+                                    "{} is an Integer parameter: the value {} is not a whole number",
+                                    v.label,
+                                    crate::limits::show(*x)
+                                ),
+                            ));
+                        }
+                    }
                     if varied.iter().any(|x: &Varied| x.label == v.label) {
                         return Err(line_error(
                             path,
@@ -337,13 +380,33 @@ impl Sweep {
                     varied.push(v);
                     axes.push(values);
                 }
+                // the product of the axes, without overflow, within the limit
+                let count = axes
+                    .iter()
+                    .try_fold(1u64, |n, a| n.checked_mul(a.len() as u64));
+                match count {
+                    Some(n) if n <= crate::limits::MAX_CONFIGURATIONS => {}
+                    _ => {
+                        return Err(Error::Input(format!(
+                            "{}: the grid has {} configurations; at most {} are allowed",
+                            path.display(),
+                            axes.iter()
+                                .map(|a| a.len().to_string())
+                                .collect::<Vec<_>>()
+                                .join(" x "),
+                            crate::limits::MAX_CONFIGURATIONS
+                        )));
+                    }
+                }
                 (varied, Design::Grid { axes })
             }
             (Some(mc), true) => {
-                if mc.samples == 0 {
+                if mc.samples == 0 || mc.samples as u64 > crate::limits::MAX_CONFIGURATIONS {
                     return Err(Error::Input(format!(
-                        "{}: monte_carlo.samples must be > 0",
-                        path.display()
+                        "{}: monte_carlo.samples must be between 1 and {}, got {}",
+                        path.display(),
+                        crate::limits::MAX_CONFIGURATIONS,
+                        mc.samples
                     )));
                 }
                 let mut varied = Vec::new();
@@ -363,6 +426,16 @@ impl Sweep {
                             let x = start.ok_or_else(|| {
                                 err("has no start value to vary relatively".into())
                             })?;
+                            if let Some((min, max)) = declared_range(&loaded, &v) {
+                                if x < min || x > max {
+                                    return Err(err(format!(
+                                        "its value in force {} lies outside its declared range [{}, {}]: not a base to vary from",
+                                        crate::limits::show(x),
+                                        crate::limits::show(min),
+                                        crate::limits::show(max)
+                                    )));
+                                }
+                            }
                             if p.distribution.get_ref() == "uniform" {
                                 Draw::Uniform {
                                     low: x * (1.0 - r),
@@ -634,6 +707,65 @@ pub fn header(sweep: &Sweep) -> String {
     h.join(",")
 }
 
+/// The file in an output folder that says which sweep wrote it.
+const FINGERPRINT_FILE: &str = "sweep.fingerprint";
+
+/// What identifies a sweep's results: a hash of the sweep file, the system file and
+/// every FMU archive, and the number of configurations. Two runs with the same
+/// fingerprint compute the same rows; rows of another fingerprint are never mixed in.
+pub fn fingerprint(sweep: &Sweep) -> Result<String, Error> {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut feed = |bytes: &[u8]| {
+        for b in bytes {
+            hash = (hash ^ *b as u64).wrapping_mul(0x0000_0100_0000_01B3);
+        }
+        // a separator, so that moving bytes between files changes the hash
+        hash = (hash ^ 0xff).wrapping_mul(0x0000_0100_0000_01B3);
+    };
+    let read =
+        |p: &Path| std::fs::read(p).map_err(|e| Error::Input(format!("{}: {e}", p.display())));
+    feed(&read(&sweep.file)?);
+    feed(&read(&sweep.loaded.system.file)?);
+    for i in 0..sweep.loaded.system.spec.fmu.len() {
+        feed(&read(&sweep.loaded.system.fmu_path(i))?);
+    }
+    Ok(format!(
+        "fingerprint {hash:016x}\nconfigurations {}\n",
+        sweep.design.count()
+    ))
+}
+
+/// A stored row is whole: its index, one field per varied parameter and metric, a known
+/// status, and (for failures) a quoted message. A line two writes ran together into, or
+/// the start of one a kill cut short, is not.
+fn valid_row(line: &str, header_fields: usize) -> bool {
+    let fields: Vec<&str> = line.splitn(header_fields, ',').collect();
+    if fields.len() != header_fields {
+        return false;
+    }
+    let status = fields[header_fields - 10];
+    let message = fields[header_fields - 1];
+    fields[0].parse::<usize>().is_ok()
+        && fields[1..header_fields - 10]
+            .iter()
+            .all(|f| f.parse::<f64>().is_ok())
+        && match status {
+            "ok" => {
+                message.is_empty()
+                    && fields[header_fields - 9..header_fields - 1]
+                        .iter()
+                        .all(|f| !f.contains('"'))
+            }
+            "failed" => {
+                message.len() >= 2
+                    && message.starts_with('"')
+                    && message.ends_with('"')
+                    && !message[1..message.len() - 1].contains('"')
+            }
+            _ => false,
+        }
+}
+
 /// Indices already written in `dir` (sweep.csv and the streamed partial file).
 fn done(dir: &Path, header: &str) -> Result<BTreeMap<usize, String>, Error> {
     let mut rows = BTreeMap::new();
@@ -653,9 +785,10 @@ fn done(dir: &Path, header: &str) -> Result<BTreeMap<usize, String>, Error> {
             }
             None => continue,
         }
+        let fields = header.split(',').count();
         for line in lines {
-            // only complete lines count: a run killed mid-write leaves a partial one
-            if !line.ends_with('\n') {
+            // only complete, whole lines count: a run killed mid-write leaves a partial one
+            if !line.ends_with('\n') || !valid_row(line.trim_end(), fields) {
                 continue;
             }
             if let Some(index) = line.split(',').next().and_then(|i| i.parse::<usize>().ok()) {
@@ -664,6 +797,13 @@ fn done(dir: &Path, header: &str) -> Result<BTreeMap<usize, String>, Error> {
         }
     }
     Ok(rows)
+}
+
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
+    let partial = path.with_extension("tmp-write");
+    let io = |e: std::io::Error| Error::Input(format!("{}: {e}", path.display()));
+    std::fs::write(&partial, bytes).map_err(io)?;
+    std::fs::rename(&partial, path).map_err(io)
 }
 
 fn write_sorted(
@@ -734,6 +874,50 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
     std::fs::create_dir_all(&options.out)
         .map_err(|e| Error::Input(format!("{}: {e}", options.out.display())))?;
     let header = header(sweep);
+    // rows already in the folder count only if this very sweep wrote them
+    let print = fingerprint(sweep)?;
+    let print_path = options.out.join(FINGERPRINT_FILE);
+    let has_rows = ["sweep.csv", "sweep.partial.csv"]
+        .iter()
+        .any(|f| options.out.join(f).exists());
+    match std::fs::read_to_string(&print_path) {
+        Ok(existing) if existing != print => {
+            return Err(Error::Input(format!(
+                "{}: the results there were written by a different sweep (another sweep file, system or FMU: {} against {}); use another --out folder",
+                options.out.display(),
+                existing.lines().next().unwrap_or(""),
+                print.lines().next().unwrap_or("")
+            )));
+        }
+        Ok(_) => {}
+        Err(_) if has_rows => {
+            return Err(Error::Input(format!(
+                "{}: holds sweep results without a {FINGERPRINT_FILE}: cannot tell which sweep wrote them; use another --out folder",
+                options.out.display()
+            )));
+        }
+        Err(_) => write_atomically(&print_path, print.as_bytes())?,
+    }
+    let partial_path = options.out.join("sweep.partial.csv");
+    if partial_path.exists() {
+        // keep the whole rows of a killed run, drop a torn last line, before appending
+        let text = std::fs::read_to_string(&partial_path)
+            .map_err(|e| Error::Input(format!("{}: {e}", partial_path.display())))?;
+        let fields = header.split(',').count();
+        let mut kept = String::new();
+        for (i, line) in text.split_inclusive('\n').enumerate() {
+            let whole = line.ends_with('\n');
+            if (i == 0 && whole && line.trim_end() == header)
+                || (i > 0 && whole && valid_row(line.trim_end(), fields))
+            {
+                kept.push_str(line);
+            }
+        }
+        if !kept.starts_with(&header) {
+            kept = format!("{header}\n{kept}");
+        }
+        write_atomically(&partial_path, kept.as_bytes())?;
+    }
     let mut rows = done(&options.out, &header)?;
     let total = sweep.design.count();
     let mine: Vec<usize> = (0..total)
@@ -749,7 +933,6 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
         .build()
         .map_err(|e| Error::Input(format!("--threads: {e}")))?;
     pool.install(|| check_initialisation(sweep, &todo))?;
-    let partial_path = options.out.join("sweep.partial.csv");
     let fresh = !partial_path.exists();
     let mut partial = std::fs::OpenOptions::new()
         .create(true)
@@ -757,7 +940,9 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
         .open(&partial_path)
         .map_err(|e| Error::Input(format!("{}: {e}", partial_path.display())))?;
     if fresh {
-        writeln!(partial, "{header}").map_err(|e| Error::Input(e.to_string()))?;
+        partial
+            .write_all(format!("{header}\n").as_bytes())
+            .map_err(|e| Error::Input(e.to_string()))?;
     }
     let partial = Mutex::new(partial);
     let bar = if options.progress {
@@ -777,9 +962,10 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
             .map(|index| {
                 let row = evaluate(sweep, *index);
                 let line = row.to_csv();
+                // one write per row, newline included: a kill leaves whole rows or a
+                // torn last one, which the next run drops
                 if let Ok(mut f) = partial.lock() {
-                    let _ = writeln!(f, "{line}");
-                    let _ = f.flush();
+                    let _ = f.write_all(format!("{line}\n").as_bytes());
                 }
                 bar.inc(1);
                 (*index, line, row.outcome.is_err())
@@ -816,7 +1002,27 @@ pub fn peak_memory() -> Option<u64> {
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(PathBuf, usize), Error> {
     let mut header: Option<String> = None;
     let mut rows = BTreeMap::new();
+    let mut print: Option<(String, &PathBuf)> = None;
+    let mut from: BTreeMap<usize, &PathBuf> = BTreeMap::new();
     for dir in dirs {
+        let print_path = dir.join(FINGERPRINT_FILE);
+        let this = std::fs::read_to_string(&print_path).map_err(|e| {
+            Error::Input(format!(
+                "{}: {e}: not a sweep output folder (each shard folder holds one)",
+                print_path.display()
+            ))
+        })?;
+        match &print {
+            None => print = Some((this, dir)),
+            Some((first, first_dir)) if *first != this => {
+                return Err(Error::Input(format!(
+                    "{} and {}: shards of different sweeps (their {FINGERPRINT_FILE} differ)",
+                    first_dir.display(),
+                    dir.display()
+                )));
+            }
+            _ => {}
+        }
         let path = dir.join("sweep.csv");
         let text = std::fs::read_to_string(&path)
             .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
@@ -833,11 +1039,43 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(PathBuf, usize), Error> {
         }
         let h = header.clone().unwrap_or_default();
         for (index, line) in done(dir, &h)? {
+            if let Some(other) = from.insert(index, dir) {
+                return Err(Error::Input(format!(
+                    "configuration {index} is in both {} and {}: shards must not overlap",
+                    other.display(),
+                    dir.display()
+                )));
+            }
             rows.insert(index, line);
         }
     }
     let header = header.ok_or_else(|| Error::Input("sweep merge: no folder given".into()))?;
+    let (print, _) = print.ok_or_else(|| Error::Input("sweep merge: no folder given".into()))?;
+    let total: usize = print
+        .lines()
+        .find_map(|l| l.strip_prefix("configurations "))
+        .and_then(|n| n.trim().parse().ok())
+        .ok_or_else(|| Error::Input(format!("{FINGERPRINT_FILE}: no configuration count")))?;
+    let missing: Vec<usize> = (0..total).filter(|i| !rows.contains_key(i)).collect();
+    if !missing.is_empty() {
+        return Err(Error::Input(format!(
+            "sweep merge: {} of the {total} configurations are in none of the folders (the first: {}): a shard is missing or incomplete",
+            missing.len(),
+            missing
+                .iter()
+                .take(5)
+                .map(|i| i.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
+    if let Some(extra) = rows.keys().find(|i| **i >= total) {
+        return Err(Error::Input(format!(
+            "sweep merge: configuration {extra} is beyond the sweep's {total}"
+        )));
+    }
     std::fs::create_dir_all(out).map_err(|e| Error::Input(format!("{}: {e}", out.display())))?;
+    write_atomically(&out.join(FINGERPRINT_FILE), print.as_bytes())?;
     let n = rows.len();
     Ok((write_sorted(out, &header, &rows)?, n))
 }

@@ -656,9 +656,10 @@ fn paper_runs_from_any_folder_with_the_embedded_tables_and_reports_the_feedthrou
 fn a_model_identifier_that_is_not_a_c_identifier_is_refused_before_loading() {
     // the library outside the archive must never be opened (its constructor would run)
     let dir = tempfile::tempdir().unwrap();
-    let evil = String::from_utf8(plant_description())
-        .unwrap()
-        .replace("modelIdentifier=\"FesPlant\"", "modelIdentifier=\"../../../../tmp/x/evil\"");
+    let evil = String::from_utf8(plant_description()).unwrap().replace(
+        "modelIdentifier=\"FesPlant\"",
+        "modelIdentifier=\"../../../../tmp/x/evil\"",
+    );
     let a = archive(
         dir.path(),
         "evil.fmu",
@@ -667,7 +668,11 @@ fn a_model_identifier_that_is_not_a_c_identifier_is_refused_before_loading() {
             Entry::File("binaries/linux64/anything.so", vec![0; 10]),
         ],
     );
-    refused(&a, &[], "modelIdentifier \"../../../../tmp/x/evil\" is not a C identifier");
+    refused(
+        &a,
+        &[],
+        "modelIdentifier \"../../../../tmp/x/evil\" is not a C identifier",
+    );
 }
 
 /// A ZIP archive written by hand (stored entries), so that it may hold what a
@@ -678,7 +683,11 @@ fn raw_zip(dir: &Path, name: &str, entries: &[(&str, &[u8])]) -> PathBuf {
         for byte in data {
             crc ^= *byte as u32;
             for _ in 0..8 {
-                crc = if crc & 1 != 0 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
+                crc = if crc & 1 != 0 {
+                    (crc >> 1) ^ 0xEDB8_8320
+                } else {
+                    crc >> 1
+                };
             }
         }
         !crc
@@ -727,13 +736,24 @@ fn duplicate_entries_non_utf8_descriptions_and_folders_are_refused_by_name() {
     let twice = raw_zip(
         dir.path(),
         "twice.fmu",
-        &[("modelDescription.xml", &description), ("modelDescription.xml", b"<x/>")],
+        &[
+            ("modelDescription.xml", &description),
+            ("modelDescription.xml", b"<x/>"),
+        ],
     );
-    refused(&twice, &[], "the archive has two entries for \"modelDescription.xml\"");
+    refused(
+        &twice,
+        &[],
+        "the archive has two entries for \"modelDescription.xml\"",
+    );
     let mixed = raw_zip(
         dir.path(),
         "mixed.fmu",
-        &[("modelDescription.xml", &description), ("resources", b"a file"), ("resources/", b"")],
+        &[
+            ("modelDescription.xml", &description),
+            ("resources", b"a file"),
+            ("resources/", b""),
+        ],
     );
     refused(&mixed, &[], "the archive has two entries for \"resources\"");
     // UTF-16 (with its byte-order mark) is valid XML but not what FMI 2.0 allows
@@ -742,13 +762,21 @@ fn duplicate_entries_non_utf8_descriptions_and_folders_are_refused_by_name() {
     for unit in text.encode_utf16() {
         utf16.extend(unit.to_le_bytes());
     }
-    let a = archive(dir.path(), "utf16.fmu", vec![Entry::File("modelDescription.xml", utf16)]);
+    let a = archive(
+        dir.path(),
+        "utf16.fmu",
+        vec![Entry::File("modelDescription.xml", utf16)],
+    );
     refused(&a, &[], "modelDescription.xml is not UTF-8");
     let folder = dir.path().join("folder.fmu");
     std::fs::create_dir(&folder).unwrap();
     let o = fes_ilc(&["info", folder.to_str().unwrap()]);
     assert_eq!(o.code, 2);
-    assert!(o.stderr.contains("is a folder, not an FMU archive"), "{}", o.stderr);
+    assert!(
+        o.stderr.contains("is a folder, not an FMU archive"),
+        "{}",
+        o.stderr
+    );
 }
 
 #[test]
@@ -765,7 +793,14 @@ fn temporary_folders_are_removed_on_sigterm_and_after_a_sigkill() {
     };
     let start = |out: &Path| {
         let child = Command::new(env!("CARGO_BIN_EXE_fes-ilc"))
-            .args(["-q", "sweep", sweep.to_str().unwrap(), "--threads", "1", "--out"])
+            .args([
+                "-q",
+                "sweep",
+                sweep.to_str().unwrap(),
+                "--threads",
+                "1",
+                "--out",
+            ])
             .arg(out)
             .env("TMPDIR", tmp.path())
             .spawn()
@@ -778,7 +813,10 @@ fn temporary_folders_are_removed_on_sigterm_and_after_a_sigkill() {
         child
     };
     let signal = |pid: u32, name: &str| {
-        let status = Command::new("kill").args(["-s", name, &pid.to_string()]).status().unwrap();
+        let status = Command::new("kill")
+            .args(["-s", name, &pid.to_string()])
+            .status()
+            .unwrap();
         assert!(status.success());
     };
     let mut child = start(&out.path().join("a"));
@@ -799,4 +837,131 @@ fn temporary_folders_are_removed_on_sigterm_and_after_a_sigkill() {
         .unwrap();
     assert!(o.status.success());
     assert_eq!(ours(tmp.path()), 0);
+}
+
+/// `fes-ilc ARGS` on a copy of the paper system edited by `edit`: exit 2, the message,
+/// and nothing written to the output folder.
+fn run_refused(command: &str, edit: impl Fn(String) -> String, expected: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let system = system_file(dir.path(), edit);
+    let out = dir.path().join("out");
+    let args: Vec<&str> = if command == "paper" {
+        vec![
+            "-q",
+            "paper",
+            "--system",
+            system.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]
+    } else {
+        vec![
+            "run",
+            system.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]
+    };
+    let o = fes_ilc(&args);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains(expected),
+        "expected {expected:?} in: {}",
+        o.stderr
+    );
+    assert!(!o.stderr.contains("panicked"), "{}", o.stderr);
+    assert!(
+        !out.exists() || std::fs::read_dir(&out).unwrap().next().is_none(),
+        "nothing written"
+    );
+}
+
+#[test]
+fn runs_beyond_the_limits_are_refused_before_any_allocation() {
+    run_refused(
+        "run",
+        |t| t.replace("trials = 16", "trials = 1000000000000"),
+        "at most 10000000 are allowed",
+    );
+    run_refused(
+        "run",
+        |t| t.replace("trials = 16", "trials = 0"),
+        "trials must be at least 1",
+    );
+    run_refused(
+        "run",
+        |t| t.replace("trials = 16", "stop_time = 1e300"),
+        "0 to 1e300 s at a step of 0.05 s",
+    );
+    run_refused(
+        "run",
+        |t| t.replace("trial_duration = 10.0", "trial_duration = 1e300"),
+        "at most 10000000 are allowed",
+    );
+    run_refused(
+        "run",
+        |t| t.replace("step = 0.05", "step = -1.0"),
+        "step must be a positive number of seconds, got -1",
+    );
+}
+
+#[test]
+fn paper_refuses_a_system_that_is_not_the_papers() {
+    run_refused(
+        "paper",
+        |t| t.replace("trials = 16", "trials = 4"),
+        "the paper's scenarios need trials >= 16, the system gives 4",
+    );
+    run_refused(
+        "paper",
+        |t| t.replace("    \"controller.trial\",\n", ""),
+        "the paper's report needs these signals recorded: controller.trial",
+    );
+}
+
+#[test]
+fn simulate_with_an_out_of_range_parameter_exits_2_not_hangs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("plant.csv");
+    let o = fes_ilc(&[
+        "simulate",
+        fmu("FesPlant").to_str().unwrap(),
+        "--set",
+        "K_B2=1e40",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("K_B2 = 1e40 is above its maximum 1000"),
+        "{}",
+        o.stderr
+    );
+    assert!(!out.exists());
+    for (args, expected) in [
+        (vec!["--stop", "1e300"], "0 to 1e300 s"),
+        (vec!["--step", "1e-300"], "at most 10000000 are allowed"),
+        (
+            vec!["--start", "nan"],
+            "the start time NaN is not a finite number",
+        ),
+        (
+            vec!["--start", "10", "--stop", "5"],
+            "the stop time 5 must be after the start time 10",
+        ),
+    ] {
+        let mut all = vec![
+            "simulate",
+            fmu("FesPlant").to_str().unwrap().to_string().leak() as &str,
+        ];
+        all.extend(args);
+        all.extend(["--out", out.to_str().unwrap()]);
+        let o = fes_ilc(&all);
+        assert_eq!(o.code, 2, "{}", o.stderr);
+        assert!(
+            o.stderr.contains(expected),
+            "expected {expected:?} in {}",
+            o.stderr
+        );
+    }
 }

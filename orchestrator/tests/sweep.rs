@@ -235,3 +235,206 @@ fn a_failing_configuration_is_recorded_and_the_sweep_goes_on() {
         rows[1]
     );
 }
+
+#[test]
+fn sweeps_beyond_the_limits_or_with_wrong_kinds_of_values_are_refused_before_any_run() {
+    refused(
+        "[[grid]]\nparameter = \"controller.L\"\nrange = { from = 0.1, to = 0.2, count = 1000000000000 }\n",
+        "controller.L: count = 1000000000000 is more than the 10000000 configurations",
+        Some(5),
+    );
+    refused(
+        "[[grid]]\nparameter = \"controller.L\"\nrange = { from = nan, to = 0.2, count = 3 }\n",
+        "controller.L: the range's from = NaN and to = 0.2 must be finite numbers",
+        Some(5),
+    );
+    // 4194304 x 2097152 x 2097152 overflows 64 bits: refused, not "0 configurations"
+    refused(
+        "[[grid]]\nparameter = \"controller.L\"\nrange = { from = 0.1, to = 0.2, count = 4194304 }\n\
+         [[grid]]\nparameter = \"controller.psi\"\nrange = { from = 0.0, to = 1.0, count = 2097152 }\n\
+         [[grid]]\nparameter = \"controller.Kp\"\nrange = { from = 5.0, to = 10.0, count = 2097152 }\n",
+        "the grid has 4194304 x 2097152 x 2097152 configurations; at most 10000000 are allowed",
+        None,
+    );
+    refused(
+        "[monte_carlo]\nsamples = 1000000000000\nseed = 1\n[[monte_carlo.parameter]]\nparameter = \"controller.L\"\ndistribution = \"uniform\"\nrelative = 0.1\n",
+        "monte_carlo.samples must be between 1 and 10000000, got 1000000000000",
+        None,
+    );
+    refused(
+        "[[grid]]\nparameter = \"controller.mode\"\nvalues = [0.4, 1.0]\n",
+        "controller.mode is an Integer parameter: the value 0.4 is not a whole number",
+        Some(4),
+    );
+    // a grid value the controller cannot allocate for is named, not an abort
+    refused(
+        "[[grid]]\nparameter = \"controller.communicationStep\"\nvalues = [0.05, 1e-9]\n",
+        "configuration 1 (controller.communicationStep = 0.000000001) is refused",
+        None,
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(dir.path(), GRID);
+    let o = fes_ilc(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--threads",
+        "100000",
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2);
+    assert!(
+        o.stderr
+            .contains("--threads 100000: give 1 to 1024 worker threads"),
+        "{}",
+        o.stderr
+    );
+}
+
+#[test]
+fn a_relative_sweep_refuses_a_base_value_outside_the_declared_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(
+        dir.path(),
+        "[monte_carlo]\nsamples = 4\nseed = 1\n[[monte_carlo.parameter]]\nparameter = \"plant.K_B2\"\ndistribution = \"uniform\"\nrelative = 0.1\n",
+    );
+    // the system sets K_B2 beyond its declared maximum of 1000
+    let system = dir.path().join("system.toml");
+    let text = std::fs::read_to_string(&system).unwrap().replace(
+        "name = \"plant\"\n",
+        "name = \"plant\"\nparameters = { K_B2 = 5000.0 }\n",
+    );
+    std::fs::write(&system, text).unwrap();
+    let o = fes_ilc(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains(
+            "plant.K_B2: its value in force 5000 lies outside its declared range [0, 1000]"
+        ),
+        "{}",
+        o.stderr
+    );
+}
+
+#[test]
+fn an_edited_sweep_does_not_resume_into_old_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(dir.path(), GRID);
+    let out = dir.path().join("out");
+    run(&sweep, &out, &[]);
+    // same parameter names, new values: the old rows must not be taken for the new ones
+    std::fs::write(
+        &sweep,
+        std::fs::read_to_string(&sweep)
+            .unwrap()
+            .replace("[0.1, 0.5, 0.9]", "[0.2, 0.3, 0.4]"),
+    )
+    .unwrap();
+    let o = fes_ilc(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("were written by a different sweep"),
+        "{}",
+        o.stderr
+    );
+}
+
+#[test]
+fn merge_refuses_shards_of_different_sweeps_and_incomplete_sets() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(dir.path(), GRID);
+    let shard = |i: usize| dir.path().join(format!("shard{i}"));
+    run(&sweep, &shard(0), &["--shard", "0/3"]);
+    run(&sweep, &shard(1), &["--shard", "1/3"]);
+    let merged = dir.path().join("merged");
+    let o = fes_ilc(&[
+        "sweep",
+        "merge",
+        shard(0).to_str().unwrap(),
+        shard(1).to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr
+            .contains("2 of the 6 configurations are in none of the folders (the first: 2, 5)"),
+        "{}",
+        o.stderr
+    );
+    assert!(!merged.join("sweep.csv").exists());
+    let other_dir = tempfile::tempdir().unwrap();
+    let other = sweep_file(other_dir.path(), &GRID.replace("0.9]", "0.8]"));
+    run(&other, &shard(2), &["--shard", "2/3"]);
+    let o = fes_ilc(&[
+        "sweep",
+        "merge",
+        shard(0).to_str().unwrap(),
+        shard(1).to_str().unwrap(),
+        shard(2).to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("shards of different sweeps"),
+        "{}",
+        o.stderr
+    );
+    let o = fes_ilc(&[
+        "sweep",
+        "merge",
+        shard(0).to_str().unwrap(),
+        shard(0).to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("configuration 0 is in both"),
+        "{}",
+        o.stderr
+    );
+}
+
+#[test]
+fn a_torn_row_left_by_a_kill_is_dropped_and_run_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(dir.path(), GRID);
+    let full = dir.path().join("full");
+    run(&sweep, &full, &[]);
+    let expected = std::fs::read_to_string(full.join("sweep.csv")).unwrap();
+    // a killed run: header, rows 0 and 1 whole, row 2 cut in the middle of its line
+    let out = dir.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::copy(
+        full.join("sweep.fingerprint"),
+        out.join("sweep.fingerprint"),
+    )
+    .unwrap();
+    let lines: Vec<&str> = expected.lines().collect();
+    let torn = format!(
+        "{}\n{}\n{}\n{}",
+        lines[0],
+        lines[1],
+        lines[2],
+        &lines[3][..lines[3].len() / 2]
+    );
+    std::fs::write(out.join("sweep.partial.csv"), torn).unwrap();
+    let o = run(&sweep, &out, &[]);
+    assert!(o.stdout.contains("6 configurations: 4 run"), "{}", o.stdout);
+    assert_eq!(
+        std::fs::read_to_string(out.join("sweep.csv")).unwrap(),
+        expected
+    );
+}
