@@ -41,7 +41,11 @@ impl FmuSlave {
             LogSink::to_log(),
             logging_on,
         )
-        .map_err(|e| Error::Simulation(format!("{}: {e}", fmu.path.display())))?;
+        .map_err(|e| {
+            // an archive whose binary refuses its own modelDescription (a GUID that does
+            // not match, say) is bad input, not a failed simulation
+            Error::Input(format!("{}: fmi2Instantiate was refused: {e}", fmu.path.display()))
+        })?;
         Ok(FmuSlave {
             instance,
             fmu,

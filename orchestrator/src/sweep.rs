@@ -858,7 +858,7 @@ fn check_initialisation(sweep: &Sweep, indices: &[usize]) -> Result<(), Error> {
                 .varied
                 .iter()
                 .zip(&values)
-                .map(|(v, x)| format!("{} = {x}", v.label))
+                .map(|(v, x)| format!("{} = {}", v.label, crate::limits::show(*x)))
                 .collect();
             Error::Input(format!(
                 "{}: configuration {index} ({}) is refused: {e}",

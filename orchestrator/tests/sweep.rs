@@ -269,7 +269,7 @@ fn sweeps_beyond_the_limits_or_with_wrong_kinds_of_values_are_refused_before_any
     // a grid value the controller cannot allocate for is named, not an abort
     refused(
         "[[grid]]\nparameter = \"controller.communicationStep\"\nvalues = [0.05, 1e-9]\n",
-        "configuration 1 (controller.communicationStep = 0.000000001) is refused",
+        "configuration 1 (controller.communicationStep = 1e-9) is refused",
         None,
     );
     let dir = tempfile::tempdir().unwrap();
