@@ -44,7 +44,10 @@ impl FmuSlave {
         .map_err(|e| {
             // an archive whose binary refuses its own modelDescription (a GUID that does
             // not match, say) is bad input, not a failed simulation
-            Error::Input(format!("{}: fmi2Instantiate was refused: {e}", fmu.path.display()))
+            Error::Input(format!(
+                "{}: fmi2Instantiate was refused: {e}",
+                fmu.path.display()
+            ))
         })?;
         Ok(FmuSlave {
             instance,
