@@ -367,6 +367,79 @@ impl Child<'_> {
                     if let Ok(f) = binding.fmi2SetDebugLogging.as_ref() {
                         f(target_component, 1, n, std::ptr::null());
                     }
+                    // the rest of the API, with valid buffers where a count is given
+                    let vrs = [r.value_reference(&[0, 1, 10, 12]), u32::MAX];
+                    let mut reals = [0.0f64; 2];
+                    let orders = [1i32, -7];
+                    let mut strings: [*const std::ffi::c_char; 2] = [std::ptr::null(); 2];
+                    let texts = [c"a".as_ptr(), std::ptr::null()];
+                    if let Ok(f) = binding.fmi2GetString.as_ref() {
+                        f(target_component, vrs.as_ptr(), 2, strings.as_mut_ptr());
+                    }
+                    if let Ok(f) = binding.fmi2SetString.as_ref() {
+                        f(target_component, vrs.as_ptr(), 2, texts.as_ptr());
+                    }
+                    if let Ok(f) = binding.fmi2SetRealInputDerivatives.as_ref() {
+                        f(
+                            target_component,
+                            vrs.as_ptr(),
+                            2,
+                            orders.as_ptr(),
+                            reals.as_ptr(),
+                        );
+                    }
+                    if let Ok(f) = binding.fmi2GetRealOutputDerivatives.as_ref() {
+                        f(
+                            target_component,
+                            vrs.as_ptr(),
+                            2,
+                            orders.as_ptr(),
+                            reals.as_mut_ptr(),
+                        );
+                        if reals.iter().any(|x| !x.is_finite()) {
+                            return Err(Violation(
+                                "fmi2GetRealOutputDerivatives wrote a non-finite value".into(),
+                            ));
+                        }
+                    }
+                    let kind = r.pick(&[0, 1, 2, 3, 99]);
+                    if let Ok(f) = binding.fmi2GetRealStatus.as_ref() {
+                        let mut x = 0.0;
+                        if f(target_component, kind, &mut x) == 0 && !x.is_finite() {
+                            return Err(Violation(
+                                "fmi2GetRealStatus returned OK with a non-finite value".into(),
+                            ));
+                        }
+                    }
+                    if let Ok(f) = binding.fmi2GetIntegerStatus.as_ref() {
+                        let mut x = 0;
+                        f(target_component, kind, &mut x);
+                    }
+                    if let Ok(f) = binding.fmi2GetBooleanStatus.as_ref() {
+                        let mut x = 0;
+                        f(target_component, kind, &mut x);
+                    }
+                    if let Ok(f) = binding.fmi2SerializedFMUstateSize.as_ref() {
+                        let mut size = 0usize;
+                        // a state pointer the instance never handed out
+                        f(target_component, 0x1234 as *mut _, &mut size);
+                        f(target_component, std::ptr::null_mut(), std::ptr::null_mut());
+                    }
+                    if let Ok(f) = binding.fmi2SetFMUstate.as_ref() {
+                        f(target_component, 0x5678 as *mut _);
+                    }
+                    if let Ok(f) = binding.fmi2GetTypesPlatform.as_ref() {
+                        let p = f();
+                        if p.is_null() {
+                            return Err(Violation("fmi2GetTypesPlatform returned null".into()));
+                        }
+                    }
+                    if let Ok(f) = binding.fmi2GetVersion.as_ref() {
+                        let p = f();
+                        if p.is_null() || std::ffi::CStr::from_ptr(p).to_bytes() != b"2.0" {
+                            return Err(Violation("fmi2GetVersion is not \"2.0\"".into()));
+                        }
+                    }
                 }
             }
             19 => {
