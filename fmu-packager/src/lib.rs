@@ -42,7 +42,20 @@ fn escape(text: &str) -> String {
         .replace('>', "&gt;")
 }
 
-/// documentation/index.html: the model's own text, then its variables from the table.
+/// What every FMU of this workspace does on a refused call: the FMI layer is shared.
+const ERRORS: &str = "<h2>Errors and the state machine</h2>\n<p>Every call is checked against the FMI 2.0 state machine. \
+A call the state does not allow returns <code>fmi2Error</code> with a message naming the function and the state, and, as FMI 2.0 \
+section 2.1.3 says of <code>fmi2Error</code> (\"the simulation cannot be continued with this FMU instance\"), the instance enters \
+the error state: from there only the getters (for inspection), <code>fmi2SetFMUstate</code> of a state saved before, \
+<code>fmi2Reset</code> and <code>fmi2FreeInstance</code> are accepted. The same holds for any other refused call: a value outside \
+its declared <code>min</code>/<code>max</code> (checked by the setters, before the model sees it), a non-finite Real, an unknown \
+value reference, a null array with a non-zero count, a bad step. A getter never returns a non-finite Real with \
+<code>fmi2OK</code>: it returns <code>fmi2Error</code> naming the variable. Messages go through the logger callback only; the FMU \
+writes nothing to the host's stderr, and no panic crosses the C boundary. The GUID is a hash of this modelDescription, and \
+a serialized FMU state carries a format version: a state of another version is refused by name.</p>\n";
+
+/// documentation/index.html: the model's own text, the shared error rules, then its
+/// variables from the table.
 pub fn documentation<M: Model>(body: &str) -> String {
     let defaults = M::default();
     let mut rows = String::new();
@@ -71,7 +84,7 @@ pub fn documentation<M: Model>(body: &str) -> String {
     format!(
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{name}</title>\
          <style>body{{font-family:sans-serif;max-width:60em;margin:auto}}td,th{{border:1px solid #ccc;padding:2px 6px}}table{{border-collapse:collapse}}</style>\
-         </head><body>\n<h1>{name}</h1>\n<p>{description}</p>\n{body}\n<h2>Variables</h2>\n\
+         </head><body>\n<h1>{name}</h1>\n<p>{description}</p>\n{body}\n{ERRORS}<h2>Variables</h2>\n\
          <table><tr><th>name</th><th>value reference</th><th>causality</th><th>start</th><th>unit</th><th>description</th></tr>\n{rows}</table>\n</body></html>\n",
         name = M::MODEL_NAME,
         description = escape(M::DESCRIPTION),

@@ -334,3 +334,27 @@ pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<LoadedFmu, Error> {
         library,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn file_uris_are_percent_encoded() {
+        assert_eq!(
+            file_uri(Path::new("/tmp/a b/#c/é/resources")),
+            "file:///tmp/a%20b/%23c/%C3%A9/resources"
+        );
+        assert_eq!(file_uri(Path::new("/x/y_z-1.2~")), "file:///x/y_z-1.2~");
+    }
+
+    #[test]
+    fn model_identifiers_must_be_c_identifiers() {
+        for good in ["FesPlant", "_x1", "a"] {
+            assert!(is_c_identifier(good), "{good}");
+        }
+        for bad in ["", "1a", "../../tmp/x/evil", "a b", "a.so", "é"] {
+            assert!(!is_c_identifier(bad), "{bad}");
+        }
+    }
+}

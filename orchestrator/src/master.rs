@@ -622,6 +622,50 @@ mod tests {
         assert!(e.contains("a.y -> b.u") && e.contains("b.y -> a.u"), "{e}");
     }
 
+    #[test]
+    fn terminate_reaches_every_slave() {
+        use std::sync::atomic::{AtomicUsize, Ordering as Atomic};
+        static TERMINATED: AtomicUsize = AtomicUsize::new(0);
+        struct Counted;
+        impl Slave for Counted {
+            fn name(&self) -> &str {
+                "counted"
+            }
+            fn get_real(&mut self, _: &[u32], _: &mut [f64]) -> Result<(), SlaveError> {
+                Ok(())
+            }
+            fn set_real(&mut self, _: &[u32], _: &[f64]) -> Result<(), SlaveError> {
+                Ok(())
+            }
+            fn get_integer(&mut self, _: &[u32], _: &mut [i32]) -> Result<(), SlaveError> {
+                Ok(())
+            }
+            fn set_integer(&mut self, _: &[u32], _: &[i32]) -> Result<(), SlaveError> {
+                Ok(())
+            }
+            fn get_boolean(&mut self, _: &[u32], _: &mut [bool]) -> Result<(), SlaveError> {
+                Ok(())
+            }
+            fn set_boolean(&mut self, _: &[u32], _: &[bool]) -> Result<(), SlaveError> {
+                Ok(())
+            }
+            fn do_step(&mut self, _: f64, _: f64) -> Result<StepResult, SlaveError> {
+                Ok(StepResult::Completed)
+            }
+            fn terminate(&mut self) {
+                TERMINATED.fetch_add(1, Atomic::SeqCst);
+            }
+        }
+        let mut execution = Execution {
+            slaves: vec![Box::new(Counted), Box::new(Counted)],
+            connections: vec![],
+            order: vec![],
+            record: vec![],
+        };
+        execution.terminate();
+        assert_eq!(TERMINATED.load(Atomic::SeqCst), 2);
+    }
+
     fn two_mocks(ordering: Ordering) -> Recording {
         // a: a counter 1, 2, 3, ... without feedthrough; b: y = 2 u and c: y = u, direct feedthrough
         let mut e = Execution {

@@ -520,6 +520,35 @@ fn signed(v: f64) -> String {
     format!("{v:+.4}")
 }
 
+/// Table 3's rows, paper / ours / difference per trial and gain, for the scenario 2 runs
+/// named `scenario2_pilc_L<gain><suffix>`.
+fn table3_rows(t: &mut String, summary: &Summary, tables: &PaperTables, suffix: &str) {
+    let gains = ["0.1", "0.2", "0.8", "0.9"];
+    let _ = writeln!(
+        t,
+        "| trial | {} |",
+        gains.map(|g| format!("L = {g}")).join(" | ")
+    );
+    let _ = writeln!(t, "|---|{}", "---|".repeat(gains.len()));
+    for k in 0..TRIALS {
+        let mut row = format!("| {} |", k + 1);
+        for g in gains {
+            let ours = find(summary, &format!("scenario2_pilc_L{g}{suffix}"))
+                .trials
+                .get(k)
+                .map(|x| x.rmse);
+            let paper = tables.table3_rmse(g).get(k).copied();
+            let cell = match (paper, ours) {
+                (Some(p), Some(o)) => format!(" {p:.4} / {o:.4} / {} |", signed(o - p)),
+                (None, Some(o)) => format!(" - / {o:.4} |"),
+                _ => " |".into(),
+            };
+            row.push_str(&cell);
+        }
+        let _ = writeln!(t, "{row}");
+    }
+}
+
 /// Tables 2, 3 and 4 with the paper's values beside ours (markdown).
 pub fn tables_text(summary: &Summary, tables: &PaperTables) -> String {
     let mut t = String::new();
@@ -549,30 +578,7 @@ pub fn tables_text(summary: &Summary, tables: &PaperTables) -> String {
         t,
         "\nTable 3: PD + P-ILC, RMSE per trial at learning gain L (paper / ours / difference)\n"
     );
-    let gains = ["0.1", "0.2", "0.8", "0.9"];
-    let _ = writeln!(
-        t,
-        "| trial | {} |",
-        gains.map(|g| format!("L = {g}")).join(" | ")
-    );
-    let _ = writeln!(t, "|---|{}", "---|".repeat(gains.len()));
-    for k in 0..TRIALS {
-        let mut row = format!("| {} |", k + 1);
-        for g in gains {
-            let ours = find(summary, &format!("scenario2_pilc_L{g}"))
-                .trials
-                .get(k)
-                .map(|x| x.rmse);
-            let paper = tables.table3_rmse(g).get(k).copied();
-            let cell = match (paper, ours) {
-                (Some(p), Some(o)) => format!(" {p:.4} / {o:.4} / {} |", signed(o - p)),
-                (None, Some(o)) => format!(" - / {o:.4} |"),
-                _ => " |".into(),
-            };
-            row.push_str(&cell);
-        }
-        let _ = writeln!(t, "{row}");
-    }
+    table3_rows(&mut t, summary, tables, "");
     if summary.configuration.feedthrough != Feedthrough::Delayed {
         let _ = writeln!(
             t,
@@ -580,29 +586,7 @@ pub fn tables_text(summary: &Summary, tables: &PaperTables) -> String {
              previous point's measurement, a real controller's one-sample computation delay; any master ordering), \
              RMSE per trial (paper / ours delayed / difference)\n"
         );
-        let _ = writeln!(
-            t,
-            "| trial | {} |",
-            gains.map(|g| format!("L = {g}")).join(" | ")
-        );
-        let _ = writeln!(t, "|---|{}", "---|".repeat(gains.len()));
-        for k in 0..TRIALS {
-            let mut row = format!("| {} |", k + 1);
-            for g in gains {
-                let ours = find(summary, &format!("scenario2_pilc_L{g}_delayed"))
-                    .trials
-                    .get(k)
-                    .map(|x| x.rmse);
-                let paper = tables.table3_rmse(g).get(k).copied();
-                let cell = match (paper, ours) {
-                    (Some(p), Some(o)) => format!(" {p:.4} / {o:.4} / {} |", signed(o - p)),
-                    (None, Some(o)) => format!(" - / {o:.4} |"),
-                    _ => " |".into(),
-                };
-                row.push_str(&cell);
-            }
-            let _ = writeln!(t, "{row}");
-        }
+        table3_rows(&mut t, summary, tables, "_delayed");
     }
     let peak = find(summary, "scenario3_peak_L0.1");
     let paper_rule = find(summary, "scenario3_paper_L0.1");

@@ -104,7 +104,18 @@ def test_a_cancelled_task_resubmitted_still_gives_the_same_file(cluster, single_
         assert time.monotonic() - started < 120, "task 1 never started writing"
         time.sleep(0.02)
     subprocess.run(["scancel", f"{array}_1"], check=True)
+    # task 2 is killed and requeued by the scheduler once it has written some rows: it
+    # must resume in its own shard folder (its log, appended to, shows both starts)
+    requeued = out / "shard-2" / "sweep.partial.csv"
+    started = time.monotonic()
+    while not (requeued.exists() and len(requeued.read_text().splitlines()) > 40):
+        assert time.monotonic() - started < 120, "task 2 never started writing"
+        time.sleep(0.02)
+    subprocess.run(["scontrol", "requeue", f"{array}_2"], check=True)
     wait(array)
+    log2 = (out / "shard-2" / f"slurm-{array}_2.log").read_text()
+    assert "restart 0" in log2 and "restart 1" in log2, log2
+    assert rows(out / "shard-2" / "sweep.csv") == list(range(2, 2000, SHARDS))
     # the merge job depended on every task: with task 1 cancelled it is removed
     wait(merge)
     assert not (out / "merged" / "sweep.csv").exists()
