@@ -112,6 +112,15 @@ def test_a_cancelled_task_resubmitted_still_gives_the_same_file(cluster, single_
         assert time.monotonic() - started < 120, "task 2 never started writing"
         time.sleep(0.02)
     subprocess.run(["scontrol", "requeue", f"{array}_2"], check=True)
+    # Slurm holds a requeued job back for a while (its begin time moves about two minutes
+    # ahead); let it start again at once, as an operator would
+    started = time.monotonic()
+    while time.monotonic() - started < 30:
+        state = subprocess.run(["squeue", "-h", "-j", f"{array}_2", "-o", "%T"], capture_output=True, text=True).stdout.strip()
+        if state == "PENDING":
+            subprocess.run(["scontrol", "update", f"JobId={array}_2", "StartTime=now"], capture_output=True)
+            break
+        time.sleep(0.1)
     wait(array)
     log2 = (out / "shard-2" / f"slurm-{array}_2.log").read_text()
     assert "restart 0" in log2 and "restart 1" in log2, log2
