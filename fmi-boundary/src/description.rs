@@ -77,12 +77,10 @@ pub fn guid<M: Model>() -> String {
         .entry(M::MODEL_IDENTIFIER)
         .or_insert_with(|| {
             let text = description_with_guid::<M>("{}");
-            let fnv = |offset: u64| {
-                text.bytes().fold(offset, |h, b| {
-                    (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01B3)
-                })
-            };
-            let (a, b) = (fnv(0xcbf2_9ce4_8422_2325), fnv(0x6c62_272e_07bb_0142));
+            let (a, b) = (
+                crate::model::fnv1a(crate::model::FNV_OFFSET, text.as_bytes()),
+                crate::model::fnv1a(0x6c62_272e_07bb_0142, text.as_bytes()),
+            );
             format!(
                 "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
                 a >> 32,

@@ -122,6 +122,7 @@ impl Function {
     }
 }
 
+use crate::model::short_number;
 use crate::registry;
 
 /// The layout of a serialized FMU state (fmi2SerializeFMUstate): raised whenever the
@@ -715,16 +716,6 @@ fn check_output<M, T: CheckedValue + std::fmt::Display>(
     }
 }
 
-/// A number for a message: whole numbers of moderate size without a fraction, the
-/// rest in Rust's shortest round-trip form (1e300, not three hundred digits).
-fn number(x: f64) -> String {
-    if x.fract() == 0.0 && x.abs() < 1e15 {
-        format!("{}", x as i64)
-    } else {
-        format!("{x:?}")
-    }
-}
-
 /// A value a setter would store must lie within the variable's declared min and max
 /// (modelDescription), so that no model sees a value outside its documented range.
 fn check_range<M>(function: &str, variable: &Variable<M>, value: f64) -> Result<(), String> {
@@ -733,8 +724,8 @@ fn check_range<M>(function: &str, variable: &Variable<M>, value: f64) -> Result<
             return Err(format!(
                 "{function}: {} = {} is below its minimum {}",
                 variable.name,
-                number(value),
-                number(min)
+                short_number(value),
+                short_number(min)
             ));
         }
     }
@@ -743,8 +734,8 @@ fn check_range<M>(function: &str, variable: &Variable<M>, value: f64) -> Result<
             return Err(format!(
                 "{function}: {} = {} is above its maximum {}",
                 variable.name,
-                number(value),
-                number(max)
+                short_number(value),
+                short_number(max)
             ));
         }
     }

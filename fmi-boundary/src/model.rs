@@ -112,6 +112,28 @@ impl Unit {
     }
 }
 
+/// A number for a message or a CSV cell: whole numbers of moderate size without a
+/// fraction, the rest in Rust's shortest round-trip form (1e300, not three hundred
+/// digits; 1e-9, not 0.000000001).
+pub fn short_number(x: f64) -> String {
+    if x.fract() == 0.0 && x.abs() < 1e15 {
+        format!("{}", x as i64)
+    } else {
+        format!("{x:?}")
+    }
+}
+
+/// The FNV-1a 64-bit offset basis: the start of [`fnv1a`].
+pub const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// FNV-1a over `bytes`, continuing from `hash`: a stable, dependency-free hash for
+/// identities (the GUID, a sweep's fingerprint), not for security.
+pub fn fnv1a(hash: u64, bytes: &[u8]) -> u64 {
+    bytes.iter().fold(hash, |h, b| {
+        (h ^ *b as u64).wrapping_mul(0x0000_0100_0000_01B3)
+    })
+}
+
 /// Outcome of a failed communication step.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StepError {

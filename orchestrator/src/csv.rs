@@ -35,12 +35,7 @@ pub fn write_columns(
                 if i > 0 {
                     line.push(',');
                 }
-                let v = c[r];
-                if v.fract() == 0.0 && v.abs() < 1e15 {
-                    line.push_str(&format!("{}", v as i64));
-                } else {
-                    line.push_str(&format!("{v:?}"));
-                }
+                line.push_str(&fmi_boundary::model::short_number(c[r]));
             }
             writeln!(out, "{line}").map_err(io)?;
         }

@@ -40,3 +40,12 @@ impl Error {
         }
     }
 }
+
+/// Write `bytes` to `path` through a sibling file and a rename, so that a reader or a
+/// kill never sees half a file.
+pub(crate) fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> Result<(), Error> {
+    let partial = path.with_extension("partial");
+    std::fs::write(&partial, bytes)
+        .map_err(|e| Error::Input(format!("{}: {e}", partial.display())))?;
+    std::fs::rename(&partial, path).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
+}

@@ -3,16 +3,7 @@
 //! of 1e12 points) is an error naming it, never an abort, a hang or a full memory.
 
 use crate::Error;
-
-/// A number for a message: whole numbers of moderate size without a fraction, the rest
-/// in the shortest form that reads back the same (1e300, not three hundred digits).
-pub fn show(x: f64) -> String {
-    if x.fract() == 0.0 && x.abs() < 1e15 {
-        format!("{}", x as i64)
-    } else {
-        format!("{x:?}")
-    }
-}
+use fmi_boundary::model::short_number;
 
 /// Communication steps in one run: 10 million (three days of 0.05 s steps, 500 hours of
 /// trials of 10 s).
@@ -34,35 +25,35 @@ pub fn steps(what: &str, start: f64, stop: f64, step: f64) -> Result<u64, Error>
     if !start.is_finite() {
         return Err(Error::Input(format!(
             "{what}: the start time {} is not a finite number",
-            show(start)
+            short_number(start)
         )));
     }
     if !stop.is_finite() {
         return Err(Error::Input(format!(
             "{what}: the stop time {} is not a finite number",
-            show(stop)
+            short_number(stop)
         )));
     }
     if !(stop > start) {
         return Err(Error::Input(format!(
             "{what}: the stop time {} must be after the start time {}",
-            show(stop),
-            show(start)
+            short_number(stop),
+            short_number(start)
         )));
     }
     if !(step > 0.0 && step.is_finite()) {
         return Err(Error::Input(format!(
             "{what}: the step must be a positive finite number of seconds, got {}",
-            show(step)
+            short_number(step)
         )));
     }
     let count = (stop - start) / step;
     if !(count <= MAX_STEPS as f64) {
         return Err(Error::Input(format!(
             "{what}: {} to {} s at a step of {} s is {count:.3e} steps; at most {MAX_STEPS} are allowed",
-            show(start),
-            show(stop),
-            show(step)
+            short_number(start),
+            short_number(stop),
+            short_number(step)
         )));
     }
     Ok(count.round() as u64)

@@ -1,13 +1,13 @@
 //! `fes-ilc paper`: the paper's three scenarios on the paper's system, with
 //! summary.json, one CSV per scenario, SVG figures and report.md.
 
-use crate::Error;
 use crate::master::{Ordering, Recording, RunEnd};
 use crate::metrics;
 use crate::paper_tables::PaperTables;
 use crate::plots::{self, PALETTE, Series};
 use crate::simulation::{LoadedSystem, RunOptions};
 use crate::system::{System, Value};
+use crate::{Error, write_atomically};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -499,13 +499,6 @@ fn controller_setting(loaded: &LoadedSystem, name: &str) -> f64 {
         return f64::NAN;
     };
     loaded.value_in_force(i, name).unwrap_or(f64::NAN)
-}
-
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
-    let partial = path.with_extension("partial");
-    std::fs::write(&partial, bytes)
-        .map_err(|e| Error::Input(format!("{}: {e}", partial.display())))?;
-    std::fs::rename(&partial, path).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
 }
 
 fn find<'a>(summary: &'a Summary, name: &str) -> &'a ScenarioSummary {

@@ -19,12 +19,12 @@
 //! # absolute: low = 1.0, high = 2.0 (uniform) or mean = 1.5, sd = 0.1 (normal)
 //! ```
 
-use crate::Error;
 use crate::master::RunEnd;
 use crate::metrics;
 use crate::model_description::VariableType;
 use crate::simulation::{LoadedSystem, RunOptions};
 use crate::system::{System, Value};
+use crate::{Error, write_atomically};
 use rayon::prelude::*;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -313,8 +313,8 @@ impl Sweep {
                             if !(r.from.is_finite() && r.to.is_finite()) {
                                 return Err(refuse(format!(
                                     "the range's from = {} and to = {} must be finite numbers",
-                                    crate::limits::show(r.from),
-                                    crate::limits::show(r.to)
+                                    fmi_boundary::model::short_number(r.from),
+                                    fmi_boundary::model::short_number(r.to)
                                 )));
                             }
                             if r.count == 0 {
@@ -364,7 +364,7 @@ impl Sweep {
                                 format!(
                                     "{} is an Integer parameter: the value {} is not a whole number",
                                     v.label,
-                                    crate::limits::show(*x)
+                                    fmi_boundary::model::short_number(*x)
                                 ),
                             ));
                         }
@@ -430,9 +430,9 @@ impl Sweep {
                                 if x < min || x > max {
                                     return Err(err(format!(
                                         "its value in force {} lies outside its declared range [{}, {}]: not a base to vary from",
-                                        crate::limits::show(x),
-                                        crate::limits::show(min),
-                                        crate::limits::show(max)
+                                        fmi_boundary::model::short_number(x),
+                                        fmi_boundary::model::short_number(min),
+                                        fmi_boundary::model::short_number(max)
                                     )));
                                 }
                             }
@@ -714,14 +714,11 @@ const FINGERPRINT_FILE: &str = "sweep.fingerprint";
 /// every FMU archive, and the number of configurations. Two runs with the same
 /// fingerprint compute the same rows; rows of another fingerprint are never mixed in.
 pub fn fingerprint(sweep: &Sweep) -> Result<String, Error> {
-    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut feed = |bytes: &[u8]| {
-        for b in bytes {
-            hash = (hash ^ *b as u64).wrapping_mul(0x0000_0100_0000_01B3);
-        }
-        // a separator, so that moving bytes between files changes the hash
-        hash = (hash ^ 0xff).wrapping_mul(0x0000_0100_0000_01B3);
-    };
+    use fmi_boundary::model::{FNV_OFFSET, fnv1a};
+    let mut hash = FNV_OFFSET;
+    // each file followed by a separator byte, so that moving bytes between files
+    // changes the hash
+    let mut feed = |bytes: &[u8]| hash = fnv1a(fnv1a(hash, bytes), &[0xff]);
     let read =
         |p: &Path| std::fs::read(p).map_err(|e| Error::Input(format!("{}: {e}", p.display())));
     feed(&read(&sweep.file)?);
@@ -799,13 +796,6 @@ fn done(dir: &Path, header: &str) -> Result<BTreeMap<usize, String>, Error> {
     Ok(rows)
 }
 
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), Error> {
-    let partial = path.with_extension("tmp-write");
-    let io = |e: std::io::Error| Error::Input(format!("{}: {e}", path.display()));
-    std::fs::write(&partial, bytes).map_err(io)?;
-    std::fs::rename(&partial, path).map_err(io)
-}
-
 fn write_sorted(
     dir: &Path,
     header: &str,
@@ -858,7 +848,7 @@ fn check_initialisation(sweep: &Sweep, indices: &[usize]) -> Result<(), Error> {
                 .varied
                 .iter()
                 .zip(&values)
-                .map(|(v, x)| format!("{} = {}", v.label, crate::limits::show(*x)))
+                .map(|(v, x)| format!("{} = {}", v.label, fmi_boundary::model::short_number(*x)))
                 .collect();
             Error::Input(format!(
                 "{}: configuration {index} ({}) is refused: {e}",

@@ -45,7 +45,7 @@ impl std::fmt::Display for Value {
         match self {
             Value::Boolean(b) => write!(f, "{b}"),
             Value::Integer(i) => write!(f, "{i}"),
-            Value::Real(r) => write!(f, "{}", crate::limits::show(*r)),
+            Value::Real(r) => write!(f, "{}", fmi_boundary::model::short_number(*r)),
         }
     }
 }
