@@ -22,10 +22,8 @@ pub struct PlantModel {
 impl PlantModel {
     /// Check every parameter; the message names it as `plantModel.<name>`.
     pub fn validate(&self) -> Result<(), String> {
-        self.arm_robot
-            .validate()
-            .and_then(|_| self.muscle.validate())
-            .map_err(|e| e.replacen("parameter ", "parameter plantModel.", 1))
+        self.arm_robot.validate_as("plantModel.")?;
+        self.muscle.validate_as("plantModel.")
     }
 }
 

@@ -59,6 +59,12 @@ impl ArmRobotParameters {
 
     /// Parameter check for fmi2ExitInitializationMode; names the parameter.
     pub fn validate(&self) -> Result<(), String> {
+        self.validate_as("")
+    }
+
+    /// The same, naming each parameter with `prefix` (the controller's copy of these
+    /// parameters is `plantModel.*`).
+    pub fn validate_as(&self, prefix: &str) -> Result<(), String> {
         let non_negative = [
             ("m_f", self.forearm_mass),
             ("I_f", self.forearm_inertia),
@@ -67,7 +73,9 @@ impl ArmRobotParameters {
         ];
         for (name, value) in non_negative {
             if !(value >= 0.0) {
-                return Err(format!("parameter {name} must be >= 0, got {value}"));
+                return Err(format!(
+                    "parameter {prefix}{name} must be >= 0, got {value}"
+                ));
             }
         }
         for (name, value) in [
@@ -77,20 +85,20 @@ impl ArmRobotParameters {
             ("l_u2", self.upper_arm_length_from_centre),
         ] {
             if !(value > 0.0) {
-                return Err(format!("parameter {name} must be > 0, got {value}"));
+                return Err(format!("parameter {prefix}{name} must be > 0, got {value}"));
             }
         }
         let c = self.elbow_angle.cos() * self.elevation_angle.cos();
         if (1.0 - c * c).abs() < 1e-12 {
             return Err(format!(
-                "parameters elbowAngle = {} and gamma = {} make eq 3's 1 - c_f^2 c_gamma^2 zero",
+                "parameters {prefix}elbowAngle = {} and {prefix}gamma = {} make eq 3's 1 - c_f^2 c_gamma^2 zero",
                 self.elbow_angle, self.elevation_angle
             ));
         }
         let inertia = self.total_inertia();
         if !(inertia >= MIN_TOTAL_INERTIA) {
             return Err(format!(
-                "the total inertia b_a3 + K_M2 must be >= {MIN_TOTAL_INERTIA} kg m^2, got {inertia} (b_a3 = {}, parameter K_M2 = {})",
+                "the total inertia b_a3 + K_M2 must be >= {MIN_TOTAL_INERTIA} kg m^2, got {inertia} (b_a3 = {}, parameter {prefix}K_M2 = {})",
                 self.b_a3(),
                 self.virtual_mass
             ));

@@ -22,15 +22,20 @@ impl Default for MuscleParameters {
 
 impl MuscleParameters {
     pub fn validate(&self) -> Result<(), String> {
+        self.validate_as("")
+    }
+
+    /// The same, naming each parameter with `prefix`.
+    pub fn validate_as(&self, prefix: &str) -> Result<(), String> {
         if !(self.natural_frequency > 0.0) {
             return Err(format!(
-                "parameter wn must be > 0, got {}",
+                "parameter {prefix}wn must be > 0, got {}",
                 self.natural_frequency
             ));
         }
         if !(self.damping_ratio > 0.0) {
             return Err(format!(
-                "parameter zeta must be > 0, got {}",
+                "parameter {prefix}zeta must be > 0, got {}",
                 self.damping_ratio
             ));
         }
