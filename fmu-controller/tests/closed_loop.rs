@@ -116,27 +116,26 @@ fn table_2_pd_only() {
     assert!(ours.rmse.iter().all(|r| (r - ours.rmse[0]).abs() < 1e-15));
 }
 
-#[test]
-fn table_3_p_ilc() {
+/// Every entry of Table 3 within 0.0005 m, P-ILC run in `ordering` with `feedthrough`.
+fn assert_table_3(ordering: Ordering, feedthrough: i32) {
     let tables = paper_tables();
     for (gain, column) in tables["table3_p_ilc"]["rmse"].as_object().unwrap() {
         let paper = numbers(column);
         let l: f64 = gain.parse().unwrap();
-        let ours = run(
-            |c| {
-                c.parameters.mode = 1;
-                c.parameters.learning_gain = l;
-            },
-            paper.len(),
-        );
+        let ours = run_in(ordering, pilc(feedthrough, l), paper.len());
         for (k, (o, p)) in ours.rmse.iter().zip(&paper).enumerate() {
             assert!(
                 (o - p).abs() <= 0.0005,
-                "L = {l}, trial {}: ours {o:.5} paper {p}",
+                "{ordering:?}, feedthrough {feedthrough}, L = {l}, trial {}: ours {o:.5} paper {p}",
                 k + 1
             );
         }
     }
+}
+
+#[test]
+fn table_3_p_ilc() {
+    assert_table_3(Ordering::GaussSeidel, 0);
 }
 
 #[test]
@@ -276,19 +275,7 @@ fn predicted_feedthrough_with_the_nominal_model_is_the_direct_loop() {
 
 #[test]
 fn predicted_feedthrough_in_jacobi_order_reproduces_table_3() {
-    let tables = paper_tables();
-    for (gain, column) in tables["table3_p_ilc"]["rmse"].as_object().unwrap() {
-        let paper = numbers(column);
-        let l: f64 = gain.parse().unwrap();
-        let ours = run_in(Ordering::Jacobi, pilc(1, l), paper.len());
-        for (k, (o, p)) in ours.rmse.iter().zip(&paper).enumerate() {
-            assert!(
-                (o - p).abs() <= 0.0005,
-                "L = {l}, trial {}: ours {o:.5} paper {p}",
-                k + 1
-            );
-        }
-    }
+    assert_table_3(Ordering::Jacobi, 1);
 }
 
 #[test]

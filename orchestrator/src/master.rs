@@ -495,6 +495,8 @@ impl<'a> Execution<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicUsize, Ordering::SeqCst};
 
     /// A mock slave: y = gain * u + state (feedthrough when gain != 0); state += increment each step.
     struct Mock {
@@ -504,6 +506,8 @@ mod tests {
         state: f64,
         increment: f64,
         fail_at: Option<f64>,
+        /// fmi2Terminate calls seen
+        terminated: Arc<AtomicUsize>,
     }
 
     impl Slave for Mock {
@@ -539,16 +543,29 @@ mod tests {
             self.state += self.increment;
             Ok(StepResult::Completed)
         }
+        fn terminate(&mut self) {
+            self.terminated.fetch_add(1, SeqCst);
+        }
+    }
+
+    fn unboxed_mock(name: &str) -> Box<Mock> {
+        Box::new(Mock {
+            name: name.into(),
+            gain: 0.0,
+            u: 0.0,
+            state: 0.0,
+            increment: 0.0,
+            fail_at: None,
+            terminated: Arc::new(AtomicUsize::new(0)),
+        })
     }
 
     fn mock(name: &str, gain: f64, state: f64, increment: f64) -> Box<dyn Slave> {
         Box::new(Mock {
-            name: name.into(),
             gain,
-            u: 0.0,
             state,
             increment,
-            fail_at: None,
+            ..*unboxed_mock(name)
         })
     }
 
@@ -624,46 +641,21 @@ mod tests {
 
     #[test]
     fn terminate_reaches_every_slave() {
-        use std::sync::atomic::{AtomicUsize, Ordering as Atomic};
-        static TERMINATED: AtomicUsize = AtomicUsize::new(0);
-        struct Counted;
-        impl Slave for Counted {
-            fn name(&self) -> &str {
-                "counted"
-            }
-            fn get_real(&mut self, _: &[u32], _: &mut [f64]) -> Result<(), SlaveError> {
-                Ok(())
-            }
-            fn set_real(&mut self, _: &[u32], _: &[f64]) -> Result<(), SlaveError> {
-                Ok(())
-            }
-            fn get_integer(&mut self, _: &[u32], _: &mut [i32]) -> Result<(), SlaveError> {
-                Ok(())
-            }
-            fn set_integer(&mut self, _: &[u32], _: &[i32]) -> Result<(), SlaveError> {
-                Ok(())
-            }
-            fn get_boolean(&mut self, _: &[u32], _: &mut [bool]) -> Result<(), SlaveError> {
-                Ok(())
-            }
-            fn set_boolean(&mut self, _: &[u32], _: &[bool]) -> Result<(), SlaveError> {
-                Ok(())
-            }
-            fn do_step(&mut self, _: f64, _: f64) -> Result<StepResult, SlaveError> {
-                Ok(StepResult::Completed)
-            }
-            fn terminate(&mut self) {
-                TERMINATED.fetch_add(1, Atomic::SeqCst);
-            }
-        }
+        let (a, b) = (Arc::new(AtomicUsize::new(0)), Arc::new(AtomicUsize::new(0)));
+        let counted = |terminated: &Arc<AtomicUsize>| {
+            Box::new(Mock {
+                terminated: terminated.clone(),
+                ..*unboxed_mock("m")
+            }) as Box<dyn Slave>
+        };
         let mut execution = Execution {
-            slaves: vec![Box::new(Counted), Box::new(Counted)],
+            slaves: vec![counted(&a), counted(&b)],
             connections: vec![],
             order: vec![],
             record: vec![],
         };
         execution.terminate();
-        assert_eq!(TERMINATED.load(Atomic::SeqCst), 2);
+        assert_eq!((a.load(SeqCst), b.load(SeqCst)), (1, 1));
     }
 
     fn two_mocks(ordering: Ordering) -> Recording {
@@ -718,12 +710,9 @@ mod tests {
     fn a_failing_step_keeps_what_was_recorded() {
         let mut e = Execution {
             slaves: vec![Box::new(Mock {
-                name: "a".into(),
-                gain: 0.0,
-                u: 0.0,
                 state: 1.0,
-                increment: 0.0,
                 fail_at: Some(0.2),
+                ..*unboxed_mock("a")
             })],
             connections: vec![],
             order: vec![],

@@ -950,10 +950,8 @@ fn simulate_with_an_out_of_range_parameter_exits_2_not_hangs() {
             "the stop time 5 must be after the start time 10",
         ),
     ] {
-        let mut all = vec![
-            "simulate",
-            fmu("FesPlant").to_str().unwrap().to_string().leak() as &str,
-        ];
+        let plant = fmu("FesPlant");
+        let mut all = vec!["simulate", plant.to_str().unwrap()];
         all.extend(args);
         all.extend(["--out", out.to_str().unwrap()]);
         let o = fes_ilc(&all);

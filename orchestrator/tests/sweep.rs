@@ -150,6 +150,17 @@ fn monte_carlo_is_seeded_and_relative() {
     assert!(a.join("histogram_final_rmse.svg").is_file());
 }
 
+/// `fes-ilc ARGS` exits 2 and its message contains `expected`.
+fn exits_2(args: &[&str], expected: &str) {
+    let o = fes_ilc(args);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains(expected),
+        "expected {expected:?} in {}",
+        o.stderr
+    );
+}
+
 fn refused(body: &str, expected: &str, line: Option<usize>) {
     let dir = tempfile::tempdir().unwrap();
     let sweep = sweep_file(dir.path(), body);
@@ -274,20 +285,16 @@ fn sweeps_beyond_the_limits_or_with_wrong_kinds_of_values_are_refused_before_any
     );
     let dir = tempfile::tempdir().unwrap();
     let sweep = sweep_file(dir.path(), GRID);
-    let o = fes_ilc(&[
-        "sweep",
-        sweep.to_str().unwrap(),
-        "--threads",
-        "100000",
-        "--out",
-        dir.path().join("o").to_str().unwrap(),
-    ]);
-    assert_eq!(o.code, 2);
-    assert!(
-        o.stderr
-            .contains("--threads 100000: give 1 to 1024 worker threads"),
-        "{}",
-        o.stderr
+    exits_2(
+        &[
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--threads",
+            "100000",
+            "--out",
+            dir.path().join("o").to_str().unwrap(),
+        ],
+        "--threads 100000: give 1 to 1024 worker threads",
     );
 }
 
@@ -305,19 +312,14 @@ fn a_relative_sweep_refuses_a_base_value_outside_the_declared_range() {
         "name = \"plant\"\nparameters = { K_B2 = 5000.0 }\n",
     );
     std::fs::write(&system, text).unwrap();
-    let o = fes_ilc(&[
-        "sweep",
-        sweep.to_str().unwrap(),
-        "--out",
-        dir.path().join("o").to_str().unwrap(),
-    ]);
-    assert_eq!(o.code, 2, "{}", o.stderr);
-    assert!(
-        o.stderr.contains(
-            "plant.K_B2: its value in force 5000 lies outside its declared range [0, 1000]"
-        ),
-        "{}",
-        o.stderr
+    exits_2(
+        &[
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            dir.path().join("o").to_str().unwrap(),
+        ],
+        "plant.K_B2: its value in force 5000 lies outside its declared range [0, 1000]",
     );
 }
 
@@ -335,17 +337,14 @@ fn an_edited_sweep_does_not_resume_into_old_results() {
             .replace("[0.1, 0.5, 0.9]", "[0.2, 0.3, 0.4]"),
     )
     .unwrap();
-    let o = fes_ilc(&[
-        "sweep",
-        sweep.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(o.code, 2, "{}", o.stderr);
-    assert!(
-        o.stderr.contains("were written by a different sweep"),
-        "{}",
-        o.stderr
+    exits_2(
+        &[
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "were written by a different sweep",
     );
 }
 
@@ -357,53 +356,43 @@ fn merge_refuses_shards_of_different_sweeps_and_incomplete_sets() {
     run(&sweep, &shard(0), &["--shard", "0/3"]);
     run(&sweep, &shard(1), &["--shard", "1/3"]);
     let merged = dir.path().join("merged");
-    let o = fes_ilc(&[
-        "sweep",
-        "merge",
-        shard(0).to_str().unwrap(),
-        shard(1).to_str().unwrap(),
-        "--out",
-        merged.to_str().unwrap(),
-    ]);
-    assert_eq!(o.code, 2, "{}", o.stderr);
-    assert!(
-        o.stderr
-            .contains("2 of the 6 configurations are in none of the folders (the first: 2, 5)"),
-        "{}",
-        o.stderr
+    exits_2(
+        &[
+            "sweep",
+            "merge",
+            shard(0).to_str().unwrap(),
+            shard(1).to_str().unwrap(),
+            "--out",
+            merged.to_str().unwrap(),
+        ],
+        "2 of the 6 configurations are in none of the folders (the first: 2, 5)",
     );
     assert!(!merged.join("sweep.csv").exists());
     let other_dir = tempfile::tempdir().unwrap();
     let other = sweep_file(other_dir.path(), &GRID.replace("0.9]", "0.8]"));
     run(&other, &shard(2), &["--shard", "2/3"]);
-    let o = fes_ilc(&[
-        "sweep",
-        "merge",
-        shard(0).to_str().unwrap(),
-        shard(1).to_str().unwrap(),
-        shard(2).to_str().unwrap(),
-        "--out",
-        merged.to_str().unwrap(),
-    ]);
-    assert_eq!(o.code, 2, "{}", o.stderr);
-    assert!(
-        o.stderr.contains("shards of different sweeps"),
-        "{}",
-        o.stderr
+    exits_2(
+        &[
+            "sweep",
+            "merge",
+            shard(0).to_str().unwrap(),
+            shard(1).to_str().unwrap(),
+            shard(2).to_str().unwrap(),
+            "--out",
+            merged.to_str().unwrap(),
+        ],
+        "shards of different sweeps",
     );
-    let o = fes_ilc(&[
-        "sweep",
-        "merge",
-        shard(0).to_str().unwrap(),
-        shard(0).to_str().unwrap(),
-        "--out",
-        merged.to_str().unwrap(),
-    ]);
-    assert_eq!(o.code, 2, "{}", o.stderr);
-    assert!(
-        o.stderr.contains("configuration 0 is in both"),
-        "{}",
-        o.stderr
+    exits_2(
+        &[
+            "sweep",
+            "merge",
+            shard(0).to_str().unwrap(),
+            shard(0).to_str().unwrap(),
+            "--out",
+            merged.to_str().unwrap(),
+        ],
+        "configuration 0 is in both",
     );
 }
 
