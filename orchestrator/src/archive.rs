@@ -249,14 +249,9 @@ pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> 
     Ok(())
 }
 
-/// Open an FMU: unpack, parse and check the modelDescription, load the binary.
-pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<LoadedFmu, Error> {
-    if path.is_dir() {
-        return Err(Error::Input(format!(
-            "{}: is a folder, not an FMU archive (.fmu)",
-            path.display()
-        )));
-    }
+/// A private temporary folder for an unpacked archive, marked with this process's id and
+/// removed on SIGINT and SIGTERM (and by [`remove_stale_folders`] after a kill).
+pub fn private_folder() -> Result<tempfile::TempDir, Error> {
     let directory = tempfile::Builder::new()
         .prefix(FOLDER_PREFIX)
         .tempdir()
@@ -269,6 +264,18 @@ pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<LoadedFmu, Error> {
         .lock()
         .unwrap_or_else(|e| e.into_inner())
         .push(directory.path().to_path_buf());
+    Ok(directory)
+}
+
+/// Open an FMU: unpack, parse and check the modelDescription, load the binary.
+pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<LoadedFmu, Error> {
+    if path.is_dir() {
+        return Err(Error::Input(format!(
+            "{}: is a folder, not an FMU archive (.fmu)",
+            path.display()
+        )));
+    }
+    let directory = private_folder()?;
     unpack(path, directory.path(), max_unpacked_bytes)?;
     let description_path = directory.path().join("modelDescription.xml");
     let bytes = std::fs::read(&description_path)

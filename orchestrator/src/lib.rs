@@ -20,6 +20,7 @@ pub mod paper_tables;
 pub mod plots;
 pub mod simulate;
 pub mod simulation;
+pub mod ssp;
 pub mod sweep;
 pub mod system;
 

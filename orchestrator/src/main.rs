@@ -147,6 +147,31 @@ enum Command {
     /// Show an FMU's variables, default experiment and capabilities
     #[command(after_help = "Example:\n  fes-ilc info target/fmu/FesController.fmu")]
     Info { fmu: PathBuf },
+    /// Systems in SSP 1.0, the format other co-simulation tools read (fes-ilc run reads .ssp too)
+    #[command(
+        after_help = "Example:\n  fes-ilc ssp export orchestrator/systems/paper.toml --set controller.feedthrough=1 --out results/paper.ssp\n  fes-ilc run results/paper.ssp --out results/run-ssp"
+    )]
+    Ssp {
+        #[command(subcommand)]
+        action: SspAction,
+    },
+}
+
+#[derive(Subcommand)]
+enum SspAction {
+    /// Write a system (TOML or SSP) as an .ssp: SystemStructure.ssd, the FMUs and one parameter set per component
+    Export {
+        system: PathBuf,
+        /// The .ssp to write
+        #[arg(long)]
+        out: PathBuf,
+        /// Override the communication step (s)
+        #[arg(long)]
+        step: Option<f64>,
+        /// fmu.variable=value, a parameter to set in the exported parameter set (repeatable)
+        #[arg(long = "set")]
+        set: Vec<String>,
+    },
 }
 
 #[derive(Subcommand)]
@@ -236,7 +261,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             step,
             jacobi,
         } => {
-            let system = System::load(&system)?;
+            let system = System::load_any(&system, cli.max_unpacked_bytes)?;
             let loaded = LoadedSystem::load(system, cli.max_unpacked_bytes)?;
             let options = RunOptions {
                 ordering: Some(ordering(jacobi)),
@@ -394,6 +419,40 @@ fn run(cli: Cli) -> Result<(), Error> {
                     ))
                 );
                 print!("{figures}");
+            }
+            Ok(())
+        }
+        Command::Ssp {
+            action:
+                SspAction::Export {
+                    system,
+                    out,
+                    step,
+                    set,
+                },
+        } => {
+            let system = System::load_any(&system, cli.max_unpacked_bytes)?;
+            let loaded = LoadedSystem::load(system, cli.max_unpacked_bytes)?;
+            let overrides = set
+                .iter()
+                .map(|s| loaded.parse_override(s))
+                .collect::<Result<Vec<_>, _>>()?;
+            let options = RunOptions {
+                step,
+                overrides,
+                ..Default::default()
+            };
+            let exported = orchestrator::ssp::export(&loaded, &options, &out)?;
+            if !cli.verbosity.quiet {
+                println!(
+                    "Wrote {}: {} components, {} connections, {} parameters, step {} s, stop time {} s",
+                    out.display(),
+                    exported.components,
+                    exported.connections,
+                    exported.parameters,
+                    exported.step,
+                    exported.stop_time
+                );
             }
             Ok(())
         }

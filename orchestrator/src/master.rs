@@ -45,12 +45,81 @@ pub trait Slave {
     fn terminate(&mut self) {}
 }
 
+/// What a connection does to the value on its way (SSP 1.0's transformations).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Transformation {
+    /// the value as it is
+    #[default]
+    Identity,
+    /// `factor * value + offset` (ssc:LinearTransformation; Real connections)
+    Linear { factor: f64, offset: f64 },
+    /// a table from the source's value to the destination's
+    /// (ssc:BooleanMappingTransformation; Boolean connections)
+    BooleanMapping { when_false: bool, when_true: bool },
+}
+
+impl Transformation {
+    pub fn apply(self, value: f64) -> f64 {
+        match self {
+            Transformation::Identity => value,
+            Transformation::Linear { factor, offset } => factor * value + offset,
+            Transformation::BooleanMapping {
+                when_false,
+                when_true,
+            } => {
+                let mapped = if value != 0.0 { when_true } else { when_false };
+                if mapped { 1.0 } else { 0.0 }
+            }
+        }
+    }
+
+    /// The transformation that applies `self` first, then `then`.
+    pub fn and_then(self, then: Transformation) -> Transformation {
+        use Transformation::*;
+        match (self, then) {
+            (Identity, t) | (t, Identity) => t,
+            (
+                Linear {
+                    factor: a,
+                    offset: b,
+                },
+                Linear {
+                    factor: c,
+                    offset: d,
+                },
+            ) => Linear {
+                factor: c * a,
+                offset: c * b + d,
+            },
+            (
+                BooleanMapping {
+                    when_false: f1,
+                    when_true: t1,
+                },
+                BooleanMapping {
+                    when_false: f2,
+                    when_true: t2,
+                },
+            ) => {
+                let second = |v: bool| if v { t2 } else { f2 };
+                BooleanMapping {
+                    when_false: second(f1),
+                    when_true: second(t1),
+                }
+            }
+            // mixed kinds cannot meet: a connection chain has one type
+            (first, _) => first,
+        }
+    }
+}
+
 /// A connection from an output to an input, with a label for messages.
 #[derive(Debug, Clone)]
 pub struct Connection {
     pub from: VariableRef,
     pub to: VariableRef,
     pub label: String,
+    pub transformation: Transformation,
 }
 
 /// Direct feedthrough inside a slave: `output` depends on `input` at the same point.
@@ -350,7 +419,8 @@ impl Stage {
                     label.split(" -> ").next().unwrap_or("")
                 ));
             }
-            self.destination_values[*db][*dp] = value;
+            self.destination_values[*db][*dp] =
+                connections[self.connections[k]].transformation.apply(value);
         }
         for (b, values) in self.destinations.iter().zip(&self.destination_values) {
             write(slaves[b.slave].as_mut(), b.kind, &b.vrs, values, buffers)
@@ -585,11 +655,13 @@ mod tests {
                 from: var(1, 1),
                 to: var(0, 0),
                 label: "c.y -> p.u".into(),
+                transformation: Transformation::Identity,
             },
             Connection {
                 from: var(0, 1),
                 to: var(1, 0),
                 label: "p.y -> c.u".into(),
+                transformation: Transformation::Identity,
             },
         ];
         let feedthrough = [Feedthrough {
@@ -610,11 +682,13 @@ mod tests {
                 from: var(1, 1),
                 to: var(0, 0),
                 label: "b.y -> a.u".into(),
+                transformation: Transformation::Identity,
             },
             Connection {
                 from: var(0, 1),
                 to: var(1, 0),
                 label: "a.y -> b.u".into(),
+                transformation: Transformation::Identity,
             },
         ];
         let feedthrough = [
@@ -659,6 +733,10 @@ mod tests {
     }
 
     fn two_mocks(ordering: Ordering) -> Recording {
+        two_mocks_with(ordering, Transformation::Identity)
+    }
+
+    fn two_mocks_with(ordering: Ordering, transformation: Transformation) -> Recording {
         // a: a counter 1, 2, 3, ... without feedthrough; b: y = 2 u and c: y = u, direct feedthrough
         let mut e = Execution {
             slaves: vec![
@@ -671,11 +749,13 @@ mod tests {
                     from: var(1, 1),
                     to: var(2, 0),
                     label: "b.y -> c.u".into(),
+                    transformation: Transformation::Identity,
                 },
                 Connection {
                     from: var(0, 1),
                     to: var(1, 0),
                     label: "a.y -> b.u".into(),
+                    transformation,
                 },
             ],
             order: vec![vec![1], vec![0]],
@@ -704,6 +784,52 @@ mod tests {
         let j = two_mocks(Ordering::Jacobi);
         // c.y recorded before c's input is set: one more sample late
         assert_eq!(j.column("c.y").unwrap(), &[0.0, 0.0, 2.0, 4.0]);
+    }
+
+    #[test]
+    fn a_linear_transformation_acts_on_the_value_in_transit() {
+        // a.y = 1, 2, 3, 4 -> (3 a.y - 0.5) -> b (y = 2 u) -> c (y = u)
+        let t = Transformation::Linear {
+            factor: 3.0,
+            offset: -0.5,
+        };
+        let r = two_mocks_with(Ordering::GaussSeidel, t);
+        let expected: Vec<f64> = [1.0, 2.0, 3.0, 4.0]
+            .iter()
+            .map(|a| 2.0 * (3.0 * a - 0.5))
+            .collect();
+        assert_eq!(r.column("c.y").unwrap(), expected.as_slice());
+    }
+
+    #[test]
+    fn transformations_compose_in_order() {
+        let first = Transformation::Linear {
+            factor: 2.0,
+            offset: 1.0,
+        };
+        let second = Transformation::Linear {
+            factor: -3.0,
+            offset: 0.25,
+        };
+        for x in [-2.0, 0.0, 0.5, 7.0] {
+            assert_eq!(
+                first.and_then(second).apply(x),
+                second.apply(first.apply(x))
+            );
+        }
+        let not = Transformation::BooleanMapping {
+            when_false: true,
+            when_true: false,
+        };
+        let always = Transformation::BooleanMapping {
+            when_false: true,
+            when_true: true,
+        };
+        for x in [0.0, 1.0] {
+            assert_eq!(not.and_then(not).apply(x), x);
+            assert_eq!(not.apply(x), 1.0 - x);
+            assert_eq!(not.and_then(always).apply(x), 1.0);
+        }
     }
 
     #[test]

@@ -439,6 +439,18 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     }
     bar.finish_and_clear();
     log::info!("stepping the FMUs took {stepping:.3} s in all");
+    // scenario 2 at L = 0.1 as an SSP archive, for other tools
+    if let Some(scenario) = list
+        .iter()
+        .find(|s| !s.extra && s.mode == "pilc" && s.gain == Some(0.1))
+    {
+        let run_options = RunOptions {
+            step: Some(options.step),
+            overrides: scenario.overrides(options.step),
+            ..Default::default()
+        };
+        crate::ssp::export(&loaded, &run_options, &options.out.join(PAPER_SSP))?;
+    }
     let summary = Summary {
         configuration: Configuration {
             step: options.step,
@@ -746,8 +758,20 @@ fn report(summary: &Summary, tables: &PaperTables, tables_text: &str) -> String 
             .collect::<Vec<_>>()
             .join(", ")
     );
+    let _ = writeln!(
+        r,
+        "- `{PAPER_SSP}`: scenario 2 at L = 0.1 (feedthrough {}) as an SSP 1.0 system, FMUs and parameter set included, to open in other tools. \
+         `fes-ilc run {PAPER_SSP}` gives `scenario2_pilc_L0.1.csv`'s signals; libcosim (`CosimExecution.from_ssp_file`) reads the step from its \
+         `osp:FixedStepAlgorithm` annotation; fmpy's `simulate_ssp` must be given `step_size={}`, `stop_time` and the parameter set (see the README). \
+         Both are Jacobi masters: with feedthrough 0 they run the loop `fes-ilc run --jacobi` runs, with feedthrough 1 the paper's.",
+        c.feedthrough.index(),
+        c.step
+    );
     r
 }
+
+/// The SSP archive of scenario 2 at L = 0.1 that `fes-ilc paper` writes.
+pub const PAPER_SSP: &str = "paper.ssp";
 
 pub const FIGURES: [(&str, &str); 7] = [
     (

@@ -113,7 +113,7 @@ impl InputTable {
     }
 }
 
-fn parse_value(variable: &ScalarVariable, text: &str) -> Result<Value, Error> {
+pub(crate) fn parse_value(variable: &ScalarVariable, text: &str) -> Result<Value, Error> {
     let bad = || {
         Error::Input(format!(
             "--set {}={text}: expected a {} value",

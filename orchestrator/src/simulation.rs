@@ -189,6 +189,7 @@ impl LoadedSystem {
         let loaded = LoadedSystem { system, fmus };
         // check everything that can be checked before running
         let descriptions = loaded.descriptions();
+        loaded.system.check_connectors(&descriptions)?;
         loaded.system.connections(&descriptions)?;
         for (i, d) in descriptions.iter().enumerate() {
             loaded.system.parameters(i, d)?;
@@ -218,11 +219,49 @@ impl LoadedSystem {
         })
     }
 
+    /// `fmu.variable=value` as an override, the value read as the variable's type.
+    pub fn parse_override(&self, text: &str) -> Result<(String, String, Value), Error> {
+        let (target, value) = text
+            .split_once('=')
+            .ok_or_else(|| Error::Input(format!("--set {text}: expected fmu.variable=value")))?;
+        let target = target.trim();
+        let (index, fmu) = self
+            .system
+            .spec
+            .fmu
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| {
+                let n = f.name.get_ref();
+                target.len() > n.len() + 1
+                    && target.starts_with(n.as_str())
+                    && target.as_bytes()[n.len()] == b'.'
+            })
+            .max_by_key(|(_, f)| f.name.get_ref().len())
+            .map(|(i, f)| (i, f.name.get_ref().clone()))
+            .ok_or_else(|| {
+                Error::Input(format!(
+                    "--set {text}: no FMU of {} is named by {target}",
+                    self.system.file.display()
+                ))
+            })?;
+        let name = &target[fmu.len() + 1..];
+        let description = &self.fmus[index].description;
+        let variable = description.variable(name).ok_or_else(|| {
+            Error::Input(format!(
+                "--set {text}: {fmu} ({}) has no variable {name}",
+                description.model_name
+            ))
+        })?;
+        let value = crate::simulate::parse_value(variable, value)?;
+        Ok((fmu, name.to_string(), value))
+    }
+
     pub fn descriptions(&self) -> Vec<&ModelDescription> {
         self.fmus.iter().map(|f| &f.description).collect()
     }
 
-    fn recorded(
+    pub(crate) fn recorded(
         &self,
         descriptions: &[&ModelDescription],
     ) -> Result<Vec<(String, VariableRef)>, Error> {
@@ -267,7 +306,7 @@ impl LoadedSystem {
     }
 
     /// The run's start, stop, step and number of steps.
-    fn timing(&self, options: &RunOptions) -> Result<(f64, f64, f64, u64), Error> {
+    pub(crate) fn timing(&self, options: &RunOptions) -> Result<(f64, f64, f64, u64), Error> {
         let spec = &self.system.spec;
         let step = self.step(options)?;
         let start = spec.start_time.unwrap_or(0.0);
@@ -366,10 +405,11 @@ impl LoadedSystem {
         };
         let connections: Vec<Connection> = resolved
             .iter()
-            .map(|(f, t, label)| Connection {
-                from: reference(f),
-                to: reference(t),
-                label: label.clone(),
+            .map(|c| Connection {
+                from: reference(&c.from),
+                to: reference(&c.to),
+                label: c.label.clone(),
+                transformation: c.transformation,
             })
             .collect();
         let mut feedthrough = Vec::new();

@@ -9,6 +9,13 @@
 //! connections = ["plant.position -> controller.position", "controller.stimulation -> plant.stimulation"]
 //! record = ["controller.reference", "plant.position"]
 //!
+//! [[connection]]              # the long form, with SSP's transformations (optional)
+//! from = "plant.torque"
+//! to = "logger.torque"
+//! factor = 2.0                # destination = factor * source + offset (Real)
+//! offset = 0.0
+//! # boolean_map = { "true" = false, "false" = true }   (Boolean)
+//!
 //! [[fmu]]
 //! name = "plant"
 //! path = "../../target/fmu/FesPlant.fmu"   # relative to this file
@@ -25,6 +32,7 @@
 //! ```
 
 use crate::Error;
+use crate::master::Transformation;
 use crate::model_description::{ModelDescription, VariableType};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -71,6 +79,18 @@ pub struct TrialMetrics {
     pub velocity_limit: Option<Spanned<String>>,
 }
 
+/// A connection in the long form (`[[connection]]`), with an optional transformation.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConnectionEntry {
+    pub from: Spanned<String>,
+    pub to: Spanned<String>,
+    pub factor: Option<Spanned<f64>>,
+    pub offset: Option<Spanned<f64>>,
+    /// the destination's value for each of the source's ("true", "false")
+    pub boolean_map: Option<Spanned<BTreeMap<String, bool>>>,
+}
+
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SystemFile {
@@ -82,16 +102,76 @@ pub struct SystemFile {
     #[serde(default)]
     pub connections: Vec<Spanned<String>>,
     #[serde(default)]
+    pub connection: Vec<ConnectionEntry>,
+    #[serde(default)]
     pub record: Vec<Spanned<String>>,
     pub fmu: Vec<FmuEntry>,
     pub metrics: Option<TrialMetrics>,
 }
 
 /// A parsed system description with the text it came from, for line numbers.
+///
+/// `text` may hold several files one after the other (an SSP's SystemStructure.ssd and
+/// its parameter sets): `sources` says where each starts and what to call it, and a
+/// span is reported as a line of the file it falls in.
 pub struct System {
     pub file: PathBuf,
     pub text: String,
+    pub sources: Vec<Source>,
     pub spec: SystemFile,
+    /// connectors the description declares (SSP), checked against the FMUs on loading
+    pub connectors: Vec<DeclaredConnector>,
+    /// parameters that name no variable are passed over with a warning (SSP 1.0 says a
+    /// tool ignores them) instead of refused
+    pub ignore_unknown_parameters: bool,
+    /// FMU names may be paths through nested systems (`sub.component`)
+    pub hierarchical_names: bool,
+    /// the unpacked archive the FMU paths point into, kept as long as the system
+    pub unpacked: Option<std::sync::Arc<tempfile::TempDir>>,
+}
+
+/// One file in [`System::text`]: from byte `start` on, called `label` in messages.
+#[derive(Debug, Clone)]
+pub struct Source {
+    pub start: usize,
+    pub label: String,
+}
+
+/// The kind of an SSP connector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ConnectorKind {
+    Input,
+    Output,
+    Parameter,
+    CalculatedParameter,
+}
+
+impl ConnectorKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            ConnectorKind::Input => "input",
+            ConnectorKind::Output => "output",
+            ConnectorKind::Parameter => "parameter",
+            ConnectorKind::CalculatedParameter => "calculatedParameter",
+        }
+    }
+
+    /// The FMI 2.0 causality a connector of this kind stands for.
+    pub fn causality(self) -> &'static str {
+        self.name()
+    }
+}
+
+/// A connector declared on a component: the FMU must have a variable of that name,
+/// causality and type (and unit, where both give one).
+#[derive(Debug, Clone)]
+pub struct DeclaredConnector {
+    pub fmu: usize,
+    pub name: String,
+    pub kind: ConnectorKind,
+    pub kind_of_type: Option<VariableType>,
+    pub unit: Option<String>,
+    pub span: Range<usize>,
 }
 
 /// `component.variable`, resolved against a model description.
@@ -101,11 +181,30 @@ pub struct Endpoint {
     pub variable: usize,
 }
 
+/// A checked connection: output to input, with its transformation.
+#[derive(Debug, Clone)]
+pub struct ResolvedConnection {
+    pub from: Endpoint,
+    pub to: Endpoint,
+    pub label: String,
+    pub transformation: Transformation,
+}
+
 impl System {
     pub fn load(path: &Path) -> Result<System, Error> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
         Self::parse(path, text)
+    }
+
+    /// Load a system description in either format: SSP 1.0 (an `.ssp` archive, an
+    /// `.ssd`, or a folder holding SystemStructure.ssd) or this program's TOML.
+    pub fn load_any(path: &Path, max_unpacked_bytes: u64) -> Result<System, Error> {
+        if crate::ssp::is_ssp(path) {
+            crate::ssp::read(path, max_unpacked_bytes)
+        } else {
+            Self::load(path)
+        }
     }
 
     pub fn parse(path: &Path, text: String) -> Result<System, Error> {
@@ -115,22 +214,54 @@ impl System {
         })?;
         let system = System {
             file: path.to_path_buf(),
+            sources: vec![Source {
+                start: 0,
+                label: path.display().to_string(),
+            }],
             text,
             spec,
+            connectors: Vec::new(),
+            ignore_unknown_parameters: false,
+            hierarchical_names: false,
+            unpacked: None,
         };
         system.check_experiment()?;
         Ok(system)
     }
 
-    pub fn error(&self, span: Range<usize>, message: impl std::fmt::Display) -> Error {
-        Error::Input(format!(
-            "{}, line {}: {message}",
-            self.file.display(),
-            line_of(&self.text, span.start)
-        ))
+    /// "file, line N" of a span.
+    pub fn location(&self, span: &Range<usize>) -> String {
+        let source = self
+            .sources
+            .iter()
+            .rev()
+            .find(|s| s.start <= span.start)
+            .or(self.sources.first());
+        match source {
+            Some(s) => {
+                let end = self
+                    .sources
+                    .iter()
+                    .find(|n| n.start > s.start)
+                    .map_or(self.text.len(), |n| n.start);
+                let text = self.text.get(s.start..end).unwrap_or("");
+                format!(
+                    "{}, line {}",
+                    s.label,
+                    line_of(text, span.start.saturating_sub(s.start))
+                )
+            }
+            None => self.file.display().to_string(),
+        }
     }
 
-    fn check_experiment(&self) -> Result<(), Error> {
+    pub fn error(&self, span: Range<usize>, message: impl std::fmt::Display) -> Error {
+        Error::Input(format!("{}: {message}", self.location(&span)))
+    }
+
+    /// Check the experiment and the FMU names (a system built by another reader, such as
+    /// the SSP reader, passes through here too).
+    pub fn check_experiment(&self) -> Result<(), Error> {
         let s = &self.spec;
         let whole = |m: String| Error::Input(format!("{}: {m}", self.file.display()));
         if let Some(h) = s.step {
@@ -160,13 +291,28 @@ impl System {
             return Err(whole("no [[fmu]] is given".into()));
         }
         for (i, a) in s.fmu.iter().enumerate() {
-            if a.name.get_ref().contains('.') || a.name.get_ref().is_empty() {
+            let name = a.name.get_ref();
+            // a '.' separates the FMU from the variable in `fmu.variable`; flattened SSP
+            // systems name their components by path (`sub.component`), matched longest
+            // first, and never start or end with one
+            if name.is_empty()
+                || (!self.hierarchical_names && name.contains('.'))
+                || name.starts_with('.')
+                || name.ends_with('.')
+            {
                 return Err(self.error(
                     a.name.span(),
-                    format!(
-                        "FMU name {:?} must be non-empty and contain no '.'",
-                        a.name.get_ref()
-                    ),
+                    if self.hierarchical_names {
+                        format!(
+                            "FMU name {:?} must be non-empty and neither start nor end with '.'",
+                            a.name.get_ref()
+                        )
+                    } else {
+                        format!(
+                            "FMU name {:?} must be non-empty and contain no '.'",
+                            a.name.get_ref()
+                        )
+                    },
                 ));
             }
             if s.fmu[..i]
@@ -199,23 +345,37 @@ impl System {
         span: Range<usize>,
         descriptions: &[&ModelDescription],
     ) -> Result<Endpoint, Error> {
-        let (component, variable) = text.trim().split_once('.').ok_or_else(|| {
-            self.error(
+        let text = text.trim();
+        if !text.contains('.') {
+            return Err(self.error(
                 span.clone(),
                 format!("{text:?} is not of the form fmu.variable"),
-            )
-        })?;
+            ));
+        }
+        // the longest FMU name followed by '.' (names may themselves hold dots when
+        // they are paths through nested SSP systems)
         let c = self
             .spec
             .fmu
             .iter()
-            .position(|f| f.name.get_ref() == component)
+            .enumerate()
+            .filter(|(_, f)| {
+                let n = f.name.get_ref();
+                text.len() > n.len() + 1
+                    && text.starts_with(n.as_str())
+                    && text.as_bytes()[n.len()] == b'.'
+            })
+            .max_by_key(|(_, f)| f.name.get_ref().len())
+            .map(|(i, _)| i)
             .ok_or_else(|| {
+                let component = text.split_once('.').map_or(text, |(c, _)| c);
                 self.error(
                     span.clone(),
                     format!("no FMU named {component} (in {text})"),
                 )
             })?;
+        let component = self.spec.fmu[c].name.get_ref().as_str();
+        let variable = &text[component.len() + 1..];
         let v = descriptions[c]
             .variables
             .iter()
@@ -235,12 +395,14 @@ impl System {
         })
     }
 
-    /// Check and resolve the connections: output to input, same type, each input fed once.
+    /// Check and resolve the connections, the short and the long form: output to
+    /// input, same type, each input fed once, a transformation that fits the type.
     pub fn connections(
         &self,
         descriptions: &[&ModelDescription],
-    ) -> Result<Vec<(Endpoint, Endpoint, String)>, Error> {
-        let mut out: Vec<(Endpoint, Endpoint, String)> = Vec::new();
+    ) -> Result<Vec<ResolvedConnection>, Error> {
+        let mut out: Vec<ResolvedConnection> = Vec::new();
+        let mut listed: Vec<(Range<usize>, String, String, Transformation)> = Vec::new();
         for c in &self.spec.connections {
             let span = c.span();
             let (from, to) = c.get_ref().split_once("->").ok_or_else(|| {
@@ -249,8 +411,19 @@ impl System {
                     format!("connection {:?} is not of the form a.x -> b.y", c.get_ref()),
                 )
             })?;
-            let from = self.endpoint(from, span.clone(), descriptions)?;
-            let to = self.endpoint(to, span.clone(), descriptions)?;
+            listed.push((span, from.into(), to.into(), Transformation::Identity));
+        }
+        for c in &self.spec.connection {
+            listed.push((
+                c.from.span().start..c.to.span().end.max(c.from.span().end),
+                c.from.get_ref().clone(),
+                c.to.get_ref().clone(),
+                self.transformation(c)?,
+            ));
+        }
+        for (span, from, to, transformation) in listed {
+            let from = self.endpoint(&from, span.clone(), descriptions)?;
+            let to = self.endpoint(&to, span.clone(), descriptions)?;
             let source = &descriptions[from.component].variables[from.variable];
             let destination = &descriptions[to.component].variables[to.variable];
             let label = format!(
@@ -302,18 +475,146 @@ impl System {
                     ),
                 ));
             }
-            if let Some((_, _, first)) = out.iter().find(|(_, t, _)| *t == to) {
+            let fits = match transformation {
+                Transformation::Identity => true,
+                Transformation::Linear { .. } => source.kind == VariableType::Real,
+                Transformation::BooleanMapping { .. } => source.kind == VariableType::Boolean,
+            };
+            if !fits {
                 return Err(self.error(
                     span,
                     format!(
-                        "{label}: input {} is fed twice (already by {first})",
-                        destination.name
+                        "{label}: a {} transformation cannot apply to {} variables",
+                        match transformation {
+                            Transformation::Linear { .. } => "linear",
+                            _ => "Boolean mapping",
+                        },
+                        source.kind.name()
                     ),
                 ));
             }
-            out.push((from, to, label));
+            if let Some(first) = out.iter().find(|c| c.to == to) {
+                return Err(self.error(
+                    span,
+                    format!(
+                        "{label}: input {} is fed twice (already by {})",
+                        destination.name, first.label
+                    ),
+                ));
+            }
+            out.push(ResolvedConnection {
+                from,
+                to,
+                label,
+                transformation,
+            });
         }
         Ok(out)
+    }
+
+    /// The transformation of a `[[connection]]`: a linear one (factor, offset) or a
+    /// Boolean mapping, not both; every number finite.
+    fn transformation(&self, c: &ConnectionEntry) -> Result<Transformation, Error> {
+        for (name, value) in [("factor", &c.factor), ("offset", &c.offset)] {
+            if let Some(v) = value {
+                if !v.get_ref().is_finite() {
+                    return Err(self.error(
+                        v.span(),
+                        format!("{name} must be a finite number, got {}", v.get_ref()),
+                    ));
+                }
+            }
+        }
+        let linear = c.factor.is_some() || c.offset.is_some();
+        match (&c.boolean_map, linear) {
+            (Some(map), true) => Err(self.error(
+                map.span(),
+                "a connection has either factor/offset or boolean_map, not both",
+            )),
+            (Some(map), false) => {
+                let mut mapping = (false, true);
+                for (key, value) in map.get_ref() {
+                    match key.as_str() {
+                        "false" => mapping.0 = *value,
+                        "true" => mapping.1 = *value,
+                        other => {
+                            return Err(self.error(
+                                map.span(),
+                                format!(
+                                    "boolean_map keys are \"true\" and \"false\", not {other:?}"
+                                ),
+                            ));
+                        }
+                    }
+                }
+                Ok(Transformation::BooleanMapping {
+                    when_false: mapping.0,
+                    when_true: mapping.1,
+                })
+            }
+            (None, true) => Ok(Transformation::Linear {
+                factor: c.factor.as_ref().map_or(1.0, |f| *f.get_ref()),
+                offset: c.offset.as_ref().map_or(0.0, |f| *f.get_ref()),
+            }),
+            (None, false) => Ok(Transformation::Identity),
+        }
+    }
+
+    /// Check the connectors the description declares against the FMUs: each names a
+    /// variable of the kind (causality) and type it says, and the same unit if both
+    /// give one (no unit conversion is applied).
+    pub fn check_connectors(&self, descriptions: &[&ModelDescription]) -> Result<(), Error> {
+        for c in &self.connectors {
+            let fmu = self.spec.fmu[c.fmu].name.get_ref();
+            let d = descriptions[c.fmu];
+            let v = d.variable(&c.name).ok_or_else(|| {
+                self.error(
+                    c.span.clone(),
+                    format!(
+                        "connector {fmu}.{}: {} ({}) has no variable {}",
+                        c.name, fmu, d.model_name, c.name
+                    ),
+                )
+            })?;
+            if v.causality != c.kind.causality() {
+                return Err(self.error(
+                    c.span.clone(),
+                    format!(
+                        "connector {fmu}.{} is of kind {} but the FMU's variable has causality {}",
+                        c.name,
+                        c.kind.name(),
+                        v.causality
+                    ),
+                ));
+            }
+            if let Some(t) = c.kind_of_type {
+                let same = t == v.kind
+                    || (t == VariableType::Integer && v.kind == VariableType::Enumeration);
+                if !same {
+                    return Err(self.error(
+                        c.span.clone(),
+                        format!(
+                            "connector {fmu}.{} is {} but the FMU's variable is {}",
+                            c.name,
+                            t.name(),
+                            v.kind.name()
+                        ),
+                    ));
+                }
+            }
+            if let (Some(a), Some(b)) = (&c.unit, &v.unit) {
+                if a != b {
+                    return Err(self.error(
+                        c.span.clone(),
+                        format!(
+                            "connector {fmu}.{} has unit {a} but the FMU's variable has unit {b}: unit conversions are not supported",
+                            c.name
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Check the parameters of FMU `index`: each must exist, be a parameter or an
@@ -327,20 +628,29 @@ impl System {
         let mut out = Vec::new();
         for (name, value) in &entry.parameters {
             let fmu = entry.name.get_ref();
-            let v = description
+            let found = description
                 .variables
                 .iter()
-                .position(|x| &x.name == name.get_ref())
-                .ok_or_else(|| {
-                    self.error(
-                        name.span(),
-                        format!(
-                            "{fmu} ({}) has no parameter {}",
-                            description.model_name,
-                            name.get_ref()
-                        ),
-                    )
-                })?;
+                .position(|x| &x.name == name.get_ref());
+            if found.is_none() && self.ignore_unknown_parameters {
+                log::warn!(
+                    "{}: {fmu} ({}) has no variable {}; the parameter is ignored, as SSP 1.0 says",
+                    self.location(&name.span()),
+                    description.model_name,
+                    name.get_ref()
+                );
+                continue;
+            }
+            let v = found.ok_or_else(|| {
+                self.error(
+                    name.span(),
+                    format!(
+                        "{fmu} ({}) has no parameter {}",
+                        description.model_name,
+                        name.get_ref()
+                    ),
+                )
+            })?;
             let variable = &description.variables[v];
             if !matches!(variable.causality.as_str(), "parameter" | "input")
                 || variable.variability == "constant"

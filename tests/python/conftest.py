@@ -1,5 +1,6 @@
 import json
 import pathlib
+import subprocess
 import sys
 
 import pytest
@@ -32,3 +33,25 @@ def fes_ilc():
     path = ROOT / "target" / "release" / "fes-ilc"
     assert path.exists(), f"{path} missing: run cargo build --release -p orchestrator"
     return str(path)
+
+
+FEEDTHROUGH = {0: "direct", 1: "predicted"}
+
+
+@pytest.fixture(scope="session")
+def fes_ilc_paper(fes_ilc, tmp_path_factory):
+    """fes-ilc paper for each (feedthrough, ordering), run once."""
+    runs = {}
+
+    def get(feedthrough, jacobi):
+        key = (feedthrough, jacobi)
+        if key not in runs:
+            out = tmp_path_factory.mktemp(f"paper_{FEEDTHROUGH[feedthrough]}_{'jacobi' if jacobi else 'gs'}")
+            args = [fes_ilc, "-q", "paper", "--feedthrough", FEEDTHROUGH[feedthrough], "--out", str(out)]
+            if jacobi:
+                args.append("--jacobi")
+            subprocess.run(args, check=True, cwd=ROOT, capture_output=True, text=True)
+            runs[key] = out
+        return runs[key]
+
+    return get

@@ -2,6 +2,12 @@
 ecos (ecospy), connected as the README says, and write one CSV of the series.
 
     python external_masters.py {libcosim|ecos} PLANT.fmu CONTROLLER.fmu OUT.csv trials name=value ...
+    python external_masters.py {libcosim-ssp|fmpy-ssp} SYSTEM.ssp OUT.csv trials
+
+The -ssp forms open an SSP 1.0 archive written by `fes-ilc paper` / `fes-ilc ssp export`
+with the tool's own SSP reader (libcosim: CosimExecution.from_ssp_file, which takes the
+step from the archive's OSP annotation; fmpy: simulate_ssp, which reads neither the step,
+the stop time nor the parameter bindings, so they are passed to it as its API asks).
 
 Each master runs in its own process (this script), so that a native failure cannot take
 the test process with it, and so that its log can be searched for FMU errors: both
@@ -69,24 +75,12 @@ def run_libcosim(plant_fmu, controller_fmu, trials, settings):
         assert ok, f"libcosim refused controller.{name} = {value}"
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
-    points = trials * SAMPLES_PER_TRIAL
     # libcosim's last-value observer samples after each step, before the exchange: the
     # plant's input then still holds the stimulation it received over that step, and the
     # outputs are those at the step's end. Row k takes the outputs at t_k from step k and
     # the received stimulation from step k + 1. At t_0 nothing has been observed yet: the
     # plant is at rest (position 0) and the controller's start values are used.
-    observed = {}
-    for n in range(1, points + 1):
-        assert execution.step(1), f"libcosim: step {n} failed"
-        ns = execution.status().current_time
-        k = round(ns / step_ns)
-        position, received = observer.last_real_values(plant, [PLANT["position"], PLANT["stimulation"]])
-        (reference,) = observer.last_real_values(controller, [CONTROLLER["reference"]])
-        (trial,) = observer.last_integer_values(controller, [CONTROLLER["trial"]])
-        observed.setdefault(k, {}).update(position=position, reference=reference, trial=trial)
-        observed.setdefault(k - 1, {})["stimulation"] = received
-    observed[0].update(position=0.0, reference=0.0, trial=0)
-    return [dict(k=k, **observed[k]) for k in range(points)]
+    return observe_libcosim(execution, observer, plant, controller, trials * SAMPLES_PER_TRIAL, step_ns)
 
 
 def run_ecos(plant_fmu, controller_fmu, trials, settings):
@@ -135,11 +129,84 @@ def run_ecos(plant_fmu, controller_fmu, trials, settings):
     return [dict(k=k, **observed[k]) for k in range(points)]
 
 
+def observe_libcosim(execution, observer, plant, controller, points, step_ns):
+    """Rows k = 0 .. points - 1 of a libcosim run, as described above run_libcosim."""
+    observed = {}
+    for n in range(1, points + 1):
+        assert execution.step(1), f"libcosim: step {n} failed"
+        ns = execution.status().current_time
+        k = round(ns / step_ns)
+        position, received = observer.last_real_values(plant, [PLANT["position"], PLANT["stimulation"]])
+        (reference,) = observer.last_real_values(controller, [CONTROLLER["reference"]])
+        (trial,) = observer.last_integer_values(controller, [CONTROLLER["trial"]])
+        observed.setdefault(k, {}).update(position=position, reference=reference, trial=trial)
+        observed.setdefault(k - 1, {})["stimulation"] = received
+    observed[0].update(position=0.0, reference=0.0, trial=0)
+    return [dict(k=k, **observed[k]) for k in range(points)]
+
+
+def run_libcosim_ssp(ssp, trials):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.DEBUG)
+    # no step given: libcosim must find it in the archive (osp:FixedStepAlgorithm)
+    execution = CosimExecution.from_ssp_file(ssp)
+    assert execution.num_slaves() == 2, f"libcosim found {execution.num_slaves()} components"
+    index = {}
+    for info in execution.slave_infos():
+        name = info.name.decode() if isinstance(info.name, bytes) else info.name
+        index[name] = info.index
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    step_ns = int(round(STEP * 1e9))
+    return observe_libcosim(execution, observer, index["plant"], index["controller"],
+                            trials * SAMPLES_PER_TRIAL, step_ns)
+
+
+def run_fmpy_ssp(ssp, trials):
+    from fmpy.ssp.simulation import simulate_ssp
+    from fmpy.ssp.ssd import ParameterSet, find_components, read_ssd
+
+    # fmpy reads (and schema-validates) the bindings but simulate_ssp applies only the
+    # parameter_set it is given, with names component.variable
+    description = read_ssd(ssp)
+    parameters = ParameterSet(name="bindings")
+    for component in find_components(description.system):
+        for binding in component.parameterBindings:
+            for parameter_set in binding.parameterValues:
+                for p in parameter_set.parameters:
+                    p.name = f"{component.name}.{binding.prefix or ''}{p.name}"
+                    parameters.parameters.append(p)
+    assert parameters.parameters, "the archive binds no parameters"
+    points = trials * SAMPLES_PER_TRIAL
+    # fmpy accumulates time and steps while t < stop: a stop half a step after the last
+    # step's start gives points - 1 steps whatever the rounding
+    result = simulate_ssp(ssp, stop_time=(points - 1.5) * STEP, step_size=STEP, parameter_set=parameters)
+    assert len(result) == points - 1, f"fmpy took {len(result)} steps, expected {points - 1}"
+    # fmpy's row i holds the values after step i + 1 (at t_{i+1}) under the time t_i,
+    # with every connector's value after the exchange: the plant's input there is the
+    # stimulation it receives over the next step, [t_{i+1}, t_{i+2}]. At t_0 the plant
+    # is at rest and every connector starts at 0 (fmpy's initial value).
+    rows = [dict(k=0, position=0.0, reference=0.0, trial=0, stimulation=0.0)]
+    for i, row in enumerate(result):
+        rows.append(dict(k=i + 1, position=float(row["plant.position"]), reference=float(row["controller.reference"]),
+                         trial=int(row["controller.trial"]), stimulation=float(row["plant.stimulation"])))
+    return rows
+
+
 def main():
-    master, plant_fmu, controller_fmu, out, trials = sys.argv[1:6]
-    settings = parse_settings(sys.argv[6:])
-    run = {"libcosim": run_libcosim, "ecos": run_ecos}[master]
-    rows = run(os.path.abspath(plant_fmu), os.path.abspath(controller_fmu), int(trials), settings)
+    master = sys.argv[1]
+    if master.endswith("-ssp"):
+        ssp, out, trials = sys.argv[2:5]
+        run = {"libcosim-ssp": run_libcosim_ssp, "fmpy-ssp": run_fmpy_ssp}[master]
+        rows = run(os.path.abspath(ssp), int(trials))
+    else:
+        plant_fmu, controller_fmu, out, trials = sys.argv[2:6]
+        settings = parse_settings(sys.argv[6:])
+        run = {"libcosim": run_libcosim, "ecos": run_ecos}[master]
+        rows = run(os.path.abspath(plant_fmu), os.path.abspath(controller_fmu), int(trials), settings)
     with open(out, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=["k", "position", "stimulation", "reference", "trial"])
         writer.writeheader()

@@ -43,25 +43,6 @@ def read_fes_ilc(path):
     return series
 
 
-@pytest.fixture(scope="session")
-def fes_ilc_paper(fes_ilc, tmp_path_factory):
-    """fes-ilc paper for each (feedthrough, ordering), run once."""
-    runs = {}
-
-    def get(feedthrough, jacobi):
-        key = (feedthrough, jacobi)
-        if key not in runs:
-            out = tmp_path_factory.mktemp(f"paper_{FEEDTHROUGH[feedthrough]}_{'jacobi' if jacobi else 'gs'}")
-            args = [fes_ilc, "-q", "paper", "--feedthrough", FEEDTHROUGH[feedthrough], "--out", str(out)]
-            if jacobi:
-                args.append("--jacobi")
-            subprocess.run(args, check=True, cwd=HERE.parents[1], capture_output=True, text=True)
-            runs[key] = out
-        return runs[key]
-
-    return get
-
-
 def run_external(master, plant_fmu, controller_fmu, out, settings):
     args = [sys.executable, str(HERE / "external_masters.py"), master, plant_fmu, controller_fmu, str(out), str(TRIALS)]
     args += [f"{k}={v}" for k, v in settings.items()]
