@@ -3,6 +3,7 @@ ecos (ecospy), connected as the README says, and write one CSV of the series.
 
     python external_masters.py {libcosim|ecos} PLANT.fmu CONTROLLER.fmu OUT.csv trials name=value ...
     python external_masters.py {libcosim-ssp|fmpy-ssp} SYSTEM.ssp OUT.csv trials
+    python external_masters.py libcosim-ssp-signals SYSTEM.ssp OUT.csv steps fmu.variable:Real|Boolean:vr ...
 
 The -ssp forms open an SSP 1.0 archive written by `fes-ilc paper` / `fes-ilc ssp export`
 with the tool's own SSP reader (libcosim: CosimExecution.from_ssp_file, which takes the
@@ -165,6 +166,37 @@ def run_libcosim_ssp(ssp, trials):
                             trials * SAMPLES_PER_TRIAL, step_ns)
 
 
+def run_libcosim_ssp_signals(ssp, steps, signals):
+    """Any SSP in libcosim: after each of `steps` steps, the named signals
+    (component.variable:Real|Boolean:valueReference), as rows k = 1 .. steps."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.DEBUG)
+    execution = CosimExecution.from_ssp_file(ssp)
+    index = {}
+    for info in execution.slave_infos():
+        index[info.name.decode() if isinstance(info.name, bytes) else info.name] = info.index
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    parsed = []
+    for signal in signals:
+        name, kind, vr = signal.split(":")
+        component, _ = name.split(".", 1)
+        parsed.append((name, index[component], kind, int(vr)))
+    rows = []
+    for n in range(1, steps + 1):
+        assert execution.step(1), f"libcosim: step {n} failed"
+        row = {"k": n}
+        for name, slave, kind, vr in parsed:
+            get = observer.last_real_values if kind == "Real" else observer.last_boolean_values
+            (value,) = get(slave, [vr])
+            row[name] = float(value)
+        rows.append(row)
+    return rows
+
+
 def run_fmpy_ssp(ssp, trials):
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import ParameterSet, find_components, read_ssd
@@ -198,6 +230,16 @@ def run_fmpy_ssp(ssp, trials):
 
 def main():
     master = sys.argv[1]
+    if master == "libcosim-ssp-signals":
+        ssp, out, steps = sys.argv[2:5]
+        rows = run_libcosim_ssp_signals(os.path.abspath(ssp), int(steps), sys.argv[5:])
+        with open(out, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            for row in rows:
+                writer.writerow({key: repr(value) for key, value in row.items()})
+        print(f"{master}: wrote {len(rows)} points to {out}", flush=True)
+        return
     if master.endswith("-ssp"):
         ssp, out, trials = sys.argv[2:5]
         run = {"libcosim-ssp": run_libcosim_ssp, "fmpy-ssp": run_fmpy_ssp}[master]

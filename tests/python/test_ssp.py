@@ -310,3 +310,72 @@ def test_a_hand_written_ssp_runs_as_fmpy_runs_it(fes_ilc, tmp_path):
     assert max(abs(float(r["source.y"])) for r in rows) == pytest.approx(AMPLITUDE, rel=0.01)
     # and fmpy, without the transformations, integrates something else
     assert abs(theirs["sub.sink.x"][-1] - float(rows[-1]["sub.sink.x"])) > 0.1
+
+
+def test_a_flat_hand_written_ssp_with_a_linear_transformation_runs_in_libcosim_as_in_fes_ilc(fes_ilc, tmp_path):
+    """libcosim applies ssc:LinearTransformation (through a function of its own), so the
+    transformed connection is compared with another tool's run, not only by hand."""
+    library = shared_libpython()
+    if library is None:
+        pytest.skip("this Python has no shared libpython, which a non-Python host needs to run a pythonfmu FMU")
+    for name, text in [("Wave", WAVE), ("Accumulator", ACCUMULATOR)]:
+        (tmp_path / f"{name}.py").write_text(text)
+        subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", f"{name}.py", "-d", "."],
+                       cwd=tmp_path, check=True, capture_output=True)
+    # the hand-written system without the nesting (libcosim reads flat systems only)
+    # and without the Boolean mapping (libcosim does not read it)
+    start = HAND_WRITTEN_SSD.index("      <ssd:System name=\"sub\">")
+    end = HAND_WRITTEN_SSD.index("      </ssd:System>") + len("      </ssd:System>\n")
+    flat = HAND_WRITTEN_SSD[:start] + """      <ssd:Component name="sink" source="resources/Accumulator.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="on" kind="input"><ssc:Boolean/></ssd:Connector>
+          <ssd:Connector name="x" kind="output"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="gain" kind="parameter"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+        <ssd:ParameterBindings><ssd:ParameterBinding source="resources/sink.ssv"/></ssd:ParameterBindings>
+      </ssd:Component>
+""" + HAND_WRITTEN_SSD[end:]
+    flat = flat.replace('endElement="sub" endConnector="in"', 'endElement="sink" endConnector="u"')
+    mapping = flat[flat.index("<ssc:BooleanMappingTransformation>"):flat.index("</ssc:BooleanMappingTransformation>")
+                   + len("</ssc:BooleanMappingTransformation>")]
+    flat = flat.replace(mapping, "").replace('endElement="sub" endConnector="enable"', 'endElement="sink" endConnector="on"')
+    flat = flat.replace('<ssd:ParameterBinding source="resources/sub.ssv" prefix="sub."/>', '')
+    flat = flat.replace("    <ssd:ParameterBindings>\n      \n    </ssd:ParameterBindings>\n", "")
+    ok, log = validate(flat.encode(), "SystemStructureDescription.xsd")
+    assert ok, log + flat
+    ssp = tmp_path / "flat.ssp"
+    with zipfile.ZipFile(ssp, "w") as z:
+        z.writestr("SystemStructure.ssd", flat)
+        z.writestr("resources/sink.ssv", SUB_SSV.replace("sink.gain", "gain"))
+        z.write(tmp_path / "Wave.fmu", "resources/Wave.fmu")
+        z.write(tmp_path / "Accumulator.fmu", "resources/Accumulator.fmu")
+    from fmpy import read_model_description
+
+    signals = []
+    for component, fmu, variables in [("source", "Wave", ["y", "positive"]), ("sink", "Accumulator", ["u", "x"])]:
+        described = {v.name: v for v in read_model_description(str(tmp_path / f"{fmu}.fmu")).modelVariables}
+        signals += [f"{component}.{v}:{described[v].type}:{described[v].valueReference}" for v in variables]
+    done = subprocess.run([sys.executable, str(HERE / "external_masters.py"), "libcosim-ssp-signals", str(ssp),
+                           str(tmp_path / "libcosim.csv"), str(STEPS)] + signals,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, (done.stdout + done.stderr)[-3000:]
+    assert "SSP parameter set" not in done.stdout + done.stderr, "libcosim did not apply a parameter"
+    with open(tmp_path / "libcosim.csv") as f:
+        theirs = {int(r["k"]): r for r in csv.DictReader(f)}
+    environment = dict(os.environ, LD_PRELOAD=str(library), PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    out = tmp_path / "ours"
+    done = subprocess.run([fes_ilc, "-q", "run", str(ssp), "--jacobi", "--out", str(out)], env=environment,
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    with open(out / "signals.csv") as f:
+        ours = list(csv.DictReader(f))
+    assert len(ours) == STEPS + 1 and len(theirs) == STEPS
+    # libcosim observes after each step, before its exchange: the outputs at t_k and the
+    # input the sink received over the step that ended there, [t_{k-1}, t_k]
+    for k in range(1, STEPS + 1):
+        for name in ("source.y", "source.positive", "sink.x"):
+            assert abs(float(ours[k][name]) - float(theirs[k][name])) <= 1e-12, (k, name, ours[k][name], theirs[k][name])
+        received = FACTOR * float(ours[k - 1]["source.y"]) + OFFSET
+        assert abs(float(theirs[k]["sink.u"]) - received) <= 1e-12, (k, theirs[k]["sink.u"], received)
+    assert float(ours[-1]["sink.x"]) != 0.0
