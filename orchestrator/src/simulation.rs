@@ -184,7 +184,25 @@ impl LoadedSystem {
                     format!("FMU file {} does not exist", path.display()),
                 ));
             }
-            fmus.push(Arc::new(archive::load(&path, max_unpacked_bytes)?));
+            let fmu = archive::load(&path, max_unpacked_bytes).map_err(|e| {
+                // inside an unpacked SSP the path means nothing to the user: name the
+                // component and its line instead, and the FMU by its place in the archive
+                match &system.unpacked {
+                    Some(folder) => {
+                        let inside = folder.path().display().to_string();
+                        let message = e
+                            .to_string()
+                            .replace(&format!("{inside}/"), "")
+                            .replace(&inside, "");
+                        system.error(
+                            system.spec.fmu[i].path.span(),
+                            format!("component {}: {message}", system.spec.fmu[i].name.get_ref()),
+                        )
+                    }
+                    None => e,
+                }
+            })?;
+            fmus.push(Arc::new(fmu));
         }
         let loaded = LoadedSystem { system, fmus };
         // check everything that can be checked before running

@@ -228,7 +228,7 @@ impl Sweep {
             .parent()
             .unwrap_or(Path::new("."))
             .join(spec.system.get_ref());
-        if !system_path.is_file() {
+        if !(system_path.is_file() || crate::ssp::is_ssp(&system_path)) {
             return Err(line_error(
                 path,
                 &text,
@@ -236,7 +236,7 @@ impl Sweep {
                 format!("the system {} does not exist", system_path.display()),
             ));
         }
-        let mut system = System::load(&system_path)?;
+        let mut system = System::load_any(&system_path, max_unpacked_bytes)?;
         if let Some(trials) = spec.trials {
             system.spec.trials = Some(trials);
             system.spec.stop_time = None;

@@ -607,3 +607,59 @@ fn bindings_apply_with_the_standards_precedence_and_inline_values() {
         "K_B2 changes the plant's response"
     );
 }
+
+#[test]
+fn an_fmi_3_component_is_refused_naming_the_component_and_its_line() {
+    // an FMU whose modelDescription says FMI 3.0
+    let dir = tempfile::tempdir().unwrap();
+    let fmu3 = {
+        let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+        zip.start_file(
+            "modelDescription.xml",
+            zip::write::SimpleFileOptions::default(),
+        )
+        .unwrap();
+        zip.write_all(b"<?xml version=\"1.0\"?>\n<fmiModelDescription fmiVersion=\"3.0\" modelName=\"x\" instantiationToken=\"t\"/>\n")
+            .unwrap();
+        zip.finish().unwrap().into_inner()
+    };
+    let ssd = description(
+        &PLANTS.replacen("resources/FesPlant.fmu", "resources/Three.fmu", 1),
+        "",
+    );
+    let archive = ssp(
+        dir.path(),
+        "three.ssp",
+        &[
+            ("SystemStructure.ssd", ssd.clone().into_bytes()),
+            ("resources/FesPlant.fmu", plant_bytes()),
+            ("resources/Three.fmu", fmu3),
+        ],
+    );
+    let o = fes_ilc(&[
+        "run",
+        archive.to_str().unwrap(),
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    let line = format!("line {}", line_of(&ssd, "Three.fmu"));
+    for part in [
+        "three.ssp (SystemStructure.ssd)",
+        line.as_str(),
+        "component plant",
+        "resources/Three.fmu",
+        "only FMI 2.0 is supported",
+    ] {
+        assert!(
+            o.stderr.contains(part),
+            "expected {part:?} in: {}",
+            o.stderr
+        );
+    }
+    assert!(
+        !o.stderr.contains("fes-ilc-fmu-"),
+        "no temporary path in the message: {}",
+        o.stderr
+    );
+}
