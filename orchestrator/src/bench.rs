@@ -3,8 +3,8 @@
 
 use crate::Error;
 use crate::paper::{self, PaperOptions};
-use crate::simulation::{LoadedSystem, RunOptions};
-use crate::system::{System, Value};
+use cosim::simulation::{LoadedSystem, RunOptions};
+use cosim::system::{System, Value};
 use fes_controller::FesController;
 use fes_plant::FesPlant;
 use fmi_boundary::model::{Events, Model};
@@ -174,7 +174,7 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
     // against 3216 steps) and the orchestrator through the C API with every signal
     // of the paper system recorded
     let system = System::load(&options.system)?;
-    let loaded = LoadedSystem::load(system, crate::archive::DEFAULT_MAX_UNPACKED_BYTES)?;
+    let loaded = LoadedSystem::load(system, cosim::archive::DEFAULT_MAX_UNPACKED_BYTES)?;
     let run_options = RunOptions {
         overrides: vec![
             ("controller".into(), "mode".into(), Value::Integer(1)),
@@ -264,7 +264,7 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
     let mut parse = Vec::new();
     for _ in 0..3 {
         let started = Instant::now();
-        crate::model_description::parse(&text).map_err(|e| Error::Input(e.to_string()))?;
+        cosim::model_description::parse(&text).map_err(|e| Error::Input(e.to_string()))?;
         parse.push(started.elapsed().as_secs_f64());
     }
     // 4. fes-ilc paper as a whole
@@ -277,12 +277,12 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
             system: options.system.clone(),
             out: out.path().to_path_buf(),
             step: 0.05,
-            ordering: crate::master::Ordering::GaussSeidel,
+            ordering: cosim::master::Ordering::GaussSeidel,
             tables: None,
             feedthrough: paper::Feedthrough::Direct,
             progress: false,
             logging_on: false,
-            max_unpacked_bytes: crate::archive::DEFAULT_MAX_UNPACKED_BYTES,
+            max_unpacked_bytes: cosim::archive::DEFAULT_MAX_UNPACKED_BYTES,
         })?;
         wall.push(started.elapsed().as_secs_f64());
         stepping.push(outcome.stepping_seconds);

@@ -2,12 +2,12 @@
 #![forbid(unsafe_code)]
 
 use clap::{Args, Parser, Subcommand};
-use orchestrator::master::{Ordering, RunEnd};
+use cosim::master::{Ordering, RunEnd};
+use cosim::simulate::{self, SimulateOptions};
+use cosim::simulation::{LoadedSystem, RunOptions};
+use cosim::system::System;
+use cosim::{Error, csv, info, metrics};
 use orchestrator::paper::{self, PaperOptions};
-use orchestrator::simulate::{self, SimulateOptions};
-use orchestrator::simulation::{LoadedSystem, RunOptions};
-use orchestrator::system::System;
-use orchestrator::{Error, csv, info, metrics};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
@@ -21,7 +21,7 @@ struct Cli {
     #[command(flatten)]
     verbosity: Verbosity,
     /// Refuse FMU archives whose unpacked size exceeds this many bytes
-    #[arg(long, global = true, default_value_t = orchestrator::archive::DEFAULT_MAX_UNPACKED_BYTES)]
+    #[arg(long, global = true, default_value_t = cosim::archive::DEFAULT_MAX_UNPACKED_BYTES)]
     max_unpacked_bytes: u64,
     #[command(subcommand)]
     command: Command,
@@ -384,10 +384,10 @@ fn run(cli: Cli) -> Result<(), Error> {
                 Error::Input("sweep: give a sweep file (or: sweep merge DIR...)".into())
             })?;
             if let Some(n) = threads {
-                if n == 0 || n > orchestrator::limits::MAX_THREADS {
+                if n == 0 || n > cosim::limits::MAX_THREADS {
                     return Err(Error::Input(format!(
                         "--threads {n}: give 1 to {} worker threads",
-                        orchestrator::limits::MAX_THREADS
+                        cosim::limits::MAX_THREADS
                     )));
                 }
             }
@@ -442,7 +442,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 overrides,
                 ..Default::default()
             };
-            let exported = orchestrator::ssp::export(&loaded, &options, &out)?;
+            let exported = cosim::ssp::export(&loaded, &options, &out)?;
             if !cli.verbosity.quiet {
                 println!(
                     "Wrote {}: {} components, {} connections, {} parameters, step {} s, stop time {} s",
@@ -481,11 +481,11 @@ fn main() {
     // SIGINT and SIGTERM: remove this process's unpacked FMUs, then stop; folders that
     // a SIGKILL or an abort left behind are removed by the next run
     let _ = ctrlc::set_handler(|| {
-        orchestrator::archive::remove_live_folders();
+        cosim::archive::remove_live_folders();
         eprintln!("interrupted");
         std::process::exit(130);
     });
-    let stale = orchestrator::archive::remove_stale_folders();
+    let stale = cosim::archive::remove_stale_folders();
     if stale > 0 {
         log::info!("removed {stale} temporary FMU folders left by processes that no longer run");
     }

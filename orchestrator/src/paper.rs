@@ -1,13 +1,13 @@
 //! `fes-ilc paper`: the paper's three scenarios on the paper's system, with
 //! summary.json, one CSV per scenario, SVG figures and report.md.
 
-use crate::master::{Ordering, Recording, RunEnd};
-use crate::metrics;
 use crate::paper_tables::PaperTables;
 use crate::plots::{self, PALETTE, Series};
-use crate::simulation::{LoadedSystem, RunOptions};
-use crate::system::{System, Value};
-use crate::{Error, write_atomically};
+use cosim::master::{Ordering, Recording, RunEnd};
+use cosim::metrics;
+use cosim::simulation::{LoadedSystem, RunOptions};
+use cosim::system::{System, Value};
+use cosim::{Error, write_atomically};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -302,7 +302,7 @@ fn write_csv(run: &ScenarioRun, path: &Path) -> Result<(), Error> {
         "learned_offset",
         "constraint",
     ];
-    crate::csv::write_columns(path, &header, &columns, false)
+    cosim::csv::write_columns(path, &header, &columns, false)
 }
 
 /// What `run` produced.
@@ -449,7 +449,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
             overrides: scenario.overrides(options.step),
             ..Default::default()
         };
-        crate::ssp::export(&loaded, &run_options, &options.out.join(PAPER_SSP))?;
+        cosim::ssp::export(&loaded, &run_options, &options.out.join(PAPER_SSP))?;
     }
     let summary = Summary {
         configuration: Configuration {

@@ -19,12 +19,12 @@
 //! # absolute: low = 1.0, high = 2.0 (uniform) or mean = 1.5, sd = 0.1 (normal)
 //! ```
 
-use crate::master::RunEnd;
-use crate::metrics;
-use crate::model_description::VariableType;
-use crate::simulation::{LoadedSystem, RunOptions};
-use crate::system::{System, Value};
-use crate::{Error, write_atomically};
+use cosim::master::RunEnd;
+use cosim::metrics;
+use cosim::model_description::VariableType;
+use cosim::simulation::{LoadedSystem, RunOptions};
+use cosim::system::{System, Value};
+use cosim::{Error, write_atomically};
 use rayon::prelude::*;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -208,7 +208,7 @@ fn line_error(
     Error::Input(format!(
         "{}, line {}: {message}",
         file.display(),
-        crate::system::line_of(text, span.start)
+        cosim::system::line_of(text, span.start)
     ))
 }
 
@@ -220,7 +220,7 @@ impl Sweep {
         let spec: SweepFile = toml::from_str(&text).map_err(|e| {
             let line = e
                 .span()
-                .map(|s| crate::system::line_of(&text, s.start))
+                .map(|s| cosim::system::line_of(&text, s.start))
                 .unwrap_or(0);
             Error::Input(format!("{}, line {line}: {}", path.display(), e.message()))
         })?;
@@ -228,7 +228,7 @@ impl Sweep {
             .parent()
             .unwrap_or(Path::new("."))
             .join(spec.system.get_ref());
-        if !(system_path.is_file() || crate::ssp::is_ssp(&system_path)) {
+        if !(system_path.is_file() || cosim::ssp::is_ssp(&system_path)) {
             return Err(line_error(
                 path,
                 &text,
@@ -320,11 +320,11 @@ impl Sweep {
                             if r.count == 0 {
                                 return Err(refuse("the range is empty (count = 0)".into()));
                             }
-                            if r.count as u64 > crate::limits::MAX_CONFIGURATIONS {
+                            if r.count as u64 > cosim::limits::MAX_CONFIGURATIONS {
                                 return Err(refuse(format!(
                                     "count = {} is more than the {} configurations a sweep may have",
                                     r.count,
-                                    crate::limits::MAX_CONFIGURATIONS
+                                    cosim::limits::MAX_CONFIGURATIONS
                                 )));
                             }
                             if r.count == 1 {
@@ -385,7 +385,7 @@ impl Sweep {
                     .iter()
                     .try_fold(1u64, |n, a| n.checked_mul(a.len() as u64));
                 match count {
-                    Some(n) if n <= crate::limits::MAX_CONFIGURATIONS => {}
+                    Some(n) if n <= cosim::limits::MAX_CONFIGURATIONS => {}
                     _ => {
                         return Err(Error::Input(format!(
                             "{}: the grid has {} configurations; at most {} are allowed",
@@ -394,18 +394,18 @@ impl Sweep {
                                 .map(|a| a.len().to_string())
                                 .collect::<Vec<_>>()
                                 .join(" x "),
-                            crate::limits::MAX_CONFIGURATIONS
+                            cosim::limits::MAX_CONFIGURATIONS
                         )));
                     }
                 }
                 (varied, Design::Grid { axes })
             }
             (Some(mc), true) => {
-                if mc.samples == 0 || mc.samples as u64 > crate::limits::MAX_CONFIGURATIONS {
+                if mc.samples == 0 || mc.samples as u64 > cosim::limits::MAX_CONFIGURATIONS {
                     return Err(Error::Input(format!(
                         "{}: monte_carlo.samples must be between 1 and {}, got {}",
                         path.display(),
-                        crate::limits::MAX_CONFIGURATIONS,
+                        cosim::limits::MAX_CONFIGURATIONS,
                         mc.samples
                     )));
                 }

@@ -1,0 +1,67 @@
+//! `cosim`: a general FMI 2.0 co-simulation master, usable without the paper's
+//! application (which lives in the `orchestrator` crate, the `fes-ilc` binary).
+//!
+//! Layers, top to bottom:
+//! - [`simulation`]: a system description made runnable ([`simulation::LoadedSystem`]),
+//!   and [`simulate`], one FMU alone as fmpy's `simulate_fmu` runs it;
+//! - [`system`] (TOML) and [`ssp`] (SSP 1.0): system descriptions, every error naming
+//!   the file, the line and the variable;
+//! - [`master`]: the fixed-step algorithm over a [`master::Slave`] trait (FMUs, or mocks
+//!   in tests), Gauss-Seidel in dependency order or Jacobi;
+//! - [`archive`] and [`model_description`]: opening an FMU, refusing anything unsafe;
+//!   `fmi_boundary::import` is the only code that touches the FMI C API.
+//!
+//! ```no_run
+//! use cosim::simulation::{LoadedSystem, RunOptions};
+//! use cosim::system::System;
+//!
+//! # fn main() -> Result<(), cosim::Error> {
+//! let path = std::path::Path::new("orchestrator/systems/paper.toml");
+//! let limit = cosim::archive::DEFAULT_MAX_UNPACKED_BYTES;
+//! let loaded = LoadedSystem::load(System::load_any(path, limit)?, limit)?;
+//! let result = loaded.run(&RunOptions::default(), |_step| {})?;
+//! let position = result.recording.column("plant.position").unwrap();
+//! println!("{} points, last position {} m", position.len(), position[position.len() - 1]);
+//! # Ok(())
+//! # }
+//! ```
+#![forbid(unsafe_code)]
+
+pub mod archive;
+pub mod csv;
+pub mod info;
+pub mod limits;
+pub mod master;
+pub mod metrics;
+pub mod model_description;
+pub mod simulate;
+pub mod simulation;
+pub mod ssp;
+pub mod system;
+
+/// Errors by kind: bad input (exit status 2) or a failed simulation (exit status 1).
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("{0}")]
+    Input(String),
+    #[error("{0}")]
+    Simulation(String),
+}
+
+impl Error {
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::Input(_) => 2,
+            Error::Simulation(_) => 1,
+        }
+    }
+}
+
+/// Write `bytes` to `path` through a sibling file and a rename, so that a reader or a
+/// kill never sees half a file.
+pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> Result<(), Error> {
+    let partial = path.with_extension("partial");
+    std::fs::write(&partial, bytes)
+        .map_err(|e| Error::Input(format!("{}: {e}", partial.display())))?;
+    std::fs::rename(&partial, path).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
+}
