@@ -3,13 +3,15 @@
 
 use crate::Error;
 use crate::archive::{self, LoadedFmu};
+use crate::master::observer::Progress;
 use crate::master::{
-    self, Connection, Execution, Feedthrough, Kind, Ordering, Recording, RunConfig, RunEnd, Slave,
-    SlaveError, StepResult, VariableRef,
+    self, Connection, Execution, Feedthrough, Kind, Observer, Ordering, Recorder, Recording,
+    RunConfig, RunEnd, Slave, SlaveError, StepResult, VariableRef,
 };
 use crate::model_description::{ModelDescription, VariableType};
 use crate::system::{System, Value};
 use fmi_boundary::import::{Instance, LogSink, StepOutcome};
+use std::collections::HashSet;
 use std::sync::Arc;
 
 /// An FMU instance as a master's [`Slave`].
@@ -160,6 +162,19 @@ pub struct RunOptions {
 pub struct LoadedSystem {
     pub system: System,
     pub fmus: Vec<Arc<LoadedFmu>>,
+    /// connections, schedule and observed signals, resolved once for every run
+    pub resolved: Resolved,
+}
+
+/// What every run of a loaded system shares: its connections to value references, the
+/// exchange schedule, the feedthrough and the signals observed.
+#[derive(Debug, Clone, Default)]
+pub struct Resolved {
+    pub connections: Vec<Connection>,
+    pub order: Vec<Vec<usize>>,
+    pub feedthrough: Vec<Feedthrough>,
+    pub outputs: HashSet<VariableRef>,
+    pub observed: Vec<(String, VariableRef)>,
 }
 
 /// The outcome of one run.
@@ -204,16 +219,86 @@ impl LoadedSystem {
             })?;
             fmus.push(Arc::new(fmu));
         }
-        let loaded = LoadedSystem { system, fmus };
-        // check everything that can be checked before running
+        let mut loaded = LoadedSystem {
+            system,
+            fmus,
+            resolved: Resolved::default(),
+        };
+        // check everything that can be checked before running, and resolve it once
         let descriptions = loaded.descriptions();
         loaded.system.check_connectors(&descriptions)?;
-        loaded.system.connections(&descriptions)?;
         for (i, d) in descriptions.iter().enumerate() {
             loaded.system.parameters(i, d)?;
         }
-        loaded.recorded(&descriptions)?;
+        let resolved = loaded.resolve(&descriptions)?;
+        loaded.resolved = resolved;
         Ok(loaded)
+    }
+
+    fn resolve(&self, descriptions: &[&ModelDescription]) -> Result<Resolved, Error> {
+        let spec = &self.system.spec;
+        let reference = |e: &crate::system::Endpoint| {
+            let v = &descriptions[e.component].variables[e.variable];
+            VariableRef {
+                slave: e.component,
+                kind: kind(v.kind),
+                vr: v.value_reference,
+            }
+        };
+        let connections: Vec<Connection> = self
+            .system
+            .connections(descriptions)?
+            .iter()
+            .map(|c| Connection {
+                from: reference(&c.from),
+                to: reference(&c.to),
+                label: c.label.clone(),
+                transformation: c.transformation,
+            })
+            .collect();
+        let mut feedthrough = Vec::new();
+        let mut outputs = HashSet::new();
+        for (c, d) in descriptions.iter().enumerate() {
+            let make = |i: usize| VariableRef {
+                slave: c,
+                kind: kind(d.variables[i].kind),
+                vr: d.variables[i].value_reference,
+            };
+            for (i, v) in d.variables.iter().enumerate() {
+                if v.causality == "output" {
+                    outputs.insert(make(i));
+                }
+            }
+            for (output, inputs) in d.feedthrough() {
+                for input in inputs {
+                    feedthrough.push(Feedthrough {
+                        input: make(input),
+                        output: make(output),
+                    });
+                }
+            }
+        }
+        let name_of = |v: VariableRef| {
+            let d = descriptions[v.slave];
+            let var = d
+                .variables
+                .iter()
+                .find(|x| x.value_reference == v.vr && kind(x.kind) == v.kind);
+            format!(
+                "{}.{}",
+                spec.fmu[v.slave].name.get_ref(),
+                var.map_or("?", |x| x.name.as_str())
+            )
+        };
+        let order = master::exchange_order(&connections, &feedthrough, &name_of)
+            .map_err(|e| Error::Input(format!("{}: {e}", self.system.file.display())))?;
+        Ok(Resolved {
+            connections,
+            order,
+            feedthrough,
+            outputs,
+            observed: self.recorded(descriptions)?,
+        })
     }
 
     /// A parameter's value as runs use it before overrides: the system file's value,
@@ -406,72 +491,40 @@ impl LoadedSystem {
         Ok(slaves)
     }
 
-    /// Instantiate, initialise and run the system once.
+    /// Instantiate, initialise and run the system once, recording every observed
+    /// signal; `progress` sees the index of each communication point.
     pub fn run(&self, options: &RunOptions, progress: impl FnMut(u64)) -> Result<RunResult, Error> {
-        let spec = &self.system.spec;
-        let descriptions = self.descriptions();
+        let mut recorder = Recorder::default();
+        let mut progress = Progress(progress);
+        let mut outcome = self.run_observed(options, &mut [&mut recorder, &mut progress])?;
+        outcome.recording = recorder.recording;
+        Ok(outcome)
+    }
+
+    /// Instantiate, initialise and run the system once, handing every communication
+    /// point to the observers (the returned recording is empty).
+    pub fn run_observed(
+        &self,
+        options: &RunOptions,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<RunResult, Error> {
         let (start, _, step, steps) = self.timing(options)?;
         let slaves = self.initialise(options)?;
-        let resolved = self.system.connections(&descriptions)?;
-        let reference = |e: &crate::system::Endpoint| {
-            let v = &descriptions[e.component].variables[e.variable];
-            VariableRef {
-                slave: e.component,
-                kind: kind(v.kind),
-                vr: v.value_reference,
-            }
-        };
-        let connections: Vec<Connection> = resolved
-            .iter()
-            .map(|c| Connection {
-                from: reference(&c.from),
-                to: reference(&c.to),
-                label: c.label.clone(),
-                transformation: c.transformation,
-            })
-            .collect();
-        let mut feedthrough = Vec::new();
-        for (c, d) in descriptions.iter().enumerate() {
-            for (output, inputs) in d.feedthrough() {
-                for input in inputs {
-                    let make = |i: usize| VariableRef {
-                        slave: c,
-                        kind: kind(d.variables[i].kind),
-                        vr: d.variables[i].value_reference,
-                    };
-                    feedthrough.push(Feedthrough {
-                        input: make(input),
-                        output: make(output),
-                    });
-                }
-            }
-        }
-        let name_of = |v: VariableRef| {
-            let d = descriptions[v.slave];
-            let var = d
-                .variables
-                .iter()
-                .find(|x| x.value_reference == v.vr && kind(x.kind) == v.kind);
-            format!(
-                "{}.{}",
-                spec.fmu[v.slave].name.get_ref(),
-                var.map_or("?", |x| x.name.as_str())
-            )
-        };
-        let order = master::exchange_order(&connections, &feedthrough, &name_of)
-            .map_err(|e| Error::Input(format!("{}: {e}", self.system.file.display())))?;
-        let mut record = self.recorded(&descriptions)?;
+        let r = &self.resolved;
+        let mut observed = r.observed.clone();
         if let Some(keep) = &options.record_only {
-            record.retain(|(name, _)| keep.iter().any(|k| k.trim() == name));
+            observed.retain(|(name, _)| keep.iter().any(|k| k.trim() == name));
         }
         let mut execution = Execution {
             slaves: slaves
                 .into_iter()
                 .map(|s| Box::new(s) as Box<dyn Slave>)
                 .collect(),
-            connections,
-            order,
-            record,
+            connections: r.connections.clone(),
+            order: r.order.clone(),
+            feedthrough: r.feedthrough.clone(),
+            outputs: r.outputs.clone(),
+            observed,
         };
         let config = RunConfig {
             start_time: start,
@@ -480,15 +533,16 @@ impl LoadedSystem {
             ordering: options.ordering.unwrap_or(Ordering::GaussSeidel),
         };
         let started = std::time::Instant::now();
-        let (recording, end) = execution.run(&config, progress);
+        let end = execution.run(&config, observers);
         let stepping_seconds = started.elapsed().as_secs_f64();
-        // fmi2Terminate after a completed run; after a failure the instances are in
-        // the error state, from which FMI 2.0 allows only fmi2FreeInstance (or a reset)
-        if matches!(end, RunEnd::Completed) {
+        // fmi2Terminate after a completed run or one the FMU ended; after a failure the
+        // instances are in the error state, from which FMI 2.0 allows only
+        // fmi2FreeInstance (or a reset)
+        if matches!(end, RunEnd::Completed | RunEnd::Terminated { .. }) {
             execution.terminate();
         }
         Ok(RunResult {
-            recording,
+            recording: Recording::default(),
             end,
             step,
             steps,

@@ -9,7 +9,9 @@
 //! 4. checks its arguments (null pointers, value references, types, finiteness),
 //! 5. logs every error through the environment's logger callback.
 
-use crate::model::{Access, BaseType, Causality, Events, Model, StepError, Variability, Variable};
+use crate::model::{
+    Access, BaseType, Causality, Events, Fresh, Model, StepError, Variability, Variable,
+};
 use crate::sys::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
@@ -154,7 +156,7 @@ struct Snapshot<M: Model> {
 
 /// One FMU instance: the model and what the FMI layer needs around it.
 pub struct Instance<M: Model> {
-    model: M,
+    model: Fresh<M>,
     state: MachineState,
     name: CString,
     logger: fmi2CallbackLogger,
@@ -203,8 +205,7 @@ impl<M: Model> Instance<M> {
 
     fn enter_error(&mut self) {
         self.state = MachineState::Error;
-        self.model.fail_safe();
-        self.model.refresh();
+        self.model.change(|m| m.fail_safe());
     }
 
     /// After fmi2Set*: a parameter set before initialisation ends may change outputs
@@ -216,9 +217,8 @@ impl<M: Model> Instance<M> {
                 MachineState::Instantiated | MachineState::InitializationMode
             )
         {
-            self.model.parameters_changed();
+            self.model.change(|m| m.parameters_changed());
         }
-        self.model.refresh();
     }
 
     fn flush_events(&mut self) {
@@ -296,7 +296,7 @@ impl<M: Model> Instance<M> {
         Snapshot {
             format_version: SNAPSHOT_FORMAT,
             guid: crate::description::guid::<M>(),
-            model: self.model.clone(),
+            model: self.model.state().clone(),
             time: self.time,
             start_time: self.start_time,
             stop_time: self.stop_time,
@@ -306,8 +306,7 @@ impl<M: Model> Instance<M> {
     }
 
     fn restore(&mut self, snapshot: &Snapshot<M>) {
-        self.model = snapshot.model.clone();
-        self.model.refresh();
+        self.model = Fresh::new(snapshot.model.clone());
         self.time = snapshot.time;
         self.start_time = snapshot.start_time;
         self.stop_time = snapshot.stop_time;
@@ -475,7 +474,7 @@ pub unsafe fn instantiate<M: Model>(
             slot[vr] = Some(row);
         }
         let instance = Instance::<M> {
-            model: M::default(),
+            model: Fresh::new(M::default()),
             state: MachineState::Instantiated,
             name: CString::new(if name.is_empty() {
                 M::MODEL_IDENTIFIER.to_string()
@@ -526,7 +525,6 @@ pub unsafe fn instantiate<M: Model>(
             instance.log_error("fmi2Instantiate: too many live instances in this process (4096)");
             return std::ptr::null_mut();
         }
-        unsafe { (*pointer).model.refresh() };
         pointer as fmi2Component
     })
 }
@@ -616,11 +614,11 @@ pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Statu
 /// FMI 2.0 pointers.
 pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
     enter::<M>(c, Function::ExitInitializationMode, |instance| {
+        let (start, stop) = (instance.start_time, instance.stop_time);
         instance
             .model
-            .exit_initialization(instance.start_time, instance.stop_time)
+            .change(|m| m.exit_initialization(start, stop))
             .map_err(|e| format!("fmi2ExitInitializationMode: {e}"))?;
-        instance.model.refresh();
         instance.time = instance.start_time;
         instance.state = MachineState::StepComplete;
         Ok(OK)
@@ -640,8 +638,7 @@ pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
 /// FMI 2.0 pointers.
 pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
     enter::<M>(c, Function::Reset, |instance| {
-        instance.model = M::default();
-        instance.model.refresh();
+        instance.model = Fresh::new(M::default());
         instance.state = MachineState::Instantiated;
         instance.start_time = 0.0;
         instance.stop_time = None;
@@ -664,10 +661,12 @@ macro_rules! getter {
             enter::<M>(c, Function::GetVariable, |instance| {
                 let references = unsafe { slice(vr, nvr, "vr") }?;
                 let values = unsafe { slice_mut(value, nvr, "value") }?;
+                // outputs computed once after the last change, then only read
+                instance.model.read();
                 for (r, out) in references.iter().zip(values.iter_mut()) {
                     let variable = instance.variable($base, *r)?;
                     if let Access::$variant { get, .. } = variable.access {
-                        let value = get(&instance.model);
+                        let value = get(instance.model.state());
                         check_output(variable, &value)?;
                         *out = $convert(value);
                     }
@@ -781,7 +780,7 @@ pub unsafe fn set_real<M: Model>(
             }
             check_range("fmi2SetReal", variable, *v)?;
             if let Access::Real { set: Some(set), .. } = variable.access {
-                set(&mut instance.model, *v);
+                instance.model.change(|m| set(m, *v));
             }
             parameter |= variable.causality == Causality::Parameter;
         }
@@ -807,7 +806,7 @@ pub unsafe fn set_integer<M: Model>(
             instance.check_settable(variable)?;
             check_range("fmi2SetInteger", variable, *v as f64)?;
             if let Access::Integer { set: Some(set), .. } = variable.access {
-                set(&mut instance.model, *v);
+                instance.model.change(|m| set(m, *v));
             }
             parameter |= variable.causality == Causality::Parameter;
         }
@@ -832,7 +831,7 @@ pub unsafe fn set_boolean<M: Model>(
             let variable = instance.variable(BaseType::Boolean, *r)?;
             instance.check_settable(variable)?;
             if let Access::Boolean { set: Some(set), .. } = variable.access {
-                set(&mut instance.model, *v != 0);
+                instance.model.change(|m| set(m, *v != 0));
             }
             parameter |= variable.causality == Causality::Parameter;
         }
@@ -1109,7 +1108,6 @@ pub unsafe fn do_step<M: Model>(
         instance.events.enabled = instance.log_events;
         let mut events = std::mem::take(&mut instance.events);
         let outcome = instance.model.do_step(t, h, &mut events);
-        instance.model.refresh();
         instance.events = events;
         instance.flush_events();
         match outcome {

@@ -196,9 +196,9 @@ pub trait Model: Default + Clone + Serialize + DeserializeOwned + Send + 'static
     /// non-finite input): put the outputs into a safe state.
     fn fail_safe(&mut self) {}
 
-    /// Called after anything that changes the inputs or the state (fmi2Set*, fmi2DoStep,
-    /// initialisation, state restore): a model may compute its outputs here once, so
-    /// that its getters only read them.
+    /// Compute the outputs for the current inputs, parameters and state, so that the
+    /// getters only read them. Never called directly: [`Fresh`] calls it before the
+    /// first read or step after any change, so no caller can forget it.
     fn refresh(&mut self) {}
 
     /// Called after fmi2Set* changed a parameter before fmi2ExitInitializationMode,
@@ -206,6 +206,50 @@ pub trait Model: Default + Clone + Serialize + DeserializeOwned + Send + 'static
     /// (through state built at initialisation) updates them here, so that outputs read
     /// in Initialization Mode reflect the parameters just set.
     fn parameters_changed(&mut self) {}
+}
+
+/// A model whose outputs are always those of its current inputs, parameters and state:
+/// every change goes through [`Fresh::change`] (or a step), and [`Model::refresh`] runs
+/// before the next read or step that follows one, once. The FMI export layer holds its
+/// model this way, and so should any in-process caller.
+#[derive(Debug, Clone)]
+pub struct Fresh<M: Model> {
+    model: M,
+    stale: bool,
+}
+
+impl<M: Model> Fresh<M> {
+    pub fn new(model: M) -> Fresh<M> {
+        Fresh { model, stale: true }
+    }
+
+    /// The model with its outputs up to date.
+    pub fn read(&mut self) -> &M {
+        if self.stale {
+            self.model.refresh();
+            self.stale = false;
+        }
+        &self.model
+    }
+
+    /// Change inputs, parameters or state; the outputs are recomputed before the next
+    /// read or step.
+    pub fn change<R>(&mut self, f: impl FnOnce(&mut M) -> R) -> R {
+        self.stale = true;
+        f(&mut self.model)
+    }
+
+    /// A step from the outputs at `time` (computed first if a change left them stale).
+    pub fn do_step(&mut self, time: f64, step: f64, events: &mut Events) -> Result<(), StepError> {
+        self.read();
+        self.stale = true;
+        self.model.do_step(time, step, events)
+    }
+
+    /// The model as it is, outputs possibly stale (for snapshots of its state).
+    pub fn state(&self) -> &M {
+        &self.model
+    }
 }
 
 /// Builders for the rows of a variable table (usable in a `static`).

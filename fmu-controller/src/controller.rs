@@ -536,8 +536,9 @@ impl Model for FesController {
                 self.runtime.index
             )));
         }
-        // the outputs at this point, as refreshed after the last change of the inputs
-        // (the FMI layer calls refresh after every fmi2Set*; in-process callers must too)
+        // the outputs at this point, computed after the last change of the inputs:
+        // fmi_boundary::model::Fresh (which the FMI layer and in-process callers use)
+        // refreshes them before every step that follows a change
         let out = self.cached.outputs;
         let j = self.runtime.sample();
         let learns = self.learns();

@@ -7,7 +7,7 @@ use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::{System, Value};
 use fes_controller::FesController;
 use fes_plant::FesPlant;
-use fmi_boundary::model::{Events, Model};
+use fmi_boundary::model::{Events, Fresh, Model};
 use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -132,17 +132,27 @@ pub fn floor_run(trials: usize, gain: f64) -> (u64, f64) {
         .expect("default controller parameters are valid");
     let h = controller.parameters.communication_step;
     let steps = (trials * controller.runtime.samples) as u64;
+    let (mut controller, mut plant) = (Fresh::new(controller), Fresh::new(plant));
     let mut events = Events::default();
     let mut sum = 0.0;
     for n in 0..steps {
         let t = n as f64 * h;
-        controller.position = plant.position();
-        controller.velocity = plant.velocity();
-        controller.refresh();
-        let o = controller.cached.outputs;
-        plant.stimulation = o.stimulation;
-        plant.reset = controller.runtime.is_reset_step();
-        sum += (o.reference - plant.position()).powi(2);
+        let (position, velocity) = {
+            let p = plant.read();
+            (p.position(), p.velocity())
+        };
+        controller.change(|c| {
+            c.position = position;
+            c.velocity = velocity;
+        });
+        let c = controller.read();
+        let o = c.cached.outputs;
+        let reset = c.runtime.is_reset_step();
+        plant.change(|p| {
+            p.stimulation = o.stimulation;
+            p.reset = reset;
+        });
+        sum += (o.reference - position).powi(2);
         let _ = controller.do_step(t, h, &mut events);
         let _ = plant.do_step(t, h, &mut events);
     }

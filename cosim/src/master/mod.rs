@@ -1,0 +1,177 @@
+//! The master algorithm: a fixed-step co-simulation over [`Slave`]s, which it knows
+//! only through this trait (FMUs, or mocks in tests). Connections are resolved once
+//! to value references; time is the step index times h, never accumulated.
+//!
+//! - [`schedule`]: the connections in dependency levels (Gauss-Seidel order);
+//! - `batch`: one call per slave and type for the values of a level;
+//! - [`execution`]: the run, which reads the observed signals in the same calls as the
+//!   exchange where their values are final, and hands each point to [`observer`]s
+//!   (the time-series [`observer::Recorder`], per-trial metrics, progress).
+
+mod batch;
+pub mod execution;
+pub mod observer;
+pub mod schedule;
+#[cfg(test)]
+mod tests;
+
+pub use execution::Execution;
+pub use observer::{Observer, Recorder, Recording};
+pub use schedule::exchange_order;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Kind {
+    Real,
+    Integer,
+    Boolean,
+}
+
+/// A variable of one slave: (slave index, type, value reference).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct VariableRef {
+    pub slave: usize,
+    pub kind: Kind,
+    pub vr: u32,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlaveError {
+    pub message: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepResult {
+    Completed,
+    Discarded { terminate: bool },
+}
+
+/// What the master needs of a simulator.
+pub trait Slave {
+    fn name(&self) -> &str;
+    fn get_real(&mut self, vr: &[u32], values: &mut [f64]) -> Result<(), SlaveError>;
+    fn set_real(&mut self, vr: &[u32], values: &[f64]) -> Result<(), SlaveError>;
+    fn get_integer(&mut self, vr: &[u32], values: &mut [i32]) -> Result<(), SlaveError>;
+    fn set_integer(&mut self, vr: &[u32], values: &[i32]) -> Result<(), SlaveError>;
+    fn get_boolean(&mut self, vr: &[u32], values: &mut [bool]) -> Result<(), SlaveError>;
+    fn set_boolean(&mut self, vr: &[u32], values: &[bool]) -> Result<(), SlaveError>;
+    fn do_step(&mut self, time: f64, step: f64) -> Result<StepResult, SlaveError>;
+    /// The end of the run (fmi2Terminate), before the slave is freed; a slave that
+    /// cannot terminate (it failed) is left to be freed.
+    fn terminate(&mut self) {}
+}
+
+/// What a connection does to the value on its way (SSP 1.0's transformations).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Transformation {
+    /// the value as it is
+    #[default]
+    Identity,
+    /// `factor * value + offset` (ssc:LinearTransformation; Real connections)
+    Linear { factor: f64, offset: f64 },
+    /// a table from the source's value to the destination's
+    /// (ssc:BooleanMappingTransformation; Boolean connections)
+    BooleanMapping { when_false: bool, when_true: bool },
+}
+
+impl Transformation {
+    pub fn apply(self, value: f64) -> f64 {
+        match self {
+            Transformation::Identity => value,
+            Transformation::Linear { factor, offset } => factor * value + offset,
+            Transformation::BooleanMapping {
+                when_false,
+                when_true,
+            } => {
+                let mapped = if value != 0.0 { when_true } else { when_false };
+                if mapped { 1.0 } else { 0.0 }
+            }
+        }
+    }
+
+    /// The transformation that applies `self` first, then `then`.
+    pub fn and_then(self, then: Transformation) -> Transformation {
+        use Transformation::*;
+        match (self, then) {
+            (Identity, t) | (t, Identity) => t,
+            (
+                Linear {
+                    factor: a,
+                    offset: b,
+                },
+                Linear {
+                    factor: c,
+                    offset: d,
+                },
+            ) => Linear {
+                factor: c * a,
+                offset: c * b + d,
+            },
+            (
+                BooleanMapping {
+                    when_false: f1,
+                    when_true: t1,
+                },
+                BooleanMapping {
+                    when_false: f2,
+                    when_true: t2,
+                },
+            ) => {
+                let second = |v: bool| if v { t2 } else { f2 };
+                BooleanMapping {
+                    when_false: second(f1),
+                    when_true: second(t1),
+                }
+            }
+            // mixed kinds cannot meet: a connection chain has one type
+            (first, _) => first,
+        }
+    }
+}
+
+/// A connection from an output to an input, with a label for messages.
+#[derive(Debug, Clone)]
+pub struct Connection {
+    pub from: VariableRef,
+    pub to: VariableRef,
+    pub label: String,
+    pub transformation: Transformation,
+}
+
+/// Direct feedthrough inside a slave: `output` depends on `input` at the same point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Feedthrough {
+    pub input: VariableRef,
+    pub output: VariableRef,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ordering {
+    /// exchange in dependency order at each communication point (no added delay)
+    GaussSeidel,
+    /// every input from the outputs read before any input is set at that point
+    Jacobi,
+}
+
+#[derive(Debug, Clone)]
+pub struct RunConfig {
+    pub start_time: f64,
+    pub step: f64,
+    pub steps: u64,
+    pub ordering: Ordering,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RunEnd {
+    Completed,
+    /// a slave asked to terminate (fmi2Discard with fmi2Terminated); the run stops cleanly
+    Terminated {
+        time: f64,
+        slave: String,
+    },
+    /// a slave failed, or a value became NaN or infinite
+    Failed {
+        time: f64,
+        message: String,
+    },
+}
