@@ -360,7 +360,8 @@ fn enter<M: Model>(
     function: Function,
     body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, String>,
 ) -> fmi2Status {
-    guard(ERROR, || {
+    silence_panics();
+    {
         if c.is_null() || !registry::contains(c as usize) {
             return ERROR;
         }
@@ -398,7 +399,7 @@ fn enter<M: Model>(
                 ERROR
             }
         }
-    })
+    }
 }
 
 unsafe fn text(pointer: fmi2String) -> Option<String> {
