@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FesController" guid="{c4622078-5ab1-4311-89aa-2c867564a0e2}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FesController" guid="{0b2b430e-8714-19cb-8129-4af9ab03449c}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FesController" canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -190,54 +190,74 @@
       <Integer min="0" max="2" start="0"/>
     </ScalarVariable>
     <!-- index 39 -->
+    <ScalarVariable name="learningLaw" valueReference="122" causality="parameter" variability="fixed" initial="exact" description="The learning law between trials (mode &gt;= 1). 0 P-ILC (eq 10, the paper's); 1 norm-optimal ILC: dU minimises errorWeight |e_next|^2 + changeWeight |dU|^2 + stimulationChangeWeight |G_s dU|^2 over the lifted (trial-long) model of the nominal loop (plantModel.*); 2 gradient ILC: dU = gradientStep G^T e; 3 the norm-optimal objective subject to |stimulation| &lt;= maxStimulation and |velocity| &lt;= velocityLimit (else trial 0's peak), predicted by the lifted model, a quadratic programme solved with Clarabel. 1 to 3 need feedthrough 0 or 1">
+      <Integer min="0" max="3" start="0"/>
+    </ScalarVariable>
+    <!-- index 40 -->
+    <ScalarVariable name="errorWeight" valueReference="123" causality="parameter" variability="fixed" initial="exact" description="q: weight of the next trial's predicted tracking error (learningLaw 1 and 3)">
+      <Real min="0.0" start="1.0"/>
+    </ScalarVariable>
+    <!-- index 41 -->
+    <ScalarVariable name="changeWeight" valueReference="124" causality="parameter" variability="fixed" initial="exact" description="r: weight of the change of the learned offset (learningLaw 1 and 3; 1/m2 relative to errorWeight)">
+      <Real min="0.0" start="1e-5"/>
+    </ScalarVariable>
+    <!-- index 42 -->
+    <ScalarVariable name="stimulationChangeWeight" valueReference="125" causality="parameter" variability="fixed" initial="exact" description="s: weight of the change of the stimulation it asks for (learningLaw 1 and 3)">
+      <Real min="0.0" start="0.0001"/>
+    </ScalarVariable>
+    <!-- index 43 -->
+    <ScalarVariable name="gradientStep" valueReference="126" causality="parameter" variability="fixed" initial="exact" description="beta: the gradient law's step (learningLaw 2); monotonic below 2 / sigma_max(G)^2 (fes-ilc convergence)">
+      <Real min="0.0" start="1.0"/>
+    </ScalarVariable>
+    <!-- index 44 -->
     <ScalarVariable name="plantModel.m_f" valueReference="200" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Mass of forearm (Table 1)">
       <Real unit="kg" min="0.0" max="50.0" start="0.84"/>
     </ScalarVariable>
-    <!-- index 40 -->
+    <!-- index 45 -->
     <ScalarVariable name="plantModel.l_f1" valueReference="201" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Length of forearm from the olecranon joint to the forearm centre of gravity (Table 1)">
       <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
-    <!-- index 41 -->
+    <!-- index 46 -->
     <ScalarVariable name="plantModel.l_f2" valueReference="202" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Length of forearm from the centre of gravity to the thumb web (Table 1)">
       <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
-    <!-- index 42 -->
+    <!-- index 47 -->
     <ScalarVariable name="plantModel.l_u1" valueReference="203" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Length of upper arm from the shoulder joint to its centre of gravity (Table 1; not used by eq 3)">
       <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
-    <!-- index 43 -->
+    <!-- index 48 -->
     <ScalarVariable name="plantModel.l_u2" valueReference="204" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Length of upper arm from its centre of gravity to the olecranon (Table 1; not used by eq 3)">
       <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
-    <!-- index 44 -->
+    <!-- index 49 -->
     <ScalarVariable name="plantModel.I_f" valueReference="205" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Inertia of forearm (Table 1)">
       <Real unit="kg.m2" min="0.0" max="10.0" start="0.12"/>
     </ScalarVariable>
-    <!-- index 45 -->
+    <!-- index 50 -->
     <ScalarVariable name="plantModel.I_e" valueReference="206" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Moment of forearm (Table 1)">
       <Real unit="kg.m2" min="0.0" max="10.0" start="0.15"/>
     </ScalarVariable>
-    <!-- index 46 -->
+    <!-- index 51 -->
     <ScalarVariable name="plantModel.gamma" valueReference="207" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Constrained forearm elevation angle (Table 1)">
       <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="1.0472"/>
     </ScalarVariable>
-    <!-- index 47 -->
+    <!-- index 52 -->
     <ScalarVariable name="plantModel.elbowAngle" valueReference="208" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Elbow angle at which eq 3's c_f is evaluated">
       <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="0.0"/>
     </ScalarVariable>
-    <!-- index 48 -->
+    <!-- index 53 -->
     <ScalarVariable name="plantModel.K_M2" valueReference="209" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Robot end-effector virtual mass gain; the default makes b_a3 + K_M2 = 0.5571 (eq 4)">
       <Real unit="kg.m2" min="-10.0" max="10.0" start="0.20248500552452275"/>
     </ScalarVariable>
-    <!-- index 49 -->
+    <!-- index 54 -->
     <ScalarVariable name="plantModel.K_B2" valueReference="210" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Robot end-effector virtual damping gain; the default 5.78 is eq 4's">
       <Real unit="N.m.s" min="0.0" max="1000.0" start="5.78"/>
     </ScalarVariable>
-    <!-- index 50 -->
+    <!-- index 55 -->
     <ScalarVariable name="plantModel.wn" valueReference="211" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Muscle natural frequency; the default sqrt(7.129) is eq 5.8's">
       <Real unit="rad/s" min="0.0" max="1000.0" start="2.6700187265260893"/>
     </ScalarVariable>
-    <!-- index 51 -->
+    <!-- index 56 -->
     <ScalarVariable name="plantModel.zeta" valueReference="212" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): Muscle damping ratio; the default 1 gives eq 5.8's 5.34 = 2 zeta wn">
       <Real min="0.0" max="100.0" start="1.0"/>
     </ScalarVariable>

@@ -10,6 +10,7 @@
 
 use crate::lead_compensator::{LeadCompensator, LeadGains};
 use crate::learning::{LearningLaw, QFilter};
+use crate::lifted::{Law, ModelBasedLaw, Weights};
 use crate::plant_model::{PlantModel, PositionPredictor};
 use crate::reference::{Profile, TaskLine};
 use crate::velocity_constraint::{UpdateRule, VelocityConstraint};
@@ -21,6 +22,11 @@ use serde::{Deserialize, Serialize};
 /// memory holds five numbers per sample (about 40 MB at this bound); a larger request is
 /// refused at fmi2ExitInitializationMode before anything is allocated.
 pub const MAX_SAMPLES_PER_TRIAL: usize = 1_000_000;
+
+/// The most samples a trial may have under a model-based learning law, whose lifted
+/// model holds three N x N matrices (and the norm-optimal gain one more): 2001 samples
+/// is 128 MB.
+pub const MAX_SAMPLES_MODEL_BASED: usize = 2001;
 
 /// The controller's configuration: one field per FMI parameter.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -53,8 +59,13 @@ pub struct Parameters {
     pub reference_profile: i32,
     /// 0 direct, 1 predicted, 2 delayed ([`Feedthrough`])
     pub feedthrough: i32,
-    /// the controller's nominal model of the plant, for the predicted feedthrough
+    /// the controller's nominal model of the plant, for the predicted feedthrough and
+    /// the model-based learning laws
     pub plant_model: PlantModel,
+    /// 0 P-ILC (eq 10), 1 norm-optimal, 2 gradient, 3 constrained norm-optimal ([`Law`])
+    pub learning_law: i32,
+    /// the model-based laws' weights and gradient step
+    pub weights: Weights,
 }
 
 /// When `stimulation` is computed, and so whether it depends on the inputs set at the
@@ -106,6 +117,8 @@ impl Default for Parameters {
             reference_profile: 0,
             feedthrough: 0,
             plant_model: PlantModel::default(),
+            learning_law: 0,
+            weights: Weights::default(),
         }
     }
 }
@@ -138,6 +151,19 @@ pub struct Runtime {
     /// the PD output for the current communication point, fixed at the end of the
     /// previous fmi2DoStep (feedthrough predicted and delayed)
     pub held_pd_output: f64,
+    /// the learning law between trials
+    pub learning_law: Law,
+    /// the stimulation emitted and the (signed) velocity measured during the trial, for
+    /// the constrained law
+    pub stimulations: Vec<f64>,
+    pub velocities: Vec<f64>,
+    /// the velocity limit of the constrained law: `velocityLimit`, or the peak |velocity|
+    /// of trial 0 (under PD alone: U = 0 there)
+    pub law_velocity_limit: Option<f64>,
+    /// the lifted model and the law's matrices, built at initialisation (and again
+    /// after a state restore, from the parameters: they are not part of the state)
+    #[serde(skip)]
+    pub model_based: Option<Box<ModelBasedLaw>>,
 }
 
 /// Values of the outputs at the current communication point.
@@ -222,6 +248,7 @@ impl Runtime {
             ("constraintUpdate", p.constraint_update, 1),
             ("referenceProfile", p.reference_profile, 1),
             ("feedthrough", p.feedthrough, 2),
+            ("learningLaw", p.learning_law, 3),
         ] {
             if !(0..=max).contains(&value) {
                 return Err(format!(
@@ -288,6 +315,29 @@ impl Runtime {
             )?),
             _ => None,
         };
+        let learning_law = Law::from_index(p.learning_law);
+        let model_based = if learning_law == Law::Proportional {
+            None
+        } else {
+            if feedthrough == Feedthrough::Delayed {
+                return Err(format!(
+                    "parameter learningLaw = {} needs feedthrough 0 or 1: its lifted model is the loop without the delay",
+                    p.learning_law
+                ));
+            }
+            if samples > MAX_SAMPLES_MODEL_BASED {
+                return Err(format!(
+                    "parameter learningLaw = {}: trialDuration / communicationStep gives {samples} samples per trial; the lifted model allows at most {MAX_SAMPLES_MODEL_BASED}",
+                    p.learning_law
+                ));
+            }
+            Some(Box::new(ModelBasedLaw::new(
+                learning_law,
+                p,
+                samples,
+                p.weights,
+            )?))
+        };
         let rule = UpdateRule::from_index(p.constraint_update);
         let (constraint, pending_limit) = match (p.velocity_limit > 0.0, p.initial_constraint > 0.0)
         {
@@ -321,6 +371,11 @@ impl Runtime {
             feedthrough,
             predictor,
             held_pd_output: 0.0,
+            learning_law,
+            stimulations: vec![0.0; samples],
+            velocities: vec![0.0; samples],
+            law_velocity_limit: (p.velocity_limit > 0.0).then_some(p.velocity_limit),
+            model_based,
         };
         runtime.held_pd_output = runtime.trial_start_pd_output(p.mode >= 1);
         Ok(runtime)
@@ -464,7 +519,44 @@ impl FesController {
             }
         }
         if learns {
-            r.law.update(&mut r.offset, &r.errors, r.step);
+            match r.learning_law {
+                Law::Proportional => r.law.update(&mut r.offset, &r.errors, r.step),
+                law => {
+                    if r.model_based.is_none() {
+                        // after a state restore: rebuilt from the same parameters
+                        let built = ModelBasedLaw::new(law, p, r.samples, p.weights)
+                            .map_err(StepError::Error)?;
+                        r.model_based = Some(Box::new(built));
+                    }
+                    let limit = *r.law_velocity_limit.get_or_insert_with(|| {
+                        r.velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+                    });
+                    if let Some(m) = &r.model_based {
+                        let change = if law == Law::Constrained {
+                            let (change, outcome) = m.constrained_change(
+                                &r.errors,
+                                &r.stimulations,
+                                &r.velocities,
+                                p.max_stimulation,
+                                limit,
+                            );
+                            events.log(|| {
+                                format!(
+                                    "trial {trial}: constrained update {} in {} iterations (velocity limit {limit} m/s)",
+                                    if outcome.solved { "solved" } else { "not solved: no change" },
+                                    outcome.iterations
+                                )
+                            });
+                            change
+                        } else {
+                            m.change(&r.errors)
+                        };
+                        for (u, d) in r.offset.iter_mut().zip(change.iter()) {
+                            *u += d;
+                        }
+                    }
+                }
+            }
         }
         r.lead.clear();
         let finite = r.offset.iter().all(|v| v.is_finite())
@@ -546,6 +638,8 @@ impl Model for FesController {
         let r = &mut self.runtime;
         r.errors[j] = out.reference - position;
         r.speeds[j] = velocity.abs();
+        r.stimulations[j] = out.stimulation;
+        r.velocities[j] = velocity;
         r.pd_outputs[j] = out.pd_output;
         let measured_input = out.reference + out.learned_offset - position;
         // the direct PD output for this sample's measurement, before the state moves on

@@ -3,6 +3,8 @@
 //! * [`reference`]: the straight task line of eqs 20 to 22 and its time profile.
 //! * [`lead_compensator`]: the feedback lead/PD of eqs 6 to 8, discretised at h.
 //! * [`learning`]: the P-ILC update of eq 10 with its Q filter (eq 13) and phase lead.
+//! * [`lifted`]: the lifted model of the nominal loop and the model-based learning
+//!   laws (norm-optimal, gradient, constrained norm-optimal with Clarabel).
 //! * [`velocity_constraint`]: the learning velocity constraint, eqs 15 to 19.
 //! * [`plant_model`]: the controller's nominal plant model and its one-step position
 //!   prediction (the `predicted` feedthrough, for masters of any ordering).
@@ -13,6 +15,7 @@
 pub mod controller;
 pub mod lead_compensator;
 pub mod learning;
+pub mod lifted;
 pub mod plant_model;
 pub mod reference;
 pub mod variables;

@@ -306,3 +306,103 @@ fn delayed_feedthrough_is_a_one_sample_delay_of_the_direct_output() {
         assert_eq!(delayed[j], direct[j - 1], "sample {j}");
     }
 }
+
+fn decreasing(rmse: &[f64]) -> bool {
+    rmse.windows(2).all(|w| w[1] < w[0])
+}
+
+#[test]
+fn norm_optimal_ilc_falls_in_every_trial_to_below_a_fifth_of_p_ilc() {
+    // acceptance (issue 10): default weights, the stimulator's bound of 5 in force
+    for max_stimulation in [5.0, 50.0] {
+        let t = run(
+            |c| {
+                c.parameters.mode = 1;
+                c.parameters.learning_law = 1;
+                c.parameters.max_stimulation = max_stimulation;
+            },
+            16,
+        );
+        println!(
+            "norm-optimal, maxStimulation {max_stimulation}: {:?}",
+            t.rmse
+        );
+        assert!(decreasing(&t.rmse), "{:?}", t.rmse);
+        let limit = if max_stimulation > 5.0 { 0.001 } else { 0.0015 };
+        assert!(t.rmse[15] < limit, "trial 16: {}", t.rmse[15]);
+        assert!(t.stimulation.iter().all(|s| s.abs() <= max_stimulation));
+    }
+}
+
+/// 2 / sigma_max(G)^2: below it |I - beta G G^T| < 1 (monotonic in the 2-norm).
+fn gradient_bound() -> f64 {
+    let c = FesController::default();
+    let m = fes_controller::lifted::LiftedModel::new(&c.parameters, c.runtime.samples).unwrap();
+    let sigma = m.position.singular_values().max();
+    2.0 / (sigma * sigma)
+}
+
+#[test]
+fn gradient_ilc_is_monotonic_below_the_bound_and_diverges_above() {
+    let bound = gradient_bound();
+    let rmse = |beta: f64| {
+        run(
+            |c| {
+                c.parameters.mode = 1;
+                c.parameters.learning_law = 2;
+                c.parameters.weights.gradient_step = beta;
+            },
+            16,
+        )
+        .rmse
+    };
+    let below = rmse(0.9 * bound);
+    println!("gradient at 0.9 x bound {bound}: {below:?}");
+    assert!(decreasing(&below), "{below:?}");
+    assert!(below[15] < 0.5 * below[0]);
+    let above = rmse(1.5 * bound);
+    println!("gradient at 1.5 x bound: {above:?}");
+    assert!(above[15] > above[0], "{above:?}");
+}
+
+#[test]
+fn the_constrained_law_keeps_the_velocity_within_one_percent_of_the_identified_limit() {
+    // scenario 3's setting: the limit identified as trial 0's peak velocity under PD
+    let constrained = run(
+        |c| {
+            c.parameters.mode = 1;
+            c.parameters.learning_law = 3;
+        },
+        16,
+    );
+    let limit = constrained.peak_speed[0];
+    let worst = constrained
+        .peak_speed
+        .iter()
+        .fold(0.0f64, |m, v| m.max(*v / limit));
+    println!(
+        "constrained: RMSE {:?}\n  peak velocity / limit, worst {worst:.5}",
+        constrained.rmse
+    );
+    assert!(worst <= 1.01, "{worst}");
+    // it learns: the last trial well below PD alone
+    assert!(
+        constrained.rmse[15] < 0.5 * constrained.rmse[0],
+        "{:?}",
+        constrained.rmse
+    );
+    // and the unconstrained norm-optimal law does exceed the limit (so the bound acts)
+    let free = run(
+        |c| {
+            c.parameters.mode = 1;
+            c.parameters.learning_law = 1;
+        },
+        16,
+    );
+    let free_worst = free
+        .peak_speed
+        .iter()
+        .fold(0.0f64, |m, v| m.max(*v / limit));
+    println!("unconstrained norm-optimal: peak velocity / limit, worst {free_worst:.5}");
+    assert!(free_worst > 1.01, "{free_worst}");
+}

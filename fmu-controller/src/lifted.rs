@@ -1,0 +1,418 @@
+//! The lifted (trial-long) model of the controller's nominal closed loop, and the
+//! model-based learning laws built on it: norm-optimal, gradient (adjoint) and
+//! constrained norm-optimal ILC.
+//!
+//! Over one trial of N samples from rest, the loop (lead/PD on r + U - y, the nominal
+//! plant `plantModel.*`, stimulation = PD output, the saturation and SAT left out) is
+//! linear in the learned offset U: y = y_r + G U, stimulation = s_r + G_s U, velocity =
+//! v_r + G_v U, with G, G_v strictly lower triangular (the plant has no direct
+//! feedthrough) and G_s lower triangular. The matrices are Toeplitz (the loop is time
+//! invariant and starts from rest), built from one impulse response; a test checks
+//! every column against its own simulation. Between trials e_{k+1} = e_k - G dU.
+
+use crate::controller::Parameters;
+use crate::lead_compensator::LeadCompensator;
+use fes_plant::plant::DiscretePlant;
+use linear_dynamics::Discretisation;
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+/// The learning law between trials (parameter `learningLaw`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Law {
+    /// eq 10's P-ILC (the paper's)
+    Proportional,
+    /// dU = argmin q |e_{k+1}|^2 + r |dU|^2 + s |G_s dU|^2
+    NormOptimal,
+    /// dU = beta G^T e_k (the adjoint of the lifted model)
+    Gradient,
+    /// the norm-optimal objective subject to |stimulation_{k+1}| <= maxStimulation and
+    /// |velocity_{k+1}| <= the velocity limit, as predicted by the lifted model
+    Constrained,
+}
+
+impl Law {
+    pub fn from_index(index: i32) -> Law {
+        match index {
+            1 => Law::NormOptimal,
+            2 => Law::Gradient,
+            3 => Law::Constrained,
+            _ => Law::Proportional,
+        }
+    }
+}
+
+/// One trial of the nominal loop, linear: the outputs for the learned offset `offset`
+/// (and the reference, if `with_reference`).
+pub struct LoopResponse {
+    pub position: Vec<f64>,
+    pub stimulation: Vec<f64>,
+    pub velocity: Vec<f64>,
+}
+
+/// Simulate one trial of the controller's nominal loop (no saturation, no SAT).
+pub fn simulate(
+    p: &Parameters,
+    samples: usize,
+    offset: &[f64],
+    with_reference: bool,
+) -> Result<LoopResponse, String> {
+    let h = p.communication_step;
+    let method = if p.lead_discretisation == 1 {
+        Discretisation::ZeroOrderHold
+    } else {
+        Discretisation::Tustin
+    };
+    let mut lead = LeadCompensator::new(&p.gains, h, method)?;
+    let plant = DiscretePlant::new(&p.plant_model.arm_robot, &p.plant_model.muscle, h)
+        .map_err(|e| format!("the controller's plant model (plantModel.*): {e}"))?;
+    let line = crate::reference::TaskLine {
+        start: (p.start_x, p.start_y),
+        end: (p.end_x, p.end_y),
+        duration: p.trial_duration,
+        profile: crate::reference::Profile::from_index(p.reference_profile),
+    };
+    let mut x = [0.0; 4];
+    let mut out = LoopResponse {
+        position: Vec::with_capacity(samples),
+        stimulation: Vec::with_capacity(samples),
+        velocity: Vec::with_capacity(samples),
+    };
+    for (j, u) in offset.iter().enumerate().take(samples) {
+        let reference = if with_reference {
+            line.along(j as f64 * h)
+        } else {
+            0.0
+        };
+        let input = reference + u - x[2];
+        let s = lead.output(input);
+        lead.advance(input);
+        out.position.push(x[2]);
+        out.velocity.push(x[3]);
+        out.stimulation.push(s);
+        x = plant.next(&x, s);
+    }
+    Ok(out)
+}
+
+/// G, G_s and G_v of the nominal loop over one trial.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LiftedModel {
+    pub position: DMatrix<f64>,
+    pub stimulation: DMatrix<f64>,
+    pub velocity: DMatrix<f64>,
+}
+
+fn toeplitz(impulse: &[f64]) -> DMatrix<f64> {
+    let n = impulse.len();
+    DMatrix::from_fn(n, n, |i, j| if i >= j { impulse[i - j] } else { 0.0 })
+}
+
+impl LiftedModel {
+    pub fn new(p: &Parameters, samples: usize) -> Result<LiftedModel, String> {
+        let mut impulse = vec![0.0; samples];
+        if let Some(first) = impulse.first_mut() {
+            *first = 1.0;
+        }
+        let r = simulate(p, samples, &impulse, false)?;
+        Ok(LiftedModel {
+            position: toeplitz(&r.position),
+            stimulation: toeplitz(&r.stimulation),
+            velocity: toeplitz(&r.velocity),
+        })
+    }
+}
+
+/// The weights and step of the model-based laws.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Weights {
+    /// q: weight of the next trial's tracking error
+    pub error: f64,
+    /// r: weight of the change of the learned offset
+    pub change: f64,
+    /// s: weight of the change of the stimulation
+    pub stimulation_change: f64,
+    /// beta: the gradient law's step
+    pub gradient_step: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Weights {
+            error: 1.0,
+            change: 1e-5,
+            stimulation_change: 1e-4,
+            gradient_step: 1.0,
+        }
+    }
+}
+
+/// A model-based law, ready between trials: its matrices are built once.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelBasedLaw {
+    pub law: Law,
+    pub model: LiftedModel,
+    /// norm-optimal: dU = K e
+    gain: DMatrix<f64>,
+    /// the Hessian of the norm-optimal objective (constrained law)
+    hessian: DMatrix<f64>,
+    weights: Weights,
+}
+
+/// What a constrained update asked of the solver.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QpOutcome {
+    pub solved: bool,
+    pub iterations: u32,
+}
+
+impl ModelBasedLaw {
+    pub fn new(law: Law, p: &Parameters, samples: usize, weights: Weights) -> Result<Self, String> {
+        for (name, value) in [
+            ("errorWeight", weights.error),
+            ("changeWeight", weights.change),
+            ("stimulationChangeWeight", weights.stimulation_change),
+            ("gradientStep", weights.gradient_step),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(format!(
+                    "parameter {name} must be a finite number >= 0, got {value}"
+                ));
+            }
+        }
+        let model = LiftedModel::new(p, samples)?;
+        let g = &model.position;
+        let gs = &model.stimulation;
+        let n = samples;
+        let hessian = weights.error * g.transpose() * g
+            + weights.change * DMatrix::identity(n, n)
+            + weights.stimulation_change * gs.transpose() * gs;
+        let gain = match law {
+            Law::NormOptimal | Law::Constrained => {
+                let cholesky = hessian.clone().cholesky().ok_or_else(|| {
+                    "the norm-optimal law needs changeWeight > 0 (or a lifted model of full rank): its Hessian is singular"
+                        .to_string()
+                })?;
+                cholesky.solve(&(weights.error * g.transpose()))
+            }
+            _ => DMatrix::zeros(0, 0),
+        };
+        Ok(ModelBasedLaw {
+            law,
+            model,
+            gain,
+            hessian,
+            weights,
+        })
+    }
+
+    /// The unconstrained change of the learned offset for the error of trial k.
+    pub fn change(&self, error: &[f64]) -> DVector<f64> {
+        let e = DVector::from_column_slice(error);
+        match self.law {
+            Law::Gradient => self.weights.gradient_step * self.model.position.transpose() * e,
+            _ => &self.gain * e,
+        }
+    }
+
+    /// The constrained change: min 1/2 dU' H dU - (q G' e)' dU subject to
+    /// |s_k + G_s dU| <= stimulation_limit and |v_k + G_v dU| <= velocity_limit,
+    /// solved with Clarabel. When the problem is infeasible (trial k itself broke a
+    /// bound the model cannot undo) the change is 0.
+    pub fn constrained_change(
+        &self,
+        error: &[f64],
+        stimulation: &[f64],
+        velocity: &[f64],
+        stimulation_limit: f64,
+        velocity_limit: f64,
+    ) -> (DVector<f64>, QpOutcome) {
+        use clarabel::algebra::CscMatrix;
+        use clarabel::solver::{
+            DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+        };
+        let n = error.len();
+        let e = DVector::from_column_slice(error);
+        let linear = -(self.weights.error * self.model.position.transpose() * e);
+        let upper = |m: &DMatrix<f64>| {
+            let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
+            for j in 0..m.ncols() {
+                for i in 0..=j.min(m.nrows() - 1) {
+                    let v = m[(i, j)];
+                    if v != 0.0 {
+                        rowval.push(i);
+                        nzval.push(v);
+                    }
+                }
+                colptr.push(rowval.len());
+            }
+            CscMatrix::new(m.nrows(), m.ncols(), colptr, rowval, nzval)
+        };
+        // A = [G_s; -G_s; G_v; -G_v], b = [M - s; M + s; V - v; V + v]
+        let blocks = [
+            (&self.model.stimulation, 1.0),
+            (&self.model.stimulation, -1.0),
+            (&self.model.velocity, 1.0),
+            (&self.model.velocity, -1.0),
+        ];
+        let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
+        for j in 0..n {
+            for (k, (m, sign)) in blocks.iter().enumerate() {
+                for i in 0..n {
+                    let v = m[(i, j)];
+                    if v != 0.0 {
+                        rowval.push(k * n + i);
+                        nzval.push(sign * v);
+                    }
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        let a = CscMatrix::new(4 * n, n, colptr, rowval, nzval);
+        let mut b = Vec::with_capacity(4 * n);
+        b.extend(stimulation.iter().map(|s| stimulation_limit - s));
+        b.extend(stimulation.iter().map(|s| stimulation_limit + s));
+        b.extend(velocity.iter().map(|v| velocity_limit - v));
+        b.extend(velocity.iter().map(|v| velocity_limit + v));
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .build()
+            .expect("the default settings are valid");
+        let cones = [SupportedConeT::NonnegativeConeT(4 * n)];
+        let p = upper(&self.hessian);
+        let Ok(mut solver) = DefaultSolver::new(&p, linear.as_slice(), &a, &b, &cones, settings)
+        else {
+            return (
+                DVector::zeros(n),
+                QpOutcome {
+                    solved: false,
+                    iterations: 0,
+                },
+            );
+        };
+        solver.solve();
+        let solved = matches!(
+            solver.solution.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        );
+        let outcome = QpOutcome {
+            solved,
+            iterations: solver.solution.iterations,
+        };
+        if solved && solver.solution.x.iter().all(|x| x.is_finite()) {
+            (DVector::from_vec(solver.solution.x.clone()), outcome)
+        } else {
+            (DVector::zeros(n), outcome)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parameters() -> Parameters {
+        Parameters::default()
+    }
+
+    const N: usize = 201;
+
+    #[test]
+    fn every_column_of_the_lifted_model_is_its_impulse_response() {
+        let p = parameters();
+        let m = LiftedModel::new(&p, N).unwrap();
+        for j in [0, 1, 7, 100, 199, 200] {
+            let mut impulse = vec![0.0; N];
+            impulse[j] = 1.0;
+            let r = simulate(&p, N, &impulse, false).unwrap();
+            for i in 0..N {
+                assert!(
+                    (m.position[(i, j)] - r.position[i]).abs() <= 1e-12,
+                    "G[{i},{j}]"
+                );
+                assert!(
+                    (m.stimulation[(i, j)] - r.stimulation[i]).abs() <= 1e-12,
+                    "G_s[{i},{j}]"
+                );
+                assert!(
+                    (m.velocity[(i, j)] - r.velocity[i]).abs() <= 1e-12,
+                    "G_v[{i},{j}]"
+                );
+            }
+        }
+        // the plant has no direct feedthrough: y_i depends on U_j for j < i only
+        for i in 0..N {
+            assert_eq!(m.position[(i, i)], 0.0);
+        }
+        // superposition: the loop with the reference and an offset is the sum
+        let offset: Vec<f64> = (0..N).map(|i| (i as f64 * 0.1).sin() * 1e-3).collect();
+        let both = simulate(&p, N, &offset, true).unwrap();
+        let reference = simulate(&p, N, &vec![0.0; N], true).unwrap();
+        let predicted =
+            DVector::from_vec(reference.position) + &m.position * DVector::from_vec(offset);
+        for i in 0..N {
+            assert!((both.position[i] - predicted[i]).abs() <= 1e-12);
+        }
+    }
+
+    #[test]
+    fn the_norm_optimal_update_is_the_closed_form_minimiser() {
+        let p = parameters();
+        let w = Weights::default();
+        let law = ModelBasedLaw::new(Law::NormOptimal, &p, N, w).unwrap();
+        let e: Vec<f64> = (0..N).map(|i| 1e-3 * (i as f64 / 20.0).cos()).collect();
+        let du = law.change(&e);
+        // the gradient of q|e - G dU|^2 + r|dU|^2 + s|G_s dU|^2 vanishes at dU
+        let g = &law.model.position;
+        let gs = &law.model.stimulation;
+        let ev = DVector::from_vec(e);
+        let gradient = -w.error * g.transpose() * (&ev - g * &du)
+            + w.change * &du
+            + w.stimulation_change * gs.transpose() * (gs * &du);
+        assert!(
+            gradient.amax() <= 1e-12 * (1.0 + du.amax()),
+            "{}",
+            gradient.amax()
+        );
+        // and it lowers the objective against any nearby change
+        let j = |d: &DVector<f64>| {
+            w.error * (&ev - g * d).norm_squared()
+                + w.change * d.norm_squared()
+                + w.stimulation_change * (gs * d).norm_squared()
+        };
+        let mut other = du.clone();
+        other[50] += 1e-4;
+        assert!(j(&du) < j(&other));
+    }
+
+    #[test]
+    fn the_constrained_update_keeps_the_bounds_and_equals_the_unconstrained_when_none_is_active() {
+        let p = parameters();
+        let law = ModelBasedLaw::new(Law::Constrained, &p, N, Weights::default()).unwrap();
+        let e: Vec<f64> = (0..N).map(|i| 2e-3 * (i as f64 / 30.0).sin()).collect();
+        let (s0, v0) = (vec![0.0; N], vec![0.0; N]);
+        // loose bounds: the unconstrained solution
+        let (du, outcome) = law.constrained_change(&e, &s0, &v0, 1e6, 1e6);
+        assert!(outcome.solved);
+        let free = law.change(&e);
+        assert!(
+            (&du - &free).amax() <= 1e-6 * free.amax(),
+            "{}",
+            (&du - &free).amax()
+        );
+        // tight bounds: never violated by more than the solver's tolerance
+        let (limit_s, limit_v) = (0.2, 0.002);
+        let (du, outcome) = law.constrained_change(&e, &s0, &v0, limit_s, limit_v);
+        assert!(outcome.solved);
+        let s = &law.model.stimulation * &du;
+        let v = &law.model.velocity * &du;
+        assert!(s.amax() <= limit_s * (1.0 + 1e-6), "{}", s.amax());
+        assert!(v.amax() <= limit_v * (1.0 + 1e-6), "{}", v.amax());
+        assert!(
+            free.iter()
+                .zip(du.iter())
+                .any(|(a, b)| (a - b).abs() > 1e-6),
+            "a bound was active"
+        );
+    }
+}
