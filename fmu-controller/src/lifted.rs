@@ -206,11 +206,16 @@ impl ModelBasedLaw {
         })
     }
 
+    /// K of the norm-optimal law (dU = K e); empty for the gradient law.
+    pub fn gain_matrix(&self) -> &DMatrix<f64> {
+        &self.gain
+    }
+
     /// The unconstrained change of the learned offset for the error of trial k.
     pub fn change(&self, error: &[f64]) -> DVector<f64> {
         let e = DVector::from_column_slice(error);
         match self.law {
-            Law::Gradient => self.weights.gradient_step * self.model.position.transpose() * e,
+            Law::Gradient => self.weights.gradient_step * self.model.position.tr_mul(&e),
             _ => &self.gain * e,
         }
     }

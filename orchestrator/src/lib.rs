@@ -5,6 +5,7 @@
 #![forbid(unsafe_code)]
 
 pub mod bench;
+pub mod convergence;
 pub mod logging;
 pub mod paper;
 pub mod paper_tables;

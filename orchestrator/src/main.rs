@@ -6,6 +6,7 @@ use cosim::master::{Ordering, RunEnd};
 use cosim::simulate::{self, SimulateOptions};
 use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::System;
+use cosim::system::Value as orchestrator_value;
 use cosim::{Error, csv, info, metrics};
 use orchestrator::paper::{self, PaperOptions};
 use std::io::IsTerminal;
@@ -147,6 +148,30 @@ enum Command {
     /// Show an FMU's variables, default experiment and capabilities
     #[command(after_help = "Example:\n  fes-ilc info target/fmu/FesController.fmu")]
     Info { fmu: PathBuf },
+    /// Predict from the controller's nominal model whether a learning law converges: spectral radius, 2-norm, frequency map, trials
+    #[command(
+        after_help = "Examples:\n  fes-ilc convergence --gains 0.1,0.2,0.8,0.9 --out results/convergence\n  fes-ilc convergence --law gradient --gains 0.5,1,1.5\n  fes-ilc convergence --range 0.05:1:20"
+    )]
+    Convergence {
+        /// The system whose controller (FesController) is analysed (default: the paper's)
+        #[arg(long)]
+        system: Option<PathBuf>,
+        /// p-ilc (gains are L), norm-optimal (the controller's weights), gradient (gains are beta)
+        #[arg(long, value_enum, default_value = "p-ilc")]
+        law: LawArg,
+        /// Comma-separated gains
+        #[arg(long, value_delimiter = ',')]
+        gains: Option<Vec<f64>>,
+        /// FROM:TO:COUNT, evenly spaced gains
+        #[arg(long)]
+        range: Option<String>,
+        /// Trials of the finite-horizon prediction
+        #[arg(long, default_value_t = 16)]
+        trials: usize,
+        /// Write convergence.json, convergence.md and convergence.svg here
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Systems in SSP 1.0, the format other co-simulation tools read (fes-ilc run reads .ssp too)
     #[command(
         after_help = "Example:\n  fes-ilc ssp export orchestrator/systems/paper.toml --set controller.feedthrough=1 --out results/paper.ssp\n  fes-ilc run results/paper.ssp --out results/run-ssp"
@@ -155,6 +180,13 @@ enum Command {
         #[command(subcommand)]
         action: SspAction,
     },
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum LawArg {
+    PIlc,
+    NormOptimal,
+    Gradient,
 }
 
 #[derive(Subcommand)]
@@ -453,6 +485,108 @@ fn run(cli: Cli) -> Result<(), Error> {
                     exported.step,
                     exported.stop_time
                 );
+            }
+            Ok(())
+        }
+        Command::Convergence {
+            system,
+            law,
+            gains,
+            range,
+            trials,
+            out,
+        } => {
+            let system = system.unwrap_or_else(default_paper_system);
+            let loaded = LoadedSystem::load(
+                System::load_any(&system, cli.max_unpacked_bytes)?,
+                cli.max_unpacked_bytes,
+            )?;
+            let index = loaded
+                .fmus
+                .iter()
+                .position(|f| f.description.model_name == "FesController")
+                .ok_or_else(|| {
+                    Error::Input(format!(
+                        "{}: no FesController in the system",
+                        system.display()
+                    ))
+                })?;
+            let parameters: Vec<(String, f64)> = loaded
+                .system
+                .parameters(index, &loaded.fmus[index].description)?
+                .into_iter()
+                .map(|(v, value)| {
+                    let name = loaded.fmus[index].description.variables[v].name.clone();
+                    let x = match value {
+                        orchestrator_value::Real(x) => x,
+                        orchestrator_value::Integer(i) => i as f64,
+                        orchestrator_value::Boolean(b) => b as i32 as f64,
+                    };
+                    (name, x)
+                })
+                .collect();
+            let controller = orchestrator::convergence::controller_with(&parameters)?;
+            let gains = match (gains, range) {
+                (Some(g), None) => g,
+                (None, Some(r)) => {
+                    let parts: Vec<&str> = r.split(':').collect();
+                    let bad = || Error::Input(format!("--range {r}: expected FROM:TO:COUNT"));
+                    if parts.len() != 3 {
+                        return Err(bad());
+                    }
+                    let (a, b): (f64, f64) = (
+                        parts[0].parse().map_err(|_| bad())?,
+                        parts[1].parse().map_err(|_| bad())?,
+                    );
+                    let n: usize = parts[2].parse().map_err(|_| bad())?;
+                    if !(a.is_finite() && b.is_finite()) || n < 1 || n > 10_000 {
+                        return Err(bad());
+                    }
+                    (0..n)
+                        .map(|i| {
+                            if n == 1 {
+                                a
+                            } else {
+                                a + (b - a) * i as f64 / (n - 1) as f64
+                            }
+                        })
+                        .collect()
+                }
+                (None, None) => vec![0.1, 0.2, 0.8, 0.9],
+                (Some(_), Some(_)) => {
+                    return Err(Error::Input("give --gains or --range, not both".into()));
+                }
+            };
+            if gains.iter().any(|g| !(g.is_finite() && *g >= 0.0)) {
+                return Err(Error::Input(format!(
+                    "gains must be finite and >= 0, got {gains:?}"
+                )));
+            }
+            if !(1..=1000).contains(&trials) {
+                return Err(Error::Input(format!(
+                    "--trials must be 1 to 1000, got {trials}"
+                )));
+            }
+            let law = match law {
+                LawArg::PIlc => fes_controller::lifted::Law::Proportional,
+                LawArg::NormOptimal => fes_controller::lifted::Law::NormOptimal,
+                LawArg::Gradient => fes_controller::lifted::Law::Gradient,
+            };
+            let analysis = orchestrator::convergence::analyse(&controller, law, &gains, trials)?;
+            let text = orchestrator::convergence::table(&analysis);
+            if !cli.verbosity.quiet {
+                println!("{text}");
+            }
+            if let Some(out) = out {
+                std::fs::create_dir_all(&out)
+                    .map_err(|e| Error::Input(format!("{}: {e}", out.display())))?;
+                let json = serde_json::to_string_pretty(&analysis)
+                    .map_err(|e| Error::Input(e.to_string()))?;
+                orchestrator::write_atomically(&out.join("convergence.json"), json.as_bytes())?;
+                orchestrator::write_atomically(&out.join("convergence.md"), text.as_bytes())?;
+                if law == fes_controller::lifted::Law::Proportional {
+                    orchestrator::convergence::plot(&analysis, &out.join("convergence.svg"))?;
+                }
             }
             Ok(())
         }
