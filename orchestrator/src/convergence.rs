@@ -101,6 +101,40 @@ pub struct UpdateCost {
     pub constrained: f64,
 }
 
+/// The FesController of a loaded system, with the system's parameters and `extra`
+/// (FMI names) set, initialised.
+pub fn controller_of(
+    loaded: &cosim::simulation::LoadedSystem,
+    extra: &[(String, f64)],
+) -> Result<FesController, Error> {
+    let index = loaded
+        .fmus
+        .iter()
+        .position(|f| f.description.model_name == "FesController")
+        .ok_or_else(|| {
+            Error::Input(format!(
+                "{}: no FesController in the system",
+                loaded.system.file.display()
+            ))
+        })?;
+    let description = &loaded.fmus[index].description;
+    let mut parameters: Vec<(String, f64)> = loaded
+        .system
+        .parameters(index, description)?
+        .into_iter()
+        .map(|(v, value)| {
+            let x = match value {
+                cosim::system::Value::Real(x) => x,
+                cosim::system::Value::Integer(i) => i as f64,
+                cosim::system::Value::Boolean(b) => b as i32 as f64,
+            };
+            (description.variables[v].name.clone(), x)
+        })
+        .collect();
+    parameters.extend_from_slice(extra);
+    controller_with(&parameters)
+}
+
 /// Set the controller's parameters by their FMI names (the system's values in force).
 pub fn controller_with(parameters: &[(String, f64)]) -> Result<FesController, Error> {
     let mut c = FesController::default();
@@ -478,4 +512,48 @@ pub fn plot(a: &Analysis, path: &std::path::Path) -> Result<(), Error> {
         .map_err(|e| fail(&e))?;
     root.present().map_err(|e| fail(&e))?;
     Ok(())
+}
+
+/// The paper report's section: P-ILC at the paper's gains, explained from the analysis.
+pub fn paper_section(a: &Analysis, figure: &str) -> String {
+    use std::fmt::Write;
+    let mut t = String::new();
+    let _ = writeln!(t, "{}", table(a));
+    let _ = writeln!(
+        t,
+        "![The trial-to-trial gain of P-ILC over frequency]({figure})\n"
+    );
+    let radius = a
+        .gains
+        .iter()
+        .map(|g| g.spectral_radius)
+        .fold(0.0, f64::max);
+    let _ = writeln!(
+        t,
+        "Reading: the plant has no direct feedthrough, so the lifted map from U to y is strictly lower triangular and I - L G has \
+         a unit diagonal: its spectral radius is exactly {radius:.6} for every gain (no asymptotic convergence guarantee, nor divergence), \
+         and its 2-norm is above 1 (no monotonic guarantee). What decides the 16 trials is the band where |1 - L T| exceeds 1: \
+         errors there grow by that factor each trial while the rest shrinks. The band and its peak grow with L, so the low gain learns \
+         the bulk of the error before the growing band matters, and higher gains turn up sooner:"
+    );
+    for g in &a.gains {
+        let band = g
+            .growth_bands_hz
+            .first()
+            .map_or("none".into(), |(a, b)| format!("{a:.2} to {b:.2} Hz"));
+        let _ = writeln!(
+            t,
+            "- L = {}: peak {:.3} ({band}); predicted best trial {}, {} (predicted trial-16 RMSE {:.4} m)",
+            g.gain,
+            g.peak_frequency_map.unwrap_or(f64::NAN),
+            g.best_trial,
+            g.class.name(),
+            g.predicted_rmse[g.predicted_rmse.len() - 1]
+        );
+    }
+    let _ = writeln!(
+        t,
+        "\nThe paper's Table 3 shows the same: L = 0.2 turning up after trial 8, L = 0.8 and 0.9 growing after their early best trial."
+    );
+    t
 }

@@ -6,7 +6,6 @@ use cosim::master::{Ordering, RunEnd};
 use cosim::simulate::{self, SimulateOptions};
 use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::System;
-use cosim::system::Value as orchestrator_value;
 use cosim::{Error, csv, info, metrics};
 use orchestrator::paper::{self, PaperOptions};
 use std::io::IsTerminal;
@@ -501,31 +500,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 System::load_any(&system, cli.max_unpacked_bytes)?,
                 cli.max_unpacked_bytes,
             )?;
-            let index = loaded
-                .fmus
-                .iter()
-                .position(|f| f.description.model_name == "FesController")
-                .ok_or_else(|| {
-                    Error::Input(format!(
-                        "{}: no FesController in the system",
-                        system.display()
-                    ))
-                })?;
-            let parameters: Vec<(String, f64)> = loaded
-                .system
-                .parameters(index, &loaded.fmus[index].description)?
-                .into_iter()
-                .map(|(v, value)| {
-                    let name = loaded.fmus[index].description.variables[v].name.clone();
-                    let x = match value {
-                        orchestrator_value::Real(x) => x,
-                        orchestrator_value::Integer(i) => i as f64,
-                        orchestrator_value::Boolean(b) => b as i32 as f64,
-                    };
-                    (name, x)
-                })
-                .collect();
-            let controller = orchestrator::convergence::controller_with(&parameters)?;
+            let controller = orchestrator::convergence::controller_of(&loaded, &[])?;
             let gains = match (gains, range) {
                 (Some(g), None) => g,
                 (None, Some(r)) => {

@@ -74,6 +74,8 @@ pub struct Scenario {
     /// a run beside the paper's scenarios (scenario 2 with the delayed feedthrough),
     /// reported in its own table and left out of the paper's figures
     pub extra: bool,
+    /// the controller's learningLaw (0 P-ILC; 1 norm-optimal; 3 constrained)
+    pub law: i32,
 }
 
 impl Scenario {
@@ -96,6 +98,9 @@ impl Scenario {
         if let Some(l) = self.gain {
             out.push(c("L", Value::Real(l)));
         }
+        if self.law != 0 {
+            out.push(c("learningLaw", Value::Integer(self.law as i64)));
+        }
         if let Some(u) = self.update {
             out.push(c(
                 "constraintUpdate",
@@ -116,6 +121,7 @@ pub fn scenarios(feedthrough: Feedthrough) -> Vec<Scenario> {
         update,
         feedthrough,
         extra: false,
+        law: 0,
     };
     let mut s = vec![scenario("scenario1_pd".into(), "pd", None, None)];
     for l in [0.1, 0.2, 0.8, 0.9] {
@@ -149,6 +155,19 @@ pub fn scenarios(feedthrough: Feedthrough) -> Vec<Scenario> {
                 update: None,
                 feedthrough: Feedthrough::Delayed,
                 extra: true,
+                law: 0,
+            });
+        }
+        // beside the paper (Table 4b): the model-based laws of the lifted nominal model
+        for (name, law) in [("scenario4_norm_optimal", 1), ("scenario4_constrained", 3)] {
+            s.push(Scenario {
+                name: name.into(),
+                mode: "pilc",
+                gain: None,
+                update: None,
+                feedthrough,
+                extra: true,
+                law,
             });
         }
     }
@@ -385,7 +404,14 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     let points_per_trial = (trial_duration / options.step).round() as usize + 1;
     std::fs::create_dir_all(&options.out)
         .map_err(|e| Error::Input(format!("{}: {e}", options.out.display())))?;
-    let list = scenarios(options.feedthrough);
+    let mut list = scenarios(options.feedthrough);
+    // the model-based laws' lifted model and quadratic programme grow with the samples
+    // of a trial (N x N matrices, 4 N constraints): Table 4b and the convergence
+    // analysis are made at steps giving at most MODEL_BASED_SAMPLES samples a trial
+    let model_based = points_per_trial <= MODEL_BASED_SAMPLES;
+    if !model_based {
+        list.retain(|s| s.law == 0);
+    }
     let bar = if options.progress {
         let bar = indicatif::ProgressBar::new((list.len() * TRIALS) as u64);
         bar.set_style(
@@ -489,7 +515,26 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     write_atomically(&options.out.join("summary.json"), json.as_bytes())?;
     draw_figures(&runs, &summary, &tables, &options.out)?;
     let text = tables_text(&summary, &tables);
-    let report = report(&summary, &tables, &text);
+    // what the controller's nominal model predicts of P-ILC at the paper's gains
+    let convergence = if model_based {
+        let controller = crate::convergence::controller_of(
+            &loaded,
+            &[("communicationStep".into(), options.step)],
+        )?;
+        let analysis = crate::convergence::analyse(
+            &controller,
+            fes_controller::lifted::Law::Proportional,
+            &[0.1, 0.2, 0.8, 0.9],
+            TRIALS,
+        )?;
+        crate::convergence::plot(&analysis, &options.out.join(CONVERGENCE_FIGURE))?;
+        crate::convergence::paper_section(&analysis, CONVERGENCE_FIGURE)
+    } else {
+        format!(
+            "Not made at this step: a trial has {points_per_trial} samples, more than the {MODEL_BASED_SAMPLES} the report's lifted-model analysis and Table 4b are made for (run `fes-ilc convergence` for it).\n"
+        )
+    };
+    let report = report(&summary, &tables, &text, &convergence);
     write_atomically(&options.out.join("report.md"), report.as_bytes())?;
     Ok(PaperOutcome {
         summary,
@@ -640,7 +685,65 @@ pub fn tables_text(summary: &Summary, tables: &PaperTables) -> String {
             u.peak_velocity
         );
     }
+    if summary
+        .scenarios
+        .iter()
+        .any(|s| s.name == "scenario4_constrained")
+    {
+        table4b(&mut t, summary);
+    }
     t
+}
+
+/// Table 4b (ours): the constrained norm-optimal law beside the paper's BEA + SAT and
+/// the unconstrained runs, against the velocity limit identified in trial 1 (PD alone).
+fn table4b(t: &mut String, summary: &Summary) {
+    let limit = find(summary, "scenario1_pd").trials[0].peak_velocity;
+    let _ = writeln!(
+        t,
+        "\nTable 4b (ours, beside the paper): model-based learning on the lifted nominal model against the paper's BEA + SAT (`peak` rule) and the unconstrained runs. \
+         Velocity limit r_max = {limit:.5} m/s (trial 1's peak, PD alone, as the constraint learner identifies it).\n"
+    );
+    let _ = writeln!(
+        t,
+        "| run | trial 2 RMSE | trial 8 RMSE | trial 16 RMSE | worst peak velocity / r_max | trials above r_max by > 1 % |"
+    );
+    let _ = writeln!(t, "|---|---|---|---|---|---|");
+    for (name, label) in [
+        ("scenario2_pilc_L0.1", "P-ILC L = 0.1, unconstrained"),
+        ("scenario2_pilc_L0.8", "P-ILC L = 0.8, unconstrained"),
+        (
+            "scenario3_peak_L0.1",
+            "P-ILC L = 0.1 + BEA + SAT (peak rule)",
+        ),
+        (
+            "scenario3_peak_L0.8",
+            "P-ILC L = 0.8 + BEA + SAT (peak rule)",
+        ),
+        (
+            "scenario4_norm_optimal",
+            "norm-optimal ILC (learningLaw 1), unconstrained",
+        ),
+        (
+            "scenario4_constrained",
+            "constrained norm-optimal ILC (learningLaw 3)",
+        ),
+    ] {
+        let Some(s) = summary.scenarios.iter().find(|s| s.name == name) else {
+            continue;
+        };
+        let rmse = |k: usize| s.trials.get(k).map_or(f64::NAN, |x| x.rmse);
+        let ratios: Vec<f64> = s.trials.iter().map(|x| x.peak_velocity / limit).collect();
+        let worst = ratios.iter().copied().fold(0.0, f64::max);
+        let above = ratios.iter().filter(|r| **r > 1.01).count();
+        let _ = writeln!(
+            t,
+            "| {label} | {:.4} | {:.4} | {:.4} | {worst:.4} | {above} |",
+            rmse(1),
+            rmse(7),
+            rmse(s.trials.len() - 1)
+        );
+    }
 }
 
 /// Scenario 3's acceptance figures, measured.
@@ -682,7 +785,14 @@ pub fn scenario3_checks(summary: &Summary) -> String {
     t
 }
 
-fn report(summary: &Summary, tables: &PaperTables, tables_text: &str) -> String {
+/// The most samples a trial may have for the report's model-based runs (Table 4b) and
+/// convergence analysis: 401 (h = 0.025 s).
+pub const MODEL_BASED_SAMPLES: usize = 401;
+
+/// The convergence analysis figure of the report.
+pub const CONVERGENCE_FIGURE: &str = "fig16_convergence.svg";
+
+fn report(summary: &Summary, tables: &PaperTables, tables_text: &str, convergence: &str) -> String {
     let c = &summary.configuration;
     let mut r = String::new();
     let _ = writeln!(
@@ -735,6 +845,10 @@ fn report(summary: &Summary, tables: &PaperTables, tables_text: &str) -> String 
     );
     let _ = writeln!(r, "The paper: {}.\n", tables.reference);
     let _ = writeln!(r, "## Tables\n\n{tables_text}");
+    let _ = writeln!(
+        r,
+        "## Convergence predicted from the controller's model (`fes-ilc convergence`)\n\n{convergence}"
+    );
     let _ = writeln!(
         r,
         "The paper's NRMSE for L = 0.1 at trial 5 reads 0.4066, a typo for 0.0406 (0.0115 / 0.2828).\n"
