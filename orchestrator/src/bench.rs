@@ -44,6 +44,12 @@ pub struct BenchReport {
     pub libcosim_distinct_steps: usize,
     /// seconds to parse a modelDescription of 100,000 variables (target < 1 s)
     pub description_100k_parse: f64,
+    /// seconds for one between-trial update of each model-based learning law, and for
+    /// one co-simulated trial (item 2 x the samples of a trial), for comparison
+    pub update_norm_optimal: f64,
+    pub update_gradient: f64,
+    pub update_constrained: f64,
+    pub cosimulated_trial: f64,
 }
 
 /// A modelDescription.xml with `count` Real variables, for the parser's benchmark.
@@ -297,6 +303,10 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
         wall.push(started.elapsed().as_secs_f64());
         stepping.push(outcome.stepping_seconds);
     }
+    // 7. the model-based learning laws between trials
+    let controller = crate::convergence::controller_of(&loaded, &[])?;
+    let cost = crate::convergence::update_cost(&controller)?;
+    let samples = controller.runtime.samples as f64;
     let floor_step = median(floor);
     let orchestrator_step = median(orchestrator);
     let fmpy_step = (!fmpy.is_empty()).then(|| median(fmpy));
@@ -315,6 +325,10 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
         plant_libcosim_steps_recomputed: median(plant_recomputed),
         libcosim_distinct_steps: distinct.len(),
         description_100k_parse: median(parse),
+        update_norm_optimal: cost.norm_optimal,
+        update_gradient: cost.gradient,
+        update_constrained: cost.constrained,
+        cosimulated_trial: orchestrator_step * samples,
     })
 }
 
@@ -364,6 +378,17 @@ pub fn describe(r: &BenchReport) -> String {
     t.push_str(&format!(
         "6. parsing a modelDescription of 100,000 variables (and 100,000 outputs): {:.3} s (target < 1 s)\n",
         r.description_100k_parse
+    ));
+    t.push_str(&format!(
+        "7. between trials: norm-optimal update {}, gradient {}, constrained (Clarabel) {:.1} ms; one co-simulated trial (2. x 201) {}: \
+         ratios {:.3}, {:.3} and {:.0}\n",
+        us(r.update_norm_optimal),
+        us(r.update_gradient),
+        r.update_constrained * 1e3,
+        us(r.cosimulated_trial),
+        r.update_norm_optimal / r.cosimulated_trial,
+        r.update_gradient / r.cosimulated_trial,
+        r.update_constrained / r.cosimulated_trial,
     ));
     t
 }

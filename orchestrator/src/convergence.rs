@@ -350,7 +350,7 @@ pub fn analyse(
 
 /// The cost of one between-trial update of each model-based law, and of one trial of
 /// the nominal loop (for scale), measured here (medians of repeated runs).
-fn update_cost(c: &FesController) -> Result<UpdateCost, Error> {
+pub fn update_cost(c: &FesController) -> Result<UpdateCost, Error> {
     let p = &c.parameters;
     let n = c.runtime.samples;
     let fail = |e: String| Error::Input(format!("the controller's nominal model: {e}"));
