@@ -234,6 +234,13 @@ fn non_negative(name: &str, value: f64) -> Result<(), String> {
 impl Runtime {
     /// Check the parameters (naming the offending one) and build the runtime.
     pub fn new(p: &Parameters, start_time: f64) -> Result<Runtime, String> {
+        Self::build(p, start_time, true)
+    }
+
+    /// As [`Runtime::new`]; without `lifted`, the model-based law's matrices are left to
+    /// be built when first needed (for outputs read in Initialization Mode, which do not
+    /// depend on them).
+    fn build(p: &Parameters, start_time: f64, lifted: bool) -> Result<Runtime, String> {
         positive("trialDuration", p.trial_duration)?;
         positive("communicationStep", p.communication_step)?;
         positive("maxStimulation", p.max_stimulation)?;
@@ -682,7 +689,7 @@ impl Model for FesController {
     /// parameters are consistent, and kept as it was while they are not (the error is
     /// then reported, naming the parameter, at fmi2ExitInitializationMode).
     fn parameters_changed(&mut self) {
-        if let Ok(runtime) = Runtime::new(&self.parameters, self.runtime.start_time) {
+        if let Ok(runtime) = Runtime::build(&self.parameters, self.runtime.start_time, false) {
             self.runtime = runtime;
         }
     }

@@ -405,8 +405,12 @@ mod tests {
             "{}",
             (&du - &free).amax()
         );
-        // tight bounds: never violated by more than the solver's tolerance
-        let (limit_s, limit_v) = (0.2, 0.002);
+        // bounds at half of what the free change asks for: active, and never violated
+        // by more than the solver's tolerance
+        let (limit_s, limit_v) = (
+            0.5 * (&law.model.stimulation * &free).amax(),
+            0.5 * (&law.model.velocity * &free).amax(),
+        );
         let (du, outcome) = law.constrained_change(&e, &s0, &v0, limit_s, limit_v);
         assert!(outcome.solved);
         let s = &law.model.stimulation * &du;
