@@ -1,5 +1,7 @@
-//! Per-trial metrics of a recorded run: RMSE and NRMSE (eqs 23, 24) and peaks.
+//! Per-trial metrics: RMSE and NRMSE (eqs 23, 24) and peaks, of a recorded run or, as
+//! the run goes, by an observer ([`TrialObserver`]) that keeps no series.
 
+use crate::master::Observer;
 use serde::Serialize;
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -67,6 +69,123 @@ pub fn peaks(trial: &[f64], values: &[f64]) -> Vec<f64> {
     out
 }
 
+/// The signals the per-trial metrics read, by name.
+#[derive(Debug, Clone, Default)]
+pub struct TrialSignals {
+    pub trial: String,
+    pub reference: String,
+    pub output: String,
+    /// the velocity whose peak per trial is kept
+    pub velocity: Option<String>,
+    /// a signal whose last value is kept (an identified velocity limit)
+    pub last_value: Option<String>,
+}
+
+/// Per-trial metrics computed as the run goes: the same numbers as [`per_trial`] and
+/// [`peaks`] over the recorded series (the same sums in the same order), without
+/// keeping the series.
+#[derive(Debug, Clone, Default)]
+pub struct TrialObserver {
+    pub signals: TrialSignals,
+    at: Option<(usize, usize, usize, Option<usize>, Option<usize>)>,
+    /// a name the run does not observe (reported by [`TrialObserver::finish`])
+    missing: Option<String>,
+    current: Option<f64>,
+    sum: f64,
+    samples: usize,
+    range: (f64, f64),
+    peak: f64,
+    pub trials: Vec<TrialMetrics>,
+    pub peaks: Vec<f64>,
+    pub last_value: Option<f64>,
+}
+
+impl TrialObserver {
+    pub fn new(signals: TrialSignals) -> TrialObserver {
+        TrialObserver {
+            signals,
+            ..Default::default()
+        }
+    }
+
+    fn close(&mut self) {
+        if let Some(k) = self.current {
+            let rmse = (self.sum / self.samples as f64).sqrt();
+            let range = self.range.1 - self.range.0;
+            self.trials.push(TrialMetrics {
+                trial: k as usize + 1,
+                rmse,
+                nrmse: if range > 0.0 { rmse / range } else { f64::NAN },
+                samples: self.samples,
+            });
+            self.peaks.push(self.peak);
+        }
+    }
+
+    /// The complete trials (see [`complete_trials`]), their peaks, the last value; or
+    /// the name of a signal the run did not observe.
+    pub fn finish(mut self) -> Result<(Vec<TrialMetrics>, Vec<f64>, Option<f64>), String> {
+        if let Some(name) = self.missing {
+            return Err(format!("[metrics] uses {name}, which is not recorded"));
+        }
+        self.close();
+        let trials = complete_trials(self.trials);
+        let mut peaks = self.peaks;
+        peaks.truncate(trials.len());
+        Ok((trials, peaks, self.last_value))
+    }
+}
+
+impl Observer for TrialObserver {
+    fn start(&mut self, names: &[String], _points: u64) {
+        let find = |name: &str| names.iter().position(|n| n == name.trim());
+        let s = &self.signals;
+        let required = [&s.trial, &s.reference, &s.output];
+        if let Some(missing) = required.iter().find(|n| find(n).is_none()) {
+            self.missing = Some(missing.trim().to_string());
+            return;
+        }
+        for optional in [&s.velocity, &s.last_value].into_iter().flatten() {
+            if find(optional).is_none() {
+                self.missing = Some(optional.trim().to_string());
+                return;
+            }
+        }
+        self.at = Some((
+            find(&s.trial).unwrap_or(0),
+            find(&s.reference).unwrap_or(0),
+            find(&s.output).unwrap_or(0),
+            s.velocity.as_deref().and_then(find),
+            s.last_value.as_deref().and_then(find),
+        ));
+    }
+
+    fn observe(&mut self, _n: u64, _time: f64, values: &[f64]) {
+        let Some((t, r, o, v, l)) = self.at else {
+            return;
+        };
+        let k = values[t];
+        if self.current != Some(k) {
+            self.close();
+            self.current = Some(k);
+            self.sum = -0.0;
+            self.samples = 0;
+            self.range = (f64::INFINITY, f64::NEG_INFINITY);
+            self.peak = 0.0;
+        }
+        let reference = values[r];
+        self.sum += (reference - values[o]).powi(2);
+        self.samples += 1;
+        self.range = (self.range.0.min(reference), self.range.1.max(reference));
+        if let Some(v) = v {
+            self.peak = self.peak.max(values[v].abs());
+        }
+        if let Some(l) = l {
+            self.last_value = Some(values[l]);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -83,5 +202,47 @@ mod tests {
         assert_eq!(m[1].rmse, 0.0);
         assert_eq!(m[1].trial, 2);
         assert_eq!(peaks(&trial, &[-3.0, 1.0, 0.5, -0.25]), vec![3.0, 0.5]);
+    }
+
+    #[test]
+    fn the_observer_gives_the_recorded_metrics_exactly() {
+        // three trials of 5 points and the point that opens a fourth
+        let n = 16;
+        let trial: Vec<f64> = (0..n).map(|i| (i / 5) as f64).collect();
+        let reference: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let output: Vec<f64> = (0..n).map(|i| (i as f64 * 0.21).cos() * 0.3).collect();
+        let velocity: Vec<f64> = (0..n).map(|i| (i as f64 * 1.3).sin() - 0.2).collect();
+        let names: Vec<String> = ["t", "r", "y", "v"].iter().map(|s| s.to_string()).collect();
+        let mut o = TrialObserver::new(TrialSignals {
+            trial: "t".into(),
+            reference: "r".into(),
+            output: "y".into(),
+            velocity: Some("v".into()),
+            last_value: Some("r".into()),
+        });
+        o.start(&names, n as u64);
+        for i in 0..n {
+            o.observe(
+                i as u64,
+                0.0,
+                &[trial[i], reference[i], output[i], velocity[i]],
+            );
+        }
+        let (trials, peaks_seen, last) = o.finish().unwrap();
+        assert_eq!(
+            trials,
+            complete_trials(per_trial(&trial, &reference, &output))
+        );
+        assert_eq!(peaks_seen, peaks(&trial, &velocity)[..3].to_vec());
+        assert_eq!(last, Some(reference[n - 1]));
+        // a signal the run does not observe is named
+        let mut o = TrialObserver::new(TrialSignals {
+            trial: "t".into(),
+            reference: "r".into(),
+            output: "missing".into(),
+            ..Default::default()
+        });
+        o.start(&names, 1);
+        assert!(o.finish().unwrap_err().contains("missing"));
     }
 }

@@ -338,12 +338,16 @@ impl Runtime {
                     p.learning_law
                 ));
             }
-            Some(Box::new(ModelBasedLaw::new(
-                learning_law,
-                p,
-                samples,
-                p.weights,
-            )?))
+            if lifted {
+                Some(Box::new(ModelBasedLaw::new(
+                    learning_law,
+                    p,
+                    samples,
+                    p.weights,
+                )?))
+            } else {
+                None
+            }
         };
         let rule = UpdateRule::from_index(p.constraint_update);
         let (constraint, pending_limit) = match (p.velocity_limit > 0.0, p.initial_constraint > 0.0)

@@ -612,24 +612,39 @@ fn run_metrics(sweep: &Sweep, options: &RunOptions) -> Result<ConfigurationMetri
         .metrics
         .as_ref()
         .expect("checked at load");
+    // only the metrics' signals are read, and no series is kept
+    let signals = metrics::TrialSignals {
+        trial: spec.trial.get_ref().trim().to_string(),
+        reference: spec.reference.get_ref().trim().to_string(),
+        output: spec.output.get_ref().trim().to_string(),
+        velocity: spec
+            .velocity
+            .as_ref()
+            .map(|v| v.get_ref().trim().to_string()),
+        last_value: spec
+            .velocity_limit
+            .as_ref()
+            .map(|v| v.get_ref().trim().to_string()),
+    };
+    let mut options = options.clone();
+    options.record_only = Some(
+        [&signals.trial, &signals.reference, &signals.output]
+            .into_iter()
+            .chain(signals.velocity.iter())
+            .chain(signals.last_value.iter())
+            .cloned()
+            .collect(),
+    );
+    let mut observer = metrics::TrialObserver::new(signals);
     let result = sweep
         .loaded
-        .run(options, |_| {})
+        .run_observed(&options, &mut [&mut observer])
         .map_err(|e| e.to_string())?;
     if let RunEnd::Failed { time, message } = &result.end {
         return Err(format!("t = {time}: {message}"));
     }
-    let r = &result.recording;
-    let column = |name: &str| {
-        r.column(name.trim())
-            .ok_or_else(|| format!("[metrics] uses {name}, which is not recorded"))
-    };
-    let trial = column(spec.trial.get_ref())?;
-    let trials = metrics::complete_trials(metrics::per_trial(
-        trial,
-        column(spec.reference.get_ref())?,
-        column(spec.output.get_ref())?,
-    ));
+    let has_velocity = observer.signals.velocity.is_some();
+    let (trials, peaks, last_value) = observer.finish()?;
     if trials.is_empty() {
         return Err("no complete trial".into());
     }
@@ -643,22 +658,15 @@ fn run_metrics(sweep: &Sweep, options: &RunOptions) -> Result<ConfigurationMetri
     // peak velocity over the limit: the identified limit when the controller reports
     // one, else the peak velocity of the first trial (PD alone, as the controller
     // would identify it)
-    let (peak_velocity_ratio, final_velocity_ratio) = match (&spec.velocity, &spec.velocity_limit) {
-        (Some(v), limit) => {
-            let peaks = metrics::peaks(trial, column(v.get_ref())?);
-            let peaks = &peaks[..trials.len()];
-            let identified = limit
-                .as_ref()
-                .and_then(|l| column(l.get_ref()).ok())
-                .and_then(|c| c.last().copied())
-                .filter(|x| *x > 0.0);
-            let reference = identified.unwrap_or(peaks[0]);
-            (
-                peaks.iter().fold(0.0f64, |m, p| m.max(*p)) / reference,
-                peaks[peaks.len() - 1] / reference,
-            )
-        }
-        _ => (f64::NAN, f64::NAN),
+    let (peak_velocity_ratio, final_velocity_ratio) = if has_velocity {
+        let identified = last_value.filter(|x| *x > 0.0);
+        let reference = identified.unwrap_or(peaks[0]);
+        (
+            peaks.iter().fold(0.0f64, |m, p| m.max(*p)) / reference,
+            peaks[peaks.len() - 1] / reference,
+        )
+    } else {
+        (f64::NAN, f64::NAN)
     };
     Ok(ConfigurationMetrics {
         rmse_first: rmse[0],
