@@ -478,11 +478,6 @@ impl Instance {
         }
     }
 
-    /// The FMU's last message (Discard, Error, Fatal), if not yet taken.
-    pub fn take_last_error(&self) -> Option<String> {
-        self.sink.take_error()
-    }
-
     fn terminated_status(&mut self) -> Option<bool> {
         let f = self.library.binding.fmi2GetBooleanStatus.as_ref().ok()?;
         let mut value: fmi2Boolean = 0;

@@ -147,23 +147,6 @@ impl DiscreteStateSpace {
     pub fn states(&self) -> usize {
         self.a.nrows()
     }
-
-    /// Outputs at the current sample for state `x` and input `u`.
-    pub fn output(&self, x: &DVector<f64>, u: f64) -> DVector<f64> {
-        &self.c * x + &self.d * u
-    }
-
-    /// One output row `i` at the current sample (no allocation).
-    pub fn output_row(&self, i: usize, x: &DVector<f64>, u: f64) -> f64 {
-        self.c.row(i).dot(&x.transpose()) + self.d[i] * u
-    }
-
-    /// Advance `x` one step with the input `u` held over it, in place.
-    pub fn advance(&self, x: &mut DVector<f64>, u: f64, scratch: &mut DVector<f64>) {
-        self.a.mul_to(x, scratch);
-        scratch.axpy(u, &self.b, 1.0);
-        std::mem::swap(x, scratch);
-    }
 }
 
 /// Polynomial in s with real coefficients, highest power first (as printed in the paper).
@@ -173,10 +156,6 @@ pub struct Polynomial(pub Vec<f64>);
 impl Polynomial {
     pub fn new(coefficients: &[f64]) -> Self {
         Polynomial(coefficients.to_vec())
-    }
-
-    pub fn degree(&self) -> usize {
-        self.0.len().saturating_sub(1)
     }
 
     pub fn multiply(&self, other: &Polynomial) -> Polynomial {
@@ -198,10 +177,6 @@ impl Polynomial {
         };
         let (a, b) = (pad(self), pad(other));
         Polynomial(a.iter().zip(&b).map(|(x, y)| x + y).collect())
-    }
-
-    pub fn scale(&self, factor: f64) -> Polynomial {
-        Polynomial(self.0.iter().map(|c| c * factor).collect())
     }
 
     /// Drop leading zero coefficients.
