@@ -212,6 +212,8 @@ pub struct Configuration {
     pub q_filter: String,
     pub psi: f64,
     pub trials: usize,
+    /// the controller's trialDuration (s)
+    pub trial_duration: f64,
     pub rmse_instants: String,
 }
 
@@ -247,7 +249,7 @@ fn summarise(run: &ScenarioRun, step: f64) -> ScenarioSummary {
     let trial = run.column("controller.trial");
     let reference = run.column("controller.reference");
     let position = run.column("plant.position");
-    // RMSE at the paper's instants t = 0, 0.05, ..., 10 s of each trial
+    // RMSE at the paper's instants t = 0, 0.05, ..., the trial duration of each trial
     let stride = ((PAPER_SAMPLING / step).round() as usize).max(1);
     let keep: Vec<usize> = (0..run.rows)
         .filter(|n| (n % run.points_per_trial) % stride == 0)
@@ -400,7 +402,31 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     let system = System::load(&options.system)?;
     check_paper_system(&system)?;
     let loaded = LoadedSystem::load(system, options.max_unpacked_bytes)?;
-    let trial_duration = loaded.system.spec.trial_duration.unwrap_or(10.0);
+    // the trial structure is the controller's: its trialDuration in force, at the step
+    // of this run; the system's own trial_duration (which sets the stop time) must agree
+    let controller = loaded
+        .system
+        .spec
+        .fmu
+        .iter()
+        .position(|f| f.name.get_ref() == "controller")
+        .ok_or_else(|| Error::Input(format!("{}: no FMU named controller", options.system.display())))?;
+    let trial_duration = loaded
+        .value_in_force(controller, "trialDuration")
+        .ok_or_else(|| {
+            Error::Input(format!(
+                "{}: the controller has no numeric trialDuration",
+                options.system.display()
+            ))
+        })?;
+    if let Some(d) = loaded.system.spec.trial_duration {
+        if (d - trial_duration).abs() > 1e-9 * trial_duration {
+            return Err(Error::Input(format!(
+                "{}: trial_duration = {d} but the controller's trialDuration is {trial_duration}: the trials the master counts would not be the controller's",
+                options.system.display()
+            )));
+        }
+    }
     let points_per_trial = (trial_duration / options.step).round() as usize + 1;
     std::fs::create_dir_all(&options.out)
         .map_err(|e| Error::Input(format!("{}: {e}", options.out.display())))?;
@@ -505,6 +531,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
             },
             psi: controller_setting(&loaded, "psi"),
             trials: TRIALS,
+            trial_duration,
             rmse_instants: format!(
                 "t = 0, {PAPER_SAMPLING}, ..., {trial_duration} s of each trial"
             ),
@@ -806,8 +833,8 @@ fn report(summary: &Summary, tables: &PaperTables, tables_text: &str, convergenc
     let _ = writeln!(r, "## Configuration\n");
     let _ = writeln!(
         r,
-        "- communication step h = {} s, {} trials per scenario (a trial is 10 s + one reset step)",
-        c.step, c.trials
+        "- communication step h = {} s, {} trials per scenario (a trial is {} s + one reset step)",
+        c.step, c.trials, c.trial_duration
     );
     let _ = writeln!(r, "- master ordering: {}", c.ordering);
     let _ = writeln!(
