@@ -1,81 +1,85 @@
-//! CSV output, written to a temporary file and renamed, so nothing is half-written.
+//! CSV files, read and written with the `csv` crate: output goes to a temporary file
+//! that is renamed, so nothing is half-written.
 
 use crate::Error;
-use std::io::Write;
 use std::path::Path;
 
 /// Write a header and columns of equal length; numbers in shortest round-trip form.
+/// With `quote_header`, the names are quoted (as fmpy writes them).
 pub fn write_columns(
     path: &Path,
     header: &[&str],
     columns: &[&[f64]],
     quote_header: bool,
 ) -> Result<(), Error> {
-    let io = |e: std::io::Error| Error::Input(format!("{}: {e}", path.display()));
+    let failed = |e: &dyn std::fmt::Display| Error::Input(format!("{}: {e}", path.display()));
     let rows = columns.first().map_or(0, |c| c.len());
     let partial = path.with_extension("csv.partial");
     {
-        let file = std::fs::File::create(&partial).map_err(io)?;
-        let mut out = std::io::BufWriter::new(file);
-        let names: Vec<String> = header
-            .iter()
-            .map(|h| {
-                if quote_header {
-                    format!("\"{h}\"")
-                } else {
-                    h.to_string()
-                }
+        let file = std::fs::File::create(&partial).map_err(|e| failed(&e))?;
+        let mut out = csv::WriterBuilder::new()
+            .quote_style(if quote_header {
+                csv::QuoteStyle::NonNumeric
+            } else {
+                csv::QuoteStyle::Necessary
             })
-            .collect();
-        writeln!(out, "{}", names.join(",")).map_err(io)?;
-        let mut line = String::new();
+            .from_writer(std::io::BufWriter::new(file));
+        out.write_record(header).map_err(|e| failed(&e))?;
+        let mut record = Vec::with_capacity(columns.len());
         for r in 0..rows {
-            line.clear();
-            for (i, c) in columns.iter().enumerate() {
-                if i > 0 {
-                    line.push(',');
-                }
-                line.push_str(&fmi_boundary::model::short_number(c[r]));
-            }
-            writeln!(out, "{line}").map_err(io)?;
+            record.clear();
+            record.extend(
+                columns
+                    .iter()
+                    .map(|c| fmi_boundary::model::short_number(c[r])),
+            );
+            out.write_record(&record).map_err(|e| failed(&e))?;
         }
-        out.flush().map_err(io)?;
+        out.flush().map_err(|e| failed(&e))?;
     }
-    std::fs::rename(&partial, path).map_err(io)
+    std::fs::rename(&partial, path).map_err(|e| failed(&e))
 }
 
-/// Read a CSV of numbers with a header row (quotes around names allowed).
+/// Read a CSV of numbers (and true/false) with a header row; errors name the line and
+/// the column.
 pub fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Error> {
-    let text = std::fs::read_to_string(path)
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_path(path)
         .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
-    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-    let header: Vec<String> = lines
-        .next()
-        .ok_or_else(|| Error::Input(format!("{}: empty file", path.display())))?
-        .split(',')
-        .map(|h| h.trim().trim_matches('"').to_string())
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?
+        .iter()
+        .map(str::to_string)
         .collect();
+    if header.is_empty() || header.iter().all(|h| h.is_empty()) {
+        return Err(Error::Input(format!("{}: empty file", path.display())));
+    }
     let mut columns = vec![Vec::new(); header.len()];
-    for (n, line) in lines.enumerate() {
-        let fields: Vec<&str> = line.split(',').collect();
-        if fields.len() != header.len() {
+    for record in reader.records() {
+        let record = record.map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+        let line = record.position().map_or(0, |p| p.line());
+        if record.iter().all(|f| f.is_empty()) {
+            continue;
+        }
+        if record.len() != header.len() {
             return Err(Error::Input(format!(
-                "{}, line {}: expected {} values but found {}",
+                "{}, line {line}: expected {} values but found {}",
                 path.display(),
-                n + 2,
                 header.len(),
-                fields.len()
+                record.len()
             )));
         }
-        for (i, f) in fields.iter().enumerate() {
-            let v = match f.trim() {
+        for (i, f) in record.iter().enumerate() {
+            let v = match f {
                 "true" | "True" => 1.0,
                 "false" | "False" => 0.0,
                 other => other.parse::<f64>().map_err(|_| {
                     Error::Input(format!(
-                        "{}, line {}: {:?} in column {} is not a number",
+                        "{}, line {line}: {:?} in column {} is not a number",
                         path.display(),
-                        n + 2,
                         other,
                         header[i]
                     ))
@@ -85,4 +89,29 @@ pub fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Error> 
         }
     }
     Ok((header, columns))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_round_trip_and_errors_name_the_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.csv");
+        let (t, x) = (vec![0.0, 0.05, 0.1], vec![1.0, -2.5e-7, f64::MAX]);
+        write_columns(&path, &["time", "a, \"quoted\" name"], &[&t, &x], false).unwrap();
+        let (header, columns) = read_columns(&path).unwrap();
+        assert_eq!(header, ["time", "a, \"quoted\" name"]);
+        assert_eq!(columns, vec![t, x]);
+        std::fs::write(&path, "time,u\n0,1\n0.5,x\n").unwrap();
+        let e = read_columns(&path).unwrap_err().to_string();
+        assert!(e.contains("line 3") && e.contains("column u"), "{e}");
+        std::fs::write(&path, "time,u\n0,1,2\n").unwrap();
+        let e = read_columns(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("line 2") && e.contains("expected 2 values"),
+            "{e}"
+        );
+    }
 }

@@ -410,7 +410,12 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
         .fmu
         .iter()
         .position(|f| f.name.get_ref() == "controller")
-        .ok_or_else(|| Error::Input(format!("{}: no FMU named controller", options.system.display())))?;
+        .ok_or_else(|| {
+            Error::Input(format!(
+                "{}: no FMU named controller",
+                options.system.display()
+            ))
+        })?;
     let trial_duration = loaded
         .value_in_force(controller, "trialDuration")
         .ok_or_else(|| {

@@ -579,13 +579,18 @@ impl Row {
             Err(message) => {
                 fields.push("failed".into());
                 fields.extend(std::iter::repeat_n(String::new(), 8));
-                fields.push(format!(
-                    "\"{}\"",
-                    message.replace('"', "'").replace('\n', " ")
-                ));
+                // one row per line (resumption reads whole lines): line breaks become
+                // spaces; quotes and commas are kept, quoted as CSV says
+                fields.push(message.replace(['\n', '\r'], " "));
             }
         }
-        fields.join(",")
+        let mut out = csv::WriterBuilder::new()
+            .quote_style(csv::QuoteStyle::Necessary)
+            .from_writer(Vec::new());
+        // writing into a Vec cannot fail
+        let _ = out.write_record(&fields);
+        let bytes = out.into_inner().unwrap_or_default();
+        String::from_utf8_lossy(&bytes).trim_end().to_string()
     }
 }
 
@@ -743,30 +748,37 @@ pub fn fingerprint(sweep: &Sweep) -> Result<String, Error> {
 /// A stored row is whole: its index, one field per varied parameter and metric, a known
 /// status, and (for failures) a quoted message. A line two writes ran together into, or
 /// the start of one a kill cut short, is not.
+/// The fields of one CSV line (the csv crate's reading of it), or None when it is not
+/// one whole record.
+fn fields_of(line: &str) -> Option<Vec<String>> {
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(line.as_bytes());
+    let mut records = reader.records();
+    let record = records.next()?.ok()?;
+    if records.next().is_some() {
+        return None;
+    }
+    Some(record.iter().map(str::to_string).collect())
+}
+
 fn valid_row(line: &str, header_fields: usize) -> bool {
-    let fields: Vec<&str> = line.splitn(header_fields, ',').collect();
+    let Some(fields) = fields_of(line) else {
+        return false;
+    };
     if fields.len() != header_fields {
         return false;
     }
-    let status = fields[header_fields - 10];
-    let message = fields[header_fields - 1];
+    let status = fields[header_fields - 10].as_str();
+    let message = &fields[header_fields - 1];
     fields[0].parse::<usize>().is_ok()
         && fields[1..header_fields - 10]
             .iter()
             .all(|f| f.parse::<f64>().is_ok())
         && match status {
-            "ok" => {
-                message.is_empty()
-                    && fields[header_fields - 9..header_fields - 1]
-                        .iter()
-                        .all(|f| !f.contains('"'))
-            }
-            "failed" => {
-                message.len() >= 2
-                    && message.starts_with('"')
-                    && message.ends_with('"')
-                    && !message[1..message.len() - 1].contains('"')
-            }
+            "ok" => message.is_empty(),
+            "failed" => !message.is_empty(),
             _ => false,
         }
 }
@@ -797,6 +809,7 @@ fn done(dir: &Path, header: &str) -> Result<BTreeMap<usize, String>, Error> {
                 continue;
             }
             if let Some(index) = line.split(',').next().and_then(|i| i.parse::<usize>().ok()) {
+                // the index is the first field, never quoted
                 rows.insert(index, line.trim_end().to_string());
             }
         }
@@ -1085,19 +1098,28 @@ pub fn converged(growth_ratio: f64, final_velocity_ratio: f64) -> bool {
 }
 
 /// Read sweep.csv back: (header, rows of fields).
-fn read_rows(csv: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), Error> {
-    let text = std::fs::read_to_string(csv)
-        .map_err(|e| Error::Input(format!("{}: {e}", csv.display())))?;
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .unwrap_or("")
-        .split(',')
+fn read_rows(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), Error> {
+    let failed = |e: &dyn std::fmt::Display| Error::Input(format!("{}: {e}", path.display()));
+    let mut reader = csv::ReaderBuilder::new()
+        .flexible(true)
+        .from_path(path)
+        .map_err(|e| failed(&e))?;
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| failed(&e))?
+        .iter()
         .map(str::to_string)
         .collect();
-    let rows = lines
-        .map(|l| l.splitn(header.len(), ',').map(str::to_string).collect())
-        .collect();
+    let mut rows = Vec::new();
+    for record in reader.records() {
+        rows.push(
+            record
+                .map_err(|e| failed(&e))?
+                .iter()
+                .map(str::to_string)
+                .collect(),
+        );
+    }
     Ok((header, rows))
 }
 
