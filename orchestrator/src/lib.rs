@@ -10,6 +10,7 @@ pub mod logging;
 pub mod paper;
 pub mod paper_tables;
 pub mod plots;
+pub mod run;
 pub mod sweep;
 
 pub use cosim::{Error, write_atomically};

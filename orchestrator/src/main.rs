@@ -2,11 +2,11 @@
 #![forbid(unsafe_code)]
 
 use clap::{Args, Parser, Subcommand};
-use cosim::master::{Ordering, RunEnd};
+use cosim::master::Ordering;
 use cosim::simulate::{self, SimulateOptions};
 use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::System;
-use cosim::{Error, csv, info, metrics};
+use cosim::{Error, info};
 use orchestrator::paper::{self, PaperOptions};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -291,59 +291,14 @@ fn run(cli: Cli) -> Result<(), Error> {
             out,
             step,
             jacobi,
-        } => {
-            let system = System::load_any(&system, cli.max_unpacked_bytes)?;
-            let loaded = LoadedSystem::load(system, cli.max_unpacked_bytes)?;
-            let options = RunOptions {
-                ordering: Some(ordering(jacobi)),
-                step,
-                logging_on,
-                ..Default::default()
-            };
-            let result = loaded.run(&options, |_| {})?;
-            std::fs::create_dir_all(&out)
-                .map_err(|e| Error::Input(format!("{}: {e}", out.display())))?;
-            let r = &result.recording;
-            let mut header = vec!["time"];
-            header.extend(r.names.iter().map(String::as_str));
-            let mut columns: Vec<&[f64]> = vec![&r.time];
-            columns.extend(r.columns.iter().map(Vec::as_slice));
-            csv::write_columns(&out.join("signals.csv"), &header, &columns, false)?;
-            if let Some(m) = &loaded.system.spec.metrics {
-                let column = |name: &str| {
-                    r.column(name.trim()).ok_or_else(|| {
-                        Error::Input(format!(
-                            "{}: [metrics] uses {name}, which is not in record",
-                            loaded.system.file.display()
-                        ))
-                    })
-                };
-                let trials = metrics::complete_trials(metrics::per_trial(
-                    column(m.trial.get_ref())?,
-                    column(m.reference.get_ref())?,
-                    column(m.output.get_ref())?,
-                ));
-                let json = serde_json::to_string_pretty(&trials)
-                    .map_err(|e| Error::Input(e.to_string()))?;
-                std::fs::write(out.join("trials.json"), json)
-                    .map_err(|e| Error::Input(e.to_string()))?;
-                for t in &trials {
-                    log::info!(
-                        "trial {}: RMSE {:.6} NRMSE {:.6} ({} samples)",
-                        t.trial,
-                        t.rmse,
-                        t.nrmse,
-                        t.samples
-                    );
-                }
-            }
-            match result.end {
-                RunEnd::Completed | RunEnd::Terminated { .. } => Ok(()),
-                RunEnd::Failed { time, message } => Err(Error::Simulation(format!(
-                    "the run failed at t = {time}: {message}"
-                ))),
-            }
-        }
+        } => orchestrator::run::run(&orchestrator::run::RunCommand {
+            system,
+            out,
+            step,
+            ordering: ordering(jacobi),
+            logging_on,
+            max_unpacked_bytes: cli.max_unpacked_bytes,
+        }),
         Command::Simulate {
             fmu,
             start,

@@ -1,0 +1,77 @@
+//! `fes-ilc run SYSTEM`: run any system description (TOML or SSP) once and write its
+//! observed signals (signals.csv) and, where the system names them, its per-trial
+//! metrics (trials.json), both through observers of the one run.
+
+use cosim::master::{Observer, Ordering, Recorder, RunEnd};
+use cosim::metrics::{TrialObserver, TrialSignals};
+use cosim::simulation::{LoadedSystem, RunOptions};
+use cosim::system::System;
+use cosim::{Error, write_atomically};
+use std::path::PathBuf;
+
+pub struct RunCommand {
+    pub system: PathBuf,
+    pub out: PathBuf,
+    pub step: Option<f64>,
+    pub ordering: Ordering,
+    pub logging_on: bool,
+    pub max_unpacked_bytes: u64,
+}
+
+pub fn run(command: &RunCommand) -> Result<(), Error> {
+    let system = System::load_any(&command.system, command.max_unpacked_bytes)?;
+    let loaded = LoadedSystem::load(system, command.max_unpacked_bytes)?;
+    let options = RunOptions {
+        ordering: Some(command.ordering),
+        step: command.step,
+        logging_on: command.logging_on,
+        ..Default::default()
+    };
+    let mut recorder = Recorder::default();
+    let mut trials = loaded.system.spec.metrics.as_ref().map(|m| {
+        TrialObserver::new(TrialSignals {
+            trial: m.trial.get_ref().trim().to_string(),
+            reference: m.reference.get_ref().trim().to_string(),
+            output: m.output.get_ref().trim().to_string(),
+            ..Default::default()
+        })
+    });
+    let result = {
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut recorder];
+        if let Some(t) = trials.as_mut() {
+            observers.push(t);
+        }
+        loaded.run_observed(&options, &mut observers)?
+    };
+    let out = &command.out;
+    std::fs::create_dir_all(out).map_err(|e| Error::Input(format!("{}: {e}", out.display())))?;
+    let r = &recorder.recording;
+    let mut header = vec!["time"];
+    header.extend(r.names.iter().map(String::as_str));
+    let mut columns: Vec<&[f64]> = vec![&r.time];
+    columns.extend(r.columns.iter().map(Vec::as_slice));
+    cosim::csv::write_columns(&out.join("signals.csv"), &header, &columns, false)?;
+    if let Some(observer) = trials {
+        let (trials, _, _) = observer
+            .finish()
+            .map_err(|e| Error::Input(format!("{}: {e}", loaded.system.file.display())))?;
+        let json =
+            serde_json::to_string_pretty(&trials).map_err(|e| Error::Input(e.to_string()))?;
+        write_atomically(&out.join("trials.json"), json.as_bytes())?;
+        for t in &trials {
+            log::info!(
+                "trial {}: RMSE {:.6} NRMSE {:.6} ({} samples)",
+                t.trial,
+                t.rmse,
+                t.nrmse,
+                t.samples
+            );
+        }
+    }
+    match result.end {
+        RunEnd::Completed | RunEnd::Terminated { .. } => Ok(()),
+        RunEnd::Failed { time, message } => Err(Error::Simulation(format!(
+            "the run failed at t = {time}: {message}"
+        ))),
+    }
+}
