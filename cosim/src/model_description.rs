@@ -5,26 +5,8 @@ use quick_xml::XmlVersion;
 use quick_xml::events::{BytesStart, Event};
 use std::collections::HashMap;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum VariableType {
-    Real,
-    Integer,
-    Boolean,
-    String,
-    Enumeration,
-}
-
-impl VariableType {
-    pub fn name(self) -> &'static str {
-        match self {
-            VariableType::Real => "Real",
-            VariableType::Integer => "Integer",
-            VariableType::Boolean => "Boolean",
-            VariableType::String => "String",
-            VariableType::Enumeration => "Enumeration",
-        }
-    }
-}
+/// The variable type: the project's one enum for it.
+pub use fmi_boundary::model::VariableType;
 
 #[derive(Debug, Clone)]
 pub struct ScalarVariable {

@@ -5,10 +5,10 @@ use crate::Error;
 use crate::archive::{self, LoadedFmu};
 use crate::master::observer::Progress;
 use crate::master::{
-    self, Connection, Execution, Feedthrough, Kind, Observer, Ordering, Recorder, Recording,
-    RunConfig, RunEnd, Slave, SlaveError, StepResult, VariableRef,
+    self, Connection, Execution, Feedthrough, Observer, Ordering, Recorder, Recording, RunConfig,
+    RunEnd, Slave, SlaveError, StepResult, VariableRef, VariableType,
 };
-use crate::model_description::{ModelDescription, VariableType};
+use crate::model_description::ModelDescription;
 use crate::system::{System, Value};
 use fmi_boundary::import::{Instance, LogSink, StepOutcome};
 use std::collections::HashSet;
@@ -138,11 +138,12 @@ impl Slave for FmuSlave {
     }
 }
 
-pub fn kind(t: VariableType) -> Kind {
+/// The type a variable's value is exchanged as: an Enumeration as an Integer (FMI 2.0
+/// has no fmi2GetEnumeration).
+pub fn exchanged_as(t: VariableType) -> VariableType {
     match t {
-        VariableType::Real => Kind::Real,
-        VariableType::Boolean => Kind::Boolean,
-        _ => Kind::Integer,
+        VariableType::Enumeration => VariableType::Integer,
+        other => other,
     }
 }
 
@@ -241,7 +242,7 @@ impl LoadedSystem {
             let v = &descriptions[e.component].variables[e.variable];
             VariableRef {
                 slave: e.component,
-                kind: kind(v.kind),
+                kind: exchanged_as(v.kind),
                 vr: v.value_reference,
             }
         };
@@ -261,7 +262,7 @@ impl LoadedSystem {
         for (c, d) in descriptions.iter().enumerate() {
             let make = |i: usize| VariableRef {
                 slave: c,
-                kind: kind(d.variables[i].kind),
+                kind: exchanged_as(d.variables[i].kind),
                 vr: d.variables[i].value_reference,
             };
             for (i, v) in d.variables.iter().enumerate() {
@@ -283,7 +284,7 @@ impl LoadedSystem {
             let var = d
                 .variables
                 .iter()
-                .find(|x| x.value_reference == v.vr && kind(x.kind) == v.kind);
+                .find(|x| x.value_reference == v.vr && exchanged_as(x.kind) == v.kind);
             format!(
                 "{}.{}",
                 spec.fmu[v.slave].name.get_ref(),
@@ -382,7 +383,7 @@ impl LoadedSystem {
                 r.get_ref().trim().to_string(),
                 VariableRef {
                     slave: e.component,
-                    kind: kind(v.kind),
+                    kind: exchanged_as(v.kind),
                     vr: v.value_reference,
                 },
             ));

@@ -1,6 +1,6 @@
 //! modelDescription.xml generated from a model's variable table.
 
-use crate::model::{Access, BaseType, Causality, Model, Variability, Variable};
+use crate::model::{Access, Causality, Model, Variability, Variable, VariableType};
 use std::fmt::Write;
 
 /// Log categories every FMU of this layer declares.
@@ -168,8 +168,8 @@ fn description_with_guid<M: Model>(guid: &str) -> String {
         if let Some(unit) = variable.unit {
             let _ = write!(type_attributes, r#" unit="{}""#, escape(unit));
         }
-        if variable.base_type() != BaseType::Boolean {
-            let integer = variable.base_type() == BaseType::Integer;
+        if variable.base_type() != VariableType::Boolean {
+            let integer = variable.base_type() == VariableType::Integer;
             let number = |v: f64| {
                 if integer {
                     format!("{}", v as i64)

@@ -10,7 +10,7 @@
 //! 5. logs every error through the environment's logger callback.
 
 use crate::model::{
-    Access, BaseType, Causality, Events, Fresh, Model, StepError, Variability, Variable,
+    Access, Causality, Events, Fresh, Model, StepError, Variability, Variable, VariableType,
 };
 use crate::sys::*;
 use serde::{Deserialize, Serialize};
@@ -167,16 +167,20 @@ pub struct Instance<M: Model> {
     time: f64,
     terminate_requested: bool,
     /// value reference -> row of the variable table, one map per base type
-    index: [Vec<Option<usize>>; 3],
+    index: [Vec<Option<usize>>; 4],
     snapshots: HashSet<usize>,
     events: Events,
 }
 
-fn type_slot(t: BaseType) -> usize {
+/// The slot of a type in the value-reference index: an enumeration is read and
+/// written as an Integer (FMI 2.0), and this layer has no String variables (slot 3,
+/// always empty).
+fn type_slot(t: VariableType) -> usize {
     match t {
-        BaseType::Real => 0,
-        BaseType::Integer => 1,
-        BaseType::Boolean => 2,
+        VariableType::Real => 0,
+        VariableType::Integer | VariableType::Enumeration => 1,
+        VariableType::Boolean => 2,
+        VariableType::String => 3,
     }
 }
 
@@ -230,7 +234,7 @@ impl<M: Model> Instance<M> {
 
     fn variable(
         &self,
-        base_type: BaseType,
+        base_type: VariableType,
         vr: fmi2ValueReference,
     ) -> Result<&'static Variable<M>, String> {
         self.index[type_slot(base_type)]
@@ -239,15 +243,19 @@ impl<M: Model> Instance<M> {
             .flatten()
             .map(|i| &M::variables()[i])
             .ok_or_else(|| {
-                let other = [BaseType::Real, BaseType::Integer, BaseType::Boolean]
-                    .into_iter()
-                    .find(|t| {
-                        self.index[type_slot(*t)]
-                            .get(vr as usize)
-                            .copied()
-                            .flatten()
-                            .is_some()
-                    });
+                let other = [
+                    VariableType::Real,
+                    VariableType::Integer,
+                    VariableType::Boolean,
+                ]
+                .into_iter()
+                .find(|t| {
+                    self.index[type_slot(*t)]
+                        .get(vr as usize)
+                        .copied()
+                        .flatten()
+                        .is_some()
+                });
                 match other {
                     Some(t) => format!(
                         "value reference {vr} is a {} variable ({}), not {}",
@@ -465,7 +473,7 @@ pub unsafe fn instantiate<M: Model>(
             (f.logger, f.componentEnvironment)
         };
         let name = unsafe { text(instance_name) }.unwrap_or_default();
-        let mut index: [Vec<Option<usize>>; 3] = Default::default();
+        let mut index: [Vec<Option<usize>>; 4] = Default::default();
         for (row, variable) in M::variables().iter().enumerate() {
             let slot = &mut index[type_slot(variable.base_type())];
             let vr = variable.value_reference as usize;
@@ -742,18 +750,18 @@ fn check_range<M>(function: &str, variable: &Variable<M>, value: f64) -> Result<
     Ok(())
 }
 
-getter!(get_real, fmi2Real, BaseType::Real, Real, |v: f64| v);
+getter!(get_real, fmi2Real, VariableType::Real, Real, |v: f64| v);
 getter!(
     get_integer,
     fmi2Integer,
-    BaseType::Integer,
+    VariableType::Integer,
     Integer,
     |v: i32| v
 );
 getter!(
     get_boolean,
     fmi2Boolean,
-    BaseType::Boolean,
+    VariableType::Boolean,
     Boolean,
     |v: bool| v as fmi2Boolean
 );
@@ -771,7 +779,7 @@ pub unsafe fn set_real<M: Model>(
         let values = unsafe { slice(value, nvr, "value") }?;
         let mut parameter = false;
         for (r, v) in references.iter().zip(values) {
-            let variable = instance.variable(BaseType::Real, *r)?;
+            let variable = instance.variable(VariableType::Real, *r)?;
             instance.check_settable(variable)?;
             if !v.is_finite() {
                 return Err(format!(
@@ -803,7 +811,7 @@ pub unsafe fn set_integer<M: Model>(
         let values = unsafe { slice(value, nvr, "value") }?;
         let mut parameter = false;
         for (r, v) in references.iter().zip(values) {
-            let variable = instance.variable(BaseType::Integer, *r)?;
+            let variable = instance.variable(VariableType::Integer, *r)?;
             instance.check_settable(variable)?;
             check_range("fmi2SetInteger", variable, *v as f64)?;
             if let Access::Integer { set: Some(set), .. } = variable.access {
@@ -829,7 +837,7 @@ pub unsafe fn set_boolean<M: Model>(
         let values = unsafe { slice(value, nvr, "value") }?;
         let mut parameter = false;
         for (r, v) in references.iter().zip(values) {
-            let variable = instance.variable(BaseType::Boolean, *r)?;
+            let variable = instance.variable(VariableType::Boolean, *r)?;
             instance.check_settable(variable)?;
             if let Access::Boolean { set: Some(set), .. } = variable.access {
                 instance.model.change(|m| set(m, *v != 0));

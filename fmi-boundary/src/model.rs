@@ -37,20 +37,25 @@ pub enum Access<M> {
     },
 }
 
-/// FMI 2.0 base type names, for messages and the XML.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BaseType {
+/// The FMI 2.0 type of a scalar variable: the one enum for it across the project (the
+/// models' variable tables use Real, Integer and Boolean; an importer meets all five).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum VariableType {
     Real,
     Integer,
     Boolean,
+    String,
+    Enumeration,
 }
 
-impl BaseType {
+impl VariableType {
     pub fn name(self) -> &'static str {
         match self {
-            BaseType::Real => "Real",
-            BaseType::Integer => "Integer",
-            BaseType::Boolean => "Boolean",
+            VariableType::Real => "Real",
+            VariableType::Integer => "Integer",
+            VariableType::Boolean => "Boolean",
+            VariableType::String => "String",
+            VariableType::Enumeration => "Enumeration",
         }
     }
 }
@@ -72,11 +77,11 @@ pub struct Variable<M> {
 }
 
 impl<M> Variable<M> {
-    pub fn base_type(&self) -> BaseType {
+    pub fn base_type(&self) -> VariableType {
         match self.access {
-            Access::Real { .. } => BaseType::Real,
-            Access::Integer { .. } => BaseType::Integer,
-            Access::Boolean { .. } => BaseType::Boolean,
+            Access::Real { .. } => VariableType::Real,
+            Access::Integer { .. } => VariableType::Integer,
+            Access::Boolean { .. } => VariableType::Boolean,
         }
     }
 

@@ -1,11 +1,11 @@
 //! Typed batch calls: the values of one slave and type read or written in one call.
 
-use super::{Kind, Slave, SlaveError};
+use super::{Slave, SlaveError, VariableType};
 
 /// Values read or written in one batch: one call per slave and type.
 pub(crate) struct Batch {
     pub slave: usize,
-    pub kind: Kind,
+    pub kind: VariableType,
     pub vrs: Vec<u32>,
 }
 
@@ -18,14 +18,14 @@ pub(crate) struct Buffers {
 
 pub(crate) fn read(
     slave: &mut dyn Slave,
-    kind: Kind,
+    kind: VariableType,
     vrs: &[u32],
     out: &mut [f64],
     buffers: &mut Buffers,
 ) -> Result<(), SlaveError> {
     match kind {
-        Kind::Real => slave.get_real(vrs, out),
-        Kind::Integer => {
+        VariableType::Real => slave.get_real(vrs, out),
+        VariableType::Integer | VariableType::Enumeration => {
             buffers.integers.resize(vrs.len(), 0);
             slave.get_integer(vrs, &mut buffers.integers)?;
             for (o, v) in out.iter_mut().zip(&buffers.integers) {
@@ -33,7 +33,7 @@ pub(crate) fn read(
             }
             Ok(())
         }
-        Kind::Boolean => {
+        VariableType::Boolean => {
             buffers.booleans.resize(vrs.len(), false);
             slave.get_boolean(vrs, &mut buffers.booleans)?;
             for (o, v) in out.iter_mut().zip(&buffers.booleans) {
@@ -41,27 +41,36 @@ pub(crate) fn read(
             }
             Ok(())
         }
+        VariableType::String => Err(not_a_number()),
+    }
+}
+
+/// String values are never exchanged or observed as numbers (refused on loading).
+fn not_a_number() -> SlaveError {
+    SlaveError {
+        message: "String variables cannot be exchanged as numbers".into(),
     }
 }
 
 pub(crate) fn write(
     slave: &mut dyn Slave,
-    kind: Kind,
+    kind: VariableType,
     vrs: &[u32],
     values: &[f64],
     buffers: &mut Buffers,
 ) -> Result<(), SlaveError> {
     match kind {
-        Kind::Real => slave.set_real(vrs, values),
-        Kind::Integer => {
+        VariableType::Real => slave.set_real(vrs, values),
+        VariableType::Integer | VariableType::Enumeration => {
             buffers.integers.clear();
             buffers.integers.extend(values.iter().map(|v| *v as i32));
             slave.set_integer(vrs, &buffers.integers)
         }
-        Kind::Boolean => {
+        VariableType::Boolean => {
             buffers.booleans.clear();
             buffers.booleans.extend(values.iter().map(|v| *v != 0.0));
             slave.set_boolean(vrs, &buffers.booleans)
         }
+        VariableType::String => Err(not_a_number()),
     }
 }

@@ -19,18 +19,14 @@ pub use execution::Execution;
 pub use observer::{Observer, Recorder, Recording};
 pub use schedule::exchange_order;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Kind {
-    Real,
-    Integer,
-    Boolean,
-}
+/// The type a value is exchanged as (an Enumeration as an Integer).
+pub use fmi_boundary::model::VariableType;
 
 /// A variable of one slave: (slave index, type, value reference).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct VariableRef {
     pub slave: usize,
-    pub kind: Kind,
+    pub kind: VariableType,
     pub vr: u32,
 }
 

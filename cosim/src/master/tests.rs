@@ -78,7 +78,7 @@ fn mock(name: &str, gain: f64, state: f64, increment: f64) -> Box<dyn Slave> {
 fn var(slave: usize, vr: u32) -> VariableRef {
     VariableRef {
         slave,
-        kind: Kind::Real,
+        kind: VariableType::Real,
         vr,
     }
 }
