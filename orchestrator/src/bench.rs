@@ -30,6 +30,9 @@ pub struct BenchReport {
     pub floor_step: f64,
     pub orchestrator_step: f64,
     pub fmpy_step: Option<f64>,
+    /// ecos (ecospy) on the same FMUs, seconds per step
+    pub ecos_step: Option<f64>,
+    pub ecos_over_orchestrator: Option<f64>,
     pub paper_wall: f64,
     pub paper_stepping: f64,
     pub orchestrator_over_floor: f64,
@@ -253,6 +256,39 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
             options.python.display()
         );
     }
+    // 3b. ecos (ecospy, pinned in the same environment) on the same FMUs
+    let mut ecos = Vec::new();
+    let external = options.fmpy_master.with_file_name("external_masters.py");
+    if options.python.exists() && external.exists() {
+        for _ in 0..3 {
+            let output = std::process::Command::new(&options.python)
+                .arg(&external)
+                .arg("ecos-bench")
+                .args([plant.as_os_str(), controller.as_os_str()])
+                .arg(options.trials.to_string())
+                .output()
+                .map_err(|e| Error::Input(format!("{}: {e}", options.python.display())))?;
+            if !output.status.success() {
+                log::warn!(
+                    "ecos is skipped: {}",
+                    String::from_utf8_lossy(&output.stderr)
+                        .lines()
+                        .last()
+                        .unwrap_or("")
+                );
+                break;
+            }
+            let text = String::from_utf8_lossy(&output.stdout);
+            if let Some(v) = text
+                .split_whitespace()
+                .skip_while(|w| *w != "per_step_us")
+                .nth(1)
+                .and_then(|v| v.parse::<f64>().ok())
+            {
+                ecos.push(v * 1e-6);
+            }
+        }
+    }
     // 5. the plant alone under a constant step and under a libcosim-like sequence
     let count = steps_per_run.max(1) as usize;
     let constant = vec![0.05; count];
@@ -310,12 +346,15 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
     let floor_step = median(floor);
     let orchestrator_step = median(orchestrator);
     let fmpy_step = (!fmpy.is_empty()).then(|| median(fmpy));
+    let ecos_step = (!ecos.is_empty()).then(|| median(ecos));
     Ok(BenchReport {
         machine: machine(),
         steps_per_run,
         floor_step,
         orchestrator_step,
         fmpy_step,
+        ecos_step,
+        ecos_over_orchestrator: ecos_step.map(|e| e / orchestrator_step),
         paper_wall: median(wall),
         paper_stepping: median(stepping),
         orchestrator_over_floor: orchestrator_step / floor_step,
@@ -353,17 +392,27 @@ pub fn describe(r: &BenchReport) -> String {
         )),
         None => t.push_str("3. fmpy FMU2Slave master:                     not run\n"),
     }
+    match r.ecos_step {
+        Some(e) => t.push_str(&format!(
+            "3b. ecos (ecospy), per step:                   {}\n",
+            us(e)
+        )),
+        None => t.push_str("3b. ecos (ecospy):                            not run\n"),
+    }
     t.push_str(&format!(
         "4. fes-ilc paper: {:.1} ms wall, {:.1} ms stepping FMUs\n\n",
         r.paper_wall * 1e3,
         r.paper_stepping * 1e3
     ));
     t.push_str(&format!(
-        "ratio 2/1 (target <= 5):   {:.2}\n",
+        "ratio 2/1 (target <= 3):   {:.2}\n",
         r.orchestrator_over_floor
     ));
     if let Some(x) = r.fmpy_over_orchestrator {
         t.push_str(&format!("ratio 3/2 (target >= 50):  {x:.1}\n"));
+    }
+    if let Some(x) = r.ecos_over_orchestrator {
+        t.push_str(&format!("ratio 3b/2 (target >= 5):  {x:.2}\n"));
     }
     t.push_str(&format!(
         "\n5. the plant model alone, per step: constant h {}; libcosim-like steps ({} distinct values) {}, ratio {:.2} \

@@ -228,8 +228,44 @@ def run_fmpy_ssp(ssp, trials):
     return rows
 
 
+def bench_ecos(plant_fmu, controller_fmu, trials):
+    """Seconds per co-simulation step of ecos on the pair (P-ILC L = 0.1, no listener,
+    the log quiet), for fes-ilc bench."""
+    import time
+
+    candidates = glob.glob(os.path.join(sys.prefix, "lib", "libtbb.so.12*"))
+    assert candidates, f"libtbb.so.12 not found under {sys.prefix}/lib (pip package tbb)"
+    ctypes.CDLL(sorted(candidates)[0], mode=ctypes.RTLD_GLOBAL)
+    from ecospy.EcosSimulation import EcosSimulation
+    from ecospy.EcosSimulationStructure import EcosSimulationStructure
+    from ecospy.lib import EcosLib
+
+    EcosLib.set_log_level("warn")
+    structure = EcosSimulationStructure()
+    structure.add_model("plant", plant_fmu)
+    structure.add_model("controller", controller_fmu)
+    structure.make_real_connection("plant::position", "controller::position")
+    structure.make_real_connection("plant::velocity", "controller::velocity")
+    structure.make_real_connection("controller::stimulation", "plant::stimulation")
+    structure.make_bool_connection("controller::resetPlant", "plant::reset")
+    structure.add_parameter_set("initialValues", {"controller::mode": 1, "controller::L": 0.1})
+    simulation = EcosSimulation(structure=structure, step_size=STEP)
+    simulation.init(parameter_set="initialValues")
+    steps = trials * SAMPLES_PER_TRIAL
+    started = time.perf_counter()
+    simulation.step(steps)
+    elapsed = time.perf_counter() - started
+    simulation.terminate()
+    return elapsed / steps
+
+
 def main():
     master = sys.argv[1]
+    if master == "ecos-bench":
+        plant_fmu, controller_fmu, trials = sys.argv[2:5]
+        per_step = bench_ecos(os.path.abspath(plant_fmu), os.path.abspath(controller_fmu), int(trials))
+        print(f"per_step_us {per_step * 1e6}", flush=True)
+        return
     if master == "libcosim-ssp-signals":
         ssp, out, steps = sys.argv[2:5]
         rows = run_libcosim_ssp_signals(os.path.abspath(ssp), int(steps), sys.argv[5:])
