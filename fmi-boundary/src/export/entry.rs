@@ -1,0 +1,135 @@
+//! The common entry of every fmi2* call: the panic guard, the live-instance check, the
+//! state table, the argument slices.
+
+use super::*;
+
+thread_local! {
+    /// The message of the last panic on this thread, for the log (see [`silence_panics`]).
+    static LAST_PANIC: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
+}
+
+/// The FMU runs inside someone else's process: a panic must neither cross the C
+/// boundary (every entry catches it) nor print to the host's stderr. The default hook
+/// prints a message and maybe a backtrace; this one keeps the message for the logger.
+/// The hook belongs to this library's copy of std, so the host's own is untouched.
+pub(crate) fn silence_panics() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        std::panic::set_hook(Box::new(|info| {
+            let text = info
+                .payload()
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| info.payload().downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            let place = info
+                .location()
+                .map(|l| format!(" at {}:{}", l.file(), l.line()))
+                .unwrap_or_default();
+            LAST_PANIC.with(|p| *p.borrow_mut() = Some(format!("{text}{place}")));
+        }));
+    });
+}
+
+pub(crate) fn last_panic() -> String {
+    LAST_PANIC
+        .with(|p| p.borrow_mut().take())
+        .unwrap_or_else(|| "no message".into())
+}
+
+pub(crate) fn guard<T>(fallback: T, body: impl FnOnce() -> T) -> T {
+    silence_panics();
+    catch_unwind(AssertUnwindSafe(body)).unwrap_or(fallback)
+}
+
+/// Common entry: panic guard, live-instance check, state table, error handling.
+pub(crate) fn enter<M: Model>(
+    c: fmi2Component,
+    function: Function,
+    body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, String>,
+) -> fmi2Status {
+    silence_panics();
+    {
+        if c.is_null() || !registry::contains(c as usize) {
+            return ERROR;
+        }
+        let instance = unsafe { &mut *(c as *mut Instance<M>) };
+        if !function.allowed(instance.state) {
+            // FMI 2.0, section 2.1.3: after fmi2Error "the simulation cannot be continued
+            // with this FMU instance"; only fmi2SetFMUstate (of a state saved before),
+            // fmi2Reset and fmi2FreeInstance (and getters, for debugging) may follow.
+            // A call out of sequence is such an error: the instance enters the error
+            // state rather than carrying on as if nothing happened.
+            instance.log_error(&format!(
+                "{} may not be called in state {:?}; the instance is now in the error state (fmi2Reset or fmi2FreeInstance)",
+                function.name(),
+                instance.state
+            ));
+            if instance.state != MachineState::Error {
+                instance.enter_error();
+            }
+            return ERROR;
+        }
+        match catch_unwind(AssertUnwindSafe(|| body(instance))) {
+            Ok(Ok(status)) => status,
+            Ok(Err(message)) => {
+                instance.log_error(&message);
+                instance.enter_error();
+                ERROR
+            }
+            Err(_) => {
+                instance.log_error(&format!(
+                    "internal error (panic) in {}: {}",
+                    function.name(),
+                    last_panic()
+                ));
+                instance.enter_error();
+                ERROR
+            }
+        }
+    }
+}
+
+pub(crate) unsafe fn text(pointer: fmi2String) -> Option<String> {
+    if pointer.is_null() {
+        None
+    } else {
+        Some(
+            unsafe { CStr::from_ptr(pointer) }
+                .to_string_lossy()
+                .into_owned(),
+        )
+    }
+}
+
+pub(crate) unsafe fn slice<'a, T>(
+    pointer: *const T,
+    n: usize,
+    what: &str,
+) -> Result<&'a [T], String> {
+    if n == 0 {
+        Ok(&[])
+    } else if pointer.is_null() {
+        Err(format!(
+            "{what} is a null pointer but {n} values were announced"
+        ))
+    } else {
+        Ok(unsafe { std::slice::from_raw_parts(pointer, n) })
+    }
+}
+
+pub(crate) unsafe fn slice_mut<'a, T>(
+    pointer: *mut T,
+    n: usize,
+    what: &str,
+) -> Result<&'a mut [T], String> {
+    if n == 0 {
+        Ok(&mut [])
+    } else if pointer.is_null() {
+        Err(format!(
+            "{what} is a null pointer but {n} values were announced"
+        ))
+    } else {
+        Ok(unsafe { std::slice::from_raw_parts_mut(pointer, n) })
+    }
+}

@@ -1,0 +1,240 @@
+//! fmi2Get* and fmi2Set*: the values, checked (finite outputs, settable variables,
+//! declared ranges).
+
+use super::*;
+
+macro_rules! getter {
+    ($name:ident, $c_type:ty, $base:expr, $variant:ident, $convert:expr) => {
+        /// # Safety
+        /// FMI 2.0 pointers; lengths are checked against null.
+        pub unsafe fn $name<M: Model>(
+            c: fmi2Component,
+            vr: *const fmi2ValueReference,
+            nvr: usize,
+            value: *mut $c_type,
+        ) -> fmi2Status {
+            enter::<M>(c, Function::GetVariable, |instance| {
+                let references = unsafe { slice(vr, nvr, "vr") }?;
+                let values = unsafe { slice_mut(value, nvr, "value") }?;
+                // outputs computed once after the last change, then only read
+                instance.model.read();
+                for (r, out) in references.iter().zip(values.iter_mut()) {
+                    let variable = instance.variable($base, *r)?;
+                    if let Access::$variant { get, .. } = variable.access {
+                        let value = get(instance.model.state());
+                        check_output(variable, &value)?;
+                        *out = $convert(value);
+                    }
+                }
+                Ok(OK)
+            })
+        }
+    };
+}
+
+/// A value leaves the FMU only if it is a number: a non-finite Real is an error named
+/// after its variable, never an fmi2OK.
+pub(crate) trait CheckedValue {
+    fn non_finite(&self) -> bool;
+}
+
+impl CheckedValue for f64 {
+    fn non_finite(&self) -> bool {
+        !self.is_finite()
+    }
+}
+
+impl CheckedValue for i32 {
+    fn non_finite(&self) -> bool {
+        false
+    }
+}
+
+impl CheckedValue for bool {
+    fn non_finite(&self) -> bool {
+        false
+    }
+}
+
+pub(crate) fn check_output<M, T: CheckedValue + std::fmt::Display>(
+    variable: &Variable<M>,
+    value: &T,
+) -> Result<(), String> {
+    if value.non_finite() {
+        Err(format!(
+            "fmi2GetReal: {} is {value}, not a finite number",
+            variable.name
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// A value a setter would store must lie within the variable's declared min and max
+/// (modelDescription), so that no model sees a value outside its documented range.
+pub(crate) fn check_range<M>(
+    function: &str,
+    variable: &Variable<M>,
+    value: f64,
+) -> Result<(), String> {
+    if let Some(min) = variable.min {
+        if value < min {
+            return Err(format!(
+                "{function}: {} = {} is below its minimum {}",
+                variable.name,
+                short_number(value),
+                short_number(min)
+            ));
+        }
+    }
+    if let Some(max) = variable.max {
+        if value > max {
+            return Err(format!(
+                "{function}: {} = {} is above its maximum {}",
+                variable.name,
+                short_number(value),
+                short_number(max)
+            ));
+        }
+    }
+    Ok(())
+}
+
+getter!(get_real, fmi2Real, VariableType::Real, Real, |v: f64| v);
+getter!(
+    get_integer,
+    fmi2Integer,
+    VariableType::Integer,
+    Integer,
+    |v: i32| v
+);
+getter!(
+    get_boolean,
+    fmi2Boolean,
+    VariableType::Boolean,
+    Boolean,
+    |v: bool| v as fmi2Boolean
+);
+
+/// # Safety
+/// FMI 2.0 pointers.
+pub unsafe fn set_real<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Real,
+) -> fmi2Status {
+    enter::<M>(c, Function::SetVariable, |instance| {
+        let references = unsafe { slice(vr, nvr, "vr") }?;
+        let values = unsafe { slice(value, nvr, "value") }?;
+        let mut parameter = false;
+        for (r, v) in references.iter().zip(values) {
+            let variable = instance.variable(VariableType::Real, *r)?;
+            instance.check_settable(variable)?;
+            if !v.is_finite() {
+                return Err(format!(
+                    "fmi2SetReal: {} = {v} is not a finite number",
+                    variable.name
+                ));
+            }
+            check_range("fmi2SetReal", variable, *v)?;
+            if let Access::Real { set: Some(set), .. } = variable.access {
+                instance.model.change(|m| set(m, *v));
+            }
+            parameter |= variable.causality == Causality::Parameter;
+        }
+        instance.after_set(parameter);
+        Ok(OK)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 pointers.
+pub unsafe fn set_integer<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Integer,
+) -> fmi2Status {
+    enter::<M>(c, Function::SetVariable, |instance| {
+        let references = unsafe { slice(vr, nvr, "vr") }?;
+        let values = unsafe { slice(value, nvr, "value") }?;
+        let mut parameter = false;
+        for (r, v) in references.iter().zip(values) {
+            let variable = instance.variable(VariableType::Integer, *r)?;
+            instance.check_settable(variable)?;
+            check_range("fmi2SetInteger", variable, *v as f64)?;
+            if let Access::Integer { set: Some(set), .. } = variable.access {
+                instance.model.change(|m| set(m, *v));
+            }
+            parameter |= variable.causality == Causality::Parameter;
+        }
+        instance.after_set(parameter);
+        Ok(OK)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 pointers.
+pub unsafe fn set_boolean<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Boolean,
+) -> fmi2Status {
+    enter::<M>(c, Function::SetVariable, |instance| {
+        let references = unsafe { slice(vr, nvr, "vr") }?;
+        let values = unsafe { slice(value, nvr, "value") }?;
+        let mut parameter = false;
+        for (r, v) in references.iter().zip(values) {
+            let variable = instance.variable(VariableType::Boolean, *r)?;
+            instance.check_settable(variable)?;
+            if let Access::Boolean { set: Some(set), .. } = variable.access {
+                instance.model.change(|m| set(m, *v != 0));
+            }
+            parameter |= variable.causality == Causality::Parameter;
+        }
+        instance.after_set(parameter);
+        Ok(OK)
+    })
+}
+
+/// # Safety
+/// FMI 2.0 pointers. This model has no String variables.
+pub unsafe fn get_string<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    _value: *mut fmi2String,
+) -> fmi2Status {
+    enter::<M>(c, Function::GetVariable, |_| {
+        let references = unsafe { slice(vr, nvr, "vr") }?;
+        match references.first() {
+            Some(r) => Err(format!(
+                "unknown String value reference {r}: {} has no String variables",
+                M::MODEL_NAME
+            )),
+            None => Ok(OK),
+        }
+    })
+}
+
+/// # Safety
+/// FMI 2.0 pointers. This model has no String variables.
+pub unsafe fn set_string<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    _value: *const fmi2String,
+) -> fmi2Status {
+    enter::<M>(c, Function::SetVariable, |_| {
+        let references = unsafe { slice(vr, nvr, "vr") }?;
+        match references.first() {
+            Some(r) => Err(format!(
+                "unknown String value reference {r}: {} has no String variables",
+                M::MODEL_NAME
+            )),
+            None => Ok(OK),
+        }
+    })
+}
