@@ -8,10 +8,12 @@
 //! * [`velocity_constraint`]: the learning velocity constraint, eqs 15 to 19.
 //! * [`plant_model`]: the controller's nominal plant model and its one-step position
 //!   prediction (the `predicted` feedthrough, for masters of any ordering).
+//! * [`closed_loop`]: the pair stepped in process (tests and the benchmark's floor).
 //! * [`controller`]: the trial sequencing that ties them together as one FMU.
 //! * [`variables`]: the FMI variable table.
 #![forbid(unsafe_code)]
 
+pub mod closed_loop;
 pub mod controller;
 pub mod lead_compensator;
 pub mod learning;

@@ -2,16 +2,9 @@
 //! order, against the paper's Tables 2 and 3 (orchestrator/data/paper-tables.json).
 
 use fes_controller::FesController;
-use fes_plant::FesPlant;
-use fmi_boundary::model::{Events, Model};
 
-#[derive(Clone, Copy, PartialEq, Debug)]
-enum Ordering {
-    /// plant outputs, then the controller's inputs, then its outputs to the plant
-    GaussSeidel,
-    /// every input from the outputs read before any input is set
-    Jacobi,
-}
+use fes_controller::closed_loop::{self, Ordering};
+use fmi_boundary::model::{Events, Fresh, Model};
 
 struct Trials {
     /// position and stimulation at every communication point
@@ -28,16 +21,8 @@ fn run(configure: impl Fn(&mut FesController), trials: usize) -> Trials {
 }
 
 fn run_in(ordering: Ordering, configure: impl Fn(&mut FesController), trials: usize) -> Trials {
-    let mut controller = FesController::default();
-    configure(&mut controller);
-    let mut plant = FesPlant::default();
-    plant.exit_initialization(0.0, None).unwrap();
-    controller.exit_initialization(0.0, None).unwrap();
-    // as the FMI layer does after initialisation and after every fmi2DoStep and fmi2Set*
-    controller.refresh();
-    let h = controller.parameters.communication_step;
+    let (controller, plant) = closed_loop::initialised(|c| configure(c)).unwrap();
     let samples = controller.runtime.samples;
-    let mut events = Events::default();
     let mut out = Trials {
         position: vec![],
         stimulation: vec![],
@@ -47,38 +32,21 @@ fn run_in(ordering: Ordering, configure: impl Fn(&mut FesController), trials: us
         velocity_limit: 0.0,
     };
     let (mut sum, mut speed, mut pd) = (0.0, 0.0f64, 0.0f64);
-    for n in 0..(trials * samples) as u64 {
-        let t = n as f64 * h;
-        // Jacobi reads the controller's outputs before its inputs are set
-        let before = controller.cached.outputs;
-        controller.position = plant.position();
-        controller.velocity = plant.velocity();
-        controller.refresh();
-        let o = match ordering {
-            Ordering::GaussSeidel => controller.cached.outputs,
-            Ordering::Jacobi => before,
-        };
-        out.position.push(plant.position());
-        out.stimulation.push(o.stimulation);
-        if controller.runtime.sample() < samples {
-            let e = o.reference - plant.position();
-            sum += e * e;
-            speed = speed.max(plant.velocity().abs());
-            pd = pd.max(o.pd_output.abs());
-        }
-        plant.stimulation = o.stimulation;
-        plant.reset = controller.runtime.is_reset_step();
-        let last = controller.runtime.is_reset_step();
-        controller.do_step(t, h, &mut events).unwrap();
-        controller.refresh();
-        plant.do_step(t, h, &mut events).unwrap();
-        if last {
+    let (controller, _) = closed_loop::run(controller, plant, ordering, trials, |p, _| {
+        out.position.push(p.position);
+        out.stimulation.push(p.stimulation);
+        let e = p.reference - p.position;
+        sum += e * e;
+        speed = speed.max(p.velocity.abs());
+        pd = pd.max(p.pd_output.abs());
+        if p.reset_step {
             out.rmse.push((sum / samples as f64).sqrt());
             out.peak_speed.push(speed);
             out.peak_pd.push(pd);
             (sum, speed, pd) = (0.0, 0.0, 0.0);
         }
-    }
+    })
+    .unwrap();
     out.velocity_limit = controller.identified_velocity_limit();
     out
 }
@@ -287,12 +255,12 @@ fn delayed_feedthrough_is_a_one_sample_delay_of_the_direct_output() {
         c.parameters.mode = 0;
         c.parameters.feedthrough = feedthrough;
         c.exit_initialization(0.0, None).unwrap();
+        let mut c = Fresh::new(c);
         let mut events = Events::default();
         let mut out = vec![];
         for n in 0..201u64 {
-            c.position = 0.01 * (n as f64 * 0.3).sin();
-            c.refresh();
-            out.push(c.cached.outputs.stimulation);
+            c.change(|c| c.position = 0.01 * (n as f64 * 0.3).sin());
+            out.push(c.read().cached.outputs.stimulation);
             c.do_step(n as f64 * 0.05, 0.05, &mut events).unwrap();
         }
         out

@@ -5,9 +5,8 @@ use crate::Error;
 use crate::paper::{self, PaperOptions};
 use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::{System, Value};
-use fes_controller::FesController;
 use fes_plant::FesPlant;
-use fmi_boundary::model::{Events, Fresh, Model};
+use fmi_boundary::model::{Events, Model};
 use serde::Serialize;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -129,42 +128,20 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// Returns the number of steps and the final trial's squared-error sum (kept so the
 /// work is not optimised away).
 pub fn floor_run(trials: usize, gain: f64) -> (u64, f64) {
-    let mut controller = FesController::default();
-    controller.parameters.mode = 1;
-    controller.parameters.learning_gain = gain;
-    let mut plant = FesPlant::default();
-    plant
-        .exit_initialization(0.0, None)
-        .expect("default plant parameters are valid");
-    controller
-        .exit_initialization(0.0, None)
-        .expect("default controller parameters are valid");
-    let h = controller.parameters.communication_step;
+    let (controller, plant) = fes_controller::closed_loop::initialised(|c| {
+        c.parameters.mode = 1;
+        c.parameters.learning_gain = gain;
+    })
+    .expect("default parameters are valid");
     let steps = (trials * controller.runtime.samples) as u64;
-    let (mut controller, mut plant) = (Fresh::new(controller), Fresh::new(plant));
-    let mut events = Events::default();
     let mut sum = 0.0;
-    for n in 0..steps {
-        let t = n as f64 * h;
-        let (position, velocity) = {
-            let p = plant.read();
-            (p.position(), p.velocity())
-        };
-        controller.change(|c| {
-            c.position = position;
-            c.velocity = velocity;
-        });
-        let c = controller.read();
-        let o = c.cached.outputs;
-        let reset = c.runtime.is_reset_step();
-        plant.change(|p| {
-            p.stimulation = o.stimulation;
-            p.reset = reset;
-        });
-        sum += (o.reference - position).powi(2);
-        let _ = controller.do_step(t, h, &mut events);
-        let _ = plant.do_step(t, h, &mut events);
-    }
+    let _ = fes_controller::closed_loop::run(
+        controller,
+        plant,
+        fes_controller::closed_loop::Ordering::GaussSeidel,
+        trials,
+        |p, _| sum += (p.reference - p.position).powi(2),
+    );
     (steps, std::hint::black_box(sum))
 }
 
