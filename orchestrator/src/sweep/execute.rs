@@ -1,0 +1,373 @@
+//! Running the configurations in parallel: each a full multi-trial run observed by
+//! the per-trial metrics only, reduced to one row.
+
+use super::*;
+
+/// Metrics of one configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Row {
+    pub index: usize,
+    pub values: Vec<f64>,
+    pub outcome: Result<ConfigurationMetrics, String>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigurationMetrics {
+    pub rmse_first: f64,
+    pub rmse_last: f64,
+    pub best_rmse: f64,
+    pub best_trial: usize,
+    pub growth_ratio: f64,
+    pub peak_velocity_ratio: f64,
+    pub final_velocity_ratio: f64,
+    pub monotonic: bool,
+}
+
+pub const METRICS_HEADER: [&str; 10] = [
+    "status",
+    "rmse_first",
+    "rmse_last",
+    "best_rmse",
+    "best_trial",
+    "growth_ratio",
+    "peak_velocity_ratio",
+    "final_velocity_ratio",
+    "monotonic",
+    "message",
+];
+
+pub(crate) fn number(v: f64) -> String {
+    format!("{v:?}")
+}
+
+impl Row {
+    pub fn to_csv(&self) -> String {
+        let mut fields = vec![self.index.to_string()];
+        fields.extend(self.values.iter().map(|v| number(*v)));
+        match &self.outcome {
+            Ok(m) => {
+                fields.push("ok".into());
+                fields.extend([m.rmse_first, m.rmse_last, m.best_rmse].map(number));
+                fields.push(m.best_trial.to_string());
+                fields.extend(
+                    [
+                        m.growth_ratio,
+                        m.peak_velocity_ratio,
+                        m.final_velocity_ratio,
+                    ]
+                    .map(number),
+                );
+                fields.push(m.monotonic.to_string());
+                fields.push(String::new());
+            }
+            Err(message) => {
+                fields.push("failed".into());
+                fields.extend(std::iter::repeat_n(String::new(), 8));
+                // one row per line (resumption reads whole lines): line breaks become
+                // spaces; quotes and commas are kept, quoted as CSV says
+                fields.push(message.replace(['\n', '\r'], " "));
+            }
+        }
+        let mut out = csv::WriterBuilder::new()
+            .quote_style(csv::QuoteStyle::Necessary)
+            .from_writer(Vec::new());
+        // writing into a Vec cannot fail
+        let _ = out.write_record(&fields);
+        let bytes = out.into_inner().unwrap_or_default();
+        String::from_utf8_lossy(&bytes).trim_end().to_string()
+    }
+}
+
+/// Run one configuration and reduce it to its metrics.
+pub fn evaluate(sweep: &Sweep, index: usize) -> Row {
+    let values = sweep.design.values(index);
+    let options = RunOptions {
+        overrides: sweep.overrides(&values),
+        ..Default::default()
+    };
+    let outcome = run_metrics(sweep, &options);
+    Row {
+        index,
+        values,
+        outcome,
+    }
+}
+
+pub(crate) fn run_metrics(
+    sweep: &Sweep,
+    options: &RunOptions,
+) -> Result<ConfigurationMetrics, String> {
+    let spec = sweep
+        .loaded
+        .system
+        .spec
+        .metrics
+        .as_ref()
+        .expect("checked at load");
+    // only the metrics' signals are read, and no series is kept
+    let signals = metrics::TrialSignals {
+        trial: spec.trial.get_ref().trim().to_string(),
+        reference: spec.reference.get_ref().trim().to_string(),
+        output: spec.output.get_ref().trim().to_string(),
+        velocity: spec
+            .velocity
+            .as_ref()
+            .map(|v| v.get_ref().trim().to_string()),
+        last_value: spec
+            .velocity_limit
+            .as_ref()
+            .map(|v| v.get_ref().trim().to_string()),
+    };
+    let mut options = options.clone();
+    options.record_only = Some(
+        [&signals.trial, &signals.reference, &signals.output]
+            .into_iter()
+            .chain(signals.velocity.iter())
+            .chain(signals.last_value.iter())
+            .cloned()
+            .collect(),
+    );
+    let mut observer = metrics::TrialObserver::new(signals);
+    let result = sweep
+        .loaded
+        .run_observed(&options, &mut [&mut observer])
+        .map_err(|e| e.to_string())?;
+    if let RunEnd::Failed { time, message } = &result.end {
+        return Err(format!("t = {time}: {message}"));
+    }
+    let has_velocity = observer.signals.velocity.is_some();
+    let (trials, peaks, last_value) = observer.finish()?;
+    if trials.is_empty() {
+        return Err("no complete trial".into());
+    }
+    let rmse: Vec<f64> = trials.iter().map(|t| t.rmse).collect();
+    let (best_trial, best_rmse) =
+        rmse.iter().enumerate().fold(
+            (0, f64::INFINITY),
+            |b, (i, v)| if *v < b.1 { (i, *v) } else { b },
+        );
+    let last = *rmse.last().expect("non-empty");
+    // peak velocity over the limit: the identified limit when the controller reports
+    // one, else the peak velocity of the first trial (PD alone, as the controller
+    // would identify it)
+    let (peak_velocity_ratio, final_velocity_ratio) = if has_velocity {
+        let identified = last_value.filter(|x| *x > 0.0);
+        let reference = identified.unwrap_or(peaks[0]);
+        (
+            peaks.iter().fold(0.0f64, |m, p| m.max(*p)) / reference,
+            peaks[peaks.len() - 1] / reference,
+        )
+    } else {
+        (f64::NAN, f64::NAN)
+    };
+    Ok(ConfigurationMetrics {
+        rmse_first: rmse[0],
+        rmse_last: last,
+        best_rmse,
+        best_trial: best_trial + 1,
+        growth_ratio: last / best_rmse,
+        peak_velocity_ratio,
+        final_velocity_ratio,
+        monotonic: rmse.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-9)),
+    })
+}
+
+/// `--shard I/N`
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Shard, String> {
+        let (i, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("--shard {s}: expected I/N, for example 0/4"))?;
+        let (index, count): (usize, usize) = (
+            i.trim()
+                .parse()
+                .map_err(|_| format!("--shard {s}: I is not a number"))?,
+            n.trim()
+                .parse()
+                .map_err(|_| format!("--shard {s}: N is not a number"))?,
+        );
+        if count == 0 || index >= count {
+            return Err(format!("--shard {s}: expected 0 <= I < N"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+pub struct SweepOptions {
+    pub out: PathBuf,
+    pub threads: Option<usize>,
+    pub shard: Option<Shard>,
+    pub progress: bool,
+}
+
+pub struct SweepOutcome {
+    /// peak resident memory of this process (VmHWM), in bytes, where known
+    pub peak_memory: Option<u64>,
+    pub configurations: usize,
+    pub ran: usize,
+    pub skipped: usize,
+    pub failed: usize,
+    pub seconds: f64,
+    pub csv: PathBuf,
+}
+
+/// Check every configuration initialises (without stepping), so a value the FMU
+/// refuses stops the sweep before any run, naming the parameter.
+pub(crate) fn check_initialisation(sweep: &Sweep, indices: &[usize]) -> Result<(), Error> {
+    indices.par_iter().try_for_each(|index| {
+        let values = sweep.design.values(*index);
+        let options = RunOptions {
+            overrides: sweep.overrides(&values),
+            ..Default::default()
+        };
+        sweep.loaded.initialise(&options).map(|_| ()).map_err(|e| {
+            let assignment: Vec<String> = sweep
+                .varied
+                .iter()
+                .zip(&values)
+                .map(|(v, x)| format!("{} = {}", v.label, fmi_boundary::model::short_number(*x)))
+                .collect();
+            Error::Input(format!(
+                "{}: configuration {index} ({}) is refused: {e}",
+                sweep.file.display(),
+                assignment.join(", ")
+            ))
+        })
+    })
+}
+
+pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error> {
+    let started = std::time::Instant::now();
+    std::fs::create_dir_all(&options.out)
+        .map_err(|e| Error::Input(format!("{}: {e}", options.out.display())))?;
+    let header = header(sweep);
+    // rows already in the folder count only if this very sweep wrote them
+    let print = fingerprint(sweep)?;
+    let print_path = options.out.join(FINGERPRINT_FILE);
+    let has_rows = ["sweep.csv", "sweep.partial.csv"]
+        .iter()
+        .any(|f| options.out.join(f).exists());
+    match std::fs::read_to_string(&print_path) {
+        Ok(existing) if existing != print => {
+            return Err(Error::Input(format!(
+                "{}: the results there were written by a different sweep (another sweep file, system or FMU: {} against {}); use another --out folder",
+                options.out.display(),
+                existing.lines().next().unwrap_or(""),
+                print.lines().next().unwrap_or("")
+            )));
+        }
+        Ok(_) => {}
+        Err(_) if has_rows => {
+            return Err(Error::Input(format!(
+                "{}: holds sweep results without a {FINGERPRINT_FILE}: cannot tell which sweep wrote them; use another --out folder",
+                options.out.display()
+            )));
+        }
+        Err(_) => write_atomically(&print_path, print.as_bytes())?,
+    }
+    let partial_path = options.out.join("sweep.partial.csv");
+    if partial_path.exists() {
+        // keep the whole rows of a killed run, drop a torn last line, before appending
+        let text = std::fs::read_to_string(&partial_path)
+            .map_err(|e| Error::Input(format!("{}: {e}", partial_path.display())))?;
+        let fields = header.split(',').count();
+        let mut kept = String::new();
+        for (i, line) in text.split_inclusive('\n').enumerate() {
+            let whole = line.ends_with('\n');
+            if (i == 0 && whole && line.trim_end() == header)
+                || (i > 0 && whole && valid_row(line.trim_end(), fields))
+            {
+                kept.push_str(line);
+            }
+        }
+        if !kept.starts_with(&header) {
+            kept = format!("{header}\n{kept}");
+        }
+        write_atomically(&partial_path, kept.as_bytes())?;
+    }
+    let mut rows = done(&options.out, &header)?;
+    let total = sweep.design.count();
+    let mine: Vec<usize> = (0..total)
+        .filter(|i| options.shard.is_none_or(|s| i % s.count == s.index))
+        .collect();
+    let todo: Vec<usize> = mine
+        .iter()
+        .copied()
+        .filter(|i| !rows.contains_key(i))
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(options.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Error::Input(format!("--threads: {e}")))?;
+    pool.install(|| check_initialisation(sweep, &todo))?;
+    let fresh = !partial_path.exists();
+    let mut partial = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&partial_path)
+        .map_err(|e| Error::Input(format!("{}: {e}", partial_path.display())))?;
+    if fresh {
+        partial
+            .write_all(format!("{header}\n").as_bytes())
+            .map_err(|e| Error::Input(e.to_string()))?;
+    }
+    let partial = Mutex::new(partial);
+    let bar = if options.progress {
+        let bar = indicatif::ProgressBar::new(todo.len() as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "[{bar:40}] {pos}/{len} configurations, {per_sec}, eta {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let results: Vec<(usize, String, bool)> = pool.install(|| {
+        todo.par_iter()
+            .map(|index| {
+                let row = evaluate(sweep, *index);
+                let line = row.to_csv();
+                // one write per row, newline included: a kill leaves whole rows or a
+                // torn last one, which the next run drops
+                if let Ok(mut f) = partial.lock() {
+                    let _ = f.write_all(format!("{line}\n").as_bytes());
+                }
+                bar.inc(1);
+                (*index, line, row.outcome.is_err())
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let failed = results.iter().filter(|(_, _, f)| *f).count();
+    for (index, line, _) in results {
+        rows.insert(index, line);
+    }
+    let csv = write_sorted(&options.out, &header, &rows)?;
+    let _ = std::fs::remove_file(&partial_path);
+    Ok(SweepOutcome {
+        peak_memory: peak_memory(),
+        configurations: mine.len(),
+        ran: todo.len(),
+        skipped: mine.len() - todo.len(),
+        failed,
+        seconds: started.elapsed().as_secs_f64(),
+        csv,
+    })
+}
+
+/// The process's peak resident set (VmHWM in /proc/self/status).
+pub fn peak_memory() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}

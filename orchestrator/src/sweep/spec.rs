@@ -1,0 +1,429 @@
+//! The sweep file: its format, its checks against the system (every error naming the
+//! file and line), and the checked [`Sweep`].
+
+use super::*;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Range {
+    pub from: f64,
+    pub to: f64,
+    pub count: usize,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridAxis {
+    pub parameter: Spanned<String>,
+    pub values: Option<Vec<f64>>,
+    pub range: Option<Spanned<Range>>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomParameter {
+    pub parameter: Spanned<String>,
+    pub distribution: Spanned<String>,
+    pub relative: Option<f64>,
+    pub low: Option<f64>,
+    pub high: Option<f64>,
+    pub mean: Option<f64>,
+    pub sd: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MonteCarlo {
+    pub samples: usize,
+    pub seed: u64,
+    pub parameter: Vec<RandomParameter>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    pub system: Spanned<String>,
+    pub trials: Option<u64>,
+    /// parameters set for every configuration: { "controller.mode" = 2 }
+    #[serde(default)]
+    pub set: BTreeMap<Spanned<String>, Spanned<Value>>,
+    #[serde(default)]
+    pub grid: Vec<GridAxis>,
+    pub monte_carlo: Option<MonteCarlo>,
+}
+
+/// One varied parameter: FMU name, variable name, and its type.
+#[derive(Debug, Clone)]
+pub struct Varied {
+    pub label: String,
+    pub fmu: String,
+    pub variable: String,
+    pub kind: VariableType,
+}
+
+/// How configurations are generated.
+#[derive(Debug, Clone)]
+pub enum Design {
+    Grid {
+        axes: Vec<Vec<f64>>,
+    },
+    MonteCarlo {
+        samples: usize,
+        seed: u64,
+        draws: Vec<Draw>,
+    },
+}
+
+#[derive(Debug, Clone, Copy)]
+pub enum Draw {
+    Uniform { low: f64, high: f64 },
+    Normal { mean: f64, sd: f64 },
+}
+
+/// A checked sweep, ready to run.
+pub struct Sweep {
+    pub file: PathBuf,
+    pub loaded: LoadedSystem,
+    pub fixed: Vec<(String, String, Value)>,
+    pub varied: Vec<Varied>,
+    pub design: Design,
+}
+
+/// The declared min and max of a varied parameter (unbounded sides as infinities), if
+/// it declares either.
+pub(crate) fn declared_range(loaded: &LoadedSystem, v: &Varied) -> Option<(f64, f64)> {
+    let index = loaded
+        .system
+        .spec
+        .fmu
+        .iter()
+        .position(|f| f.name.get_ref() == &v.fmu)?;
+    let d = loaded.fmus[index].description.variable(&v.variable)?;
+    if d.min.is_none() && d.max.is_none() {
+        return None;
+    }
+    Some((
+        d.min.unwrap_or(f64::NEG_INFINITY),
+        d.max.unwrap_or(f64::INFINITY),
+    ))
+}
+
+pub(crate) fn line_error(
+    file: &Path,
+    text: &str,
+    span: std::ops::Range<usize>,
+    message: impl std::fmt::Display,
+) -> Error {
+    Error::Input(format!(
+        "{}, line {}: {message}",
+        file.display(),
+        cosim::system::line_of(text, span.start)
+    ))
+}
+
+impl Sweep {
+    /// Read and check a sweep file: the system, every parameter name and range.
+    pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<Sweep, Error> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+        let spec: SweepFile = toml::from_str(&text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| cosim::system::line_of(&text, s.start))
+                .unwrap_or(0);
+            Error::Input(format!("{}, line {line}: {}", path.display(), e.message()))
+        })?;
+        let system_path = path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(spec.system.get_ref());
+        if !(system_path.is_file() || cosim::ssp::is_ssp(&system_path)) {
+            return Err(line_error(
+                path,
+                &text,
+                spec.system.span(),
+                format!("the system {} does not exist", system_path.display()),
+            ));
+        }
+        let mut system = System::load_any(&system_path, max_unpacked_bytes)?;
+        if let Some(trials) = spec.trials {
+            system.spec.trials = Some(trials);
+            system.spec.stop_time = None;
+        }
+        let loaded = LoadedSystem::load(system, max_unpacked_bytes)?;
+        let resolve = |name: &Spanned<String>| -> Result<(Varied, Option<f64>), Error> {
+            let err = |m: String| line_error(path, &text, name.span(), m);
+            let (fmu, variable) = name.get_ref().split_once('.').ok_or_else(|| {
+                err(format!(
+                    "{:?} is not of the form fmu.parameter",
+                    name.get_ref()
+                ))
+            })?;
+            let index = loaded
+                .system
+                .spec
+                .fmu
+                .iter()
+                .position(|f| f.name.get_ref() == fmu)
+                .ok_or_else(|| err(format!("the system has no FMU named {fmu}")))?;
+            let d = &loaded.fmus[index].description;
+            let v = d.variable(variable).ok_or_else(|| {
+                err(format!(
+                    "{fmu} ({}) has no parameter {variable}",
+                    d.model_name
+                ))
+            })?;
+            if v.causality != "parameter"
+                || !matches!(v.kind, VariableType::Real | VariableType::Integer)
+            {
+                return Err(err(format!(
+                    "{fmu}.{variable} is a {} {} {}, not a Real or Integer parameter",
+                    v.variability,
+                    v.kind.name(),
+                    v.causality
+                )));
+            }
+            let start = loaded.value_in_force(index, variable);
+            Ok((
+                Varied {
+                    label: name.get_ref().clone(),
+                    fmu: fmu.to_string(),
+                    variable: variable.to_string(),
+                    kind: v.kind,
+                },
+                start,
+            ))
+        };
+        let (varied, design) = match (&spec.monte_carlo, spec.grid.is_empty()) {
+            (Some(_), false) => {
+                return Err(Error::Input(format!(
+                    "{}: give [[grid]] or [monte_carlo], not both",
+                    path.display()
+                )));
+            }
+            (None, true) => {
+                return Err(Error::Input(format!(
+                    "{}: no [[grid]] or [monte_carlo] parameter to vary",
+                    path.display()
+                )));
+            }
+            (None, false) => {
+                let mut varied = Vec::new();
+                let mut axes = Vec::new();
+                for axis in &spec.grid {
+                    let (v, _) = resolve(&axis.parameter)?;
+                    let values = match (&axis.values, &axis.range) {
+                        (Some(values), None) => values.clone(),
+                        (None, Some(range)) => {
+                            let r = range.get_ref();
+                            let refuse = |m: String| {
+                                line_error(path, &text, range.span(), format!("{}: {m}", v.label))
+                            };
+                            if !(r.from.is_finite() && r.to.is_finite()) {
+                                return Err(refuse(format!(
+                                    "the range's from = {} and to = {} must be finite numbers",
+                                    fmi_boundary::model::short_number(r.from),
+                                    fmi_boundary::model::short_number(r.to)
+                                )));
+                            }
+                            if r.count == 0 {
+                                return Err(refuse("the range is empty (count = 0)".into()));
+                            }
+                            if r.count as u64 > cosim::limits::MAX_CONFIGURATIONS {
+                                return Err(refuse(format!(
+                                    "count = {} is more than the {} configurations a sweep may have",
+                                    r.count,
+                                    cosim::limits::MAX_CONFIGURATIONS
+                                )));
+                            }
+                            if r.count == 1 {
+                                vec![r.from]
+                            } else {
+                                (0..r.count)
+                                    .map(|i| {
+                                        r.from + (r.to - r.from) * i as f64 / (r.count - 1) as f64
+                                    })
+                                    .collect()
+                            }
+                        }
+                        _ => {
+                            return Err(line_error(
+                                path,
+                                &text,
+                                axis.parameter.span(),
+                                format!("{}: give values or range", v.label),
+                            ));
+                        }
+                    };
+                    if values.is_empty() {
+                        return Err(line_error(
+                            path,
+                            &text,
+                            axis.parameter.span(),
+                            format!("{}: the list of values is empty", v.label),
+                        ));
+                    }
+                    if v.kind == VariableType::Integer {
+                        if let Some(x) = values.iter().find(|x| x.fract() != 0.0 || !x.is_finite())
+                        {
+                            return Err(line_error(
+                                path,
+                                &text,
+                                axis.parameter.span(),
+                                format!(
+                                    "{} is an Integer parameter: the value {} is not a whole number",
+                                    v.label,
+                                    fmi_boundary::model::short_number(*x)
+                                ),
+                            ));
+                        }
+                    }
+                    if varied.iter().any(|x: &Varied| x.label == v.label) {
+                        return Err(line_error(
+                            path,
+                            &text,
+                            axis.parameter.span(),
+                            format!("{} is varied twice", v.label),
+                        ));
+                    }
+                    varied.push(v);
+                    axes.push(values);
+                }
+                // the product of the axes, without overflow, within the limit
+                let count = axes
+                    .iter()
+                    .try_fold(1u64, |n, a| n.checked_mul(a.len() as u64));
+                match count {
+                    Some(n) if n <= cosim::limits::MAX_CONFIGURATIONS => {}
+                    _ => {
+                        return Err(Error::Input(format!(
+                            "{}: the grid has {} configurations; at most {} are allowed",
+                            path.display(),
+                            axes.iter()
+                                .map(|a| a.len().to_string())
+                                .collect::<Vec<_>>()
+                                .join(" x "),
+                            cosim::limits::MAX_CONFIGURATIONS
+                        )));
+                    }
+                }
+                (varied, Design::Grid { axes })
+            }
+            (Some(mc), true) => {
+                if mc.samples == 0 || mc.samples as u64 > cosim::limits::MAX_CONFIGURATIONS {
+                    return Err(Error::Input(format!(
+                        "{}: monte_carlo.samples must be between 1 and {}, got {}",
+                        path.display(),
+                        cosim::limits::MAX_CONFIGURATIONS,
+                        mc.samples
+                    )));
+                }
+                let mut varied = Vec::new();
+                let mut draws = Vec::new();
+                for p in &mc.parameter {
+                    let (v, start) = resolve(&p.parameter)?;
+                    let err = |m: String| {
+                        line_error(
+                            path,
+                            &text,
+                            p.distribution.span(),
+                            format!("{}: {m}", v.label),
+                        )
+                    };
+                    let draw = match (p.distribution.get_ref().as_str(), p.relative) {
+                        ("uniform", Some(r)) | ("normal", Some(r)) => {
+                            let x = start.ok_or_else(|| {
+                                err("has no start value to vary relatively".into())
+                            })?;
+                            if let Some((min, max)) = declared_range(&loaded, &v) {
+                                if x < min || x > max {
+                                    return Err(err(format!(
+                                        "its value in force {} lies outside its declared range [{}, {}]: not a base to vary from",
+                                        fmi_boundary::model::short_number(x),
+                                        fmi_boundary::model::short_number(min),
+                                        fmi_boundary::model::short_number(max)
+                                    )));
+                                }
+                            }
+                            if p.distribution.get_ref() == "uniform" {
+                                Draw::Uniform {
+                                    low: x * (1.0 - r),
+                                    high: x * (1.0 + r),
+                                }
+                            } else {
+                                Draw::Normal {
+                                    mean: x,
+                                    sd: (x * r).abs(),
+                                }
+                            }
+                        }
+                        ("uniform", None) => match (p.low, p.high) {
+                            (Some(low), Some(high)) if high >= low => Draw::Uniform { low, high },
+                            _ => return Err(err("uniform needs relative, or low <= high".into())),
+                        },
+                        ("normal", None) => match (p.mean, p.sd) {
+                            (Some(mean), Some(sd)) if sd >= 0.0 => Draw::Normal { mean, sd },
+                            _ => {
+                                return Err(err(
+                                    "normal needs relative, or mean and sd >= 0".into()
+                                ));
+                            }
+                        },
+                        (other, _) => {
+                            return Err(err(format!(
+                                "unknown distribution {other:?} (uniform or normal)"
+                            )));
+                        }
+                    };
+                    varied.push(v);
+                    draws.push(draw);
+                }
+                if varied.is_empty() {
+                    return Err(Error::Input(format!(
+                        "{}: [monte_carlo] varies no parameter",
+                        path.display()
+                    )));
+                }
+                (
+                    varied,
+                    Design::MonteCarlo {
+                        samples: mc.samples,
+                        seed: mc.seed,
+                        draws,
+                    },
+                )
+            }
+        };
+        let mut fixed = Vec::new();
+        for (name, value) in &spec.set {
+            let (v, _) = resolve(name)?;
+            fixed.push((v.fmu, v.variable, value.get_ref().clone()));
+        }
+        if loaded.system.spec.metrics.is_none() {
+            return Err(Error::Input(format!(
+                "{}: the system has no [metrics]: a sweep needs per-trial metrics",
+                system_path.display()
+            )));
+        }
+        Ok(Sweep {
+            file: path.to_path_buf(),
+            loaded,
+            fixed,
+            varied,
+            design,
+        })
+    }
+
+    pub(crate) fn overrides(&self, values: &[f64]) -> Vec<(String, String, Value)> {
+        let mut out = self.fixed.clone();
+        out.extend(self.varied.iter().zip(values).map(|(v, x)| {
+            let value = if v.kind == VariableType::Integer {
+                Value::Integer(x.round() as i64)
+            } else {
+                Value::Real(*x)
+            };
+            (v.fmu.clone(), v.variable.clone(), value)
+        }));
+        out
+    }
+}
