@@ -208,10 +208,7 @@ impl System {
     }
 
     pub fn parse(path: &Path, text: String) -> Result<System, Error> {
-        let spec: SystemFile = toml::from_str(&text).map_err(|e| {
-            let line = e.span().map(|s| line_of(&text, s.start)).unwrap_or(0);
-            Error::Input(format!("{}, line {line}: {}", path.display(), e.message()))
-        })?;
+        let spec: SystemFile = parse_toml(path, &text)?;
         let system = System {
             file: path.to_path_buf(),
             sources: vec![Source {
@@ -687,6 +684,28 @@ impl System {
         }
         Ok(out)
     }
+}
+
+/// Parse a TOML file into `T`; an error names the file and the line.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T, Error> {
+    toml::from_str(text).map_err(|e| {
+        let line = e.span().map(|s| line_of(text, s.start)).unwrap_or(0);
+        Error::Input(format!("{}, line {line}: {}", path.display(), e.message()))
+    })
+}
+
+/// An error at `span` of a TOML file: names the file and the line.
+pub fn error_at(
+    path: &Path,
+    text: &str,
+    span: Range<usize>,
+    message: impl std::fmt::Display,
+) -> Error {
+    Error::Input(format!(
+        "{}, line {}: {message}",
+        path.display(),
+        line_of(text, span.start)
+    ))
 }
 
 pub fn line_of(text: &str, offset: usize) -> usize {

@@ -108,31 +108,14 @@ pub(crate) fn declared_range(loaded: &LoadedSystem, v: &Varied) -> Option<(f64, 
     ))
 }
 
-pub(crate) fn line_error(
-    file: &Path,
-    text: &str,
-    span: std::ops::Range<usize>,
-    message: impl std::fmt::Display,
-) -> Error {
-    Error::Input(format!(
-        "{}, line {}: {message}",
-        file.display(),
-        cosim::system::line_of(text, span.start)
-    ))
-}
+pub(crate) use cosim::system::error_at as line_error;
 
 impl Sweep {
     /// Read and check a sweep file: the system, every parameter name and range.
     pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<Sweep, Error> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
-        let spec: SweepFile = toml::from_str(&text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| cosim::system::line_of(&text, s.start))
-                .unwrap_or(0);
-            Error::Input(format!("{}, line {line}: {}", path.display(), e.message()))
-        })?;
+        let spec: SweepFile = cosim::system::parse_toml(path, &text)?;
         let system_path = path
             .parent()
             .unwrap_or(Path::new("."))
