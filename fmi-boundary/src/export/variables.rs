@@ -116,88 +116,98 @@ getter!(
     |v: bool| v as fmi2Boolean
 );
 
-/// # Safety
-/// FMI 2.0 pointers.
-pub unsafe fn set_real<M: Model>(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Real,
-) -> fmi2Status {
-    enter::<M>(c, Function::SetVariable, |instance| {
-        let references = unsafe { slice(vr, nvr, "vr") }?;
-        let values = unsafe { slice(value, nvr, "value") }?;
-        let mut parameter = false;
-        for (r, v) in references.iter().zip(values) {
-            let variable = instance.variable(VariableType::Real, *r)?;
-            instance.check_settable(variable)?;
-            if !v.is_finite() {
-                return Err(format!(
-                    "fmi2SetReal: {} = {v} is not a finite number",
-                    variable.name
-                ));
-            }
-            check_range("fmi2SetReal", variable, *v)?;
-            if let Access::Real { set: Some(set), .. } = variable.access {
-                instance.model.change(|m| set(m, *v));
-            }
-            parameter |= variable.causality == Causality::Parameter;
+macro_rules! setter {
+    ($name:ident, $function:literal, $c_type:ty, $base:expr, $variant:ident, $convert:expr) => {
+        /// # Safety
+        /// FMI 2.0 pointers; lengths are checked against null.
+        pub unsafe fn $name<M: Model>(
+            c: fmi2Component,
+            vr: *const fmi2ValueReference,
+            nvr: usize,
+            value: *const $c_type,
+        ) -> fmi2Status {
+            enter::<M>(c, Function::SetVariable, |instance| {
+                let references = unsafe { slice(vr, nvr, "vr") }?;
+                let values = unsafe { slice(value, nvr, "value") }?;
+                let mut parameter = false;
+                for (r, v) in references.iter().zip(values) {
+                    let variable = instance.variable($base, *r)?;
+                    instance.check_settable(variable)?;
+                    let value = $convert(*v);
+                    check_value($function, variable, value)?;
+                    if let Access::$variant { set: Some(set), .. } = variable.access {
+                        instance.model.change(|m| set(m, value));
+                    }
+                    parameter |= variable.causality == Causality::Parameter;
+                }
+                instance.after_set(parameter);
+                Ok(OK)
+            })
         }
-        instance.after_set(parameter);
-        Ok(OK)
-    })
+    };
 }
 
-/// # Safety
-/// FMI 2.0 pointers.
-pub unsafe fn set_integer<M: Model>(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Integer,
-) -> fmi2Status {
-    enter::<M>(c, Function::SetVariable, |instance| {
-        let references = unsafe { slice(vr, nvr, "vr") }?;
-        let values = unsafe { slice(value, nvr, "value") }?;
-        let mut parameter = false;
-        for (r, v) in references.iter().zip(values) {
-            let variable = instance.variable(VariableType::Integer, *r)?;
-            instance.check_settable(variable)?;
-            check_range("fmi2SetInteger", variable, *v as f64)?;
-            if let Access::Integer { set: Some(set), .. } = variable.access {
-                instance.model.change(|m| set(m, *v));
-            }
-            parameter |= variable.causality == Causality::Parameter;
-        }
-        instance.after_set(parameter);
-        Ok(OK)
-    })
+/// The value checks of each type (Booleans have none).
+trait CheckValue<M: Model> {
+    fn check_value(self, function: &str, variable: &Variable<M>) -> Result<(), String>;
 }
 
-/// # Safety
-/// FMI 2.0 pointers.
-pub unsafe fn set_boolean<M: Model>(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Boolean,
-) -> fmi2Status {
-    enter::<M>(c, Function::SetVariable, |instance| {
-        let references = unsafe { slice(vr, nvr, "vr") }?;
-        let values = unsafe { slice(value, nvr, "value") }?;
-        let mut parameter = false;
-        for (r, v) in references.iter().zip(values) {
-            let variable = instance.variable(VariableType::Boolean, *r)?;
-            instance.check_settable(variable)?;
-            if let Access::Boolean { set: Some(set), .. } = variable.access {
-                instance.model.change(|m| set(m, *v != 0));
-            }
-            parameter |= variable.causality == Causality::Parameter;
+impl<M: Model> CheckValue<M> for f64 {
+    fn check_value(self, function: &str, variable: &Variable<M>) -> Result<(), String> {
+        if !self.is_finite() {
+            return Err(format!(
+                "{function}: {} = {self} is not a finite number",
+                variable.name
+            ));
         }
-        instance.after_set(parameter);
-        Ok(OK)
-    })
+        check_range(function, variable, self)
+    }
 }
+
+impl<M: Model> CheckValue<M> for i32 {
+    fn check_value(self, function: &str, variable: &Variable<M>) -> Result<(), String> {
+        check_range(function, variable, self as f64)
+    }
+}
+
+impl<M: Model> CheckValue<M> for bool {
+    fn check_value(self, _function: &str, _variable: &Variable<M>) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+fn check_value<M: Model, T: CheckValue<M>>(
+    function: &str,
+    variable: &Variable<M>,
+    value: T,
+) -> Result<(), String> {
+    value.check_value(function, variable)
+}
+
+setter!(
+    set_real,
+    "fmi2SetReal",
+    fmi2Real,
+    VariableType::Real,
+    Real,
+    |v: f64| v
+);
+setter!(
+    set_integer,
+    "fmi2SetInteger",
+    fmi2Integer,
+    VariableType::Integer,
+    Integer,
+    |v: i32| v
+);
+setter!(
+    set_boolean,
+    "fmi2SetBoolean",
+    fmi2Boolean,
+    VariableType::Boolean,
+    Boolean,
+    |v: fmi2Boolean| v != 0
+);
 
 /// # Safety
 /// FMI 2.0 pointers. This model has no String variables.
