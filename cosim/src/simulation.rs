@@ -10,13 +10,13 @@ use crate::master::{
 };
 use crate::model_description::ModelDescription;
 use crate::system::{System, Value};
-use fmi_boundary::import::{Instance, LogSink, StepOutcome};
+use fmi_boundary::import::{FmuInstance, LogSink, StepOutcome};
 use std::collections::HashSet;
 use std::sync::Arc;
 
 /// An FMU instance as a master's [`Slave`].
 pub struct FmuSlave {
-    pub instance: Instance,
+    pub instance: FmuInstance,
     pub fmu: Arc<LoadedFmu>,
     /// fmi2Boolean scratch, so a step allocates nothing
     booleans: Vec<i32>,
@@ -35,7 +35,7 @@ impl FmuSlave {
         name: &str,
         logging_on: bool,
     ) -> Result<FmuSlave, Error> {
-        let instance = Instance::instantiate(
+        let instance = FmuInstance::instantiate(
             fmu.library.clone(),
             name,
             &fmu.description.guid,

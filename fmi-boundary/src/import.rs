@@ -253,11 +253,11 @@ pub enum StepOutcome {
     },
 }
 
-/// An fmi2FMUstate owned by an [`Instance`]; freed with it or by `free_state`.
+/// An fmi2FMUstate owned by an [`FmuInstance`]; freed with it or by `free_state`.
 pub struct FmuState(fmi2FMUstate);
 
 /// One instantiated co-simulation FMU; freed on drop.
-pub struct Instance {
+pub struct FmuInstance {
     library: Arc<Library>,
     component: fmi2Component,
     pub name: String,
@@ -268,7 +268,7 @@ pub struct Instance {
 }
 
 // The component is only used through &mut self, from one thread at a time.
-unsafe impl Send for Instance {}
+unsafe impl Send for FmuInstance {}
 
 macro_rules! call {
     ($self:ident, $name:ident $(, $arg:expr)*) => {{
@@ -280,7 +280,7 @@ macro_rules! call {
     }};
 }
 
-impl Instance {
+impl FmuInstance {
     /// fmi2Instantiate as a co-simulation slave.
     pub fn instantiate(
         library: Arc<Library>,
@@ -289,7 +289,7 @@ impl Instance {
         resource_location: &str,
         sink: LogSink,
         logging_on: bool,
-    ) -> Result<Instance, CallError> {
+    ) -> Result<FmuInstance, CallError> {
         let fail = |message: String| CallError {
             function: "fmi2Instantiate",
             status: Status::Error,
@@ -340,7 +340,7 @@ impl Instance {
                     .unwrap_or_else(|| "fmi2Instantiate returned NULL".into()),
             ));
         }
-        Ok(Instance {
+        Ok(FmuInstance {
             library,
             component,
             name: name.to_string(),
@@ -548,7 +548,7 @@ impl Instance {
     }
 }
 
-impl Drop for Instance {
+impl Drop for FmuInstance {
     fn drop(&mut self) {
         if let Ok(f) = self.library.binding.fmi2FreeInstance.as_ref() {
             unsafe { f(self.component) };

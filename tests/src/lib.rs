@@ -1,7 +1,7 @@
 //! Helpers for tests through the packaged FMUs.
 #![forbid(unsafe_code)]
 
-use fmi_boundary::import::{Instance, Library, LogMessage, LogSink};
+use fmi_boundary::import::{FmuInstance, Library, LogMessage, LogSink};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, OnceLock};
 
@@ -56,7 +56,7 @@ pub fn recording_sink() -> (LogSink, Arc<Mutex<Vec<LogMessage>>>) {
     )
 }
 
-pub fn instantiate(name: &str, instance_name: &str) -> (Instance, Arc<Mutex<Vec<LogMessage>>>) {
+pub fn instantiate(name: &str, instance_name: &str) -> (FmuInstance, Arc<Mutex<Vec<LogMessage>>>) {
     let guid = if name == "FesPlant" {
         plant_guid()
     } else {
@@ -64,7 +64,7 @@ pub fn instantiate(name: &str, instance_name: &str) -> (Instance, Arc<Mutex<Vec<
     };
     let (sink, messages) = recording_sink();
     let instance =
-        Instance::instantiate(library(name), instance_name, &guid, "", sink, false).unwrap();
+        FmuInstance::instantiate(library(name), instance_name, &guid, "", sink, false).unwrap();
     (instance, messages)
 }
 
@@ -100,8 +100,8 @@ pub mod vr {
 
 /// Plant + controller connected in dependency order, stepped through the C API.
 pub struct Loop {
-    pub plant: Instance,
-    pub controller: Instance,
+    pub plant: FmuInstance,
+    pub controller: FmuInstance,
     pub index: u64,
     pub step: f64,
 }

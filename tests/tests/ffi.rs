@@ -1,7 +1,7 @@
 //! Through the real packaged shared libraries: the state machine, bad input, state
 //! save/restore and independent instances.
 
-use fmi_boundary::import::{Instance, Status, StepOutcome};
+use fmi_boundary::import::{FmuInstance, Status, StepOutcome};
 use integration_tests::*;
 
 fn assert_same(a: &[[f64; 4]], b: &[[f64; 4]], what: &str) {
@@ -123,7 +123,7 @@ fn null_pointers_are_refused() {
 fn a_freed_instance_is_not_dereferenced() {
     let lib = library("FesPlant");
     let (sink, _) = recording_sink();
-    let p = Instance::instantiate(lib.clone(), "p", &plant_guid(), "", sink, false).unwrap();
+    let p = FmuInstance::instantiate(lib.clone(), "p", &plant_guid(), "", sink, false).unwrap();
     let (binding, component) = unsafe { p.raw() };
     let (free, step) = (
         *binding.fmi2FreeInstance.as_ref().unwrap(),
@@ -141,7 +141,7 @@ fn a_freed_instance_is_not_dereferenced() {
 #[test]
 fn wrong_guid_is_refused_with_a_message() {
     let (sink, _) = recording_sink();
-    let e = Instance::instantiate(library("FesPlant"), "p", "{not-the-guid}", "", sink, false)
+    let e = FmuInstance::instantiate(library("FesPlant"), "p", "{not-the-guid}", "", sink, false)
         .err()
         .unwrap();
     let message = e.message.unwrap();
@@ -225,7 +225,7 @@ fn huge_inputs_keep_the_stimulation_bounded_and_finite() {
     }
 }
 
-fn exit_error(model: &str, set: impl FnOnce(&mut Instance)) -> String {
+fn exit_error(model: &str, set: impl FnOnce(&mut FmuInstance)) -> String {
     let (mut i, _) = instantiate(model, "i");
     i.enter_initialization_mode().unwrap();
     set(&mut i);

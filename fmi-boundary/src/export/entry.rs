@@ -46,14 +46,14 @@ pub(crate) fn guard<T>(fallback: T, body: impl FnOnce() -> T) -> T {
 pub(crate) fn enter<M: Model>(
     c: fmi2Component,
     function: Function,
-    body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, String>,
+    body: impl FnOnce(&mut ModelInstance<M>) -> Result<fmi2Status, String>,
 ) -> fmi2Status {
     silence_panics();
     {
         if c.is_null() || !registry::contains(c as usize) {
             return ERROR;
         }
-        let instance = unsafe { &mut *(c as *mut Instance<M>) };
+        let instance = unsafe { &mut *(c as *mut ModelInstance<M>) };
         if !function.allowed(instance.state) {
             // FMI 2.0, section 2.1.3: after fmi2Error "the simulation cannot be continued
             // with this FMU instance"; only fmi2SetFMUstate (of a state saved before),

@@ -39,7 +39,7 @@ pub unsafe fn instantiate<M: Model>(
             }
             slot[vr] = Some(row);
         }
-        let instance = Instance::<M> {
+        let instance = ModelInstance::<M> {
             model: Fresh::new(M::default()),
             state: MachineState::Instantiated,
             name: CString::new(if name.is_empty() {
@@ -100,7 +100,7 @@ pub unsafe fn instantiate<M: Model>(
 pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
     guard((), || {
         if registry::remove(c as usize) {
-            let instance = unsafe { Box::from_raw(c as *mut Instance<M>) };
+            let instance = unsafe { Box::from_raw(c as *mut ModelInstance<M>) };
             for snapshot in &instance.snapshots {
                 drop(unsafe { Box::from_raw(*snapshot as *mut Snapshot<M>) });
             }
@@ -235,7 +235,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
 }
 
 pub(crate) fn known_snapshot<M: Model>(
-    instance: &Instance<M>,
+    instance: &ModelInstance<M>,
     state: fmi2FMUstate,
     function: &str,
 ) -> Result<usize, String> {
@@ -275,7 +275,7 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
 }
 
 pub(crate) fn serialize<M: Model>(
-    instance: &Instance<M>,
+    instance: &ModelInstance<M>,
     state: fmi2FMUstate,
     function: &str,
 ) -> Result<Vec<u8>, String> {

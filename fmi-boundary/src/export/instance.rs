@@ -31,7 +31,7 @@ pub(crate) struct Snapshot<M: Model> {
 }
 
 /// One FMU instance: the model and what the FMI layer needs around it.
-pub struct Instance<M: Model> {
+pub struct ModelInstance<M: Model> {
     pub(crate) model: Fresh<M>,
     pub(crate) state: MachineState,
     pub(crate) name: CString,
@@ -60,7 +60,7 @@ pub(crate) fn type_slot(t: VariableType) -> usize {
     }
 }
 
-impl<M: Model> Instance<M> {
+impl<M: Model> ModelInstance<M> {
     pub(crate) fn log(&self, status: fmi2Status, category: &str, message: &str) {
         if let Some(logger) = self.logger {
             let message = CString::new(message.replace('\0', " ")).unwrap_or_default();

@@ -37,6 +37,6 @@ pub(crate) use entry::*;
 pub use functions::*;
 #[allow(unused_imports)]
 pub(crate) use instance::*;
-pub use instance::{Instance, SNAPSHOT_FORMAT};
+pub use instance::{ModelInstance, SNAPSHOT_FORMAT};
 pub use state::{Function, MachineState};
 pub use variables::*;

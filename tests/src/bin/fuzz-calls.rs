@@ -20,7 +20,7 @@
 //! byte the FMU writes to the child's stderr (the child itself writes nothing there).
 #![allow(clippy::too_many_lines)]
 
-use fmi_boundary::import::{Instance, Library, LogSink};
+use fmi_boundary::import::{FmuInstance, Library, LogSink};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
@@ -142,7 +142,7 @@ struct Child<'a> {
     library: Arc<Library>,
     random: Random,
     /// each live instance, its next communication point, and its maxStimulation
-    instances: Vec<(Instance, f64, f64)>,
+    instances: Vec<(FmuInstance, f64, f64)>,
     freed: Vec<usize>,
     /// one call in `chaos` is drawn from every kind of call; the others keep to the
     /// ordinary life (steps, inputs, outputs), so that sequences also get deep
@@ -159,7 +159,7 @@ impl Child<'_> {
         let name = format!("i{}", self.instances.len());
         let logging = self.random.chance(2);
         let sink = LogSink::new(|_| {});
-        if let Ok(instance) = Instance::instantiate(
+        if let Ok(instance) = FmuInstance::instantiate(
             self.library.clone(),
             &name,
             &guid,
