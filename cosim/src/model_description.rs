@@ -5,15 +5,15 @@ use quick_xml::XmlVersion;
 use quick_xml::events::{BytesStart, Event};
 use std::collections::HashMap;
 
-/// The variable type: the project's one enum for it.
-pub use fmi_boundary::model::VariableType;
+/// The variable type, causality and variability: the project's one enum each.
+pub use fmi_boundary::model::{Causality, Variability, VariableType};
 
 #[derive(Debug, Clone)]
 pub struct ScalarVariable {
     pub name: String,
     pub value_reference: u32,
-    pub causality: String,
-    pub variability: String,
+    pub causality: Causality,
+    pub variability: Variability,
     pub initial: Option<String>,
     pub kind: VariableType,
     pub start: Option<String>,
@@ -72,7 +72,7 @@ impl ModelDescription {
     /// The inputs (variable indices) each output depends on directly.
     pub fn feedthrough(&self) -> Vec<(usize, Vec<usize>)> {
         let inputs: Vec<usize> = (0..self.variables.len())
-            .filter(|i| self.variables[*i].causality == "input")
+            .filter(|i| self.variables[*i].causality == Causality::Input)
             .collect();
         self.outputs
             .iter()
@@ -260,17 +260,29 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                         message: format!("variable name {name} is used twice"),
                     });
                 }
+                let causality = match map.get("causality") {
+                        None => Causality::Local,
+                        Some(c) => Causality::parse(c).ok_or_else(|| DescriptionError {
+                            line,
+                            message: format!(
+                                "<ScalarVariable name=\"{name}\"> causality=\"{c}\" is not an FMI 2.0 causality"
+                            ),
+                        })?,
+                    };
+                let variability = match map.get("variability") {
+                        None => Variability::Continuous,
+                        Some(v) => Variability::parse(v).ok_or_else(|| DescriptionError {
+                            line,
+                            message: format!(
+                                "<ScalarVariable name=\"{name}\"> variability=\"{v}\" is not an FMI 2.0 variability"
+                            ),
+                        })?,
+                    };
                 variables.push(ScalarVariable {
                     name,
                     value_reference,
-                    causality: map
-                        .get("causality")
-                        .cloned()
-                        .unwrap_or_else(|| "local".into()),
-                    variability: map
-                        .get("variability")
-                        .cloned()
-                        .unwrap_or_else(|| "continuous".into()),
+                    causality,
+                    variability,
                     initial: map.get("initial").cloned(),
                     kind: VariableType::Real,
                     start: None,
@@ -413,7 +425,7 @@ mod tests {
         let d = parse(text).unwrap();
         assert_eq!(d.co_simulation.model_identifier, "FesPlant");
         let position = d.variable("position").unwrap();
-        assert_eq!(position.causality, "output");
+        assert_eq!(position.causality, Causality::Output);
         assert_eq!(position.unit.as_deref(), Some("m"));
         assert_eq!(d.default_experiment.step_size, Some(0.05));
         // no output of the plant depends on an input

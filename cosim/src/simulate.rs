@@ -9,6 +9,7 @@
 
 use crate::Error;
 use crate::archive;
+use crate::model_description::{Causality, Variability};
 use crate::model_description::{ScalarVariable, VariableType};
 use crate::simulation::FmuSlave;
 use crate::system::Value;
@@ -168,7 +169,7 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
         // by default every output but the String ones, as fmpy records by default
         None => (0..d.variables.len())
             .filter(|i| {
-                d.variables[*i].causality == "output"
+                d.variables[*i].causality == Causality::Output
                     && d.variables[*i].kind != VariableType::String
             })
             .collect(),
@@ -214,7 +215,9 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
                 ))
             })?;
         let v = &d.variables[i];
-        if !matches!(v.causality.as_str(), "parameter" | "input") || v.variability == "constant" {
+        if !matches!(v.causality, Causality::Parameter | Causality::Input)
+            || v.variability == Variability::Constant
+        {
             return Err(Error::Input(format!(
                 "--set {s}: {} is a {} {} and cannot be set",
                 v.name, v.variability, v.causality
@@ -252,7 +255,7 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
                             d.model_name
                         ))
                     })?;
-                if d.variables[i].causality != "input" {
+                if d.variables[i].causality != Causality::Input {
                     return Err(Error::Input(format!(
                         "{}: column {name} is not an input of {}",
                         path.display(),
@@ -260,7 +263,7 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
                     )));
                 }
                 let held = d.variables[i].kind != VariableType::Real
-                    || d.variables[i].variability == "discrete";
+                    || d.variables[i].variability == Variability::Discrete;
                 signals.push((i, values, held));
             }
             Some(InputTable { time, signals })

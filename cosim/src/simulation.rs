@@ -8,7 +8,7 @@ use crate::master::{
     self, Connection, Execution, Feedthrough, Observer, Ordering, Recorder, Recording, RunConfig,
     RunEnd, Slave, SlaveError, StepResult, VariableRef, VariableType,
 };
-use crate::model_description::ModelDescription;
+use crate::model_description::{Causality, ModelDescription};
 use crate::system::{System, Value};
 use fmi_boundary::import::{FmuInstance, LogSink, StepOutcome};
 use std::collections::HashSet;
@@ -266,7 +266,7 @@ impl LoadedSystem {
                 vr: d.variables[i].value_reference,
             };
             for (i, v) in d.variables.iter().enumerate() {
-                if v.causality == "output" {
+                if v.causality == Causality::Output {
                     outputs.insert(make(i));
                 }
             }

@@ -33,7 +33,7 @@
 
 use crate::Error;
 use crate::master::Transformation;
-use crate::model_description::{ModelDescription, VariableType};
+use crate::model_description::{Causality, ModelDescription, Variability, VariableType};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -157,8 +157,13 @@ impl ConnectorKind {
     }
 
     /// The FMI 2.0 causality a connector of this kind stands for.
-    pub fn causality(self) -> &'static str {
-        self.name()
+    pub fn causality(self) -> Causality {
+        match self {
+            ConnectorKind::Input => Causality::Input,
+            ConnectorKind::Output => Causality::Output,
+            ConnectorKind::Parameter => Causality::Parameter,
+            ConnectorKind::CalculatedParameter => Causality::CalculatedParameter,
+        }
     }
 }
 
@@ -430,7 +435,7 @@ impl System {
                 self.spec.fmu[to.component].name.get_ref(),
                 destination.name
             );
-            if source.causality != "output" {
+            if source.causality != Causality::Output {
                 return Err(self.error(
                     span,
                     format!(
@@ -439,7 +444,7 @@ impl System {
                     ),
                 ));
             }
-            if destination.causality != "input" {
+            if destination.causality != Causality::Input {
                 return Err(self.error(
                     span,
                     format!(
@@ -649,8 +654,8 @@ impl System {
                 )
             })?;
             let variable = &description.variables[v];
-            if !matches!(variable.causality.as_str(), "parameter" | "input")
-                || variable.variability == "constant"
+            if !matches!(variable.causality, Causality::Parameter | Causality::Input)
+                || variable.variability == Variability::Constant
             {
                 return Err(self.error(
                     name.span(),

@@ -28,21 +28,11 @@ fn escape(text: &str) -> String {
 }
 
 fn causality(c: Causality) -> &'static str {
-    match c {
-        Causality::Parameter => "parameter",
-        Causality::CalculatedParameter => "calculatedParameter",
-        Causality::Input => "input",
-        Causality::Output => "output",
-    }
+    c.name()
 }
 
 fn variability(v: Variability) -> &'static str {
-    match v {
-        Variability::Fixed => "fixed",
-        Variability::Tunable => "tunable",
-        Variability::Discrete => "discrete",
-        Variability::Continuous => "continuous",
-    }
+    v.name()
 }
 
 /// The `initial` attribute this layer writes (FMI 2.0 table of legal combinations).
@@ -50,7 +40,7 @@ pub fn initial<M>(variable: &Variable<M>) -> Option<&'static str> {
     match variable.causality {
         Causality::Parameter => Some("exact"),
         Causality::CalculatedParameter | Causality::Output => Some("calculated"),
-        Causality::Input => None,
+        Causality::Input | Causality::Local | Causality::Independent => None,
     }
 }
 

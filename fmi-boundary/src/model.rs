@@ -2,22 +2,90 @@
 
 use serde::{Serialize, de::DeserializeOwned};
 
-/// FMI 2.0 causality of a scalar variable.
+/// FMI 2.0 causality of a scalar variable (the models here use the first four; an
+/// importer meets all six).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Causality {
     Parameter,
     CalculatedParameter,
     Input,
     Output,
+    Local,
+    Independent,
 }
 
 /// FMI 2.0 variability of a scalar variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Variability {
+    Constant,
     Fixed,
     Tunable,
     Discrete,
     Continuous,
+}
+
+impl Causality {
+    /// The name in modelDescription.xml.
+    pub fn name(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+            Causality::Independent => "independent",
+        }
+    }
+
+    pub fn parse(text: &str) -> Option<Causality> {
+        [
+            Causality::Parameter,
+            Causality::CalculatedParameter,
+            Causality::Input,
+            Causality::Output,
+            Causality::Local,
+            Causality::Independent,
+        ]
+        .into_iter()
+        .find(|c| c.name() == text)
+    }
+}
+
+impl Variability {
+    /// The name in modelDescription.xml.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variability::Constant => "constant",
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        }
+    }
+
+    pub fn parse(text: &str) -> Option<Variability> {
+        [
+            Variability::Constant,
+            Variability::Fixed,
+            Variability::Tunable,
+            Variability::Discrete,
+            Variability::Continuous,
+        ]
+        .into_iter()
+        .find(|v| v.name() == text)
+    }
+}
+
+impl std::fmt::Display for Causality {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::fmt::Display for Variability {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// How a variable is read and written, by type. Getters compute calculated values

@@ -65,6 +65,8 @@ pub fn documentation<M: Model>(body: &str) -> String {
             Causality::CalculatedParameter => "calculated parameter",
             Causality::Input => "input",
             Causality::Output => "output",
+            Causality::Local => "local",
+            Causality::Independent => "independent",
         };
         let start = if v.has_start() {
             start_text(v, &defaults)

@@ -144,7 +144,7 @@ pub fn export(loaded: &LoadedSystem, options: &RunOptions, out: &Path) -> Result
             .iter()
             .enumerate()
             .filter_map(|(v, x)| {
-                let kind = match x.causality.as_str() {
+                let kind = match x.causality.name() {
                     "input" if fed.contains(&v) => "input",
                     "output" if x.kind != VariableType::String => "output",
                     "parameter" if parameter_sets[i].contains_key(&v) => "parameter",

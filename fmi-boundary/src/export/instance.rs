@@ -165,6 +165,12 @@ impl<M: Model> ModelInstance<M> {
                     }
                 ));
             }
+            Causality::Local | Causality::Independent => {
+                return Err(format!(
+                    "{} is {} and cannot be set",
+                    variable.name, variable.causality
+                ));
+            }
         };
         if allowed {
             Ok(())

@@ -156,7 +156,7 @@ impl Sweep {
                     d.model_name
                 ))
             })?;
-            if v.causality != "parameter"
+            if v.causality != cosim::model_description::Causality::Parameter
                 || !matches!(v.kind, VariableType::Real | VariableType::Integer)
             {
                 return Err(err(format!(
