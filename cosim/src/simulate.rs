@@ -9,11 +9,14 @@
 
 use crate::Error;
 use crate::archive;
+use crate::master::{
+    Connection, Execution, Ordering, Recorder, RunConfig, RunEnd, Slave, SlaveError, StepResult,
+    Transformation, VariableRef,
+};
 use crate::model_description::{Causality, Variability};
 use crate::model_description::{ScalarVariable, VariableType};
-use crate::simulation::FmuSlave;
+use crate::simulation::{FmuSlave, exchanged_as};
 use crate::system::Value;
-use fmi_boundary::import::StepOutcome;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -283,79 +286,143 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
     for (i, value) in &assignments {
         slave.set_value(*i, value)?;
     }
-    let apply = |slave: &mut FmuSlave, t: f64| -> Result<(), Error> {
-        if let Some(table) = &inputs {
-            for (s, (i, _, _)) in table.signals.iter().enumerate() {
-                let v = &d.variables[*i];
-                let x = table.value(s, t);
-                let value = match v.kind {
-                    VariableType::Real => Value::Real(x),
-                    VariableType::Boolean => Value::Boolean(x != 0.0),
-                    _ => Value::Integer(x.round() as i64),
-                };
-                slave
-                    .set_value(*i, &value)
-                    .map_err(|e| Error::Simulation(format!("t = {t}: {e}")))?;
-            }
+    // the inputs at the start, before initialisation ends (as fmpy applies them)
+    if let Some(table) = &inputs {
+        for (s, (i, _, _)) in table.signals.iter().enumerate() {
+            slave
+                .set_value(*i, &input_value(&d.variables[*i], table.value(s, start)))
+                .map_err(|e| Error::Simulation(format!("t = {start}: {e}")))?;
         }
-        Ok(())
-    };
-    apply(&mut slave, start)?;
+    }
     slave
         .instance
         .exit_initialization_mode()
         .map_err(|e| Error::Input(e.to_string()))?;
-    let mut result = SimulationResult {
-        names: outputs
-            .iter()
-            .map(|i| d.variables[*i].name.clone())
-            .collect(),
-        time: Vec::new(),
-        columns: vec![Vec::new(); outputs.len()],
-        terminated_early: false,
-    };
-    let sample =
-        |slave: &mut FmuSlave, t: f64, result: &mut SimulationResult| -> Result<(), Error> {
-            result.time.push(t);
-            for (c, i) in outputs.iter().enumerate() {
-                let v = &d.variables[*i];
-                let vr = [v.value_reference];
-                let x = match v.kind {
-                    VariableType::Real => {
-                        let mut x = [0.0];
-                        slave.instance.get_real(&vr, &mut x).map(|_| x[0])
-                    }
-                    VariableType::Boolean => {
-                        let mut x = [0];
-                        slave
-                            .instance
-                            .get_boolean(&vr, &mut x)
-                            .map(|_| (x[0] != 0) as i32 as f64)
-                    }
-                    _ => {
-                        let mut x = [0];
-                        slave.instance.get_integer(&vr, &mut x).map(|_| x[0] as f64)
-                    }
-                }
-                .map_err(|e| Error::Simulation(format!("t = {t}: {e}")))?;
-                result.columns[c].push(x);
-                if !x.is_finite() {
-                    return Err(Error::Simulation(format!("t = {t}: {} is {x}", v.name)));
-                }
-            }
-            Ok(())
-        };
-    if let Err(e) = sample(&mut slave, start, &mut result) {
-        write(options, &result)?;
-        return Err(e);
-    }
     // fmpy's co-simulation loop: regular points start + n h; a variable-step FMU
     // also stops at input events and at the stop time
-    let variable_step = d.co_simulation.can_handle_variable_communication_step_size;
-    let events = inputs
-        .as_ref()
-        .map(|t| t.events())
-        .unwrap_or_else(|| vec![f64::INFINITY]);
+    let times = communication_points(
+        start,
+        stop,
+        step,
+        d.co_simulation.can_handle_variable_communication_step_size,
+        &inputs
+            .as_ref()
+            .map(|t| t.events())
+            .unwrap_or_else(|| vec![f64::INFINITY]),
+    );
+    // the master runs the FMU with the input table as a slave of its own, connected
+    // to the FMU's inputs; Jacobi ordering: the outputs are observed before the inputs
+    // of each point are set, as fmpy records them
+    let variable = |i: usize| VariableRef {
+        slave: 0,
+        kind: exchanged_as(d.variables[i].kind),
+        vr: d.variables[i].value_reference,
+    };
+    let mut connections = Vec::new();
+    let mut kinds = Vec::new();
+    if let Some(table) = &inputs {
+        for (s, (i, _, _)) in table.signals.iter().enumerate() {
+            let to = variable(*i);
+            kinds.push(to.kind);
+            connections.push(Connection {
+                from: VariableRef {
+                    slave: 1,
+                    kind: to.kind,
+                    vr: s as u32,
+                },
+                to,
+                label: format!("input.{} -> {}", d.variables[*i].name, d.variables[*i].name),
+                transformation: Transformation::Identity,
+            });
+        }
+    }
+    let source = InputSource {
+        table: inputs,
+        kinds,
+        time: start,
+    };
+    let observed: Vec<(String, VariableRef)> = outputs
+        .iter()
+        .map(|i| (d.variables[*i].name.clone(), variable(*i)))
+        .collect();
+    let mut execution = Execution {
+        order: vec![(0..connections.len()).collect()],
+        slaves: vec![Box::new(slave), Box::new(source)],
+        connections,
+        feedthrough: Vec::new(),
+        outputs: observed.iter().map(|(_, v)| *v).collect(),
+        observed,
+    };
+    let config = RunConfig {
+        start_time: start,
+        step,
+        steps: (times.len() - 1) as u64,
+        ordering: Ordering::Jacobi,
+        times: Some(times),
+    };
+    let mut recorder = Recorder::default();
+    let end = execution.run(&config, &mut [&mut recorder]);
+    let mut recording = recorder.recording;
+    let terminated_early = match &end {
+        RunEnd::Completed => false,
+        RunEnd::Terminated { time, .. } => {
+            // the outputs where the FMU stopped
+            let fmu = execution.slaves[0].as_mut();
+            let last = fmu.last_successful_time().unwrap_or(*time);
+            let mut row = Vec::with_capacity(outputs.len());
+            for i in &outputs {
+                let v = variable(*i);
+                let mut x = [0.0];
+                let read = match v.kind {
+                    VariableType::Real => fmu.get_real(&[v.vr], &mut x),
+                    VariableType::Boolean => {
+                        let mut b = [false];
+                        fmu.get_boolean(&[v.vr], &mut b)
+                            .map(|_| x[0] = b[0] as i32 as f64)
+                    }
+                    _ => {
+                        let mut n = [0];
+                        fmu.get_integer(&[v.vr], &mut n).map(|_| x[0] = n[0] as f64)
+                    }
+                };
+                read.map_err(|e| Error::Simulation(format!("t = {last}: {}", e.message)))?;
+                row.push(x[0]);
+            }
+            recording.time.push(last);
+            for (column, x) in recording.columns.iter_mut().zip(row) {
+                column.push(x);
+            }
+            log::info!("the FMU ended the simulation at t = {last}");
+            true
+        }
+        RunEnd::Failed { .. } => false,
+    };
+    let result = SimulationResult {
+        names: recording.names,
+        time: recording.time,
+        columns: recording.columns,
+        terminated_early,
+    };
+    if let RunEnd::Failed { time, message } = end {
+        write(options, &result)?;
+        return Err(Error::Simulation(format!("t = {time}: {message}")));
+    }
+    execution.terminate();
+    write(options, &result)?;
+    Ok(result)
+}
+
+/// The communication points of fmpy's loop: start + n h; for a variable-step FMU also
+/// every input event and the stop time; a fixed-step FMU ends at the last regular
+/// point that does not pass the stop time.
+fn communication_points(
+    start: f64,
+    stop: f64,
+    step: f64,
+    variable_step: bool,
+    events: &[f64],
+) -> Vec<f64> {
+    let mut times = vec![start];
     let mut time = start;
     let mut regular = 0u64;
     loop {
@@ -364,7 +431,7 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
         }
         let next_regular = start + (regular + 1) as f64 * step;
         let mut next = next_regular;
-        let event = InputTable::next_event(&events, time);
+        let event = InputTable::next_event(events, time);
         if variable_step && next > event && !isclose(next, event) {
             next = event;
         }
@@ -375,40 +442,92 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
                 break;
             }
         }
-        apply(&mut slave, time)?;
-        match slave.instance.do_step(time, next - time) {
-            Ok(StepOutcome::Completed) => {
-                time = next;
-                if let Err(e) = sample(&mut slave, time, &mut result) {
-                    write(options, &result)?;
-                    return Err(e);
-                }
-            }
-            Ok(StepOutcome::Discarded { terminate: true }) => {
-                let last = slave.instance.last_successful_time().unwrap_or(time);
-                sample(&mut slave, last, &mut result)?;
-                result.terminated_early = true;
-                log::info!("the FMU ended the simulation at t = {last}");
-                break;
-            }
-            Ok(StepOutcome::Discarded { terminate: false }) => {
-                write(options, &result)?;
-                return Err(Error::Simulation(format!(
-                    "fmi2DoStep at t = {time} returned fmi2Discard"
-                )));
-            }
-            Err(e) => {
-                write(options, &result)?;
-                return Err(Error::Simulation(format!("t = {time}: {e}")));
-            }
-        }
+        time = next;
+        times.push(time);
         if isclose(time, next_regular) {
             regular += 1;
         }
     }
-    let _ = slave.instance.terminate();
-    write(options, &result)?;
-    Ok(result)
+    times
+}
+
+/// An input value of a variable's type (Integers rounded, Booleans from nonzero).
+fn input_value(v: &ScalarVariable, x: f64) -> Value {
+    match v.kind {
+        VariableType::Real => Value::Real(x),
+        VariableType::Boolean => Value::Boolean(x != 0.0),
+        _ => Value::Integer(x.round() as i64),
+    }
+}
+
+/// The input table as a slave: output `s` (value reference s) is signal `s` at the
+/// slave's current time, which its steps advance.
+struct InputSource {
+    table: Option<InputTable>,
+    kinds: Vec<VariableType>,
+    time: f64,
+}
+
+impl InputSource {
+    fn value(&self, s: u32) -> Result<f64, SlaveError> {
+        let table = self.table.as_ref().ok_or_else(|| SlaveError {
+            message: "no input table".into(),
+        })?;
+        let s = s as usize;
+        if s >= table.signals.len() {
+            return Err(SlaveError {
+                message: format!("no input signal {s}"),
+            });
+        }
+        let x = table.value(s, self.time);
+        Ok(match self.kinds[s] {
+            VariableType::Real => x,
+            _ => x.round(),
+        })
+    }
+}
+
+impl Slave for InputSource {
+    fn name(&self) -> &str {
+        "input"
+    }
+    fn get_real(&mut self, vr: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
+        for (r, v) in vr.iter().zip(values.iter_mut()) {
+            *v = self.value(*r)?;
+        }
+        Ok(())
+    }
+    fn set_real(&mut self, _: &[u32], _: &[f64]) -> Result<(), SlaveError> {
+        Err(SlaveError {
+            message: "the input table has no inputs".into(),
+        })
+    }
+    fn get_integer(&mut self, vr: &[u32], values: &mut [i32]) -> Result<(), SlaveError> {
+        for (r, v) in vr.iter().zip(values.iter_mut()) {
+            *v = self.value(*r)? as i32;
+        }
+        Ok(())
+    }
+    fn set_integer(&mut self, _: &[u32], _: &[i32]) -> Result<(), SlaveError> {
+        Err(SlaveError {
+            message: "the input table has no inputs".into(),
+        })
+    }
+    fn get_boolean(&mut self, vr: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
+        for (r, v) in vr.iter().zip(values.iter_mut()) {
+            *v = self.value(*r)? != 0.0;
+        }
+        Ok(())
+    }
+    fn set_boolean(&mut self, _: &[u32], _: &[bool]) -> Result<(), SlaveError> {
+        Err(SlaveError {
+            message: "the input table has no inputs".into(),
+        })
+    }
+    fn do_step(&mut self, time: f64, step: f64) -> Result<StepResult, SlaveError> {
+        self.time = time + step;
+        Ok(StepResult::Completed)
+    }
 }
 
 fn write(options: &SimulateOptions, result: &SimulationResult) -> Result<(), Error> {

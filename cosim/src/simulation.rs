@@ -101,6 +101,9 @@ impl Slave for FmuSlave {
         // after a failure: the instance is freed either way
         let _ = self.instance.terminate();
     }
+    fn last_successful_time(&mut self) -> Option<f64> {
+        self.instance.last_successful_time()
+    }
     fn get_real(&mut self, vr: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
         self.instance.get_real(vr, values).map_err(slave_error)
     }
@@ -532,6 +535,7 @@ impl LoadedSystem {
             step,
             steps,
             ordering: options.ordering.unwrap_or(Ordering::GaussSeidel),
+            times: None,
         };
         let started = std::time::Instant::now();
         let end = execution.run(&config, observers);

@@ -218,7 +218,7 @@ impl Execution<'_> {
         let mut row = vec![0.0; self.observed.len()];
         let mut buffers = Buffers::default();
         for n in 0..=config.steps {
-            let time = config.start_time + n as f64 * config.step;
+            let time = config.time(n);
             let fail = |message: String| RunEnd::Failed { time, message };
             if let Err(message) = self.exchange(&mut stages, &mut row, &mut buffers) {
                 return fail(message);
@@ -240,8 +240,9 @@ impl Execution<'_> {
             if n == config.steps {
                 break;
             }
+            let step = config.time(n + 1) - time;
             for slave in self.slaves.iter_mut() {
-                match slave.do_step(time, config.step) {
+                match slave.do_step(time, step) {
                     Ok(StepResult::Completed) => {}
                     Ok(StepResult::Discarded { terminate: true }) => {
                         return RunEnd::Terminated {

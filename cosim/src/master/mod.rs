@@ -54,6 +54,11 @@ pub trait Slave {
     /// The end of the run (fmi2Terminate), before the slave is freed; a slave that
     /// cannot terminate (it failed) is left to be freed.
     fn terminate(&mut self) {}
+    /// After a step the slave ended (fmi2Discard with fmi2Terminated): the time it
+    /// reached (fmi2GetRealStatus(fmi2LastSuccessfulTime)), where it says.
+    fn last_successful_time(&mut self) -> Option<f64> {
+        None
+    }
 }
 
 /// What a connection does to the value on its way (SSP 1.0's transformations).
@@ -154,6 +159,19 @@ pub struct RunConfig {
     pub step: f64,
     pub steps: u64,
     pub ordering: Ordering,
+    /// the communication points, when they are not start + n step (an FMU stepped to
+    /// input events): steps + 1 times, increasing
+    pub times: Option<Vec<f64>>,
+}
+
+impl RunConfig {
+    /// Communication point n.
+    pub fn time(&self, n: u64) -> f64 {
+        match &self.times {
+            Some(t) => t[n as usize],
+            None => self.start_time + n as f64 * self.step,
+        }
+    }
 }
 
 /// How a run ended.

@@ -208,6 +208,7 @@ fn two_mocks_with(ordering: Ordering, transformation: Transformation) -> Recordi
             step: 0.1,
             steps: 3,
             ordering,
+            times: None,
         },
     );
     assert_eq!(end, RunEnd::Completed);
@@ -293,6 +294,7 @@ fn a_failing_step_keeps_what_was_recorded() {
             step: 0.1,
             steps: 10,
             ordering: Ordering::GaussSeidel,
+            times: None,
         },
     );
     assert_eq!(r.time.len(), 3);
@@ -322,6 +324,7 @@ fn nan_stops_the_run() {
             step: 0.1,
             steps: 10,
             ordering: Ordering::GaussSeidel,
+            times: None,
         },
     );
     assert!(r.time.is_empty());
