@@ -334,18 +334,8 @@ impl LoadedSystem {
         let target = target.trim();
         let (index, fmu) = self
             .system
-            .spec
-            .fmu
-            .iter()
-            .enumerate()
-            .filter(|(_, f)| {
-                let n = f.name.get_ref();
-                target.len() > n.len() + 1
-                    && target.starts_with(n.as_str())
-                    && target.as_bytes()[n.len()] == b'.'
-            })
-            .max_by_key(|(_, f)| f.name.get_ref().len())
-            .map(|(i, f)| (i, f.name.get_ref().clone()))
+            .fmu_of(target)
+            .map(|i| (i, self.system.spec.fmu[i].name.get_ref().clone()))
             .ok_or_else(|| {
                 Error::Input(format!(
                     "--set {text}: no FMU of {} is named by {target}",

@@ -340,6 +340,23 @@ impl System {
         }
     }
 
+    /// The FMU that `fmu.variable` names: the longest FMU name followed by '.' (names
+    /// may themselves hold dots when they are paths through nested SSP systems).
+    pub fn fmu_of(&self, text: &str) -> Option<usize> {
+        self.spec
+            .fmu
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| {
+                let n = f.name.get_ref();
+                text.len() > n.len() + 1
+                    && text.starts_with(n.as_str())
+                    && text.as_bytes()[n.len()] == b'.'
+            })
+            .max_by_key(|(_, f)| f.name.get_ref().len())
+            .map(|(i, _)| i)
+    }
+
     /// Resolve `component.variable` in `text` (at `span`).
     pub fn endpoint(
         &self,
@@ -354,28 +371,13 @@ impl System {
                 format!("{text:?} is not of the form fmu.variable"),
             ));
         }
-        // the longest FMU name followed by '.' (names may themselves hold dots when
-        // they are paths through nested SSP systems)
-        let c = self
-            .spec
-            .fmu
-            .iter()
-            .enumerate()
-            .filter(|(_, f)| {
-                let n = f.name.get_ref();
-                text.len() > n.len() + 1
-                    && text.starts_with(n.as_str())
-                    && text.as_bytes()[n.len()] == b'.'
-            })
-            .max_by_key(|(_, f)| f.name.get_ref().len())
-            .map(|(i, _)| i)
-            .ok_or_else(|| {
-                let component = text.split_once('.').map_or(text, |(c, _)| c);
-                self.error(
-                    span.clone(),
-                    format!("no FMU named {component} (in {text})"),
-                )
-            })?;
+        let c = self.fmu_of(text).ok_or_else(|| {
+            let component = text.split_once('.').map_or(text, |(c, _)| c);
+            self.error(
+                span.clone(),
+                format!("no FMU named {component} (in {text})"),
+            )
+        })?;
         let component = self.spec.fmu[c].name.get_ref().as_str();
         let variable = &text[component.len() + 1..];
         let v = descriptions[c]

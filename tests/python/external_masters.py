@@ -84,16 +84,18 @@ def run_libcosim(plant_fmu, controller_fmu, trials, settings):
     return observe_libcosim(execution, observer, plant, controller, trials * SAMPLES_PER_TRIAL, step_ns)
 
 
-def run_ecos(plant_fmu, controller_fmu, trials, settings):
+def ecos_simulation(plant_fmu, controller_fmu, settings, log_level):
+    """The pair in ecos, connected as the README says, with `settings` as the
+    parameter set "initialValues"."""
     # ecospy's native library needs the tbb wheel's libtbb.so.12 loaded globally first
     candidates = glob.glob(os.path.join(sys.prefix, "lib", "libtbb.so.12*"))
     assert candidates, f"libtbb.so.12 not found under {sys.prefix}/lib (pip package tbb)"
     ctypes.CDLL(sorted(candidates)[0], mode=ctypes.RTLD_GLOBAL)
-    from ecospy.EcosSimulation import EcosSimulation, SimulationListener
+    from ecospy.EcosSimulation import EcosSimulation
     from ecospy.EcosSimulationStructure import EcosSimulationStructure
     from ecospy.lib import EcosLib
 
-    EcosLib.set_log_level("debug")
+    EcosLib.set_log_level(log_level)
     structure = EcosSimulationStructure()
     structure.add_model("plant", plant_fmu)
     structure.add_model("controller", controller_fmu)
@@ -102,7 +104,13 @@ def run_ecos(plant_fmu, controller_fmu, trials, settings):
     structure.make_real_connection("controller::stimulation", "plant::stimulation")
     structure.make_bool_connection("controller::resetPlant", "plant::reset")
     structure.add_parameter_set("initialValues", {f"controller::{k}": v for k, v in settings.items()})
-    simulation = EcosSimulation(structure=structure, step_size=STEP)
+    return EcosSimulation(structure=structure, step_size=STEP)
+
+
+def run_ecos(plant_fmu, controller_fmu, trials, settings):
+    simulation = ecos_simulation(plant_fmu, controller_fmu, settings, "debug")
+    from ecospy.EcosSimulation import SimulationListener
+
     observed = {}
 
     def sample():
@@ -233,23 +241,7 @@ def bench_ecos(plant_fmu, controller_fmu, trials):
     the log quiet), for fes-ilc bench."""
     import time
 
-    candidates = glob.glob(os.path.join(sys.prefix, "lib", "libtbb.so.12*"))
-    assert candidates, f"libtbb.so.12 not found under {sys.prefix}/lib (pip package tbb)"
-    ctypes.CDLL(sorted(candidates)[0], mode=ctypes.RTLD_GLOBAL)
-    from ecospy.EcosSimulation import EcosSimulation
-    from ecospy.EcosSimulationStructure import EcosSimulationStructure
-    from ecospy.lib import EcosLib
-
-    EcosLib.set_log_level("warn")
-    structure = EcosSimulationStructure()
-    structure.add_model("plant", plant_fmu)
-    structure.add_model("controller", controller_fmu)
-    structure.make_real_connection("plant::position", "controller::position")
-    structure.make_real_connection("plant::velocity", "controller::velocity")
-    structure.make_real_connection("controller::stimulation", "plant::stimulation")
-    structure.make_bool_connection("controller::resetPlant", "plant::reset")
-    structure.add_parameter_set("initialValues", {"controller::mode": 1, "controller::L": 0.1})
-    simulation = EcosSimulation(structure=structure, step_size=STEP)
+    simulation = ecos_simulation(plant_fmu, controller_fmu, {"mode": 1, "L": 0.1}, "warn")
     simulation.init(parameter_set="initialValues")
     steps = trials * SAMPLES_PER_TRIAL
     started = time.perf_counter()

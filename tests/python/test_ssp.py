@@ -250,6 +250,14 @@ SUB_SSV = """<?xml version="1.0" encoding="UTF-8"?>
 """
 
 STEP, STEPS = 0.1, 20
+
+
+def build_fmus(folder):
+    """Wave.fmu and Accumulator.fmu, built with pythonfmu in `folder`."""
+    for name, text in [("Wave", WAVE), ("Accumulator", ACCUMULATOR)]:
+        (folder / f"{name}.py").write_text(text)
+        subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", f"{name}.py", "-d", "."],
+                       cwd=folder, check=True, capture_output=True)
 FACTOR, OFFSET, GAIN, AMPLITUDE = 2.0, 0.5, 0.75, 1.5
 
 
@@ -257,10 +265,7 @@ def test_a_hand_written_ssp_runs_as_fmpy_runs_it(fes_ilc, tmp_path):
     library = shared_libpython()
     if library is None:
         pytest.skip("this Python has no shared libpython, which a non-Python host needs to run a pythonfmu FMU")
-    for name, text in [("Wave", WAVE), ("Accumulator", ACCUMULATOR)]:
-        (tmp_path / f"{name}.py").write_text(text)
-        subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", f"{name}.py", "-d", "."],
-                       cwd=tmp_path, check=True, capture_output=True)
+    build_fmus(tmp_path)
     ssp = tmp_path / "by-hand.ssp"
     with zipfile.ZipFile(ssp, "w") as z:
         z.writestr("SystemStructure.ssd", HAND_WRITTEN_SSD)
@@ -318,10 +323,7 @@ def test_a_flat_hand_written_ssp_with_a_linear_transformation_runs_in_libcosim_a
     library = shared_libpython()
     if library is None:
         pytest.skip("this Python has no shared libpython, which a non-Python host needs to run a pythonfmu FMU")
-    for name, text in [("Wave", WAVE), ("Accumulator", ACCUMULATOR)]:
-        (tmp_path / f"{name}.py").write_text(text)
-        subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", f"{name}.py", "-d", "."],
-                       cwd=tmp_path, check=True, capture_output=True)
+    build_fmus(tmp_path)
     # the hand-written system without the nesting (libcosim reads flat systems only)
     # and without the Boolean mapping (libcosim does not read it)
     start = HAND_WRITTEN_SSD.index("      <ssd:System name=\"sub\">")
