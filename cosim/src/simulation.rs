@@ -18,7 +18,7 @@ use std::sync::Arc;
 pub struct FmuSlave {
     pub instance: FmuInstance,
     pub fmu: Arc<LoadedFmu>,
-    /// fmi2Boolean scratch, so a step allocates nothing
+    /// fmi2Boolean and fmi2Integer scratch, so a step allocates nothing
     booleans: Vec<i32>,
 }
 
@@ -103,6 +103,63 @@ impl Slave for FmuSlave {
     }
     fn last_successful_time(&mut self) -> Option<f64> {
         self.instance.last_successful_time()
+    }
+    fn get_numbers(
+        &mut self,
+        kind: VariableType,
+        vrs: &[u32],
+        out: &mut [f64],
+    ) -> Result<(), SlaveError> {
+        // one conversion, from the C integers straight to numbers
+        match kind {
+            VariableType::Real => self.instance.get_real(vrs, out).map_err(slave_error),
+            VariableType::Integer | VariableType::Enumeration | VariableType::Boolean => {
+                self.booleans.resize(vrs.len(), 0);
+                let read = if kind == VariableType::Boolean {
+                    self.instance.get_boolean(vrs, &mut self.booleans)
+                } else {
+                    self.instance.get_integer(vrs, &mut self.booleans)
+                };
+                read.map_err(slave_error)?;
+                let boolean = kind == VariableType::Boolean;
+                for (o, v) in out.iter_mut().zip(&self.booleans) {
+                    *o = if boolean {
+                        (*v != 0) as i32 as f64
+                    } else {
+                        *v as f64
+                    };
+                }
+                Ok(())
+            }
+            VariableType::String => Err(SlaveError {
+                message: "String variables cannot be exchanged as numbers".into(),
+            }),
+        }
+    }
+    fn set_numbers(
+        &mut self,
+        kind: VariableType,
+        vrs: &[u32],
+        values: &[f64],
+    ) -> Result<(), SlaveError> {
+        match kind {
+            VariableType::Real => self.instance.set_real(vrs, values).map_err(slave_error),
+            VariableType::Integer | VariableType::Enumeration | VariableType::Boolean => {
+                self.booleans.clear();
+                if kind == VariableType::Boolean {
+                    self.booleans
+                        .extend(values.iter().map(|v| (*v != 0.0) as i32));
+                    self.instance.set_boolean(vrs, &self.booleans)
+                } else {
+                    self.booleans.extend(values.iter().map(|v| *v as i32));
+                    self.instance.set_integer(vrs, &self.booleans)
+                }
+                .map_err(slave_error)
+            }
+            VariableType::String => Err(SlaveError {
+                message: "String variables cannot be exchanged as numbers".into(),
+            }),
+        }
     }
     fn get_real(&mut self, vr: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
         self.instance.get_real(vr, values).map_err(slave_error)

@@ -8,7 +8,7 @@
 //! can give is read once after the exchange. Under Jacobi ordering everything is read
 //! before anything is written, and the observers see the values before the exchange.
 
-use super::batch::{Batch, Buffers, read, write};
+use super::batch::{Batch, read, write};
 use super::observer::Observer;
 use super::{Connection, Feedthrough, Ordering, RunConfig, RunEnd, Slave, StepResult, VariableRef};
 use std::collections::HashSet;
@@ -73,10 +73,9 @@ fn read_all(
     slaves: &mut [Box<dyn Slave + '_>],
     list: &[Batch],
     values: &mut [Vec<f64>],
-    buffers: &mut Buffers,
 ) -> Result<(), String> {
     for (b, out) in list.iter().zip(values.iter_mut()) {
-        read(slaves[b.slave].as_mut(), b.kind, &b.vrs, out, buffers)
+        read(slaves[b.slave].as_mut(), b.kind, &b.vrs, out)
             .map_err(|e| format!("{}: {}", slaves[b.slave].name(), e.message))?;
     }
     Ok(())
@@ -165,19 +164,9 @@ impl Execution<'_> {
 
     /// The exchange at one point: every stage's reads, links and writes; the observed
     /// values land in `row`.
-    fn exchange(
-        &mut self,
-        stages: &mut [Stage],
-        row: &mut [f64],
-        buffers: &mut Buffers,
-    ) -> Result<(), String> {
+    fn exchange(&mut self, stages: &mut [Stage], row: &mut [f64]) -> Result<(), String> {
         for stage in stages.iter_mut() {
-            read_all(
-                &mut self.slaves,
-                &stage.reads,
-                &mut stage.read_values,
-                buffers,
-            )?;
+            read_all(&mut self.slaves, &stage.reads, &mut stage.read_values)?;
             for (o, b, p) in &stage.observed {
                 row[*o] = stage.read_values[*b][*p];
             }
@@ -193,14 +182,8 @@ impl Execution<'_> {
                 stage.write_values[*wb][*wp] = self.connections[*i].transformation.apply(value);
             }
             for (b, values) in stage.writes.iter().zip(&stage.write_values) {
-                write(
-                    self.slaves[b.slave].as_mut(),
-                    b.kind,
-                    &b.vrs,
-                    values,
-                    buffers,
-                )
-                .map_err(|e| format!("{}: {}", self.slaves[b.slave].name(), e.message))?;
+                write(self.slaves[b.slave].as_mut(), b.kind, &b.vrs, values)
+                    .map_err(|e| format!("{}: {}", self.slaves[b.slave].name(), e.message))?;
             }
         }
         Ok(())
@@ -216,16 +199,13 @@ impl Execution<'_> {
         let (mut stages, after, after_at) = self.plan(config.ordering);
         let mut after_values = values_for(&after);
         let mut row = vec![0.0; self.observed.len()];
-        let mut buffers = Buffers::default();
         for n in 0..=config.steps {
             let time = config.time(n);
             let fail = |message: String| RunEnd::Failed { time, message };
-            if let Err(message) = self.exchange(&mut stages, &mut row, &mut buffers) {
+            if let Err(message) = self.exchange(&mut stages, &mut row) {
                 return fail(message);
             }
-            if let Err(message) =
-                read_all(&mut self.slaves, &after, &mut after_values, &mut buffers)
-            {
+            if let Err(message) = read_all(&mut self.slaves, &after, &mut after_values) {
                 return fail(message);
             }
             for (o, b, p) in &after_at {

@@ -30,14 +30,14 @@ pub unsafe fn instantiate<M: Model>(
             (f.logger, f.componentEnvironment)
         };
         let name = unsafe { text(instance_name) }.unwrap_or_default();
-        let mut index: [Vec<Option<usize>>; 4] = Default::default();
-        for (row, variable) in M::variables().iter().enumerate() {
+        let mut index: [Vec<Option<&'static Variable<M>>>; 4] = Default::default();
+        for variable in M::variables() {
             let slot = &mut index[type_slot(variable.base_type())];
             let vr = variable.value_reference as usize;
             if slot.len() <= vr {
                 slot.resize(vr + 1, None);
             }
-            slot[vr] = Some(row);
+            slot[vr] = Some(variable);
         }
         let instance = ModelInstance::<M> {
             model: Fresh::new(M::default()),

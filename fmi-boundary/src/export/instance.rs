@@ -43,7 +43,7 @@ pub struct ModelInstance<M: Model> {
     pub(crate) time: f64,
     pub(crate) terminate_requested: bool,
     /// value reference -> row of the variable table, one map per base type
-    pub(crate) index: [Vec<Option<usize>>; 4],
+    pub(crate) index: [Vec<Option<&'static Variable<M>>>; 4],
     pub(crate) snapshots: HashSet<usize>,
     pub(crate) events: Events,
 }
@@ -108,40 +108,43 @@ impl<M: Model> ModelInstance<M> {
         }
     }
 
+    #[inline]
     pub(crate) fn variable(
         &self,
         base_type: VariableType,
         vr: fmi2ValueReference,
     ) -> Result<&'static Variable<M>, String> {
-        self.index[type_slot(base_type)]
-            .get(vr as usize)
-            .copied()
-            .flatten()
-            .map(|i| &M::variables()[i])
-            .ok_or_else(|| {
-                let other = [
-                    VariableType::Real,
-                    VariableType::Integer,
-                    VariableType::Boolean,
-                ]
-                .into_iter()
-                .find(|t| {
-                    self.index[type_slot(*t)]
-                        .get(vr as usize)
-                        .copied()
-                        .flatten()
-                        .is_some()
-                });
-                match other {
-                    Some(t) => format!(
-                        "value reference {vr} is a {} variable ({}), not {}",
-                        t.name(),
-                        M::variables()[self.index[type_slot(t)][vr as usize].unwrap_or(0)].name,
-                        base_type.name()
-                    ),
-                    None => format!("unknown {} value reference {vr}", base_type.name()),
-                }
-            })
+        match self.index[type_slot(base_type)].get(vr as usize) {
+            Some(Some(variable)) => Ok(variable),
+            _ => Err(self.unknown_variable(base_type, vr)),
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn unknown_variable(&self, base_type: VariableType, vr: fmi2ValueReference) -> String {
+        let other = [
+            VariableType::Real,
+            VariableType::Integer,
+            VariableType::Boolean,
+        ]
+        .into_iter()
+        .find_map(|t| {
+            self.index[type_slot(t)]
+                .get(vr as usize)
+                .copied()
+                .flatten()
+                .map(|v| (t, v))
+        });
+        match other {
+            Some((t, v)) => format!(
+                "value reference {vr} is a {} variable ({}), not {}",
+                t.name(),
+                v.name,
+                base_type.name()
+            ),
+            None => format!("unknown {} value reference {vr}", base_type.name()),
+        }
     }
 
     pub(crate) fn check_settable(&self, variable: &Variable<M>) -> Result<(), String> {
