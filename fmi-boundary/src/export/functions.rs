@@ -440,10 +440,10 @@ pub unsafe fn do_step<M: Model>(
             }
         }
         instance.events.enabled = instance.log_events;
-        let mut events = std::mem::take(&mut instance.events);
-        let outcome = instance.model.do_step(t, h, &mut events);
-        instance.events = events;
-        instance.flush_events();
+        let outcome = instance.model.do_step(t, h, &mut instance.events);
+        if !instance.events.messages.is_empty() {
+            instance.flush_events();
+        }
         match outcome {
             Ok(()) => {
                 instance.time = t + h;
