@@ -373,19 +373,8 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
             for i in &outputs {
                 let v = variable(*i);
                 let mut x = [0.0];
-                let read = match v.kind {
-                    VariableType::Real => fmu.get_real(&[v.vr], &mut x),
-                    VariableType::Boolean => {
-                        let mut b = [false];
-                        fmu.get_boolean(&[v.vr], &mut b)
-                            .map(|_| x[0] = b[0] as i32 as f64)
-                    }
-                    _ => {
-                        let mut n = [0];
-                        fmu.get_integer(&[v.vr], &mut n).map(|_| x[0] = n[0] as f64)
-                    }
-                };
-                read.map_err(|e| Error::Simulation(format!("t = {last}: {}", e.message)))?;
+                fmu.get_numbers(v.kind, &[v.vr], &mut x)
+                    .map_err(|e| Error::Simulation(format!("t = {last}: {}", e.message)))?;
                 row.push(x[0]);
             }
             recording.time.push(last);

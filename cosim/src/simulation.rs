@@ -131,9 +131,7 @@ impl Slave for FmuSlave {
                 }
                 Ok(())
             }
-            VariableType::String => Err(SlaveError {
-                message: "String variables cannot be exchanged as numbers".into(),
-            }),
+            VariableType::String => Err(SlaveError::strings_are_not_numbers()),
         }
     }
     fn set_numbers(
@@ -156,9 +154,7 @@ impl Slave for FmuSlave {
                 }
                 .map_err(slave_error)
             }
-            VariableType::String => Err(SlaveError {
-                message: "String variables cannot be exchanged as numbers".into(),
-            }),
+            VariableType::String => Err(SlaveError::strings_are_not_numbers()),
         }
     }
     fn get_real(&mut self, vr: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {

@@ -233,28 +233,8 @@ impl System {
 
     /// "file, line N" of a span.
     pub fn location(&self, span: &Range<usize>) -> String {
-        let source = self
-            .sources
-            .iter()
-            .rev()
-            .find(|s| s.start <= span.start)
-            .or(self.sources.first());
-        match source {
-            Some(s) => {
-                let end = self
-                    .sources
-                    .iter()
-                    .find(|n| n.start > s.start)
-                    .map_or(self.text.len(), |n| n.start);
-                let text = self.text.get(s.start..end).unwrap_or("");
-                format!(
-                    "{}, line {}",
-                    s.label,
-                    line_of(text, span.start.saturating_sub(s.start))
-                )
-            }
-            None => self.file.display().to_string(),
-        }
+        location_in(&self.text, &self.sources, span)
+            .unwrap_or_else(|| self.file.display().to_string())
     }
 
     pub fn error(&self, span: Range<usize>, message: impl std::fmt::Display) -> Error {
@@ -691,6 +671,26 @@ impl System {
         }
         Ok(out)
     }
+}
+
+/// "file, line N" of a span of `text`, which holds the files of `sources` one after the
+/// other; None when there are no sources.
+pub fn location_in(text: &str, sources: &[Source], span: &Range<usize>) -> Option<String> {
+    let s = sources
+        .iter()
+        .rev()
+        .find(|s| s.start <= span.start)
+        .or(sources.first())?;
+    let end = sources
+        .iter()
+        .find(|n| n.start > s.start)
+        .map_or(text.len(), |n| n.start);
+    let part = text.get(s.start..end).unwrap_or("");
+    Some(format!(
+        "{}, line {}",
+        s.label,
+        line_of(part, span.start.saturating_sub(s.start))
+    ))
 }
 
 /// Parse a TOML file into `T`; an error names the file and the line.

@@ -8,7 +8,7 @@
 //! can give is read once after the exchange. Under Jacobi ordering everything is read
 //! before anything is written, and the observers see the values before the exchange.
 
-use super::batch::{Batch, read, write};
+use super::batch::Batch;
 use super::observer::Observer;
 use super::{Connection, Feedthrough, Ordering, RunConfig, RunEnd, Slave, StepResult, VariableRef};
 use std::collections::HashSet;
@@ -75,7 +75,8 @@ fn read_all(
     values: &mut [Vec<f64>],
 ) -> Result<(), String> {
     for (b, out) in list.iter().zip(values.iter_mut()) {
-        read(slaves[b.slave].as_mut(), b.kind, &b.vrs, out)
+        slaves[b.slave]
+            .get_numbers(b.kind, &b.vrs, out)
             .map_err(|e| format!("{}: {}", slaves[b.slave].name(), e.message))?;
     }
     Ok(())
@@ -182,7 +183,8 @@ impl Execution<'_> {
                 stage.write_values[*wb][*wp] = self.connections[*i].transformation.apply(value);
             }
             for (b, values) in stage.writes.iter().zip(&stage.write_values) {
-                write(self.slaves[b.slave].as_mut(), b.kind, &b.vrs, values)
+                self.slaves[b.slave]
+                    .set_numbers(b.kind, &b.vrs, values)
                     .map_err(|e| format!("{}: {}", self.slaves[b.slave].name(), e.message))?;
             }
         }

@@ -35,6 +35,15 @@ pub struct SlaveError {
     pub message: String,
 }
 
+impl SlaveError {
+    /// String values are never exchanged or observed as numbers (refused on loading).
+    pub fn strings_are_not_numbers() -> SlaveError {
+        SlaveError {
+            message: "String variables cannot be exchanged as numbers".into(),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum StepResult {
     Completed,
@@ -81,9 +90,7 @@ pub trait Slave {
                 }
                 Ok(())
             }
-            VariableType::String => Err(SlaveError {
-                message: "String variables cannot be exchanged as numbers".into(),
-            }),
+            VariableType::String => Err(SlaveError::strings_are_not_numbers()),
         }
     }
     /// Write numbers to values of type `kind` (Integers truncated toward zero as the
@@ -104,9 +111,7 @@ pub trait Slave {
                 let v: Vec<bool> = values.iter().map(|x| *x != 0.0).collect();
                 self.set_boolean(vrs, &v)
             }
-            VariableType::String => Err(SlaveError {
-                message: "String variables cannot be exchanged as numbers".into(),
-            }),
+            VariableType::String => Err(SlaveError::strings_are_not_numbers()),
         }
     }
     /// After a step the slave ended (fmi2Discard with fmi2Terminated): the time it

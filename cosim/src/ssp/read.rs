@@ -1093,23 +1093,8 @@ impl Reader<'_> {
     }
 
     fn location(&self, span: &Range<usize>) -> String {
-        let source = self
-            .texts
-            .sources
-            .iter()
-            .rev()
-            .find(|s| s.start <= span.start);
-        match source {
-            Some(s) => {
-                let text = &self.texts.text[s.start..];
-                format!(
-                    "{}, line {}",
-                    s.label,
-                    crate::system::line_of(text, span.start - s.start)
-                )
-            }
-            None => self.archive_name.to_string(),
-        }
+        crate::system::location_in(&self.texts.text, &self.texts.sources, span)
+            .unwrap_or_else(|| self.archive_name.to_string())
     }
 }
 
