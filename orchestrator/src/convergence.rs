@@ -88,9 +88,10 @@ pub struct Analysis {
     /// the frequency grid (Hz) and, per gain, the map's values (P-ILC)
     pub frequencies_hz: Vec<f64>,
     pub frequency_maps: Vec<Vec<f64>>,
-    /// measured here: seconds for one between-trial update of each model-based law and
-    /// for one trial of the nominal loop
-    pub update_seconds: UpdateCost,
+    /// seconds for one between-trial update of each model-based law and for one trial
+    /// of the nominal loop, where measured (`fes-ilc convergence` does; the paper's
+    /// report, which must not depend on the machine's speed, does not)
+    pub update_seconds: Option<UpdateCost>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -344,7 +345,7 @@ pub fn analyse(
         gains: results,
         frequencies_hz: frequencies,
         frequency_maps: maps,
-        update_seconds: update_cost(c)?,
+        update_seconds: None,
     })
 }
 
@@ -436,18 +437,23 @@ pub fn table(a: &Analysis) -> String {
             g.class.name()
         );
     }
-    let c = &a.update_seconds;
-    let _ = writeln!(
+    let _ = write!(
         t,
-        "\nGradient ILC is monotonic (its map has 2-norm 1: nothing grows) for steps below 2 / sigma_max(G)^2 = {:.4}. \
-         One between-trial update costs {:.1} us (norm-optimal), {:.1} us (gradient) and {:.1} ms (constrained, Clarabel), \
-         against {:.1} us for one trial of the nominal loop in process.",
-        a.gradient_bound,
-        c.norm_optimal * 1e6,
-        c.gradient * 1e6,
-        c.constrained * 1e3,
-        c.trial_of_the_loop * 1e6
+        "\nGradient ILC is monotonic (its map has 2-norm 1: nothing grows) for steps below 2 / sigma_max(G)^2 = {:.4}.",
+        a.gradient_bound
     );
+    if let Some(c) = &a.update_seconds {
+        let _ = write!(
+            t,
+            " One between-trial update costs {:.1} us (norm-optimal), {:.1} us (gradient) and {:.1} ms (constrained, Clarabel), \
+             against {:.1} us for one trial of the nominal loop in process.",
+            c.norm_optimal * 1e6,
+            c.gradient * 1e6,
+            c.constrained * 1e3,
+            c.trial_of_the_loop * 1e6
+        );
+    }
+    let _ = writeln!(t);
     t
 }
 

@@ -502,7 +502,9 @@ fn run(cli: Cli) -> Result<(), Error> {
                 LawArg::NormOptimal => fes_controller::lifted::Law::NormOptimal,
                 LawArg::Gradient => fes_controller::lifted::Law::Gradient,
             };
-            let analysis = orchestrator::convergence::analyse(&controller, law, &gains, trials)?;
+            let mut analysis =
+                orchestrator::convergence::analyse(&controller, law, &gains, trials)?;
+            analysis.update_seconds = Some(orchestrator::convergence::update_cost(&controller)?);
             let text = orchestrator::convergence::table(&analysis);
             if !cli.verbosity.quiet {
                 println!("{text}");
