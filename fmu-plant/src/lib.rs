@@ -3,12 +3,15 @@
 //! * [`arm_robot`]: eq 3 (b_a3 from the anthropometric data of Table 1) and the
 //!   arm-robot transfer function of eqs 2 and 4, 1 / ((b_a3 + K_M2) s^2 + K_B2 s).
 //! * [`muscle`]: the linearised Hill muscle of eqs 5.7 and 5.8, wn^2 / (s^2 + 2 zeta wn s + wn^2).
+//! * [`hill`]: the whole Hill-type muscle of eq 5 (eqs 5.1 to 5.5), the linearisation
+//!   of eq 5.6 and the muscle fitness of Riener and Veltink's fatigue model.
 //! * [`plant`]: both in series as one state-space model, integrated exactly over each
 //!   communication step for a held stimulation (ZOH via the matrix exponential).
 //! * [`variables`]: the FMI variable table, the single truth for the modelDescription.
 #![forbid(unsafe_code)]
 
 pub mod arm_robot;
+pub mod hill;
 pub mod muscle;
 pub mod plant;
 pub mod variables;

@@ -1,4 +1,7 @@
-//! The linearised Hill-type muscle of eqs 5.7 and 5.8.
+//! The muscle's parameters: the linearised Hill-type muscle of eqs 5.7 and 5.8, and the
+//! whole Hill-type model of eq 5 ([`HillParameters`]).
+
+use crate::hill::HillParameters;
 
 use serde::{Deserialize, Serialize};
 
@@ -9,6 +12,9 @@ pub struct MuscleParameters {
     pub natural_frequency: f64,
     /// zeta; eq 5.8: 2 zeta wn = 5.34 with wn^2 = 7.129 gives zeta = 1 (critically damped, eq 5.3)
     pub damping_ratio: f64,
+    /// eqs 5.2, 5.4 and 5.5 (the Hill muscle, `muscleModel = 1`, and the controller's
+    /// inverse-dynamics linearisation)
+    pub hill: HillParameters,
 }
 
 impl Default for MuscleParameters {
@@ -16,6 +22,7 @@ impl Default for MuscleParameters {
         MuscleParameters {
             natural_frequency: 7.129f64.sqrt(),
             damping_ratio: 1.0,
+            hill: HillParameters::default(),
         }
     }
 }
@@ -39,7 +46,7 @@ impl MuscleParameters {
                 self.damping_ratio
             ));
         }
-        Ok(())
+        self.hill.validate_as(prefix)
     }
 }
 

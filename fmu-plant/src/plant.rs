@@ -1,6 +1,7 @@
 //! Muscle and arm-robot in series, exact over each communication step.
 
 use crate::arm_robot::ArmRobotParameters;
+use crate::hill::{deliverable, FatigueParameters, HillParameters};
 use crate::muscle::MuscleParameters;
 use fmi_boundary::model::{DefaultExperiment, Events, Model, StepError, Unit, Variable};
 use linear_dynamics::{Discretisation, StateSpace};
@@ -101,11 +102,45 @@ pub fn dynamics(arm_robot: &ArmRobotParameters, muscle: &MuscleParameters) -> St
     StateSpace::new(a, b, c, DVector::zeros(3))
 }
 
-/// The FesPlant model: parameters, inputs and the state [T_beta, dT_beta/dt, position, velocity].
+/// The longest internal step of the Hill muscle's integration (s): the fastest dynamics
+/// are the arm's, J / K_B2 = 0.096 s, and H_lad's, 1 / wn = 0.37 s.
+pub const HILL_INTEGRATION_STEP: f64 = 0.005;
+
+/// Which muscle the plant runs (`muscleModel`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MuscleModel {
+    /// eq 5.8: T_beta = H_lad(W_PD), linear, integrated exactly
+    Linear,
+    /// eq 5: T_beta = g(W_PD) F_ma + F_mp, integrated by Runge-Kutta
+    Hill,
+}
+
+impl MuscleModel {
+    pub fn from_index(index: i32) -> Result<MuscleModel, String> {
+        match index {
+            0 => Ok(MuscleModel::Linear),
+            1 => Ok(MuscleModel::Hill),
+            other => Err(format!(
+                "parameter muscleModel must be 0 (linear, eq 5.8) or 1 (Hill, eq 5), got {other}"
+            )),
+        }
+    }
+}
+
+/// The FesPlant model: parameters, inputs and the state [T_beta, dT_beta/dt, position,
+/// velocity] (for the Hill muscle the first two are H_lad's output and its rate), and
+/// the muscle's fitness.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FesPlant {
     pub arm_robot: ArmRobotParameters,
     pub muscle: MuscleParameters,
+    /// 0 linear (eq 5.8), 1 Hill (eq 5)
+    pub muscle_model: i32,
+    pub fatigue: FatigueParameters,
+    /// the muscle fitness, which scales the active torque; not reset by `reset`
+    pub fitness: f64,
+    /// the recruitment H_irc / a1 of the stimulation held over the last step
+    pub activation: f64,
     /// W_PD, the stimulation input, held over each step
     pub stimulation: f64,
     /// while true over a step, the arm is back at rest at the start of the line at its end
@@ -122,6 +157,10 @@ impl Default for FesPlant {
         FesPlant {
             arm_robot: ArmRobotParameters::default(),
             muscle: MuscleParameters::default(),
+            muscle_model: 0,
+            fatigue: FatigueParameters::default(),
+            fitness: 1.0,
+            activation: 0.0,
             stimulation: 0.0,
             reset: false,
             state: [0.0; 4],
@@ -154,15 +193,36 @@ impl FesPlant {
         self.discretisations
     }
 
-    /// Advance the state over `step` with the stimulation held (or reset to rest).
+    /// Advance the state over `step` with the stimulation held (or reset to rest). The
+    /// fitness moves on in either case: the reset returns the arm to rest, not the muscle.
     pub fn advance(&mut self, step: f64) -> Result<(), String> {
+        let model = MuscleModel::from_index(self.muscle_model)?;
+        let w = self.stimulation;
+        self.activation = match model {
+            MuscleModel::Hill => self.muscle.hill.activation(w),
+            // the same muscle's recruitment of |W_PD| (what tires it)
+            MuscleModel::Linear => self.muscle.hill.activation(w.abs()),
+        };
+        let fatigue_parameters = self.fatigue;
+        let fatigue = fatigue_parameters.enabled.then_some(&fatigue_parameters);
+        let fitness = self.fitness;
+        let mean_fitness =
+            fatigue.map_or(1.0, |f| f.mean_over(fitness, self.activation, step));
         if self.reset {
             self.state = [0.0; 4];
-            return Ok(());
+        } else {
+            let x = self.state;
+            self.state = match model {
+                MuscleModel::Linear => self.discrete_for(step)?.next(&x, mean_fitness * w),
+                MuscleModel::Hill => {
+                    let fitness_at = |t: f64| fatigue.map_or(1.0, |f| f.after(fitness, self.activation, t));
+                    hill_step(&self.arm_robot, &self.muscle, x, deliverable(w), fitness_at, step)
+                }
+            };
         }
-        let w = self.stimulation;
-        let x = self.state;
-        self.state = self.discrete_for(step)?.next(&x, w);
+        if let Some(f) = fatigue {
+            self.fitness = f.after(fitness, self.activation, step);
+        }
         Ok(())
     }
 
@@ -172,15 +232,69 @@ impl FesPlant {
     pub fn velocity(&self) -> f64 {
         self.state[VELOCITY]
     }
+    /// T_beta: for the Hill muscle eq 5 at the current state.
     pub fn torque(&self) -> f64 {
-        self.state[TORQUE]
+        match MuscleModel::from_index(self.muscle_model) {
+            Ok(MuscleModel::Hill) => self.muscle.hill.torque(
+                self.state[TORQUE],
+                self.fitness,
+                self.position(),
+                self.velocity(),
+            ),
+            _ => self.state[TORQUE],
+        }
     }
+}
+
+/// The Hill muscle and the arm over one step, the pulse width `u` held, by classical
+/// Runge-Kutta over internal steps of at most [`HILL_INTEGRATION_STEP`]. The state is
+/// [z, dz/dt, position, velocity], z = H_lad(H_irc(u)) (N.m):
+/// z'' = wn^2 (H_irc(u) - z) - 2 zeta wn z', J p'' + K_B2 p' = fitness z F_ma(v) + F_mp(p).
+pub fn hill_step(
+    arm_robot: &ArmRobotParameters,
+    muscle: &MuscleParameters,
+    x: [f64; 4],
+    u: f64,
+    fitness_at: impl Fn(f64) -> f64,
+    step: f64,
+) -> [f64; 4] {
+    let hill: &HillParameters = &muscle.hill;
+    let recruited = hill.recruitment(u);
+    let (wn, zeta) = (muscle.natural_frequency, muscle.damping_ratio);
+    let j = arm_robot.total_inertia();
+    let damping = arm_robot.virtual_damping;
+    let derivative = |t: f64, s: &[f64; 4]| -> [f64; 4] {
+        let torque = hill.torque(s[0], fitness_at(t), s[2], s[3]);
+        [
+            s[1],
+            wn * wn * (recruited - s[0]) - 2.0 * zeta * wn * s[1],
+            s[3],
+            (torque - damping * s[3]) / j,
+        ]
+    };
+    let substeps = (step / HILL_INTEGRATION_STEP).ceil().max(1.0) as usize;
+    let dt = step / substeps as f64;
+    let mut s = x;
+    for n in 0..substeps {
+        let t = n as f64 * dt;
+        let along = |s: &[f64; 4], k: &[f64; 4], c: f64| -> [f64; 4] {
+            [s[0] + c * k[0], s[1] + c * k[1], s[2] + c * k[2], s[3] + c * k[3]]
+        };
+        let k1 = derivative(t, &s);
+        let k2 = derivative(t + dt / 2.0, &along(&s, &k1, dt / 2.0));
+        let k3 = derivative(t + dt / 2.0, &along(&s, &k2, dt / 2.0));
+        let k4 = derivative(t + dt, &along(&s, &k3, dt));
+        for i in 0..4 {
+            s[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+    }
+    s
 }
 
 impl Model for FesPlant {
     const MODEL_NAME: &'static str = "FesPlant";
     const MODEL_IDENTIFIER: &'static str = "FesPlant";
-    const DESCRIPTION: &'static str = "Linearised Hill-type muscle (eq 5.8) in series with the arm-robot interaction model (eqs 2-4) of the FES + PULSR rehabilitation scheme";
+    const DESCRIPTION: &'static str = "Hill-type muscle, linearised (eq 5.8, the default) or whole (eq 5, muscleModel = 1, with optional fatigue), in series with the arm-robot interaction model (eqs 2-4) of the FES + PULSR rehabilitation scheme";
     const VARIABLE_STEP: bool = true;
 
     fn variables() -> &'static [Variable<Self>] {
@@ -206,6 +320,14 @@ impl Model for FesPlant {
     ) -> Result<(), String> {
         self.arm_robot.validate()?;
         self.muscle.validate()?;
+        MuscleModel::from_index(self.muscle_model)?;
+        self.fatigue.validate()?;
+        self.fitness = if self.fatigue.enabled {
+            self.fatigue.initial_fitness
+        } else {
+            1.0
+        };
+        self.activation = 0.0;
         self.discrete = None;
         self.discretisations = 0;
         Ok(())
@@ -213,7 +335,7 @@ impl Model for FesPlant {
 
     fn do_step(&mut self, _time: f64, step: f64, _events: &mut Events) -> Result<(), StepError> {
         self.advance(step).map_err(StepError::Error)?;
-        if self.state.iter().all(|x| x.is_finite()) {
+        if self.state.iter().all(|x| x.is_finite()) && self.fitness.is_finite() {
             Ok(())
         } else {
             Err(StepError::Error("the plant state became non-finite".into()))
@@ -320,6 +442,145 @@ mod tests {
         // a step that really differs gets its own discretisation
         plant.advance(0.05 * (1.0 + 1e-6)).unwrap();
         assert_eq!(plant.discretisations(), 2);
+    }
+
+    #[test]
+    fn hill_muscle_with_small_signals_is_eq_5_8() {
+        // at small pulse widths the recruitment curve is its tangent a1 a2 / (1 + a3) and
+        // F_ma stays at F_ma(0); the defaults make the product 1, so the Hill plant's
+        // response is the linear plant's (exact, closed form above) to within O(u)
+        let u = 1e-4;
+        let mut hill = FesPlant { muscle_model: 1, ..FesPlant::default() };
+        let mut linear = FesPlant::default();
+        hill.stimulation = u;
+        linear.stimulation = u;
+        let mut worst: f64 = 0.0;
+        let mut largest: f64 = 0.0;
+        for _ in 0..200 {
+            hill.advance(0.05).unwrap();
+            linear.advance(0.05).unwrap();
+            worst = worst.max((hill.position() - linear.position()).abs());
+            largest = largest.max(linear.position().abs());
+        }
+        assert!(worst < 1e-3 * largest, "relative deviation {:e}", worst / largest);
+        // and at half the pulse width range it is not linear: the model is really eq 5.
+        // (At the steady velocity the recruitment's convexity, +33 % of torque, and the
+        // force-velocity loss, -25 %, nearly cancel: the positions differ by about 1 %;
+        // the torque is checked against eq 5 at the state.)
+        let mut hill = FesPlant { muscle_model: 1, ..FesPlant::default() };
+        let mut linear = FesPlant::default();
+        hill.stimulation = 0.5;
+        linear.stimulation = 0.5;
+        for _ in 0..200 {
+            hill.advance(0.05).unwrap();
+            linear.advance(0.05).unwrap();
+        }
+        let relative = (hill.position() - linear.position()).abs() / linear.position();
+        assert!(relative > 0.005, "relative deviation {relative}");
+        let p = &hill.muscle.hill;
+        let e = (p.a2 * 0.5).exp();
+        let recruited = p.a1 * (e - 1.0) / (e + p.a3);
+        assert!((hill.state[TORQUE] - recruited).abs() < 1e-6, "H_lad has settled");
+        let v = -hill.velocity() / p.max_velocity;
+        let eq_5 = hill.state[TORQUE] * (0.54 * (5.69 * v + 0.51f64).atan() + 0.745);
+        assert!((hill.torque() - eq_5).abs() < 1e-15);
+        assert!((recruited / 0.5 - 1.0).abs() > 0.3, "the recruitment is nonlinear there");
+    }
+
+    #[test]
+    fn hill_integration_converges() {
+        // the same run with internal steps 8 times shorter: RK4's error falls by 8^4
+        let run = |step: f64, n: usize| {
+            let mut plant = FesPlant { muscle_model: 1, ..FesPlant::default() };
+            plant.muscle.hill.passive_torque = 0.2;
+            let mut out = Vec::new();
+            for k in 0..n {
+                plant.stimulation = 0.4 + 0.3 * (k as f64 * step).sin();
+                plant.advance(step).unwrap();
+                out.push(plant.state);
+            }
+            out
+        };
+        let coarse = run(0.05, 200);
+        let fine: Vec<[f64; 4]> = {
+            // 0.05 split into 8 communication steps of 0.00625 with the input held over 0.05
+            let mut plant = FesPlant { muscle_model: 1, ..FesPlant::default() };
+            plant.muscle.hill.passive_torque = 0.2;
+            let mut out = Vec::new();
+            for k in 0..200 {
+                plant.stimulation = 0.4 + 0.3 * (k as f64 * 0.05).sin();
+                for _ in 0..8 {
+                    plant.advance(0.05 / 8.0).unwrap();
+                }
+                out.push(plant.state);
+            }
+            out
+        };
+        let worst = coarse
+            .iter()
+            .zip(&fine)
+            .map(|(a, b)| (0..4).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max))
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-9, "worst {worst:e}");
+    }
+
+    #[test]
+    fn fitness_falls_under_held_stimulation_and_survives_the_reset() {
+        let mut plant = FesPlant { muscle_model: 1, ..FesPlant::default() };
+        plant.fatigue.enabled = true;
+        plant.exit_initialization(0.0, None).unwrap();
+        let u = 0.6;
+        plant.stimulation = u;
+        let p = &plant.muscle.hill;
+        let e = (p.a2 * u).exp();
+        let a = (e - 1.0) / (e + p.a3);
+        // the exponential solution, written out: rate k, target f_inf
+        let k = a / 30.0 + (1.0 - a) / 50.0;
+        let target = (0.2 * a / 30.0 + (1.0 - a) / 50.0) / k;
+        for n in 1..=600 {
+            plant.advance(0.05).unwrap();
+            let exact = target + (1.0 - target) * (-k * n as f64 * 0.05).exp();
+            assert!((plant.fitness - exact).abs() < 1e-12, "{n}: {} vs {exact}", plant.fitness);
+        }
+        assert!((plant.activation - a).abs() < 1e-15);
+        // a tired muscle pushes less than a fresh one for the same stimulation
+        let tired = plant.fitness;
+        assert!(tired < 0.8, "{tired}");
+        plant.reset = true;
+        plant.advance(0.05).unwrap();
+        assert_eq!(plant.state, [0.0; 4]);
+        assert!(plant.fitness < tired, "the reset does not rest the muscle");
+        // at rest (no stimulation) it recovers towards 1 with the recovery time constant
+        plant.reset = false;
+        plant.stimulation = 0.0;
+        let start = plant.fitness;
+        for _ in 0..200 {
+            plant.advance(0.05).unwrap();
+        }
+        let exact = 1.0 - (1.0 - start) * (-10.0f64 / 50.0).exp();
+        assert!((plant.fitness - exact).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fatigue_scales_the_linear_muscle() {
+        // constant fitness (tiny stimulation, slow fatigue): the response is fitness times
+        let mut plant = FesPlant::default();
+        plant.fatigue.enabled = true;
+        plant.fatigue.initial_fitness = 0.5;
+        plant.fatigue.fatigue_time_constant = 1e12;
+        plant.fatigue.recovery_time_constant = 1e12;
+        plant.exit_initialization(0.0, None).unwrap();
+        let mut fresh = FesPlant::default();
+        plant.stimulation = 0.2;
+        fresh.stimulation = 0.2;
+        for _ in 0..100 {
+            plant.advance(0.05).unwrap();
+            fresh.advance(0.05).unwrap();
+        }
+        assert!((plant.position() - 0.5 * fresh.position()).abs() < 1e-9 * fresh.position());
+        // an unknown muscle model is named
+        let mut bad = FesPlant { muscle_model: 2, ..FesPlant::default() };
+        assert!(bad.exit_initialization(0.0, None).unwrap_err().contains("muscleModel"));
     }
 
     #[test]
