@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FesPlant" guid="{0825d541-1782-c432-5919-165fde3362b9}" description="Linearised Hill-type muscle (eq 5.8) in series with the arm-robot interaction model (eqs 2-4) of the FES + PULSR rehabilitation scheme" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FesPlant" guid="{21b11dab-f55e-b67b-ae98-3cdb8aa67c76}" description="Hill-type muscle, linearised (eq 5.8, the default) or whole (eq 5, muscleModel = 1, with optional fatigue), in series with the arm-robot interaction model (eqs 2-4) of the FES + PULSR rehabilitation scheme" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FesPlant" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="kg">
@@ -26,6 +26,9 @@
     <Unit name="N.m.s">
       <BaseUnit kg="1" m="2" s="-1"/>
     </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+    </Unit>
   </UnitDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Trial boundaries, learning updates and other model events"/>
@@ -51,68 +54,148 @@
       <Real unit="m/s"/>
     </ScalarVariable>
     <!-- index 5 -->
-    <ScalarVariable name="torque" valueReference="3" causality="output" variability="continuous" initial="calculated" description="T_beta: muscle activation produced by the stimulation (eq 5.7)">
+    <ScalarVariable name="torque" valueReference="3" causality="output" variability="continuous" initial="calculated" description="T_beta: the muscle torque (eq 5.7 for the linear muscle; eq 5, fitness g(W_PD) F_ma + F_mp, for the Hill muscle)">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- index 6 -->
+    <ScalarVariable name="fitness" valueReference="4" causality="output" variability="continuous" initial="calculated" description="Muscle fitness (Riener and Veltink 1998), which scales the active torque; 1 while fatigue is off">
+      <Real/>
+    </ScalarVariable>
+    <!-- index 7 -->
+    <ScalarVariable name="activation" valueReference="5" causality="output" variability="continuous" initial="calculated" description="The recruitment curve's output H_irc(W_PD) / a1 (eq 5.2), the fraction of the muscle recruited, over the last step (for the linear muscle, of |W_PD|: what tires it)">
+      <Real/>
+    </ScalarVariable>
+    <!-- index 8 -->
     <ScalarVariable name="m_f" valueReference="10" causality="parameter" variability="fixed" initial="exact" description="Mass of forearm (Table 1)">
       <Real unit="kg" min="0.0" max="50.0" start="0.84"/>
     </ScalarVariable>
-    <!-- index 7 -->
+    <!-- index 9 -->
     <ScalarVariable name="l_f1" valueReference="11" causality="parameter" variability="fixed" initial="exact" description="Length of forearm from the olecranon joint to the forearm centre of gravity (Table 1)">
       <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
-    <!-- index 8 -->
+    <!-- index 10 -->
     <ScalarVariable name="l_f2" valueReference="12" causality="parameter" variability="fixed" initial="exact" description="Length of forearm from the centre of gravity to the thumb web (Table 1)">
       <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
-    <!-- index 9 -->
+    <!-- index 11 -->
     <ScalarVariable name="l_u1" valueReference="13" causality="parameter" variability="fixed" initial="exact" description="Length of upper arm from the shoulder joint to its centre of gravity (Table 1; not used by eq 3)">
       <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
-    <!-- index 10 -->
+    <!-- index 12 -->
     <ScalarVariable name="l_u2" valueReference="14" causality="parameter" variability="fixed" initial="exact" description="Length of upper arm from its centre of gravity to the olecranon (Table 1; not used by eq 3)">
       <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
-    <!-- index 11 -->
+    <!-- index 13 -->
     <ScalarVariable name="I_f" valueReference="15" causality="parameter" variability="fixed" initial="exact" description="Inertia of forearm (Table 1)">
       <Real unit="kg.m2" min="0.0" max="10.0" start="0.12"/>
     </ScalarVariable>
-    <!-- index 12 -->
+    <!-- index 14 -->
     <ScalarVariable name="I_e" valueReference="16" causality="parameter" variability="fixed" initial="exact" description="Moment of forearm (Table 1)">
       <Real unit="kg.m2" min="0.0" max="10.0" start="0.15"/>
     </ScalarVariable>
-    <!-- index 13 -->
+    <!-- index 15 -->
     <ScalarVariable name="gamma" valueReference="17" causality="parameter" variability="fixed" initial="exact" description="Constrained forearm elevation angle (Table 1)">
       <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="1.0472"/>
     </ScalarVariable>
-    <!-- index 14 -->
+    <!-- index 16 -->
     <ScalarVariable name="elbowAngle" valueReference="18" causality="parameter" variability="fixed" initial="exact" description="Elbow angle at which eq 3's c_f is evaluated">
       <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="0.0"/>
     </ScalarVariable>
-    <!-- index 15 -->
+    <!-- index 17 -->
     <ScalarVariable name="K_M2" valueReference="19" causality="parameter" variability="fixed" initial="exact" description="Robot end-effector virtual mass gain; the default makes b_a3 + K_M2 = 0.5571 (eq 4)">
       <Real unit="kg.m2" min="-10.0" max="10.0" start="0.20248500552452275"/>
     </ScalarVariable>
-    <!-- index 16 -->
+    <!-- index 18 -->
     <ScalarVariable name="K_B2" valueReference="20" causality="parameter" variability="fixed" initial="exact" description="Robot end-effector virtual damping gain; the default 5.78 is eq 4's">
       <Real unit="N.m.s" min="0.0" max="1000.0" start="5.78"/>
     </ScalarVariable>
-    <!-- index 17 -->
+    <!-- index 19 -->
     <ScalarVariable name="wn" valueReference="21" causality="parameter" variability="fixed" initial="exact" description="Muscle natural frequency; the default sqrt(7.129) is eq 5.8's">
       <Real unit="rad/s" min="0.0" max="1000.0" start="2.6700187265260893"/>
     </ScalarVariable>
-    <!-- index 18 -->
+    <!-- index 20 -->
     <ScalarVariable name="zeta" valueReference="22" causality="parameter" variability="fixed" initial="exact" description="Muscle damping ratio; the default 1 gives eq 5.8's 5.34 = 2 zeta wn">
       <Real min="0.0" max="100.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index 19 -->
+    <!-- index 21 -->
+    <ScalarVariable name="a1" valueReference="40" causality="parameter" variability="fixed" initial="exact" description="Recruitment curve asymptote a1 of eq 5.2, the largest isometric torque (illustrative: the paper gives no value; 2 N.m)">
+      <Real unit="N.m" min="0.0" max="1000.0" start="2.0"/>
+    </ScalarVariable>
+    <!-- index 22 -->
+    <ScalarVariable name="a2" valueReference="41" causality="parameter" variability="fixed" initial="exact" description="Recruitment curve rate a2 of eq 5.2 per unit normalised pulse width (illustrative: chosen so that a1 a2 / (1 + a3) F_ma(0) = 1, eq 5.8's static gain at rest)">
+      <Real min="0.0" max="700.0" start="2.5008192517672923"/>
+    </ScalarVariable>
+    <!-- index 23 -->
+    <ScalarVariable name="a3" valueReference="42" causality="parameter" variability="fixed" initial="exact" description="Recruitment curve shape a3 of eq 5.2 (&gt; -1; &gt; 1 is a sigmoid with its inflection at ln(a3) / a2; illustrative: 4)">
+      <Real min="-1.0" max="1000000.0" start="4.0"/>
+    </ScalarVariable>
+    <!-- index 24 -->
+    <ScalarVariable name="forceVelocityGain" valueReference="43" causality="parameter" variability="fixed" initial="exact" description="Eq 5.4's 0.54 (F_ma = gain atan(slope v + shift) + offset; the paper, from its ref 24)">
+      <Real min="-100.0" max="100.0" start="0.54"/>
+    </ScalarVariable>
+    <!-- index 25 -->
+    <ScalarVariable name="forceVelocitySlope" valueReference="44" causality="parameter" variability="fixed" initial="exact" description="Eq 5.4's 5.69">
+      <Real min="-1000.0" max="1000.0" start="5.69"/>
+    </ScalarVariable>
+    <!-- index 26 -->
+    <ScalarVariable name="forceVelocityShift" valueReference="45" causality="parameter" variability="fixed" initial="exact" description="Eq 5.4's 0.51">
+      <Real min="-100.0" max="100.0" start="0.51"/>
+    </ScalarVariable>
+    <!-- index 27 -->
+    <ScalarVariable name="forceVelocityOffset" valueReference="46" causality="parameter" variability="fixed" initial="exact" description="Eq 5.4's 0.745">
+      <Real min="-100.0" max="100.0" start="0.745"/>
+    </ScalarVariable>
+    <!-- index 28 -->
+    <ScalarVariable name="maxVelocity" valueReference="47" causality="parameter" variability="fixed" initial="exact" description="Arm velocity along the task line at which the muscle shortens at its maximum velocity; eq 5.4's v = -velocity / maxVelocity (illustrative: 1 m/s)">
+      <Real unit="m/s" min="0.0" max="1000.0" start="1.0"/>
+    </ScalarVariable>
+    <!-- index 29 -->
+    <ScalarVariable name="epsilon" valueReference="48" causality="parameter" variability="fixed" initial="exact" description="Shape factor epsilon of the force-length relation, eq 5.5 (sqrt(0.45): Thelen 2003's exp(-(l - 1)^2 / 0.45))">
+      <Real min="0.0" max="100.0" start="0.6708203932499369"/>
+    </ScalarVariable>
+    <!-- index 30 -->
+    <ScalarVariable name="restLength" valueReference="49" causality="parameter" variability="fixed" initial="exact" description="Muscle length at the start of the task line; eq 5.5's l = (restLength - position) / maxLength (illustrative: 0.44 m)">
+      <Real unit="m" min="-100.0" max="100.0" start="0.44"/>
+    </ScalarVariable>
+    <!-- index 31 -->
+    <ScalarVariable name="maxLength" valueReference="50" causality="parameter" variability="fixed" initial="exact" description="Muscle length at which eq 5.5 peaks, which normalises the length (illustrative: 0.3 m)">
+      <Real unit="m" min="0.0" max="100.0" start="0.3"/>
+    </ScalarVariable>
+    <!-- index 32 -->
+    <ScalarVariable name="passiveTorque" valueReference="51" causality="parameter" variability="fixed" initial="exact" description="The torque F_mp = 1 stands for in eq 5 (the paper adds F_mp unscaled; 0: no passive torque, a relaxed muscle holds the arm still)">
+      <Real unit="N.m" min="-1000.0" max="1000.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 33 -->
     <ScalarVariable name="b_a3" valueReference="30" causality="calculatedParameter" variability="fixed" initial="calculated" description="Eq 3: m_f l_f1^2 + I_f + I_e (sin gamma / (1 - cos^2 elbowAngle cos^2 gamma))^2">
       <Real unit="kg.m2"/>
     </ScalarVariable>
-    <!-- index 20 -->
+    <!-- index 34 -->
     <ScalarVariable name="inertia" valueReference="31" causality="calculatedParameter" variability="fixed" initial="calculated" description="Total inertia b_a3 + K_M2, the s^2 coefficient of eq 2 (0.5571 in eq 4)">
       <Real unit="kg.m2"/>
+    </ScalarVariable>
+    <!-- index 35 -->
+    <ScalarVariable name="muscleModel" valueReference="60" causality="parameter" variability="fixed" initial="exact" description="0: the linearised muscle of eq 5.8 (the paper's, the default); 1: the Hill-type muscle of eq 5 (eqs 5.1 to 5.5), whose stimulation is the normalised pulse width in [0, 1]">
+      <Integer min="0" max="1" start="0"/>
+    </ScalarVariable>
+    <!-- index 36 -->
+    <ScalarVariable name="fatigue" valueReference="61" causality="parameter" variability="fixed" initial="exact" description="Muscle fatigue on: a fitness state scales the active torque, falling while the muscle is activated and recovering at rest (Riener and Veltink 1998); not reset by the reset input">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <!-- index 37 -->
+    <ScalarVariable name="minimumFitness" valueReference="62" causality="parameter" variability="fixed" initial="exact" description="Fitness of a fully fatigued muscle (0.2, as cocofest's Riener-Veltink model)">
+      <Real min="0.0" max="1.0" start="0.2"/>
+    </ScalarVariable>
+    <!-- index 38 -->
+    <ScalarVariable name="fatigueTimeConstant" valueReference="63" causality="parameter" variability="fixed" initial="exact" description="Time constant of fatigue under full activation (30 s, as cocofest's Riener-Veltink model)">
+      <Real unit="s" min="0.0" start="30.0"/>
+    </ScalarVariable>
+    <!-- index 39 -->
+    <ScalarVariable name="recoveryTimeConstant" valueReference="64" causality="parameter" variability="fixed" initial="exact" description="Time constant of recovery at rest (50 s, as cocofest's Riener-Veltink model)">
+      <Real unit="s" min="0.0" start="50.0"/>
+    </ScalarVariable>
+    <!-- index 40 -->
+    <ScalarVariable name="initialFitness" valueReference="65" causality="parameter" variability="fixed" initial="exact" description="Fitness at the start of the simulation (with fatigue on)">
+      <Real min="0.0" max="1.0" start="1.0"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
@@ -120,13 +203,17 @@
       <Unknown index="3" dependencies="" dependenciesKind=""/>
       <Unknown index="4" dependencies="" dependenciesKind=""/>
       <Unknown index="5" dependencies="" dependenciesKind=""/>
+      <Unknown index="6" dependencies="" dependenciesKind=""/>
+      <Unknown index="7" dependencies="" dependenciesKind=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="3"/>
       <Unknown index="4"/>
       <Unknown index="5"/>
-      <Unknown index="19"/>
-      <Unknown index="20"/>
+      <Unknown index="6"/>
+      <Unknown index="7"/>
+      <Unknown index="33"/>
+      <Unknown index="34"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -433,7 +433,7 @@ mod tests {
     }
 
     #[test]
-    fn controller_stimulation_depends_on_position() {
+    fn controller_stimulation_depends_on_the_measurement() {
         let d = parse(include_str!("../../modelDescription/FesController.xml")).unwrap();
         let stimulation = d
             .variables
@@ -445,9 +445,15 @@ mod tests {
             .iter()
             .position(|v| v.name == "position")
             .unwrap();
+        let velocity = d
+            .variables
+            .iter()
+            .position(|v| v.name == "velocity")
+            .unwrap();
         let f = d.feedthrough();
         let (_, deps) = f.iter().find(|(o, _)| *o == stimulation).unwrap();
-        assert_eq!(deps, &vec![position]);
+        // position through the lead/PD, velocity through the linearisation's F_ma
+        assert_eq!(deps, &vec![position, velocity]);
     }
 
     #[test]

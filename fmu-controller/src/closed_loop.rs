@@ -25,10 +25,14 @@ pub struct Point {
     /// the controller's sample within its trial, and whether the step is the reset step
     pub sample: usize,
     pub reset_step: bool,
+    /// a point of the rest between trials (restDuration), not part of the trial
+    pub resting: bool,
     pub position: f64,
     pub velocity: f64,
     pub reference: f64,
     pub pd_output: f64,
+    /// W_PD, which the stimulation stands for (equal to it without linearisation)
+    pub torque_demand: f64,
     /// the stimulation the plant receives over the coming step
     pub stimulation: f64,
 }
@@ -42,10 +46,10 @@ pub fn run(
     mut each: impl FnMut(&Point, &FesController),
 ) -> Result<(FesController, FesPlant), StepError> {
     let h = controller.parameters.communication_step;
-    let samples = controller.runtime.samples;
+    let period = controller.runtime.period() as usize;
     let (mut controller, mut plant) = (Fresh::new(controller), Fresh::new(plant));
     let mut events = Events::default();
-    for n in 0..(trials * samples) as u64 {
+    for n in 0..(trials * period) as u64 {
         let t = n as f64 * h;
         // Jacobi reads the controller's outputs before its inputs are set
         let before = controller.read().cached.outputs;
@@ -66,16 +70,18 @@ pub fn run(
             time: t,
             sample: c.runtime.sample(),
             reset_step: c.runtime.is_reset_step(),
+            resting: c.runtime.is_resting(),
             position,
             velocity,
             reference: o.reference,
             pd_output: o.pd_output,
+            torque_demand: o.torque_demand,
             stimulation: o.stimulation,
         };
         each(&point, c);
         plant.change(|p| {
             p.stimulation = point.stimulation;
-            p.reset = point.reset_step;
+            p.reset = c.runtime.holds_plant();
         });
         controller.do_step(t, h, &mut events)?;
         plant.do_step(t, h, &mut events)?;
@@ -87,9 +93,19 @@ pub fn run(
 pub fn initialised(
     configure: impl FnOnce(&mut FesController),
 ) -> Result<(FesController, FesPlant), String> {
+    initialised_pair(configure, |_| {})
+}
+
+/// A controller and a plant configured by `configure` and `configure_plant`, both
+/// initialised.
+pub fn initialised_pair(
+    configure: impl FnOnce(&mut FesController),
+    configure_plant: impl FnOnce(&mut FesPlant),
+) -> Result<(FesController, FesPlant), String> {
     let mut controller = FesController::default();
     configure(&mut controller);
     let mut plant = FesPlant::default();
+    configure_plant(&mut plant);
     plant.exit_initialization(0.0, None)?;
     controller.exit_initialization(0.0, None)?;
     Ok((controller, plant))

@@ -66,6 +66,12 @@ pub struct Parameters {
     pub learning_law: i32,
     /// the model-based laws' weights and gradient step
     pub weights: Weights,
+    /// the inverse-dynamics linearisation of eq 5.6 after SAT, with the nominal model's
+    /// Hill parameters (`plantModel.*`): `stimulation` is then the pulse width for the
+    /// Hill muscle, and `torqueDemand` the W_PD it stands for
+    pub linearisation: bool,
+    /// the rest after each trial's reset step (s): no stimulation, the arm held at rest
+    pub rest_duration: f64,
 }
 
 /// When `stimulation` is computed, and so whether it depends on the inputs set at the
@@ -119,6 +125,8 @@ impl Default for Parameters {
             plant_model: PlantModel::default(),
             learning_law: 0,
             weights: Weights::default(),
+            linearisation: false,
+            rest_duration: 0.0,
         }
     }
 }
@@ -131,6 +139,8 @@ pub struct Runtime {
     pub law: LearningLaw,
     /// communication points per trial: S + 1
     pub samples: usize,
+    /// communication points of rest after each trial (restDuration / h)
+    pub rest_samples: usize,
     pub step: f64,
     pub start_time: f64,
     /// index of the current communication point since the start
@@ -151,6 +161,10 @@ pub struct Runtime {
     /// the PD output for the current communication point, fixed at the end of the
     /// previous fmi2DoStep (feedthrough predicted and delayed)
     pub held_pd_output: f64,
+    /// the position and velocity of the previous communication point, which the
+    /// linearisation uses under feedthrough predicted and delayed (so that
+    /// `stimulation` keeps not depending on the inputs of its own point)
+    pub held_measurement: (f64, f64),
     /// the learning law between trials
     pub learning_law: Law,
     /// the stimulation emitted and the (signed) velocity measured during the trial, for
@@ -172,6 +186,8 @@ pub struct Outputs {
     pub reference: f64,
     pub learned_offset: f64,
     pub pd_output: f64,
+    /// W_PD: the PD output after SAT and the hard limit
+    pub torque_demand: f64,
     pub stimulation: f64,
     pub constraint: f64,
     pub constraint_applied: bool,
@@ -247,6 +263,12 @@ impl Runtime {
         non_negative("psi", p.psi)?;
         non_negative("velocityLimit", p.velocity_limit)?;
         non_negative("initialConstraint", p.initial_constraint)?;
+        if !(p.rest_duration >= 0.0 && p.rest_duration.is_finite()) {
+            return Err(format!(
+                "parameter restDuration must be >= 0 s, got {}",
+                p.rest_duration
+            ));
+        }
         p.gains.validate()?;
         for (name, value, max) in [
             ("mode", p.mode, 2),
@@ -281,6 +303,17 @@ impl Runtime {
             ));
         }
         let samples = intervals as usize + 1;
+        let rest_ratio = p.rest_duration / p.communication_step;
+        let rest_samples = rest_ratio.round();
+        if !(rest_ratio <= MAX_SAMPLES_PER_TRIAL as f64)
+            || (rest_ratio - rest_samples).abs() > 1e-9 * rest_ratio.max(1.0)
+        {
+            return Err(format!(
+                "parameter restDuration = {} must be a whole number of communication steps ({}), at most {MAX_SAMPLES_PER_TRIAL}",
+                p.rest_duration, p.communication_step
+            ));
+        }
+        let rest_samples = rest_samples as usize;
         if p.phase_lead < 0 {
             return Err(format!(
                 "parameter phaseLead must be >= 0, got {}",
@@ -370,6 +403,7 @@ impl Runtime {
             lead: LeadCompensator::new(&p.gains, p.communication_step, method)?,
             law,
             samples,
+            rest_samples,
             step: p.communication_step,
             start_time,
             index: 0,
@@ -382,6 +416,7 @@ impl Runtime {
             feedthrough,
             predictor,
             held_pd_output: 0.0,
+            held_measurement: (0.0, 0.0),
             learning_law,
             stimulations: vec![0.0; samples],
             velocities: vec![0.0; samples],
@@ -405,16 +440,32 @@ impl Runtime {
         self.lead.output(self.feedback_input(0, learns, 0.0))
     }
 
-    pub fn trial(&self) -> u64 {
-        self.index / self.samples as u64
+    /// Communication points from one trial's start to the next's.
+    pub fn period(&self) -> u64 {
+        (self.samples + self.rest_samples) as u64
     }
 
+    pub fn trial(&self) -> u64 {
+        self.index / self.period()
+    }
+
+    /// The point's index in its trial: 0 to S the trial, S + 1 onwards the rest.
     pub fn sample(&self) -> usize {
-        (self.index % self.samples as u64) as usize
+        (self.index % self.period()) as usize
     }
 
     pub fn is_reset_step(&self) -> bool {
         self.sample() == self.samples - 1
+    }
+
+    /// A point of the rest after a trial's reset step.
+    pub fn is_resting(&self) -> bool {
+        self.sample() >= self.samples
+    }
+
+    /// The plant is held at rest: in the reset step and through the rest.
+    pub fn holds_plant(&self) -> bool {
+        self.sample() >= self.samples - 1
     }
 }
 
@@ -453,6 +504,13 @@ impl FesController {
     pub fn outputs(&self) -> Outputs {
         let r = &self.runtime;
         let j = r.sample();
+        if r.is_resting() {
+            // the rest: no stimulation, no learning, the arm held at the line's start
+            return Outputs {
+                constraint: self.parameters.max_stimulation,
+                ..Outputs::default()
+            };
+        }
         let reference = r.line.along(j as f64 * r.step);
         let learned_offset = if self.learns() { r.offset[j] } else { 0.0 };
         let pd_output = match r.feedthrough {
@@ -467,15 +525,28 @@ impl FesController {
             _ => (pd_output, max, false),
         };
         // The hard limit of the stimulator, whatever the learners did; never NaN.
-        let stimulation = if self.halted || !saturated.is_finite() {
+        let torque_demand = if self.halted || !saturated.is_finite() {
             0.0
         } else {
             saturated.clamp(-max, max)
+        };
+        let stimulation = if self.parameters.linearisation && !self.halted {
+            // eq 5.6 after SAT (Fig 2 then Fig 3): the pulse width, within [0, 1] and
+            // the hard limit, that the nominal Hill muscle turns into torque_demand
+            let (position, velocity) = match r.feedthrough {
+                Feedthrough::Direct => (self.measured_position(), self.measured_velocity()),
+                Feedthrough::Predicted | Feedthrough::Delayed => r.held_measurement,
+            };
+            let hill = &self.parameters.plant_model.muscle.hill;
+            hill.linearise(torque_demand, position, velocity).clamp(0.0, max.min(1.0))
+        } else {
+            torque_demand
         };
         Outputs {
             reference,
             learned_offset,
             pd_output,
+            torque_demand,
             stimulation,
             constraint,
             constraint_applied,
@@ -494,6 +565,17 @@ impl FesController {
             .constraint
             .as_ref()
             .map_or(0.0, |c| c.initial_constraint)
+    }
+
+    /// The first point of a trial: the plant is at rest at the line's start.
+    fn start_trial(&mut self) {
+        let learns = self.learns();
+        let r = &mut self.runtime;
+        if let Some(p) = r.predictor.as_mut() {
+            p.clear();
+        }
+        r.held_measurement = (0.0, 0.0);
+        r.held_pd_output = r.trial_start_pd_output(learns);
     }
 
     /// End of a trial: learn U and V, clear the lead state.
@@ -606,10 +688,10 @@ impl Model for FesController {
 
     fn default_experiment() -> DefaultExperiment {
         let p = Parameters::default();
-        // 16 trials of trialDuration + h
+        // 16 trials of trialDuration + h (+ restDuration)
         DefaultExperiment {
             start_time: 0.0,
-            stop_time: 16.0 * (p.trial_duration + p.communication_step),
+            stop_time: 16.0 * (p.trial_duration + p.communication_step + p.rest_duration),
             step_size: p.communication_step,
         }
     }
@@ -644,12 +726,21 @@ impl Model for FesController {
         // refreshes them before every step that follows a change
         let out = self.cached.outputs;
         let j = self.runtime.sample();
+        if self.runtime.is_resting() {
+            let r = &mut self.runtime;
+            r.index += 1;
+            if r.sample() == 0 {
+                self.start_trial();
+            }
+            return Ok(());
+        }
         let learns = self.learns();
         let (position, velocity) = (self.measured_position(), self.measured_velocity());
         let r = &mut self.runtime;
         r.errors[j] = out.reference - position;
         r.speeds[j] = velocity.abs();
-        r.stimulations[j] = out.stimulation;
+        // the lifted model and the predictor are the linear loop: the W_PD it asks for
+        r.stimulations[j] = out.torque_demand;
         r.velocities[j] = velocity;
         r.pd_outputs[j] = out.pd_output;
         let measured_input = out.reference + out.learned_offset - position;
@@ -658,21 +749,24 @@ impl Model for FesController {
         let predicted_position = r
             .predictor
             .as_mut()
-            .map(|p| p.predict(position, velocity, out.stimulation));
+            .map(|p| p.predict(position, velocity, out.torque_demand));
+        r.held_measurement = (position, velocity);
         r.lead.advance(measured_input);
         if r.is_reset_step() {
             self.end_trial(events)?;
         }
         let r = &mut self.runtime;
         r.index += 1;
+        if r.sample() == 0 {
+            self.start_trial();
+            return Ok(());
+        }
+        if r.is_resting() {
+            return Ok(());
+        }
         if r.feedthrough != Feedthrough::Direct {
             let next = r.sample();
-            r.held_pd_output = if next == 0 {
-                if let Some(p) = r.predictor.as_mut() {
-                    p.clear();
-                }
-                r.trial_start_pd_output(learns)
-            } else {
+            r.held_pd_output = {
                 match (r.feedthrough, predicted_position) {
                     (Feedthrough::Predicted, Some(y)) => {
                         r.lead.output(r.feedback_input(next, learns, y))

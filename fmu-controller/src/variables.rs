@@ -15,6 +15,7 @@ pub static UNITS: &[Unit] = &[
     Unit::new("rad/s", 0, 0, -1, 1),
     Unit::new("kg.m2", 1, 2, 0, 0),
     Unit::new("N.m.s", 1, 2, -1, 0),
+    Unit::new("N.m", 1, 2, -2, 0),
 ];
 
 type C = FesController;
@@ -22,6 +23,8 @@ type V = Variable<C>;
 const CONTINUOUS: Variability = Variability::Continuous;
 const DISCRETE: Variability = Variability::Discrete;
 const ON_POSITION: &[&str] = &["position"];
+/// With the linearisation on, the stimulation follows F_ma of the measured velocity too.
+const ON_MEASUREMENT: &[&str] = &["position", "velocity"];
 const NON_NEGATIVE: Option<f64> = Some(0.0);
 /// The task plane of an upper-limb robot: a few metres at most either way.
 const TASK_PLANE_MIN: Option<f64> = Some(-10.0);
@@ -32,14 +35,14 @@ const fn real(get: fn(&C) -> f64) -> Access<C> {
 }
 
 pub static VARIABLES: &[V] = fes_plant::plant_parameter_table!(C, [parameters.plant_model], "plantModel.",
-    "The controller's nominal model of the plant (used by feedthrough = 1; defaults as the plant's): ", 200, [
+    "The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): ", 200, [
     V::input("position", 0, CONTINUOUS, "Plant displacement along the task line (y_k)", real_field!(C, position)).unit("m"),
     V::input("velocity", 1, CONTINUOUS,
         "Plant velocity along the task line; its magnitude is the resultant velocity r_i of eqs 15-17",
         real_field!(C, velocity)).unit("m/s"),
     V::output("stimulation", 10, CONTINUOUS,
-        "W_PD to the muscle: the PD output after SAT (eq 19), clamped to +-maxStimulation, 0 after an error",
-        real(|m| m.cached.outputs.stimulation)).depends_on(ON_POSITION),
+        "To the muscle: W_PD, the PD output after SAT (eq 19) clamped to +-maxStimulation, 0 after an error and during a rest; with linearisation on, the normalised pulse width in [0, min(1, maxStimulation)] that the nominal Hill muscle turns into W_PD (eq 5.6)",
+        real(|m| m.cached.outputs.stimulation)).depends_on(ON_MEASUREMENT),
     V::output("pdOutput", 11, CONTINUOUS, "u_pd: the lead/PD output before SAT", real(|m| m.cached.outputs.pd_output))
         .depends_on(ON_POSITION),
     V::output("reference", 12, CONTINUOUS, "y_d: the reference displacement along the task line",
@@ -53,8 +56,8 @@ pub static VARIABLES: &[V] = fes_plant::plant_parameter_table!(C, [parameters.pl
         Access::Boolean { get: |m| m.cached.outputs.constraint_applied, set: None }),
     V::output("trial", 16, DISCRETE, "Index of the current trial, from 0",
         Access::Integer { get: |m| m.runtime.trial() as i32, set: None }),
-    V::output("resetPlant", 17, DISCRETE, "True during the last step of each trial, in which the plant must return to rest",
-        Access::Boolean { get: |m| m.runtime.is_reset_step(), set: None }),
+    V::output("resetPlant", 17, DISCRETE, "True during the last step of each trial, in which the plant must return to rest, and through the rest that follows it (restDuration)",
+        Access::Boolean { get: |m| m.runtime.holds_plant(), set: None }),
     V::output("identifiedVelocityLimit", 18, DISCRETE,
         "r_max: the patient-specific maximum velocity (identified in trial 0 or given); 0 until known",
         real(|m| m.identified_velocity_limit())).unit("m/s"),
@@ -67,6 +70,12 @@ pub static VARIABLES: &[V] = fes_plant::plant_parameter_table!(C, [parameters.pl
         .unit("m").depends_on(ON_POSITION),
     V::output("plantY", 23, CONTINUOUS, "Task-plane y of the plant's point on the line", real(|m| m.cached.plant_point.1))
         .unit("m").depends_on(ON_POSITION),
+    V::output("torqueDemand", 24, CONTINUOUS,
+        "W_PD: the PD output after SAT and the +-maxStimulation limit, the torque asked of the (linearised) muscle; equals stimulation while linearisation is off",
+        real(|m| m.cached.outputs.torque_demand)).unit("N.m").depends_on(ON_POSITION),
+    V::output("resting", 25, DISCRETE,
+        "True during the rest after a trial's reset step (restDuration): no stimulation, the muscle recovers; not part of the trial's metrics",
+        Access::Boolean { get: |m| m.runtime.is_resting(), set: None }),
     V::parameter("mode", 100, "0: PD only; 1: PD + P-ILC; 2: PD + P-ILC + learning velocity constraint",
         integer_field!(C, parameters.mode)).range(NON_NEGATIVE, Some(2.0)),
     V::parameter("Kp", 101, "Proportional gain of the lead compensator (eq 6); 10 from eq 9",
@@ -121,4 +130,10 @@ pub static VARIABLES: &[V] = fes_plant::plant_parameter_table!(C, [parameters.pl
         real_field!(C, parameters.weights.stimulation_change)).range(NON_NEGATIVE, None),
     V::parameter("gradientStep", 126, "beta: the gradient law's step (learningLaw 2); monotonic below 2 / sigma_max(G)^2 (fes-ilc convergence)",
         real_field!(C, parameters.weights.gradient_step)).range(NON_NEGATIVE, None),
+    V::parameter("linearisation", 127,
+        "The inverse-dynamics linearisation of eq 5.6 after SAT: stimulation = H_irc^-1((W_PD - F_mp) / F_ma) with the nominal model's Hill parameters (plantModel.a1 ... plantModel.passiveTorque) at the measured position and velocity, for a Hill plant (muscleModel = 1)",
+        fmi_boundary::boolean_field!(C, parameters.linearisation)),
+    V::parameter("restDuration", 128,
+        "Rest after each trial's reset step (a whole number of communication steps): stimulation 0, resetPlant held, the muscle recovers; 0 (the default) is the paper's sequence",
+        real_field!(C, parameters.rest_duration)).unit("s").range(NON_NEGATIVE, None),
 ], []);

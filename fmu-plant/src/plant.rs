@@ -106,6 +106,9 @@ pub fn dynamics(arm_robot: &ArmRobotParameters, muscle: &MuscleParameters) -> St
 /// are the arm's, J / K_B2 = 0.096 s, and H_lad's, 1 / wn = 0.37 s.
 pub const HILL_INTEGRATION_STEP: f64 = 0.005;
 
+/// The longest communication step the Hill muscle takes (s): 20,000 internal steps.
+pub const MAX_HILL_STEP: f64 = 100.0;
+
 /// Which muscle the plant runs (`muscleModel`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum MuscleModel {
@@ -215,6 +218,11 @@ impl FesPlant {
             self.state = match model {
                 MuscleModel::Linear => self.discrete_for(step)?.next(&x, mean_fitness * w),
                 MuscleModel::Hill => {
+                    if !(step <= MAX_HILL_STEP) {
+                        return Err(format!(
+                            "communicationStepSize = {step} s: the Hill muscle (muscleModel = 1) integrates steps of at most {MAX_HILL_STEP} s"
+                        ));
+                    }
                     let fitness_at = |t: f64| fatigue.map_or(1.0, |f| f.after(fitness, self.activation, t));
                     hill_step(&self.arm_robot, &self.muscle, x, deliverable(w), fitness_at, step)
                 }
@@ -578,6 +586,10 @@ mod tests {
             fresh.advance(0.05).unwrap();
         }
         assert!((plant.position() - 0.5 * fresh.position()).abs() < 1e-9 * fresh.position());
+        // a step too long to integrate is refused, not attempted
+        let mut long = FesPlant { muscle_model: 1, ..FesPlant::default() };
+        assert!(long.advance(1e300).unwrap_err().contains("at most 100 s"));
+        assert!(long.advance(f64::NAN).is_err());
         // an unknown muscle model is named
         let mut bad = FesPlant { muscle_model: 2, ..FesPlant::default() };
         assert!(bad.exit_initialization(0.0, None).unwrap_err().contains("muscleModel"));

@@ -2,7 +2,7 @@
 
 use crate::plant::FesPlant;
 use fmi_boundary::model::{Access, Unit, Variability, Variable};
-use fmi_boundary::{boolean_field, real_field};
+use fmi_boundary::{boolean_field, integer_field, real_field};
 
 pub static UNITS: &[Unit] = &[
     Unit::new("kg", 1, 0, 0, 0),
@@ -13,6 +13,7 @@ pub static UNITS: &[Unit] = &[
     Unit::new("kg.m2", 1, 2, 0, 0),
     Unit::new("N.m", 1, 2, -2, 0),
     Unit::new("N.m.s", 1, 2, -1, 0),
+    Unit::new("s", 0, 0, 1, 0),
 ];
 
 const fn read(get: fn(&FesPlant) -> f64) -> Access<FesPlant> {
@@ -76,6 +77,42 @@ macro_rules! plant_parameter_table {
             ::fmi_boundary::model::Variable::<$model>::parameter(concat!($prefix, "zeta"), $vr + 12,
                 concat!($about, "Muscle damping ratio; the default 1 gives eq 5.8's 5.34 = 2 zeta wn"),
                 ::fmi_boundary::real_field!($model, $($path.)* muscle.damping_ratio)).range(Some(0.0), Some(100.0)),
+            ::fmi_boundary::model::Variable::<$model>::parameter(concat!($prefix, "a1"), $vr + 30,
+                concat!($about, "Recruitment curve asymptote a1 of eq 5.2, the largest isometric torque (illustrative: the paper gives no value; 2 N.m)"),
+                ::fmi_boundary::real_field!($model, $($path.)* muscle.hill.a1)).unit("N.m").range(Some(0.0), Some(1000.0)),
+            ::fmi_boundary::model::Variable::<$model>::parameter(concat!($prefix, "a2"), $vr + 31,
+                concat!($about, "Recruitment curve rate a2 of eq 5.2 per unit normalised pulse width (illustrative: chosen so that a1 a2 / (1 + a3) F_ma(0) = 1, eq 5.8's static gain at rest)"),
+                ::fmi_boundary::real_field!($model, $($path.)* muscle.hill.a2)).range(Some(0.0), Some(700.0)),
+            ::fmi_boundary::model::Variable::<$model>::parameter(concat!($prefix, "a3"), $vr + 32,
+                concat!($about, "Recruitment curve shape a3 of eq 5.2 (> -1; > 1 is a sigmoid with its inflection at ln(a3) / a2; illustrative: 4)"),
+                ::fmi_boundary::real_field!($model, $($path.)* muscle.hill.a3)).range(Some(-1.0), Some(1.0e6)),
+            ::fmi_boundary::model::Variable::<$model>::parameter(concat!($prefix, "forceVelocityGain"), $vr + 33,
+                concat!($about, "Eq 5.4's 0.54 (F_ma = gain atan(slope v + shift) + offset; the paper, from its ref 24)"),
+                ::fmi_boundary::real_field!($model, $($path.)* muscle.hill.force_velocity_gain)).range(Some(-100.0), Some(100.0)),
+            ::fmi_boundary::model::Variable::<$model>::parameter(concat!($prefix, "forceVelocitySlope"), $vr + 34,
+                concat!($about, "Eq 5.4's 5.69"),
+                ::fmi_boundary::real_field!($model, $($path.)* muscle.hill.force_velocity_slope)).range(Some(-1000.0), Some(1000.0)),
+            ::fmi_boundary::model::Variable::<$model>::parameter(concat!($prefix, "forceVelocityShift"), $vr + 35,
+                concat!($about, "Eq 5.4's 0.51"),
+                ::fmi_boundary::real_field!($model, $($path.)* muscle.hill.force_velocity_shift)).range(Some(-100.0), Some(100.0)),
+            ::fmi_boundary::model::Variable::<$model>::parameter(concat!($prefix, "forceVelocityOffset"), $vr + 36,
+                concat!($about, "Eq 5.4's 0.745"),
+                ::fmi_boundary::real_field!($model, $($path.)* muscle.hill.force_velocity_offset)).range(Some(-100.0), Some(100.0)),
+            ::fmi_boundary::model::Variable::<$model>::parameter(concat!($prefix, "maxVelocity"), $vr + 37,
+                concat!($about, "Arm velocity along the task line at which the muscle shortens at its maximum velocity; eq 5.4's v = -velocity / maxVelocity (illustrative: 1 m/s)"),
+                ::fmi_boundary::real_field!($model, $($path.)* muscle.hill.max_velocity)).unit("m/s").range(Some(0.0), Some(1000.0)),
+            ::fmi_boundary::model::Variable::<$model>::parameter(concat!($prefix, "epsilon"), $vr + 38,
+                concat!($about, "Shape factor epsilon of the force-length relation, eq 5.5 (sqrt(0.45): Thelen 2003's exp(-(l - 1)^2 / 0.45))"),
+                ::fmi_boundary::real_field!($model, $($path.)* muscle.hill.epsilon)).range(Some(0.0), Some(100.0)),
+            ::fmi_boundary::model::Variable::<$model>::parameter(concat!($prefix, "restLength"), $vr + 39,
+                concat!($about, "Muscle length at the start of the task line; eq 5.5's l = (restLength - position) / maxLength (illustrative: 0.44 m)"),
+                ::fmi_boundary::real_field!($model, $($path.)* muscle.hill.rest_length)).unit("m").range(Some(-100.0), Some(100.0)),
+            ::fmi_boundary::model::Variable::<$model>::parameter(concat!($prefix, "maxLength"), $vr + 40,
+                concat!($about, "Muscle length at which eq 5.5 peaks, which normalises the length (illustrative: 0.3 m)"),
+                ::fmi_boundary::real_field!($model, $($path.)* muscle.hill.max_length)).unit("m").range(Some(0.0), Some(100.0)),
+            ::fmi_boundary::model::Variable::<$model>::parameter(concat!($prefix, "passiveTorque"), $vr + 41,
+                concat!($about, "The torque F_mp = 1 stands for in eq 5 (the paper adds F_mp unscaled; 0: no passive torque, a relaxed muscle holds the arm still)"),
+                ::fmi_boundary::real_field!($model, $($path.)* muscle.hill.passive_torque)).unit("N.m").range(Some(-1000.0), Some(1000.0)),
             $($after,)*
         ]
         }
@@ -123,10 +160,24 @@ pub static VARIABLES: &[V] = plant_parameter_table!(
             "torque",
             3,
             Variability::Continuous,
-            "T_beta: muscle activation produced by the stimulation (eq 5.7)",
+            "T_beta: the muscle torque (eq 5.7 for the linear muscle; eq 5, fitness g(W_PD) F_ma + F_mp, for the Hill muscle)",
             read(|m| m.torque())
         )
         .unit("N.m"),
+        V::output(
+            "fitness",
+            4,
+            Variability::Continuous,
+            "Muscle fitness (Riener and Veltink 1998), which scales the active torque; 1 while fatigue is off",
+            read(|m| m.fitness)
+        ),
+        V::output(
+            "activation",
+            5,
+            Variability::Continuous,
+            "The recruitment curve's output H_irc(W_PD) / a1 (eq 5.2), the fraction of the muscle recruited, over the last step (for the linear muscle, of |W_PD|: what tires it)",
+            read(|m| m.activation)
+        ),
     ],
     [
         V::calculated_parameter(
@@ -143,5 +194,48 @@ pub static VARIABLES: &[V] = plant_parameter_table!(
             read(|m| m.arm_robot.total_inertia())
         )
         .unit("kg.m2"),
+        V::parameter(
+            "muscleModel",
+            60,
+            "0: the linearised muscle of eq 5.8 (the paper's, the default); 1: the Hill-type muscle of eq 5 (eqs 5.1 to 5.5), whose stimulation is the normalised pulse width in [0, 1]",
+            integer_field!(FesPlant, muscle_model)
+        )
+        .range(Some(0.0), Some(1.0)),
+        V::parameter(
+            "fatigue",
+            61,
+            "Muscle fatigue on: a fitness state scales the active torque, falling while the muscle is activated and recovering at rest (Riener and Veltink 1998); not reset by the reset input",
+            boolean_field!(FesPlant, fatigue.enabled)
+        ),
+        V::parameter(
+            "minimumFitness",
+            62,
+            "Fitness of a fully fatigued muscle (0.2, as cocofest's Riener-Veltink model)",
+            real_field!(FesPlant, fatigue.minimum_fitness)
+        )
+        .range(Some(0.0), Some(1.0)),
+        V::parameter(
+            "fatigueTimeConstant",
+            63,
+            "Time constant of fatigue under full activation (30 s, as cocofest's Riener-Veltink model)",
+            real_field!(FesPlant, fatigue.fatigue_time_constant)
+        )
+        .unit("s")
+        .range(Some(0.0), None),
+        V::parameter(
+            "recoveryTimeConstant",
+            64,
+            "Time constant of recovery at rest (50 s, as cocofest's Riener-Veltink model)",
+            real_field!(FesPlant, fatigue.recovery_time_constant)
+        )
+        .unit("s")
+        .range(Some(0.0), None),
+        V::parameter(
+            "initialFitness",
+            65,
+            "Fitness at the start of the simulation (with fatigue on)",
+            real_field!(FesPlant, fatigue.initial_fitness)
+        )
+        .range(Some(0.0), Some(1.0)),
     ]
 );
