@@ -79,6 +79,8 @@ pub struct TrialSignals {
     pub velocity: Option<String>,
     /// a signal whose last value is kept (an identified velocity limit)
     pub last_value: Option<String>,
+    /// a signal that is non-zero during the rest between trials: such points are skipped
+    pub rest: Option<String>,
 }
 
 /// Per-trial metrics computed as the run goes: the same numbers as [`per_trial`] and
@@ -88,6 +90,7 @@ pub struct TrialSignals {
 pub struct TrialObserver {
     pub signals: TrialSignals,
     at: Option<(usize, usize, usize, Option<usize>, Option<usize>)>,
+    rest_at: Option<usize>,
     /// a name the run does not observe (reported by [`TrialObserver::finish`])
     missing: Option<String>,
     current: Option<f64>,
@@ -145,7 +148,7 @@ impl Observer for TrialObserver {
             self.missing = Some(missing.trim().to_string());
             return;
         }
-        for optional in [&s.velocity, &s.last_value].into_iter().flatten() {
+        for optional in [&s.velocity, &s.last_value, &s.rest].into_iter().flatten() {
             if find(optional).is_none() {
                 self.missing = Some(optional.trim().to_string());
                 return;
@@ -158,12 +161,16 @@ impl Observer for TrialObserver {
             s.velocity.as_deref().and_then(find),
             s.last_value.as_deref().and_then(find),
         ));
+        self.rest_at = s.rest.as_deref().and_then(find);
     }
 
     fn observe(&mut self, _n: u64, _time: f64, values: &[f64]) {
         let Some((t, r, o, v, l)) = self.at else {
             return;
         };
+        if self.rest_at.is_some_and(|i| values[i] != 0.0) {
+            return;
+        }
         let k = values[t];
         if self.current != Some(k) {
             self.close();
@@ -235,6 +242,31 @@ mod tests {
         );
         assert_eq!(peaks_seen, peaks(&trial, &velocity)[..3].to_vec());
         assert_eq!(last, Some(reference[n - 1]));
+        // rest points (the 4th and 5th of each trial) are left out: the metrics of the
+        // series without them
+        let rest: Vec<f64> = (0..n).map(|i| if i % 5 >= 3 { 1.0 } else { 0.0 }).collect();
+        let kept: Vec<usize> = (0..n).filter(|i| rest[*i] == 0.0).collect();
+        let pick = |c: &[f64]| kept.iter().map(|i| c[*i]).collect::<Vec<f64>>();
+        let names5: Vec<String> = ["t", "r", "y", "v", "rest"].iter().map(|s| s.to_string()).collect();
+        let mut o = TrialObserver::new(TrialSignals {
+            trial: "t".into(),
+            reference: "r".into(),
+            output: "y".into(),
+            velocity: Some("v".into()),
+            rest: Some("rest".into()),
+            ..Default::default()
+        });
+        o.start(&names5, n as u64);
+        for i in 0..n {
+            o.observe(i as u64, 0.0, &[trial[i], reference[i], output[i], velocity[i], rest[i]]);
+        }
+        let (trials, peaks_seen, _) = o.finish().unwrap();
+        assert_eq!(
+            trials,
+            complete_trials(per_trial(&pick(&trial), &pick(&reference), &pick(&output)))
+        );
+        assert_eq!(trials[0].samples, 3);
+        assert_eq!(peaks_seen, peaks(&pick(&trial), &pick(&velocity))[..3].to_vec());
         // a signal the run does not observe is named
         let mut o = TrialObserver::new(TrialSignals {
             trial: "t".into(),

@@ -29,6 +29,7 @@
 //! trial = "controller.trial"
 //! reference = "controller.reference"
 //! output = "plant.position"
+//! rest = "controller.resting"  # optional: points where it is true are not counted
 //! ```
 
 use crate::Error;
@@ -77,6 +78,9 @@ pub struct TrialMetrics {
     pub velocity: Option<Spanned<String>>,
     /// for sweeps: the identified velocity limit (else the first trial's peak velocity)
     pub velocity_limit: Option<Spanned<String>>,
+    /// a Boolean signal true during the rest between trials (`controller.resting`):
+    /// those points belong to no trial's metrics
+    pub rest: Option<Spanned<String>>,
 }
 
 /// A connection in the long form (`[[connection]]`), with an optional transformation.

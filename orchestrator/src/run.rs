@@ -33,6 +33,7 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
             trial: m.trial.get_ref().trim().to_string(),
             reference: m.reference.get_ref().trim().to_string(),
             output: m.output.get_ref().trim().to_string(),
+            rest: m.rest.as_ref().map(|v| v.get_ref().trim().to_string()),
             ..Default::default()
         })
     });

@@ -430,6 +430,7 @@ impl Reader<'_> {
                                 output: get("output")?,
                                 velocity: optional("velocity"),
                                 velocity_limit: optional("velocityLimit"),
+                                rest: optional("rest"),
                             });
                         }
                     }

@@ -261,6 +261,9 @@ pub fn export(loaded: &LoadedSystem, options: &RunOptions, out: &Path) -> Result
         if let Some(v) = &m.velocity_limit {
             metrics = metrics.attribute("velocityLimit", v.get_ref().trim().to_string());
         }
+        if let Some(v) = &m.rest {
+            metrics = metrics.attribute("rest", v.get_ref().trim().to_string());
+        }
         experiment = experiment.child(metrics);
     }
     let annotations = Node::new("ssd:Annotations")

@@ -89,7 +89,11 @@ pub(crate) fn draw_figures(
     for (i, s) in summary
         .scenarios
         .iter()
-        .filter(|s| s.mode != Mode::PilcConstraint.name() && !s.name.ends_with("_delayed"))
+        // the paper's Fig 10: scenario 1 and scenario 2's gains, nothing run beside them
+        .filter(|s| {
+            s.name == "scenario1_pd"
+                || (s.name.starts_with("scenario2_pilc_L") && !s.name.ends_with("_delayed"))
+        })
         .enumerate()
     {
         let label = match s.gain {

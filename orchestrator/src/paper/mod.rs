@@ -13,6 +13,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 mod figures;
+mod hill;
 mod report;
 mod scenarios;
 mod summary;
@@ -86,7 +87,7 @@ pub struct PaperOutcome {
 }
 
 /// The signals the report, the CSVs and the figures read.
-pub const REQUIRED_SIGNALS: [&str; 15] = [
+pub const REQUIRED_SIGNALS: [&str; 17] = [
     "controller.trial",
     "controller.reference",
     "plant.position",
@@ -102,6 +103,8 @@ pub const REQUIRED_SIGNALS: [&str; 15] = [
     "controller.referenceY",
     "controller.plantX",
     "controller.plantY",
+    "controller.torqueDemand",
+    "plant.torque",
 ];
 
 /// A system given to `paper` must be the paper's: two FMUs named plant and controller,
@@ -297,6 +300,29 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     write_atomically(&options.out.join("summary.json"), json.as_bytes())?;
     draw_figures(&runs, &summary, &tables, &options.out)?;
     let text = tables_text(&summary, &tables);
+    // the whole muscle beside the linear one, and how far from exact its linearisation is
+    let residuals: Option<Vec<(String, Vec<f64>)>> =
+        (options.ordering == Ordering::GaussSeidel || options.feedthrough != Feedthrough::Direct).then(|| {
+            let plant = loaded.system.spec.fmu.iter().position(|f| f.name.get_ref() == "plant");
+            let setting = |name: &str, default: f64| {
+                plant.and_then(|p| loaded.value_in_force(p, name)).unwrap_or(default)
+            };
+            let muscle = fes_plant::muscle::MuscleParameters::default();
+            let (wn, zeta) = (
+                setting("wn", muscle.natural_frequency),
+                setting("zeta", muscle.damping_ratio),
+            );
+            runs.iter()
+                .filter(|r| r.scenario.hill)
+                .map(|r| (r.scenario.name.clone(), hill::residuals(r, options.step, wn, zeta)))
+                .collect()
+        });
+    let saturation: Vec<(String, (f64, f64))> = runs
+        .iter()
+        .filter(|r| r.scenario.hill)
+        .map(|r| (r.scenario.name.clone(), hill::saturated_share(r)))
+        .collect();
+    let hill_section = hill::section(&summary, residuals.as_deref(), &saturation);
     // what the controller's nominal model predicts of P-ILC at the paper's gains
     let convergence = if model_based {
         let controller = crate::convergence::controller_of(
@@ -316,7 +342,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
             "Not made at this step: a trial has {points_per_trial} samples, more than the {MODEL_BASED_SAMPLES} the report's lifted-model analysis and Table 4b are made for (run `fes-ilc convergence` for it).\n"
         )
     };
-    let report = report(&summary, &tables, &text, &convergence);
+    let report = report(&summary, &tables, &text, &convergence, &hill_section);
     write_atomically(&options.out.join("report.md"), report.as_bytes())?;
     Ok(PaperOutcome {
         summary,

@@ -234,6 +234,7 @@ pub(crate) fn report(
     tables: &PaperTables,
     tables_text: &str,
     convergence: &str,
+    hill: &str,
 ) -> String {
     let c = &summary.configuration;
     let mut r = String::new();
@@ -287,6 +288,10 @@ pub(crate) fn report(
     );
     let _ = writeln!(r, "The paper: {}.\n", tables.reference);
     let _ = writeln!(r, "## Tables\n\n{tables_text}");
+    let _ = writeln!(
+        r,
+        "## The whole muscle: the Hill model of eq 5 behind the linearisation of eq 5.6\n\n{hill}"
+    );
     let _ = writeln!(
         r,
         "## Convergence predicted from the controller's model (`fes-ilc convergence`)\n\n{convergence}"

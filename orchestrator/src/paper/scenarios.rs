@@ -47,6 +47,9 @@ pub struct Scenario {
     pub extra: bool,
     /// the controller's learningLaw (0 P-ILC; 1 norm-optimal; 3 constrained)
     pub law: i32,
+    /// the whole muscle: the plant's Hill model (muscleModel = 1) behind the
+    /// controller's inverse-dynamics linearisation (linearisation = 1), exact estimates
+    pub hill: bool,
 }
 
 impl Scenario {
@@ -67,6 +70,10 @@ impl Scenario {
         }
         if self.law != 0 {
             out.push(c("learningLaw", Value::Integer(self.law as i64)));
+        }
+        if self.hill {
+            out.push(("plant".into(), "muscleModel".into(), Value::Integer(1)));
+            out.push(c("linearisation", Value::Boolean(true)));
         }
         if let Some(u) = self.update {
             out.push(c(
@@ -89,6 +96,7 @@ pub fn scenarios(feedthrough: Feedthrough) -> Vec<Scenario> {
         feedthrough,
         extra: false,
         law: 0,
+        hill: false,
     };
     let mut s = vec![scenario("scenario1_pd".into(), Mode::Pd, None, None)];
     for l in [0.1, 0.2, 0.8, 0.9] {
@@ -123,6 +131,7 @@ pub fn scenarios(feedthrough: Feedthrough) -> Vec<Scenario> {
                 feedthrough: Feedthrough::Delayed,
                 extra: true,
                 law: 0,
+                hill: false,
             });
         }
         // beside the paper (Table 4b): the model-based laws of the lifted nominal model
@@ -135,8 +144,32 @@ pub fn scenarios(feedthrough: Feedthrough) -> Vec<Scenario> {
                 feedthrough,
                 extra: true,
                 law,
+                hill: false,
             });
         }
+    }
+    // beside the paper: scenarios 1 and 2 with the whole muscle behind the linearisation
+    s.push(Scenario {
+        name: "hill_scenario1_pd".into(),
+        mode: Mode::Pd,
+        gain: None,
+        update: None,
+        feedthrough,
+        extra: true,
+        law: 0,
+        hill: true,
+    });
+    for l in [0.1, 0.2, 0.8, 0.9] {
+        s.push(Scenario {
+            name: format!("hill_scenario2_pilc_L{l}"),
+            mode: Mode::Pilc,
+            gain: Some(l),
+            update: None,
+            feedthrough,
+            extra: true,
+            law: 0,
+            hill: true,
+        });
     }
     s
 }

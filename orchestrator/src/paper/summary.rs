@@ -139,6 +139,8 @@ pub(crate) fn write_csv(run: &ScenarioRun, path: &Path) -> Result<(), Error> {
         run.column("controller.stimulation"),
         run.column("controller.learnedOffset"),
         run.column("controller.constraint"),
+        run.column("controller.torqueDemand"),
+        run.column("plant.torque"),
     ];
     let header = [
         "time",
@@ -151,6 +153,8 @@ pub(crate) fn write_csv(run: &ScenarioRun, path: &Path) -> Result<(), Error> {
         "stimulation",
         "learned_offset",
         "constraint",
+        "torque_demand",
+        "torque",
     ];
     cosim::csv::write_columns(path, &header, &columns, false)
 }

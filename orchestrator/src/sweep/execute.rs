@@ -117,6 +117,7 @@ pub(crate) fn run_metrics(
             .velocity_limit
             .as_ref()
             .map(|v| v.get_ref().trim().to_string()),
+        rest: spec.rest.as_ref().map(|v| v.get_ref().trim().to_string()),
     };
     let mut options = options.clone();
     options.record_only = Some(
@@ -124,6 +125,7 @@ pub(crate) fn run_metrics(
             .into_iter()
             .chain(signals.velocity.iter())
             .chain(signals.last_value.iter())
+            .chain(signals.rest.iter())
             .cloned()
             .collect(),
     );
