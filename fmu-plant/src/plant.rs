@@ -144,6 +144,10 @@ pub struct FesPlant {
     pub fitness: f64,
     /// the recruitment H_irc / a1 of the stimulation held over the last step
     pub activation: f64,
+    /// the step the Hill muscle integrates over: the first one, kept for every later
+    /// step equal to it within [`STEP_REUSE_TOLERANCE`] (as the linear muscle keeps its
+    /// discretisation), so that a master's rounding of t_{n+1} - t_n changes nothing
+    pub hill_step: Option<f64>,
     /// W_PD, the stimulation input, held over each step
     pub stimulation: f64,
     /// while true over a step, the arm is back at rest at the start of the line at its end
@@ -164,6 +168,7 @@ impl Default for FesPlant {
             fatigue: FatigueParameters::default(),
             fitness: 1.0,
             activation: 0.0,
+            hill_step: None,
             stimulation: 0.0,
             reset: false,
             state: [0.0; 4],
@@ -205,6 +210,13 @@ impl FesPlant {
             MuscleModel::Hill => self.muscle.hill.activation(w),
             // the same muscle's recruitment of |W_PD| (what tires it)
             MuscleModel::Linear => self.muscle.hill.activation(w.abs()),
+        };
+        if model == MuscleModel::Hill && !self.hill_step.is_some_and(|h| (h - step).abs() <= STEP_REUSE_TOLERANCE * h) {
+            self.hill_step = Some(step);
+        }
+        let step = match model {
+            MuscleModel::Hill => self.hill_step.unwrap_or(step),
+            MuscleModel::Linear => step,
         };
         let fatigue_parameters = self.fatigue;
         let fatigue = fatigue_parameters.enabled.then_some(&fatigue_parameters);
@@ -336,6 +348,7 @@ impl Model for FesPlant {
             1.0
         };
         self.activation = 0.0;
+        self.hill_step = None;
         self.discrete = None;
         self.discretisations = 0;
         Ok(())
@@ -567,6 +580,21 @@ mod tests {
         }
         let exact = 1.0 - (1.0 - start) * (-10.0f64 / 50.0).exp();
         assert!((plant.fitness - exact).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_hill_muscle_ignores_a_masters_rounding_of_the_step() {
+        let jittered = [0.05, 0.04999999999998, 0.05000000000001, 0.049999999999999989];
+        let mut plant = FesPlant { muscle_model: 1, ..FesPlant::default() };
+        let mut reference = FesPlant { muscle_model: 1, ..FesPlant::default() };
+        for n in 0..400 {
+            let u = 0.3 + 0.2 * (n as f64 * 0.1).sin();
+            plant.stimulation = u;
+            reference.stimulation = u;
+            plant.advance(jittered[n % jittered.len()]).unwrap();
+            reference.advance(0.05).unwrap();
+        }
+        assert_eq!(plant.state, reference.state);
     }
 
     #[test]

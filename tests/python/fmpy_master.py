@@ -20,7 +20,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 COLUMNS = ["time", "trial", "sample", "reference", "position", "velocity",
-           "pd_output", "stimulation", "learned_offset", "constraint"]
+           "pd_output", "stimulation", "learned_offset", "constraint", "torque_demand", "torque"]
 
 
 class Component:
@@ -54,16 +54,17 @@ class Component:
 
 
 def run(plant_path, controller_path, controller_parameters, trials, step=0.05,
-        jacobi=False, record=True):
+        jacobi=False, record=True, plant_parameters=None):
     """Run `trials` trials; returns (rows, seconds spent stepping)."""
     plant = Component(plant_path, "plant")
     controller = Component(controller_path, "controller")
-    plant.start({})
+    plant.start(plant_parameters or {})
     controller.start(dict(controller_parameters, communicationStep=step))
     p, c = plant.vr, controller.vr
-    plant_out = [p["position"], p["velocity"]]
+    plant_out = [p["position"], p["velocity"], p["torque"]]
     controller_in = [c["position"], c["velocity"]]
-    controller_out = [c["stimulation"], c["reference"], c["pdOutput"], c["learnedOffset"], c["constraint"]]
+    controller_out = [c["stimulation"], c["reference"], c["pdOutput"], c["learnedOffset"], c["constraint"],
+                      c["torqueDemand"]]
     trial_vr, reset_vr = [c["trial"]], [c["resetPlant"]]
     duration = controller.slave.getReal([c["trialDuration"]])[0]
     samples = int(round(duration / step)) + 1
@@ -76,16 +77,16 @@ def run(plant_path, controller_path, controller_parameters, trials, step=0.05,
             u = controller.slave.getReal(controller_out)
             reset = controller.slave.getBoolean(reset_vr)
             trial = controller.slave.getInteger(trial_vr)[0]
-            controller.slave.setReal(controller_in, y)
+            controller.slave.setReal(controller_in, y[:2])
         else:
-            controller.slave.setReal(controller_in, y)
+            controller.slave.setReal(controller_in, y[:2])
             u = controller.slave.getReal(controller_out)
             reset = controller.slave.getBoolean(reset_vr)
             trial = controller.slave.getInteger(trial_vr)[0]
         plant.slave.setReal([p["stimulation"]], [u[0]])
         plant.slave.setBoolean([p["reset"]], reset)
         if record:
-            rows.append([t, trial, n % samples, u[1], y[0], y[1], u[2], u[0], u[3], u[4]])
+            rows.append([t, trial, n % samples, u[1], y[0], y[1], u[2], u[0], u[3], u[4], u[5], y[2]])
         controller.slave.doStep(currentCommunicationPoint=t, communicationStepSize=step)
         plant.slave.doStep(currentCommunicationPoint=t, communicationStepSize=step)
     elapsed = time.perf_counter() - started

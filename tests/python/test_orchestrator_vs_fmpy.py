@@ -13,7 +13,8 @@ from fmpy import simulate_fmu
 
 import fmpy_master
 
-SIGNALS = ["reference", "position", "velocity", "pd_output", "stimulation", "learned_offset", "constraint"]
+SIGNALS = ["reference", "position", "velocity", "pd_output", "stimulation", "learned_offset", "constraint",
+           "torque_demand", "torque"]
 
 
 def read_csv(path):
@@ -38,17 +39,20 @@ def paper_runs(fes_ilc, tmp_path_factory):
 
 
 @pytest.mark.parametrize("ordering", ["gauss-seidel", "jacobi"])
-@pytest.mark.parametrize("scenario,parameters", [
-    ("scenario1_pd", {"mode": 0}),
-    ("scenario2_pilc_L0.1", {"mode": 1, "L": 0.1}),
-    ("scenario3_peak_L0.8", {"mode": 2, "L": 0.8, "constraintUpdate": 0}),
-    ("scenario3_paper_L0.1", {"mode": 2, "L": 0.1, "constraintUpdate": 1}),
+@pytest.mark.parametrize("scenario,parameters,plant_parameters", [
+    ("scenario1_pd", {"mode": 0}, {}),
+    ("scenario2_pilc_L0.1", {"mode": 1, "L": 0.1}, {}),
+    ("scenario3_peak_L0.8", {"mode": 2, "L": 0.8, "constraintUpdate": 0}, {}),
+    ("scenario3_paper_L0.1", {"mode": 2, "L": 0.1, "constraintUpdate": 1}, {}),
+    # the whole muscle (eq 5) behind the controller's linearisation (eq 5.6)
+    ("hill_scenario2_pilc_L0.1", {"mode": 1, "L": 0.1, "linearisation": True}, {"muscleModel": 1}),
+    ("hill_scenario2_pilc_L0.9", {"mode": 1, "L": 0.9, "linearisation": True}, {"muscleModel": 1}),
 ])
 def test_paper_run_equals_an_fmpy_master_sample_by_sample(plant_fmu, controller_fmu, paper_runs,
-                                                           ordering, scenario, parameters):
+                                                           ordering, scenario, parameters, plant_parameters):
     header, ours = read_csv(paper_runs[ordering] / f"{scenario}.csv")
     rows, _ = fmpy_master.run(plant_fmu, controller_fmu, parameters, trials=16,
-                              jacobi=(ordering == "jacobi"))
+                              jacobi=(ordering == "jacobi"), plant_parameters=plant_parameters)
     theirs = np.array(rows, dtype=float)
     assert ours.shape == theirs.shape
     for name in ["time", "trial", "sample"] + SIGNALS:
