@@ -11,6 +11,7 @@ pub mod paper;
 pub mod paper_tables;
 pub mod plots;
 pub mod run;
+pub mod session;
 pub mod sweep;
 
 pub use cosim::{Error, write_atomically};

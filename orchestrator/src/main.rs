@@ -171,6 +171,24 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// A therapy session with a tiring muscle: the session system with PD alone and with PD + P-ILC, per-trial RMSE, peak stimulation and fitness
+    #[command(
+        after_help = "Example:\n  fes-ilc session --out results/session\n  fes-ilc session --system orchestrator/systems/session-fatigue.toml --gain 0.2"
+    )]
+    Session {
+        /// The session system (default: orchestrator/systems/session-fatigue.toml of this checkout)
+        #[arg(long)]
+        system: Option<PathBuf>,
+        /// Write session.md, session.csv, session.json and the figures here
+        #[arg(long, default_value = "results/session")]
+        out: PathBuf,
+        /// The P-ILC gain L of the learning run
+        #[arg(long, default_value_t = 0.1)]
+        gain: f64,
+        /// Take every input from the previous step's outputs (as libcosim does)
+        #[arg(long)]
+        jacobi: bool,
+    },
     /// Systems in SSP 1.0, the format other co-simulation tools read (fes-ilc run reads .ssp too)
     #[command(
         after_help = "Example:\n  fes-ilc ssp export orchestrator/systems/paper.toml --set controller.feedthrough=1 --out results/paper.ssp\n  fes-ilc run results/paper.ssp --out results/run-ssp"
@@ -440,6 +458,26 @@ fn run(cli: Cli) -> Result<(), Error> {
                     exported.stop_time
                 );
             }
+            Ok(())
+        }
+        Command::Session {
+            system,
+            out,
+            gain,
+            jacobi,
+        } => {
+            let system = system.unwrap_or_else(|| {
+                default_paper_system().with_file_name("session-fatigue.toml")
+            });
+            let session = orchestrator::session::run(&orchestrator::session::SessionOptions {
+                system,
+                out: out.clone(),
+                gain,
+                ordering: ordering(jacobi),
+                max_unpacked_bytes: cli.max_unpacked_bytes,
+            })?;
+            print!("{}", orchestrator::session::report(&session));
+            println!("wrote {}", out.display());
             Ok(())
         }
         Command::Convergence {

@@ -1,0 +1,369 @@
+//! `fes-ilc session`: a therapy session with a muscle that tires. The session system
+//! (`orchestrator/systems/session-fatigue.toml`: the Hill muscle with fatigue behind the
+//! controller's linearisation, a rest after each trial) runs once with PD alone and once
+//! with PD + P-ILC; per trial (rest points excluded) the tracking RMSE, the peak
+//! stimulation and torque demand, the fitness, and the points at the stimulation's bound.
+
+use crate::plots::{self, PALETTE, Series};
+use cosim::master::{Ordering, RunEnd};
+use cosim::simulation::{LoadedSystem, RunOptions};
+use cosim::system::{System, Value};
+use cosim::{Error, write_atomically};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The signals the session reads.
+pub const SESSION_SIGNALS: [&str; 7] = [
+    "controller.trial",
+    "controller.resting",
+    "controller.reference",
+    "plant.position",
+    "controller.stimulation",
+    "controller.torqueDemand",
+    "plant.fitness",
+];
+
+#[derive(Debug, Clone)]
+pub struct SessionOptions {
+    pub system: PathBuf,
+    pub out: PathBuf,
+    /// the P-ILC gain of the learning run
+    pub gain: f64,
+    pub ordering: Ordering,
+    pub max_unpacked_bytes: u64,
+}
+
+/// One trial of a session run.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct SessionTrial {
+    /// 1-based
+    pub trial: usize,
+    pub rmse: f64,
+    /// the largest stimulation (the pulse width, with the linearisation on)
+    pub peak_stimulation: f64,
+    /// the largest W_PD the linearised muscle was asked for (N.m)
+    pub peak_torque_demand: f64,
+    /// the fitness at the trial's first and last points
+    pub fitness_start: f64,
+    pub fitness_end: f64,
+    /// the trial's points at which the stimulation is at its bound
+    pub points_at_bound: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SessionRun {
+    pub name: String,
+    pub mode: i64,
+    #[serde(rename = "L")]
+    pub gain: Option<f64>,
+    pub trials: Vec<SessionTrial>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Session {
+    pub system: String,
+    pub step: f64,
+    /// the stimulation's bound: min(1, maxStimulation) with the linearisation, else
+    /// maxStimulation
+    pub bound: f64,
+    pub runs: Vec<SessionRun>,
+}
+
+/// Per-trial numbers from a recording: points of a rest are left out, and a trial the
+/// run did not finish (the stop time's point opens one) is dropped.
+pub fn per_trial(
+    trial: &[f64],
+    resting: &[f64],
+    reference: &[f64],
+    position: &[f64],
+    stimulation: &[f64],
+    torque_demand: &[f64],
+    fitness: &[f64],
+    bound: f64,
+) -> Vec<SessionTrial> {
+    let mut out: Vec<SessionTrial> = Vec::new();
+    let mut sums: Vec<(f64, usize)> = Vec::new();
+    for n in 0..trial.len() {
+        if resting[n] != 0.0 {
+            continue;
+        }
+        let k = trial[n] as usize;
+        if out.last().is_none_or(|t| t.trial != k + 1) {
+            out.push(SessionTrial {
+                trial: k + 1,
+                rmse: 0.0,
+                peak_stimulation: 0.0,
+                peak_torque_demand: 0.0,
+                fitness_start: fitness[n],
+                fitness_end: fitness[n],
+                points_at_bound: 0,
+            });
+            sums.push((0.0, 0));
+        }
+        let (t, s) = (out.last_mut().expect("pushed"), sums.last_mut().expect("pushed"));
+        s.0 += (reference[n] - position[n]).powi(2);
+        s.1 += 1;
+        t.peak_stimulation = t.peak_stimulation.max(stimulation[n].abs());
+        t.peak_torque_demand = t.peak_torque_demand.max(torque_demand[n].abs());
+        t.fitness_end = fitness[n];
+        if stimulation[n].abs() >= bound * (1.0 - 1e-9) {
+            t.points_at_bound += 1;
+        }
+    }
+    for (t, (sum, count)) in out.iter_mut().zip(&sums) {
+        t.rmse = (sum / *count as f64).sqrt();
+    }
+    if out.len() > 1 && sums.last().map(|s| s.1) < sums.first().map(|s| s.1) {
+        out.pop();
+    }
+    out
+}
+
+pub fn run(options: &SessionOptions) -> Result<Session, Error> {
+    let system = System::load_any(&options.system, options.max_unpacked_bytes)?;
+    let file = system.file.display().to_string();
+    let recorded: Vec<&str> = system.spec.record.iter().map(|r| r.get_ref().as_str()).collect();
+    let missing: Vec<&str> = SESSION_SIGNALS
+        .iter()
+        .copied()
+        .filter(|s| !recorded.contains(s))
+        .collect();
+    if !missing.is_empty() {
+        return Err(Error::Input(format!(
+            "{file}: the session needs these signals recorded: {}",
+            missing.join(", ")
+        )));
+    }
+    let loaded = LoadedSystem::load(system, options.max_unpacked_bytes)?;
+    let controller = loaded
+        .system
+        .spec
+        .fmu
+        .iter()
+        .position(|f| f.name.get_ref() == "controller")
+        .ok_or_else(|| Error::Input(format!("{file}: no FMU named controller")))?;
+    let setting = |name: &str| loaded.value_in_force(controller, name);
+    let max_stimulation = setting("maxStimulation").unwrap_or(f64::NAN);
+    let bound = if setting("linearisation").unwrap_or(0.0) != 0.0 {
+        max_stimulation.min(1.0)
+    } else {
+        max_stimulation
+    };
+    std::fs::create_dir_all(&options.out)
+        .map_err(|e| Error::Input(format!("{}: {e}", options.out.display())))?;
+    let mut runs = Vec::new();
+    let mut step = f64::NAN;
+    for (name, mode, gain) in [("pd", 0i64, None), ("pilc", 1, Some(options.gain))] {
+        let mut overrides = vec![("controller".to_string(), "mode".to_string(), Value::Integer(mode))];
+        if let Some(l) = gain {
+            overrides.push(("controller".into(), "L".into(), Value::Real(l)));
+        }
+        let result = loaded.run(
+            &RunOptions {
+                ordering: Some(options.ordering),
+                overrides,
+                ..Default::default()
+            },
+            |_| {},
+        )?;
+        if let RunEnd::Failed { time, message } = &result.end {
+            return Err(Error::Simulation(format!("{file} ({name}): the run failed at t = {time}: {message}")));
+        }
+        step = result.step;
+        let r = &result.recording;
+        let column = |n: &str| r.column(n).unwrap_or(&[]);
+        let trials = per_trial(
+            column("controller.trial"),
+            column("controller.resting"),
+            column("controller.reference"),
+            column("plant.position"),
+            column("controller.stimulation"),
+            column("controller.torqueDemand"),
+            column("plant.fitness"),
+            bound,
+        );
+        runs.push(SessionRun {
+            name: name.into(),
+            mode,
+            gain,
+            trials,
+        });
+    }
+    let session = Session {
+        system: file,
+        step,
+        bound,
+        runs,
+    };
+    write_outputs(&session, &options.out)?;
+    Ok(session)
+}
+
+fn write_outputs(session: &Session, out: &Path) -> Result<(), Error> {
+    let json = serde_json::to_string_pretty(session).map_err(|e| Error::Input(e.to_string()))?;
+    write_atomically(&out.join("session.json"), json.as_bytes())?;
+    let mut csv = String::from(
+        "run,trial,rmse,peak_stimulation,peak_torque_demand,fitness_start,fitness_end,points_at_bound\n",
+    );
+    for r in &session.runs {
+        for t in &r.trials {
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{},{},{},{}",
+                r.name,
+                t.trial,
+                t.rmse,
+                t.peak_stimulation,
+                t.peak_torque_demand,
+                t.fitness_start,
+                t.fitness_end,
+                t.points_at_bound
+            );
+        }
+    }
+    write_atomically(&out.join("session.csv"), csv.as_bytes())?;
+    let label = |r: &SessionRun| match r.gain {
+        Some(l) => format!("PD + P-ILC, L = {l}"),
+        None => "PD only".to_string(),
+    };
+    let figure = |file: &str, title: &str, y: &str, value: &dyn Fn(&SessionTrial) -> f64| {
+        let series: Vec<Series> = session
+            .runs
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                Series::line(
+                    label(r),
+                    r.trials.iter().map(|t| (t.trial as f64, value(t))).collect(),
+                    PALETTE[i],
+                )
+            })
+            .collect();
+        plots::line_chart(
+            &out.join(file),
+            title,
+            "trial",
+            y,
+            &series,
+            plots::SeriesLabelPosition::UpperRight,
+        )
+    };
+    figure("session_rmse.svg", "Tracking RMSE per trial, tiring muscle", "RMSE (m)", &|t| t.rmse)?;
+    figure(
+        "session_peak_stimulation.svg",
+        "Peak stimulation per trial (pulse width)",
+        "peak stimulation",
+        &|t| t.peak_stimulation,
+    )?;
+    figure(
+        "session_fitness.svg",
+        "Muscle fitness at the end of each trial",
+        "fitness",
+        &|t| t.fitness_end,
+    )?;
+    write_atomically(&out.join("session.md"), report(session).as_bytes())?;
+    Ok(())
+}
+
+/// The session's answers: does the learning compensate the fatigue, at what stimulation
+/// cost, and when does the stimulation reach its bound.
+pub fn report(session: &Session) -> String {
+    let mut r = String::new();
+    let _ = writeln!(r, "# A therapy session with a tiring muscle\n");
+    let _ = writeln!(
+        r,
+        "System `{}`, h = {} s; RMSE over each trial's points (the rests excluded). The stimulation's bound is {}.\n",
+        session.system, session.step, session.bound
+    );
+    let _ = writeln!(
+        r,
+        "| run | RMSE trial 1 / best / last (m) | peak stimulation trial 1 / last | peak W_PD trial 1 / last (N.m) | fitness at the end of trial 1 / last | first trial at the bound |"
+    );
+    let _ = writeln!(r, "|---|---|---|---|---|---|");
+    for run in &session.runs {
+        let (Some(first), Some(last)) = (run.trials.first(), run.trials.last()) else {
+            continue;
+        };
+        let best = run.trials.iter().map(|t| t.rmse).fold(f64::INFINITY, f64::min);
+        let at_bound = run
+            .trials
+            .iter()
+            .find(|t| t.points_at_bound > 0)
+            .map_or("never".to_string(), |t| format!("{} ({} points)", t.trial, t.points_at_bound));
+        let _ = writeln!(
+            r,
+            "| {} | {:.4} / {:.4} / {:.4} | {:.3} / {:.3} | {:.3} / {:.3} | {:.3} / {:.3} | {} |",
+            match run.gain {
+                Some(l) => format!("PD + P-ILC (L = {l})"),
+                None => "PD only".into(),
+            },
+            first.rmse,
+            best,
+            last.rmse,
+            first.peak_stimulation,
+            last.peak_stimulation,
+            first.peak_torque_demand,
+            last.peak_torque_demand,
+            first.fitness_end,
+            last.fitness_end,
+            at_bound
+        );
+    }
+    if let (Some(pd), Some(pilc)) = (
+        session.runs.iter().find(|r| r.mode == 0),
+        session.runs.iter().find(|r| r.mode == 1),
+    ) {
+        if let (Some(a), Some(b), Some(b0)) = (pd.trials.last(), pilc.trials.last(), pilc.trials.first()) {
+            let _ = writeln!(
+                r,
+                "\nIn the last trial (fitness {:.3} with PD alone, {:.3} with P-ILC) P-ILC tracks with an RMSE of {:.4} m against PD's {:.4} m ({:.0} %), \
+                 asking {:.2} times the torque demand of its first trial; the pulse width reaches its bound {}.",
+                a.fitness_end,
+                b.fitness_end,
+                b.rmse,
+                a.rmse,
+                100.0 * b.rmse / a.rmse,
+                b.peak_torque_demand / b0.peak_torque_demand,
+                pilc.trials
+                    .iter()
+                    .find(|t| t.points_at_bound > 0)
+                    .map_or("in no trial".to_string(), |t| format!("from trial {} on", t.trial))
+            );
+        }
+    }
+    let _ = writeln!(
+        r,
+        "\nFigures: `session_rmse.svg`, `session_peak_stimulation.svg`, `session_fitness.svg`. Per trial: `session.csv`, `session.json`."
+    );
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn per_trial_leaves_out_the_rest_and_the_unfinished_trial() {
+        // two trials of 3 points, each followed by 2 rest points, and the point that
+        // opens a third
+        let trial = [0., 0., 0., 0., 0., 1., 1., 1., 1., 1., 2.];
+        let resting = [0., 0., 0., 1., 1., 0., 0., 0., 1., 1., 0.];
+        let reference = [0., 1., 2., 9., 9., 0., 1., 2., 9., 9., 0.];
+        let position = [0., 0., 0., 0., 0., 0., 1., 1., 0., 0., 0.];
+        let stimulation = [0.2, 1.0, 0.5, 0., 0., 0.1, 0.3, 0.2, 0., 0., 0.];
+        let demand = [0.2, 2.0, 0.5, 0., 0., 0.1, -0.4, 0.2, 0., 0., 0.];
+        let fitness = [1.0, 0.9, 0.8, 0.85, 0.9, 0.9, 0.8, 0.7, 0.75, 0.8, 0.8];
+        let t = per_trial(&trial, &resting, &reference, &position, &stimulation, &demand, &fitness, 1.0);
+        assert_eq!(t.len(), 2);
+        // trial 1: errors 0, 1, 2 -> sqrt(5 / 3); the rest's 9s are not counted
+        assert!((t[0].rmse - (5.0f64 / 3.0).sqrt()).abs() < 1e-15);
+        assert!((t[1].rmse - (1.0f64 / 3.0).sqrt()).abs() < 1e-15);
+        assert_eq!((t[0].peak_stimulation, t[0].peak_torque_demand, t[0].points_at_bound), (1.0, 2.0, 1));
+        assert_eq!((t[1].peak_torque_demand, t[1].points_at_bound), (0.4, 0));
+        // fitness at the trial's first and last points (the rest's recovery shows in the
+        // next trial's start)
+        assert_eq!((t[0].fitness_start, t[0].fitness_end), (1.0, 0.8));
+        assert_eq!((t[1].fitness_start, t[1].fitness_end), (0.9, 0.7));
+    }
+}
