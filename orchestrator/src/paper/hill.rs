@@ -44,6 +44,7 @@ pub(crate) fn saturated_share(run: &ScenarioRun) -> (f64, f64) {
 /// the largest difference and the residuals.
 pub(crate) fn section(
     summary: &Summary,
+    tables: &PaperTables,
     residuals: Option<&[(String, Vec<f64>)]>,
     saturation: &[(String, (f64, f64))],
 ) -> String {
@@ -115,6 +116,33 @@ pub(crate) fn section(
         "\nLargest RMSE difference between the Hill and the linear muscle: {:.5} m ({}, trial {}); \
          largest linearisation residual: {:.4} N.m ({}, trial {}).\n",
         largest.0, largest.1, largest.2, largest_residual.0, largest_residual.1, largest_residual.2
+    );
+    // over the trials the paper's tables list
+    let mut listed = (0.0f64, String::new(), 0usize);
+    let mut from_paper = (0.0f64, String::new(), 0usize);
+    for (_, linear, hill) in &pairs {
+        let printed = match hill.strip_prefix("hill_scenario2_pilc_L") {
+            Some(g) => tables.table3_rmse(g),
+            None => tables.table2_pd_only.rmse.as_slice(),
+        };
+        for (k, paper) in printed.iter().enumerate().take(TRIALS) {
+            let a = find(summary, linear).trials.get(k).map(|x| x.rmse);
+            let b = find(summary, hill).trials.get(k).map(|x| x.rmse);
+            if let (Some(a), Some(b)) = (a, b) {
+                if (b - a).abs() > listed.0 {
+                    listed = ((b - a).abs(), hill.clone(), k + 1);
+                }
+                if (b - paper).abs() > from_paper.0 {
+                    from_paper = ((b - paper).abs(), hill.clone(), k + 1);
+                }
+            }
+        }
+    }
+    let _ = writeln!(
+        t,
+        "Over the trials the paper's Tables 2 and 3 list, the largest difference from the linear muscle is {:.5} m ({}, trial {}), \
+         and from the paper's printed values {:.5} m ({}, trial {}).\n",
+        listed.0, listed.1, listed.2, from_paper.0, from_paper.1, from_paper.2
     );
     let _ = writeln!(
         t,

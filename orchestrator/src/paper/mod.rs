@@ -322,7 +322,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
         .filter(|r| r.scenario.hill)
         .map(|r| (r.scenario.name.clone(), hill::saturated_share(r)))
         .collect();
-    let hill_section = hill::section(&summary, residuals.as_deref(), &saturation);
+    let hill_section = hill::section(&summary, &tables, residuals.as_deref(), &saturation);
     // what the controller's nominal model predicts of P-ILC at the paper's gains
     let convergence = if model_based {
         let controller = crate::convergence::controller_of(
