@@ -226,6 +226,7 @@ mod tests {
             output: "y".into(),
             velocity: Some("v".into()),
             last_value: Some("r".into()),
+            rest: None,
         });
         o.start(&names, n as u64);
         for i in 0..n {

@@ -324,6 +324,20 @@ impl System {
         }
     }
 
+    /// The index of the FMU named `name`.
+    pub fn fmu_named(&self, name: &str) -> Option<usize> {
+        self.spec.fmu.iter().position(|f| f.name.get_ref() == name)
+    }
+
+    /// Those of `signals` the system does not record, in their order.
+    pub fn unrecorded<'a>(&self, signals: &[&'a str]) -> Vec<&'a str> {
+        signals
+            .iter()
+            .copied()
+            .filter(|s| !self.spec.record.iter().any(|r| r.get_ref() == s))
+            .collect()
+    }
+
     /// The FMU that `fmu.variable` names: the longest FMU name followed by '.' (names
     /// may themselves hold dots when they are paths through nested SSP systems).
     pub fn fmu_of(&self, text: &str) -> Option<usize> {

@@ -123,12 +123,7 @@ pub fn per_trial(
 pub fn run(options: &SessionOptions) -> Result<Session, Error> {
     let system = System::load_any(&options.system, options.max_unpacked_bytes)?;
     let file = system.file.display().to_string();
-    let recorded: Vec<&str> = system.spec.record.iter().map(|r| r.get_ref().as_str()).collect();
-    let missing: Vec<&str> = SESSION_SIGNALS
-        .iter()
-        .copied()
-        .filter(|s| !recorded.contains(s))
-        .collect();
+    let missing = system.unrecorded(&SESSION_SIGNALS);
     if !missing.is_empty() {
         return Err(Error::Input(format!(
             "{file}: the session needs these signals recorded: {}",
@@ -138,10 +133,7 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
     let loaded = LoadedSystem::load(system, options.max_unpacked_bytes)?;
     let controller = loaded
         .system
-        .spec
-        .fmu
-        .iter()
-        .position(|f| f.name.get_ref() == "controller")
+        .fmu_named("controller")
         .ok_or_else(|| Error::Input(format!("{file}: no FMU named controller")))?;
     let setting = |name: &str| loaded.value_in_force(controller, name);
     let max_stimulation = setting("maxStimulation").unwrap_or(f64::NAN);

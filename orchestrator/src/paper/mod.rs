@@ -128,17 +128,7 @@ fn check_paper_system(system: &System) -> Result<(), Error> {
             )));
         }
     }
-    let recorded: Vec<&str> = system
-        .spec
-        .record
-        .iter()
-        .map(|r| r.get_ref().as_str())
-        .collect();
-    let missing: Vec<&str> = REQUIRED_SIGNALS
-        .iter()
-        .copied()
-        .filter(|s| !recorded.contains(s))
-        .collect();
+    let missing = system.unrecorded(&REQUIRED_SIGNALS);
     if !missing.is_empty() {
         return Err(Error::Input(format!(
             "{file}: the paper's report needs these signals recorded: {}",
@@ -159,10 +149,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     // of this run; the system's own trial_duration (which sets the stop time) must agree
     let controller = loaded
         .system
-        .spec
-        .fmu
-        .iter()
-        .position(|f| f.name.get_ref() == "controller")
+        .fmu_named("controller")
         .ok_or_else(|| {
             Error::Input(format!(
                 "{}: no FMU named controller",
@@ -303,7 +290,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     // the whole muscle beside the linear one, and how far from exact its linearisation is
     let residuals: Option<Vec<(String, Vec<f64>)>> =
         (options.ordering == Ordering::GaussSeidel || options.feedthrough != Feedthrough::Direct).then(|| {
-            let plant = loaded.system.spec.fmu.iter().position(|f| f.name.get_ref() == "plant");
+            let plant = loaded.system.fmu_named("plant");
             let setting = |name: &str, default: f64| {
                 plant.and_then(|p| loaded.value_in_force(p, name)).unwrap_or(default)
             };
