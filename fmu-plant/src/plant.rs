@@ -142,8 +142,8 @@ pub struct FesPlant {
     pub fatigue: FatigueParameters,
     /// the muscle fitness, which scales the active torque; not reset by `reset`
     pub fitness: f64,
-    /// the recruitment H_irc / a1 of the stimulation held over the last step
-    pub activation: f64,
+    /// the stimulation held over the last step, whose recruitment is `activation`
+    pub last_stimulation: f64,
     /// the step the Hill muscle integrates over: the first one, kept for every later
     /// step equal to it within [`STEP_REUSE_TOLERANCE`] (as the linear muscle keeps its
     /// discretisation), so that a master's rounding of t_{n+1} - t_n changes nothing
@@ -167,7 +167,7 @@ impl Default for FesPlant {
             muscle_model: 0,
             fatigue: FatigueParameters::default(),
             fitness: 1.0,
-            activation: 0.0,
+            last_stimulation: 0.0,
             hill_step: None,
             stimulation: 0.0,
             reset: false,
@@ -206,11 +206,9 @@ impl FesPlant {
     pub fn advance(&mut self, step: f64) -> Result<(), String> {
         let model = MuscleModel::from_index(self.muscle_model)?;
         let w = self.stimulation;
-        self.activation = match model {
-            MuscleModel::Hill => self.muscle.hill.activation(w),
-            // the same muscle's recruitment of |W_PD| (what tires it)
-            MuscleModel::Linear => self.muscle.hill.activation(w.abs()),
-        };
+        self.last_stimulation = w;
+        // the recruitment drives the fitness only: computed when fatigue is on
+        let activation = if self.fatigue.enabled { self.activation() } else { 0.0 };
         if model == MuscleModel::Hill && !self.hill_step.is_some_and(|h| (h - step).abs() <= STEP_REUSE_TOLERANCE * h) {
             self.hill_step = Some(step);
         }
@@ -222,7 +220,7 @@ impl FesPlant {
         let fatigue = fatigue_parameters.enabled.then_some(&fatigue_parameters);
         let fitness = self.fitness;
         let mean_fitness =
-            fatigue.map_or(1.0, |f| f.mean_over(fitness, self.activation, step));
+            fatigue.map_or(1.0, |f| f.mean_over(fitness, activation, step));
         if self.reset {
             self.state = [0.0; 4];
         } else {
@@ -235,13 +233,13 @@ impl FesPlant {
                             "communicationStepSize = {step} s: the Hill muscle (muscleModel = 1) integrates steps of at most {MAX_HILL_STEP} s"
                         ));
                     }
-                    let fitness_at = |t: f64| fatigue.map_or(1.0, |f| f.after(fitness, self.activation, t));
+                    let fitness_at = |t: f64| fatigue.map_or(1.0, |f| f.after(fitness, activation, t));
                     hill_step(&self.arm_robot, &self.muscle, x, deliverable(w), fitness_at, step)
                 }
             };
         }
         if let Some(f) = fatigue {
-            self.fitness = f.after(fitness, self.activation, step);
+            self.fitness = f.after(fitness, activation, step);
         }
         Ok(())
     }
@@ -252,6 +250,15 @@ impl FesPlant {
     pub fn velocity(&self) -> f64 {
         self.state[VELOCITY]
     }
+    /// The recruitment H_irc / a1 of the stimulation held over the last step (for the
+    /// linear muscle, of |W_PD|: what tires it).
+    pub fn activation(&self) -> f64 {
+        match MuscleModel::from_index(self.muscle_model) {
+            Ok(MuscleModel::Hill) => self.muscle.hill.activation(self.last_stimulation),
+            _ => self.muscle.hill.activation(self.last_stimulation.abs()),
+        }
+    }
+
     /// T_beta: for the Hill muscle eq 5 at the current state.
     pub fn torque(&self) -> f64 {
         match MuscleModel::from_index(self.muscle_model) {
@@ -347,7 +354,7 @@ impl Model for FesPlant {
         } else {
             1.0
         };
-        self.activation = 0.0;
+        self.last_stimulation = 0.0;
         self.hill_step = None;
         self.discrete = None;
         self.discretisations = 0;
@@ -563,7 +570,7 @@ mod tests {
             let exact = target + (1.0 - target) * (-k * n as f64 * 0.05).exp();
             assert!((plant.fitness - exact).abs() < 1e-12, "{n}: {} vs {exact}", plant.fitness);
         }
-        assert!((plant.activation - a).abs() < 1e-15);
+        assert!((plant.activation() - a).abs() < 1e-15);
         // a tired muscle pushes less than a fresh one for the same stimulation
         let tired = plant.fitness;
         assert!(tired < 0.8, "{tired}");

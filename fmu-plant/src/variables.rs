@@ -176,7 +176,7 @@ pub static VARIABLES: &[V] = plant_parameter_table!(
             5,
             Variability::Continuous,
             "The recruitment curve's output H_irc(W_PD) / a1 (eq 5.2), the fraction of the muscle recruited, over the last step (for the linear muscle, of |W_PD|: what tires it)",
-            read(|m| m.activation)
+            read(|m| m.activation())
         ),
     ],
     [

@@ -108,6 +108,26 @@ pub struct Loop {
 
 impl Loop {
     pub fn new(mode: i32, gain: f64) -> Loop {
+        Self::configured(mode, gain, |_, _| {})
+    }
+
+    /// The whole muscle: the plant's Hill model with fatigue (muscleModel 60, fatigue
+    /// 61) behind the controller's linearisation (127), with a 1 s rest (128).
+    pub fn whole_muscle(mode: i32, gain: f64) -> Loop {
+        Self::configured(mode, gain, |plant, controller| {
+            plant.set_integer(&[60], &[1]).unwrap();
+            plant.set_boolean(&[61], &[1]).unwrap();
+            controller.set_boolean(&[127], &[1]).unwrap();
+            controller.set_real(&[128], &[1.0]).unwrap();
+        })
+    }
+
+    /// Instantiated, with `configure` given (plant, controller) in Initialization Mode.
+    pub fn configured(
+        mode: i32,
+        gain: f64,
+        configure: impl FnOnce(&mut FmuInstance, &mut FmuInstance),
+    ) -> Loop {
         let (mut plant, _) = instantiate("FesPlant", "plant");
         let (mut controller, _) = instantiate("FesController", "controller");
         for i in [&mut plant, &mut controller] {
@@ -116,6 +136,7 @@ impl Loop {
         }
         controller.set_integer(&[vr::MODE], &[mode]).unwrap();
         controller.set_real(&[vr::L], &[gain]).unwrap();
+        configure(&mut plant, &mut controller);
         for i in [&mut plant, &mut controller] {
             i.exit_initialization_mode().unwrap();
         }

@@ -340,6 +340,51 @@ fn saved_state_gives_identical_continuation() {
 }
 
 #[test]
+fn a_tiring_muscle_and_its_rest_are_part_of_the_saved_state() {
+    // the Hill muscle with fatigue behind the linearisation, with rests: fitness, the
+    // Hill step and the rest's position in the trial survive get/set and serialisation
+    let fitness = |l: &mut Loop| {
+        let mut f = [0.0];
+        l.plant.get_real(&[4], &mut f).unwrap();
+        f[0]
+    };
+    let mut original = Loop::whole_muscle(1, 0.1);
+    // into the rest after trial 1 (201 trial points + 20 rest points)
+    for _ in 0..210 {
+        original.step();
+    }
+    let tired = fitness(&mut original);
+    assert!(tired < 1.0, "the muscle tired in trial 1: {tired}");
+    let plant_bytes = {
+        let s = original.plant.get_state().unwrap();
+        let b = original.plant.serialize_state(&s).unwrap();
+        original.plant.free_state(s).unwrap();
+        b
+    };
+    let controller_bytes = {
+        let s = original.controller.get_state().unwrap();
+        let b = original.controller.serialize_state(&s).unwrap();
+        original.controller.free_state(s).unwrap();
+        b
+    };
+    let first: Vec<[f64; 4]> = (0..400).map(|_| original.step()).collect();
+    let end = fitness(&mut original);
+    let mut fresh = Loop::whole_muscle(1, 0.1);
+    let p = fresh.plant.deserialize_state(&plant_bytes).unwrap();
+    let c = fresh.controller.deserialize_state(&controller_bytes).unwrap();
+    fresh.plant.set_state(&p).unwrap();
+    fresh.controller.set_state(&c).unwrap();
+    fresh.index = 210;
+    assert_eq!(fitness(&mut fresh), tired);
+    let again: Vec<[f64; 4]> = (0..400).map(|_| fresh.step()).collect();
+    assert_same(&first, &again, "deserialized");
+    assert_eq!(fitness(&mut fresh), end);
+    // the rest: no stimulation for its remaining 11 points, then trial 2
+    assert!(first[..11].iter().all(|p| p[2] == 0.0 && p[1] == 0.0));
+    assert!(first[11..30].iter().any(|p| p[2] > 0.0));
+}
+
+#[test]
 fn instances_are_independent() {
     let mut alone_a = Loop::new(1, 0.1);
     let a: Vec<[f64; 4]> = (0..402).map(|_| alone_a.step()).collect();
