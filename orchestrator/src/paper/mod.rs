@@ -87,7 +87,7 @@ pub struct PaperOutcome {
 }
 
 /// The signals the report, the CSVs and the figures read.
-pub const REQUIRED_SIGNALS: [&str; 17] = [
+pub const REQUIRED_SIGNALS: [&str; 15] = [
     "controller.trial",
     "controller.reference",
     "plant.position",
@@ -103,9 +103,11 @@ pub const REQUIRED_SIGNALS: [&str; 17] = [
     "controller.referenceY",
     "controller.plantX",
     "controller.plantY",
-    "controller.torqueDemand",
-    "plant.torque",
 ];
+
+/// The signals the whole muscle's section reads besides: recorded for the paper's runs
+/// whether the system records them or not (the system file stays as it is for `run`).
+pub const HILL_SIGNALS: [&str; 2] = ["controller.torqueDemand", "plant.torque"];
 
 /// A system given to `paper` must be the paper's: two FMUs named plant and controller,
 /// at least 16 trials, and every signal the report reads recorded. Checked before any
@@ -142,8 +144,14 @@ fn check_paper_system(system: &System) -> Result<(), Error> {
 pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     // the tables first: a bad --tables file stops the run before anything is written
     let tables = PaperTables::load(options.tables.as_deref())?;
-    let system = System::load(&options.system)?;
+    let mut system = System::load(&options.system)?;
     check_paper_system(&system)?;
+    for signal in system.unrecorded(&HILL_SIGNALS) {
+        system
+            .spec
+            .record
+            .push(toml::Spanned::new(0..0, signal.to_string()));
+    }
     let loaded = LoadedSystem::load(system, options.max_unpacked_bytes)?;
     // the trial structure is the controller's: its trialDuration in force, at the step
     // of this run; the system's own trial_duration (which sets the stop time) must agree
