@@ -86,3 +86,26 @@ fn session_refuses_a_system_without_its_signals() {
     assert!(o.stderr.contains("paper.toml") && o.stderr.contains("controller.resting") && o.stderr.contains("plant.fitness"), "{}", o.stderr);
     assert!(!out.path().join("s").exists(), "nothing written");
 }
+
+#[test]
+fn the_constrained_scheme_keeps_the_limit_whatever_the_recruitment_estimates() {
+    // the 9 x 9 grid of the controller's a1 and a2 over +-20 % (docs/sweeps/hill-mismatch)
+    fmu("FesPlant");
+    let out = tempfile::tempdir().unwrap();
+    let sweep = workspace().join("orchestrator/sweeps/hill_mismatch_constrained_grid.toml");
+    let o = fes_ilc(&["-q", "sweep", sweep.to_str().unwrap(), "--out", out.path().to_str().unwrap()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let mut reader = csv::Reader::from_path(out.path().join("sweep.csv")).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_string).collect();
+    let at = |n: &str| header.iter().position(|h| h == n).unwrap();
+    let (status, growth, ratio) = (at("status"), at("growth_ratio"), at("final_velocity_ratio"));
+    let mut n = 0;
+    for row in reader.records() {
+        let row = row.unwrap();
+        assert_eq!(&row[status], "ok");
+        let (g, r): (f64, f64) = (row[growth].parse().unwrap(), row[ratio].parse().unwrap());
+        assert!(g <= 1.1 && r <= 1.02, "row {n}: growth {g}, velocity / limit {r}");
+        n += 1;
+    }
+    assert_eq!(n, 81);
+}
