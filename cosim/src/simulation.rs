@@ -555,8 +555,20 @@ impl LoadedSystem {
         options: &RunOptions,
         observers: &mut [&mut dyn Observer],
     ) -> Result<RunResult, Error> {
-        let (start, _, step, steps) = self.timing(options)?;
         let slaves = self.initialise(options)?;
+        self.run_initialised(slaves, options, observers)
+    }
+
+    /// Run instances that [`LoadedSystem::initialise`] made with the same `options`,
+    /// handing every communication point to the observers (so that a caller can tell a
+    /// refusal at initialisation from a failure of the run, initialising once).
+    pub fn run_initialised(
+        &self,
+        slaves: Vec<FmuSlave>,
+        options: &RunOptions,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<RunResult, Error> {
+        let (start, _, step, steps) = self.timing(options)?;
         let r = &self.resolved;
         let mut observed = r.observed.clone();
         if let Some(keep) = &options.record_only {

@@ -427,3 +427,38 @@ fn a_torn_row_left_by_a_kill_is_dropped_and_run_again() {
         expected
     );
 }
+
+#[test]
+fn a_refusal_while_resuming_keeps_the_earlier_rows_and_nothing_of_this_run() {
+    // configuration 2 is refused at initialisation; configuration 0 ran in an earlier,
+    // killed run whose whole row is in sweep.partial.csv; configuration 1 runs (one
+    // thread, in order) before the refusal, and its row is cut off again
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(
+        dir.path(),
+        "[[grid]]\nparameter = \"controller.communicationStep\"\nvalues = [0.05, 0.025, 1e-9]\n",
+    );
+    let out = dir.path().join("out");
+    let refused_run =
+        || fes_ilc(&["sweep", sweep.to_str().unwrap(), "--threads", "1", "--out", out.to_str().unwrap()]);
+    let first = refused_run();
+    assert_eq!(first.code, 2, "{}", first.stderr);
+    // the fingerprint is kept, no rows
+    assert!(!out.join("sweep.partial.csv").exists());
+    // a partial file as a killed run of this sweep leaves it: the header and row 0,
+    // taken from a run of configuration 0 alone
+    std::fs::create_dir_all(dir.path().join("alone")).unwrap();
+    let alone = sweep_file(
+        &dir.path().join("alone"),
+        "[[grid]]\nparameter = \"controller.communicationStep\"\nvalues = [0.05]\n",
+    );
+    let alone_out = dir.path().join("alone-out");
+    run(&alone, &alone_out, &[]);
+    let csv = std::fs::read_to_string(alone_out.join("sweep.csv")).unwrap();
+    std::fs::write(out.join("sweep.partial.csv"), &csv).unwrap();
+    let second = refused_run();
+    assert_eq!(second.code, 2, "{}", second.stderr);
+    assert!(second.stderr.contains("configuration 2 (controller.communicationStep = 1e-9) is refused"), "{}", second.stderr);
+    assert_eq!(std::fs::read_to_string(out.join("sweep.partial.csv")).unwrap(), csv);
+    assert!(!out.join("sweep.csv").exists());
+}

@@ -79,22 +79,39 @@ impl Row {
 }
 
 /// Run one configuration and reduce it to its metrics.
-pub fn evaluate(sweep: &Sweep, index: usize) -> Row {
+/// Initialise configuration `index` and run it. A configuration the FMUs refuse at
+/// initialisation is an error for the whole sweep, naming it and its values; a run that
+/// fails is a row with its message.
+pub fn evaluate(sweep: &Sweep, index: usize) -> Result<Row, Error> {
     let values = sweep.design.values(index);
     let options = RunOptions {
         overrides: sweep.overrides(&values),
         ..Default::default()
     };
-    let outcome = run_metrics(sweep, &options);
-    Row {
+    let slaves = sweep.loaded.initialise(&options).map_err(|e| {
+        let assignment: Vec<String> = sweep
+            .varied
+            .iter()
+            .zip(&values)
+            .map(|(v, x)| format!("{} = {}", v.label, fmi_boundary::model::short_number(*x)))
+            .collect();
+        Error::Input(format!(
+            "{}: configuration {index} ({}) is refused: {e}",
+            sweep.file.display(),
+            assignment.join(", ")
+        ))
+    })?;
+    let outcome = run_metrics(sweep, slaves, &options);
+    Ok(Row {
         index,
         values,
         outcome,
-    }
+    })
 }
 
 pub(crate) fn run_metrics(
     sweep: &Sweep,
+    slaves: Vec<cosim::simulation::FmuSlave>,
     options: &RunOptions,
 ) -> Result<ConfigurationMetrics, String> {
     let spec = sweep
@@ -132,7 +149,7 @@ pub(crate) fn run_metrics(
     let mut observer = metrics::TrialObserver::new(signals);
     let result = sweep
         .loaded
-        .run_observed(&options, &mut [&mut observer])
+        .run_initialised(slaves, &options, &mut [&mut observer])
         .map_err(|e| e.to_string())?;
     if let RunEnd::Failed { time, message } = &result.end {
         return Err(format!("t = {time}: {message}"));
@@ -220,31 +237,6 @@ pub struct SweepOutcome {
     pub csv: PathBuf,
 }
 
-/// Check every configuration initialises (without stepping), so a value the FMU
-/// refuses stops the sweep before any run, naming the parameter.
-pub(crate) fn check_initialisation(sweep: &Sweep, indices: &[usize]) -> Result<(), Error> {
-    indices.par_iter().try_for_each(|index| {
-        let values = sweep.design.values(*index);
-        let options = RunOptions {
-            overrides: sweep.overrides(&values),
-            ..Default::default()
-        };
-        sweep.loaded.initialise(&options).map(|_| ()).map_err(|e| {
-            let assignment: Vec<String> = sweep
-                .varied
-                .iter()
-                .zip(&values)
-                .map(|(v, x)| format!("{} = {}", v.label, fmi_boundary::model::short_number(*x)))
-                .collect();
-            Error::Input(format!(
-                "{}: configuration {index} ({}) is refused: {e}",
-                sweep.file.display(),
-                assignment.join(", ")
-            ))
-        })
-    })
-}
-
 pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error> {
     let started = std::time::Instant::now();
     std::fs::create_dir_all(&options.out)
@@ -308,7 +300,6 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
         .num_threads(options.threads.unwrap_or(0))
         .build()
         .map_err(|e| Error::Input(format!("--threads: {e}")))?;
-    pool.install(|| check_initialisation(sweep, &todo))?;
     let fresh = !partial_path.exists();
     let mut partial = std::fs::OpenOptions::new()
         .create(true)
@@ -320,6 +311,12 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
             .write_all(format!("{header}\n").as_bytes())
             .map_err(|e| Error::Input(e.to_string()))?;
     }
+    // a configuration refused at initialisation refuses the whole sweep: what this run
+    // appended is cut off again (a fresh partial file removed), so nothing of it is kept
+    let kept_length = partial
+        .metadata()
+        .map_err(|e| Error::Input(format!("{}: {e}", partial_path.display())))?
+        .len();
     let partial = Mutex::new(partial);
     let bar = if options.progress {
         let bar = indicatif::ProgressBar::new(todo.len() as u64);
@@ -333,10 +330,10 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
     } else {
         indicatif::ProgressBar::hidden()
     };
-    let results: Vec<(usize, String, bool)> = pool.install(|| {
+    let results: Result<Vec<(usize, String, bool)>, Error> = pool.install(|| {
         todo.par_iter()
             .map(|index| {
-                let row = evaluate(sweep, *index);
+                let row = evaluate(sweep, *index)?;
                 let line = row.to_csv();
                 // one write per row, newline included: a kill leaves whole rows or a
                 // torn last one, which the next run drops
@@ -344,11 +341,25 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
                     let _ = f.write_all(format!("{line}\n").as_bytes());
                 }
                 bar.inc(1);
-                (*index, line, row.outcome.is_err())
+                Ok((*index, line, row.outcome.is_err()))
             })
             .collect()
     });
     bar.finish_and_clear();
+    let results = match results {
+        Ok(results) => results,
+        Err(refusal) => {
+            let file = partial.into_inner().map_err(|_| Error::Input("the partial file's lock".into()))?;
+            if fresh {
+                drop(file);
+                let _ = std::fs::remove_file(&partial_path);
+            } else {
+                file.set_len(kept_length)
+                    .map_err(|e| Error::Input(format!("{}: {e}", partial_path.display())))?;
+            }
+            return Err(refusal);
+        }
+    };
     let failed = results.iter().filter(|(_, _, f)| *f).count();
     for (index, line, _) in results {
         rows.insert(index, line);
