@@ -13,8 +13,8 @@
 //!   antagonist channel); values above 1 deliver 1.
 //! * Eq 5.4's "normalised velocity", printed as a displacement ratio, is read as the
 //!   muscle's lengthening velocity over its maximum shortening velocity. The printed
-//!   coefficients confirm the reading: F_ma(0) = 0.9998 (isometric) and
-//!   F_ma(-1) = -0.0003 (no force at the maximum shortening velocity). The stimulated
+//!   coefficients confirm the reading: F_ma(0) = 0.99967 (isometric) and
+//!   F_ma(-1) = -0.00025 (no force at the maximum shortening velocity). The stimulated
 //!   muscle shortens as the arm moves forward along the task line, so
 //!   v = -velocity / maxVelocity.
 //! * Eq 5.5's normalised length is the muscle length over the length of peak force,
