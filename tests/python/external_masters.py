@@ -1,7 +1,7 @@
 """Run the two FMUs in other tools' co-simulation masters, libcosim (libcosimpy) and
 ecos (ecospy), connected as the README says, and write one CSV of the series.
 
-    python external_masters.py {libcosim|ecos} PLANT.fmu CONTROLLER.fmu OUT.csv trials name=value ...
+    python external_masters.py {libcosim|ecos} PLANT.fmu CONTROLLER.fmu OUT.csv trials name=value plant.name=value ...
     python external_masters.py {libcosim-ssp|fmpy-ssp} SYSTEM.ssp OUT.csv trials
     python external_masters.py libcosim-ssp-signals SYSTEM.ssp OUT.csv steps fmu.variable:Real|Boolean:vr ...
 
@@ -38,15 +38,29 @@ CONTROLLER_PARAMETERS = {
     "L": ("real", 105),
     "communicationStep": ("real", 115),
     "feedthrough": ("integer", 121),
+    "linearisation": ("boolean", 127),
 }
+PLANT_PARAMETERS = {
+    "muscleModel": ("integer", 60),
+    "fatigue": ("boolean", 61),
+}
+PARAMETERS = {"controller": CONTROLLER_PARAMETERS, "plant": PLANT_PARAMETERS}
 
 
 def parse_settings(pairs):
+    """name=value (a controller parameter) or plant.name=value, into
+    {(fmu, name): value} typed as the FMU declares it."""
     settings = {}
     for pair in pairs:
         name, value = pair.split("=", 1)
-        kind, _ = CONTROLLER_PARAMETERS[name]
-        settings[name] = int(value) if kind == "integer" else float(value)
+        fmu, name = name.split(".", 1) if "." in name else ("controller", name)
+        kind, _ = PARAMETERS[fmu][name]
+        if kind == "integer":
+            settings[(fmu, name)] = int(value)
+        elif kind == "boolean":
+            settings[(fmu, name)] = value.lower() in ("1", "true")
+        else:
+            settings[(fmu, name)] = float(value)
     return settings
 
 
@@ -70,10 +84,13 @@ def run_libcosim(plant_fmu, controller_fmu, trials, settings):
         execution.connect_boolean_variables(controller, CONTROLLER["resetPlant"], plant, PLANT["reset"]),
     ]
     assert all(c == 0 for c in connected), f"libcosim refused a connection: {connected}"
-    for name, value in settings.items():
-        kind, vr = CONTROLLER_PARAMETERS[name]
-        ok = (execution.integer_initial_value if kind == "integer" else execution.real_initial_value)(controller, vr, value)
-        assert ok, f"libcosim refused controller.{name} = {value}"
+    slaves = {"plant": plant, "controller": controller}
+    for (fmu, name), value in settings.items():
+        kind, vr = PARAMETERS[fmu][name]
+        setter = {"integer": execution.integer_initial_value, "boolean": execution.boolean_initial_value,
+                  "real": execution.real_initial_value}[kind]
+        ok = setter(slaves[fmu], vr, value)
+        assert ok, f"libcosim refused {fmu}.{name} = {value}"
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
     # libcosim's last-value observer samples after each step, before the exchange: the
@@ -103,7 +120,7 @@ def ecos_simulation(plant_fmu, controller_fmu, settings, log_level):
     structure.make_real_connection("plant::velocity", "controller::velocity")
     structure.make_real_connection("controller::stimulation", "plant::stimulation")
     structure.make_bool_connection("controller::resetPlant", "plant::reset")
-    structure.add_parameter_set("initialValues", {f"controller::{k}": v for k, v in settings.items()})
+    structure.add_parameter_set("initialValues", {f"{fmu}::{k}": v for (fmu, k), v in settings.items()})
     return EcosSimulation(structure=structure, step_size=STEP)
 
 
@@ -241,7 +258,7 @@ def bench_ecos(plant_fmu, controller_fmu, trials):
     the log quiet), for fes-ilc bench."""
     import time
 
-    simulation = ecos_simulation(plant_fmu, controller_fmu, {"mode": 1, "L": 0.1}, "warn")
+    simulation = ecos_simulation(plant_fmu, controller_fmu, {("controller", "mode"): 1, ("controller", "L"): 0.1}, "warn")
     simulation.init(parameter_set="initialValues")
     steps = trials * SAMPLES_PER_TRIAL
     started = time.perf_counter()

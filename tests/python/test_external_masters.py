@@ -114,3 +114,25 @@ def test_a_failing_fmu_in_ecos_is_detected(plant_fmu, controller_fmu, tmp_path):
     # step of 0.05 s, and the checks above must see it
     with pytest.raises(AssertionError, match="fmi2Error"):
         run_external("ecos", plant_fmu, controller_fmu, tmp_path / "bad.csv", {"mode": 1, "communicationStep": 0.1})
+
+
+@pytest.mark.parametrize("master", ["libcosim", "ecos"])
+@pytest.mark.parametrize("feedthrough", [0, 1])
+def test_the_whole_muscle_runs_in_external_masters_as_in_fes_ilc(master, feedthrough, plant_fmu, controller_fmu,
+                                                                  fes_ilc_paper, tmp_path):
+    # the plant's Hill muscle (muscleModel = 1) behind the controller's linearisation:
+    # fes-ilc paper's hill_scenario2_pilc_L0.1, in the matching ordering
+    name = "hill_scenario2_pilc_L0.1"
+    settings = {"mode": 1, "L": 0.1, "linearisation": 1, "feedthrough": feedthrough, "plant.muscleModel": 1}
+    theirs = run_external(master, plant_fmu, controller_fmu, tmp_path / f"{name}.csv", settings)
+    assert len(theirs) == TRIALS * SAMPLES_PER_TRIAL
+    assert all(theirs[k]["trial"] == k // SAMPLES_PER_TRIAL for k in theirs), f"{master}: trials did not advance"
+    assert all(0.0 <= theirs[k]["stimulation"] <= 1.0 for k in theirs), "the stimulation is a pulse width"
+    orderings = [True, False] if feedthrough == 1 else [True]
+    for jacobi in orderings:
+        ours = read_fes_ilc(fes_ilc_paper(feedthrough, jacobi) / f"{name}.csv")
+        dp = max_difference(ours, theirs, "position")
+        ds = max_difference(ours, theirs, "stimulation")
+        order = "Jacobi" if jacobi else "Gauss-Seidel"
+        print(f"{master} vs fes-ilc ({order}), feedthrough {feedthrough}, {name}: position {dp:.3g} m, stimulation {ds:.3g}")
+        assert dp <= SAMPLE_TOLERANCE and ds <= SAMPLE_TOLERANCE, (master, order, dp, ds)
