@@ -766,13 +766,9 @@ impl Model for FesController {
         }
         if r.feedthrough != Feedthrough::Direct {
             let next = r.sample();
-            r.held_pd_output = {
-                match (r.feedthrough, predicted_position) {
-                    (Feedthrough::Predicted, Some(y)) => {
-                        r.lead.output(r.feedback_input(next, learns, y))
-                    }
-                    _ => measured_pd_output,
-                }
+            r.held_pd_output = match (r.feedthrough, predicted_position) {
+                (Feedthrough::Predicted, Some(y)) => r.lead.output(r.feedback_input(next, learns, y)),
+                _ => measured_pd_output,
             };
         }
         Ok(())

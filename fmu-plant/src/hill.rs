@@ -247,24 +247,28 @@ impl FatigueParameters {
             + (1.0 - fitness) * (1.0 - activation) / self.recovery_time_constant
     }
 
-    /// The fitness after `duration` at a constant activation: the ODE is linear in the
-    /// fitness, so fitness(t) = f_inf + (f_0 - f_inf) e^{-k t} with
-    /// k = a / T_fat + (1 - a) / T_rec and f_inf = (f_min a / T_fat + (1 - a) / T_rec) / k.
-    pub fn after(&self, fitness: f64, activation: f64, duration: f64) -> f64 {
+    /// At a constant activation the ODE is linear in the fitness: its rate
+    /// k = a / T_fat + (1 - a) / T_rec and its target
+    /// f_inf = (f_min a / T_fat + (1 - a) / T_rec) / k.
+    fn rate_and_target(&self, activation: f64) -> (f64, f64) {
         let a = activation.clamp(0.0, 1.0);
         let k = a / self.fatigue_time_constant + (1.0 - a) / self.recovery_time_constant;
         let target =
             (self.minimum_fitness * a / self.fatigue_time_constant + (1.0 - a) / self.recovery_time_constant) / k;
+        (k, target)
+    }
+
+    /// The fitness after `duration` at a constant activation:
+    /// fitness(t) = f_inf + (f_0 - f_inf) e^{-k t}.
+    pub fn after(&self, fitness: f64, activation: f64, duration: f64) -> f64 {
+        let (k, target) = self.rate_and_target(activation);
         target + (fitness - target) * (-k * duration).exp()
     }
 
     /// The mean fitness over `duration` from `fitness` at a constant activation (the
     /// integral of [`FatigueParameters::after`] over the step, divided by it).
     pub fn mean_over(&self, fitness: f64, activation: f64, duration: f64) -> f64 {
-        let a = activation.clamp(0.0, 1.0);
-        let k = a / self.fatigue_time_constant + (1.0 - a) / self.recovery_time_constant;
-        let target =
-            (self.minimum_fitness * a / self.fatigue_time_constant + (1.0 - a) / self.recovery_time_constant) / k;
+        let (k, target) = self.rate_and_target(activation);
         let x = k * duration;
         let share = if x > 1e-8 { -(-x).exp_m1() / x } else { 1.0 - x / 2.0 };
         target + (fitness - target) * share

@@ -216,8 +216,7 @@ impl FesPlant {
             MuscleModel::Hill => self.hill_step.unwrap_or(step),
             MuscleModel::Linear => step,
         };
-        let fatigue_parameters = self.fatigue;
-        let fatigue = fatigue_parameters.enabled.then_some(&fatigue_parameters);
+        let fatigue = self.fatigue.enabled.then_some(self.fatigue);
         let fitness = self.fitness;
         let mean_fitness =
             fatigue.map_or(1.0, |f| f.mean_over(fitness, activation, step));

@@ -6,6 +6,7 @@
 
 use crate::plots::{self, PALETTE, Series};
 use cosim::master::{Ordering, RunEnd};
+use cosim::metrics;
 use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::{System, Value};
 use cosim::{Error, write_atomically};
@@ -71,7 +72,9 @@ pub struct Session {
 }
 
 /// Per-trial numbers from a recording: points of a rest are left out, and a trial the
-/// run did not finish (the stop time's point opens one) is dropped.
+/// run did not finish (the stop time's point opens one) is dropped. The RMSE, the peaks
+/// and the trials kept are `cosim::metrics`' over the points that are not rest.
+#[allow(clippy::too_many_arguments)]
 pub fn per_trial(
     trial: &[f64],
     resting: &[f64],
@@ -82,40 +85,29 @@ pub fn per_trial(
     fitness: &[f64],
     bound: f64,
 ) -> Vec<SessionTrial> {
-    let mut out: Vec<SessionTrial> = Vec::new();
-    let mut sums: Vec<(f64, usize)> = Vec::new();
-    for n in 0..trial.len() {
-        if resting[n] != 0.0 {
-            continue;
-        }
-        let k = trial[n] as usize;
-        if out.last().is_none_or(|t| t.trial != k + 1) {
-            out.push(SessionTrial {
-                trial: k + 1,
-                rmse: 0.0,
-                peak_stimulation: 0.0,
-                peak_torque_demand: 0.0,
-                fitness_start: fitness[n],
-                fitness_end: fitness[n],
-                points_at_bound: 0,
-            });
-            sums.push((0.0, 0));
-        }
-        let (t, s) = (out.last_mut().expect("pushed"), sums.last_mut().expect("pushed"));
-        s.0 += (reference[n] - position[n]).powi(2);
-        s.1 += 1;
-        t.peak_stimulation = t.peak_stimulation.max(stimulation[n].abs());
-        t.peak_torque_demand = t.peak_torque_demand.max(torque_demand[n].abs());
-        t.fitness_end = fitness[n];
-        if stimulation[n].abs() >= bound * (1.0 - 1e-9) {
-            t.points_at_bound += 1;
-        }
-    }
-    for (t, (sum, count)) in out.iter_mut().zip(&sums) {
-        t.rmse = (sum / *count as f64).sqrt();
-    }
-    if out.len() > 1 && sums.last().map(|s| s.1) < sums.first().map(|s| s.1) {
-        out.pop();
+    let kept: Vec<usize> = (0..trial.len()).filter(|n| resting[*n] == 0.0).collect();
+    let pick = |c: &[f64]| kept.iter().map(|n| c[*n]).collect::<Vec<f64>>();
+    let (trial, stimulation, fitness) = (pick(trial), pick(stimulation), pick(fitness));
+    let errors = metrics::complete_trials(metrics::per_trial(&trial, &pick(reference), &pick(position)));
+    let peak_stimulation = metrics::peaks(&trial, &stimulation);
+    let peak_torque_demand = metrics::peaks(&trial, &pick(torque_demand));
+    let mut out = Vec::with_capacity(errors.len());
+    let mut start = 0;
+    for (k, m) in errors.iter().enumerate() {
+        let points = start..start + m.samples;
+        start = points.end;
+        out.push(SessionTrial {
+            trial: m.trial,
+            rmse: m.rmse,
+            peak_stimulation: peak_stimulation[k],
+            peak_torque_demand: peak_torque_demand[k],
+            fitness_start: fitness[points.start],
+            fitness_end: fitness[points.end - 1],
+            points_at_bound: stimulation[points]
+                .iter()
+                .filter(|s| s.abs() >= bound * (1.0 - 1e-9))
+                .count(),
+        });
     }
     out
 }

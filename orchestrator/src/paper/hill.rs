@@ -40,6 +40,26 @@ pub(crate) fn saturated_share(run: &ScenarioRun) -> (f64, f64) {
     )
 }
 
+/// The largest value seen, and the scenario and (1-based) trial it was seen in.
+#[derive(Default)]
+struct Largest {
+    value: f64,
+    scenario: String,
+    trial: usize,
+}
+
+impl Largest {
+    fn see(&mut self, value: f64, scenario: &str, index: usize) {
+        if value > self.value {
+            *self = Largest {
+                value,
+                scenario: scenario.to_string(),
+                trial: index + 1,
+            };
+        }
+    }
+}
+
 /// The report's section: Tables 2 and 3 with the Hill muscle beside the linear muscle's,
 /// the largest difference and the residuals.
 pub(crate) fn section(
@@ -59,19 +79,28 @@ pub(crate) fn section(
          The residual is the largest |T_beta - H_lad(W_PD)| of each trial, T_beta the plant's torque and H_lad(W_PD) \
          eq 5.7's muscle driven by the same W_PD.\n"
     );
-    let pairs: Vec<(String, String, String)> = std::iter::once((
+    // (column label, the linear scenario, the Hill scenario, the paper's printed RMSE)
+    let pairs: Vec<(String, String, String, &[f64])> = std::iter::once((
         "PD (Table 2)".to_string(),
         "scenario1_pd".to_string(),
         "hill_scenario1_pd".to_string(),
+        tables.table2_pd_only.rmse.as_slice(),
     ))
     .chain(["0.1", "0.2", "0.8", "0.9"].map(|g| {
         (
             format!("L = {g} (Table 3)"),
             format!("scenario2_pilc_L{g}"),
             format!("hill_scenario2_pilc_L{g}"),
+            tables.table3_rmse(g),
         )
     }))
     .collect();
+    let rmse = |name: &str, k: usize| find(summary, name).trials.get(k).map(|x| x.rmse);
+    let residual_of = |name: &str, k: usize| {
+        residuals
+            .and_then(|r| r.iter().find(|(n, _)| n == name))
+            .and_then(|(_, v)| v.get(k).copied())
+    };
     let _ = writeln!(t, "RMSE per trial (m), linear muscle / Hill muscle / residual (N.m):\n");
     let _ = writeln!(
         t,
@@ -79,28 +108,17 @@ pub(crate) fn section(
         pairs.iter().map(|p| p.0.clone()).collect::<Vec<_>>().join(" | ")
     );
     let _ = writeln!(t, "|---|{}", "---|".repeat(pairs.len()));
-    let residual_of = |name: &str, k: usize| {
-        residuals
-            .and_then(|r| r.iter().find(|(n, _)| n == name))
-            .and_then(|(_, v)| v.get(k).copied())
-    };
-    let mut largest = (0.0f64, String::new(), 0usize);
-    let mut largest_residual = (0.0f64, String::new(), 0usize);
+    let mut largest = Largest::default();
+    let mut largest_residual = Largest::default();
     for k in 0..TRIALS {
         let mut row = format!("| {} |", k + 1);
-        for (_, linear, hill) in &pairs {
-            let a = find(summary, linear).trials.get(k).map(|x| x.rmse);
-            let b = find(summary, hill).trials.get(k).map(|x| x.rmse);
-            let residual = residual_of(hill, k);
+        for (_, linear, hill, _) in &pairs {
+            let (a, b, residual) = (rmse(linear, k), rmse(hill, k), residual_of(hill, k));
             if let (Some(a), Some(b)) = (a, b) {
-                if (b - a).abs() > largest.0 {
-                    largest = ((b - a).abs(), hill.clone(), k + 1);
-                }
+                largest.see((b - a).abs(), hill, k);
             }
             if let Some(r) = residual {
-                if r > largest_residual.0 {
-                    largest_residual = (r, hill.clone(), k + 1);
-                }
+                largest_residual.see(r, hill, k);
             }
             let cell = match (a, b, residual) {
                 (Some(a), Some(b), Some(r)) => format!(" {a:.4} / {b:.4} / {r:.4} |"),
@@ -115,26 +133,17 @@ pub(crate) fn section(
         t,
         "\nLargest RMSE difference between the Hill and the linear muscle: {:.5} m ({}, trial {}); \
          largest linearisation residual: {:.4} N.m ({}, trial {}).\n",
-        largest.0, largest.1, largest.2, largest_residual.0, largest_residual.1, largest_residual.2
+        largest.value, largest.scenario, largest.trial, largest_residual.value, largest_residual.scenario,
+        largest_residual.trial
     );
     // over the trials the paper's tables list
-    let mut listed = (0.0f64, String::new(), 0usize);
-    let mut from_paper = (0.0f64, String::new(), 0usize);
-    for (_, linear, hill) in &pairs {
-        let printed = match hill.strip_prefix("hill_scenario2_pilc_L") {
-            Some(g) => tables.table3_rmse(g),
-            None => tables.table2_pd_only.rmse.as_slice(),
-        };
+    let mut listed = Largest::default();
+    let mut from_paper = Largest::default();
+    for (_, linear, hill, printed) in &pairs {
         for (k, paper) in printed.iter().enumerate().take(TRIALS) {
-            let a = find(summary, linear).trials.get(k).map(|x| x.rmse);
-            let b = find(summary, hill).trials.get(k).map(|x| x.rmse);
-            if let (Some(a), Some(b)) = (a, b) {
-                if (b - a).abs() > listed.0 {
-                    listed = ((b - a).abs(), hill.clone(), k + 1);
-                }
-                if (b - paper).abs() > from_paper.0 {
-                    from_paper = ((b - paper).abs(), hill.clone(), k + 1);
-                }
+            if let (Some(a), Some(b)) = (rmse(linear, k), rmse(hill, k)) {
+                listed.see((b - a).abs(), hill, k);
+                from_paper.see((b - paper).abs(), hill, k);
             }
         }
     }
@@ -142,19 +151,15 @@ pub(crate) fn section(
         t,
         "Over the trials the paper's Tables 2 and 3 list, the largest difference from the linear muscle is {:.5} m ({}, trial {}), \
          and from the paper's printed values {:.5} m ({}, trial {}).\n",
-        listed.0, listed.1, listed.2, from_paper.0, from_paper.1, from_paper.2
+        listed.value, listed.scenario, listed.trial, from_paper.value, from_paper.scenario, from_paper.trial
     );
     let _ = writeln!(
         t,
         "| scenario | largest RMSE difference (m) | largest residual (N.m) | points at the largest pulse width | points with W_PD < 0 |\n|---|---|---|---|---|"
     );
-    for (_, linear, hill) in &pairs {
+    for (_, linear, hill, _) in &pairs {
         let difference = (0..TRIALS)
-            .filter_map(|k| {
-                let a = find(summary, linear).trials.get(k)?.rmse;
-                let b = find(summary, hill).trials.get(k)?.rmse;
-                Some((b - a).abs())
-            })
+            .filter_map(|k| Some((rmse(hill, k)? - rmse(linear, k)?).abs()))
             .fold(0.0f64, f64::max);
         let residual = (0..TRIALS)
             .filter_map(|k| residual_of(hill, k))

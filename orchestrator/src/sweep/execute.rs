@@ -78,7 +78,6 @@ impl Row {
     }
 }
 
-/// Run one configuration and reduce it to its metrics.
 /// Initialise configuration `index` and run it. A configuration the FMUs refuse at
 /// initialisation is an error for the whole sweep, naming it and its values; a run that
 /// fails is a row with its message.
