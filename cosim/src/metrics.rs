@@ -248,7 +248,10 @@ mod tests {
         let rest: Vec<f64> = (0..n).map(|i| if i % 5 >= 3 { 1.0 } else { 0.0 }).collect();
         let kept: Vec<usize> = (0..n).filter(|i| rest[*i] == 0.0).collect();
         let pick = |c: &[f64]| kept.iter().map(|i| c[*i]).collect::<Vec<f64>>();
-        let names5: Vec<String> = ["t", "r", "y", "v", "rest"].iter().map(|s| s.to_string()).collect();
+        let names5: Vec<String> = ["t", "r", "y", "v", "rest"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
         let mut o = TrialObserver::new(TrialSignals {
             trial: "t".into(),
             reference: "r".into(),
@@ -259,7 +262,11 @@ mod tests {
         });
         o.start(&names5, n as u64);
         for i in 0..n {
-            o.observe(i as u64, 0.0, &[trial[i], reference[i], output[i], velocity[i], rest[i]]);
+            o.observe(
+                i as u64,
+                0.0,
+                &[trial[i], reference[i], output[i], velocity[i], rest[i]],
+            );
         }
         let (trials, peaks_seen, _) = o.finish().unwrap();
         assert_eq!(
@@ -267,7 +274,10 @@ mod tests {
             complete_trials(per_trial(&pick(&trial), &pick(&reference), &pick(&output)))
         );
         assert_eq!(trials[0].samples, 3);
-        assert_eq!(peaks_seen, peaks(&pick(&trial), &pick(&velocity))[..3].to_vec());
+        assert_eq!(
+            peaks_seen,
+            peaks(&pick(&trial), &pick(&velocity))[..3].to_vec()
+        );
         // a signal the run does not observe is named
         let mut o = TrialObserver::new(TrialSignals {
             trial: "t".into(),

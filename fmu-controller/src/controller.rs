@@ -538,7 +538,8 @@ impl FesController {
                 Feedthrough::Predicted | Feedthrough::Delayed => r.held_measurement,
             };
             let hill = &self.parameters.plant_model.muscle.hill;
-            hill.linearise(torque_demand, position, velocity).clamp(0.0, max.min(1.0))
+            hill.linearise(torque_demand, position, velocity)
+                .clamp(0.0, max.min(1.0))
         } else {
             torque_demand
         };
@@ -767,7 +768,9 @@ impl Model for FesController {
         if r.feedthrough != Feedthrough::Direct {
             let next = r.sample();
             r.held_pd_output = match (r.feedthrough, predicted_position) {
-                (Feedthrough::Predicted, Some(y)) => r.lead.output(r.feedback_input(next, learns, y)),
+                (Feedthrough::Predicted, Some(y)) => {
+                    r.lead.output(r.feedback_input(next, learns, y))
+                }
                 _ => measured_pd_output,
             };
         }

@@ -1,8 +1,8 @@
 //! The controller with the Hill plant (muscleModel = 1): the inverse-dynamics
 //! linearisation of eq 5.6, the rest between trials, and fatigue, in process.
 
-use fes_controller::closed_loop::{self, Ordering, Point};
 use fes_controller::FesController;
+use fes_controller::closed_loop::{self, Ordering, Point};
 use fes_plant::FesPlant;
 use fmi_boundary::model::{Fresh, Model};
 
@@ -24,7 +24,12 @@ fn run(
     let (controller, plant) = closed_loop::initialised_pair(configure, configure_plant).unwrap();
     let h = controller.parameters.communication_step;
     let mut shadow = Fresh::new(FesPlant::default());
-    let mut out = Run { rmse: vec![], points: vec![], residual: vec![], fitness: vec![] };
+    let mut out = Run {
+        rmse: vec![],
+        points: vec![],
+        residual: vec![],
+        fitness: vec![],
+    };
     let (mut sum, mut n, mut worst) = (0.0, 0usize, 0.0f64);
     // the Hill plant's torque at a point is that of its state: read it from a copy the
     // loop keeps stepping alongside (the helper owns the plant)
@@ -118,9 +123,17 @@ fn linearisation_with_exact_estimates_gives_the_linear_loop_closely() {
         .zip(&raw.rmse)
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
-    assert!(raw_difference > difference, "{raw_difference} vs {difference}");
+    assert!(
+        raw_difference > difference,
+        "{raw_difference} vs {difference}"
+    );
     // the stimulation is a pulse width
-    assert!(whole.points.iter().all(|p| (0.0..=1.0).contains(&p.stimulation)));
+    assert!(
+        whole
+            .points
+            .iter()
+            .all(|p| (0.0..=1.0).contains(&p.stimulation))
+    );
 }
 
 #[test]
@@ -137,7 +150,11 @@ fn a_rest_changes_nothing_in_the_trials_of_an_untiring_muscle() {
     assert_eq!(without.rmse, with.rmse);
     let resting: Vec<&Point> = with.points.iter().filter(|p| p.resting).collect();
     assert_eq!(resting.len(), 4 * 20);
-    assert!(resting.iter().all(|p| p.stimulation == 0.0 && p.position == 0.0 && p.velocity == 0.0));
+    assert!(
+        resting
+            .iter()
+            .all(|p| p.stimulation == 0.0 && p.position == 0.0 && p.velocity == 0.0)
+    );
     // the trial index does not move during the rest; the rest follows the reset step
     let trial_points: Vec<&Point> = with.points.iter().filter(|p| !p.resting).collect();
     assert_eq!(trial_points.len(), 4 * 201);
@@ -161,7 +178,11 @@ fn the_muscle_recovers_during_the_rest() {
         6,
     );
     // fitness at each trial's end: falls without rest, and less with it
-    assert!(no_rest.fitness.windows(2).all(|w| w[1] < w[0]), "{:?}", no_rest.fitness);
+    assert!(
+        no_rest.fitness.windows(2).all(|w| w[1] < w[0]),
+        "{:?}",
+        no_rest.fitness
+    );
     for (a, b) in no_rest.fitness.iter().zip(&rested.fitness).skip(1) {
         assert!(b > a, "{b} vs {a}");
     }

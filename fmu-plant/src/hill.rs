@@ -142,7 +142,8 @@ impl HillParameters {
     /// F_ma at the arm velocity, never below 0 (past the maximum shortening velocity
     /// the muscle pushes nothing).
     pub fn active_factor(&self, velocity: f64) -> f64 {
-        self.force_velocity(self.normalised_velocity(velocity)).max(0.0)
+        self.force_velocity(self.normalised_velocity(velocity))
+            .max(0.0)
     }
 
     /// passiveTorque F_mp at the arm position (N.m).
@@ -171,7 +172,8 @@ impl HillParameters {
             return 0.0;
         }
         let top = self.max_recruitment();
-        self.inverse_recruitment(wanted.clamp(0.0, top)).unwrap_or(0.0)
+        self.inverse_recruitment(wanted.clamp(0.0, top))
+            .unwrap_or(0.0)
     }
 
     pub fn validate_as(&self, prefix: &str) -> Result<(), String> {
@@ -179,19 +181,66 @@ impl HillParameters {
             ("a1", self.a1, self.a1 > 0.0, "> 0"),
             ("a2", self.a2, self.a2 > 0.0, "> 0"),
             ("a3", self.a3, self.a3 > -1.0 && self.a3.is_finite(), "> -1"),
-            ("forceVelocityGain", self.force_velocity_gain, self.force_velocity_gain.is_finite(), "finite"),
-            ("forceVelocitySlope", self.force_velocity_slope, self.force_velocity_slope.is_finite(), "finite"),
-            ("forceVelocityShift", self.force_velocity_shift, self.force_velocity_shift.is_finite(), "finite"),
-            ("forceVelocityOffset", self.force_velocity_offset, self.force_velocity_offset.is_finite(), "finite"),
-            ("maxVelocity", self.max_velocity, self.max_velocity > 0.0 && self.max_velocity.is_finite(), "> 0"),
-            ("epsilon", self.epsilon, self.epsilon > 0.0 && self.epsilon.is_finite(), "> 0"),
-            ("restLength", self.rest_length, self.rest_length.is_finite(), "finite"),
-            ("maxLength", self.max_length, self.max_length > 0.0 && self.max_length.is_finite(), "> 0"),
-            ("passiveTorque", self.passive_torque, self.passive_torque.is_finite(), "finite"),
+            (
+                "forceVelocityGain",
+                self.force_velocity_gain,
+                self.force_velocity_gain.is_finite(),
+                "finite",
+            ),
+            (
+                "forceVelocitySlope",
+                self.force_velocity_slope,
+                self.force_velocity_slope.is_finite(),
+                "finite",
+            ),
+            (
+                "forceVelocityShift",
+                self.force_velocity_shift,
+                self.force_velocity_shift.is_finite(),
+                "finite",
+            ),
+            (
+                "forceVelocityOffset",
+                self.force_velocity_offset,
+                self.force_velocity_offset.is_finite(),
+                "finite",
+            ),
+            (
+                "maxVelocity",
+                self.max_velocity,
+                self.max_velocity > 0.0 && self.max_velocity.is_finite(),
+                "> 0",
+            ),
+            (
+                "epsilon",
+                self.epsilon,
+                self.epsilon > 0.0 && self.epsilon.is_finite(),
+                "> 0",
+            ),
+            (
+                "restLength",
+                self.rest_length,
+                self.rest_length.is_finite(),
+                "finite",
+            ),
+            (
+                "maxLength",
+                self.max_length,
+                self.max_length > 0.0 && self.max_length.is_finite(),
+                "> 0",
+            ),
+            (
+                "passiveTorque",
+                self.passive_torque,
+                self.passive_torque.is_finite(),
+                "finite",
+            ),
         ];
         for (name, value, ok, expected) in checks {
             if !ok {
-                return Err(format!("parameter {prefix}{name} must be {expected}, got {value}"));
+                return Err(format!(
+                    "parameter {prefix}{name} must be {expected}, got {value}"
+                ));
             }
         }
         if !(self.a2 <= 700.0) {
@@ -253,8 +302,9 @@ impl FatigueParameters {
     fn rate_and_target(&self, activation: f64) -> (f64, f64) {
         let a = activation.clamp(0.0, 1.0);
         let k = a / self.fatigue_time_constant + (1.0 - a) / self.recovery_time_constant;
-        let target =
-            (self.minimum_fitness * a / self.fatigue_time_constant + (1.0 - a) / self.recovery_time_constant) / k;
+        let target = (self.minimum_fitness * a / self.fatigue_time_constant
+            + (1.0 - a) / self.recovery_time_constant)
+            / k;
         (k, target)
     }
 
@@ -270,13 +320,20 @@ impl FatigueParameters {
     pub fn mean_over(&self, fitness: f64, activation: f64, duration: f64) -> f64 {
         let (k, target) = self.rate_and_target(activation);
         let x = k * duration;
-        let share = if x > 1e-8 { -(-x).exp_m1() / x } else { 1.0 - x / 2.0 };
+        let share = if x > 1e-8 {
+            -(-x).exp_m1() / x
+        } else {
+            1.0 - x / 2.0
+        };
         target + (fitness - target) * share
     }
 
     pub fn validate(&self) -> Result<(), String> {
         if !(self.minimum_fitness >= 0.0 && self.minimum_fitness <= 1.0) {
-            return Err(format!("parameter minimumFitness must be in [0, 1], got {}", self.minimum_fitness));
+            return Err(format!(
+                "parameter minimumFitness must be in [0, 1], got {}",
+                self.minimum_fitness
+            ));
         }
         for (name, value) in [
             ("fatigueTimeConstant", self.fatigue_time_constant),
@@ -309,12 +366,20 @@ mod tests {
         // and numerically, by a central difference of the curve itself
         let h = 1e-6;
         let numeric = (p.recruitment(h) - p.recruitment(0.0)) / h;
-        assert!((numeric - slope).abs() < 1e-5 * slope, "{numeric} vs {slope}");
+        assert!(
+            (numeric - slope).abs() < 1e-5 * slope,
+            "{numeric} vs {slope}"
+        );
     }
 
     #[test]
     fn recruitment_curve_closed_form_and_its_inverse() {
-        let p = HillParameters { a1: 3.0, a2: 4.0, a3: 10.0, ..HillParameters::default() };
+        let p = HillParameters {
+            a1: 3.0,
+            a2: 4.0,
+            a3: 10.0,
+            ..HillParameters::default()
+        };
         for i in 0..=100 {
             let u = i as f64 / 100.0;
             let e = (4.0 * u).exp();
@@ -333,7 +398,10 @@ mod tests {
         // outside it, a clear error naming the range
         for v in [-0.1, top * 1.0001, f64::NAN, 3.0] {
             let e = p.inverse_recruitment(v).unwrap_err();
-            assert!(e.contains("H_irc^-1") && e.contains(&format!("{top}")), "{e}");
+            assert!(
+                e.contains("H_irc^-1") && e.contains(&format!("{top}")),
+                "{e}"
+            );
         }
         // a negative pulse width stimulates nothing, above 1 delivers 1
         assert_eq!(p.recruitment(-0.5), 0.0);
@@ -364,10 +432,18 @@ mod tests {
 
     #[test]
     fn linearisation_inverts_the_static_muscle() {
-        let p = HillParameters { passive_torque: 0.3, ..HillParameters::default() };
+        let p = HillParameters {
+            passive_torque: 0.3,
+            ..HillParameters::default()
+        };
         // with the activation settled (H_lad's static gain is 1), the torque the
         // muscle gives for the linearised pulse width is the demand
-        for (demand, position, velocity) in [(0.2, 0.0, 0.0), (0.5, 0.1, 0.03), (0.35, 0.25, -0.02), (0.9, 0.14, 0.1)] {
+        for (demand, position, velocity) in [
+            (0.2, 0.0, 0.0),
+            (0.5, 0.1, 0.03),
+            (0.35, 0.25, -0.02),
+            (0.9, 0.14, 0.1),
+        ] {
             let u = p.linearise(demand, position, velocity);
             let torque = p.torque(p.recruitment(u), 1.0, position, velocity);
             assert!((torque - demand).abs() < 1e-12, "{demand}: {torque}");
@@ -393,7 +469,10 @@ mod tests {
                 fitness += dt * f.rate(mid, a);
             }
             let exact = f.after(0.9, a, 60.0);
-            assert!((fitness - exact).abs() < 1e-9, "a = {a}: {fitness} vs {exact}");
+            assert!(
+                (fitness - exact).abs() < 1e-9,
+                "a = {a}: {fitness} vs {exact}"
+            );
         }
         // full activation: towards 0.2 with time constant 30 s
         let exact = 0.2 + (1.0 - 0.2) * (-60.0f64 / 30.0).exp();
@@ -403,17 +482,33 @@ mod tests {
         assert!((f.after(0.4, 0.0, 20.0) - exact).abs() < 1e-15);
         // the mean over a step is the integral of the closed form
         let n = 100_000;
-        let mean: f64 = (0..n).map(|i| f.after(0.7, 0.5, 2.0 * (i as f64 + 0.5) / n as f64)).sum::<f64>() / n as f64;
+        let mean: f64 = (0..n)
+            .map(|i| f.after(0.7, 0.5, 2.0 * (i as f64 + 0.5) / n as f64))
+            .sum::<f64>()
+            / n as f64;
         assert!((f.mean_over(0.7, 0.5, 2.0) - mean).abs() < 1e-10);
     }
 
     #[test]
     fn bad_parameters_are_named() {
-        let p = HillParameters { a2: -1.0, ..HillParameters::default() };
-        assert!(p.validate_as("plantModel.").unwrap_err().contains("plantModel.a2 must be > 0"));
-        let p = HillParameters { a3: -1.0, ..HillParameters::default() };
+        let p = HillParameters {
+            a2: -1.0,
+            ..HillParameters::default()
+        };
+        assert!(
+            p.validate_as("plantModel.")
+                .unwrap_err()
+                .contains("plantModel.a2 must be > 0")
+        );
+        let p = HillParameters {
+            a3: -1.0,
+            ..HillParameters::default()
+        };
         assert!(p.validate_as("").unwrap_err().contains("a3 must be > -1"));
-        let f = FatigueParameters { initial_fitness: 0.1, ..FatigueParameters::default() };
+        let f = FatigueParameters {
+            initial_fitness: 0.1,
+            ..FatigueParameters::default()
+        };
         assert!(f.validate().unwrap_err().contains("initialFitness"));
         assert!(HillParameters::default().validate_as("").is_ok());
     }

@@ -1,7 +1,7 @@
 //! Muscle and arm-robot in series, exact over each communication step.
 
 use crate::arm_robot::ArmRobotParameters;
-use crate::hill::{deliverable, FatigueParameters, HillParameters};
+use crate::hill::{FatigueParameters, HillParameters, deliverable};
 use crate::muscle::MuscleParameters;
 use fmi_boundary::model::{DefaultExperiment, Events, Model, StepError, Unit, Variable};
 use linear_dynamics::{Discretisation, StateSpace};
@@ -208,8 +208,16 @@ impl FesPlant {
         let w = self.stimulation;
         self.last_stimulation = w;
         // the recruitment drives the fitness only: computed when fatigue is on
-        let activation = if self.fatigue.enabled { self.activation() } else { 0.0 };
-        if model == MuscleModel::Hill && !self.hill_step.is_some_and(|h| (h - step).abs() <= STEP_REUSE_TOLERANCE * h) {
+        let activation = if self.fatigue.enabled {
+            self.activation()
+        } else {
+            0.0
+        };
+        if model == MuscleModel::Hill
+            && !self
+                .hill_step
+                .is_some_and(|h| (h - step).abs() <= STEP_REUSE_TOLERANCE * h)
+        {
             self.hill_step = Some(step);
         }
         let step = match model {
@@ -218,8 +226,7 @@ impl FesPlant {
         };
         let fatigue = self.fatigue.enabled.then_some(self.fatigue);
         let fitness = self.fitness;
-        let mean_fitness =
-            fatigue.map_or(1.0, |f| f.mean_over(fitness, activation, step));
+        let mean_fitness = fatigue.map_or(1.0, |f| f.mean_over(fitness, activation, step));
         if self.reset {
             self.state = [0.0; 4];
         } else {
@@ -232,8 +239,16 @@ impl FesPlant {
                             "communicationStepSize = {step} s: the Hill muscle (muscleModel = 1) integrates steps of at most {MAX_HILL_STEP} s"
                         ));
                     }
-                    let fitness_at = |t: f64| fatigue.map_or(1.0, |f| f.after(fitness, activation, t));
-                    hill_step(&self.arm_robot, &self.muscle, x, deliverable(w), fitness_at, step)
+                    let fitness_at =
+                        |t: f64| fatigue.map_or(1.0, |f| f.after(fitness, activation, t));
+                    hill_step(
+                        &self.arm_robot,
+                        &self.muscle,
+                        x,
+                        deliverable(w),
+                        fitness_at,
+                        step,
+                    )
                 }
             };
         }
@@ -304,7 +319,12 @@ pub fn hill_step(
     for n in 0..substeps {
         let t = n as f64 * dt;
         let along = |s: &[f64; 4], k: &[f64; 4], c: f64| -> [f64; 4] {
-            [s[0] + c * k[0], s[1] + c * k[1], s[2] + c * k[2], s[3] + c * k[3]]
+            [
+                s[0] + c * k[0],
+                s[1] + c * k[1],
+                s[2] + c * k[2],
+                s[3] + c * k[3],
+            ]
         };
         let k1 = derivative(t, &s);
         let k2 = derivative(t + dt / 2.0, &along(&s, &k1, dt / 2.0));
@@ -477,7 +497,10 @@ mod tests {
         // F_ma stays at F_ma(0); the defaults make the product 1, so the Hill plant's
         // response is the linear plant's (exact, closed form above) to within O(u)
         let u = 1e-4;
-        let mut hill = FesPlant { muscle_model: 1, ..FesPlant::default() };
+        let mut hill = FesPlant {
+            muscle_model: 1,
+            ..FesPlant::default()
+        };
         let mut linear = FesPlant::default();
         hill.stimulation = u;
         linear.stimulation = u;
@@ -489,12 +512,19 @@ mod tests {
             worst = worst.max((hill.position() - linear.position()).abs());
             largest = largest.max(linear.position().abs());
         }
-        assert!(worst < 1e-3 * largest, "relative deviation {:e}", worst / largest);
+        assert!(
+            worst < 1e-3 * largest,
+            "relative deviation {:e}",
+            worst / largest
+        );
         // and at half the pulse width range it is not linear: the model is really eq 5.
         // (At the steady velocity the recruitment's convexity, +33 % of torque, and the
         // force-velocity loss, -25 %, nearly cancel: the positions differ by about 1 %;
         // the torque is checked against eq 5 at the state.)
-        let mut hill = FesPlant { muscle_model: 1, ..FesPlant::default() };
+        let mut hill = FesPlant {
+            muscle_model: 1,
+            ..FesPlant::default()
+        };
         let mut linear = FesPlant::default();
         hill.stimulation = 0.5;
         linear.stimulation = 0.5;
@@ -507,18 +537,27 @@ mod tests {
         let p = &hill.muscle.hill;
         let e = (p.a2 * 0.5).exp();
         let recruited = p.a1 * (e - 1.0) / (e + p.a3);
-        assert!((hill.state[TORQUE] - recruited).abs() < 1e-6, "H_lad has settled");
+        assert!(
+            (hill.state[TORQUE] - recruited).abs() < 1e-6,
+            "H_lad has settled"
+        );
         let v = -hill.velocity() / p.max_velocity;
         let eq_5 = hill.state[TORQUE] * (0.54 * (5.69 * v + 0.51f64).atan() + 0.745);
         assert!((hill.torque() - eq_5).abs() < 1e-15);
-        assert!((recruited / 0.5 - 1.0).abs() > 0.3, "the recruitment is nonlinear there");
+        assert!(
+            (recruited / 0.5 - 1.0).abs() > 0.3,
+            "the recruitment is nonlinear there"
+        );
     }
 
     #[test]
     fn hill_integration_converges() {
         // the same run with internal steps 8 times shorter: RK4's error falls by 8^4
         let run = |step: f64, n: usize| {
-            let mut plant = FesPlant { muscle_model: 1, ..FesPlant::default() };
+            let mut plant = FesPlant {
+                muscle_model: 1,
+                ..FesPlant::default()
+            };
             plant.muscle.hill.passive_torque = 0.2;
             let mut out = Vec::new();
             for k in 0..n {
@@ -531,7 +570,10 @@ mod tests {
         let coarse = run(0.05, 200);
         let fine: Vec<[f64; 4]> = {
             // 0.05 split into 8 communication steps of 0.00625 with the input held over 0.05
-            let mut plant = FesPlant { muscle_model: 1, ..FesPlant::default() };
+            let mut plant = FesPlant {
+                muscle_model: 1,
+                ..FesPlant::default()
+            };
             plant.muscle.hill.passive_torque = 0.2;
             let mut out = Vec::new();
             for k in 0..200 {
@@ -553,7 +595,10 @@ mod tests {
 
     #[test]
     fn fitness_falls_under_held_stimulation_and_survives_the_reset() {
-        let mut plant = FesPlant { muscle_model: 1, ..FesPlant::default() };
+        let mut plant = FesPlant {
+            muscle_model: 1,
+            ..FesPlant::default()
+        };
         plant.fatigue.enabled = true;
         plant.exit_initialization(0.0, None).unwrap();
         let u = 0.6;
@@ -567,7 +612,11 @@ mod tests {
         for n in 1..=600 {
             plant.advance(0.05).unwrap();
             let exact = target + (1.0 - target) * (-k * n as f64 * 0.05).exp();
-            assert!((plant.fitness - exact).abs() < 1e-12, "{n}: {} vs {exact}", plant.fitness);
+            assert!(
+                (plant.fitness - exact).abs() < 1e-12,
+                "{n}: {} vs {exact}",
+                plant.fitness
+            );
         }
         assert!((plant.activation() - a).abs() < 1e-15);
         // a tired muscle pushes less than a fresh one for the same stimulation
@@ -590,9 +639,20 @@ mod tests {
 
     #[test]
     fn the_hill_muscle_ignores_a_masters_rounding_of_the_step() {
-        let jittered = [0.05, 0.04999999999998, 0.05000000000001, 0.049999999999999989];
-        let mut plant = FesPlant { muscle_model: 1, ..FesPlant::default() };
-        let mut reference = FesPlant { muscle_model: 1, ..FesPlant::default() };
+        let jittered = [
+            0.05,
+            0.04999999999998,
+            0.05000000000001,
+            0.049999999999999989,
+        ];
+        let mut plant = FesPlant {
+            muscle_model: 1,
+            ..FesPlant::default()
+        };
+        let mut reference = FesPlant {
+            muscle_model: 1,
+            ..FesPlant::default()
+        };
         for n in 0..400 {
             let u = 0.3 + 0.2 * (n as f64 * 0.1).sin();
             plant.stimulation = u;
@@ -621,12 +681,22 @@ mod tests {
         }
         assert!((plant.position() - 0.5 * fresh.position()).abs() < 1e-9 * fresh.position());
         // a step too long to integrate is refused, not attempted
-        let mut long = FesPlant { muscle_model: 1, ..FesPlant::default() };
+        let mut long = FesPlant {
+            muscle_model: 1,
+            ..FesPlant::default()
+        };
         assert!(long.advance(1e300).unwrap_err().contains("at most 100 s"));
         assert!(long.advance(f64::NAN).is_err());
         // an unknown muscle model is named
-        let mut bad = FesPlant { muscle_model: 2, ..FesPlant::default() };
-        assert!(bad.exit_initialization(0.0, None).unwrap_err().contains("muscleModel"));
+        let mut bad = FesPlant {
+            muscle_model: 2,
+            ..FesPlant::default()
+        };
+        assert!(
+            bad.exit_initialization(0.0, None)
+                .unwrap_err()
+                .contains("muscleModel")
+        );
     }
 
     #[test]

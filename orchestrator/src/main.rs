@@ -466,9 +466,8 @@ fn run(cli: Cli) -> Result<(), Error> {
             gain,
             jacobi,
         } => {
-            let system = system.unwrap_or_else(|| {
-                default_paper_system().with_file_name("session-fatigue.toml")
-            });
+            let system = system
+                .unwrap_or_else(|| default_paper_system().with_file_name("session-fatigue.toml"));
             let session = orchestrator::session::run(&orchestrator::session::SessionOptions {
                 system,
                 out: out.clone(),

@@ -88,7 +88,11 @@ pub fn per_trial(
     let kept: Vec<usize> = (0..trial.len()).filter(|n| resting[*n] == 0.0).collect();
     let pick = |c: &[f64]| kept.iter().map(|n| c[*n]).collect::<Vec<f64>>();
     let (trial, stimulation, fitness) = (pick(trial), pick(stimulation), pick(fitness));
-    let errors = metrics::complete_trials(metrics::per_trial(&trial, &pick(reference), &pick(position)));
+    let errors = metrics::complete_trials(metrics::per_trial(
+        &trial,
+        &pick(reference),
+        &pick(position),
+    ));
     let peak_stimulation = metrics::peaks(&trial, &stimulation);
     let peak_torque_demand = metrics::peaks(&trial, &pick(torque_demand));
     let mut out = Vec::with_capacity(errors.len());
@@ -139,7 +143,11 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
     let mut runs = Vec::new();
     let mut step = f64::NAN;
     for (name, mode, gain) in [("pd", 0i64, None), ("pilc", 1, Some(options.gain))] {
-        let mut overrides = vec![("controller".to_string(), "mode".to_string(), Value::Integer(mode))];
+        let mut overrides = vec![(
+            "controller".to_string(),
+            "mode".to_string(),
+            Value::Integer(mode),
+        )];
         if let Some(l) = gain {
             overrides.push(("controller".into(), "L".into(), Value::Real(l)));
         }
@@ -152,7 +160,9 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
             |_| {},
         )?;
         if let RunEnd::Failed { time, message } = &result.end {
-            return Err(Error::Simulation(format!("{file} ({name}): the run failed at t = {time}: {message}")));
+            return Err(Error::Simulation(format!(
+                "{file} ({name}): the run failed at t = {time}: {message}"
+            )));
         }
         step = result.step;
         let r = &result.recording;
@@ -219,7 +229,10 @@ fn write_outputs(session: &Session, out: &Path) -> Result<(), Error> {
             .map(|(i, r)| {
                 Series::line(
                     label(r),
-                    r.trials.iter().map(|t| (t.trial as f64, value(t))).collect(),
+                    r.trials
+                        .iter()
+                        .map(|t| (t.trial as f64, value(t)))
+                        .collect(),
                     PALETTE[i],
                 )
             })
@@ -233,7 +246,12 @@ fn write_outputs(session: &Session, out: &Path) -> Result<(), Error> {
             plots::SeriesLabelPosition::UpperRight,
         )
     };
-    figure("session_rmse.svg", "Tracking RMSE per trial, tiring muscle", "RMSE (m)", &|t| t.rmse)?;
+    figure(
+        "session_rmse.svg",
+        "Tracking RMSE per trial, tiring muscle",
+        "RMSE (m)",
+        &|t| t.rmse,
+    )?;
     figure(
         "session_peak_stimulation.svg",
         "Peak stimulation per trial (pulse width)",
@@ -269,12 +287,18 @@ pub fn report(session: &Session) -> String {
         let (Some(first), Some(last)) = (run.trials.first(), run.trials.last()) else {
             continue;
         };
-        let best = run.trials.iter().map(|t| t.rmse).fold(f64::INFINITY, f64::min);
+        let best = run
+            .trials
+            .iter()
+            .map(|t| t.rmse)
+            .fold(f64::INFINITY, f64::min);
         let at_bound = run
             .trials
             .iter()
             .find(|t| t.points_at_bound > 0)
-            .map_or("never".to_string(), |t| format!("{} ({} points)", t.trial, t.points_at_bound));
+            .map_or("never".to_string(), |t| {
+                format!("{} ({} points)", t.trial, t.points_at_bound)
+            });
         let _ = writeln!(
             r,
             "| {} | {:.4} / {:.4} / {:.4} | {:.3} / {:.3} | {:.3} / {:.3} | {:.3} / {:.3} | {} |",
@@ -298,7 +322,9 @@ pub fn report(session: &Session) -> String {
         session.runs.iter().find(|r| r.mode == 0),
         session.runs.iter().find(|r| r.mode == 1),
     ) {
-        if let (Some(a), Some(b), Some(b0)) = (pd.trials.last(), pilc.trials.last(), pilc.trials.first()) {
+        if let (Some(a), Some(b), Some(b0)) =
+            (pd.trials.last(), pilc.trials.last(), pilc.trials.first())
+        {
             let _ = writeln!(
                 r,
                 "\nIn the last trial (fitness {:.3} with PD alone, {:.3} with P-ILC) P-ILC tracks with an RMSE of {:.4} m against PD's {:.4} m ({:.0} %), \
@@ -309,10 +335,10 @@ pub fn report(session: &Session) -> String {
                 a.rmse,
                 100.0 * b.rmse / a.rmse,
                 b.peak_torque_demand / b0.peak_torque_demand,
-                pilc.trials
-                    .iter()
-                    .find(|t| t.points_at_bound > 0)
-                    .map_or("in no trial".to_string(), |t| format!("from trial {} on", t.trial))
+                pilc.trials.iter().find(|t| t.points_at_bound > 0).map_or(
+                    "in no trial".to_string(),
+                    |t| format!("from trial {} on", t.trial)
+                )
             );
         }
     }
@@ -338,12 +364,28 @@ mod tests {
         let stimulation = [0.2, 1.0, 0.5, 0., 0., 0.1, 0.3, 0.2, 0., 0., 0.];
         let demand = [0.2, 2.0, 0.5, 0., 0., 0.1, -0.4, 0.2, 0., 0., 0.];
         let fitness = [1.0, 0.9, 0.8, 0.85, 0.9, 0.9, 0.8, 0.7, 0.75, 0.8, 0.8];
-        let t = per_trial(&trial, &resting, &reference, &position, &stimulation, &demand, &fitness, 1.0);
+        let t = per_trial(
+            &trial,
+            &resting,
+            &reference,
+            &position,
+            &stimulation,
+            &demand,
+            &fitness,
+            1.0,
+        );
         assert_eq!(t.len(), 2);
         // trial 1: errors 0, 1, 2 -> sqrt(5 / 3); the rest's 9s are not counted
         assert!((t[0].rmse - (5.0f64 / 3.0).sqrt()).abs() < 1e-15);
         assert!((t[1].rmse - (1.0f64 / 3.0).sqrt()).abs() < 1e-15);
-        assert_eq!((t[0].peak_stimulation, t[0].peak_torque_demand, t[0].points_at_bound), (1.0, 2.0, 1));
+        assert_eq!(
+            (
+                t[0].peak_stimulation,
+                t[0].peak_torque_demand,
+                t[0].points_at_bound
+            ),
+            (1.0, 2.0, 1)
+        );
         assert_eq!((t[1].peak_torque_demand, t[1].points_at_bound), (0.4, 0));
         // fitness at the trial's first and last points (the rest's recovery shows in the
         // next trial's start)

@@ -522,14 +522,22 @@ fn paper_acceptance_at_the_default_step() {
     // the whole muscle behind the linearisation, with exact estimates, against the
     // paper's printed Tables 2 and 3 (measured: 0.00059 m at most, L = 0.9 trial 2)
     let tables = paper_tables();
-    let mut columns = vec![("hill_scenario1_pd".to_string(), numbers(&tables["table2_pd_only"]["rmse"]))];
+    let mut columns = vec![(
+        "hill_scenario1_pd".to_string(),
+        numbers(&tables["table2_pd_only"]["rmse"]),
+    )];
     for (gain, column) in tables["table3_p_ilc"]["rmse"].as_object().unwrap() {
         columns.push((format!("hill_scenario2_pilc_L{gain}"), numbers(column)));
     }
     for (name, paper) in columns {
         let ours = rmse(scenario(&summary, &name));
         for (k, p) in paper.iter().enumerate() {
-            assert!((ours[k] - p).abs() <= 0.0007, "{name} trial {}: {} vs paper {p}", k + 1, ours[k]);
+            assert!(
+                (ours[k] - p).abs() <= 0.0007,
+                "{name} trial {}: {} vs paper {p}",
+                k + 1,
+                ours[k]
+            );
         }
     }
 }

@@ -12,32 +12,61 @@ fn a_session_with_a_tiring_muscle() {
     let o = fes_ilc(&["-q", "session", "--out", out.path().to_str().unwrap()]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.path().join("session.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("session.json")).unwrap())
+            .unwrap();
     let runs = json["runs"].as_array().unwrap();
     let trials = |k: usize, field: &str| -> Vec<f64> {
-        runs[k]["trials"].as_array().unwrap().iter().map(|t| t[field].as_f64().unwrap()).collect()
+        runs[k]["trials"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t[field].as_f64().unwrap())
+            .collect()
     };
     for k in 0..2 {
-        assert_eq!(trials(k, "rmse").len(), 30, "30 trials, the stop time's point dropped");
+        assert_eq!(
+            trials(k, "rmse").len(),
+            30,
+            "30 trials, the stop time's point dropped"
+        );
         let (start, end) = (trials(k, "fitness_start"), trials(k, "fitness_end"));
         // the muscle tires within each trial and recovers during each rest
         for t in 0..30 {
-            assert!(end[t] < start[t], "trial {}: {} -> {}", t + 1, start[t], end[t]);
+            assert!(
+                end[t] < start[t],
+                "trial {}: {} -> {}",
+                t + 1,
+                start[t],
+                end[t]
+            );
         }
         for t in 0..29 {
             assert!(start[t + 1] > end[t], "rest after trial {}", t + 1);
         }
         assert!(end[29] < 0.7, "fatigue over the session: {}", end[29]);
         // the stimulation stays a pulse width
-        assert!(trials(k, "peak_stimulation").iter().all(|s| (0.0..=1.0).contains(s)));
+        assert!(
+            trials(k, "peak_stimulation")
+                .iter()
+                .all(|s| (0.0..=1.0).contains(s))
+        );
     }
     // PD alone loses the task as the muscle tires; P-ILC compensates, at a cost
     let (pd, pilc) = (trials(0, "rmse"), trials(1, "rmse"));
-    assert!(pd.windows(2).all(|w| w[1] > w[0]), "PD's RMSE grows with fatigue: {pd:?}");
+    assert!(
+        pd.windows(2).all(|w| w[1] > w[0]),
+        "PD's RMSE grows with fatigue: {pd:?}"
+    );
     assert!(pilc[29] < 0.5 * pd[29], "{} vs {}", pilc[29], pd[29]);
     let demand = trials(1, "peak_torque_demand");
     assert!(demand[29] > 2.0 * demand[0]);
-    for name in ["session_rmse.svg", "session_peak_stimulation.svg", "session_fitness.svg", "session.md", "session.csv"] {
+    for name in [
+        "session_rmse.svg",
+        "session_peak_stimulation.svg",
+        "session_fitness.svg",
+        "session.md",
+        "session.csv",
+    ] {
         assert!(out.path().join(name).is_file(), "{name}");
     }
 }
@@ -47,19 +76,36 @@ fn run_leaves_the_rests_out_of_the_metrics() {
     fmu("FesPlant");
     let out = tempfile::tempdir().unwrap();
     let system = workspace().join("orchestrator/systems/session-fatigue.toml");
-    let o = fes_ilc(&["-q", "run", system.to_str().unwrap(), "--out", out.path().to_str().unwrap()]);
+    let o = fes_ilc(&[
+        "-q",
+        "run",
+        system.to_str().unwrap(),
+        "--out",
+        out.path().to_str().unwrap(),
+    ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let trials: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.path().join("trials.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.path().join("trials.json")).unwrap())
+            .unwrap();
     let trials = trials.as_array().unwrap();
     assert_eq!(trials.len(), 30);
     // 201 points a trial: the 100 rest points after each are not counted
     assert!(trials.iter().all(|t| t["samples"].as_u64() == Some(201)));
     // and the RMSE is that of the trial's points, recomputed here from signals.csv
     let mut reader = csv::Reader::from_path(out.path().join("signals.csv")).unwrap();
-    let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_string).collect();
+    let header: Vec<String> = reader
+        .headers()
+        .unwrap()
+        .iter()
+        .map(str::to_string)
+        .collect();
     let at = |n: &str| header.iter().position(|h| h == n).unwrap();
-    let (t, rest, r, y) = (at("controller.trial"), at("controller.resting"), at("controller.reference"), at("plant.position"));
+    let (t, rest, r, y) = (
+        at("controller.trial"),
+        at("controller.resting"),
+        at("controller.reference"),
+        at("plant.position"),
+    );
     let mut sum = vec![0.0f64; 31];
     let mut count = vec![0usize; 31];
     for row in reader.records() {
@@ -81,9 +127,22 @@ fn run_leaves_the_rests_out_of_the_metrics() {
 fn session_refuses_a_system_without_its_signals() {
     let out = tempfile::tempdir().unwrap();
     let system = workspace().join("orchestrator/systems/paper.toml");
-    let o = fes_ilc(&["-q", "session", "--system", system.to_str().unwrap(), "--out", out.path().join("s").to_str().unwrap()]);
+    let o = fes_ilc(&[
+        "-q",
+        "session",
+        "--system",
+        system.to_str().unwrap(),
+        "--out",
+        out.path().join("s").to_str().unwrap(),
+    ]);
     assert_eq!(o.code, 2, "{}", o.stderr);
-    assert!(o.stderr.contains("paper.toml") && o.stderr.contains("controller.resting") && o.stderr.contains("plant.fitness"), "{}", o.stderr);
+    assert!(
+        o.stderr.contains("paper.toml")
+            && o.stderr.contains("controller.resting")
+            && o.stderr.contains("plant.fitness"),
+        "{}",
+        o.stderr
+    );
     assert!(!out.path().join("s").exists(), "nothing written");
 }
 
@@ -93,10 +152,21 @@ fn the_constrained_scheme_keeps_the_limit_whatever_the_recruitment_estimates() {
     fmu("FesPlant");
     let out = tempfile::tempdir().unwrap();
     let sweep = workspace().join("orchestrator/sweeps/hill_mismatch_constrained_grid.toml");
-    let o = fes_ilc(&["-q", "sweep", sweep.to_str().unwrap(), "--out", out.path().to_str().unwrap()]);
+    let o = fes_ilc(&[
+        "-q",
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.path().to_str().unwrap(),
+    ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let mut reader = csv::Reader::from_path(out.path().join("sweep.csv")).unwrap();
-    let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_string).collect();
+    let header: Vec<String> = reader
+        .headers()
+        .unwrap()
+        .iter()
+        .map(str::to_string)
+        .collect();
     let at = |n: &str| header.iter().position(|h| h == n).unwrap();
     let (status, growth, ratio) = (at("status"), at("growth_ratio"), at("final_velocity_ratio"));
     let mut n = 0;
@@ -104,7 +174,10 @@ fn the_constrained_scheme_keeps_the_limit_whatever_the_recruitment_estimates() {
         let row = row.unwrap();
         assert_eq!(&row[status], "ok");
         let (g, r): (f64, f64) = (row[growth].parse().unwrap(), row[ratio].parse().unwrap());
-        assert!(g <= 1.1 && r <= 1.02, "row {n}: growth {g}, velocity / limit {r}");
+        assert!(
+            g <= 1.1 && r <= 1.02,
+            "row {n}: growth {g}, velocity / limit {r}"
+        );
         n += 1;
     }
     assert_eq!(n, 81);

@@ -439,8 +439,16 @@ fn a_refusal_while_resuming_keeps_the_earlier_rows_and_nothing_of_this_run() {
         "[[grid]]\nparameter = \"controller.communicationStep\"\nvalues = [0.05, 0.025, 1e-9]\n",
     );
     let out = dir.path().join("out");
-    let refused_run =
-        || fes_ilc(&["sweep", sweep.to_str().unwrap(), "--threads", "1", "--out", out.to_str().unwrap()]);
+    let refused_run = || {
+        fes_ilc(&[
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--threads",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
     let first = refused_run();
     assert_eq!(first.code, 2, "{}", first.stderr);
     // the fingerprint is kept, no rows
@@ -458,7 +466,16 @@ fn a_refusal_while_resuming_keeps_the_earlier_rows_and_nothing_of_this_run() {
     std::fs::write(out.join("sweep.partial.csv"), &csv).unwrap();
     let second = refused_run();
     assert_eq!(second.code, 2, "{}", second.stderr);
-    assert!(second.stderr.contains("configuration 2 (controller.communicationStep = 1e-9) is refused"), "{}", second.stderr);
-    assert_eq!(std::fs::read_to_string(out.join("sweep.partial.csv")).unwrap(), csv);
+    assert!(
+        second
+            .stderr
+            .contains("configuration 2 (controller.communicationStep = 1e-9) is refused"),
+        "{}",
+        second.stderr
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("sweep.partial.csv")).unwrap(),
+        csv
+    );
     assert!(!out.join("sweep.csv").exists());
 }

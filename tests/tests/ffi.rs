@@ -371,7 +371,10 @@ fn a_tiring_muscle_and_its_rest_are_part_of_the_saved_state() {
     let end = fitness(&mut original);
     let mut fresh = Loop::whole_muscle(1, 0.1);
     let p = fresh.plant.deserialize_state(&plant_bytes).unwrap();
-    let c = fresh.controller.deserialize_state(&controller_bytes).unwrap();
+    let c = fresh
+        .controller
+        .deserialize_state(&controller_bytes)
+        .unwrap();
     fresh.plant.set_state(&p).unwrap();
     fresh.controller.set_state(&c).unwrap();
     fresh.index = 210;

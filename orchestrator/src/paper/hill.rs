@@ -9,7 +9,12 @@ use fes_plant::FesPlant;
 /// plant's torque against eq 5.7's H_lad driven by the controller's torque demand,
 /// integrated exactly (the linear muscle of eq 5.8 with the plant's wn and zeta, reset
 /// with the plant in each trial's reset step).
-pub(crate) fn residuals(run: &ScenarioRun, step: f64, natural_frequency: f64, damping_ratio: f64) -> Vec<f64> {
+pub(crate) fn residuals(
+    run: &ScenarioRun,
+    step: f64,
+    natural_frequency: f64,
+    damping_ratio: f64,
+) -> Vec<f64> {
     let torque = run.column("plant.torque");
     let demand = run.column("controller.torqueDemand");
     let mut shadow = FesPlant::default();
@@ -101,11 +106,18 @@ pub(crate) fn section(
             .and_then(|r| r.iter().find(|(n, _)| n == name))
             .and_then(|(_, v)| v.get(k).copied())
     };
-    let _ = writeln!(t, "RMSE per trial (m), linear muscle / Hill muscle / residual (N.m):\n");
+    let _ = writeln!(
+        t,
+        "RMSE per trial (m), linear muscle / Hill muscle / residual (N.m):\n"
+    );
     let _ = writeln!(
         t,
         "| trial | {} |",
-        pairs.iter().map(|p| p.0.clone()).collect::<Vec<_>>().join(" | ")
+        pairs
+            .iter()
+            .map(|p| p.0.clone())
+            .collect::<Vec<_>>()
+            .join(" | ")
     );
     let _ = writeln!(t, "|---|{}", "---|".repeat(pairs.len()));
     let mut largest = Largest::default();
@@ -133,7 +145,11 @@ pub(crate) fn section(
         t,
         "\nLargest RMSE difference between the Hill and the linear muscle: {:.5} m ({}, trial {}); \
          largest linearisation residual: {:.4} N.m ({}, trial {}).\n",
-        largest.value, largest.scenario, largest.trial, largest_residual.value, largest_residual.scenario,
+        largest.value,
+        largest.scenario,
+        largest.trial,
+        largest_residual.value,
+        largest_residual.scenario,
         largest_residual.trial
     );
     // over the trials the paper's tables list
@@ -151,7 +167,12 @@ pub(crate) fn section(
         t,
         "Over the trials the paper's Tables 2 and 3 list, the largest difference from the linear muscle is {:.5} m ({}, trial {}), \
          and from the paper's printed values {:.5} m ({}, trial {}).\n",
-        listed.value, listed.scenario, listed.trial, from_paper.value, from_paper.scenario, from_paper.trial
+        listed.value,
+        listed.scenario,
+        listed.trial,
+        from_paper.value,
+        from_paper.scenario,
+        from_paper.trial
     );
     let _ = writeln!(
         t,

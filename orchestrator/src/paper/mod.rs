@@ -155,15 +155,12 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     let loaded = LoadedSystem::load(system, options.max_unpacked_bytes)?;
     // the trial structure is the controller's: its trialDuration in force, at the step
     // of this run; the system's own trial_duration (which sets the stop time) must agree
-    let controller = loaded
-        .system
-        .fmu_named("controller")
-        .ok_or_else(|| {
-            Error::Input(format!(
-                "{}: no FMU named controller",
-                options.system.display()
-            ))
-        })?;
+    let controller = loaded.system.fmu_named("controller").ok_or_else(|| {
+        Error::Input(format!(
+            "{}: no FMU named controller",
+            options.system.display()
+        ))
+    })?;
     let trial_duration = loaded
         .value_in_force(controller, "trialDuration")
         .ok_or_else(|| {
@@ -296,11 +293,14 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     draw_figures(&runs, &summary, &tables, &options.out)?;
     let text = tables_text(&summary, &tables);
     // the whole muscle beside the linear one, and how far from exact its linearisation is
-    let residuals: Option<Vec<(String, Vec<f64>)>> =
-        (options.ordering == Ordering::GaussSeidel || options.feedthrough != Feedthrough::Direct).then(|| {
+    let residuals: Option<Vec<(String, Vec<f64>)>> = (options.ordering == Ordering::GaussSeidel
+        || options.feedthrough != Feedthrough::Direct)
+        .then(|| {
             let plant = loaded.system.fmu_named("plant");
             let setting = |name: &str, default: f64| {
-                plant.and_then(|p| loaded.value_in_force(p, name)).unwrap_or(default)
+                plant
+                    .and_then(|p| loaded.value_in_force(p, name))
+                    .unwrap_or(default)
             };
             let muscle = fes_plant::muscle::MuscleParameters::default();
             let (wn, zeta) = (
@@ -309,7 +309,12 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
             );
             runs.iter()
                 .filter(|r| r.scenario.hill)
-                .map(|r| (r.scenario.name.clone(), hill::residuals(r, options.step, wn, zeta)))
+                .map(|r| {
+                    (
+                        r.scenario.name.clone(),
+                        hill::residuals(r, options.step, wn, zeta),
+                    )
+                })
                 .collect()
         });
     let saturation: Vec<(String, (f64, f64))> = runs

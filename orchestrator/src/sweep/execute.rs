@@ -348,7 +348,9 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
     let results = match results {
         Ok(results) => results,
         Err(refusal) => {
-            let file = partial.into_inner().map_err(|_| Error::Input("the partial file's lock".into()))?;
+            let file = partial
+                .into_inner()
+                .map_err(|_| Error::Input("the partial file's lock".into()))?;
             if fresh {
                 drop(file);
                 let _ = std::fs::remove_file(&partial_path);
