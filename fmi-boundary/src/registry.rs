@@ -9,6 +9,7 @@ const SLOTS: usize = 4096;
 
 static LIVE: [AtomicUsize; SLOTS] = [const { AtomicUsize::new(0) }; SLOTS];
 
+#[inline]
 fn home(address: usize) -> usize {
     ((address as u64 >> 4).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 52) as usize % SLOTS
 }
@@ -27,8 +28,13 @@ pub fn insert(address: usize) -> bool {
         })
 }
 
+/// Whether `address` is live: one load where no two live instances share a home slot
+/// (the usual case), the probe sequence otherwise.
+#[inline]
 pub fn contains(address: usize) -> bool {
-    address != 0 && probe(address).any(|slot| slot.load(Ordering::Acquire) == address)
+    address != 0
+        && (LIVE[home(address)].load(Ordering::Acquire) == address
+            || probe(address).any(|slot| slot.load(Ordering::Acquire) == address))
 }
 
 /// Unregister; true exactly once per registered address.

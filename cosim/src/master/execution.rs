@@ -26,17 +26,32 @@ pub struct Execution<'a> {
     pub observed: Vec<(String, VariableRef)>,
 }
 
+/// A batch of the plan and where its values sit in the flat value buffer.
+struct Placed {
+    batch: Batch,
+    at: usize,
+}
+
 /// One level of the exchange: its reads (sources, and observed signals final here),
-/// then its writes, one call per slave and type each.
+/// then its writes, one call per slave and type each. Positions are indices into the
+/// plan's two flat buffers, resolved once per run.
 struct Stage {
-    reads: Vec<Batch>,
-    read_values: Vec<Vec<f64>>,
+    reads: Vec<Placed>,
     /// per connection: its index, where its source was read, where its value is written
-    links: Vec<(usize, (usize, usize), (usize, usize))>,
-    /// per observed signal read here: (index in the row, read batch, position)
-    observed: Vec<(usize, usize, usize)>,
-    writes: Vec<Batch>,
-    write_values: Vec<Vec<f64>>,
+    links: Vec<(usize, usize, usize)>,
+    writes: Vec<Placed>,
+}
+
+/// The exchange of one run, resolved once: every value read lands in `read_values`,
+/// every value written is taken from `write_values`, at positions fixed by the plan.
+struct Plan {
+    stages: Vec<Stage>,
+    /// observed signals that no level reads: read once after the exchange
+    after: Vec<Placed>,
+    /// per observed signal, in row order: its position in `read_values`
+    observed: Vec<usize>,
+    read_values: Vec<f64>,
+    write_values: Vec<f64>,
 }
 
 /// Where each variable sits in a list of batches, adding it (once) if it is not there.
@@ -65,19 +80,30 @@ fn place(list: &mut Vec<Batch>, v: VariableRef) -> (usize, usize) {
     (b, p)
 }
 
-fn values_for(list: &[Batch]) -> Vec<Vec<f64>> {
-    list.iter().map(|b| vec![0.0; b.vrs.len()]).collect()
+/// Lay batches out one after another from `start`; returns them and the end.
+fn lay_out(list: Vec<Batch>, start: usize) -> (Vec<Placed>, usize) {
+    let mut at = start;
+    let placed = list
+        .into_iter()
+        .map(|batch| {
+            let p = Placed { at, batch };
+            at += p.batch.vrs.len();
+            p
+        })
+        .collect();
+    (placed, at)
 }
 
 fn read_all(
     slaves: &mut [Box<dyn Slave + '_>],
-    list: &[Batch],
-    values: &mut [Vec<f64>],
+    list: &[Placed],
+    values: &mut [f64],
 ) -> Result<(), String> {
-    for (b, out) in list.iter().zip(values.iter_mut()) {
-        slaves[b.slave]
-            .get_numbers(b.kind, &b.vrs, out)
-            .map_err(|e| format!("{}: {}", slaves[b.slave].name(), e.message))?;
+    for Placed { batch: b, at } in list {
+        let slave = &mut slaves[b.slave];
+        if let Err(e) = slave.get_numbers(b.kind, &b.vrs, &mut values[*at..*at + b.vrs.len()]) {
+            return Err(format!("{}: {}", slave.name(), e.message));
+        }
     }
     Ok(())
 }
@@ -92,12 +118,14 @@ impl Execution<'_> {
     }
 
     /// The stages of this ordering, and the observed signals read after the exchange.
-    fn plan(&self, ordering: Ordering) -> (Vec<Stage>, Vec<Batch>, Vec<(usize, usize, usize)>) {
+    fn plan(&self, ordering: Ordering) -> Plan {
         let levels: Vec<Vec<usize>> = match ordering {
             Ordering::GaussSeidel => self.order.clone(),
             Ordering::Jacobi => vec![self.order.iter().flatten().copied().collect()],
         };
-        let mut stages: Vec<Stage> = levels
+        // first in batches per level: (reads, writes, links by batch and position)
+        type Links = Vec<(usize, (usize, usize), (usize, usize))>;
+        let mut levels_batched: Vec<(Vec<Batch>, Vec<Batch>, Links)> = levels
             .iter()
             .map(|level| {
                 let mut reads = Vec::new();
@@ -109,22 +137,16 @@ impl Execution<'_> {
                         (*i, place(&mut reads, c.from), place(&mut writes, c.to))
                     })
                     .collect();
-                Stage {
-                    read_values: Vec::new(),
-                    write_values: Vec::new(),
-                    reads,
-                    links,
-                    observed: Vec::new(),
-                    writes,
-                }
+                (reads, writes, links)
             })
             .collect();
         let mut after: Vec<Batch> = Vec::new();
-        let mut after_at = Vec::new();
-        for (o, (_, v)) in self.observed.iter().enumerate() {
+        // per observed signal: Some(level) or None (after), batch and position
+        let mut observed_at: Vec<(Option<usize>, usize, usize)> = Vec::new();
+        for (_, v) in self.observed.iter() {
             let level = match ordering {
                 // before any write: the values the other slaves receive
-                Ordering::Jacobi if !stages.is_empty() => Some(0),
+                Ordering::Jacobi if !levels_batched.is_empty() => Some(0),
                 Ordering::Jacobi => None,
                 Ordering::GaussSeidel => {
                     // the first level from which on nothing written can change v
@@ -137,42 +159,71 @@ impl Execution<'_> {
                         })
                         .map_or(0, |i| i + 1);
                     // a level that reads from this slave and type anyway
-                    (first..stages.len()).find(|j| {
-                        stages[*j]
-                            .reads
+                    (first..levels_batched.len()).find(|j| {
+                        levels_batched[*j]
+                            .0
                             .iter()
                             .any(|b| b.slave == v.slave && b.kind == v.kind)
                     })
                 }
             };
-            match level {
-                Some(j) => {
-                    let (b, p) = place(&mut stages[j].reads, *v);
-                    stages[j].observed.push((o, b, p));
-                }
-                None => {
-                    let (b, p) = place(&mut after, *v);
-                    after_at.push((o, b, p));
-                }
-            }
+            let (b, p) = match level {
+                Some(j) => place(&mut levels_batched[j].0, *v),
+                None => place(&mut after, *v),
+            };
+            observed_at.push((level, b, p));
         }
-        for s in &mut stages {
-            s.read_values = values_for(&s.reads);
-            s.write_values = values_for(&s.writes);
+        // then flat: every level's reads one after another, then the reads after
+        let (mut read_end, mut write_end) = (0, 0);
+        let mut read_starts: Vec<Vec<usize>> = Vec::new();
+        let mut stages = Vec::new();
+        for (reads, writes, links) in levels_batched {
+            let (reads, end) = lay_out(reads, read_end);
+            read_end = end;
+            let (writes, end) = lay_out(writes, write_end);
+            write_end = end;
+            let links = links
+                .into_iter()
+                .map(|(i, (rb, rp), (wb, wp))| (i, reads[rb].at + rp, writes[wb].at + wp))
+                .collect();
+            read_starts.push(reads.iter().map(|r| r.at).collect());
+            stages.push(Stage {
+                reads,
+                links,
+                writes,
+            });
         }
-        (stages, after, after_at)
+        let (after, end) = lay_out(after, read_end);
+        let observed = observed_at
+            .into_iter()
+            .map(|(level, b, p)| match level {
+                Some(j) => read_starts[j][b] + p,
+                None => after[b].at + p,
+            })
+            .collect();
+        Plan {
+            stages,
+            after,
+            observed,
+            read_values: vec![0.0; end],
+            write_values: vec![0.0; write_end],
+        }
     }
 
-    /// The exchange at one point: every stage's reads, links and writes; the observed
-    /// values land in `row`.
-    fn exchange(&mut self, stages: &mut [Stage], row: &mut [f64]) -> Result<(), String> {
-        for stage in stages.iter_mut() {
-            read_all(&mut self.slaves, &stage.reads, &mut stage.read_values)?;
-            for (o, b, p) in &stage.observed {
-                row[*o] = stage.read_values[*b][*p];
-            }
-            for (i, (rb, rp), (wb, wp)) in &stage.links {
-                let value = stage.read_values[*rb][*rp];
+    /// The exchange at one point: every stage's reads, links and writes, then the reads
+    /// of what no stage read; the observed values land in `row`.
+    fn exchange(&mut self, plan: &mut Plan, row: &mut [f64]) -> Result<(), String> {
+        let Plan {
+            stages,
+            after,
+            observed,
+            read_values,
+            write_values,
+        } = plan;
+        for stage in stages.iter() {
+            read_all(&mut self.slaves, &stage.reads, read_values)?;
+            for (i, from, to) in &stage.links {
+                let value = read_values[*from];
                 if !value.is_finite() {
                     let label = &self.connections[*i].label;
                     return Err(format!(
@@ -180,13 +231,20 @@ impl Execution<'_> {
                         label.split(" -> ").next().unwrap_or("")
                     ));
                 }
-                stage.write_values[*wb][*wp] = self.connections[*i].transformation.apply(value);
+                write_values[*to] = self.connections[*i].transformation.apply(value);
             }
-            for (b, values) in stage.writes.iter().zip(&stage.write_values) {
-                self.slaves[b.slave]
-                    .set_numbers(b.kind, &b.vrs, values)
-                    .map_err(|e| format!("{}: {}", self.slaves[b.slave].name(), e.message))?;
+            for Placed { batch: b, at } in &stage.writes {
+                let slave = &mut self.slaves[b.slave];
+                if let Err(e) =
+                    slave.set_numbers(b.kind, &b.vrs, &write_values[*at..*at + b.vrs.len()])
+                {
+                    return Err(format!("{}: {}", slave.name(), e.message));
+                }
             }
+        }
+        read_all(&mut self.slaves, after, read_values)?;
+        for (value, at) in row.iter_mut().zip(observed.iter()) {
+            *value = read_values[*at];
         }
         Ok(())
     }
@@ -198,23 +256,27 @@ impl Execution<'_> {
         for observer in observers.iter_mut() {
             observer.start(&names, config.steps + 1);
         }
-        let (mut stages, after, after_at) = self.plan(config.ordering);
-        let mut after_values = values_for(&after);
+        let end = self.run_points(config, observers);
+        for observer in observers.iter_mut() {
+            observer.finish();
+        }
+        end
+    }
+
+    fn run_points(&mut self, config: &RunConfig, observers: &mut [&mut dyn Observer]) -> RunEnd {
+        let mut plan = self.plan(config.ordering);
         let mut row = vec![0.0; self.observed.len()];
         for n in 0..=config.steps {
             let time = config.time(n);
             let fail = |message: String| RunEnd::Failed { time, message };
-            if let Err(message) = self.exchange(&mut stages, &mut row) {
+            if let Err(message) = self.exchange(&mut plan, &mut row) {
                 return fail(message);
             }
-            if let Err(message) = read_all(&mut self.slaves, &after, &mut after_values) {
-                return fail(message);
-            }
-            for (o, b, p) in &after_at {
-                row[*o] = after_values[*b][*p];
-            }
-            if let Some(o) = row.iter().position(|v| !v.is_finite()) {
-                return fail(format!("{} is {}", self.observed[o].0, row[o]));
+            // x * 0 is NaN exactly when x is not finite: one sum tells whether any is
+            if row.iter().map(|v| v * 0.0).sum::<f64>().is_nan() {
+                if let Some(o) = row.iter().position(|v| !v.is_finite()) {
+                    return fail(format!("{} is {}", self.observed[o].0, row[o]));
+                }
             }
             for observer in observers.iter_mut() {
                 observer.observe(n, time, &row);

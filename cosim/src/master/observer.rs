@@ -8,6 +8,8 @@ pub trait Observer {
     fn start(&mut self, _names: &[String], _points: u64) {}
     /// Communication point `n` at `time`, after the exchange: the observed values.
     fn observe(&mut self, n: u64, time: f64, values: &[f64]);
+    /// Once after the last point the run reached, however it ended.
+    fn finish(&mut self) {}
 }
 
 /// Recorded signals, column by column; row n is the communication point n.
@@ -27,10 +29,13 @@ impl Recording {
     }
 }
 
-/// Keeps every observed signal at every point.
+/// Keeps every observed signal at every point. During the run the points are kept
+/// row by row (one copy of the row a point); [`Observer::finish`] turns them into the
+/// recording's columns.
 #[derive(Debug, Default)]
 pub struct Recorder {
     pub recording: Recording,
+    rows: Vec<f64>,
 }
 
 impl Observer for Recorder {
@@ -39,14 +44,24 @@ impl Observer for Recorder {
         self.recording = Recording {
             time: Vec::with_capacity(capacity),
             names: names.to_vec(),
-            columns: names.iter().map(|_| Vec::with_capacity(capacity)).collect(),
+            columns: vec![Vec::new(); names.len()],
         };
+        self.rows = Vec::with_capacity(capacity * names.len());
     }
 
     fn observe(&mut self, _n: u64, time: f64, values: &[f64]) {
         self.recording.time.push(time);
-        for (column, value) in self.recording.columns.iter_mut().zip(values) {
-            column.push(*value);
+        self.rows.extend_from_slice(values);
+    }
+
+    fn finish(&mut self) {
+        let width = self.recording.columns.len();
+        if width == 0 {
+            return;
+        }
+        let rows = std::mem::take(&mut self.rows);
+        for (j, column) in self.recording.columns.iter_mut().enumerate() {
+            column.extend(rows.iter().skip(j).step_by(width));
         }
     }
 }

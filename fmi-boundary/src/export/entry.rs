@@ -43,12 +43,14 @@ pub(crate) fn guard<T>(fallback: T, body: impl FnOnce() -> T) -> T {
 }
 
 /// Common entry: panic guard, live-instance check, state table, error handling.
+/// The panic hook is already silenced here: a live instance was made by
+/// fmi2Instantiate, whose [`guard`] installs it.
+#[inline]
 pub(crate) fn enter<M: Model>(
     c: fmi2Component,
     function: Function,
     body: impl FnOnce(&mut ModelInstance<M>) -> Result<fmi2Status, String>,
 ) -> fmi2Status {
-    silence_panics();
     {
         if c.is_null() || !registry::contains(c as usize) {
             return ERROR;

@@ -147,7 +147,16 @@ impl<M: Model> ModelInstance<M> {
         }
     }
 
+    #[inline]
     pub(crate) fn check_settable(&self, variable: &Variable<M>) -> Result<(), String> {
+        if variable.causality == Causality::Input {
+            return Ok(());
+        }
+        self.check_settable_other(variable)
+    }
+
+    #[inline(never)]
+    fn check_settable_other(&self, variable: &Variable<M>) -> Result<(), String> {
         let allowed = match variable.causality {
             Causality::Input => true,
             Causality::Parameter => match variable.variability {

@@ -56,48 +56,61 @@ impl CheckedValue for bool {
     }
 }
 
+#[inline]
 pub(crate) fn check_output<M, T: CheckedValue + std::fmt::Display>(
     variable: &Variable<M>,
     value: &T,
 ) -> Result<(), String> {
     if value.non_finite() {
-        Err(format!(
-            "fmi2GetReal: {} is {value}, not a finite number",
-            variable.name
-        ))
+        Err(not_finite(variable, value))
     } else {
         Ok(())
     }
 }
 
+#[cold]
+#[inline(never)]
+fn not_finite<M>(variable: &Variable<M>, value: &dyn std::fmt::Display) -> String {
+    format!(
+        "fmi2GetReal: {} is {value}, not a finite number",
+        variable.name
+    )
+}
+
 /// A value a setter would store must lie within the variable's declared min and max
 /// (modelDescription), so that no model sees a value outside its documented range.
+#[inline]
 pub(crate) fn check_range<M>(
     function: &str,
     variable: &Variable<M>,
     value: f64,
 ) -> Result<(), String> {
-    if let Some(min) = variable.min {
-        if value < min {
-            return Err(format!(
-                "{function}: {} = {} is below its minimum {}",
-                variable.name,
-                short_number(value),
-                short_number(min)
-            ));
-        }
+    let below = variable.min.is_some_and(|min| value < min);
+    let above = variable.max.is_some_and(|max| value > max);
+    if below || above {
+        Err(out_of_range(function, variable, value))
+    } else {
+        Ok(())
     }
-    if let Some(max) = variable.max {
-        if value > max {
-            return Err(format!(
-                "{function}: {} = {} is above its maximum {}",
-                variable.name,
-                short_number(value),
-                short_number(max)
-            ));
-        }
+}
+
+#[cold]
+#[inline(never)]
+fn out_of_range<M>(function: &str, variable: &Variable<M>, value: f64) -> String {
+    match (variable.min, variable.max) {
+        (Some(min), _) if value < min => format!(
+            "{function}: {} = {} is below its minimum {}",
+            variable.name,
+            short_number(value),
+            short_number(min)
+        ),
+        (_, max) => format!(
+            "{function}: {} = {} is above its maximum {}",
+            variable.name,
+            short_number(value),
+            short_number(max.unwrap_or(f64::INFINITY))
+        ),
     }
-    Ok(())
 }
 
 getter!(get_real, fmi2Real, VariableType::Real, Real, |v: f64| v);
