@@ -350,7 +350,17 @@ impl FmuInstance {
         })
     }
 
+    #[inline]
     fn check(&self, function: &'static str, status: fmi2Status) -> Result<(), CallError> {
+        if status == fmi2Status_fmi2OK {
+            return Ok(());
+        }
+        self.check_other(function, status)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn check_other(&self, function: &'static str, status: fmi2Status) -> Result<(), CallError> {
         match Status::from_raw(status) {
             Status::Ok | Status::Warning => Ok(()),
             other => Err(CallError {
@@ -464,6 +474,9 @@ impl FmuInstance {
                 message: Some("not exported".into()),
             })?;
         let status = unsafe { f(self.component, time, step, 1) };
+        if status == fmi2Status_fmi2OK {
+            return Ok(StepOutcome::Completed);
+        }
         match Status::from_raw(status) {
             Status::Ok | Status::Warning => Ok(StepOutcome::Completed),
             Status::Discard => {
