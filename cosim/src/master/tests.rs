@@ -278,6 +278,7 @@ fn a_failing_step_keeps_what_was_recorded() {
     let mut e = Execution {
         slaves: vec![Box::new(Mock {
             state: 1.0,
+            increment: 0.5,
             fail_at: Some(0.2),
             ..*unboxed_mock("a")
         })],
@@ -298,6 +299,8 @@ fn a_failing_step_keeps_what_was_recorded() {
         },
     );
     assert_eq!(r.time.len(), 3);
+    // the points reached, as columns: y = 1 + 0.5 n at points 0, 1 and 2
+    assert_eq!(r.column("a.y"), Some(&[1.0, 1.5, 2.0][..]));
     match end {
         RunEnd::Failed { time, message } => {
             assert!((time - 0.2).abs() < 1e-12);
@@ -338,4 +341,36 @@ fn run_recorded(e: &mut Execution, config: &RunConfig) -> (Recording, RunEnd) {
     let mut recorder = Recorder::default();
     let end = e.run(config, &mut [&mut recorder]);
     (recorder.recording, end)
+}
+
+#[test]
+fn the_recording_has_one_column_per_signal_in_order() {
+    // two slaves, y = state + n * increment each, observed in an order unlike theirs
+    let mut e = Execution {
+        slaves: vec![mock("a", 0.0, 1.0, 1.0), mock("b", 0.0, -2.0, 0.25)],
+        connections: vec![],
+        order: vec![],
+        feedthrough: vec![],
+        outputs: HashSet::new(),
+        observed: vec![
+            ("b.y".into(), var(1, 1)),
+            ("a.y".into(), var(0, 1)),
+            ("b.y again".into(), var(1, 1)),
+        ],
+    };
+    let (r, end) = run_recorded(
+        &mut e,
+        &RunConfig {
+            start_time: 0.0,
+            step: 0.1,
+            steps: 4,
+            ordering: Ordering::GaussSeidel,
+            times: None,
+        },
+    );
+    assert_eq!(end, RunEnd::Completed);
+    let b: Vec<f64> = (0..5).map(|n| -2.0 + 0.25 * n as f64).collect();
+    let a: Vec<f64> = (0..5).map(|n| 1.0 + n as f64).collect();
+    assert_eq!(r.names, ["b.y", "a.y", "b.y again"]);
+    assert_eq!(r.columns, vec![b.clone(), a, b]);
 }
