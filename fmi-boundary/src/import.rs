@@ -399,19 +399,27 @@ impl FmuInstance {
         call!(self, fmi2Reset)
     }
 
+    #[inline]
     fn lengths(function: &'static str, a: usize, b: usize) -> Result<(), CallError> {
         if a != b {
-            return Err(CallError {
-                function,
-                status: Status::Error,
-                message: Some(format!(
-                    "expected as many values as value references ({a}) but got {b}"
-                )),
-            });
+            return Err(Self::length_mismatch(function, a, b));
         }
         Ok(())
     }
 
+    #[cold]
+    #[inline(never)]
+    fn length_mismatch(function: &'static str, a: usize, b: usize) -> CallError {
+        CallError {
+            function,
+            status: Status::Error,
+            message: Some(format!(
+                "expected as many values as value references ({a}) but got {b}"
+            )),
+        }
+    }
+
+    #[inline]
     pub fn get_real(&mut self, vr: &[u32], values: &mut [f64]) -> Result<(), CallError> {
         Self::lengths("fmi2GetReal", vr.len(), values.len())?;
         call!(
@@ -423,11 +431,13 @@ impl FmuInstance {
         )
     }
 
+    #[inline]
     pub fn set_real(&mut self, vr: &[u32], values: &[f64]) -> Result<(), CallError> {
         Self::lengths("fmi2SetReal", vr.len(), values.len())?;
         call!(self, fmi2SetReal, vr.as_ptr(), vr.len(), values.as_ptr())
     }
 
+    #[inline]
     pub fn get_integer(&mut self, vr: &[u32], values: &mut [i32]) -> Result<(), CallError> {
         Self::lengths("fmi2GetInteger", vr.len(), values.len())?;
         call!(
@@ -439,12 +449,14 @@ impl FmuInstance {
         )
     }
 
+    #[inline]
     pub fn set_integer(&mut self, vr: &[u32], values: &[i32]) -> Result<(), CallError> {
         Self::lengths("fmi2SetInteger", vr.len(), values.len())?;
         call!(self, fmi2SetInteger, vr.as_ptr(), vr.len(), values.as_ptr())
     }
 
     /// Booleans as fmi2Boolean (C int: 0 false, anything else true).
+    #[inline]
     pub fn get_boolean(&mut self, vr: &[u32], values: &mut [i32]) -> Result<(), CallError> {
         Self::lengths("fmi2GetBoolean", vr.len(), values.len())?;
         call!(
@@ -456,12 +468,14 @@ impl FmuInstance {
         )
     }
 
+    #[inline]
     pub fn set_boolean(&mut self, vr: &[u32], values: &[i32]) -> Result<(), CallError> {
         Self::lengths("fmi2SetBoolean", vr.len(), values.len())?;
         call!(self, fmi2SetBoolean, vr.as_ptr(), vr.len(), values.as_ptr())
     }
 
     /// fmi2DoStep. Discard is an outcome (with fmi2Terminated asked when available).
+    #[inline]
     pub fn do_step(&mut self, time: f64, step: f64) -> Result<StepOutcome, CallError> {
         let f = self
             .library

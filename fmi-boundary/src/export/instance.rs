@@ -51,6 +51,7 @@ pub struct ModelInstance<M: Model> {
 /// The slot of a type in the value-reference index: an enumeration is read and
 /// written as an Integer (FMI 2.0), and this layer has no String variables (slot 3,
 /// always empty).
+#[inline]
 pub(crate) fn type_slot(t: VariableType) -> usize {
     match t {
         VariableType::Real => 0,
@@ -90,6 +91,7 @@ impl<M: Model> ModelInstance<M> {
 
     /// After fmi2Set*: a parameter set before initialisation ends may change outputs
     /// that derive from it (see [`Model::parameters_changed`]).
+    #[inline]
     pub(crate) fn after_set(&mut self, parameter: bool) {
         if parameter
             && matches!(

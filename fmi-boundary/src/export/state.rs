@@ -37,6 +37,7 @@ pub enum Function {
 impl Function {
     /// The state table: in which states each function may be called, as a bit mask
     /// over [`MachineState`] (checked on every call, so one AND).
+    #[inline]
     pub const fn states(self) -> u8 {
         use MachineState::*;
         const fn bits(states: &[MachineState]) -> u8 {
@@ -79,6 +80,7 @@ impl Function {
         }
     }
 
+    #[inline]
     pub fn allowed(self, state: MachineState) -> bool {
         self.states() & (1 << state as u8) != 0
     }
