@@ -22,6 +22,8 @@ pub struct FmuSlave {
     booleans: Vec<i32>,
 }
 
+#[cold]
+#[inline(never)]
 fn slave_error(e: fmi_boundary::import::CallError) -> SlaveError {
     SlaveError {
         message: e.to_string(),
