@@ -108,10 +108,15 @@ pub fn controller_of(
     loaded: &cosim::simulation::LoadedSystem,
     extra: &[(String, f64)],
 ) -> Result<FesController, Error> {
-    let index = loaded
-        .fmus
+    // the FesController named controller (the paper's), else the first FesController
+    let controllers: Vec<usize> = (0..loaded.fmus.len())
+        .filter(|i| loaded.fmus[*i].description.model_name == "FesController")
+        .collect();
+    let index = controllers
         .iter()
-        .position(|f| f.description.model_name == "FesController")
+        .copied()
+        .find(|i| Some(*i) == loaded.system.fmu_named("controller"))
+        .or(controllers.first().copied())
         .ok_or_else(|| {
             Error::Input(format!(
                 "{}: no FesController in the system",

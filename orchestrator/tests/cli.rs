@@ -888,6 +888,45 @@ fn runs_beyond_the_limits_are_refused_before_any_allocation() {
     );
 }
 
+/// The packaged FesController's shared library.
+fn controller_library() -> Vec<u8> {
+    let file = std::fs::File::open(fmu("FesController")).unwrap();
+    let mut zip = zip::ZipArchive::new(file).unwrap();
+    let mut entry = zip.by_name("binaries/linux64/FesController.so").unwrap();
+    let mut bytes = Vec::new();
+    std::io::Read::read_to_end(&mut entry, &mut bytes).unwrap();
+    bytes
+}
+
+#[test]
+fn paper_refuses_a_controller_that_is_another_model() {
+    // the controller's own library and variables under another model name: the
+    // paper's convergence analysis finds FesController by model, so it must be it
+    let dir = tempfile::tempdir().unwrap();
+    let description =
+        std::fs::read_to_string(workspace().join("modelDescription/FesController.xml"))
+            .unwrap()
+            .replacen(
+                "modelName=\"FesController\"",
+                "modelName=\"OtherController\"",
+                1,
+            );
+    let other = archive(
+        dir.path(),
+        "Other.fmu",
+        vec![
+            Entry::File("modelDescription.xml", description.into_bytes()),
+            Entry::File("binaries/linux64/FesController.so", controller_library()),
+        ],
+    );
+    let other = other.to_str().unwrap().to_string();
+    run_refused(
+        "paper",
+        |t| t.replace(fmu("FesController").to_str().unwrap(), &other),
+        "the FMU named controller has modelName \"OtherController\"; the paper's scenarios need a FesController",
+    );
+}
+
 #[test]
 fn paper_refuses_a_system_that_is_not_the_papers() {
     run_refused(

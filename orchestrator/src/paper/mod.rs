@@ -161,6 +161,15 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
             options.system.display()
         ))
     })?;
+    // the convergence analysis finds the controller by its model: the one named
+    // controller must be it
+    let model = &loaded.fmus[controller].description.model_name;
+    if model != "FesController" {
+        return Err(Error::Input(format!(
+            "{}: the FMU named controller has modelName {model:?}; the paper's scenarios need a FesController",
+            options.system.display()
+        )));
+    }
     let trial_duration = loaded
         .value_in_force(controller, "trialDuration")
         .ok_or_else(|| {
@@ -354,13 +363,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
 /// A controller parameter as the runs used it: the system file's value, else the
 /// FMU's start value (NaN when neither exists).
 fn controller_setting(loaded: &LoadedSystem, name: &str) -> f64 {
-    let Some(i) = loaded
-        .system
-        .spec
-        .fmu
-        .iter()
-        .position(|f| f.name.get_ref() == "controller")
-    else {
+    let Some(i) = loaded.system.fmu_named("controller") else {
         return f64::NAN;
     };
     loaded.value_in_force(i, name).unwrap_or(f64::NAN)
