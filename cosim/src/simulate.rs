@@ -476,6 +476,12 @@ impl InputSource {
     }
 }
 
+fn no_inputs() -> SlaveError {
+    SlaveError {
+        message: "the input table has no inputs".into(),
+    }
+}
+
 impl Slave for InputSource {
     fn name(&self) -> &str {
         "input"
@@ -487,9 +493,7 @@ impl Slave for InputSource {
         Ok(())
     }
     fn set_real(&mut self, _: &[u32], _: &[f64]) -> Result<(), SlaveError> {
-        Err(SlaveError {
-            message: "the input table has no inputs".into(),
-        })
+        Err(no_inputs())
     }
     fn get_integer(&mut self, vr: &[u32], values: &mut [i32]) -> Result<(), SlaveError> {
         for (r, v) in vr.iter().zip(values.iter_mut()) {
@@ -498,9 +502,7 @@ impl Slave for InputSource {
         Ok(())
     }
     fn set_integer(&mut self, _: &[u32], _: &[i32]) -> Result<(), SlaveError> {
-        Err(SlaveError {
-            message: "the input table has no inputs".into(),
-        })
+        Err(no_inputs())
     }
     fn get_boolean(&mut self, vr: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
         for (r, v) in vr.iter().zip(values.iter_mut()) {
@@ -509,9 +511,7 @@ impl Slave for InputSource {
         Ok(())
     }
     fn set_boolean(&mut self, _: &[u32], _: &[bool]) -> Result<(), SlaveError> {
-        Err(SlaveError {
-            message: "the input table has no inputs".into(),
-        })
+        Err(no_inputs())
     }
     fn do_step(&mut self, time: f64, step: f64) -> Result<StepResult, SlaveError> {
         self.time = time + step;

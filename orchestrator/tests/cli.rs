@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
-use common::{fes_ilc, fmu, workspace};
+use common::{fes_ilc, fmu, fmu_with_description, workspace};
 
 enum Entry<'a> {
     File(&'a str, Vec<u8>),
@@ -888,16 +888,6 @@ fn runs_beyond_the_limits_are_refused_before_any_allocation() {
     );
 }
 
-/// The packaged FesController's shared library.
-fn controller_library() -> Vec<u8> {
-    let file = std::fs::File::open(fmu("FesController")).unwrap();
-    let mut zip = zip::ZipArchive::new(file).unwrap();
-    let mut entry = zip.by_name("binaries/linux64/FesController.so").unwrap();
-    let mut bytes = Vec::new();
-    std::io::Read::read_to_end(&mut entry, &mut bytes).unwrap();
-    bytes
-}
-
 #[test]
 fn paper_refuses_a_controller_that_is_another_model() {
     // the controller's own library and variables under another model name: the
@@ -911,14 +901,7 @@ fn paper_refuses_a_controller_that_is_another_model() {
                 "modelName=\"OtherController\"",
                 1,
             );
-    let other = archive(
-        dir.path(),
-        "Other.fmu",
-        vec![
-            Entry::File("modelDescription.xml", description.into_bytes()),
-            Entry::File("binaries/linux64/FesController.so", controller_library()),
-        ],
-    );
+    let other = fmu_with_description("FesController", &description, &dir.path().join("Other.fmu"));
     let other = other.to_str().unwrap().to_string();
     run_refused(
         "paper",

@@ -3,7 +3,7 @@
 //! leave the rests out.
 
 mod common;
-use common::{fes_ilc, fmu, workspace};
+use common::{Table, fes_ilc, fmu, workspace};
 
 #[test]
 fn a_session_with_a_tiring_muscle() {
@@ -92,24 +92,16 @@ fn run_leaves_the_rests_out_of_the_metrics() {
     // 201 points a trial: the 100 rest points after each are not counted
     assert!(trials.iter().all(|t| t["samples"].as_u64() == Some(201)));
     // and the RMSE is that of the trial's points, recomputed here from signals.csv
-    let mut reader = csv::Reader::from_path(out.path().join("signals.csv")).unwrap();
-    let header: Vec<String> = reader
-        .headers()
-        .unwrap()
-        .iter()
-        .map(str::to_string)
-        .collect();
-    let at = |n: &str| header.iter().position(|h| h == n).unwrap();
+    let signals = Table::read(&out.path().join("signals.csv"));
     let (t, rest, r, y) = (
-        at("controller.trial"),
-        at("controller.resting"),
-        at("controller.reference"),
-        at("plant.position"),
+        signals.column("controller.trial"),
+        signals.column("controller.resting"),
+        signals.column("controller.reference"),
+        signals.column("plant.position"),
     );
     let mut sum = vec![0.0f64; 31];
     let mut count = vec![0usize; 31];
-    for row in reader.records() {
-        let row = row.unwrap();
+    for row in &signals.rows {
         let v = |i: usize| row[i].parse::<f64>().unwrap();
         if v(rest) == 0.0 {
             let k = v(t) as usize;
@@ -160,18 +152,14 @@ fn the_constrained_scheme_keeps_the_limit_whatever_the_recruitment_estimates() {
         out.path().to_str().unwrap(),
     ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
-    let mut reader = csv::Reader::from_path(out.path().join("sweep.csv")).unwrap();
-    let header: Vec<String> = reader
-        .headers()
-        .unwrap()
-        .iter()
-        .map(str::to_string)
-        .collect();
-    let at = |n: &str| header.iter().position(|h| h == n).unwrap();
-    let (status, growth, ratio) = (at("status"), at("growth_ratio"), at("final_velocity_ratio"));
+    let sweep = Table::read(&out.path().join("sweep.csv"));
+    let (status, growth, ratio) = (
+        sweep.column("status"),
+        sweep.column("growth_ratio"),
+        sweep.column("final_velocity_ratio"),
+    );
     let mut n = 0;
-    for row in reader.records() {
-        let row = row.unwrap();
+    for row in &sweep.rows {
         assert_eq!(&row[status], "ok");
         let (g, r): (f64, f64) = (row[growth].parse().unwrap(), row[ratio].parse().unwrap());
         assert!(

@@ -3,23 +3,13 @@
 //! hang, leave files in its temporary folder, or write outside its output folder. Every
 //! outcome must be an ordinary exit: 0, 1 (a failed simulation) or 2 (bad input).
 
+mod common;
+
+use common::{fmu, fmu_with_description, workspace};
 use proptest::prelude::*;
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn workspace() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn fmu(name: &str) -> String {
-    workspace()
-        .join("target/fmu")
-        .join(format!("{name}.fmu"))
-        .to_string_lossy()
-        .into_owned()
-}
 
 /// Tokens that parsers and models find hard.
 const TOKENS: &[&str] = &[
@@ -145,39 +135,20 @@ fn apply(text: &str, m: &Mutation) -> String {
 fn system_text() -> String {
     std::fs::read_to_string(workspace().join("orchestrator/systems/paper.toml"))
         .unwrap()
-        .replace("../../target/fmu/FesPlant.fmu", &fmu("FesPlant"))
-        .replace("../../target/fmu/FesController.fmu", &fmu("FesController"))
+        .replace(
+            "../../target/fmu/FesPlant.fmu",
+            fmu("FesPlant").to_str().unwrap(),
+        )
+        .replace(
+            "../../target/fmu/FesController.fmu",
+            fmu("FesController").to_str().unwrap(),
+        )
         .replace("trials = 16", "trials = 2")
 }
 
 const SWEEP: &str = "system = \"system.toml\"\ntrials = 2\nset = { \"controller.mode\" = 2 }\n\
 [[grid]]\nparameter = \"controller.L\"\nvalues = [0.1, 0.5]\n\
 [[grid]]\nparameter = \"controller.psi\"\nrange = { from = 0.0, to = 10.0, count = 2 }\n";
-
-/// A copy of FesPlant.fmu with `description` as its modelDescription.xml.
-fn plant_with(dir: &Path, description: &str) -> PathBuf {
-    let source = std::fs::File::open(fmu("FesPlant")).unwrap();
-    let mut archive = zip::ZipArchive::new(source).unwrap();
-    let path = dir.join("mutated.fmu");
-    let mut out = zip::ZipWriter::new(std::fs::File::create(&path).unwrap());
-    let options = zip::write::SimpleFileOptions::default();
-    for i in 0..archive.len() {
-        let mut entry = archive.by_index(i).unwrap();
-        let name = entry.name().unwrap().to_string();
-        if entry.is_dir() {
-            continue;
-        }
-        let mut bytes = Vec::new();
-        std::io::Read::read_to_end(&mut entry, &mut bytes).unwrap();
-        if name == "modelDescription.xml" {
-            bytes = description.as_bytes().to_vec();
-        }
-        out.start_file(name, options).unwrap();
-        out.write_all(&bytes).unwrap();
-    }
-    out.finish().unwrap();
-    path
-}
 
 /// Run fes-ilc in `work` (its working folder) with a private TMPDIR; check the outcome.
 fn check(work: &Path, args: &[&str], inputs: &[&str]) -> Result<(), TestCaseError> {
@@ -253,7 +224,7 @@ proptest! {
         let work = tempfile::tempdir().unwrap();
         let original = std::fs::read_to_string(workspace().join("modelDescription/FesPlant.xml")).unwrap();
         let text = mutations.iter().fold(original, |t, m| apply(&t, m));
-        plant_with(work.path(), &text);
+        fmu_with_description("FesPlant", &text, &work.path().join("mutated.fmu"));
         std::fs::create_dir(work.path().join("out")).unwrap();
         check(work.path(), &["-q", "info", "mutated.fmu"], &["mutated.fmu"])?;
         check(work.path(), &["-q", "simulate", "mutated.fmu", "--stop", "1", "--out", "out/plant.csv"], &["mutated.fmu"])?;

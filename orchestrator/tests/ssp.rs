@@ -3,7 +3,7 @@
 //! exit status 2, and nothing written outside the private temporary folder.
 
 mod common;
-use common::{fes_ilc, fmu, workspace};
+use common::{Table, fes_ilc, fmu, workspace};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -15,18 +15,9 @@ fn paper_toml() -> String {
 }
 
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|x| x.parse::<f64>().unwrap()).collect())
-        .collect();
-    (header, rows)
+    let table = Table::read(path);
+    let numbers = table.numbers();
+    (table.header, numbers)
 }
 
 fn max_difference(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {

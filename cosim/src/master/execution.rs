@@ -118,6 +118,8 @@ impl Execution<'_> {
     }
 
     /// The stages of this ordering, and the observed signals read after the exchange.
+    /// Once per run: kept out of the stepping loop's code.
+    #[inline(never)]
     fn plan(&self, ordering: Ordering) -> Plan {
         let levels: Vec<Vec<usize>> = match ordering {
             Ordering::GaussSeidel => self.order.clone(),
@@ -175,8 +177,7 @@ impl Execution<'_> {
         }
         // then flat: every level's reads one after another, then the reads after
         let (mut read_end, mut write_end) = (0, 0);
-        let mut read_starts: Vec<Vec<usize>> = Vec::new();
-        let mut stages = Vec::new();
+        let mut stages: Vec<Stage> = Vec::new();
         for (reads, writes, links) in levels_batched {
             let (reads, end) = lay_out(reads, read_end);
             read_end = end;
@@ -186,7 +187,6 @@ impl Execution<'_> {
                 .into_iter()
                 .map(|(i, (rb, rp), (wb, wp))| (i, reads[rb].at + rp, writes[wb].at + wp))
                 .collect();
-            read_starts.push(reads.iter().map(|r| r.at).collect());
             stages.push(Stage {
                 reads,
                 links,
@@ -197,7 +197,7 @@ impl Execution<'_> {
         let observed = observed_at
             .into_iter()
             .map(|(level, b, p)| match level {
-                Some(j) => read_starts[j][b] + p,
+                Some(j) => stages[j].reads[b].at + p,
                 None => after[b].at + p,
             })
             .collect();

@@ -1,7 +1,8 @@
 //! Helpers shared by the fes-ilc integration tests.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 pub fn workspace() -> PathBuf {
@@ -17,6 +18,67 @@ pub fn fmu(name: &str) -> PathBuf {
         p.display()
     );
     p
+}
+
+/// A copy of the packaged FMU `name` with `description` as its modelDescription.xml,
+/// written to `path`: the same binaries under another description.
+pub fn fmu_with_description(name: &str, description: &str, path: &Path) -> PathBuf {
+    let source = std::fs::File::open(fmu(name)).unwrap();
+    let mut archive = zip::ZipArchive::new(source).unwrap();
+    let mut out = zip::ZipWriter::new(std::fs::File::create(path).unwrap());
+    let options = zip::write::SimpleFileOptions::default();
+    for i in 0..archive.len() {
+        let mut entry = archive.by_index(i).unwrap();
+        let entry_name = entry.name().unwrap().to_string();
+        if entry.is_dir() {
+            continue;
+        }
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut entry, &mut bytes).unwrap();
+        if entry_name == "modelDescription.xml" {
+            bytes = description.as_bytes().to_vec();
+        }
+        out.start_file(entry_name, options).unwrap();
+        out.write_all(&bytes).unwrap();
+    }
+    out.finish().unwrap();
+    path.to_path_buf()
+}
+
+/// A CSV file written by fes-ilc: its header and rows, read with the csv crate.
+pub struct Table {
+    pub header: Vec<String>,
+    pub rows: Vec<csv::StringRecord>,
+}
+
+impl Table {
+    pub fn read(path: &Path) -> Table {
+        let mut reader = csv::Reader::from_path(path).unwrap();
+        let header = reader
+            .headers()
+            .unwrap()
+            .iter()
+            .map(str::to_string)
+            .collect();
+        let rows = reader.records().map(Result::unwrap).collect();
+        Table { header, rows }
+    }
+
+    /// The index of the column `name` (which must be there).
+    pub fn column(&self, name: &str) -> usize {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name} in {:?}", self.header))
+    }
+
+    /// Every field as a number.
+    pub fn numbers(&self) -> Vec<Vec<f64>> {
+        self.rows
+            .iter()
+            .map(|r| r.iter().map(|x| x.parse::<f64>().unwrap()).collect())
+            .collect()
+    }
 }
 
 pub struct Outcome {
