@@ -73,6 +73,23 @@ def max_difference(a, b, key):
     return max(abs(a[k][key] - b[k][key]) for k in a)
 
 
+def assert_same_as_fes_ilc(master, name, feedthrough, theirs, fes_ilc_paper):
+    """Every trial of `theirs` ran to its end and matches fes-ilc's run of `name`
+    sample by sample in the ordering(s) it should match."""
+    assert len(theirs) == TRIALS * SAMPLES_PER_TRIAL
+    # every trial ran to its end: a master that ignored a failed step would leave
+    # the controller's trial counter behind
+    assert all(theirs[k]["trial"] == k // SAMPLES_PER_TRIAL for k in theirs), f"{master} {name}: trials did not advance"
+    orderings = [True, False] if feedthrough == 1 else [True]
+    for jacobi in orderings:
+        ours = read_fes_ilc(fes_ilc_paper(feedthrough, jacobi) / f"{name}.csv")
+        dp = max_difference(ours, theirs, "position")
+        ds = max_difference(ours, theirs, "stimulation")
+        order = "Jacobi" if jacobi else "Gauss-Seidel"
+        print(f"{master} vs fes-ilc ({order}), feedthrough {feedthrough}, {name}: position {dp:.3g} m, stimulation {ds:.3g}")
+        assert dp <= SAMPLE_TOLERANCE and ds <= SAMPLE_TOLERANCE, (master, name, order, dp, ds)
+
+
 @pytest.mark.parametrize("master", ["libcosim", "ecos"])
 @pytest.mark.parametrize("feedthrough", [0, 1])
 def test_external_master_matches_fes_ilc(master, feedthrough, plant_fmu, controller_fmu, fes_ilc_paper, paper_tables, tmp_path):
@@ -82,18 +99,7 @@ def test_external_master_matches_fes_ilc(master, feedthrough, plant_fmu, control
     for name in names:
         settings = dict(SCENARIOS[name], feedthrough=feedthrough)
         theirs = run_external(master, plant_fmu, controller_fmu, tmp_path / f"{name}.csv", settings)
-        assert len(theirs) == TRIALS * SAMPLES_PER_TRIAL
-        # every trial ran to its end: a master that ignored a failed step would leave
-        # the controller's trial counter behind
-        assert all(theirs[k]["trial"] == k // SAMPLES_PER_TRIAL for k in theirs), f"{master} {name}: trials did not advance"
-        orderings = [True, False] if feedthrough == 1 else [True]
-        for jacobi in orderings:
-            ours = read_fes_ilc(fes_ilc_paper(feedthrough, jacobi) / f"{name}.csv")
-            dp = max_difference(ours, theirs, "position")
-            ds = max_difference(ours, theirs, "stimulation")
-            order = "Jacobi" if jacobi else "Gauss-Seidel"
-            print(f"{master} vs fes-ilc ({order}), feedthrough {feedthrough}, {name}: position {dp:.3g} m, stimulation {ds:.3g}")
-            assert dp <= SAMPLE_TOLERANCE and ds <= SAMPLE_TOLERANCE, (master, name, order, dp, ds)
+        assert_same_as_fes_ilc(master, name, feedthrough, theirs, fes_ilc_paper)
         rmse = rmse_per_trial(theirs)
         print(f"{master}, feedthrough {feedthrough}, {name}: RMSE trial 1 {rmse[0]:.4f}, 2 {rmse[1]:.4f}, 8 {rmse[7]:.4f}, 16 {rmse[15]:.4f} m")
         if feedthrough == 1:
@@ -125,14 +131,5 @@ def test_the_whole_muscle_runs_in_external_masters_as_in_fes_ilc(master, feedthr
     name = "hill_scenario2_pilc_L0.1"
     settings = {"mode": 1, "L": 0.1, "linearisation": 1, "feedthrough": feedthrough, "plant.muscleModel": 1}
     theirs = run_external(master, plant_fmu, controller_fmu, tmp_path / f"{name}.csv", settings)
-    assert len(theirs) == TRIALS * SAMPLES_PER_TRIAL
-    assert all(theirs[k]["trial"] == k // SAMPLES_PER_TRIAL for k in theirs), f"{master}: trials did not advance"
     assert all(0.0 <= theirs[k]["stimulation"] <= 1.0 for k in theirs), "the stimulation is a pulse width"
-    orderings = [True, False] if feedthrough == 1 else [True]
-    for jacobi in orderings:
-        ours = read_fes_ilc(fes_ilc_paper(feedthrough, jacobi) / f"{name}.csv")
-        dp = max_difference(ours, theirs, "position")
-        ds = max_difference(ours, theirs, "stimulation")
-        order = "Jacobi" if jacobi else "Gauss-Seidel"
-        print(f"{master} vs fes-ilc ({order}), feedthrough {feedthrough}, {name}: position {dp:.3g} m, stimulation {ds:.3g}")
-        assert dp <= SAMPLE_TOLERANCE and ds <= SAMPLE_TOLERANCE, (master, order, dp, ds)
+    assert_same_as_fes_ilc(master, name, feedthrough, theirs, fes_ilc_paper)

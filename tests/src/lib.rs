@@ -107,6 +107,18 @@ pub struct Loop {
 }
 
 impl Loop {
+    /// Deserialise saved plant and controller states (fmi2SerializeFMUstate bytes) into
+    /// this loop, which continues from communication point `index`.
+    pub fn restore(&mut self, plant: &[u8], controller: &[u8], index: u64) {
+        let p = self.plant.deserialize_state(plant).unwrap();
+        let c = self.controller.deserialize_state(controller).unwrap();
+        self.plant.set_state(&p).unwrap();
+        self.controller.set_state(&c).unwrap();
+        self.plant.free_state(p).unwrap();
+        self.controller.free_state(c).unwrap();
+        self.index = index;
+    }
+
     pub fn new(mode: i32, gain: f64) -> Loop {
         Self::configured(mode, gain, |_, _| {})
     }

@@ -318,17 +318,9 @@ fn saved_state_gives_identical_continuation() {
     assert_same(&first, &again, "restored in place");
     // restore serialized state into fresh instances
     let mut fresh = Loop::new(2, 0.1);
-    let p = fresh.plant.deserialize_state(&plant_bytes).unwrap();
-    let c = fresh
-        .controller
-        .deserialize_state(&controller_bytes)
-        .unwrap();
-    fresh.plant.set_state(&p).unwrap();
-    fresh.controller.set_state(&c).unwrap();
-    fresh.index = 301;
+    fresh.restore(&plant_bytes, &controller_bytes, 301);
     let restored: Vec<[f64; 4]> = (0..400).map(|_| fresh.step()).collect();
     assert_same(&first, &restored, "deserialized");
-    fresh.plant.free_state(p).unwrap();
     original.plant.free_state(plant_state).unwrap();
     // garbage is refused
     assert!(
@@ -370,14 +362,7 @@ fn a_tiring_muscle_and_its_rest_are_part_of_the_saved_state() {
     let first: Vec<[f64; 4]> = (0..400).map(|_| original.step()).collect();
     let end = fitness(&mut original);
     let mut fresh = Loop::whole_muscle(1, 0.1);
-    let p = fresh.plant.deserialize_state(&plant_bytes).unwrap();
-    let c = fresh
-        .controller
-        .deserialize_state(&controller_bytes)
-        .unwrap();
-    fresh.plant.set_state(&p).unwrap();
-    fresh.controller.set_state(&c).unwrap();
-    fresh.index = 210;
+    fresh.restore(&plant_bytes, &controller_bytes, 210);
     assert_eq!(fitness(&mut fresh), tired);
     let again: Vec<[f64; 4]> = (0..400).map(|_| fresh.step()).collect();
     assert_same(&first, &again, "deserialized");
