@@ -7,6 +7,10 @@
 //! its ModelStructure names; anything else on every input of its slave). What no level
 //! can give is read once after the exchange. Under Jacobi ordering everything is read
 //! before anything is written, and the observers see the values before the exchange.
+//!
+//! An FMU holds an input at the value last set until it is set again (FMI 2.0), so a
+//! batch whose values are, bit for bit, those it was last given is not set again: a
+//! discrete input such as a reset flag costs a call only when it changes.
 
 use super::batch::Batch;
 use super::observer::Observer;
@@ -52,6 +56,24 @@ struct Plan {
     observed: Vec<usize>,
     read_values: Vec<f64>,
     write_values: Vec<f64>,
+    /// per value written: what its slave was last given (None before the first set)
+    written: Vec<Option<u64>>,
+}
+
+/// Whether `values` are, bit for bit, those last `written`; if not, they become so.
+#[inline]
+fn unchanged(values: &[f64], written: &mut [Option<u64>]) -> bool {
+    if values
+        .iter()
+        .zip(written.iter())
+        .all(|(v, w)| *w == Some(v.to_bits()))
+    {
+        return true;
+    }
+    for (v, w) in values.iter().zip(written.iter_mut()) {
+        *w = Some(v.to_bits());
+    }
+    false
 }
 
 /// Where each variable sits in a list of batches, adding it (once) if it is not there.
@@ -207,6 +229,7 @@ impl Execution<'_> {
             observed,
             read_values: vec![0.0; end],
             write_values: vec![0.0; write_end],
+            written: vec![None; write_end],
         }
     }
 
@@ -219,6 +242,7 @@ impl Execution<'_> {
             observed,
             read_values,
             write_values,
+            written,
         } = plan;
         for stage in stages.iter() {
             read_all(&mut self.slaves, &stage.reads, read_values)?;
@@ -234,10 +258,12 @@ impl Execution<'_> {
                 write_values[*to] = self.connections[*i].transformation.apply(value);
             }
             for Placed { batch: b, at } in &stage.writes {
+                let range = *at..*at + b.vrs.len();
+                if unchanged(&write_values[range.clone()], &mut written[range.clone()]) {
+                    continue;
+                }
                 let slave = &mut self.slaves[b.slave];
-                if let Err(e) =
-                    slave.set_numbers(b.kind, &b.vrs, &write_values[*at..*at + b.vrs.len()])
-                {
+                if let Err(e) = slave.set_numbers(b.kind, &b.vrs, &write_values[range]) {
                     return Err(format!("{}: {}", slave.name(), e.message));
                 }
             }

@@ -14,6 +14,8 @@ struct Mock {
     fail_at: Option<f64>,
     /// fmi2Terminate calls seen
     terminated: Arc<AtomicUsize>,
+    /// fmi2SetReal calls seen
+    sets: Arc<AtomicUsize>,
 }
 
 impl Slave for Mock {
@@ -25,6 +27,7 @@ impl Slave for Mock {
         Ok(())
     }
     fn set_real(&mut self, _vr: &[u32], values: &[f64]) -> Result<(), SlaveError> {
+        self.sets.fetch_add(1, SeqCst);
         self.u = values[0];
         Ok(())
     }
@@ -63,6 +66,7 @@ fn unboxed_mock(name: &str) -> Box<Mock> {
         increment: 0.0,
         fail_at: None,
         terminated: Arc::new(AtomicUsize::new(0)),
+        sets: Arc::new(AtomicUsize::new(0)),
     })
 }
 
@@ -373,4 +377,58 @@ fn the_recording_has_one_column_per_signal_in_order() {
     let a: Vec<f64> = (0..5).map(|n| 1.0 + n as f64).collect();
     assert_eq!(r.names, ["b.y", "a.y", "b.y again"]);
     assert_eq!(r.columns, vec![b.clone(), a, b]);
+}
+
+#[test]
+fn an_input_is_set_again_only_when_its_value_changes() {
+    // a: y = 1 at every point (held), b: y = 0, 1, 2, ... (changing); each feeds c's
+    // and d's input. The held value is set once, at the first point; the changing one
+    // at every point; what the receivers hold is what they were sent either way.
+    let counter = |name: &str, state: f64, increment: f64| Mock {
+        state,
+        increment,
+        ..*unboxed_mock(name)
+    };
+    let (c, d) = (counter("c", 0.0, 0.0), counter("d", 0.0, 0.0));
+    let (c_sets, d_sets) = (c.sets.clone(), d.sets.clone());
+    let mut e = Execution {
+        slaves: vec![
+            Box::new(counter("a", 1.0, 0.0)),
+            Box::new(counter("b", 0.0, 1.0)),
+            Box::new(Mock { gain: 1.0, ..c }),
+            Box::new(Mock { gain: 1.0, ..d }),
+        ],
+        connections: vec![
+            Connection {
+                from: var(0, 1),
+                to: var(2, 0),
+                label: "a.y -> c.u".into(),
+                transformation: Transformation::Identity,
+            },
+            Connection {
+                from: var(1, 1),
+                to: var(3, 0),
+                label: "b.y -> d.u".into(),
+                transformation: Transformation::Identity,
+            },
+        ],
+        order: vec![vec![0, 1]],
+        feedthrough: vec![],
+        outputs: HashSet::new(),
+        observed: vec![("c.y".into(), var(2, 1)), ("d.y".into(), var(3, 1))],
+    };
+    let (r, end) = run_recorded(
+        &mut e,
+        &RunConfig {
+            start_time: 0.0,
+            step: 0.1,
+            steps: 5,
+            ordering: Ordering::GaussSeidel,
+            times: None,
+        },
+    );
+    assert_eq!(end, RunEnd::Completed);
+    assert_eq!(r.column("c.y"), Some(&[1.0; 6][..]));
+    assert_eq!(r.column("d.y"), Some(&[0.0, 1.0, 2.0, 3.0, 4.0, 5.0][..]));
+    assert_eq!((c_sets.load(SeqCst), d_sets.load(SeqCst)), (1, 6));
 }
