@@ -57,39 +57,58 @@ pub(crate) fn enter<M: Model>(
         }
         let instance = unsafe { &mut *(c as *mut ModelInstance<M>) };
         if !function.allowed(instance.state) {
-            // FMI 2.0, section 2.1.3: after fmi2Error "the simulation cannot be continued
-            // with this FMU instance"; only fmi2SetFMUstate (of a state saved before),
-            // fmi2Reset and fmi2FreeInstance (and getters, for debugging) may follow.
-            // A call out of sequence is such an error: the instance enters the error
-            // state rather than carrying on as if nothing happened.
-            instance.log_error(&format!(
-                "{} may not be called in state {:?}; the instance is now in the error state (fmi2Reset or fmi2FreeInstance)",
-                function.name(),
-                instance.state
-            ));
-            if instance.state != MachineState::Error {
-                instance.enter_error();
-            }
-            return ERROR;
+            return out_of_sequence(instance, function);
         }
-        match catch_unwind(AssertUnwindSafe(|| body(instance))) {
-            Ok(Ok(status)) => status,
-            Ok(Err(message)) => {
-                instance.log_error(&message);
-                instance.enter_error();
-                ERROR
-            }
-            Err(_) => {
-                instance.log_error(&format!(
-                    "internal error (panic) in {}: {}",
-                    function.name(),
-                    last_panic()
-                ));
-                instance.enter_error();
-                ERROR
-            }
+        // the body's error is logged inside the guard, so that only a status leaves it
+        match catch_unwind(AssertUnwindSafe(|| match body(instance) {
+            Ok(status) => status,
+            Err(message) => failed(instance, &message),
+        })) {
+            Ok(status) => status,
+            Err(_) => panicked(instance, function),
         }
     }
+}
+
+/// FMI 2.0, section 2.1.3: after fmi2Error "the simulation cannot be continued with
+/// this FMU instance"; only fmi2SetFMUstate (of a state saved before), fmi2Reset and
+/// fmi2FreeInstance (and getters, for debugging) may follow. A call out of sequence is
+/// such an error: the instance enters the error state rather than carrying on as if
+/// nothing happened.
+#[cold]
+#[inline(never)]
+fn out_of_sequence<M: Model>(instance: &mut ModelInstance<M>, function: Function) -> fmi2Status {
+    instance.log_error(&format!(
+        "{} may not be called in state {:?}; the instance is now in the error state (fmi2Reset or fmi2FreeInstance)",
+        function.name(),
+        instance.state
+    ));
+    if instance.state != MachineState::Error {
+        instance.enter_error();
+    }
+    ERROR
+}
+
+/// A call that failed: logged, and the instance in the error state.
+#[cold]
+#[inline(never)]
+fn failed<M: Model>(instance: &mut ModelInstance<M>, message: &str) -> fmi2Status {
+    instance.log_error(message);
+    instance.enter_error();
+    ERROR
+}
+
+/// A call that panicked (a bug of this layer or its model): as [`failed`], with the
+/// panic's message.
+#[cold]
+#[inline(never)]
+fn panicked<M: Model>(instance: &mut ModelInstance<M>, function: Function) -> fmi2Status {
+    let message = format!(
+        "internal error (panic) in {}: {}",
+        function.name(),
+        last_panic()
+    );
+    failed(instance, &message)
 }
 
 pub(crate) unsafe fn text(pointer: fmi2String) -> Option<String> {

@@ -30,15 +30,7 @@ pub unsafe fn instantiate<M: Model>(
             (f.logger, f.componentEnvironment)
         };
         let name = unsafe { text(instance_name) }.unwrap_or_default();
-        let mut index: [Vec<Option<&'static Variable<M>>>; 4] = Default::default();
-        for variable in M::variables() {
-            let slot = &mut index[type_slot(variable.base_type())];
-            let vr = variable.value_reference as usize;
-            if slot.len() <= vr {
-                slot.resize(vr + 1, None);
-            }
-            slot[vr] = Some(variable);
-        }
+        let index = Index::new(M::variables());
         let instance = ModelInstance::<M> {
             model: Fresh::new(M::default()),
             state: MachineState::Instantiated,

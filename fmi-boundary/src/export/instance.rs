@@ -42,22 +42,109 @@ pub struct ModelInstance<M: Model> {
     pub(crate) stop_time: Option<f64>,
     pub(crate) time: f64,
     pub(crate) terminate_requested: bool,
-    /// value reference -> row of the variable table, one map per base type
-    pub(crate) index: [Vec<Option<&'static Variable<M>>>; 4],
+    /// value reference -> variable, one table per base type
+    pub(crate) index: Index<M>,
     pub(crate) snapshots: HashSet<usize>,
     pub(crate) events: Events,
 }
 
-/// The slot of a type in the value-reference index: an enumeration is read and
-/// written as an Integer (FMI 2.0), and this layer has no String variables (slot 3,
-/// always empty).
-#[inline]
-pub(crate) fn type_slot(t: VariableType) -> usize {
-    match t {
-        VariableType::Real => 0,
-        VariableType::Integer | VariableType::Enumeration => 1,
-        VariableType::Boolean => 2,
-        VariableType::String => 3,
+/// One variable as fmi2Get* and fmi2Set* of its type use it, resolved once at
+/// fmi2Instantiate from the variable table: its accessors, whether it is an input (an
+/// input may be set in every state fmi2Set* is allowed in, and sets no parameter), and
+/// its declared range (-inf, inf where none is declared).
+pub(crate) struct Slot<M: 'static, T> {
+    pub(crate) get: fn(&M) -> T,
+    pub(crate) set: Option<fn(&mut M, T)>,
+    pub(crate) input: bool,
+    pub(crate) min: f64,
+    pub(crate) max: f64,
+    pub(crate) variable: &'static Variable<M>,
+}
+
+/// Value reference -> variable, one table per base type (an enumeration is read and
+/// written as an Integer in FMI 2.0; this layer has no String variables).
+pub(crate) struct Index<M: 'static> {
+    pub(crate) reals: Vec<Option<Slot<M, f64>>>,
+    pub(crate) integers: Vec<Option<Slot<M, i32>>>,
+    pub(crate) booleans: Vec<Option<Slot<M, bool>>>,
+}
+
+fn place<M, T>(
+    table: &mut Vec<Option<Slot<M, T>>>,
+    variable: &'static Variable<M>,
+    get: fn(&M) -> T,
+    set: Option<fn(&mut M, T)>,
+) {
+    let vr = variable.value_reference as usize;
+    if table.len() <= vr {
+        table.resize_with(vr + 1, || None);
+    }
+    table[vr] = Some(Slot {
+        get,
+        set,
+        input: variable.causality == Causality::Input,
+        min: variable.min.unwrap_or(f64::NEG_INFINITY),
+        max: variable.max.unwrap_or(f64::INFINITY),
+        variable,
+    });
+}
+
+impl<M: Model> Index<M> {
+    pub(crate) fn new(variables: &'static [Variable<M>]) -> Index<M> {
+        let mut index = Index {
+            reals: Vec::new(),
+            integers: Vec::new(),
+            booleans: Vec::new(),
+        };
+        for variable in variables {
+            match variable.access {
+                Access::Real { get, set } => place(&mut index.reals, variable, get, set),
+                Access::Integer { get, set } => place(&mut index.integers, variable, get, set),
+                Access::Boolean { get, set } => place(&mut index.booleans, variable, get, set),
+            }
+        }
+        index
+    }
+
+    fn find(
+        &self,
+        base_type: VariableType,
+        vr: fmi2ValueReference,
+    ) -> Option<&'static Variable<M>> {
+        fn variable<M, T>(
+            table: &[Option<Slot<M, T>>],
+            vr: fmi2ValueReference,
+        ) -> Option<&'static Variable<M>> {
+            table.get(vr as usize)?.as_ref().map(|s| s.variable)
+        }
+        match base_type {
+            VariableType::Real => variable(&self.reals, vr),
+            VariableType::Integer | VariableType::Enumeration => variable(&self.integers, vr),
+            VariableType::Boolean => variable(&self.booleans, vr),
+            VariableType::String => None,
+        }
+    }
+
+    /// The message for a value reference that no variable of `base_type` has.
+    #[cold]
+    #[inline(never)]
+    pub(crate) fn unknown(&self, base_type: VariableType, vr: fmi2ValueReference) -> String {
+        let other = [
+            VariableType::Real,
+            VariableType::Integer,
+            VariableType::Boolean,
+        ]
+        .into_iter()
+        .find_map(|t| self.find(t, vr).map(|v| (t, v)));
+        match other {
+            Some((t, v)) => format!(
+                "value reference {vr} is a {} variable ({}), not {}",
+                t.name(),
+                v.name,
+                base_type.name()
+            ),
+            None => format!("unknown {} value reference {vr}", base_type.name()),
+        }
     }
 }
 
@@ -110,55 +197,11 @@ impl<M: Model> ModelInstance<M> {
         }
     }
 
-    #[inline]
-    pub(crate) fn variable(
-        &self,
-        base_type: VariableType,
-        vr: fmi2ValueReference,
-    ) -> Result<&'static Variable<M>, String> {
-        match self.index[type_slot(base_type)].get(vr as usize) {
-            Some(Some(variable)) => Ok(variable),
-            _ => Err(self.unknown_variable(base_type, vr)),
-        }
-    }
-
-    #[cold]
+    /// Whether a variable that is not an input may be set now (inputs always may where
+    /// fmi2Set* is allowed): tunable parameters always, fixed ones before initialisation
+    /// ends, calculated variables never.
     #[inline(never)]
-    fn unknown_variable(&self, base_type: VariableType, vr: fmi2ValueReference) -> String {
-        let other = [
-            VariableType::Real,
-            VariableType::Integer,
-            VariableType::Boolean,
-        ]
-        .into_iter()
-        .find_map(|t| {
-            self.index[type_slot(t)]
-                .get(vr as usize)
-                .copied()
-                .flatten()
-                .map(|v| (t, v))
-        });
-        match other {
-            Some((t, v)) => format!(
-                "value reference {vr} is a {} variable ({}), not {}",
-                t.name(),
-                v.name,
-                base_type.name()
-            ),
-            None => format!("unknown {} value reference {vr}", base_type.name()),
-        }
-    }
-
-    #[inline]
-    pub(crate) fn check_settable(&self, variable: &Variable<M>) -> Result<(), String> {
-        if variable.causality == Causality::Input {
-            return Ok(());
-        }
-        self.check_settable_other(variable)
-    }
-
-    #[inline(never)]
-    fn check_settable_other(&self, variable: &Variable<M>) -> Result<(), String> {
+    pub(crate) fn check_settable_other(&self, variable: &Variable<M>) -> Result<(), String> {
         let allowed = match variable.causality {
             Causality::Input => true,
             Causality::Parameter => match variable.variability {

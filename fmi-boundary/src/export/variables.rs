@@ -3,68 +3,81 @@
 
 use super::*;
 
-macro_rules! getter {
-    ($name:ident, $c_type:ty, $base:expr, $variant:ident, $convert:expr) => {
-        /// # Safety
-        /// FMI 2.0 pointers; lengths are checked against null.
-        pub unsafe fn $name<M: Model>(
-            c: fmi2Component,
-            vr: *const fmi2ValueReference,
-            nvr: usize,
-            value: *mut $c_type,
-        ) -> fmi2Status {
-            enter::<M>(c, Function::GetVariable, |instance| {
-                let references = unsafe { slice(vr, nvr, "vr") }?;
-                let values = unsafe { slice_mut(value, nvr, "value") }?;
-                // outputs computed once after the last change, then only read
-                instance.model.read();
-                for (r, out) in references.iter().zip(values.iter_mut()) {
-                    let variable = instance.variable($base, *r)?;
-                    if let Access::$variant { get, .. } = variable.access {
-                        let value = get(instance.model.state());
-                        check_output(variable, &value)?;
-                        *out = $convert(value);
-                    }
-                }
-                Ok(OK)
-            })
-        }
-    };
+/// The values of one base type as the getters and setters check them.
+pub(crate) trait Exchanged: Copy + std::fmt::Display {
+    /// whether a value of this type can be infinite or NaN (only a Real)
+    const CAN_BE_NON_FINITE: bool;
+    /// A value leaves the FMU only if it is a number: a non-finite Real is an error
+    /// named after its variable, never an fmi2OK.
+    fn non_finite(self) -> bool;
+    /// Whether a value to be set is finite and within the declared range, so that no
+    /// model sees a value outside its documented range.
+    fn within(self, min: f64, max: f64) -> bool;
+    fn number(self) -> f64;
 }
 
-/// A value leaves the FMU only if it is a number: a non-finite Real is an error named
-/// after its variable, never an fmi2OK.
-pub(crate) trait CheckedValue {
-    fn non_finite(&self) -> bool;
-}
-
-impl CheckedValue for f64 {
-    fn non_finite(&self) -> bool {
+impl Exchanged for f64 {
+    const CAN_BE_NON_FINITE: bool = true;
+    #[inline]
+    fn non_finite(self) -> bool {
         !self.is_finite()
     }
-}
-
-impl CheckedValue for i32 {
-    fn non_finite(&self) -> bool {
-        false
+    #[inline]
+    fn within(self, min: f64, max: f64) -> bool {
+        self.is_finite() && self >= min && self <= max
+    }
+    #[inline]
+    fn number(self) -> f64 {
+        self
     }
 }
 
-impl CheckedValue for bool {
-    fn non_finite(&self) -> bool {
+impl Exchanged for i32 {
+    const CAN_BE_NON_FINITE: bool = false;
+    #[inline]
+    fn non_finite(self) -> bool {
         false
+    }
+    #[inline]
+    fn within(self, min: f64, max: f64) -> bool {
+        let x = self as f64;
+        x >= min && x <= max
+    }
+    fn number(self) -> f64 {
+        self as f64
     }
 }
 
-#[inline]
-pub(crate) fn check_output<M, T: CheckedValue + std::fmt::Display>(
-    variable: &Variable<M>,
-    value: &T,
-) -> Result<(), String> {
-    if value.non_finite() {
-        Err(not_finite(variable, value))
-    } else {
-        Ok(())
+impl Exchanged for bool {
+    const CAN_BE_NON_FINITE: bool = false;
+    #[inline]
+    fn non_finite(self) -> bool {
+        false
+    }
+    #[inline]
+    fn within(self, _min: f64, _max: f64) -> bool {
+        true
+    }
+    fn number(self) -> f64 {
+        self as i32 as f64
+    }
+}
+
+/// Whether any value of a batch is not finite, in two instructions a value:
+/// x * 0 is NaN exactly when x is infinite or NaN, and a NaN stays in the sum.
+#[derive(Default)]
+pub(crate) struct Poison(f64);
+
+impl Poison {
+    #[inline]
+    fn add<T: Exchanged>(&mut self, value: T) {
+        if T::CAN_BE_NON_FINITE {
+            self.0 += value.number() * 0.0;
+        }
+    }
+    #[inline]
+    fn found(&self) -> bool {
+        self.0.is_nan()
     }
 }
 
@@ -77,60 +90,95 @@ fn not_finite<M>(variable: &Variable<M>, value: &dyn std::fmt::Display) -> Strin
     )
 }
 
-/// A value a setter would store must lie within the variable's declared min and max
-/// (modelDescription), so that no model sees a value outside its documented range.
-#[inline]
-pub(crate) fn check_range<M>(
-    function: &str,
-    variable: &Variable<M>,
-    value: f64,
-) -> Result<(), String> {
-    let below = variable.min.is_some_and(|min| value < min);
-    let above = variable.max.is_some_and(|max| value > max);
-    if below || above {
-        Err(out_of_range(function, variable, value))
-    } else {
-        Ok(())
-    }
-}
-
+/// Why a value may not be set: not a finite number, or outside the declared range.
 #[cold]
 #[inline(never)]
-fn out_of_range<M>(function: &str, variable: &Variable<M>, value: f64) -> String {
+fn refused<M, T: Exchanged>(function: &str, variable: &Variable<M>, value: T) -> String {
+    let x = value.number();
+    if value.non_finite() {
+        return format!(
+            "{function}: {} = {value} is not a finite number",
+            variable.name
+        );
+    }
     match (variable.min, variable.max) {
-        (Some(min), _) if value < min => format!(
+        (Some(min), _) if x < min => format!(
             "{function}: {} = {} is below its minimum {}",
             variable.name,
-            short_number(value),
+            short_number(x),
             short_number(min)
         ),
         (_, max) => format!(
             "{function}: {} = {} is above its maximum {}",
             variable.name,
-            short_number(value),
+            short_number(x),
             short_number(max.unwrap_or(f64::INFINITY))
         ),
     }
 }
 
-getter!(get_real, fmi2Real, VariableType::Real, Real, |v: f64| v);
+macro_rules! getter {
+    ($name:ident, $c_type:ty, $table:ident, $base:expr, $convert:expr) => {
+        /// # Safety
+        /// FMI 2.0 pointers; lengths are checked against null.
+        pub unsafe fn $name<M: Model>(
+            c: fmi2Component,
+            vr: *const fmi2ValueReference,
+            nvr: usize,
+            value: *mut $c_type,
+        ) -> fmi2Status {
+            enter::<M>(c, Function::GetVariable, |instance| {
+                let references = unsafe { slice(vr, nvr, "vr") }?;
+                let values = unsafe { slice_mut(value, nvr, "value") }?;
+                let index = &instance.index;
+                let table = index.$table.as_slice();
+                // outputs computed once after the last change, then only read
+                let model = instance.model.read();
+                let mut poison = Poison::default();
+                for (r, out) in references.iter().zip(values.iter_mut()) {
+                    let Some(Some(slot)) = table.get(*r as usize) else {
+                        return Err(index.unknown($base, *r));
+                    };
+                    let value = (slot.get)(model);
+                    poison.add(value);
+                    *out = $convert(value);
+                }
+                if poison.found() {
+                    // the first value that is not a number, named (values are read again:
+                    // a getter only reads the outputs computed after the last change)
+                    for r in references {
+                        if let Some(Some(slot)) = table.get(*r as usize) {
+                            let value = (slot.get)(model);
+                            if value.non_finite() {
+                                return Err(not_finite(slot.variable, &value));
+                            }
+                        }
+                    }
+                }
+                Ok(OK)
+            })
+        }
+    };
+}
+
+getter!(get_real, fmi2Real, reals, VariableType::Real, |v: f64| v);
 getter!(
     get_integer,
     fmi2Integer,
+    integers,
     VariableType::Integer,
-    Integer,
     |v: i32| v
 );
 getter!(
     get_boolean,
     fmi2Boolean,
+    booleans,
     VariableType::Boolean,
-    Boolean,
     |v: bool| v as fmi2Boolean
 );
 
 macro_rules! setter {
-    ($name:ident, $function:literal, $c_type:ty, $base:expr, $variant:ident, $convert:expr) => {
+    ($name:ident, $function:literal, $c_type:ty, $table:ident, $base:expr, $convert:expr) => {
         /// # Safety
         /// FMI 2.0 pointers; lengths are checked against null.
         pub unsafe fn $name<M: Model>(
@@ -144,14 +192,20 @@ macro_rules! setter {
                 let values = unsafe { slice(value, nvr, "value") }?;
                 let mut parameter = false;
                 for (r, v) in references.iter().zip(values) {
-                    let variable = instance.variable($base, *r)?;
-                    instance.check_settable(variable)?;
+                    let Some(Some(slot)) = instance.index.$table.get(*r as usize) else {
+                        return Err(instance.index.unknown($base, *r));
+                    };
+                    if !slot.input {
+                        instance.check_settable_other(slot.variable)?;
+                        parameter |= slot.variable.causality == Causality::Parameter;
+                    }
                     let value = $convert(*v);
-                    check_value($function, variable, value)?;
-                    if let Access::$variant { set: Some(set), .. } = variable.access {
+                    if !value.within(slot.min, slot.max) {
+                        return Err(refused($function, slot.variable, value));
+                    }
+                    if let Some(set) = slot.set {
                         instance.model.change(|m| set(m, value));
                     }
-                    parameter |= variable.causality == Causality::Parameter;
                 }
                 instance.after_set(parameter);
                 Ok(OK)
@@ -160,65 +214,28 @@ macro_rules! setter {
     };
 }
 
-/// The value checks of each type (Booleans have none).
-trait CheckValue<M: Model> {
-    fn check_value(self, function: &str, variable: &Variable<M>) -> Result<(), String>;
-}
-
-impl<M: Model> CheckValue<M> for f64 {
-    fn check_value(self, function: &str, variable: &Variable<M>) -> Result<(), String> {
-        if !self.is_finite() {
-            return Err(format!(
-                "{function}: {} = {self} is not a finite number",
-                variable.name
-            ));
-        }
-        check_range(function, variable, self)
-    }
-}
-
-impl<M: Model> CheckValue<M> for i32 {
-    fn check_value(self, function: &str, variable: &Variable<M>) -> Result<(), String> {
-        check_range(function, variable, self as f64)
-    }
-}
-
-impl<M: Model> CheckValue<M> for bool {
-    fn check_value(self, _function: &str, _variable: &Variable<M>) -> Result<(), String> {
-        Ok(())
-    }
-}
-
-fn check_value<M: Model, T: CheckValue<M>>(
-    function: &str,
-    variable: &Variable<M>,
-    value: T,
-) -> Result<(), String> {
-    value.check_value(function, variable)
-}
-
 setter!(
     set_real,
     "fmi2SetReal",
     fmi2Real,
+    reals,
     VariableType::Real,
-    Real,
     |v: f64| v
 );
 setter!(
     set_integer,
     "fmi2SetInteger",
     fmi2Integer,
+    integers,
     VariableType::Integer,
-    Integer,
     |v: i32| v
 );
 setter!(
     set_boolean,
     "fmi2SetBoolean",
     fmi2Boolean,
+    booleans,
     VariableType::Boolean,
-    Boolean,
     |v: fmi2Boolean| v != 0
 );
 
