@@ -1,7 +1,7 @@
 //! Per-trial metrics: RMSE and NRMSE (eqs 23, 24) and peaks, of a recorded run or, as
 //! the run goes, by an observer ([`TrialObserver`]) that keeps no series.
 
-use crate::master::Observer;
+use crate::master::{Observed, Observer};
 use serde::Serialize;
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -164,14 +164,14 @@ impl Observer for TrialObserver {
         self.rest_at = s.rest.as_deref().and_then(find);
     }
 
-    fn observe(&mut self, _n: u64, _time: f64, values: &[f64]) {
+    fn observe(&mut self, _n: u64, _time: f64, values: Observed<'_>) {
         let Some((t, r, o, v, l)) = self.at else {
             return;
         };
-        if self.rest_at.is_some_and(|i| values[i] != 0.0) {
+        if self.rest_at.is_some_and(|i| values.get(i) != 0.0) {
             return;
         }
-        let k = values[t];
+        let k = values.get(t);
         if self.current != Some(k) {
             self.close();
             self.current = Some(k);
@@ -180,15 +180,15 @@ impl Observer for TrialObserver {
             self.range = (f64::INFINITY, f64::NEG_INFINITY);
             self.peak = 0.0;
         }
-        let reference = values[r];
-        self.sum += (reference - values[o]).powi(2);
+        let reference = values.get(r);
+        self.sum += (reference - values.get(o)).powi(2);
         self.samples += 1;
         self.range = (self.range.0.min(reference), self.range.1.max(reference));
         if let Some(v) = v {
-            self.peak = self.peak.max(values[v].abs());
+            self.peak = self.peak.max(values.get(v).abs());
         }
         if let Some(l) = l {
-            self.last_value = Some(values[l]);
+            self.last_value = Some(values.get(l));
         }
     }
 }
@@ -233,7 +233,10 @@ mod tests {
             o.observe(
                 i as u64,
                 0.0,
-                &[trial[i], reference[i], output[i], velocity[i]],
+                Observed::new(
+                    &[trial[i], reference[i], output[i], velocity[i]],
+                    &[0, 1, 2, 3],
+                ),
             );
         }
         let (trials, peaks_seen, last) = o.finish().unwrap();
@@ -265,7 +268,10 @@ mod tests {
             o.observe(
                 i as u64,
                 0.0,
-                &[trial[i], reference[i], output[i], velocity[i], rest[i]],
+                Observed::new(
+                    &[trial[i], reference[i], output[i], velocity[i], rest[i]],
+                    &[0, 1, 2, 3, 4],
+                ),
             );
         }
         let (trials, peaks_seen, _) = o.finish().unwrap();

@@ -13,7 +13,7 @@
 //! discrete input such as a reset flag costs a call only when it changes.
 
 use super::batch::Batch;
-use super::observer::Observer;
+use super::observer::{Observed, Observer};
 use super::{Connection, Feedthrough, Ordering, RunConfig, RunEnd, Slave, StepResult, VariableRef};
 use std::collections::HashSet;
 
@@ -58,6 +58,16 @@ struct Plan {
     write_values: Vec<f64>,
     /// per value written: what its slave was last given (None before the first set)
     written: Vec<Option<u64>>,
+}
+
+/// Whether every value is finite, without a branch or a chain of dependent additions
+/// per value (an exponent of all ones is an infinity or a NaN).
+#[inline]
+fn all_finite(values: &[f64]) -> bool {
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    values.iter().fold(0u64, |any, v| {
+        any | ((v.to_bits() & EXPONENT == EXPONENT) as u64)
+    }) == 0
 }
 
 /// Whether `values` are, bit for bit, those last `written`; if not, they become so.
@@ -234,12 +244,12 @@ impl Execution<'_> {
     }
 
     /// The exchange at one point: every stage's reads, links and writes, then the reads
-    /// of what no stage read; the observed values land in `row`.
-    fn exchange(&mut self, plan: &mut Plan, row: &mut [f64]) -> Result<(), String> {
+    /// of what no stage read (every observed value is then in `plan.read_values`).
+    fn exchange(&mut self, plan: &mut Plan) -> Result<(), String> {
         let Plan {
             stages,
             after,
-            observed,
+            observed: _,
             read_values,
             write_values,
             written,
@@ -268,11 +278,7 @@ impl Execution<'_> {
                 }
             }
         }
-        read_all(&mut self.slaves, after, read_values)?;
-        for (value, at) in row.iter_mut().zip(observed.iter()) {
-            *value = read_values[*at];
-        }
-        Ok(())
+        read_all(&mut self.slaves, after, read_values)
     }
 
     /// Run `config.steps` steps, handing every communication point (0 to steps) to the
@@ -291,21 +297,26 @@ impl Execution<'_> {
 
     fn run_points(&mut self, config: &RunConfig, observers: &mut [&mut dyn Observer]) -> RunEnd {
         let mut plan = self.plan(config.ordering);
-        let mut row = vec![0.0; self.observed.len()];
         for n in 0..=config.steps {
             let time = config.time(n);
             let fail = |message: String| RunEnd::Failed { time, message };
-            if let Err(message) = self.exchange(&mut plan, &mut row) {
+            if let Err(message) = self.exchange(&mut plan) {
                 return fail(message);
             }
-            // x * 0 is NaN exactly when x is not finite: one sum tells whether any is
-            if row.iter().map(|v| v * 0.0).sum::<f64>().is_nan() {
-                if let Some(o) = row.iter().position(|v| !v.is_finite()) {
-                    return fail(format!("{} is {}", self.observed[o].0, row[o]));
+            // every value read is observed or the source of a connection, and those were
+            // checked on the way: a value that is not finite is an observed one
+            if !all_finite(&plan.read_values) {
+                let values = &plan.read_values;
+                if let Some(o) = plan.observed.iter().position(|p| !values[*p].is_finite()) {
+                    return fail(format!(
+                        "{} is {}",
+                        self.observed[o].0, values[plan.observed[o]]
+                    ));
                 }
             }
+            let values = Observed::planned(&plan.read_values, &plan.observed);
             for observer in observers.iter_mut() {
-                observer.observe(n, time, &row);
+                observer.observe(n, time, values);
             }
             if n == config.steps {
                 break;

@@ -5,8 +5,6 @@ use super::*;
 
 /// The values of one base type as the getters and setters check them.
 pub(crate) trait Exchanged: Copy + std::fmt::Display {
-    /// whether a value of this type can be infinite or NaN (only a Real)
-    const CAN_BE_NON_FINITE: bool;
     /// A value leaves the FMU only if it is a number: a non-finite Real is an error
     /// named after its variable, never an fmi2OK.
     fn non_finite(self) -> bool;
@@ -17,7 +15,6 @@ pub(crate) trait Exchanged: Copy + std::fmt::Display {
 }
 
 impl Exchanged for f64 {
-    const CAN_BE_NON_FINITE: bool = true;
     #[inline]
     fn non_finite(self) -> bool {
         !self.is_finite()
@@ -33,7 +30,6 @@ impl Exchanged for f64 {
 }
 
 impl Exchanged for i32 {
-    const CAN_BE_NON_FINITE: bool = false;
     #[inline]
     fn non_finite(self) -> bool {
         false
@@ -49,7 +45,6 @@ impl Exchanged for i32 {
 }
 
 impl Exchanged for bool {
-    const CAN_BE_NON_FINITE: bool = false;
     #[inline]
     fn non_finite(self) -> bool {
         false
@@ -60,24 +55,6 @@ impl Exchanged for bool {
     }
     fn number(self) -> f64 {
         self as i32 as f64
-    }
-}
-
-/// Whether any value of a batch is not finite, in two instructions a value:
-/// x * 0 is NaN exactly when x is infinite or NaN, and a NaN stays in the sum.
-#[derive(Default)]
-pub(crate) struct Poison(f64);
-
-impl Poison {
-    #[inline]
-    fn add<T: Exchanged>(&mut self, value: T) {
-        if T::CAN_BE_NON_FINITE {
-            self.0 += value.number() * 0.0;
-        }
-    }
-    #[inline]
-    fn found(&self) -> bool {
-        self.0.is_nan()
     }
 }
 
@@ -134,26 +111,15 @@ macro_rules! getter {
                 let table = index.$table.as_slice();
                 // outputs computed once after the last change, then only read
                 let model = instance.model.read();
-                let mut poison = Poison::default();
                 for (r, out) in references.iter().zip(values.iter_mut()) {
                     let Some(Some(slot)) = table.get(*r as usize) else {
                         return Err(index.unknown($base, *r));
                     };
                     let value = (slot.get)(model);
-                    poison.add(value);
-                    *out = $convert(value);
-                }
-                if poison.found() {
-                    // the first value that is not a number, named (values are read again:
-                    // a getter only reads the outputs computed after the last change)
-                    for r in references {
-                        if let Some(Some(slot)) = table.get(*r as usize) {
-                            let value = (slot.get)(model);
-                            if value.non_finite() {
-                                return Err(not_finite(slot.variable, &value));
-                            }
-                        }
+                    if value.non_finite() {
+                        return Err(not_finite(slot.variable, &value));
                     }
+                    *out = $convert(value);
                 }
                 Ok(OK)
             })
