@@ -347,7 +347,7 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
         .collect();
     let mut execution = Execution {
         order: vec![(0..connections.len()).collect()],
-        slaves: vec![Box::new(slave), Box::new(source)],
+        slaves: vec![Box::new(slave) as Box<dyn Slave>, Box::new(source)],
         connections,
         feedthrough: Vec::new(),
         outputs: observed.iter().map(|(_, v)| *v).collect(),

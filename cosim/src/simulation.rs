@@ -93,6 +93,76 @@ impl FmuSlave {
     }
 }
 
+impl FmuSlave {
+    /// The C integers for a batch of `n` Integers or Booleans (the scratch grows to the
+    /// largest batch and is neither shrunk nor cleared).
+    fn scratch(booleans: &mut Vec<i32>, n: usize) -> &mut [i32] {
+        if booleans.len() < n {
+            booleans.resize(n, 0);
+        }
+        &mut booleans[..n]
+    }
+
+    /// Integers, Enumerations and Booleans, converted straight from the C integers.
+    #[inline(never)]
+    fn get_discrete(
+        &mut self,
+        kind: VariableType,
+        vrs: &[u32],
+        out: &mut [f64],
+    ) -> Result<(), SlaveError> {
+        let values = Self::scratch(&mut self.booleans, vrs.len());
+        match kind {
+            VariableType::Boolean => {
+                self.instance
+                    .get_boolean(vrs, values)
+                    .map_err(slave_error)?;
+                for (o, v) in out.iter_mut().zip(values.iter()) {
+                    *o = (*v != 0) as i32 as f64;
+                }
+            }
+            VariableType::Integer | VariableType::Enumeration => {
+                self.instance
+                    .get_integer(vrs, values)
+                    .map_err(slave_error)?;
+                for (o, v) in out.iter_mut().zip(values.iter()) {
+                    *o = *v as f64;
+                }
+            }
+            VariableType::Real => self.instance.get_real(vrs, out).map_err(slave_error)?,
+            VariableType::String => return Err(SlaveError::strings_are_not_numbers()),
+        }
+        Ok(())
+    }
+
+    #[inline(never)]
+    fn set_discrete(
+        &mut self,
+        kind: VariableType,
+        vrs: &[u32],
+        values: &[f64],
+    ) -> Result<(), SlaveError> {
+        let scratch = Self::scratch(&mut self.booleans, values.len());
+        match kind {
+            VariableType::Boolean => {
+                for (s, v) in scratch.iter_mut().zip(values) {
+                    *s = (*v != 0.0) as i32;
+                }
+                self.instance.set_boolean(vrs, scratch)
+            }
+            VariableType::Integer | VariableType::Enumeration => {
+                for (s, v) in scratch.iter_mut().zip(values) {
+                    *s = *v as i32;
+                }
+                self.instance.set_integer(vrs, scratch)
+            }
+            VariableType::Real => self.instance.set_real(vrs, values),
+            VariableType::String => return Err(SlaveError::strings_are_not_numbers()),
+        }
+        .map_err(slave_error)
+    }
+}
+
 impl Slave for FmuSlave {
     fn name(&self) -> &str {
         &self.instance.name
@@ -106,36 +176,19 @@ impl Slave for FmuSlave {
     fn last_successful_time(&mut self) -> Option<f64> {
         self.instance.last_successful_time()
     }
+    #[inline(always)]
     fn get_numbers(
         &mut self,
         kind: VariableType,
         vrs: &[u32],
         out: &mut [f64],
     ) -> Result<(), SlaveError> {
-        // one conversion, from the C integers straight to numbers
         match kind {
             VariableType::Real => self.instance.get_real(vrs, out).map_err(slave_error),
-            VariableType::Integer | VariableType::Enumeration | VariableType::Boolean => {
-                self.booleans.resize(vrs.len(), 0);
-                let read = if kind == VariableType::Boolean {
-                    self.instance.get_boolean(vrs, &mut self.booleans)
-                } else {
-                    self.instance.get_integer(vrs, &mut self.booleans)
-                };
-                read.map_err(slave_error)?;
-                let boolean = kind == VariableType::Boolean;
-                for (o, v) in out.iter_mut().zip(&self.booleans) {
-                    *o = if boolean {
-                        (*v != 0) as i32 as f64
-                    } else {
-                        *v as f64
-                    };
-                }
-                Ok(())
-            }
-            VariableType::String => Err(SlaveError::strings_are_not_numbers()),
+            _ => self.get_discrete(kind, vrs, out),
         }
     }
+    #[inline(always)]
     fn set_numbers(
         &mut self,
         kind: VariableType,
@@ -144,19 +197,7 @@ impl Slave for FmuSlave {
     ) -> Result<(), SlaveError> {
         match kind {
             VariableType::Real => self.instance.set_real(vrs, values).map_err(slave_error),
-            VariableType::Integer | VariableType::Enumeration | VariableType::Boolean => {
-                self.booleans.clear();
-                if kind == VariableType::Boolean {
-                    self.booleans
-                        .extend(values.iter().map(|v| (*v != 0.0) as i32));
-                    self.instance.set_boolean(vrs, &self.booleans)
-                } else {
-                    self.booleans.extend(values.iter().map(|v| *v as i32));
-                    self.instance.set_integer(vrs, &self.booleans)
-                }
-                .map_err(slave_error)
-            }
-            VariableType::String => Err(SlaveError::strings_are_not_numbers()),
+            _ => self.set_discrete(kind, vrs, values),
         }
     }
     fn get_real(&mut self, vr: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
@@ -188,6 +229,7 @@ impl Slave for FmuSlave {
             .set_boolean(vr, &self.booleans)
             .map_err(slave_error)
     }
+    #[inline(always)]
     fn do_step(&mut self, time: f64, step: f64) -> Result<StepResult, SlaveError> {
         match self.instance.do_step(time, step).map_err(slave_error)? {
             StepOutcome::Completed => Ok(StepResult::Completed),
@@ -577,10 +619,7 @@ impl LoadedSystem {
             observed.retain(|(name, _)| keep.iter().any(|k| k.trim() == name));
         }
         let mut execution = Execution {
-            slaves: slaves
-                .into_iter()
-                .map(|s| Box::new(s) as Box<dyn Slave>)
-                .collect(),
+            slaves: slaves.into_iter().map(Box::new).collect(),
             connections: r.connections.clone(),
             order: r.order.clone(),
             feedthrough: r.feedthrough.clone(),

@@ -14,12 +14,17 @@
 
 use super::batch::Batch;
 use super::observer::{Observed, Observer};
-use super::{Connection, Feedthrough, Ordering, RunConfig, RunEnd, Slave, StepResult, VariableRef};
+use super::{
+    Connection, Feedthrough, Ordering, RunConfig, RunEnd, Slave, StepResult, Transformation,
+    VariableRef,
+};
 use std::collections::HashSet;
 
 /// A system ready to run: slaves, connections in exchange order, signals to observe.
-pub struct Execution<'a> {
-    pub slaves: Vec<Box<dyn Slave + 'a>>,
+/// Slaves of one type (`S`, such as the FMU adapter) are called directly; the default,
+/// `dyn Slave`, lets a system mix kinds of slave.
+pub struct Execution<S: Slave + ?Sized = dyn Slave> {
+    pub slaves: Vec<Box<S>>,
     pub connections: Vec<Connection>,
     pub order: Vec<Vec<usize>>,
     /// direct feedthrough inside the slaves
@@ -41,8 +46,9 @@ struct Placed {
 /// plan's two flat buffers, resolved once per run.
 struct Stage {
     reads: Vec<Placed>,
-    /// per connection: its index, where its source was read, where its value is written
-    links: Vec<(usize, usize, usize)>,
+    /// per connection: its index, where its source was read, where its value is
+    /// written, and its transformation
+    links: Vec<(usize, usize, usize, Transformation)>,
     writes: Vec<Placed>,
 }
 
@@ -56,32 +62,36 @@ struct Plan {
     observed: Vec<usize>,
     read_values: Vec<f64>,
     write_values: Vec<f64>,
-    /// per value written: what its slave was last given (None before the first set)
-    written: Vec<Option<u64>>,
+    /// per value written: what its slave was last given, as bits (from the first point on)
+    written: Vec<u64>,
 }
 
-/// Whether every value is finite, without a branch or a chain of dependent additions
-/// per value (an exponent of all ones is an infinity or a NaN).
+/// Whether every value is finite, in integer work a compiler can vectorise: an
+/// exponent of all ones (an infinity or a NaN) carries into the sign bit when one more
+/// is added to it, any other exponent does not.
 #[inline]
 fn all_finite(values: &[f64]) -> bool {
     const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
-    values.iter().fold(0u64, |any, v| {
-        any | ((v.to_bits() & EXPONENT == EXPONENT) as u64)
-    }) == 0
+    const ONE: u64 = 1 << 52;
+    values
+        .iter()
+        .fold(0u64, |any, v| any | ((v.to_bits() & EXPONENT) + ONE))
+        >> 63
+        == 0
 }
 
 /// Whether `values` are, bit for bit, those last `written`; if not, they become so.
 #[inline]
-fn unchanged(values: &[f64], written: &mut [Option<u64>]) -> bool {
+fn unchanged(values: &[f64], written: &mut [u64]) -> bool {
     if values
         .iter()
         .zip(written.iter())
-        .all(|(v, w)| *w == Some(v.to_bits()))
+        .all(|(v, w)| v.to_bits() == *w)
     {
         return true;
     }
     for (v, w) in values.iter().zip(written.iter_mut()) {
-        *w = Some(v.to_bits());
+        *w = v.to_bits();
     }
     false
 }
@@ -126,8 +136,9 @@ fn lay_out(list: Vec<Batch>, start: usize) -> (Vec<Placed>, usize) {
     (placed, at)
 }
 
-fn read_all(
-    slaves: &mut [Box<dyn Slave + '_>],
+#[inline(always)]
+fn read_all<S: Slave + ?Sized>(
+    slaves: &mut [Box<S>],
     list: &[Placed],
     values: &mut [f64],
 ) -> Result<(), String> {
@@ -140,7 +151,7 @@ fn read_all(
     Ok(())
 }
 
-impl Execution<'_> {
+impl<S: Slave + ?Sized> Execution<S> {
     /// Whether writing `input` can change the observed variable `v` at the same point.
     fn affects(&self, input: VariableRef, v: VariableRef) -> bool {
         input.slave == v.slave
@@ -217,7 +228,10 @@ impl Execution<'_> {
             write_end = end;
             let links = links
                 .into_iter()
-                .map(|(i, (rb, rp), (wb, wp))| (i, reads[rb].at + rp, writes[wb].at + wp))
+                .map(|(i, (rb, rp), (wb, wp))| {
+                    let transformation = self.connections[i].transformation;
+                    (i, reads[rb].at + rp, writes[wb].at + wp, transformation)
+                })
                 .collect();
             stages.push(Stage {
                 reads,
@@ -239,13 +253,14 @@ impl Execution<'_> {
             observed,
             read_values: vec![0.0; end],
             write_values: vec![0.0; write_end],
-            written: vec![None; write_end],
+            written: vec![0; write_end],
         }
     }
 
     /// The exchange at one point: every stage's reads, links and writes, then the reads
-    /// of what no stage read (every observed value is then in `plan.read_values`).
-    fn exchange(&mut self, plan: &mut Plan) -> Result<(), String> {
+    /// of what no stage read (every observed value is then in `plan.read_values`). At
+    /// the `first` point every input is set; later only those whose values changed.
+    fn exchange(&mut self, plan: &mut Plan, first: bool) -> Result<(), String> {
         let Plan {
             stages,
             after,
@@ -256,7 +271,7 @@ impl Execution<'_> {
         } = plan;
         for stage in stages.iter() {
             read_all(&mut self.slaves, &stage.reads, read_values)?;
-            for (i, from, to) in &stage.links {
+            for (i, from, to, transformation) in &stage.links {
                 let value = read_values[*from];
                 if !value.is_finite() {
                     let label = &self.connections[*i].label;
@@ -265,11 +280,11 @@ impl Execution<'_> {
                         label.split(" -> ").next().unwrap_or("")
                     ));
                 }
-                write_values[*to] = self.connections[*i].transformation.apply(value);
+                write_values[*to] = transformation.apply(value);
             }
             for Placed { batch: b, at } in &stage.writes {
                 let range = *at..*at + b.vrs.len();
-                if unchanged(&write_values[range.clone()], &mut written[range.clone()]) {
+                if unchanged(&write_values[range.clone()], &mut written[range.clone()]) && !first {
                     continue;
                 }
                 let slave = &mut self.slaves[b.slave];
@@ -300,7 +315,7 @@ impl Execution<'_> {
         for n in 0..=config.steps {
             let time = config.time(n);
             let fail = |message: String| RunEnd::Failed { time, message };
-            if let Err(message) = self.exchange(&mut plan) {
+            if let Err(message) = self.exchange(&mut plan, n == 0) {
                 return fail(message);
             }
             // every value read is observed or the source of a connection, and those were
