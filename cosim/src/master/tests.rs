@@ -341,7 +341,10 @@ fn nan_stops_the_run() {
     );
 }
 
-fn run_recorded(e: &mut Execution, config: &RunConfig) -> (Recording, RunEnd) {
+fn run_recorded<S: Slave + ?Sized>(
+    e: &mut Execution<S>,
+    config: &RunConfig,
+) -> (Recording, RunEnd) {
     let mut recorder = Recorder::default();
     let end = e.run(config, &mut [&mut recorder]);
     (recorder.recording, end)
