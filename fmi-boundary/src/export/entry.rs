@@ -123,33 +123,39 @@ pub(crate) unsafe fn text(pointer: fmi2String) -> Option<String> {
     }
 }
 
+/// The message for a null array argument that was announced to hold values.
+#[cold]
+#[inline(never)]
+fn null_array(what: &str, n: usize) -> String {
+    format!("{what} is a null pointer but {n} values were announced")
+}
+
+/// The `n` values at `pointer` (none when `n` is 0, whatever the pointer).
+#[inline]
 pub(crate) unsafe fn slice<'a, T>(
     pointer: *const T,
     n: usize,
-    what: &str,
+    what: &'static str,
 ) -> Result<&'a [T], String> {
     if n == 0 {
         Ok(&[])
     } else if pointer.is_null() {
-        Err(format!(
-            "{what} is a null pointer but {n} values were announced"
-        ))
+        Err(null_array(what, n))
     } else {
         Ok(unsafe { std::slice::from_raw_parts(pointer, n) })
     }
 }
 
+#[inline]
 pub(crate) unsafe fn slice_mut<'a, T>(
     pointer: *mut T,
     n: usize,
-    what: &str,
+    what: &'static str,
 ) -> Result<&'a mut [T], String> {
     if n == 0 {
         Ok(&mut [])
     } else if pointer.is_null() {
-        Err(format!(
-            "{what} is a null pointer but {n} values were announced"
-        ))
+        Err(null_array(what, n))
     } else {
         Ok(unsafe { std::slice::from_raw_parts_mut(pointer, n) })
     }

@@ -411,13 +411,17 @@ pub unsafe fn do_step<M: Model>(
 ) -> fmi2Status {
     enter::<M>(c, Function::DoStep, |instance| {
         let (t, h) = (current_communication_point, communication_step_size);
-        if !(h.is_finite() && h > 0.0) {
+        // plain comparisons: false for NaN, so a NaN is refused with the rest
+        if !(h > 0.0 && h < f64::INFINITY) {
             return Err(format!(
                 "fmi2DoStep: expected communicationStepSize > 0 but was {h}"
             ));
         }
-        let tolerance = 1e-9 * instance.time.abs().max(h).max(1.0);
-        if !t.is_finite() || (t - instance.time).abs() > tolerance {
+        // 1e-9 of the larger of |time|, h and 1 (all finite here)
+        let scale = instance.time.abs();
+        let scale = if h > scale { h } else { scale };
+        let tolerance = 1e-9 * if scale > 1.0 { scale } else { 1.0 };
+        if !((t - instance.time).abs() <= tolerance) {
             return Err(format!(
                 "fmi2DoStep: expected currentCommunicationPoint = {} (the end of the previous step) but was {t}",
                 instance.time
