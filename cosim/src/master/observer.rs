@@ -126,9 +126,13 @@ impl Observer for Recorder {
             return;
         }
         let rows = std::mem::take(&mut self.rows);
+        let width = self.width;
         for (column, p) in self.recording.columns.iter_mut().zip(&self.positions) {
-            column.reserve_exact(self.recording.time.len());
-            column.extend(rows.iter().skip(*p).step_by(self.width));
+            let p = *p;
+            assert!(p < width, "an observed position lies outside the row");
+            let mut values = Vec::with_capacity(rows.len() / width);
+            values.extend(rows.chunks_exact(width).map(|row| row[p]));
+            *column = values;
         }
     }
 }
