@@ -67,6 +67,14 @@ pub(crate) struct Index<M: 'static> {
     pub(crate) reals: Vec<Option<Slot<M, f64>>>,
     pub(crate) integers: Vec<Option<Slot<M, i32>>>,
     pub(crate) booleans: Vec<Option<Slot<M, bool>>>,
+    /// the slots' getters alone, densely, for fmi2Get*'s loop
+    pub(crate) real_getters: Vec<Option<fn(&M) -> f64>>,
+    pub(crate) integer_getters: Vec<Option<fn(&M) -> i32>>,
+    pub(crate) boolean_getters: Vec<Option<fn(&M) -> bool>>,
+}
+
+fn getters<M, T>(table: &[Option<Slot<M, T>>]) -> Vec<Option<fn(&M) -> T>> {
+    table.iter().map(|s| s.as_ref().map(|s| s.get)).collect()
 }
 
 fn place<M, T>(
@@ -91,19 +99,22 @@ fn place<M, T>(
 
 impl<M: Model> Index<M> {
     pub(crate) fn new(variables: &'static [Variable<M>]) -> Index<M> {
-        let mut index = Index {
-            reals: Vec::new(),
-            integers: Vec::new(),
-            booleans: Vec::new(),
-        };
+        let (mut reals, mut integers, mut booleans) = (Vec::new(), Vec::new(), Vec::new());
         for variable in variables {
             match variable.access {
-                Access::Real { get, set } => place(&mut index.reals, variable, get, set),
-                Access::Integer { get, set } => place(&mut index.integers, variable, get, set),
-                Access::Boolean { get, set } => place(&mut index.booleans, variable, get, set),
+                Access::Real { get, set } => place(&mut reals, variable, get, set),
+                Access::Integer { get, set } => place(&mut integers, variable, get, set),
+                Access::Boolean { get, set } => place(&mut booleans, variable, get, set),
             }
         }
-        index
+        Index {
+            real_getters: getters(&reals),
+            integer_getters: getters(&integers),
+            boolean_getters: getters(&booleans),
+            reals,
+            integers,
+            booleans,
+        }
     }
 
     fn find(

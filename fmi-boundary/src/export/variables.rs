@@ -58,13 +58,19 @@ impl Exchanged for bool {
     }
 }
 
+/// The message for an output that is not a number, naming its variable.
 #[cold]
 #[inline(never)]
-fn not_finite<M>(variable: &Variable<M>, value: &dyn std::fmt::Display) -> String {
-    format!(
-        "fmi2GetReal: {} is {value}, not a finite number",
-        variable.name
-    )
+fn not_finite<M, T: Exchanged>(
+    table: &[Option<Slot<M, T>>],
+    vr: fmi2ValueReference,
+    value: T,
+) -> String {
+    let name = table
+        .get(vr as usize)
+        .and_then(|s| s.as_ref())
+        .map_or("?", |s| s.variable.name);
+    format!("fmi2GetReal: {name} is {value}, not a finite number")
 }
 
 /// Why a value may not be set: not a finite number, or outside the declared range.
@@ -95,7 +101,7 @@ fn refused<M, T: Exchanged>(function: &str, variable: &Variable<M>, value: T) ->
 }
 
 macro_rules! getter {
-    ($name:ident, $c_type:ty, $table:ident, $base:expr, $convert:expr) => {
+    ($name:ident, $c_type:ty, $table:ident, $getters:ident, $base:expr, $convert:expr) => {
         /// # Safety
         /// FMI 2.0 pointers; lengths are checked against null.
         pub unsafe fn $name<M: Model>(
@@ -108,16 +114,16 @@ macro_rules! getter {
                 let references = unsafe { slice(vr, nvr, "vr") }?;
                 let values = unsafe { slice_mut(value, nvr, "value") }?;
                 let index = &instance.index;
-                let table = index.$table.as_slice();
+                let getters = index.$getters.as_slice();
                 // outputs computed once after the last change, then only read
                 let model = instance.model.read();
                 for (r, out) in references.iter().zip(values.iter_mut()) {
-                    let Some(Some(slot)) = table.get(*r as usize) else {
+                    let Some(Some(get)) = getters.get(*r as usize) else {
                         return Err(index.unknown($base, *r));
                     };
-                    let value = (slot.get)(model);
+                    let value = get(model);
                     if value.non_finite() {
-                        return Err(not_finite(slot.variable, &value));
+                        return Err(not_finite(&index.$table, *r, value));
                     }
                     *out = $convert(value);
                 }
@@ -127,11 +133,19 @@ macro_rules! getter {
     };
 }
 
-getter!(get_real, fmi2Real, reals, VariableType::Real, |v: f64| v);
+getter!(
+    get_real,
+    fmi2Real,
+    reals,
+    real_getters,
+    VariableType::Real,
+    |v: f64| v
+);
 getter!(
     get_integer,
     fmi2Integer,
     integers,
+    integer_getters,
     VariableType::Integer,
     |v: i32| v
 );
@@ -139,6 +153,7 @@ getter!(
     get_boolean,
     fmi2Boolean,
     booleans,
+    boolean_getters,
     VariableType::Boolean,
     |v: bool| v as fmi2Boolean
 );
