@@ -51,7 +51,7 @@ pub struct ModelInstance<M: Model> {
 /// One variable as fmi2Get* and fmi2Set* of its type use it, resolved once at
 /// fmi2Instantiate from the variable table: its accessors, whether it is an input (an
 /// input may be set in every state fmi2Set* is allowed in, and sets no parameter), and
-/// its declared range (-inf, inf where none is declared).
+/// its declared range (the finite extremes where none is declared).
 pub(crate) struct Slot<M: 'static, T> {
     pub(crate) get: fn(&M) -> T,
     pub(crate) set: Option<fn(&mut M, T)>,
@@ -91,8 +91,11 @@ fn place<M, T>(
         get,
         set,
         input: variable.causality == Causality::Input,
-        min: variable.min.unwrap_or(f64::NEG_INFINITY),
-        max: variable.max.unwrap_or(f64::INFINITY),
+        // without a declared bound, the largest finite numbers: infinities and NaN fail
+        // the two comparisons of a range check like values outside declared bounds
+        // (a declared infinite bound is taken as the finite extreme too)
+        min: variable.min.unwrap_or(f64::MIN).max(f64::MIN),
+        max: variable.max.unwrap_or(f64::MAX).min(f64::MAX),
         variable,
     });
 }

@@ -19,9 +19,10 @@ impl Exchanged for f64 {
     fn non_finite(self) -> bool {
         !self.is_finite()
     }
+    /// `min` and `max` finite: false for infinities and NaN too.
     #[inline]
     fn within(self, min: f64, max: f64) -> bool {
-        self.is_finite() && self >= min && self <= max
+        self >= min && self <= max
     }
     #[inline]
     fn number(self) -> f64 {
