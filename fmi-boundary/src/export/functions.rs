@@ -421,7 +421,8 @@ pub unsafe fn do_step<M: Model>(
         let scale = instance.time.abs();
         let scale = if h > scale { h } else { scale };
         let tolerance = 1e-9 * if scale > 1.0 { scale } else { 1.0 };
-        if !((t - instance.time).abs() <= tolerance) {
+        let off = (t - instance.time).abs();
+        if off > tolerance || off.is_nan() {
             return Err(format!(
                 "fmi2DoStep: expected currentCommunicationPoint = {} (the end of the previous step) but was {t}",
                 instance.time

@@ -68,12 +68,15 @@ pub(crate) struct Index<M: 'static> {
     pub(crate) integers: Vec<Option<Slot<M, i32>>>,
     pub(crate) booleans: Vec<Option<Slot<M, bool>>>,
     /// the slots' getters alone, densely, for fmi2Get*'s loop
-    pub(crate) real_getters: Vec<Option<fn(&M) -> f64>>,
-    pub(crate) integer_getters: Vec<Option<fn(&M) -> i32>>,
-    pub(crate) boolean_getters: Vec<Option<fn(&M) -> bool>>,
+    pub(crate) real_getters: Vec<Getter<M, f64>>,
+    pub(crate) integer_getters: Vec<Getter<M, i32>>,
+    pub(crate) boolean_getters: Vec<Getter<M, bool>>,
 }
 
-fn getters<M, T>(table: &[Option<Slot<M, T>>]) -> Vec<Option<fn(&M) -> T>> {
+/// A value reference's getter in [`Index`], None where no variable of the type has it.
+pub(crate) type Getter<M, T> = Option<fn(&M) -> T>;
+
+fn getters<M, T>(table: &[Option<Slot<M, T>>]) -> Vec<Getter<M, T>> {
     table.iter().map(|s| s.as_ref().map(|s| s.get)).collect()
 }
 
