@@ -125,9 +125,11 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// The plant and controller models stepped in process, Gauss-Seidel order, no FFI.
-/// Returns the number of steps and the final trial's squared-error sum (kept so the
-/// work is not optimised away).
-pub fn floor_run(trials: usize, gain: f64) -> (u64, f64) {
+/// Returns the number of steps, the final trial's squared-error sum (kept so the work
+/// is not optimised away) and the seconds of the stepping alone: the models'
+/// initialisation (their discretisation) is left out, as the C-API run leaves out
+/// instantiation and initialisation.
+pub fn floor_run(trials: usize, gain: f64) -> (u64, f64, f64) {
     let (controller, plant) = fes_controller::closed_loop::initialised(|c| {
         c.parameters.mode = 1;
         c.parameters.learning_gain = gain;
@@ -135,6 +137,7 @@ pub fn floor_run(trials: usize, gain: f64) -> (u64, f64) {
     .expect("default parameters are valid");
     let steps = (trials * controller.runtime.samples) as u64;
     let mut sum = 0.0;
+    let started = Instant::now();
     let _ = fes_controller::closed_loop::run(
         controller,
         plant,
@@ -142,7 +145,8 @@ pub fn floor_run(trials: usize, gain: f64) -> (u64, f64) {
         trials,
         |p, _| sum += (p.reference - p.position).powi(2),
     );
-    (steps, std::hint::black_box(sum))
+    let seconds = started.elapsed().as_secs_f64();
+    (steps, std::hint::black_box(sum), seconds)
 }
 
 fn machine() -> String {
@@ -166,9 +170,9 @@ fn machine() -> String {
 
 pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
     // 1. and 2., interleaved sample by sample so that drift in the machine's speed
-    // affects both alike: the floor (many runs per sample, the timer is coarse
-    // against 3216 steps) and the orchestrator through the C API with every signal
-    // of the paper system recorded
+    // affects both alike: the floor (50 runs a sample, each timed over its stepping
+    // only) and the orchestrator through the C API with every signal of the paper
+    // system recorded (timed over its stepping only)
     let system = System::load(&options.system)?;
     let loaded = LoadedSystem::load(system, cosim::archive::DEFAULT_MAX_UNPACKED_BYTES)?;
     let run_options = RunOptions {
@@ -183,11 +187,13 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
     let mut orchestrator = Vec::new();
     let mut steps_per_run = 0;
     for _ in 0..options.repeats {
-        let started = Instant::now();
+        let mut seconds = 0.0;
         for _ in 0..per_sample {
-            steps_per_run = floor_run(options.trials, options.gain).0;
+            let (steps, _, stepping) = floor_run(options.trials, options.gain);
+            steps_per_run = steps;
+            seconds += stepping;
         }
-        floor.push(started.elapsed().as_secs_f64() / (per_sample as f64 * steps_per_run as f64));
+        floor.push(seconds / (per_sample as f64 * steps_per_run as f64));
         let result = loaded.run(&run_options, |_| {})?;
         orchestrator.push(result.stepping_seconds / result.steps as f64);
     }
