@@ -225,6 +225,26 @@ fn huge_inputs_keep_the_stimulation_bounded_and_finite() {
     }
 }
 
+#[test]
+fn an_input_without_a_declared_range_refuses_infinities() {
+    // velocity declares no min or max: any finite value is taken (see the test above,
+    // down to -f64::MAX), an infinity is refused by name like NaN
+    for value in [f64::INFINITY, f64::NEG_INFINITY] {
+        let (mut c, _) = instantiate("FesController", "c");
+        c.enter_initialization_mode().unwrap();
+        c.exit_initialization_mode().unwrap();
+        c.set_real(&[vr::CONTROLLER_VELOCITY], &[f64::MAX]).unwrap();
+        let e = c
+            .set_real(&[vr::CONTROLLER_VELOCITY], &[value])
+            .unwrap_err();
+        let message = e.message.unwrap_or_default();
+        assert!(
+            message.contains(&format!("velocity = {value} is not a finite number")),
+            "{message}"
+        );
+    }
+}
+
 fn exit_error(model: &str, set: impl FnOnce(&mut FmuInstance)) -> String {
     let (mut i, _) = instantiate(model, "i");
     i.enter_initialization_mode().unwrap();
