@@ -91,9 +91,7 @@ impl FmuSlave {
             ))
         })
     }
-}
 
-impl FmuSlave {
     /// The C integers for a batch of `n` Integers or Booleans (the scratch grows to the
     /// largest batch and is neither shrunk nor cleared).
     fn scratch(booleans: &mut Vec<i32>, n: usize) -> &mut [i32] {
@@ -103,61 +101,51 @@ impl FmuSlave {
         &mut booleans[..n]
     }
 
-    /// Integers, Enumerations and Booleans, converted straight from the C integers.
+    /// Booleans (`boolean`) or Integers, converted straight from the C integers.
     #[inline(never)]
     fn get_discrete(
         &mut self,
-        kind: VariableType,
+        boolean: bool,
         vrs: &[u32],
         out: &mut [f64],
     ) -> Result<(), SlaveError> {
         let values = Self::scratch(&mut self.booleans, vrs.len());
-        match kind {
-            VariableType::Boolean => {
-                self.instance
-                    .get_boolean(vrs, values)
-                    .map_err(slave_error)?;
-                for (o, v) in out.iter_mut().zip(values.iter()) {
-                    *o = (*v != 0) as i32 as f64;
-                }
-            }
-            VariableType::Integer | VariableType::Enumeration => {
-                self.instance
-                    .get_integer(vrs, values)
-                    .map_err(slave_error)?;
-                for (o, v) in out.iter_mut().zip(values.iter()) {
-                    *o = *v as f64;
-                }
-            }
-            VariableType::Real => self.instance.get_real(vrs, out).map_err(slave_error)?,
-            VariableType::String => return Err(SlaveError::strings_are_not_numbers()),
+        if boolean {
+            self.instance.get_boolean(vrs, values)
+        } else {
+            self.instance.get_integer(vrs, values)
+        }
+        .map_err(slave_error)?;
+        for (o, v) in out.iter_mut().zip(values.iter()) {
+            *o = if boolean {
+                (*v != 0) as i32 as f64
+            } else {
+                *v as f64
+            };
         }
         Ok(())
     }
 
+    /// Booleans (`boolean`: true when nonzero) or Integers (truncated toward zero).
     #[inline(never)]
     fn set_discrete(
         &mut self,
-        kind: VariableType,
+        boolean: bool,
         vrs: &[u32],
         values: &[f64],
     ) -> Result<(), SlaveError> {
         let scratch = Self::scratch(&mut self.booleans, values.len());
-        match kind {
-            VariableType::Boolean => {
-                for (s, v) in scratch.iter_mut().zip(values) {
-                    *s = (*v != 0.0) as i32;
-                }
-                self.instance.set_boolean(vrs, scratch)
-            }
-            VariableType::Integer | VariableType::Enumeration => {
-                for (s, v) in scratch.iter_mut().zip(values) {
-                    *s = *v as i32;
-                }
-                self.instance.set_integer(vrs, scratch)
-            }
-            VariableType::Real => self.instance.set_real(vrs, values),
-            VariableType::String => return Err(SlaveError::strings_are_not_numbers()),
+        for (s, v) in scratch.iter_mut().zip(values) {
+            *s = if boolean {
+                (*v != 0.0) as i32
+            } else {
+                *v as i32
+            };
+        }
+        if boolean {
+            self.instance.set_boolean(vrs, scratch)
+        } else {
+            self.instance.set_integer(vrs, scratch)
         }
         .map_err(slave_error)
     }
@@ -185,7 +173,9 @@ impl Slave for FmuSlave {
     ) -> Result<(), SlaveError> {
         match kind {
             VariableType::Real => self.instance.get_real(vrs, out).map_err(slave_error),
-            _ => self.get_discrete(kind, vrs, out),
+            VariableType::Boolean => self.get_discrete(true, vrs, out),
+            VariableType::Integer | VariableType::Enumeration => self.get_discrete(false, vrs, out),
+            VariableType::String => Err(SlaveError::strings_are_not_numbers()),
         }
     }
     #[inline(always)]
@@ -197,7 +187,11 @@ impl Slave for FmuSlave {
     ) -> Result<(), SlaveError> {
         match kind {
             VariableType::Real => self.instance.set_real(vrs, values).map_err(slave_error),
-            _ => self.set_discrete(kind, vrs, values),
+            VariableType::Boolean => self.set_discrete(true, vrs, values),
+            VariableType::Integer | VariableType::Enumeration => {
+                self.set_discrete(false, vrs, values)
+            }
+            VariableType::String => Err(SlaveError::strings_are_not_numbers()),
         }
     }
     fn get_real(&mut self, vr: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
@@ -213,21 +207,21 @@ impl Slave for FmuSlave {
         self.instance.set_integer(vr, values).map_err(slave_error)
     }
     fn get_boolean(&mut self, vr: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
-        self.booleans.resize(vr.len(), 0);
+        let scratch = Self::scratch(&mut self.booleans, vr.len());
         self.instance
-            .get_boolean(vr, &mut self.booleans)
+            .get_boolean(vr, scratch)
             .map_err(slave_error)?;
-        for (v, r) in values.iter_mut().zip(&self.booleans) {
+        for (v, r) in values.iter_mut().zip(scratch.iter()) {
             *v = *r != 0;
         }
         Ok(())
     }
     fn set_boolean(&mut self, vr: &[u32], values: &[bool]) -> Result<(), SlaveError> {
-        self.booleans.clear();
-        self.booleans.extend(values.iter().map(|b| *b as i32));
-        self.instance
-            .set_boolean(vr, &self.booleans)
-            .map_err(slave_error)
+        let scratch = Self::scratch(&mut self.booleans, values.len());
+        for (s, b) in scratch.iter_mut().zip(values) {
+            *s = *b as i32;
+        }
+        self.instance.set_boolean(vr, scratch).map_err(slave_error)
     }
     #[inline(always)]
     fn do_step(&mut self, time: f64, step: f64) -> Result<StepResult, SlaveError> {
