@@ -51,22 +51,20 @@ pub(crate) fn enter<M: Model>(
     function: Function,
     body: impl FnOnce(&mut ModelInstance<M>) -> Result<fmi2Status, String>,
 ) -> fmi2Status {
-    {
-        if c.is_null() || !registry::contains(c as usize) {
-            return ERROR;
-        }
-        let instance = unsafe { &mut *(c as *mut ModelInstance<M>) };
-        if !function.allowed(instance.state) {
-            return out_of_sequence(instance, function);
-        }
-        // the body's error is logged inside the guard, so that only a status leaves it
-        match catch_unwind(AssertUnwindSafe(|| match body(instance) {
-            Ok(status) => status,
-            Err(message) => failed(instance, &message),
-        })) {
-            Ok(status) => status,
-            Err(_) => panicked(instance, function),
-        }
+    if c.is_null() || !registry::contains(c as usize) {
+        return ERROR;
+    }
+    let instance = unsafe { &mut *(c as *mut ModelInstance<M>) };
+    if !function.allowed(instance.state) {
+        return out_of_sequence(instance, function);
+    }
+    // the body's error is logged inside the guard, so that only a status leaves it
+    match catch_unwind(AssertUnwindSafe(|| match body(instance) {
+        Ok(status) => status,
+        Err(message) => failed(instance, &message),
+    })) {
+        Ok(status) => status,
+        Err(_) => panicked(instance, function),
     }
 }
 

@@ -48,12 +48,11 @@ pub struct ModelInstance<M: Model> {
     pub(crate) events: Events,
 }
 
-/// One variable as fmi2Get* and fmi2Set* of its type use it, resolved once at
-/// fmi2Instantiate from the variable table: its accessors, whether it is an input (an
-/// input may be set in every state fmi2Set* is allowed in, and sets no parameter), and
-/// its declared range (the finite extremes where none is declared).
+/// One variable as fmi2Set* of its type uses it (and fmi2Get* on a failure, for its
+/// name), resolved once at fmi2Instantiate from the variable table: its setter, whether
+/// it is an input (an input may be set in every state fmi2Set* is allowed in, and sets
+/// no parameter), and its declared range (the finite extremes where none is declared).
 pub(crate) struct Slot<M: 'static, T> {
-    pub(crate) get: fn(&M) -> T,
     pub(crate) set: Option<fn(&mut M, T)>,
     pub(crate) input: bool,
     pub(crate) min: f64,
@@ -67,7 +66,7 @@ pub(crate) struct Index<M: 'static> {
     pub(crate) reals: Vec<Option<Slot<M, f64>>>,
     pub(crate) integers: Vec<Option<Slot<M, i32>>>,
     pub(crate) booleans: Vec<Option<Slot<M, bool>>>,
-    /// the slots' getters alone, densely, for fmi2Get*'s loop
+    /// the getters, densely by value reference beside the slots, for fmi2Get*'s loop
     pub(crate) real_getters: Vec<Getter<M, f64>>,
     pub(crate) integer_getters: Vec<Getter<M, i32>>,
     pub(crate) boolean_getters: Vec<Getter<M, bool>>,
@@ -76,22 +75,21 @@ pub(crate) struct Index<M: 'static> {
 /// A value reference's getter in [`Index`], None where no variable of the type has it.
 pub(crate) type Getter<M, T> = Option<fn(&M) -> T>;
 
-fn getters<M, T>(table: &[Option<Slot<M, T>>]) -> Vec<Getter<M, T>> {
-    table.iter().map(|s| s.as_ref().map(|s| s.get)).collect()
-}
-
+/// A variable's slot and getter at its value reference in the tables of its type.
 fn place<M, T>(
-    table: &mut Vec<Option<Slot<M, T>>>,
+    slots: &mut Vec<Option<Slot<M, T>>>,
+    getters: &mut Vec<Getter<M, T>>,
     variable: &'static Variable<M>,
     get: fn(&M) -> T,
     set: Option<fn(&mut M, T)>,
 ) {
     let vr = variable.value_reference as usize;
-    if table.len() <= vr {
-        table.resize_with(vr + 1, || None);
+    if slots.len() <= vr {
+        slots.resize_with(vr + 1, || None);
+        getters.resize(vr + 1, None);
     }
-    table[vr] = Some(Slot {
-        get,
+    getters[vr] = Some(get);
+    slots[vr] = Some(Slot {
         set,
         input: variable.causality == Causality::Input,
         // without a declared bound, the largest finite numbers: infinities and NaN fail
@@ -105,22 +103,29 @@ fn place<M, T>(
 
 impl<M: Model> Index<M> {
     pub(crate) fn new(variables: &'static [Variable<M>]) -> Index<M> {
-        let (mut reals, mut integers, mut booleans) = (Vec::new(), Vec::new(), Vec::new());
+        let mut index = Index {
+            reals: Vec::new(),
+            integers: Vec::new(),
+            booleans: Vec::new(),
+            real_getters: Vec::new(),
+            integer_getters: Vec::new(),
+            boolean_getters: Vec::new(),
+        };
         for variable in variables {
+            let i = &mut index;
             match variable.access {
-                Access::Real { get, set } => place(&mut reals, variable, get, set),
-                Access::Integer { get, set } => place(&mut integers, variable, get, set),
-                Access::Boolean { get, set } => place(&mut booleans, variable, get, set),
+                Access::Real { get, set } => {
+                    place(&mut i.reals, &mut i.real_getters, variable, get, set)
+                }
+                Access::Integer { get, set } => {
+                    place(&mut i.integers, &mut i.integer_getters, variable, get, set)
+                }
+                Access::Boolean { get, set } => {
+                    place(&mut i.booleans, &mut i.boolean_getters, variable, get, set)
+                }
             }
         }
-        Index {
-            real_getters: getters(&reals),
-            integer_getters: getters(&integers),
-            boolean_getters: getters(&booleans),
-            reals,
-            integers,
-            booleans,
-        }
+        index
     }
 
     fn find(
@@ -218,7 +223,7 @@ impl<M: Model> ModelInstance<M> {
     /// fmi2Set* is allowed): tunable parameters always, fixed ones before initialisation
     /// ends, calculated variables never.
     #[inline(never)]
-    pub(crate) fn check_settable_other(&self, variable: &Variable<M>) -> Result<(), String> {
+    pub(crate) fn check_settable(&self, variable: &Variable<M>) -> Result<(), String> {
         let allowed = match variable.causality {
             Causality::Input => true,
             Causality::Parameter => match variable.variability {

@@ -178,7 +178,7 @@ macro_rules! setter {
                         return Err(instance.index.unknown($base, *r));
                     };
                     if !slot.input {
-                        instance.check_settable_other(slot.variable)?;
+                        instance.check_settable(slot.variable)?;
                         parameter |= slot.variable.causality == Causality::Parameter;
                     }
                     let value = $convert(*v);
