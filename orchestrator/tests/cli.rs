@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
-use common::{fes_ilc, fmu, fmu_with_description, workspace};
+use common::{fes_ilc, fmu, fmu_with_description, paper_system_text, workspace};
 
 enum Entry<'a> {
     File(&'a str, Vec<u8>),
@@ -189,19 +189,8 @@ fn missing_binaries_and_symbols_are_refused() {
 
 /// The paper system with absolute FMU paths and `edit` applied to its text.
 fn system_file(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
-    let text =
-        std::fs::read_to_string(workspace().join("orchestrator/systems/paper.toml")).unwrap();
-    let text = text
-        .replace(
-            "../../target/fmu/FesPlant.fmu",
-            fmu("FesPlant").to_str().unwrap(),
-        )
-        .replace(
-            "../../target/fmu/FesController.fmu",
-            fmu("FesController").to_str().unwrap(),
-        );
     let path = dir.join("system.toml");
-    std::fs::write(&path, edit(text)).unwrap();
+    std::fs::write(&path, edit(paper_system_text())).unwrap();
     path
 }
 

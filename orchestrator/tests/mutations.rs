@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{fmu, fmu_with_description, workspace};
+use common::{fmu_with_description, paper_system_text, workspace};
 use proptest::prelude::*;
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -133,17 +133,7 @@ fn apply(text: &str, m: &Mutation) -> String {
 }
 
 fn system_text() -> String {
-    std::fs::read_to_string(workspace().join("orchestrator/systems/paper.toml"))
-        .unwrap()
-        .replace(
-            "../../target/fmu/FesPlant.fmu",
-            fmu("FesPlant").to_str().unwrap(),
-        )
-        .replace(
-            "../../target/fmu/FesController.fmu",
-            fmu("FesController").to_str().unwrap(),
-        )
-        .replace("trials = 16", "trials = 2")
+    paper_system_text().replace("trials = 16", "trials = 2")
 }
 
 const SWEEP: &str = "system = \"system.toml\"\ntrials = 2\nset = { \"controller.mode\" = 2 }\n\

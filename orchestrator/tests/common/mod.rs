@@ -20,6 +20,21 @@ pub fn fmu(name: &str) -> PathBuf {
     p
 }
 
+/// The paper system's text (orchestrator/systems/paper.toml) with the packaged FMUs'
+/// absolute paths, so that it can be written anywhere.
+pub fn paper_system_text() -> String {
+    std::fs::read_to_string(workspace().join("orchestrator/systems/paper.toml"))
+        .unwrap()
+        .replace(
+            "../../target/fmu/FesPlant.fmu",
+            fmu("FesPlant").to_str().unwrap(),
+        )
+        .replace(
+            "../../target/fmu/FesController.fmu",
+            fmu("FesController").to_str().unwrap(),
+        )
+}
+
 /// A copy of the packaged FMU `name` with `description` as its modelDescription.xml,
 /// written to `path`: the same binaries under another description.
 pub fn fmu_with_description(name: &str, description: &str, path: &Path) -> PathBuf {
