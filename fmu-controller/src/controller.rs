@@ -145,6 +145,10 @@ pub struct Runtime {
     pub start_time: f64,
     /// index of the current communication point since the start
     pub index: u64,
+    /// the same point as a trial and a sample in it (`index / period()` and
+    /// `index % period()`), kept by [`Runtime::advance`] so that no getter divides
+    pub trial_index: u64,
+    pub sample_index: usize,
     /// U_k over the trial's samples
     pub offset: Vec<f64>,
     /// e_k, |velocity| and the PD output recorded during the current trial
@@ -407,6 +411,8 @@ impl Runtime {
             step: p.communication_step,
             start_time,
             index: 0,
+            trial_index: 0,
+            sample_index: 0,
             offset: vec![0.0; samples],
             errors: vec![0.0; samples],
             speeds: vec![0.0; samples],
@@ -446,12 +452,22 @@ impl Runtime {
     }
 
     pub fn trial(&self) -> u64 {
-        self.index / self.period()
+        self.trial_index
     }
 
     /// The point's index in its trial: 0 to S the trial, S + 1 onwards the rest.
     pub fn sample(&self) -> usize {
-        (self.index % self.period()) as usize
+        self.sample_index
+    }
+
+    /// On to the next communication point.
+    pub fn advance(&mut self) {
+        self.index += 1;
+        self.sample_index += 1;
+        if self.sample_index as u64 == self.period() {
+            self.sample_index = 0;
+            self.trial_index += 1;
+        }
     }
 
     pub fn is_reset_step(&self) -> bool {
@@ -729,7 +745,7 @@ impl Model for FesController {
         let j = self.runtime.sample();
         if self.runtime.is_resting() {
             let r = &mut self.runtime;
-            r.index += 1;
+            r.advance();
             if r.sample() == 0 {
                 self.start_trial();
             }
@@ -757,7 +773,7 @@ impl Model for FesController {
             self.end_trial(events)?;
         }
         let r = &mut self.runtime;
-        r.index += 1;
+        r.advance();
         if r.sample() == 0 {
             self.start_trial();
             return Ok(());
@@ -798,5 +814,34 @@ impl Model for FesController {
             reference_point: self.runtime.line.point(outputs.reference),
             plant_point: self.runtime.line.point(self.position),
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The kept trial and sample are the division and remainder of the point's index by
+    /// the period, over several periods with a rest and without.
+    #[test]
+    fn the_kept_trial_and_sample_are_the_index_divided_by_the_period() {
+        for rest_duration in [0.0, 0.5] {
+            let parameters = Parameters {
+                trial_duration: 1.0,
+                communication_step: 0.1,
+                rest_duration,
+                ..Parameters::default()
+            };
+            let mut runtime = Runtime::new(&parameters, 0.0).unwrap();
+            let period = runtime.period();
+            assert_eq!(period, 11 + (rest_duration / 0.1).round() as u64);
+            for _ in 0..5 * period + 3 {
+                assert_eq!(runtime.trial(), runtime.index / period);
+                assert_eq!(runtime.sample() as u64, runtime.index % period);
+                runtime.advance();
+            }
+            assert_eq!(runtime.index, 5 * period + 3);
+            assert_eq!((runtime.trial(), runtime.sample()), (5, 3));
+        }
     }
 }

@@ -172,7 +172,9 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
     // 1. and 2., interleaved sample by sample so that drift in the machine's speed
     // affects both alike: the floor (50 runs a sample, each timed over its stepping
     // only) and the orchestrator through the C API with every signal of the paper
-    // system recorded (timed over its stepping only)
+    // system recorded (timed over its stepping only), as many runs a sample as take
+    // about as long as the floor's. The ratio is the median of the samples' ratios:
+    // each compares two measurements taken within a few milliseconds of each other.
     let system = System::load(&options.system)?;
     let loaded = LoadedSystem::load(system, cosim::archive::DEFAULT_MAX_UNPACKED_BYTES)?;
     let run_options = RunOptions {
@@ -185,17 +187,30 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
     let per_sample = 50;
     let mut floor = Vec::new();
     let mut orchestrator = Vec::new();
-    let mut steps_per_run = 0;
+    let mut paired = Vec::new();
+    // a run of each, not counted, to warm up and to size the samples: the C-API runs
+    // of a sample take about as long as its floor runs
+    let (steps_per_run, _, floor_seconds) = floor_run(options.trials, options.gain);
+    let warm = loaded.run(&run_options, |_| {})?;
+    let runs_per_sample = ((per_sample as f64 * floor_seconds / warm.stepping_seconds).round()
+        as usize)
+        .clamp(1, 200);
     for _ in 0..options.repeats {
         let mut seconds = 0.0;
         for _ in 0..per_sample {
-            let (steps, _, stepping) = floor_run(options.trials, options.gain);
-            steps_per_run = steps;
-            seconds += stepping;
+            seconds += floor_run(options.trials, options.gain).2;
         }
-        floor.push(seconds / (per_sample as f64 * steps_per_run as f64));
-        let result = loaded.run(&run_options, |_| {})?;
-        orchestrator.push(result.stepping_seconds / result.steps as f64);
+        let floor_step = seconds / (per_sample as f64 * steps_per_run as f64);
+        let (mut stepping, mut steps) = (0.0, 0);
+        for _ in 0..runs_per_sample {
+            let result = loaded.run(&run_options, |_| {})?;
+            stepping += result.stepping_seconds;
+            steps += result.steps;
+        }
+        let orchestrator_step = stepping / steps as f64;
+        floor.push(floor_step);
+        orchestrator.push(orchestrator_step);
+        paired.push(orchestrator_step / floor_step);
     }
     // 3. an fmpy master on the same FMUs, same order
     let plant = loaded.system.fmu_path(0);
@@ -340,7 +355,7 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
         ecos_over_orchestrator: ecos_step.map(|e| e / orchestrator_step),
         paper_wall: median(wall),
         paper_stepping: median(stepping),
-        orchestrator_over_floor: orchestrator_step / floor_step,
+        orchestrator_over_floor: median(paired),
         fmpy_over_orchestrator: fmpy_step.map(|f| f / orchestrator_step),
         plant_constant_step: median(plant_constant),
         plant_libcosim_steps: median(plant_jittered),
