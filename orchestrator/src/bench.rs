@@ -19,6 +19,25 @@ pub struct BenchOptions {
     pub repeats: usize,
     pub trials: usize,
     pub gain: f64,
+    /// the sweep timed on 1 and on 2 threads (item 8); not run when None
+    pub sweep: Option<PathBuf>,
+    /// pairs of sweep runs (1 thread, 2 threads)
+    pub sweep_pairs: usize,
+}
+
+/// Item 8: a sweep run on 1 and on 2 threads, pair by pair.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepScaling {
+    pub sweep: PathBuf,
+    pub configurations: usize,
+    /// medians, seconds per sweep
+    pub one_thread: f64,
+    pub two_threads: f64,
+    /// median of the pairs' ratios (1 thread over 2 threads), and each pair's
+    pub speedup: f64,
+    pub pair_speedups: Vec<f64>,
+    /// whether every run wrote the same sweep.csv, byte for byte
+    pub identical_results: bool,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -52,6 +71,64 @@ pub struct BenchReport {
     pub update_gradient: f64,
     pub update_constrained: f64,
     pub cosimulated_trial: f64,
+    pub sweep_scaling: Option<SweepScaling>,
+}
+
+/// Time `sweep` on 1 and on 2 threads, `pairs` times each, the two runs of a pair back
+/// to back (in turn which goes first), each into a fresh folder. A pair's ratio compares
+/// two runs a second apart, so a slow spell of a shared machine weighs on both.
+pub fn sweep_scaling(
+    sweep_file: &std::path::Path,
+    pairs: usize,
+    max_unpacked_bytes: u64,
+) -> Result<SweepScaling, Error> {
+    let sweep = crate::sweep::Sweep::load(sweep_file, max_unpacked_bytes)?;
+    let folder = tempfile::tempdir().map_err(|e| Error::Input(e.to_string()))?;
+    let (mut one, mut two, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
+    let mut first_csv: Option<Vec<u8>> = None;
+    let mut identical = true;
+    let mut configurations = 0;
+    let mut run = |threads: usize, k: usize| -> Result<f64, Error> {
+        let out = folder.path().join(format!("pair{k}-threads{threads}"));
+        let outcome = crate::sweep::run(
+            &sweep,
+            &crate::sweep::SweepOptions {
+                out,
+                threads: Some(threads),
+                shard: None,
+                progress: false,
+            },
+        )?;
+        configurations = outcome.configurations;
+        let csv = std::fs::read(&outcome.csv)
+            .map_err(|e| Error::Input(format!("{}: {e}", outcome.csv.display())))?;
+        match &first_csv {
+            Some(first) => identical &= *first == csv,
+            None => first_csv = Some(csv),
+        }
+        Ok(outcome.seconds)
+    };
+    for k in 0..pairs.max(1) {
+        let (t1, t2) = if k % 2 == 0 {
+            let t1 = run(1, k)?;
+            (t1, run(2, k)?)
+        } else {
+            let t2 = run(2, k)?;
+            (run(1, k)?, t2)
+        };
+        one.push(t1);
+        two.push(t2);
+        ratios.push(t1 / t2);
+    }
+    Ok(SweepScaling {
+        sweep: sweep_file.to_path_buf(),
+        configurations,
+        one_thread: median(one),
+        two_threads: median(two),
+        speedup: median(ratios.clone()),
+        pair_speedups: ratios,
+        identical_results: identical,
+    })
 }
 
 /// A modelDescription.xml with `count` Real variables, for the parser's benchmark.
@@ -341,6 +418,15 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
     let controller = crate::convergence::controller_of(&loaded, &[])?;
     let cost = crate::convergence::update_cost(&controller)?;
     let samples = controller.runtime.samples as f64;
+    // 8. the sweep's speed-up from 1 to 2 threads
+    let sweep_scaling = match &options.sweep {
+        Some(file) => Some(sweep_scaling(
+            file,
+            options.sweep_pairs,
+            cosim::archive::DEFAULT_MAX_UNPACKED_BYTES,
+        )?),
+        None => None,
+    };
     let floor_step = median(floor);
     let orchestrator_step = median(orchestrator);
     let fmpy_step = (!fmpy.is_empty()).then(|| median(fmpy));
@@ -366,6 +452,7 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
         update_gradient: cost.gradient,
         update_constrained: cost.constrained,
         cosimulated_trial: orchestrator_step * samples,
+        sweep_scaling,
     })
 }
 
@@ -437,5 +524,23 @@ pub fn describe(r: &BenchReport) -> String {
         r.update_gradient / r.cosimulated_trial,
         r.update_constrained / r.cosimulated_trial,
     ));
+    if let Some(s) = &r.sweep_scaling {
+        let pairs: Vec<String> = s.pair_speedups.iter().map(|x| format!("{x:.2}")).collect();
+        t.push_str(&format!(
+            "8. sweep of {} configurations ({}): 1 thread {:.2} s, 2 threads {:.2} s; speed-up {:.2} (target >= 1.8; median of {} back-to-back pairs: {}); results {}\n",
+            s.configurations,
+            s.sweep.display(),
+            s.one_thread,
+            s.two_threads,
+            s.speedup,
+            s.pair_speedups.len(),
+            pairs.join(", "),
+            if s.identical_results {
+                "identical on 1 and 2 threads"
+            } else {
+                "DIFFER between runs"
+            },
+        ));
+    }
     t
 }

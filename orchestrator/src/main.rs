@@ -119,6 +119,12 @@ enum Command {
         /// Samples per measurement (the median is reported)
         #[arg(long, default_value_t = 7)]
         repeats: usize,
+        /// The sweep timed on 1 and on 2 threads (item 8)
+        #[arg(long, default_value = "orchestrator/sweeps/scale_1000.toml")]
+        sweep: PathBuf,
+        /// Pairs of sweep runs, 1 thread and 2 threads back to back; 0 leaves item 8 out
+        #[arg(long, default_value_t = 5)]
+        sweep_pairs: usize,
         /// Write bench.json here
         #[arg(long)]
         out: Option<PathBuf>,
@@ -344,6 +350,8 @@ fn run(cli: Cli) -> Result<(), Error> {
             python,
             fmpy_master,
             repeats,
+            sweep,
+            sweep_pairs,
             out,
         } => {
             let report = orchestrator::bench::run(&orchestrator::bench::BenchOptions {
@@ -353,6 +361,8 @@ fn run(cli: Cli) -> Result<(), Error> {
                 repeats: repeats.max(1),
                 trials: 16,
                 gain: 0.1,
+                sweep: (sweep_pairs > 0).then_some(sweep),
+                sweep_pairs,
             })?;
             println!("{}", orchestrator::bench::describe(&report));
             if let Some(out) = out {
@@ -360,8 +370,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                     .map_err(|e| Error::Input(format!("{}: {e}", out.display())))?;
                 let json = serde_json::to_string_pretty(&report)
                     .map_err(|e| Error::Input(e.to_string()))?;
-                std::fs::write(out.join("bench.json"), json)
-                    .map_err(|e| Error::Input(e.to_string()))?;
+                orchestrator::write_atomically(&out.join("bench.json"), json.as_bytes())?;
             }
             Ok(())
         }
