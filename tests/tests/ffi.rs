@@ -290,6 +290,37 @@ fn invalid_parameters_are_refused_at_exit_initialization_naming_them() {
     );
 }
 
+/// fmi2DoStep refuses a step size that is zero, negative, infinite or NaN, for either
+/// FMU, with the value in the message; the largest finite step passes that check (the
+/// plant takes any step).
+#[test]
+fn do_step_refuses_a_step_size_that_is_not_a_positive_number() {
+    for name in ["FesPlant", "FesController"] {
+        for h in [0.0, -0.0, -0.05, f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            let (mut i, messages) = instantiate(name, "i");
+            i.enter_initialization_mode().unwrap();
+            i.exit_initialization_mode().unwrap();
+            let e = i.do_step(0.0, h).unwrap_err();
+            assert_eq!(e.status, Status::Error, "{name}, h = {h}");
+            let text = messages_text(&messages);
+            assert!(
+                text.contains(&format!(
+                    "fmi2DoStep: expected communicationStepSize > 0 but was {h}"
+                )),
+                "{name}, h = {h}: {text}"
+            );
+        }
+    }
+    let (mut plant, _) = instantiate("FesPlant", "p");
+    plant.enter_initialization_mode().unwrap();
+    plant.exit_initialization_mode().unwrap();
+    let outcome = plant.do_step(0.0, f64::MAX);
+    assert!(
+        !matches!(&outcome, Err(e) if e.message.as_deref().unwrap_or("").contains("communicationStepSize > 0")),
+        "{outcome:?}"
+    );
+}
+
 #[test]
 fn controller_requires_its_communication_step() {
     let (mut c, _) = instantiate("FesController", "c");

@@ -412,7 +412,7 @@ pub unsafe fn do_step<M: Model>(
     enter::<M>(c, Function::DoStep, |instance| {
         let (t, h) = (current_communication_point, communication_step_size);
         // plain comparisons: false for NaN, so a NaN is refused with the rest
-        if !(h > 0.0 && h < f64::INFINITY) {
+        if !(h > 0.0 && h <= f64::MAX) {
             return Err(format!(
                 "fmi2DoStep: expected communicationStepSize > 0 but was {h}"
             ));
