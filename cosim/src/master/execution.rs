@@ -62,8 +62,9 @@ struct Plan {
     observed: Vec<usize>,
     read_values: Vec<f64>,
     write_values: Vec<f64>,
-    /// per value written: what its slave was last given, as bits (from the first point on)
-    written: Vec<u64>,
+    /// the values written at the previous point: what each slave was last given where
+    /// its batch was set, and equal to it where the batch was left as it was
+    previous_writes: Vec<f64>,
 }
 
 /// Whether every value is finite, in integer work a compiler can vectorise: an
@@ -80,20 +81,13 @@ fn all_finite(values: &[f64]) -> bool {
         == 0
 }
 
-/// Whether `values` are, bit for bit, those last `written`; if not, they become so.
+/// Whether `values` are, bit for bit, the `previous` ones.
 #[inline]
-fn unchanged(values: &[f64], written: &mut [u64]) -> bool {
-    if values
+fn unchanged(values: &[f64], previous: &[f64]) -> bool {
+    values
         .iter()
-        .zip(written.iter())
-        .all(|(v, w)| v.to_bits() == *w)
-    {
-        return true;
-    }
-    for (v, w) in values.iter().zip(written.iter_mut()) {
-        *w = v.to_bits();
-    }
-    false
+        .zip(previous)
+        .all(|(v, p)| v.to_bits() == p.to_bits())
 }
 
 /// Where each variable sits in a list of batches, adding it (once) if it is not there.
@@ -253,7 +247,7 @@ impl<S: Slave + ?Sized> Execution<S> {
             observed,
             read_values: vec![0.0; end],
             write_values: vec![0.0; write_end],
-            written: vec![0; write_end],
+            previous_writes: vec![0.0; write_end],
         }
     }
 
@@ -267,7 +261,7 @@ impl<S: Slave + ?Sized> Execution<S> {
             observed: _,
             read_values,
             write_values,
-            written,
+            previous_writes,
         } = plan;
         for stage in stages.iter() {
             read_all(&mut self.slaves, &stage.reads, read_values)?;
@@ -284,7 +278,12 @@ impl<S: Slave + ?Sized> Execution<S> {
             }
             for Placed { batch: b, at } in &stage.writes {
                 let range = *at..*at + b.vrs.len();
-                if unchanged(&write_values[range.clone()], &mut written[range.clone()]) && !first {
+                if !first
+                    && unchanged(
+                        &write_values[range.clone()],
+                        &previous_writes[range.clone()],
+                    )
+                {
                     continue;
                 }
                 let slave = &mut self.slaves[b.slave];
@@ -293,6 +292,9 @@ impl<S: Slave + ?Sized> Execution<S> {
                 }
             }
         }
+        // every value is written at every point (each is a connection's), so the
+        // buffers trade places: this point's values are the next point's previous ones
+        std::mem::swap(write_values, previous_writes);
         read_all(&mut self.slaves, after, read_values)
     }
 
