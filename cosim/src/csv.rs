@@ -12,8 +12,21 @@ pub fn write_columns(
     columns: &[&[f64]],
     quote_header: bool,
 ) -> Result<(), Error> {
-    let failed = |e: &dyn std::fmt::Display| Error::Input(format!("{}: {e}", path.display()));
     let rows = columns.first().map_or(0, |c| c.len());
+    write_table(path, header, rows, |r, c| columns[c][r], quote_header)
+}
+
+/// Write a header and `rows` rows of `header.len()` numbers, `value(row, column)`
+/// each; numbers in shortest round-trip form. With `quote_header`, the names are
+/// quoted (as fmpy writes them).
+pub fn write_table(
+    path: &Path,
+    header: &[&str],
+    rows: usize,
+    value: impl Fn(usize, usize) -> f64,
+    quote_header: bool,
+) -> Result<(), Error> {
+    let failed = |e: &dyn std::fmt::Display| Error::Input(format!("{}: {e}", path.display()));
     let partial = path.with_extension("csv.partial");
     {
         let file = std::fs::File::create(&partial).map_err(|e| failed(&e))?;
@@ -25,14 +38,11 @@ pub fn write_columns(
             })
             .from_writer(std::io::BufWriter::new(file));
         out.write_record(header).map_err(|e| failed(&e))?;
-        let mut record = Vec::with_capacity(columns.len());
+        let mut record = Vec::with_capacity(header.len());
         for r in 0..rows {
             record.clear();
-            record.extend(
-                columns
-                    .iter()
-                    .map(|c| fmi_boundary::model::short_number(c[r])),
-            );
+            record
+                .extend((0..header.len()).map(|c| fmi_boundary::model::short_number(value(r, c))));
             out.write_record(&record).map_err(|e| failed(&e))?;
         }
         out.flush().map_err(|e| failed(&e))?;

@@ -362,7 +362,9 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
     };
     let mut recorder = Recorder::default();
     let end = execution.run(&config, &mut [&mut recorder]);
-    let mut recording = recorder.recording;
+    let recording = recorder.recording;
+    let mut columns = recording.columns();
+    let mut times = recording.time;
     let terminated_early = match &end {
         RunEnd::Completed => false,
         RunEnd::Terminated { time, .. } => {
@@ -377,8 +379,8 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
                     .map_err(|e| Error::Simulation(format!("t = {last}: {}", e.message)))?;
                 row.push(x[0]);
             }
-            recording.time.push(last);
-            for (column, x) in recording.columns.iter_mut().zip(row) {
+            times.push(last);
+            for (column, x) in columns.iter_mut().zip(row) {
                 column.push(x);
             }
             log::info!("the FMU ended the simulation at t = {last}");
@@ -388,8 +390,8 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
     };
     let result = SimulationResult {
         names: recording.names,
-        time: recording.time,
-        columns: recording.columns,
+        time: times,
+        columns,
         terminated_early,
     };
     if let RunEnd::Failed { time, message } = end {

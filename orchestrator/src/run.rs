@@ -49,9 +49,9 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
     let r = &recorder.recording;
     let mut header = vec!["time"];
     header.extend(r.names.iter().map(String::as_str));
-    let mut columns: Vec<&[f64]> = vec![&r.time];
-    columns.extend(r.columns.iter().map(Vec::as_slice));
-    cosim::csv::write_columns(&out.join("signals.csv"), &header, &columns, false)?;
+    // row by row, as recorded
+    let value = |n: usize, c: usize| if c == 0 { r.time[n] } else { r.value(n, c - 1) };
+    cosim::csv::write_table(&out.join("signals.csv"), &header, r.points(), value, false)?;
     if let Some(observer) = trials {
         let (trials, _, _) = observer
             .finish()

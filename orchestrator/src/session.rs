@@ -166,7 +166,13 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
         }
         step = result.step;
         let r = &result.recording;
-        let column = |n: &str| r.column(n).unwrap_or(&[]);
+        let columns = r.columns();
+        let column = |n: &str| {
+            r.names
+                .iter()
+                .position(|name| name == n)
+                .map_or(&[][..], |i| columns[i].as_slice())
+        };
         let trials = per_trial(
             column("controller.trial"),
             column("controller.resting"),

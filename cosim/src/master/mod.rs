@@ -16,7 +16,7 @@ pub mod schedule;
 mod tests;
 
 pub use execution::Execution;
-pub use observer::{Observed, Observer, Recorder, Recording};
+pub use observer::{Column, Observed, Observer, Recorder, Recording};
 pub use schedule::exchange_order;
 
 /// The type a value is exchanged as (an Enumeration as an Integer).

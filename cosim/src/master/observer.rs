@@ -69,71 +69,180 @@ impl<'a> Observed<'a> {
     }
 }
 
-/// Recorded signals, column by column; row n is the communication point n.
+/// Recorded signals, kept as the master observed them: one row a communication point
+/// (`time[n]`), which holds every value the exchange read at that point, the signals
+/// among them. A signal's series is a strided view over the rows ([`Recording::column`],
+/// as fmpy's result arrays are); [`Recording::columns`] copies the series out.
 #[derive(Debug, Clone, Default)]
 pub struct Recording {
     pub time: Vec<f64>,
     pub names: Vec<String>,
-    pub columns: Vec<Vec<f64>>,
+    /// the rows one after another, `width` values a row
+    rows: Vec<f64>,
+    width: usize,
+    /// where each signal sits in a row
+    positions: Vec<usize>,
 }
 
 impl Recording {
-    pub fn column(&self, name: &str) -> Option<&[f64]> {
+    /// A recording of `columns` (signal by signal, each as long as `time`).
+    /// Panics if the lengths differ.
+    pub fn from_columns(names: Vec<String>, time: Vec<f64>, columns: &[Vec<f64>]) -> Recording {
+        assert_eq!(names.len(), columns.len(), "a name for every column");
+        assert!(
+            columns.iter().all(|c| c.len() == time.len()),
+            "every column as long as the time"
+        );
+        let width = columns.len();
+        let mut rows = Vec::with_capacity(width * time.len());
+        for n in 0..time.len() {
+            rows.extend(columns.iter().map(|c| c[n]));
+        }
+        Recording {
+            time,
+            names,
+            rows,
+            width,
+            positions: (0..width).collect(),
+        }
+    }
+
+    /// Communication points recorded.
+    pub fn points(&self) -> usize {
+        self.time.len()
+    }
+
+    /// Signal `signal` (in the order of `names`) at point `n`.
+    pub fn value(&self, n: usize, signal: usize) -> f64 {
+        self.signal(signal)[n]
+    }
+
+    /// The series of signal `signal` (in the order of `names`).
+    pub fn signal(&self, signal: usize) -> Column<'_> {
+        Column {
+            rows: &self.rows,
+            width: self.width,
+            position: self.positions[signal],
+            len: self.time.len(),
+        }
+    }
+
+    /// The series of the signal named `name`.
+    pub fn column(&self, name: &str) -> Option<Column<'_>> {
         self.names
             .iter()
             .position(|n| n == name)
-            .map(|i| self.columns[i].as_slice())
+            .map(|i| self.signal(i))
+    }
+
+    /// Every signal's series, copied out of the rows.
+    pub fn columns(&self) -> Vec<Vec<f64>> {
+        (0..self.names.len())
+            .map(|i| self.signal(i).to_vec())
+            .collect()
     }
 }
 
-/// Keeps every observed signal at every point. During the run each point's read
-/// buffer is copied whole (one copy a point); [`Observer::finish`] picks the signals
-/// out of the rows into the recording's columns.
+/// One signal's series in a [`Recording`]: point n is `column[n]`.
+#[derive(Clone, Copy)]
+pub struct Column<'a> {
+    rows: &'a [f64],
+    width: usize,
+    position: usize,
+    len: usize,
+}
+
+impl<'a> Column<'a> {
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Point `n`, if recorded.
+    pub fn get(&self, n: usize) -> Option<f64> {
+        (n < self.len).then(|| self.rows[n * self.width + self.position])
+    }
+
+    /// The values in order of the points.
+    pub fn iter(&self) -> impl Iterator<Item = f64> + 'a {
+        let (rows, width, position) = (self.rows, self.width, self.position);
+        (0..self.len).map(move |n| rows[n * width + position])
+    }
+
+    pub fn to_vec(&self) -> Vec<f64> {
+        self.iter().collect()
+    }
+}
+
+/// The values, as a list.
+impl std::fmt::Debug for Column<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.iter()).finish()
+    }
+}
+
+/// A series equals the values it holds, in order.
+impl PartialEq<[f64]> for Column<'_> {
+    fn eq(&self, other: &[f64]) -> bool {
+        self.len == other.len() && self.iter().zip(other).all(|(a, b)| a == *b)
+    }
+}
+
+impl PartialEq<&[f64]> for Column<'_> {
+    fn eq(&self, other: &&[f64]) -> bool {
+        *self == **other
+    }
+}
+
+impl<const N: usize> PartialEq<&[f64; N]> for Column<'_> {
+    fn eq(&self, other: &&[f64; N]) -> bool {
+        *self == other[..]
+    }
+}
+
+impl PartialEq<Vec<f64>> for Column<'_> {
+    fn eq(&self, other: &Vec<f64>) -> bool {
+        *self == other[..]
+    }
+}
+
+impl std::ops::Index<usize> for Column<'_> {
+    type Output = f64;
+    /// Panics if point `n` was not recorded.
+    fn index(&self, n: usize) -> &f64 {
+        assert!(n < self.len, "point {n} of a series of {}", self.len);
+        &self.rows[n * self.width + self.position]
+    }
+}
+
+/// Keeps every observed signal at every point: each point's read buffer is copied
+/// whole, as a row of the [`Recording`] (one copy a point, nothing to sort out after).
 #[derive(Debug, Default)]
 pub struct Recorder {
     pub recording: Recording,
-    rows: Vec<f64>,
-    /// where each signal sits in a row, and a row's length (from the first point)
-    positions: Vec<usize>,
-    width: usize,
 }
 
 impl Observer for Recorder {
     fn start(&mut self, names: &[String], points: u64) {
-        let capacity = points as usize;
         self.recording = Recording {
-            time: Vec::with_capacity(capacity),
+            time: Vec::with_capacity(points as usize),
             names: names.to_vec(),
-            columns: vec![Vec::new(); names.len()],
+            ..Recording::default()
         };
-        self.rows = Vec::new();
-        self.positions.clear();
-        self.width = 0;
     }
 
     fn observe(&mut self, _n: u64, time: f64, values: Observed<'_>) {
-        if self.width == 0 {
-            self.positions = values.positions().to_vec();
-            self.width = values.buffer().len();
-            self.rows = Vec::with_capacity(self.recording.time.capacity() * self.width);
+        let r = &mut self.recording;
+        if r.time.is_empty() {
+            r.positions = values.positions().to_vec();
+            r.width = values.buffer().len();
+            r.rows = Vec::with_capacity(r.time.capacity() * r.width);
         }
-        self.recording.time.push(time);
-        self.rows.extend_from_slice(values.buffer());
-    }
-
-    fn finish(&mut self) {
-        if self.width == 0 {
-            return;
-        }
-        let rows = std::mem::take(&mut self.rows);
-        let width = self.width;
-        for (column, p) in self.recording.columns.iter_mut().zip(&self.positions) {
-            let p = *p;
-            assert!(p < width, "an observed position lies outside the row");
-            let mut values = Vec::with_capacity(rows.len() / width);
-            values.extend(rows.chunks_exact(width).map(|row| row[p]));
-            *column = values;
-        }
+        r.time.push(time);
+        r.rows.extend_from_slice(values.buffer());
     }
 }
 

@@ -304,7 +304,10 @@ fn a_failing_step_keeps_what_was_recorded() {
     );
     assert_eq!(r.time.len(), 3);
     // the points reached, as columns: y = 1 + 0.5 n at points 0, 1 and 2
-    assert_eq!(r.column("a.y"), Some(&[1.0, 1.5, 2.0][..]));
+    assert_eq!(
+        r.column("a.y").map(|c| c.to_vec()),
+        Some(vec![1.0, 1.5, 2.0])
+    );
     match end {
         RunEnd::Failed { time, message } => {
             assert!((time - 0.2).abs() < 1e-12);
@@ -379,7 +382,7 @@ fn the_recording_has_one_column_per_signal_in_order() {
     let b: Vec<f64> = (0..5).map(|n| -2.0 + 0.25 * n as f64).collect();
     let a: Vec<f64> = (0..5).map(|n| 1.0 + n as f64).collect();
     assert_eq!(r.names, ["b.y", "a.y", "b.y again"]);
-    assert_eq!(r.columns, vec![b.clone(), a, b]);
+    assert_eq!(r.columns(), vec![b.clone(), a, b]);
 }
 
 #[test]
@@ -431,7 +434,10 @@ fn an_input_is_set_again_only_when_its_value_changes() {
         },
     );
     assert_eq!(end, RunEnd::Completed);
-    assert_eq!(r.column("c.y"), Some(&[1.0; 6][..]));
-    assert_eq!(r.column("d.y"), Some(&[0.0, 1.0, 2.0, 3.0, 4.0, 5.0][..]));
+    assert_eq!(r.column("c.y").map(|c| c.to_vec()), Some(vec![1.0; 6]));
+    assert_eq!(
+        r.column("d.y").map(|c| c.to_vec()),
+        Some(vec![0.0, 1.0, 2.0, 3.0, 4.0, 5.0])
+    );
     assert_eq!((c_sets.load(SeqCst), d_sets.load(SeqCst)), (1, 6));
 }

@@ -230,6 +230,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
         let rows = (TRIALS * points_per_trial).min(result.recording.time.len());
         let run = ScenarioRun {
             scenario: scenario.clone(),
+            columns: result.recording.columns(),
             recording: result.recording,
             rows,
             points_per_trial,

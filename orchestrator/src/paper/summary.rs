@@ -56,16 +56,21 @@ pub struct Summary {
 pub struct ScenarioRun {
     pub scenario: Scenario,
     pub recording: Recording,
+    /// the recording's series, copied out once for the tables and figures
+    pub columns: Vec<Vec<f64>>,
     pub rows: usize,
     pub points_per_trial: usize,
 }
 
 impl ScenarioRun {
     pub fn column(&self, name: &str) -> &[f64] {
-        &self
+        let i = self
             .recording
-            .column(name)
-            .unwrap_or_else(|| panic!("the paper system records {name}"))[..self.rows]
+            .names
+            .iter()
+            .position(|n| n == name)
+            .unwrap_or_else(|| panic!("the paper system records {name}"));
+        &self.columns[i][..self.rows]
     }
 
     /// Rows of trial k (0-based).
