@@ -89,20 +89,85 @@ impl std::fmt::Display for Variability {
 }
 
 /// How a variable is read and written, by type. Getters compute calculated values
-/// on the fly from the model, so they are never stale.
+/// on the fly from the model, so they are never stale. A variable that is a plain
+/// field of the model also has its [`Field`] (the `*_field!` and `*_output!` macros
+/// give both from one field path), so that fmi2Get* can read it without a call.
 pub enum Access<M> {
     Real {
         get: fn(&M) -> f64,
         set: Option<fn(&mut M, f64)>,
+        field: Option<Field<M, f64>>,
     },
     Integer {
         get: fn(&M) -> i32,
         set: Option<fn(&mut M, i32)>,
+        field: Option<Field<M, i32>>,
     },
     Boolean {
         get: fn(&M) -> bool,
         set: Option<fn(&mut M, bool)>,
+        field: Option<Field<M, bool>>,
     },
+}
+
+/// Where a field of type `T` sits inside the model `M`: its offset in bytes, as
+/// `core::mem::offset_of!` gives it. Reading through it is reading that field.
+pub struct Field<M, T> {
+    offset: usize,
+    _types: std::marker::PhantomData<fn(&M) -> T>,
+}
+
+impl<M, T> Clone for Field<M, T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<M, T> Copy for Field<M, T> {}
+
+impl<M, T> std::fmt::Debug for Field<M, T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Field({})", self.offset)
+    }
+}
+
+impl<M, T> Field<M, T> {
+    /// No field: in a table by value reference, where no variable of the type has it.
+    pub(crate) const NONE: Field<M, T> = Field {
+        offset: usize::MAX,
+        _types: std::marker::PhantomData,
+    };
+
+    pub(crate) fn is_none(self) -> bool {
+        self.offset == usize::MAX
+    }
+}
+
+impl<M, T: Copy> Field<M, T> {
+    /// # Safety
+    /// `offset` must be `core::mem::offset_of!(M, path)` of a field of type `T` (the
+    /// macros of this module pass the same path to a getter closure, which the compiler
+    /// checks to return a `T`).
+    pub const unsafe fn new(offset: usize) -> Field<M, T> {
+        Field {
+            offset,
+            _types: std::marker::PhantomData,
+        }
+    }
+
+    /// The field's value in `model`.
+    #[inline(always)]
+    pub fn read(self, model: &M) -> T {
+        // SAFETY: by the contract of `new`, a `T` field of the `M` behind a live
+        // reference: aligned, initialised and valid for reads
+        unsafe {
+            (model as *const M)
+                .cast::<u8>()
+                .add(self.offset)
+                .cast::<T>()
+                .read()
+        }
+    }
 }
 
 /// The FMI 2.0 type of a scalar variable: the one enum for it across the project (the
@@ -440,7 +505,12 @@ impl<M> Variable<M> {
 #[macro_export]
 macro_rules! real_field {
     ($model:ty, $($field:ident).+) => {
-        $crate::model::Access::Real { get: |m: &$model| m.$($field).+, set: Some(|m: &mut $model, v| m.$($field).+ = v) }
+        $crate::model::Access::Real {
+            get: |m: &$model| m.$($field).+,
+            set: Some(|m: &mut $model, v| m.$($field).+ = v),
+            // SAFETY: the offset of the field whose type the getter above checks
+            field: Some(unsafe { $crate::model::Field::new(::core::mem::offset_of!($model, $($field).+)) }),
+        }
     };
 }
 
@@ -448,7 +518,12 @@ macro_rules! real_field {
 #[macro_export]
 macro_rules! integer_field {
     ($model:ty, $($field:ident).+) => {
-        $crate::model::Access::Integer { get: |m: &$model| m.$($field).+, set: Some(|m: &mut $model, v| m.$($field).+ = v) }
+        $crate::model::Access::Integer {
+            get: |m: &$model| m.$($field).+,
+            set: Some(|m: &mut $model, v| m.$($field).+ = v),
+            // SAFETY: the offset of the field whose type the getter above checks
+            field: Some(unsafe { $crate::model::Field::new(::core::mem::offset_of!($model, $($field).+)) }),
+        }
     };
 }
 
@@ -456,6 +531,63 @@ macro_rules! integer_field {
 #[macro_export]
 macro_rules! boolean_field {
     ($model:ty, $($field:ident).+) => {
-        $crate::model::Access::Boolean { get: |m: &$model| m.$($field).+, set: Some(|m: &mut $model, v| m.$($field).+ = v) }
+        $crate::model::Access::Boolean {
+            get: |m: &$model| m.$($field).+,
+            set: Some(|m: &mut $model, v| m.$($field).+ = v),
+            // SAFETY: the offset of the field whose type the getter above checks
+            field: Some(unsafe { $crate::model::Field::new(::core::mem::offset_of!($model, $($field).+)) }),
+        }
+    };
+}
+
+/// Read-only access to a Real field of the model (an output kept in a field, such as a
+/// cache that [`Model::refresh`] fills): `real_output!(Model, path.to.field)`.
+#[macro_export]
+macro_rules! real_output {
+    ($model:ty, $($field:tt).+) => {
+        $crate::model::Access::Real {
+            get: |m: &$model| m.$($field).+,
+            set: None,
+            // SAFETY: the offset of the field whose type the getter above checks
+            field: Some(unsafe { $crate::model::Field::new(::core::mem::offset_of!($model, $($field).+)) }),
+        }
+    };
+}
+
+/// Read-only access to an element of a Real array field of the model:
+/// `real_element!(Model, field: [f64; N], INDEX)`; the type is checked, and so is the index
+/// (at compile time).
+#[macro_export]
+macro_rules! real_element {
+    ($model:ty, $field:ident : [f64; $n:expr], $index:expr) => {
+        $crate::model::Access::Real {
+            get: |m: &$model| {
+                let array: &[f64; $n] = &m.$field;
+                array[$index]
+            },
+            set: None,
+            // SAFETY: the field is a [f64; $n] (the getter above checks it) and the
+            // index is within it (the assertion below), so this is the offset of an f64
+            field: Some(unsafe {
+                const { assert!($index < $n) };
+                $crate::model::Field::new(
+                    ::core::mem::offset_of!($model, $field)
+                        + $index * ::core::mem::size_of::<f64>(),
+                )
+            }),
+        }
+    };
+}
+
+/// Read-only access to a Boolean field of the model.
+#[macro_export]
+macro_rules! boolean_output {
+    ($model:ty, $($field:tt).+) => {
+        $crate::model::Access::Boolean {
+            get: |m: &$model| m.$($field).+,
+            set: None,
+            // SAFETY: the offset of the field whose type the getter above checks
+            field: Some(unsafe { $crate::model::Field::new(::core::mem::offset_of!($model, $($field).+)) }),
+        }
     };
 }

@@ -155,8 +155,13 @@ pub struct Runtime {
     pub errors: Vec<f64>,
     pub speeds: Vec<f64>,
     pub pd_outputs: Vec<f64>,
-    /// the constraint learner, once its limits are known
+    /// the constraint learner, once its limits are known (set through
+    /// [`Runtime::set_constraint`] only)
     pub constraint: Option<VelocityConstraint>,
+    /// r_max and V_0 of `constraint` once it exists, 0 before: kept beside it (by
+    /// [`Runtime::set_constraint`]) as plain fields for the getters
+    pub identified_velocity_limit: f64,
+    pub identified_initial_constraint: f64,
     /// r_max given by the user, waiting for V_0 to be identified
     pub pending_limit: Option<f64>,
     pub feedthrough: Feedthrough,
@@ -417,7 +422,9 @@ impl Runtime {
             errors: vec![0.0; samples],
             speeds: vec![0.0; samples],
             pd_outputs: vec![0.0; samples],
-            constraint,
+            constraint: None,
+            identified_velocity_limit: 0.0,
+            identified_initial_constraint: 0.0,
             pending_limit,
             feedthrough,
             predictor,
@@ -429,8 +436,18 @@ impl Runtime {
             law_velocity_limit: (p.velocity_limit > 0.0).then_some(p.velocity_limit),
             model_based,
         };
+        if let Some(c) = constraint {
+            runtime.set_constraint(c);
+        }
         runtime.held_pd_output = runtime.trial_start_pd_output(p.mode >= 1);
         Ok(runtime)
+    }
+
+    /// The constraint learner, with its r_max and V_0 kept beside it.
+    fn set_constraint(&mut self, c: VelocityConstraint) {
+        self.identified_velocity_limit = c.velocity_limit;
+        self.identified_initial_constraint = c.initial_constraint;
+        self.constraint = Some(c);
     }
 
     /// The feedback input r + U - y at sample j for the position y.
@@ -571,17 +588,11 @@ impl FesController {
     }
 
     pub fn identified_velocity_limit(&self) -> f64 {
-        self.runtime
-            .constraint
-            .as_ref()
-            .map_or(0.0, |c| c.velocity_limit)
+        self.runtime.identified_velocity_limit
     }
 
     pub fn identified_initial_constraint(&self) -> f64 {
-        self.runtime
-            .constraint
-            .as_ref()
-            .map_or(0.0, |c| c.initial_constraint)
+        self.runtime.identified_initial_constraint
     }
 
     /// The first point of a trial: the plant is at rest at the line's start.
@@ -624,7 +635,7 @@ impl FesController {
                     );
                     c.update(&r.speeds);
                     events.log(|| format!("trial {trial}: identified velocity limit {limit} m/s and initial constraint {initial}"));
-                    r.constraint = Some(c);
+                    r.set_constraint(c);
                 }
             }
         }
@@ -820,6 +831,50 @@ impl Model for FesController {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The identified r_max and V_0 kept beside the constraint learner equal the
+    /// learner's own at every point: identified in trial 0, and given as parameters.
+    #[test]
+    fn the_kept_limits_are_the_constraint_learners() {
+        for (velocity_limit, initial_constraint) in [(0.0, 0.0), (0.3, 2.0)] {
+            let (controller, plant) = crate::closed_loop::initialised(|c| {
+                c.parameters.mode = 2;
+                c.parameters.velocity_limit = velocity_limit;
+                c.parameters.initial_constraint = initial_constraint;
+            })
+            .unwrap();
+            let mut known = 0;
+            crate::closed_loop::run(
+                controller,
+                plant,
+                crate::closed_loop::Ordering::GaussSeidel,
+                3,
+                |_, c| {
+                    let r = &c.runtime;
+                    let learner = r
+                        .constraint
+                        .as_ref()
+                        .map_or((0.0, 0.0), |k| (k.velocity_limit, k.initial_constraint));
+                    assert_eq!(
+                        (r.identified_velocity_limit, r.identified_initial_constraint),
+                        learner
+                    );
+                    known += usize::from(learner.0 > 0.0);
+                },
+            )
+            .unwrap();
+            // known from the start when given, from trial 1 on when identified
+            let points = 3 * 201;
+            assert_eq!(
+                known,
+                if velocity_limit > 0.0 {
+                    points
+                } else {
+                    points - 201
+                }
+            );
+        }
+    }
 
     /// The kept trial and sample are the division and remainder of the point's index by
     /// the period, over several periods with a rest and without.

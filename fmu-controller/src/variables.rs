@@ -2,7 +2,7 @@
 
 use crate::controller::FesController;
 use fmi_boundary::model::{Access, Unit, Variability, Variable};
-use fmi_boundary::{integer_field, real_field};
+use fmi_boundary::{boolean_output, integer_field, real_field, real_output};
 
 /// The controller's own units, then those of the plant parameters its nominal model repeats.
 pub static UNITS: &[Unit] = &[
@@ -30,10 +30,6 @@ const NON_NEGATIVE: Option<f64> = Some(0.0);
 const TASK_PLANE_MIN: Option<f64> = Some(-10.0);
 const TASK_PLANE_MAX: Option<f64> = Some(10.0);
 
-const fn real(get: fn(&C) -> f64) -> Access<C> {
-    Access::Real { get, set: None }
-}
-
 pub static VARIABLES: &[V] = fes_plant::plant_parameter_table!(C, [parameters.plant_model], "plantModel.",
     "The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): ", 200, [
     V::input("position", 0, CONTINUOUS, "Plant displacement along the task line (y_k)", real_field!(C, position)).unit("m"),
@@ -42,40 +38,40 @@ pub static VARIABLES: &[V] = fes_plant::plant_parameter_table!(C, [parameters.pl
         real_field!(C, velocity)).unit("m/s"),
     V::output("stimulation", 10, CONTINUOUS,
         "To the muscle: W_PD, the PD output after SAT (eq 19) clamped to +-maxStimulation, 0 after an error and during a rest; with linearisation on, the normalised pulse width in [0, min(1, maxStimulation)] that the nominal Hill muscle turns into W_PD (eq 5.6)",
-        real(|m| m.cached.outputs.stimulation)).depends_on(ON_MEASUREMENT),
-    V::output("pdOutput", 11, CONTINUOUS, "u_pd: the lead/PD output before SAT", real(|m| m.cached.outputs.pd_output))
+        real_output!(C, cached.outputs.stimulation)).depends_on(ON_MEASUREMENT),
+    V::output("pdOutput", 11, CONTINUOUS, "u_pd: the lead/PD output before SAT", real_output!(C, cached.outputs.pd_output))
         .depends_on(ON_POSITION),
     V::output("reference", 12, CONTINUOUS, "y_d: the reference displacement along the task line",
-        real(|m| m.cached.outputs.reference)).unit("m"),
+        real_output!(C, cached.outputs.reference)).unit("m"),
     V::output("learnedOffset", 13, CONTINUOUS, "U_k: the P-ILC feed-forward added to the reference of the feedback loop",
-        real(|m| m.cached.outputs.learned_offset)).unit("m"),
+        real_output!(C, cached.outputs.learned_offset)).unit("m"),
     V::output("constraint", 14, DISCRETE,
         "V: the SAT level on the PD output in force (maxStimulation while no constraint is applied)",
-        real(|m| m.cached.outputs.constraint)),
+        real_output!(C, cached.outputs.constraint)),
     V::output("constraintApplied", 15, DISCRETE, "Whether the learning velocity constraint's SAT is applied in this trial",
-        Access::Boolean { get: |m| m.cached.outputs.constraint_applied, set: None }),
+        boolean_output!(C, cached.outputs.constraint_applied)),
     V::output("trial", 16, DISCRETE, "Index of the current trial, from 0",
-        Access::Integer { get: |m| m.runtime.trial() as i32, set: None }),
+        Access::Integer { get: |m| m.runtime.trial() as i32, set: None, field: None }),
     V::output("resetPlant", 17, DISCRETE, "True during the last step of each trial, in which the plant must return to rest, and through the rest that follows it (restDuration)",
-        Access::Boolean { get: |m| m.runtime.holds_plant(), set: None }),
+        Access::Boolean { get: |m| m.runtime.holds_plant(), set: None, field: None }),
     V::output("identifiedVelocityLimit", 18, DISCRETE,
         "r_max: the patient-specific maximum velocity (identified in trial 0 or given); 0 until known",
-        real(|m| m.identified_velocity_limit())).unit("m/s"),
+        real_output!(C, runtime.identified_velocity_limit)).unit("m/s"),
     V::output("initialConstraint", 19, DISCRETE,
         "V_0: the initial constraint (peak |PD output| of trial 0, or given); 0 until known",
-        real(|m| m.identified_initial_constraint())),
-    V::output("referenceX", 20, CONTINUOUS, "Task-plane x of the reference point", real(|m| m.cached.reference_point.0)).unit("m"),
-    V::output("referenceY", 21, CONTINUOUS, "Task-plane y of the reference point", real(|m| m.cached.reference_point.1)).unit("m"),
-    V::output("plantX", 22, CONTINUOUS, "Task-plane x of the plant's point on the line", real(|m| m.cached.plant_point.0))
+        real_output!(C, runtime.identified_initial_constraint)),
+    V::output("referenceX", 20, CONTINUOUS, "Task-plane x of the reference point", real_output!(C, cached.reference_point.0)).unit("m"),
+    V::output("referenceY", 21, CONTINUOUS, "Task-plane y of the reference point", real_output!(C, cached.reference_point.1)).unit("m"),
+    V::output("plantX", 22, CONTINUOUS, "Task-plane x of the plant's point on the line", real_output!(C, cached.plant_point.0))
         .unit("m").depends_on(ON_POSITION),
-    V::output("plantY", 23, CONTINUOUS, "Task-plane y of the plant's point on the line", real(|m| m.cached.plant_point.1))
+    V::output("plantY", 23, CONTINUOUS, "Task-plane y of the plant's point on the line", real_output!(C, cached.plant_point.1))
         .unit("m").depends_on(ON_POSITION),
     V::output("torqueDemand", 24, CONTINUOUS,
         "W_PD: the PD output after SAT and the +-maxStimulation limit, the torque asked of the (linearised) muscle; equals stimulation while linearisation is off",
-        real(|m| m.cached.outputs.torque_demand)).unit("N.m").depends_on(ON_POSITION),
+        real_output!(C, cached.outputs.torque_demand)).unit("N.m").depends_on(ON_POSITION),
     V::output("resting", 25, DISCRETE,
         "True during the rest after a trial's reset step (restDuration): no stimulation, the muscle recovers; not part of the trial's metrics",
-        Access::Boolean { get: |m| m.runtime.is_resting(), set: None }),
+        Access::Boolean { get: |m| m.runtime.is_resting(), set: None, field: None }),
     V::parameter("mode", 100, "0: PD only; 1: PD + P-ILC; 2: PD + P-ILC + learning velocity constraint",
         integer_field!(C, parameters.mode)).range(NON_NEGATIVE, Some(2.0)),
     V::parameter("Kp", 101, "Proportional gain of the lead compensator (eq 6); 10 from eq 9",

@@ -17,7 +17,11 @@ pub static UNITS: &[Unit] = &[
 ];
 
 const fn read(get: fn(&FesPlant) -> f64) -> Access<FesPlant> {
-    Access::Real { get, set: None }
+    Access::Real {
+        get,
+        set: None,
+        field: None,
+    }
 }
 
 type V = Variable<FesPlant>;
@@ -145,7 +149,7 @@ pub static VARIABLES: &[V] = plant_parameter_table!(
             1,
             Variability::Continuous,
             "Displacement along the task line (the plant output of eqs 2 and 4)",
-            read(|m| m.position())
+            fmi_boundary::real_element!(FesPlant, state: [f64; 4], crate::plant::POSITION)
         )
         .unit("m"),
         V::output(
@@ -153,7 +157,7 @@ pub static VARIABLES: &[V] = plant_parameter_table!(
             2,
             Variability::Continuous,
             "Velocity along the task line",
-            read(|m| m.velocity())
+            fmi_boundary::real_element!(FesPlant, state: [f64; 4], crate::plant::VELOCITY)
         )
         .unit("m/s"),
         V::output(

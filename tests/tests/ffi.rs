@@ -529,6 +529,66 @@ fn a_non_finite_output_is_an_error_never_ok() {
     );
     c.get_real(&[vr::STIMULATION], &mut v).unwrap();
     assert!(v[0].is_finite() && v[0].abs() <= 5.0, "{}", v[0]);
+    // in a batch (read from the model's fields in one pass), the same error names it
+    let (mut c, messages) = instantiate("FesController", "c");
+    c.enter_initialization_mode().unwrap();
+    c.exit_initialization_mode().unwrap();
+    c.do_step(0.0, 0.05).unwrap();
+    c.set_real(&[vr::CONTROLLER_POSITION], &[-1e308]).unwrap();
+    let mut batch = [0.0; 3];
+    let e = c
+        .get_real(
+            &[vr::STIMULATION, vr::PD_OUTPUT, vr::STIMULATION],
+            &mut batch,
+        )
+        .unwrap_err();
+    assert_eq!(e.status, Status::Error);
+    assert!(
+        messages_text(&messages).contains("fmi2GetReal: pdOutput is inf, not a finite number"),
+        "{}",
+        messages_text(&messages)
+    );
+}
+
+/// A batch of outputs that are model fields, one that mixes them with calculated ones,
+/// and the same variables one by one all read the same values.
+#[test]
+fn batches_of_fields_and_of_calculated_outputs_read_the_same_values() {
+    let (mut p, _) = instantiate("FesPlant", "p");
+    p.enter_initialization_mode().unwrap();
+    p.exit_initialization_mode().unwrap();
+    p.set_real(&[vr::PLANT_STIMULATION], &[0.5]).unwrap();
+    for n in 0..20 {
+        p.do_step(n as f64 * 0.05, 0.05).unwrap();
+    }
+    let refs = [
+        vr::PLANT_POSITION,
+        vr::PLANT_VELOCITY,
+        3,
+        vr::PLANT_POSITION,
+    ];
+    let mut one_by_one = [0.0; 4];
+    for (r, v) in refs.iter().zip(one_by_one.iter_mut()) {
+        let mut x = [f64::NAN];
+        p.get_real(&[*r], &mut x).unwrap();
+        *v = x[0];
+    }
+    let mut fields = [f64::NAN; 2];
+    p.get_real(&[vr::PLANT_POSITION, vr::PLANT_VELOCITY], &mut fields)
+        .unwrap();
+    assert_eq!(fields, [one_by_one[0], one_by_one[1]]);
+    let mut mixed = [f64::NAN; 4];
+    p.get_real(&refs, &mut mixed).unwrap();
+    assert_eq!(mixed, one_by_one);
+    assert!(
+        one_by_one[0] != 0.0 && one_by_one[2] != 0.0,
+        "{one_by_one:?}"
+    );
+    // an unknown value reference after fields is refused by name
+    let e = p
+        .get_real(&[vr::PLANT_POSITION, 9999], &mut [0.0; 2])
+        .unwrap_err();
+    assert_eq!(e.status, Status::Error);
 }
 
 #[test]

@@ -70,6 +70,10 @@ pub(crate) struct Index<M: 'static> {
     pub(crate) real_getters: Vec<Getter<M, f64>>,
     pub(crate) integer_getters: Vec<Getter<M, i32>>,
     pub(crate) boolean_getters: Vec<Getter<M, bool>>,
+    /// the Real variables that are fields of the model, densely by value reference
+    /// ([`Field::NONE`] for the others and where no Real variable is), so that
+    /// fmi2GetReal reads a batch of fields without a call
+    pub(crate) real_fields: Vec<Field<M, f64>>,
 }
 
 /// A value reference's getter in [`Index`], None where no variable of the type has it.
@@ -101,6 +105,24 @@ fn place<M, T>(
     });
 }
 
+/// The fields of the Real variables by value reference.
+fn real_fields<M>(variables: &[Variable<M>]) -> Vec<Field<M, f64>> {
+    let mut table = Vec::new();
+    for variable in variables {
+        if let Access::Real {
+            field: Some(field), ..
+        } = variable.access
+        {
+            let vr = variable.value_reference as usize;
+            if table.len() <= vr {
+                table.resize(vr + 1, Field::NONE);
+            }
+            table[vr] = field;
+        }
+    }
+    table
+}
+
 impl<M: Model> Index<M> {
     pub(crate) fn new(variables: &'static [Variable<M>]) -> Index<M> {
         let mut index = Index {
@@ -110,17 +132,18 @@ impl<M: Model> Index<M> {
             real_getters: Vec::new(),
             integer_getters: Vec::new(),
             boolean_getters: Vec::new(),
+            real_fields: real_fields(variables),
         };
         for variable in variables {
             let i = &mut index;
             match variable.access {
-                Access::Real { get, set } => {
+                Access::Real { get, set, .. } => {
                     place(&mut i.reals, &mut i.real_getters, variable, get, set)
                 }
-                Access::Integer { get, set } => {
+                Access::Integer { get, set, .. } => {
                     place(&mut i.integers, &mut i.integer_getters, variable, get, set)
                 }
-                Access::Boolean { get, set } => {
+                Access::Boolean { get, set, .. } => {
                     place(&mut i.booleans, &mut i.boolean_getters, variable, get, set)
                 }
             }

@@ -10,7 +10,7 @@
 //! 5. logs every error through the environment's logger callback.
 
 use crate::model::{
-    Access, Causality, Events, Fresh, Model, StepError, Variability, Variable, VariableType,
+    Access, Causality, Events, Field, Fresh, Model, StepError, Variability, Variable, VariableType,
     short_number,
 };
 use crate::registry;

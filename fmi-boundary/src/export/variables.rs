@@ -59,6 +59,98 @@ impl Exchanged for bool {
     }
 }
 
+/// What came of reading a batch from the model's fields.
+pub(crate) enum FieldsRead {
+    /// every value read, and every one a number
+    All,
+    /// every value read, but one is not a number
+    NotFinite,
+    /// a value reference of the batch is no field (or no variable): read it through
+    /// the getters instead
+    NotAll,
+}
+
+/// How fmi2Get* reads a base type: Reals from the model's fields where a whole batch
+/// is fields (see [`Index::real_fields`]), everything else through the getters.
+pub(crate) trait Delivered: Sized {
+    fn read_fields<M: Model>(
+        index: &Index<M>,
+        references: &[fmi2ValueReference],
+        values: &mut [Self],
+        model: &M,
+    ) -> FieldsRead;
+}
+
+impl Delivered for fmi2Real {
+    #[inline(always)]
+    fn read_fields<M: Model>(
+        index: &Index<M>,
+        references: &[fmi2ValueReference],
+        values: &mut [f64],
+        model: &M,
+    ) -> FieldsRead {
+        let fields = index.real_fields.as_slice();
+        let mut not_finite = 0u64;
+        for (r, out) in references.iter().zip(values.iter_mut()) {
+            let field = match fields.get(*r as usize) {
+                Some(field) if !field.is_none() => *field,
+                _ => return FieldsRead::NotAll,
+            };
+            let value = field.read(model);
+            not_finite |= finite_flag(value);
+            *out = value;
+        }
+        if not_finite >> 63 != 0 {
+            FieldsRead::NotFinite
+        } else {
+            FieldsRead::All
+        }
+    }
+}
+
+/// fmi2Integer and fmi2Boolean (both C ints): through the getters.
+impl Delivered for i32 {
+    #[inline(always)]
+    fn read_fields<M: Model>(
+        _index: &Index<M>,
+        _references: &[fmi2ValueReference],
+        _values: &mut [i32],
+        _model: &M,
+    ) -> FieldsRead {
+        FieldsRead::NotAll
+    }
+}
+
+/// The sign bit set when `value` is not finite: an exponent of all ones (an infinity
+/// or a NaN) carries into it when one more is added, any other exponent does not.
+#[inline(always)]
+fn finite_flag(value: f64) -> u64 {
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    const ONE: u64 = 1 << 52;
+    (value.to_bits() & EXPONENT) + ONE
+}
+
+/// The message for the first requested output that is not a number, naming its
+/// variable (read again through its getter).
+#[cold]
+#[inline(never)]
+fn first_non_finite<M, T: Exchanged>(
+    table: &[Option<Slot<M, T>>],
+    references: &[fmi2ValueReference],
+    getters: &[Getter<M, T>],
+    model: &M,
+) -> String {
+    for r in references {
+        if let Some(Some(get)) = getters.get(*r as usize) {
+            let value = get(model);
+            if value.non_finite() {
+                return not_finite(table, *r, value);
+            }
+        }
+    }
+    "fmi2GetReal: a value is not a finite number".into()
+}
+
 /// The message for an output that is not a number, naming its variable.
 #[cold]
 #[inline(never)]
@@ -118,6 +210,13 @@ macro_rules! getter {
                 let getters = index.$getters.as_slice();
                 // outputs computed once after the last change, then only read
                 let model = instance.model.read();
+                match <$c_type as Delivered>::read_fields(index, references, values, model) {
+                    FieldsRead::All => return Ok(OK),
+                    FieldsRead::NotFinite => {
+                        return Err(first_non_finite(&index.$table, references, getters, model));
+                    }
+                    FieldsRead::NotAll => {}
+                }
                 for (r, out) in references.iter().zip(values.iter_mut()) {
                     let Some(Some(get)) = getters.get(*r as usize) else {
                         return Err(index.unknown($base, *r));
