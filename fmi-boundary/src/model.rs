@@ -89,9 +89,9 @@ impl std::fmt::Display for Variability {
 }
 
 /// How a variable is read and written, by type. Getters compute calculated values
-/// on the fly from the model, so they are never stale. A variable that is a plain
-/// field of the model also has its [`Field`] (the `*_field!` and `*_output!` macros
-/// give both from one field path), so that fmi2Get* can read it without a call.
+/// on the fly from the model, so they are never stale. A Real that is a plain field of
+/// the model also has its [`Field`] (`real_field!`, `real_output!` and `real_element!`
+/// give both from one field path), so that fmi2GetReal can read it without a call.
 pub enum Access<M> {
     Real {
         get: fn(&M) -> f64,
@@ -101,13 +101,21 @@ pub enum Access<M> {
     Integer {
         get: fn(&M) -> i32,
         set: Option<fn(&mut M, i32)>,
-        field: Option<Field<M, i32>>,
     },
     Boolean {
         get: fn(&M) -> bool,
         set: Option<fn(&mut M, bool)>,
-        field: Option<Field<M, bool>>,
     },
+}
+
+/// The sign bit set when `value` is not finite: an exponent of all ones (an infinity
+/// or a NaN) carries into it when one more is added, any other exponent does not. ORed
+/// over many values, this is integer work a compiler can vectorise.
+#[inline(always)]
+pub fn non_finite_sign(value: f64) -> u64 {
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    const ONE: u64 = 1 << 52;
+    (value.to_bits() & EXPONENT) + ONE
 }
 
 /// Where a field of type `T` sits inside the model `M`: its offset in bytes, as
@@ -518,12 +526,7 @@ macro_rules! real_field {
 #[macro_export]
 macro_rules! integer_field {
     ($model:ty, $($field:ident).+) => {
-        $crate::model::Access::Integer {
-            get: |m: &$model| m.$($field).+,
-            set: Some(|m: &mut $model, v| m.$($field).+ = v),
-            // SAFETY: the offset of the field whose type the getter above checks
-            field: Some(unsafe { $crate::model::Field::new(::core::mem::offset_of!($model, $($field).+)) }),
-        }
+        $crate::model::Access::Integer { get: |m: &$model| m.$($field).+, set: Some(|m: &mut $model, v| m.$($field).+ = v) }
     };
 }
 
@@ -531,12 +534,7 @@ macro_rules! integer_field {
 #[macro_export]
 macro_rules! boolean_field {
     ($model:ty, $($field:ident).+) => {
-        $crate::model::Access::Boolean {
-            get: |m: &$model| m.$($field).+,
-            set: Some(|m: &mut $model, v| m.$($field).+ = v),
-            // SAFETY: the offset of the field whose type the getter above checks
-            field: Some(unsafe { $crate::model::Field::new(::core::mem::offset_of!($model, $($field).+)) }),
-        }
+        $crate::model::Access::Boolean { get: |m: &$model| m.$($field).+, set: Some(|m: &mut $model, v| m.$($field).+ = v) }
     };
 }
 
@@ -562,12 +560,14 @@ macro_rules! real_element {
     ($model:ty, $field:ident : [f64; $n:expr], $index:expr) => {
         $crate::model::Access::Real {
             get: |m: &$model| {
-                let array: &[f64; $n] = &m.$field;
+                // by value: no deref coercion, so only an array field itself compiles
+                let array: [f64; $n] = m.$field;
                 array[$index]
             },
             set: None,
-            // SAFETY: the field is a [f64; $n] (the getter above checks it) and the
-            // index is within it (the assertion below), so this is the offset of an f64
+            // SAFETY: the field is a [f64; $n] (the getter above checks it, without a
+            // deref) and the index is within it (the assertion below), so this is the
+            // offset of an f64
             field: Some(unsafe {
                 const { assert!($index < $n) };
                 $crate::model::Field::new(
@@ -575,19 +575,6 @@ macro_rules! real_element {
                         + $index * ::core::mem::size_of::<f64>(),
                 )
             }),
-        }
-    };
-}
-
-/// Read-only access to a Boolean field of the model.
-#[macro_export]
-macro_rules! boolean_output {
-    ($model:ty, $($field:tt).+) => {
-        $crate::model::Access::Boolean {
-            get: |m: &$model| m.$($field).+,
-            set: None,
-            // SAFETY: the offset of the field whose type the getter above checks
-            field: Some(unsafe { $crate::model::Field::new(::core::mem::offset_of!($model, $($field).+)) }),
         }
     };
 }

@@ -2,7 +2,7 @@
 
 use crate::controller::FesController;
 use fmi_boundary::model::{Access, Unit, Variability, Variable};
-use fmi_boundary::{boolean_output, integer_field, real_field, real_output};
+use fmi_boundary::{integer_field, real_field, real_output};
 
 /// The controller's own units, then those of the plant parameters its nominal model repeats.
 pub static UNITS: &[Unit] = &[
@@ -49,11 +49,11 @@ pub static VARIABLES: &[V] = fes_plant::plant_parameter_table!(C, [parameters.pl
         "V: the SAT level on the PD output in force (maxStimulation while no constraint is applied)",
         real_output!(C, cached.outputs.constraint)),
     V::output("constraintApplied", 15, DISCRETE, "Whether the learning velocity constraint's SAT is applied in this trial",
-        boolean_output!(C, cached.outputs.constraint_applied)),
+        Access::Boolean { get: |m| m.cached.outputs.constraint_applied, set: None }),
     V::output("trial", 16, DISCRETE, "Index of the current trial, from 0",
-        Access::Integer { get: |m| m.runtime.trial() as i32, set: None, field: None }),
+        Access::Integer { get: |m| m.runtime.trial() as i32, set: None }),
     V::output("resetPlant", 17, DISCRETE, "True during the last step of each trial, in which the plant must return to rest, and through the rest that follows it (restDuration)",
-        Access::Boolean { get: |m| m.runtime.holds_plant(), set: None, field: None }),
+        Access::Boolean { get: |m| m.runtime.holds_plant(), set: None }),
     V::output("identifiedVelocityLimit", 18, DISCRETE,
         "r_max: the patient-specific maximum velocity (identified in trial 0 or given); 0 until known",
         real_output!(C, runtime.identified_velocity_limit)).unit("m/s"),
@@ -71,7 +71,7 @@ pub static VARIABLES: &[V] = fes_plant::plant_parameter_table!(C, [parameters.pl
         real_output!(C, cached.outputs.torque_demand)).unit("N.m").depends_on(ON_POSITION),
     V::output("resting", 25, DISCRETE,
         "True during the rest after a trial's reset step (restDuration): no stimulation, the muscle recovers; not part of the trial's metrics",
-        Access::Boolean { get: |m| m.runtime.is_resting(), set: None, field: None }),
+        Access::Boolean { get: |m| m.runtime.is_resting(), set: None }),
     V::parameter("mode", 100, "0: PD only; 1: PD + P-ILC; 2: PD + P-ILC + learning velocity constraint",
         integer_field!(C, parameters.mode)).range(NON_NEGATIVE, Some(2.0)),
     V::parameter("Kp", 101, "Proportional gain of the lead compensator (eq 6); 10 from eq 9",

@@ -18,6 +18,7 @@ use super::{
     Connection, Feedthrough, Ordering, RunConfig, RunEnd, Slave, StepResult, Transformation,
     VariableRef,
 };
+use fmi_boundary::model::non_finite_sign;
 use std::collections::HashSet;
 
 /// A system ready to run: slaves, connections in exchange order, signals to observe.
@@ -67,18 +68,10 @@ struct Plan {
     previous_writes: Vec<f64>,
 }
 
-/// Whether every value is finite, in integer work a compiler can vectorise: an
-/// exponent of all ones (an infinity or a NaN) carries into the sign bit when one more
-/// is added to it, any other exponent does not.
+/// Whether every value is finite, in integer work a compiler can vectorise.
 #[inline]
 fn all_finite(values: &[f64]) -> bool {
-    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
-    const ONE: u64 = 1 << 52;
-    values
-        .iter()
-        .fold(0u64, |any, v| any | ((v.to_bits() & EXPONENT) + ONE))
-        >> 63
-        == 0
+    values.iter().fold(0u64, |any, v| any | non_finite_sign(*v)) >> 63 == 0
 }
 
 /// Whether `values` are, bit for bit, the `previous` ones.

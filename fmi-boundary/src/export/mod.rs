@@ -11,7 +11,7 @@
 
 use crate::model::{
     Access, Causality, Events, Field, Fresh, Model, StepError, Variability, Variable, VariableType,
-    short_number,
+    non_finite_sign, short_number,
 };
 use crate::registry;
 use crate::sys::*;

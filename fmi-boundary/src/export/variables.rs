@@ -97,7 +97,7 @@ impl Delivered for fmi2Real {
                 _ => return FieldsRead::NotAll,
             };
             let value = field.read(model);
-            not_finite |= finite_flag(value);
+            not_finite |= non_finite_sign(value);
             *out = value;
         }
         if not_finite >> 63 != 0 {
@@ -119,15 +119,6 @@ impl Delivered for i32 {
     ) -> FieldsRead {
         FieldsRead::NotAll
     }
-}
-
-/// The sign bit set when `value` is not finite: an exponent of all ones (an infinity
-/// or a NaN) carries into it when one more is added, any other exponent does not.
-#[inline(always)]
-fn finite_flag(value: f64) -> u64 {
-    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
-    const ONE: u64 = 1 << 52;
-    (value.to_bits() & EXPONENT) + ONE
 }
 
 /// The message for the first requested output that is not a number, naming its
