@@ -5,12 +5,33 @@ use crate::Error;
 use crate::model_description::{self, ModelDescription};
 use fmi_boundary::import::Library;
 use std::io::{Read, Write};
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// The platform folder under binaries/ and the library suffix for this build.
-pub const PLATFORM: &str = "linux64";
-pub const LIBRARY_SUFFIX: &str = ".so";
+/// The platform folder under binaries/ for the platform this build runs on: FMI 2.0's
+/// names (section 2.3: `win64`, `linux64`, `darwin64`, and their 32-bit forms) where
+/// the standard has one, and FMI 3.0's platform tuple (`aarch64-linux`) where it has
+/// none, as the 2.0.x text recommends.
+pub const PLATFORM: &str = platform_folder(std::env::consts::ARCH, std::env::consts::OS);
+
+/// The shared library suffix of this platform (`.dll`, `.so`, `.dylib`).
+pub const LIBRARY_SUFFIX: &str = std::env::consts::DLL_SUFFIX;
+
+/// The binaries/ folder for an architecture and an operating system as Rust names them
+/// (`std::env::consts::ARCH` and `OS`).
+pub const fn platform_folder(arch: &str, os: &str) -> &'static str {
+    match (arch.as_bytes(), os.as_bytes()) {
+        (b"x86_64", b"windows") => "win64",
+        (b"x86", b"windows") => "win32",
+        (b"x86_64", b"linux") => "linux64",
+        (b"x86", b"linux") => "linux32",
+        (b"x86_64", b"macos") => "darwin64",
+        (b"aarch64", b"linux") => "aarch64-linux",
+        (b"aarch64", b"macos") => "aarch64-darwin",
+        (b"aarch64", b"windows") => "aarch64-windows",
+        _ => "unsupported-platform",
+    }
+}
 
 /// Default limit on the unpacked size of an archive.
 pub const DEFAULT_MAX_UNPACKED_BYTES: u64 = 1 << 30;
@@ -19,8 +40,10 @@ pub const DEFAULT_MAX_UNPACKED_BYTES: u64 = 1 << 30;
 pub struct LoadedFmu {
     pub path: PathBuf,
     pub description: ModelDescription,
-    pub directory: tempfile::TempDir,
+    // declared before the folder, so that the library is unloaded first: Windows does
+    // not delete a loaded DLL, and the folder would be left behind
     pub library: Arc<Library>,
+    pub directory: PrivateFolder,
 }
 
 impl LoadedFmu {
@@ -31,11 +54,36 @@ impl LoadedFmu {
     }
 }
 
-/// `file://` URI of an absolute path, percent-encoded.
+/// `file://` URI of an absolute path of this platform, percent-encoded.
 pub fn file_uri(path: &Path) -> String {
+    file_uri_of(&path.to_string_lossy(), cfg!(windows))
+}
+
+/// `file://` URI of an absolute path, written for Windows (`windows`: backslashes and
+/// forward slashes separate, `C:\a b` becomes `file:///C:/a%20b` as FMI 2.0 section
+/// 2.1.5 prescribes, `\\server\share\x` becomes `file://server/share/x`, and the
+/// `\\?\` verbatim prefix of a canonical path is dropped) or for Unix.
+pub fn file_uri_of(path: &str, windows: bool) -> String {
     let mut uri = String::from("file://");
-    for byte in path.to_string_lossy().bytes() {
-        if byte.is_ascii_alphanumeric() || b"-._~/".contains(&byte) {
+    let mut rest = path.to_string();
+    if windows {
+        rest = rest.replace('\\', "/");
+        if let Some(unc) = rest.strip_prefix("//?/UNC/") {
+            rest = format!("//{unc}");
+        } else if let Some(verbatim) = rest.strip_prefix("//?/") {
+            rest = verbatim.to_string();
+        }
+        if let Some(unc) = rest.strip_prefix("//") {
+            // the server is the URI's authority
+            rest = unc.to_string();
+        } else {
+            rest = format!("/{}", rest.trim_start_matches('/'));
+        }
+    }
+    for (i, byte) in rest.bytes().enumerate() {
+        // the drive letter's colon stays as it is: `file:///C:/`
+        let drive_colon = windows && i == 2 && byte == b':' && rest.as_bytes()[1].is_ascii_alphabetic();
+        if byte.is_ascii_alphanumeric() || b"-._~/".contains(&byte) || drive_colon {
             uri.push(byte as char);
         } else {
             uri.push_str(&format!("%{byte:02X}"));
@@ -84,18 +132,37 @@ pub fn remove_stale_folders() -> usize {
         if !is_ours || !path.is_dir() {
             continue;
         }
-        let Some(pid) = std::fs::read_to_string(path.join(OWNER_FILE))
-            .ok()
-            .and_then(|t| t.trim().parse::<u32>().ok())
-        else {
-            continue;
-        };
-        let alive = Path::new(&format!("/proc/{pid}")).exists();
-        if !alive && std::fs::remove_dir_all(&path).is_ok() {
+        if owner_is_alive(&path) == Some(false) && std::fs::remove_dir_all(&path).is_ok() {
             removed += 1;
         }
     }
     removed
+}
+
+/// Whether the process that made `folder` still runs; None when the folder has no
+/// owner file, or when this platform cannot tell (then nothing is removed).
+#[cfg(not(windows))]
+fn owner_is_alive(folder: &Path) -> Option<bool> {
+    let pid = std::fs::read_to_string(folder.join(OWNER_FILE))
+        .ok()
+        .and_then(|t| t.trim().parse::<u32>().ok())?;
+    if !Path::new("/proc/self").exists() {
+        return None;
+    }
+    Some(Path::new(&format!("/proc/{pid}")).exists())
+}
+
+/// On Windows the owner holds its owner file open and shared with no one, so that
+/// opening it fails with a sharing violation while the owner runs; the system closes
+/// the handle when the process ends, however it ends (no process id is reused).
+#[cfg(windows)]
+fn owner_is_alive(folder: &Path) -> Option<bool> {
+    const ERROR_SHARING_VIOLATION: i32 = 32;
+    match std::fs::File::open(folder.join(OWNER_FILE)) {
+        Ok(_) => Some(false),
+        Err(e) if e.raw_os_error() == Some(ERROR_SHARING_VIOLATION) => Some(true),
+        Err(_) => None,
+    }
 }
 
 fn refuse(path: &Path, reason: impl std::fmt::Display) -> Error {
@@ -131,13 +198,68 @@ fn duplicate_entry(archive: &Path) -> Option<String> {
         }
         let (name_length, extra, comment) = (u16_at(at + 28)?, u16_at(at + 30)?, u16_at(at + 32)?);
         let name = String::from_utf8_lossy(bytes.get(at + 46..at + 46 + name_length)?);
-        let key = name.trim_end_matches('/').to_string();
+        let key = entry_key(&name);
         if !seen.insert(key.clone()) {
             return Some(key);
         }
         at += 46 + name_length + extra + comment;
     }
     None
+}
+
+/// What makes an entry's name unsafe or unportable, the same on every platform, so that
+/// an archive refused on Windows is refused on Linux too: an absolute path (`/x`, `\\x`,
+/// `C:...`), a `..` component, a name Windows cannot write (a character of `<>:"|?*` or
+/// a control character, a component ending in a dot or a space, a device name such as
+/// `NUL` or `COM1.txt`, which Windows opens as the device).
+pub fn entry_name_problem(name: &str) -> Option<&'static str> {
+    if name.is_empty() {
+        return Some("has an empty name");
+    }
+    if name.starts_with(['/', '\\']) || name.as_bytes().get(1) == Some(&b':') {
+        return Some("has an absolute path or a '..' component");
+    }
+    let parts: Vec<&str> = name.split(['/', '\\']).collect();
+    if parts.iter().any(|part| *part == "..") {
+        return Some("has an absolute path or a '..' component");
+    }
+    // a trailing separator marks a folder; an empty part elsewhere is a doubled one
+    let last = parts.len() - 1;
+    for (i, part) in parts.iter().enumerate() {
+        if part.is_empty() {
+            if i == last {
+                continue;
+            }
+            return Some("has an empty path component");
+        }
+        if *part == "." {
+            continue;
+        }
+        if part.chars().any(|c| c.is_control() || "<>:\"|?*".contains(c)) {
+            return Some("has a character that Windows does not allow in a file name");
+        }
+        if part.ends_with(['.', ' ']) {
+            return Some("has a component ending in a dot or a space, which Windows drops");
+        }
+        let stem = part.split('.').next().unwrap_or("").trim_end().to_ascii_uppercase();
+        let device = matches!(stem.as_str(), "CON" | "PRN" | "AUX" | "NUL")
+            || (stem.len() == 4
+                && (stem.starts_with("COM") || stem.starts_with("LPT"))
+                && stem.as_bytes()[3].is_ascii_digit());
+        if device {
+            return Some("has a Windows device name as a component");
+        }
+    }
+    None
+}
+
+/// The name under which an entry would land on any platform: separators as '/', no
+/// trailing one, letters folded (Windows and macOS compare names without case), so that
+/// two entries that would be one file anywhere count as the same.
+fn entry_key(name: &str) -> String {
+    name.replace('\\', "/")
+        .trim_end_matches('/')
+        .to_lowercase()
 }
 
 /// Unpack `archive` into `into`, refusing entries that would escape it, links, and
@@ -165,19 +287,10 @@ pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> 
             .name()
             .map(|n| n.into_owned())
             .unwrap_or_else(|_| format!("<entry {i} with an undecodable name>"));
-        let raw = Path::new(&name);
-        let escapes = raw.is_absolute()
-            || name.starts_with('/')
-            || name.starts_with('\\')
-            || name.contains(":\\")
-            || raw.components().any(|c| {
-                matches!(
-                    c,
-                    Component::ParentDir | Component::RootDir | Component::Prefix(_)
-                )
-            })
-            || name.split(['/', '\\']).any(|part| part == "..");
-        if escapes || entry.enclosed_name().is_none() {
+        if let Some(problem) = entry_name_problem(&name) {
+            return Err(refuse(archive, format!("entry {name:?} {problem}")));
+        }
+        if entry.enclosed_name().is_none() {
             return Err(refuse(
                 archive,
                 format!("entry {name:?} has an absolute path or a '..' component"),
@@ -198,7 +311,7 @@ pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> 
         }
         // one entry per path: two of the same name (or a file and a folder) would leave
         // the archive's meaning to the order of unpacking
-        let key = name.trim_end_matches('/').to_string();
+        let key = entry_key(&name);
         if !seen.insert(key.clone()) {
             return Err(refuse(
                 archive,
@@ -249,22 +362,74 @@ pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> 
     Ok(())
 }
 
-/// A private temporary folder for an unpacked archive, marked with this process's id and
-/// removed on SIGINT and SIGTERM (and by [`remove_stale_folders`] after a kill).
-pub fn private_folder() -> Result<tempfile::TempDir, Error> {
+/// A private temporary folder for an unpacked archive, marked as this process's and
+/// removed on drop, on SIGINT and SIGTERM, and by [`remove_stale_folders`] after a kill.
+pub struct PrivateFolder {
+    // closed before the folder is removed (fields drop in order)
+    _owner: Option<std::fs::File>,
+    directory: tempfile::TempDir,
+}
+
+impl PrivateFolder {
+    pub fn path(&self) -> &Path {
+        self.directory.path()
+    }
+}
+
+/// A new [`PrivateFolder`] under the system's temporary folder.
+pub fn private_folder() -> Result<PrivateFolder, Error> {
     let directory = tempfile::Builder::new()
         .prefix(FOLDER_PREFIX)
         .tempdir()
         .map_err(|e| Error::Input(format!("cannot create a temporary folder: {e}")))?;
-    let _ = std::fs::write(
-        directory.path().join(OWNER_FILE),
-        std::process::id().to_string(),
-    );
+    let owner = write_owner_file(&directory.path().join(OWNER_FILE));
     LIVE_FOLDERS
         .lock()
         .unwrap_or_else(|e| e.into_inner())
         .push(directory.path().to_path_buf());
-    Ok(directory)
+    Ok(PrivateFolder {
+        _owner: owner,
+        directory,
+    })
+}
+
+#[cfg(not(windows))]
+fn write_owner_file(path: &Path) -> Option<std::fs::File> {
+    let _ = std::fs::write(path, std::process::id().to_string());
+    None
+}
+
+#[cfg(windows)]
+fn write_owner_file(path: &Path) -> Option<std::fs::File> {
+    use std::os::windows::fs::OpenOptionsExt;
+    let mut file = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .share_mode(0)
+        .open(path)
+        .ok()?;
+    let _ = file.write_all(std::process::id().to_string().as_bytes());
+    Some(file)
+}
+
+/// The platforms under `<unpacked>/binaries/` with a library named for `identifier`
+/// (any of the suffixes `.dll`, `.so`, `.dylib`), sorted.
+pub fn platforms_of(unpacked: &Path, identifier: &str) -> Vec<String> {
+    let mut platforms: Vec<String> = std::fs::read_dir(unpacked.join("binaries"))
+        .map(|entries| {
+            entries
+                .filter_map(|e| e.ok())
+                .filter(|e| {
+                    [".dll", ".so", ".dylib"]
+                        .iter()
+                        .any(|suffix| e.path().join(format!("{identifier}{suffix}")).is_file())
+                })
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    platforms.sort();
+    platforms
 }
 
 /// Open an FMU: unpack, parse and check the modelDescription, load the binary.
@@ -302,22 +467,15 @@ pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<LoadedFmu, Error> {
     let relative = format!("binaries/{PLATFORM}/{identifier}{LIBRARY_SUFFIX}");
     let binary = directory.path().join(&relative);
     if !binary.is_file() {
-        let available: Vec<String> = std::fs::read_dir(directory.path().join("binaries"))
-            .map(|entries| {
-                entries
-                    .filter_map(|e| e.ok())
-                    .map(|e| e.file_name().to_string_lossy().into_owned())
-                    .collect()
-            })
-            .unwrap_or_default();
+        let platforms = platforms_of(directory.path(), identifier);
         return Err(refuse(
             path,
             format!(
-                "no binary for this platform: expected {relative}{}",
-                if available.is_empty() {
-                    String::new()
+                "no binary for this platform ({PLATFORM}): expected {relative}; {}",
+                if platforms.is_empty() {
+                    "the FMU has no binary for any platform".to_string()
                 } else {
-                    format!(" (the archive has binaries for {})", available.join(", "))
+                    format!("the FMU has binaries for {}", platforms.join(", "))
                 }
             ),
         ));
@@ -363,5 +521,74 @@ mod tests {
         for bad in ["", "1a", "../../tmp/x/evil", "a b", "a.so", "é"] {
             assert!(!is_c_identifier(bad), "{bad}");
         }
+    }
+
+    #[test]
+    fn windows_paths_become_the_uris_fmi_prescribes() {
+        // FMI 2.0 section 2.1.5: "file:///C:/..." for a drive path
+        for (path, uri) in [
+            (r"C:\Users\a b\Temp\x\resources", "file:///C:/Users/a%20b/Temp/x/resources"),
+            (r"c:/tmp/#1", "file:///c:/tmp/%231"),
+            (r"\\?\C:\Temp\r", "file:///C:/Temp/r"),
+            (r"\\server\share\r", "file://server/share/r"),
+            (r"\\?\UNC\server\share\r", "file://server/share/r"),
+            (r"C:\Temp\x:y", "file:///C:/Temp/x%3Ay"),
+        ] {
+            assert_eq!(file_uri_of(path, true), uri, "{path}");
+        }
+        // on Unix a backslash is part of a name
+        assert_eq!(file_uri_of(r"/tmp/a\b", false), "file:///tmp/a%5Cb");
+    }
+
+    #[test]
+    fn each_platform_has_its_binaries_folder() {
+        assert_eq!(platform_folder("x86_64", "linux"), "linux64");
+        assert_eq!(platform_folder("x86_64", "windows"), "win64");
+        assert_eq!(platform_folder("aarch64", "linux"), "aarch64-linux");
+        assert_eq!(platform_folder("riscv64", "linux"), "unsupported-platform");
+        assert_eq!(PLATFORM, platform_folder(std::env::consts::ARCH, std::env::consts::OS));
+    }
+
+    #[test]
+    fn entry_names_are_judged_alike_on_every_platform() {
+        for good in [
+            "modelDescription.xml",
+            "binaries/win64/FesPlant.dll",
+            "binaries/",
+            "resources/./a.txt",
+            "documentation/index.html",
+            "resources/CONFIG.txt",
+            "resources/COM.txt",
+        ] {
+            assert_eq!(entry_name_problem(good), None, "{good}");
+        }
+        for bad in [
+            "",
+            "/etc/passwd",
+            r"\evil",
+            r"C:\evil.dll",
+            "C:evil",
+            "a/../../evil",
+            r"a\..\evil",
+            "a//b",
+            "resources/a:stream",
+            "resources/a?b",
+            "resources/a\u{1}b",
+            "resources/trailing.",
+            "resources/trailing ",
+            "resources/NUL",
+            "resources/con.txt",
+            "binaries/COM1.dll",
+            "lpt9/x",
+        ] {
+            assert!(entry_name_problem(bad).is_some(), "{bad:?} accepted");
+        }
+    }
+
+    #[test]
+    fn names_that_are_one_file_on_windows_are_one_entry() {
+        assert_eq!(entry_key("Resources/A.txt"), entry_key(r"resources\a.TXT"));
+        assert_eq!(entry_key("binaries/"), entry_key("binaries"));
+        assert_ne!(entry_key("a/b"), entry_key("a/c"));
     }
 }

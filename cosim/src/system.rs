@@ -131,7 +131,7 @@ pub struct System {
     /// FMU names may be paths through nested systems (`sub.component`)
     pub hierarchical_names: bool,
     /// the unpacked archive the FMU paths point into, kept as long as the system
-    pub unpacked: Option<std::sync::Arc<tempfile::TempDir>>,
+    pub unpacked: Option<std::sync::Arc<crate::archive::PrivateFolder>>,
 }
 
 /// One file in [`System::text`]: from byte `start` on, called `label` in messages.

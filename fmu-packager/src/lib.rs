@@ -1,5 +1,7 @@
-//! Build the `.fmu` archives: modelDescription.xml from the variable table,
-//! `binaries/linux64/<modelIdentifier>.so`, and `documentation/index.html`.
+//! Build the `.fmu` archives: modelDescription.xml from the variable table, one
+//! binary per platform (`binaries/linux64/<modelIdentifier>.so`,
+//! `binaries/win64/<modelIdentifier>.dll`, `binaries/aarch64-linux/<modelIdentifier>.so`),
+//! and `documentation/index.html`.
 #![forbid(unsafe_code)]
 
 use anyhow::{Context, Result};
@@ -11,23 +13,119 @@ use std::path::Path;
 /// One FMU this workspace builds.
 pub struct FmuSpec {
     pub model_identifier: &'static str,
-    /// the cdylib's file name under target/<profile>/
-    pub library: &'static str,
     pub model_description: fn() -> String,
     pub documentation: fn() -> String,
+}
+
+/// A platform the FMUs are built for: its folder under binaries/, the Rust target that
+/// builds it, and what that target names a cdylib.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Platform {
+    /// FMI 2.0's platform name, or FMI 3.0's platform tuple where 2.0 has none
+    pub folder: &'static str,
+    pub rust_target: &'static str,
+    /// `lib` on Unix, nothing on Windows
+    pub cdylib_prefix: &'static str,
+    pub suffix: &'static str,
+    /// what the binary's header must say: ELF e_machine or PE Machine
+    machine: Machine,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Machine {
+    Elf(u16),
+    Pe(u16),
+}
+
+/// Every platform `scripts/build-fmus` builds by default.
+pub const PLATFORMS: [Platform; 3] = [
+    Platform {
+        folder: "linux64",
+        rust_target: "x86_64-unknown-linux-gnu",
+        cdylib_prefix: "lib",
+        suffix: ".so",
+        machine: Machine::Elf(0x3e),
+    },
+    Platform {
+        folder: "win64",
+        rust_target: "x86_64-pc-windows-gnu",
+        cdylib_prefix: "",
+        suffix: ".dll",
+        machine: Machine::Pe(0x8664),
+    },
+    Platform {
+        folder: "aarch64-linux",
+        rust_target: "aarch64-unknown-linux-gnu",
+        cdylib_prefix: "lib",
+        suffix: ".so",
+        machine: Machine::Elf(0xb7),
+    },
+];
+
+impl Platform {
+    /// The platform whose binaries/ folder is `folder`.
+    pub fn by_folder(folder: &str) -> Option<Platform> {
+        PLATFORMS.iter().copied().find(|p| p.folder == folder)
+    }
+
+    /// The file cargo writes for the cdylib `name` on this platform.
+    pub fn cdylib(&self, name: &str) -> String {
+        format!("{}{name}{}", self.cdylib_prefix, self.suffix)
+    }
+
+    /// The binary's place in the FMU.
+    pub fn entry(&self, model_identifier: &str) -> String {
+        format!("binaries/{}/{model_identifier}{}", self.folder, self.suffix)
+    }
+
+    /// Whether `binary` is a shared library for this platform, from its header: an ELF
+    /// of this machine, or a PE image of this machine that is a DLL.
+    pub fn check_binary(&self, binary: &[u8]) -> Result<(), String> {
+        let u16_at = |i: usize| binary.get(i..i + 2).map(|b| u16::from_le_bytes([b[0], b[1]]));
+        let u32_at = |i: usize| {
+            binary
+                .get(i..i + 4)
+                .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+        };
+        let found = if binary.starts_with(b"\x7fELF") {
+            // e_type 3 is a shared object
+            match (u16_at(16), u16_at(18)) {
+                (Some(3), Some(machine)) => Some(Machine::Elf(machine)),
+                _ => None,
+            }
+        } else if binary.starts_with(b"MZ") {
+            u32_at(0x3c).and_then(|pe| {
+                let is_dll = u16_at(pe + 22).is_some_and(|c| c & 0x2000 != 0);
+                (binary.get(pe..pe + 4) == Some(b"PE\0\0") && is_dll)
+                    .then(|| u16_at(pe + 4).map(Machine::Pe))
+                    .flatten()
+            })
+        } else {
+            None
+        };
+        match found {
+            Some(machine) if machine == self.machine => Ok(()),
+            Some(machine) => Err(format!(
+                "is a shared library for {machine:?}, not for {} ({:?})",
+                self.folder, self.machine
+            )),
+            None => Err(format!(
+                "is not a shared library ({} expects {:?})",
+                self.folder, self.machine
+            )),
+        }
+    }
 }
 
 pub fn fmus() -> [FmuSpec; 2] {
     [
         FmuSpec {
             model_identifier: fes_plant::FesPlant::MODEL_IDENTIFIER,
-            library: "libFesPlant.so",
             model_description: model_description::<fes_plant::FesPlant>,
             documentation: || documentation::<fes_plant::FesPlant>(fes_plant::DOCUMENTATION),
         },
         FmuSpec {
             model_identifier: fes_controller::FesController::MODEL_IDENTIFIER,
-            library: "libFesController.so",
             model_description: model_description::<fes_controller::FesController>,
             documentation: || {
                 documentation::<fes_controller::FesController>(fes_controller::DOCUMENTATION)
@@ -93,15 +191,30 @@ pub fn documentation<M: Model>(body: &str) -> String {
     )
 }
 
-/// Write `<out>/<modelIdentifier>.fmu` from the library in `library_dir`.
-pub fn package(spec: &FmuSpec, library_dir: &Path, out: &Path) -> Result<std::path::PathBuf> {
-    let library_path = library_dir.join(spec.library);
-    let library = std::fs::read(&library_path).with_context(|| {
-        format!(
-            "reading {} (build it first: cargo build --release)",
-            library_path.display()
-        )
-    })?;
+/// Write `<out>/<modelIdentifier>.fmu` with one binary for each `(platform, folder
+/// holding that platform's cdylib)`. Every binary is read and checked before anything
+/// is written.
+pub fn package(
+    spec: &FmuSpec,
+    binaries: &[(Platform, std::path::PathBuf)],
+    out: &Path,
+) -> Result<std::path::PathBuf> {
+    anyhow::ensure!(!binaries.is_empty(), "no platform to package {}", spec.model_identifier);
+    let mut libraries = Vec::with_capacity(binaries.len());
+    for (platform, library_dir) in binaries {
+        let library_path = library_dir.join(platform.cdylib(spec.model_identifier));
+        let library = std::fs::read(&library_path).with_context(|| {
+            format!(
+                "reading {} (build it first: cargo build --release --target {})",
+                library_path.display(),
+                platform.rust_target
+            )
+        })?;
+        platform
+            .check_binary(&library)
+            .map_err(|e| anyhow::anyhow!("{} {e}", library_path.display()))?;
+        libraries.push((platform, library));
+    }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let target = out.join(format!("{}.fmu", spec.model_identifier));
     // write to a temporary name and rename, so a failed run leaves no half-written FMU
@@ -115,12 +228,14 @@ pub fn package(spec: &FmuSpec, library_dir: &Path, out: &Path) -> Result<std::pa
         zip.start_file("modelDescription.xml", options)?;
         zip.write_all((spec.model_description)().as_bytes())?;
         zip.add_directory("binaries/", options)?;
-        zip.add_directory("binaries/linux64/", options)?;
-        zip.start_file(
-            format!("binaries/linux64/{}.so", spec.model_identifier),
-            options.unix_permissions(0o755),
-        )?;
-        zip.write_all(&library)?;
+        for (platform, library) in &libraries {
+            zip.add_directory(format!("binaries/{}/", platform.folder), options)?;
+            zip.start_file(
+                platform.entry(spec.model_identifier),
+                options.unix_permissions(0o755),
+            )?;
+            zip.write_all(library)?;
+        }
         zip.add_directory("documentation/", options)?;
         zip.start_file("documentation/index.html", options)?;
         zip.write_all((spec.documentation)().as_bytes())?;

@@ -1,6 +1,7 @@
-//! `fmu-packager [--library-dir DIR] [--out DIR] [--write-model-descriptions DIR]`
-use anyhow::Result;
+//! `fmu-packager [--binaries PLATFORM=DIR]... [--out DIR] [--write-model-descriptions DIR]`
+use anyhow::{Result, anyhow};
 use clap::Parser;
+use fmu_packager::{PLATFORMS, Platform};
 use std::path::PathBuf;
 
 /// Package FesPlant.fmu and FesController.fmu from the built cdylibs, or write their
@@ -8,9 +9,12 @@ use std::path::PathBuf;
 #[derive(Parser)]
 #[command(name = "fmu-packager", version)]
 struct Arguments {
-    /// Where the release cdylibs are (libFesPlant.so, libFesController.so)
-    #[arg(long, default_value = "target/release")]
-    library_dir: PathBuf,
+    /// A platform's binaries: its folder under binaries/ (linux64, win64, aarch64-linux)
+    /// and the cargo output folder holding its cdylibs, e.g.
+    /// win64=target/x86_64-pc-windows-gnu/release; repeat for each platform
+    /// (default: linux64=target/release)
+    #[arg(long = "binaries", value_name = "PLATFORM=DIR")]
+    binaries: Vec<String>,
     /// Where to write the .fmu archives
     #[arg(long, default_value = "target/fmu")]
     out: PathBuf,
@@ -19,8 +23,33 @@ struct Arguments {
     write_model_descriptions: Option<PathBuf>,
 }
 
+fn parse_binaries(arguments: &[String]) -> Result<Vec<(Platform, PathBuf)>> {
+    if arguments.is_empty() {
+        return Ok(vec![(PLATFORMS[0], PathBuf::from("target/release"))]);
+    }
+    let mut binaries: Vec<(Platform, PathBuf)> = Vec::new();
+    for argument in arguments {
+        let (folder, dir) = argument
+            .split_once('=')
+            .ok_or_else(|| anyhow!("--binaries {argument:?}: expected PLATFORM=DIR"))?;
+        let platform = Platform::by_folder(folder).ok_or_else(|| {
+            let known: Vec<&str> = PLATFORMS.iter().map(|p| p.folder).collect();
+            anyhow!(
+                "--binaries {argument:?}: unknown platform {folder:?} (expected one of {})",
+                known.join(", ")
+            )
+        })?;
+        if binaries.iter().any(|(p, _)| *p == platform) {
+            return Err(anyhow!("--binaries: platform {folder} is given twice"));
+        }
+        binaries.push((platform, PathBuf::from(dir)));
+    }
+    Ok(binaries)
+}
+
 fn main() -> Result<()> {
     let arguments = Arguments::parse();
+    let binaries = parse_binaries(&arguments.binaries)?;
     for spec in fmu_packager::fmus() {
         if let Some(dir) = &arguments.write_model_descriptions {
             let path = dir.join(format!("{}.xml", spec.model_identifier));
@@ -28,8 +57,9 @@ fn main() -> Result<()> {
             println!("wrote {}", path.display());
             continue;
         }
-        let fmu = fmu_packager::package(&spec, &arguments.library_dir, &arguments.out)?;
-        println!("packaged {}", fmu.display());
+        let fmu = fmu_packager::package(&spec, &binaries, &arguments.out)?;
+        let platforms: Vec<&str> = binaries.iter().map(|(p, _)| p.folder).collect();
+        println!("packaged {} ({})", fmu.display(), platforms.join(", "));
     }
     Ok(())
 }
