@@ -44,6 +44,10 @@ pub struct LoadedFmu {
     // not delete a loaded DLL, and the folder would be left behind
     pub library: Arc<Library>,
     pub directory: PrivateFolder,
+    /// the loaded binary, relative to the archive's root (`binaries/win64/X.dll`)
+    pub binary: String,
+    /// every platform the archive has a binary for, sorted
+    pub platforms: Vec<String>,
 }
 
 impl LoadedFmu {
@@ -466,8 +470,8 @@ pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<LoadedFmu, Error> {
     }
     let relative = format!("binaries/{PLATFORM}/{identifier}{LIBRARY_SUFFIX}");
     let binary = directory.path().join(&relative);
+    let platforms = platforms_of(directory.path(), identifier);
     if !binary.is_file() {
-        let platforms = platforms_of(directory.path(), identifier);
         return Err(refuse(
             path,
             format!(
@@ -497,6 +501,8 @@ pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<LoadedFmu, Error> {
         description,
         directory,
         library,
+        binary: relative,
+        platforms,
     })
 }
 

@@ -1,0 +1,210 @@
+//! Every FMU we ship carries one binary per platform, each a shared library of that
+//! platform's format and machine that exports every function FMI 2.0 requires of a
+//! co-simulation FMU; the Windows DLLs need nothing that Windows 10 does not ship.
+//! Reads target/fmu/*.fmu as scripts/build-fmus packages them (all platforms).
+
+use object::{Architecture, BinaryFormat, Object};
+use std::collections::BTreeSet;
+use std::io::Read;
+
+/// FMI 2.0 section 2.1 (fmi2Functions.h): the functions common to both interfaces and
+/// those of co-simulation (section 4.2); a co-simulation-only FMU exports these.
+const FMI2_COSIMULATION_FUNCTIONS: [&str; 34] = [
+    // 2.1.4 inquire platform and version
+    "fmi2GetTypesPlatform",
+    "fmi2GetVersion",
+    // 2.1.5 creation, destruction and logging
+    "fmi2SetDebugLogging",
+    "fmi2Instantiate",
+    "fmi2FreeInstance",
+    // 2.1.6 initialization, termination, resetting
+    "fmi2SetupExperiment",
+    "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode",
+    "fmi2Terminate",
+    "fmi2Reset",
+    // 2.1.7 getting and setting variable values
+    "fmi2GetReal",
+    "fmi2GetInteger",
+    "fmi2GetBoolean",
+    "fmi2GetString",
+    "fmi2SetReal",
+    "fmi2SetInteger",
+    "fmi2SetBoolean",
+    "fmi2SetString",
+    // 2.1.8 getting and setting the complete FMU state
+    "fmi2GetFMUstate",
+    "fmi2SetFMUstate",
+    "fmi2FreeFMUstate",
+    "fmi2SerializedFMUstateSize",
+    "fmi2SerializeFMUstate",
+    "fmi2DeSerializeFMUstate",
+    // 2.1.9 partial derivatives
+    "fmi2GetDirectionalDerivative",
+    // 4.2.1 transfer of input / output values and parameters
+    "fmi2SetRealInputDerivatives",
+    "fmi2GetRealOutputDerivatives",
+    // 4.2.2 computation
+    "fmi2DoStep",
+    "fmi2CancelStep",
+    // 4.2.3 retrieving status information from the slave
+    "fmi2GetStatus",
+    "fmi2GetRealStatus",
+    "fmi2GetIntegerStatus",
+    "fmi2GetBooleanStatus",
+    "fmi2GetStringStatus",
+];
+
+/// The system DLLs that every Windows 10 (and 11) x64 installation has, and that the
+/// Rust standard library for x86_64-pc-windows-gnu may import.
+fn is_windows_10_system_dll(name: &str) -> bool {
+    let name = name.to_ascii_lowercase();
+    matches!(
+        name.as_str(),
+        "kernel32.dll"
+            | "ntdll.dll"
+            | "msvcrt.dll"
+            | "userenv.dll"
+            | "ws2_32.dll"
+            | "advapi32.dll"
+            | "bcrypt.dll"
+            | "bcryptprimitives.dll"
+            | "shell32.dll"
+            | "ole32.dll"
+    ) || name.starts_with("api-ms-win-core-")
+}
+
+struct Platform {
+    folder: &'static str,
+    suffix: &'static str,
+    format: BinaryFormat,
+    architecture: Architecture,
+}
+
+const PLATFORMS: [Platform; 3] = [
+    Platform {
+        folder: "linux64",
+        suffix: ".so",
+        format: BinaryFormat::Elf,
+        architecture: Architecture::X86_64,
+    },
+    Platform {
+        folder: "win64",
+        suffix: ".dll",
+        format: BinaryFormat::Pe,
+        architecture: Architecture::X86_64,
+    },
+    Platform {
+        folder: "aarch64-linux",
+        suffix: ".so",
+        format: BinaryFormat::Elf,
+        architecture: Architecture::Aarch64,
+    },
+];
+
+fn archive_entries(model: &str) -> Vec<(String, Vec<u8>)> {
+    let path = integration_tests::workspace()
+        .join("target/fmu")
+        .join(format!("{model}.fmu"));
+    let file = std::fs::File::open(&path)
+        .unwrap_or_else(|e| panic!("{}: {e}; build the FMUs with scripts/build-fmus", path.display()));
+    let mut zip = zip::ZipArchive::new(file).unwrap();
+    (0..zip.len())
+        .map(|i| {
+            let mut entry = zip.by_index(i).unwrap();
+            let mut bytes = Vec::new();
+            entry.read_to_end(&mut bytes).unwrap();
+            (entry.name().unwrap().into_owned(), bytes)
+        })
+        .collect()
+}
+
+#[test]
+fn every_fmu_has_one_binary_per_platform_exporting_every_fmi2_function() {
+    for model in ["FesPlant", "FesController"] {
+        let entries = archive_entries(model);
+        let binaries: BTreeSet<&str> = entries
+            .iter()
+            .map(|(name, _)| name.as_str())
+            .filter(|name| name.starts_with("binaries/") && !name.ends_with('/'))
+            .collect();
+        let expected: BTreeSet<String> = PLATFORMS
+            .iter()
+            .map(|p| format!("binaries/{}/{model}{}", p.folder, p.suffix))
+            .collect();
+        assert_eq!(
+            binaries,
+            expected.iter().map(String::as_str).collect(),
+            "{model}.fmu: the binaries are not one per platform"
+        );
+        for platform in &PLATFORMS {
+            let name = format!("binaries/{}/{model}{}", platform.folder, platform.suffix);
+            let bytes = &entries.iter().find(|(n, _)| *n == name).unwrap().1;
+            let file = object::File::parse(bytes.as_slice())
+                .unwrap_or_else(|e| panic!("{model}.fmu {name}: not an object file: {e}"));
+            assert_eq!(file.format(), platform.format, "{model}.fmu {name}: format");
+            assert_eq!(
+                file.architecture(),
+                platform.architecture,
+                "{model}.fmu {name}: machine"
+            );
+            let exports: BTreeSet<String> = file
+                .exports()
+                .unwrap()
+                .iter()
+                .map(|e| String::from_utf8_lossy(e.name()).into_owned())
+                .collect();
+            let missing: Vec<&str> = FMI2_COSIMULATION_FUNCTIONS
+                .iter()
+                .copied()
+                .filter(|f| !exports.contains(*f))
+                .collect();
+            assert!(
+                missing.is_empty(),
+                "{model}.fmu {name} does not export {missing:?}"
+            );
+            if platform.format == BinaryFormat::Pe {
+                let libraries: BTreeSet<String> = file
+                    .imports()
+                    .unwrap()
+                    .iter()
+                    .map(|i| String::from_utf8_lossy(i.library()).into_owned())
+                    .collect();
+                let foreign: Vec<&String> = libraries
+                    .iter()
+                    .filter(|l| !is_windows_10_system_dll(l))
+                    .collect();
+                assert!(
+                    foreign.is_empty(),
+                    "{model}.fmu {name} needs DLLs that Windows does not ship: {foreign:?} (all: {libraries:?})"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn every_binary_carries_the_same_model_description() {
+    // one modelDescription.xml per archive, so one GUID for all its binaries; and it is
+    // the one the code generates
+    for (model, generated) in [
+        ("FesPlant", fmi_boundary::description::model_description::<fes_plant::FesPlant>()),
+        (
+            "FesController",
+            fmi_boundary::description::model_description::<fes_controller::FesController>(),
+        ),
+    ] {
+        let entries = archive_entries(model);
+        let descriptions: Vec<&Vec<u8>> = entries
+            .iter()
+            .filter(|(n, _)| n.ends_with("modelDescription.xml"))
+            .map(|(_, b)| b)
+            .collect();
+        assert_eq!(descriptions.len(), 1, "{model}.fmu: modelDescription.xml count");
+        assert_eq!(
+            String::from_utf8_lossy(descriptions[0]),
+            generated,
+            "{model}.fmu: modelDescription.xml is not the generated one"
+        );
+    }
+}
