@@ -86,7 +86,8 @@ pub fn file_uri_of(path: &str, windows: bool) -> String {
     }
     for (i, byte) in rest.bytes().enumerate() {
         // the drive letter's colon stays as it is: `file:///C:/`
-        let drive_colon = windows && i == 2 && byte == b':' && rest.as_bytes()[1].is_ascii_alphabetic();
+        let drive_colon =
+            windows && i == 2 && byte == b':' && rest.as_bytes()[1].is_ascii_alphabetic();
         if byte.is_ascii_alphanumeric() || b"-._~/".contains(&byte) || drive_colon {
             uri.push(byte as char);
         } else {
@@ -173,7 +174,7 @@ fn refuse(path: &Path, reason: impl std::fmt::Display) -> Error {
     Error::Input(format!("{}: refused: {reason}", path.display()))
 }
 
-/// The first name that the archive's central directory holds twice (a file and a
+/// What is wrong when the archive's central directory holds a name twice (a file and a
 /// folder of one name count as the same), read from the raw records: the ZIP reader
 /// keeps only one entry per name, so it cannot tell. None when there is none, or when
 /// the directory cannot be read this way (ZIP64: the reader's own checks apply).
@@ -194,7 +195,7 @@ fn duplicate_entry(archive: &Path) -> Option<String> {
         .rev()
         .find(|i| u32_at(*i) == Some(0x0605_4b50))?;
     let (count, offset) = (u16_at(end + 10)?, u32_at(end + 16)?);
-    let mut seen = std::collections::HashSet::new();
+    let mut seen = Names::default();
     let mut at = offset;
     for _ in 0..count {
         if u32_at(at)? != 0x0201_4b50 {
@@ -202,9 +203,8 @@ fn duplicate_entry(archive: &Path) -> Option<String> {
         }
         let (name_length, extra, comment) = (u16_at(at + 28)?, u16_at(at + 30)?, u16_at(at + 32)?);
         let name = String::from_utf8_lossy(bytes.get(at + 46..at + 46 + name_length)?);
-        let key = entry_key(&name);
-        if !seen.insert(key.clone()) {
-            return Some(key);
+        if let Some(problem) = seen.insert(&name) {
+            return Some(problem);
         }
         at += 46 + name_length + extra + comment;
     }
@@ -239,13 +239,21 @@ pub fn entry_name_problem(name: &str) -> Option<&'static str> {
         if *part == "." {
             continue;
         }
-        if part.chars().any(|c| c.is_control() || "<>:\"|?*".contains(c)) {
+        if part
+            .chars()
+            .any(|c| c.is_control() || "<>:\"|?*".contains(c))
+        {
             return Some("has a character that Windows does not allow in a file name");
         }
         if part.ends_with(['.', ' ']) {
             return Some("has a component ending in a dot or a space, which Windows drops");
         }
-        let stem = part.split('.').next().unwrap_or("").trim_end().to_ascii_uppercase();
+        let stem = part
+            .split('.')
+            .next()
+            .unwrap_or("")
+            .trim_end()
+            .to_ascii_uppercase();
         let device = matches!(stem.as_str(), "CON" | "PRN" | "AUX" | "NUL")
             || (stem.len() == 4
                 && (stem.starts_with("COM") || stem.starts_with("LPT"))
@@ -261,28 +269,52 @@ pub fn entry_name_problem(name: &str) -> Option<&'static str> {
 /// trailing one, letters folded (Windows and macOS compare names without case), so that
 /// two entries that would be one file anywhere count as the same.
 fn entry_key(name: &str) -> String {
-    name.replace('\\', "/")
-        .trim_end_matches('/')
-        .to_lowercase()
+    name.replace('\\', "/").trim_end_matches('/').to_lowercase()
+}
+
+/// The entry names of an archive seen so far, by the file they would be on any platform.
+#[derive(Default)]
+struct Names(std::collections::HashMap<String, String>);
+
+impl Names {
+    /// Take `name`; if an earlier entry would be the same file, say so.
+    fn insert(&mut self, name: &str) -> Option<String> {
+        let written = name.trim_end_matches('/');
+        match self.0.entry(entry_key(name)) {
+            std::collections::hash_map::Entry::Vacant(slot) => {
+                slot.insert(written.to_string());
+                None
+            }
+            std::collections::hash_map::Entry::Occupied(first) if first.get() == written => {
+                Some(format!("the archive has two entries for {written:?}"))
+            }
+            std::collections::hash_map::Entry::Occupied(first) => Some(format!(
+                "the archive has two entries for one file on Windows: {:?} and {written:?}",
+                first.get()
+            )),
+        }
+    }
 }
 
 /// Unpack `archive` into `into`, refusing entries that would escape it, links, and
 /// archives whose unpacked size exceeds `max_bytes`. Nothing is written before every
 /// entry has been checked.
 pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> {
-    if let Some(name) = duplicate_entry(archive) {
-        return Err(refuse(
-            archive,
-            format!("the archive has two entries for {name:?}"),
-        ));
+    if let Some(problem) = duplicate_entry(archive) {
+        return Err(refuse(archive, problem));
     }
-    let file = std::fs::File::open(archive)
-        .map_err(|e| Error::Input(format!("{}: {e}", archive.display())))?;
+    let file = std::fs::File::open(archive).map_err(|e| {
+        Error::Input(format!(
+            "{}: {}",
+            archive.display(),
+            crate::io_error_text(&e)
+        ))
+    })?;
     let mut zip = zip::ZipArchive::new(file)
         .map_err(|e| refuse(archive, format!("not a ZIP archive ({e})")))?;
     let mut declared: u64 = 0;
     let mut names = Vec::with_capacity(zip.len());
-    let mut seen = std::collections::HashSet::new();
+    let mut seen = Names::default();
     for i in 0..zip.len() {
         let entry = zip
             .by_index_raw(i)
@@ -315,12 +347,8 @@ pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> 
         }
         // one entry per path: two of the same name (or a file and a folder) would leave
         // the archive's meaning to the order of unpacking
-        let key = entry_key(&name);
-        if !seen.insert(key.clone()) {
-            return Err(refuse(
-                archive,
-                format!("the archive has two entries for {key:?}"),
-            ));
+        if let Some(problem) = seen.insert(&name) {
+            return Err(refuse(archive, problem));
         }
         if name == OWNER_FILE {
             return Err(refuse(archive, format!("entry {name:?} is reserved")));
@@ -331,19 +359,34 @@ pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> 
     for (i, (name, is_dir)) in names.iter().enumerate() {
         let target = into.join(name);
         if *is_dir {
-            std::fs::create_dir_all(&target)
-                .map_err(|e| Error::Input(format!("{}: {e}", target.display())))?;
+            std::fs::create_dir_all(&target).map_err(|e| {
+                Error::Input(format!(
+                    "{}: {}",
+                    target.display(),
+                    crate::io_error_text(&e)
+                ))
+            })?;
             continue;
         }
         if let Some(parent) = target.parent() {
-            std::fs::create_dir_all(parent)
-                .map_err(|e| Error::Input(format!("{}: {e}", parent.display())))?;
+            std::fs::create_dir_all(parent).map_err(|e| {
+                Error::Input(format!(
+                    "{}: {}",
+                    parent.display(),
+                    crate::io_error_text(&e)
+                ))
+            })?;
         }
         let mut entry = zip
             .by_index(i)
             .map_err(|e| refuse(archive, format!("entry {name:?}: {e}")))?;
-        let mut out = std::fs::File::create(&target)
-            .map_err(|e| Error::Input(format!("{}: {e}", target.display())))?;
+        let mut out = std::fs::File::create(&target).map_err(|e| {
+            Error::Input(format!(
+                "{}: {}",
+                target.display(),
+                crate::io_error_text(&e)
+            ))
+        })?;
         // the declared sizes may lie: count what is really inflated
         let mut limited = (&mut entry).take(max_bytes - written + 1);
         let copied = std::io::copy(&mut limited, &mut out)
@@ -533,7 +576,10 @@ mod tests {
     fn windows_paths_become_the_uris_fmi_prescribes() {
         // FMI 2.0 section 2.1.5: "file:///C:/..." for a drive path
         for (path, uri) in [
-            (r"C:\Users\a b\Temp\x\resources", "file:///C:/Users/a%20b/Temp/x/resources"),
+            (
+                r"C:\Users\a b\Temp\x\resources",
+                "file:///C:/Users/a%20b/Temp/x/resources",
+            ),
             (r"c:/tmp/#1", "file:///c:/tmp/%231"),
             (r"\\?\C:\Temp\r", "file:///C:/Temp/r"),
             (r"\\server\share\r", "file://server/share/r"),
@@ -552,7 +598,10 @@ mod tests {
         assert_eq!(platform_folder("x86_64", "windows"), "win64");
         assert_eq!(platform_folder("aarch64", "linux"), "aarch64-linux");
         assert_eq!(platform_folder("riscv64", "linux"), "unsupported-platform");
-        assert_eq!(PLATFORM, platform_folder(std::env::consts::ARCH, std::env::consts::OS));
+        assert_eq!(
+            PLATFORM,
+            platform_folder(std::env::consts::ARCH, std::env::consts::OS)
+        );
     }
 
     #[test]

@@ -52,12 +52,20 @@ pub fn write_table(
 
 /// Read a CSV of numbers (and true/false) with a header row; errors name the line and
 /// the column.
+/// A CSV error, its I/O part in the words of [`crate::io_error_text`].
+fn csv_error_text(e: &csv::Error) -> String {
+    match e.kind() {
+        csv::ErrorKind::Io(io) => crate::io_error_text(io),
+        _ => e.to_string(),
+    }
+}
+
 pub fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Error> {
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .flexible(true)
         .from_path(path)
-        .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+        .map_err(|e| Error::Input(format!("{}: {}", path.display(), csv_error_text(&e))))?;
     let header: Vec<String> = reader
         .headers()
         .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?

@@ -57,11 +57,28 @@ impl Error {
     }
 }
 
+/// An I/O error in the same words on every platform: the operating system's own text
+/// differs ("No such file or directory (os error 2)" on Linux, "The system cannot find
+/// the file specified. (os error 2)" on Windows), and a message should read alike
+/// wherever fes-ilc runs. Kinds without a word of ours keep the system's text.
+pub fn io_error_text(e: &std::io::Error) -> String {
+    use std::io::ErrorKind;
+    match e.kind() {
+        ErrorKind::NotFound => "no such file or folder".into(),
+        ErrorKind::PermissionDenied => "permission denied".into(),
+        ErrorKind::AlreadyExists => "already exists".into(),
+        ErrorKind::IsADirectory => "is a folder, not a file".into(),
+        ErrorKind::NotADirectory => "a part of the path is not a folder".into(),
+        _ => e.to_string(),
+    }
+}
+
 /// Write `bytes` to `path` through a sibling file and a rename, so that a reader or a
 /// kill never sees half a file.
 pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> Result<(), Error> {
     let partial = path.with_extension("partial");
     std::fs::write(&partial, bytes)
-        .map_err(|e| Error::Input(format!("{}: {e}", partial.display())))?;
-    std::fs::rename(&partial, path).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
+        .map_err(|e| Error::Input(format!("{}: {}", partial.display(), io_error_text(&e))))?;
+    std::fs::rename(&partial, path)
+        .map_err(|e| Error::Input(format!("{}: {}", path.display(), io_error_text(&e))))
 }

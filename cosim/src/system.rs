@@ -201,8 +201,9 @@ pub struct ResolvedConnection {
 
 impl System {
     pub fn load(path: &Path) -> Result<System, Error> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            Error::Input(format!("{}: {}", path.display(), crate::io_error_text(&e)))
+        })?;
         Self::parse(path, text)
     }
 

@@ -81,7 +81,11 @@ impl Platform {
     /// Whether `binary` is a shared library for this platform, from its header: an ELF
     /// of this machine, or a PE image of this machine that is a DLL.
     pub fn check_binary(&self, binary: &[u8]) -> Result<(), String> {
-        let u16_at = |i: usize| binary.get(i..i + 2).map(|b| u16::from_le_bytes([b[0], b[1]]));
+        let u16_at = |i: usize| {
+            binary
+                .get(i..i + 2)
+                .map(|b| u16::from_le_bytes([b[0], b[1]]))
+        };
         let u32_at = |i: usize| {
             binary
                 .get(i..i + 4)
@@ -199,7 +203,11 @@ pub fn package(
     binaries: &[(Platform, std::path::PathBuf)],
     out: &Path,
 ) -> Result<std::path::PathBuf> {
-    anyhow::ensure!(!binaries.is_empty(), "no platform to package {}", spec.model_identifier);
+    anyhow::ensure!(
+        !binaries.is_empty(),
+        "no platform to package {}",
+        spec.model_identifier
+    );
     let mut libraries = Vec::with_capacity(binaries.len());
     for (platform, library_dir) in binaries {
         let library_path = library_dir.join(platform.cdylib(spec.model_identifier));

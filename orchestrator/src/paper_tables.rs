@@ -62,8 +62,13 @@ impl PaperTables {
         match explicit {
             None => Self::parse(EMBEDDED, "the embedded orchestrator/data/paper-tables.json"),
             Some(path) => {
-                let text = std::fs::read_to_string(path)
-                    .map_err(|e| Error::Input(format!("--tables {}: {e}", path.display())))?;
+                let text = std::fs::read_to_string(path).map_err(|e| {
+                    Error::Input(format!(
+                        "--tables {}: {}",
+                        path.display(),
+                        cosim::io_error_text(&e)
+                    ))
+                })?;
                 Self::parse(&text, &format!("--tables {}", path.display()))
             }
         }

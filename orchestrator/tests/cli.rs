@@ -162,7 +162,7 @@ fn missing_binaries_and_symbols_are_refused() {
     refused(
         &a,
         &[],
-        "no binary for this platform: expected binaries/linux64/FesPlant.so (the archive has binaries for win64)",
+        "no binary for this platform (linux64): expected binaries/linux64/FesPlant.so; the FMU has binaries for win64",
     );
     // a real shared library that is not an FMU
     let libm = [

@@ -106,8 +106,12 @@ fn archive_entries(model: &str) -> Vec<(String, Vec<u8>)> {
     let path = integration_tests::workspace()
         .join("target/fmu")
         .join(format!("{model}.fmu"));
-    let file = std::fs::File::open(&path)
-        .unwrap_or_else(|e| panic!("{}: {e}; build the FMUs with scripts/build-fmus", path.display()));
+    let file = std::fs::File::open(&path).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e}; build the FMUs with scripts/build-fmus",
+            path.display()
+        )
+    });
     let mut zip = zip::ZipArchive::new(file).unwrap();
     (0..zip.len())
         .map(|i| {
@@ -188,7 +192,10 @@ fn every_binary_carries_the_same_model_description() {
     // one modelDescription.xml per archive, so one GUID for all its binaries; and it is
     // the one the code generates
     for (model, generated) in [
-        ("FesPlant", fmi_boundary::description::model_description::<fes_plant::FesPlant>()),
+        (
+            "FesPlant",
+            fmi_boundary::description::model_description::<fes_plant::FesPlant>(),
+        ),
         (
             "FesController",
             fmi_boundary::description::model_description::<fes_controller::FesController>(),
@@ -200,7 +207,11 @@ fn every_binary_carries_the_same_model_description() {
             .filter(|(n, _)| n.ends_with("modelDescription.xml"))
             .map(|(_, b)| b)
             .collect();
-        assert_eq!(descriptions.len(), 1, "{model}.fmu: modelDescription.xml count");
+        assert_eq!(
+            descriptions.len(),
+            1,
+            "{model}.fmu: modelDescription.xml count"
+        );
         assert_eq!(
             String::from_utf8_lossy(descriptions[0]),
             generated,

@@ -228,8 +228,13 @@ pub fn read(path: &Path, max_unpacked_bytes: u64) -> Result<System, Error> {
     } else {
         (path.to_path_buf(), path.display().to_string(), None)
     };
-    let bytes = std::fs::read(&ssd_path)
-        .map_err(|e| Error::Input(format!("{}: {e}", ssd_path.display())))?;
+    let bytes = std::fs::read(&ssd_path).map_err(|e| {
+        Error::Input(format!(
+            "{}: {}",
+            ssd_path.display(),
+            crate::io_error_text(&e)
+        ))
+    })?;
     let text = String::from_utf8(bytes).map_err(|e| {
         Error::Input(format!(
             "{label}: not UTF-8 (byte {} is invalid)",
