@@ -25,8 +25,8 @@ def vendor_repo(tmp_path_factory):
     return out
 
 
-def model_folders(vendor_repo):
-    return sorted((vendor_repo / "fmus" / "2.0" / "cs" / "linux64" / "fes-ilc").glob("*/*"))
+def model_folders(vendor_repo, platform="linux64"):
+    return sorted((vendor_repo / "fmus" / "2.0" / "cs" / platform / "fes-ilc").glob("*/*"))
 
 
 def fmpy_result(folder):
@@ -64,7 +64,24 @@ def test_vendor_repo_validates(vendor_repo):
         (results / "passed").write_text("")
     fmu_count, result_count, problems = validate_repo(str(vendor_repo))
     assert problems == []
-    assert (fmu_count, result_count) == (2, 2)
+    # the two FMUs of the linux64 tree and of the win64 tree; fmpy's results for linux64
+    assert (fmu_count, result_count) == (4, 2)
+
+
+@pytest.mark.parametrize("model", ["FesPlant", "FesController"])
+def test_the_win64_tree_holds_the_same_fmu_and_the_windows_binarys_results(vendor_repo, model):
+    linux = next(f for f in model_folders(vendor_repo) if f.name == model)
+    windows = next(f for f in model_folders(vendor_repo, "win64") if f.name == model)
+    assert (linux / f"{model}.fmu").read_bytes() == (windows / f"{model}.fmu").read_bytes()
+    assert (linux / f"{model}_ref.opt").read_text() == (windows / f"{model}_ref.opt").read_text()
+    assert "win64 binary" in (windows / "ReadMe.md").read_text()
+    ours, theirs = read_csv(str(linux / f"{model}_ref.csv")), read_csv(str(windows / f"{model}_ref.csv"))
+    assert ours.dtype.names == theirs.dtype.names and len(ours) == len(theirs) > 200
+    for name in ours.dtype.names:
+        # the Windows build of fes-ilc with the FMU's win64 DLL, under Wine: the
+        # linear plant and the controller need no libm function whose last bits differ
+        difference = np.max(np.abs(ours[name].astype(float) - theirs[name].astype(float)))
+        assert difference <= 1e-12, f"{model}.{name}: win64 differs from linux64 by {difference}"
 
 
 @pytest.mark.parametrize("model", ["FesPlant", "FesController"])

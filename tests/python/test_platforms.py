@@ -10,7 +10,6 @@ last bits of a double. The linear scenarios have been bit-identical on every pla
 
 import json
 import math
-import os
 import pathlib
 import shutil
 import subprocess
@@ -22,7 +21,7 @@ import pytest
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 WINDOWS_EXE = ROOT / "target" / "x86_64-pc-windows-gnu" / "release" / "fes-ilc.exe"
 ARM64_EXE = ROOT / "target" / "aarch64-unknown-linux-gnu" / "release" / "fes-ilc"
-WINE_STAND_IN = ROOT / "target" / "wine" / "bcryptprimitives.dll"
+WINE_RUN = ROOT / "tests" / "platforms" / "wine-run"
 AARCH64_SYSROOT = "/usr/aarch64-linux-gnu"
 
 # absolute, in the unit of each number (m for RMSE, m/s for velocities, the controller's
@@ -36,30 +35,17 @@ def _need(path, how):
 
 @pytest.fixture(scope="session")
 def wine():
-    """Run the Windows fes-ilc.exe under Wine, in a prefix of the tests' own.
-
-    Wine 8.0 has no bcryptprimitives.dll, from which Rust's standard library imports
-    ProcessPrng; every Windows 10 and 11 ships it. The prefix gets a stand-in built from
-    tests/platforms/bcryptprimitives.c, in its system32 folder, as a system DLL."""
+    """Run the Windows fes-ilc.exe under Wine, in the tests' own prefix, with the
+    stand-in bcryptprimitives.dll that Wine 8.0 lacks (see tests/platforms/wine-run)."""
     _need(WINDOWS_EXE, "scripts/build-fes-ilc")
-    _need(WINE_STAND_IN, "tests/platforms/build-wine-stand-in")
     assert shutil.which("wine"), "wine missing: scripts/install-system-deps --test"
-    prefix = ROOT / "target" / "wine" / "prefix"
-    env = dict(os.environ, WINEPREFIX=str(prefix), WINEDEBUG="-all",
-               # no Mono or Gecko installer dialogs
-               WINEDLLOVERRIDES="mscoree,mshtml=")
-    if not (prefix / "system.reg").exists():
-        subprocess.run(["wineboot", "--init"], env=env, check=True, timeout=600,
-                       capture_output=True)
-    system32 = prefix / "drive_c" / "windows" / "system32"
-    shutil.copy(WINE_STAND_IN, system32 / "bcryptprimitives.dll")
 
     def run(args, cwd=ROOT, timeout=900):
-        return subprocess.run(["wine", str(WINDOWS_EXE), *args], env=env, cwd=cwd,
+        return subprocess.run([str(WINE_RUN), str(WINDOWS_EXE), *args], cwd=cwd,
                               capture_output=True, text=True, timeout=timeout)
 
     def windows_path(path):
-        return subprocess.run(["winepath", "-w", str(path)], env=env, check=True,
+        return subprocess.run([str(WINE_RUN), "winepath.exe", "-w", str(path)], check=True,
                               capture_output=True, text=True).stdout.strip()
 
     run.windows_path = windows_path
