@@ -646,4 +646,44 @@ mod tests {
         assert_eq!(entry_key("binaries/"), entry_key("binaries"));
         assert_ne!(entry_key("a/b"), entry_key("a/c"));
     }
+
+    #[test]
+    fn an_unpacked_folders_resource_location_is_this_platforms_file_uri() {
+        let folder = private_folder().unwrap();
+        let uri = file_uri(&folder.path().join("resources"));
+        assert!(uri.starts_with("file:///"), "{uri}");
+        assert!(!uri.contains('\\'), "{uri}");
+        if cfg!(windows) {
+            // file:///C:/...: a drive letter after the third slash
+            let bytes = uri.as_bytes();
+            assert!(bytes[8].is_ascii_alphabetic() && bytes[9] == b':' && bytes[10] == b'/', "{uri}");
+        }
+        assert!(uri.ends_with("/resources"), "{uri}");
+    }
+
+    #[test]
+    fn a_live_owners_folder_is_kept_and_a_dead_owners_is_removed() {
+        let live = private_folder().unwrap();
+        assert_eq!(owner_is_alive(live.path()), Some(true));
+        // a folder whose owner is gone: on Linux a process id that no process has, on
+        // Windows an owner file that no process holds open
+        let dead = tempfile::Builder::new()
+            .prefix(FOLDER_PREFIX)
+            .tempdir()
+            .unwrap();
+        std::fs::write(dead.path().join(OWNER_FILE), "4294967295").unwrap();
+        assert_eq!(owner_is_alive(dead.path()), Some(false));
+        // and one without an owner file is not ours to judge
+        let unowned = tempfile::Builder::new()
+            .prefix(FOLDER_PREFIX)
+            .tempdir()
+            .unwrap();
+        assert_eq!(owner_is_alive(unowned.path()), None);
+        assert!(remove_stale_folders() >= 1);
+        assert!(!dead.path().exists());
+        assert!(live.path().join(OWNER_FILE).exists() && unowned.path().exists());
+        let path = live.path().to_path_buf();
+        drop(live);
+        assert!(!path.exists(), "a dropped folder is removed");
+    }
 }
