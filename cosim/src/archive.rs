@@ -656,7 +656,10 @@ mod tests {
         if cfg!(windows) {
             // file:///C:/...: a drive letter after the third slash
             let bytes = uri.as_bytes();
-            assert!(bytes[8].is_ascii_alphabetic() && bytes[9] == b':' && bytes[10] == b'/', "{uri}");
+            assert!(
+                bytes[8].is_ascii_alphabetic() && bytes[9] == b':' && bytes[10] == b'/',
+                "{uri}"
+            );
         }
         assert!(uri.ends_with("/resources"), "{uri}");
     }

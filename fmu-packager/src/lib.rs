@@ -253,3 +253,65 @@ pub fn package(
         .with_context(|| format!("renaming to {}", target.display()))?;
     Ok(target)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn elf(e_type: u16, machine: u16) -> Vec<u8> {
+        let mut bytes = vec![0u8; 64];
+        bytes[..4].copy_from_slice(b"\x7fELF");
+        bytes[16..18].copy_from_slice(&e_type.to_le_bytes());
+        bytes[18..20].copy_from_slice(&machine.to_le_bytes());
+        bytes
+    }
+
+    fn pe(machine: u16, characteristics: u16) -> Vec<u8> {
+        let mut bytes = vec![0u8; 0x80];
+        bytes[..2].copy_from_slice(b"MZ");
+        bytes[0x3c..0x40].copy_from_slice(&0x40u32.to_le_bytes());
+        bytes[0x40..0x44].copy_from_slice(b"PE\0\0");
+        bytes[0x44..0x46].copy_from_slice(&machine.to_le_bytes());
+        bytes[0x56..0x58].copy_from_slice(&characteristics.to_le_bytes());
+        bytes
+    }
+
+    #[test]
+    fn a_binary_is_packaged_only_for_the_platform_it_was_built_for() {
+        let [linux64, win64, aarch64] = PLATFORMS;
+        // ELF machines 0x3e (x86-64) and 0xb7 (AArch64); PE machine 0x8664, DLL bit 0x2000
+        assert_eq!(linux64.check_binary(&elf(3, 0x3e)), Ok(()));
+        assert_eq!(aarch64.check_binary(&elf(3, 0xb7)), Ok(()));
+        assert_eq!(win64.check_binary(&pe(0x8664, 0x2022)), Ok(()));
+        assert!(
+            linux64
+                .check_binary(&elf(3, 0xb7))
+                .unwrap_err()
+                .contains("not for linux64")
+        );
+        assert!(aarch64.check_binary(&elf(3, 0x3e)).is_err());
+        assert!(win64.check_binary(&elf(3, 0x3e)).is_err());
+        assert!(linux64.check_binary(&pe(0x8664, 0x2022)).is_err());
+        // an executable is not a shared library
+        assert!(linux64.check_binary(&elf(2, 0x3e)).is_err());
+        assert!(win64.check_binary(&pe(0x8664, 0x0022)).is_err());
+        // nor is a truncated header or text
+        assert!(win64.check_binary(b"MZ").is_err());
+        assert!(linux64.check_binary(b"\x7fELF").is_err());
+        assert!(linux64.check_binary(b"not a library").is_err());
+    }
+
+    #[test]
+    fn each_platform_names_its_cdylib_and_its_place_in_the_fmu() {
+        let [linux64, win64, aarch64] = PLATFORMS;
+        assert_eq!(linux64.cdylib("FesPlant"), "libFesPlant.so");
+        assert_eq!(win64.cdylib("FesPlant"), "FesPlant.dll");
+        assert_eq!(win64.entry("FesPlant"), "binaries/win64/FesPlant.dll");
+        assert_eq!(
+            aarch64.entry("FesPlant"),
+            "binaries/aarch64-linux/FesPlant.so"
+        );
+        assert_eq!(Platform::by_folder("aarch64-linux"), Some(aarch64));
+        assert_eq!(Platform::by_folder("darwin64"), None);
+    }
+}
