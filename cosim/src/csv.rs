@@ -26,28 +26,25 @@ pub fn write_table(
     value: impl Fn(usize, usize) -> f64,
     quote_header: bool,
 ) -> Result<(), Error> {
-    let failed = |e: &dyn std::fmt::Display| Error::Input(format!("{}: {e}", path.display()));
-    let partial = path.with_extension("csv.partial");
-    {
-        let file = std::fs::File::create(&partial).map_err(|e| failed(&e))?;
+    // whole or not at all: a partial file of this process, renamed at the end
+    crate::output::write_file_with(path, |file| {
         let mut out = csv::WriterBuilder::new()
             .quote_style(if quote_header {
                 csv::QuoteStyle::NonNumeric
             } else {
                 csv::QuoteStyle::Necessary
             })
-            .from_writer(std::io::BufWriter::new(file));
-        out.write_record(header).map_err(|e| failed(&e))?;
+            .from_writer(file);
+        out.write_record(header)?;
         let mut record = Vec::with_capacity(header.len());
         for r in 0..rows {
             record.clear();
             record
                 .extend((0..header.len()).map(|c| fmi_boundary::model::short_number(value(r, c))));
-            out.write_record(&record).map_err(|e| failed(&e))?;
+            out.write_record(&record)?;
         }
-        out.flush().map_err(|e| failed(&e))?;
-    }
-    std::fs::rename(&partial, path).map_err(|e| failed(&e))
+        out.flush()
+    })
 }
 
 /// Read a CSV of numbers (and true/false) with a header row; errors name the line and

@@ -34,6 +34,7 @@ pub mod limits;
 pub mod master;
 pub mod metrics;
 pub mod model_description;
+pub mod output;
 pub mod simulate;
 pub mod simulation;
 pub mod ssp;
@@ -73,12 +74,9 @@ pub fn io_error_text(e: &std::io::Error) -> String {
     }
 }
 
-/// Write `bytes` to `path` through a sibling file and a rename, so that a reader or a
-/// kill never sees half a file.
+/// Write `bytes` to `path` whole or not at all, through a partial file of this process
+/// and a rename, so that a reader or a kill never sees half a file (see
+/// [`output::write_file`]).
 pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> Result<(), Error> {
-    let partial = path.with_extension("partial");
-    std::fs::write(&partial, bytes)
-        .map_err(|e| Error::Input(format!("{}: {}", partial.display(), io_error_text(&e))))?;
-    std::fs::rename(&partial, path)
-        .map_err(|e| Error::Input(format!("{}: {}", path.display(), io_error_text(&e))))
+    output::write_file(path, bytes)
 }

@@ -153,6 +153,11 @@ pub struct SimulationResult {
 }
 
 pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
+    // the result file is checked before anything runs: never the FMU, the input, a
+    // device, a FIFO or a link
+    let mut inputs = vec![options.fmu.as_path()];
+    inputs.extend(options.input.as_deref());
+    crate::output::check_output_file(&output_path(options), &inputs)?;
     let fmu = Arc::new(archive::load(&options.fmu, options.max_unpacked_bytes)?);
     let d = &fmu.description;
     let start = options
@@ -395,8 +400,11 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
         terminated_early,
     };
     if let RunEnd::Failed { time, message } = end {
-        write(options, &result)?;
-        return Err(Error::Simulation(format!("t = {time}: {message}")));
+        // a failed simulation replaces no earlier result
+        return Err(Error::Simulation(format!(
+            "t = {time}: {message} ({} was not written)",
+            output_path(options).display()
+        )));
     }
     execution.terminate();
     write(options, &result)?;
@@ -521,15 +529,20 @@ impl Slave for InputSource {
     }
 }
 
-fn write(options: &SimulateOptions, result: &SimulationResult) -> Result<(), Error> {
-    let out = options.out.clone().unwrap_or_else(|| {
+/// Where the result goes: `--out`, else `<FMU stem>_out.csv` in the working folder.
+fn output_path(options: &SimulateOptions) -> PathBuf {
+    options.out.clone().unwrap_or_else(|| {
         let stem = options
             .fmu
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "result".into());
         PathBuf::from(format!("{stem}_out.csv"))
-    });
+    })
+}
+
+fn write(options: &SimulateOptions, result: &SimulationResult) -> Result<(), Error> {
+    let out = output_path(options);
     let mut header: Vec<&str> = vec!["time"];
     header.extend(result.names.iter().map(String::as_str));
     let mut columns: Vec<&[f64]> = vec![&result.time];

@@ -283,6 +283,14 @@ pub struct RunResult {
 }
 
 impl LoadedSystem {
+    /// The files this system was loaded from (its description and its FMUs), which a
+    /// command's outputs must not replace.
+    pub fn input_files(&self) -> Vec<std::path::PathBuf> {
+        let mut files = vec![self.system.file.clone()];
+        files.extend(self.fmus.iter().map(|f| f.path.clone()));
+        files
+    }
+
     pub fn load(system: System, max_unpacked_bytes: u64) -> Result<LoadedSystem, Error> {
         let mut fmus = Vec::new();
         for i in 0..system.spec.fmu.len() {

@@ -3,6 +3,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use cosim::master::Ordering;
+use cosim::output::ResultsFolder;
 use cosim::simulate::{self, SimulateOptions};
 use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::System;
@@ -354,6 +355,11 @@ fn run(cli: Cli) -> Result<(), Error> {
             sweep_pairs,
             out,
         } => {
+            // refused before the benchmark runs, not after
+            let folder = out
+                .as_ref()
+                .map(|out| ResultsFolder::begin(out, "bench", &[]))
+                .transpose()?;
             let report = orchestrator::bench::run(&orchestrator::bench::BenchOptions {
                 system,
                 python,
@@ -365,12 +371,11 @@ fn run(cli: Cli) -> Result<(), Error> {
                 sweep_pairs,
             })?;
             println!("{}", orchestrator::bench::describe(&report));
-            if let Some(out) = out {
-                std::fs::create_dir_all(&out)
-                    .map_err(|e| Error::Input(format!("{}: {e}", out.display())))?;
+            if let Some(folder) = folder {
                 let json = serde_json::to_string_pretty(&report)
                     .map_err(|e| Error::Input(e.to_string()))?;
-                orchestrator::write_atomically(&out.join("bench.json"), json.as_bytes())?;
+                orchestrator::write_atomically(&folder.path().join("bench.json"), json.as_bytes())?;
+                folder.commit()?;
             }
             Ok(())
         }
@@ -378,12 +383,31 @@ fn run(cli: Cli) -> Result<(), Error> {
             action: Some(SweepAction::Merge { dirs, out, sweep }),
             ..
         } => {
-            let (csv, n) = orchestrator::sweep::merge(&dirs, &out)?;
-            println!("merged {n} configurations into {}", csv.display());
-            if let Some(file) = sweep {
-                let sweep = orchestrator::sweep::Sweep::load(&file, cli.max_unpacked_bytes)?;
-                print!("{}", orchestrator::sweep::figures(&sweep, &csv, &out)?);
-            }
+            // the merged folder is written whole; it is none of the shard folders
+            let folder = ResultsFolder::begin(
+                &out,
+                "sweep merge",
+                &dirs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+            )?;
+            let sweep = sweep
+                .map(|file| orchestrator::sweep::Sweep::load(&file, cli.max_unpacked_bytes))
+                .transpose()?;
+            let (csv, n) = orchestrator::sweep::merge(&dirs, folder.path())?;
+            let figures = match &sweep {
+                Some(sweep) => orchestrator::sweep::figures(
+                    sweep,
+                    &csv,
+                    folder.path(),
+                    &folder.target().join("sweep.csv"),
+                )?,
+                None => String::new(),
+            };
+            let out = folder.commit()?;
+            println!(
+                "merged {n} configurations into {}",
+                out.join("sweep.csv").display()
+            );
+            print!("{figures}");
             Ok(())
         }
         Command::Sweep {
@@ -415,7 +439,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 },
             )?;
             let figures = match shard {
-                None => orchestrator::sweep::figures(&sweep, &outcome.csv, &out)?,
+                None => orchestrator::sweep::figures(&sweep, &outcome.csv, &out, &outcome.csv)?,
                 Some(_) => String::new(),
             };
             if !cli.verbosity.quiet {
@@ -502,6 +526,17 @@ fn run(cli: Cli) -> Result<(), Error> {
                 cli.max_unpacked_bytes,
             )?;
             let controller = orchestrator::convergence::controller_of(&loaded, &[])?;
+            let inputs = loaded.input_files();
+            let folder = out
+                .as_ref()
+                .map(|out| {
+                    ResultsFolder::begin(
+                        out,
+                        "convergence",
+                        &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+                    )
+                })
+                .transpose()?;
             let gains = match (gains, range) {
                 (Some(g), None) => g,
                 (None, Some(r)) => {
@@ -555,16 +590,16 @@ fn run(cli: Cli) -> Result<(), Error> {
             if !cli.verbosity.quiet {
                 println!("{text}");
             }
-            if let Some(out) = out {
-                std::fs::create_dir_all(&out)
-                    .map_err(|e| Error::Input(format!("{}: {e}", out.display())))?;
+            if let Some(folder) = folder {
                 let json = serde_json::to_string_pretty(&analysis)
                     .map_err(|e| Error::Input(e.to_string()))?;
-                orchestrator::write_atomically(&out.join("convergence.json"), json.as_bytes())?;
-                orchestrator::write_atomically(&out.join("convergence.md"), text.as_bytes())?;
+                let staging = folder.path();
+                orchestrator::write_atomically(&staging.join("convergence.json"), json.as_bytes())?;
+                orchestrator::write_atomically(&staging.join("convergence.md"), text.as_bytes())?;
                 if law == fes_controller::lifted::Law::Proportional {
-                    orchestrator::convergence::plot(&analysis, &out.join("convergence.svg"))?;
+                    orchestrator::convergence::plot(&analysis, &staging.join("convergence.svg"))?;
                 }
+                folder.commit()?;
             }
             Ok(())
         }
@@ -594,6 +629,7 @@ fn main() {
     // a SIGKILL or an abort left behind are removed by the next run
     let _ = ctrlc::set_handler(|| {
         cosim::archive::remove_live_folders();
+        cosim::output::remove_live_outputs();
         eprintln!("interrupted");
         std::process::exit(130);
     });

@@ -4,6 +4,7 @@
 
 use cosim::master::{Observer, Ordering, Recorder, RunEnd};
 use cosim::metrics::{TrialObserver, TrialSignals};
+use cosim::output::ResultsFolder;
 use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::System;
 use cosim::{Error, write_atomically};
@@ -21,6 +22,13 @@ pub struct RunCommand {
 pub fn run(command: &RunCommand) -> Result<(), Error> {
     let system = System::load_any(&command.system, command.max_unpacked_bytes)?;
     let loaded = LoadedSystem::load(system, command.max_unpacked_bytes)?;
+    // the results folder is written whole when the run has succeeded, or not at all
+    let inputs = loaded.input_files();
+    let folder = ResultsFolder::begin(
+        &command.out,
+        &format!("run {}", command.system.display()),
+        &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+    )?;
     let options = RunOptions {
         ordering: Some(command.ordering),
         step: command.step,
@@ -44,8 +52,7 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
         }
         loaded.run_observed(&options, &mut observers)?
     };
-    let out = &command.out;
-    std::fs::create_dir_all(out).map_err(|e| Error::Input(format!("{}: {e}", out.display())))?;
+    let out = folder.path();
     let r = &recorder.recording;
     let mut header = vec!["time"];
     header.extend(r.names.iter().map(String::as_str));
@@ -69,10 +76,21 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
             );
         }
     }
-    match result.end {
-        RunEnd::Completed | RunEnd::Terminated { .. } => Ok(()),
-        RunEnd::Failed { time, message } => Err(Error::Simulation(format!(
-            "the run failed at t = {time}: {message}"
-        ))),
+    if let RunEnd::Failed { time, message } = &result.end {
+        // the folder's earlier results stay; what was recorded up to the failure goes
+        // beside it, in <out>.failed
+        let kept = match folder.commit_failed() {
+            Some(failed) => format!(
+                "; the signals recorded up to the failure are in {}",
+                failed.display()
+            ),
+            None => String::new(),
+        };
+        return Err(Error::Simulation(format!(
+            "the run failed at t = {time}: {message} ({} was left as it was{kept})",
+            command.out.display()
+        )));
     }
+    folder.commit()?;
+    Ok(())
 }

@@ -138,8 +138,13 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
     } else {
         max_stimulation
     };
-    std::fs::create_dir_all(&options.out)
-        .map_err(|e| Error::Input(format!("{}: {e}", options.out.display())))?;
+    // written whole when both runs have completed, or not at all
+    let inputs = loaded.input_files();
+    let folder = cosim::output::ResultsFolder::begin(
+        &options.out,
+        "session",
+        &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+    )?;
     let mut runs = Vec::new();
     let mut step = f64::NAN;
     for (name, mode, gain) in [("pd", 0i64, None), ("pilc", 1, Some(options.gain))] {
@@ -196,7 +201,8 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
         bound,
         runs,
     };
-    write_outputs(&session, &options.out)?;
+    write_outputs(&session, folder.path())?;
+    folder.commit()?;
     Ok(session)
 }
 

@@ -338,7 +338,18 @@ fn a_failing_fmu_step_ends_the_run_with_its_message_and_keeps_the_record() {
         "{}",
         o.stderr
     );
-    let csv = std::fs::read_to_string(out.join("signals.csv")).unwrap();
+    // the output folder is not made of a failed run; its record goes beside, named so
+    assert!(!out.exists());
+    let failed = dir.path().join("out.failed");
+    assert!(
+        o.stderr.contains(&format!(
+            "the signals recorded up to the failure are in {}",
+            failed.display()
+        )),
+        "{}",
+        o.stderr
+    );
+    let csv = std::fs::read_to_string(failed.join("signals.csv")).unwrap();
     assert_eq!(
         csv.lines().count(),
         2,

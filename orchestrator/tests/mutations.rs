@@ -181,8 +181,11 @@ fn check(work: &Path, args: &[&str], inputs: &[&str]) -> Result<(), TestCaseErro
     );
     for entry in std::fs::read_dir(work).unwrap() {
         let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+        // beside the output folder only its lock (cosim::output::FolderLock) and a
+        // failed run's record (out.failed)
         prop_assert!(
-            name == "out" || inputs.contains(&name.as_str()),
+            ["out", ".out.lock", "out.failed"].contains(&name.as_str())
+                || inputs.contains(&name.as_str()),
             "{args:?}: wrote {name} outside its output folder"
         );
     }

@@ -451,10 +451,17 @@ fn a_refusal_while_resuming_keeps_the_earlier_rows_and_nothing_of_this_run() {
     };
     let first = refused_run();
     assert_eq!(first.code, 2, "{}", first.stderr);
-    // the fingerprint is kept, no rows
-    assert!(!out.join("sweep.partial.csv").exists());
-    // a partial file as a killed run of this sweep leaves it: the header and row 0,
-    // taken from a run of configuration 0 alone
+    // the folder is as it was: the run made it, and took it back with its fingerprint
+    assert!(!out.exists(), "a refused sweep left {}", out.display());
+    // what a killed run of this sweep leaves: its fingerprint, and in the partial file
+    // the header and row 0, taken from a run of configuration 0 alone
+    let loaded = orchestrator::sweep::Sweep::load(&sweep, 1 << 30).unwrap();
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(
+        out.join(orchestrator::sweep::FINGERPRINT_FILE),
+        orchestrator::sweep::fingerprint(&loaded).unwrap(),
+    )
+    .unwrap();
     std::fs::create_dir_all(dir.path().join("alone")).unwrap();
     let alone = sweep_file(
         &dir.path().join("alone"),

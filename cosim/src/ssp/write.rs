@@ -66,6 +66,15 @@ fn value_node(value: &Value, kind: VariableType) -> Node {
 /// Write `loaded`, with the run options' step and overrides, to `out` (an `.ssp`),
 /// through a sibling file and a rename: a failure leaves nothing half-written.
 pub fn export(loaded: &LoadedSystem, options: &RunOptions, out: &Path) -> Result<Exported, Error> {
+    // never over the system itself, one of its FMUs, a device, a FIFO or a link
+    let inputs = loaded.input_files();
+    crate::output::check_output_file(
+        out,
+        &inputs
+            .iter()
+            .map(std::path::PathBuf::as_path)
+            .collect::<Vec<_>>(),
+    )?;
     let system = &loaded.system;
     let spec = &system.spec;
     let descriptions = loaded.descriptions();

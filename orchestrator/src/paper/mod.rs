@@ -153,6 +153,18 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
             .push(toml::Spanned::new(0..0, signal.to_string()));
     }
     let loaded = LoadedSystem::load(system, options.max_unpacked_bytes)?;
+    // written whole into the output folder when every scenario has run, or not at all
+    let mut inputs = loaded.input_files();
+    inputs.extend(options.tables.iter().cloned());
+    let folder = cosim::output::ResultsFolder::begin(
+        &options.out,
+        "paper",
+        &inputs
+            .iter()
+            .map(std::path::PathBuf::as_path)
+            .collect::<Vec<_>>(),
+    )?;
+    let out = folder.path().to_path_buf();
     // the trial structure is the controller's: its trialDuration in force, at the step
     // of this run; the system's own trial_duration (which sets the stop time) must agree
     let controller = loaded.system.fmu_named("controller").ok_or_else(|| {
@@ -187,8 +199,6 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
         }
     }
     let points_per_trial = (trial_duration / options.step).round() as usize + 1;
-    std::fs::create_dir_all(&options.out)
-        .map_err(|e| Error::Input(format!("{}: {e}", options.out.display())))?;
     let mut list = scenarios(options.feedthrough);
     // the model-based laws' lifted model and quadratic programme grow with the samples
     // of a trial (N x N matrices, 4 N constraints): Table 4b and the convergence
@@ -238,7 +248,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
         if let RunEnd::Failed { time, message } = &result.end {
             // keep what was recorded, then stop
             if rows > 0 {
-                write_csv(&run, &options.out.join(format!("{}.csv", scenario.name)))?;
+                write_csv(&run, &out.join(format!("{}.csv", scenario.name)))?;
             }
             bar.finish_and_clear();
             return Err(Error::Simulation(format!(
@@ -246,7 +256,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
                 scenario.name
             )));
         }
-        write_csv(&run, &options.out.join(format!("{}.csv", scenario.name)))?;
+        write_csv(&run, &out.join(format!("{}.csv", scenario.name)))?;
         runs.push(run);
     }
     bar.finish_and_clear();
@@ -261,7 +271,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
             overrides: scenario.overrides(options.step),
             ..Default::default()
         };
-        cosim::ssp::export(&loaded, &run_options, &options.out.join(PAPER_SSP))?;
+        cosim::ssp::export(&loaded, &run_options, &out.join(PAPER_SSP))?;
     }
     let summary = Summary {
         configuration: Configuration {
@@ -299,8 +309,8 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
         scenarios: runs.iter().map(|r| summarise(r, options.step)).collect(),
     };
     let json = serde_json::to_string_pretty(&summary).map_err(|e| Error::Input(e.to_string()))?;
-    write_atomically(&options.out.join("summary.json"), json.as_bytes())?;
-    draw_figures(&runs, &summary, &tables, &options.out)?;
+    write_atomically(&out.join("summary.json"), json.as_bytes())?;
+    draw_figures(&runs, &summary, &tables, &out)?;
     let text = tables_text(&summary, &tables);
     // the whole muscle beside the linear one, and how far from exact its linearisation is
     let residuals: Option<Vec<(String, Vec<f64>)>> = (options.ordering == Ordering::GaussSeidel
@@ -345,7 +355,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
             &[0.1, 0.2, 0.8, 0.9],
             TRIALS,
         )?;
-        crate::convergence::plot(&analysis, &options.out.join(CONVERGENCE_FIGURE))?;
+        crate::convergence::plot(&analysis, &out.join(CONVERGENCE_FIGURE))?;
         crate::convergence::paper_section(&analysis, CONVERGENCE_FIGURE)
     } else {
         format!(
@@ -353,7 +363,8 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
         )
     };
     let report = report(&summary, &tables, &text, &convergence, &hill_section);
-    write_atomically(&options.out.join("report.md"), report.as_bytes())?;
+    write_atomically(&out.join("report.md"), report.as_bytes())?;
+    folder.commit()?;
     Ok(PaperOutcome {
         summary,
         tables: text,

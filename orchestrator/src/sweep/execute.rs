@@ -236,10 +236,44 @@ pub struct SweepOutcome {
     pub csv: PathBuf,
 }
 
+/// What a sweep that ends before its first row must take back: the fingerprint it wrote
+/// and the folder it made (if empty then), on every way out but success.
+struct Undo {
+    folder: Option<PathBuf>,
+    fingerprint: Option<PathBuf>,
+}
+
+impl Undo {
+    fn disarm(&mut self) {
+        self.folder = None;
+        self.fingerprint = None;
+    }
+}
+
+impl Drop for Undo {
+    fn drop(&mut self) {
+        if let Some(print) = &self.fingerprint {
+            let _ = std::fs::remove_file(print);
+        }
+        if let Some(folder) = &self.folder {
+            // remove_dir removes only an empty folder
+            let _ = std::fs::remove_dir(folder);
+        }
+    }
+}
+
 pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error> {
     let started = std::time::Instant::now();
+    // one sweep at a time in a folder (its shards go to folders of their own)
+    let _lock = cosim::output::FolderLock::take(&options.out, "sweep")?;
+    let created_folder = !options.out.exists();
     std::fs::create_dir_all(&options.out)
         .map_err(|e| Error::Input(format!("{}: {e}", options.out.display())))?;
+    // a sweep refused before it wrote a row leaves the folder as it was
+    let mut undo = Undo {
+        folder: created_folder.then(|| options.out.clone()),
+        fingerprint: None,
+    };
     let header = header(sweep);
     // rows already in the folder count only if this very sweep wrote them
     let print = fingerprint(sweep)?;
@@ -263,7 +297,10 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
                 options.out.display()
             )));
         }
-        Err(_) => write_atomically(&print_path, print.as_bytes())?,
+        Err(_) => {
+            write_atomically(&print_path, print.as_bytes())?;
+            undo.fingerprint = Some(print_path.clone());
+        }
     }
     let partial_path = options.out.join("sweep.partial.csv");
     if partial_path.exists() {
@@ -361,6 +398,7 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
             return Err(refusal);
         }
     };
+    undo.disarm();
     let failed = results.iter().filter(|(_, _, f)| *f).count();
     for (index, line, _) in results {
         rows.insert(index, line);

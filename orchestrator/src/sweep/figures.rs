@@ -9,7 +9,8 @@ pub fn converged(growth_ratio: f64, final_velocity_ratio: f64) -> bool {
 }
 
 /// Heatmaps (two-parameter grids) or histograms (Monte-Carlo), and a text summary.
-pub fn figures(sweep: &Sweep, csv: &Path, out: &Path) -> Result<String, Error> {
+/// `shown` is the name of the CSV as the summary gives it (where it ends up).
+pub fn figures(sweep: &Sweep, csv: &Path, out: &Path, shown: &Path) -> Result<String, Error> {
     let (header, rows) = read_rows(csv)?;
     let col = |name: &str| header.iter().position(|h| h == name);
     let field = |row: &Vec<String>, name: &str| {
@@ -30,7 +31,7 @@ pub fn figures(sweep: &Sweep, csv: &Path, out: &Path) -> Result<String, Error> {
         "{} configurations in {}: {} ran, {} failed; {} ({:.1} % of those that ran) converge within the velocity limit \
          (last trial's RMSE within 10 % of the best trial's, its peak velocity within 2 % of the limit)\n",
         rows.len(),
-        csv.display(),
+        shown.display(),
         ok.len(),
         rows.len() - ok.len(),
         converging,

@@ -11,7 +11,7 @@ pub fn header(sweep: &Sweep) -> String {
 }
 
 /// The file in an output folder that says which sweep wrote it.
-pub(crate) const FINGERPRINT_FILE: &str = "sweep.fingerprint";
+pub const FINGERPRINT_FILE: &str = "sweep.fingerprint";
 
 /// What identifies a sweep's results: a hash of the sweep file, the system file and
 /// every FMU archive, and the number of configurations. Two runs with the same
