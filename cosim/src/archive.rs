@@ -179,30 +179,51 @@ fn refuse(path: &Path, reason: impl std::fmt::Display) -> Error {
 /// keeps only one entry per name, so it cannot tell. None when there is none, or when
 /// the directory cannot be read this way (ZIP64: the reader's own checks apply).
 fn duplicate_entry(archive: &Path) -> Option<String> {
-    let bytes = std::fs::read(archive).ok()?;
-    let u16_at = |i: usize| {
+    use std::io::{Seek, SeekFrom};
+    // only the end-of-central-directory record (in the last 64 KiB + 22 bytes) and the
+    // central directory are read, never the whole archive
+    let mut file = std::fs::File::open(archive).ok()?;
+    let length = file.metadata().ok()?.len();
+    let tail_length = length.min(22 + 65_535);
+    file.seek(SeekFrom::Start(length - tail_length)).ok()?;
+    let mut tail = vec![0u8; tail_length as usize];
+    file.read_exact(&mut tail).ok()?;
+    let u16_in = |bytes: &[u8], i: usize| {
         bytes
             .get(i..i + 2)
             .map(|b| u16::from_le_bytes([b[0], b[1]]) as usize)
     };
-    let u32_at = |i: usize| {
+    let u32_in = |bytes: &[u8], i: usize| {
         bytes
             .get(i..i + 4)
             .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
     };
-    let search_from = bytes.len().saturating_sub(22 + 65_535);
-    let end = (search_from..bytes.len().saturating_sub(21))
+    let end = (0..tail.len().saturating_sub(21))
         .rev()
-        .find(|i| u32_at(*i) == Some(0x0605_4b50))?;
-    let (count, offset) = (u16_at(end + 10)?, u32_at(end + 16)?);
+        .find(|i| u32_in(&tail, *i) == Some(0x0605_4b50))?;
+    let (count, size, offset) = (
+        u16_in(&tail, end + 10)?,
+        u32_in(&tail, end + 12)?,
+        u32_in(&tail, end + 16)?,
+    );
+    if offset as u64 + size as u64 > length {
+        return None;
+    }
+    file.seek(SeekFrom::Start(offset as u64)).ok()?;
+    let mut directory = vec![0u8; size];
+    file.read_exact(&mut directory).ok()?;
     let mut seen = Names::default();
-    let mut at = offset;
+    let mut at = 0;
     for _ in 0..count {
-        if u32_at(at)? != 0x0201_4b50 {
+        if u32_in(&directory, at)? != 0x0201_4b50 {
             return None;
         }
-        let (name_length, extra, comment) = (u16_at(at + 28)?, u16_at(at + 30)?, u16_at(at + 32)?);
-        let name = String::from_utf8_lossy(bytes.get(at + 46..at + 46 + name_length)?);
+        let (name_length, extra, comment) = (
+            u16_in(&directory, at + 28)?,
+            u16_in(&directory, at + 30)?,
+            u16_in(&directory, at + 32)?,
+        );
+        let name = String::from_utf8_lossy(directory.get(at + 46..at + 46 + name_length)?);
         if let Some(problem) = seen.insert(&name) {
             return Some(problem);
         }
@@ -300,6 +321,7 @@ impl Names {
 /// archives whose unpacked size exceeds `max_bytes`. Nothing is written before every
 /// entry has been checked.
 pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> {
+    crate::check_input_file(archive)?;
     if let Some(problem) = duplicate_entry(archive) {
         return Err(refuse(archive, problem));
     }
@@ -388,7 +410,8 @@ pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> 
             ))
         })?;
         // the declared sizes may lie: count what is really inflated
-        let mut limited = (&mut entry).take(max_bytes - written + 1);
+        // one byte beyond the limit tells a larger entry; saturating, for a limit of u64::MAX
+        let mut limited = (&mut entry).take((max_bytes - written).saturating_add(1));
         let copied = std::io::copy(&mut limited, &mut out)
             .map_err(|e| refuse(archive, format!("entry {name:?} cannot be unpacked ({e})")))?;
         written += copied;
@@ -487,6 +510,7 @@ pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<LoadedFmu, Error> {
             path.display()
         )));
     }
+    crate::check_input_file(path)?;
     let directory = private_folder()?;
     unpack(path, directory.path(), max_unpacked_bytes)?;
     let description_path = directory.path().join("modelDescription.xml");

@@ -58,6 +58,7 @@ fn csv_error_text(e: &csv::Error) -> String {
 }
 
 pub fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Error> {
+    crate::check_input_file(path)?;
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .flexible(true)
@@ -71,6 +72,16 @@ pub fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Error> 
         .collect();
     if header.is_empty() || header.iter().all(|h| h.is_empty()) {
         return Err(Error::Input(format!("{}: empty file", path.display())));
+    }
+    for (i, name) in header.iter().enumerate() {
+        if let Some(j) = header[..i].iter().position(|h| h == name) {
+            return Err(Error::Input(format!(
+                "{}, line 1: column {name:?} is given twice (columns {} and {})",
+                path.display(),
+                j + 1,
+                i + 1
+            )));
+        }
     }
     let mut columns = vec![Vec::new(); header.len()];
     for record in reader.records() {
@@ -100,6 +111,14 @@ pub fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Error> 
                     ))
                 })?,
             };
+            // NaN, inf and what overflows to it (1e400)
+            if !v.is_finite() {
+                return Err(Error::Input(format!(
+                    "{}, line {line}: {f:?} in column {} is not a finite number",
+                    path.display(),
+                    header[i]
+                )));
+            }
             columns[i].push(v);
         }
     }
@@ -122,6 +141,32 @@ mod tests {
         std::fs::write(&path, "time,u\n0,1\n0.5,x\n").unwrap();
         let e = read_columns(&path).unwrap_err().to_string();
         assert!(e.contains("line 3") && e.contains("column u"), "{e}");
+        for (text, expected) in [
+            (
+                "time,u\n0,1\n0.5,NaN\n",
+                "line 3: \"NaN\" in column u is not a finite number",
+            ),
+            (
+                "time,u\n0,1e400\n",
+                "line 2: \"1e400\" in column u is not a finite number",
+            ),
+            (
+                "time,u\nnan,1\n",
+                "line 2: \"nan\" in column time is not a finite number",
+            ),
+            (
+                "time,u\n0,-inf\n",
+                "line 2: \"-inf\" in column u is not a finite number",
+            ),
+            (
+                "time,u,u\n0,1,2\n",
+                "line 1: column \"u\" is given twice (columns 2 and 3)",
+            ),
+        ] {
+            std::fs::write(&path, text).unwrap();
+            let e = read_columns(&path).unwrap_err().to_string();
+            assert!(e.contains(expected), "{text:?}: {e}");
+        }
         std::fs::write(&path, "time,u\n0,1,2\n").unwrap();
         let e = read_columns(&path).unwrap_err().to_string();
         assert!(

@@ -201,9 +201,7 @@ pub struct ResolvedConnection {
 
 impl System {
     pub fn load(path: &Path) -> Result<System, Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            Error::Input(format!("{}: {}", path.display(), crate::io_error_text(&e)))
-        })?;
+        let text = crate::read_input_text(path)?;
         Self::parse(path, text)
     }
 

@@ -62,13 +62,8 @@ impl PaperTables {
         match explicit {
             None => Self::parse(EMBEDDED, "the embedded orchestrator/data/paper-tables.json"),
             Some(path) => {
-                let text = std::fs::read_to_string(path).map_err(|e| {
-                    Error::Input(format!(
-                        "--tables {}: {}",
-                        path.display(),
-                        cosim::io_error_text(&e)
-                    ))
-                })?;
+                let text = cosim::read_input_text(path)
+                    .map_err(|e| Error::Input(format!("--tables {e}")))?;
                 Self::parse(&text, &format!("--tables {}", path.display()))
             }
         }

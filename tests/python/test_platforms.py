@@ -10,6 +10,7 @@ last bits of a double. The linear scenarios have been bit-identical on every pla
 
 import json
 import math
+import re
 import pathlib
 import shutil
 import subprocess
@@ -33,20 +34,34 @@ def _need(path, how):
     assert path.exists(), f"{path} missing: {how}"
 
 
+# what Wine itself may print on stderr (its client's and loader's diagnostics, e.g.
+# "wine client error:e8: write: Bad file descriptor" when a client races the server's
+# shutdown under load): not fes-ilc's output, so not compared
+WINE_DIAGNOSTIC = re.compile(r"wine client error:[^\n]*\n?|^wine: [^\n]*\n?|^[0-9a-f]{4}:(err|fixme|warn):[^\n]*\n?",
+                             re.MULTILINE)
+
+
 @pytest.fixture(scope="session")
 def wine():
     """Run the Windows fes-ilc.exe under Wine, in the tests' own prefix, with the
-    stand-in bcryptprimitives.dll that Wine 8.0 lacks (see tests/platforms/wine-run)."""
+    stand-in bcryptprimitives.dll that Wine 8.0 lacks (see tests/platforms/wine-run).
+    Wine's own diagnostics are taken out of stderr before it is compared.
+
+    (A wineserver kept running for the whole session would spare the restarts, but the
+    services it starts keep the pipes of the client that started them open, and a
+    captured run then never ends.)"""
     _need(WINDOWS_EXE, "scripts/build-fes-ilc")
     assert shutil.which("wine"), "wine missing: scripts/install-system-deps --test"
 
     def run(args, cwd=ROOT, timeout=900):
-        return subprocess.run([str(WINE_RUN), str(WINDOWS_EXE), *args], cwd=cwd,
-                              capture_output=True, text=True, timeout=timeout)
+        result = subprocess.run([str(WINE_RUN), str(WINDOWS_EXE), *args], cwd=cwd,
+                                capture_output=True, text=True, timeout=timeout)
+        result.stderr = WINE_DIAGNOSTIC.sub("", result.stderr)
+        return result
 
     def windows_path(path):
         return subprocess.run([str(WINE_RUN), "winepath.exe", "-w", str(path)], check=True,
-                              capture_output=True, text=True).stdout.strip()
+                              capture_output=True, text=True, timeout=300).stdout.strip()
 
     run.windows_path = windows_path
     return run

@@ -113,9 +113,7 @@ pub(crate) use cosim::system::error_at as line_error;
 impl Sweep {
     /// Read and check a sweep file: the system, every parameter name and range.
     pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<Sweep, Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            Error::Input(format!("{}: {}", path.display(), cosim::io_error_text(&e)))
-        })?;
+        let text = cosim::read_input_text(path)?;
         let spec: SweepFile = cosim::system::parse_toml(path, &text)?;
         let system_path = path
             .parent()
