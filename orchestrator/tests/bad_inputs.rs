@@ -1,0 +1,173 @@
+//! Inputs that are not what they claim (issue 22's "bad input" cases that are fixed):
+//! each is refused with exit 2 and a message naming the file, the line or the column,
+//! before anything is read that could block or exhaust memory.
+
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+mod common;
+use common::{fes_ilc, fmu};
+
+fn s(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+/// fes-ilc with a deadline: a FIFO read would block it for ever.
+fn fes_ilc_within(args: &[&str], seconds: u64) -> (i32, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fes-ilc"))
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > Duration::from_secs(seconds) {
+            let _ = child.kill();
+            panic!("fes-ilc {args:?} gave no answer in {seconds} s");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+    (status.code().unwrap_or(-1), stderr)
+}
+
+#[test]
+fn a_device_a_fifo_or_a_folder_as_an_input_is_refused_before_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("system.toml");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let fifo_fmu = dir.path().join("x.fmu");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo_fmu)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let out = dir.path().join("out");
+    for (args, named, expected) in [
+        (
+            vec!["run", s(&fifo), "--out", s(&out)],
+            s(&fifo),
+            "is not a regular file",
+        ),
+        (
+            vec!["run", "/dev/zero", "--out", s(&out)],
+            "/dev/zero",
+            "is not a regular file",
+        ),
+        (
+            vec!["info", s(&fifo_fmu)],
+            s(&fifo_fmu),
+            "is not a regular file",
+        ),
+        (
+            vec!["info", "/dev/zero"],
+            "/dev/zero",
+            "is not a regular file",
+        ),
+        (
+            vec!["run", s(dir.path()), "--out", s(&out)],
+            s(dir.path()),
+            "is a folder",
+        ),
+    ] {
+        let (code, stderr) = fes_ilc_within(&args, 20);
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(named) && stderr.contains(expected),
+            "{args:?}: {stderr}"
+        );
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_huge_file_that_is_no_archive_is_refused_without_reading_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let sparse = dir.path().join("huge.fmu");
+    // 4 GiB of nothing, sparse: before, the duplicate-entry scan read it all
+    std::fs::File::create(&sparse)
+        .unwrap()
+        .set_len(4 << 30)
+        .unwrap();
+    let (code, stderr) = fes_ilc_within(&["info", s(&sparse)], 60);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains(s(&sparse)) && stderr.contains("not a ZIP archive"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn the_largest_unpacked_size_limit_does_not_wrap() {
+    let o = fes_ilc(&[
+        "--max-unpacked-bytes",
+        "18446744073709551615",
+        "info",
+        s(&fmu("FesPlant")),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    assert!(
+        o.stdout.contains("Model name      FesPlant"),
+        "{}",
+        o.stdout
+    );
+}
+
+#[test]
+fn simulate_input_values_that_are_not_finite_are_refused_naming_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = fmu("FesPlant");
+    for (text, expected) in [
+        (
+            "time,stimulation\n0,0\n0.5,NaN\n",
+            "line 3: \"NaN\" in column stimulation is not a finite number",
+        ),
+        (
+            "time,stimulation\n0,1e400\n",
+            "line 2: \"1e400\" in column stimulation is not a finite number",
+        ),
+        (
+            "time,stimulation\nNaN,0\n",
+            "line 2: \"NaN\" in column time is not a finite number",
+        ),
+        (
+            "time,stimulation,stimulation\n0,0,1\n",
+            "line 1: column \"stimulation\" is given twice (columns 2 and 3)",
+        ),
+    ] {
+        let input = dir.path().join("s.csv");
+        std::fs::write(&input, text).unwrap();
+        let out = dir.path().join("out.csv");
+        let o = fes_ilc(&[
+            "simulate",
+            s(&plant),
+            "--stop",
+            "1",
+            "--input",
+            s(&input),
+            "--out",
+            s(&out),
+        ]);
+        assert_eq!(o.code, 2, "{text:?}: {}", o.stderr);
+        assert!(
+            o.stderr.contains(s(&input)) && o.stderr.contains(expected),
+            "{text:?}: {}",
+            o.stderr
+        );
+        assert!(!out.exists());
+    }
+}
