@@ -18,10 +18,22 @@ pub const MAX_CONFIGURATIONS: u64 = 10_000_000;
 /// Worker threads of a sweep.
 pub const MAX_THREADS: usize = 1024;
 
+/// Check a communication step: positive and finite.
+pub fn check_step(what: &str, step: f64) -> Result<(), Error> {
+    if !(step > 0.0 && step.is_finite()) {
+        return Err(Error::Input(format!(
+            "{what}: the step must be a positive finite number of seconds, got {}",
+            short_number(step)
+        )));
+    }
+    Ok(())
+}
+
 /// Check a run's start, stop and step (`what` names where they came from) and return
 /// its number of steps, rounded: start and stop finite, stop after start, the step
 /// positive and finite, and at most [`MAX_STEPS`] steps.
 pub fn steps(what: &str, start: f64, stop: f64, step: f64) -> Result<u64, Error> {
+    check_step(what, step)?;
     if !start.is_finite() {
         return Err(Error::Input(format!(
             "{what}: the start time {} is not a finite number",

@@ -505,6 +505,8 @@ impl LoadedSystem {
     pub(crate) fn timing(&self, options: &RunOptions) -> Result<(f64, f64, f64, u64), Error> {
         let spec = &self.system.spec;
         let step = self.step(options)?;
+        // the step first: the stop time of a trial-counted run is computed from it
+        crate::limits::check_step(&self.system.file.display().to_string(), step)?;
         let start = spec.start_time.unwrap_or(0.0);
         let stop = match (spec.stop_time, spec.trials) {
             (Some(stop), _) => stop,

@@ -684,6 +684,20 @@ impl System {
                     ),
                 ));
             }
+            if let (VariableType::Integer | VariableType::Enumeration, Value::Integer(x)) =
+                (variable.kind, value.get_ref())
+                && i32::try_from(*x).is_err()
+            {
+                return Err(self.error(
+                    value.span(),
+                    format!(
+                        "{fmu}.{} = {x} does not fit an FMI 2.0 Integer (32 bits: {} to {})",
+                        variable.name,
+                        i32::MIN,
+                        i32::MAX
+                    ),
+                ));
+            }
             out.push((v, value.get_ref().clone()));
         }
         Ok(out)
@@ -714,7 +728,14 @@ pub fn location_in(text: &str, sources: &[Source], span: &Range<usize>) -> Optio
 pub fn parse_toml<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T, Error> {
     toml::from_str(text).map_err(|e| {
         let line = e.span().map(|s| line_of(text, s.start)).unwrap_or(0);
-        Error::Input(format!("{}, line {line}: {}", path.display(), e.message()))
+        // serde's words for a value that is none of a Value's kinds: most often a table
+        // made by an unquoted dotted name (plantModel.K_B2 = 1)
+        let message = if e.message().contains("untagged enum Value") {
+            "a value must be a number or true/false; a name with a dot in it must be quoted (\"plantModel.K_B2\" = 1), or TOML reads it as a table".to_string()
+        } else {
+            e.message().to_string()
+        };
+        Error::Input(format!("{}, line {line}: {message}", path.display()))
     })
 }
 

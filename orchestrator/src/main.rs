@@ -287,6 +287,15 @@ fn run(cli: Cli) -> Result<(), Error> {
                     "--step must be a positive number of seconds, got {step}"
                 )));
             }
+            // the tables compare RMSEs at the paper's instants, t = 0, 0.05, ..., 10 s:
+            // a coarser step has no sample at most of them (and at 10 s, one a trial)
+            let per_sampling = paper::PAPER_SAMPLING / step;
+            if (per_sampling - per_sampling.round()).abs() > 1e-9 || per_sampling.round() < 1.0 {
+                return Err(Error::Input(format!(
+                    "--step {step}: the step must divide the paper's sampling interval of {} s (0.05, 0.025, 0.01, ...), so that the RMSE is taken at the paper's instants",
+                    paper::PAPER_SAMPLING
+                )));
+            }
             let options = PaperOptions {
                 system: system.unwrap_or_else(default_paper_system),
                 out: out.clone(),

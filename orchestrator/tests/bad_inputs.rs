@@ -171,3 +171,66 @@ fn simulate_input_values_that_are_not_finite_are_refused_naming_the_line() {
         assert!(!out.exists());
     }
 }
+
+#[test]
+fn messages_say_what_is_wrong_where() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = |name: &str, parameters: &str| {
+        let text = common::paper_system_text().replace(
+            "parameters = { mode = 1, L = 0.1, communicationStep = 0.05, trialDuration = 10.0 }",
+            parameters,
+        );
+        assert!(text.contains(parameters));
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    let paper = system(
+        "paper.toml",
+        "parameters = { mode = 1, L = 0.1, communicationStep = 0.05, trialDuration = 10.0 }",
+    );
+    let huge = system("huge.toml", "parameters = { mode = 9223372036854775807 }");
+    let dotted = system("dotted.toml", "parameters = { lead.kp = 1 }");
+    let line = |path: &Path| {
+        let text = std::fs::read_to_string(path).unwrap();
+        1 + text
+            .lines()
+            .position(|l| l.starts_with("parameters"))
+            .unwrap()
+    };
+    let out = dir.path().join("out");
+    for (args, expected) in [
+        (
+            vec!["run", s(&paper), "--step", "nan", "--out", s(&out)],
+            format!(
+                "{}: the step must be a positive finite number of seconds, got NaN",
+                s(&paper)
+            ),
+        ),
+        (
+            vec!["run", s(&huge), "--out", s(&out)],
+            format!(
+                "{}, line {}: controller.mode = 9223372036854775807 does not fit an FMI 2.0 Integer (32 bits: -2147483648 to 2147483647)",
+                s(&huge),
+                line(&huge)
+            ),
+        ),
+        (
+            vec!["run", s(&dotted), "--out", s(&out)],
+            format!(
+                "{}, line {}: a value must be a number or true/false; a name with a dot in it must be quoted",
+                s(&dotted),
+                line(&dotted)
+            ),
+        ),
+        (
+            vec!["paper", "--step", "10", "--out", s(&out)],
+            "--step 10: the step must divide the paper's sampling interval of 0.05 s".to_string(),
+        ),
+    ] {
+        let o = fes_ilc(&args);
+        assert_eq!(o.code, 2, "{args:?}: {}", o.stderr);
+        assert!(o.stderr.contains(&expected), "{args:?}: {}", o.stderr);
+    }
+    assert!(!out.exists());
+}
