@@ -480,7 +480,62 @@ impl LoadedSystem {
                 },
             ));
         }
+        self.check_metrics(descriptions)?;
         Ok(out)
+    }
+
+    /// The [metrics] signals are outputs of the kind each role needs: the trial index an
+    /// Integer (a Real such as the stimulation would make every sample a trial), the rest
+    /// flag a Boolean, the others Reals.
+    fn check_metrics(&self, descriptions: &[&ModelDescription]) -> Result<(), Error> {
+        let Some(m) = &self.system.spec.metrics else {
+            return Ok(());
+        };
+        let mut roles: Vec<(&str, &toml::Spanned<String>, VariableType)> = vec![
+            ("trial", &m.trial, VariableType::Integer),
+            ("reference", &m.reference, VariableType::Real),
+            ("output", &m.output, VariableType::Real),
+        ];
+        roles.extend(
+            m.velocity
+                .iter()
+                .map(|v| ("velocity", v, VariableType::Real)),
+        );
+        roles.extend(
+            m.velocity_limit
+                .iter()
+                .map(|v| ("velocity_limit", v, VariableType::Real)),
+        );
+        roles.extend(m.rest.iter().map(|v| ("rest", v, VariableType::Boolean)));
+        for (role, signal, kind) in roles {
+            let e = self
+                .system
+                .endpoint(signal.get_ref(), signal.span(), descriptions)?;
+            let v = &descriptions[e.component].variables[e.variable];
+            if v.kind != kind || v.causality != Causality::Output {
+                let article = |k: VariableType| {
+                    if k == VariableType::Integer {
+                        "an"
+                    } else {
+                        "a"
+                    }
+                };
+                return Err(self.system.error(
+                    signal.span(),
+                    format!(
+                        "[metrics] {role} = {:?}: expected {} {} output, but {} is {} {} {}",
+                        signal.get_ref(),
+                        article(kind),
+                        kind.name(),
+                        signal.get_ref().trim(),
+                        article(v.kind),
+                        v.kind.name(),
+                        v.causality
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The communication step: the option, the file, or the first FMU's default experiment.

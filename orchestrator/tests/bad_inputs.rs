@@ -234,3 +234,43 @@ fn messages_say_what_is_wrong_where() {
     }
     assert!(!out.exists());
 }
+
+#[test]
+fn metrics_signals_of_the_wrong_kind_are_refused_naming_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    for (from, to, expected) in [
+        (
+            "trial = \"controller.trial\"",
+            "trial = \"controller.stimulation\"",
+            "[metrics] trial = \"controller.stimulation\": expected an Integer output, but controller.stimulation is a Real output",
+        ),
+        (
+            "velocity = \"plant.velocity\"",
+            "velocity = \"plant.velocity\"\nrest = \"controller.reference\"",
+            "[metrics] rest = \"controller.reference\": expected a Boolean output, but controller.reference is a Real output",
+        ),
+        (
+            "output = \"plant.position\"",
+            "output = \"plant.stimulation\"",
+            "[metrics] output = \"plant.stimulation\": expected a Real output, but plant.stimulation is a Real input",
+        ),
+    ] {
+        let text = common::paper_system_text().replace(from, to);
+        let line = 1 + text
+            .lines()
+            .position(|l| to.ends_with(l) && !l.is_empty())
+            .unwrap();
+        let system = dir.path().join("system.toml");
+        std::fs::write(&system, &text).unwrap();
+        let o = fes_ilc(&["run", s(&system), "--out", s(&out)]);
+        assert_eq!(o.code, 2, "{to}: {}", o.stderr);
+        assert!(
+            o.stderr
+                .contains(&format!("{}, line {line}: {expected}", s(&system))),
+            "{to}: {}",
+            o.stderr
+        );
+    }
+    assert!(!out.exists());
+}
