@@ -449,7 +449,39 @@ impl LoadedSystem {
                 description.model_name
             ))
         })?;
+        // what running the system would refuse, refused here too (an exported system
+        // must run): only parameters and inputs are set, with finite values in range
+        if !matches!(variable.causality, Causality::Parameter | Causality::Input)
+            || variable.variability == crate::model_description::Variability::Constant
+        {
+            return Err(Error::Input(format!(
+                "--set {text}: {fmu}.{name} cannot be set: it is a {} {}",
+                variable.variability, variable.causality
+            )));
+        }
         let value = crate::simulate::parse_value(variable, value)?;
+        let number = match value {
+            Value::Real(x) => Some(x),
+            Value::Integer(i) => Some(i as f64),
+            Value::Boolean(_) => None,
+        };
+        if let Some(x) = number {
+            if !x.is_finite() {
+                return Err(Error::Input(format!(
+                    "--set {text}: {fmu}.{name} must be a finite number"
+                )));
+            }
+            if let Some(min) = variable.min.filter(|min| x < *min) {
+                return Err(Error::Input(format!(
+                    "--set {text}: {fmu}.{name} = {x} is below its minimum {min}"
+                )));
+            }
+            if let Some(max) = variable.max.filter(|max| x > *max) {
+                return Err(Error::Input(format!(
+                    "--set {text}: {fmu}.{name} = {x} is above its maximum {max}"
+                )));
+            }
+        }
         Ok((fmu, name.to_string(), value))
     }
 

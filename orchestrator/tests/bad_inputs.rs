@@ -274,3 +274,59 @@ fn metrics_signals_of_the_wrong_kind_are_refused_naming_the_line() {
     }
     assert!(!out.exists());
 }
+
+#[test]
+fn ssp_export_refuses_what_running_the_system_would_refuse() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = dir.path().join("paper.toml");
+    std::fs::write(&system, common::paper_system_text()).unwrap();
+    let out = dir.path().join("paper.ssp");
+    for (set, expected) in [
+        (
+            "controller.L=nan",
+            "--set controller.L=nan: controller.L must be a finite number",
+        ),
+        (
+            "controller.L=50",
+            "--set controller.L=50: controller.L = 50 is above its maximum 2",
+        ),
+        (
+            "controller.stimulation=1",
+            "--set controller.stimulation=1: controller.stimulation cannot be set: it is a continuous output",
+        ),
+    ] {
+        let o = fes_ilc(&["ssp", "export", s(&system), "--set", set, "--out", s(&out)]);
+        assert_eq!(o.code, 2, "{set}: {}", o.stderr);
+        assert!(o.stderr.contains(expected), "{set}: {}", o.stderr);
+        assert!(!out.exists());
+    }
+    // a component name XML cannot hold is refused, not written as an ill-formed SSD
+    let control = dir.path().join("control.toml");
+    std::fs::write(
+        &control,
+        common::paper_system_text()
+            .replace("\"plant\"", "\"pl\\u0001ant\"")
+            .replace("plant.", "pl\\u0001ant."),
+    )
+    .unwrap();
+    let o = fes_ilc(&["ssp", "export", s(&control), "--out", s(&out)]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr
+            .contains("holds a character that XML 1.0 does not allow"),
+        "{}",
+        o.stderr
+    );
+    assert!(!out.exists());
+    // and an accepted override still exports a system that runs
+    let o = fes_ilc(&[
+        "ssp",
+        "export",
+        s(&system),
+        "--set",
+        "controller.L=0.5",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+}

@@ -63,6 +63,17 @@ fn value_node(value: &Value, kind: VariableType) -> Node {
     }
 }
 
+/// Refuse a document with a value XML 1.0 cannot hold (a control character in a name).
+fn unwritable(document: &Node, file: &Path) -> Result<(), Error> {
+    match xml::unwritable(document) {
+        Some((element, key, value)) => Err(Error::Input(format!(
+            "{}: {element} {key}={value:?} holds a character that XML 1.0 does not allow; rename it",
+            file.display()
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// Write `loaded`, with the run options' step and overrides, to `out` (an `.ssp`),
 /// through a sibling file and a rename: a failure leaves nothing half-written.
 pub fn export(loaded: &LoadedSystem, options: &RunOptions, out: &Path) -> Result<Exported, Error> {
@@ -189,6 +200,7 @@ pub fn export(loaded: &LoadedSystem, options: &RunOptions, out: &Path) -> Result
                 .attribute("version", "1.0")
                 .attribute("name", component.clone())
                 .child(Node::new("ssv:Parameters").children(parameters));
+            unwritable(&set, &system.file)?;
             ssv_files.push((file.clone(), xml::write(&set)));
             node = node.child(
                 Node::new("ssd:ParameterBindings")
@@ -308,6 +320,8 @@ pub fn export(loaded: &LoadedSystem, options: &RunOptions, out: &Path) -> Result
                 .child(annotations),
         );
 
+    // nothing the reader (or any XML parser) would refuse
+    unwritable(&root, &system.file)?;
     // the archive, in memory, then written whole
     let failed = |e: &dyn std::fmt::Display| Error::Input(format!("{}: {e}", out.display()));
     let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));

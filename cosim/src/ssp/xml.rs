@@ -104,6 +104,15 @@ pub const MAX_DEPTH: usize = 64;
 /// Read `text` into its root element. Comments, processing instructions and text
 /// content are dropped (SSP 1.0 carries everything in elements and attributes).
 pub fn parse(text: &str) -> Result<Element, XmlError> {
+    // XML 1.0 section 2.2: a document holds only Chars; a parser must refuse the rest
+    if let Some(at) = text.find(|c| !is_xml_char(c)) {
+        let line = 1 + text[..at].matches('\n').count();
+        let c = text[at..].chars().next().unwrap_or('\0');
+        return Err(XmlError {
+            line,
+            message: format!("U+{:04X} is not a character XML 1.0 allows", c as u32),
+        });
+    }
     let mut reader = quick_xml::NsReader::from_str(text);
     let mut stack: Vec<Element> = Vec::new();
     let mut root: Option<Element> = None;
@@ -223,9 +232,25 @@ fn attributes(
                 line,
                 message: format!("<{tag}> attribute {key}: {e}"),
             })?;
+        // a character reference (&#1;) must not bring in what the text may not hold
+        if let Some(c) = value.chars().find(|c| !is_xml_char(*c)) {
+            return Err(XmlError {
+                line,
+                message: format!(
+                    "<{tag}> attribute {key}: U+{:04X} is not a character XML 1.0 allows",
+                    c as u32
+                ),
+            });
+        }
         out.push((key, value.into_owned()));
     }
     Ok(out)
+}
+
+/// XML 1.0's Char: tab, line feed, carriage return and U+0020 on, without U+FFFE and
+/// U+FFFF (a Rust char is never a surrogate).
+pub fn is_xml_char(c: char) -> bool {
+    matches!(c, '\t' | '\n' | '\r') || (c >= ' ' && c != '\u{FFFE}' && c != '\u{FFFF}')
 }
 
 /// An element to write: a qualified name (with the prefix the document declares),
@@ -260,6 +285,16 @@ impl Node {
         self.children.extend(children);
         self
     }
+}
+
+/// The first attribute of `node` or its descendants whose value holds a character XML
+/// 1.0 does not allow (escaping cannot carry it): its element, name and value.
+pub fn unwritable(node: &Node) -> Option<(&'static str, &'static str, &str)> {
+    node.attributes
+        .iter()
+        .find(|(_, v)| !v.chars().all(is_xml_char))
+        .map(|(k, v)| (node.name, *k, v.as_str()))
+        .or_else(|| node.children.iter().find_map(unwritable))
 }
 
 /// Serialise `root` as a UTF-8 document with an XML declaration, indented by two
@@ -325,5 +360,17 @@ mod tests {
         assert_eq!(root.attribute("name"), Some("a \"quoted\" <name> & more"));
         assert_eq!(root.children.len(), 1);
         assert!(root.children[0].is(Namespace::Description, "Child"));
+    }
+
+    #[test]
+    fn characters_xml_does_not_allow_are_refused_raw_or_as_references() {
+        let raw = "<?xml version=\"1.0\"?>\n<a x=\"b\u{1}c\"/>\n";
+        let e = parse(raw).unwrap_err();
+        assert_eq!(e.line, 2);
+        assert!(e.message.contains("U+0001"), "{}", e.message);
+        let reference = "<?xml version=\"1.0\"?>\n<a x=\"b&#1;c\"/>\n";
+        let e = parse(reference).unwrap_err();
+        assert!(e.message.contains("U+0001"), "{}", e.message);
+        assert!(parse("<a x=\"tab\there\"/>").is_ok());
     }
 }
