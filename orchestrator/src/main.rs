@@ -71,12 +71,21 @@ enum Command {
         after_help = "Example:\n  fes-ilc run orchestrator/systems/paper.toml --out results/run"
     )]
     Run {
+        /// The system description: this program's TOML (see orchestrator/systems/paper.toml
+        /// and the format in cosim/src/system.rs), an .ssp, an .ssd or a folder holding
+        /// SystemStructure.ssd
         system: PathBuf,
+        /// Output folder: signals.csv (time and the recorded signals) and, with [metrics],
+        /// trials.json; written whole when the run succeeds (a failed run's record goes
+        /// to OUT.failed)
         #[arg(long, default_value = "results/run")]
         out: PathBuf,
-        /// Override the communication step (s)
+        /// Override the communication step (s); an FMU with a step parameter of its own
+        /// (FesController's communicationStep) must be given the same value in the system
         #[arg(long)]
         step: Option<f64>,
+        /// Take every input from the previous step's outputs (Jacobi, as libcosim does)
+        /// instead of the dependency order (Gauss-Seidel)
         #[arg(long)]
         jacobi: bool,
     },
@@ -85,17 +94,22 @@ enum Command {
         after_help = "Example:\n  fes-ilc simulate target/fmu/FesPlant.fmu --stop 10 --step 0.05 --set K_B2=4.0 --input stimulation.csv --out plant.csv"
     )]
     Simulate {
+        /// The FMU (.fmu) to simulate
         fmu: PathBuf,
+        /// Start time (s; default: the FMU's default experiment, else 0)
         #[arg(long)]
         start: Option<f64>,
+        /// Stop time (s; default: the FMU's default experiment, else start + 1)
         #[arg(long)]
         stop: Option<f64>,
+        /// Communication step (s; default: the FMU's default experiment, else 1/500 of the run)
         #[arg(long)]
         step: Option<f64>,
         /// name=value, a parameter or start value (repeatable)
         #[arg(long = "set")]
         set: Vec<String>,
-        /// CSV with a time column and one column per input
+        /// CSV with a header `time,<input>,...` and one row per time (non-decreasing):
+        /// Real inputs are interpolated linearly, others held
         #[arg(long)]
         input: Option<PathBuf>,
         /// Comma-separated variables to record (default: all outputs)
@@ -115,6 +129,7 @@ enum Command {
         /// Python with fmpy, for the fmpy master
         #[arg(long, default_value = ".venv/bin/python")]
         python: PathBuf,
+        /// The fmpy master script timed against fes-ilc (the same loop, in Python)
         #[arg(long, default_value = "tests/python/fmpy_master.py")]
         fmpy_master: PathBuf,
         /// Samples per measurement (the median is reported)
@@ -140,8 +155,10 @@ enum Command {
     Sweep {
         #[command(subcommand)]
         action: Option<SweepAction>,
-        /// The sweep description (TOML)
+        /// The sweep description (TOML; see orchestrator/sweeps/ and orchestrator/src/sweep/mod.rs)
         file: Option<PathBuf>,
+        /// Output folder: sweep.csv, sweep.fingerprint, summary.txt and the figures; a
+        /// second run into it resumes (skips what is done)
         #[arg(long, default_value = "results/sweep")]
         out: PathBuf,
         /// Worker threads (default: one per core)
@@ -234,8 +251,10 @@ enum SspAction {
 enum SweepAction {
     /// Join shard folders into the file a single run would have written
     Merge {
+        /// The shard folders (each written by `fes-ilc sweep --shard I/N`)
         #[arg(required = true)]
         dirs: Vec<PathBuf>,
+        /// Output folder for the merged sweep.csv (none of the shard folders)
         #[arg(long, default_value = "results/sweep")]
         out: PathBuf,
         /// The sweep description, to draw its figures
