@@ -486,3 +486,80 @@ fn a_refusal_while_resuming_keeps_the_earlier_rows_and_nothing_of_this_run() {
     );
     assert!(!out.join("sweep.csv").exists());
 }
+
+#[test]
+fn monte_carlo_parameters_given_twice_non_finite_or_both_ways_are_refused_by_line() {
+    let parameter = |name: &str, rest: &str| {
+        format!(
+            "[[monte_carlo.parameter]]\nparameter = \"{name}\"\ndistribution = \"uniform\"\n{rest}"
+        )
+    };
+    let head = "[monte_carlo]\nsamples = 2\nseed = 1\n";
+    refused(
+        &format!(
+            "{head}{}{}",
+            parameter("plant.K_B2", "relative = 0.1\n"),
+            parameter("plant.K_B2", "relative = 0.2\n")
+        ),
+        "plant.K_B2 is varied twice",
+        Some(11),
+    );
+    refused(
+        &format!(
+            "{head}{}",
+            parameter("plant.K_B2", "relative = 0.1\nlow = 1.0\nhigh = 2.0\n")
+        ),
+        "plant.K_B2: give relative, or low and high (uniform) or mean and sd (normal), not both",
+        Some(8),
+    );
+    refused(
+        &format!("{head}{}", parameter("plant.K_B2", "relative = nan\n")),
+        "plant.K_B2: relative must be a finite number",
+        Some(8),
+    );
+    // an Integer parameter drawn from NaN bounds used to run with 0
+    refused(
+        &format!(
+            "{head}{}",
+            parameter("controller.mode", "low = nan\nhigh = 1.0\n")
+        ),
+        "controller.mode: low must be a finite number",
+        Some(8),
+    );
+}
+
+#[test]
+fn a_resumed_folder_with_a_row_beyond_the_sweep_is_refused_naming_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(
+        dir.path(),
+        "[[grid]]\nparameter = \"controller.L\"\nvalues = [0.1, 0.2]\n",
+    );
+    let out = dir.path().join("out");
+    let first = run(&sweep, &out, &[]);
+    assert!(
+        first.stdout.contains("2 configurations: 2 run"),
+        "{}",
+        first.stdout
+    );
+    let csv = out.join("sweep.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let last = text.lines().last().unwrap();
+    let beyond = format!("5000{}", &last[last.find(',').unwrap()..]);
+    std::fs::write(&csv, format!("{text}{beyond}\n")).unwrap();
+    let o = fes_ilc(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains(&format!(
+            "{}, line 4: configuration 5000 is beyond the sweep's 2",
+            csv.display()
+        )),
+        "{}",
+        o.stderr
+    );
+}

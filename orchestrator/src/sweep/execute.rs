@@ -322,8 +322,8 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
         }
         write_atomically(&partial_path, kept.as_bytes())?;
     }
-    let mut rows = done(&options.out, &header)?;
     let total = sweep.design.count();
+    let mut rows = done(&options.out, &header, total as u64)?;
     let mine: Vec<usize> = (0..total)
         .filter(|i| options.shard.is_none_or(|s| i % s.count == s.index))
         .collect();

@@ -312,6 +312,34 @@ impl Sweep {
                             format!("{}: {m}", v.label),
                         )
                     };
+                    if varied.iter().any(|w: &Varied| w.label == v.label) {
+                        return Err(line_error(
+                            path,
+                            &text,
+                            p.parameter.span(),
+                            format!("{} is varied twice", v.label),
+                        ));
+                    }
+                    // every number finite, and relative or the absolute bounds, not both
+                    for (name, value) in [
+                        ("relative", p.relative),
+                        ("low", p.low),
+                        ("high", p.high),
+                        ("mean", p.mean),
+                        ("sd", p.sd),
+                    ] {
+                        if value.is_some_and(|x| !x.is_finite()) {
+                            return Err(err(format!("{name} must be a finite number")));
+                        }
+                    }
+                    if p.relative.is_some()
+                        && [p.low, p.high, p.mean, p.sd].iter().any(Option::is_some)
+                    {
+                        return Err(err(
+                            "give relative, or low and high (uniform) or mean and sd (normal), not both"
+                                .into(),
+                        ));
+                    }
                     let draw = match (p.distribution.get_ref().as_str(), p.relative) {
                         ("uniform", Some(r)) | ("normal", Some(r)) => {
                             let x = start.ok_or_else(|| {
@@ -357,6 +385,14 @@ impl Sweep {
                             )));
                         }
                     };
+                    // a draw's bounds must be numbers too (x * (1 + r) may overflow)
+                    let finite = match draw {
+                        Draw::Uniform { low, high } => low.is_finite() && high.is_finite(),
+                        Draw::Normal { mean, sd } => mean.is_finite() && sd.is_finite(),
+                    };
+                    if !finite {
+                        return Err(err("its draws would not be finite numbers".into()));
+                    }
                     varied.push(v);
                     draws.push(draw);
                 }

@@ -74,7 +74,9 @@ pub(crate) fn valid_row(line: &str, header_fields: usize) -> bool {
 }
 
 /// Indices already written in `dir` (sweep.csv and the streamed partial file).
-pub(crate) fn done(dir: &Path, header: &str) -> Result<BTreeMap<usize, String>, Error> {
+/// The rows already written into `dir` by this sweep of `total` configurations; a row
+/// whose index is beyond them is refused (no run of this sweep writes one).
+pub(crate) fn done(dir: &Path, header: &str, total: u64) -> Result<BTreeMap<usize, String>, Error> {
     let mut rows = BTreeMap::new();
     for name in ["sweep.csv", "sweep.partial.csv"] {
         let path = dir.join(name);
@@ -93,12 +95,19 @@ pub(crate) fn done(dir: &Path, header: &str) -> Result<BTreeMap<usize, String>, 
             None => continue,
         }
         let fields = header.split(',').count();
-        for line in lines {
+        for (number, line) in lines.enumerate() {
             // only complete, whole lines count: a run killed mid-write leaves a partial one
             if !line.ends_with('\n') || !valid_row(line.trim_end(), fields) {
                 continue;
             }
             if let Some(index) = line.split(',').next().and_then(|i| i.parse::<usize>().ok()) {
+                if index as u64 >= total {
+                    return Err(Error::Input(format!(
+                        "{}, line {}: configuration {index} is beyond the sweep's {total}; the folder was not written by this sweep alone",
+                        path.display(),
+                        number + 2
+                    )));
+                }
                 // the index is the first field, never quoted
                 rows.insert(index, line.trim_end().to_string());
             }
@@ -167,7 +176,8 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<(PathBuf, usize), Error> {
             _ => {}
         }
         let h = header.clone().unwrap_or_default();
-        for (index, line) in done(dir, &h)? {
+        for (index, line) in done(dir, &h, u64::MAX)? {
+            // indices are checked against the count below
             if let Some(other) = from.insert(index, dir) {
                 return Err(Error::Input(format!(
                     "configuration {index} is in both {} and {}: shards must not overlap",
