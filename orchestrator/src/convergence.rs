@@ -184,7 +184,25 @@ fn shift(n: usize, m: usize) -> DMatrix<f64> {
     DMatrix::from_fn(n, n, |i, j| if j == (i + m).min(n - 1) { 1.0 } else { 0.0 })
 }
 
-fn spectral_radius(m: &DMatrix<f64>) -> f64 {
+/// The most sweeps nalgebra's SVD and Schur iterations may take: far more than a
+/// well-posed lifted model needs (tens), so that parameters that make the model
+/// numerically meaningless (Kp = 1e20) end in an error instead of a loop without end.
+const MAX_ITERATIONS: usize = 100_000;
+
+/// The largest singular value (the 2-norm), by a bounded SVD.
+fn largest_singular_value(m: &DMatrix<f64>, what: &str) -> Result<f64, String> {
+    if m.iter().any(|x| !x.is_finite()) {
+        return Err(format!("{what} has entries that are not finite numbers"));
+    }
+    m.clone()
+        .try_svd(false, false, f64::EPSILON, MAX_ITERATIONS)
+        .map(|svd| svd.singular_values.max())
+        .ok_or_else(|| {
+            format!("the singular values of {what} did not converge in {MAX_ITERATIONS} iterations")
+        })
+}
+
+fn spectral_radius(m: &DMatrix<f64>) -> Result<f64, String> {
     // a triangular map (P-ILC without a zero-phase filter, the gradient and
     // norm-optimal laws are not) has its eigenvalues on the diagonal: read them there,
     // exactly, since a defective eigenvalue (a Jordan block of 201) is beyond any
@@ -193,14 +211,24 @@ fn spectral_radius(m: &DMatrix<f64>) -> f64 {
     let lower = (0..rows).all(|i| (i + 1..cols).all(|j| m[(i, j)] == 0.0));
     let upper = (0..rows).all(|i| (0..i.min(cols)).all(|j| m[(i, j)] == 0.0));
     if lower || upper {
-        return (0..rows.min(cols))
+        return Ok((0..rows.min(cols))
             .map(|i| m[(i, i)].abs())
-            .fold(0.0, f64::max);
+            .fold(0.0, f64::max));
     }
-    m.complex_eigenvalues()
+    if m.iter().any(|x| !x.is_finite()) {
+        return Err("the trial-to-trial map has entries that are not finite numbers".into());
+    }
+    let schur = m
+        .clone()
+        .try_schur(f64::EPSILON, MAX_ITERATIONS)
+        .ok_or_else(|| {
+            format!("the eigenvalues of the trial-to-trial map did not converge in {MAX_ITERATIONS} iterations")
+        })?;
+    Ok(schur
+        .complex_eigenvalues()
         .iter()
         .map(|z| z.norm())
-        .fold(0.0, f64::max)
+        .fold(0.0, f64::max))
 }
 
 fn rms(v: &DVector<f64>) -> f64 {
@@ -218,10 +246,16 @@ pub fn analyse(
     let p = &c.parameters;
     let n = c.runtime.samples;
     let h = p.communication_step;
-    let fail = |e: String| Error::Input(format!("the controller's nominal model: {e}"));
+    // the lead's gains are what most often make the lifted model meaningless
+    let fail = |e: String| {
+        Error::Input(format!(
+            "the controller's nominal model (Kp = {}, Kd = {}, varpi = {}): {e}",
+            p.gains.kp, p.gains.kd, p.gains.varpi
+        ))
+    };
     let model = LiftedModel::new(p, n).map_err(fail)?;
     let g = &model.position;
-    let sigma = g.singular_values().max();
+    let sigma = largest_singular_value(g, "the lifted plant model G").map_err(fail)?;
     let gradient_bound = 2.0 / (sigma * sigma);
     let line_reference = {
         let zero = vec![0.0; n];
@@ -271,8 +305,8 @@ pub fn analyse(
             Law::Gradient => &identity - gain * g.transpose() * g,
             _ => &identity - &noilc_gain * g,
         };
-        let spectral = spectral_radius(&m);
-        let norm = m.singular_values().max();
+        let spectral = spectral_radius(&m).map_err(fail)?;
+        let norm = largest_singular_value(&m, "the trial-to-trial map").map_err(fail)?;
         // the finite horizon: U_{k+1} = M U_k + (the law's part from the PD-only error)
         let mut u = DVector::<f64>::zeros(n);
         let mut predicted = Vec::with_capacity(trials);

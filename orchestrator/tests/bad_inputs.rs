@@ -330,3 +330,28 @@ fn ssp_export_refuses_what_running_the_system_would_refuse() {
     ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
 }
+
+#[test]
+fn convergence_of_a_meaningless_lifted_model_ends_in_an_error_naming_the_gains() {
+    // Kp = 1e20 used to spin for ever inside the SVD
+    let dir = tempfile::tempdir().unwrap();
+    let system = dir.path().join("kp.toml");
+    std::fs::write(
+        &system,
+        common::paper_system_text().replace(
+            "parameters = { mode = 1, L = 0.1,",
+            "parameters = { mode = 1, L = 0.1, Kp = 1e20,",
+        ),
+    )
+    .unwrap();
+    let (code, stderr) = fes_ilc_within(
+        &["convergence", "--system", s(&system), "--gains", "0.1"],
+        120,
+    );
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("the controller's nominal model (Kp = 100000000000000000000, Kd = 2")
+            && stderr.contains("not finite numbers"),
+        "{stderr}"
+    );
+}
