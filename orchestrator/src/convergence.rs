@@ -250,7 +250,9 @@ pub fn analyse(
     let fail = |e: String| {
         Error::Input(format!(
             "the controller's nominal model (Kp = {}, Kd = {}, varpi = {}): {e}",
-            p.gains.kp, p.gains.kd, p.gains.varpi
+            fmi_boundary::model::short_number(p.gains.kp),
+            fmi_boundary::model::short_number(p.gains.kd),
+            fmi_boundary::model::short_number(p.gains.varpi)
         ))
     };
     let model = LiftedModel::new(p, n).map_err(fail)?;
@@ -305,8 +307,15 @@ pub fn analyse(
             Law::Gradient => &identity - gain * g.transpose() * g,
             _ => &identity - &noilc_gain * g,
         };
-        let spectral = spectral_radius(&m).map_err(fail)?;
-        let norm = largest_singular_value(&m, "the trial-to-trial map").map_err(fail)?;
+        // the map's troubles are the gain's
+        let at_gain = |e: String| {
+            Error::Input(format!(
+                "gain {}: {e}",
+                fmi_boundary::model::short_number(gain)
+            ))
+        };
+        let spectral = spectral_radius(&m).map_err(at_gain)?;
+        let norm = largest_singular_value(&m, "the trial-to-trial map").map_err(at_gain)?;
         // the finite horizon: U_{k+1} = M U_k + (the law's part from the PD-only error)
         let mut u = DVector::<f64>::zeros(n);
         let mut predicted = Vec::with_capacity(trials);
@@ -318,6 +327,12 @@ pub fn analyse(
                 Law::Gradient => &u + gain * g.transpose() * &e,
                 _ => &u + &noilc_gain * &e,
             };
+        }
+        if let Some(k) = predicted.iter().position(|x| !x.is_finite()) {
+            return Err(at_gain(format!(
+                "the predicted RMSE is not a finite number from trial {} on: the learning diverges beyond what a double holds",
+                k + 1
+            )));
         }
         let class = Class::of(&predicted);
         let best_trial = predicted

@@ -350,8 +350,15 @@ fn convergence_of_a_meaningless_lifted_model_ends_in_an_error_naming_the_gains()
     );
     assert_eq!(code, 2, "{stderr}");
     assert!(
-        stderr.contains("the controller's nominal model (Kp = 100000000000000000000, Kd = 2")
+        stderr.contains("the controller's nominal model (Kp = 1e20, Kd = 2")
             && stderr.contains("not finite numbers"),
+        "{stderr}"
+    );
+    // a gain so large that the prediction leaves the doubles is named, not ranked
+    let (code, stderr) = fes_ilc_within(&["convergence", "--gains", "1e308"], 120);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("gain 1e308: the predicted RMSE is not a finite number from trial 2 on"),
         "{stderr}"
     );
 }
