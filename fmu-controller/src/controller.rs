@@ -780,6 +780,12 @@ impl Model for FesController {
             .map(|p| p.predict(position, velocity, out.torque_demand));
         r.held_measurement = (position, velocity);
         r.lead.advance(measured_input);
+        // an internal value that leaves the doubles ends the run, it is not stimulated on
+        if !r.lead.state.is_finite() {
+            return Err(StepError::Error(format!(
+                "the lead compensator's state is no longer a finite number (its input was {measured_input}) at sample {j}"
+            )));
+        }
         if r.is_reset_step() {
             self.end_trial(events)?;
         }

@@ -84,11 +84,26 @@ impl LeadCompensator {
                 gains.kp, gains.kd, gains.varpi
             )
         })?;
+        let (a, b, c, d) = (
+            discrete.a[(0, 0)],
+            discrete.b[0],
+            discrete.c[(0, 0)],
+            discrete.d[0],
+        );
+        // Kp = Kd = 1e308 overflow here: the stimulation would be 0 for the whole run
+        if ![a, b, c, d].iter().all(|x| x.is_finite()) {
+            return Err(format!(
+                "the lead compensator (parameters Kp = {}, Kd = {}, varpi = {}) at the step {step} s has coefficients that are not finite numbers (A = {a}, B = {b}, C = {c}, D = {d}); give smaller gains",
+                fmi_boundary::model::short_number(gains.kp),
+                fmi_boundary::model::short_number(gains.kd),
+                fmi_boundary::model::short_number(gains.varpi)
+            ));
+        }
         Ok(LeadCompensator {
-            a: discrete.a[(0, 0)],
-            b: discrete.b[0],
-            c: discrete.c[(0, 0)],
-            d: discrete.d[0],
+            a,
+            b,
+            c,
+            d,
             state: 0.0,
         })
     }
@@ -151,5 +166,27 @@ mod tests {
             let dc = lead.c * lead.b / (1.0 - lead.a) + lead.d;
             assert!((dc - 10.0).abs() < 1e-12, "{method:?}: {dc}");
         }
+    }
+
+    #[test]
+    fn gains_whose_discretisation_overflows_are_refused_naming_them() {
+        let gains = LeadGains {
+            kp: 1e308,
+            kd: 1e308,
+            varpi: 0.05,
+        };
+        assert!(gains.validate().is_ok());
+        let e = LeadCompensator::new(&gains, 0.05, Discretisation::Tustin).unwrap_err();
+        assert!(
+            e.contains("Kp = 1e308, Kd = 1e308, varpi = 0.05") && e.contains("not finite numbers"),
+            "{e}"
+        );
+        // the paper's gains are fine
+        let paper = LeadGains {
+            kp: 10.0,
+            kd: 2.0,
+            varpi: 0.05,
+        };
+        assert!(LeadCompensator::new(&paper, 0.05, Discretisation::Tustin).is_ok());
     }
 }

@@ -362,3 +362,29 @@ fn convergence_of_a_meaningless_lifted_model_ends_in_an_error_naming_the_gains()
         "{stderr}"
     );
 }
+
+#[test]
+fn gains_that_overflow_the_controller_are_refused_at_initialisation() {
+    // Kp = Kd = 1e308 gave a stimulation of 0 for the whole run, with exit 0
+    let dir = tempfile::tempdir().unwrap();
+    let system = dir.path().join("huge.toml");
+    std::fs::write(
+        &system,
+        common::paper_system_text().replace(
+            "parameters = { mode = 1, L = 0.1,",
+            "parameters = { mode = 1, L = 0.1, Kp = 1e308, Kd = 1e308,",
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = fes_ilc(&["run", s(&system), "--out", s(&out)]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("fmi2ExitInitializationMode")
+            && o.stderr.contains("Kp = 1e308, Kd = 1e308, varpi = 0.05")
+            && o.stderr.contains("not finite numbers"),
+        "{}",
+        o.stderr
+    );
+    assert!(!out.exists());
+}
