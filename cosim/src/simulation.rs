@@ -292,15 +292,33 @@ impl LoadedSystem {
     }
 
     pub fn load(system: System, max_unpacked_bytes: u64) -> Result<LoadedSystem, Error> {
-        let mut fmus = Vec::new();
+        let mut fmus: Vec<Arc<LoadedFmu>> = Vec::new();
+        // one unpacked copy (and one loaded library) per distinct archive: 2,000
+        // instances of one FMU need one, not 2,000 (an FMU that can be instantiated only
+        // once per process gets a copy of its own for each)
+        let mut unpacked: std::collections::HashMap<std::path::PathBuf, Arc<LoadedFmu>> =
+            std::collections::HashMap::new();
         for i in 0..system.spec.fmu.len() {
             let path = system.fmu_path(i);
-            if !path.is_file() {
+            let problem = match std::fs::metadata(&path) {
+                Err(_) => Some("does not exist"),
+                Ok(m) if m.is_dir() => Some("is a folder, not an FMU archive (.fmu)"),
+                Ok(m) if !m.is_file() => {
+                    Some("is not a regular file (a device, a FIFO or a socket)")
+                }
+                Ok(_) => None,
+            };
+            if let Some(problem) = problem {
                 let entry = &system.spec.fmu[i];
                 return Err(system.error(
                     entry.path.span(),
-                    format!("FMU file {} does not exist", path.display()),
+                    format!("FMU file {} {problem}", path.display()),
                 ));
+            }
+            let key = path.canonicalize().unwrap_or_else(|_| path.clone());
+            if let Some(shared) = unpacked.get(&key) {
+                fmus.push(shared.clone());
+                continue;
             }
             let fmu = archive::load(&path, max_unpacked_bytes).map_err(|e| {
                 // inside an unpacked SSP the path means nothing to the user: name the
@@ -320,7 +338,15 @@ impl LoadedSystem {
                     None => e,
                 }
             })?;
-            fmus.push(Arc::new(fmu));
+            let fmu = Arc::new(fmu);
+            if !fmu
+                .description
+                .co_simulation
+                .can_be_instantiated_only_once_per_process
+            {
+                unpacked.insert(key, fmu.clone());
+            }
+            fmus.push(fmu);
         }
         let mut loaded = LoadedSystem {
             system,

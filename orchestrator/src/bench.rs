@@ -72,6 +72,58 @@ pub struct BenchReport {
     pub update_constrained: f64,
     pub cosimulated_trial: f64,
     pub sweep_scaling: Option<SweepScaling>,
+    /// item 9: loading a system of N instances of one FMU (TOML and SSP), N = 1,000 and
+    /// 10,000, seconds (medians of 3)
+    pub system_loading: Vec<SystemLoading>,
+}
+
+/// Item 9: the seconds to load (read, unpack, check and resolve) a system of
+/// `components` instances of the plant FMU, as TOML and as an exported SSP.
+#[derive(Debug, Clone, Serialize)]
+pub struct SystemLoading {
+    pub components: usize,
+    pub toml: f64,
+    pub ssp: f64,
+}
+
+/// Time loading systems of each size in `sizes`: `components` instances of `fmu`, no
+/// connections, a TOML file and the SSP that `ssp export` makes of it.
+pub fn system_loading(fmu: &std::path::Path, sizes: &[usize]) -> Result<Vec<SystemLoading>, Error> {
+    let folder = tempfile::tempdir().map_err(|e| Error::Input(e.to_string()))?;
+    let limit = cosim::archive::DEFAULT_MAX_UNPACKED_BYTES;
+    let mut out = Vec::new();
+    for &n in sizes {
+        let mut text =
+            String::from("step = 0.05\nstop_time = 0.1\nconnections = []\nrecord = []\n");
+        for i in 0..n {
+            text.push_str(&format!(
+                "[[fmu]]\nname = \"p{i}\"\npath = {:?}\nparameters = {{ K_B2 = 5.0 }}\n",
+                fmu.display().to_string()
+            ));
+        }
+        let toml = folder.path().join(format!("system{n}.toml"));
+        std::fs::write(&toml, text).map_err(|e| Error::Input(e.to_string()))?;
+        let ssp = folder.path().join(format!("system{n}.ssp"));
+        let loaded = LoadedSystem::load(System::load(&toml)?, limit)?;
+        cosim::ssp::export(&loaded, &RunOptions::default(), &ssp)?;
+        drop(loaded);
+        let time = |path: &std::path::Path| -> Result<f64, Error> {
+            let mut samples = Vec::new();
+            for _ in 0..3 {
+                let started = Instant::now();
+                let loaded = LoadedSystem::load(System::load_any(path, limit)?, limit)?;
+                samples.push(started.elapsed().as_secs_f64());
+                drop(loaded);
+            }
+            Ok(median(samples))
+        };
+        out.push(SystemLoading {
+            components: n,
+            toml: time(&toml)?,
+            ssp: time(&ssp)?,
+        });
+    }
+    Ok(out)
 }
 
 /// Time `sweep` on 1 and on 2 threads, `pairs` times each, the two runs of a pair back
@@ -254,6 +306,12 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
     // each compares two measurements taken within a few milliseconds of each other.
     let system = System::load(&options.system)?;
     let loaded = LoadedSystem::load(system, cosim::archive::DEFAULT_MAX_UNPACKED_BYTES)?;
+    // item 9 loads systems of many instances of the plant
+    let plant_fmu = loaded
+        .system
+        .fmu_named("plant")
+        .map(|i| loaded.fmus[i].path.clone())
+        .ok_or_else(|| Error::Input(format!("{}: no FMU named plant", options.system.display())))?;
     let run_options = RunOptions {
         overrides: vec![
             ("controller".into(), "mode".into(), Value::Integer(1)),
@@ -453,6 +511,7 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
         update_constrained: cost.constrained,
         cosimulated_trial: orchestrator_step * samples,
         sweep_scaling,
+        system_loading: system_loading(&plant_fmu, &[1_000, 10_000])?,
     })
 }
 
@@ -540,6 +599,23 @@ pub fn describe(r: &BenchReport) -> String {
             } else {
                 "DIFFER between runs"
             },
+        ));
+    }
+    if let [small, large] = r.system_loading.as_slice() {
+        let per = |l: &SystemLoading, x: f64| x / l.components as f64;
+        t.push_str(&format!(
+            "9. loading a system of {} and {} instances of the plant: TOML {:.3} s and {:.3} s, SSP {:.3} s and {:.3} s; \
+             time per component, {} over {} (target about 1, linear): TOML {:.2}, SSP {:.2}\n",
+            small.components,
+            large.components,
+            small.toml,
+            large.toml,
+            small.ssp,
+            large.ssp,
+            large.components,
+            small.components,
+            per(large, large.toml) / per(small, small.toml),
+            per(large, large.ssp) / per(small, small.ssp),
         ));
     }
     t

@@ -388,3 +388,38 @@ fn gains_that_overflow_the_controller_are_refused_at_initialisation() {
     );
     assert!(!out.exists());
 }
+
+#[test]
+fn many_instances_of_one_fmu_share_one_unpacked_copy() {
+    // 2,000 instances used to unpack 2,000 copies (1.4 GB in the temporary folder)
+    let dir = tempfile::tempdir().unwrap();
+    let plant = fmu("FesPlant");
+    let mut text = String::from("step = 0.05\nstop_time = 0.1\nconnections = []\nrecord = []\n");
+    for i in 0..200 {
+        text.push_str(&format!(
+            "[[fmu]]\nname = \"p{i}\"\npath = {:?}\n",
+            plant.display().to_string()
+        ));
+    }
+    let system = dir.path().join("many.toml");
+    std::fs::write(&system, text).unwrap();
+    let limit = cosim::archive::DEFAULT_MAX_UNPACKED_BYTES;
+    let loaded =
+        cosim::simulation::LoadedSystem::load(cosim::system::System::load(&system).unwrap(), limit)
+            .unwrap();
+    assert_eq!(loaded.fmus.len(), 200);
+    assert!(
+        loaded
+            .fmus
+            .iter()
+            .all(|f| std::sync::Arc::ptr_eq(f, &loaded.fmus[0])),
+        "every instance shares the one unpacked archive"
+    );
+    // and the system runs, each instance its own
+    let o = fes_ilc(&["run", s(&system), "--out", s(&dir.path().join("out"))]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    // the bench's item 9 on small sizes: both formats load
+    let loading = orchestrator::bench::system_loading(&plant, &[10, 100]).unwrap();
+    assert_eq!(loading.len(), 2);
+    assert!(loading.iter().all(|l| l.toml > 0.0 && l.ssp > 0.0));
+}
