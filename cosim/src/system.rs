@@ -132,7 +132,15 @@ pub struct System {
     pub hierarchical_names: bool,
     /// the unpacked archive the FMU paths point into, kept as long as the system
     pub unpacked: Option<std::sync::Arc<crate::archive::PrivateFolder>>,
+    /// FMU names to their index, made on first use (`fmu_of` would otherwise scan every
+    /// FMU for every signal: quadratic in a system of 10,000 components)
+    pub names: NameIndex,
 }
+
+/// FMU names to their index in `spec.fmu`, made on first use; made again if the list
+/// has changed length since.
+#[derive(Default)]
+pub struct NameIndex(std::sync::Mutex<Option<(usize, std::collections::HashMap<String, usize>)>>);
 
 /// One file in [`System::text`]: from byte `start` on, called `label` in messages.
 #[derive(Debug, Clone)]
@@ -229,6 +237,7 @@ impl System {
             ignore_unknown_parameters: false,
             hierarchical_names: false,
             unpacked: None,
+            names: NameIndex::default(),
         };
         system.check_experiment()?;
         Ok(system)
@@ -275,7 +284,8 @@ impl System {
         if s.fmu.is_empty() {
             return Err(whole("no [[fmu]] is given".into()));
         }
-        for (i, a) in s.fmu.iter().enumerate() {
+        let mut seen = std::collections::HashSet::with_capacity(s.fmu.len());
+        for a in s.fmu.iter() {
             let name = a.name.get_ref();
             // a '.' separates the FMU from the variable in `fmu.variable`; flattened SSP
             // systems name their components by path (`sub.component`), matched longest
@@ -300,10 +310,8 @@ impl System {
                     },
                 ));
             }
-            if s.fmu[..i]
-                .iter()
-                .any(|b| b.name.get_ref() == a.name.get_ref())
-            {
+            // a set, not a scan of the names before: linear in the number of FMUs
+            if !seen.insert(name.as_str()) {
                 return Err(self.error(
                     a.name.span(),
                     format!("FMU name {} is used twice", a.name.get_ref()),
@@ -325,7 +333,26 @@ impl System {
 
     /// The index of the FMU named `name`.
     pub fn fmu_named(&self, name: &str) -> Option<usize> {
-        self.spec.fmu.iter().position(|f| f.name.get_ref() == name)
+        self.index_of(name)
+    }
+
+    /// The index of the FMU called `name`, through the name index.
+    fn index_of(&self, name: &str) -> Option<usize> {
+        let mut index = self.names.0.lock().unwrap_or_else(|e| e.into_inner());
+        let fresh = matches!(&*index, Some((len, _)) if *len == self.spec.fmu.len());
+        if !fresh {
+            let map = self
+                .spec
+                .fmu
+                .iter()
+                .enumerate()
+                // the first of two equal names, as a scan would find it
+                .rev()
+                .map(|(i, f)| (f.name.get_ref().clone(), i))
+                .collect();
+            *index = Some((self.spec.fmu.len(), map));
+        }
+        index.as_ref().and_then(|(_, map)| map.get(name).copied())
     }
 
     /// Those of `signals` the system does not record, in their order.
@@ -340,18 +367,11 @@ impl System {
     /// The FMU that `fmu.variable` names: the longest FMU name followed by '.' (names
     /// may themselves hold dots when they are paths through nested SSP systems).
     pub fn fmu_of(&self, text: &str) -> Option<usize> {
-        self.spec
-            .fmu
-            .iter()
-            .enumerate()
-            .filter(|(_, f)| {
-                let n = f.name.get_ref();
-                text.len() > n.len() + 1
-                    && text.starts_with(n.as_str())
-                    && text.as_bytes()[n.len()] == b'.'
-            })
-            .max_by_key(|(_, f)| f.name.get_ref().len())
-            .map(|(i, _)| i)
+        // the longest name first: every '.' from the right ends a candidate
+        text.char_indices()
+            .rev()
+            .filter(|(at, c)| *c == '.' && *at > 0 && *at + 1 < text.len())
+            .find_map(|(at, _)| self.index_of(&text[..at]))
     }
 
     /// Resolve `component.variable` in `text` (at `span`).

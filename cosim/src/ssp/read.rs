@@ -289,6 +289,7 @@ pub fn read(path: &Path, max_unpacked_bytes: u64) -> Result<System, Error> {
         ignore_unknown_parameters: true,
         hierarchical_names: true,
         unpacked: unpacked.map(std::sync::Arc::new),
+        names: crate::system::NameIndex::default(),
     };
     system.check_experiment()?;
     Ok(system)
