@@ -238,7 +238,8 @@ enum SspAction {
         /// The .ssp to write
         #[arg(long)]
         out: PathBuf,
-        /// Override the communication step (s)
+        /// Override the communication step (s); an FMU with a step parameter of its own
+        /// (FesController's communicationStep) must be given the same value with --set
         #[arg(long)]
         step: Option<f64>,
         /// fmu.variable=value, a parameter to set in the exported parameter set (repeatable)

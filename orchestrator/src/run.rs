@@ -86,8 +86,17 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
             ),
             None => String::new(),
         };
+        // a step given on the command line reaches the master, not an FMU's own step
+        // parameter: say so when the run fails at its first step
+        let start = loaded.system.spec.start_time.unwrap_or(0.0);
+        let hint = match command.step {
+            Some(h) if *time == start => format!(
+                "; --step {h} sets the master's step only: an FMU with a step parameter of its own (FesController's communicationStep) must be given the same value in the system"
+            ),
+            _ => String::new(),
+        };
         return Err(Error::Simulation(format!(
-            "the run failed at t = {time}: {message} ({} was left as it was{kept})",
+            "the run failed at t = {time}: {message} ({} was left as it was{kept}){hint}",
             command.out.display()
         )));
     }

@@ -171,6 +171,16 @@ fn a_failed_command_leaves_the_earlier_results_as_they_were() {
         "{}",
         failed.stderr
     );
+    // and why: the step reached the master, not the controller's own step parameter
+    assert!(
+        failed.stderr.contains(
+            "--step 0.1 sets the master's step only: an FMU with a step parameter of its own (FesController's communicationStep) must be given the same value"
+        ),
+        "{}",
+        failed.stderr
+    );
+    // the failed run's record is beside it, in a folder of its own
+    assert!(dir.path().join("D.failed").join("signals.csv").is_file());
     let after: Vec<(String, Vec<u8>)> = names(&out)
         .into_iter()
         .map(|n| {
