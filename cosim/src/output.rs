@@ -156,6 +156,20 @@ pub fn write_file_with(
     })
 }
 
+/// The folder that holds `target` (made if missing) and `target`'s own name.
+fn parent_and_name(target: &Path) -> Result<(PathBuf, String), Error> {
+    let parent = match target.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(|e| input_error(&parent, &e))?;
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .ok_or_else(|| Error::Input(format!("--out {}: give a folder name", target.display())))?;
+    Ok((parent, name))
+}
+
 /// A lock on a folder that a command writes, held until dropped: `.D.lock` beside D,
 /// with the holder's process and command in it. A second writer is refused, naming the
 /// holder; the operating system releases the lock when the holder ends, however it ends.
@@ -165,17 +179,7 @@ pub struct FolderLock {
 
 impl FolderLock {
     pub fn take(target: &Path, command: &str) -> Result<FolderLock, Error> {
-        let parent = match target.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        std::fs::create_dir_all(&parent).map_err(|e| input_error(&parent, &e))?;
-        let name = target
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .ok_or_else(|| {
-                Error::Input(format!("--out {}: give a folder name", target.display()))
-            })?;
+        let (parent, name) = parent_and_name(target)?;
         let lock_path = parent.join(format!(".{name}.lock"));
         let lock = std::fs::OpenOptions::new()
             .create(true)
@@ -255,17 +259,7 @@ impl ResultsFolder {
                 target.display()
             )));
         }
-        let parent = match target.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        std::fs::create_dir_all(&parent).map_err(|e| input_error(&parent, &e))?;
-        let name = target
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .ok_or_else(|| {
-                Error::Input(format!("--out {}: give a folder name", target.display()))
-            })?;
+        let (parent, name) = parent_and_name(&target)?;
         let lock = FolderLock::take(&target, command)?;
         // under the lock, whatever a killed writer left is stale
         if let Ok(entries) = std::fs::read_dir(&parent) {
