@@ -325,13 +325,7 @@ pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> 
     if let Some(problem) = duplicate_entry(archive) {
         return Err(refuse(archive, problem));
     }
-    let file = std::fs::File::open(archive).map_err(|e| {
-        Error::Input(format!(
-            "{}: {}",
-            archive.display(),
-            crate::io_error_text(&e)
-        ))
-    })?;
+    let file = std::fs::File::open(archive).map_err(|e| crate::io_error(archive, &e))?;
     let mut zip = zip::ZipArchive::new(file)
         .map_err(|e| refuse(archive, format!("not a ZIP archive ({e})")))?;
     let mut declared: u64 = 0;
@@ -381,34 +375,16 @@ pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> 
     for (i, (name, is_dir)) in names.iter().enumerate() {
         let target = into.join(name);
         if *is_dir {
-            std::fs::create_dir_all(&target).map_err(|e| {
-                Error::Input(format!(
-                    "{}: {}",
-                    target.display(),
-                    crate::io_error_text(&e)
-                ))
-            })?;
+            std::fs::create_dir_all(&target).map_err(|e| crate::io_error(&target, &e))?;
             continue;
         }
         if let Some(parent) = target.parent() {
-            std::fs::create_dir_all(parent).map_err(|e| {
-                Error::Input(format!(
-                    "{}: {}",
-                    parent.display(),
-                    crate::io_error_text(&e)
-                ))
-            })?;
+            std::fs::create_dir_all(parent).map_err(|e| crate::io_error(parent, &e))?;
         }
         let mut entry = zip
             .by_index(i)
             .map_err(|e| refuse(archive, format!("entry {name:?}: {e}")))?;
-        let mut out = std::fs::File::create(&target).map_err(|e| {
-            Error::Input(format!(
-                "{}: {}",
-                target.display(),
-                crate::io_error_text(&e)
-            ))
-        })?;
+        let mut out = std::fs::File::create(&target).map_err(|e| crate::io_error(&target, &e))?;
         // the declared sizes may lie: count what is really inflated
         // one byte beyond the limit tells a larger entry; saturating, for a limit of u64::MAX
         let mut limited = (&mut entry).take((max_bytes - written).saturating_add(1));
@@ -510,7 +486,6 @@ pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<LoadedFmu, Error> {
             path.display()
         )));
     }
-    crate::check_input_file(path)?;
     let directory = private_folder()?;
     unpack(path, directory.path(), max_unpacked_bytes)?;
     let description_path = directory.path().join("modelDescription.xml");

@@ -53,12 +53,6 @@ pub fn steps(what: &str, start: f64, stop: f64, step: f64) -> Result<u64, Error>
             short_number(start)
         )));
     }
-    if !(step > 0.0 && step.is_finite()) {
-        return Err(Error::Input(format!(
-            "{what}: the step must be a positive finite number of seconds, got {}",
-            short_number(step)
-        )));
-    }
     let count = (stop - start) / step;
     if !(count <= MAX_STEPS as f64) {
         return Err(Error::Input(format!(

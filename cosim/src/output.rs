@@ -10,13 +10,16 @@
 //! replaced only when it is empty or marked as ours (its `.fes-ilc-results` file), so
 //! that `--out ~/Documents` cannot wipe a folder of the user's.
 
-use crate::{Error, io_error_text};
+use crate::{Error, io_error};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The file that marks a folder as a fes-ilc results folder: what wrote it and the files
 /// it holds, one per line.
 pub const MARKER: &str = ".fes-ilc-results";
+
+/// For a command with no input files to protect.
+pub const NO_INPUTS: &[&Path] = &[];
 
 /// Staging folders and partial files of this process, removed on SIGINT and SIGTERM.
 static LIVE: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
@@ -44,10 +47,6 @@ pub fn remove_live_outputs() {
     }
 }
 
-fn input_error(path: &Path, e: &std::io::Error) -> Error {
-    Error::Input(format!("{}: {}", path.display(), io_error_text(e)))
-}
-
 /// `path` made absolute and with its links resolved as far as it exists, so that two
 /// spellings of one file compare equal.
 fn resolved(path: &Path) -> PathBuf {
@@ -65,10 +64,18 @@ fn resolved(path: &Path) -> PathBuf {
     }
 }
 
+/// What an output is: a file, or a folder (which must also not hold an input).
+#[derive(Clone, Copy, PartialEq)]
+enum Output {
+    File,
+    Folder,
+}
+
 /// Refuse an output that is one of `inputs` or (for a folder) holds one of them.
-fn refuse_inputs(out: &Path, inputs: &[&Path], what: &str) -> Result<(), Error> {
+fn refuse_inputs<P: AsRef<Path>>(out: &Path, inputs: &[P], kind: Output) -> Result<(), Error> {
     let target = resolved(out);
     for input in inputs {
+        let input = input.as_ref();
         let input_path = resolved(input);
         if input_path == target {
             return Err(Error::Input(format!(
@@ -77,7 +84,7 @@ fn refuse_inputs(out: &Path, inputs: &[&Path], what: &str) -> Result<(), Error> 
                 input.display()
             )));
         }
-        if what == "folder" && input_path.starts_with(&target) {
+        if kind == Output::Folder && input_path.starts_with(&target) {
             return Err(Error::Input(format!(
                 "--out {}: holds the input {}; replacing the folder would destroy it",
                 out.display(),
@@ -91,7 +98,7 @@ fn refuse_inputs(out: &Path, inputs: &[&Path], what: &str) -> Result<(), Error> 
 /// Check that `out` may be written as a file: a new path or a regular file, none of the
 /// command's `inputs`. A device, a FIFO, a socket, a folder or a symbolic link is
 /// refused: replacing it would destroy it (a rename replaces `/dev/null` itself).
-pub fn check_output_file(out: &Path, inputs: &[&Path]) -> Result<(), Error> {
+pub fn check_output_file<P: AsRef<Path>>(out: &Path, inputs: &[P]) -> Result<(), Error> {
     if out.as_os_str().is_empty() {
         return Err(Error::Input("--out: give a file name".into()));
     }
@@ -116,7 +123,7 @@ pub fn check_output_file(out: &Path, inputs: &[&Path]) -> Result<(), Error> {
         }
         _ => {}
     }
-    refuse_inputs(out, inputs, "file")
+    refuse_inputs(out, inputs, Output::File)
 }
 
 /// The sibling `.<name>.<what>-<pid>` of `path`.
@@ -152,7 +159,7 @@ pub fn write_file_with(
     forget_live(&partial);
     written.map_err(|e| {
         let _ = std::fs::remove_file(&partial);
-        input_error(path, &e)
+        io_error(path, &e)
     })
 }
 
@@ -162,7 +169,7 @@ fn parent_and_name(target: &Path) -> Result<(PathBuf, String), Error> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    std::fs::create_dir_all(&parent).map_err(|e| input_error(&parent, &e))?;
+    std::fs::create_dir_all(&parent).map_err(|e| io_error(&parent, &e))?;
     let name = target
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -175,6 +182,9 @@ fn parent_and_name(target: &Path) -> Result<(PathBuf, String), Error> {
 /// holder; the operating system releases the lock when the holder ends, however it ends.
 pub struct FolderLock {
     _file: std::fs::File,
+    /// the folder holding the locked one, and the locked one's name
+    parent: PathBuf,
+    name: String,
 }
 
 impl FolderLock {
@@ -187,7 +197,7 @@ impl FolderLock {
             .read(true)
             .write(true)
             .open(&lock_path)
-            .map_err(|e| input_error(&lock_path, &e))?;
+            .map_err(|e| io_error(&lock_path, &e))?;
         match lock.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
@@ -202,12 +212,16 @@ impl FolderLock {
                     }
                 )));
             }
-            Err(std::fs::TryLockError::Error(e)) => return Err(input_error(&lock_path, &e)),
+            Err(std::fs::TryLockError::Error(e)) => return Err(io_error(&lock_path, &e)),
         }
         let mut holder = &lock;
         let _ = lock.set_len(0);
         let _ = write!(holder, "process {}: fes-ilc {command}", std::process::id());
-        Ok(FolderLock { _file: lock })
+        Ok(FolderLock {
+            _file: lock,
+            parent,
+            name,
+        })
     }
 }
 
@@ -217,7 +231,6 @@ impl FolderLock {
 pub struct ResultsFolder {
     target: PathBuf,
     staging: PathBuf,
-    files: Vec<String>,
     command: String,
     committed: bool,
     // held until the folder is committed or dropped
@@ -228,7 +241,11 @@ impl ResultsFolder {
     /// Begin writing the results folder `target` for `command` (its words, for the
     /// marker and for a refused second writer); `inputs` are the command's input files,
     /// which must not lie inside the folder.
-    pub fn begin(target: &Path, command: &str, inputs: &[&Path]) -> Result<ResultsFolder, Error> {
+    pub fn begin<P: AsRef<Path>>(
+        target: &Path,
+        command: &str,
+        inputs: &[P],
+    ) -> Result<ResultsFolder, Error> {
         if target.as_os_str().is_empty() {
             return Err(Error::Input("--out: give a folder name".into()));
         }
@@ -251,7 +268,7 @@ impl ResultsFolder {
             }
             _ => target.to_path_buf(),
         };
-        refuse_inputs(&target, inputs, "folder")?;
+        refuse_inputs(&target, inputs, Output::Folder)?;
         if target.is_dir() && !is_replaceable(&target)? {
             return Err(Error::Input(format!(
                 "--out {}: the folder holds files that fes-ilc did not write (it has no {MARKER}); \
@@ -259,10 +276,10 @@ impl ResultsFolder {
                 target.display()
             )));
         }
-        let (parent, name) = parent_and_name(&target)?;
         let lock = FolderLock::take(&target, command)?;
+        let (parent, name) = (&lock.parent, &lock.name);
         // under the lock, whatever a killed writer left is stale
-        if let Ok(entries) = std::fs::read_dir(&parent) {
+        if let Ok(entries) = std::fs::read_dir(parent) {
             for entry in entries.filter_map(|e| e.ok()) {
                 let file_name = entry.file_name().to_string_lossy().into_owned();
                 if file_name.starts_with(&format!(".{name}.partial-"))
@@ -273,12 +290,11 @@ impl ResultsFolder {
             }
         }
         let staging = sibling(&target, "partial");
-        std::fs::create_dir(&staging).map_err(|e| input_error(&staging, &e))?;
+        std::fs::create_dir(&staging).map_err(|e| io_error(&staging, &e))?;
         keep_live(&staging);
         Ok(ResultsFolder {
             target,
             staging,
-            files: Vec::new(),
             command: command.to_string(),
             committed: false,
             _lock: lock,
@@ -323,30 +339,29 @@ impl ResultsFolder {
     }
 
     fn swap_into(&mut self, target: &Path) -> Result<(), Error> {
-        let mut listing: Vec<String> = std::fs::read_dir(&self.staging)
-            .map_err(|e| input_error(&self.staging, &e))?
+        let mut files: Vec<String> = std::fs::read_dir(&self.staging)
+            .map_err(|e| io_error(&self.staging, &e))?
             .filter_map(|e| e.ok())
             .map(|e| e.file_name().to_string_lossy().into_owned())
             .collect();
-        listing.sort();
-        self.files = listing;
+        files.sort();
         let marker = format!(
             "written by fes-ilc {} {}\n{}\n",
             env!("CARGO_PKG_VERSION"),
             self.command,
-            self.files.join("\n")
+            files.join("\n")
         );
         write_file(&self.staging.join(MARKER), marker.as_bytes())?;
         let previous = sibling(target, "previous");
         let had_target = target.exists();
         if had_target {
-            std::fs::rename(target, &previous).map_err(|e| input_error(target, &e))?;
+            std::fs::rename(target, &previous).map_err(|e| io_error(target, &e))?;
         }
         if let Err(e) = std::fs::rename(&self.staging, target) {
             if had_target {
                 let _ = std::fs::rename(&previous, target);
             }
-            return Err(input_error(target, &e));
+            return Err(io_error(target, &e));
         }
         forget_live(&self.staging);
         self.committed = true;
@@ -368,7 +383,7 @@ impl Drop for ResultsFolder {
 
 /// Whether an existing folder may be replaced: it is empty, or it is ours.
 fn is_replaceable(folder: &Path) -> Result<bool, Error> {
-    let mut entries = std::fs::read_dir(folder).map_err(|e| input_error(folder, &e))?;
+    let mut entries = std::fs::read_dir(folder).map_err(|e| io_error(folder, &e))?;
     if entries.next().is_none() {
         return Ok(true);
     }
@@ -383,11 +398,11 @@ mod tests {
     fn a_committed_folder_holds_exactly_the_new_outputs() {
         let dir = tempfile::tempdir().unwrap();
         let target = dir.path().join("results");
-        let first = ResultsFolder::begin(&target, "test", &[]).unwrap();
+        let first = ResultsFolder::begin(&target, "test", NO_INPUTS).unwrap();
         std::fs::write(first.path().join("old.csv"), "1").unwrap();
         std::fs::write(first.path().join("kept.json"), "1").unwrap();
         first.commit().unwrap();
-        let second = ResultsFolder::begin(&target, "test", &[]).unwrap();
+        let second = ResultsFolder::begin(&target, "test", NO_INPUTS).unwrap();
         std::fs::write(second.path().join("kept.json"), "2").unwrap();
         // before the commit the target is as it was
         assert_eq!(
@@ -417,10 +432,10 @@ mod tests {
     fn a_folder_dropped_without_a_commit_leaves_the_target_as_it_was() {
         let dir = tempfile::tempdir().unwrap();
         let target = dir.path().join("results");
-        let first = ResultsFolder::begin(&target, "test", &[]).unwrap();
+        let first = ResultsFolder::begin(&target, "test", NO_INPUTS).unwrap();
         std::fs::write(first.path().join("signals.csv"), "good").unwrap();
         first.commit().unwrap();
-        let failed = ResultsFolder::begin(&target, "test", &[]).unwrap();
+        let failed = ResultsFolder::begin(&target, "test", NO_INPUTS).unwrap();
         std::fs::write(failed.path().join("signals.csv"), "half").unwrap();
         let staging = failed.path().to_path_buf();
         drop(failed);
@@ -435,8 +450,8 @@ mod tests {
     fn a_second_writer_is_refused_naming_the_first() {
         let dir = tempfile::tempdir().unwrap();
         let target = dir.path().join("results");
-        let first = ResultsFolder::begin(&target, "run a.toml", &[]).unwrap();
-        let e = ResultsFolder::begin(&target, "run b.toml", &[])
+        let first = ResultsFolder::begin(&target, "run a.toml", NO_INPUTS).unwrap();
+        let e = ResultsFolder::begin(&target, "run b.toml", NO_INPUTS)
             .err()
             .unwrap()
             .to_string();
@@ -449,7 +464,7 @@ mod tests {
             "{e}"
         );
         first.commit().unwrap();
-        ResultsFolder::begin(&target, "run b.toml", &[]).unwrap();
+        ResultsFolder::begin(&target, "run b.toml", NO_INPUTS).unwrap();
     }
 
     #[test]
@@ -458,7 +473,7 @@ mod tests {
         let mine = dir.path().join("documents");
         std::fs::create_dir(&mine).unwrap();
         std::fs::write(mine.join("thesis.tex"), "x").unwrap();
-        let e = ResultsFolder::begin(&mine, "paper", &[])
+        let e = ResultsFolder::begin(&mine, "paper", NO_INPUTS)
             .err()
             .unwrap()
             .to_string();
@@ -466,13 +481,13 @@ mod tests {
         assert!(mine.join("thesis.tex").exists());
         let file = dir.path().join("a.csv");
         std::fs::write(&file, "x").unwrap();
-        let e = ResultsFolder::begin(&file, "run", &[])
+        let e = ResultsFolder::begin(&file, "run", NO_INPUTS)
             .err()
             .unwrap()
             .to_string();
         assert!(e.contains("exists and is not a folder"), "{e}");
         let results = dir.path().join("results");
-        let first = ResultsFolder::begin(&results, "run", &[]).unwrap();
+        let first = ResultsFolder::begin(&results, "run", NO_INPUTS).unwrap();
         std::fs::write(first.path().join("system.toml"), "x").unwrap();
         first.commit().unwrap();
         let system = results.join("system.toml");
@@ -494,22 +509,22 @@ mod tests {
             .to_string();
         assert!(e.contains("is the input"), "{e}");
         assert!(check_output_file(&dir.path().join("new.csv"), &[&input]).is_ok());
-        assert!(check_output_file(&input, &[]).is_ok());
+        assert!(check_output_file(&input, NO_INPUTS).is_ok());
         assert!(
-            check_output_file(dir.path(), &[])
+            check_output_file(dir.path(), NO_INPUTS)
                 .unwrap_err()
                 .to_string()
                 .contains("folder")
         );
         #[cfg(unix)]
         {
-            let e = check_output_file(Path::new("/dev/null"), &[])
+            let e = check_output_file(Path::new("/dev/null"), NO_INPUTS)
                 .unwrap_err()
                 .to_string();
             assert!(e.contains("not a regular file"), "{e}");
             let link = dir.path().join("link.csv");
             std::os::unix::fs::symlink(&input, &link).unwrap();
-            let e = check_output_file(&link, &[]).unwrap_err().to_string();
+            let e = check_output_file(&link, NO_INPUTS).unwrap_err().to_string();
             assert!(e.contains("symbolic link"), "{e}");
         }
     }

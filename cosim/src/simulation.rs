@@ -300,20 +300,10 @@ impl LoadedSystem {
             std::collections::HashMap::new();
         for i in 0..system.spec.fmu.len() {
             let path = system.fmu_path(i);
-            let problem = match std::fs::metadata(&path) {
-                Err(_) => Some("does not exist"),
-                Ok(m) if m.is_dir() => Some("is a folder, not an FMU archive (.fmu)"),
-                Ok(m) if !m.is_file() => {
-                    Some("is not a regular file (a device, a FIFO or a socket)")
-                }
-                Ok(_) => None,
-            };
-            if let Some(problem) = problem {
+            // missing, a folder or not a regular file: named at the entry's line
+            if let Err(problem) = crate::check_input_file(&path) {
                 let entry = &system.spec.fmu[i];
-                return Err(system.error(
-                    entry.path.span(),
-                    format!("FMU file {} {problem}", path.display()),
-                ));
+                return Err(system.error(entry.path.span(), format!("FMU file {problem}")));
             }
             let key = path.canonicalize().unwrap_or_else(|_| path.clone());
             if let Some(shared) = unpacked.get(&key) {

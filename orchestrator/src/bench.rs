@@ -92,9 +92,7 @@ pub fn system_loading(fmu: &std::path::Path, sizes: &[usize]) -> Result<Vec<Syst
     let folder = tempfile::tempdir().map_err(|e| Error::Input(e.to_string()))?;
     let limit = cosim::archive::DEFAULT_MAX_UNPACKED_BYTES;
     // the systems are written elsewhere: the FMU by its absolute path
-    let fmu = fmu
-        .canonicalize()
-        .map_err(|e| Error::Input(format!("{}: {e}", fmu.display())))?;
+    let fmu = fmu.canonicalize().map_err(|e| cosim::io_error(fmu, &e))?;
     let mut out = Vec::new();
     for &n in sizes {
         let mut text =

@@ -387,7 +387,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             // refused before the benchmark runs, not after
             let folder = out
                 .as_ref()
-                .map(|out| ResultsFolder::begin(out, "bench", &[]))
+                .map(|out| ResultsFolder::begin(out, "bench", cosim::output::NO_INPUTS))
                 .transpose()?;
             let report = orchestrator::bench::run(&orchestrator::bench::BenchOptions {
                 system,
@@ -413,11 +413,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             ..
         } => {
             // the merged folder is written whole; it is none of the shard folders
-            let folder = ResultsFolder::begin(
-                &out,
-                "sweep merge",
-                &dirs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
-            )?;
+            let folder = ResultsFolder::begin(&out, "sweep merge", &dirs)?;
             let sweep = sweep
                 .map(|file| orchestrator::sweep::Sweep::load(&file, cli.max_unpacked_bytes))
                 .transpose()?;
@@ -558,13 +554,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             let inputs = loaded.input_files();
             let folder = out
                 .as_ref()
-                .map(|out| {
-                    ResultsFolder::begin(
-                        out,
-                        "convergence",
-                        &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
-                    )
-                })
+                .map(|out| ResultsFolder::begin(out, "convergence", &inputs))
                 .transpose()?;
             let gains = match (gains, range) {
                 (Some(g), None) => g,

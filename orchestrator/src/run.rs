@@ -27,7 +27,7 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
     let folder = ResultsFolder::begin(
         &command.out,
         &format!("run {}", command.system.display()),
-        &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+        &inputs,
     )?;
     let options = RunOptions {
         ordering: Some(command.ordering),

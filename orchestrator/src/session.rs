@@ -140,11 +140,7 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
     };
     // written whole when both runs have completed, or not at all
     let inputs = loaded.input_files();
-    let folder = cosim::output::ResultsFolder::begin(
-        &options.out,
-        "session",
-        &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
-    )?;
+    let folder = cosim::output::ResultsFolder::begin(&options.out, "session", &inputs)?;
     let mut runs = Vec::new();
     let mut step = f64::NAN;
     for (name, mode, gain) in [("pd", 0i64, None), ("pilc", 1, Some(options.gain))] {

@@ -7,11 +7,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{fes_ilc, fmu};
-
-fn s(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
+use common::{fes_ilc, fmu, mkfifo, s};
 
 /// fes-ilc with a deadline: a FIFO read would block it for ever.
 fn fes_ilc_within(args: &[&str], seconds: u64) -> (i32, String) {
@@ -41,21 +37,9 @@ fn fes_ilc_within(args: &[&str], seconds: u64) -> (i32, String) {
 fn a_device_a_fifo_or_a_folder_as_an_input_is_refused_before_it_is_read() {
     let dir = tempfile::tempdir().unwrap();
     let fifo = dir.path().join("system.toml");
-    assert!(
-        Command::new("mkfifo")
-            .arg(&fifo)
-            .status()
-            .unwrap()
-            .success()
-    );
+    mkfifo(&fifo);
     let fifo_fmu = dir.path().join("x.fmu");
-    assert!(
-        Command::new("mkfifo")
-            .arg(&fifo_fmu)
-            .status()
-            .unwrap()
-            .success()
-    );
+    mkfifo(&fifo_fmu);
     let out = dir.path().join("out");
     for (args, named, expected) in [
         (

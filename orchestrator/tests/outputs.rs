@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 mod common;
-use common::{fes_ilc, fmu, paper_system_text};
+use common::{fes_ilc, fmu, mkfifo, paper_system_text, s};
 
 /// The paper system with `trials` trials and the controller's gain `gain`, written to
 /// `dir/name`, with or without its [metrics] section.
@@ -27,6 +27,17 @@ fn system(dir: &Path, name: &str, trials: usize, gain: f64, metrics: bool) -> Pa
     path
 }
 
+/// Every file of `dir` with its bytes, by name.
+fn contents(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    names(dir)
+        .into_iter()
+        .map(|n| {
+            let bytes = std::fs::read(dir.join(&n)).unwrap();
+            (n, bytes)
+        })
+        .collect()
+}
+
 fn names(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(dir)
         .unwrap()
@@ -36,21 +47,11 @@ fn names(dir: &Path) -> Vec<String> {
     names
 }
 
-fn s(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
-
 #[test]
 fn a_device_a_fifo_or_a_link_given_as_out_is_refused_and_left_as_it_was() {
     let dir = tempfile::tempdir().unwrap();
     let fifo = dir.path().join("fifo");
-    assert!(
-        Command::new("mkfifo")
-            .arg(&fifo)
-            .status()
-            .unwrap()
-            .success()
-    );
+    mkfifo(&fifo);
     let kept = dir.path().join("kept.csv");
     std::fs::write(&kept, "mine").unwrap();
     let link = dir.path().join("link.csv");
@@ -151,13 +152,7 @@ fn a_failed_command_leaves_the_earlier_results_as_they_were() {
     let out = dir.path().join("D");
     let good = fes_ilc(&["run", s(&paper), "--out", s(&out)]);
     assert_eq!(good.code, 0, "{}", good.stderr);
-    let before: Vec<(String, Vec<u8>)> = names(&out)
-        .into_iter()
-        .map(|n| {
-            let bytes = std::fs::read(out.join(&n)).unwrap();
-            (n, bytes)
-        })
-        .collect();
+    let before = contents(&out);
     assert!(
         before
             .iter()
@@ -181,13 +176,7 @@ fn a_failed_command_leaves_the_earlier_results_as_they_were() {
     );
     // the failed run's record is beside it, in a folder of its own
     assert!(dir.path().join("D.failed").join("signals.csv").is_file());
-    let after: Vec<(String, Vec<u8>)> = names(&out)
-        .into_iter()
-        .map(|n| {
-            let bytes = std::fs::read(out.join(&n)).unwrap();
-            (n, bytes)
-        })
-        .collect();
+    let after = contents(&out);
     assert!(before == after, "the failed run changed {}", out.display());
     // and simulate: a failing step leaves the earlier CSV
     let controller = fmu("FesController");

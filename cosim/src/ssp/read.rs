@@ -228,20 +228,7 @@ pub fn read(path: &Path, max_unpacked_bytes: u64) -> Result<System, Error> {
     } else {
         (path.to_path_buf(), path.display().to_string(), None)
     };
-    let length = crate::check_input_file(&ssd_path)?;
-    if length > crate::MAX_TEXT_INPUT_BYTES {
-        return Err(Error::Input(format!(
-            "{label}: is larger than {} MiB, more than any description fes-ilc reads",
-            crate::MAX_TEXT_INPUT_BYTES >> 20
-        )));
-    }
-    let bytes = std::fs::read(&ssd_path).map_err(|e| {
-        Error::Input(format!(
-            "{}: {}",
-            ssd_path.display(),
-            crate::io_error_text(&e)
-        ))
-    })?;
+    let bytes = crate::read_input_bytes(&ssd_path, &label)?;
     let text = String::from_utf8(bytes).map_err(|e| {
         Error::Input(format!(
             "{label}: not UTF-8 (byte {} is invalid)",

@@ -79,13 +79,7 @@ fn unwritable(document: &Node, file: &Path) -> Result<(), Error> {
 pub fn export(loaded: &LoadedSystem, options: &RunOptions, out: &Path) -> Result<Exported, Error> {
     // never over the system itself, one of its FMUs, a device, a FIFO or a link
     let inputs = loaded.input_files();
-    crate::output::check_output_file(
-        out,
-        &inputs
-            .iter()
-            .map(std::path::PathBuf::as_path)
-            .collect::<Vec<_>>(),
-    )?;
+    crate::output::check_output_file(out, &inputs)?;
     let system = &loaded.system;
     let spec = &system.spec;
     let descriptions = loaded.descriptions();

@@ -156,14 +156,7 @@ pub fn run(options: &PaperOptions) -> Result<PaperOutcome, Error> {
     // written whole into the output folder when every scenario has run, or not at all
     let mut inputs = loaded.input_files();
     inputs.extend(options.tables.iter().cloned());
-    let folder = cosim::output::ResultsFolder::begin(
-        &options.out,
-        "paper",
-        &inputs
-            .iter()
-            .map(std::path::PathBuf::as_path)
-            .collect::<Vec<_>>(),
-    )?;
+    let folder = cosim::output::ResultsFolder::begin(&options.out, "paper", &inputs)?;
     let out = folder.path().to_path_buf();
     // the trial structure is the controller's: its trialDuration in force, at the step
     // of this run; the system's own trial_duration (which sets the stop time) must agree

@@ -122,3 +122,17 @@ pub fn fes_ilc(args: &[&str]) -> Outcome {
         stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
     }
 }
+
+/// A path as the &str that fes-ilc's arguments take.
+pub fn s(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+/// A FIFO at `path` (Debian's mkfifo).
+pub fn mkfifo(path: &Path) {
+    assert!(
+        Command::new("mkfifo").arg(path).status().unwrap().success(),
+        "mkfifo {}",
+        path.display()
+    );
+}
