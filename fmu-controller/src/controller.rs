@@ -8,6 +8,7 @@
 //! sample index is derived from the communication point by rounding, never by
 //! accumulating time.
 
+use crate::active_set::{ActiveBound, Status};
 use crate::lead_compensator::{LeadCompensator, LeadGains};
 use crate::learning::{LearningLaw, QFilter};
 use crate::lifted::{Law, ModelBasedLaw, Weights};
@@ -187,6 +188,10 @@ pub struct Runtime {
     /// after a state restore, from the parameters: they are not part of the state)
     #[serde(skip)]
     pub model_based: Option<Box<ModelBasedLaw>>,
+    /// the bounds active at the last solved constrained update: the next one's warm
+    /// start (part of the state, so that a restored run solves as the original did)
+    #[serde(default)]
+    pub constrained_active: Vec<ActiveBound>,
 }
 
 /// Values of the outputs at the current communication point.
@@ -435,6 +440,7 @@ impl Runtime {
             velocities: vec![0.0; samples],
             law_velocity_limit: (p.velocity_limit > 0.0).then_some(p.velocity_limit),
             model_based,
+            constrained_active: Vec::new(),
         };
         if let Some(c) = constraint {
             runtime.set_constraint(c);
@@ -660,14 +666,23 @@ impl FesController {
                                 &r.velocities,
                                 p.max_stimulation,
                                 limit,
+                                &r.constrained_active,
                             );
                             events.log(|| {
                                 format!(
-                                    "trial {trial}: constrained update {} in {} iterations (velocity limit {limit} m/s)",
-                                    if outcome.solved { "solved" } else { "not solved: no change" },
-                                    outcome.iterations
+                                    "trial {trial}: constrained update {} in {} steps, {} bounds active (velocity limit {limit} m/s)",
+                                    match outcome.status {
+                                        Status::Solved => "solved",
+                                        Status::Infeasible => "infeasible: no change",
+                                        Status::BudgetExceeded => "not finished within its step budget: no change, left for the next trial",
+                                    },
+                                    outcome.steps,
+                                    outcome.active.len(),
                                 )
                             });
+                            if outcome.solved() {
+                                r.constrained_active = outcome.active;
+                            }
                             change
                         } else {
                             m.change(&r.errors)

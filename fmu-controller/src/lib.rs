@@ -4,7 +4,8 @@
 //! * [`lead_compensator`]: the feedback lead/PD of eqs 6 to 8, discretised at h.
 //! * [`learning`]: the P-ILC update of eq 10 with its Q filter (eq 13) and phase lead.
 //! * [`lifted`]: the lifted model of the nominal loop and the model-based learning
-//!   laws (norm-optimal, gradient, constrained norm-optimal with Clarabel).
+//!   laws (norm-optimal, gradient, constrained norm-optimal).
+//! * [`active_set`]: the constrained law's QP solver (dual active set, H factored once).
 //! * [`velocity_constraint`]: the learning velocity constraint, eqs 15 to 19.
 //! * [`plant_model`]: the controller's nominal plant model and its one-step position
 //!   prediction (the `predicted` feedthrough, for masters of any ordering).
@@ -13,6 +14,7 @@
 //! * [`variables`]: the FMI variable table.
 #![forbid(unsafe_code)]
 
+pub mod active_set;
 pub mod closed_loop;
 pub mod controller;
 pub mod lead_compensator;

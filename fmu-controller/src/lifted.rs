@@ -1,6 +1,6 @@
 //! The lifted (trial-long) model of the controller's nominal closed loop, and the
 //! model-based learning laws built on it: norm-optimal, gradient (adjoint) and
-//! constrained norm-optimal ILC.
+//! constrained norm-optimal ILC (its QP solved by [`crate::active_set`]).
 //!
 //! Over one trial of N samples from rest, the loop (lead/PD on r + U - y, the nominal
 //! plant `plantModel.*`, stimulation = PD output, the saturation and SAT left out) is
@@ -10,6 +10,7 @@
 //! invariant and starts from rest), built from one impulse response; a test checks
 //! every column against its own simulation. Between trials e_{k+1} = e_k - G dU.
 
+use crate::active_set::{ActiveBound, Budget, RowBoundedQp, Status};
 use crate::controller::Parameters;
 use crate::lead_compensator::LeadCompensator;
 use fes_plant::plant::DiscretePlant;
@@ -156,14 +157,43 @@ pub struct ModelBasedLaw {
     gain: DMatrix<f64>,
     /// the Hessian of the norm-optimal objective (constrained law)
     hessian: DMatrix<f64>,
+    /// the constrained law's QP, factored once
+    qp: Option<RowBoundedQp>,
     weights: Weights,
 }
 
-/// What a constrained update asked of the solver.
+/// Clarabel's solution of a constrained update: as it returns it, and polished on its
+/// active set (`None` when the polished solution fails its checks).
+#[cfg(any(test, feature = "reference-solver"))]
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferenceSolution {
+    pub raw: DVector<f64>,
+    pub polished: Option<DVector<f64>>,
+}
+
+/// How a constrained update went.
 #[derive(Clone, Debug, PartialEq)]
 pub struct QpOutcome {
-    pub solved: bool,
-    pub iterations: u32,
+    pub status: Status,
+    /// the solver's steps (one bound added or dropped each)
+    pub steps: u32,
+    /// the active bounds of the solution (the next update's warm start)
+    pub active: Vec<ActiveBound>,
+}
+
+impl QpOutcome {
+    pub fn solved(&self) -> bool {
+        self.status == Status::Solved
+    }
+}
+
+/// The most solver steps one constrained update may take: four for each of the 2 N
+/// bounded rows. The Table 4b run takes at most a few dozen; the worst-case step cost
+/// (documentation.html) is measured by `fes-ilc bench` at this budget.
+pub fn constrained_budget(samples: usize) -> Budget {
+    Budget {
+        steps: 8 * samples as u32 + 16,
+    }
 }
 
 impl ModelBasedLaw {
@@ -187,21 +217,32 @@ impl ModelBasedLaw {
         let hessian = weights.error * g.transpose() * g
             + weights.change * DMatrix::identity(n, n)
             + weights.stimulation_change * gs.transpose() * gs;
+        let singular = || {
+            "the norm-optimal law needs changeWeight > 0 (or a lifted model of full rank): its Hessian is singular"
+                .to_string()
+        };
         let gain = match law {
             Law::NormOptimal | Law::Constrained => {
-                let cholesky = hessian.clone().cholesky().ok_or_else(|| {
-                    "the norm-optimal law needs changeWeight > 0 (or a lifted model of full rank): its Hessian is singular"
-                        .to_string()
-                })?;
+                let cholesky = hessian.clone().cholesky().ok_or_else(singular)?;
                 cholesky.solve(&(weights.error * g.transpose()))
             }
             _ => DMatrix::zeros(0, 0),
+        };
+        // the constrained law's QP: H factored once, the bounded rows [G_s; G_v]
+        let qp = if law == Law::Constrained {
+            let mut rows = DMatrix::zeros(2 * n, n);
+            rows.rows_mut(0, n).copy_from(&model.stimulation);
+            rows.rows_mut(n, n).copy_from(&model.velocity);
+            Some(RowBoundedQp::new(&hessian, rows).map_err(|_| singular())?)
+        } else {
+            None
         };
         Ok(ModelBasedLaw {
             law,
             model,
             gain,
             hessian,
+            qp,
             weights,
         })
     }
@@ -220,10 +261,21 @@ impl ModelBasedLaw {
         }
     }
 
+    /// The QP's linear term for the error of trial k: -(q G' e).
+    fn linear_term(&self, error: &[f64]) -> DVector<f64> {
+        -(self.weights.error
+            * self
+                .model
+                .position
+                .tr_mul(&DVector::from_column_slice(error)))
+    }
+
     /// The constrained change: min 1/2 dU' H dU - (q G' e)' dU subject to
-    /// |s_k + G_s dU| <= stimulation_limit and |v_k + G_v dU| <= velocity_limit,
-    /// solved with Clarabel. When the problem is infeasible (trial k itself broke a
-    /// bound the model cannot undo) the change is 0.
+    /// |s_k + G_s dU| <= stimulation_limit and |v_k + G_v dU| <= velocity_limit, solved by
+    /// the dual active-set method of [`crate::active_set`] on H factored once,
+    /// warm-started from `warm` (the previous update's active bounds). When the problem
+    /// is infeasible (trial k itself broke a bound the model cannot undo), or the solver
+    /// runs out of its step budget, the change is 0.
     pub fn constrained_change(
         &self,
         error: &[f64],
@@ -231,14 +283,68 @@ impl ModelBasedLaw {
         velocity: &[f64],
         stimulation_limit: f64,
         velocity_limit: f64,
+        warm: &[ActiveBound],
     ) -> (DVector<f64>, QpOutcome) {
+        let n = error.len();
+        let Some(qp) = &self.qp else {
+            let outcome = QpOutcome {
+                status: Status::Infeasible,
+                steps: 0,
+                active: Vec::new(),
+            };
+            return (DVector::zeros(n), outcome);
+        };
+        let (mut lower, mut upper) = (Vec::with_capacity(2 * n), Vec::with_capacity(2 * n));
+        for (value, limit) in stimulation
+            .iter()
+            .map(|s| (s, stimulation_limit))
+            .chain(velocity.iter().map(|v| (v, velocity_limit)))
+        {
+            lower.push(-limit - value);
+            upper.push(limit - value);
+        }
+        let solution = qp.solve(
+            &self.linear_term(error),
+            &lower,
+            &upper,
+            warm,
+            constrained_budget(n),
+        );
+        let outcome = QpOutcome {
+            status: solution.status,
+            steps: solution.steps,
+            active: solution.active,
+        };
+        if outcome.solved() && solution.x.iter().all(|x| x.is_finite()) {
+            (solution.x, outcome)
+        } else {
+            (DVector::zeros(n), outcome)
+        }
+    }
+
+    /// The objective 1/2 dU' H dU + c' dU of a change, for comparing solutions.
+    pub fn constrained_objective(&self, error: &[f64], change: &DVector<f64>) -> f64 {
+        0.5 * change.dot(&(&self.hessian * change)) + self.linear_term(error).dot(change)
+    }
+
+    /// The same constrained change solved from scratch by Clarabel's interior-point
+    /// method (and polished on its active set): the reference the tests and the
+    /// benchmark compare the active-set solver with.
+    #[cfg(any(test, feature = "reference-solver"))]
+    pub fn reference_constrained_change(
+        &self,
+        error: &[f64],
+        stimulation: &[f64],
+        velocity: &[f64],
+        stimulation_limit: f64,
+        velocity_limit: f64,
+    ) -> Option<ReferenceSolution> {
         use clarabel::algebra::CscMatrix;
         use clarabel::solver::{
             DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
         };
         let n = error.len();
-        let e = DVector::from_column_slice(error);
-        let linear = -(self.weights.error * self.model.position.transpose() * e);
+        let linear = self.linear_term(error);
         let upper = |m: &DMatrix<f64>| {
             let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
             for j in 0..m.ncols() {
@@ -279,36 +385,94 @@ impl ModelBasedLaw {
         b.extend(stimulation.iter().map(|s| stimulation_limit + s));
         b.extend(velocity.iter().map(|v| velocity_limit - v));
         b.extend(velocity.iter().map(|v| velocity_limit + v));
+        // tolerances tightened from Clarabel's defaults (1e-8), which leave the solution
+        // up to 1e-2 relative off on these problems (H's smallest eigenvalues are
+        // changeWeight = 1e-5)
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
+            .tol_gap_abs(1e-11)
+            .tol_gap_rel(1e-11)
+            .tol_feas(1e-11)
+            .max_iter(400)
             .build()
-            .expect("the default settings are valid");
+            .ok()?;
         let cones = [SupportedConeT::NonnegativeConeT(4 * n)];
         let p = upper(&self.hessian);
-        let Ok(mut solver) = DefaultSolver::new(&p, linear.as_slice(), &a, &b, &cones, settings)
-        else {
-            return (
-                DVector::zeros(n),
-                QpOutcome {
-                    solved: false,
-                    iterations: 0,
-                },
-            );
-        };
+        let mut solver =
+            DefaultSolver::new(&p, linear.as_slice(), &a, &b, &cones, settings).ok()?;
         solver.solve();
         let solved = matches!(
             solver.solution.status,
             SolverStatus::Solved | SolverStatus::AlmostSolved
         );
-        let outcome = QpOutcome {
-            solved,
-            iterations: solver.solution.iterations,
-        };
-        if solved && solver.solution.x.iter().all(|x| x.is_finite()) {
-            (DVector::from_vec(solver.solution.x.clone()), outcome)
-        } else {
-            (DVector::zeros(n), outcome)
+        if !(solved && solver.solution.x.iter().all(|x| x.is_finite())) {
+            return None;
         }
+        let raw = DVector::from_vec(solver.solution.x.clone());
+        // polished on Clarabel's active set (as OSQP polishes): the equality-constrained
+        // QP of the bounds Clarabel finds tight, solved exactly by LU of its KKT matrix.
+        // The interior point's own accuracy leaves the solution uncertain by up to about
+        // 2.5e-4 relative along H's flattest directions (eigenvalues near changeWeight);
+        // the polished one is exact to rounding once its active set is right: every
+        // bound kept, every multiplier >= 0
+        let dense = DMatrix::from_fn(4 * n, n, |i, j| {
+            let (m, sign) = blocks[i / n];
+            sign * m[(i % n, j)]
+        });
+        let slack = DVector::from_column_slice(&b) - &dense * &raw;
+        let scale = |i: usize| {
+            if i < 2 * n {
+                stimulation_limit
+            } else {
+                velocity_limit
+            }
+        };
+        // a bound is active where its multiplier exceeds its slack (complementarity);
+        // where the set so found leaves a bound broken, or a multiplier negative, the
+        // set is corrected one bound at a time (a primal active-set refinement on the
+        // full KKT matrix, at most 4 N corrections)
+        let dual = &solver.solution.z;
+        let mut tight: Vec<usize> = (0..4 * n)
+            .filter(|&i| dual[i] > slack[i].max(0.0))
+            .collect();
+        let mut polished = None;
+        for _ in 0..4 * n {
+            let q = tight.len();
+            let mut kkt = DMatrix::zeros(n + q, n + q);
+            kkt.view_mut((0, 0), (n, n)).copy_from(&self.hessian);
+            let mut rhs = DVector::zeros(n + q);
+            rhs.rows_mut(0, n).copy_from(&(-&linear));
+            for (k, &i) in tight.iter().enumerate() {
+                for j in 0..n {
+                    kkt[(n + k, j)] = dense[(i, j)];
+                    kkt[(j, n + k)] = dense[(i, j)];
+                }
+                rhs[n + k] = b[i];
+            }
+            let Some(solution) = kkt.lu().solve(&rhs) else {
+                break;
+            };
+            let x = solution.rows(0, n).into_owned();
+            let lowest = (0..q).min_by(|&k, &l| solution[n + k].total_cmp(&solution[n + l]));
+            if let Some(k) = lowest.filter(|&k| solution[n + k] < -1e-12) {
+                tight.remove(k);
+                continue;
+            }
+            let residual = DVector::from_column_slice(&b) - &dense * &x;
+            let broken = (0..4 * n)
+                .filter(|i| !tight.contains(i))
+                .map(|i| (i, -residual[i] / scale(i)))
+                .filter(|(_, v)| *v > 1e-10)
+                .max_by(|a, b| a.1.total_cmp(&b.1));
+            match broken {
+                Some((i, _)) => tight.push(i),
+                None => {
+                    polished = x.iter().all(|v| v.is_finite()).then_some(x);
+                    break;
+                }
+            }
+        }
+        Some(ReferenceSolution { raw, polished })
     }
 }
 
@@ -397,8 +561,8 @@ mod tests {
         let e: Vec<f64> = (0..N).map(|i| 2e-3 * (i as f64 / 30.0).sin()).collect();
         let (s0, v0) = (vec![0.0; N], vec![0.0; N]);
         // loose bounds: the unconstrained solution
-        let (du, outcome) = law.constrained_change(&e, &s0, &v0, 1e6, 1e6);
-        assert!(outcome.solved);
+        let (du, outcome) = law.constrained_change(&e, &s0, &v0, 1e6, 1e6, &[]);
+        assert!(outcome.solved());
         let free = law.change(&e);
         assert!(
             (&du - &free).amax() <= 1e-6 * free.amax(),
@@ -411,8 +575,8 @@ mod tests {
             0.5 * (&law.model.stimulation * &free).amax(),
             0.5 * (&law.model.velocity * &free).amax(),
         );
-        let (du, outcome) = law.constrained_change(&e, &s0, &v0, limit_s, limit_v);
-        assert!(outcome.solved);
+        let (du, outcome) = law.constrained_change(&e, &s0, &v0, limit_s, limit_v, &[]);
+        assert!(outcome.solved());
         let s = &law.model.stimulation * &du;
         let v = &law.model.velocity * &du;
         assert!(s.amax() <= limit_s * (1.0 + 1e-6), "{}", s.amax());
