@@ -25,7 +25,9 @@
 //! # Ok(())
 //! # }
 //! ```
-#![forbid(unsafe_code)]
+// unsafe code only where the operating system is called for a real-time run (the
+// monotonic clock, absolute sleeps, memory locking, the scheduler: `realtime`)
+#![deny(unsafe_code)]
 
 pub mod archive;
 pub mod csv;
@@ -35,6 +37,7 @@ pub mod master;
 pub mod metrics;
 pub mod model_description;
 pub mod output;
+pub mod realtime;
 pub mod simulate;
 pub mod simulation;
 pub mod ssp;

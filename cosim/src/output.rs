@@ -233,6 +233,8 @@ pub struct ResultsFolder {
     staging: PathBuf,
     command: String,
     committed: bool,
+    /// a real-time run's record: kept when the folder is dropped without a commit
+    keep_unfinished: bool,
     // held until the folder is committed or dropped
     _lock: FolderLock,
 }
@@ -245,6 +247,28 @@ impl ResultsFolder {
         target: &Path,
         command: &str,
         inputs: &[P],
+    ) -> Result<ResultsFolder, Error> {
+        Self::begin_as(target, command, inputs, false)
+    }
+
+    /// Begin a real-time run's folder: its record streams into `<target>.unfinished`, a
+    /// visible folder beside the target that is kept whatever happens to the process
+    /// (killed, out of power), with its `UNFINISHED` file naming the last point on disk;
+    /// only a finished run is swapped in for the target. An earlier `.unfinished` folder
+    /// is never replaced: the run is refused until the user has moved it away.
+    pub fn begin_streaming<P: AsRef<Path>>(
+        target: &Path,
+        command: &str,
+        inputs: &[P],
+    ) -> Result<ResultsFolder, Error> {
+        Self::begin_as(target, command, inputs, true)
+    }
+
+    fn begin_as<P: AsRef<Path>>(
+        target: &Path,
+        command: &str,
+        inputs: &[P],
+        streaming: bool,
     ) -> Result<ResultsFolder, Error> {
         if target.as_os_str().is_empty() {
             return Err(Error::Input("--out: give a folder name".into()));
@@ -289,16 +313,36 @@ impl ResultsFolder {
                 }
             }
         }
-        let staging = sibling(&target, "partial");
+        let staging = if streaming {
+            let unfinished = target.with_file_name(format!("{name}.unfinished"));
+            if std::fs::symlink_metadata(&unfinished).is_ok() {
+                return Err(Error::Input(format!(
+                    "{}: holds an earlier real-time run that did not finish (its {} file names its last point on disk); move it away or remove it first",
+                    unfinished.display(),
+                    crate::realtime::UNFINISHED
+                )));
+            }
+            unfinished
+        } else {
+            sibling(&target, "partial")
+        };
         std::fs::create_dir(&staging).map_err(|e| io_error(&staging, &e))?;
-        keep_live(&staging);
+        if !streaming {
+            keep_live(&staging);
+        }
         Ok(ResultsFolder {
             target,
             staging,
             command: command.to_string(),
             committed: false,
+            keep_unfinished: streaming,
             _lock: lock,
         })
+    }
+
+    /// Remove what was written (a real-time run refused before its first point).
+    pub fn discard(mut self) {
+        self.keep_unfinished = false;
     }
 
     /// Where the command writes its outputs until the commit.
@@ -374,7 +418,7 @@ impl ResultsFolder {
 
 impl Drop for ResultsFolder {
     fn drop(&mut self) {
-        if !self.committed {
+        if !self.committed && !self.keep_unfinished {
             let _ = std::fs::remove_dir_all(&self.staging);
             forget_live(&self.staging);
         }

@@ -391,7 +391,7 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
             log::info!("the FMU ended the simulation at t = {last}");
             true
         }
-        RunEnd::Failed { .. } => false,
+        RunEnd::Failed { .. } | RunEnd::Stopped { .. } => false,
     };
     let result = SimulationResult {
         names: recording.names,

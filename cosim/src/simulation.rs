@@ -719,6 +719,54 @@ impl LoadedSystem {
         options: &RunOptions,
         observers: &mut [&mut dyn Observer],
     ) -> Result<RunResult, Error> {
+        self.run_initialised_paced(slaves, options, observers, None)
+    }
+
+    /// The system's safe inputs (`safe_inputs`), checked: each a Real input of its FMU.
+    pub fn safe_inputs(&self) -> Result<Vec<(String, VariableRef, f64)>, Error> {
+        let system = &self.system;
+        let descriptions: Vec<&ModelDescription> =
+            self.fmus.iter().map(|f| &f.description).collect();
+        let mut safe = Vec::new();
+        for (name, value) in &system.spec.safe_inputs {
+            let e = system.endpoint(name.get_ref(), name.span(), &descriptions)?;
+            let v = &descriptions[e.component].variables[e.variable];
+            if v.causality != Causality::Input || exchanged_as(v.kind) != VariableType::Real {
+                return Err(system.error(
+                    name.span(),
+                    format!("safe_inputs: {} is not a Real input", name.get_ref()),
+                ));
+            }
+            if !value.get_ref().is_finite() {
+                return Err(system.error(
+                    value.span(),
+                    format!("safe_inputs: {} must be a finite number", name.get_ref()),
+                ));
+            }
+            safe.push((
+                name.get_ref().trim().to_string(),
+                VariableRef {
+                    slave: e.component,
+                    kind: VariableType::Real,
+                    vr: v.value_reference,
+                },
+                *value.get_ref(),
+            ));
+        }
+        Ok(safe)
+    }
+
+    /// The same, each point paced by `pacer` (a real-time run). A run the pacer stops
+    /// ([`RunEnd::Stopped`]) sets the system's safe inputs, reads them back and
+    /// terminates every FMU; its message says what was set.
+    pub fn run_initialised_paced(
+        &self,
+        slaves: Vec<FmuSlave>,
+        options: &RunOptions,
+        observers: &mut [&mut dyn Observer],
+        pacer: Option<&mut dyn crate::master::Pacer>,
+    ) -> Result<RunResult, Error> {
+        let safe = self.safe_inputs()?;
         let (start, _, step, steps) = self.timing(options)?;
         let r = &self.resolved;
         let mut observed = r.observed.clone();
@@ -741,8 +789,32 @@ impl LoadedSystem {
             times: None,
         };
         let started = std::time::Instant::now();
-        let end = execution.run(&config, observers);
+        let mut end = execution.run_paced(&config, observers, pacer);
         let stepping_seconds = started.elapsed().as_secs_f64();
+        if let RunEnd::Stopped { message, .. } = &mut end {
+            let mut done = Vec::new();
+            for (name, v, value) in &safe {
+                let slave = &mut execution.slaves[v.slave];
+                let mut back = [f64::NAN];
+                let result = slave
+                    .set_numbers(v.kind, &[v.vr], &[*value])
+                    .and_then(|_| slave.get_numbers(v.kind, &[v.vr], &mut back));
+                done.push(match result {
+                    Ok(()) => format!(
+                        "{name} = {} (read back {})",
+                        fmi_boundary::model::short_number(*value),
+                        fmi_boundary::model::short_number(back[0])
+                    ),
+                    Err(e) => format!("{name}: could not be set ({})", e.message),
+                });
+            }
+            execution.terminate();
+            message.push_str(&if done.is_empty() {
+                "; no safe_inputs in the system; every FMU terminated".to_string()
+            } else {
+                format!("; set {} and terminated every FMU", done.join(", "))
+            });
+        }
         // fmi2Terminate after a completed run or one the FMU ended; after a failure the
         // instances are in the error state, from which FMI 2.0 allows only
         // fmi2FreeInstance (or a reset)

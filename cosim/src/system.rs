@@ -111,6 +111,11 @@ pub struct SystemFile {
     pub record: Vec<Spanned<String>>,
     pub fmu: Vec<FmuEntry>,
     pub metrics: Option<TrialMetrics>,
+    /// inputs the master sets when it stops a run that the FMUs did not fail (a
+    /// real-time overrun under `--on-overrun stop`), before every FMU is terminated:
+    /// `"plant.stimulation" = 0.0`, so that the stimulator is left at rest
+    #[serde(default)]
+    pub safe_inputs: BTreeMap<Spanned<String>, Spanned<f64>>,
 }
 
 /// A parsed system description with the text it came from, for line numbers.

@@ -88,6 +88,8 @@ enum Command {
         /// instead of the dependency order (Gauss-Seidel)
         #[arg(long)]
         jacobi: bool,
+        #[command(flatten)]
+        real_time: RealTimeArgs,
     },
     /// Simulate one FMU alone, as fmpy's simulate_fmu does
     #[command(
@@ -212,6 +214,8 @@ enum Command {
         /// Take every input from the previous step's outputs (as libcosim does)
         #[arg(long)]
         jacobi: bool,
+        #[command(flatten)]
+        real_time: RealTimeArgs,
     },
     /// Systems in SSP 1.0, the format other co-simulation tools read (fes-ilc run reads .ssp too)
     #[command(
@@ -221,6 +225,50 @@ enum Command {
         #[command(subcommand)]
         action: SspAction,
     },
+}
+
+/// Pacing to the wall clock (`run` and `session`).
+#[derive(Args, Clone, Debug)]
+struct RealTimeArgs {
+    /// Pace the communication points to the wall clock: point k no earlier than
+    /// start + k h / F; writes timing.csv (each point's deadline, lateness and compute
+    /// time) and timing.json (p50, p99, p99.9 and max, overruns, the achieved factor)
+    #[arg(long)]
+    real_time: bool,
+    /// F: simulated seconds per wall-clock second
+    #[arg(long, default_value_t = 1.0, requires = "real_time")]
+    real_time_factor: f64,
+    /// What a point whose compute ends after the next point's deadline does: continue
+    /// (counted), or stop the run as a fault does (the system's safe_inputs set, every
+    /// FMU terminated, exit status 1 naming the point)
+    #[arg(long, value_enum, default_value = "continue", requires = "real_time")]
+    on_overrun: OverrunArg,
+    /// Lock the memory and take the real-time scheduler (SCHED_FIFO 80) where the
+    /// process may; where it may not, it says so once and goes on
+    #[arg(long, requires = "real_time")]
+    real_time_priority: bool,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum OverrunArg {
+    Continue,
+    Stop,
+}
+
+impl RealTimeArgs {
+    fn options(&self) -> Option<orchestrator::run::RealTime> {
+        self.real_time.then(|| orchestrator::run::RealTime {
+            pacing: cosim::realtime::PacingOptions {
+                factor: self.real_time_factor,
+                on_overrun: match self.on_overrun {
+                    OverrunArg::Continue => cosim::realtime::OnOverrun::Continue,
+                    OverrunArg::Stop => cosim::realtime::OnOverrun::Stop,
+                },
+                ..Default::default()
+            },
+            priority: self.real_time_priority,
+        })
+    }
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -345,6 +393,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             out,
             step,
             jacobi,
+            real_time,
         } => orchestrator::run::run(&orchestrator::run::RunCommand {
             system,
             out,
@@ -352,6 +401,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             ordering: ordering(jacobi),
             logging_on,
             max_unpacked_bytes: cli.max_unpacked_bytes,
+            real_time: real_time.options(),
         }),
         Command::Simulate {
             fmu,
@@ -523,6 +573,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             out,
             gain,
             jacobi,
+            real_time,
         } => {
             let system = system
                 .unwrap_or_else(|| default_paper_system().with_file_name("session-fatigue.toml"));
@@ -532,6 +583,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 gain,
                 ordering: ordering(jacobi),
                 max_unpacked_bytes: cli.max_unpacked_bytes,
+                real_time: real_time.options(),
             })?;
             print!("{}", orchestrator::session::report(&session));
             println!("wrote {}", out.display());

@@ -1,6 +1,10 @@
 //! `fes-ilc run SYSTEM`: run any system description (TOML or SSP) once and write its
 //! observed signals (signals.csv) and, where the system names them, its per-trial
 //! metrics (trials.json), both through observers of the one run.
+//!
+//! With `--real-time` the run is paced to the wall clock ([`cosim::realtime`]): the
+//! record streams to disk as it goes (signals.csv, timing.csv) in `OUT.unfinished`, and
+//! the run's timing summary goes to timing.json and stderr.
 
 use cosim::master::{Observer, Ordering, Recorder, RunEnd};
 use cosim::metrics::{TrialObserver, TrialSignals};
@@ -8,7 +12,9 @@ use cosim::output::ResultsFolder;
 use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::System;
 use cosim::{Error, write_atomically};
-use std::path::PathBuf;
+use cosim::realtime::{self, PacingOptions, RealTimePacer, RecordStream};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 pub struct RunCommand {
     pub system: PathBuf,
@@ -17,11 +23,44 @@ pub struct RunCommand {
     pub ordering: Ordering,
     pub logging_on: bool,
     pub max_unpacked_bytes: u64,
+    pub real_time: Option<RealTime>,
+}
+
+/// A run paced to the wall clock.
+#[derive(Debug, Clone)]
+pub struct RealTime {
+    pub pacing: PacingOptions,
+    /// lock the memory and take the real-time scheduler where the process may
+    pub priority: bool,
+}
+
+/// Every point of a real-time run is on disk within this long (plus one write).
+pub const FLUSH_INTERVAL: Duration = Duration::from_millis(500);
+
+/// Say once what the process may not do for `--real-time-priority`.
+pub fn raise_priority() {
+    for refused in realtime::raise_priority() {
+        log::warn!("--real-time-priority: {refused}");
+    }
+}
+
+/// The timing summary on stderr and in `folder`/`name`.
+pub fn write_timing_summary(
+    folder: &Path,
+    name: &str,
+    summary: &realtime::TimingSummary,
+) -> Result<(), Error> {
+    eprintln!("{}", summary.describe());
+    let json = serde_json::to_string_pretty(summary).map_err(|e| Error::Input(e.to_string()))?;
+    write_atomically(&folder.join(name), json.as_bytes())
 }
 
 pub fn run(command: &RunCommand) -> Result<(), Error> {
     let system = System::load_any(&command.system, command.max_unpacked_bytes)?;
     let loaded = LoadedSystem::load(system, command.max_unpacked_bytes)?;
+    if let Some(real_time) = &command.real_time {
+        return run_real_time(command, real_time, &loaded);
+    }
     // the results folder is written whole when the run has succeeded, or not at all
     let inputs = loaded.input_files();
     let folder = ResultsFolder::begin(
@@ -36,15 +75,7 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
         ..Default::default()
     };
     let mut recorder = Recorder::default();
-    let mut trials = loaded.system.spec.metrics.as_ref().map(|m| {
-        TrialObserver::new(TrialSignals {
-            trial: m.trial.get_ref().trim().to_string(),
-            reference: m.reference.get_ref().trim().to_string(),
-            output: m.output.get_ref().trim().to_string(),
-            rest: m.rest.as_ref().map(|v| v.get_ref().trim().to_string()),
-            ..Default::default()
-        })
-    });
+    let mut trials = trial_observer(&loaded);
     let result = {
         let mut observers: Vec<&mut dyn Observer> = vec![&mut recorder];
         if let Some(t) = trials.as_mut() {
@@ -60,21 +91,7 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
     let value = |n: usize, c: usize| if c == 0 { r.time[n] } else { r.value(n, c - 1) };
     cosim::csv::write_table(&out.join("signals.csv"), &header, r.points(), value, false)?;
     if let Some(observer) = trials {
-        let (trials, _, _) = observer
-            .finish()
-            .map_err(|e| Error::Input(format!("{}: {e}", loaded.system.file.display())))?;
-        let json =
-            serde_json::to_string_pretty(&trials).map_err(|e| Error::Input(e.to_string()))?;
-        write_atomically(&out.join("trials.json"), json.as_bytes())?;
-        for t in &trials {
-            log::info!(
-                "trial {}: RMSE {:.6} NRMSE {:.6} ({} samples)",
-                t.trial,
-                t.rmse,
-                t.nrmse,
-                t.samples
-            );
-        }
+        write_trials(&loaded, observer, out)?;
     }
     if let RunEnd::Failed { time, message } = &result.end {
         // the folder's earlier results stay; what was recorded up to the failure goes
@@ -102,4 +119,106 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
     }
     folder.commit()?;
     Ok(())
+}
+
+fn trial_observer(loaded: &LoadedSystem) -> Option<TrialObserver> {
+    loaded.system.spec.metrics.as_ref().map(|m| {
+        TrialObserver::new(TrialSignals {
+            trial: m.trial.get_ref().trim().to_string(),
+            reference: m.reference.get_ref().trim().to_string(),
+            output: m.output.get_ref().trim().to_string(),
+            rest: m.rest.as_ref().map(|v| v.get_ref().trim().to_string()),
+            ..Default::default()
+        })
+    })
+}
+
+fn write_trials(loaded: &LoadedSystem, observer: TrialObserver, out: &Path) -> Result<(), Error> {
+    let (trials, _, _) = observer
+        .finish()
+        .map_err(|e| Error::Input(format!("{}: {e}", loaded.system.file.display())))?;
+    let json = serde_json::to_string_pretty(&trials).map_err(|e| Error::Input(e.to_string()))?;
+    write_atomically(&out.join("trials.json"), json.as_bytes())?;
+    for t in &trials {
+        log::info!(
+            "trial {}: RMSE {:.6} NRMSE {:.6} ({} samples)",
+            t.trial,
+            t.rmse,
+            t.nrmse,
+            t.samples
+        );
+    }
+    Ok(())
+}
+
+/// A run paced to the wall clock, its record streamed to `OUT.unfinished` as it goes:
+/// a finished run is swapped in for OUT, a failed or stopped one goes to OUT.failed,
+/// and a killed one stays in OUT.unfinished with its UNFINISHED file.
+fn run_real_time(
+    command: &RunCommand,
+    real_time: &RealTime,
+    loaded: &LoadedSystem,
+) -> Result<(), Error> {
+    real_time.pacing.check()?;
+    let options = RunOptions {
+        ordering: Some(command.ordering),
+        step: command.step,
+        logging_on: command.logging_on,
+        ..Default::default()
+    };
+    let inputs = loaded.input_files();
+    // refusals first (parameters, safe inputs): nothing is written for a refused run
+    loaded.safe_inputs()?;
+    let slaves = loaded.initialise(&options)?;
+    let folder = ResultsFolder::begin_streaming(
+        &command.out,
+        &format!("run {} --real-time", command.system.display()),
+        &inputs,
+    )?;
+    let stream = match RecordStream::start(folder.path(), FLUSH_INTERVAL) {
+        Ok(s) => s,
+        Err(e) => {
+            folder.discard();
+            return Err(e);
+        }
+    };
+    if real_time.priority {
+        raise_priority();
+    }
+    let mut recorder = stream.recorder();
+    let mut trials = trial_observer(loaded);
+    let mut pacer = RealTimePacer::new(real_time.pacing.clone()).streaming_to(&stream);
+    let result = {
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut recorder];
+        if let Some(t) = trials.as_mut() {
+            observers.push(t);
+        }
+        loaded.run_initialised_paced(slaves, &options, &mut observers, Some(&mut pacer))
+    };
+    let summary = pacer.summary();
+    drop(pacer);
+    drop(recorder);
+    // the record is on disk before anything else is said of the run
+    stream.finish(true)?;
+    let result = result?;
+    let out = folder.path();
+    write_timing_summary(out, "timing.json", &summary)?;
+    if let Some(observer) = trials {
+        write_trials(loaded, observer, out)?;
+    }
+    let (time, message) = match &result.end {
+        RunEnd::Failed { time, message } | RunEnd::Stopped { time, message } => (time, message),
+        _ => {
+            folder.commit()?;
+            return Ok(());
+        }
+    };
+    let kept = match folder.commit_failed() {
+        Some(failed) => format!("; its record up to then is in {}", failed.display()),
+        None => String::new(),
+    };
+    Err(Error::Simulation(format!(
+        "the real-time run ended at t = {time}: {message} ({} was left as it was{kept})",
+        command.out.display()
+    )))
 }

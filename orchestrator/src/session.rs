@@ -33,6 +33,9 @@ pub struct SessionOptions {
     pub gain: f64,
     pub ordering: Ordering,
     pub max_unpacked_bytes: u64,
+    /// each run paced to the wall clock: timing-pd.csv / timing-pilc.csv and their
+    /// summaries (timing.json)
+    pub real_time: Option<crate::run::RealTime>,
 }
 
 /// One trial of a session run.
@@ -142,6 +145,10 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
     let inputs = loaded.input_files();
     let folder = cosim::output::ResultsFolder::begin(&options.out, "session", &inputs)?;
     let mut runs = Vec::new();
+    let mut timings = Vec::new();
+    if options.real_time.as_ref().is_some_and(|r| r.priority) {
+        crate::run::raise_priority();
+    }
     let mut step = f64::NAN;
     for (name, mode, gain) in [("pd", 0i64, None), ("pilc", 1, Some(options.gain))] {
         let mut overrides = vec![(
@@ -152,14 +159,20 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
         if let Some(l) = gain {
             overrides.push(("controller".into(), "L".into(), Value::Real(l)));
         }
-        let result = loaded.run(
-            &RunOptions {
-                ordering: Some(options.ordering),
-                overrides,
-                ..Default::default()
-            },
-            |_| {},
-        )?;
+        let run_options = RunOptions {
+            ordering: Some(options.ordering),
+            overrides,
+            ..Default::default()
+        };
+        let result = match &options.real_time {
+            None => loaded.run(&run_options, |_| {})?,
+            Some(real_time) => {
+                let (result, summary) =
+                    paced_run(&loaded, &run_options, real_time, folder.path(), name)?;
+                timings.push((name, summary));
+                result
+            }
+        };
         if let RunEnd::Failed { time, message } = &result.end {
             return Err(Error::Simulation(format!(
                 "{file} ({name}): the run failed at t = {time}: {message}"
@@ -198,8 +211,54 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
         runs,
     };
     write_outputs(&session, folder.path())?;
+    if !timings.is_empty() {
+        let json = serde_json::to_string_pretty(&timings.into_iter().collect::<std::collections::BTreeMap<_, _>>())
+            .map_err(|e| Error::Input(e.to_string()))?;
+        write_atomically(&folder.path().join("timing.json"), json.as_bytes())?;
+    }
     folder.commit()?;
     Ok(session)
+}
+
+/// One run of the session paced to the wall clock; its points' timing streams to
+/// `timing-<name>.csv` (in the session's folder, written whole at the end as the rest).
+fn paced_run(
+    loaded: &LoadedSystem,
+    options: &RunOptions,
+    real_time: &crate::run::RealTime,
+    folder: &Path,
+    name: &str,
+) -> Result<(cosim::simulation::RunResult, cosim::realtime::TimingSummary), Error> {
+    use cosim::master::{Observer, Recorder};
+    real_time.pacing.check()?;
+    let slaves = loaded.initialise(options)?;
+    let run_folder = folder.join(format!("timing-{name}"));
+    std::fs::create_dir(&run_folder).map_err(|e| cosim::io_error(&run_folder, &e))?;
+    let stream = cosim::realtime::RecordStream::start(&run_folder, crate::run::FLUSH_INTERVAL)?;
+    let mut pacer =
+        cosim::realtime::RealTimePacer::new(real_time.pacing.clone()).streaming_to(&stream);
+    let mut recorder = Recorder::default();
+    let result = {
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut recorder];
+        loaded.run_initialised_paced(slaves, options, &mut observers, Some(&mut pacer))
+    };
+    let summary = pacer.summary();
+    drop(pacer);
+    stream.finish(true)?;
+    // timing-<name>/timing.csv -> timing-<name>.csv
+    let csv = folder.join(format!("timing-{name}.csv"));
+    std::fs::rename(run_folder.join("timing.csv"), &csv).map_err(|e| cosim::io_error(&csv, &e))?;
+    std::fs::remove_dir_all(&run_folder).map_err(|e| cosim::io_error(&run_folder, &e))?;
+    eprintln!("{name}: {}", summary.describe());
+    let mut result = result?;
+    result.recording = recorder.recording;
+    if let RunEnd::Stopped { time, message } = &result.end {
+        return Err(Error::Simulation(format!(
+            "{} ({name}): the real-time run was stopped at t = {time}: {message}",
+            loaded.system.file.display()
+        )));
+    }
+    Ok((result, summary))
 }
 
 fn write_outputs(session: &Session, out: &Path) -> Result<(), Error> {

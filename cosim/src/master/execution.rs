@@ -15,7 +15,7 @@
 use super::batch::Batch;
 use super::observer::{Observed, Observer};
 use super::{
-    Connection, Feedthrough, Ordering, RunConfig, RunEnd, Slave, StepResult, Transformation,
+    Connection, Feedthrough, Ordering, Pacer, RunConfig, RunEnd, Slave, StepResult, Transformation,
     VariableRef,
 };
 use fmi_boundary::model::non_finite_sign;
@@ -294,22 +294,41 @@ impl<S: Slave + ?Sized> Execution<S> {
     /// Run `config.steps` steps, handing every communication point (0 to steps) to the
     /// observers. Whatever happens, the observers have seen every point completed.
     pub fn run(&mut self, config: &RunConfig, observers: &mut [&mut dyn Observer]) -> RunEnd {
+        self.run_paced(config, observers, None)
+    }
+
+    /// The same, each point paced by `pacer` (a real-time run): it waits before the
+    /// point's exchange and measures after its last fmi2DoStep.
+    pub fn run_paced(
+        &mut self,
+        config: &RunConfig,
+        observers: &mut [&mut dyn Observer],
+        mut pacer: Option<&mut dyn Pacer>,
+    ) -> RunEnd {
         let names: Vec<String> = self.observed.iter().map(|(n, _)| n.clone()).collect();
         for observer in observers.iter_mut() {
             observer.start(&names, config.steps + 1);
         }
-        let end = self.run_points(config, observers);
+        let end = self.run_points(config, observers, &mut pacer);
         for observer in observers.iter_mut() {
             observer.finish();
         }
         end
     }
 
-    fn run_points(&mut self, config: &RunConfig, observers: &mut [&mut dyn Observer]) -> RunEnd {
+    fn run_points(
+        &mut self,
+        config: &RunConfig,
+        observers: &mut [&mut dyn Observer],
+        pacer: &mut Option<&mut dyn Pacer>,
+    ) -> RunEnd {
         let mut plan = self.plan(config.ordering);
         for n in 0..=config.steps {
             let time = config.time(n);
             let fail = |message: String| RunEnd::Failed { time, message };
+            if let Some(p) = pacer.as_deref_mut() {
+                p.begin_point(n, time);
+            }
             if let Err(message) = self.exchange(&mut plan, n == 0) {
                 return fail(message);
             }
@@ -329,6 +348,11 @@ impl<S: Slave + ?Sized> Execution<S> {
                 observer.observe(n, time, values);
             }
             if n == config.steps {
+                if let Some(p) = pacer.as_deref_mut() {
+                    if let Err(message) = p.end_point(n, time, None) {
+                        return RunEnd::Stopped { time, message };
+                    }
+                }
                 break;
             }
             let step = config.time(n + 1) - time;
@@ -345,6 +369,11 @@ impl<S: Slave + ?Sized> Execution<S> {
                         return fail(format!("{}: fmi2DoStep returned fmi2Discard", slave.name()));
                     }
                     Err(e) => return fail(format!("{}: {}", slave.name(), e.message)),
+                }
+            }
+            if let Some(p) = pacer.as_deref_mut() {
+                if let Err(message) = p.end_point(n, time, Some(config.time(n + 1))) {
+                    return RunEnd::Stopped { time, message };
                 }
             }
         }

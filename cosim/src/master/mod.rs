@@ -234,10 +234,27 @@ impl RunConfig {
     }
 }
 
+/// What paces a run to a clock (the wall clock in [`crate::realtime`]): the master calls
+/// it around every communication point, and the algorithm stays free of any clock.
+pub trait Pacer {
+    /// Before point `n` (at simulated `time`): wait until the point is due.
+    fn begin_point(&mut self, n: u64, time: f64);
+    /// After point `n`'s exchange, observers and fmi2DoSteps; `next` is the next
+    /// point's simulated time (None after the last point). An error stops the run
+    /// ([`RunEnd::Stopped`]).
+    fn end_point(&mut self, n: u64, time: f64, next: Option<f64>) -> Result<(), String>;
+}
+
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq)]
 pub enum RunEnd {
     Completed,
+    /// the master stopped the run (a real-time overrun under `--on-overrun stop`); the
+    /// FMUs are in no error state: they get their safe inputs and fmi2Terminate
+    Stopped {
+        time: f64,
+        message: String,
+    },
     /// a slave asked to terminate (fmi2Discard with fmi2Terminated); the run stops cleanly
     Terminated {
         time: f64,

@@ -362,6 +362,7 @@ impl Reader<'_> {
             record,
             fmu,
             metrics: annotation.metrics,
+            safe_inputs: Default::default(),
         })
     }
 

@@ -1,0 +1,670 @@
+//! Real-time runs: the communication points paced to the wall clock, with their
+//! lateness and compute time measured, and the run's record streamed to disk as it goes.
+//!
+//! * The schedule is absolute: point k is due at start + (t_k - t_0) / F on the
+//!   monotonic clock (F the real-time factor), never a chain of relative sleeps, which
+//!   drift. The pacer sleeps (`clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)` on
+//!   Unix) to `spin` before the deadline and waits out the rest on the clock, which
+//!   takes the kernel's wake-up latency out of the lateness at the cost of that much
+//!   CPU per point (`fes-ilc bench` measures both).
+//! * Per point: the lateness (when the point began against its deadline) and the
+//!   compute time (the exchange, the observers and every fmi2DoStep); an overrun is a
+//!   point whose compute ends after the next point's deadline. Quantiles come from
+//!   fixed histograms (1 us bins up to 100 ms, the maximum exact), so memory stays flat
+//!   over a session of any length.
+//! * [`RecordStream`]: signals.csv and timing.csv written by a thread of their own, so
+//!   that no write or fsync lies inside a point; every point is on disk (written,
+//!   flushed and fsynced) within `flush_interval` plus one write, and the folder's
+//!   [`UNFINISHED`] file names the last point on disk until the run has finished.
+
+use crate::master::{Observed, Observer, Pacer};
+use crate::{Error, io_error};
+use serde::Serialize;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::Duration;
+
+/// The file in a real-time run's folder while it is not finished: the last point on disk.
+pub const UNFINISHED: &str = "UNFINISHED";
+
+/// The monotonic clock in nanoseconds, and an absolute sleep on it.
+#[allow(unsafe_code)]
+pub mod clock {
+    #[cfg(unix)]
+    pub fn now() -> u64 {
+        let mut t = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: clock_gettime writes the timespec it is given; CLOCK_MONOTONIC exists
+        // on every Unix this builds for
+        unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut t) };
+        t.tv_sec as u64 * 1_000_000_000 + t.tv_nsec as u64
+    }
+
+    /// Sleep until `deadline` (of [`now`]); returns at once if it has passed.
+    #[cfg(unix)]
+    pub fn sleep_until(deadline: u64) {
+        let t = libc::timespec {
+            tv_sec: (deadline / 1_000_000_000) as libc::time_t,
+            tv_nsec: (deadline % 1_000_000_000) as libc::c_long,
+        };
+        // an absolute sleep: a signal that interrupts it just sleeps again to the same time
+        // SAFETY: clock_nanosleep reads the timespec and writes no remainder (null) with
+        // TIMER_ABSTIME
+        while unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &t,
+                std::ptr::null_mut(),
+            )
+        } == libc::EINTR
+        {}
+    }
+
+    #[cfg(not(unix))]
+    fn origin() -> std::time::Instant {
+        static ORIGIN: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+        *ORIGIN.get_or_init(std::time::Instant::now)
+    }
+
+    #[cfg(not(unix))]
+    pub fn now() -> u64 {
+        origin().elapsed().as_nanos() as u64
+    }
+
+    #[cfg(not(unix))]
+    pub fn sleep_until(deadline: u64) {
+        let now = now();
+        if deadline > now {
+            std::thread::sleep(std::time::Duration::from_nanos(deadline - now));
+        }
+    }
+
+    /// The CPU time this process has used (s), for what waiting costs.
+    #[cfg(unix)]
+    pub fn process_cpu_seconds() -> f64 {
+        let mut t = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: as in `now`
+        unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+        t.tv_sec as f64 + t.tv_nsec as f64 / 1e9
+    }
+
+    #[cfg(not(unix))]
+    pub fn process_cpu_seconds() -> f64 {
+        f64::NAN
+    }
+}
+
+/// What a point that overruns does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OnOverrun {
+    /// count it and go on
+    Continue,
+    /// end the run as a fault does (the safe inputs set, every FMU terminated)
+    Stop,
+}
+
+#[derive(Debug, Clone)]
+pub struct PacingOptions {
+    /// F: simulated seconds per wall-clock second
+    pub factor: f64,
+    pub on_overrun: OnOverrun,
+    /// how long before a deadline the sleep ends and the wait on the clock begins
+    pub spin: Duration,
+}
+
+impl Default for PacingOptions {
+    fn default() -> Self {
+        PacingOptions {
+            factor: 1.0,
+            on_overrun: OnOverrun::Continue,
+            spin: Duration::from_micros(300),
+        }
+    }
+}
+
+impl PacingOptions {
+    pub fn check(&self) -> Result<(), Error> {
+        if !(self.factor.is_finite() && self.factor > 0.0) {
+            return Err(Error::Input(format!(
+                "--real-time-factor: expected a finite number > 0, got {}",
+                self.factor
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Durations in 1 us bins up to 100 ms, and the exact maximum.
+#[derive(Debug, Clone)]
+pub struct Histogram {
+    bins: Vec<u64>,
+    overflow: u64,
+    count: u64,
+    max: u64,
+}
+
+const BIN_NS: u64 = 1_000;
+const BINS: usize = 100_000;
+
+impl Default for Histogram {
+    fn default() -> Self {
+        Histogram {
+            bins: vec![0; BINS],
+            overflow: 0,
+            count: 0,
+            max: 0,
+        }
+    }
+}
+
+impl Histogram {
+    pub fn record(&mut self, ns: u64) {
+        let bin = (ns / BIN_NS) as usize;
+        match self.bins.get_mut(bin) {
+            Some(b) => *b += 1,
+            None => self.overflow += 1,
+        }
+        self.count += 1;
+        self.max = self.max.max(ns);
+    }
+
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// The q-quantile (s): the upper edge of its bin, at most the maximum; the maximum
+    /// when it falls beyond 100 ms.
+    pub fn quantile(&self, q: f64) -> f64 {
+        if self.count == 0 {
+            return 0.0;
+        }
+        let rank = ((q * self.count as f64).ceil() as u64).clamp(1, self.count);
+        let mut seen = 0;
+        for (i, b) in self.bins.iter().enumerate() {
+            seen += b;
+            if seen >= rank {
+                return (((i as u64 + 1) * BIN_NS).min(self.max)) as f64 / 1e9;
+            }
+        }
+        self.max as f64 / 1e9
+    }
+
+    pub fn quantiles(&self) -> Quantiles {
+        Quantiles {
+            p50: self.quantile(0.5),
+            p99: self.quantile(0.99),
+            p999: self.quantile(0.999),
+            max: self.max as f64 / 1e9,
+        }
+    }
+}
+
+/// Seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Quantiles {
+    pub p50: f64,
+    pub p99: f64,
+    #[serde(rename = "p99.9")]
+    pub p999: f64,
+    pub max: f64,
+}
+
+/// What a real-time run achieved.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TimingSummary {
+    pub points: u64,
+    pub requested_factor: f64,
+    /// simulated time over wall-clock time, from point 0's start to the last point's end
+    pub achieved_factor: f64,
+    pub lateness: Quantiles,
+    pub compute: Quantiles,
+    pub overruns: u64,
+    pub first_overrun: Option<u64>,
+    /// CPU time of the process over the run's wall time (the waiting's cost included)
+    pub cpu_load: f64,
+}
+
+impl TimingSummary {
+    pub fn describe(&self) -> String {
+        let us = |s: f64| format!("{:.1} us", s * 1e6);
+        let q = |x: &Quantiles| {
+            format!(
+                "p50 {}, p99 {}, p99.9 {}, max {}",
+                us(x.p50),
+                us(x.p99),
+                us(x.p999),
+                us(x.max)
+            )
+        };
+        format!(
+            "real time: {} points at factor {} (achieved {:.4}); lateness {}; compute {}; {} overruns{}; CPU {:.0} % of one core",
+            self.points,
+            self.requested_factor,
+            self.achieved_factor,
+            q(&self.lateness),
+            q(&self.compute),
+            self.overruns,
+            self.first_overrun
+                .map_or(String::new(), |n| format!(" (the first at point {n})")),
+            100.0 * self.cpu_load
+        )
+    }
+}
+
+/// One row of timing.csv.
+#[derive(Debug, Clone, Copy)]
+pub struct PointTiming {
+    pub point: u64,
+    /// seconds from point 0's start
+    pub deadline: f64,
+    pub lateness: f64,
+    pub compute: f64,
+}
+
+/// Paces the master to the wall clock ([`Pacer`]), measuring every point.
+pub struct RealTimePacer {
+    options: PacingOptions,
+    start: Option<(u64, f64)>,
+    deadline: u64,
+    began: u64,
+    ended: u64,
+    first_time: f64,
+    last_time: f64,
+    cpu_at_start: f64,
+    pub lateness: Histogram,
+    pub compute: Histogram,
+    overruns: u64,
+    first_overrun: Option<u64>,
+    stream: Option<mpsc::Sender<StreamMessage>>,
+}
+
+impl RealTimePacer {
+    pub fn new(options: PacingOptions) -> RealTimePacer {
+        RealTimePacer {
+            options,
+            start: None,
+            deadline: 0,
+            began: 0,
+            ended: 0,
+            first_time: 0.0,
+            last_time: 0.0,
+            cpu_at_start: 0.0,
+            lateness: Histogram::default(),
+            compute: Histogram::default(),
+            overruns: 0,
+            first_overrun: None,
+            stream: None,
+        }
+    }
+
+    /// Stream every point's timing to `stream`'s timing.csv.
+    pub fn streaming_to(mut self, stream: &RecordStream) -> RealTimePacer {
+        self.stream = Some(stream.sender());
+        self
+    }
+
+    fn due(&self, time: f64) -> u64 {
+        let (start, t0) = self.start.unwrap_or((0, time));
+        start + ((time - t0) / self.options.factor * 1e9).round().max(0.0) as u64
+    }
+
+    pub fn summary(&self) -> TimingSummary {
+        let wall = (self.ended.saturating_sub(self.start.map_or(0, |s| s.0))) as f64 / 1e9;
+        let simulated = self.last_time - self.first_time;
+        let cpu = clock::process_cpu_seconds() - self.cpu_at_start;
+        TimingSummary {
+            points: self.compute.count(),
+            requested_factor: self.options.factor,
+            achieved_factor: if wall > 0.0 { simulated / wall } else { 0.0 },
+            lateness: self.lateness.quantiles(),
+            compute: self.compute.quantiles(),
+            overruns: self.overruns,
+            first_overrun: self.first_overrun,
+            cpu_load: if wall > 0.0 { cpu / wall } else { 0.0 },
+        }
+    }
+}
+
+impl Pacer for RealTimePacer {
+    fn begin_point(&mut self, _n: u64, time: f64) {
+        if self.start.is_none() {
+            self.start = Some((clock::now(), time));
+            self.first_time = time;
+            self.cpu_at_start = clock::process_cpu_seconds();
+        }
+        self.deadline = self.due(time);
+        let spin = self.options.spin.as_nanos() as u64;
+        if clock::now() + spin < self.deadline {
+            clock::sleep_until(self.deadline - spin);
+        }
+        let mut now = clock::now();
+        while now < self.deadline {
+            std::hint::spin_loop();
+            now = clock::now();
+        }
+        self.began = now;
+    }
+
+    fn end_point(&mut self, n: u64, time: f64, next: Option<f64>) -> Result<(), String> {
+        let now = clock::now();
+        self.ended = now;
+        self.last_time = time;
+        let lateness = self.began - self.deadline;
+        let compute = now - self.began;
+        self.lateness.record(lateness);
+        self.compute.record(compute);
+        if let Some(stream) = &self.stream {
+            let start = self.start.map_or(0, |s| s.0);
+            let _ = stream.send(StreamMessage::Timing(PointTiming {
+                point: n,
+                deadline: (self.deadline - start) as f64 / 1e9,
+                lateness: lateness as f64 / 1e9,
+                compute: compute as f64 / 1e9,
+            }));
+        }
+        let Some(next) = next else { return Ok(()) };
+        let next_deadline = self.due(next);
+        if now > next_deadline {
+            self.overruns += 1;
+            self.first_overrun.get_or_insert(n);
+            if self.options.on_overrun == OnOverrun::Stop {
+                return Err(format!(
+                    "real-time overrun at point {n} (t = {time} s): its compute took {:.3} ms and ended {:.3} ms after point {}'s deadline (--on-overrun stop)",
+                    compute as f64 * 1e-6,
+                    (now - next_deadline) as f64 * 1e-6,
+                    n + 1
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Lock the process's memory and ask for the real-time scheduler (SCHED_FIFO); what the
+/// process may not do is said once, and the run goes on.
+#[allow(unsafe_code)]
+pub fn raise_priority() -> Vec<String> {
+    let mut refused = Vec::new();
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: plain system calls with valid arguments
+        if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
+            refused.push(format!(
+                "could not lock the process's memory (mlockall: {}); pages may be swapped out during the run",
+                std::io::Error::last_os_error()
+            ));
+        }
+        let param = libc::sched_param { sched_priority: 80 };
+        // SAFETY: as above
+        if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } != 0 {
+            refused.push(format!(
+                "could not take the real-time scheduler (sched_setscheduler SCHED_FIFO 80: {}); the run goes on at normal priority",
+                std::io::Error::last_os_error()
+            ));
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    refused.push(
+        "--real-time-priority is only implemented on Linux; the run goes on at normal priority"
+            .to_string(),
+    );
+    refused
+}
+
+enum StreamMessage {
+    Header(Vec<String>),
+    Point(f64, Vec<f64>),
+    Timing(PointTiming),
+}
+
+/// signals.csv and timing.csv of a real-time run, written by a thread of their own.
+pub struct RecordStream {
+    sender: Option<mpsc::Sender<StreamMessage>>,
+    writer: Option<std::thread::JoinHandle<Result<(), Error>>>,
+    folder: PathBuf,
+}
+
+struct StreamFiles {
+    folder: PathBuf,
+    signals: Option<std::io::BufWriter<std::fs::File>>,
+    timing: std::io::BufWriter<std::fs::File>,
+    /// the last point written to each file
+    last_signal: Option<f64>,
+    last_timing: Option<u64>,
+}
+
+fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>, Error> {
+    std::fs::File::create(path)
+        .map(|f| std::io::BufWriter::with_capacity(1 << 16, f))
+        .map_err(|e| io_error(path, &e))
+}
+
+impl StreamFiles {
+    fn write(&mut self, message: StreamMessage) -> Result<(), Error> {
+        let signals_path = || self.folder.join("signals.csv");
+        match message {
+            StreamMessage::Header(names) => {
+                let mut file = create(&self.folder.join("signals.csv"))?;
+                let mut line = String::from("time");
+                for n in &names {
+                    line.push(',');
+                    line.push_str(&csv_field(n));
+                }
+                line.push('\n');
+                file.write_all(line.as_bytes())
+                    .map_err(|e| io_error(&signals_path(), &e))?;
+                self.signals = Some(file);
+            }
+            StreamMessage::Point(time, values) => {
+                let mut line = fmi_boundary::model::short_number(time);
+                for v in values {
+                    line.push(',');
+                    line.push_str(&fmi_boundary::model::short_number(v));
+                }
+                line.push('\n');
+                let path = signals_path();
+                if let Some(file) = self.signals.as_mut() {
+                    file.write_all(line.as_bytes())
+                        .map_err(|e| io_error(&path, &e))?;
+                }
+                self.last_signal = Some(time);
+            }
+            StreamMessage::Timing(t) => {
+                let line = format!(
+                    "{},{},{},{}\n",
+                    t.point,
+                    fmi_boundary::model::short_number(t.deadline),
+                    fmi_boundary::model::short_number(t.lateness),
+                    fmi_boundary::model::short_number(t.compute)
+                );
+                self.timing
+                    .write_all(line.as_bytes())
+                    .map_err(|e| io_error(&self.folder.join("timing.csv"), &e))?;
+                self.last_timing = Some(t.point);
+            }
+        }
+        Ok(())
+    }
+
+    /// Everything written so far onto the disk, and the marker naming it.
+    fn sync(&mut self) -> Result<(), Error> {
+        let timing_path = self.folder.join("timing.csv");
+        self.timing
+            .flush()
+            .and_then(|_| self.timing.get_ref().sync_data())
+            .map_err(|e| io_error(&timing_path, &e))?;
+        if let Some(s) = self.signals.as_mut() {
+            let path = self.folder.join("signals.csv");
+            s.flush()
+                .and_then(|_| s.get_ref().sync_data())
+                .map_err(|e| io_error(&path, &e))?;
+        }
+        let text = format!(
+            "This real-time run has not finished (or was killed): signals.csv holds the points up to t = {} s and timing.csv up to point {}, each on disk; there is no timing.json summary.\n",
+            self.last_signal
+                .map_or("(none)".to_string(), fmi_boundary::model::short_number),
+            self.last_timing
+                .map_or("(none)".to_string(), |p| p.to_string()),
+        );
+        crate::output::write_file(&self.folder.join(UNFINISHED), text.as_bytes())
+    }
+}
+
+fn csv_field(name: &str) -> String {
+    if name.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", name.replace('"', "\"\""))
+    } else {
+        name.to_string()
+    }
+}
+
+impl RecordStream {
+    /// Start streaming into `folder` (which exists): timing.csv at once, signals.csv
+    /// when a [`StreamingRecorder`] starts; every `flush_interval` all is made durable.
+    pub fn start(folder: &Path, flush_interval: Duration) -> Result<RecordStream, Error> {
+        let mut timing = create(&folder.join("timing.csv"))?;
+        timing
+            .write_all(b"point,deadline,lateness,compute\n")
+            .map_err(|e| io_error(&folder.join("timing.csv"), &e))?;
+        let mut files = StreamFiles {
+            folder: folder.to_path_buf(),
+            signals: None,
+            timing,
+            last_signal: None,
+            last_timing: None,
+        };
+        files.sync()?;
+        let (sender, receiver) = mpsc::channel::<StreamMessage>();
+        let writer = std::thread::Builder::new()
+            .name("record-stream".into())
+            .spawn(move || {
+                let mut last_sync = std::time::Instant::now();
+                loop {
+                    let wait = flush_interval.saturating_sub(last_sync.elapsed());
+                    match receiver.recv_timeout(wait) {
+                        Ok(message) => files.write(message)?,
+                        Err(mpsc::RecvTimeoutError::Timeout) => {}
+                        Err(mpsc::RecvTimeoutError::Disconnected) => {
+                            files.sync()?;
+                            return Ok(());
+                        }
+                    }
+                    if last_sync.elapsed() >= flush_interval {
+                        files.sync()?;
+                        last_sync = std::time::Instant::now();
+                    }
+                }
+            })
+            .map_err(|e| Error::Input(format!("could not start the record's writer: {e}")))?;
+        Ok(RecordStream {
+            sender: Some(sender),
+            writer: Some(writer),
+            folder: folder.to_path_buf(),
+        })
+    }
+
+    fn sender(&self) -> mpsc::Sender<StreamMessage> {
+        self.sender.clone().expect("the stream is open until finish")
+    }
+
+    /// An observer that streams every point into signals.csv.
+    pub fn recorder(&self) -> StreamingRecorder {
+        StreamingRecorder {
+            sender: self.sender(),
+        }
+    }
+
+    /// Wait for everything to be on disk. With `finished`, the run is complete: the
+    /// UNFINISHED marker goes.
+    pub fn finish(mut self, finished: bool) -> Result<(), Error> {
+        self.sender.take();
+        let result = match self.writer.take().map(|w| w.join()) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(Error::Input("the record's writer thread panicked".into())),
+            None => Ok(()),
+        };
+        result?;
+        if finished {
+            let marker = self.folder.join(UNFINISHED);
+            std::fs::remove_file(&marker).map_err(|e| io_error(&marker, &e))?;
+        }
+        Ok(())
+    }
+}
+
+/// Streams every observed point to a [`RecordStream`]'s signals.csv.
+pub struct StreamingRecorder {
+    sender: mpsc::Sender<StreamMessage>,
+}
+
+impl Observer for StreamingRecorder {
+    fn start(&mut self, names: &[String], _points: u64) {
+        let _ = self.sender.send(StreamMessage::Header(names.to_vec()));
+    }
+
+    fn observe(&mut self, _n: u64, time: f64, values: Observed<'_>) {
+        let _ = self.sender.send(StreamMessage::Point(time, values.iter().collect()));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantiles_of_the_histogram_are_the_upper_edges_of_their_bins() {
+        let mut h = Histogram::default();
+        for us in 1..=1000u64 {
+            h.record(us * 1000 - 500);
+        }
+        let q = h.quantiles();
+        assert!((q.p50 - 500e-6).abs() <= 1e-6, "{}", q.p50);
+        assert!((q.p99 - 990e-6).abs() <= 1e-6, "{}", q.p99);
+        assert!((q.p999 - 999e-6).abs() <= 1e-6, "{}", q.p999);
+        assert_eq!(q.max, 999_500e-9);
+        // beyond the bins: the exact maximum
+        h.record(2_000_000_000);
+        assert_eq!(h.quantile(1.0), 2.0);
+    }
+
+    #[test]
+    fn the_pacer_keeps_an_absolute_schedule() {
+        // 40 points 5 ms apart, one of which computes for 12 ms: the points after it
+        // are late, then back on the schedule (no drift), and one overrun is counted
+        let mut pacer = RealTimePacer::new(PacingOptions::default());
+        let h = 0.005;
+        let started = std::time::Instant::now();
+        for n in 0..40u64 {
+            let t = n as f64 * h;
+            pacer.begin_point(n, t);
+            if n == 10 {
+                std::thread::sleep(Duration::from_millis(12));
+            }
+            pacer.end_point(n, t, Some(t + h)).unwrap();
+        }
+        let wall = started.elapsed().as_secs_f64();
+        let s = pacer.summary();
+        assert_eq!(s.points, 40);
+        assert_eq!(s.overruns, 1);
+        assert_eq!(s.first_overrun, Some(10));
+        // the last point began at 39 h, not later: the late points caught up
+        assert!(wall >= 39.0 * h && wall < 39.0 * h + 0.02, "{wall}");
+        // stopping on an overrun names the point
+        let mut pacer = RealTimePacer::new(PacingOptions {
+            on_overrun: OnOverrun::Stop,
+            ..Default::default()
+        });
+        pacer.begin_point(0, 0.0);
+        std::thread::sleep(Duration::from_millis(8));
+        let e = pacer.end_point(0, 0.0, Some(h)).unwrap_err();
+        assert!(e.contains("overrun at point 0"), "{e}");
+    }
+}
