@@ -388,6 +388,41 @@ impl Pacer for RealTimePacer {
     }
 }
 
+/// The baseline the pacer is measured against: a plain loop of absolute sleeps
+/// (`clock_nanosleep(TIMER_ABSTIME)` on Unix) to start + k `step`, nothing computed,
+/// the lateness of each wake-up measured as the pacer measures its points'.
+pub fn plain_sleep_loop(step: f64, points: u64) -> TimingSummary {
+    let mut lateness = Histogram::default();
+    let start = clock::now();
+    let cpu = clock::process_cpu_seconds();
+    let mut end = start;
+    for k in 0..points {
+        let deadline = start + (k as f64 * step * 1e9).round() as u64;
+        clock::sleep_until(deadline);
+        end = clock::now();
+        lateness.record(end.saturating_sub(deadline));
+    }
+    let wall = (end - start) as f64 / 1e9;
+    TimingSummary {
+        points,
+        requested_factor: 1.0,
+        achieved_factor: if wall > 0.0 {
+            (points.saturating_sub(1)) as f64 * step / wall
+        } else {
+            0.0
+        },
+        lateness: lateness.quantiles(),
+        compute: Histogram::default().quantiles(),
+        overruns: 0,
+        first_overrun: None,
+        cpu_load: if wall > 0.0 {
+            (clock::process_cpu_seconds() - cpu) / wall
+        } else {
+            0.0
+        },
+    }
+}
+
 /// Lock the process's memory and ask for the real-time scheduler (SCHED_FIFO); what the
 /// process may not do is said once, and the run goes on.
 #[allow(unsafe_code)]
@@ -572,7 +607,9 @@ impl RecordStream {
     }
 
     fn sender(&self) -> mpsc::Sender<StreamMessage> {
-        self.sender.clone().expect("the stream is open until finish")
+        self.sender
+            .clone()
+            .expect("the stream is open until finish")
     }
 
     /// An observer that streams every point into signals.csv.
@@ -611,7 +648,9 @@ impl Observer for StreamingRecorder {
     }
 
     fn observe(&mut self, _n: u64, time: f64, values: Observed<'_>) {
-        let _ = self.sender.send(StreamMessage::Point(time, values.iter().collect()));
+        let _ = self
+            .sender
+            .send(StreamMessage::Point(time, values.iter().collect()));
     }
 }
 

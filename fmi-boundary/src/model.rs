@@ -352,6 +352,11 @@ pub trait Model: Default + Clone + Serialize + DeserializeOwned + Send + 'static
     /// (through state built at initialisation) updates them here, so that outputs read
     /// in Initialization Mode reflect the parameters just set.
     fn parameters_changed(&mut self) {}
+
+    /// Called by fmi2SetFMUstate after the state is restored: a model rebuilds here what
+    /// its state does not carry (matrices derived from its parameters), so that no
+    /// fmi2DoStep after a restore pays for it.
+    fn state_restored(&mut self) {}
 }
 
 /// A model whose outputs are always those of its current inputs, parameters and state:

@@ -56,10 +56,24 @@ pub enum Status {
     BudgetExceeded,
 }
 
-/// The most steps a solve may take (a step adds or drops one bound).
+/// What a solve may spend: `work` multiply-adds (counted, so that where the budget
+/// ends does not depend on the machine), and optionally a wall-clock deadline (so that
+/// a slow machine cannot overrun either). A step with q active bounds costs about
+/// m (q + 3) + q^2 multiply-adds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Budget {
-    pub steps: u32,
+    pub work: u64,
+    pub deadline: Option<std::time::Instant>,
+}
+
+impl Budget {
+    /// `work` multiply-adds, no deadline.
+    pub fn work(work: u64) -> Budget {
+        Budget {
+            work,
+            deadline: None,
+        }
+    }
 }
 
 /// What a solve returns.
@@ -74,6 +88,8 @@ pub struct Solution {
     pub multipliers: Vec<f64>,
     /// the steps taken (additions and drops, the warm start's included)
     pub steps: u32,
+    /// the multiply-adds spent, as [`Budget::work`] counts them
+    pub work: u64,
 }
 
 /// The fixed part of the problem, factored once.
@@ -247,14 +263,16 @@ impl RowBoundedQp {
         let mut multipliers: Vec<f64>;
         let mut factor = ActiveFactor::default();
         let mut steps = 0u32;
+        let mut work = (n * n + m * n) as u64;
         let mut w = Vec::new();
         let mut coupling_wp = Vec::new();
-        let failed = |status, steps| Solution {
+        let failed = |status, steps, work| Solution {
             status,
             x: DVector::zeros(n),
             active: Vec::new(),
             multipliers: Vec::new(),
             steps,
+            work,
         };
 
         // warm start: the previous active bounds made active at once
@@ -282,6 +300,7 @@ impl RowBoundedQp {
         // is dropped, the most negative first, until all are >= 0
         loop {
             steps += 1;
+            work += (active.len() * active.len()) as u64;
             let rhs: Vec<f64> = active.iter().map(|b| -slack(&y, *b)).collect();
             factor.forward(&rhs, &mut w);
             factor.backward(&mut w);
@@ -335,6 +354,7 @@ impl RowBoundedQp {
                     active,
                     multipliers,
                     steps,
+                    work,
                 };
             };
             let mut added_multiplier = 0.0;
@@ -342,8 +362,14 @@ impl RowBoundedQp {
             // multipliers reach 0 on the way
             loop {
                 steps += 1;
-                if steps > budget.steps {
-                    return failed(Status::BudgetExceeded, steps);
+                let q = active.len() as u64;
+                work += m as u64 * (q + 3) + q * q;
+                if work > budget.work
+                    || budget
+                        .deadline
+                        .is_some_and(|d| std::time::Instant::now() >= d)
+                {
+                    return failed(Status::BudgetExceeded, steps, work);
                 }
                 coupling_wp.clear();
                 coupling_wp.extend(
@@ -373,7 +399,7 @@ impl RowBoundedQp {
                     Some(-slack(&y, p) / reach)
                 };
                 let (t, drop) = match (partial, full) {
-                    (None, None) => return failed(Status::Infeasible, steps),
+                    (None, None) => return failed(Status::Infeasible, steps, work),
                     (Some((k, t1)), Some(t2)) if t1 < t2 => (t1, Some(k)),
                     (Some((k, t1)), None) => (t1, Some(k)),
                     (_, Some(t2)) => (t2, None),
@@ -445,7 +471,7 @@ mod tests {
         let qp = RowBoundedQp::new(&h, d.clone()).unwrap();
         let c = DVector::from_vec(vec![-8.0, -6.0, 1.0]);
         let (lower, upper) = ([-1.0, -0.5], [1.0, 0.5]);
-        let solution = qp.solve(&c, &lower, &upper, &[], Budget { steps: 100 });
+        let solution = qp.solve(&c, &lower, &upper, &[], Budget::work(1_000_000));
         assert_eq!(solution.status, Status::Solved);
         assert!(
             !solution.active.is_empty(),
@@ -453,11 +479,17 @@ mod tests {
         );
         assert!(kkt_residual(&h, &d, &c, &lower, &upper, &solution) <= 1e-12);
         // warm-started from its own active set, the same solution in fewer steps
-        let again = qp.solve(&c, &lower, &upper, &solution.active, Budget { steps: 100 });
+        let again = qp.solve(
+            &c,
+            &lower,
+            &upper,
+            &solution.active,
+            Budget::work(1_000_000),
+        );
         assert!((&again.x - &solution.x).amax() <= 1e-12);
         assert!(again.steps <= solution.steps);
         // a budget of one step is not enough
-        let short = qp.solve(&c, &lower, &upper, &[], Budget { steps: 1 });
+        let short = qp.solve(&c, &lower, &upper, &[], Budget::work(1));
         assert_eq!(short.status, Status::BudgetExceeded);
     }
 
@@ -468,7 +500,7 @@ mod tests {
         let qp = RowBoundedQp::new(&h, d).unwrap();
         let c = DVector::from_vec(vec![1.0, 1.0]);
         // row 1 is 0 whatever x is, and its bounds exclude 0
-        let solution = qp.solve(&c, &[-1.0, 0.5], &[1.0, 1.0], &[], Budget { steps: 100 });
+        let solution = qp.solve(&c, &[-1.0, 0.5], &[1.0, 1.0], &[], Budget::work(1_000_000));
         assert_eq!(solution.status, Status::Infeasible);
     }
 

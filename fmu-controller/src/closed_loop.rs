@@ -43,7 +43,20 @@ pub fn run(
     plant: FesPlant,
     ordering: Ordering,
     trials: usize,
+    each: impl FnMut(&Point, &FesController),
+) -> Result<(FesController, FesPlant), StepError> {
+    run_timed(controller, plant, ordering, trials, each, None)
+}
+
+/// The same, with the seconds of every controller step (its do_step, the trial
+/// boundaries' learning updates included) pushed to `controller_steps`.
+pub fn run_timed(
+    controller: FesController,
+    plant: FesPlant,
+    ordering: Ordering,
+    trials: usize,
     mut each: impl FnMut(&Point, &FesController),
+    mut controller_steps: Option<&mut Vec<f64>>,
 ) -> Result<(FesController, FesPlant), StepError> {
     let h = controller.parameters.communication_step;
     let period = controller.runtime.period() as usize;
@@ -83,7 +96,14 @@ pub fn run(
             p.stimulation = point.stimulation;
             p.reset = c.runtime.holds_plant();
         });
-        controller.do_step(t, h, &mut events)?;
+        match controller_steps.as_deref_mut() {
+            Some(times) => {
+                let started = std::time::Instant::now();
+                controller.do_step(t, h, &mut events)?;
+                times.push(started.elapsed().as_secs_f64());
+            }
+            None => controller.do_step(t, h, &mut events)?,
+        }
         plant.do_step(t, h, &mut events)?;
     }
     Ok((controller.state().clone(), plant.state().clone()))

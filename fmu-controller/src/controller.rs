@@ -8,10 +8,12 @@
 //! sample index is derived from the communication point by rounding, never by
 //! accumulating time.
 
-use crate::active_set::{ActiveBound, Status};
+use crate::active_set::{ActiveBound, Budget, Status};
 use crate::lead_compensator::{LeadCompensator, LeadGains};
 use crate::learning::{LearningLaw, QFilter};
-use crate::lifted::{Law, ModelBasedLaw, Weights};
+use crate::lifted::{
+    CONSTRAINED_TIME_BUDGET, CONSTRAINED_WORK_BUDGET, Law, ModelBasedLaw, Weights,
+};
 use crate::plant_model::{PlantModel, PositionPredictor};
 use crate::reference::{Profile, TaskLine};
 use crate::velocity_constraint::{UpdateRule, VelocityConstraint};
@@ -660,6 +662,18 @@ impl FesController {
                     });
                     if let Some(m) = &r.model_based {
                         let change = if law == Law::Constrained {
+                            // the wall-clock deadline in optimised builds (the FMUs);
+                            // an unoptimised build (the debug tests) keeps the counted
+                            // work only, so that its slowness changes no result
+                            let budget = Budget {
+                                work: CONSTRAINED_WORK_BUDGET,
+                                deadline: (!cfg!(debug_assertions)).then(|| {
+                                    std::time::Instant::now()
+                                        + std::time::Duration::from_secs_f64(
+                                            CONSTRAINED_TIME_BUDGET * p.communication_step,
+                                        )
+                                }),
+                            };
                             let (change, outcome) = m.constrained_change(
                                 &r.errors,
                                 &r.stimulations,
@@ -667,16 +681,18 @@ impl FesController {
                                 p.max_stimulation,
                                 limit,
                                 &r.constrained_active,
+                                budget,
                             );
                             events.log(|| {
                                 format!(
-                                    "trial {trial}: constrained update {} in {} steps, {} bounds active (velocity limit {limit} m/s)",
+                                    "trial {trial}: constrained update {} in {} steps ({} multiply-adds), {} bounds active (velocity limit {limit} m/s)",
                                     match outcome.status {
                                         Status::Solved => "solved",
                                         Status::Infeasible => "infeasible: no change",
-                                        Status::BudgetExceeded => "not finished within its step budget: no change, left for the next trial",
+                                        Status::BudgetExceeded => "not finished within its budget: no change, left for the next trial",
                                     },
                                     outcome.steps,
+                                    outcome.work,
                                     outcome.active.len(),
                                 )
                             });
@@ -746,6 +762,23 @@ impl Model for FesController {
     ) -> Result<(), String> {
         self.runtime = Runtime::new(&self.parameters, start_time)?;
         Ok(())
+    }
+
+    fn state_restored(&mut self) {
+        // a deserialized state has no lifted model: built here, not in the next trial
+        // boundary's fmi2DoStep (where it would take tens of milliseconds); a failure
+        // leaves it to that boundary, which reports it
+        let r = &mut self.runtime;
+        if r.learning_law != Law::Proportional && r.model_based.is_none() {
+            if let Ok(built) = ModelBasedLaw::new(
+                r.learning_law,
+                &self.parameters,
+                r.samples,
+                self.parameters.weights,
+            ) {
+                r.model_based = Some(Box::new(built));
+            }
+        }
     }
 
     fn do_step(&mut self, time: f64, step: f64, events: &mut Events) -> Result<(), StepError> {

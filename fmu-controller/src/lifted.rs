@@ -175,8 +175,9 @@ pub struct ReferenceSolution {
 #[derive(Clone, Debug, PartialEq)]
 pub struct QpOutcome {
     pub status: Status,
-    /// the solver's steps (one bound added or dropped each)
+    /// the solver's steps (one bound added or dropped each) and multiply-adds
     pub steps: u32,
+    pub work: u64,
     /// the active bounds of the solution (the next update's warm start)
     pub active: Vec<ActiveBound>,
 }
@@ -187,14 +188,15 @@ impl QpOutcome {
     }
 }
 
-/// The most solver steps one constrained update may take: four for each of the 2 N
-/// bounded rows. The Table 4b run takes at most a few dozen; the worst-case step cost
-/// (documentation.html) is measured by `fes-ilc bench` at this budget.
-pub fn constrained_budget(samples: usize) -> Budget {
-    Budget {
-        steps: 8 * samples as u32 + 16,
-    }
-}
+/// The work one constrained update may spend, in multiply-adds: 2 million, about 1 to
+/// 2 ms on the machines measured (`fes-ilc bench`, item 11: the Table 4b run's updates
+/// take at most a few thousand). The controller adds a wall-clock deadline of 5 % of
+/// its communication step, so that a slower machine cannot overrun either; an update
+/// that reaches either is left for the next trial (the offset unchanged, logged).
+pub const CONSTRAINED_WORK_BUDGET: u64 = 2_000_000;
+
+/// The fraction of h after which a constrained update is abandoned.
+pub const CONSTRAINED_TIME_BUDGET: f64 = 0.05;
 
 impl ModelBasedLaw {
     pub fn new(law: Law, p: &Parameters, samples: usize, weights: Weights) -> Result<Self, String> {
@@ -275,7 +277,7 @@ impl ModelBasedLaw {
     /// the dual active-set method of [`crate::active_set`] on H factored once,
     /// warm-started from `warm` (the previous update's active bounds). When the problem
     /// is infeasible (trial k itself broke a bound the model cannot undo), or the solver
-    /// runs out of its step budget, the change is 0.
+    /// runs out of its `budget`, the change is 0.
     pub fn constrained_change(
         &self,
         error: &[f64],
@@ -284,12 +286,14 @@ impl ModelBasedLaw {
         stimulation_limit: f64,
         velocity_limit: f64,
         warm: &[ActiveBound],
+        budget: Budget,
     ) -> (DVector<f64>, QpOutcome) {
         let n = error.len();
         let Some(qp) = &self.qp else {
             let outcome = QpOutcome {
                 status: Status::Infeasible,
                 steps: 0,
+                work: 0,
                 active: Vec::new(),
             };
             return (DVector::zeros(n), outcome);
@@ -303,16 +307,11 @@ impl ModelBasedLaw {
             lower.push(-limit - value);
             upper.push(limit - value);
         }
-        let solution = qp.solve(
-            &self.linear_term(error),
-            &lower,
-            &upper,
-            warm,
-            constrained_budget(n),
-        );
+        let solution = qp.solve(&self.linear_term(error), &lower, &upper, warm, budget);
         let outcome = QpOutcome {
             status: solution.status,
             steps: solution.steps,
+            work: solution.work,
             active: solution.active,
         };
         if outcome.solved() && solution.x.iter().all(|x| x.is_finite()) {
@@ -338,6 +337,48 @@ impl ModelBasedLaw {
         velocity: &[f64],
         stimulation_limit: f64,
         velocity_limit: f64,
+    ) -> Option<ReferenceSolution> {
+        self.clarabel_change(
+            error,
+            stimulation,
+            velocity,
+            stimulation_limit,
+            velocity_limit,
+            true,
+        )
+    }
+
+    /// Clarabel with its default settings and no polishing: what the constrained law
+    /// solved inside the FMU before the active-set solver (for `fes-ilc bench`).
+    #[cfg(any(test, feature = "reference-solver"))]
+    pub fn clarabel_change_as_before(
+        &self,
+        error: &[f64],
+        stimulation: &[f64],
+        velocity: &[f64],
+        stimulation_limit: f64,
+        velocity_limit: f64,
+    ) -> Option<DVector<f64>> {
+        self.clarabel_change(
+            error,
+            stimulation,
+            velocity,
+            stimulation_limit,
+            velocity_limit,
+            false,
+        )
+        .map(|r| r.raw)
+    }
+
+    #[cfg(any(test, feature = "reference-solver"))]
+    fn clarabel_change(
+        &self,
+        error: &[f64],
+        stimulation: &[f64],
+        velocity: &[f64],
+        stimulation_limit: f64,
+        velocity_limit: f64,
+        reference: bool,
     ) -> Option<ReferenceSolution> {
         use clarabel::algebra::CscMatrix;
         use clarabel::solver::{
@@ -388,12 +429,13 @@ impl ModelBasedLaw {
         // tolerances tightened from Clarabel's defaults (1e-8), which leave the solution
         // up to 1e-2 relative off on these problems (H's smallest eigenvalues are
         // changeWeight = 1e-5)
+        let tolerance = if reference { 1e-11 } else { 1e-8 };
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
-            .tol_gap_abs(1e-11)
-            .tol_gap_rel(1e-11)
-            .tol_feas(1e-11)
-            .max_iter(400)
+            .tol_gap_abs(tolerance)
+            .tol_gap_rel(tolerance)
+            .tol_feas(tolerance)
+            .max_iter(if reference { 400 } else { 200 })
             .build()
             .ok()?;
         let cones = [SupportedConeT::NonnegativeConeT(4 * n)];
@@ -409,6 +451,12 @@ impl ModelBasedLaw {
             return None;
         }
         let raw = DVector::from_vec(solver.solution.x.clone());
+        if !reference {
+            return Some(ReferenceSolution {
+                raw,
+                polished: None,
+            });
+        }
         // polished on Clarabel's active set (as OSQP polishes): the equality-constrained
         // QP of the bounds Clarabel finds tight, solved exactly by LU of its KKT matrix.
         // The interior point's own accuracy leaves the solution uncertain by up to about
@@ -561,7 +609,8 @@ mod tests {
         let e: Vec<f64> = (0..N).map(|i| 2e-3 * (i as f64 / 30.0).sin()).collect();
         let (s0, v0) = (vec![0.0; N], vec![0.0; N]);
         // loose bounds: the unconstrained solution
-        let (du, outcome) = law.constrained_change(&e, &s0, &v0, 1e6, 1e6, &[]);
+        let (du, outcome) =
+            law.constrained_change(&e, &s0, &v0, 1e6, 1e6, &[], Budget::work(u64::MAX));
         assert!(outcome.solved());
         let free = law.change(&e);
         assert!(
@@ -575,7 +624,8 @@ mod tests {
             0.5 * (&law.model.stimulation * &free).amax(),
             0.5 * (&law.model.velocity * &free).amax(),
         );
-        let (du, outcome) = law.constrained_change(&e, &s0, &v0, limit_s, limit_v, &[]);
+        let (du, outcome) =
+            law.constrained_change(&e, &s0, &v0, limit_s, limit_v, &[], Budget::work(u64::MAX));
         assert!(outcome.solved());
         let s = &law.model.stimulation * &du;
         let v = &law.model.velocity * &du;

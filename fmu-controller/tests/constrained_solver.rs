@@ -10,7 +10,7 @@
 //! ours never has a higher objective than Clarabel's (beyond 1e-12 relative).
 
 use fes_controller::FesController;
-use fes_controller::active_set::Status;
+use fes_controller::active_set::{Budget, Status};
 use fes_controller::closed_loop::{self, Ordering};
 use fes_controller::lifted::{Law, ModelBasedLaw, ReferenceSolution, Weights};
 use fes_plant::FesPlant;
@@ -113,6 +113,7 @@ fn compare_run(configure_plant: impl FnOnce(&mut FesPlant)) -> (usize, usize) {
                     max_stimulation,
                     limit,
                     &[],
+                    Budget::work(u64::MAX),
                 );
                 assert!(outcome.solved());
                 assert!((&cold - &ours).amax() <= 1e-12 * (1.0 + ours.amax()));
@@ -231,8 +232,15 @@ fn random_problems_with_active_inactive_and_infeasible_bounds_match_clarabel() {
             // a velocity the model cannot undo: sample 0's velocity does not depend on U
             velocity[0] = 1.5 * limit_v;
         }
-        let (ours, outcome) =
-            law.constrained_change(&error, &stimulation, &velocity, limit_s, limit_v, &[]);
+        let (ours, outcome) = law.constrained_change(
+            &error,
+            &stimulation,
+            &velocity,
+            limit_s,
+            limit_v,
+            &[],
+            Budget::work(u64::MAX),
+        );
         let reference =
             law.reference_constrained_change(&error, &stimulation, &velocity, limit_s, limit_v);
         match (outcome.status, reference) {
@@ -262,6 +270,27 @@ fn random_problems_with_active_inactive_and_infeasible_bounds_match_clarabel() {
             ),
         }
     }
+    // a budget too small to finish: no change, and said so
+    let error: Vec<f64> = (0..samples)
+        .map(|i| 3e-3 * (0.1 * i as f64).sin())
+        .collect();
+    let zeros = vec![0.0; samples];
+    let free = law.change(&error);
+    let limit_s = 0.3 * (&law.model.stimulation * &free).amax();
+    let (change, outcome) =
+        law.constrained_change(&error, &zeros, &zeros, limit_s, 1e3, &[], Budget::work(1));
+    assert_eq!(outcome.status, Status::BudgetExceeded);
+    assert!(change.iter().all(|v| *v == 0.0));
+    let (_, outcome) = law.constrained_change(
+        &error,
+        &zeros,
+        &zeros,
+        limit_s,
+        1e3,
+        &[],
+        Budget::work(u64::MAX),
+    );
+    assert_eq!(outcome.status, Status::Solved);
     println!("{active} with active bounds, {inactive} without, {infeasible} infeasible");
     assert!(
         active >= 10 && inactive >= 5 && infeasible == 6,

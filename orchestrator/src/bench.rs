@@ -575,7 +575,7 @@ pub fn describe(r: &BenchReport) -> String {
         r.description_100k_parse
     ));
     t.push_str(&format!(
-        "7. between trials: norm-optimal update {}, gradient {}, constrained (Clarabel) {:.1} ms; one co-simulated trial (2. x 201) {}: \
+        "7. between trials: norm-optimal update {}, gradient {}, constrained (active set, from cold) {:.3} ms; one co-simulated trial (2. x 201) {}: \
          ratios {:.3}, {:.3} and {:.0}\n",
         us(r.update_norm_optimal),
         us(r.update_gradient),

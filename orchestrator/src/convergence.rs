@@ -437,7 +437,15 @@ pub fn update_cost(c: &FesController) -> Result<UpdateCost, Error> {
     let gr = time(21, &mut || sink += gradient.change(&error)[0]);
     let co = time(3, &mut || {
         sink += constrained
-            .constrained_change(&error, &zeros, &zeros, p.max_stimulation, 0.05, &[])
+            .constrained_change(
+                &error,
+                &zeros,
+                &zeros,
+                p.max_stimulation,
+                0.05,
+                &[],
+                fes_controller::active_set::Budget::work(u64::MAX),
+            )
             .0[0]
     });
     std::hint::black_box(sink);

@@ -5,6 +5,7 @@
 #![forbid(unsafe_code)]
 
 pub mod bench;
+pub mod bench_real_time;
 pub mod convergence;
 pub mod logging;
 pub mod paper;

@@ -143,6 +143,13 @@ enum Command {
         /// Pairs of sweep runs, 1 thread and 2 threads back to back; 0 leaves item 8 out
         #[arg(long, default_value_t = 5)]
         sweep_pairs: usize,
+        /// Items 12's paced run at h = 0.05 s lasts this many seconds (and a sixth of it
+        /// at h = 0.001 s); 0 leaves the real-time items (10 to 13) out
+        #[arg(long, default_value_t = 60.0)]
+        real_time_seconds: f64,
+        /// Run the real-time items (10 to 13) only
+        #[arg(long)]
+        real_time_only: bool,
         /// Write bench.json here
         #[arg(long)]
         out: Option<PathBuf>,
@@ -432,6 +439,8 @@ fn run(cli: Cli) -> Result<(), Error> {
             repeats,
             sweep,
             sweep_pairs,
+            real_time_seconds,
+            real_time_only,
             out,
         } => {
             // refused before the benchmark runs, not after
@@ -439,20 +448,42 @@ fn run(cli: Cli) -> Result<(), Error> {
                 .as_ref()
                 .map(|out| ResultsFolder::begin(out, "bench", cosim::output::NO_INPUTS))
                 .transpose()?;
-            let report = orchestrator::bench::run(&orchestrator::bench::BenchOptions {
-                system,
-                python,
-                fmpy_master,
-                repeats: repeats.max(1),
-                trials: 16,
-                gain: 0.1,
-                sweep: (sweep_pairs > 0).then_some(sweep),
-                sweep_pairs,
-            })?;
-            println!("{}", orchestrator::bench::describe(&report));
+            if !(real_time_seconds.is_finite() && real_time_seconds >= 0.0) {
+                return Err(Error::Input(format!(
+                    "--real-time-seconds: expected a finite number >= 0, got {real_time_seconds}"
+                )));
+            }
+            let real_time = (real_time_seconds > 0.0 || real_time_only)
+                .then(|| orchestrator::bench_real_time::run(&system, real_time_seconds.max(6.0)))
+                .transpose()?;
+            let report = if real_time_only {
+                None
+            } else {
+                Some(orchestrator::bench::run(
+                    &orchestrator::bench::BenchOptions {
+                        system,
+                        python,
+                        fmpy_master,
+                        repeats: repeats.max(1),
+                        trials: 16,
+                        gain: 0.1,
+                        sweep: (sweep_pairs > 0).then_some(sweep),
+                        sweep_pairs,
+                    },
+                )?)
+            };
+            if let Some(report) = &report {
+                println!("{}", orchestrator::bench::describe(report));
+            }
+            if let Some(r) = &real_time {
+                println!("{}", orchestrator::bench_real_time::describe(r));
+            }
             if let Some(folder) = folder {
-                let json = serde_json::to_string_pretty(&report)
-                    .map_err(|e| Error::Input(e.to_string()))?;
+                let json = serde_json::to_string_pretty(&serde_json::json!({
+                    "bench": report,
+                    "real_time": real_time,
+                }))
+                .map_err(|e| Error::Input(e.to_string()))?;
                 orchestrator::write_atomically(&folder.path().join("bench.json"), json.as_bytes())?;
                 folder.commit()?;
             }

@@ -9,10 +9,10 @@
 use cosim::master::{Observer, Ordering, Recorder, RunEnd};
 use cosim::metrics::{TrialObserver, TrialSignals};
 use cosim::output::ResultsFolder;
+use cosim::realtime::{self, PacingOptions, RealTimePacer, RecordStream};
 use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::System;
 use cosim::{Error, write_atomically};
-use cosim::realtime::{self, PacingOptions, RealTimePacer, RecordStream};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

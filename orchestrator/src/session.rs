@@ -212,8 +212,12 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
     };
     write_outputs(&session, folder.path())?;
     if !timings.is_empty() {
-        let json = serde_json::to_string_pretty(&timings.into_iter().collect::<std::collections::BTreeMap<_, _>>())
-            .map_err(|e| Error::Input(e.to_string()))?;
+        let json = serde_json::to_string_pretty(
+            &timings
+                .into_iter()
+                .collect::<std::collections::BTreeMap<_, _>>(),
+        )
+        .map_err(|e| Error::Input(e.to_string()))?;
         write_atomically(&folder.path().join("timing.json"), json.as_bytes())?;
     }
     folder.commit()?;

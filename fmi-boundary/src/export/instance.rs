@@ -298,7 +298,9 @@ impl<M: Model> ModelInstance<M> {
     }
 
     pub(crate) fn restore(&mut self, snapshot: &Snapshot<M>) {
-        self.model = Fresh::new(snapshot.model.clone());
+        let mut model = snapshot.model.clone();
+        model.state_restored();
+        self.model = Fresh::new(model);
         self.time = snapshot.time;
         self.start_time = snapshot.start_time;
         self.stop_time = snapshot.stop_time;

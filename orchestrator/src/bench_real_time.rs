@@ -1,0 +1,496 @@
+//! `fes-ilc bench`'s real-time items (issue 23):
+//!
+//! 10. every controller step's cost per mode and learning law, trial boundaries
+//!     included, against its budget of 10 % of h;
+//! 11. the constrained law's update on the Table 4b run's problems: the active-set
+//!     solver (warm-started as in the FMU, and cold) beside Clarabel as the FMU used it
+//!     before (default settings), in the same run;
+//! 12. pacing: `run --real-time` on the paper system at h = 0.05 s and at h = 0.001 s,
+//!     each beside a plain absolute-deadline sleep loop of the same length and step;
+//! 13. the peak memory of `run --real-time` (streaming) and of an offline run
+//!     (recorded in memory) over 1 and 10 hours of simulated time, at a high
+//!     real-time factor, each a child process whose VmHWM is read while it runs.
+
+use crate::Error;
+use cosim::master::Observer;
+use cosim::realtime::{self, PacingOptions, RealTimePacer, RecordStream, TimingSummary};
+use cosim::simulation::{LoadedSystem, RunOptions};
+use cosim::system::System;
+use fes_controller::FesController;
+use fes_controller::closed_loop::{self, Ordering};
+use fes_controller::lifted::{Law, ModelBasedLaw};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Item 10: one configuration's controller steps over a 16-trial run.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerStepCost {
+    pub mode: i32,
+    pub learning_law: i32,
+    pub steps: usize,
+    /// seconds
+    pub median: f64,
+    pub p999: f64,
+    pub max: f64,
+    /// the largest trial-boundary step (the learning update's)
+    pub boundary_max: f64,
+    /// steps over 10 % of h
+    pub over_budget: usize,
+}
+
+/// Item 11: seconds per constrained update, over the run's updates.
+#[derive(Debug, Clone, Serialize)]
+pub struct ConstrainedUpdateCost {
+    pub updates: usize,
+    pub warm_median: f64,
+    pub warm_max: f64,
+    pub cold_median: f64,
+    pub cold_max: f64,
+    pub clarabel_median: f64,
+    pub clarabel_max: f64,
+    /// the most solver steps and active bounds of an update
+    pub max_solver_steps: u32,
+    pub max_active_bounds: usize,
+    /// the most multiply-adds of an update (the budget is CONSTRAINED_WORK_BUDGET)
+    pub max_work: u64,
+    /// the worst case: an update that spends the whole budget, its seconds, work, steps
+    pub budget_case_seconds: f64,
+    pub budget_case_work: u64,
+    pub budget_case_steps: u32,
+}
+
+/// Item 12.
+#[derive(Debug, Clone, Serialize)]
+pub struct PacingCost {
+    pub step: f64,
+    pub seconds: f64,
+    pub paced: TimingSummary,
+    pub plain_sleep: TimingSummary,
+}
+
+/// Item 13: peak resident memory (bytes) of a child `fes-ilc run`.
+#[derive(Debug, Clone, Serialize)]
+pub struct MemoryCost {
+    pub simulated_hours: f64,
+    pub trials: u64,
+    pub real_time_factor: f64,
+    pub real_time_peak: Option<u64>,
+    pub offline_peak: Option<u64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RealTimeReport {
+    pub controller_steps: Vec<ControllerStepCost>,
+    pub constrained_update: ConstrainedUpdateCost,
+    pub pacing: Vec<PacingCost>,
+    pub memory: Vec<MemoryCost>,
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let rank = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len());
+    sorted[rank - 1]
+}
+
+/// Item 10 for one mode and law: a warm-up run, then the measured one.
+pub fn controller_steps(mode: i32, learning_law: i32) -> Result<ControllerStepCost, Error> {
+    let configure = |c: &mut FesController| {
+        c.parameters.mode = mode;
+        c.parameters.learning_law = learning_law;
+    };
+    let fail =
+        |e: String| Error::Simulation(format!("mode {mode}, learningLaw {learning_law}: {e}"));
+    let mut measured = (Vec::new(), Vec::new(), 0.0);
+    for _ in 0..2 {
+        let (controller, plant) = closed_loop::initialised(configure).map_err(fail)?;
+        let h = controller.parameters.communication_step;
+        let (mut times, mut boundary) = (Vec::new(), Vec::new());
+        closed_loop::run_timed(
+            controller,
+            plant,
+            Ordering::GaussSeidel,
+            16,
+            |point, _| boundary.push(point.reset_step),
+            Some(&mut times),
+        )
+        .map_err(|e| fail(format!("{e:?}")))?;
+        measured = (times, boundary, h);
+    }
+    let (times, boundary, h) = measured;
+    let boundary_max = times
+        .iter()
+        .zip(&boundary)
+        .filter(|(_, b)| **b)
+        .fold(0.0f64, |m, (t, _)| m.max(*t));
+    let over_budget = times.iter().filter(|t| **t > 0.1 * h).count();
+    let mut sorted = times.clone();
+    sorted.sort_by(f64::total_cmp);
+    Ok(ControllerStepCost {
+        mode,
+        learning_law,
+        steps: times.len(),
+        median: quantile(&sorted, 0.5),
+        p999: quantile(&sorted, 0.999),
+        max: *sorted.last().unwrap_or(&0.0),
+        boundary_max,
+        over_budget,
+    })
+}
+
+/// Item 11: the Table 4b run's constrained problems, captured at each trial boundary,
+/// then solved by each method in turn (5 repetitions, the fastest of each kept).
+pub fn constrained_update() -> Result<ConstrainedUpdateCost, Error> {
+    let (controller, plant) = closed_loop::initialised(|c| {
+        c.parameters.mode = 1;
+        c.parameters.learning_law = 3;
+    })
+    .map_err(Error::Simulation)?;
+    let p = controller.parameters.clone();
+    let law = ModelBasedLaw::new(Law::Constrained, &p, controller.runtime.samples, p.weights)
+        .map_err(Error::Simulation)?;
+    let mut problems: Vec<(Vec<f64>, Vec<f64>, Vec<f64>, f64)> = Vec::new();
+    let mut after_reset = false;
+    closed_loop::run(controller, plant, Ordering::GaussSeidel, 16, |point, c| {
+        let r = &c.runtime;
+        if after_reset {
+            problems.push((
+                r.errors.clone(),
+                r.stimulations.clone(),
+                r.velocities.clone(),
+                r.law_velocity_limit.unwrap_or(0.0),
+            ));
+        }
+        after_reset = point.reset_step;
+    })
+    .map_err(|e| Error::Simulation(format!("{e:?}")))?;
+    let m = p.max_stimulation;
+    let time = |f: &mut dyn FnMut()| {
+        let mut best = f64::INFINITY;
+        for _ in 0..5 {
+            let started = Instant::now();
+            f();
+            best = best.min(started.elapsed().as_secs_f64());
+        }
+        best
+    };
+    let (mut warm, mut cold, mut clarabel) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut max_steps, mut max_active, mut max_work) = (0, 0, 0);
+    let budget =
+        fes_controller::active_set::Budget::work(fes_controller::lifted::CONSTRAINED_WORK_BUDGET);
+    let mut previous = Vec::new();
+    for (e, s, v, limit) in &problems {
+        let (_, outcome) = law.constrained_change(e, s, v, m, *limit, &previous, budget);
+        max_steps = max_steps.max(outcome.steps);
+        max_active = max_active.max(outcome.active.len());
+        max_work = max_work.max(outcome.work);
+        warm.push(time(&mut || {
+            std::hint::black_box(law.constrained_change(e, s, v, m, *limit, &previous, budget));
+        }));
+        cold.push(time(&mut || {
+            std::hint::black_box(law.constrained_change(e, s, v, m, *limit, &[], budget));
+        }));
+        clarabel.push(time(&mut || {
+            std::hint::black_box(law.clarabel_change_as_before(e, s, v, m, *limit));
+        }));
+        previous = outcome.active;
+    }
+    // the worst case: a problem that spends the whole work budget (the first update's
+    // with its bounds at a fifth, so that many are active), timed at that budget
+    let (e, s, v, limit) = &problems[0];
+    let mut full = (0.0, 0u64, 0u32);
+    for _ in 0..3 {
+        let started = Instant::now();
+        let (_, outcome) = law.constrained_change(e, s, v, 0.2 * m, 0.2 * limit, &[], budget);
+        let seconds = started.elapsed().as_secs_f64();
+        if full.1 == 0 || seconds < full.0 {
+            full = (seconds, outcome.work, outcome.steps);
+        }
+    }
+    let stats = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (quantile(&v, 0.5), *v.last().unwrap_or(&0.0))
+    };
+    let ((warm_median, warm_max), (cold_median, cold_max), (clarabel_median, clarabel_max)) =
+        (stats(warm), stats(cold), stats(clarabel));
+    Ok(ConstrainedUpdateCost {
+        updates: problems.len(),
+        warm_median,
+        warm_max,
+        cold_median,
+        cold_max,
+        clarabel_median,
+        clarabel_max,
+        max_solver_steps: max_steps,
+        max_work,
+        budget_case_seconds: full.0,
+        budget_case_work: full.1,
+        budget_case_steps: full.2,
+        max_active_bounds: max_active,
+    })
+}
+
+/// The paper system with its FMUs by absolute path, `trials` trials at step `step`.
+fn paper_system_text(loaded: &LoadedSystem, step: f64, trials: u64) -> Result<String, Error> {
+    let path = |name: &str| -> Result<String, Error> {
+        let i = loaded
+            .system
+            .fmu_named(name)
+            .ok_or_else(|| Error::Input(format!("the bench's system has no FMU named {name}")))?;
+        let p = &loaded.fmus[i].path;
+        Ok(p.canonicalize()
+            .map_err(|e| cosim::io_error(p, &e))?
+            .display()
+            .to_string())
+    };
+    Ok(format!(
+        r#"step = {step}
+trials = {trials}
+trial_duration = 10.0
+connections = [
+    "plant.position -> controller.position",
+    "plant.velocity -> controller.velocity",
+    "controller.stimulation -> plant.stimulation",
+    "controller.resetPlant -> plant.reset",
+]
+record = ["controller.trial", "controller.reference", "plant.position", "plant.velocity", "controller.stimulation", "controller.learnedOffset"]
+safe_inputs = {{ "plant.stimulation" = 0.0 }}
+
+[[fmu]]
+name = "plant"
+path = {:?}
+
+[[fmu]]
+name = "controller"
+path = {:?}
+parameters = {{ mode = 1, L = 0.1, communicationStep = {step}, trialDuration = 10.0 }}
+"#,
+        path("plant")?,
+        path("controller")?
+    ))
+}
+
+/// Item 12 at one step: the plain loop, then the paced run (streamed to a temporary
+/// folder, as `run --real-time` does), over about `seconds`.
+pub fn pacing(loaded: &LoadedSystem, step: f64, seconds: f64) -> Result<PacingCost, Error> {
+    let folder = tempfile::tempdir().map_err(|e| Error::Input(e.to_string()))?;
+    let trials = (seconds / (10.0 + step)).ceil().max(1.0) as u64;
+    let file = folder.path().join("system.toml");
+    std::fs::write(&file, paper_system_text(loaded, step, trials)?)
+        .map_err(|e| cosim::io_error(&file, &e))?;
+    let limit = cosim::archive::DEFAULT_MAX_UNPACKED_BYTES;
+    let system = LoadedSystem::load(System::load(&file)?, limit)?;
+    let points = (trials as f64 * (10.0 + step) / step).round() as u64 + 1;
+    let plain_sleep = realtime::plain_sleep_loop(step, points);
+    let options = RunOptions::default();
+    let slaves = system.initialise(&options)?;
+    let stream_folder = folder.path().join("record");
+    std::fs::create_dir(&stream_folder).map_err(|e| cosim::io_error(&stream_folder, &e))?;
+    let stream = RecordStream::start(&stream_folder, crate::run::FLUSH_INTERVAL)?;
+    let mut recorder = stream.recorder();
+    let mut pacer = RealTimePacer::new(PacingOptions::default()).streaming_to(&stream);
+    let result = {
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut recorder];
+        system.run_initialised_paced(slaves, &options, &mut observers, Some(&mut pacer))?
+    };
+    let paced = pacer.summary();
+    drop((pacer, recorder));
+    stream.finish(true)?;
+    if !matches!(result.end, cosim::master::RunEnd::Completed) {
+        return Err(Error::Simulation(format!(
+            "the paced run at h = {step} did not complete: {:?}",
+            result.end
+        )));
+    }
+    Ok(PacingCost {
+        step,
+        seconds: trials as f64 * (10.0 + step),
+        paced,
+        plain_sleep,
+    })
+}
+
+/// The peak resident memory of a child process (VmHWM, read every 20 ms while it runs;
+/// None where /proc is not there), after it has exited successfully.
+fn child_peak(mut command: std::process::Command) -> Result<Option<u64>, Error> {
+    let mut child = command
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .map_err(|e| Error::Input(format!("could not start fes-ilc: {e}")))?;
+    let status = format!("/proc/{}/status", child.id());
+    let mut peak = None;
+    loop {
+        if let Ok(text) = std::fs::read_to_string(&status) {
+            if let Some(kb) = text
+                .lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|v| v.parse::<u64>().ok())
+            {
+                peak = Some(peak.unwrap_or(0u64).max(kb * 1024));
+            }
+        }
+        if let Some(exit) = child.try_wait().map_err(|e| Error::Input(e.to_string()))? {
+            if !exit.success() {
+                let mut message = String::new();
+                if let Some(mut e) = child.stderr.take() {
+                    use std::io::Read;
+                    let _ = e.read_to_string(&mut message);
+                }
+                return Err(Error::Simulation(format!(
+                    "the measured run failed: {message}"
+                )));
+            }
+            return Ok(peak);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// Item 13 for `hours` of simulated time.
+pub fn memory(loaded: &LoadedSystem, hours: f64, factor: f64) -> Result<MemoryCost, Error> {
+    let folder = tempfile::tempdir().map_err(|e| Error::Input(e.to_string()))?;
+    let trials = (hours * 3600.0 / 10.05).round() as u64;
+    let file = folder.path().join("system.toml");
+    std::fs::write(&file, paper_system_text(loaded, 0.05, trials)?)
+        .map_err(|e| cosim::io_error(&file, &e))?;
+    let exe = std::env::current_exe().map_err(|e| Error::Input(e.to_string()))?;
+    let run = |real_time: bool, out: PathBuf| {
+        let mut c = std::process::Command::new(&exe);
+        c.args(["-q", "run"]).arg(&file).arg("--out").arg(out);
+        if real_time {
+            c.args(["--real-time", "--real-time-factor", &factor.to_string()]);
+        }
+        child_peak(c)
+    };
+    let real_time_peak = run(true, folder.path().join("real-time"))?;
+    let offline_peak = run(false, folder.path().join("offline"))?;
+    Ok(MemoryCost {
+        simulated_hours: hours,
+        trials,
+        real_time_factor: factor,
+        real_time_peak,
+        offline_peak,
+    })
+}
+
+/// Items 10 to 13; `seconds` is item 12's run at h = 0.05 s (a sixth of it at 0.001 s).
+pub fn run(system: &Path, seconds: f64) -> Result<RealTimeReport, Error> {
+    let limit = cosim::archive::DEFAULT_MAX_UNPACKED_BYTES;
+    let loaded = LoadedSystem::load(System::load(system)?, limit)?;
+    let mut controller = Vec::new();
+    controller.push(controller_steps(0, 0)?);
+    for mode in [1, 2] {
+        for law in 0..4 {
+            controller.push(controller_steps(mode, law)?);
+        }
+    }
+    let constrained_update = constrained_update()?;
+    let pacing = vec![
+        pacing(&loaded, 0.05, seconds)?,
+        pacing(&loaded, 0.001, seconds / 6.0)?,
+    ];
+    let memory = vec![
+        memory(&loaded, 1.0, 2000.0)?,
+        memory(&loaded, 10.0, 2000.0)?,
+    ];
+    Ok(RealTimeReport {
+        controller_steps: controller,
+        constrained_update,
+        pacing,
+        memory,
+    })
+}
+
+pub fn describe(r: &RealTimeReport) -> String {
+    let us = |s: f64| format!("{:.1} us", s * 1e6);
+    let ms = |s: f64| format!("{:.3} ms", s * 1e3);
+    let law_name =
+        |l: i32| ["P-ILC", "norm-optimal", "gradient", "constrained"][l.clamp(0, 3) as usize];
+    let mode_name =
+        |m: i32| ["PD", "PD + learning", "PD + learning + BEA/SAT"][m.clamp(0, 2) as usize];
+    let mut t = String::from(
+        "10. controller fmi2DoStep in process (16 trials, h = 0.05 s, budget 10 % of h = 5 ms):\n",
+    );
+    for c in &r.controller_steps {
+        t.push_str(&format!(
+            "    mode {} ({}), learningLaw {} ({}): median {}, p99.9 {}, max {}, trial boundary max {}; {} of {} steps over budget\n",
+            c.mode,
+            mode_name(c.mode),
+            c.learning_law,
+            if c.mode == 0 { "not used" } else { law_name(c.learning_law) },
+            us(c.median),
+            us(c.p999),
+            us(c.max),
+            us(c.boundary_max),
+            c.over_budget,
+            c.steps
+        ));
+    }
+    let u = &r.constrained_update;
+    t.push_str(&format!(
+        "11. constrained update over the Table 4b run's {} updates: active set warm-started median {} max {}, cold median {} max {}; \
+         Clarabel as before median {} max {}; ratio Clarabel / warm (medians) {:.0}; at most {} solver steps, {} active bounds, {} multiply-adds (budget {})\n",
+        u.updates,
+        ms(u.warm_median),
+        ms(u.warm_max),
+        ms(u.cold_median),
+        ms(u.cold_max),
+        ms(u.clarabel_median),
+        ms(u.clarabel_max),
+        u.clarabel_median / u.warm_median,
+        u.max_solver_steps,
+        u.max_active_bounds,
+        u.max_work,
+        fes_controller::lifted::CONSTRAINED_WORK_BUDGET
+    ));
+    t.push_str(&format!(
+        "    worst case, an update with its bounds at a fifth: {} multiply-adds in {} steps, {} (the whole budget: {:.2} ns a multiply-add)\n",
+        u.budget_case_work,
+        u.budget_case_steps,
+        ms(u.budget_case_seconds),
+        1e9 * u.budget_case_seconds / u.budget_case_work.max(1) as f64
+    ));
+    for p in &r.pacing {
+        let q = |s: &TimingSummary| {
+            format!(
+                "lateness p50 {}, p99 {}, p99.9 {}, max {}; CPU {:.0} %",
+                us(s.lateness.p50),
+                us(s.lateness.p99),
+                us(s.lateness.p999),
+                us(s.lateness.max),
+                100.0 * s.cpu_load
+            )
+        };
+        t.push_str(&format!(
+            "12. real time at h = {} s over {:.1} s ({} points): paced run {}; compute p50 {}, p99.9 {}, max {}; {} overruns ({:.3} %); achieved factor {:.5}\n    \
+             plain absolute sleep loop: {}\n",
+            p.step,
+            p.seconds,
+            p.paced.points,
+            q(&p.paced),
+            us(p.paced.compute.p50),
+            us(p.paced.compute.p999),
+            us(p.paced.compute.max),
+            p.paced.overruns,
+            100.0 * p.paced.overruns as f64 / p.paced.points.max(1) as f64,
+            p.paced.achieved_factor,
+            q(&p.plain_sleep),
+        ));
+    }
+    let mb = |b: Option<u64>| b.map_or("n/a".to_string(), |b| format!("{:.1} MB", b as f64 / 1e6));
+    for m in &r.memory {
+        t.push_str(&format!(
+            "13. {} h simulated ({} trials): peak memory real time (streamed, factor {}) {}, offline (recorded in memory) {}\n",
+            m.simulated_hours,
+            m.trials,
+            m.real_time_factor,
+            mb(m.real_time_peak),
+            mb(m.offline_peak)
+        ));
+    }
+    t
+}
