@@ -1,0 +1,243 @@
+//! `fes-ilc run --real-time` (issue 23): the paced run lasts its simulated time and
+//! computes what the offline run computes, timing.csv has every point on the absolute
+//! schedule, a killed run keeps its record up to the kill, and a run stopped on an
+//! overrun sets the stimulation to 0, terminates the FMUs and exits 1 naming the point.
+//! (The case of an FMU that sleeps past its deadline is tests/python/test_real_time.py.)
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+mod common;
+use common::{Table, fes_ilc, paper_system_text, s};
+
+/// The paper system with one trial (201 steps + the reset step: 10.05 s simulated).
+fn one_trial(dir: &Path) -> PathBuf {
+    let path = dir.join("one-trial.toml");
+    std::fs::write(
+        &path,
+        paper_system_text().replace("trials = 16", "trials = 1"),
+    )
+    .unwrap();
+    path
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn a_real_time_run_lasts_its_simulated_time_and_records_what_the_offline_run_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = one_trial(dir.path());
+    let offline = dir.path().join("offline");
+    let o = fes_ilc(&["run", s(&system), "--out", s(&offline)]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    // factor 5: 10.05 s simulated in 2.01 s
+    let paced = dir.path().join("paced");
+    let started = Instant::now();
+    let o = fes_ilc(&[
+        "run",
+        s(&system),
+        "--real-time",
+        "--real-time-factor",
+        "5",
+        "--real-time-priority",
+        "--out",
+        s(&paced),
+    ]);
+    let wall = started.elapsed().as_secs_f64();
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    // the wall time of the whole command: the run's 2.01 s, plus loading and writing
+    // (stated tolerance: no earlier, and at most 1.5 s later)
+    assert!(wall >= 2.01 && wall <= 2.01 + 1.5, "{wall} s");
+    // pacing changes nothing that is computed: the same signals, byte for byte
+    assert_eq!(
+        std::fs::read(offline.join("signals.csv")).unwrap(),
+        std::fs::read(paced.join("signals.csv")).unwrap()
+    );
+    assert_eq!(
+        std::fs::read(offline.join("trials.json")).unwrap(),
+        std::fs::read(paced.join("trials.json")).unwrap()
+    );
+    // every point timed, on the absolute schedule start + k h / F
+    let timing = Table::read(&paced.join("timing.csv"));
+    assert_eq!(timing.header, ["point", "deadline", "lateness", "compute"]);
+    let rows = timing.numbers();
+    assert_eq!(rows.len(), 202);
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row[0], k as f64);
+        assert!(
+            (row[1] - k as f64 * 0.05 / 5.0).abs() <= 1e-9,
+            "deadline {row:?}"
+        );
+        assert!(row[2] >= 0.0 && row[2] < 0.01, "lateness {row:?}");
+        assert!(row[3] > 0.0 && row[3] < 0.01, "compute {row:?}");
+    }
+    let summary = json(&paced.join("timing.json"));
+    assert_eq!(summary["points"], 202);
+    let achieved = summary["achieved_factor"].as_f64().unwrap();
+    assert!((achieved - 5.0).abs() <= 0.05, "{achieved}");
+    for key in ["p50", "p99", "p99.9", "max"] {
+        assert!(summary["lateness"][key].as_f64().unwrap() >= 0.0);
+        assert!(summary["compute"][key].as_f64().unwrap() > 0.0);
+    }
+    // the summary on stderr too; a refused priority is said once at most
+    assert!(
+        o.stderr.contains("real time: 202 points at factor 5"),
+        "{}",
+        o.stderr
+    );
+    assert!(
+        o.stderr
+            .matches("could not take the real-time scheduler")
+            .count()
+            <= 1
+    );
+    // finished: no unfinished folder, no marker
+    assert!(!dir.path().join("paced.unfinished").exists());
+    assert!(!paced.join("UNFINISHED").exists());
+}
+
+#[test]
+fn a_killed_real_time_run_keeps_its_record_up_to_the_kill() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = one_trial(dir.path());
+    let offline = dir.path().join("offline");
+    assert_eq!(fes_ilc(&["run", s(&system), "--out", s(&offline)]).code, 0);
+    let out = dir.path().join("session");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fes-ilc"))
+        .args(["-q", "run", s(&system), "--real-time", "--out", s(&out)])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(3000));
+    child.kill().unwrap(); // SIGKILL: nothing of the process runs after it
+    child.wait().unwrap();
+    let unfinished = dir.path().join("session.unfinished");
+    assert!(!out.exists(), "an unfinished run is not swapped in");
+    let marker = std::fs::read_to_string(unfinished.join("UNFINISHED")).unwrap();
+    assert!(marker.contains("has not finished"), "{marker}");
+    assert!(!unfinished.join("timing.json").exists(), "no summary");
+    // every point up to the kill less the flush interval (0.5 s) and a margin is on
+    // disk: after 3 s at factor 1, at least 40 of the 60 points
+    let recorded = Table::read(&unfinished.join("signals.csv")).numbers();
+    let expected = Table::read(&offline.join("signals.csv")).numbers();
+    assert!(recorded.len() >= 40, "{} points on disk", recorded.len());
+    assert!(recorded.len() <= 62, "{} points on disk", recorded.len());
+    assert_eq!(
+        recorded[..],
+        expected[..recorded.len()],
+        "the points are the offline run's"
+    );
+    let timed = Table::read(&unfinished.join("timing.csv")).numbers();
+    assert!(timed.len() >= 40, "{} points timed", timed.len());
+    // the marker names the last point on disk (as of its last update)
+    let last_time = marker
+        .split("up to t = ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|t| t.parse::<f64>().ok())
+        .unwrap_or_else(|| panic!("{marker}"));
+    assert!(recorded.iter().any(|row| row[0] == last_time), "{marker}");
+    // the unfinished record is never replaced: a second run into the folder is refused
+    let o = fes_ilc(&["run", s(&system), "--real-time", "--out", s(&out)]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("session.unfinished") && o.stderr.contains("did not finish"),
+        "{}",
+        o.stderr
+    );
+    assert_eq!(
+        Table::read(&unfinished.join("signals.csv")).numbers().len(),
+        recorded.len()
+    );
+}
+
+#[test]
+fn a_run_stopped_on_an_overrun_sets_the_stimulation_to_0_and_exits_1_naming_the_point() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = one_trial(dir.path());
+    let out = dir.path().join("stopped");
+    // factor 1e6: a point is due every 50 ns, which no step meets
+    let o = fes_ilc(&[
+        "run",
+        s(&system),
+        "--real-time",
+        "--real-time-factor",
+        "1e6",
+        "--on-overrun",
+        "stop",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.code, 1, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("real-time overrun at point 0"),
+        "{}",
+        o.stderr
+    );
+    assert!(
+        o.stderr
+            .contains("set plant.stimulation = 0 (read back 0) and terminated every FMU"),
+        "{}",
+        o.stderr
+    );
+    // the record up to the stop, with its summary, beside the untouched target
+    assert!(!out.exists());
+    let failed = dir.path().join("stopped.failed");
+    let summary = json(&failed.join("timing.json"));
+    assert_eq!(summary["overruns"], 1);
+    assert_eq!(summary["first_overrun"], 0);
+    assert_eq!(Table::read(&failed.join("signals.csv")).numbers().len(), 1);
+    // --on-overrun continue counts them and finishes
+    let o = fes_ilc(&[
+        "run",
+        s(&system),
+        "--real-time",
+        "--real-time-factor",
+        "1e6",
+        "--out",
+        s(&dir.path().join("counted")),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let summary = json(&dir.path().join("counted/timing.json"));
+    assert!(summary["overruns"].as_u64().unwrap() >= 200, "{summary}");
+}
+
+#[test]
+fn real_time_options_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = one_trial(dir.path());
+    let o = fes_ilc(&["run", s(&system), "--real-time", "--real-time-factor", "0"]);
+    assert_eq!(o.code, 2);
+    assert!(
+        o.stderr
+            .contains("--real-time-factor: expected a finite number > 0, got 0"),
+        "{}",
+        o.stderr
+    );
+    // the pacing options need --real-time
+    let o = fes_ilc(&["run", s(&system), "--real-time-factor", "2"]);
+    assert_eq!(o.code, 2);
+    assert!(o.stderr.contains("--real-time"), "{}", o.stderr);
+    // a safe input that is not an input is refused before anything is written
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(
+        &bad,
+        paper_system_text().replace(
+            "safe_inputs = { \"plant.stimulation\" = 0.0 }",
+            "safe_inputs = { \"plant.position\" = 0.0 }",
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("never");
+    let o = fes_ilc(&["run", s(&bad), "--real-time", "--out", s(&out)]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr
+            .contains("safe_inputs: plant.position is not a Real input"),
+        "{}",
+        o.stderr
+    );
+    assert!(!out.exists() && !dir.path().join("never.unfinished").exists());
+}
