@@ -4,7 +4,8 @@
 //! * The schedule is absolute: point k is due at start + (t_k - t_0) / F on the
 //!   monotonic clock (F the real-time factor), never a chain of relative sleeps, which
 //!   drift. The pacer sleeps (`clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)` on
-//!   Unix) to `spin` before the deadline and waits out the rest on the clock, which
+//!   Unix) to `spin` before the deadline (1 ms, at most half the period) and waits out
+//!   the rest on the clock, which
 //!   takes the kernel's wake-up latency out of the lateness at the cost of that much
 //!   CPU per point (`fes-ilc bench` measures both).
 //! * Per point: the lateness (when the point began against its deadline) and the
@@ -83,6 +84,17 @@ pub mod clock {
         }
     }
 
+    /// Ask the kernel to end this thread's sleeps on time: Linux lets a normal thread's
+    /// timer fire up to 50 us late ("timer slack") unless told otherwise.
+    #[cfg(target_os = "linux")]
+    pub fn tighten_timer_slack() {
+        // SAFETY: prctl(PR_SET_TIMERSLACK) takes a value and changes only this thread
+        unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
+    }
+
+    #[cfg(not(target_os = "linux"))]
+    pub fn tighten_timer_slack() {}
+
     /// The CPU time this process has used (s), for what waiting costs.
     #[cfg(unix)]
     pub fn process_cpu_seconds() -> f64 {
@@ -116,7 +128,8 @@ pub struct PacingOptions {
     /// F: simulated seconds per wall-clock second
     pub factor: f64,
     pub on_overrun: OnOverrun,
-    /// how long before a deadline the sleep ends and the wait on the clock begins
+    /// how long before a deadline the sleep ends and the wait on the clock begins (at
+    /// most half the period)
     pub spin: Duration,
 }
 
@@ -125,7 +138,7 @@ impl Default for PacingOptions {
         PacingOptions {
             factor: 1.0,
             on_overrun: OnOverrun::Continue,
-            spin: Duration::from_micros(300),
+            spin: Duration::from_micros(1000),
         }
     }
 }
@@ -278,6 +291,7 @@ pub struct RealTimePacer {
     ended: u64,
     first_time: f64,
     last_time: f64,
+    last_begin_time: f64,
     cpu_at_start: f64,
     pub lateness: Histogram,
     pub compute: Histogram,
@@ -296,6 +310,7 @@ impl RealTimePacer {
             ended: 0,
             first_time: 0.0,
             last_time: 0.0,
+            last_begin_time: 0.0,
             cpu_at_start: 0.0,
             lateness: Histogram::default(),
             compute: Histogram::default(),
@@ -336,18 +351,25 @@ impl RealTimePacer {
 impl Pacer for RealTimePacer {
     fn begin_point(&mut self, _n: u64, time: f64) {
         if self.start.is_none() {
+            clock::tighten_timer_slack();
             self.start = Some((clock::now(), time));
             self.first_time = time;
+            self.last_begin_time = time;
             self.cpu_at_start = clock::process_cpu_seconds();
         }
         self.deadline = self.due(time);
-        let spin = self.options.spin.as_nanos() as u64;
+        // the wait on the clock is at most half the period, so that a fast schedule
+        // (1 kHz) does not become a busy loop
+        let period = (self.options.factor.recip() * 1e9 * (time - self.last_begin_time).abs()) as u64;
+        self.last_begin_time = time;
+        let spin = (self.options.spin.as_nanos() as u64).min(period / 2);
         if clock::now() + spin < self.deadline {
             clock::sleep_until(self.deadline - spin);
         }
+        // no PAUSE instruction in this wait: a hypervisor takes a vCPU that spins on PAUSE
+        // for a waiter on a lock and may deschedule it for milliseconds
         let mut now = clock::now();
         while now < self.deadline {
-            std::hint::spin_loop();
             now = clock::now();
         }
         self.began = now;
