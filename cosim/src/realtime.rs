@@ -360,7 +360,8 @@ impl Pacer for RealTimePacer {
         self.deadline = self.due(time);
         // the wait on the clock is at most half the period, so that a fast schedule
         // (1 kHz) does not become a busy loop
-        let period = (self.options.factor.recip() * 1e9 * (time - self.last_begin_time).abs()) as u64;
+        let period =
+            (self.options.factor.recip() * 1e9 * (time - self.last_begin_time).abs()) as u64;
         self.last_begin_time = time;
         let spin = (self.options.spin.as_nanos() as u64).min(period / 2);
         if clock::now() + spin < self.deadline {
@@ -698,8 +699,9 @@ mod tests {
 
     #[test]
     fn the_pacer_keeps_an_absolute_schedule() {
-        // 40 points 5 ms apart, one of which computes for 12 ms: the points after it
-        // are late, then back on the schedule (no drift), and one overrun is counted
+        // 40 points 5 ms apart, one of which computes for 12 ms: it overruns (ends after
+        // point 11's deadline at 55 ms), point 11 begins late at 62 ms and ends after
+        // point 12's at 60 ms, an overrun too; point 12 is back on the schedule (no drift)
         let mut pacer = RealTimePacer::new(PacingOptions::default());
         let h = 0.005;
         let started = std::time::Instant::now();
@@ -714,8 +716,13 @@ mod tests {
         let wall = started.elapsed().as_secs_f64();
         let s = pacer.summary();
         assert_eq!(s.points, 40);
-        assert_eq!(s.overruns, 1);
+        assert_eq!(s.overruns, 2);
         assert_eq!(s.first_overrun, Some(10));
+        assert!(
+            s.lateness.max >= 0.006 && s.lateness.max < 0.009,
+            "{:?}",
+            s.lateness
+        );
         // the last point began at 39 h, not later: the late points caught up
         assert!(wall >= 39.0 * h && wall < 39.0 * h + 0.02, "{wall}");
         // stopping on an overrun names the point
