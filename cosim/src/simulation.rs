@@ -76,6 +76,15 @@ impl FmuSlave {
             (VariableType::Boolean, Value::Boolean(b)) => {
                 self.instance.set_boolean(&vr, &[*b as i32])
             }
+            (VariableType::String, Value::String(text)) => {
+                if text.contains('\0') {
+                    return Err(Error::Input(format!(
+                        "{} = {text:?} holds a NUL character",
+                        v.name
+                    )));
+                }
+                self.instance.set_string(&vr, &[text.as_str()])
+            }
             _ => {
                 return Err(Error::Input(format!(
                     "{} is {} but the value {value} is not",
@@ -427,10 +436,11 @@ impl LoadedSystem {
             .parameters
             .iter()
             .find(|(k, _)| k.get_ref() == name)
-            .map(|(_, v)| match v.get_ref() {
-                Value::Real(x) => *x,
-                Value::Integer(x) => *x as f64,
-                Value::Boolean(b) => *b as i32 as f64,
+            .and_then(|(_, v)| match v.get_ref() {
+                Value::Real(x) => Some(*x),
+                Value::Integer(x) => Some(*x as f64),
+                Value::Boolean(b) => Some(*b as i32 as f64),
+                Value::String(_) => None,
             });
         configured.or_else(|| {
             self.fmus[fmu]
@@ -476,10 +486,10 @@ impl LoadedSystem {
             )));
         }
         let value = crate::simulate::parse_value(variable, value)?;
-        let number = match value {
-            Value::Real(x) => Some(x),
-            Value::Integer(i) => Some(i as f64),
-            Value::Boolean(_) => None,
+        let number = match &value {
+            Value::Real(x) => Some(*x),
+            Value::Integer(i) => Some(*i as f64),
+            Value::Boolean(_) | Value::String(_) => None,
         };
         if let Some(x) = number {
             if !x.is_finite() {

@@ -47,6 +47,8 @@ pub enum Value {
     Boolean(bool),
     Integer(i64),
     Real(f64),
+    /// a String parameter (a serial port's name)
+    String(String),
 }
 
 impl std::fmt::Display for Value {
@@ -55,6 +57,7 @@ impl std::fmt::Display for Value {
             Value::Boolean(b) => write!(f, "{b}"),
             Value::Integer(i) => write!(f, "{i}"),
             Value::Real(r) => write!(f, "{}", fmi_boundary::model::short_number(*r)),
+            Value::String(text) => write!(f, "{text:?}"),
         }
     }
 }

@@ -50,6 +50,7 @@ pub fn start_text<M: Model>(variable: &Variable<M>, defaults: &M) -> String {
         Access::Real { get, .. } => format!("{:?}", get(defaults)),
         Access::Integer { get, .. } => get(defaults).to_string(),
         Access::Boolean { get, .. } => get(defaults).to_string(),
+        Access::String { get, .. } => get(defaults).to_string(),
     }
 }
 
@@ -178,7 +179,7 @@ fn description_with_guid<M: Model>(guid: &str) -> String {
             let _ = write!(
                 type_attributes,
                 r#" start="{}""#,
-                start_text(variable, &defaults)
+                escape(&start_text(variable, &defaults))
             );
         }
         let _ = writeln!(w, "    <ScalarVariable {attributes}>");
@@ -277,6 +278,7 @@ pub fn check_table<M: Model>() -> Vec<String> {
             Access::Real { set, .. } => set.is_some(),
             Access::Integer { set, .. } => set.is_some(),
             Access::Boolean { set, .. } => set.is_some(),
+            Access::String { set, .. } => set.is_some(),
         };
         let should_be_settable = a.has_start();
         if settable != should_be_settable {

@@ -474,6 +474,28 @@ impl FmuInstance {
         call!(self, fmi2SetBoolean, vr.as_ptr(), vr.len(), values.as_ptr())
     }
 
+    /// fmi2SetString (each value a Rust string without NUL).
+    pub fn set_string(&mut self, vr: &[u32], values: &[&str]) -> Result<(), CallError> {
+        Self::lengths("fmi2SetString", vr.len(), values.len())?;
+        let owned: Vec<std::ffi::CString> = values
+            .iter()
+            .map(|v| std::ffi::CString::new(*v))
+            .collect::<Result<_, _>>()
+            .map_err(|_| CallError {
+                function: "fmi2SetString",
+                status: Status::Error,
+                message: Some("a value holds a NUL character".into()),
+            })?;
+        let pointers: Vec<*const std::os::raw::c_char> = owned.iter().map(|s| s.as_ptr()).collect();
+        call!(
+            self,
+            fmi2SetString,
+            vr.as_ptr(),
+            vr.len(),
+            pointers.as_ptr()
+        )
+    }
+
     /// fmi2DoStep. Discard is an outcome (with fmi2Terminated asked when available).
     #[inline]
     pub fn do_step(&mut self, time: f64, step: f64) -> Result<StepOutcome, CallError> {

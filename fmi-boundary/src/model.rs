@@ -106,6 +106,12 @@ pub enum Access<M> {
         get: fn(&M) -> bool,
         set: Option<fn(&mut M, bool)>,
     },
+    /// a String (a parameter such as a serial port's name): fmi2GetString hands out a
+    /// copy that stays valid until the instance's next fmi2GetString
+    String {
+        get: fn(&M) -> &str,
+        set: Option<fn(&mut M, &str)>,
+    },
 }
 
 /// The sign bit set when `value` is not finite: an exponent of all ones (an infinity
@@ -223,6 +229,7 @@ impl<M> Variable<M> {
             Access::Real { .. } => VariableType::Real,
             Access::Integer { .. } => VariableType::Integer,
             Access::Boolean { .. } => VariableType::Boolean,
+            Access::String { .. } => VariableType::String,
         }
     }
 

@@ -128,13 +128,15 @@ pub fn controller_of(
         .system
         .parameters(index, description)?
         .into_iter()
-        .map(|(v, value)| {
+        .filter_map(|(v, value)| {
             let x = match value {
                 cosim::system::Value::Real(x) => x,
                 cosim::system::Value::Integer(i) => i as f64,
                 cosim::system::Value::Boolean(b) => b as i32 as f64,
+                // the controller has no String parameter
+                cosim::system::Value::String(_) => return None,
             };
-            (description.variables[v].name.clone(), x)
+            Some((description.variables[v].name.clone(), x))
         })
         .collect();
     parameters.extend_from_slice(extra);

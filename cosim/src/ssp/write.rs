@@ -60,6 +60,7 @@ fn value_node(value: &Value, kind: VariableType) -> Node {
         }
         (Value::Integer(i), _) => Node::new("ssv:Integer").attribute("value", i.to_string()),
         (Value::Real(x), _) => Node::new("ssv:Real").attribute("value", number(*x)),
+        (Value::String(text), _) => Node::new("ssv:String").attribute("value", text.clone()),
     }
 }
 

@@ -50,6 +50,7 @@ pub unsafe fn instantiate<M: Model>(
             index,
             snapshots: HashSet::new(),
             events: Events::default(),
+            strings_out: Vec::new(),
         };
         let refuse = |message: String| {
             instance.log_error(&message);

@@ -46,6 +46,8 @@ pub struct ModelInstance<M: Model> {
     pub(crate) index: Index<M>,
     pub(crate) snapshots: HashSet<usize>,
     pub(crate) events: Events,
+    /// what the last fmi2GetString handed out, valid until the next one
+    pub(crate) strings_out: Vec<CString>,
 }
 
 /// One variable as fmi2Set* of its type uses it (and fmi2Get* on a failure, for its
@@ -61,7 +63,7 @@ pub(crate) struct Slot<M: 'static, T> {
 }
 
 /// Value reference -> variable, one table per base type (an enumeration is read and
-/// written as an Integer in FMI 2.0; this layer has no String variables).
+/// written as an Integer in FMI 2.0).
 pub(crate) struct Index<M: 'static> {
     pub(crate) reals: Vec<Option<Slot<M, f64>>>,
     pub(crate) integers: Vec<Option<Slot<M, i32>>>,
@@ -74,6 +76,8 @@ pub(crate) struct Index<M: 'static> {
     /// ([`Field::NONE`] for the others and where no Real variable is), so that
     /// fmi2GetReal reads a batch of fields without a call
     pub(crate) real_fields: Vec<Field<M, f64>>,
+    /// the String variables by value reference
+    pub(crate) strings: Vec<Option<&'static Variable<M>>>,
 }
 
 /// A value reference's getter in [`Index`], None where no variable of the type has it.
@@ -133,6 +137,7 @@ impl<M: Model> Index<M> {
             integer_getters: Vec::new(),
             boolean_getters: Vec::new(),
             real_fields: real_fields(variables),
+            strings: Vec::new(),
         };
         for variable in variables {
             let i = &mut index;
@@ -145,6 +150,13 @@ impl<M: Model> Index<M> {
                 }
                 Access::Boolean { get, set, .. } => {
                     place(&mut i.booleans, &mut i.boolean_getters, variable, get, set)
+                }
+                Access::String { .. } => {
+                    let vr = variable.value_reference as usize;
+                    if i.strings.len() <= vr {
+                        i.strings.resize(vr + 1, None);
+                    }
+                    i.strings[vr] = Some(variable);
                 }
             }
         }
@@ -166,7 +178,7 @@ impl<M: Model> Index<M> {
             VariableType::Real => variable(&self.reals, vr),
             VariableType::Integer | VariableType::Enumeration => variable(&self.integers, vr),
             VariableType::Boolean => variable(&self.booleans, vr),
-            VariableType::String => None,
+            VariableType::String => self.strings.get(vr as usize).copied().flatten(),
         }
     }
 
@@ -178,6 +190,7 @@ impl<M: Model> Index<M> {
             VariableType::Real,
             VariableType::Integer,
             VariableType::Boolean,
+            VariableType::String,
         ]
         .into_iter()
         .find_map(|t| self.find(t, vr).map(|v| (t, v)));

@@ -312,41 +312,79 @@ setter!(
 );
 
 /// # Safety
-/// FMI 2.0 pointers. This model has no String variables.
+/// FMI 2.0 pointers; lengths are checked against null. The strings handed out stay
+/// valid until the instance's next fmi2GetString (FMI 2.0, 2.1.7), or its freeing.
 pub unsafe fn get_string<M: Model>(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
-    _value: *mut fmi2String,
+    value: *mut fmi2String,
 ) -> fmi2Status {
-    enter::<M>(c, Function::GetVariable, |_| {
+    enter::<M>(c, Function::GetVariable, |instance| {
         let references = unsafe { slice(vr, nvr, "vr") }?;
-        match references.first() {
-            Some(r) => Err(format!(
-                "unknown String value reference {r}: {} has no String variables",
-                M::MODEL_NAME
-            )),
-            None => Ok(OK),
+        let values = unsafe { slice_mut(value, nvr, "value") }?;
+        let mut out = Vec::with_capacity(references.len());
+        {
+            let model = instance.model.read();
+            for r in references {
+                let Some(Some(variable)) = instance.index.strings.get(*r as usize) else {
+                    return Err(instance.index.unknown(VariableType::String, *r));
+                };
+                let Access::String { get, .. } = variable.access else {
+                    return Err(instance.index.unknown(VariableType::String, *r));
+                };
+                // a NUL inside cannot cross the C boundary: cut there
+                let text = get(model);
+                let text = text.split('\0').next().unwrap_or("");
+                out.push(CString::new(text).unwrap_or_default());
+            }
         }
+        for (v, s) in values.iter_mut().zip(&out) {
+            *v = s.as_ptr();
+        }
+        instance.strings_out = out;
+        Ok(OK)
     })
 }
 
 /// # Safety
-/// FMI 2.0 pointers. This model has no String variables.
+/// FMI 2.0 pointers; lengths are checked against null, and every string against null
+/// and for UTF-8.
 pub unsafe fn set_string<M: Model>(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
-    _value: *const fmi2String,
+    value: *const fmi2String,
 ) -> fmi2Status {
-    enter::<M>(c, Function::SetVariable, |_| {
+    enter::<M>(c, Function::SetVariable, |instance| {
         let references = unsafe { slice(vr, nvr, "vr") }?;
-        match references.first() {
-            Some(r) => Err(format!(
-                "unknown String value reference {r}: {} has no String variables",
-                M::MODEL_NAME
-            )),
-            None => Ok(OK),
+        let values = unsafe { slice(value, nvr, "value") }?;
+        let mut parameter = false;
+        for (r, v) in references.iter().zip(values) {
+            let Some(Some(variable)) = instance.index.strings.get(*r as usize) else {
+                return Err(instance.index.unknown(VariableType::String, *r));
+            };
+            let variable: &'static Variable<M> = variable;
+            if variable.causality != Causality::Input {
+                instance.check_settable(variable)?;
+                parameter |= variable.causality == Causality::Parameter;
+            }
+            if v.is_null() {
+                return Err(format!(
+                    "fmi2SetString: {} is a null pointer",
+                    variable.name
+                ));
+            }
+            // SAFETY: a non-null fmi2String is a NUL-terminated C string (FMI 2.0)
+            let text = unsafe { std::ffi::CStr::from_ptr(*v) };
+            let Ok(text) = text.to_str() else {
+                return Err(format!("fmi2SetString: {} is not UTF-8", variable.name));
+            };
+            if let Access::String { set: Some(set), .. } = variable.access {
+                instance.model.change(|m| set(m, text));
+            }
         }
+        instance.after_set(parameter);
+        Ok(OK)
     })
 }
