@@ -117,7 +117,12 @@ fn description_with_guid<M: Model>(guid: &str) -> String {
             .iter()
             .filter(|(_, e)| *e != 0)
             .map(|(name, e)| format!(r#" {name}="{e}""#))
-            .collect();
+            .collect::<String>()
+            + &if unit.factor != 1.0 {
+                format!(r#" factor="{:?}""#, unit.factor)
+            } else {
+                String::new()
+            };
         let _ = writeln!(w, r#"    <Unit name="{}">"#, escape(unit.name));
         let _ = writeln!(w, "      <BaseUnit{exponents}/>");
         let _ = writeln!(w, "    </Unit>");

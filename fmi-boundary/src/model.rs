@@ -245,11 +245,26 @@ impl<M> Variable<M> {
 pub struct Unit {
     pub name: &'static str,
     pub exponents: [(&'static str, i32); 8],
+    /// value in the base units = factor x value in this unit (ms: 0.001)
+    pub factor: f64,
 }
 
 impl Unit {
+    /// The unit `factor` times its base units (`Unit::new("ms", 0, 0, 1, 0).scaled(1e-3)`).
+    pub const fn scaled(mut self, factor: f64) -> Unit {
+        self.factor = factor;
+        self
+    }
+
+    /// The unit with the ampere to the power `a` (mA: `.with_ampere(1).scaled(1e-3)`).
+    pub const fn with_ampere(mut self, a: i32) -> Unit {
+        self.exponents[3].1 = a;
+        self
+    }
+
     pub const fn new(name: &'static str, kg: i32, m: i32, s: i32, rad: i32) -> Unit {
         Unit {
+            factor: 1.0,
             name,
             exponents: [
                 ("kg", kg),
@@ -364,6 +379,10 @@ pub trait Model: Default + Clone + Serialize + DeserializeOwned + Send + 'static
     /// its state does not carry (matrices derived from its parameters), so that no
     /// fmi2DoStep after a restore pays for it.
     fn state_restored(&mut self) {}
+
+    /// fmi2Terminate, fmi2Reset and fmi2FreeInstance: release what lies outside the
+    /// model (a device is stopped, its port closed) before the instance moves on.
+    fn release(&mut self) {}
 }
 
 /// A model whose outputs are always those of its current inputs, parameters and state:

@@ -121,7 +121,7 @@ impl Platform {
     }
 }
 
-pub fn fmus() -> [FmuSpec; 2] {
+pub fn fmus() -> [FmuSpec; 3] {
     [
         FmuSpec {
             model_identifier: fes_plant::FesPlant::MODEL_IDENTIFIER,
@@ -133,6 +133,13 @@ pub fn fmus() -> [FmuSpec; 2] {
             model_description: model_description::<fes_controller::FesController>,
             documentation: || {
                 documentation::<fes_controller::FesController>(fes_controller::DOCUMENTATION)
+            },
+        },
+        FmuSpec {
+            model_identifier: fes_stimulator::FesStimulator::MODEL_IDENTIFIER,
+            model_description: model_description::<fes_stimulator::FesStimulator>,
+            documentation: || {
+                documentation::<fes_stimulator::FesStimulator>(fes_stimulator::DOCUMENTATION)
             },
         },
     ]

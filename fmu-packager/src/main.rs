@@ -4,7 +4,7 @@ use clap::Parser;
 use fmu_packager::{PLATFORMS, Platform};
 use std::path::PathBuf;
 
-/// Package FesPlant.fmu and FesController.fmu from the built cdylibs, or write their
+/// Package FesPlant.fmu, FesController.fmu and FesStimulator.fmu from the built cdylibs, or write their
 /// generated modelDescription files
 #[derive(Parser)]
 #[command(name = "fmu-packager", version)]

@@ -93,7 +93,8 @@ pub unsafe fn instantiate<M: Model>(
 pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
     guard((), || {
         if registry::remove(c as usize) {
-            let instance = unsafe { Box::from_raw(c as *mut ModelInstance<M>) };
+            let mut instance = unsafe { Box::from_raw(c as *mut ModelInstance<M>) };
+            instance.model.change(|m| m.release());
             for snapshot in &instance.snapshots {
                 drop(unsafe { Box::from_raw(*snapshot as *mut Snapshot<M>) });
             }
@@ -188,6 +189,7 @@ pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status
 /// FMI 2.0 pointers.
 pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
     enter::<M>(c, Function::Terminate, |instance| {
+        instance.model.change(|m| m.release());
         instance.state = MachineState::Terminated;
         Ok(OK)
     })
@@ -197,6 +199,7 @@ pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
 /// FMI 2.0 pointers.
 pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
     enter::<M>(c, Function::Reset, |instance| {
+        instance.model.change(|m| m.release());
         instance.model = Fresh::new(M::default());
         instance.state = MachineState::Instantiated;
         instance.start_time = 0.0;
