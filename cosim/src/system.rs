@@ -700,6 +700,7 @@ impl System {
                         Value::Integer(_)
                     )
                     | (VariableType::Boolean, Value::Boolean(_))
+                    | (VariableType::String, Value::String(_))
             );
             if !fits {
                 return Err(self.error(

@@ -35,11 +35,25 @@ impl SerialLink {
     }
 }
 
+/// A hang-up (the other end gone: EPIPE, EIO, end of file) in plain words.
+fn closed_or(port: &str, doing: &str, e: &std::io::Error) -> String {
+    use std::io::ErrorKind::*;
+    let hung_up = matches!(
+        e.kind(),
+        BrokenPipe | UnexpectedEof | ConnectionReset | NotConnected
+    ) || e.raw_os_error() == Some(5);
+    if hung_up {
+        format!("{port}: the line was closed (the device unplugged?): {e}")
+    } else {
+        format!("{doing} {port}: {e}")
+    }
+}
+
 impl Link for SerialLink {
     fn write_all(&mut self, bytes: &[u8]) -> Result<(), String> {
         std::io::Write::write_all(&mut self.port, bytes)
             .and_then(|_| std::io::Write::flush(&mut self.port))
-            .map_err(|e| format!("writing to {}: {e}", self.name))
+            .map_err(|e| closed_or(&self.name, "writing to", &e))
     }
 
     fn read(&mut self, buffer: &mut [u8], timeout: Duration) -> Result<usize, String> {
@@ -47,11 +61,14 @@ impl Link for SerialLink {
             .set_timeout(timeout.max(Duration::from_millis(1)))
             .map_err(|e| format!("{}: {e}", self.name))?;
         match std::io::Read::read(&mut self.port, buffer) {
-            Ok(0) => Err(format!("{}: the line was closed", self.name)),
+            Ok(0) => Err(format!(
+                "{}: the line was closed (the device unplugged?)",
+                self.name
+            )),
             Ok(n) => Ok(n),
             Err(e) if e.kind() == std::io::ErrorKind::TimedOut => Ok(0),
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Ok(0),
-            Err(e) => Err(format!("reading from {}: {e}", self.name)),
+            Err(e) => Err(closed_or(&self.name, "reading from", &e)),
         }
     }
 }
