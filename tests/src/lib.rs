@@ -14,6 +14,10 @@ pub fn controller_guid() -> String {
     fmi_boundary::description::guid::<fes_controller::FesController>()
 }
 
+pub fn stimulator_guid() -> String {
+    fmi_boundary::description::guid::<fes_stimulator::FesStimulator>()
+}
+
 pub fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
@@ -23,7 +27,7 @@ pub fn library(name: &str) -> Arc<Library> {
     static UNPACKED: OnceLock<tempfile::TempDir> = OnceLock::new();
     let dir = UNPACKED.get_or_init(|| {
         let dir = tempfile::tempdir().expect("temporary folder");
-        for model in ["FesPlant", "FesController"] {
+        for model in ["FesPlant", "FesController", "FesStimulator"] {
             let fmu = workspace().join("target/fmu").join(format!("{model}.fmu"));
             let file = std::fs::File::open(&fmu).unwrap_or_else(|e| {
                 panic!(
@@ -57,10 +61,10 @@ pub fn recording_sink() -> (LogSink, Arc<Mutex<Vec<LogMessage>>>) {
 }
 
 pub fn instantiate(name: &str, instance_name: &str) -> (FmuInstance, Arc<Mutex<Vec<LogMessage>>>) {
-    let guid = if name == "FesPlant" {
-        plant_guid()
-    } else {
-        controller_guid()
+    let guid = match name {
+        "FesPlant" => plant_guid(),
+        "FesStimulator" => stimulator_guid(),
+        _ => controller_guid(),
     };
     let (sink, messages) = recording_sink();
     let instance =

@@ -42,3 +42,8 @@ fn twenty_thousand_random_call_sequences_per_fmu() {
     fuzz("FesController", 2026, 20_000);
     fuzz("FesPlant", 2026, 20_000);
 }
+
+#[test]
+fn random_call_sequences_of_the_stimulator_without_its_device() {
+    fuzz("FesStimulator", 2026, 5_000);
+}

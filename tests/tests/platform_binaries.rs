@@ -71,6 +71,10 @@ fn is_windows_10_system_dll(name: &str) -> bool {
             | "bcryptprimitives.dll"
             | "shell32.dll"
             | "ole32.dll"
+            // the serial port's device enumeration (FesStimulator, through serialport):
+            // both in System32 of every Windows since 2000
+            | "setupapi.dll"
+            | "cfgmgr32.dll"
     ) || name.starts_with("api-ms-win-core-")
 }
 
@@ -125,7 +129,7 @@ fn archive_entries(model: &str) -> Vec<(String, Vec<u8>)> {
 
 #[test]
 fn every_fmu_has_one_binary_per_platform_exporting_every_fmi2_function() {
-    for model in ["FesPlant", "FesController"] {
+    for model in ["FesPlant", "FesController", "FesStimulator"] {
         let entries = archive_entries(model);
         let binaries: BTreeSet<&str> = entries
             .iter()
@@ -199,6 +203,10 @@ fn every_binary_carries_the_same_model_description() {
         (
             "FesController",
             fmi_boundary::description::model_description::<fes_controller::FesController>(),
+        ),
+        (
+            "FesStimulator",
+            fmi_boundary::description::model_description::<fes_stimulator::FesStimulator>(),
         ),
     ] {
         let entries = archive_entries(model);

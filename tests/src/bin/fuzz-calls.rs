@@ -73,8 +73,22 @@ const CONTROLLER: Target = Target {
     step: 0.05,
 };
 
+/// The stimulator on its default port, which no test machine has: every call sequence
+/// meets its refusals (the port at fmi2ExitInitializationMode, steps without a device)
+const STIMULATOR: Target = Target {
+    name: "FesStimulator",
+    guid: integration_tests::stimulator_guid,
+    reals: &[5, 6, 7, 8, 10, 20, 21],
+    integers: &[1, 2, 3, 4, 23],
+    booleans: &[11, 22],
+    stimulation: None,
+    step: 0.05,
+};
+
 fn target(name: &str) -> Option<&'static Target> {
-    [&PLANT, &CONTROLLER].into_iter().find(|t| t.name == name)
+    [&PLANT, &CONTROLLER, &STIMULATOR]
+        .into_iter()
+        .find(|t| t.name == name)
 }
 
 /// SplitMix64: small, seedable, and the same on every machine.
@@ -619,7 +633,7 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().collect();
     let Some(target) = argument(&args, "--fmu").as_deref().and_then(target) else {
         eprintln!(
-            "usage: fuzz-calls run|child --fmu FesPlant|FesController [--sequences N] [--seed S] [--jobs J] [--first K]"
+            "usage: fuzz-calls run|child --fmu FesPlant|FesController|FesStimulator [--sequences N] [--seed S] [--jobs J] [--first K]"
         );
         return ExitCode::from(2);
     };
