@@ -344,3 +344,25 @@ def test_a_killed_or_hung_master_lets_the_devices_watchdog_stop_it(emulator, tmp
     finally:
         process.kill()
         process.wait()
+
+
+def test_a_port_without_a_device_is_refused_naming_the_port_and_what_did_not_answer(tmp_path):
+    import tty
+    master, slave = os.openpty()  # a line on which nobody answers
+    tty.setraw(slave)
+    silent_port = os.ttyname(slave)
+    missing = str(tmp_path / "no-such-port")
+    try:
+        for port, words in [(silent_port, f"{silent_port}: the RehaStim 2 sent no Init within 0.3 s"),
+                            (missing, f"could not open the serial port {missing}")]:
+            system = tmp_path / "stimulator.toml"
+            system.write_text(f'step = 0.05\nstop_time = 0.5\nconnections = []\nrecord = ["stimulator.deviceState"]\n'
+                              f'[[fmu]]\nname = "stimulator"\npath = {json.dumps(str(STIMULATOR))}\n'
+                              f'parameters = {{ port = {json.dumps(port)}, initTimeout = 0.3 }}\n')
+            started = time.monotonic()
+            done = fes_ilc("run", system, "--out", tmp_path / "out")
+            assert time.monotonic() - started < 5.0
+            assert done.returncode != 0 and words in done.stderr, done.stderr
+    finally:
+        os.close(master)
+        os.close(slave)
