@@ -11,9 +11,7 @@
 use crate::active_set::{ActiveBound, Budget, Status};
 use crate::lead_compensator::{LeadCompensator, LeadGains};
 use crate::learning::{LearningLaw, QFilter};
-use crate::lifted::{
-    CONSTRAINED_TIME_BUDGET, CONSTRAINED_WORK_BUDGET, Law, ModelBasedLaw, Weights,
-};
+use crate::lifted::{CONSTRAINED_WORK_BUDGET, Law, ModelBasedLaw, Weights};
 use crate::plant_model::{PlantModel, PositionPredictor};
 use crate::reference::{Profile, TaskLine};
 use crate::velocity_constraint::{UpdateRule, VelocityConstraint};
@@ -75,6 +73,10 @@ pub struct Parameters {
     pub linearisation: bool,
     /// the rest after each trial's reset step (s): no stimulation, the arm held at rest
     pub rest_duration: f64,
+    /// the wall-clock time a constrained update may take before it is left for the next
+    /// trial (s); 0: none, the counted work budget only (results the same on every
+    /// machine)
+    pub update_deadline: f64,
 }
 
 /// When `stimulation` is computed, and so whether it depends on the inputs set at the
@@ -130,6 +132,7 @@ impl Default for Parameters {
             weights: Weights::default(),
             linearisation: false,
             rest_duration: 0.0,
+            update_deadline: 0.0,
         }
     }
 }
@@ -279,6 +282,12 @@ impl Runtime {
         non_negative("psi", p.psi)?;
         non_negative("velocityLimit", p.velocity_limit)?;
         non_negative("initialConstraint", p.initial_constraint)?;
+        if !(p.update_deadline >= 0.0 && p.update_deadline.is_finite()) {
+            return Err(format!(
+                "parameter updateDeadline must be a finite number >= 0 s, got {}",
+                p.update_deadline
+            ));
+        }
         if !(p.rest_duration >= 0.0 && p.rest_duration.is_finite()) {
             return Err(format!(
                 "parameter restDuration must be >= 0 s, got {}",
@@ -662,16 +671,14 @@ impl FesController {
                     });
                     if let Some(m) = &r.model_based {
                         let change = if law == Law::Constrained {
-                            // the wall-clock deadline in optimised builds (the FMUs);
-                            // an unoptimised build (the debug tests) keeps the counted
-                            // work only, so that its slowness changes no result
+                            // the counted work always; a wall-clock deadline where the
+                            // system asks for one (the rig: updateDeadline), so that an
+                            // offline run's results do not depend on the machine's speed
                             let budget = Budget {
                                 work: CONSTRAINED_WORK_BUDGET,
-                                deadline: (!cfg!(debug_assertions)).then(|| {
+                                deadline: (p.update_deadline > 0.0).then(|| {
                                     std::time::Instant::now()
-                                        + std::time::Duration::from_secs_f64(
-                                            CONSTRAINED_TIME_BUDGET * p.communication_step,
-                                        )
+                                        + std::time::Duration::from_secs_f64(p.update_deadline)
                                 }),
                             };
                             let (change, outcome) = m.constrained_change(

@@ -188,15 +188,13 @@ impl QpOutcome {
     }
 }
 
-/// The work one constrained update may spend, in multiply-adds: 2 million, about 1 to
-/// 2 ms on the machines measured (`fes-ilc bench`, item 11: the Table 4b run's updates
-/// take at most a few thousand). The controller adds a wall-clock deadline of 5 % of
-/// its communication step, so that a slower machine cannot overrun either; an update
-/// that reaches either is left for the next trial (the offset unchanged, logged).
+/// The work one constrained update may spend, in multiply-adds: 2 million, about 0.75 ms
+/// on this project's machine (`fes-ilc bench`, item 11; the Table 4b run's updates take
+/// at most 127,646). A system can add a wall-clock deadline (`updateDeadline`; the rig
+/// sets 5 % of h), so that a slower machine cannot overrun either; an update that
+/// reaches either is left for the next trial (the offset unchanged, logged). The work
+/// budget alone keeps results the same on every machine (qemu's emulated ARM included).
 pub const CONSTRAINED_WORK_BUDGET: u64 = 2_000_000;
-
-/// The fraction of h after which a constrained update is abandoned.
-pub const CONSTRAINED_TIME_BUDGET: f64 = 0.05;
 
 impl ModelBasedLaw {
     pub fn new(law: Law, p: &Parameters, samples: usize, weights: Weights) -> Result<Self, String> {

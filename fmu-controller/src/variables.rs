@@ -116,7 +116,7 @@ pub static VARIABLES: &[V] = fes_plant::plant_parameter_table!(C, [parameters.pl
         "When stimulation is computed. 0 direct: from position at the same communication point (the paper's loop; needs a master that orders the exchange by the declared dependency). 1 predicted: at the end of fmi2DoStep, from the inputs of the step's start and a one-step position prediction by the plantModel.* parameters (ordering-independent; equal to 0 with the nominal model). 2 delayed: at the end of fmi2DoStep, the output for the inputs of the step's start (ordering-independent; a one-sample computation delay)",
         integer_field!(C, parameters.feedthrough)).range(NON_NEGATIVE, Some(2.0)),
     V::parameter("learningLaw", 122,
-        "The learning law between trials (mode >= 1). 0 P-ILC (eq 10, the paper's); 1 norm-optimal ILC: dU minimises errorWeight |e_next|^2 + changeWeight |dU|^2 + stimulationChangeWeight |G_s dU|^2 over the lifted (trial-long) model of the nominal loop (plantModel.*); 2 gradient ILC: dU = gradientStep G^T e; 3 the norm-optimal objective subject to |stimulation| <= maxStimulation and |velocity| <= velocityLimit (else trial 0's peak), predicted by the lifted model, a quadratic programme solved with Clarabel. 1 to 3 need feedthrough 0 or 1",
+        "The learning law between trials (mode >= 1). 0 P-ILC (eq 10, the paper's); 1 norm-optimal ILC: dU minimises errorWeight |e_next|^2 + changeWeight |dU|^2 + stimulationChangeWeight |G_s dU|^2 over the lifted (trial-long) model of the nominal loop (plantModel.*); 2 gradient ILC: dU = gradientStep G^T e; 3 the norm-optimal objective subject to |stimulation| <= maxStimulation and |velocity| <= velocityLimit (else trial 0's peak), predicted by the lifted model, a quadratic programme solved by a dual active-set method on a Hessian factored once. 1 to 3 need feedthrough 0 or 1",
         integer_field!(C, parameters.learning_law)).range(NON_NEGATIVE, Some(3.0)),
     V::parameter("errorWeight", 123, "q: weight of the next trial's predicted tracking error (learningLaw 1 and 3)",
         real_field!(C, parameters.weights.error)).range(NON_NEGATIVE, None),
@@ -132,4 +132,7 @@ pub static VARIABLES: &[V] = fes_plant::plant_parameter_table!(C, [parameters.pl
     V::parameter("restDuration", 128,
         "Rest after each trial's reset step (a whole number of communication steps): stimulation 0, resetPlant held, the muscle recovers; 0 (the default) is the paper's sequence",
         real_field!(C, parameters.rest_duration)).unit("s").range(NON_NEGATIVE, None),
+    V::parameter("updateDeadline", 129,
+        "The wall-clock time a constrained update (learningLaw 3) may take before it is left for the next trial, logged (s); 0 (the default): none, only the counted work budget of 2 million multiply-adds, so that results are the same on every machine. At the rig: 5 % of h",
+        real_field!(C, parameters.update_deadline)).unit("s").range(NON_NEGATIVE, None),
 ], []);
