@@ -29,6 +29,9 @@ use std::time::Duration;
 /// The file in a real-time run's folder while it is not finished: the last point on disk.
 pub const UNFINISHED: &str = "UNFINISHED";
 
+/// Every point of a real-time run is on disk within this long (plus one write).
+pub const FLUSH_INTERVAL: Duration = Duration::from_millis(500);
+
 /// The monotonic clock in nanoseconds, and an absolute sleep on it.
 #[allow(unsafe_code)]
 pub mod clock {

@@ -279,6 +279,8 @@ pub struct Resolved {
     pub feedthrough: Vec<Feedthrough>,
     pub outputs: HashSet<VariableRef>,
     pub observed: Vec<(String, VariableRef)>,
+    /// `safe_inputs`: the name, the input and its value
+    pub safe_inputs: Vec<(String, VariableRef, f64)>,
 }
 
 /// The outcome of one run.
@@ -426,6 +428,7 @@ impl LoadedSystem {
             feedthrough,
             outputs,
             observed: self.recorded(descriptions)?,
+            safe_inputs: self.safe_inputs(descriptions)?,
         })
     }
 
@@ -732,14 +735,16 @@ impl LoadedSystem {
         self.run_initialised_paced(slaves, options, observers, None)
     }
 
-    /// The system's safe inputs (`safe_inputs`), checked: each a Real input of its FMU.
-    pub fn safe_inputs(&self) -> Result<Vec<(String, VariableRef, f64)>, Error> {
+    /// The system's safe inputs (`safe_inputs`), checked once when the system is
+    /// loaded: each a Real input of its FMU, with a finite value.
+    fn safe_inputs(
+        &self,
+        descriptions: &[&ModelDescription],
+    ) -> Result<Vec<(String, VariableRef, f64)>, Error> {
         let system = &self.system;
-        let descriptions: Vec<&ModelDescription> =
-            self.fmus.iter().map(|f| &f.description).collect();
         let mut safe = Vec::new();
         for (name, value) in &system.spec.safe_inputs {
-            let e = system.endpoint(name.get_ref(), name.span(), &descriptions)?;
+            let e = system.endpoint(name.get_ref(), name.span(), descriptions)?;
             let v = &descriptions[e.component].variables[e.variable];
             if v.causality != Causality::Input || exchanged_as(v.kind) != VariableType::Real {
                 return Err(system.error(
@@ -766,6 +771,38 @@ impl LoadedSystem {
         Ok(safe)
     }
 
+    /// A run paced to the wall clock ([`crate::realtime`]), its timing streamed to
+    /// `stream`'s timing.csv and, with `stream_signals`, every observed point to its
+    /// signals.csv as the run goes, beside `observers`. The stream is finished (on disk)
+    /// before the result is returned.
+    pub fn run_real_time(
+        &self,
+        slaves: Vec<FmuSlave>,
+        options: &RunOptions,
+        pacing: &crate::realtime::PacingOptions,
+        stream: crate::realtime::RecordStream,
+        stream_signals: bool,
+        observers: &mut [&mut dyn Observer],
+    ) -> Result<(RunResult, crate::realtime::TimingSummary), Error> {
+        let mut pacer = crate::realtime::RealTimePacer::new(pacing.clone()).streaming_to(&stream);
+        let mut signals = stream_signals.then(|| stream.recorder());
+        let result = {
+            let mut all: Vec<&mut dyn Observer> = Vec::with_capacity(observers.len() + 1);
+            if let Some(s) = signals.as_mut() {
+                all.push(s);
+            }
+            for o in observers.iter_mut() {
+                all.push(&mut **o);
+            }
+            self.run_initialised_paced(slaves, options, &mut all, Some(&mut pacer))
+        };
+        let summary = pacer.summary();
+        // the stream's writer ends when every sender is gone
+        drop((pacer, signals));
+        stream.finish(true)?;
+        Ok((result?, summary))
+    }
+
     /// The same, each point paced by `pacer` (a real-time run). A run the pacer stops
     /// ([`RunEnd::Stopped`]) sets the system's safe inputs, reads them back and
     /// terminates every FMU; its message says what was set.
@@ -776,7 +813,7 @@ impl LoadedSystem {
         observers: &mut [&mut dyn Observer],
         pacer: Option<&mut dyn crate::master::Pacer>,
     ) -> Result<RunResult, Error> {
-        let safe = self.safe_inputs()?;
+        let safe = &self.resolved.safe_inputs;
         let (start, _, step, steps) = self.timing(options)?;
         let r = &self.resolved;
         let mut observed = r.observed.clone();
@@ -803,7 +840,7 @@ impl LoadedSystem {
         let stepping_seconds = started.elapsed().as_secs_f64();
         if let RunEnd::Stopped { message, .. } = &mut end {
             let mut done = Vec::new();
-            for (name, v, value) in &safe {
+            for (name, v, value) in safe {
                 let slave = &mut execution.slaves[v.slave];
                 let mut back = [f64::NAN];
                 let result = slave

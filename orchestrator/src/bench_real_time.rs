@@ -12,8 +12,7 @@
 //!     real-time factor, each a child process whose VmHWM is read while it runs.
 
 use crate::Error;
-use cosim::master::Observer;
-use cosim::realtime::{self, PacingOptions, RealTimePacer, RecordStream, TimingSummary};
+use cosim::realtime::{self, PacingOptions, RecordStream, TimingSummary};
 use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::System;
 use fes_controller::FesController;
@@ -288,16 +287,15 @@ pub fn pacing(loaded: &LoadedSystem, step: f64, seconds: f64) -> Result<PacingCo
     let slaves = system.initialise(&options)?;
     let stream_folder = folder.path().join("record");
     std::fs::create_dir(&stream_folder).map_err(|e| cosim::io_error(&stream_folder, &e))?;
-    let stream = RecordStream::start(&stream_folder, crate::run::FLUSH_INTERVAL)?;
-    let mut recorder = stream.recorder();
-    let mut pacer = RealTimePacer::new(PacingOptions::default()).streaming_to(&stream);
-    let result = {
-        let mut observers: Vec<&mut dyn Observer> = vec![&mut recorder];
-        system.run_initialised_paced(slaves, &options, &mut observers, Some(&mut pacer))?
-    };
-    let paced = pacer.summary();
-    drop((pacer, recorder));
-    stream.finish(true)?;
+    let stream = RecordStream::start(&stream_folder, realtime::FLUSH_INTERVAL)?;
+    let (result, paced) = system.run_real_time(
+        slaves,
+        &options,
+        &PacingOptions::default(),
+        stream,
+        true,
+        &mut [],
+    )?;
     if !matches!(result.end, cosim::master::RunEnd::Completed) {
         return Err(Error::Simulation(format!(
             "the paced run at h = {step} did not complete: {:?}",

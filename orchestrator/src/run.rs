@@ -9,12 +9,11 @@
 use cosim::master::{Observer, Ordering, Recorder, RunEnd};
 use cosim::metrics::{TrialObserver, TrialSignals};
 use cosim::output::ResultsFolder;
-use cosim::realtime::{self, PacingOptions, RealTimePacer, RecordStream};
+use cosim::realtime::{self, PacingOptions, RecordStream};
 use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::System;
 use cosim::{Error, write_atomically};
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 pub struct RunCommand {
     pub system: PathBuf,
@@ -33,9 +32,6 @@ pub struct RealTime {
     /// lock the memory and take the real-time scheduler where the process may
     pub priority: bool,
 }
-
-/// Every point of a real-time run is on disk within this long (plus one write).
-pub const FLUSH_INTERVAL: Duration = Duration::from_millis(500);
 
 /// Say once what the process may not do for `--real-time-priority`.
 pub fn raise_priority() {
@@ -167,15 +163,15 @@ fn run_real_time(
         ..Default::default()
     };
     let inputs = loaded.input_files();
-    // refusals first (parameters, safe inputs): nothing is written for a refused run
-    loaded.safe_inputs()?;
+    // refusals first (parameters; the safe inputs were checked at loading): nothing is
+    // written for a refused run
     let slaves = loaded.initialise(&options)?;
     let folder = ResultsFolder::begin_streaming(
         &command.out,
         &format!("run {} --real-time", command.system.display()),
         &inputs,
     )?;
-    let stream = match RecordStream::start(folder.path(), FLUSH_INTERVAL) {
+    let stream = match RecordStream::start(folder.path(), realtime::FLUSH_INTERVAL) {
         Ok(s) => s,
         Err(e) => {
             folder.discard();
@@ -185,22 +181,22 @@ fn run_real_time(
     if real_time.priority {
         raise_priority();
     }
-    let mut recorder = stream.recorder();
     let mut trials = trial_observer(loaded);
-    let mut pacer = RealTimePacer::new(real_time.pacing.clone()).streaming_to(&stream);
-    let result = {
-        let mut observers: Vec<&mut dyn Observer> = vec![&mut recorder];
+    // the record is on disk before anything else is said of the run
+    let (result, summary) = {
+        let mut observers: Vec<&mut dyn Observer> = Vec::new();
         if let Some(t) = trials.as_mut() {
             observers.push(t);
         }
-        loaded.run_initialised_paced(slaves, &options, &mut observers, Some(&mut pacer))
+        loaded.run_real_time(
+            slaves,
+            &options,
+            &real_time.pacing,
+            stream,
+            true,
+            &mut observers,
+        )?
     };
-    let summary = pacer.summary();
-    drop(pacer);
-    drop(recorder);
-    // the record is on disk before anything else is said of the run
-    stream.finish(true)?;
-    let result = result?;
     let out = folder.path();
     write_timing_summary(out, "timing.json", &summary)?;
     if let Some(observer) = trials {

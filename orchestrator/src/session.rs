@@ -238,23 +238,22 @@ fn paced_run(
     let slaves = loaded.initialise(options)?;
     let run_folder = folder.join(format!("timing-{name}"));
     std::fs::create_dir(&run_folder).map_err(|e| cosim::io_error(&run_folder, &e))?;
-    let stream = cosim::realtime::RecordStream::start(&run_folder, crate::run::FLUSH_INTERVAL)?;
-    let mut pacer =
-        cosim::realtime::RealTimePacer::new(real_time.pacing.clone()).streaming_to(&stream);
+    let stream =
+        cosim::realtime::RecordStream::start(&run_folder, cosim::realtime::FLUSH_INTERVAL)?;
     let mut recorder = Recorder::default();
-    let result = {
-        let mut observers: Vec<&mut dyn Observer> = vec![&mut recorder];
-        loaded.run_initialised_paced(slaves, options, &mut observers, Some(&mut pacer))
-    };
-    let summary = pacer.summary();
-    drop(pacer);
-    stream.finish(true)?;
+    let (mut result, summary) = loaded.run_real_time(
+        slaves,
+        options,
+        &real_time.pacing,
+        stream,
+        false,
+        &mut [&mut recorder as &mut dyn Observer],
+    )?;
     // timing-<name>/timing.csv -> timing-<name>.csv
     let csv = folder.join(format!("timing-{name}.csv"));
     std::fs::rename(run_folder.join("timing.csv"), &csv).map_err(|e| cosim::io_error(&csv, &e))?;
     std::fs::remove_dir_all(&run_folder).map_err(|e| cosim::io_error(&run_folder, &e))?;
     eprintln!("{name}: {}", summary.describe());
-    let mut result = result?;
     result.recording = recorder.recording;
     if let RunEnd::Stopped { time, message } = &result.end {
         return Err(Error::Simulation(format!(
