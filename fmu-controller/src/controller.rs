@@ -267,6 +267,16 @@ fn non_negative(name: &str, value: f64) -> Result<(), String> {
 }
 
 impl Runtime {
+    /// The lifted model and the law's matrices, when a model-based law has none (a
+    /// state restored from its serialized form): rebuilt from the same parameters.
+    fn build_model_based(&mut self, p: &Parameters) -> Result<(), String> {
+        if self.learning_law != Law::Proportional && self.model_based.is_none() {
+            let built = ModelBasedLaw::new(self.learning_law, p, self.samples, p.weights)?;
+            self.model_based = Some(Box::new(built));
+        }
+        Ok(())
+    }
+
     /// Check the parameters (naming the offending one) and build the runtime.
     pub fn new(p: &Parameters, start_time: f64) -> Result<Runtime, String> {
         Self::build(p, start_time, true)
@@ -660,12 +670,8 @@ impl FesController {
             match r.learning_law {
                 Law::Proportional => r.law.update(&mut r.offset, &r.errors, r.step),
                 law => {
-                    if r.model_based.is_none() {
-                        // after a state restore: rebuilt from the same parameters
-                        let built = ModelBasedLaw::new(law, p, r.samples, p.weights)
-                            .map_err(StepError::Error)?;
-                        r.model_based = Some(Box::new(built));
-                    }
+                    // built at fmi2SetFMUstate already, unless that failed: reported here
+                    r.build_model_based(p).map_err(StepError::Error)?;
                     let limit = *r.law_velocity_limit.get_or_insert_with(|| {
                         r.velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()))
                     });
@@ -775,17 +781,7 @@ impl Model for FesController {
         // a deserialized state has no lifted model: built here, not in the next trial
         // boundary's fmi2DoStep (where it would take tens of milliseconds); a failure
         // leaves it to that boundary, which reports it
-        let r = &mut self.runtime;
-        if r.learning_law != Law::Proportional && r.model_based.is_none() {
-            if let Ok(built) = ModelBasedLaw::new(
-                r.learning_law,
-                &self.parameters,
-                r.samples,
-                self.parameters.weights,
-            ) {
-                r.model_based = Some(Box::new(built));
-            }
-        }
+        let _ = self.runtime.build_model_based(&self.parameters);
     }
 
     fn do_step(&mut self, time: f64, step: f64, events: &mut Events) -> Result<(), StepError> {
