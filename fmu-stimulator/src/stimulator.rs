@@ -204,12 +204,13 @@ impl FesStimulator {
         Duration::from_secs_f64(self.answer_timeout)
     }
 
-    /// Stop the device now (best effort when it has failed) and say so in the outputs.
-    fn stop(&mut self, state: DeviceState) {
+    /// Stop the device now and say so in the outputs: waiting for the acknowledgement
+    /// (`wait`) for an orderly stop, not after a fault, where the device may be gone.
+    fn stop(&mut self, state: DeviceState, wait: bool) {
         let mut session = self.session.0.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(device) = session.as_mut() {
             if device.initialised || device.stimulating {
-                if state == DeviceState::Stopped {
+                if wait {
                     let _ = device.stop_channel_list_mode();
                 } else {
                     device.send_stop();
@@ -228,7 +229,7 @@ impl FesStimulator {
             DeviceError::Device(_) => DeviceState::DeviceError,
             DeviceError::Protocol(_) => DeviceState::ProtocolError,
         };
-        self.stop(state);
+        self.stop(state, false);
         StepError::Error(format!("{}; stimulation stopped", error.message()))
     }
 
@@ -315,14 +316,14 @@ impl Model for FesStimulator {
         // the device stops by itself when the host has sent nothing for about 1 s: a
         // step that long would let it stop between steps
         if step > 0.5 {
-            self.stop(DeviceState::Stopped);
+            self.stop(DeviceState::Stopped, true);
             return Err(StepError::Error(format!(
                 "communication step {step} s: at most 0.5 s, so that every step reaches the RehaStim 2 within its watchdog (about 1 s); stimulation stopped"
             )));
         }
         if !self.enable {
             if self.device_state != DeviceState::Stopped {
-                self.stop(DeviceState::Stopped);
+                self.stop(DeviceState::Stopped, true);
             }
             return Ok(());
         }
@@ -333,7 +334,7 @@ impl Model for FesStimulator {
             (Some(0), pulse_width_of(-s, self.max_pulse_width))
         };
         let (Some(primary), Some(antagonist)) = (primary, antagonist) else {
-            self.stop(DeviceState::Stopped);
+            self.stop(DeviceState::Stopped, true);
             return Err(StepError::Error(format!(
                 "stimulation = {s}: expected a finite number within [-1, 1] (the normalised pulse width); stimulation stopped"
             )));
@@ -360,18 +361,11 @@ impl Model for FesStimulator {
             }
             fault => fault,
         };
-        let mut session = self.session.0.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(device) = session.as_mut() {
-            device.send_stop();
-        }
-        drop(session);
-        self.pulse_width = 0.0;
-        self.antagonist_pulse_width = 0.0;
-        self.device_state = state;
+        self.stop(state, false);
     }
 
     fn release(&mut self) {
-        self.stop(DeviceState::Stopped);
+        self.stop(DeviceState::Stopped, true);
         // the port closes with the last holder of the session
         self.session
             .0
