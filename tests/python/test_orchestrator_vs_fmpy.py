@@ -12,6 +12,7 @@ import pytest
 from fmpy import simulate_fmu
 
 import fmpy_master
+import python_fmus
 
 SIGNALS = ["reference", "position", "velocity", "pd_output", "stimulation", "learned_offset", "constraint",
            "torque_demand", "torque"]
@@ -62,12 +63,6 @@ def test_paper_run_equals_an_fmpy_master_sample_by_sample(plant_fmu, controller_
         assert difference <= 1e-12, f"{scenario} {ordering} {name}: max difference {difference}"
 
 
-def shared_libpython():
-    if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
-        return None
-    path = pathlib.Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
-    return path if path.exists() else None
-
 
 PYTHON_FMU = '''
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, Integer, Boolean, String
@@ -111,13 +106,8 @@ class FirstOrder(Fmi2Slave):
 
 
 def test_simulate_matches_fmpy_on_a_pythonfmu_fmu(fes_ilc, tmp_path):
-    library = shared_libpython()
-    if library is None:
-        pytest.skip("this Python has no shared libpython, which a non-Python host needs to run a pythonfmu FMU")
-    (tmp_path / "FirstOrder.py").write_text(PYTHON_FMU)
-    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", "FirstOrder.py", "-d", "."],
-                   cwd=tmp_path, check=True, capture_output=True)
-    fmu = str(tmp_path / "FirstOrder.fmu")
+    python_fmus.skip_without_shared_libpython()
+    fmu = str(python_fmus.build(tmp_path, "FirstOrder", PYTHON_FMU))
     # a time event at 0.73 s (repeated time) and a discrete change at 1.25 s
     (tmp_path / "input.csv").write_text(
         "time,u,enabled\n0,0,1\n0.5,1,1\n0.73,1,1\n0.73,0.25,1\n1.25,1,0\n2,-0.5,0\n")
@@ -126,9 +116,7 @@ def test_simulate_matches_fmpy_on_a_pythonfmu_fmu(fes_ilc, tmp_path):
                        dtype=[("time", np.float64), ("u", np.float64), ("enabled", np.bool_)])
     expected = simulate_fmu(fmu, start_time=0.0, stop_time=2.0, step_size=0.05, output_interval=0.05,
                             input=signals, start_values={"k": 1.5})
-    # a pythonfmu binary expects the Python runtime in the host process
-    environment = dict(os.environ, LD_PRELOAD=str(library),
-                       PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    environment = python_fmus.host_environment()
     out = tmp_path / "ours.csv"
     subprocess.run([fes_ilc, "-q", "simulate", fmu, "--start", "0", "--stop", "2", "--step", "0.05",
                     "--set", "k=1.5", "--input", str(tmp_path / "input.csv"), "--out", str(out)],

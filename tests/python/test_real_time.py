@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from test_orchestrator_vs_fmpy import shared_libpython
+import python_fmus
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -44,13 +44,8 @@ class Sleeper(Fmi2Slave):
 
 @pytest.fixture(scope="module")
 def sleeper(tmp_path_factory):
-    if shared_libpython() is None:
-        pytest.skip("this Python has no shared libpython, which a non-Python host needs to run a pythonfmu FMU")
-    folder = tmp_path_factory.mktemp("sleeper")
-    (folder / "Sleeper.py").write_text(SLEEPER)
-    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", "Sleeper.py", "-d", "."],
-                   cwd=folder, check=True, capture_output=True)
-    return folder / "Sleeper.fmu"
+    python_fmus.skip_without_shared_libpython()
+    return python_fmus.build(tmp_path_factory.mktemp("sleeper"), "Sleeper", SLEEPER)
 
 
 def system(folder, sleeper, plant_fmu, controller_fmu):
@@ -68,9 +63,8 @@ def system(folder, sleeper, plant_fmu, controller_fmu):
 
 
 def run(fes_ilc, *args):
-    environment = dict(os.environ, LD_PRELOAD=str(shared_libpython()),
-                       PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
-    return subprocess.run([fes_ilc, *map(str, args)], capture_output=True, text=True, env=environment)
+    return subprocess.run([fes_ilc, *map(str, args)], capture_output=True, text=True,
+                          env=python_fmus.host_environment())
 
 
 def test_an_fmu_that_sleeps_past_its_deadline_stops_the_run_with_the_stimulation_at_0(

@@ -23,7 +23,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from rehastim2_emulator import WATCHDOG, Emulator
-from test_orchestrator_vs_fmpy import shared_libpython
+import python_fmus
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 STIMULATOR = ROOT / "target" / "fmu" / "FesStimulator.fmu"
@@ -242,18 +242,8 @@ class Operator(Fmi2Slave):
 
 @pytest.fixture(scope="module")
 def operator_fmu(tmp_path_factory):
-    if shared_libpython() is None:
-        pytest.skip("this Python has no shared libpython, which a non-Python host needs to run a pythonfmu FMU")
-    folder = tmp_path_factory.mktemp("operator")
-    (folder / "Operator.py").write_text(OPERATOR)
-    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", "Operator.py", "-d", "."],
-                   cwd=folder, check=True, capture_output=True)
-    return folder / "Operator.fmu"
-
-
-def python_environment():
-    return dict(os.environ, LD_PRELOAD=str(shared_libpython()),
-                PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    python_fmus.skip_without_shared_libpython()
+    return python_fmus.build(tmp_path_factory.mktemp("operator"), "Operator", OPERATOR)
 
 
 @pytest.mark.parametrize("fault,name", [(1, "enable"), (2, "nan"), (3, "beyond")])
@@ -268,7 +258,7 @@ def test_an_operator_or_a_signal_fault_stops_the_rig_within_its_step(emulator, o
              f'parameters = {{ fault = {fault}, at = {at} }}\n')
     system.write_text(text)
     out = tmp_path / "rig"
-    done = fes_ilc("run", system, "--real-time", "--real-time-factor", FACTOR, "--out", out, env=python_environment())
+    done = fes_ilc("run", system, "--real-time", "--real-time-factor", FACTOR, "--out", out, env=python_fmus.host_environment())
     starts = emulator.events("start")
     stops = emulator.events("stop")
     assert stops, emulator.log[-5:]

@@ -23,7 +23,7 @@ import pytest
 from lxml import etree
 
 from test_external_masters import SAMPLE_TOLERANCE, TABLE_TOLERANCE, TRIALS, SAMPLES_PER_TRIAL, rmse_per_trial, max_difference
-from test_orchestrator_vs_fmpy import shared_libpython
+import python_fmus
 
 HERE = pathlib.Path(__file__).parent
 SCHEMA = pathlib.Path(__import__("fmpy.ssp.ssd", fromlist=["ssd"]).__file__).parent / "schema"
@@ -255,16 +255,12 @@ STEP, STEPS = 0.1, 20
 def build_fmus(folder):
     """Wave.fmu and Accumulator.fmu, built with pythonfmu in `folder`."""
     for name, text in [("Wave", WAVE), ("Accumulator", ACCUMULATOR)]:
-        (folder / f"{name}.py").write_text(text)
-        subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", f"{name}.py", "-d", "."],
-                       cwd=folder, check=True, capture_output=True)
+        python_fmus.build(folder, name, text)
 FACTOR, OFFSET, GAIN, AMPLITUDE = 2.0, 0.5, 0.75, 1.5
 
 
 def test_a_hand_written_ssp_runs_as_fmpy_runs_it(fes_ilc, tmp_path):
-    library = shared_libpython()
-    if library is None:
-        pytest.skip("this Python has no shared libpython, which a non-Python host needs to run a pythonfmu FMU")
+    python_fmus.skip_without_shared_libpython()
     build_fmus(tmp_path)
     ssp = tmp_path / "by-hand.ssp"
     with zipfile.ZipFile(ssp, "w") as z:
@@ -286,7 +282,7 @@ def test_a_hand_written_ssp_runs_as_fmpy_runs_it(fes_ilc, tmp_path):
     theirs = simulate_ssp(str(ssp), stop_time=(STEPS - 0.5) * STEP, step_size=STEP, parameter_set=parameters)
     assert len(theirs) == STEPS
 
-    environment = dict(os.environ, LD_PRELOAD=str(library), PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    environment = python_fmus.host_environment()
     out = tmp_path / "ours"
     done = subprocess.run([fes_ilc, "-q", "run", str(ssp), "--jacobi", "--out", str(out)], env=environment,
                           capture_output=True, text=True)
@@ -320,9 +316,7 @@ def test_a_hand_written_ssp_runs_as_fmpy_runs_it(fes_ilc, tmp_path):
 def test_a_flat_hand_written_ssp_with_a_linear_transformation_runs_in_libcosim_as_in_fes_ilc(fes_ilc, tmp_path):
     """libcosim applies ssc:LinearTransformation (through a function of its own), so the
     transformed connection is compared with another tool's run, not only by hand."""
-    library = shared_libpython()
-    if library is None:
-        pytest.skip("this Python has no shared libpython, which a non-Python host needs to run a pythonfmu FMU")
+    python_fmus.skip_without_shared_libpython()
     build_fmus(tmp_path)
     # the hand-written system without the nesting (libcosim reads flat systems only)
     # and without the Boolean mapping (libcosim does not read it)
@@ -365,7 +359,7 @@ def test_a_flat_hand_written_ssp_with_a_linear_transformation_runs_in_libcosim_a
     assert "SSP parameter set" not in done.stdout + done.stderr, "libcosim did not apply a parameter"
     with open(tmp_path / "libcosim.csv") as f:
         theirs = {int(r["k"]): r for r in csv.DictReader(f)}
-    environment = dict(os.environ, LD_PRELOAD=str(library), PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    environment = python_fmus.host_environment()
     out = tmp_path / "ours"
     done = subprocess.run([fes_ilc, "-q", "run", str(ssp), "--jacobi", "--out", str(out)], env=environment,
                           capture_output=True, text=True)
