@@ -1,6 +1,6 @@
 //! modelDescription.xml generated from a model's variable table.
 
-use crate::model::{Access, Causality, Model, Variability, Variable, VariableType};
+use crate::model::{Access, Causality, Model, Variability, Variable, VariableType, fmi2_variables};
 use std::fmt::Write;
 
 /// Log categories every FMU of this layer declares.
@@ -13,7 +13,7 @@ pub const LOG_CATEGORIES: [(&str, &str); 3] = [
     ("logStatusError", "Errors (always logged)"),
 ];
 
-fn escape(text: &str) -> String {
+pub(crate) fn escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.chars() {
         match c {
@@ -40,6 +40,7 @@ pub fn initial<M>(variable: &Variable<M>) -> Option<&'static str> {
     match variable.causality {
         Causality::Parameter => Some("exact"),
         Causality::CalculatedParameter | Causality::Output => Some("calculated"),
+        Causality::StructuralParameter => Some("exact"),
         Causality::Input | Causality::Local | Causality::Independent => None,
     }
 }
@@ -51,6 +52,11 @@ pub fn start_text<M: Model>(variable: &Variable<M>, defaults: &M) -> String {
         Access::Integer { get, .. } => get(defaults).to_string(),
         Access::Boolean { get, .. } => get(defaults).to_string(),
         Access::String { get, .. } => get(defaults).to_string(),
+        Access::UInt64 { get, .. } => get(defaults).to_string(),
+        Access::RealArray { get, .. } => {
+            let values: Vec<String> = get(defaults).iter().map(|v| format!("{v:?}")).collect();
+            values.join(" ")
+        }
     }
 }
 
@@ -59,15 +65,24 @@ pub fn start_text<M: Model>(variable: &Variable<M>, defaults: &M) -> String {
 /// default, a description) changes the GUID, and no GUID is typed by hand. 128 bits of
 /// two FNV-1a hashes, written as {8-4-4-4-12} hexadecimal digits.
 pub fn guid<M: Model>() -> String {
+    cached_token::<M>(false, || description_with_guid::<M>("{}"))
+}
+
+/// The FMI 3.0 instantiationToken: as [`guid`], from the FMI 3.0 modelDescription.
+pub fn instantiation_token<M: Model>() -> String {
+    cached_token::<M>(true, || crate::description3::description_with_token::<M>("{}"))
+}
+
+fn cached_token<M: Model>(fmi3: bool, text: impl FnOnce() -> String) -> String {
     use std::collections::HashMap;
     use std::sync::{Mutex, OnceLock};
-    static CACHE: OnceLock<Mutex<HashMap<&'static str, String>>> = OnceLock::new();
+    static CACHE: OnceLock<Mutex<HashMap<(&'static str, bool), String>>> = OnceLock::new();
     let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
     let mut cache = cache.lock().unwrap_or_else(|e| e.into_inner());
     cache
-        .entry(M::MODEL_IDENTIFIER)
+        .entry((M::MODEL_IDENTIFIER, fmi3))
         .or_insert_with(|| {
-            let text = description_with_guid::<M>("{}");
+            let text = text();
             let (a, b) = (
                 crate::model::fnv1a(crate::model::FNV_OFFSET, text.as_bytes()),
                 crate::model::fnv1a(0x6c62_272e_07bb_0142, text.as_bytes()),
@@ -91,7 +106,7 @@ pub fn model_description<M: Model>() -> String {
 
 fn description_with_guid<M: Model>(guid: &str) -> String {
     let defaults = M::default();
-    let variables = M::variables();
+    let variables: Vec<&Variable<M>> = fmi2_variables(M::variables()).collect();
     let experiment = M::default_experiment();
     let mut xml = String::new();
     let w = &mut xml;
@@ -255,7 +270,11 @@ pub fn check_table<M: Model>() -> Vec<String> {
             if a.name == b.name {
                 problems.push(format!("duplicate variable name {}", a.name));
             }
-            if a.value_reference == b.value_reference && a.base_type() == b.base_type() {
+            if a.value_reference == b.value_reference
+                && a.base_type() == b.base_type()
+                && !a.fmi3_only()
+                && !b.fmi3_only()
+            {
                 problems.push(format!(
                     "{} and {} share value reference {}",
                     a.name, b.name, a.value_reference
@@ -279,12 +298,28 @@ pub fn check_table<M: Model>() -> Vec<String> {
                 ));
             }
         }
-        let settable = match a.access {
-            Access::Real { set, .. } => set.is_some(),
-            Access::Integer { set, .. } => set.is_some(),
-            Access::Boolean { set, .. } => set.is_some(),
-            Access::String { set, .. } => set.is_some(),
-        };
+        for b in &variables[i + 1..] {
+            if a.fmi3_vr() == b.fmi3_vr() {
+                problems.push(format!(
+                    "{} and {} share the FMI 3.0 value reference {} (FMI 3.0 wants them unique over all types: give one .fmi3_value_reference)",
+                    a.name,
+                    b.name,
+                    a.fmi3_vr()
+                ));
+            }
+        }
+        if let Some(dimension) = a.dimension() {
+            match variables.iter().find(|v| v.name == dimension) {
+                Some(v)
+                    if v.causality == Causality::StructuralParameter
+                        && matches!(v.access, Access::UInt64 { .. }) => {}
+                _ => problems.push(format!(
+                    "{}: its dimension {dimension} is not a UInt64 structural parameter",
+                    a.name
+                )),
+            }
+        }
+        let settable = a.settable();
         let should_be_settable = a.has_start();
         if settable != should_be_settable {
             problems.push(format!(

@@ -13,10 +13,13 @@
 //! Model crates and the orchestrator forbid `unsafe`; it is confined here.
 
 pub mod description;
+pub mod description3;
 pub mod export;
+pub mod export3;
 #[cfg(feature = "import")]
 pub mod import;
 pub mod model;
 mod registry;
 
 pub use fmi_sys::fmi2 as sys;
+pub use fmi_sys::fmi3 as sys3;

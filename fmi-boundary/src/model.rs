@@ -2,8 +2,8 @@
 
 use serde::{Serialize, de::DeserializeOwned};
 
-/// FMI 2.0 causality of a scalar variable (the models here use the first four; an
-/// importer meets all six).
+/// The causality of a variable (the models here use the first four and, in FMI 3.0
+/// only, a structural parameter; an importer meets all seven).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Causality {
     Parameter,
@@ -12,6 +12,8 @@ pub enum Causality {
     Output,
     Local,
     Independent,
+    /// FMI 3.0: a parameter that sets the size of array variables (their Dimension)
+    StructuralParameter,
 }
 
 /// FMI 2.0 variability of a scalar variable.
@@ -34,6 +36,7 @@ impl Causality {
             Causality::Output => "output",
             Causality::Local => "local",
             Causality::Independent => "independent",
+            Causality::StructuralParameter => "structuralParameter",
         }
     }
 
@@ -45,6 +48,7 @@ impl Causality {
             Causality::Output,
             Causality::Local,
             Causality::Independent,
+            Causality::StructuralParameter,
         ]
         .into_iter()
         .find(|c| c.name() == text)
@@ -111,6 +115,19 @@ pub enum Access<M> {
     String {
         get: fn(&M) -> &str,
         set: Option<fn(&mut M, &str)>,
+    },
+    /// FMI 3.0 only: a UInt64 (a structural parameter that sizes arrays)
+    UInt64 {
+        get: fn(&M) -> u64,
+        set: Option<fn(&mut M, u64)>,
+    },
+    /// FMI 3.0 only: a one-dimensional Float64 array whose size is the value of the
+    /// structural parameter named `dimension`; the setter gets exactly that many values
+    /// (the layer checks the count first)
+    RealArray {
+        get: fn(&M) -> &[f64],
+        set: Option<fn(&mut M, &[f64])>,
+        dimension: &'static str,
     },
 }
 
@@ -221,23 +238,79 @@ pub struct Variable<M> {
     /// same communication point (ModelStructure/Outputs dependencies).
     pub depends_on: &'static [&'static str],
     pub access: Access<M>,
+    /// The value reference in FMI 3.0, where it differs from `value_reference`: FMI 3.0
+    /// wants value references unique over all types, FMI 2.0 only within a type.
+    pub fmi3_value_reference: Option<u32>,
 }
 
 impl<M> Variable<M> {
+    /// The FMI 2.0 type (for the FMI 3.0-only rows, the type they are read as:
+    /// a UInt64 as an Integer, an array as Reals).
     pub fn base_type(&self) -> VariableType {
         match self.access {
-            Access::Real { .. } => VariableType::Real,
-            Access::Integer { .. } => VariableType::Integer,
+            Access::Real { .. } | Access::RealArray { .. } => VariableType::Real,
+            Access::Integer { .. } | Access::UInt64 { .. } => VariableType::Integer,
             Access::Boolean { .. } => VariableType::Boolean,
             Access::String { .. } => VariableType::String,
         }
     }
 
-    /// Whether the variable has a start value in the modelDescription (FMI 2.0:
-    /// parameters and inputs have one, calculated variables do not).
-    pub fn has_start(&self) -> bool {
-        matches!(self.causality, Causality::Parameter | Causality::Input)
+    /// The FMI 3.0 type element: Float64, Int32, Boolean, String or UInt64.
+    pub fn fmi3_type(&self) -> &'static str {
+        match self.access {
+            Access::Real { .. } | Access::RealArray { .. } => "Float64",
+            Access::Integer { .. } => "Int32",
+            Access::Boolean { .. } => "Boolean",
+            Access::String { .. } => "String",
+            Access::UInt64 { .. } => "UInt64",
+        }
     }
+
+    /// The value reference in FMI 3.0.
+    pub fn fmi3_vr(&self) -> u32 {
+        self.fmi3_value_reference.unwrap_or(self.value_reference)
+    }
+
+    /// A row that exists in FMI 3.0 only (arrays, UInt64, structural parameters): the
+    /// FMI 2.0 modelDescription and export layer leave it out.
+    pub fn fmi3_only(&self) -> bool {
+        matches!(self.access, Access::UInt64 { .. } | Access::RealArray { .. })
+            || self.causality == Causality::StructuralParameter
+    }
+
+    /// The structural parameter that sizes this array variable, if it is one.
+    pub fn dimension(&self) -> Option<&'static str> {
+        match self.access {
+            Access::RealArray { dimension, .. } => Some(dimension),
+            _ => None,
+        }
+    }
+
+    /// Whether the variable has a start value in the modelDescription (parameters,
+    /// structural parameters and inputs have one, calculated variables do not).
+    pub fn has_start(&self) -> bool {
+        matches!(
+            self.causality,
+            Causality::Parameter | Causality::Input | Causality::StructuralParameter
+        )
+    }
+
+    /// Whether the table gives the variable a setter.
+    pub fn settable(&self) -> bool {
+        match self.access {
+            Access::Real { set, .. } => set.is_some(),
+            Access::Integer { set, .. } => set.is_some(),
+            Access::Boolean { set, .. } => set.is_some(),
+            Access::String { set, .. } => set.is_some(),
+            Access::UInt64 { set, .. } => set.is_some(),
+            Access::RealArray { set, .. } => set.is_some(),
+        }
+    }
+}
+
+/// The FMI 2.0 rows of a table: every row but the FMI 3.0-only ones.
+pub fn fmi2_variables<M>(variables: &'static [Variable<M>]) -> impl Iterator<Item = &'static Variable<M>> {
+    variables.iter().filter(|v| !v.fmi3_only())
 }
 
 /// A unit used by the variable table, with its SI base-unit exponents
@@ -247,6 +320,10 @@ pub struct Unit {
     pub exponents: [(&'static str, i32); 8],
     /// value in the base units = factor x value in this unit (ms: 0.001)
     pub factor: f64,
+    /// A display unit a tool may show values in: (name, factor), value in the display
+    /// unit = factor x value in this unit (rad: ("deg", 180/pi)). Written to the FMI 3.0
+    /// modelDescription (the FMI 2.0 one is kept as it was).
+    pub display: Option<(&'static str, f64)>,
 }
 
 impl Unit {
@@ -262,9 +339,16 @@ impl Unit {
         self
     }
 
+    /// The unit with a display unit (`.displayed_as("deg", 180.0 / PI)`).
+    pub const fn displayed_as(mut self, name: &'static str, factor: f64) -> Unit {
+        self.display = Some((name, factor));
+        self
+    }
+
     pub const fn new(name: &'static str, kg: i32, m: i32, s: i32, rad: i32) -> Unit {
         Unit {
             factor: 1.0,
+            display: None,
             name,
             exponents: [
                 ("kg", kg),
@@ -360,6 +444,10 @@ pub trait Model: Default + Clone + Serialize + DeserializeOwned + Send + 'static
     /// the previous communication point).
     fn do_step(&mut self, time: f64, step: f64, events: &mut Events) -> Result<(), StepError>;
 
+    /// FMI 3.0: the value reference of the independent variable `time` that every FMI
+    /// 3.0 modelDescription declares (it must not be used by the table).
+    const TIME_VALUE_REFERENCE: u32 = 999_999;
+
     /// Called when the instance enters the error state (for example after a
     /// non-finite input): put the outputs into a safe state.
     fn fail_safe(&mut self) {}
@@ -450,6 +538,7 @@ impl<M> Variable<M> {
             max: None,
             depends_on: &[],
             access,
+            fmi3_value_reference: None,
         }
     }
 
@@ -530,6 +619,30 @@ impl<M> Variable<M> {
     pub const fn range(mut self, min: Option<f64>, max: Option<f64>) -> Self {
         self.min = min;
         self.max = max;
+        self
+    }
+
+    /// FMI 3.0: a structural parameter (fixed, initial exact) that sizes arrays.
+    pub const fn structural_parameter(
+        name: &'static str,
+        value_reference: u32,
+        description: &'static str,
+        access: Access<M>,
+    ) -> Self {
+        Self::row(
+            name,
+            value_reference,
+            Causality::StructuralParameter,
+            Variability::Fixed,
+            description,
+            access,
+        )
+    }
+
+    /// The value reference in FMI 3.0, where the FMI 2.0 one is shared with a variable
+    /// of another type.
+    pub const fn fmi3_value_reference(mut self, value_reference: u32) -> Self {
+        self.fmi3_value_reference = Some(value_reference);
         self
     }
 

@@ -7,43 +7,62 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 const SLOTS: usize = 4096;
 
-static LIVE: [AtomicUsize; SLOTS] = [const { AtomicUsize::new(0) }; SLOTS];
+/// One table of live addresses. FMI 2.0 and FMI 3.0 instances of one library are kept
+/// apart (an fmi2Component handed to an fmi3 function is refused, not misread).
+pub struct Registry {
+    live: [AtomicUsize; SLOTS],
+}
+
+/// The FMI 2.0 instances.
+pub static FMI2: Registry = Registry::new();
+/// The FMI 3.0 instances.
+pub static FMI3: Registry = Registry::new();
 
 #[inline]
 fn home(address: usize) -> usize {
     ((address as u64 >> 4).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 52) as usize % SLOTS
 }
 
-fn probe(address: usize) -> impl Iterator<Item = &'static AtomicUsize> {
-    let start = home(address);
-    (0..SLOTS).map(move |k| &LIVE[(start + k) % SLOTS])
-}
+impl Registry {
+    pub const fn new() -> Registry {
+        Registry {
+            live: [const { AtomicUsize::new(0) }; SLOTS],
+        }
+    }
 
-/// Register a new instance; false when 4096 instances are already live.
-pub fn insert(address: usize) -> bool {
-    address != 0
-        && probe(address).any(|slot| {
-            slot.compare_exchange(0, address, Ordering::AcqRel, Ordering::Acquire)
-                .is_ok()
-        })
-}
+    fn probe(&self, address: usize) -> impl Iterator<Item = &AtomicUsize> {
+        let start = home(address);
+        (0..SLOTS).map(move |k| &self.live[(start + k) % SLOTS])
+    }
 
-/// Whether `address` is live: one load where no two live instances share a home slot
-/// (the usual case), the probe sequence otherwise.
-#[inline]
-pub fn contains(address: usize) -> bool {
-    address != 0
-        && (LIVE[home(address)].load(Ordering::Acquire) == address
-            || probe(address).any(|slot| slot.load(Ordering::Acquire) == address))
-}
+    /// Register a new instance; false when 4096 instances are already live.
+    pub fn insert(&self, address: usize) -> bool {
+        address != 0
+            && self.probe(address).any(|slot| {
+                slot.compare_exchange(0, address, Ordering::AcqRel, Ordering::Acquire)
+                    .is_ok()
+            })
+    }
 
-/// Unregister; true exactly once per registered address.
-pub fn remove(address: usize) -> bool {
-    address != 0
-        && probe(address).any(|slot| {
-            slot.compare_exchange(address, 0, Ordering::AcqRel, Ordering::Acquire)
-                .is_ok()
-        })
+    /// Whether `address` is live: one load where no two live instances share a home slot
+    /// (the usual case), the probe sequence otherwise.
+    #[inline]
+    pub fn contains(&self, address: usize) -> bool {
+        address != 0
+            && (self.live[home(address)].load(Ordering::Acquire) == address
+                || self
+                    .probe(address)
+                    .any(|slot| slot.load(Ordering::Acquire) == address))
+    }
+
+    /// Unregister; true exactly once per registered address.
+    pub fn remove(&self, address: usize) -> bool {
+        address != 0
+            && self.probe(address).any(|slot| {
+                slot.compare_exchange(address, 0, Ordering::AcqRel, Ordering::Acquire)
+                    .is_ok()
+            })
+    }
 }
 
 #[cfg(test)]
@@ -53,12 +72,14 @@ mod tests {
     #[test]
     fn insert_contains_remove_once() {
         let a = 0x7f00_1234_5670usize;
-        assert!(!contains(a));
-        assert!(insert(a));
-        assert!(contains(a));
-        assert!(remove(a));
-        assert!(!remove(a));
-        assert!(!contains(a));
-        assert!(!contains(0));
+        assert!(!FMI2.contains(a));
+        assert!(FMI2.insert(a));
+        assert!(FMI2.contains(a));
+        // the other version's table does not know it
+        assert!(!FMI3.contains(a));
+        assert!(FMI2.remove(a));
+        assert!(!FMI2.remove(a));
+        assert!(!FMI2.contains(a));
+        assert!(!FMI2.contains(0));
     }
 }

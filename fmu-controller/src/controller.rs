@@ -77,6 +77,34 @@ pub struct Parameters {
     /// trial (s); 0: none, the counted work budget only (results the same on every
     /// machine)
     pub update_deadline: f64,
+    /// FMI 3.0 `samplesPerTrial`, where the importer set it (it must then equal
+    /// trialDuration / communicationStep + 1); None: derived from those two
+    #[serde(default)]
+    pub samples_per_trial: Option<u64>,
+    /// FMI 3.0 `initialLearnedOffset`: U_0 over the trial's samples (a previous
+    /// session's learned offset); empty: zeros
+    #[serde(default)]
+    pub initial_learned_offset: Vec<f64>,
+    /// FMI 3.0 `initialConstraintProfile`: V_0 over the trial's samples (a previous
+    /// session's constraint); empty or all zeros: none (identified in trial 0, or
+    /// initialConstraintGiven)
+    #[serde(default)]
+    pub initial_constraint_profile: Vec<f64>,
+}
+
+/// Zeros for the array getters of learning that has not happened (as many as a trial
+/// may have samples; all-zero, so it costs no file size and no memory until read).
+static ZEROS: [f64; MAX_SAMPLES_PER_TRIAL + 1] = [0.0; MAX_SAMPLES_PER_TRIAL + 1];
+
+/// The samples per trial that trialDuration and communicationStep give (0 when they
+/// give none: a bad value, refused at initialisation).
+pub fn derived_samples(p: &Parameters) -> u64 {
+    let ratio = p.trial_duration / p.communication_step;
+    if ratio.is_finite() && ratio >= 0.5 && ratio <= MAX_SAMPLES_PER_TRIAL as f64 {
+        ratio.round() as u64 + 1
+    } else {
+        0
+    }
 }
 
 /// When `stimulation` is computed, and so whether it depends on the inputs set at the
@@ -133,6 +161,9 @@ impl Default for Parameters {
             linearisation: false,
             rest_duration: 0.0,
             update_deadline: 0.0,
+            samples_per_trial: None,
+            initial_learned_offset: Vec::new(),
+            initial_constraint_profile: Vec::new(),
         }
     }
 }
@@ -247,6 +278,14 @@ impl Default for FesController {
         };
         controller.refresh();
         controller
+    }
+}
+
+fn initial_or_zeros(values: &[f64], samples: u64) -> &[f64] {
+    if values.is_empty() {
+        &ZEROS[..(samples as usize).min(ZEROS.len())]
+    } else {
+        values
     }
 }
 
@@ -417,8 +456,55 @@ impl Runtime {
                 None
             }
         };
+        if let Some(n) = p.samples_per_trial {
+            if n != samples as u64 {
+                return Err(format!(
+                    "structural parameter samplesPerTrial = {n}, but trialDuration = {} and communicationStep = {} give {samples} samples per trial (trialDuration / communicationStep + 1)",
+                    p.trial_duration, p.communication_step
+                ));
+            }
+        }
+        for (name, values) in [
+            ("initialLearnedOffset", &p.initial_learned_offset),
+            ("initialConstraintProfile", &p.initial_constraint_profile),
+        ] {
+            if !values.is_empty() && values.len() != samples {
+                return Err(format!(
+                    "parameter {name} has {} values but a trial has {samples} samples (trialDuration / communicationStep + 1)",
+                    values.len()
+                ));
+            }
+            if let Some(bad) = values.iter().find(|v| !v.is_finite()) {
+                return Err(format!("parameter {name} holds {bad}: expected finite values"));
+            }
+        }
+        if let Some(bad) = p.initial_constraint_profile.iter().find(|v| **v < 0.0) {
+            return Err(format!(
+                "parameter initialConstraintProfile holds {bad}: a constraint is >= 0"
+            ));
+        }
+        let carried_constraint = p.initial_constraint_profile.iter().any(|v| *v > 0.0);
+        if carried_constraint && !(p.velocity_limit > 0.0) {
+            return Err(
+                "parameter initialConstraintProfile is given, so velocityLimit must be too (> 0 m/s: the identifiedVelocityLimit of the session the profile comes from)"
+                    .into(),
+            );
+        }
         let rule = UpdateRule::from_index(p.constraint_update);
-        let (constraint, pending_limit) = match (p.velocity_limit > 0.0, p.initial_constraint > 0.0)
+        let (constraint, pending_limit) = if carried_constraint {
+            // a previous session's constraint, carried on as it was
+            let level = p.initial_constraint_profile.iter().fold(0.0f64, |m, v| m.max(*v));
+            let initial = if p.initial_constraint > 0.0 {
+                p.initial_constraint
+            } else {
+                level
+            };
+            let mut c = VelocityConstraint::new(rule, p.psi, p.velocity_limit, initial, samples);
+            c.level = level;
+            c.profile.copy_from_slice(&p.initial_constraint_profile);
+            (Some(c), None)
+        } else {
+            match (p.velocity_limit > 0.0, p.initial_constraint > 0.0)
         {
             (true, true) => (
                 Some(VelocityConstraint::new(
@@ -432,6 +518,7 @@ impl Runtime {
             ),
             (true, false) => (None, Some(p.velocity_limit)),
             _ => (None, None),
+        }
         };
         let mut runtime = Runtime {
             line,
@@ -444,7 +531,11 @@ impl Runtime {
             index: 0,
             trial_index: 0,
             sample_index: 0,
-            offset: vec![0.0; samples],
+            offset: if p.initial_learned_offset.is_empty() {
+                vec![0.0; samples]
+            } else {
+                p.initial_learned_offset.clone()
+            },
             errors: vec![0.0; samples],
             speeds: vec![0.0; samples],
             pd_outputs: vec![0.0; samples],
@@ -612,6 +703,39 @@ impl FesController {
             constraint,
             constraint_applied,
         }
+    }
+
+    /// FMI 3.0 `samplesPerTrial`: as set, else derived from trialDuration and
+    /// communicationStep.
+    pub fn samples_per_trial(&self) -> u64 {
+        self.parameters
+            .samples_per_trial
+            .unwrap_or_else(|| derived_samples(&self.parameters))
+    }
+
+    /// FMI 3.0 `trialLearnedOffset`: U over the samples of the trial in progress (after
+    /// a trial's reset step, the one learned for the next).
+    pub fn trial_learned_offset(&self) -> &[f64] {
+        &self.runtime.offset
+    }
+
+    /// FMI 3.0 `trialConstraint`: V over the trial's samples (the peak rule's level at
+    /// every sample); zeros until the constraint is known.
+    pub fn trial_constraint(&self) -> &[f64] {
+        match &self.runtime.constraint {
+            Some(c) => &c.profile,
+            None => &ZEROS[..self.runtime.samples.min(ZEROS.len())],
+        }
+    }
+
+    /// FMI 3.0 `initialLearnedOffset` as set, zeros (samplesPerTrial of them) where not.
+    pub fn initial_learned_offset(&self) -> &[f64] {
+        initial_or_zeros(&self.parameters.initial_learned_offset, self.samples_per_trial())
+    }
+
+    /// FMI 3.0 `initialConstraintProfile` as set, zeros where not.
+    pub fn initial_constraint_profile(&self) -> &[f64] {
+        initial_or_zeros(&self.parameters.initial_constraint_profile, self.samples_per_trial())
     }
 
     pub fn identified_velocity_limit(&self) -> f64 {

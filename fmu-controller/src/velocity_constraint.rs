@@ -49,7 +49,8 @@ pub struct VelocityConstraint {
     pub initial_constraint: f64,
     /// The SAT level in force (max of `profile` for the paper rule)
     pub level: f64,
-    /// V as a vector over the trial's samples (paper rule only)
+    /// V as a vector over the trial's samples (the paper rule's; the peak rule's level at
+    /// every sample)
     pub profile: Vec<f64>,
 }
 
@@ -77,6 +78,8 @@ impl VelocityConstraint {
             UpdateRule::Peak => {
                 let peak = speeds.iter().fold(0.0f64, |m, r| m.max(*r));
                 self.level = (self.level + self.psi * (self.velocity_limit - peak)).max(0.0);
+                // V over the samples is the level at each (read by FMI 3.0's trialConstraint)
+                self.profile.fill(self.level);
             }
             UpdateRule::Paper => {
                 let sign = if bound_holds(speeds, self.velocity_limit) {

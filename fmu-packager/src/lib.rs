@@ -15,6 +15,17 @@ pub struct FmuSpec {
     pub model_identifier: &'static str,
     pub model_description: fn() -> String,
     pub documentation: fn() -> String,
+    /// the FMI 3.0 modelDescription.xml, from the same variable table
+    pub model_description_fmi3: fn() -> String,
+    /// documentation/diagram.svg of the FMI 3.0 archive: the inputs and outputs
+    pub diagram: fn() -> String,
+}
+
+/// Which FMI version an archive is packaged for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmiVersion {
+    V2,
+    V3,
 }
 
 /// A platform the FMUs are built for: its folder under binaries/, the Rust target that
@@ -23,6 +34,8 @@ pub struct FmuSpec {
 pub struct Platform {
     /// FMI 2.0's platform name, or FMI 3.0's platform tuple where 2.0 has none
     pub folder: &'static str,
+    /// FMI 3.0's platform tuple (`x86_64-linux`, `x86_64-windows`, `aarch64-linux`)
+    pub fmi3_folder: &'static str,
     pub rust_target: &'static str,
     /// `lib` on Unix, nothing on Windows
     pub cdylib_prefix: &'static str,
@@ -41,6 +54,7 @@ enum Machine {
 pub const PLATFORMS: [Platform; 3] = [
     Platform {
         folder: "linux64",
+        fmi3_folder: "x86_64-linux",
         rust_target: "x86_64-unknown-linux-gnu",
         cdylib_prefix: "lib",
         suffix: ".so",
@@ -48,6 +62,7 @@ pub const PLATFORMS: [Platform; 3] = [
     },
     Platform {
         folder: "win64",
+        fmi3_folder: "x86_64-windows",
         rust_target: "x86_64-pc-windows-gnu",
         cdylib_prefix: "",
         suffix: ".dll",
@@ -55,6 +70,7 @@ pub const PLATFORMS: [Platform; 3] = [
     },
     Platform {
         folder: "aarch64-linux",
+        fmi3_folder: "aarch64-linux",
         rust_target: "aarch64-unknown-linux-gnu",
         cdylib_prefix: "lib",
         suffix: ".so",
@@ -75,7 +91,24 @@ impl Platform {
 
     /// The binary's place in the FMU.
     pub fn entry(&self, model_identifier: &str) -> String {
-        format!("binaries/{}/{model_identifier}{}", self.folder, self.suffix)
+        self.entry_for(FmiVersion::V2, model_identifier)
+    }
+
+    /// The binary's place in an FMU of `version`.
+    pub fn entry_for(&self, version: FmiVersion, model_identifier: &str) -> String {
+        format!(
+            "binaries/{}/{model_identifier}{}",
+            self.folder_for(version),
+            self.suffix
+        )
+    }
+
+    /// The folder under binaries/ in an FMU of `version`.
+    pub fn folder_for(&self, version: FmiVersion) -> &'static str {
+        match version {
+            FmiVersion::V2 => self.folder,
+            FmiVersion::V3 => self.fmi3_folder,
+        }
     }
 
     /// Whether `binary` is a shared library for this platform, from its header: an ELF
@@ -127,6 +160,8 @@ pub fn fmus() -> [FmuSpec; 3] {
             model_identifier: fes_plant::FesPlant::MODEL_IDENTIFIER,
             model_description: model_description::<fes_plant::FesPlant>,
             documentation: || documentation::<fes_plant::FesPlant>(fes_plant::DOCUMENTATION),
+            model_description_fmi3: fmi_boundary::description3::model_description::<fes_plant::FesPlant>,
+            diagram: diagram::<fes_plant::FesPlant>,
         },
         FmuSpec {
             model_identifier: fes_controller::FesController::MODEL_IDENTIFIER,
@@ -134,6 +169,8 @@ pub fn fmus() -> [FmuSpec; 3] {
             documentation: || {
                 documentation::<fes_controller::FesController>(fes_controller::DOCUMENTATION)
             },
+            model_description_fmi3: fmi_boundary::description3::model_description::<fes_controller::FesController>,
+            diagram: diagram::<fes_controller::FesController>,
         },
         FmuSpec {
             model_identifier: fes_stimulator::FesStimulator::MODEL_IDENTIFIER,
@@ -141,6 +178,8 @@ pub fn fmus() -> [FmuSpec; 3] {
             documentation: || {
                 documentation::<fes_stimulator::FesStimulator>(fes_stimulator::DOCUMENTATION)
             },
+            model_description_fmi3: fmi_boundary::description3::model_description::<fes_stimulator::FesStimulator>,
+            diagram: diagram::<fes_stimulator::FesStimulator>,
         },
     ]
 }
@@ -176,6 +215,7 @@ pub fn documentation<M: Model>(body: &str) -> String {
             Causality::Output => "output",
             Causality::Local => "local",
             Causality::Independent => "independent",
+            Causality::StructuralParameter => "structural parameter (FMI 3.0 only)",
         };
         let start = if v.has_start() {
             start_text(v, &defaults)
@@ -210,6 +250,63 @@ pub fn package(
     binaries: &[(Platform, std::path::PathBuf)],
     out: &Path,
 ) -> Result<std::path::PathBuf> {
+    package_version(spec, FmiVersion::V2, binaries, out)
+}
+
+/// The licence of the FMUs (FMI 3.0's documentation/licenses/).
+const LICENSE: &str = "This FMU is part of fes-ilc and is licensed under the MIT license or the Apache License 2.0, at your option (SPDX: MIT OR Apache-2.0).\n";
+
+/// documentation/diagram.svg: the model as a block, its inputs on the left and its
+/// outputs on the right, from the variable table.
+pub fn diagram<M: Model>() -> String {
+    let inputs: Vec<&str> = M::variables()
+        .iter()
+        .filter(|v| v.causality == Causality::Input)
+        .map(|v| v.name)
+        .collect();
+    let outputs: Vec<&str> = M::variables()
+        .iter()
+        .filter(|v| v.causality == Causality::Output)
+        .map(|v| v.name)
+        .collect();
+    let rows = inputs.len().max(outputs.len()).max(1);
+    let height = 40 + rows * 22;
+    let mut svg = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"640\" height=\"{height}\" font-family=\"sans-serif\" font-size=\"13\">\n<rect x=\"200\" y=\"10\" width=\"240\" height=\"{}\" fill=\"#eef\" stroke=\"#335\"/>\n<text x=\"320\" y=\"30\" text-anchor=\"middle\" font-weight=\"bold\">{}</text>\n",
+        height - 20,
+        escape(M::MODEL_NAME)
+    );
+    for (i, name) in inputs.iter().enumerate() {
+        let y = 52 + i * 22;
+        svg.push_str(&format!(
+            "<line x1=\"130\" y1=\"{y}\" x2=\"200\" y2=\"{y}\" stroke=\"#335\"/><text x=\"125\" y=\"{}\" text-anchor=\"end\">{}</text>\n",
+            y + 4,
+            escape(name)
+        ));
+    }
+    for (i, name) in outputs.iter().enumerate() {
+        let y = 52 + i * 22;
+        svg.push_str(&format!(
+            "<line x1=\"440\" y1=\"{y}\" x2=\"510\" y2=\"{y}\" stroke=\"#335\"/><text x=\"515\" y=\"{}\">{}</text>\n",
+            y + 4,
+            escape(name)
+        ));
+    }
+    svg.push_str("</svg>\n");
+    svg
+}
+
+/// Write `<out>/<modelIdentifier>.fmu` for FMI `version` with one binary for each
+/// `(platform, folder holding that platform's cdylib)`: binaries/ under FMI 2.0's
+/// platform names or FMI 3.0's platform tuples, the version's modelDescription.xml,
+/// and documentation/ (FMI 3.0: index.html, diagram.svg and licenses/license.txt).
+/// Every binary is read and checked before anything is written.
+pub fn package_version(
+    spec: &FmuSpec,
+    version: FmiVersion,
+    binaries: &[(Platform, std::path::PathBuf)],
+    out: &Path,
+) -> Result<std::path::PathBuf> {
     anyhow::ensure!(
         !binaries.is_empty(),
         "no platform to package {}",
@@ -241,12 +338,19 @@ pub fn package(
         let options = zip::write::SimpleFileOptions::default()
             .compression_method(zip::CompressionMethod::Deflated);
         zip.start_file("modelDescription.xml", options)?;
-        zip.write_all((spec.model_description)().as_bytes())?;
+        let description = match version {
+            FmiVersion::V2 => (spec.model_description)(),
+            FmiVersion::V3 => (spec.model_description_fmi3)(),
+        };
+        zip.write_all(description.as_bytes())?;
         zip.add_directory("binaries/", options)?;
         for (platform, library) in &libraries {
-            zip.add_directory(format!("binaries/{}/", platform.folder), options)?;
+            zip.add_directory(
+                format!("binaries/{}/", platform.folder_for(version)),
+                options,
+            )?;
             zip.start_file(
-                platform.entry(spec.model_identifier),
+                platform.entry_for(version, spec.model_identifier),
                 options.unix_permissions(0o755),
             )?;
             zip.write_all(library)?;
@@ -254,6 +358,13 @@ pub fn package(
         zip.add_directory("documentation/", options)?;
         zip.start_file("documentation/index.html", options)?;
         zip.write_all((spec.documentation)().as_bytes())?;
+        if version == FmiVersion::V3 {
+            zip.start_file("documentation/diagram.svg", options)?;
+            zip.write_all((spec.diagram)().as_bytes())?;
+            zip.add_directory("documentation/licenses/", options)?;
+            zip.start_file("documentation/licenses/license.txt", options)?;
+            zip.write_all(LICENSE.as_bytes())?;
+        }
         zip.finish()?;
     }
     std::fs::rename(&partial, &target)

@@ -1,11 +1,11 @@
 //! `fmu-packager [--binaries PLATFORM=DIR]... [--out DIR] [--write-model-descriptions DIR]`
 use anyhow::{Result, anyhow};
 use clap::Parser;
-use fmu_packager::{PLATFORMS, Platform};
+use fmu_packager::{FmiVersion, PLATFORMS, Platform};
 use std::path::PathBuf;
 
-/// Package FesPlant.fmu, FesController.fmu and FesStimulator.fmu from the built cdylibs, or write their
-/// generated modelDescription files
+/// Package FesPlant.fmu, FesController.fmu and FesStimulator.fmu from the built cdylibs (FMI 2.0 in
+/// --out, FMI 3.0 in --out/fmi3), or write their generated modelDescription files (FMI 3.0 in DIR/fmi3)
 #[derive(Parser)]
 #[command(name = "fmu-packager", version)]
 struct Arguments {
@@ -55,11 +55,20 @@ fn main() -> Result<()> {
             let path = dir.join(format!("{}.xml", spec.model_identifier));
             std::fs::write(&path, (spec.model_description)())?;
             println!("wrote {}", path.display());
+            std::fs::create_dir_all(dir.join("fmi3"))?;
+            let path = dir.join("fmi3").join(format!("{}.xml", spec.model_identifier));
+            std::fs::write(&path, (spec.model_description_fmi3)())?;
+            println!("wrote {}", path.display());
             continue;
         }
-        let fmu = fmu_packager::package(&spec, &binaries, &arguments.out)?;
-        let platforms: Vec<&str> = binaries.iter().map(|(p, _)| p.folder).collect();
-        println!("packaged {} ({})", fmu.display(), platforms.join(", "));
+        for (version, out) in [
+            (FmiVersion::V2, arguments.out.clone()),
+            (FmiVersion::V3, arguments.out.join("fmi3")),
+        ] {
+            let fmu = fmu_packager::package_version(&spec, version, &binaries, &out)?;
+            let platforms: Vec<&str> = binaries.iter().map(|(p, _)| p.folder_for(version)).collect();
+            println!("packaged {} ({})", fmu.display(), platforms.join(", "));
+        }
     }
     Ok(())
 }

@@ -143,7 +143,10 @@ pub static VARIABLES: &[V] = plant_parameter_table!(
             Variability::Discrete,
             "While true over a step, the arm is returned to rest at the start of the task line by the end of that step (the reset of the reset-test-run trials)",
             boolean_field!(FesPlant, reset)
-        ),
+        )
+        // FMI 2.0 numbers per type (Real 0 is the stimulation); FMI 3.0 wants one number
+        // per variable
+        .fmi3_value_reference(6),
         V::output(
             "position",
             1,

@@ -51,7 +51,7 @@ pub(crate) fn enter<M: Model>(
     function: Function,
     body: impl FnOnce(&mut ModelInstance<M>) -> Result<fmi2Status, String>,
 ) -> fmi2Status {
-    if c.is_null() || !registry::contains(c as usize) {
+    if c.is_null() || !registry::FMI2.contains(c as usize) {
         return ERROR;
     }
     let instance = unsafe { &mut *(c as *mut ModelInstance<M>) };

@@ -79,7 +79,7 @@ pub unsafe fn instantiate<M: Model>(
             }
         }
         let pointer = Box::into_raw(Box::new(instance));
-        if !registry::insert(pointer as usize) {
+        if !registry::FMI2.insert(pointer as usize) {
             let instance = unsafe { Box::from_raw(pointer) };
             instance.log_error("fmi2Instantiate: too many live instances in this process (4096)");
             return std::ptr::null_mut();
@@ -92,7 +92,7 @@ pub unsafe fn instantiate<M: Model>(
 /// `c` as returned by [`instantiate`]; a foreign or freed pointer is ignored.
 pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
     guard((), || {
-        if registry::remove(c as usize) {
+        if registry::FMI2.remove(c as usize) {
             let mut instance = unsafe { Box::from_raw(c as *mut ModelInstance<M>) };
             instance.model.change(|m| m.release());
             for snapshot in &instance.snapshots {

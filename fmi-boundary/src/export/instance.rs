@@ -16,9 +16,10 @@ pub(crate) struct SnapshotHeader {
 
 /// What fmi2GetFMUstate saves: the model (with its learning memory) and the
 /// instance's time and state.
+/// The FMI 3.0 layer saves the same, with its own machine state `S`.
 #[derive(Clone, Serialize, Deserialize)]
-#[serde(bound = "M: Model")]
-pub(crate) struct Snapshot<M: Model> {
+#[serde(bound = "M: Model, S: Serialize + serde::de::DeserializeOwned")]
+pub(crate) struct Snapshot<M: Model, S = MachineState> {
     /// [`SNAPSHOT_FORMAT`]: a serialized state of another layout is refused by name
     pub(crate) format_version: u32,
     pub(crate) guid: String,
@@ -26,7 +27,7 @@ pub(crate) struct Snapshot<M: Model> {
     pub(crate) time: f64,
     pub(crate) start_time: f64,
     pub(crate) stop_time: Option<f64>,
-    pub(crate) machine_state: MachineState,
+    pub(crate) machine_state: S,
     pub(crate) terminate_requested: bool,
 }
 
@@ -110,9 +111,9 @@ fn place<M, T>(
 }
 
 /// The fields of the Real variables by value reference.
-fn real_fields<M>(variables: &[Variable<M>]) -> Vec<Field<M, f64>> {
+fn real_fields<M>(variables: &'static [Variable<M>]) -> Vec<Field<M, f64>> {
     let mut table = Vec::new();
-    for variable in variables {
+    for variable in crate::model::fmi2_variables(variables) {
         if let Access::Real {
             field: Some(field), ..
         } = variable.access
@@ -139,7 +140,7 @@ impl<M: Model> Index<M> {
             real_fields: real_fields(variables),
             strings: Vec::new(),
         };
-        for variable in variables {
+        for variable in crate::model::fmi2_variables(variables) {
             let i = &mut index;
             match variable.access {
                 Access::Real { get, set, .. } => {
@@ -158,6 +159,8 @@ impl<M: Model> Index<M> {
                     }
                     i.strings[vr] = Some(variable);
                 }
+                // FMI 3.0-only rows, left out above
+                Access::UInt64 { .. } | Access::RealArray { .. } => {}
             }
         }
         index
@@ -280,7 +283,7 @@ impl<M: Model> ModelInstance<M> {
                     }
                 ));
             }
-            Causality::Local | Causality::Independent => {
+            Causality::Local | Causality::Independent | Causality::StructuralParameter => {
                 return Err(format!(
                     "{} is {} and cannot be set",
                     variable.name, variable.causality

@@ -4,6 +4,8 @@
 #[macro_export]
 macro_rules! export_fmu {
     ($model:ty) => {
+        // the same model behind the FMI 3.0 API, in the same library
+        $crate::export_fmu3!($model);
         #[allow(unsafe_code, non_snake_case, clippy::missing_safety_doc)]
         mod fmi2_exports {
             use super::*;

@@ -1,0 +1,169 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="FesController" instantiationToken="{201a685b-92d0-1e86-b67c-c53fb9d7ecad}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat">
+  <CoSimulation modelIdentifier="FesController" canHandleVariableCommunicationStepSize="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" hasEventMode="false" maxOutputDerivativeOrder="0" canReturnEarlyAfterIntermediateUpdate="false" providesIntermediateUpdate="false" providesEvaluateDiscreteStates="false"/>
+  <UnitDefinitions>
+    <Unit name="m">
+      <BaseUnit m="1"/>
+    </Unit>
+    <Unit name="m/s">
+      <BaseUnit m="1" s="-1"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+    </Unit>
+    <Unit name="Hz">
+      <BaseUnit s="-1"/>
+    </Unit>
+    <Unit name="kg">
+      <BaseUnit kg="1"/>
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+    </Unit>
+    <Unit name="kg.m2">
+      <BaseUnit kg="1" m="2"/>
+    </Unit>
+    <Unit name="N.m.s">
+      <BaseUnit kg="1" m="2" s="-1"/>
+    </Unit>
+    <Unit name="N.m">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="Trial boundaries, learning updates and other model events"/>
+    <Category name="logStatusWarning" description="Warnings (always logged)"/>
+    <Category name="logStatusError" description="Errors (always logged)"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0.0" stopTime="160.8" stepSize="0.05"/>
+  <ModelVariables>
+    <Float64 name="time" valueReference="999999" causality="independent" variability="continuous" description="Simulation time" unit="s"/>
+    <Float64 name="position" valueReference="0" causality="input" variability="continuous" description="Plant displacement along the task line (y_k)" unit="m" start="0.0"/>
+    <Float64 name="velocity" valueReference="1" causality="input" variability="continuous" description="Plant velocity along the task line; its magnitude is the resultant velocity r_i of eqs 15-17" unit="m/s" start="0.0"/>
+    <Float64 name="stimulation" valueReference="10" causality="output" variability="continuous" initial="calculated" description="To the muscle: W_PD, the PD output after SAT (eq 19) clamped to +-maxStimulation, 0 after an error and during a rest; with linearisation on, the normalised pulse width in [0, min(1, maxStimulation)] that the nominal Hill muscle turns into W_PD (eq 5.6)"/>
+    <Float64 name="pdOutput" valueReference="11" causality="output" variability="continuous" initial="calculated" description="u_pd: the lead/PD output before SAT"/>
+    <Float64 name="reference" valueReference="12" causality="output" variability="continuous" initial="calculated" description="y_d: the reference displacement along the task line" unit="m"/>
+    <Float64 name="learnedOffset" valueReference="13" causality="output" variability="continuous" initial="calculated" description="U_k: the P-ILC feed-forward added to the reference of the feedback loop" unit="m"/>
+    <Float64 name="constraint" valueReference="14" causality="output" variability="discrete" initial="calculated" description="V: the SAT level on the PD output in force (maxStimulation while no constraint is applied)"/>
+    <Boolean name="constraintApplied" valueReference="15" causality="output" variability="discrete" initial="calculated" description="Whether the learning velocity constraint's SAT is applied in this trial"/>
+    <Int32 name="trial" valueReference="16" causality="output" variability="discrete" initial="calculated" description="Index of the current trial, from 0"/>
+    <Boolean name="resetPlant" valueReference="17" causality="output" variability="discrete" initial="calculated" description="True during the last step of each trial, in which the plant must return to rest, and through the rest that follows it (restDuration)"/>
+    <Float64 name="identifiedVelocityLimit" valueReference="18" causality="output" variability="discrete" initial="calculated" description="r_max: the patient-specific maximum velocity (identified in trial 0 or given); 0 until known" unit="m/s"/>
+    <Float64 name="initialConstraint" valueReference="19" causality="output" variability="discrete" initial="calculated" description="V_0: the initial constraint (peak |PD output| of trial 0, or given); 0 until known"/>
+    <Float64 name="referenceX" valueReference="20" causality="output" variability="continuous" initial="calculated" description="Task-plane x of the reference point" unit="m"/>
+    <Float64 name="referenceY" valueReference="21" causality="output" variability="continuous" initial="calculated" description="Task-plane y of the reference point" unit="m"/>
+    <Float64 name="plantX" valueReference="22" causality="output" variability="continuous" initial="calculated" description="Task-plane x of the plant's point on the line" unit="m"/>
+    <Float64 name="plantY" valueReference="23" causality="output" variability="continuous" initial="calculated" description="Task-plane y of the plant's point on the line" unit="m"/>
+    <Float64 name="torqueDemand" valueReference="24" causality="output" variability="continuous" initial="calculated" description="W_PD: the PD output after SAT and the +-maxStimulation limit, the torque asked of the (linearised) muscle; equals stimulation while linearisation is off" unit="N.m"/>
+    <Boolean name="resting" valueReference="25" causality="output" variability="discrete" initial="calculated" description="True during the rest after a trial's reset step (restDuration): no stimulation, the muscle recovers; not part of the trial's metrics"/>
+    <UInt64 name="samplesPerTrial" valueReference="30" causality="structuralParameter" variability="fixed" initial="exact" description="FMI 3.0: the samples of a trial, S + 1 = trialDuration / communicationStep + 1 (201 by default): the size of the arrays below; it must agree with trialDuration and communicationStep (checked at fmi3ExitInitializationMode)" min="2" max="1000001" start="201"/>
+    <Float64 name="trialLearnedOffset" valueReference="31" causality="output" variability="discrete" initial="calculated" description="FMI 3.0: U over the samples of the trial in progress; after a trial's reset step, the U learned for the next trial. Read it after the last trial of a session and give it to the next session's initialLearnedOffset to carry the learning on" unit="m">
+      <Dimension valueReference="30"/>
+    </Float64>
+    <Float64 name="trialConstraint" valueReference="32" causality="output" variability="discrete" initial="calculated" description="FMI 3.0: V over the trial's samples (the peak rule's level at every sample); 0 until the constraint is known (mode 2, after trial 0). Carried on through initialConstraintProfile, with identifiedVelocityLimit as velocityLimit">
+      <Dimension valueReference="30"/>
+    </Float64>
+    <Float64 name="initialLearnedOffset" valueReference="130" causality="parameter" variability="fixed" initial="exact" description="FMI 3.0: U_0, the learned offset of the first trial (a previous session's trialLearnedOffset); zeros by default (the paper's start)" unit="m" min="-10.0" max="10.0" start="0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0">
+      <Dimension valueReference="30"/>
+    </Float64>
+    <Float64 name="initialConstraintProfile" valueReference="131" causality="parameter" variability="fixed" initial="exact" description="FMI 3.0: V_0 over the samples (a previous session's trialConstraint); all zeros (the default): none, V_0 identified in trial 0 or initialConstraintGiven. When given, velocityLimit must be given too" min="0.0" start="0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0 0.0">
+      <Dimension valueReference="30"/>
+    </Float64>
+    <Int32 name="mode" valueReference="100" causality="parameter" variability="fixed" initial="exact" description="0: PD only; 1: PD + P-ILC; 2: PD + P-ILC + learning velocity constraint" min="0" max="2" start="2"/>
+    <Float64 name="Kp" valueReference="101" causality="parameter" variability="fixed" initial="exact" description="Proportional gain of the lead compensator (eq 6); 10 from eq 9" min="0.0" start="10.0"/>
+    <Float64 name="Kd" valueReference="102" causality="parameter" variability="fixed" initial="exact" description="Derivative gain; tau = Kd/Kp (eq 7); 2 from eq 9" min="0.0" start="2.0"/>
+    <Float64 name="varpi" valueReference="103" causality="parameter" variability="fixed" initial="exact" description="Lead ratio 0 &lt; varpi &lt; 1 (eq 7); 0.05 from eq 9" min="0.0" max="1.0" start="0.05"/>
+    <Int32 name="leadDiscretisation" valueReference="104" causality="parameter" variability="fixed" initial="exact" description="0: bilinear (Tustin) at the communication step; 1: exact zero-order hold" min="0" max="1" start="0"/>
+    <Float64 name="L" valueReference="105" causality="parameter" variability="fixed" initial="exact" description="P-ILC proportional learning gain (eq 10)" min="0.0" max="2.0" start="0.1"/>
+    <Int32 name="qFilter" valueReference="106" causality="parameter" variability="fixed" initial="exact" description="Q of eq 10: 0 none (Q = 1); 1 causal first-order low-pass (eq 13); 2 zero-phase (forward-backward)" min="0" max="2" start="0"/>
+    <Float64 name="qCutoff" valueReference="107" causality="parameter" variability="fixed" initial="exact" description="Cutoff of the Q filter (eq 12: 0.40 Hz)" unit="Hz" min="0.0" start="0.4"/>
+    <Int32 name="phaseLead" valueReference="108" causality="parameter" variability="fixed" initial="exact" description="m: learn from e_k(t + m h) (phase-lead ILC, the paper's ref 14); default 0" min="0" start="0"/>
+    <Int32 name="constraintUpdate" valueReference="109" causality="parameter" variability="fixed" initial="exact" description="Update of V: 0 peak (scalar, tightens when violated); 1 paper (eqs 15, 17, 18 as printed)" min="0" max="1" start="0"/>
+    <Float64 name="psi" valueReference="110" causality="parameter" variability="fixed" initial="exact" description="Slow derivative learning gain psi of eq 15 (the paper gives none)" min="0.0" start="10.0"/>
+    <Float64 name="velocityLimit" valueReference="111" causality="parameter" variability="fixed" initial="exact" description="r_max; 0 identifies it as the peak |velocity| of trial 0 under PD alone" unit="m/s" min="0.0" start="0.0"/>
+    <Float64 name="initialConstraintGiven" valueReference="112" causality="parameter" variability="fixed" initial="exact" description="V_0; 0 identifies it as the peak |PD output| of trial 0" min="0.0" start="0.0"/>
+    <Float64 name="maxStimulation" valueReference="113" causality="parameter" variability="fixed" initial="exact" description="Hard limit on |stimulation|: what the stimulator may ever deliver" min="0.0" start="5.0"/>
+    <Float64 name="trialDuration" valueReference="114" causality="parameter" variability="fixed" initial="exact" description="Duration of the task in each trial (a trial lasts trialDuration + communicationStep)" unit="s" min="0.0" start="10.0"/>
+    <Float64 name="communicationStep" valueReference="115" causality="parameter" variability="fixed" initial="exact" description="The fixed communication step h the controller runs at; must divide trialDuration" unit="s" min="0.0" start="0.05"/>
+    <Float64 name="startX" valueReference="116" causality="parameter" variability="fixed" initial="exact" description="Task-plane x of the line's start point (eqs 20-22)" unit="m" min="-10.0" max="10.0" start="0.0"/>
+    <Float64 name="startY" valueReference="117" causality="parameter" variability="fixed" initial="exact" description="Task-plane y of the line's start point" unit="m" min="-10.0" max="10.0" start="0.1"/>
+    <Float64 name="endX" valueReference="118" causality="parameter" variability="fixed" initial="exact" description="Task-plane x of the line's end point" unit="m" min="-10.0" max="10.0" start="0.2"/>
+    <Float64 name="endY" valueReference="119" causality="parameter" variability="fixed" initial="exact" description="Task-plane y of the line's end point" unit="m" min="-10.0" max="10.0" start="0.3"/>
+    <Int32 name="referenceProfile" valueReference="120" causality="parameter" variability="fixed" initial="exact" description="0: constant velocity (ramp); 1: minimum jerk" min="0" max="1" start="0"/>
+    <Int32 name="feedthrough" valueReference="121" causality="parameter" variability="fixed" initial="exact" description="When stimulation is computed. 0 direct: from position at the same communication point (the paper's loop; needs a master that orders the exchange by the declared dependency). 1 predicted: at the end of fmi2DoStep, from the inputs of the step's start and a one-step position prediction by the plantModel.* parameters (ordering-independent; equal to 0 with the nominal model). 2 delayed: at the end of fmi2DoStep, the output for the inputs of the step's start (ordering-independent; a one-sample computation delay)" min="0" max="2" start="0"/>
+    <Int32 name="learningLaw" valueReference="122" causality="parameter" variability="fixed" initial="exact" description="The learning law between trials (mode &gt;= 1). 0 P-ILC (eq 10, the paper's); 1 norm-optimal ILC: dU minimises errorWeight |e_next|^2 + changeWeight |dU|^2 + stimulationChangeWeight |G_s dU|^2 over the lifted (trial-long) model of the nominal loop (plantModel.*); 2 gradient ILC: dU = gradientStep G^T e; 3 the norm-optimal objective subject to |stimulation| &lt;= maxStimulation and |velocity| &lt;= velocityLimit (else trial 0's peak), predicted by the lifted model, a quadratic programme solved by a dual active-set method on a Hessian factored once. 1 to 3 need feedthrough 0 or 1" min="0" max="3" start="0"/>
+    <Float64 name="errorWeight" valueReference="123" causality="parameter" variability="fixed" initial="exact" description="q: weight of the next trial's predicted tracking error (learningLaw 1 and 3)" min="0.0" start="1.0"/>
+    <Float64 name="changeWeight" valueReference="124" causality="parameter" variability="fixed" initial="exact" description="r: weight of the change of the learned offset (learningLaw 1 and 3; 1/m2 relative to errorWeight)" min="0.0" start="1e-5"/>
+    <Float64 name="stimulationChangeWeight" valueReference="125" causality="parameter" variability="fixed" initial="exact" description="s: weight of the change of the stimulation it asks for (learningLaw 1 and 3)" min="0.0" start="0.0001"/>
+    <Float64 name="gradientStep" valueReference="126" causality="parameter" variability="fixed" initial="exact" description="beta: the gradient law's step (learningLaw 2); monotonic below 2 / sigma_max(G)^2 (fes-ilc convergence)" min="0.0" start="1.0"/>
+    <Boolean name="linearisation" valueReference="127" causality="parameter" variability="fixed" initial="exact" description="The inverse-dynamics linearisation of eq 5.6 after SAT: stimulation = H_irc^-1((W_PD - F_mp) / F_ma) with the nominal model's Hill parameters (plantModel.a1 ... plantModel.passiveTorque) at the measured position and velocity, for a Hill plant (muscleModel = 1)" start="false"/>
+    <Float64 name="restDuration" valueReference="128" causality="parameter" variability="fixed" initial="exact" description="Rest after each trial's reset step (a whole number of communication steps): stimulation 0, resetPlant held, the muscle recovers; 0 (the default) is the paper's sequence" unit="s" min="0.0" start="0.0"/>
+    <Float64 name="updateDeadline" valueReference="129" causality="parameter" variability="fixed" initial="exact" description="The wall-clock time a constrained update (learningLaw 3) may take before it is left for the next trial, logged (s); 0 (the default): none, only the counted work budget of 2 million multiply-adds, so that results are the same on every machine. At the rig: 5 % of h" unit="s" min="0.0" start="0.0"/>
+    <Float64 name="plantModel.m_f" valueReference="200" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Mass of forearm (Table 1)" unit="kg" min="0.0" max="50.0" start="0.84"/>
+    <Float64 name="plantModel.l_f1" valueReference="201" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of forearm from the olecranon joint to the forearm centre of gravity (Table 1)" unit="m" min="0.0" max="2.0" start="0.203"/>
+    <Float64 name="plantModel.l_f2" valueReference="202" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of forearm from the centre of gravity to the thumb web (Table 1)" unit="m" min="0.0" max="2.0" start="0.203"/>
+    <Float64 name="plantModel.l_u1" valueReference="203" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of upper arm from the shoulder joint to its centre of gravity (Table 1; not used by eq 3)" unit="m" min="0.0" max="2.0" start="0.154"/>
+    <Float64 name="plantModel.l_u2" valueReference="204" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of upper arm from its centre of gravity to the olecranon (Table 1; not used by eq 3)" unit="m" min="0.0" max="2.0" start="0.154"/>
+    <Float64 name="plantModel.I_f" valueReference="205" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Inertia of forearm (Table 1)" unit="kg.m2" min="0.0" max="10.0" start="0.12"/>
+    <Float64 name="plantModel.I_e" valueReference="206" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Moment of forearm (Table 1)" unit="kg.m2" min="0.0" max="10.0" start="0.15"/>
+    <Float64 name="plantModel.gamma" valueReference="207" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Constrained forearm elevation angle (Table 1)" unit="rad" min="-6.283185307179586" max="6.283185307179586" start="1.0472"/>
+    <Float64 name="plantModel.elbowAngle" valueReference="208" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Elbow angle at which eq 3's c_f is evaluated" unit="rad" min="-6.283185307179586" max="6.283185307179586" start="0.0"/>
+    <Float64 name="plantModel.K_M2" valueReference="209" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Robot end-effector virtual mass gain; the default makes b_a3 + K_M2 = 0.5571 (eq 4)" unit="kg.m2" min="-10.0" max="10.0" start="0.20248500552452275"/>
+    <Float64 name="plantModel.K_B2" valueReference="210" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Robot end-effector virtual damping gain; the default 5.78 is eq 4's" unit="N.m.s" min="0.0" max="1000.0" start="5.78"/>
+    <Float64 name="plantModel.wn" valueReference="211" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Muscle natural frequency; the default sqrt(7.129) is eq 5.8's" unit="rad/s" min="0.0" max="1000.0" start="2.6700187265260893"/>
+    <Float64 name="plantModel.zeta" valueReference="212" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Muscle damping ratio; the default 1 gives eq 5.8's 5.34 = 2 zeta wn" min="0.0" max="100.0" start="1.0"/>
+    <Float64 name="plantModel.a1" valueReference="230" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Recruitment curve asymptote a1 of eq 5.2, the largest isometric torque (illustrative: the paper gives no value; 2 N.m)" unit="N.m" min="0.0" max="1000.0" start="2.0"/>
+    <Float64 name="plantModel.a2" valueReference="231" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Recruitment curve rate a2 of eq 5.2 per unit normalised pulse width (illustrative: chosen so that a1 a2 / (1 + a3) F_ma(0) = 1, eq 5.8's static gain at rest)" min="0.0" max="700.0" start="2.5008192517672923"/>
+    <Float64 name="plantModel.a3" valueReference="232" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Recruitment curve shape a3 of eq 5.2 (&gt; -1; &gt; 1 is a sigmoid with its inflection at ln(a3) / a2; illustrative: 4)" min="-1.0" max="1000000.0" start="4.0"/>
+    <Float64 name="plantModel.forceVelocityGain" valueReference="233" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Eq 5.4's 0.54 (F_ma = gain atan(slope v + shift) + offset; the paper, from its ref 24)" min="-100.0" max="100.0" start="0.54"/>
+    <Float64 name="plantModel.forceVelocitySlope" valueReference="234" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Eq 5.4's 5.69" min="-1000.0" max="1000.0" start="5.69"/>
+    <Float64 name="plantModel.forceVelocityShift" valueReference="235" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Eq 5.4's 0.51" min="-100.0" max="100.0" start="0.51"/>
+    <Float64 name="plantModel.forceVelocityOffset" valueReference="236" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Eq 5.4's 0.745" min="-100.0" max="100.0" start="0.745"/>
+    <Float64 name="plantModel.maxVelocity" valueReference="237" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Arm velocity along the task line at which the muscle shortens at its maximum velocity; eq 5.4's v = -velocity / maxVelocity (illustrative: 1 m/s)" unit="m/s" min="0.0" max="1000.0" start="1.0"/>
+    <Float64 name="plantModel.epsilon" valueReference="238" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Shape factor epsilon of the force-length relation, eq 5.5 (sqrt(0.45): Thelen 2003's exp(-(l - 1)^2 / 0.45))" min="0.0" max="100.0" start="0.6708203932499369"/>
+    <Float64 name="plantModel.restLength" valueReference="239" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Muscle length at the start of the task line; eq 5.5's l = (restLength - position) / maxLength (illustrative: 0.44 m)" unit="m" min="-100.0" max="100.0" start="0.44"/>
+    <Float64 name="plantModel.maxLength" valueReference="240" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Muscle length at which eq 5.5 peaks, which normalises the length (illustrative: 0.3 m)" unit="m" min="0.0" max="100.0" start="0.3"/>
+    <Float64 name="plantModel.passiveTorque" valueReference="241" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): The torque F_mp = 1 stands for in eq 5 (the paper adds F_mp unscaled; 0: no passive torque, a relaxed muscle holds the arm still)" unit="N.m" min="-1000.0" max="1000.0" start="0.0"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="10" dependencies="0 1" dependenciesKind="dependent dependent"/>
+    <Output valueReference="11" dependencies="0" dependenciesKind="dependent"/>
+    <Output valueReference="12" dependencies="" dependenciesKind=""/>
+    <Output valueReference="13" dependencies="" dependenciesKind=""/>
+    <Output valueReference="14" dependencies="" dependenciesKind=""/>
+    <Output valueReference="15" dependencies="" dependenciesKind=""/>
+    <Output valueReference="16" dependencies="" dependenciesKind=""/>
+    <Output valueReference="17" dependencies="" dependenciesKind=""/>
+    <Output valueReference="18" dependencies="" dependenciesKind=""/>
+    <Output valueReference="19" dependencies="" dependenciesKind=""/>
+    <Output valueReference="20" dependencies="" dependenciesKind=""/>
+    <Output valueReference="21" dependencies="" dependenciesKind=""/>
+    <Output valueReference="22" dependencies="0" dependenciesKind="dependent"/>
+    <Output valueReference="23" dependencies="0" dependenciesKind="dependent"/>
+    <Output valueReference="24" dependencies="0" dependenciesKind="dependent"/>
+    <Output valueReference="25" dependencies="" dependenciesKind=""/>
+    <Output valueReference="31" dependencies="" dependenciesKind=""/>
+    <Output valueReference="32" dependencies="" dependenciesKind=""/>
+    <InitialUnknown valueReference="10"/>
+    <InitialUnknown valueReference="11"/>
+    <InitialUnknown valueReference="12"/>
+    <InitialUnknown valueReference="13"/>
+    <InitialUnknown valueReference="14"/>
+    <InitialUnknown valueReference="15"/>
+    <InitialUnknown valueReference="16"/>
+    <InitialUnknown valueReference="17"/>
+    <InitialUnknown valueReference="18"/>
+    <InitialUnknown valueReference="19"/>
+    <InitialUnknown valueReference="20"/>
+    <InitialUnknown valueReference="21"/>
+    <InitialUnknown valueReference="22"/>
+    <InitialUnknown valueReference="23"/>
+    <InitialUnknown valueReference="24"/>
+    <InitialUnknown valueReference="25"/>
+    <InitialUnknown valueReference="31"/>
+    <InitialUnknown valueReference="32"/>
+  </ModelStructure>
+</fmiModelDescription>
