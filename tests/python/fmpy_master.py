@@ -23,28 +23,88 @@ COLUMNS = ["time", "trial", "sample", "reference", "position", "velocity",
            "pd_output", "stimulation", "learned_offset", "constraint", "torque_demand", "torque"]
 
 
+class Slave3:
+    """fmpy's FMU3Slave behind the FMU2Slave calls the loop below makes, so that one
+    loop drives both versions."""
+
+    def __init__(self, description, directory, instance_name):
+        from fmpy.fmi3 import FMU3Slave
+        self.fmu = FMU3Slave(guid=description.guid, unzipDirectory=directory,
+                             modelIdentifier=description.coSimulation.modelIdentifier,
+                             instanceName=instance_name)
+        self.last_step = None
+
+    def instantiate(self):
+        self.fmu.instantiate()
+
+    def setupExperiment(self, startTime):
+        self.start = startTime
+
+    def enterInitializationMode(self):
+        self.fmu.enterInitializationMode(startTime=self.start)
+
+    def exitInitializationMode(self):
+        self.fmu.exitInitializationMode()
+
+    def getReal(self, vrs, nValues=None):
+        return self.fmu.getFloat64(vrs, nValues)
+
+    def setReal(self, vrs, values):
+        self.fmu.setFloat64(vrs, values)
+
+    def getInteger(self, vrs):
+        return self.fmu.getInt32(vrs)
+
+    def setInteger(self, vrs, values):
+        self.fmu.setInt32(vrs, values)
+
+    def getBoolean(self, vrs):
+        return self.fmu.getBoolean(vrs)
+
+    def setBoolean(self, vrs, values):
+        self.fmu.setBoolean(vrs, values)
+
+    def doStep(self, currentCommunicationPoint, communicationStepSize):
+        # (eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime)
+        self.last_step = self.fmu.doStep(currentCommunicationPoint, communicationStepSize)
+
+    def terminate(self):
+        self.fmu.terminate()
+
+    def freeInstance(self):
+        self.fmu.freeInstance()
+
+
 class Component:
     def __init__(self, path, instance_name):
         self.description = read_model_description(path)
         self.directory = extract(path)
-        self.slave = FMU2Slave(guid=self.description.guid,
-                               unzipDirectory=self.directory,
-                               modelIdentifier=self.description.coSimulation.modelIdentifier,
-                               instanceName=instance_name)
+        self.fmi3 = self.description.fmiVersion.startswith("3")
+        if self.fmi3:
+            self.slave = Slave3(self.description, self.directory, instance_name)
+        else:
+            self.slave = FMU2Slave(guid=self.description.guid,
+                                   unzipDirectory=self.directory,
+                                   modelIdentifier=self.description.coSimulation.modelIdentifier,
+                                   instanceName=instance_name)
         self.vr = {v.name: v.valueReference for v in self.description.modelVariables}
         self.types = {v.name: v.type for v in self.description.modelVariables}
 
-    def start(self, parameters):
+    def start(self, parameters, arrays=None):
+        """Parameters by name; `arrays` (FMI 3.0): Float64 arrays by name, set in
+        Initialization Mode as well."""
         self.slave.instantiate()
         self.slave.setupExperiment(startTime=0.0)
         self.slave.enterInitializationMode()
         for name, value in parameters.items():
-            if self.types[name] == "Integer":
+            if self.types[name] in ("Integer", "Int32"):
                 self.slave.setInteger([self.vr[name]], [int(value)])
             elif self.types[name] == "Boolean":
                 self.slave.setBoolean([self.vr[name]], [bool(value)])
             else:
                 self.slave.setReal([self.vr[name]], [float(value)])
+        for name, values in (arrays or {}).items():
+            self.slave.setReal([self.vr[name]], list(values))
         self.slave.exitInitializationMode()
 
     def close(self):
@@ -54,12 +114,14 @@ class Component:
 
 
 def run(plant_path, controller_path, controller_parameters, trials, step=0.05,
-        jacobi=False, record=True, plant_parameters=None):
-    """Run `trials` trials; returns (rows, seconds spent stepping)."""
+        jacobi=False, record=True, plant_parameters=None, controller_arrays=None, read_arrays=()):
+    """Run `trials` trials; returns (rows, seconds spent stepping), and with
+    `read_arrays` (FMI 3.0 array outputs of the controller, by name) also their values
+    after the last step: (rows, seconds, {name: values})."""
     plant = Component(plant_path, "plant")
     controller = Component(controller_path, "controller")
     plant.start(plant_parameters or {})
-    controller.start(dict(controller_parameters, communicationStep=step))
+    controller.start(dict(controller_parameters, communicationStep=step), controller_arrays)
     p, c = plant.vr, controller.vr
     plant_out = [p["position"], p["velocity"], p["torque"]]
     controller_in = [c["position"], c["velocity"]]
@@ -90,8 +152,11 @@ def run(plant_path, controller_path, controller_parameters, trials, step=0.05,
         controller.slave.doStep(currentCommunicationPoint=t, communicationStepSize=step)
         plant.slave.doStep(currentCommunicationPoint=t, communicationStepSize=step)
     elapsed = time.perf_counter() - started
+    arrays = {name: list(controller.slave.getReal([c[name]], samples)) for name in read_arrays}
     plant.close()
     controller.close()
+    if read_arrays:
+        return rows, elapsed, arrays
     return rows, elapsed
 
 
