@@ -4,6 +4,7 @@
 use crate::Error;
 use crate::model_description::{self, ModelDescription};
 use fmi_boundary::import::Library;
+use fmi_boundary::import3::Library3;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -13,6 +14,42 @@ use std::sync::Arc;
 /// the standard has one, and FMI 3.0's platform tuple (`aarch64-linux`) where it has
 /// none, as the 2.0.x text recommends.
 pub const PLATFORM: &str = platform_folder(std::env::consts::ARCH, std::env::consts::OS);
+
+/// FMI 3.0's platform tuple for the platform this build runs on (section 2.5.1.1:
+/// `x86_64-linux`, `x86_64-windows`, `aarch64-linux`, `x86_64-darwin`, ...).
+pub const PLATFORM_TUPLE: &str = platform_tuple(std::env::consts::ARCH, std::env::consts::OS);
+
+/// FMI 3.0's platform tuple for an architecture and an operating system as Rust names
+/// them.
+pub const fn platform_tuple(arch: &str, os: &str) -> &'static str {
+    match (arch.as_bytes(), os.as_bytes()) {
+        (b"x86_64", b"windows") => "x86_64-windows",
+        (b"x86", b"windows") => "x86-windows",
+        (b"x86_64", b"linux") => "x86_64-linux",
+        (b"x86", b"linux") => "x86-linux",
+        (b"x86_64", b"macos") => "x86_64-darwin",
+        (b"aarch64", b"linux") => "aarch64-linux",
+        (b"aarch64", b"macos") => "aarch64-darwin",
+        (b"aarch64", b"windows") => "aarch64-windows",
+        _ => "unsupported-platform",
+    }
+}
+
+/// The loaded binary, behind the API of the FMU's FMI version.
+pub enum FmuLibrary {
+    V2(Arc<Library>),
+    V3(Arc<Library3>),
+}
+
+impl FmuLibrary {
+    /// What fmi2GetVersion or fmi3GetVersion says.
+    pub fn version(&self) -> String {
+        match self {
+            FmuLibrary::V2(l) => l.version(),
+            FmuLibrary::V3(l) => l.version(),
+        }
+    }
+}
 
 /// The shared library suffix of this platform (`.dll`, `.so`, `.dylib`).
 pub const LIBRARY_SUFFIX: &str = std::env::consts::DLL_SUFFIX;
@@ -42,7 +79,7 @@ pub struct LoadedFmu {
     pub description: ModelDescription,
     // declared before the folder, so that the library is unloaded first: Windows does
     // not delete a loaded DLL, and the folder would be left behind
-    pub library: Arc<Library>,
+    pub library: FmuLibrary,
     pub directory: PrivateFolder,
     /// the loaded binary, relative to the archive's root (`binaries/win64/X.dll`)
     pub binary: String,
@@ -55,6 +92,32 @@ impl LoadedFmu {
     /// set and '/' percent-encoded, so that a space or '#' in the path survives.
     pub fn resource_location(&self) -> String {
         file_uri(&self.directory.path().join("resources"))
+    }
+
+    /// FMI 3.0: the variable exchanged under `id` (see [`crate::model_description3`]).
+    pub fn index_of_exchange_id(&self, id: u32) -> Option<usize> {
+        self.description.fmi3.as_ref()?.variable_of(id)
+    }
+
+    /// FMI 3.0: whether every id is a scalar Float64.
+    pub fn all_scalar_float64(&self, ids: &[u32]) -> bool {
+        self.description
+            .fmi3
+            .as_ref()
+            .is_some_and(|l| l.all_scalar_float64(ids))
+    }
+
+    /// FMI 3.0's resourcePath: the resources folder as an absolute path of this
+    /// platform with a trailing separator (not a URI).
+    pub fn resource_path(&self) -> String {
+        let mut path = self
+            .directory
+            .path()
+            .join("resources")
+            .to_string_lossy()
+            .into_owned();
+        path.push(std::path::MAIN_SEPARATOR);
+        path
     }
 }
 
@@ -510,14 +573,19 @@ pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<LoadedFmu, Error> {
             ),
         ));
     }
-    let relative = format!("binaries/{PLATFORM}/{identifier}{LIBRARY_SUFFIX}");
+    let platform = if description.is_fmi3() {
+        PLATFORM_TUPLE
+    } else {
+        PLATFORM
+    };
+    let relative = format!("binaries/{platform}/{identifier}{LIBRARY_SUFFIX}");
     let binary = directory.path().join(&relative);
     let platforms = platforms_of(directory.path(), identifier);
     if !binary.is_file() {
         return Err(refuse(
             path,
             format!(
-                "no binary for this platform ({PLATFORM}): expected {relative}; {}",
+                "no binary for this platform ({platform}): expected {relative}; {}",
                 if platforms.is_empty() {
                     "the FMU has no binary for any platform".to_string()
                 } else {
@@ -537,7 +605,11 @@ pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<LoadedFmu, Error> {
             format!("{relative} does not resolve to a file inside the archive"),
         ));
     }
-    let library = Library::load(&binary).map_err(|e| refuse(path, e))?;
+    let library = if description.is_fmi3() {
+        FmuLibrary::V3(Library3::load(&binary).map_err(|e| refuse(path, e))?)
+    } else {
+        FmuLibrary::V2(Library::load(&binary).map_err(|e| refuse(path, e))?)
+    };
     Ok(LoadedFmu {
         path: path.to_path_buf(),
         description,

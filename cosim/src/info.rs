@@ -13,7 +13,11 @@ pub fn info(path: &Path, max_unpacked_bytes: u64) -> Result<String, Error> {
     let mut t = String::new();
     let _ = writeln!(t, "Model name      {}", d.model_name);
     let _ = writeln!(t, "FMI version     {}", d.fmi_version);
-    let _ = writeln!(t, "GUID            {}", d.guid);
+    if d.is_fmi3() {
+        let _ = writeln!(t, "Token           {} (instantiationToken)", d.guid);
+    } else {
+        let _ = writeln!(t, "GUID            {}", d.guid);
+    }
     let _ = writeln!(t, "Identifier      {}", cs.model_identifier);
     if let Some(desc) = &d.description {
         let _ = writeln!(t, "Description     {desc}");
@@ -24,8 +28,9 @@ pub fn info(path: &Path, max_unpacked_bytes: u64) -> Result<String, Error> {
     let _ = writeln!(t, "Platforms       {}", fmu.platforms.join(", "));
     let _ = writeln!(
         t,
-        "Library         {} (this platform), fmi2GetVersion() = {}",
+        "Library         {} (this platform), {}() = {}",
         fmu.binary,
+        if d.is_fmi3() { "fmi3GetVersion" } else { "fmi2GetVersion" },
         fmu.library.version()
     );
     let show = |v: Option<f64>| v.map_or("-".to_string(), |x| x.to_string());
@@ -54,6 +59,19 @@ pub fn info(path: &Path, max_unpacked_bytes: u64) -> Result<String, Error> {
             cs.can_be_instantiated_only_once_per_process,
         ),
     ] {
+        // FMI 3.0 spells the state capabilities with a capital S and has no input
+        // interpolation
+        let name = if d.is_fmi3() {
+            match name {
+                "canGetAndSetFMUstate" => "canGetAndSetFMUState",
+                "canSerializeFMUstate" => "canSerializeFMUState",
+                "providesDirectionalDerivative" => "providesDirectionalDerivatives",
+                "canInterpolateInputs" => continue,
+                other => other,
+            }
+        } else {
+            name
+        };
         let _ = writeln!(t, "  {name:40} {value}");
     }
     let _ = writeln!(t, "\nVariables:");
@@ -62,19 +80,52 @@ pub fn info(path: &Path, max_unpacked_bytes: u64) -> Result<String, Error> {
         "  {:26} {:>5} {:8} {:20} {:11} {:>12} {:8} description",
         "name", "vr", "type", "causality", "variability", "start", "unit"
     );
-    for v in &d.variables {
+    let layout = d.fmi3.as_ref();
+    for (i, v) in d.variables.iter().enumerate() {
+        // FMI 3.0: the FMI type, and each array once, at its first element
+        let (name, vr, kind, start) = match layout.map(|l| (l.places[i], l)) {
+            None => (v.name.clone(), v.value_reference, v.kind.name().to_string(), v.start.clone()),
+            Some((place, _)) if place.element.is_none() => {
+                (v.name.clone(), place.vr, place.kind.name().to_string(), v.start.clone())
+            }
+            Some((place, _)) if place.element.is_some_and(|(index, _)| index > 0) => continue,
+            Some((place, l)) => {
+                let array = l
+                    .arrays
+                    .iter()
+                    .find(|a| a.value_reference == place.vr)
+                    .expect("an array element belongs to an array");
+                let dims: Vec<String> = array.dimensions.iter().map(|n| n.to_string()).collect();
+                let start = v.start.as_ref().map(|s| format!("{s} ..."));
+                (
+                    format!("{}[{}]", array.name, array.sizes_from.join(",")),
+                    place.vr,
+                    format!("{}[{}]", place.kind.name(), dims.join(",")),
+                    start,
+                )
+            }
+        };
         let _ = writeln!(
             t,
             "  {:26} {:>5} {:8} {:20} {:11} {:>12} {:8} {}",
-            v.name,
-            v.value_reference,
-            v.kind.name(),
+            name,
+            vr,
+            kind,
             v.causality,
             v.variability,
-            v.start.as_deref().unwrap_or(""),
+            start.as_deref().unwrap_or(""),
             v.unit.as_deref().unwrap_or(""),
             v.description.as_deref().unwrap_or("")
         );
+    }
+    if let Some(l) = layout {
+        if !l.binaries.is_empty() {
+            let _ = writeln!(
+                t,
+                "\nBinary variables (listed, not exchanged): {}",
+                l.binaries.join(", ")
+            );
+        }
     }
     Ok(t)
 }

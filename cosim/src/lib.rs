@@ -1,4 +1,4 @@
-//! `cosim`: a general FMI 2.0 co-simulation master, usable without the paper's
+//! `cosim`: a general FMI 2.0 and FMI 3.0 co-simulation master, usable without the paper's
 //! application (which lives in the `orchestrator` crate, the `fes-ilc` binary).
 //!
 //! Layers, top to bottom:
@@ -9,7 +9,7 @@
 //! - [`master`]: the fixed-step algorithm over a [`master::Slave`] trait (FMUs, or mocks
 //!   in tests), Gauss-Seidel in dependency order or Jacobi;
 //! - [`archive`] and [`model_description`]: opening an FMU, refusing anything unsafe;
-//!   `fmi_boundary::import` is the only code that touches the FMI C API.
+//!   `fmi_boundary::import` and `import3` are the only code that touches the FMI C API.
 //!
 //! ```no_run
 //! use cosim::simulation::{LoadedSystem, RunOptions};
@@ -36,6 +36,7 @@ pub mod limits;
 pub mod master;
 pub mod metrics;
 pub mod model_description;
+pub mod model_description3;
 pub mod output;
 pub mod realtime;
 pub mod simulate;

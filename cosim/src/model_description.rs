@@ -1,5 +1,6 @@
-//! modelDescription.xml of an FMI 2.0 FMU, read with quick-xml. Every error names the
-//! element or attribute and its line.
+//! modelDescription.xml of an FMI 2.0 or FMI 3.0 FMU (the latter in
+//! [`crate::model_description3`]), read with quick-xml. Every error names the element
+//! or attribute and its line.
 
 use quick_xml::XmlVersion;
 use quick_xml::events::{BytesStart, Event};
@@ -62,9 +63,16 @@ pub struct ModelDescription {
     pub default_experiment: DefaultExperiment,
     pub variables: Vec<ScalarVariable>,
     pub outputs: Vec<OutputDependencies>,
+    /// FMI 3.0: each variable's value reference, type and array element
+    pub fmi3: Option<crate::model_description3::Fmi3Layout>,
 }
 
 impl ModelDescription {
+    /// An FMI 3.0 FMU.
+    pub fn is_fmi3(&self) -> bool {
+        self.fmi3.is_some()
+    }
+
     pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
         self.variables.iter().find(|v| v.name == name)
     }
@@ -109,13 +117,13 @@ impl std::fmt::Display for DescriptionError {
 }
 
 /// The deepest element nesting accepted (a modelDescription needs five).
-pub const MAX_DEPTH: usize = 64;
+pub(crate) const MAX_DEPTH: usize = 64;
 
 fn line_of(text: &str, position: u64) -> usize {
     crate::system::line_of(text, position as usize)
 }
 
-fn attributes(
+pub(crate) fn attributes(
     element: &BytesStart,
     line: usize,
 ) -> Result<HashMap<String, String>, DescriptionError> {
@@ -138,11 +146,11 @@ fn attributes(
     Ok(map)
 }
 
-fn flag(map: &HashMap<String, String>, name: &str) -> bool {
+pub(crate) fn flag(map: &HashMap<String, String>, name: &str) -> bool {
     map.get(name).is_some_and(|v| v == "true" || v == "1")
 }
 
-fn number(
+pub(crate) fn number(
     map: &HashMap<String, String>,
     name: &str,
     tag: &str,
@@ -158,8 +166,29 @@ fn number(
         .transpose()
 }
 
-/// Parse and check modelDescription.xml text.
+/// The fmiVersion attribute of the root element, if the text starts with one.
+fn root_version(text: &str) -> Option<String> {
+    let mut reader = quick_xml::Reader::from_str(text);
+    loop {
+        match reader.read_event().ok()? {
+            Event::Start(e) | Event::Empty(e) => {
+                return attributes(&e, 1).ok()?.get("fmiVersion").cloned();
+            }
+            Event::Eof => return None,
+            _ => {}
+        }
+    }
+}
+
+/// Parse and check modelDescription.xml text, of FMI 2.0 or 3.0.
 pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
+    match root_version(text) {
+        Some(v) if v.starts_with("3.") => crate::model_description3::parse(text),
+        _ => parse2(text),
+    }
+}
+
+fn parse2(text: &str) -> Result<ModelDescription, DescriptionError> {
     let mut reader = quick_xml::Reader::from_str(text);
     let mut root: Option<HashMap<String, String>> = None;
     let mut co_simulation: Option<CoSimulation> = None;
@@ -368,7 +397,9 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
     if fmi_version != "2.0" {
         return Err(DescriptionError {
             line: 1,
-            message: format!("fmiVersion=\"{fmi_version}\": only FMI 2.0 is supported"),
+            message: format!(
+                "fmiVersion=\"{fmi_version}\": only FMI 2.0 and FMI 3.0 are supported"
+            ),
         });
     }
     let guid = root.get("guid").cloned().ok_or(DescriptionError {
@@ -412,6 +443,7 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
         default_experiment: experiment,
         variables,
         outputs,
+        fmi3: None,
     })
 }
 
@@ -499,9 +531,11 @@ mod tests {
     #[test]
     fn errors_name_the_line() {
         let e =
-            parse("<?xml version=\"1.0\"?>\n<fmiModelDescription fmiVersion=\"3.0\" guid=\"x\"/>")
+            parse("<?xml version=\"1.0\"?>\n<fmiModelDescription fmiVersion=\"1.0\" guid=\"x\"/>")
                 .unwrap_err();
-        assert!(e.message.contains("only FMI 2.0"));
+        assert!(e.message.contains("only FMI 2.0 and FMI 3.0"), "{e}");
+        let e = parse("<fmiModelDescription fmiVersion=\"3.0\" guid=\"x\"/>").unwrap_err();
+        assert!(e.message.contains("instantiationToken"), "{e}");
         let e = parse("<fmiModelDescription fmiVersion=\"2.0\" guid=\"x\">\n<ModelVariables>\n<ScalarVariable name=\"a\"/>\n</ModelVariables></fmiModelDescription>").unwrap_err();
         assert_eq!(e.line, 3);
         assert!(e.message.contains("valueReference"), "{e}");

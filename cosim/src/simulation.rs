@@ -10,72 +10,252 @@ use crate::master::{
 };
 use crate::model_description::{Causality, ModelDescription};
 use crate::system::{System, Value};
-use fmi_boundary::import::{FmuInstance, LogSink, StepOutcome};
+use crate::archive::FmuLibrary;
+use crate::model_description3::{Fmi3Place, Fmi3Type};
+use fmi_boundary::import::{CallError, FmuInstance, LogSink, StepOutcome};
+use fmi_boundary::import3::{Fmu3Instance, StepReport};
+use std::collections::HashMap;
 use std::collections::HashSet;
 use std::sync::Arc;
 
+/// An FMU instance of either FMI version, with the calls a master makes outside the
+/// step (FMI 3.0 folds fmi2SetupExperiment into fmi3EnterInitializationMode: the
+/// experiment is kept until then).
+pub enum Instance {
+    V2(FmuInstance),
+    V3(Fmu3Instance),
+}
+
+impl Instance {
+    pub fn name(&self) -> &str {
+        match self {
+            Instance::V2(i) => &i.name,
+            Instance::V3(i) => &i.name,
+        }
+    }
+
+    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), CallError> {
+        match self {
+            Instance::V2(i) => i.setup_experiment(start, stop),
+            Instance::V3(i) => {
+                i.setup_experiment(start, stop);
+                Ok(())
+            }
+        }
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> Result<(), CallError> {
+        match self {
+            Instance::V2(i) => i.enter_initialization_mode(),
+            Instance::V3(i) => i.enter_initialization_mode(),
+        }
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Result<(), CallError> {
+        match self {
+            Instance::V2(i) => i.exit_initialization_mode(),
+            Instance::V3(i) => i.exit_initialization_mode(),
+        }
+    }
+
+    pub fn terminate(&mut self) -> Result<(), CallError> {
+        match self {
+            Instance::V2(i) => i.terminate(),
+            Instance::V3(i) => i.terminate(),
+        }
+    }
+}
+
 /// An FMU instance as a master's [`Slave`].
 pub struct FmuSlave {
-    pub instance: FmuInstance,
+    pub instance: Instance,
     pub fmu: Arc<LoadedFmu>,
     /// fmi2Boolean and fmi2Integer scratch, so a step allocates nothing
     booleans: Vec<i32>,
+    /// FMI 3.0: each array's values as last set or given as start values (an element
+    /// is set by writing its whole array, FMI 3.0 has no element access)
+    arrays: HashMap<u32, Vec<f64>>,
+    /// FMI 3.0: what the last fmi3DoStep reported
+    last_step: Option<StepReport>,
 }
 
 #[cold]
 #[inline(never)]
-fn slave_error(e: fmi_boundary::import::CallError) -> SlaveError {
+fn slave_error(e: CallError) -> SlaveError {
     SlaveError {
         message: e.to_string(),
     }
 }
 
+/// One FMI 3.0 value of any numeric type, as the number the master exchanges.
+fn get3(instance: &mut Fmu3Instance, kind: Fmi3Type, vr: u32, n: usize) -> Result<Vec<f64>, CallError> {
+    macro_rules! read {
+        ($get:ident, $t:ty) => {{
+            let mut values: Vec<$t> = vec![Default::default(); n];
+            instance.$get(&[vr], &mut values)?;
+            values.into_iter().map(|v| v as f64).collect()
+        }};
+    }
+    Ok(match kind {
+        Fmi3Type::Float64 => {
+            let mut values = vec![0.0; n];
+            instance.get_float64(&[vr], &mut values)?;
+            values
+        }
+        Fmi3Type::Float32 => read!(get_float32, f32),
+        Fmi3Type::Int8 => read!(get_int8, i8),
+        Fmi3Type::UInt8 => read!(get_uint8, u8),
+        Fmi3Type::Int16 => read!(get_int16, i16),
+        Fmi3Type::UInt16 => read!(get_uint16, u16),
+        Fmi3Type::Int32 => read!(get_int32, i32),
+        Fmi3Type::UInt32 => read!(get_uint32, u32),
+        Fmi3Type::Int64 | Fmi3Type::Enumeration => read!(get_int64, i64),
+        Fmi3Type::UInt64 => read!(get_uint64, u64),
+        Fmi3Type::Boolean => {
+            let mut values = vec![0u8; n];
+            instance.get_boolean(&[vr], &mut values)?;
+            values.into_iter().map(|b| (b != 0) as i32 as f64).collect()
+        }
+        Fmi3Type::String => {
+            return Err(CallError {
+                function: "fmi3GetString",
+                status: fmi_boundary::import::Status::Error,
+                message: Some("String variables cannot be exchanged as numbers".into()),
+            });
+        }
+    })
+}
+
+/// Write numbers to an FMI 3.0 variable of any numeric type (Integers truncated toward
+/// zero and saturated to the type, Booleans true when nonzero).
+fn set3(instance: &mut Fmi3InstanceRef, kind: Fmi3Type, vr: u32, values: &[f64]) -> Result<(), CallError> {
+    macro_rules! write {
+        ($set:ident, $t:ty) => {{
+            let converted: Vec<$t> = values.iter().map(|v| *v as $t).collect();
+            instance.$set(&[vr], &converted)
+        }};
+    }
+    match kind {
+        Fmi3Type::Float64 => instance.set_float64(&[vr], values),
+        Fmi3Type::Float32 => write!(set_float32, f32),
+        Fmi3Type::Int8 => write!(set_int8, i8),
+        Fmi3Type::UInt8 => write!(set_uint8, u8),
+        Fmi3Type::Int16 => write!(set_int16, i16),
+        Fmi3Type::UInt16 => write!(set_uint16, u16),
+        Fmi3Type::Int32 => write!(set_int32, i32),
+        Fmi3Type::UInt32 => write!(set_uint32, u32),
+        Fmi3Type::Int64 | Fmi3Type::Enumeration => write!(set_int64, i64),
+        Fmi3Type::UInt64 => write!(set_uint64, u64),
+        Fmi3Type::Boolean => {
+            let converted: Vec<bool> = values.iter().map(|v| *v != 0.0).collect();
+            instance.set_boolean(&[vr], &converted)
+        }
+        Fmi3Type::String => Err(CallError {
+            function: "fmi3SetString",
+            status: fmi_boundary::import::Status::Error,
+            message: Some("String variables cannot be exchanged as numbers".into()),
+        }),
+    }
+}
+
+type Fmi3InstanceRef = Fmu3Instance;
+
 impl FmuSlave {
-    /// fmi2Instantiate with a logger that forwards to this program's log.
+    /// fmi2Instantiate or fmi3InstantiateCoSimulation, with a logger that forwards to
+    /// this program's log.
     pub fn instantiate(
         fmu: Arc<LoadedFmu>,
         name: &str,
         logging_on: bool,
     ) -> Result<FmuSlave, Error> {
-        let instance = FmuInstance::instantiate(
-            fmu.library.clone(),
-            name,
-            &fmu.description.guid,
-            &fmu.resource_location(),
-            LogSink::to_log(),
-            logging_on,
-        )
-        .map_err(|e| {
+        let refused = |function: &str, e: CallError| {
             // an archive whose binary refuses its own modelDescription (a GUID that does
             // not match, say) is bad input, not a failed simulation
             Error::Input(format!(
-                "{}: fmi2Instantiate was refused: {e}",
+                "{}: {function} was refused: {e}",
                 fmu.path.display()
             ))
-        })?;
+        };
+        let instance = match &fmu.library {
+            FmuLibrary::V2(library) => Instance::V2(
+                FmuInstance::instantiate(
+                    library.clone(),
+                    name,
+                    &fmu.description.guid,
+                    &fmu.resource_location(),
+                    LogSink::to_log(),
+                    logging_on,
+                )
+                .map_err(|e| refused("fmi2Instantiate", e))?,
+            ),
+            FmuLibrary::V3(library) => Instance::V3(
+                Fmu3Instance::instantiate(
+                    library.clone(),
+                    name,
+                    &fmu.description.guid,
+                    &fmu.resource_path(),
+                    LogSink::to_log(),
+                    logging_on,
+                )
+                .map_err(|e| refused("fmi3InstantiateCoSimulation", e))?,
+            ),
+        };
+        // the arrays' start values, for element-wise setting
+        let mut arrays: HashMap<u32, Vec<f64>> = HashMap::new();
+        if let Some(layout) = &fmu.description.fmi3 {
+            for (v, place) in fmu.description.variables.iter().zip(&layout.places) {
+                if let Some((index, count)) = place.element {
+                    let values = arrays.entry(place.vr).or_insert_with(|| vec![0.0; count]);
+                    values[index] = start_number(v);
+                }
+            }
+        }
         Ok(FmuSlave {
             instance,
             fmu,
             booleans: Vec::new(),
+            arrays,
+            last_step: None,
         })
+    }
+
+    /// The FMI 3.0 place of variable `i`.
+    fn place(&self, variable: usize) -> Fmi3Place {
+        self.fmu
+            .description
+            .fmi3
+            .as_ref()
+            .map(|l| l.places[variable])
+            .expect("an FMI 3.0 FMU has a place for every variable")
     }
 
     /// Set a start value or parameter by variable index (before initialisation ends).
     pub fn set_value(&mut self, variable: usize, value: &Value) -> Result<(), Error> {
         let v = &self.fmu.description.variables[variable];
+        let name = v.name.clone();
+        if let Instance::V3(_) = self.instance {
+            return self.set_value3(variable, value).map_err(|e| match e {
+                Err(message) => Error::Input(message),
+                Ok(e) => Error::Input(format!(
+                    "{}: setting {name} = {value} was refused: {e}",
+                    self.instance.name()
+                )),
+            });
+        }
+        let Instance::V2(instance) = &mut self.instance else {
+            unreachable!()
+        };
         let vr = [v.value_reference];
         let result = match (v.kind, value) {
-            (VariableType::Real, Value::Real(x)) => self.instance.set_real(&vr, &[*x]),
-            (VariableType::Real, Value::Integer(x)) => self.instance.set_real(&vr, &[*x as f64]),
+            (VariableType::Real, Value::Real(x)) => instance.set_real(&vr, &[*x]),
+            (VariableType::Real, Value::Integer(x)) => instance.set_real(&vr, &[*x as f64]),
             (VariableType::Integer | VariableType::Enumeration, Value::Integer(x)) => {
                 let x = i32::try_from(*x).map_err(|_| {
                     Error::Input(format!("{} = {x} does not fit an Integer", v.name))
                 })?;
-                self.instance.set_integer(&vr, &[x])
+                instance.set_integer(&vr, &[x])
             }
-            (VariableType::Boolean, Value::Boolean(b)) => {
-                self.instance.set_boolean(&vr, &[*b as i32])
-            }
+            (VariableType::Boolean, Value::Boolean(b)) => instance.set_boolean(&vr, &[*b as i32]),
             (VariableType::String, Value::String(text)) => {
                 if text.contains('\0') {
                     return Err(Error::Input(format!(
@@ -83,7 +263,7 @@ impl FmuSlave {
                         v.name
                     )));
                 }
-                self.instance.set_string(&vr, &[text.as_str()])
+                instance.set_string(&vr, &[text.as_str()])
             }
             _ => {
                 return Err(Error::Input(format!(
@@ -96,9 +276,124 @@ impl FmuSlave {
         result.map_err(|e| {
             Error::Input(format!(
                 "{}: setting {} = {value} was refused: {e}",
-                self.instance.name, v.name
+                instance.name, v.name
             ))
         })
+    }
+
+    /// FMI 3.0's set_value: Err(Err(message)) for a value of the wrong type or range,
+    /// Err(Ok(call error)) for a refusal by the FMU.
+    fn set_value3(&mut self, variable: usize, value: &Value) -> Result<(), Result<CallError, String>> {
+        let v = &self.fmu.description.variables[variable];
+        let place = self.place(variable);
+        let number = match (place.kind.exchanged(), value) {
+            (VariableType::Real, Value::Real(x)) => *x,
+            (VariableType::Real, Value::Integer(x)) => *x as f64,
+            (VariableType::Integer | VariableType::Enumeration, Value::Integer(x)) => {
+                let (min, max) = place.kind.integer_range().unwrap_or((f64::MIN, f64::MAX));
+                if (*x as f64) < min || (*x as f64) > max {
+                    return Err(Err(format!(
+                        "{} = {x} does not fit its type {}",
+                        v.name,
+                        place.kind.name()
+                    )));
+                }
+                if matches!(place.kind, Fmi3Type::Int64 | Fmi3Type::Enumeration | Fmi3Type::UInt64) && place.element.is_none() {
+                    // exactly, not through a double
+                    let Instance::V3(instance) = &mut self.instance else { unreachable!() };
+                    return match place.kind {
+                        Fmi3Type::UInt64 => instance.set_uint64(&[place.vr], &[*x as u64]),
+                        _ => instance.set_int64(&[place.vr], &[*x]),
+                    }
+                    .map_err(Ok);
+                }
+                *x as f64
+            }
+            (VariableType::Boolean, Value::Boolean(b)) => *b as i32 as f64,
+            (VariableType::String, Value::String(text)) => {
+                if text.contains('\0') {
+                    return Err(Err(format!("{} = {text:?} holds a NUL character", v.name)));
+                }
+                if place.element.is_some() {
+                    return Err(Err(format!(
+                        "{}: String array elements cannot be set one by one",
+                        v.name
+                    )));
+                }
+                let Instance::V3(instance) = &mut self.instance else { unreachable!() };
+                return instance.set_string(&[place.vr], &[text.as_str()]).map_err(Ok);
+            }
+            _ => {
+                return Err(Err(format!(
+                    "{} is {} ({}) but the value {value} is not",
+                    v.name,
+                    v.kind.name(),
+                    place.kind.name()
+                )));
+            }
+        };
+        self.set_numbers3(&[v.value_reference], &[number], Some(variable))
+            .map_err(Ok)
+    }
+
+    /// FMI 3.0: write numbers to the variables with exchange ids `ids` (array elements
+    /// through their whole array). `known` is the variable index of a single id, when
+    /// the caller has it.
+    fn set_numbers3(&mut self, ids: &[u32], values: &[f64], known: Option<usize>) -> Result<(), CallError> {
+        let fmu = self.fmu.clone();
+        let layout = fmu.description.fmi3.as_ref().expect("FMI 3.0");
+        let Instance::V3(instance) = &mut self.instance else {
+            unreachable!()
+        };
+        for (k, (id, value)) in ids.iter().zip(values).enumerate() {
+            let variable = match (known, k) {
+                (Some(i), 0) => i,
+                _ => fmu.index_of_exchange_id(*id).ok_or_else(|| CallError {
+                    function: "fmi3Set",
+                    status: fmi_boundary::import::Status::Error,
+                    message: Some(format!("no variable has exchange id {id}")),
+                })?,
+            };
+            let place = layout.places[variable];
+            match place.element {
+                None => set3(instance, place.kind, place.vr, &[*value])?,
+                Some((index, count)) => {
+                    let array = self.arrays.entry(place.vr).or_insert_with(|| vec![0.0; count]);
+                    array[index] = *value;
+                    set3(instance, place.kind, place.vr, array)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// FMI 3.0: read the variables with exchange ids `ids` as numbers (an array read
+    /// once per call, whatever number of its elements is asked for).
+    fn get_numbers3(&mut self, ids: &[u32], out: &mut [f64]) -> Result<(), CallError> {
+        let fmu = self.fmu.clone();
+        let layout = fmu.description.fmi3.as_ref().expect("FMI 3.0");
+        let Instance::V3(instance) = &mut self.instance else {
+            unreachable!()
+        };
+        let mut read: HashMap<u32, Vec<f64>> = HashMap::new();
+        for (id, o) in ids.iter().zip(out.iter_mut()) {
+            let variable = fmu.index_of_exchange_id(*id).ok_or_else(|| CallError {
+                function: "fmi3Get",
+                status: fmi_boundary::import::Status::Error,
+                message: Some(format!("no variable has exchange id {id}")),
+            })?;
+            let place = layout.places[variable];
+            *o = match place.element {
+                None => get3(instance, place.kind, place.vr, 1)?[0],
+                Some((index, count)) => {
+                    if !read.contains_key(&place.vr) {
+                        read.insert(place.vr, get3(instance, place.kind, place.vr, count)?);
+                    }
+                    read[&place.vr][index]
+                }
+            };
+        }
+        Ok(())
     }
 
     /// The C integers for a batch of `n` Integers or Booleans (the scratch grows to the
@@ -118,11 +413,14 @@ impl FmuSlave {
         vrs: &[u32],
         out: &mut [f64],
     ) -> Result<(), SlaveError> {
+        let Instance::V2(instance) = &mut self.instance else {
+            return self.get_numbers3(vrs, out).map_err(slave_error);
+        };
         let values = Self::scratch(&mut self.booleans, vrs.len());
         if boolean {
-            self.instance.get_boolean(vrs, values)
+            instance.get_boolean(vrs, values)
         } else {
-            self.instance.get_integer(vrs, values)
+            instance.get_integer(vrs, values)
         }
         .map_err(slave_error)?;
         for (o, v) in out.iter_mut().zip(values.iter()) {
@@ -143,6 +441,9 @@ impl FmuSlave {
         vrs: &[u32],
         values: &[f64],
     ) -> Result<(), SlaveError> {
+        let Instance::V2(instance) = &mut self.instance else {
+            return self.set_numbers3(vrs, values, None).map_err(slave_error);
+        };
         let scratch = Self::scratch(&mut self.booleans, values.len());
         for (s, v) in scratch.iter_mut().zip(values) {
             *s = if boolean {
@@ -152,17 +453,57 @@ impl FmuSlave {
             };
         }
         if boolean {
-            self.instance.set_boolean(vrs, scratch)
+            instance.set_boolean(vrs, scratch)
         } else {
-            self.instance.set_integer(vrs, scratch)
+            instance.set_integer(vrs, scratch)
         }
         .map_err(slave_error)
+    }
+
+    /// Reals: one fmi2GetReal; FMI 3.0: one fmi3GetFloat64 when every id is a scalar
+    /// Float64 (its own value reference), else value by value.
+    #[inline(always)]
+    fn get_reals(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<(), SlaveError> {
+        match &mut self.instance {
+            Instance::V2(instance) => instance.get_real(vrs, out).map_err(slave_error),
+            Instance::V3(instance) => {
+                if self.fmu.all_scalar_float64(vrs) {
+                    instance.get_float64(vrs, out).map_err(slave_error)
+                } else {
+                    self.get_numbers3(vrs, out).map_err(slave_error)
+                }
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), SlaveError> {
+        match &mut self.instance {
+            Instance::V2(instance) => instance.set_real(vrs, values).map_err(slave_error),
+            Instance::V3(instance) => {
+                if self.fmu.all_scalar_float64(vrs) {
+                    instance.set_float64(vrs, values).map_err(slave_error)
+                } else {
+                    self.set_numbers3(vrs, values, None).map_err(slave_error)
+                }
+            }
+        }
+    }
+}
+
+/// A number from a variable's start value text (0 where it has none or it is not one).
+fn start_number(v: &crate::model_description::ScalarVariable) -> f64 {
+    match v.start.as_deref().map(str::trim) {
+        Some("true") => 1.0,
+        Some("false") => 0.0,
+        Some(text) => text.parse().unwrap_or(0.0),
+        None => 0.0,
     }
 }
 
 impl Slave for FmuSlave {
     fn name(&self) -> &str {
-        &self.instance.name
+        self.instance.name()
     }
 
     fn terminate(&mut self) {
@@ -171,7 +512,10 @@ impl Slave for FmuSlave {
         let _ = self.instance.terminate();
     }
     fn last_successful_time(&mut self) -> Option<f64> {
-        self.instance.last_successful_time()
+        match &mut self.instance {
+            Instance::V2(i) => i.last_successful_time(),
+            Instance::V3(_) => self.last_step.map(|r| r.last_successful_time),
+        }
     }
     #[inline(always)]
     fn get_numbers(
@@ -181,7 +525,7 @@ impl Slave for FmuSlave {
         out: &mut [f64],
     ) -> Result<(), SlaveError> {
         match kind {
-            VariableType::Real => self.instance.get_real(vrs, out).map_err(slave_error),
+            VariableType::Real => self.get_reals(vrs, out),
             VariableType::Boolean => self.get_discrete(true, vrs, out),
             VariableType::Integer | VariableType::Enumeration => self.get_discrete(false, vrs, out),
             VariableType::String => Err(SlaveError::strings_are_not_numbers()),
@@ -195,7 +539,7 @@ impl Slave for FmuSlave {
         values: &[f64],
     ) -> Result<(), SlaveError> {
         match kind {
-            VariableType::Real => self.instance.set_real(vrs, values).map_err(slave_error),
+            VariableType::Real => self.set_reals(vrs, values),
             VariableType::Boolean => self.set_discrete(true, vrs, values),
             VariableType::Integer | VariableType::Enumeration => {
                 self.set_discrete(false, vrs, values)
@@ -204,39 +548,59 @@ impl Slave for FmuSlave {
         }
     }
     fn get_real(&mut self, vr: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
-        self.instance.get_real(vr, values).map_err(slave_error)
+        self.get_reals(vr, values)
     }
     fn set_real(&mut self, vr: &[u32], values: &[f64]) -> Result<(), SlaveError> {
-        self.instance.set_real(vr, values).map_err(slave_error)
+        self.set_reals(vr, values)
     }
     fn get_integer(&mut self, vr: &[u32], values: &mut [i32]) -> Result<(), SlaveError> {
-        self.instance.get_integer(vr, values).map_err(slave_error)
+        let mut numbers = vec![0.0; vr.len()];
+        self.get_discrete(false, vr, &mut numbers)?;
+        for (v, n) in values.iter_mut().zip(numbers) {
+            *v = n as i32;
+        }
+        Ok(())
     }
     fn set_integer(&mut self, vr: &[u32], values: &[i32]) -> Result<(), SlaveError> {
-        self.instance.set_integer(vr, values).map_err(slave_error)
+        let numbers: Vec<f64> = values.iter().map(|v| *v as f64).collect();
+        self.set_discrete(false, vr, &numbers)
     }
     fn get_boolean(&mut self, vr: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
-        let scratch = Self::scratch(&mut self.booleans, vr.len());
-        self.instance
-            .get_boolean(vr, scratch)
-            .map_err(slave_error)?;
-        for (v, r) in values.iter_mut().zip(scratch.iter()) {
-            *v = *r != 0;
+        let mut numbers = vec![0.0; vr.len()];
+        self.get_discrete(true, vr, &mut numbers)?;
+        for (v, n) in values.iter_mut().zip(numbers) {
+            *v = n != 0.0;
         }
         Ok(())
     }
     fn set_boolean(&mut self, vr: &[u32], values: &[bool]) -> Result<(), SlaveError> {
-        let scratch = Self::scratch(&mut self.booleans, values.len());
-        for (s, b) in scratch.iter_mut().zip(values) {
-            *s = *b as i32;
-        }
-        self.instance.set_boolean(vr, scratch).map_err(slave_error)
+        let numbers: Vec<f64> = values.iter().map(|b| *b as i32 as f64).collect();
+        self.set_discrete(true, vr, &numbers)
     }
     #[inline(always)]
     fn do_step(&mut self, time: f64, step: f64) -> Result<StepResult, SlaveError> {
-        match self.instance.do_step(time, step).map_err(slave_error)? {
-            StepOutcome::Completed => Ok(StepResult::Completed),
-            StepOutcome::Discarded { terminate } => Ok(StepResult::Discarded { terminate }),
+        match &mut self.instance {
+            Instance::V2(instance) => match instance.do_step(time, step).map_err(slave_error)? {
+                StepOutcome::Completed => Ok(StepResult::Completed),
+                StepOutcome::Discarded { terminate } => Ok(StepResult::Discarded { terminate }),
+            },
+            Instance::V3(instance) => {
+                let report = instance.do_step(time, step).map_err(slave_error)?;
+                self.last_step = Some(report);
+                if report.event_handling_needed {
+                    return Err(SlaveError {
+                        message: "fmi3DoStep asked for event handling (eventHandlingNeeded), but the FMU was instantiated without Event Mode".into(),
+                    });
+                }
+                Ok(if report.discarded || report.terminate_simulation {
+                    // an FMU that asks to stop ends the run at the time it reached
+                    StepResult::Discarded {
+                        terminate: report.terminate_simulation,
+                    }
+                } else {
+                    StepResult::Completed
+                })
+            }
         }
     }
 }
@@ -667,8 +1031,7 @@ impl LoadedSystem {
         for (i, fmu) in self.fmus.iter().enumerate() {
             let name = spec.fmu[i].name.get_ref();
             let mut slave = FmuSlave::instantiate(fmu.clone(), name, options.logging_on)?;
-            let fail =
-                |e: fmi_boundary::import::CallError| Error::Simulation(format!("{name}: {e}"));
+            let fail = |e: CallError| Error::Simulation(format!("{name}: {e}"));
             slave
                 .instance
                 .setup_experiment(start, Some(stop))

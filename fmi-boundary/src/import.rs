@@ -143,6 +143,23 @@ impl LogSink {
             .unwrap_or_else(|e| e.into_inner())
             .take()
     }
+
+    /// The last Discard, Error or Fatal message, taken (for a [`CallError`]).
+    pub(crate) fn take_last_error(&self) -> Option<String> {
+        self.take_error()
+    }
+
+    /// One message from the FMU: kept when it reports a failure, and forwarded.
+    pub(crate) fn receive(&self, entry: LogMessage) {
+        if matches!(
+            entry.status,
+            Status::Discard | Status::Error | Status::Fatal
+        ) {
+            *self.last_error.lock().unwrap_or_else(|e| e.into_inner()) =
+                Some(entry.message.clone());
+        }
+        (self.forward)(&entry);
+    }
 }
 
 unsafe extern "C" {
@@ -176,20 +193,12 @@ extern "C" fn fmi_boundary_log_sink(
                 unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
             }
         };
-        let entry = LogMessage {
+        sink.receive(LogMessage {
             instance: text(instance_name),
             status: Status::from_raw(status as fmi2Status),
             category: text(category),
             message: text(message),
-        };
-        if matches!(
-            entry.status,
-            Status::Discard | Status::Error | Status::Fatal
-        ) {
-            *sink.last_error.lock().unwrap_or_else(|e| e.into_inner()) =
-                Some(entry.message.clone());
-        }
-        (sink.forward)(&entry);
+        });
     });
 }
 

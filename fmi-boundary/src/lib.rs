@@ -18,6 +18,8 @@ pub mod export;
 pub mod export3;
 #[cfg(feature = "import")]
 pub mod import;
+#[cfg(feature = "import")]
+pub mod import3;
 pub mod model;
 mod registry;
 

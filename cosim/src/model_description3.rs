@@ -1,0 +1,665 @@
+//! modelDescription.xml of an FMI 3.0 FMU, read into the same [`ModelDescription`] as an
+//! FMI 2.0 one, so that systems, connections, recording and `--set` need not know the
+//! version. What FMI 3.0 adds is mapped:
+//! - the type elements (Float32/64, Int8 to UInt64, Boolean, String, Enumeration) to the
+//!   exchange types Real, Integer, Boolean, String, Enumeration, with the FMI 3.0 type
+//!   kept in [`Fmi3Place`] for the calls;
+//! - an array variable to one variable per element, named `name[i]` (`name[i,j]`, ...,
+//!   1-based, row-major, as FMI 3.0's structured names write them), each exchanged
+//!   under an id of its own above every value reference of the FMU; its size from
+//!   `<Dimension start>` or the start value of the structural parameter or constant
+//!   `<Dimension valueReference>` names;
+//! - ModelStructure's `<Output valueReference dependencies>` to the same dependencies;
+//! - Clocks, clocked variables and an FMU without `<CoSimulation>` (Model Exchange or
+//!   Scheduled Execution only) are refused by name; Binary variables are listed but not
+//!   exchanged.
+
+use crate::model_description::{
+    Causality, CoSimulation, DefaultExperiment, DescriptionError, MAX_DEPTH, ModelDescription,
+    OutputDependencies, ScalarVariable, Variability, VariableType, attributes, flag, number,
+};
+use quick_xml::events::Event;
+use std::collections::HashMap;
+
+/// An FMI 3.0 variable type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Fmi3Type {
+    Float32,
+    Float64,
+    Int8,
+    UInt8,
+    Int16,
+    UInt16,
+    Int32,
+    UInt32,
+    Int64,
+    UInt64,
+    Boolean,
+    String,
+    /// an Enumeration, read and written as an Int64
+    Enumeration,
+}
+
+impl Fmi3Type {
+    fn parse(tag: &str) -> Option<Fmi3Type> {
+        use Fmi3Type::*;
+        Some(match tag {
+            "Float32" => Float32,
+            "Float64" => Float64,
+            "Int8" => Int8,
+            "UInt8" => UInt8,
+            "Int16" => Int16,
+            "UInt16" => UInt16,
+            "Int32" => Int32,
+            "UInt32" => UInt32,
+            "Int64" => Int64,
+            "UInt64" => UInt64,
+            "Boolean" => Boolean,
+            "String" => String,
+            "Enumeration" => Enumeration,
+            _ => return None,
+        })
+    }
+
+    pub fn name(self) -> &'static str {
+        use Fmi3Type::*;
+        match self {
+            Float32 => "Float32",
+            Float64 => "Float64",
+            Int8 => "Int8",
+            UInt8 => "UInt8",
+            Int16 => "Int16",
+            UInt16 => "UInt16",
+            Int32 => "Int32",
+            UInt32 => "UInt32",
+            Int64 => "Int64",
+            UInt64 => "UInt64",
+            Boolean => "Boolean",
+            String => "String",
+            Enumeration => "Enumeration",
+        }
+    }
+
+    /// The type its values are exchanged as.
+    pub fn exchanged(self) -> VariableType {
+        use Fmi3Type::*;
+        match self {
+            Float32 | Float64 => VariableType::Real,
+            Int8 | UInt8 | Int16 | UInt16 | Int32 | UInt32 | Int64 | UInt64 => {
+                VariableType::Integer
+            }
+            Boolean => VariableType::Boolean,
+            String => VariableType::String,
+            Enumeration => VariableType::Enumeration,
+        }
+    }
+
+    /// The smallest and largest value of an integer type (None for the others).
+    pub fn integer_range(self) -> Option<(f64, f64)> {
+        use Fmi3Type::*;
+        Some(match self {
+            Int8 => (i8::MIN as f64, i8::MAX as f64),
+            UInt8 => (0.0, u8::MAX as f64),
+            Int16 => (i16::MIN as f64, i16::MAX as f64),
+            UInt16 => (0.0, u16::MAX as f64),
+            Int32 => (i32::MIN as f64, i32::MAX as f64),
+            UInt32 => (0.0, u32::MAX as f64),
+            Int64 | Enumeration => (i64::MIN as f64, i64::MAX as f64),
+            UInt64 => (0.0, u64::MAX as f64),
+            _ => return None,
+        })
+    }
+}
+
+/// Where a variable of an FMI 3.0 FMU sits: its value reference and type, and for an
+/// element of an array, its index (0-based, flat) and the array's number of values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fmi3Place {
+    pub vr: u32,
+    pub kind: Fmi3Type,
+    pub element: Option<(usize, usize)>,
+}
+
+/// An array variable as declared (for `fes-ilc info`).
+#[derive(Debug, Clone)]
+pub struct ArrayVariable {
+    pub name: String,
+    pub value_reference: u32,
+    pub kind: Fmi3Type,
+    pub causality: Causality,
+    pub dimensions: Vec<usize>,
+    /// what each dimension's size comes from: a number or a structural parameter's name
+    pub sizes_from: Vec<String>,
+}
+
+/// One variable element as read, before arrays are expanded.
+struct Declared {
+    name: String,
+    vr: u32,
+    kind: Fmi3Type,
+    causality: Causality,
+    variability: Variability,
+    initial: Option<String>,
+    start: Option<String>,
+    unit: Option<String>,
+    min: Option<f64>,
+    max: Option<f64>,
+    description: Option<String>,
+    /// Dimension elements: Ok(size) or Err(value reference)
+    dimensions: Vec<Result<usize, u32>>,
+    line: usize,
+}
+
+fn error(line: usize, message: String) -> DescriptionError {
+    DescriptionError { line, message }
+}
+
+/// Parse and check an FMI 3.0 modelDescription.xml.
+pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
+    let mut reader = quick_xml::Reader::from_str(text);
+    let mut root: Option<HashMap<String, String>> = None;
+    let mut co_simulation: Option<CoSimulation> = None;
+    let mut other_interfaces: Vec<&str> = Vec::new();
+    let mut experiment = DefaultExperiment::default();
+    let mut declared: Vec<Declared> = Vec::new();
+    let mut binaries: Vec<String> = Vec::new();
+    let mut outputs: Vec<(u32, Option<Vec<u32>>, usize)> = Vec::new();
+    let mut stack: Vec<String> = Vec::new();
+    let (mut counted_to, mut line) = (0usize, 1usize);
+    loop {
+        let position = reader.buffer_position() as usize;
+        let event = reader.read_event().map_err(|e| {
+            error(
+                crate::system::line_of(text, reader.error_position() as usize),
+                format!("malformed XML: {e}"),
+            )
+        })?;
+        let upto = position.min(text.len());
+        if upto > counted_to {
+            line += text.as_bytes()[counted_to..upto]
+                .iter()
+                .filter(|b| **b == b'\n')
+                .count();
+            counted_to = upto;
+        }
+        let (element, empty) = match &event {
+            Event::Start(e) => (e, false),
+            Event::Empty(e) => (e, true),
+            Event::End(_) => {
+                stack.pop();
+                continue;
+            }
+            Event::Eof => break,
+            _ => continue,
+        };
+        let tag = element.name().as_ref().to_string();
+        if stack.len() >= MAX_DEPTH {
+            return Err(error(
+                line,
+                format!("<{tag}> is nested deeper than {MAX_DEPTH} elements"),
+            ));
+        }
+        let map = attributes(element, line)?;
+        let parent = stack.last().map(String::as_str);
+        match (tag.as_str(), parent) {
+            ("fmiModelDescription", None) => root = Some(map),
+            ("CoSimulation", Some("fmiModelDescription")) => {
+                let model_identifier = map.get("modelIdentifier").cloned().ok_or_else(|| {
+                    error(line, "<CoSimulation> has no modelIdentifier attribute".into())
+                })?;
+                co_simulation = Some(CoSimulation {
+                    model_identifier,
+                    can_handle_variable_communication_step_size: flag(
+                        &map,
+                        "canHandleVariableCommunicationStepSize",
+                    ),
+                    can_get_and_set_fmu_state: flag(&map, "canGetAndSetFMUState"),
+                    can_serialize_fmu_state: flag(&map, "canSerializeFMUState"),
+                    can_interpolate_inputs: false,
+                    provides_directional_derivative: flag(&map, "providesDirectionalDerivatives"),
+                    can_be_instantiated_only_once_per_process: flag(
+                        &map,
+                        "canBeInstantiatedOnlyOncePerProcess",
+                    ),
+                });
+            }
+            ("ModelExchange", Some("fmiModelDescription")) => other_interfaces.push("ModelExchange"),
+            ("ScheduledExecution", Some("fmiModelDescription")) => {
+                other_interfaces.push("ScheduledExecution")
+            }
+            ("DefaultExperiment", Some("fmiModelDescription")) => {
+                experiment = DefaultExperiment {
+                    start_time: number(&map, "startTime", &tag, line)?,
+                    stop_time: number(&map, "stopTime", &tag, line)?,
+                    step_size: number(&map, "stepSize", &tag, line)?,
+                };
+            }
+            ("Clock", Some("ModelVariables")) => {
+                return Err(error(
+                    line,
+                    format!(
+                        "variable {} is a Clock: FMUs with clocks need Event Mode and are not supported",
+                        map.get("name").map_or("(unnamed)", |s| s.as_str())
+                    ),
+                ));
+            }
+            ("Binary", Some("ModelVariables")) => {
+                binaries.push(map.get("name").cloned().unwrap_or_default());
+            }
+            (_, Some("ModelVariables")) => {
+                let kind = Fmi3Type::parse(&tag).ok_or_else(|| {
+                    error(line, format!("<{tag}> is not an FMI 3.0 variable type"))
+                })?;
+                let name = map
+                    .get("name")
+                    .cloned()
+                    .ok_or_else(|| error(line, format!("<{tag}> has no name attribute")))?;
+                if map.contains_key("clocks") {
+                    return Err(error(
+                        line,
+                        format!(
+                            "variable {name} is clocked (clocks=\"...\"): FMUs with clocks need Event Mode and are not supported"
+                        ),
+                    ));
+                }
+                let vr = map
+                    .get("valueReference")
+                    .ok_or_else(|| {
+                        error(line, format!("<{tag} name=\"{name}\"> has no valueReference attribute"))
+                    })?
+                    .trim()
+                    .parse::<u32>()
+                    .map_err(|_| {
+                        error(
+                            line,
+                            format!("<{tag} name=\"{name}\"> attribute valueReference is not an unsigned integer"),
+                        )
+                    })?;
+                let causality = match map.get("causality") {
+                    None => Causality::Local,
+                    Some(c) => Causality::parse(c).ok_or_else(|| {
+                        error(line, format!("<{tag} name=\"{name}\"> causality=\"{c}\" is not an FMI 3.0 causality"))
+                    })?,
+                };
+                let variability = match map.get("variability") {
+                    None if matches!(kind, Fmi3Type::Float32 | Fmi3Type::Float64) => {
+                        Variability::Continuous
+                    }
+                    None => Variability::Discrete,
+                    Some(v) => Variability::parse(v).ok_or_else(|| {
+                        error(line, format!("<{tag} name=\"{name}\"> variability=\"{v}\" is not an FMI 3.0 variability"))
+                    })?,
+                };
+                declared.push(Declared {
+                    name,
+                    vr,
+                    kind,
+                    causality,
+                    variability,
+                    initial: map.get("initial").cloned(),
+                    start: map.get("start").cloned(),
+                    unit: map.get("unit").cloned(),
+                    min: number(&map, "min", &tag, line)?,
+                    max: number(&map, "max", &tag, line)?,
+                    description: map.get("description").cloned(),
+                    dimensions: Vec::new(),
+                    line,
+                });
+            }
+            ("Dimension", Some(_)) if stack.len() >= 2 && stack[stack.len() - 2] == "ModelVariables" => {
+                let Some(variable) = declared.last_mut() else {
+                    continue;
+                };
+                let dimension = match (map.get("start"), map.get("valueReference")) {
+                    (Some(start), None) => Ok(start.trim().parse::<usize>().map_err(|_| {
+                        error(line, format!("variable {}: <Dimension start=\"{start}\"> is not a size", variable.name))
+                    })?),
+                    (None, Some(vr)) => Err(vr.trim().parse::<u32>().map_err(|_| {
+                        error(line, format!("variable {}: <Dimension valueReference=\"{vr}\"> is not a value reference", variable.name))
+                    })?),
+                    _ => {
+                        return Err(error(
+                            line,
+                            format!("variable {}: <Dimension> needs exactly one of start and valueReference", variable.name),
+                        ));
+                    }
+                };
+                variable.dimensions.push(dimension);
+            }
+            ("Start", Some(_)) if stack.len() >= 2 && stack[stack.len() - 2] == "ModelVariables" => {
+                // String (and Binary) start values, one <Start value> per element
+                if let Some(variable) = declared.last_mut() {
+                    let value = map.get("value").cloned().unwrap_or_default();
+                    variable.start = Some(match variable.start.take() {
+                        None => value,
+                        Some(before) => format!("{before}\u{0}{value}"),
+                    });
+                }
+            }
+            ("Output", Some("ModelStructure")) => {
+                let vr = map
+                    .get("valueReference")
+                    .and_then(|v| v.trim().parse::<u32>().ok())
+                    .ok_or_else(|| error(line, "<Output> needs a valueReference attribute".into()))?;
+                let dependencies = match map.get("dependencies") {
+                    None => None,
+                    Some(list) => Some(
+                        list.split_whitespace()
+                            .map(|d| d.parse::<u32>().ok())
+                            .collect::<Option<Vec<u32>>>()
+                            .ok_or_else(|| {
+                                error(line, format!("<Output valueReference=\"{vr}\"> attribute dependencies=\"{list}\" is not a list of value references"))
+                            })?,
+                    ),
+                };
+                outputs.push((vr, dependencies, line));
+            }
+            _ => {}
+        }
+        if !empty {
+            stack.push(tag);
+        }
+    }
+    let root = root.ok_or(error(1, "no <fmiModelDescription> root element".into()))?;
+    let fmi_version = root.get("fmiVersion").cloned().unwrap_or_default();
+    let token = root.get("instantiationToken").cloned().ok_or(error(
+        1,
+        "<fmiModelDescription> has no instantiationToken attribute".into(),
+    ))?;
+    let co_simulation = co_simulation.ok_or_else(|| {
+        error(
+            1,
+            if other_interfaces.is_empty() {
+                "no <CoSimulation> element: the FMU does not support co-simulation".to_string()
+            } else {
+                format!(
+                    "no <CoSimulation> element: the FMU is {} only, and fes-ilc runs co-simulation FMUs",
+                    other_interfaces.join(" and ")
+                )
+            },
+        )
+    })?;
+    // value references are unique over all types in FMI 3.0
+    let mut by_vr: HashMap<u32, usize> = HashMap::new();
+    for (i, d) in declared.iter().enumerate() {
+        if let Some(j) = by_vr.insert(d.vr, i) {
+            return Err(error(
+                d.line,
+                format!(
+                    "variables {} and {} share value reference {} (FMI 3.0 wants them unique)",
+                    declared[j].name, d.name, d.vr
+                ),
+            ));
+        }
+    }
+    let mut names = std::collections::HashSet::new();
+    for d in &declared {
+        if !names.insert(d.name.as_str()) {
+            return Err(error(d.line, format!("variable name {} is used twice", d.name)));
+        }
+    }
+    // array sizes: a number, or the start value of a structural parameter or constant
+    let size_of = |d: &Declared, dimension: &Result<usize, u32>| -> Result<(usize, String), DescriptionError> {
+        match dimension {
+            Ok(n) => Ok((*n, n.to_string())),
+            Err(vr) => {
+                let source = by_vr.get(vr).map(|i| &declared[*i]).ok_or_else(|| {
+                    error(d.line, format!("variable {}: its Dimension refers to value reference {vr}, which no variable has", d.name))
+                })?;
+                if !(source.causality == Causality::StructuralParameter
+                    || source.variability == Variability::Constant)
+                {
+                    return Err(error(
+                        d.line,
+                        format!("variable {}: its Dimension refers to {}, which is neither a structural parameter nor a constant", d.name, source.name),
+                    ));
+                }
+                let n = source
+                    .start
+                    .as_deref()
+                    .and_then(|s| s.trim().parse::<usize>().ok())
+                    .ok_or_else(|| {
+                        error(d.line, format!("variable {}: the size {} has no start value that is a size", d.name, source.name))
+                    })?;
+                Ok((n, source.name.clone()))
+            }
+        }
+    };
+    let mut next_id = declared.iter().map(|d| d.vr).max().map_or(0, |m| m as u64 + 1);
+    let mut variables: Vec<ScalarVariable> = Vec::new();
+    let mut places: Vec<Fmi3Place> = Vec::new();
+    let mut arrays = Vec::new();
+    let mut elements_of: HashMap<u32, Vec<usize>> = HashMap::new();
+    /// the most elements all arrays of one FMU may expand to
+    const MAX_ELEMENTS: usize = 10_000_000;
+    for d in &declared {
+        let start_values: Vec<String> = match &d.start {
+            None => Vec::new(),
+            Some(s) if d.kind == Fmi3Type::String => s.split('\u{0}').map(str::to_string).collect(),
+            Some(s) => s.split_whitespace().map(str::to_string).collect(),
+        };
+        let base = ScalarVariable {
+            name: d.name.clone(),
+            value_reference: d.vr,
+            causality: d.causality,
+            variability: d.variability,
+            initial: d.initial.clone(),
+            kind: d.kind.exchanged(),
+            start: d.start.clone().map(|s| s.replace('\u{0}', " ")),
+            unit: d.unit.clone(),
+            min: d.min,
+            max: d.max,
+            description: d.description.clone(),
+            line: d.line,
+        };
+        if d.dimensions.is_empty() {
+            elements_of.entry(d.vr).or_default().push(variables.len());
+            variables.push(base);
+            places.push(Fmi3Place {
+                vr: d.vr,
+                kind: d.kind,
+                element: None,
+            });
+            continue;
+        }
+        let mut dimensions = Vec::new();
+        let mut sizes_from = Vec::new();
+        for dimension in &d.dimensions {
+            let (n, from) = size_of(d, dimension)?;
+            dimensions.push(n);
+            sizes_from.push(from);
+        }
+        let count = dimensions
+            .iter()
+            .try_fold(1usize, |a, n| a.checked_mul(*n))
+            .filter(|c| variables.len() + c <= MAX_ELEMENTS)
+            .ok_or_else(|| {
+                error(d.line, format!("variable {}: its dimensions {dimensions:?} give more than {MAX_ELEMENTS} elements", d.name))
+            })?;
+        if !(start_values.is_empty() || start_values.len() == 1 || start_values.len() == count) {
+            return Err(error(
+                d.line,
+                format!(
+                    "variable {}: {} start values for an array of {count} elements",
+                    d.name,
+                    start_values.len()
+                ),
+            ));
+        }
+        arrays.push(ArrayVariable {
+            name: d.name.clone(),
+            value_reference: d.vr,
+            kind: d.kind,
+            causality: d.causality,
+            dimensions: dimensions.clone(),
+            sizes_from,
+        });
+        for index in 0..count {
+            // row-major, 1-based subscripts
+            let mut rest = index;
+            let mut subscripts = vec![0usize; dimensions.len()];
+            for (k, n) in dimensions.iter().enumerate().rev() {
+                subscripts[k] = rest % n + 1;
+                rest /= n;
+            }
+            let subscripts: Vec<String> = subscripts.iter().map(|s| s.to_string()).collect();
+            let id = u32::try_from(next_id).map_err(|_| {
+                error(d.line, "too many array elements for 32-bit value references".into())
+            })?;
+            next_id += 1;
+            elements_of.entry(d.vr).or_default().push(variables.len());
+            variables.push(ScalarVariable {
+                name: format!("{}[{}]", d.name, subscripts.join(",")),
+                value_reference: id,
+                start: match start_values.len() {
+                    0 => None,
+                    1 => Some(start_values[0].clone()),
+                    _ => Some(start_values[index].clone()),
+                },
+                ..base.clone()
+            });
+            places.push(Fmi3Place {
+                vr: d.vr,
+                kind: d.kind,
+                element: Some((index, count)),
+            });
+        }
+    }
+    let mut output_dependencies = Vec::new();
+    for (vr, dependencies, line) in outputs {
+        let Some(elements) = elements_of.get(&vr) else {
+            return Err(error(line, format!("<Output valueReference=\"{vr}\"> refers to no variable")));
+        };
+        let dependencies = match dependencies {
+            None => None,
+            Some(list) => {
+                let mut indices = Vec::new();
+                for d in list {
+                    indices.extend(elements_of.get(&d).ok_or_else(|| {
+                        error(line, format!("<Output valueReference=\"{vr}\"> depends on value reference {d}, which no variable has"))
+                    })?);
+                }
+                Some(indices)
+            }
+        };
+        for e in elements {
+            output_dependencies.push(OutputDependencies {
+                variable: *e,
+                dependencies: dependencies.clone(),
+            });
+        }
+    }
+    Ok(ModelDescription {
+        fmi_version,
+        model_name: root.get("modelName").cloned().unwrap_or_default(),
+        guid: token,
+        description: root.get("description").cloned(),
+        generation_tool: root.get("generationTool").cloned(),
+        co_simulation,
+        default_experiment: experiment,
+        outputs: output_dependencies,
+        fmi3: Some(Fmi3Layout::new(&variables, places, arrays, binaries)),
+        variables,
+    })
+}
+
+/// What an FMI 3.0 description adds to [`ModelDescription`]: each variable's place (by
+/// the index of the variable), the arrays as declared, the Binary variables' names.
+#[derive(Debug, Clone, Default)]
+pub struct Fmi3Layout {
+    pub places: Vec<Fmi3Place>,
+    pub arrays: Vec<ArrayVariable>,
+    pub binaries: Vec<String>,
+    /// exchange id (the variable's `value_reference`) -> variable index
+    pub by_id: HashMap<u32, usize>,
+}
+
+impl Fmi3Layout {
+    fn new(variables: &[ScalarVariable], places: Vec<Fmi3Place>, arrays: Vec<ArrayVariable>, binaries: Vec<String>) -> Fmi3Layout {
+        let by_id = variables
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (v.value_reference, i))
+            .collect();
+        Fmi3Layout {
+            places,
+            arrays,
+            binaries,
+            by_id,
+        }
+    }
+
+    /// The variable exchanged under `id`.
+    pub fn variable_of(&self, id: u32) -> Option<usize> {
+        self.by_id.get(&id).copied()
+    }
+
+    /// Whether every id is a scalar Float64 (exchanged under its own value reference,
+    /// so that one fmi3GetFloat64 reads them all).
+    pub fn all_scalar_float64(&self, ids: &[u32]) -> bool {
+        ids.iter().all(|id| {
+            self.variable_of(*id).is_some_and(|i| {
+                let p = self.places[i];
+                p.kind == Fmi3Type::Float64 && p.element.is_none()
+            })
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_our_controller_with_its_arrays() {
+        let d = crate::model_description::parse(include_str!(
+            "../../modelDescription/fmi3/FesController.xml"
+        ))
+        .unwrap();
+        assert_eq!(d.fmi_version, "3.0");
+        let layout = d.fmi3.as_ref().unwrap();
+        let offset = layout
+            .arrays
+            .iter()
+            .find(|a| a.name == "trialLearnedOffset")
+            .unwrap();
+        assert_eq!(offset.dimensions, vec![201]);
+        assert_eq!(offset.sizes_from, vec!["samplesPerTrial".to_string()]);
+        let first = d.variable("trialLearnedOffset[1]").unwrap();
+        let last = d.variable("trialLearnedOffset[201]").unwrap();
+        assert_eq!(first.kind, VariableType::Real);
+        assert!(first.value_reference > 999_999 && last.value_reference == first.value_reference + 200);
+        // the scalar variables keep their value references
+        assert_eq!(d.variable("stimulation").unwrap().value_reference, 10);
+        let stimulation = d.variables.iter().position(|v| v.name == "stimulation").unwrap();
+        let position = d.variables.iter().position(|v| v.name == "position").unwrap();
+        let f = d.feedthrough();
+        let (_, deps) = f.iter().find(|(o, _)| *o == stimulation).unwrap();
+        assert!(deps.contains(&position));
+    }
+
+    #[test]
+    fn clocks_and_model_exchange_only_are_refused_by_name() {
+        let clock = r#"<fmiModelDescription fmiVersion="3.0" instantiationToken="t"><CoSimulation modelIdentifier="m"/>
+<ModelVariables><Clock name="tick" valueReference="1" causality="input"/></ModelVariables></fmiModelDescription>"#;
+        let e = crate::model_description::parse(clock).unwrap_err();
+        assert!(e.message.contains("tick is a Clock"), "{e}");
+        assert_eq!(e.line, 2);
+        let me = r#"<fmiModelDescription fmiVersion="3.0" instantiationToken="t"><ModelExchange modelIdentifier="m"/></fmiModelDescription>"#;
+        let e = crate::model_description::parse(me).unwrap_err();
+        assert!(e.message.contains("ModelExchange only"), "{e}");
+    }
+
+    #[test]
+    fn two_dimensional_arrays_expand_row_major() {
+        let text = r#"<fmiModelDescription fmiVersion="3.0" instantiationToken="t"><CoSimulation modelIdentifier="m"/>
+<ModelVariables><Float64 name="A" valueReference="3" causality="parameter" variability="tunable" start="1 2 3 4 5 6"><Dimension start="2"/><Dimension start="3"/></Float64></ModelVariables></fmiModelDescription>"#;
+        let d = crate::model_description::parse(text).unwrap();
+        let names: Vec<&str> = d.variables.iter().map(|v| v.name.as_str()).collect();
+        assert_eq!(names, ["A[1,1]", "A[1,2]", "A[1,3]", "A[2,1]", "A[2,2]", "A[2,3]"]);
+        assert_eq!(d.variable("A[2,1]").unwrap().start.as_deref(), Some("4"));
+        let bad = text.replace("1 2 3 4 5 6", "1 2");
+        let e = crate::model_description::parse(&bad).unwrap_err();
+        assert!(e.message.contains("2 start values for an array of 6"), "{e}");
+    }
+}
