@@ -176,6 +176,26 @@ const FOLDER_PREFIX: &str = "fes-ilc-fmu-";
 /// The temporary folders of this process, for clean-up on SIGINT and SIGTERM.
 static LIVE_FOLDERS: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
 
+/// End the process with `code` once its work is done (every FMU freed, every file
+/// written), without running the exit handlers and destructors of the shared libraries
+/// loaded into it. A loaded FMU binary cannot always be unloaded (a C++ library with
+/// unique symbols stays until exit), and some tear down badly when the process ends:
+/// pythonfmu3's FMUs finalise their embedded Python after the libraries it loaded (numpy's
+/// libgfortran) have run their own teardown, and abort in free(). The FMUs' instances are
+/// freed by then, so nothing an FMU owes its environment is skipped.
+#[allow(unsafe_code)]
+pub fn exit_without_library_teardown(code: i32) -> ! {
+    use std::io::Write;
+    let _ = std::io::stdout().flush();
+    let _ = std::io::stderr().flush();
+    #[cfg(unix)]
+    unsafe {
+        libc::_exit(code)
+    }
+    #[cfg(not(unix))]
+    std::process::exit(code)
+}
+
 /// Remove the temporary FMU folders of this process (on SIGINT or SIGTERM, before exit).
 pub fn remove_live_folders() {
     let folders = LIVE_FOLDERS.lock().unwrap_or_else(|e| e.into_inner());

@@ -117,6 +117,34 @@ impl InputTable {
     }
 }
 
+/// Whether `--set` may set `v` (parameters and inputs that are not constants).
+fn settable(assignment: &str, v: &ScalarVariable) -> Result<(), Error> {
+    if !matches!(v.causality, Causality::Parameter | Causality::Input)
+        || v.variability == Variability::Constant
+    {
+        return Err(Error::Input(format!(
+            "--set {assignment}: {} is a {} {} and cannot be set",
+            v.name, v.variability, v.causality
+        )));
+    }
+    Ok(())
+}
+
+/// FMI 3.0: the variables (indices) of the array `name`'s elements, in order.
+pub(crate) fn array_elements(d: &crate::model_description::ModelDescription, name: &str) -> Option<Vec<usize>> {
+    let layout = d.fmi3.as_ref()?;
+    let array = layout.arrays.iter().find(|a| a.name == name)?;
+    Some(
+        layout
+            .places
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.vr == array.value_reference)
+            .map(|(i, _)| i)
+            .collect(),
+    )
+}
+
 pub(crate) fn parse_value(variable: &ScalarVariable, text: &str) -> Result<Value, Error> {
     let bad = || {
         Error::Input(format!(
@@ -135,12 +163,7 @@ pub(crate) fn parse_value(variable: &ScalarVariable, text: &str) -> Result<Value
             "false" | "0" => false,
             _ => return Err(bad()),
         }),
-        VariableType::String => {
-            return Err(Error::Input(format!(
-                "--set {}: String variables are not supported",
-                variable.name
-            )));
-        }
+        VariableType::String => Value::String(text.to_string()),
     })
 }
 
@@ -211,6 +234,29 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
         let (name, value) = s
             .split_once('=')
             .ok_or_else(|| Error::Input(format!("--set {s}: expected name=value")))?;
+        // FMI 3.0: a whole array, its values separated by spaces or commas (one value
+        // for every element, or one for all), as fmpy's start_values take a list
+        if let Some(elements) = array_elements(d, name.trim()) {
+            let values: Vec<&str> = value
+                .split(|c: char| c == ',' || c.is_whitespace())
+                .filter(|t| !t.is_empty())
+                .collect();
+            if !(values.len() == 1 || values.len() == elements.len()) {
+                return Err(Error::Input(format!(
+                    "--set {s}: {} is an array of {} values but {} were given",
+                    name.trim(),
+                    elements.len(),
+                    values.len()
+                )));
+            }
+            for (k, i) in elements.iter().enumerate() {
+                let v = &d.variables[*i];
+                settable(s, v)?;
+                let text = values[if values.len() == 1 { 0 } else { k }];
+                assignments.push((*i, parse_value(v, text)?));
+            }
+            continue;
+        }
         let i = d
             .variables
             .iter()
@@ -223,14 +269,7 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
                 ))
             })?;
         let v = &d.variables[i];
-        if !matches!(v.causality, Causality::Parameter | Causality::Input)
-            || v.variability == Variability::Constant
-        {
-            return Err(Error::Input(format!(
-                "--set {s}: {} is a {} {} and cannot be set",
-                v.name, v.variability, v.causality
-            )));
-        }
+        settable(s, v)?;
         assignments.push((i, parse_value(v, value)?));
     }
     let inputs = match &options.input {

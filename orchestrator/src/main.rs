@@ -739,8 +739,14 @@ fn main() {
     if stale > 0 {
         log::info!("removed {stale} temporary FMU folders left by processes that no longer run");
     }
-    if let Err(e) = run(cli) {
-        eprintln!("error: {e}");
-        std::process::exit(e.exit_code());
-    }
+    let code = match run(cli) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+    };
+    // the FMUs are freed and every output is written: the loaded FMU libraries' own
+    // teardown at exit is not run (see the function)
+    cosim::archive::exit_without_library_teardown(code);
 }
