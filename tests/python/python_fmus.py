@@ -38,3 +38,12 @@ def host_environment():
     the Python runtime in the host process, and this Python's packages on its path."""
     return dict(os.environ, LD_PRELOAD=str(shared_libpython()),
                 PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+
+
+def build3(folder, name, source):
+    """`name`.fmu (FMI 3.0) built in `folder` with pythonfmu3 from the class `name` in `source`."""
+    folder = pathlib.Path(folder)
+    (folder / f"{name}.py").write_text(source)
+    subprocess.run([sys.executable, "-m", "pythonfmu3", "build", "-f", f"{name}.py", "-d", "."],
+                   cwd=folder, check=True, capture_output=True)
+    return folder / f"{name}.fmu"
