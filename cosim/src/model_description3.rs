@@ -147,6 +147,8 @@ struct Declared {
     description: Option<String>,
     /// Dimension elements: Ok(size) or Err(value reference)
     dimensions: Vec<Result<usize, u32>>,
+    /// Alias elements: other names (and descriptions) of the same variable
+    aliases: Vec<(String, Option<String>)>,
     line: usize,
 }
 
@@ -163,6 +165,7 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
     let mut experiment = DefaultExperiment::default();
     let mut declared: Vec<Declared> = Vec::new();
     let mut binaries: Vec<String> = Vec::new();
+    let mut binary_vrs: std::collections::HashSet<u32> = std::collections::HashSet::new();
     let mut outputs: Vec<(u32, Option<Vec<u32>>, usize)> = Vec::new();
     let mut stack: Vec<String> = Vec::new();
     let (mut counted_to, mut line) = (0usize, 1usize);
@@ -245,6 +248,9 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
             }
             ("Binary", Some("ModelVariables")) => {
                 binaries.push(map.get("name").cloned().unwrap_or_default());
+                if let Some(vr) = map.get("valueReference").and_then(|v| v.trim().parse::<u32>().ok()) {
+                    binary_vrs.insert(vr);
+                }
             }
             (_, Some("ModelVariables")) => {
                 let kind = Fmi3Type::parse(&tag).ok_or_else(|| {
@@ -303,6 +309,7 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                     max: number(&map, "max", &tag, line)?,
                     description: map.get("description").cloned(),
                     dimensions: Vec::new(),
+                    aliases: Vec::new(),
                     line,
                 });
             }
@@ -325,6 +332,11 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                     }
                 };
                 variable.dimensions.push(dimension);
+            }
+            ("Alias", Some(_)) if stack.len() >= 2 && stack[stack.len() - 2] == "ModelVariables" => {
+                if let (Some(variable), Some(name)) = (declared.last_mut(), map.get("name")) {
+                    variable.aliases.push((name.clone(), map.get("description").cloned()));
+                }
             }
             ("Start", Some(_)) if stack.len() >= 2 && stack[stack.len() - 2] == "ModelVariables" => {
                 // String (and Binary) start values, one <Start value> per element
@@ -394,8 +406,10 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
     }
     let mut names = std::collections::HashSet::new();
     for d in &declared {
-        if !names.insert(d.name.as_str()) {
-            return Err(error(d.line, format!("variable name {} is used twice", d.name)));
+        for name in std::iter::once(&d.name).chain(d.aliases.iter().map(|(n, _)| n)) {
+            if !names.insert(name.as_str()) {
+                return Err(error(d.line, format!("variable name {name} is used twice")));
+            }
         }
     }
     // array sizes: a number, or the start value of a structural parameter or constant
@@ -453,13 +467,22 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
             line: d.line,
         };
         if d.dimensions.is_empty() {
-            elements_of.entry(d.vr).or_default().push(variables.len());
-            variables.push(base);
-            places.push(Fmi3Place {
-                vr: d.vr,
-                kind: d.kind,
-                element: None,
+            // an alias is another name of the same value (fmpy records both)
+            let aliases = d.aliases.iter().map(|(name, description)| ScalarVariable {
+                name: name.clone(),
+                description: description.clone().or_else(|| base.description.clone()),
+                ..base.clone()
             });
+            let all: Vec<ScalarVariable> = std::iter::once(base.clone()).chain(aliases).collect();
+            for variable in all {
+                elements_of.entry(d.vr).or_default().push(variables.len());
+                variables.push(variable);
+                places.push(Fmi3Place {
+                    vr: d.vr,
+                    kind: d.kind,
+                    element: None,
+                });
+            }
             continue;
         }
         let mut dimensions = Vec::new();
@@ -527,6 +550,12 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
     }
     let mut output_dependencies = Vec::new();
     for (vr, dependencies, line) in outputs {
+        // a Binary output is listed but not exchanged
+        if binary_vrs.contains(&vr) {
+            continue;
+        }
+        let dependencies =
+            dependencies.map(|list| list.into_iter().filter(|d| !binary_vrs.contains(d)).collect::<Vec<u32>>());
         let Some(elements) = elements_of.get(&vr) else {
             return Err(error(line, format!("<Output valueReference=\"{vr}\"> refers to no variable")));
         };
