@@ -465,6 +465,17 @@ impl Fmu3Instance {
     }
 }
 
+impl Fmu3Instance {
+    /// Raw access for tests of the FMU's own argument checks (null pointers, foreign
+    /// instances and the like).
+    ///
+    /// # Safety
+    /// The caller passes whatever it wants to test to the FMU.
+    pub unsafe fn raw(&self) -> (&Fmi3Binding, fmi3Instance) {
+        (&self.library.binding, self.instance)
+    }
+}
+
 impl Drop for Fmu3Instance {
     fn drop(&mut self) {
         if let Ok(f) = self.library.binding.fmi3FreeInstance.as_ref() {

@@ -50,6 +50,65 @@ pub fn library(name: &str) -> Arc<Library> {
     Library::load(&so).unwrap()
 }
 
+/// The same binary behind its FMI 3.0 API (every binary exports both): loaded from
+/// target/fmu/fmi3/<name>.fmu's x86_64-linux folder.
+pub fn library3(name: &str) -> Arc<fmi_boundary::import3::Library3> {
+    static UNPACKED: OnceLock<tempfile::TempDir> = OnceLock::new();
+    let dir = UNPACKED.get_or_init(|| {
+        let dir = tempfile::tempdir().expect("temporary folder");
+        for model in ["FesPlant", "FesController", "FesStimulator"] {
+            let fmu = workspace()
+                .join("target/fmu/fmi3")
+                .join(format!("{model}.fmu"));
+            let file = std::fs::File::open(&fmu).unwrap_or_else(|e| {
+                panic!(
+                    "{}: {e}; build the FMUs first with scripts/build-fmus",
+                    fmu.display()
+                )
+            });
+            zip::ZipArchive::new(file)
+                .unwrap()
+                .extract(dir.path().join(model))
+                .unwrap();
+        }
+        dir
+    });
+    let so = dir
+        .path()
+        .join(name)
+        .join("binaries/x86_64-linux")
+        .join(format!("{name}.so"));
+    fmi_boundary::import3::Library3::load(&so).unwrap()
+}
+
+/// An FMI 3.0 co-simulation instance of target/fmu/fmi3/<name>.fmu, its messages kept.
+pub fn instantiate3(
+    name: &str,
+    instance_name: &str,
+) -> (
+    fmi_boundary::import3::Fmu3Instance,
+    Arc<Mutex<Vec<LogMessage>>>,
+) {
+    let token = match name {
+        "FesPlant" => fmi_boundary::description::instantiation_token::<fes_plant::FesPlant>(),
+        "FesStimulator" => {
+            fmi_boundary::description::instantiation_token::<fes_stimulator::FesStimulator>()
+        }
+        _ => fmi_boundary::description::instantiation_token::<fes_controller::FesController>(),
+    };
+    let (sink, messages) = recording_sink();
+    let instance = fmi_boundary::import3::Fmu3Instance::instantiate(
+        library3(name),
+        instance_name,
+        &token,
+        "",
+        sink,
+        false,
+    )
+    .unwrap();
+    (instance, messages)
+}
+
 /// A log sink that keeps every message, for assertions.
 pub fn recording_sink() -> (LogSink, Arc<Mutex<Vec<LogMessage>>>) {
     let messages = Arc::new(Mutex::new(Vec::new()));

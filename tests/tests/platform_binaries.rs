@@ -55,6 +55,87 @@ const FMI2_COSIMULATION_FUNCTIONS: [&str; 34] = [
     "fmi2GetStringStatus",
 ];
 
+/// FMI 3.0 (fmi3Functions.h): every function, those of every interface type; an FMU
+/// exports all of them whatever interfaces it declares (fmpy binds them all), and ours
+/// refuse what they do not provide.
+const FMI3_FUNCTIONS: [&str; 75] = [
+    "fmi3ActivateModelPartition",
+    "fmi3CompletedIntegratorStep",
+    "fmi3DeserializeFMUState",
+    "fmi3DoStep",
+    "fmi3EnterConfigurationMode",
+    "fmi3EnterContinuousTimeMode",
+    "fmi3EnterEventMode",
+    "fmi3EnterInitializationMode",
+    "fmi3EnterStepMode",
+    "fmi3EvaluateDiscreteStates",
+    "fmi3ExitConfigurationMode",
+    "fmi3ExitInitializationMode",
+    "fmi3FreeFMUState",
+    "fmi3FreeInstance",
+    "fmi3GetAdjointDerivative",
+    "fmi3GetBinary",
+    "fmi3GetBoolean",
+    "fmi3GetClock",
+    "fmi3GetContinuousStateDerivatives",
+    "fmi3GetContinuousStates",
+    "fmi3GetDirectionalDerivative",
+    "fmi3GetEventIndicators",
+    "fmi3GetFMUState",
+    "fmi3GetFloat32",
+    "fmi3GetFloat64",
+    "fmi3GetInt16",
+    "fmi3GetInt32",
+    "fmi3GetInt64",
+    "fmi3GetInt8",
+    "fmi3GetIntervalDecimal",
+    "fmi3GetIntervalFraction",
+    "fmi3GetNominalsOfContinuousStates",
+    "fmi3GetNumberOfContinuousStates",
+    "fmi3GetNumberOfEventIndicators",
+    "fmi3GetNumberOfVariableDependencies",
+    "fmi3GetOutputDerivatives",
+    "fmi3GetShiftDecimal",
+    "fmi3GetShiftFraction",
+    "fmi3GetString",
+    "fmi3GetUInt16",
+    "fmi3GetUInt32",
+    "fmi3GetUInt64",
+    "fmi3GetUInt8",
+    "fmi3GetVariableDependencies",
+    "fmi3GetVersion",
+    "fmi3InstantiateCoSimulation",
+    "fmi3InstantiateModelExchange",
+    "fmi3InstantiateScheduledExecution",
+    "fmi3Reset",
+    "fmi3SerializeFMUState",
+    "fmi3SerializedFMUStateSize",
+    "fmi3SetBinary",
+    "fmi3SetBoolean",
+    "fmi3SetClock",
+    "fmi3SetContinuousStates",
+    "fmi3SetDebugLogging",
+    "fmi3SetFMUState",
+    "fmi3SetFloat32",
+    "fmi3SetFloat64",
+    "fmi3SetInt16",
+    "fmi3SetInt32",
+    "fmi3SetInt64",
+    "fmi3SetInt8",
+    "fmi3SetIntervalDecimal",
+    "fmi3SetIntervalFraction",
+    "fmi3SetShiftDecimal",
+    "fmi3SetShiftFraction",
+    "fmi3SetString",
+    "fmi3SetTime",
+    "fmi3SetUInt16",
+    "fmi3SetUInt32",
+    "fmi3SetUInt64",
+    "fmi3SetUInt8",
+    "fmi3Terminate",
+    "fmi3UpdateDiscreteStates",
+];
+
 /// The system DLLs that every Windows 10 (and 11) x64 installation has, and that the
 /// Rust standard library for x86_64-pc-windows-gnu may import.
 fn is_windows_10_system_dll(name: &str) -> bool {
@@ -188,6 +269,70 @@ fn every_fmu_has_one_binary_per_platform_exporting_every_fmi2_function() {
                 );
             }
         }
+    }
+}
+
+/// FMI 3.0's platform tuple of each platform's binaries/ folder.
+fn fmi3_folder(fmi2_folder: &str) -> &'static str {
+    match fmi2_folder {
+        "linux64" => "x86_64-linux",
+        "win64" => "x86_64-windows",
+        _ => "aarch64-linux",
+    }
+}
+
+#[test]
+fn every_fmi3_archive_has_the_same_binaries_under_platform_tuples_exporting_every_fmi3_function() {
+    for model in ["FesPlant", "FesController", "FesStimulator"] {
+        let fmi2 = archive_entries(model);
+        let fmi3 = archive_entries(&format!("fmi3/{model}"));
+        for platform in &PLATFORMS {
+            let name2 = format!("binaries/{}/{model}{}", platform.folder, platform.suffix);
+            let name3 = format!("binaries/{}/{model}{}", fmi3_folder(platform.folder), platform.suffix);
+            let bytes = &fmi3
+                .iter()
+                .find(|(n, _)| *n == name3)
+                .unwrap_or_else(|| panic!("fmi3/{model}.fmu has no {name3}"))
+                .1;
+            let same = &fmi2.iter().find(|(n, _)| *n == name2).unwrap().1;
+            assert!(bytes == same, "fmi3/{model}.fmu {name3} is not the binary of {model}.fmu");
+            let file = object::File::parse(bytes.as_slice()).unwrap();
+            let exports: BTreeSet<String> = file
+                .exports()
+                .unwrap()
+                .iter()
+                .map(|e| String::from_utf8_lossy(e.name()).into_owned())
+                .collect();
+            let missing: Vec<&str> = FMI3_FUNCTIONS
+                .iter()
+                .copied()
+                .filter(|f| !exports.contains(*f))
+                .collect();
+            assert!(missing.is_empty(), "fmi3/{model}.fmu {name3} does not export {missing:?}");
+        }
+        let names: BTreeSet<&str> = fmi3.iter().map(|(n, _)| n.as_str()).collect();
+        for required in [
+            "documentation/index.html",
+            "documentation/diagram.svg",
+            "documentation/licenses/license.txt",
+        ] {
+            assert!(names.contains(required), "fmi3/{model}.fmu has no {required}");
+        }
+    }
+    for (model, generated) in [
+        ("FesPlant", fmi_boundary::description3::model_description::<fes_plant::FesPlant>()),
+        (
+            "FesController",
+            fmi_boundary::description3::model_description::<fes_controller::FesController>(),
+        ),
+        (
+            "FesStimulator",
+            fmi_boundary::description3::model_description::<fes_stimulator::FesStimulator>(),
+        ),
+    ] {
+        let entries = archive_entries(&format!("fmi3/{model}"));
+        let description = &entries.iter().find(|(n, _)| n == "modelDescription.xml").unwrap().1;
+        assert_eq!(String::from_utf8_lossy(description), generated, "fmi3/{model}.fmu: modelDescription.xml");
     }
 }
 

@@ -347,6 +347,15 @@ pub unsafe fn de_serialize_fmu_state<M: Model>(
                     .map_or("(none)".to_string(), |v| v.to_string())
             ));
         }
+        if header.guid.is_some()
+            && header.guid.as_deref()
+                == Some(crate::description::instantiation_token::<M>().as_str())
+        {
+            return Err(
+                "fmi2DeSerializeFMUstate: it is a state of this model's FMI 3.0 API: an FMI 3.0 state cannot be restored into an FMI 2.0 instance"
+                    .into(),
+            );
+        }
         let snapshot: Snapshot<M> = serde_json::from_slice(bytes).map_err(|e| {
             format!(
                 "fmi2DeSerializeFMUstate: not a serialized {} state: {e}",

@@ -12,6 +12,9 @@ pub const SNAPSHOT_FORMAT: u32 = 1;
 #[derive(Deserialize)]
 pub(crate) struct SnapshotHeader {
     pub(crate) format_version: Option<u32>,
+    /// the GUID (FMI 2.0) or instantiationToken (FMI 3.0) of the instance that saved it
+    #[serde(default)]
+    pub(crate) guid: Option<String>,
 }
 
 /// What fmi2GetFMUstate saves: the model (with its learning memory) and the

@@ -1140,15 +1140,20 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
                 crate::export::SNAPSHOT_FORMAT
             ));
         }
-        let snapshot: Snapshot<M, MachineState> =
-            serde_json::from_slice(bytes).map_err(not_ours)?;
         let token = crate::description::instantiation_token::<M>();
-        if snapshot.guid != token {
+        if header.guid.as_deref() != Some(token.as_str()) {
             return Err(format!(
-                "fmi3DeserializeFMUState: the state belongs to instantiationToken {}, expected {token} (an FMI 2.0 state cannot be restored into an FMI 3.0 instance)",
-                snapshot.guid
+                "fmi3DeserializeFMUState: the state belongs to {}, expected instantiationToken {token}{}",
+                header.guid.as_deref().unwrap_or("(none)"),
+                if header.guid.as_deref() == Some(crate::description::guid::<M>().as_str()) {
+                    " (it is a state of this model's FMI 2.0 API: an FMI 2.0 state cannot be restored into an FMI 3.0 instance)"
+                } else {
+                    ""
+                }
             ));
         }
+        let snapshot: Snapshot<M, MachineState> =
+            serde_json::from_slice(bytes).map_err(not_ours)?;
         let existing = unsafe { *state } as usize;
         if existing != 0 && instance.snapshots.contains(&existing) {
             unsafe { *(existing as *mut Snapshot<M, MachineState>) = snapshot };
