@@ -6,10 +6,10 @@ use fmi_boundary::{boolean_field, integer_field, real_field};
 
 pub static UNITS: &[Unit] = &[
     Unit::new("kg", 1, 0, 0, 0),
-    Unit::new("m", 0, 1, 0, 0),
-    Unit::new("m/s", 0, 1, -1, 0),
-    Unit::new("rad", 0, 0, 0, 1),
-    Unit::new("rad/s", 0, 0, -1, 1),
+    Unit::new("m", 0, 1, 0, 0).displayed_as("mm", 1000.0),
+    Unit::new("m/s", 0, 1, -1, 0).displayed_as("mm/s", 1000.0),
+    Unit::new("rad", 0, 0, 0, 1).displayed_as("deg", 180.0 / std::f64::consts::PI),
+    Unit::new("rad/s", 0, 0, -1, 1).displayed_as("deg/s", 180.0 / std::f64::consts::PI),
     Unit::new("kg.m2", 1, 2, 0, 0),
     Unit::new("N.m", 1, 2, -2, 0),
     Unit::new("N.m.s", 1, 2, -1, 0),
