@@ -1,4 +1,5 @@
-//! The call-sequence fuzzer (src/bin/fuzz-calls.rs) over both packaged FMUs: every
+//! The call-sequence fuzzer (src/bin/fuzz-calls.rs) over the packaged FMUs, through
+//! their FMI 2.0 and FMI 3.0 APIs: every
 //! sequence in its own child process, failing on a signal, a hang over 5 s, a non-finite
 //! Real returned with fmi2OK, a stimulation outside its bounds, or any text on stderr.
 //! Run millions locally with `target/debug/fuzz-calls run --fmu FesController
@@ -7,6 +8,10 @@
 use std::process::Command;
 
 fn fuzz(fmu: &str, seed: u64, sequences: u64) {
+    fuzz_api(fmu, seed, sequences, "2");
+}
+
+fn fuzz_api(fmu: &str, seed: u64, sequences: u64, api: &str) {
     let output = Command::new(env!("CARGO_BIN_EXE_fuzz-calls"))
         .args([
             "run",
@@ -16,6 +21,8 @@ fn fuzz(fmu: &str, seed: u64, sequences: u64) {
             &seed.to_string(),
             "--sequences",
             &sequences.to_string(),
+            "--api",
+            api,
         ])
         .output()
         .unwrap();
@@ -46,4 +53,13 @@ fn twenty_thousand_random_call_sequences_per_fmu() {
 #[test]
 fn random_call_sequences_of_the_stimulator_without_its_device() {
     fuzz("FesStimulator", 2026, 5_000);
+}
+
+#[test]
+fn random_call_sequences_through_the_fmi3_api() {
+    // the same binaries behind fmi3*: arrays with random value counts, Configuration
+    // Mode and the structural parameter, fmi3DoStep's out-arguments, foreign instances
+    fuzz_api("FesController", 2026, 4_000, "3");
+    fuzz_api("FesPlant", 2026, 3_000, "3");
+    fuzz_api("FesStimulator", 2026, 2_000, "3");
 }

@@ -15,12 +15,18 @@
 //! truncated serialized states, and (one sequence in eight) several threads with their own
 //! instances.
 //!
+//! `--api 3` runs the same kind of sequences through the FMI 3.0 API of the archive in
+//! target/fmu/fmi3 (every fmi3 getter and setter with random value counts, arrays,
+//! Configuration Mode and the structural parameter, fmi3DoStep's out-arguments, the
+//! FMU state, foreign and null instances).
+//!
 //! A run fails on any child killed by a signal, any child that takes over 5 s, any
 //! non-finite Real returned with fmi2OK, any stimulation outside +-maxStimulation, and any
 //! byte the FMU writes to the child's stderr (the child itself writes nothing there).
 #![allow(clippy::too_many_lines)]
 
 use fmi_boundary::import::{FmuInstance, Library, LogSink};
+use fmi_boundary::import3::{Fmu3Instance, Library3};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
@@ -45,6 +51,12 @@ struct Target {
     stimulation: Option<(u32, u32)>,
     /// the FMU's required communication step, if any
     step: f64,
+    /// FMI 3.0: the instantiation token, the Booleans' value references (unique over
+    /// all types there), the Float64 arrays and the UInt64 structural parameters
+    token: fn() -> String,
+    fmi3_booleans: &'static [u32],
+    arrays: &'static [u32],
+    structural: &'static [u32],
 }
 
 const PLANT: Target = Target {
@@ -57,6 +69,10 @@ const PLANT: Target = Target {
     booleans: &[0],
     stimulation: None,
     step: 0.05,
+    token: || fmi_boundary::description::instantiation_token::<fes_plant::FesPlant>(),
+    fmi3_booleans: &[6],
+    arrays: &[],
+    structural: &[],
 };
 
 const CONTROLLER: Target = Target {
@@ -71,6 +87,10 @@ const CONTROLLER: Target = Target {
     booleans: &[15, 17],
     stimulation: Some((10, 113)),
     step: 0.05,
+    token: || fmi_boundary::description::instantiation_token::<fes_controller::FesController>(),
+    fmi3_booleans: &[15, 17, 25, 127],
+    arrays: &[31, 32, 130, 131],
+    structural: &[30],
 };
 
 /// The stimulator on its default port, which no test machine has: every call sequence
@@ -83,6 +103,10 @@ const STIMULATOR: Target = Target {
     booleans: &[11, 22],
     stimulation: None,
     step: 0.05,
+    token: || fmi_boundary::description::instantiation_token::<fes_stimulator::FesStimulator>(),
+    fmi3_booleans: &[11, 22],
+    arrays: &[],
+    structural: &[],
 };
 
 fn target(name: &str) -> Option<&'static Target> {
@@ -579,6 +603,264 @@ fn run_sequence(
     Ok(())
 }
 
+/// The FMI 3.0 counterpart of [`Child`].
+struct Child3 {
+    target: &'static Target,
+    library: Arc<Library3>,
+    random: Random,
+    instances: Vec<(Fmu3Instance, f64, f64)>,
+    freed: Vec<usize>,
+    chaos: u64,
+}
+
+impl Child3 {
+    fn call(&mut self) -> Result<(), Violation> {
+        let t = self.target;
+        if self.instances.is_empty() || self.random.chance(40) {
+            let token = if self.random.chance(10) { "{wrong}".to_string() } else { (t.token)() };
+            let name = format!("i{}", self.instances.len());
+            let logging = self.random.chance(2);
+            if let Ok(mut instance) =
+                Fmu3Instance::instantiate(self.library.clone(), &name, &token, "/tmp/", LogSink::new(|_| {}), logging)
+            {
+                // most instances start an ordinary life, so that sequences get deep
+                if !self.random.chance(4)
+                    && instance.enter_initialization_mode().is_ok()
+                    && instance.exit_initialization_mode().is_ok()
+                {
+                    STEPPABLE.fetch_add(1, Ordering::Relaxed);
+                }
+                self.instances.push((instance, 0.0, 5.0));
+            }
+            return Ok(());
+        }
+        let i = self.random.below(self.instances.len());
+        let r = &mut self.random;
+        let wild = r.chance(self.chaos);
+        let op = if wild { r.below(17) } else { r.pick(&[7, 10, 10, 4, 8]) };
+        let (instance, next_time, max_stimulation) = &mut self.instances[i];
+        // a value count near the right one: the sum of 1 per scalar and 201 per array
+        let count = |r: &mut Random, vrs: &[u32]| -> usize {
+            let right: usize = vrs.iter().map(|v| if t.arrays.contains(v) { 201 } else { 1 }).sum();
+            if !wild {
+                return right;
+            }
+            match r.below(6) {
+                0 => r.below(405),
+                1 => right + 1,
+                _ => right,
+            }
+        };
+        let pick_reals = |r: &mut Random| -> Vec<u32> {
+            let n = 1 + r.below(3);
+            (0..n)
+                .map(|_| match r.below(8) {
+                    // the ordinary life reads and writes the inputs
+                    _ if !wild => r.pick(&t.reals[..2]),
+                    0 if !t.arrays.is_empty() => r.pick(t.arrays),
+                    1 => 999_999,
+                    _ => r.value_reference(t.reals),
+                })
+                .collect()
+        };
+        match op {
+            0 => {
+                let start = if r.chance(4) { r.real() } else { 0.0 };
+                let stop = if r.chance(2) { Some(r.real().abs()) } else { None };
+                instance.setup_experiment(start, stop);
+                let _ = instance.enter_initialization_mode();
+                *next_time = start;
+            }
+            1 => {
+                if instance.exit_initialization_mode().is_ok() {
+                    STEPPABLE.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+            2 => {
+                let _ = instance.enter_configuration_mode();
+            }
+            3 => {
+                let _ = instance.exit_configuration_mode();
+            }
+            4 | 5 => {
+                let vrs = pick_reals(r);
+                let n = count(r, &vrs);
+                let values: Vec<f64> = (0..n).map(|_| if wild && r.chance(3) { r.real() } else { 0.01 * r.unit() }).collect();
+                if instance.set_float64(&vrs, &values).is_ok() {
+                    if let Some((_, max)) = t.stimulation {
+                        if let Some(k) = vrs.iter().position(|v| *v == max) {
+                            if vrs.iter().all(|v| !t.arrays.contains(v)) {
+                                *max_stimulation = values[k];
+                            }
+                        }
+                    }
+                }
+            }
+            6 => {
+                let vrs = [r.value_reference(t.integers)];
+                let _ = instance.set_int32(&vrs, &[r.integer()]);
+                let vrs = [r.value_reference(t.fmi3_booleans)];
+                let _ = instance.set_boolean(&vrs, &[r.chance(2)]);
+                if !t.structural.is_empty() {
+                    let value = r.pick(&[0u64, 1, 2, 101, 201, u64::MAX, 1 << 40]);
+                    let _ = instance.set_uint64(&[r.pick(t.structural)], &[value]);
+                }
+            }
+            7 | 8 | 9 => {
+                let vrs = pick_reals(r);
+                let n = count(r, &vrs);
+                let mut values = vec![0.0; n];
+                let max = *max_stimulation;
+                if instance.get_float64(&vrs, &mut values).is_ok() {
+                    if let Some(bad) = values.iter().find(|v| !v.is_finite()) {
+                        return Err(Violation(format!("fmi3GetFloat64 returned OK with {bad} for {vrs:?}")));
+                    }
+                    if let Some((stimulation, _)) = t.stimulation {
+                        if vrs.iter().all(|v| !t.arrays.contains(v)) {
+                            for (vr, v) in vrs.iter().zip(&values) {
+                                if *vr == stimulation && v.abs() > max.abs().max(5.0) * (1.0 + 1e-12) {
+                                    return Err(Violation(format!("stimulation {v} beyond maxStimulation {max}")));
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            10 | 11 => {
+                let (time, step) = match if wild { r.below(8) } else { 7 } {
+                    0 => (r.real(), r.real()),
+                    1 => (*next_time, r.pick(&[0.0, -0.05, 0.1, 1e-300, 1e300, f64::NAN])),
+                    2 => (*next_time + r.pick(&[0.05, -0.05, 1e-9]), t.step),
+                    _ => (*next_time, t.step),
+                };
+                if let Ok(report) = instance.do_step(time, step) {
+                    if report.event_handling_needed || report.early_return {
+                        return Err(Violation(format!("fmi3DoStep reported an event or an early return: {report:?}")));
+                    }
+                    if !report.discarded {
+                        *next_time = time + step;
+                        STEPS.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
+            }
+            12 => {
+                let _ = if r.chance(2) { instance.reset() } else { instance.terminate() };
+                *next_time = 0.0;
+                *max_stimulation = 5.0;
+            }
+            13 => {
+                if let Ok(state) = instance.get_state() {
+                    match r.below(3) {
+                        0 => {
+                            let _ = instance.set_state(&state);
+                        }
+                        1 => {
+                            if let Ok(mut bytes) = instance.serialize_state(&state) {
+                                if r.chance(2) && !bytes.is_empty() {
+                                    let k = r.below(bytes.len());
+                                    bytes[k] ^= 0x5a;
+                                    bytes.truncate(r.below(bytes.len() + 1));
+                                }
+                                if let Ok(s) = instance.deserialize_state(&bytes) {
+                                    let _ = instance.set_state(&s);
+                                    let _ = instance.free_state(s);
+                                }
+                            }
+                        }
+                        _ => {}
+                    }
+                    let _ = instance.free_state(state);
+                }
+                let garbage: Vec<u8> = (0..r.below(64)).map(|_| r.next() as u8).collect();
+                let _ = instance.deserialize_state(&garbage);
+            }
+            14 => {
+                // null arrays with counts, null, freed and foreign instances
+                // SAFETY: the pointers are for the FMU to refuse
+                let (binding, own) = unsafe { instance.raw() };
+                let freed = self.freed.last().copied();
+                let target_instance = match r.below(3) {
+                    0 => std::ptr::null_mut(),
+                    1 => freed.map_or(own, |f| f as *mut _),
+                    _ => own,
+                };
+                let n = r.pick(&[1usize, 3, 1 << 20]);
+                let mut one = [0.0f64];
+                unsafe {
+                    if let Ok(f) = binding.fmi3GetFloat64.as_ref() {
+                        f(target_instance, std::ptr::null(), n, one.as_mut_ptr(), 1);
+                        f(target_instance, [10u32].as_ptr(), 1, std::ptr::null_mut(), n);
+                    }
+                    if let Ok(f) = binding.fmi3SetFloat64.as_ref() {
+                        f(target_instance, [0u32].as_ptr(), 1, std::ptr::null(), n);
+                    }
+                    if let Ok(f) = binding.fmi3DoStep.as_ref() {
+                        let (mut a, mut b, mut c, mut d) = (false, false, false, 0.0);
+                        let nulls = r.below(2) == 0;
+                        f(
+                            target_instance,
+                            *next_time,
+                            t.step,
+                            true,
+                            if nulls { std::ptr::null_mut() } else { &mut a },
+                            &mut b,
+                            &mut c,
+                            &mut d,
+                        );
+                    }
+                    if let Ok(f) = binding.fmi3GetFloat32.as_ref() {
+                        let mut x = [0.0f32];
+                        f(target_instance, [0u32].as_ptr(), 1, x.as_mut_ptr(), 1);
+                    }
+                    if let Ok(f) = binding.fmi3EnterEventMode.as_ref() {
+                        f(target_instance);
+                    }
+                    if let Ok(f) = binding.fmi3SetDebugLogging.as_ref() {
+                        let categories = [c"logEvents".as_ptr(), std::ptr::null()];
+                        f(target_instance, true, r.below(3), categories.as_ptr());
+                    }
+                }
+            }
+            15 => {
+                let strings = [r.value_reference(&[0, 4, 999])];
+                let _ = instance.get_string(&strings);
+                let _ = instance.set_string(&strings, &["/dev/null"]);
+            }
+            _ => {
+                let (instance, _, _) = self.instances.remove(i);
+                // SAFETY: only the address is kept, for the calls above to be refused
+                let address = unsafe { instance.raw() }.1 as usize;
+                drop(instance);
+                self.freed.push(address);
+            }
+        }
+        Ok(())
+    }
+}
+
+fn run_sequence3(
+    target: &'static Target,
+    library: Arc<Library3>,
+    seed: u64,
+    index: u64,
+) -> Result<(), Violation> {
+    let mut random = Random::new(seed, index);
+    let length = 5 + random.below(150);
+    let chaos = random.pick(&[1, 2, 4, 10, 40]);
+    let mut child = Child3 {
+        target,
+        library,
+        random,
+        instances: vec![],
+        freed: vec![],
+        chaos,
+    };
+    for _ in 0..length {
+        child.call()?;
+    }
+    Ok(())
+}
+
 fn argument(args: &[String], name: &str) -> Option<String> {
     args.iter()
         .position(|a| a == name)
@@ -586,13 +868,13 @@ fn argument(args: &[String], name: &str) -> Option<String> {
         .cloned()
 }
 
-fn unpack(fmu: &Path, into: &Path, name: &str) -> Result<PathBuf, String> {
+fn unpack(fmu: &Path, into: &Path, name: &str, folder: &str) -> Result<PathBuf, String> {
     let file = std::fs::File::open(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
     let mut archive = zip::ZipArchive::new(file).map_err(|e| format!("{}: {e}", fmu.display()))?;
     archive
         .extract(into)
         .map_err(|e| format!("{}: {e}", fmu.display()))?;
-    Ok(into.join("binaries/linux64").join(format!("{name}.so")))
+    Ok(into.join("binaries").join(folder).join(format!("{name}.so")))
 }
 
 /// The outcome of one child, as the parent sees it.
@@ -640,6 +922,7 @@ fn main() -> ExitCode {
     let seed: u64 = argument(&args, "--seed")
         .and_then(|s| s.parse().ok())
         .unwrap_or(1);
+    let fmi3 = argument(&args, "--api").as_deref() == Some("3");
     match args.get(1).map(String::as_str) {
         Some("child") => {
             let Some(library) = argument(&args, "--library") else {
@@ -648,14 +931,23 @@ fn main() -> ExitCode {
             let index: u64 = argument(&args, "--sequence")
                 .and_then(|s| s.parse().ok())
                 .unwrap_or(0);
-            let library = match Library::load(Path::new(&library)) {
-                Ok(l) => l,
-                Err(e) => {
-                    println!("cannot load {library}: {e}");
-                    return ExitCode::from(4);
+            let outcome = if fmi3 {
+                match Library3::load(Path::new(&library)) {
+                    Ok(l) => run_sequence3(target, l, seed, index),
+                    Err(e) => {
+                        println!("cannot load {library}: {e}");
+                        return ExitCode::from(4);
+                    }
+                }
+            } else {
+                match Library::load(Path::new(&library)) {
+                    Ok(l) => run_sequence(target, l, seed, index),
+                    Err(e) => {
+                        println!("cannot load {library}: {e}");
+                        return ExitCode::from(4);
+                    }
                 }
             };
-            let outcome = run_sequence(target, library, seed, index);
             if args.iter().any(|a| a == "--stats") {
                 println!(
                     "initialisations that succeeded: {}, successful fmi2DoStep: {}",
@@ -685,7 +977,7 @@ fn main() -> ExitCode {
                 .map(PathBuf::from)
                 .unwrap_or_else(|| {
                     integration_tests::workspace()
-                        .join("target/fmu")
+                        .join(if fmi3 { "target/fmu/fmi3" } else { "target/fmu" })
                         .join(format!("{}.fmu", target.name))
                 });
             let work = match tempfile::tempdir() {
@@ -695,7 +987,8 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
             };
-            let library = match unpack(&fmu, work.path(), target.name) {
+            let folder = if fmi3 { "x86_64-linux" } else { "linux64" };
+            let library = match unpack(&fmu, work.path(), target.name, folder) {
                 Ok(l) => l,
                 Err(e) => {
                     eprintln!("{e}");
@@ -717,6 +1010,7 @@ fn main() -> ExitCode {
                             let index = first + k;
                             let child = Command::new(&me)
                                 .args(["child", "--fmu", target.name, "--seed", &seed.to_string()])
+                                .args(["--api", if fmi3 { "3" } else { "2" }])
                                 .args(["--sequence", &index.to_string(), "--library"])
                                 .arg(&library)
                                 .stdin(Stdio::null())
@@ -743,8 +1037,9 @@ fn main() -> ExitCode {
                 .and_then(|s| s.parse().ok())
                 .unwrap_or(20);
             println!(
-                "{}: {sequences} sequences (seed {seed}, from {first}) in {:.1} s, {jobs} at a time: {} failed",
+                "{}{}: {sequences} sequences (seed {seed}, from {first}) in {:.1} s, {jobs} at a time: {} failed",
                 target.name,
+                if fmi3 { " (FMI 3.0)" } else { "" },
                 started.elapsed().as_secs_f64(),
                 failures.len()
             );
