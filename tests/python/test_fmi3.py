@@ -274,3 +274,43 @@ def test_ecos_runs_the_fmi3_fmus_as_it_runs_the_fmi2_ones(plant_fmu, controller_
         outputs[version] = out.read_text()
     assert outputs["2"].count("\n") == 16 * SAMPLES + 1
     assert outputs["3"] == outputs["2"]
+
+
+def test_fes_ilc_runs_the_fmi3_controller_beside_the_fmi2_plant(fes_ilc, plant_fmu, tmp_path):
+    """The paper's system with the controller's FMI 3.0 archive and the plant's FMI 2.0
+    one, in TOML and exported to SSP: the series of the all-FMI-2.0 system, to the bit;
+    and an element of the learned-offset array recorded beside the scalar it holds."""
+    paper = (ROOT / "orchestrator" / "systems" / "paper.toml").read_text()
+    fmi2 = paper.replace("../../target/fmu/FesPlant.fmu", plant_fmu).replace(
+        "../../target/fmu/FesController.fmu", str(ROOT / "target" / "fmu" / "FesController.fmu"))
+    mixed = fmi2.replace(str(ROOT / "target" / "fmu" / "FesController.fmu"), fmu3("FesController"))
+    assert mixed != fmi2
+    recorded = '"controller.trial",'
+    mixed_with_array = mixed.replace(recorded, recorded + ' "controller.trialLearnedOffset[101]",', 1)
+    (tmp_path / "fmi2.toml").write_text(fmi2)
+    (tmp_path / "mixed.toml").write_text(mixed)
+    (tmp_path / "array.toml").write_text(mixed_with_array)
+    run = lambda system, out: subprocess.run([fes_ilc, "-q", "run", str(tmp_path / system), "--out", str(tmp_path / out)],
+                                             check=True, capture_output=True, text=True)
+    run("fmi2.toml", "fmi2")
+    run("mixed.toml", "mixed")
+    reference = (tmp_path / "fmi2" / "signals.csv").read_text()
+    assert (tmp_path / "mixed" / "signals.csv").read_text() == reference
+    subprocess.run([fes_ilc, "-q", "ssp", "export", str(tmp_path / "mixed.toml"), "--out", str(tmp_path / "mixed.ssp")],
+                   check=True, capture_output=True, text=True)
+    run("mixed.ssp", "ssp")
+    assert (tmp_path / "ssp" / "signals.csv").read_text() == reference
+    run("array.toml", "array")
+    lines = (tmp_path / "array" / "signals.csv").read_text().splitlines()
+    header = [h.strip('"') for h in lines[0].split(",")]
+    rows = [[float(x) for x in line.split(",")] for line in lines[1:]]
+    element, scalar, trial = (header.index("controller.trialLearnedOffset[101]"),
+                              header.index("controller.learnedOffset"), header.index("controller.trial"))
+    # sample 100 of each trial: the scalar U_k(100) is element 101 of the trial's array
+    checked = 0
+    for k in range(16):
+        row = rows[k * SAMPLES + 100]
+        assert row[trial] == k
+        assert row[element] == row[scalar], (k, row[element], row[scalar])
+        checked += abs(row[scalar]) > 0
+    assert checked >= 14, "the learned offset stayed 0"
