@@ -213,6 +213,7 @@ def test_a_system_of_fmi3_and_fmi2_fmus_equals_the_fmpy_loop(fes_ilc, plant_fmu,
     theirs = fmpy_loop(plant_fmu, mixer, 60)
     assert ours.shape == theirs.shape == (61, 8)
     difference = np.max(np.abs(ours - theirs), axis=0)
+    print("largest difference to the fmpy loop per column:", dict(zip(header, difference)))
     assert np.all(difference <= TOLERANCE), dict(zip(header, difference))
     # the loop is closed: the plant moved under the mixer's feedthrough at the same
     # point (stimulation = 2 (gains[2] position + bias), with the element set to -2)
