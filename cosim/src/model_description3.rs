@@ -254,7 +254,14 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
             }
             (_, Some("ModelVariables")) => {
                 let kind = Fmi3Type::parse(&tag).ok_or_else(|| {
-                    error(line, format!("<{tag}> is not an FMI 3.0 variable type"))
+                    error(
+                        line,
+                        if tag == "ScalarVariable" {
+                            "<ScalarVariable> is FMI 2.0's: an FMI 3.0 description names each variable by its type (<Float64>, <Int32>, <Boolean>, ...)".to_string()
+                        } else {
+                            format!("<{tag}> is not an FMI 3.0 variable type")
+                        },
+                    )
                 })?;
                 let name = map
                     .get("name")

@@ -138,7 +138,25 @@ fn bad_model_descriptions_are_refused_with_their_line() {
         "fmi3.fmu",
         vec![Entry::File("modelDescription.xml", fmi3.into_bytes())],
     );
-    refused(&a, &[], "fmiVersion=\"3.0\": only FMI 2.0 is supported");
+    // read as FMI 3.0, which has no <ScalarVariable>: refused by line
+    refused(
+        &a,
+        &[],
+        "line 41: <ScalarVariable> is FMI 2.0's: an FMI 3.0 description names each variable by its type",
+    );
+    let old = String::from_utf8(plant_description())
+        .unwrap()
+        .replace("fmiVersion=\"2.0\"", "fmiVersion=\"1.0\"");
+    let a = archive(
+        dir.path(),
+        "fmi1.fmu",
+        vec![Entry::File("modelDescription.xml", old.into_bytes())],
+    );
+    refused(
+        &a,
+        &[],
+        "fmiVersion=\"1.0\": only FMI 2.0 and FMI 3.0 are supported",
+    );
     let me = b"<fmiModelDescription fmiVersion=\"2.0\" guid=\"g\">\n<ModelExchange modelIdentifier=\"m\"/>\n</fmiModelDescription>\n".to_vec();
     let a = archive(
         dir.path(),

@@ -600,8 +600,8 @@ fn bindings_apply_with_the_standards_precedence_and_inline_values() {
 }
 
 #[test]
-fn an_fmi_3_component_is_refused_naming_the_component_and_its_line() {
-    // an FMU whose modelDescription says FMI 3.0
+fn an_fmi_3_model_exchange_component_is_refused_naming_the_component_and_its_line() {
+    // an FMU whose modelDescription says FMI 3.0 and declares no co-simulation
     let dir = tempfile::tempdir().unwrap();
     let fmu3 = {
         let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
@@ -640,7 +640,7 @@ fn an_fmi_3_component_is_refused_naming_the_component_and_its_line() {
         line.as_str(),
         "component plant",
         "resources/Three.fmu",
-        "only FMI 2.0 is supported",
+        "no <CoSimulation> element",
     ] {
         assert!(
             o.stderr.contains(part),
