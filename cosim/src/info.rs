@@ -30,7 +30,11 @@ pub fn info(path: &Path, max_unpacked_bytes: u64) -> Result<String, Error> {
         t,
         "Library         {} (this platform), {}() = {}",
         fmu.binary,
-        if d.is_fmi3() { "fmi3GetVersion" } else { "fmi2GetVersion" },
+        if d.is_fmi3() {
+            "fmi3GetVersion"
+        } else {
+            "fmi2GetVersion"
+        },
         fmu.library.version()
     );
     let show = |v: Option<f64>| v.map_or("-".to_string(), |x| x.to_string());
@@ -84,10 +88,18 @@ pub fn info(path: &Path, max_unpacked_bytes: u64) -> Result<String, Error> {
     for (i, v) in d.variables.iter().enumerate() {
         // FMI 3.0: the FMI type, and each array once, at its first element
         let (name, vr, kind, start) = match layout.map(|l| (l.places[i], l)) {
-            None => (v.name.clone(), v.value_reference, v.kind.name().to_string(), v.start.clone()),
-            Some((place, _)) if place.element.is_none() => {
-                (v.name.clone(), place.vr, place.kind.name().to_string(), v.start.clone())
-            }
+            None => (
+                v.name.clone(),
+                v.value_reference,
+                v.kind.name().to_string(),
+                v.start.clone(),
+            ),
+            Some((place, _)) if place.element.is_none() => (
+                v.name.clone(),
+                place.vr,
+                place.kind.name().to_string(),
+                v.start.clone(),
+            ),
             Some((place, _)) if place.element.is_some_and(|(index, _)| index > 0) => continue,
             Some((place, l)) => {
                 let array = l

@@ -180,25 +180,24 @@ fn root_version(text: &str) -> Option<String> {
     }
 }
 
-/// Parse and check modelDescription.xml text, of FMI 2.0 or 3.0.
-pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
-    match root_version(text) {
-        Some(v) if v.starts_with("3.") => crate::model_description3::parse(text),
-        _ => parse2(text),
-    }
+/// One element of a modelDescription as [`walk`] hands it over.
+pub(crate) struct Element<'a> {
+    pub(crate) tag: &'a str,
+    pub(crate) map: HashMap<String, String>,
+    pub(crate) parent: Option<&'a str>,
+    pub(crate) grandparent: Option<&'a str>,
+    pub(crate) line: usize,
 }
 
-fn parse2(text: &str) -> Result<ModelDescription, DescriptionError> {
+/// Every start or empty element of `text`, in order, with its attributes, its parent's
+/// and grandparent's tags and its line (counted as the reader advances: linear in the
+/// text); nesting deeper than [`MAX_DEPTH`] and malformed XML are errors with their line.
+pub(crate) fn walk(
+    text: &str,
+    mut visit: impl FnMut(&Element) -> Result<(), DescriptionError>,
+) -> Result<(), DescriptionError> {
     let mut reader = quick_xml::Reader::from_str(text);
-    let mut root: Option<HashMap<String, String>> = None;
-    let mut co_simulation: Option<CoSimulation> = None;
-    let mut experiment = DefaultExperiment::default();
-    let mut variables: Vec<ScalarVariable> = Vec::new();
-    let mut outputs = Vec::new();
     let mut stack: Vec<String> = Vec::new();
-    let mut output_lines = Vec::new();
-    let mut names = std::collections::HashSet::new();
-    // the line of each event, counted as the reader advances (linear in the text)
     let (mut counted_to, mut line) = (0usize, 1usize);
     loop {
         let position = reader.buffer_position() as usize;
@@ -221,7 +220,7 @@ fn parse2(text: &str) -> Result<ModelDescription, DescriptionError> {
                 stack.pop();
                 continue;
             }
-            Event::Eof => break,
+            Event::Eof => return Ok(()),
             _ => continue,
         };
         let tag = element.name().as_ref().to_string();
@@ -232,9 +231,40 @@ fn parse2(text: &str) -> Result<ModelDescription, DescriptionError> {
             });
         }
         let map = attributes(element, line)?;
-        let parent = stack.last().map(String::as_str);
-        match (tag.as_str(), parent) {
-            ("fmiModelDescription", None) => root = Some(map),
+        let n = stack.len();
+        visit(&Element {
+            tag: &tag,
+            map,
+            parent: n.checked_sub(1).map(|i| stack[i].as_str()),
+            grandparent: n.checked_sub(2).map(|i| stack[i].as_str()),
+            line,
+        })?;
+        if !empty {
+            stack.push(tag);
+        }
+    }
+}
+
+/// Parse and check modelDescription.xml text, of FMI 2.0 or 3.0.
+pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
+    match root_version(text) {
+        Some(v) if v.starts_with("3.") => crate::model_description3::parse(text),
+        _ => parse2(text),
+    }
+}
+
+fn parse2(text: &str) -> Result<ModelDescription, DescriptionError> {
+    let mut root: Option<HashMap<String, String>> = None;
+    let mut co_simulation: Option<CoSimulation> = None;
+    let mut experiment = DefaultExperiment::default();
+    let mut variables: Vec<ScalarVariable> = Vec::new();
+    let mut outputs = Vec::new();
+    let mut output_lines = Vec::new();
+    let mut names = std::collections::HashSet::new();
+    walk(text, |element| {
+        let (tag, map, parent, line) = (element.tag, &element.map, element.parent, element.line);
+        match (tag, parent) {
+            ("fmiModelDescription", None) => root = Some(map.clone()),
             ("CoSimulation", Some("fmiModelDescription")) => {
                 let model_identifier =
                     map.get("modelIdentifier")
@@ -339,7 +369,7 @@ fn parse2(text: &str) -> Result<ModelDescription, DescriptionError> {
                         message: format!("<{tag}> outside a <ScalarVariable> of <ModelVariables>"),
                     });
                 };
-                variable.kind = match tag.as_str() {
+                variable.kind = match tag {
                     "Real" => VariableType::Real,
                     "Integer" => VariableType::Integer,
                     "Boolean" => VariableType::Boolean,
@@ -385,10 +415,8 @@ fn parse2(text: &str) -> Result<ModelDescription, DescriptionError> {
             }
             _ => {}
         }
-        if !empty {
-            stack.push(tag);
-        }
-    }
+        Ok(())
+    })?;
     let root = root.ok_or(DescriptionError {
         line: 1,
         message: "no <fmiModelDescription> root element".into(),

@@ -15,10 +15,9 @@
 //!   exchanged.
 
 use crate::model_description::{
-    Causality, CoSimulation, DefaultExperiment, DescriptionError, MAX_DEPTH, ModelDescription,
-    OutputDependencies, ScalarVariable, Variability, VariableType, attributes, flag, number,
+    Causality, CoSimulation, DefaultExperiment, DescriptionError, ModelDescription,
+    OutputDependencies, ScalarVariable, Variability, VariableType, flag, number, walk,
 };
-use quick_xml::events::Event;
 use std::collections::HashMap;
 
 /// An FMI 3.0 variable type.
@@ -158,7 +157,6 @@ fn error(line: usize, message: String) -> DescriptionError {
 
 /// Parse and check an FMI 3.0 modelDescription.xml.
 pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
-    let mut reader = quick_xml::Reader::from_str(text);
     let mut root: Option<HashMap<String, String>> = None;
     let mut co_simulation: Option<CoSimulation> = None;
     let mut other_interfaces: Vec<&str> = Vec::new();
@@ -167,48 +165,22 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
     let mut binaries: Vec<String> = Vec::new();
     let mut binary_vrs: std::collections::HashSet<u32> = std::collections::HashSet::new();
     let mut outputs: Vec<(u32, Option<Vec<u32>>, usize)> = Vec::new();
-    let mut stack: Vec<String> = Vec::new();
-    let (mut counted_to, mut line) = (0usize, 1usize);
-    loop {
-        let position = reader.buffer_position() as usize;
-        let event = reader.read_event().map_err(|e| {
-            error(
-                crate::system::line_of(text, reader.error_position() as usize),
-                format!("malformed XML: {e}"),
-            )
-        })?;
-        let upto = position.min(text.len());
-        if upto > counted_to {
-            line += text.as_bytes()[counted_to..upto]
-                .iter()
-                .filter(|b| **b == b'\n')
-                .count();
-            counted_to = upto;
-        }
-        let (element, empty) = match &event {
-            Event::Start(e) => (e, false),
-            Event::Empty(e) => (e, true),
-            Event::End(_) => {
-                stack.pop();
-                continue;
-            }
-            Event::Eof => break,
-            _ => continue,
-        };
-        let tag = element.name().as_ref().to_string();
-        if stack.len() >= MAX_DEPTH {
-            return Err(error(
-                line,
-                format!("<{tag}> is nested deeper than {MAX_DEPTH} elements"),
-            ));
-        }
-        let map = attributes(element, line)?;
-        let parent = stack.last().map(String::as_str);
-        match (tag.as_str(), parent) {
-            ("fmiModelDescription", None) => root = Some(map),
+    walk(text, |element| {
+        let (tag, map, parent, grandparent, line) = (
+            element.tag,
+            &element.map,
+            element.parent,
+            element.grandparent,
+            element.line,
+        );
+        match (tag, parent) {
+            ("fmiModelDescription", None) => root = Some(map.clone()),
             ("CoSimulation", Some("fmiModelDescription")) => {
                 let model_identifier = map.get("modelIdentifier").cloned().ok_or_else(|| {
-                    error(line, "<CoSimulation> has no modelIdentifier attribute".into())
+                    error(
+                        line,
+                        "<CoSimulation> has no modelIdentifier attribute".into(),
+                    )
                 })?;
                 co_simulation = Some(CoSimulation {
                     model_identifier,
@@ -226,7 +198,9 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                     ),
                 });
             }
-            ("ModelExchange", Some("fmiModelDescription")) => other_interfaces.push("ModelExchange"),
+            ("ModelExchange", Some("fmiModelDescription")) => {
+                other_interfaces.push("ModelExchange")
+            }
             ("ScheduledExecution", Some("fmiModelDescription")) => {
                 other_interfaces.push("ScheduledExecution")
             }
@@ -248,7 +222,10 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
             }
             ("Binary", Some("ModelVariables")) => {
                 binaries.push(map.get("name").cloned().unwrap_or_default());
-                if let Some(vr) = map.get("valueReference").and_then(|v| v.trim().parse::<u32>().ok()) {
+                if let Some(vr) = map
+                    .get("valueReference")
+                    .and_then(|v| v.trim().parse::<u32>().ok())
+                {
                     binary_vrs.insert(vr);
                 }
             }
@@ -320,9 +297,9 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                     line,
                 });
             }
-            ("Dimension", Some(_)) if stack.len() >= 2 && stack[stack.len() - 2] == "ModelVariables" => {
+            ("Dimension", Some(_)) if grandparent == Some("ModelVariables") => {
                 let Some(variable) = declared.last_mut() else {
-                    continue;
+                    return Ok(());
                 };
                 let dimension = match (map.get("start"), map.get("valueReference")) {
                     (Some(start), None) => Ok(start.trim().parse::<usize>().map_err(|_| {
@@ -340,12 +317,14 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                 };
                 variable.dimensions.push(dimension);
             }
-            ("Alias", Some(_)) if stack.len() >= 2 && stack[stack.len() - 2] == "ModelVariables" => {
+            ("Alias", Some(_)) if grandparent == Some("ModelVariables") => {
                 if let (Some(variable), Some(name)) = (declared.last_mut(), map.get("name")) {
-                    variable.aliases.push((name.clone(), map.get("description").cloned()));
+                    variable
+                        .aliases
+                        .push((name.clone(), map.get("description").cloned()));
                 }
             }
-            ("Start", Some(_)) if stack.len() >= 2 && stack[stack.len() - 2] == "ModelVariables" => {
+            ("Start", Some(_)) if grandparent == Some("ModelVariables") => {
                 // String (and Binary) start values, one <Start value> per element
                 if let Some(variable) = declared.last_mut() {
                     let value = map.get("value").cloned().unwrap_or_default();
@@ -359,7 +338,9 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                 let vr = map
                     .get("valueReference")
                     .and_then(|v| v.trim().parse::<u32>().ok())
-                    .ok_or_else(|| error(line, "<Output> needs a valueReference attribute".into()))?;
+                    .ok_or_else(|| {
+                        error(line, "<Output> needs a valueReference attribute".into())
+                    })?;
                 let dependencies = match map.get("dependencies") {
                     None => None,
                     Some(list) => Some(
@@ -375,10 +356,8 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
             }
             _ => {}
         }
-        if !empty {
-            stack.push(tag);
-        }
-    }
+        Ok(())
+    })?;
     let root = root.ok_or(error(1, "no <fmiModelDescription> root element".into()))?;
     let fmi_version = root.get("fmiVersion").cloned().unwrap_or_default();
     let token = root.get("instantiationToken").cloned().ok_or(error(
@@ -420,7 +399,9 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
         }
     }
     // array sizes: a number, or the start value of a structural parameter or constant
-    let size_of = |d: &Declared, dimension: &Result<usize, u32>| -> Result<(usize, String), DescriptionError> {
+    let size_of = |d: &Declared,
+                   dimension: &Result<usize, u32>|
+     -> Result<(usize, String), DescriptionError> {
         match dimension {
             Ok(n) => Ok((*n, n.to_string())),
             Err(vr) => {
@@ -432,7 +413,10 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                 {
                     return Err(error(
                         d.line,
-                        format!("variable {}: its Dimension refers to {}, which is neither a structural parameter nor a constant", d.name, source.name),
+                        format!(
+                            "variable {}: its Dimension refers to {}, which is neither a structural parameter nor a constant",
+                            d.name, source.name
+                        ),
                     ));
                 }
                 let n = source
@@ -440,13 +424,23 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
                     .as_deref()
                     .and_then(|s| s.trim().parse::<usize>().ok())
                     .ok_or_else(|| {
-                        error(d.line, format!("variable {}: the size {} has no start value that is a size", d.name, source.name))
+                        error(
+                            d.line,
+                            format!(
+                                "variable {}: the size {} has no start value that is a size",
+                                d.name, source.name
+                            ),
+                        )
                     })?;
                 Ok((n, source.name.clone()))
             }
         }
     };
-    let mut next_id = declared.iter().map(|d| d.vr).max().map_or(0, |m| m as u64 + 1);
+    let mut next_id = declared
+        .iter()
+        .map(|d| d.vr)
+        .max()
+        .map_or(0, |m| m as u64 + 1);
     let mut variables: Vec<ScalarVariable> = Vec::new();
     let mut places: Vec<Fmi3Place> = Vec::new();
     let mut arrays = Vec::new();
@@ -534,7 +528,10 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
             }
             let subscripts: Vec<String> = subscripts.iter().map(|s| s.to_string()).collect();
             let id = u32::try_from(next_id).map_err(|_| {
-                error(d.line, "too many array elements for 32-bit value references".into())
+                error(
+                    d.line,
+                    "too many array elements for 32-bit value references".into(),
+                )
             })?;
             next_id += 1;
             elements_of.entry(d.vr).or_default().push(variables.len());
@@ -561,10 +558,16 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
         if binary_vrs.contains(&vr) {
             continue;
         }
-        let dependencies =
-            dependencies.map(|list| list.into_iter().filter(|d| !binary_vrs.contains(d)).collect::<Vec<u32>>());
+        let dependencies = dependencies.map(|list| {
+            list.into_iter()
+                .filter(|d| !binary_vrs.contains(d))
+                .collect::<Vec<u32>>()
+        });
         let Some(elements) = elements_of.get(&vr) else {
-            return Err(error(line, format!("<Output valueReference=\"{vr}\"> refers to no variable")));
+            return Err(error(
+                line,
+                format!("<Output valueReference=\"{vr}\"> refers to no variable"),
+            ));
         };
         let dependencies = match dependencies {
             None => None,
@@ -611,7 +614,12 @@ pub struct Fmi3Layout {
 }
 
 impl Fmi3Layout {
-    fn new(variables: &[ScalarVariable], places: Vec<Fmi3Place>, arrays: Vec<ArrayVariable>, binaries: Vec<String>) -> Fmi3Layout {
+    fn new(
+        variables: &[ScalarVariable],
+        places: Vec<Fmi3Place>,
+        arrays: Vec<ArrayVariable>,
+        binaries: Vec<String>,
+    ) -> Fmi3Layout {
         let by_id = variables
             .iter()
             .enumerate()
@@ -664,11 +672,21 @@ mod tests {
         let first = d.variable("trialLearnedOffset[1]").unwrap();
         let last = d.variable("trialLearnedOffset[201]").unwrap();
         assert_eq!(first.kind, VariableType::Real);
-        assert!(first.value_reference > 999_999 && last.value_reference == first.value_reference + 200);
+        assert!(
+            first.value_reference > 999_999 && last.value_reference == first.value_reference + 200
+        );
         // the scalar variables keep their value references
         assert_eq!(d.variable("stimulation").unwrap().value_reference, 10);
-        let stimulation = d.variables.iter().position(|v| v.name == "stimulation").unwrap();
-        let position = d.variables.iter().position(|v| v.name == "position").unwrap();
+        let stimulation = d
+            .variables
+            .iter()
+            .position(|v| v.name == "stimulation")
+            .unwrap();
+        let position = d
+            .variables
+            .iter()
+            .position(|v| v.name == "position")
+            .unwrap();
         let f = d.feedthrough();
         let (_, deps) = f.iter().find(|(o, _)| *o == stimulation).unwrap();
         assert!(deps.contains(&position));
@@ -692,10 +710,16 @@ mod tests {
 <ModelVariables><Float64 name="A" valueReference="3" causality="parameter" variability="tunable" start="1 2 3 4 5 6"><Dimension start="2"/><Dimension start="3"/></Float64></ModelVariables></fmiModelDescription>"#;
         let d = crate::model_description::parse(text).unwrap();
         let names: Vec<&str> = d.variables.iter().map(|v| v.name.as_str()).collect();
-        assert_eq!(names, ["A[1,1]", "A[1,2]", "A[1,3]", "A[2,1]", "A[2,2]", "A[2,3]"]);
+        assert_eq!(
+            names,
+            ["A[1,1]", "A[1,2]", "A[1,3]", "A[2,1]", "A[2,2]", "A[2,3]"]
+        );
         assert_eq!(d.variable("A[2,1]").unwrap().start.as_deref(), Some("4"));
         let bad = text.replace("1 2 3 4 5 6", "1 2");
         let e = crate::model_description::parse(&bad).unwrap_err();
-        assert!(e.message.contains("2 start values for an array of 6"), "{e}");
+        assert!(
+            e.message.contains("2 start values for an array of 6"),
+            "{e}"
+        );
     }
 }

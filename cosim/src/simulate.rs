@@ -131,7 +131,10 @@ fn settable(assignment: &str, v: &ScalarVariable) -> Result<(), Error> {
 }
 
 /// FMI 3.0: the variables (indices) of the array `name`'s elements, in order.
-pub(crate) fn array_elements(d: &crate::model_description::ModelDescription, name: &str) -> Option<Vec<usize>> {
+pub(crate) fn array_elements(
+    d: &crate::model_description::ModelDescription,
+    name: &str,
+) -> Option<Vec<usize>> {
     let layout = d.fmi3.as_ref()?;
     let array = layout.arrays.iter().find(|a| a.name == name)?;
     Some(

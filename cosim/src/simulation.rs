@@ -2,6 +2,7 @@
 //! and initialise them, resolve connections and recorded signals once.
 
 use crate::Error;
+use crate::archive::FmuLibrary;
 use crate::archive::{self, LoadedFmu};
 use crate::master::observer::Progress;
 use crate::master::{
@@ -9,9 +10,8 @@ use crate::master::{
     RunEnd, Slave, SlaveError, StepResult, VariableRef, VariableType,
 };
 use crate::model_description::{Causality, ModelDescription};
-use crate::system::{System, Value};
-use crate::archive::FmuLibrary;
 use crate::model_description3::{Fmi3Place, Fmi3Type};
+use crate::system::{System, Value};
 use fmi_boundary::import::{CallError, FmuInstance, LogSink, StepOutcome};
 use fmi_boundary::import3::{Fmu3Instance, StepReport};
 use std::collections::HashMap;
@@ -88,7 +88,12 @@ fn slave_error(e: CallError) -> SlaveError {
 }
 
 /// One FMI 3.0 value of any numeric type, as the number the master exchanges.
-fn get3(instance: &mut Fmu3Instance, kind: Fmi3Type, vr: u32, n: usize) -> Result<Vec<f64>, CallError> {
+fn get3(
+    instance: &mut Fmu3Instance,
+    kind: Fmi3Type,
+    vr: u32,
+    n: usize,
+) -> Result<Vec<f64>, CallError> {
     macro_rules! read {
         ($get:ident, $t:ty) => {{
             let mut values: Vec<$t> = vec![Default::default(); n];
@@ -128,7 +133,12 @@ fn get3(instance: &mut Fmu3Instance, kind: Fmi3Type, vr: u32, n: usize) -> Resul
 
 /// Write numbers to an FMI 3.0 variable of any numeric type (Integers truncated toward
 /// zero and saturated to the type, Booleans true when nonzero).
-fn set3(instance: &mut Fmi3InstanceRef, kind: Fmi3Type, vr: u32, values: &[f64]) -> Result<(), CallError> {
+fn set3(
+    instance: &mut Fmi3InstanceRef,
+    kind: Fmi3Type,
+    vr: u32,
+    values: &[f64],
+) -> Result<(), CallError> {
     macro_rules! write {
         ($set:ident, $t:ty) => {{
             let converted: Vec<$t> = values.iter().map(|v| *v as $t).collect();
@@ -283,7 +293,11 @@ impl FmuSlave {
 
     /// FMI 3.0's set_value: Err(Err(message)) for a value of the wrong type or range,
     /// Err(Ok(call error)) for a refusal by the FMU.
-    fn set_value3(&mut self, variable: usize, value: &Value) -> Result<(), Result<CallError, String>> {
+    fn set_value3(
+        &mut self,
+        variable: usize,
+        value: &Value,
+    ) -> Result<(), Result<CallError, String>> {
         let v = &self.fmu.description.variables[variable];
         let place = self.place(variable);
         let number = match (place.kind.exchanged(), value) {
@@ -298,9 +312,15 @@ impl FmuSlave {
                         place.kind.name()
                     )));
                 }
-                if matches!(place.kind, Fmi3Type::Int64 | Fmi3Type::Enumeration | Fmi3Type::UInt64) && place.element.is_none() {
+                if matches!(
+                    place.kind,
+                    Fmi3Type::Int64 | Fmi3Type::Enumeration | Fmi3Type::UInt64
+                ) && place.element.is_none()
+                {
                     // exactly, not through a double
-                    let Instance::V3(instance) = &mut self.instance else { unreachable!() };
+                    let Instance::V3(instance) = &mut self.instance else {
+                        unreachable!()
+                    };
                     return match place.kind {
                         Fmi3Type::UInt64 => instance.set_uint64(&[place.vr], &[*x as u64]),
                         _ => instance.set_int64(&[place.vr], &[*x]),
@@ -320,8 +340,12 @@ impl FmuSlave {
                         v.name
                     )));
                 }
-                let Instance::V3(instance) = &mut self.instance else { unreachable!() };
-                return instance.set_string(&[place.vr], &[text.as_str()]).map_err(Ok);
+                let Instance::V3(instance) = &mut self.instance else {
+                    unreachable!()
+                };
+                return instance
+                    .set_string(&[place.vr], &[text.as_str()])
+                    .map_err(Ok);
             }
             _ => {
                 return Err(Err(format!(
@@ -339,7 +363,12 @@ impl FmuSlave {
     /// FMI 3.0: write numbers to the variables with exchange ids `ids` (array elements
     /// through their whole array). `known` is the variable index of a single id, when
     /// the caller has it.
-    fn set_numbers3(&mut self, ids: &[u32], values: &[f64], known: Option<usize>) -> Result<(), CallError> {
+    fn set_numbers3(
+        &mut self,
+        ids: &[u32],
+        values: &[f64],
+        known: Option<usize>,
+    ) -> Result<(), CallError> {
         let fmu = self.fmu.clone();
         let layout = fmu.description.fmi3.as_ref().expect("FMI 3.0");
         let Instance::V3(instance) = &mut self.instance else {
@@ -358,7 +387,10 @@ impl FmuSlave {
             match place.element {
                 None => set3(instance, place.kind, place.vr, &[*value])?,
                 Some((index, count)) => {
-                    let array = self.arrays.entry(place.vr).or_insert_with(|| vec![0.0; count]);
+                    let array = self
+                        .arrays
+                        .entry(place.vr)
+                        .or_insert_with(|| vec![0.0; count]);
                     array[index] = *value;
                     set3(instance, place.kind, place.vr, array)?;
                 }

@@ -70,7 +70,9 @@ pub fn guid<M: Model>() -> String {
 
 /// The FMI 3.0 instantiationToken: as [`guid`], from the FMI 3.0 modelDescription.
 pub fn instantiation_token<M: Model>() -> String {
-    cached_token::<M>(true, || crate::description3::description_with_token::<M>("{}"))
+    cached_token::<M>(true, || {
+        crate::description3::description_with_token::<M>("{}")
+    })
 }
 
 fn cached_token<M: Model>(fmi3: bool, text: impl FnOnce() -> String) -> String {
@@ -107,7 +109,6 @@ pub fn model_description<M: Model>() -> String {
 fn description_with_guid<M: Model>(guid: &str) -> String {
     let defaults = M::default();
     let variables: Vec<&Variable<M>> = fmi2_variables(M::variables()).collect();
-    let experiment = M::default_experiment();
     let mut xml = String::new();
     let w = &mut xml;
     let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
@@ -125,38 +126,7 @@ fn description_with_guid<M: Model>(guid: &str) -> String {
         escape(M::MODEL_IDENTIFIER),
         M::VARIABLE_STEP
     );
-    let _ = writeln!(w, "  <UnitDefinitions>");
-    for unit in M::units() {
-        let exponents: String = unit
-            .exponents
-            .iter()
-            .filter(|(_, e)| *e != 0)
-            .map(|(name, e)| format!(r#" {name}="{e}""#))
-            .collect::<String>()
-            + &if unit.factor != 1.0 {
-                format!(r#" factor="{:?}""#, unit.factor)
-            } else {
-                String::new()
-            };
-        let _ = writeln!(w, r#"    <Unit name="{}">"#, escape(unit.name));
-        let _ = writeln!(w, "      <BaseUnit{exponents}/>");
-        let _ = writeln!(w, "    </Unit>");
-    }
-    let _ = writeln!(w, "  </UnitDefinitions>");
-    let _ = writeln!(w, "  <LogCategories>");
-    for (name, description) in LOG_CATEGORIES {
-        let _ = writeln!(
-            w,
-            r#"    <Category name="{name}" description="{}"/>"#,
-            escape(description)
-        );
-    }
-    let _ = writeln!(w, "  </LogCategories>");
-    let _ = writeln!(
-        w,
-        r#"  <DefaultExperiment startTime="{:?}" stopTime="{:?}" stepSize="{:?}"/>"#,
-        experiment.start_time, experiment.stop_time, experiment.step_size
-    );
+    write_units_categories_experiment::<M>(w, false);
     let _ = writeln!(w, "  <ModelVariables>");
     for (index, variable) in variables.iter().enumerate() {
         let _ = writeln!(w, "    <!-- index {} -->", index + 1);
@@ -257,6 +227,49 @@ fn description_with_guid<M: Model>(guid: &str) -> String {
     let _ = writeln!(w, "  </ModelStructure>");
     let _ = writeln!(w, "</fmiModelDescription>");
     xml
+}
+
+/// UnitDefinitions (with display units when `display_units`: FMI 3.0), LogCategories and
+/// DefaultExperiment: the same in both versions' modelDescriptions.
+pub(crate) fn write_units_categories_experiment<M: Model>(w: &mut String, display_units: bool) {
+    let experiment = M::default_experiment();
+    let _ = writeln!(w, "  <UnitDefinitions>");
+    for unit in M::units() {
+        let mut base: String = unit
+            .exponents
+            .iter()
+            .filter(|(_, e)| *e != 0)
+            .map(|(name, e)| format!(r#" {name}="{e}""#))
+            .collect();
+        if unit.factor != 1.0 {
+            let _ = write!(base, r#" factor="{:?}""#, unit.factor);
+        }
+        let _ = writeln!(w, r#"    <Unit name="{}">"#, escape(unit.name));
+        let _ = writeln!(w, "      <BaseUnit{base}/>");
+        if let (true, Some((name, factor))) = (display_units, unit.display) {
+            let _ = writeln!(
+                w,
+                r#"      <DisplayUnit name="{}" factor="{factor:?}"/>"#,
+                escape(name)
+            );
+        }
+        let _ = writeln!(w, "    </Unit>");
+    }
+    let _ = writeln!(w, "  </UnitDefinitions>");
+    let _ = writeln!(w, "  <LogCategories>");
+    for (name, description) in LOG_CATEGORIES {
+        let _ = writeln!(
+            w,
+            r#"    <Category name="{name}" description="{}"/>"#,
+            escape(description)
+        );
+    }
+    let _ = writeln!(w, "  </LogCategories>");
+    let _ = writeln!(
+        w,
+        r#"  <DefaultExperiment startTime="{:?}" stopTime="{:?}" stepSize="{:?}"/>"#,
+        experiment.start_time, experiment.stop_time, experiment.step_size
+    );
 }
 
 /// Check a variable table for mistakes that would make an invalid FMU: duplicate

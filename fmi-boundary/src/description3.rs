@@ -5,7 +5,9 @@
 //! carry (arrays sized by a structural parameter), display units, and the independent
 //! variable `time` that FMI 3.0 asks every FMU to declare.
 
-use crate::description::{LOG_CATEGORIES, escape, initial, instantiation_token, start_text};
+use crate::description::{
+    escape, initial, instantiation_token, start_text, write_units_categories_experiment,
+};
 use crate::model::{Access, Causality, Model, Variability, Variable};
 use std::fmt::Write;
 
@@ -23,7 +25,6 @@ pub fn model_description<M: Model>() -> String {
 pub(crate) fn description_with_token<M: Model>(token: &str) -> String {
     let defaults = M::default();
     let variables = M::variables();
-    let experiment = M::default_experiment();
     let mut xml = String::new();
     let w = &mut xml;
     let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
@@ -41,43 +42,7 @@ pub(crate) fn description_with_token<M: Model>(token: &str) -> String {
         escape(M::MODEL_IDENTIFIER),
         M::VARIABLE_STEP
     );
-    let _ = writeln!(w, "  <UnitDefinitions>");
-    for unit in M::units() {
-        let mut base: String = unit
-            .exponents
-            .iter()
-            .filter(|(_, e)| *e != 0)
-            .map(|(name, e)| format!(r#" {name}="{e}""#))
-            .collect();
-        if unit.factor != 1.0 {
-            let _ = write!(base, r#" factor="{:?}""#, unit.factor);
-        }
-        let _ = writeln!(w, r#"    <Unit name="{}">"#, escape(unit.name));
-        let _ = writeln!(w, "      <BaseUnit{base}/>");
-        if let Some((name, factor)) = unit.display {
-            let _ = writeln!(
-                w,
-                r#"      <DisplayUnit name="{}" factor="{factor:?}"/>"#,
-                escape(name)
-            );
-        }
-        let _ = writeln!(w, "    </Unit>");
-    }
-    let _ = writeln!(w, "  </UnitDefinitions>");
-    let _ = writeln!(w, "  <LogCategories>");
-    for (name, description) in LOG_CATEGORIES {
-        let _ = writeln!(
-            w,
-            r#"    <Category name="{name}" description="{}"/>"#,
-            escape(description)
-        );
-    }
-    let _ = writeln!(w, "  </LogCategories>");
-    let _ = writeln!(
-        w,
-        r#"  <DefaultExperiment startTime="{:?}" stopTime="{:?}" stepSize="{:?}"/>"#,
-        experiment.start_time, experiment.stop_time, experiment.step_size
-    );
+    write_units_categories_experiment::<M>(w, true);
     let _ = writeln!(w, "  <ModelVariables>");
     let _ = writeln!(
         w,

@@ -202,6 +202,30 @@ extern "C" fn fmi_boundary_log_sink(
     });
 }
 
+/// Open the shared library at `path` and check that it exports every `required`
+/// function, naming those it lacks (both API versions load this way).
+pub(crate) fn open_checked(
+    path: &Path,
+    required: &[&str],
+) -> Result<libloading::Library, LoadError> {
+    let library = unsafe { libloading::Library::new(path) }.map_err(|e| LoadError::Open {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let missing: Vec<String> = required
+        .iter()
+        .filter(|name| unsafe { library.get::<*const c_void>(name.as_bytes()) }.is_err())
+        .map(|s| s.to_string())
+        .collect();
+    if !missing.is_empty() {
+        return Err(LoadError::MissingSymbols {
+            path: path.to_path_buf(),
+            symbols: missing,
+        });
+    }
+    Ok(library)
+}
+
 /// A loaded FMU shared library.
 pub struct Library {
     binding: Fmi2Binding,
@@ -211,21 +235,7 @@ pub struct Library {
 impl Library {
     /// Load `path` and check that every [`REQUIRED_SYMBOLS`] is exported.
     pub fn load(path: &Path) -> Result<Arc<Library>, LoadError> {
-        let library = unsafe { libloading::Library::new(path) }.map_err(|e| LoadError::Open {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        let missing: Vec<String> = REQUIRED_SYMBOLS
-            .iter()
-            .filter(|name| unsafe { library.get::<*const c_void>(name.as_bytes()) }.is_err())
-            .map(|s| s.to_string())
-            .collect();
-        if !missing.is_empty() {
-            return Err(LoadError::MissingSymbols {
-                path: path.to_path_buf(),
-                symbols: missing,
-            });
-        }
+        let library = open_checked(path, REQUIRED_SYMBOLS)?;
         let binding =
             unsafe { Fmi2Binding::from_library(library) }.map_err(|e| LoadError::Open {
                 path: path.to_path_buf(),

@@ -47,21 +47,7 @@ pub struct Library3 {
 impl Library3 {
     /// Load `path` and check that every [`REQUIRED_SYMBOLS`] is exported.
     pub fn load(path: &Path) -> Result<Arc<Library3>, LoadError> {
-        let library = unsafe { libloading::Library::new(path) }.map_err(|e| LoadError::Open {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-        let missing: Vec<String> = REQUIRED_SYMBOLS
-            .iter()
-            .filter(|name| unsafe { library.get::<*const c_void>(name.as_bytes()) }.is_err())
-            .map(|s| s.to_string())
-            .collect();
-        if !missing.is_empty() {
-            return Err(LoadError::MissingSymbols {
-                path: path.to_path_buf(),
-                symbols: missing,
-            });
-        }
+        let library = crate::import::open_checked(path, REQUIRED_SYMBOLS)?;
         let binding =
             unsafe { Fmi3Binding::from_library(library) }.map_err(|e| LoadError::Open {
                 path: path.to_path_buf(),
@@ -237,9 +223,9 @@ impl Fmu3Instance {
             )
         };
         if instance.is_null() {
-            return Err(fail(environment.sink.take_last_error().unwrap_or_else(|| {
-                "fmi3InstantiateCoSimulation returned NULL".into()
-            })));
+            return Err(fail(environment.sink.take_last_error().unwrap_or_else(
+                || "fmi3InstantiateCoSimulation returned NULL".into(),
+            )));
         }
         Ok(Fmu3Instance {
             library,
@@ -301,8 +287,20 @@ impl Fmu3Instance {
         call!(self, fmi3Reset)
     }
 
-    numbers!(get_float64, set_float64, f64, fmi3GetFloat64, fmi3SetFloat64);
-    numbers!(get_float32, set_float32, f32, fmi3GetFloat32, fmi3SetFloat32);
+    numbers!(
+        get_float64,
+        set_float64,
+        f64,
+        fmi3GetFloat64,
+        fmi3SetFloat64
+    );
+    numbers!(
+        get_float32,
+        set_float32,
+        f32,
+        fmi3GetFloat32,
+        fmi3SetFloat32
+    );
     numbers!(get_int8, set_int8, i8, fmi3GetInt8, fmi3SetInt8);
     numbers!(get_uint8, set_uint8, u8, fmi3GetUInt8, fmi3SetUInt8);
     numbers!(get_int16, set_int16, i16, fmi3GetInt16, fmi3SetInt16);

@@ -274,8 +274,10 @@ impl<M> Variable<M> {
     /// A row that exists in FMI 3.0 only (arrays, UInt64, structural parameters): the
     /// FMI 2.0 modelDescription and export layer leave it out.
     pub fn fmi3_only(&self) -> bool {
-        matches!(self.access, Access::UInt64 { .. } | Access::RealArray { .. })
-            || self.causality == Causality::StructuralParameter
+        matches!(
+            self.access,
+            Access::UInt64 { .. } | Access::RealArray { .. }
+        ) || self.causality == Causality::StructuralParameter
     }
 
     /// The structural parameter that sizes this array variable, if it is one.
@@ -309,7 +311,9 @@ impl<M> Variable<M> {
 }
 
 /// The FMI 2.0 rows of a table: every row but the FMI 3.0-only ones.
-pub fn fmi2_variables<M>(variables: &'static [Variable<M>]) -> impl Iterator<Item = &'static Variable<M>> {
+pub fn fmi2_variables<M>(
+    variables: &'static [Variable<M>],
+) -> impl Iterator<Item = &'static Variable<M>> {
     variables.iter().filter(|v| !v.fmi3_only())
 }
 

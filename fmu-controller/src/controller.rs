@@ -475,7 +475,9 @@ impl Runtime {
                 ));
             }
             if let Some(bad) = values.iter().find(|v| !v.is_finite()) {
-                return Err(format!("parameter {name} holds {bad}: expected finite values"));
+                return Err(format!(
+                    "parameter {name} holds {bad}: expected finite values"
+                ));
             }
         }
         if let Some(bad) = p.initial_constraint_profile.iter().find(|v| **v < 0.0) {
@@ -493,7 +495,10 @@ impl Runtime {
         let rule = UpdateRule::from_index(p.constraint_update);
         let (constraint, pending_limit) = if carried_constraint {
             // a previous session's constraint, carried on as it was
-            let level = p.initial_constraint_profile.iter().fold(0.0f64, |m, v| m.max(*v));
+            let level = p
+                .initial_constraint_profile
+                .iter()
+                .fold(0.0f64, |m, v| m.max(*v));
             let initial = if p.initial_constraint > 0.0 {
                 p.initial_constraint
             } else {
@@ -504,21 +509,20 @@ impl Runtime {
             c.profile.copy_from_slice(&p.initial_constraint_profile);
             (Some(c), None)
         } else {
-            match (p.velocity_limit > 0.0, p.initial_constraint > 0.0)
-        {
-            (true, true) => (
-                Some(VelocityConstraint::new(
-                    rule,
-                    p.psi,
-                    p.velocity_limit,
-                    p.initial_constraint,
-                    samples,
-                )),
-                None,
-            ),
-            (true, false) => (None, Some(p.velocity_limit)),
-            _ => (None, None),
-        }
+            match (p.velocity_limit > 0.0, p.initial_constraint > 0.0) {
+                (true, true) => (
+                    Some(VelocityConstraint::new(
+                        rule,
+                        p.psi,
+                        p.velocity_limit,
+                        p.initial_constraint,
+                        samples,
+                    )),
+                    None,
+                ),
+                (true, false) => (None, Some(p.velocity_limit)),
+                _ => (None, None),
+            }
         };
         let mut runtime = Runtime {
             line,
@@ -730,12 +734,18 @@ impl FesController {
 
     /// FMI 3.0 `initialLearnedOffset` as set, zeros (samplesPerTrial of them) where not.
     pub fn initial_learned_offset(&self) -> &[f64] {
-        initial_or_zeros(&self.parameters.initial_learned_offset, self.samples_per_trial())
+        initial_or_zeros(
+            &self.parameters.initial_learned_offset,
+            self.samples_per_trial(),
+        )
     }
 
     /// FMI 3.0 `initialConstraintProfile` as set, zeros where not.
     pub fn initial_constraint_profile(&self) -> &[f64] {
-        initial_or_zeros(&self.parameters.initial_constraint_profile, self.samples_per_trial())
+        initial_or_zeros(
+            &self.parameters.initial_constraint_profile,
+            self.samples_per_trial(),
+        )
     }
 
     pub fn identified_velocity_limit(&self) -> f64 {

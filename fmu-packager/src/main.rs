@@ -56,7 +56,9 @@ fn main() -> Result<()> {
             std::fs::write(&path, (spec.model_description)())?;
             println!("wrote {}", path.display());
             std::fs::create_dir_all(dir.join("fmi3"))?;
-            let path = dir.join("fmi3").join(format!("{}.xml", spec.model_identifier));
+            let path = dir
+                .join("fmi3")
+                .join(format!("{}.xml", spec.model_identifier));
             std::fs::write(&path, (spec.model_description_fmi3)())?;
             println!("wrote {}", path.display());
             continue;
@@ -66,7 +68,10 @@ fn main() -> Result<()> {
             (FmiVersion::V3, arguments.out.join("fmi3")),
         ] {
             let fmu = fmu_packager::package_version(&spec, version, &binaries, &out)?;
-            let platforms: Vec<&str> = binaries.iter().map(|(p, _)| p.folder_for(version)).collect();
+            let platforms: Vec<&str> = binaries
+                .iter()
+                .map(|(p, _)| p.folder_for(version))
+                .collect();
             println!("packaged {} ({})", fmu.display(), platforms.join(", "));
         }
     }

@@ -43,8 +43,14 @@ fn variable_tables_are_consistent() {
     );
     use fmi_boundary::description3::check_table as check_fmi3;
     assert_eq!(check_fmi3::<fes_plant::FesPlant>(), Vec::<String>::new());
-    assert_eq!(check_fmi3::<fes_controller::FesController>(), Vec::<String>::new());
-    assert_eq!(check_fmi3::<fes_stimulator::FesStimulator>(), Vec::<String>::new());
+    assert_eq!(
+        check_fmi3::<fes_controller::FesController>(),
+        Vec::<String>::new()
+    );
+    assert_eq!(
+        check_fmi3::<fes_stimulator::FesStimulator>(),
+        Vec::<String>::new()
+    );
 }
 
 /// The FMI 2.0 modelDescription leaves out exactly the FMI 3.0-only rows, and the FMI
@@ -58,7 +64,11 @@ fn both_versions_come_from_one_table() {
     for v in table {
         let in_fmi2 = fmi2.contains(&format!("name=\"{}\"", v.name));
         assert_eq!(in_fmi2, !v.fmi3_only(), "{} in the FMI 2.0 file", v.name);
-        assert!(fmi3.contains(&format!("name=\"{}\"", v.name)), "{} in the FMI 3.0 file", v.name);
+        assert!(
+            fmi3.contains(&format!("name=\"{}\"", v.name)),
+            "{} in the FMI 3.0 file",
+            v.name
+        );
     }
     assert!(fmi3.contains(r#"<Dimension valueReference="30"/>"#));
     assert!(fmi3.contains(r#"name="time" valueReference="999999" causality="independent""#));

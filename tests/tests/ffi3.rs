@@ -6,7 +6,9 @@ use fmi_boundary::import::Status;
 use fmi_boundary::import3::Fmu3Instance;
 use integration_tests::*;
 
-fn text(messages: &std::sync::Arc<std::sync::Mutex<Vec<fmi_boundary::import::LogMessage>>>) -> String {
+fn text(
+    messages: &std::sync::Arc<std::sync::Mutex<Vec<fmi_boundary::import::LogMessage>>>,
+) -> String {
     messages
         .lock()
         .unwrap()
@@ -22,7 +24,12 @@ const TRIAL_CONSTRAINT: u32 = 32;
 const INITIAL_LEARNED_OFFSET: u32 = 130;
 const TIME: u32 = 999_999;
 
-fn initialised(name: &str) -> (Fmu3Instance, std::sync::Arc<std::sync::Mutex<Vec<fmi_boundary::import::LogMessage>>>) {
+fn initialised(
+    name: &str,
+) -> (
+    Fmu3Instance,
+    std::sync::Arc<std::sync::Mutex<Vec<fmi_boundary::import::LogMessage>>>,
+) {
     let (mut c, messages) = instantiate3(name, "c");
     c.setup_experiment(0.0, None);
     c.enter_initialization_mode().unwrap();
@@ -49,14 +56,23 @@ fn the_state_machine_refuses_out_of_order_calls_and_reset_recovers() {
     c.enter_initialization_mode().unwrap();
     c.exit_initialization_mode().unwrap();
     let report = c.do_step(0.0, 0.05).unwrap();
-    assert!(!report.discarded && !report.terminate_simulation && !report.early_return && !report.event_handling_needed);
+    assert!(
+        !report.discarded
+            && !report.terminate_simulation
+            && !report.early_return
+            && !report.event_handling_needed
+    );
     assert_eq!(report.last_successful_time, 0.05);
     // time, the independent variable, is the communication point
     let mut t = [0.0];
     c.get_float64(&[TIME], &mut t).unwrap();
     assert_eq!(t[0], 0.05);
     assert!(c.set_float64(&[TIME], &[1.0]).is_err());
-    assert!(text(&messages).contains("time (value reference 999999) cannot be set"), "{}", text(&messages));
+    assert!(
+        text(&messages).contains("time (value reference 999999) cannot be set"),
+        "{}",
+        text(&messages)
+    );
 }
 
 #[test]
@@ -65,17 +81,33 @@ fn types_counts_and_ranges_are_checked() {
     // a Float64 variable read as Int32, an unknown value reference, a wrong count
     let mut i = [0i32];
     assert!(c.get_int32(&[vr::STIMULATION], &mut i).is_err());
-    assert!(text(&messages).contains("value reference 10 is a Float64 variable (stimulation), not Int32"), "{}", text(&messages));
+    assert!(
+        text(&messages)
+            .contains("value reference 10 is a Float64 variable (stimulation), not Int32"),
+        "{}",
+        text(&messages)
+    );
     c.reset().unwrap();
     c.enter_initialization_mode().unwrap();
     let mut two = [0.0; 2];
     assert!(c.get_float64(&[vr::STIMULATION], &mut two).is_err());
-    assert!(text(&messages).contains("hold 1 values but nValues is 2"), "{}", text(&messages));
+    assert!(
+        text(&messages).contains("hold 1 values but nValues is 2"),
+        "{}",
+        text(&messages)
+    );
     c.reset().unwrap();
     assert!(c.set_float64(&[vr::MAX_STIMULATION], &[-1.0]).is_err());
-    assert!(text(&messages).contains("maxStimulation = -1 is refused"), "{}", text(&messages));
+    assert!(
+        text(&messages).contains("maxStimulation = -1 is refused"),
+        "{}",
+        text(&messages)
+    );
     c.reset().unwrap();
-    assert!(c.set_float64(&[vr::CONTROLLER_POSITION], &[f64::NAN]).is_err());
+    assert!(
+        c.set_float64(&[vr::CONTROLLER_POSITION], &[f64::NAN])
+            .is_err()
+    );
     // types the model has none of: fmi3OK for none, an error naming the first otherwise
     c.reset().unwrap();
     c.enter_initialization_mode().unwrap();
@@ -83,7 +115,11 @@ fn types_counts_and_ranges_are_checked() {
     c.get_int64(&[], &mut none).unwrap();
     let mut one = [0i64];
     assert!(c.get_int64(&[vr::TRIAL], &mut one).is_err());
-    assert!(text(&messages).contains("value reference 16 is a Int32 variable (trial), not Int64"), "{}", text(&messages));
+    assert!(
+        text(&messages).contains("value reference 16 is a Int32 variable (trial), not Int64"),
+        "{}",
+        text(&messages)
+    );
 }
 
 #[test]
@@ -98,10 +134,16 @@ fn arrays_are_read_and_set_whole_sized_by_the_structural_parameter() {
     c.exit_initialization_mode().unwrap();
     // two arrays and a scalar in one call: 201 + 201 + 1 values
     let mut values = vec![0.0; 403];
-    c.get_float64(&[TRIAL_LEARNED_OFFSET, TRIAL_CONSTRAINT, vr::LEARNED_OFFSET], &mut values)
-        .unwrap();
+    c.get_float64(
+        &[TRIAL_LEARNED_OFFSET, TRIAL_CONSTRAINT, vr::LEARNED_OFFSET],
+        &mut values,
+    )
+    .unwrap();
     assert_eq!(&values[..201], offset.as_slice());
-    assert!(values[201..402].iter().all(|v| *v == 0.0), "no constraint before trial 0 ends");
+    assert!(
+        values[201..402].iter().all(|v| *v == 0.0),
+        "no constraint before trial 0 ends"
+    );
     assert_eq!(values[402], offset[0]);
     // after one trial (201 points) the learned offset moved from the initial one
     for k in 0..201 {
@@ -113,21 +155,26 @@ fn arrays_are_read_and_set_whole_sized_by_the_structural_parameter() {
     assert_ne!(after, offset);
     let mut constraint = vec![0.0; 201];
     c.get_float64(&[TRIAL_CONSTRAINT], &mut constraint).unwrap();
-    assert!(constraint.iter().all(|v| *v > 0.0 && *v == constraint[0]), "the peak rule's level at every sample");
+    assert!(
+        constraint.iter().all(|v| *v > 0.0 && *v == constraint[0]),
+        "the peak rule's level at every sample"
+    );
 }
 
 #[test]
 fn the_fmu_state_round_trips_and_an_fmi2_state_is_refused() {
     let (mut c, messages) = initialised("FesController");
     for k in 0..250 {
-        c.set_float64(&[vr::CONTROLLER_POSITION], &[0.001 * k as f64]).unwrap();
+        c.set_float64(&[vr::CONTROLLER_POSITION], &[0.001 * k as f64])
+            .unwrap();
         c.do_step(k as f64 * 0.05, 0.05).unwrap();
     }
     let state = c.get_state().unwrap();
     let bytes = c.serialize_state(&state).unwrap();
     let mut expected = Vec::new();
     for k in 250..450 {
-        c.set_float64(&[vr::CONTROLLER_POSITION], &[0.001 * k as f64]).unwrap();
+        c.set_float64(&[vr::CONTROLLER_POSITION], &[0.001 * k as f64])
+            .unwrap();
         let mut s = [0.0];
         c.get_float64(&[vr::STIMULATION], &mut s).unwrap();
         expected.push(s[0]);
@@ -137,7 +184,9 @@ fn the_fmu_state_round_trips_and_an_fmi2_state_is_refused() {
     let restored = other.deserialize_state(&bytes).unwrap();
     other.set_state(&restored).unwrap();
     for (j, k) in (250..450).enumerate() {
-        other.set_float64(&[vr::CONTROLLER_POSITION], &[0.001 * k as f64]).unwrap();
+        other
+            .set_float64(&[vr::CONTROLLER_POSITION], &[0.001 * k as f64])
+            .unwrap();
         let mut s = [0.0];
         other.get_float64(&[vr::STIMULATION], &mut s).unwrap();
         assert_eq!(s[0], expected[j], "point {k}");
@@ -153,7 +202,11 @@ fn the_fmu_state_round_trips_and_an_fmi2_state_is_refused() {
     let saved = two.get_state().unwrap();
     let fmi2_bytes = two.serialize_state(&saved).unwrap();
     assert!(c.deserialize_state(&fmi2_bytes).is_err());
-    assert!(text(&messages).contains("an FMI 2.0 state cannot be restored into an FMI 3.0 instance"), "{}", text(&messages));
+    assert!(
+        text(&messages).contains("an FMI 2.0 state cannot be restored into an FMI 3.0 instance"),
+        "{}",
+        text(&messages)
+    );
 }
 
 #[test]
@@ -173,13 +226,34 @@ fn foreign_instances_and_null_pointers_are_refused_without_a_crash() {
         let get2 = binding2.fmi2GetReal.as_ref().unwrap();
         assert_eq!(get2(instance3, vr.as_ptr(), 1, value.as_mut_ptr()), 3);
         // null and dangling instances
-        assert_eq!(get3(std::ptr::null_mut(), vr.as_ptr(), 1, value.as_mut_ptr(), 1), 3);
-        assert_eq!(get3(0x1000 as *mut _, vr.as_ptr(), 1, value.as_mut_ptr(), 1), 3);
+        assert_eq!(
+            get3(std::ptr::null_mut(), vr.as_ptr(), 1, value.as_mut_ptr(), 1),
+            3
+        );
+        assert_eq!(
+            get3(0x1000 as *mut _, vr.as_ptr(), 1, value.as_mut_ptr(), 1),
+            3
+        );
         // null arrays announced to hold values
-        assert_eq!(get3(instance3, std::ptr::null(), 1, value.as_mut_ptr(), 1), 3);
+        assert_eq!(
+            get3(instance3, std::ptr::null(), 1, value.as_mut_ptr(), 1),
+            3
+        );
         let step = binding3.fmi3DoStep.as_ref().unwrap();
         let (mut a, mut b, mut d, mut t) = (false, false, false, 0.0);
-        assert_eq!(step(instance3, 0.0, 0.05, true, &mut a, &mut b, std::ptr::null_mut(), &mut t), 3);
+        assert_eq!(
+            step(
+                instance3,
+                0.0,
+                0.05,
+                true,
+                &mut a,
+                &mut b,
+                std::ptr::null_mut(),
+                &mut t
+            ),
+            3
+        );
         let _ = (&mut d,);
         // Model Exchange is refused: NULL, never a half-made instance
         let me = binding3.fmi3InstantiateModelExchange.as_ref().unwrap();
@@ -208,8 +282,16 @@ fn the_fmi3_api_gives_the_fmi2_series_of_the_same_binary() {
     let (mut y3, mut y2) = (0.0f64, 0.0f64);
     for k in 0..(3 * 201) {
         let t = k as f64 * 0.05;
-        c3.set_float64(&[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY], &[y3, 0.0]).unwrap();
-        c2.set_real(&[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY], &[y2, 0.0]).unwrap();
+        c3.set_float64(
+            &[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY],
+            &[y3, 0.0],
+        )
+        .unwrap();
+        c2.set_real(
+            &[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY],
+            &[y2, 0.0],
+        )
+        .unwrap();
         let (mut s3, mut s2) = ([0.0], [0.0]);
         c3.get_float64(&[vr::STIMULATION], &mut s3).unwrap();
         c2.get_real(&[vr::STIMULATION], &mut s2).unwrap();

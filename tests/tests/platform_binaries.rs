@@ -288,14 +288,21 @@ fn every_fmi3_archive_has_the_same_binaries_under_platform_tuples_exporting_ever
         let fmi3 = archive_entries(&format!("fmi3/{model}"));
         for platform in &PLATFORMS {
             let name2 = format!("binaries/{}/{model}{}", platform.folder, platform.suffix);
-            let name3 = format!("binaries/{}/{model}{}", fmi3_folder(platform.folder), platform.suffix);
+            let name3 = format!(
+                "binaries/{}/{model}{}",
+                fmi3_folder(platform.folder),
+                platform.suffix
+            );
             let bytes = &fmi3
                 .iter()
                 .find(|(n, _)| *n == name3)
                 .unwrap_or_else(|| panic!("fmi3/{model}.fmu has no {name3}"))
                 .1;
             let same = &fmi2.iter().find(|(n, _)| *n == name2).unwrap().1;
-            assert!(bytes == same, "fmi3/{model}.fmu {name3} is not the binary of {model}.fmu");
+            assert!(
+                bytes == same,
+                "fmi3/{model}.fmu {name3} is not the binary of {model}.fmu"
+            );
             let file = object::File::parse(bytes.as_slice()).unwrap();
             let exports: BTreeSet<String> = file
                 .exports()
@@ -308,7 +315,10 @@ fn every_fmi3_archive_has_the_same_binaries_under_platform_tuples_exporting_ever
                 .copied()
                 .filter(|f| !exports.contains(*f))
                 .collect();
-            assert!(missing.is_empty(), "fmi3/{model}.fmu {name3} does not export {missing:?}");
+            assert!(
+                missing.is_empty(),
+                "fmi3/{model}.fmu {name3} does not export {missing:?}"
+            );
         }
         let names: BTreeSet<&str> = fmi3.iter().map(|(n, _)| n.as_str()).collect();
         for required in [
@@ -316,11 +326,17 @@ fn every_fmi3_archive_has_the_same_binaries_under_platform_tuples_exporting_ever
             "documentation/diagram.svg",
             "documentation/licenses/license.txt",
         ] {
-            assert!(names.contains(required), "fmi3/{model}.fmu has no {required}");
+            assert!(
+                names.contains(required),
+                "fmi3/{model}.fmu has no {required}"
+            );
         }
     }
     for (model, generated) in [
-        ("FesPlant", fmi_boundary::description3::model_description::<fes_plant::FesPlant>()),
+        (
+            "FesPlant",
+            fmi_boundary::description3::model_description::<fes_plant::FesPlant>(),
+        ),
         (
             "FesController",
             fmi_boundary::description3::model_description::<fes_controller::FesController>(),
@@ -331,8 +347,16 @@ fn every_fmi3_archive_has_the_same_binaries_under_platform_tuples_exporting_ever
         ),
     ] {
         let entries = archive_entries(&format!("fmi3/{model}"));
-        let description = &entries.iter().find(|(n, _)| n == "modelDescription.xml").unwrap().1;
-        assert_eq!(String::from_utf8_lossy(description), generated, "fmi3/{model}.fmu: modelDescription.xml");
+        let description = &entries
+            .iter()
+            .find(|(n, _)| n == "modelDescription.xml")
+            .unwrap()
+            .1;
+        assert_eq!(
+            String::from_utf8_lossy(description),
+            generated,
+            "fmi3/{model}.fmu: modelDescription.xml"
+        );
     }
 }
 

@@ -48,7 +48,7 @@ pub unsafe fn instantiate<M: Model>(
             time: 0.0,
             terminate_requested: false,
             index,
-            snapshots: HashSet::new(),
+            snapshots: Snapshots::new(),
             events: Events::default(),
             strings_out: Vec::new(),
         };
@@ -95,9 +95,7 @@ pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
         if registry::FMI2.remove(c as usize) {
             let mut instance = unsafe { Box::from_raw(c as *mut ModelInstance<M>) };
             instance.model.change(|m| m.release());
-            for snapshot in &instance.snapshots {
-                drop(unsafe { Box::from_raw(*snapshot as *mut Snapshot<M>) });
-            }
+            // the instance's FMU states are freed with it
         }
     })
 }
@@ -217,39 +215,23 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
         if state.is_null() {
             return Err("fmi2GetFMUstate: FMUstate is a null pointer".into());
         }
-        let existing = unsafe { *state } as usize;
         let snapshot = instance.snapshot();
-        if existing != 0 && instance.snapshots.contains(&existing) {
-            unsafe { *(existing as *mut Snapshot<M>) = snapshot };
-        } else {
-            let pointer = Box::into_raw(Box::new(snapshot));
-            instance.snapshots.insert(pointer as usize);
-            unsafe { *state = pointer as fmi2FMUstate };
-        }
+        let address = instance
+            .snapshots
+            .keep(unsafe { *state } as usize, snapshot);
+        unsafe { *state = address as fmi2FMUstate };
         Ok(OK)
     })
-}
-
-pub(crate) fn known_snapshot<M: Model>(
-    instance: &ModelInstance<M>,
-    state: fmi2FMUstate,
-    function: &str,
-) -> Result<usize, String> {
-    let address = state as usize;
-    if address == 0 || !instance.snapshots.contains(&address) {
-        return Err(format!(
-            "{function}: the FMUstate was not created by this instance or was already freed"
-        ));
-    }
-    Ok(address)
 }
 
 /// # Safety
 /// FMI 2.0 pointers.
 pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     enter::<M>(c, Function::FmuState, |instance| {
-        let address = known_snapshot(instance, state, "fmi2SetFMUstate")?;
-        let snapshot = unsafe { &*(address as *const Snapshot<M>) }.clone();
+        let snapshot = instance
+            .snapshots
+            .get(state as usize, "fmi2SetFMUstate")?
+            .clone();
         instance.restore(&snapshot);
         Ok(OK)
     })
@@ -262,22 +244,12 @@ pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstat
         if state.is_null() || unsafe { *state }.is_null() {
             return Ok(OK);
         }
-        let address = known_snapshot(instance, unsafe { *state }, "fmi2FreeFMUstate")?;
-        instance.snapshots.remove(&address);
-        drop(unsafe { Box::from_raw(address as *mut Snapshot<M>) });
+        instance
+            .snapshots
+            .free(unsafe { *state } as usize, "fmi2FreeFMUstate")?;
         unsafe { *state = std::ptr::null_mut() };
         Ok(OK)
     })
-}
-
-pub(crate) fn serialize<M: Model>(
-    instance: &ModelInstance<M>,
-    state: fmi2FMUstate,
-    function: &str,
-) -> Result<Vec<u8>, String> {
-    let address = known_snapshot(instance, state, function)?;
-    let snapshot = unsafe { &*(address as *const Snapshot<M>) };
-    serde_json::to_vec(snapshot).map_err(|e| format!("{function}: {e}"))
 }
 
 /// # Safety
@@ -291,7 +263,9 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
         if size.is_null() {
             return Err("fmi2SerializedFMUstateSize: size is a null pointer".into());
         }
-        let bytes = serialize(instance, state, "fmi2SerializedFMUstateSize")?;
+        let bytes = instance
+            .snapshots
+            .serialize(state as usize, "fmi2SerializedFMUstateSize")?;
         unsafe { *size = bytes.len() };
         Ok(OK)
     })
@@ -306,7 +280,9 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     size: usize,
 ) -> fmi2Status {
     enter::<M>(c, Function::FmuState, |instance| {
-        let bytes = serialize(instance, state, "fmi2SerializeFMUstate")?;
+        let bytes = instance
+            .snapshots
+            .serialize(state as usize, "fmi2SerializeFMUstate")?;
         if size < bytes.len() {
             return Err(format!(
                 "fmi2SerializeFMUstate: expected a buffer of at least {} bytes but size was {size}",
@@ -333,50 +309,19 @@ pub unsafe fn de_serialize_fmu_state<M: Model>(
             return Err("fmi2DeSerializeFMUstate: FMUstate is a null pointer".into());
         }
         let bytes = unsafe { slice(serialized_state as *const u8, size, "serializedState") }?;
-        let header: SnapshotHeader = serde_json::from_slice(bytes).map_err(|e| {
-            format!(
-                "fmi2DeSerializeFMUstate: not a serialized {} state: {e}",
-                M::MODEL_NAME
-            )
-        })?;
-        if header.format_version != Some(SNAPSHOT_FORMAT) {
-            return Err(format!(
-                "fmi2DeSerializeFMUstate: the serialized state has format version {}, this FMU reads version {SNAPSHOT_FORMAT}",
-                header
-                    .format_version
-                    .map_or("(none)".to_string(), |v| v.to_string())
-            ));
-        }
-        if header.guid.is_some()
-            && header.guid.as_deref()
-                == Some(crate::description::instantiation_token::<M>().as_str())
-        {
-            return Err(
-                "fmi2DeSerializeFMUstate: it is a state of this model's FMI 3.0 API: an FMI 3.0 state cannot be restored into an FMI 2.0 instance"
-                    .into(),
-            );
-        }
-        let snapshot: Snapshot<M> = serde_json::from_slice(bytes).map_err(|e| {
-            format!(
-                "fmi2DeSerializeFMUstate: not a serialized {} state: {e}",
-                M::MODEL_NAME
-            )
-        })?;
-        if snapshot.guid != crate::description::guid::<M>() {
-            return Err(format!(
-                "fmi2DeSerializeFMUstate: the state belongs to GUID {}, expected {}",
-                snapshot.guid,
-                crate::description::guid::<M>()
-            ));
-        }
-        let existing = unsafe { *state } as usize;
-        if existing != 0 && instance.snapshots.contains(&existing) {
-            unsafe { *(existing as *mut Snapshot<M>) = snapshot };
-        } else {
-            let pointer = Box::into_raw(Box::new(snapshot));
-            instance.snapshots.insert(pointer as usize);
-            unsafe { *state = pointer as fmi2FMUstate };
-        }
+        let snapshot = Snapshots::<M, MachineState>::deserialize(
+            bytes,
+            "fmi2DeSerializeFMUstate",
+            &crate::description::guid::<M>(),
+            (
+                &crate::description::instantiation_token::<M>(),
+                "it is a state of this model's FMI 3.0 API: an FMI 3.0 state cannot be restored into an FMI 2.0 instance",
+            ),
+        )?;
+        let address = instance
+            .snapshots
+            .keep(unsafe { *state } as usize, snapshot);
+        unsafe { *state = address as fmi2FMUstate };
         Ok(OK)
     })
 }

@@ -48,7 +48,7 @@ pub struct ModelInstance<M: Model> {
     pub(crate) terminate_requested: bool,
     /// value reference -> variable, one table per base type
     pub(crate) index: Index<M>,
-    pub(crate) snapshots: HashSet<usize>,
+    pub(crate) snapshots: Snapshots<M, MachineState>,
     pub(crate) events: Events,
     /// what the last fmi2GetString handed out, valid until the next one
     pub(crate) strings_out: Vec<CString>,

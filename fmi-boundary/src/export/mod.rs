@@ -29,6 +29,7 @@ mod entry;
 mod functions;
 mod instance;
 mod macros;
+mod snapshots;
 mod state;
 mod variables;
 
@@ -38,5 +39,6 @@ pub use functions::*;
 #[allow(unused_imports)]
 pub(crate) use instance::*;
 pub use instance::{ModelInstance, SNAPSHOT_FORMAT};
+pub(crate) use snapshots::Snapshots;
 pub use state::{Function, MachineState};
 pub use variables::*;

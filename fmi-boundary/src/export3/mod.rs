@@ -21,12 +21,12 @@
 //! fmi3Boolean is C's `bool`; it crosses this boundary as a byte (`u8`, nonzero true),
 //! so that a host passing another value cannot create an invalid Rust `bool`.
 
-use crate::export::{Snapshot, SnapshotHeader, guard, slice, slice_mut, text};
+use crate::export::{Snapshot, Snapshots, guard, slice, slice_mut, text};
 use crate::model::{Access, Causality, Events, Fresh, Model, StepError, Variability, Variable};
 use crate::registry;
 use fmi_sys::fmi3::*;
 use serde::{Deserialize, Serialize};
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::ffi::{CString, c_char};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -125,7 +125,7 @@ pub struct ModelInstance<M: Model> {
     pub(crate) terminate_requested: bool,
     /// FMI 3.0 value reference -> variable (unique over all types in FMI 3.0)
     pub(crate) index: HashMap<u32, &'static Variable<M>>,
-    pub(crate) snapshots: HashSet<usize>,
+    pub(crate) snapshots: Snapshots<M, MachineState>,
     pub(crate) events: Events,
     /// what the last fmi3GetString handed out, valid until the next one
     pub(crate) strings_out: Vec<CString>,
@@ -136,7 +136,14 @@ impl<M: Model> ModelInstance<M> {
         if let Some(log) = self.log_message {
             let message = CString::new(message.replace('\0', " ")).unwrap_or_default();
             let category = CString::new(category).unwrap_or_default();
-            unsafe { log(self.environment, status, category.as_ptr(), message.as_ptr()) };
+            unsafe {
+                log(
+                    self.environment,
+                    status,
+                    category.as_ptr(),
+                    message.as_ptr(),
+                )
+            };
         }
     }
 
@@ -323,7 +330,7 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
             time: 0.0,
             terminate_requested: false,
             index,
-            snapshots: HashSet::new(),
+            snapshots: Snapshots::new(),
             events: Events::default(),
             strings_out: Vec::new(),
         };
@@ -378,7 +385,14 @@ pub unsafe fn instantiate_other<M: Model>(
                 M::MODEL_IDENTIFIER
             ))
             .unwrap_or_default();
-            unsafe { log(environment, ERROR, c"logStatusError".as_ptr(), message.as_ptr()) };
+            unsafe {
+                log(
+                    environment,
+                    ERROR,
+                    c"logStatusError".as_ptr(),
+                    message.as_ptr(),
+                )
+            };
         }
         std::ptr::null_mut()
     })
@@ -392,9 +406,7 @@ pub unsafe fn free_instance<M: Model>(instance: fmi3Instance) {
         if registry::FMI3.remove(instance as usize) {
             let mut instance = unsafe { Box::from_raw(instance as *mut ModelInstance<M>) };
             instance.model.change(|m| m.release());
-            for snapshot in &instance.snapshots {
-                drop(unsafe { Box::from_raw(*snapshot as *mut Snapshot<M, MachineState>) });
-            }
+            // the instance's FMU states are freed with it
         }
     })
 }
@@ -539,7 +551,10 @@ pub unsafe fn not_provided<M: Model>(
     why: &'static str,
 ) -> fmi3Status {
     enter::<M>(instance, Function::NotProvided(function), |_| {
-        Err(format!("{function} is not provided by {}: {why}", M::MODEL_NAME))
+        Err(format!(
+            "{function} is not provided by {}: {why}",
+            M::MODEL_NAME
+        ))
     })
 }
 
@@ -788,15 +803,13 @@ pub unsafe fn set_values<M: Model, T: Scalar>(
         {
             let model = instance.model.state();
             for vr in references {
-                let variable = instance
-                    .variable(*vr, T::KIND)
-                    .map_err(|e| {
-                        if e.is_empty() {
-                            format!("{function}: time (value reference {vr}) cannot be set")
-                        } else {
-                            format!("{function}: {e}")
-                        }
-                    })?;
+                let variable = instance.variable(*vr, T::KIND).map_err(|e| {
+                    if e.is_empty() {
+                        format!("{function}: time (value reference {vr}) cannot be set")
+                    } else {
+                        format!("{function}: {e}")
+                    }
+                })?;
                 instance
                     .check_settable(variable)
                     .map_err(|e| format!("{function}: {e}"))?;
@@ -828,7 +841,9 @@ pub unsafe fn set_values<M: Model, T: Scalar>(
         let mut parameter = false;
         for (variable, range) in plan {
             parameter |= variable.causality != Causality::Input;
-            instance.model.change(|m| T::set(&variable.access, m, &given[range]));
+            instance
+                .model
+                .change(|m| T::set(&variable.access, m, &given[range]));
         }
         if parameter && instance.state != MachineState::StepMode {
             instance.model.change(|m| m.parameters_changed());
@@ -905,8 +920,12 @@ pub unsafe fn set_string<M: Model>(
             instance
                 .check_settable(variable)
                 .map_err(|e| format!("fmi3SetString: {e}"))?;
-            let value = unsafe { text(*pointer) }
-                .ok_or_else(|| format!("fmi3SetString: the value of {} is a null pointer", variable.name))?;
+            let value = unsafe { text(*pointer) }.ok_or_else(|| {
+                format!(
+                    "fmi3SetString: the value of {} is a null pointer",
+                    variable.name
+                )
+            })?;
             let Access::String { set: Some(set), .. } = variable.access else {
                 return Err(format!("fmi3SetString: {} cannot be set", variable.name));
             };
@@ -1004,44 +1023,31 @@ pub unsafe fn do_step<M: Model>(
 
 /// # Safety
 /// FMI 3.0 pointers.
-pub unsafe fn get_fmu_state<M: Model>(instance: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
+pub unsafe fn get_fmu_state<M: Model>(
+    instance: fmi3Instance,
+    state: *mut fmi3FMUState,
+) -> fmi3Status {
     enter::<M>(instance, Function::FmuState, |instance| {
         if state.is_null() {
             return Err("fmi3GetFMUState: FMUState is a null pointer".into());
         }
-        let existing = unsafe { *state } as usize;
         let snapshot = instance.snapshot();
-        if existing != 0 && instance.snapshots.contains(&existing) {
-            unsafe { *(existing as *mut Snapshot<M, MachineState>) = snapshot };
-        } else {
-            let pointer = Box::into_raw(Box::new(snapshot));
-            instance.snapshots.insert(pointer as usize);
-            unsafe { *state = pointer as fmi3FMUState };
-        }
+        let address = instance
+            .snapshots
+            .keep(unsafe { *state } as usize, snapshot);
+        unsafe { *state = address as fmi3FMUState };
         Ok(OK)
     })
-}
-
-fn known_snapshot<M: Model>(
-    instance: &ModelInstance<M>,
-    state: fmi3FMUState,
-    function: &str,
-) -> Result<usize, String> {
-    let address = state as usize;
-    if address == 0 || !instance.snapshots.contains(&address) {
-        return Err(format!(
-            "{function}: the FMUState was not created by this instance or was already freed"
-        ));
-    }
-    Ok(address)
 }
 
 /// # Safety
 /// FMI 3.0 pointers.
 pub unsafe fn set_fmu_state<M: Model>(instance: fmi3Instance, state: fmi3FMUState) -> fmi3Status {
     enter::<M>(instance, Function::FmuState, |instance| {
-        let address = known_snapshot(instance, state, "fmi3SetFMUState")?;
-        let snapshot = unsafe { &*(address as *const Snapshot<M, MachineState>) }.clone();
+        let snapshot = instance
+            .snapshots
+            .get(state as usize, "fmi3SetFMUState")?
+            .clone();
         instance.restore(&snapshot);
         Ok(OK)
     })
@@ -1049,27 +1055,20 @@ pub unsafe fn set_fmu_state<M: Model>(instance: fmi3Instance, state: fmi3FMUStat
 
 /// # Safety
 /// FMI 3.0 pointers.
-pub unsafe fn free_fmu_state<M: Model>(instance: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
+pub unsafe fn free_fmu_state<M: Model>(
+    instance: fmi3Instance,
+    state: *mut fmi3FMUState,
+) -> fmi3Status {
     enter::<M>(instance, Function::FmuState, |instance| {
         if state.is_null() || unsafe { *state }.is_null() {
             return Ok(OK);
         }
-        let address = known_snapshot(instance, unsafe { *state }, "fmi3FreeFMUState")?;
-        instance.snapshots.remove(&address);
-        drop(unsafe { Box::from_raw(address as *mut Snapshot<M, MachineState>) });
+        instance
+            .snapshots
+            .free(unsafe { *state } as usize, "fmi3FreeFMUState")?;
         unsafe { *state = std::ptr::null_mut() };
         Ok(OK)
     })
-}
-
-fn serialize<M: Model>(
-    instance: &ModelInstance<M>,
-    state: fmi3FMUState,
-    function: &str,
-) -> Result<Vec<u8>, String> {
-    let address = known_snapshot(instance, state, function)?;
-    let snapshot = unsafe { &*(address as *const Snapshot<M, MachineState>) };
-    serde_json::to_vec(snapshot).map_err(|e| format!("{function}: {e}"))
 }
 
 /// # Safety
@@ -1083,7 +1082,9 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
         if size.is_null() {
             return Err("fmi3SerializedFMUStateSize: size is a null pointer".into());
         }
-        let bytes = serialize(instance, state, "fmi3SerializedFMUStateSize")?;
+        let bytes = instance
+            .snapshots
+            .serialize(state as usize, "fmi3SerializedFMUStateSize")?;
         unsafe { *size = bytes.len() };
         Ok(OK)
     })
@@ -1098,7 +1099,9 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     size: usize,
 ) -> fmi3Status {
     enter::<M>(instance, Function::FmuState, |instance| {
-        let bytes = serialize(instance, state, "fmi3SerializeFMUState")?;
+        let bytes = instance
+            .snapshots
+            .serialize(state as usize, "fmi3SerializeFMUState")?;
         if size < bytes.len() {
             return Err(format!(
                 "fmi3SerializeFMUState: expected a buffer of at least {} bytes but size was {size}",
@@ -1124,44 +1127,19 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
             return Err("fmi3DeserializeFMUState: FMUState is a null pointer".into());
         }
         let bytes = unsafe { slice(serialized_state, size, "serializedState") }?;
-        let not_ours = |e: serde_json::Error| {
-            format!(
-                "fmi3DeserializeFMUState: not a serialized {} state: {e}",
-                M::MODEL_NAME
-            )
-        };
-        let header: SnapshotHeader = serde_json::from_slice(bytes).map_err(not_ours)?;
-        if header.format_version != Some(crate::export::SNAPSHOT_FORMAT) {
-            return Err(format!(
-                "fmi3DeserializeFMUState: the serialized state has format version {}, this FMU reads version {}",
-                header
-                    .format_version
-                    .map_or("(none)".to_string(), |v| v.to_string()),
-                crate::export::SNAPSHOT_FORMAT
-            ));
-        }
-        let token = crate::description::instantiation_token::<M>();
-        if header.guid.as_deref() != Some(token.as_str()) {
-            return Err(format!(
-                "fmi3DeserializeFMUState: the state belongs to {}, expected instantiationToken {token}{}",
-                header.guid.as_deref().unwrap_or("(none)"),
-                if header.guid.as_deref() == Some(crate::description::guid::<M>().as_str()) {
-                    " (it is a state of this model's FMI 2.0 API: an FMI 2.0 state cannot be restored into an FMI 3.0 instance)"
-                } else {
-                    ""
-                }
-            ));
-        }
-        let snapshot: Snapshot<M, MachineState> =
-            serde_json::from_slice(bytes).map_err(not_ours)?;
-        let existing = unsafe { *state } as usize;
-        if existing != 0 && instance.snapshots.contains(&existing) {
-            unsafe { *(existing as *mut Snapshot<M, MachineState>) = snapshot };
-        } else {
-            let pointer = Box::into_raw(Box::new(snapshot));
-            instance.snapshots.insert(pointer as usize);
-            unsafe { *state = pointer as fmi3FMUState };
-        }
+        let snapshot = Snapshots::<M, MachineState>::deserialize(
+            bytes,
+            "fmi3DeserializeFMUState",
+            &crate::description::instantiation_token::<M>(),
+            (
+                &crate::description::guid::<M>(),
+                "it is a state of this model's FMI 2.0 API: an FMI 2.0 state cannot be restored into an FMI 3.0 instance",
+            ),
+        )?;
+        let address = instance
+            .snapshots
+            .keep(unsafe { *state } as usize, snapshot);
+        unsafe { *state = address as fmi3FMUState };
         Ok(OK)
     })
 }

@@ -617,12 +617,21 @@ impl Child3 {
     fn call(&mut self) -> Result<(), Violation> {
         let t = self.target;
         if self.instances.is_empty() || self.random.chance(40) {
-            let token = if self.random.chance(10) { "{wrong}".to_string() } else { (t.token)() };
+            let token = if self.random.chance(10) {
+                "{wrong}".to_string()
+            } else {
+                (t.token)()
+            };
             let name = format!("i{}", self.instances.len());
             let logging = self.random.chance(2);
-            if let Ok(mut instance) =
-                Fmu3Instance::instantiate(self.library.clone(), &name, &token, "/tmp/", LogSink::new(|_| {}), logging)
-            {
+            if let Ok(mut instance) = Fmu3Instance::instantiate(
+                self.library.clone(),
+                &name,
+                &token,
+                "/tmp/",
+                LogSink::new(|_| {}),
+                logging,
+            ) {
                 // most instances start an ordinary life, so that sequences get deep
                 if !self.random.chance(4)
                     && instance.enter_initialization_mode().is_ok()
@@ -637,11 +646,18 @@ impl Child3 {
         let i = self.random.below(self.instances.len());
         let r = &mut self.random;
         let wild = r.chance(self.chaos);
-        let op = if wild { r.below(17) } else { r.pick(&[7, 10, 10, 4, 8]) };
+        let op = if wild {
+            r.below(17)
+        } else {
+            r.pick(&[7, 10, 10, 4, 8])
+        };
         let (instance, next_time, max_stimulation) = &mut self.instances[i];
         // a value count near the right one: the sum of 1 per scalar and 201 per array
         let count = |r: &mut Random, vrs: &[u32]| -> usize {
-            let right: usize = vrs.iter().map(|v| if t.arrays.contains(v) { 201 } else { 1 }).sum();
+            let right: usize = vrs
+                .iter()
+                .map(|v| if t.arrays.contains(v) { 201 } else { 1 })
+                .sum();
             if !wild {
                 return right;
             }
@@ -666,7 +682,11 @@ impl Child3 {
         match op {
             0 => {
                 let start = if r.chance(4) { r.real() } else { 0.0 };
-                let stop = if r.chance(2) { Some(r.real().abs()) } else { None };
+                let stop = if r.chance(2) {
+                    Some(r.real().abs())
+                } else {
+                    None
+                };
                 instance.setup_experiment(start, stop);
                 let _ = instance.enter_initialization_mode();
                 *next_time = start;
@@ -685,7 +705,15 @@ impl Child3 {
             4 | 5 => {
                 let vrs = pick_reals(r);
                 let n = count(r, &vrs);
-                let values: Vec<f64> = (0..n).map(|_| if wild && r.chance(3) { r.real() } else { 0.01 * r.unit() }).collect();
+                let values: Vec<f64> = (0..n)
+                    .map(|_| {
+                        if wild && r.chance(3) {
+                            r.real()
+                        } else {
+                            0.01 * r.unit()
+                        }
+                    })
+                    .collect();
                 if instance.set_float64(&vrs, &values).is_ok() {
                     if let Some((_, max)) = t.stimulation {
                         if let Some(k) = vrs.iter().position(|v| *v == max) {
@@ -713,13 +741,19 @@ impl Child3 {
                 let max = *max_stimulation;
                 if instance.get_float64(&vrs, &mut values).is_ok() {
                     if let Some(bad) = values.iter().find(|v| !v.is_finite()) {
-                        return Err(Violation(format!("fmi3GetFloat64 returned OK with {bad} for {vrs:?}")));
+                        return Err(Violation(format!(
+                            "fmi3GetFloat64 returned OK with {bad} for {vrs:?}"
+                        )));
                     }
                     if let Some((stimulation, _)) = t.stimulation {
                         if vrs.iter().all(|v| !t.arrays.contains(v)) {
                             for (vr, v) in vrs.iter().zip(&values) {
-                                if *vr == stimulation && v.abs() > max.abs().max(5.0) * (1.0 + 1e-12) {
-                                    return Err(Violation(format!("stimulation {v} beyond maxStimulation {max}")));
+                                if *vr == stimulation
+                                    && v.abs() > max.abs().max(5.0) * (1.0 + 1e-12)
+                                {
+                                    return Err(Violation(format!(
+                                        "stimulation {v} beyond maxStimulation {max}"
+                                    )));
                                 }
                             }
                         }
@@ -729,13 +763,18 @@ impl Child3 {
             10 | 11 => {
                 let (time, step) = match if wild { r.below(8) } else { 7 } {
                     0 => (r.real(), r.real()),
-                    1 => (*next_time, r.pick(&[0.0, -0.05, 0.1, 1e-300, 1e300, f64::NAN])),
+                    1 => (
+                        *next_time,
+                        r.pick(&[0.0, -0.05, 0.1, 1e-300, 1e300, f64::NAN]),
+                    ),
                     2 => (*next_time + r.pick(&[0.05, -0.05, 1e-9]), t.step),
                     _ => (*next_time, t.step),
                 };
                 if let Ok(report) = instance.do_step(time, step) {
                     if report.event_handling_needed || report.early_return {
-                        return Err(Violation(format!("fmi3DoStep reported an event or an early return: {report:?}")));
+                        return Err(Violation(format!(
+                            "fmi3DoStep reported an event or an early return: {report:?}"
+                        )));
                     }
                     if !report.discarded {
                         *next_time = time + step;
@@ -744,7 +783,11 @@ impl Child3 {
                 }
             }
             12 => {
-                let _ = if r.chance(2) { instance.reset() } else { instance.terminate() };
+                let _ = if r.chance(2) {
+                    instance.reset()
+                } else {
+                    instance.terminate()
+                };
                 *next_time = 0.0;
                 *max_stimulation = 5.0;
             }
@@ -789,7 +832,13 @@ impl Child3 {
                 unsafe {
                     if let Ok(f) = binding.fmi3GetFloat64.as_ref() {
                         f(target_instance, std::ptr::null(), n, one.as_mut_ptr(), 1);
-                        f(target_instance, [10u32].as_ptr(), 1, std::ptr::null_mut(), n);
+                        f(
+                            target_instance,
+                            [10u32].as_ptr(),
+                            1,
+                            std::ptr::null_mut(),
+                            n,
+                        );
                     }
                     if let Ok(f) = binding.fmi3SetFloat64.as_ref() {
                         f(target_instance, [0u32].as_ptr(), 1, std::ptr::null(), n);
@@ -874,7 +923,10 @@ fn unpack(fmu: &Path, into: &Path, name: &str, folder: &str) -> Result<PathBuf, 
     archive
         .extract(into)
         .map_err(|e| format!("{}: {e}", fmu.display()))?;
-    Ok(into.join("binaries").join(folder).join(format!("{name}.so")))
+    Ok(into
+        .join("binaries")
+        .join(folder)
+        .join(format!("{name}.so")))
 }
 
 /// The outcome of one child, as the parent sees it.
@@ -977,7 +1029,11 @@ fn main() -> ExitCode {
                 .map(PathBuf::from)
                 .unwrap_or_else(|| {
                     integration_tests::workspace()
-                        .join(if fmi3 { "target/fmu/fmi3" } else { "target/fmu" })
+                        .join(if fmi3 {
+                            "target/fmu/fmi3"
+                        } else {
+                            "target/fmu"
+                        })
                         .join(format!("{}.fmu", target.name))
                 });
             let work = match tempfile::tempdir() {

@@ -1,0 +1,104 @@
+//! The FMU states an instance handed out (fmi2GetFMUstate, fmi3GetFMUState, and their
+//! deserialization), for both API versions: `S` is the version's machine state. A state
+//! pointer is only ever followed if this store made it and has not freed it.
+
+use super::*;
+use serde::de::DeserializeOwned;
+
+/// The states of one instance, by address; all freed with the store.
+pub(crate) struct Snapshots<M: Model, S> {
+    live: HashSet<usize>,
+    _types: std::marker::PhantomData<fn() -> Snapshot<M, S>>,
+}
+
+impl<M: Model, S: Serialize + DeserializeOwned> Snapshots<M, S> {
+    pub(crate) fn new() -> Self {
+        Snapshots {
+            live: HashSet::new(),
+            _types: std::marker::PhantomData,
+        }
+    }
+
+    /// Keep `snapshot`: in place of the state at `existing` when that is one of ours
+    /// (the standard lets an importer reuse a state), else in a new one. Returns its
+    /// address.
+    pub(crate) fn keep(&mut self, existing: usize, snapshot: Snapshot<M, S>) -> usize {
+        if existing != 0 && self.live.contains(&existing) {
+            // SAFETY: a live address of this store holds a boxed Snapshot<M, S>
+            unsafe { *(existing as *mut Snapshot<M, S>) = snapshot };
+            existing
+        } else {
+            let pointer = Box::into_raw(Box::new(snapshot)) as usize;
+            self.live.insert(pointer);
+            pointer
+        }
+    }
+
+    /// The state at `address`, if this store holds it.
+    pub(crate) fn get(&self, address: usize, function: &str) -> Result<&Snapshot<M, S>, String> {
+        if address == 0 || !self.live.contains(&address) {
+            return Err(format!(
+                "{function}: the FMU state was not created by this instance or was already freed"
+            ));
+        }
+        // SAFETY: as in `keep`
+        Ok(unsafe { &*(address as *const Snapshot<M, S>) })
+    }
+
+    /// Free the state at `address`.
+    pub(crate) fn free(&mut self, address: usize, function: &str) -> Result<(), String> {
+        self.get(address, function)?;
+        self.live.remove(&address);
+        // SAFETY: as in `keep`, and removed from the store first, so freed once
+        drop(unsafe { Box::from_raw(address as *mut Snapshot<M, S>) });
+        Ok(())
+    }
+
+    /// The state at `address`, serialized.
+    pub(crate) fn serialize(&self, address: usize, function: &str) -> Result<Vec<u8>, String> {
+        serde_json::to_vec(self.get(address, function)?).map_err(|e| format!("{function}: {e}"))
+    }
+
+    /// A serialized state read back: its format version and identity (the GUID or
+    /// instantiationToken `identity`) checked before the rest is read, and a state of
+    /// this model's other API (`other`: its identity and what to say) refused by name.
+    pub(crate) fn deserialize(
+        bytes: &[u8],
+        function: &str,
+        identity: &str,
+        other: (&str, &str),
+    ) -> Result<Snapshot<M, S>, String> {
+        let not_ours = |e: serde_json::Error| {
+            format!("{function}: not a serialized {} state: {e}", M::MODEL_NAME)
+        };
+        let header: SnapshotHeader = serde_json::from_slice(bytes).map_err(not_ours)?;
+        if header.format_version != Some(SNAPSHOT_FORMAT) {
+            return Err(format!(
+                "{function}: the serialized state has format version {}, this FMU reads version {SNAPSHOT_FORMAT}",
+                header
+                    .format_version
+                    .map_or("(none)".to_string(), |v| v.to_string())
+            ));
+        }
+        match header.guid.as_deref() {
+            Some(g) if g == identity => {}
+            Some(g) if g == other.0 => return Err(format!("{function}: {}", other.1)),
+            g => {
+                return Err(format!(
+                    "{function}: the state belongs to {}, expected {identity}",
+                    g.unwrap_or("(no identity)")
+                ));
+            }
+        }
+        serde_json::from_slice(bytes).map_err(not_ours)
+    }
+}
+
+impl<M: Model, S> Drop for Snapshots<M, S> {
+    fn drop(&mut self) {
+        for address in self.live.drain() {
+            // SAFETY: as in `keep`; each live address is freed once, here
+            drop(unsafe { Box::from_raw(address as *mut Snapshot<M, S>) });
+        }
+    }
+}
