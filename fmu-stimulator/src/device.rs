@@ -106,7 +106,18 @@ pub struct Rehastim2 {
     answer_timeout: Duration,
     pub initialised: bool,
     pub stimulating: bool,
+    /// when the handshake's InitAck was sent: an Init that crossed it on the line (the
+    /// device repeats Init every 0.1 s until it reads the InitAck) is answered again,
+    /// not taken for a restart
+    acknowledged_at: Option<Instant>,
 }
+
+/// How long after the InitAck a repeated Init is one that crossed it on the line.
+const INIT_CROSSING: Duration = Duration::from_millis(250);
+
+/// How long the line must stay quiet after an Init before it is answered, so that the
+/// Inits the device queued before the port was opened are all read first.
+const INIT_QUIET: Duration = Duration::from_millis(20);
 
 impl Rehastim2 {
     /// Wait for the device's Init (it sends one when the host connects) and answer
@@ -125,12 +136,21 @@ impl Rehastim2 {
             answer_timeout,
             initialised: false,
             stimulating: false,
+            acknowledged_at: None,
         };
         let deadline = Instant::now() + init_timeout;
         loop {
             match device.next_answer(deadline)? {
-                Some(Answer::Init { number }) => {
+                Some(Answer::Init { mut number }) => {
+                    // the Inits sent before the port was opened wait on the line: the
+                    // last of them is answered
+                    while let Some(Answer::Init { number: later }) =
+                        device.next_answer(Instant::now() + INIT_QUIET)?
+                    {
+                        number = later;
+                    }
                     device.send(&sm::init_ack(number))?;
+                    device.acknowledged_at = Some(Instant::now());
                     return Ok(device);
                 }
                 Some(_) => continue,
@@ -247,6 +267,16 @@ impl Rehastim2 {
                     "{}: the RehaStim 2 did not know {what} (UnknownCommand)",
                     self.port
                 )));
+            }
+            // an Init that crossed the handshake's InitAck: answered again
+            if let Answer::Init { number } = answer {
+                if self
+                    .acknowledged_at
+                    .is_some_and(|at| at.elapsed() <= INIT_CROSSING)
+                {
+                    self.send(&sm::init_ack(number))?;
+                    continue;
+                }
             }
             // an Init (the device restarted) or another answer: not the one waited for
             if let Answer::Init { .. } = answer {

@@ -90,6 +90,22 @@ def test_fmpy_validates_the_stimulator_and_runs_it_against_the_emulator(emulator
     assert emulator.log[-1]["event"] == "stop"
 
 
+def test_the_inits_queued_before_the_port_was_opened_are_all_answered(emulator):
+    """The device repeats Init every 0.1 s until it reads an InitAck: a host that opens
+    the port late finds several on the line (and one may cross its InitAck). The
+    stimulator answers the last one and takes none of them for a restart."""
+    time.sleep(0.65)  # six or seven Inits wait on the line
+    queued = len(emulator.events("init_sent"))
+    assert queued >= 5
+    t = np.arange(0, 0.5001, H)
+    signals = np.array(list(zip(t, [0.5] * len(t), [True] * len(t))),
+                       dtype=[("time", np.float64), ("stimulation", np.float64), ("enable", np.bool_)])
+    simulate_fmu(str(STIMULATOR), start_time=0, stop_time=0.5, step_size=H, output_interval=H,
+                 input=signals, start_values={"port": emulator.path, "current": 25})
+    assert len(emulator.events("start")) == 10
+    assert len(emulator.events("init_channel_list")) == 1
+
+
 def instantiate(emulator, **parameters):
     description = read_model_description(str(STIMULATOR))
     vr = {v.name: v.valueReference for v in description.modelVariables}
