@@ -149,30 +149,30 @@ fn grid_patient(index: usize) -> impl FnOnce(&mut FesPlant) {
     }
 }
 
-fn compare_grid(part: usize) {
+fn compare_grid(patients: &[usize], what: &str) {
     let mut total = (0, 0);
-    for index in (part..81).step_by(2) {
-        let (compared, active) = compare_run(grid_patient(index));
+    for index in patients {
+        let (compared, active) = compare_run(grid_patient(*index));
         assert_eq!(compared, 15);
         total.0 += compared;
         total.1 += active;
     }
     println!(
-        "grid half {part}: {} updates compared, {} with active bounds",
+        "{what}: {} updates compared, {} with active bounds",
         total.0, total.1
     );
 }
 
-// the grid in two halves, so that the two test threads share it; 1,215 updates take
-// about 2 minutes of 2 cores built optimised (scripts/test runs them so) and far longer
-// unoptimised, where they are skipped
-#[test]
-#[cfg_attr(
-    debug_assertions,
-    ignore = "run optimised: cargo test --release -p fmu-controller --features reference-solver --test constrained_solver"
-)]
-fn every_update_of_the_mismatch_grid_equals_clarabels_even_patients() {
-    compare_grid(0);
+/// The 5 x 5 patients of the grid's even rows and columns (its corners, edges' middles
+/// and centre: the whole span of both parameters), in two halves for the two test
+/// threads: 375 updates, about 40 s of 2 cores built optimised (scripts/test runs them
+/// so). The whole 9 x 9 grid (1,215 updates, about 2 minutes) is the ignored test below.
+fn coarse_grid(part: usize) -> Vec<usize> {
+    (0..81)
+        .filter(|k| (k / 9) % 2 == 0 && (k % 9) % 2 == 0)
+        .skip(part)
+        .step_by(2)
+        .collect()
 }
 
 #[test]
@@ -180,8 +180,23 @@ fn every_update_of_the_mismatch_grid_equals_clarabels_even_patients() {
     debug_assertions,
     ignore = "run optimised: cargo test --release -p fmu-controller --features reference-solver --test constrained_solver"
 )]
-fn every_update_of_the_mismatch_grid_equals_clarabels_odd_patients() {
-    compare_grid(1);
+fn every_update_of_the_coarse_mismatch_grid_equals_clarabels_first_half() {
+    compare_grid(&coarse_grid(0), "coarse grid, first half");
+}
+
+#[test]
+#[cfg_attr(
+    debug_assertions,
+    ignore = "run optimised: cargo test --release -p fmu-controller --features reference-solver --test constrained_solver"
+)]
+fn every_update_of_the_coarse_mismatch_grid_equals_clarabels_second_half() {
+    compare_grid(&coarse_grid(1), "coarse grid, second half");
+}
+
+#[test]
+#[ignore = "the whole 81-patient grid, about 2 minutes optimised: cargo test --release -p fmu-controller --features reference-solver --test constrained_solver -- --ignored"]
+fn every_update_of_the_whole_mismatch_grid_equals_clarabels() {
+    compare_grid(&(0..81).collect::<Vec<_>>(), "the whole 9 x 9 grid");
 }
 
 /// a small deterministic generator for the random problems
