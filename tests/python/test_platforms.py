@@ -176,6 +176,31 @@ def test_each_build_loads_the_binary_of_its_own_platform(model, linux, wine, qem
         assert library and library[0].split()[1] == binary, library
 
 
+def test_each_build_runs_the_fmi3_controller_with_its_own_platforms_binary(linux, wine, qemu, tmp_path):
+    """The FMI 3.0 archive under FMI 3.0's platform tuples: each build picks its own
+    binary, and an array element set and recorded gives the linux64 series exactly."""
+    fmu = str(ROOT / "target" / "fmu" / "fmi3" / "FesController.fmu")
+    args = ["-q", "simulate", fmu, "--stop", "20.1", "--step", "0.05", "--set", "mode=1",
+            "--set", "initialLearnedOffset[3]=0.01", "--output", "stimulation,learnedOffset,trialLearnedOffset[3]"]
+    outputs = {}
+    for name, run, binary in [("linux", linux, "binaries/x86_64-linux/FesController.so"),
+                              ("wine", wine, "binaries/x86_64-windows/FesController.dll"),
+                              ("qemu", qemu, "binaries/aarch64-linux/FesController.so")]:
+        info = run(["info", fmu])
+        assert info.returncode == 0, info.stderr
+        lines = info.stdout.splitlines()
+        assert "Platforms       aarch64-linux, x86_64-linux, x86_64-windows" in lines, info.stdout
+        library = [line for line in lines if line.startswith("Library ")]
+        assert library and library[0].split()[1] == binary, library
+        out = tmp_path / f"{name}.csv"
+        result = run([*args, "--out", str(out) if name != "wine" else wine.windows_path(out)])
+        assert result.returncode == 0, result.stderr
+        outputs[name] = out.read_text()
+    assert outputs["linux"].count("\n") == 1 + 403  # the header and t = 0 .. 20.1 s
+    assert outputs["wine"] == outputs["linux"]
+    assert outputs["qemu"] == outputs["linux"]
+
+
 def _archive(path, entries):
     with zipfile.ZipFile(path, "w") as z:
         for name, data in entries:
