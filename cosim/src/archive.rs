@@ -2,7 +2,8 @@
 //! temporary folder; read its modelDescription.xml; load its binary for this platform.
 
 use crate::Error;
-use crate::model_description::{self, ModelDescription};
+use crate::model_description::{self, Causality, ModelDescription};
+use crate::model_description3::Fmi3Type;
 use fmi_boundary::import::Library;
 use fmi_boundary::import3::Library3;
 use std::io::{Read, Write};
@@ -36,6 +37,7 @@ pub const fn platform_tuple(arch: &str, os: &str) -> &'static str {
 }
 
 /// The loaded binary, behind the API of the FMU's FMI version.
+#[derive(Clone)]
 pub enum FmuLibrary {
     V2(Arc<Library>),
     V3(Arc<Library3>),
@@ -80,11 +82,18 @@ pub struct LoadedFmu {
     // declared before the folder, so that the library is unloaded first: Windows does
     // not delete a loaded DLL, and the folder would be left behind
     pub library: FmuLibrary,
-    pub directory: PrivateFolder,
+    /// shared with the configured copies of this FMU ([`LoadedFmu::configured`])
+    pub directory: Arc<PrivateFolder>,
     /// the loaded binary, relative to the archive's root (`binaries/win64/X.dll`)
     pub binary: String,
     /// every platform the archive has a binary for, sorted
     pub platforms: Vec<String>,
+    /// FMI 3.0: the structural parameters an instance is given in Configuration Mode
+    /// (name, value as text), already applied to `description`; empty when the
+    /// structural parameters keep their start values
+    pub configuration: Vec<(String, String)>,
+    /// the modelDescription.xml as read, for configured copies
+    description_text: Arc<str>,
 }
 
 impl LoadedFmu {
@@ -105,6 +114,78 @@ impl LoadedFmu {
             .fmi3
             .as_ref()
             .is_some_and(|l| l.all_scalar_float64(ids))
+    }
+
+    /// FMI 3.0: this FMU as instances see it when `values` (structural parameters by
+    /// name, values as text) are set in Configuration Mode: the arrays they size get
+    /// their new sizes (and element names, exchange ids) in the description, and every
+    /// instance made from the copy enters Configuration Mode to set them. It shares the
+    /// unpacked folder and the loaded library. Values of the wrong type, names of other
+    /// variables and FMI 2.0 FMUs are refused, naming the archive and the variable.
+    pub fn configured(&self, values: &[(String, String)]) -> Result<LoadedFmu, Error> {
+        let bad = |message: String| Error::Input(format!("{}: {message}", self.path.display()));
+        if !self.description.is_fmi3() {
+            let names: Vec<&str> = values.iter().map(|(n, _)| n.as_str()).collect();
+            return Err(bad(format!(
+                "{} cannot be configured: FMI {} has no structural parameters",
+                names.join(", "),
+                self.description.fmi_version
+            )));
+        }
+        let layout = self.description.fmi3.as_ref().expect("FMI 3.0");
+        let mut all = self.configuration.clone();
+        for (name, text) in values {
+            let Some(i) = self
+                .description
+                .variables
+                .iter()
+                .position(|v| &v.name == name)
+            else {
+                return Err(bad(format!(
+                    "{} has no variable {name}",
+                    self.description.model_name
+                )));
+            };
+            let variable = &self.description.variables[i];
+            if variable.causality != Causality::StructuralParameter {
+                return Err(bad(format!(
+                    "{name} is a {} {}, not a structural parameter",
+                    variable.variability, variable.causality
+                )));
+            }
+            let kind = layout.places[i].kind;
+            let fits = match kind.integer_range() {
+                Some((min, _)) if min == 0.0 => text.trim().parse::<u64>().is_ok(),
+                Some(_) => text.trim().parse::<i64>().is_ok(),
+                None => match kind {
+                    Fmi3Type::Float32 | Fmi3Type::Float64 => {
+                        text.trim().parse::<f64>().is_ok_and(f64::is_finite)
+                    }
+                    Fmi3Type::Boolean => matches!(text.trim(), "true" | "false" | "1" | "0"),
+                    _ => true,
+                },
+            };
+            if !fits {
+                return Err(bad(format!(
+                    "structural parameter {name} = {text}: expected a {} value",
+                    kind.name()
+                )));
+            }
+            all.retain(|(n, _)| n != name);
+            all.push((name.clone(), text.trim().to_string()));
+        }
+        let description = crate::model_description3::parse_configured(&self.description_text, &all)
+            .map_err(|e| bad(format!("configuring {}: {e}", self.description.model_name)))?;
+        Ok(LoadedFmu {
+            path: self.path.clone(),
+            description,
+            library: self.library.clone(),
+            directory: self.directory.clone(),
+            binary: self.binary.clone(),
+            platforms: self.platforms.clone(),
+            configuration: all,
+            description_text: self.description_text.clone(),
+        })
     }
 
     /// FMI 3.0's resourcePath: the resources folder as an absolute path of this
@@ -633,10 +714,12 @@ pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<LoadedFmu, Error> {
     Ok(LoadedFmu {
         path: path.to_path_buf(),
         description,
-        directory,
+        directory: Arc::new(directory),
         library,
         binary: relative,
         platforms,
+        configuration: Vec::new(),
+        description_text: text.into(),
     })
 }
 

@@ -157,6 +157,19 @@ fn error(line: usize, message: String) -> DescriptionError {
 
 /// Parse and check an FMI 3.0 modelDescription.xml.
 pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
+    parse_configured(text, &[])
+}
+
+/// Parse and check an FMI 3.0 modelDescription.xml as an instance configured in
+/// Configuration Mode sees it: each of `configured` names a structural parameter and the
+/// value it is given (as text), which sizes the arrays that refer to it. An array whose
+/// size a configured value changed keeps only a single start value (one for every
+/// element); a list of start values written for the old size is dropped, and the
+/// elements' values are the FMU's own (FMI 3.0 leaves them to it).
+pub fn parse_configured(
+    text: &str,
+    configured: &[(String, String)],
+) -> Result<ModelDescription, DescriptionError> {
     let mut root: Option<HashMap<String, String>> = None;
     let mut co_simulation: Option<CoSimulation> = None;
     let mut other_interfaces: Vec<&str> = Vec::new();
@@ -398,6 +411,33 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
             }
         }
     }
+    // the structural parameters' values as configured
+    let mut reconfigured: std::collections::HashSet<u32> = std::collections::HashSet::new();
+    for (name, value) in configured {
+        let d = declared
+            .iter_mut()
+            .find(|d| &d.name == name)
+            .ok_or_else(|| error(1, format!("no variable {name} to configure")))?;
+        if d.causality != Causality::StructuralParameter {
+            return Err(error(
+                d.line,
+                format!(
+                    "{name} is a {} {}, not a structural parameter: it is not set in Configuration Mode",
+                    d.variability, d.causality
+                ),
+            ));
+        }
+        if !d.dimensions.is_empty() {
+            return Err(error(
+                d.line,
+                format!("{name} is an array: structural parameters are configured one value each"),
+            ));
+        }
+        if d.start.as_deref().map(str::trim) != Some(value.trim()) {
+            reconfigured.insert(d.vr);
+        }
+        d.start = Some(value.trim().to_string());
+    }
     // array sizes: a number, or the start value of a structural parameter or constant
     let size_of = |d: &Declared,
                    dimension: &Result<usize, u32>|
@@ -448,7 +488,7 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
     /// the most elements all arrays of one FMU may expand to
     const MAX_ELEMENTS: usize = 10_000_000;
     for d in &declared {
-        let start_values: Vec<String> = match &d.start {
+        let mut start_values: Vec<String> = match &d.start {
             None => Vec::new(),
             Some(s) if d.kind == Fmi3Type::String => s.split('\u{0}').map(str::to_string).collect(),
             Some(s) => s.split_whitespace().map(str::to_string).collect(),
@@ -500,6 +540,14 @@ pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
             .ok_or_else(|| {
                 error(d.line, format!("variable {}: its dimensions {dimensions:?} give more than {MAX_ELEMENTS} elements", d.name))
             })?;
+        let resized = d
+            .dimensions
+            .iter()
+            .any(|x| matches!(x, Err(vr) if reconfigured.contains(vr)));
+        if resized && start_values.len() > 1 && start_values.len() != count {
+            // the start values were written for the size before configuration
+            start_values.clear();
+        }
         if !(start_values.is_empty() || start_values.len() == 1 || start_values.len() == count) {
             return Err(error(
                 d.line,
@@ -702,6 +750,54 @@ mod tests {
         let me = r#"<fmiModelDescription fmiVersion="3.0" instantiationToken="t"><ModelExchange modelIdentifier="m"/></fmiModelDescription>"#;
         let e = crate::model_description::parse(me).unwrap_err();
         assert!(e.message.contains("ModelExchange only"), "{e}");
+    }
+
+    #[test]
+    fn a_configured_structural_parameter_resizes_its_arrays() {
+        let text = include_str!("../../modelDescription/fmi3/FesController.xml");
+        let configured = [("samplesPerTrial".to_string(), "101".to_string())];
+        let d = parse_configured(text, &configured).unwrap();
+        let layout = d.fmi3.as_ref().unwrap();
+        for name in [
+            "trialLearnedOffset",
+            "trialConstraint",
+            "initialLearnedOffset",
+            "initialConstraintProfile",
+        ] {
+            let array = layout.arrays.iter().find(|a| a.name == name).unwrap();
+            assert_eq!(array.dimensions, vec![101], "{name}");
+            assert!(d.variable(&format!("{name}[101]")).is_some(), "{name}");
+            assert!(d.variable(&format!("{name}[102]")).is_none(), "{name}");
+        }
+        // the 201 start values written for the old size are dropped, not misapplied
+        assert_eq!(d.variable("initialLearnedOffset[1]").unwrap().start, None);
+        assert_eq!(
+            d.variable("samplesPerTrial").unwrap().start.as_deref(),
+            Some("101")
+        );
+        // the whole description is as before around the arrays
+        let before = parse(text).unwrap();
+        assert_eq!(d.variables.len(), before.variables.len() - 4 * 100);
+        assert_eq!(
+            d.variable("stimulation").unwrap().value_reference,
+            before.variable("stimulation").unwrap().value_reference
+        );
+        // the start value again: nothing resized, the start values stand
+        let same = parse_configured(text, &[("samplesPerTrial".into(), "201".into())]).unwrap();
+        assert_eq!(
+            same.variable("initialLearnedOffset[1]")
+                .unwrap()
+                .start
+                .as_deref(),
+            Some("0.0")
+        );
+        // only structural parameters are configured, and only by a name they have
+        let e = parse_configured(text, &[("trialDuration".into(), "5".into())]).unwrap_err();
+        assert!(e.message.contains("not a structural parameter"), "{e}");
+        let e = parse_configured(text, &[("samples".into(), "5".into())]).unwrap_err();
+        assert!(e.message.contains("no variable samples"), "{e}");
+        let e = parse_configured(text, &[("samplesPerTrial".into(), "-1".into())]).unwrap_err();
+        assert!(e.message.contains("no start value that is a size"), "{e}");
     }
 
     #[test]

@@ -184,7 +184,27 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
     let mut inputs = vec![options.fmu.as_path()];
     inputs.extend(options.input.as_deref());
     crate::output::check_output_file(&output_path(options), &inputs)?;
-    let fmu = Arc::new(archive::load(&options.fmu, options.max_unpacked_bytes)?);
+    let mut fmu = Arc::new(archive::load(&options.fmu, options.max_unpacked_bytes)?);
+    // FMI 3.0: structural parameters are set in Configuration Mode, and the arrays they
+    // size (their elements, which --set, --output and --input name) take the new sizes
+    let mut structural = Vec::new();
+    let mut set: Vec<&String> = Vec::new();
+    for s in &options.set {
+        let is_structural = s.split_once('=').is_some_and(|(name, _)| {
+            fmu.description
+                .variable(name.trim())
+                .is_some_and(|v| v.causality == Causality::StructuralParameter)
+        });
+        match s.split_once('=') {
+            Some((name, value)) if is_structural => {
+                structural.push((name.trim().to_string(), value.trim().to_string()))
+            }
+            _ => set.push(s),
+        }
+    }
+    if !structural.is_empty() {
+        fmu = Arc::new(fmu.configured(&structural)?);
+    }
     let d = &fmu.description;
     let start = options
         .start
@@ -233,7 +253,7 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
     }
     crate::limits::recorded("--start/--stop/--step", steps, outputs.len())?;
     let mut assignments = Vec::new();
-    for s in &options.set {
+    for s in set {
         let (name, value) = s
             .split_once('=')
             .ok_or_else(|| Error::Input(format!("--set {s}: expected name=value")))?;

@@ -210,23 +210,67 @@ impl FmuSlave {
                 .map_err(|e| refused("fmi3InstantiateCoSimulation", e))?,
             ),
         };
-        // the arrays' start values, for element-wise setting
+        // the arrays' start values, for element-wise setting (an array without start
+        // values, one resized in Configuration Mode say, is read from the FMU when an
+        // element of it is first set)
         let mut arrays: HashMap<u32, Vec<f64>> = HashMap::new();
+        let mut unknown: HashSet<u32> = HashSet::new();
         if let Some(layout) = &fmu.description.fmi3 {
             for (v, place) in fmu.description.variables.iter().zip(&layout.places) {
                 if let Some((index, count)) = place.element {
+                    if v.start.is_none() {
+                        unknown.insert(place.vr);
+                    }
                     let values = arrays.entry(place.vr).or_insert_with(|| vec![0.0; count]);
                     values[index] = start_number(v);
                 }
             }
         }
-        Ok(FmuSlave {
+        arrays.retain(|vr, _| !unknown.contains(vr));
+        let mut slave = FmuSlave {
             instance,
-            fmu,
+            fmu: fmu.clone(),
             booleans: Vec::new(),
             arrays,
             last_step: None,
-        })
+        };
+        if !fmu.configuration.is_empty() {
+            slave.configure()?;
+        }
+        Ok(slave)
+    }
+
+    /// FMI 3.0's Configuration Mode: the structural parameters of the FMU's
+    /// configuration set between fmi3EnterConfigurationMode and
+    /// fmi3ExitConfigurationMode, right after instantiation.
+    fn configure(&mut self) -> Result<(), Error> {
+        let fmu = self.fmu.clone();
+        let name = self.instance.name().to_string();
+        let refused = |function: &str, e: CallError| {
+            Error::Input(format!("{name}: {function} was refused: {e}"))
+        };
+        let Instance::V3(instance) = &mut self.instance else {
+            unreachable!("only FMI 3.0 FMUs are configured")
+        };
+        instance
+            .enter_configuration_mode()
+            .map_err(|e| refused("fmi3EnterConfigurationMode", e))?;
+        for (parameter, text) in &fmu.configuration {
+            let i = fmu
+                .description
+                .variables
+                .iter()
+                .position(|v| &v.name == parameter)
+                .expect("a configured copy has its structural parameters");
+            let value = crate::simulate::parse_value(&fmu.description.variables[i], text)?;
+            self.set_value(i, &value)?;
+        }
+        let Instance::V3(instance) = &mut self.instance else {
+            unreachable!()
+        };
+        instance
+            .exit_configuration_mode()
+            .map_err(|e| refused("fmi3ExitConfigurationMode", e))
     }
 
     /// The FMI 3.0 place of variable `i`.
@@ -387,10 +431,12 @@ impl FmuSlave {
             match place.element {
                 None => set3(instance, place.kind, place.vr, &[*value])?,
                 Some((index, count)) => {
-                    let array = self
-                        .arrays
-                        .entry(place.vr)
-                        .or_insert_with(|| vec![0.0; count]);
+                    let array = match self.arrays.entry(place.vr) {
+                        std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+                        std::collections::hash_map::Entry::Vacant(e) => {
+                            e.insert(get3(instance, place.kind, place.vr, count)?)
+                        }
+                    };
                     array[index] = *value;
                     set3(instance, place.kind, place.vr, array)?;
                 }
@@ -745,6 +791,20 @@ impl LoadedSystem {
             }
             fmus.push(fmu);
         }
+        // FMI 3.0: an FMU whose structural parameters the system sets is configured
+        // (its arrays resized) before anything is resolved against its description
+        for (i, fmu) in fmus.iter_mut().enumerate() {
+            let values = system.structural_parameters(i, &fmu.description)?;
+            if !values.is_empty() {
+                *fmu = Arc::new(fmu.configured(&values).map_err(|e| {
+                    let entry = &system.spec.fmu[i];
+                    system.error(
+                        entry.path.span(),
+                        format!("component {}: {e}", entry.name.get_ref()),
+                    )
+                })?);
+            }
+        }
         let mut loaded = LoadedSystem {
             system,
             fmus,
@@ -876,6 +936,11 @@ impl LoadedSystem {
         })?;
         // what running the system would refuse, refused here too (an exported system
         // must run): only parameters and inputs are set, with finite values in range
+        if variable.causality == Causality::StructuralParameter {
+            return Err(Error::Input(format!(
+                "--set {text}: {fmu}.{name} is a structural parameter (it sizes arrays, which connections and records name): set it in the parameters of {fmu} in the system file"
+            )));
+        }
         if !matches!(variable.causality, Causality::Parameter | Causality::Input)
             || variable.variability == crate::model_description::Variability::Constant
         {
@@ -1070,7 +1135,10 @@ impl LoadedSystem {
                 .map_err(fail)?;
             slave.instance.enter_initialization_mode().map_err(fail)?;
             for (variable, value) in self.system.parameters(i, &fmu.description)? {
-                slave.set_value(variable, &value)?;
+                // structural parameters were set in Configuration Mode
+                if fmu.description.variables[variable].causality != Causality::StructuralParameter {
+                    slave.set_value(variable, &value)?;
+                }
             }
             for (fmu_name, parameter, value) in &options.overrides {
                 if fmu_name == name {

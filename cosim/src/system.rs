@@ -648,6 +648,49 @@ impl System {
 
     /// Check the parameters of FMU `index`: each must exist, be a parameter or an
     /// input, and have a value of its type. Returns (variable, value).
+    /// FMI 3.0: the parameters of FMU `index` that are structural parameters of its
+    /// description (name, value as text), for [`crate::archive::LoadedFmu::configured`];
+    /// a value of the wrong kind is refused at its line.
+    pub fn structural_parameters(
+        &self,
+        index: usize,
+        description: &ModelDescription,
+    ) -> Result<Vec<(String, String)>, Error> {
+        let entry = &self.spec.fmu[index];
+        let mut out = Vec::new();
+        for (name, value) in &entry.parameters {
+            let Some(variable) = description.variable(name.get_ref()) else {
+                continue;
+            };
+            if variable.causality != Causality::StructuralParameter {
+                continue;
+            }
+            let text = match (variable.kind, value.get_ref()) {
+                (VariableType::Integer | VariableType::Enumeration, Value::Integer(x)) => {
+                    x.to_string()
+                }
+                (VariableType::Real, Value::Real(x)) => format!("{x:?}"),
+                (VariableType::Real, Value::Integer(x)) => x.to_string(),
+                (VariableType::Boolean, Value::Boolean(b)) => b.to_string(),
+                (VariableType::String, Value::String(text)) => text.clone(),
+                _ => {
+                    return Err(self.error(
+                        value.span(),
+                        format!(
+                            "{}.{} is a structural parameter of type {} but the value {} is not",
+                            entry.name.get_ref(),
+                            variable.name,
+                            variable.kind.name(),
+                            value.get_ref()
+                        ),
+                    ));
+                }
+            };
+            out.push((variable.name.clone(), text));
+        }
+        Ok(out)
+    }
+
     pub fn parameters(
         &self,
         index: usize,
@@ -681,8 +724,10 @@ impl System {
                 )
             })?;
             let variable = &description.variables[v];
-            if !matches!(variable.causality, Causality::Parameter | Causality::Input)
-                || variable.variability == Variability::Constant
+            if !matches!(
+                variable.causality,
+                Causality::Parameter | Causality::Input | Causality::StructuralParameter
+            ) || variable.variability == Variability::Constant
             {
                 return Err(self.error(
                     name.span(),

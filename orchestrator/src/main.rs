@@ -16,7 +16,7 @@ use std::path::PathBuf;
 #[command(
     name = "fes-ilc",
     version,
-    about = "An FMI 2.0 co-simulation master for the FES + ILC rehabilitation scheme"
+    about = "An FMI 2.0 and FMI 3.0 co-simulation master for the FES + ILC rehabilitation scheme"
 )]
 struct Cli {
     #[command(flatten)]

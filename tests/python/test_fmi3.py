@@ -314,3 +314,127 @@ def test_fes_ilc_runs_the_fmi3_controller_beside_the_fmi2_plant(fes_ilc, plant_f
         assert row[element] == row[scalar], (k, row[element], row[scalar])
         checked += abs(row[scalar]) > 0
     assert checked >= 14, "the learned offset stayed 0"
+
+
+def test_fes_ilc_configures_the_structural_parameter_of_a_shorter_trial(fes_ilc, plant_fmu, tmp_path):
+    """samplesPerTrial = 101 in the system's parameters of the FMI 3.0 controller (a 5 s
+    trial): fes-ilc sets it in Configuration Mode, the arrays have 101 elements, and the
+    series equals the all-FMI-2.0 system with the same 5 s trial, to the bit, in TOML
+    and exported to SSP. Without it the controller refuses the 5 s trial by name."""
+    paper = (ROOT / "orchestrator" / "systems" / "paper.toml").read_text()
+    paper = paper.replace("trial_duration = 10.0", "trial_duration = 5.0").replace(
+        "trialDuration = 10.0", "trialDuration = 5.0")
+    assert paper.count("5.0") >= 2
+    fmi2 = paper.replace("../../target/fmu/FesPlant.fmu", plant_fmu).replace(
+        "../../target/fmu/FesController.fmu", str(ROOT / "target" / "fmu" / "FesController.fmu"))
+    unconfigured = fmi2.replace(str(ROOT / "target" / "fmu" / "FesController.fmu"), fmu3("FesController"))
+    configured = unconfigured.replace("trialDuration = 5.0", "trialDuration = 5.0, samplesPerTrial = 101")
+    recorded = '"controller.trial",'
+    with_array = configured.replace(recorded, recorded + ' "controller.trialLearnedOffset[101]",', 1)
+    beyond = configured.replace(recorded, recorded + ' "controller.trialLearnedOffset[102]",', 1)
+    for name, text in dict(fmi2=fmi2, unconfigured=unconfigured, configured=configured,
+                           with_array=with_array, beyond=beyond).items():
+        (tmp_path / f"{name}.toml").write_text(text)
+
+    def run(system, out):
+        return subprocess.run([fes_ilc, "-q", "run", str(tmp_path / system), "--out", str(tmp_path / out)],
+                              capture_output=True, text=True)
+
+    assert run("fmi2.toml", "fmi2").returncode == 0
+    reference = (tmp_path / "fmi2" / "signals.csv").read_text()
+    assert reference.count("\n") == 1 + 16 * 101 + 1  # header, 16 trials, the last point
+    done = run("configured.toml", "configured")
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "configured" / "signals.csv").read_text() == reference
+    subprocess.run([fes_ilc, "-q", "ssp", "export", str(tmp_path / "configured.toml"), "--out",
+                    str(tmp_path / "configured.ssp")], check=True, capture_output=True, text=True)
+    done = run("configured.ssp", "ssp")
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "ssp" / "signals.csv").read_text() == reference
+    # the last element of the resized array is U_k at the trial's last sample
+    assert run("with_array.toml", "with_array").returncode == 0
+    lines = (tmp_path / "with_array" / "signals.csv").read_text().splitlines()
+    header = [h.strip('"') for h in lines[0].split(",")]
+    rows = [[float(x) for x in line.split(",")] for line in lines[1:]]
+    element, scalar = header.index("controller.trialLearnedOffset[101]"), header.index("controller.learnedOffset")
+    assert all(rows[k * 101 + 100][element] == rows[k * 101 + 100][scalar] for k in range(16))
+    assert sum(abs(rows[k * 101 + 100][scalar]) > 0 for k in range(16)) >= 14
+    # element 102 does not exist in the configured FMU: refused before running, by name
+    refused = run("beyond.toml", "beyond")
+    assert refused.returncode == 2 and "trialLearnedOffset[102]" in refused.stderr, refused.stderr
+    # without the structural parameter the controller sizes its arrays by the 5 s trial
+    # (101 samples), not by the description's 201: the scalars run as before, but an
+    # array read with the description's size is refused, giving both counts
+    assert run("unconfigured.toml", "unconfigured").returncode == 0
+    assert (tmp_path / "unconfigured" / "signals.csv").read_text() == reference
+    (tmp_path / "unconfigured_array.toml").write_text(
+        unconfigured.replace(recorded, recorded + ' "controller.trialLearnedOffset[101]",', 1))
+    refused = run("unconfigured_array.toml", "unconfigured_array")
+    assert refused.returncode != 0 and "101 values but nValues is 201" in refused.stderr, refused.stderr
+    # a structural parameter is not an override (it sizes what the system names)
+    refused = subprocess.run([fes_ilc, "-q", "ssp", "export", str(tmp_path / "configured.toml"), "--out",
+                              str(tmp_path / "set.ssp"), "--set", "controller.samplesPerTrial=201"],
+                             capture_output=True, text=True)
+    assert refused.returncode == 2 and "structural parameter" in refused.stderr, refused.stderr
+
+
+def test_fes_ilc_simulate_configures_the_structural_parameter_as_a_configuration_mode_loop(fes_ilc, tmp_path):
+    """`fes-ilc simulate --set samplesPerTrial=101 --set trialDuration=5` against the same
+    run written with fmpy's FMU3Slave through Configuration Mode (fmpy's simulate_fmu
+    sets structural parameters outside it, which FMI 3.0 does not allow): every output,
+    the 101 elements of both arrays included, equal within 1e-9 (expected: identical)."""
+    path = fmu3("FesController")
+    out = tmp_path / "ours.csv"
+    subprocess.run([fes_ilc, "-q", "simulate", path, "--start", "0", "--stop", "12", "--step", "0.05",
+                    "--set", "samplesPerTrial=101", "--set", "trialDuration=5", "--set", "mode=2",
+                    "--out", str(out)], check=True)
+    lines = out.read_text().splitlines()
+    header = [h.strip('"') for h in lines[0].split(",")]
+    ours = [[float(x) for x in line.split(",")] for line in lines[1:]]
+    assert "trialLearnedOffset[101]" in header and "trialLearnedOffset[102]" not in header
+    assert len(ours) == 241
+    # a value that is no UInt64 is refused naming the parameter and its type
+    refused = subprocess.run([fes_ilc, "-q", "simulate", path, "--set", "samplesPerTrial=1.5",
+                              "--out", str(tmp_path / "bad.csv")], capture_output=True, text=True)
+    assert refused.returncode == 2 and "samplesPerTrial = 1.5: expected a UInt64 value" in refused.stderr, \
+        refused.stderr
+    assert not (tmp_path / "bad.csv").exists()
+
+    messages = []
+    controller, c, directory = instantiate(path, "controller", messages)
+    description = read_model_description(path)
+    outputs = [v for v in description.modelVariables if v.causality == "output" and v.type != "String"]
+    controller.enterConfigurationMode()
+    controller.setUInt64([c["samplesPerTrial"]], [101])
+    controller.exitConfigurationMode()
+    controller.enterInitializationMode(startTime=0.0, stopTime=12.0)
+    controller.setFloat64([c["trialDuration"]], [5.0])
+    controller.setInt32([c["mode"]], [2])
+    controller.exitInitializationMode()
+
+    def sample(t):
+        row = {"time": t}
+        for v in outputs:
+            if v.dimensions:
+                values = controller.getFloat64([v.valueReference], 101)
+                row.update({f"{v.name}[{i + 1}]": x for i, x in enumerate(values)})
+            elif v.type == "Float64":
+                row[v.name] = controller.getFloat64([v.valueReference])[0]
+            elif v.type == "Boolean":
+                row[v.name] = float(controller.getBoolean([v.valueReference])[0])
+            else:
+                row[v.name] = float(getattr(controller, f"get{v.type}")([v.valueReference])[0])
+        return row
+
+    expected = [sample(0.0)]
+    for n in range(240):
+        controller.doStep(n * 0.05, 0.05)
+        expected.append(sample((n + 1) * 0.05))
+    controller.terminate()
+    controller.freeInstance()
+    shutil.rmtree(directory, ignore_errors=True)
+    assert set(header) == set(expected[0])
+    worst = max(abs(row[i] - e[name]) for row, e in zip(ours, expected) for i, name in enumerate(header))
+    assert worst <= 1e-9, worst
+    # the arrays acted: the learned offset of the second trial is not zero
+    assert max(abs(e[f"trialLearnedOffset[{i}]"]) for e in expected[110:] for i in range(1, 102)) > 1e-4
