@@ -6,6 +6,9 @@ for FMI 2.0), run by fes-ilc and compared with fmpy:
 - a system mixing it with our FMI 2.0 FesPlant (an array element connected to an FMI
   2.0 input, an FMI 2.0 output to an FMI 3.0 input, array elements recorded and set),
   against the same loop written with fmpy's FMU3Slave and FMU2Slave, within 1e-9;
+- a structural parameter set in Configuration Mode (simulate --set, a system's
+  parameters in TOML and SSP), the arrays it sizes resized, against fmpy's FMU3Slave
+  through Configuration Mode, within 1e-9;
 - refusals of what fes-ilc does not run (Model Exchange only, Clocks), by name.
 """
 
@@ -246,3 +249,128 @@ def test_model_exchange_only_and_clocks_are_refused_by_name(fes_ilc, mixer, tmp_
             assert result.returncode == 2, result.stderr
             assert words in result.stderr, result.stderr
     assert not (tmp_path / "x.csv").exists()
+
+
+STACK = '''
+import numpy as np
+from pythonfmu3 import Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, UInt64, Dimension
+
+
+class Stack(Fmi3Slave):
+    """n weights (a structural parameter sizing a Float64 array parameter and a Float64
+    array output): y = weights * u, x integrates the sum of y. Setting n resets the
+    weights to 1, 2, ..., n."""
+
+    author = "fes-ilc tests"
+    description = "FMI 3.0 test model with a structural parameter, built with pythonfmu3"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.time = 0.0
+        self.n = 3
+        self.u = 0.0
+        self.weights = np.array([1.0, 2.0, 3.0])
+        self.x = 0.0
+        self.register_variable(Float64("time", causality=Fmi3Causality.independent, variability=Fmi3Variability.continuous))
+        self.register_variable(UInt64("n", causality=Fmi3Causality.structuralParameter, variability=Fmi3Variability.fixed,
+                                      start=3, setter=self.resize))
+        self.register_variable(Float64("u", causality=Fmi3Causality.input, start=0.0))
+        self.register_variable(Float64("weights", causality=Fmi3Causality.parameter, variability=Fmi3Variability.tunable,
+                                       start=self.weights, dimensions=[Dimension(valueReference="1")],
+                                       setter=lambda v: setattr(self, "weights", np.asarray(v, dtype=float))))
+        self.register_variable(Float64("y", causality=Fmi3Causality.output, dimensions=[Dimension(valueReference="1")],
+                                       getter=lambda: (self.weights * self.u).tolist()))
+        self.register_variable(Float64("x", causality=Fmi3Causality.output))
+
+    def resize(self, n):
+        self.n = int(n)
+        self.weights = np.arange(1.0, self.n + 1.0)
+
+    def do_step(self, current_time, step_size):
+        self.x += step_size * float(np.sum(self.weights * self.u))
+        self.time = current_time + step_size
+        return True
+'''
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    python_fmus.skip_without_shared_libpython()
+    fmu = python_fmus.build3(tmp_path_factory.mktemp("stack"), "Stack", STACK)
+    assert validate_fmu(str(fmu)) == []
+    assert read_model_description(str(fmu)).fmiVersion == "3.0"
+    return str(fmu)
+
+
+def configured_stack_loop(path, n, u, weights, steps, h):
+    """The FMU through Configuration Mode with fmpy's FMU3Slave: n, then u (and the
+    weights when given), outputs at every point."""
+    description = read_model_description(path)
+    vr = {v.name: v.valueReference for v in description.modelVariables}
+    directory = extract(path)
+    slave = FMU3Slave(guid=description.guid, unzipDirectory=directory,
+                      modelIdentifier=description.coSimulation.modelIdentifier, instanceName="stack")
+    slave.instantiate()
+    slave.enterConfigurationMode()
+    slave.setUInt64([vr["n"]], [n])
+    slave.exitConfigurationMode()
+    slave.enterInitializationMode(startTime=0.0, stopTime=steps * h)
+    slave.setFloat64([vr["u"]], [u])
+    if weights is not None:
+        slave.setFloat64([vr["weights"]], weights)
+    slave.exitInitializationMode()
+    rows = []
+    for k in range(steps + 1):
+        rows.append([k * h] + slave.getFloat64([vr["y"]], n) + slave.getFloat64([vr["x"]]))
+        if k < steps:
+            slave.doStep(k * h, h)
+    slave.terminate()
+    slave.freeInstance()
+    shutil.rmtree(directory, ignore_errors=True)
+    return np.array(rows)
+
+
+def test_a_structural_parameter_of_an_fmu_we_did_not_write(fes_ilc, stack, tmp_path):
+    """pythonfmu3's Stack with n = 5 (start 3) set in Configuration Mode: `fes-ilc simulate`
+    (one weight set by element through its whole array) and a system (TOML, and exported
+    to SSP) give y[1..5] and x as the same loop written with fmpy's FMU3Slave, within 1e-9."""
+    environment = python_fmus.host_environment()
+    out = tmp_path / "simulate.csv"
+    subprocess.run([fes_ilc, "-q", "simulate", stack, "--start", "0", "--stop", "1", "--step", "0.1",
+                    "--set", "n=5", "--set", "u=0.5", "--set", "weights=1 2 3 4 -5", "--out", str(out)],
+                   check=True, env=environment)
+    header, ours = read_csv(out)
+    assert header == ["time", "y[1]", "y[2]", "y[3]", "y[4]", "y[5]", "x"]
+    expected = configured_stack_loop(stack, 5, 0.5, [1.0, 2.0, 3.0, 4.0, -5.0], 10, 0.1)
+    assert ours.shape == expected.shape == (11, 7)
+    assert np.max(np.abs(ours - expected)) <= TOLERANCE
+    assert expected[0, 5] == -2.5 and abs(expected[-1, 6] - 2.5) < 1e-12  # sum(w) u t; the check can fail
+    # a system: the weights the FMU gives a resized array stand (nothing set), one element set
+    (tmp_path / "stack.toml").write_text(f'''
+step = 0.1
+stop_time = 1.0
+record = ["stack.y[1]", "stack.y[4]", "stack.x"]
+
+[[fmu]]
+name = "stack"
+path = "{stack}"
+parameters = {{ n = 4, u = 0.5, "weights[4]" = 10.0 }}
+''')
+    for system in ("stack.toml", "stack.ssp"):
+        if system.endswith(".ssp"):
+            subprocess.run([fes_ilc, "-q", "ssp", "export", str(tmp_path / "stack.toml"), "--out",
+                            str(tmp_path / system)], check=True, env=environment)
+        folder = tmp_path / (system + ".out")
+        subprocess.run([fes_ilc, "-q", "run", str(tmp_path / system), "--out", str(folder)], check=True,
+                       env=environment)
+        header, ours = read_csv(folder / "signals.csv")
+        assert header == ["time", "stack.y[1]", "stack.y[4]", "stack.x"], header
+        expected = configured_stack_loop(stack, 4, 0.5, [1.0, 2.0, 3.0, 10.0], 10, 0.1)[:, [0, 1, 4, 5]]
+        assert ours.shape == expected.shape == (11, 4)
+        assert np.max(np.abs(ours - expected)) <= TOLERANCE, system
+    # the description's size (3) would not have element 4: without n the system is refused
+    (tmp_path / "unconfigured.toml").write_text(
+        (tmp_path / "stack.toml").read_text().replace("n = 4, ", ""))
+    refused = subprocess.run([fes_ilc, "-q", "run", str(tmp_path / "unconfigured.toml"), "--out",
+                              str(tmp_path / "unconfigured")], capture_output=True, text=True, env=environment)
+    assert refused.returncode == 2 and "weights[4]" in refused.stderr, refused.stderr
