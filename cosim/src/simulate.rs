@@ -190,13 +190,13 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
     let mut structural = Vec::new();
     let mut set: Vec<&String> = Vec::new();
     for s in &options.set {
-        let is_structural = s.split_once('=').is_some_and(|(name, _)| {
-            fmu.description
-                .variable(name.trim())
-                .is_some_and(|v| v.causality == Causality::StructuralParameter)
-        });
         match s.split_once('=') {
-            Some((name, value)) if is_structural => {
+            Some((name, value))
+                if fmu
+                    .description
+                    .variable(name.trim())
+                    .is_some_and(|v| v.causality == Causality::StructuralParameter) =>
+            {
                 structural.push((name.trim().to_string(), value.trim().to_string()))
             }
             _ => set.push(s),

@@ -213,20 +213,16 @@ impl FmuSlave {
         // the arrays' start values, for element-wise setting (an array without start
         // values, one resized in Configuration Mode say, is read from the FMU when an
         // element of it is first set)
+        // (an array's elements have start values all or none: model_description3)
         let mut arrays: HashMap<u32, Vec<f64>> = HashMap::new();
-        let mut unknown: HashSet<u32> = HashSet::new();
         if let Some(layout) = &fmu.description.fmi3 {
             for (v, place) in fmu.description.variables.iter().zip(&layout.places) {
-                if let Some((index, count)) = place.element {
-                    if v.start.is_none() {
-                        unknown.insert(place.vr);
-                    }
+                if let (Some((index, count)), Some(_)) = (place.element, &v.start) {
                     let values = arrays.entry(place.vr).or_insert_with(|| vec![0.0; count]);
                     values[index] = start_number(v);
                 }
             }
         }
-        arrays.retain(|vr, _| !unknown.contains(vr));
         let mut slave = FmuSlave {
             instance,
             fmu: fmu.clone(),

@@ -51,6 +51,23 @@ pub enum Value {
     String(String),
 }
 
+impl Value {
+    /// Whether this value can be given to a variable of type `kind` (a Real takes an
+    /// integer too).
+    pub fn fits(&self, kind: VariableType) -> bool {
+        matches!(
+            (kind, self),
+            (VariableType::Real, Value::Real(_) | Value::Integer(_))
+                | (
+                    VariableType::Integer | VariableType::Enumeration,
+                    Value::Integer(_)
+                )
+                | (VariableType::Boolean, Value::Boolean(_))
+                | (VariableType::String, Value::String(_))
+        )
+    }
+}
+
 impl std::fmt::Display for Value {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
@@ -646,8 +663,6 @@ impl System {
         Ok(())
     }
 
-    /// Check the parameters of FMU `index`: each must exist, be a parameter or an
-    /// input, and have a value of its type. Returns (variable, value).
     /// FMI 3.0: the parameters of FMU `index` that are structural parameters of its
     /// description (name, value as text), for [`crate::archive::LoadedFmu::configured`];
     /// a value of the wrong kind is refused at its line.
@@ -659,38 +674,37 @@ impl System {
         let entry = &self.spec.fmu[index];
         let mut out = Vec::new();
         for (name, value) in &entry.parameters {
-            let Some(variable) = description.variable(name.get_ref()) else {
+            let Some(variable) = description
+                .variable(name.get_ref())
+                .filter(|v| v.causality == Causality::StructuralParameter)
+            else {
                 continue;
             };
-            if variable.causality != Causality::StructuralParameter {
-                continue;
+            if !value.get_ref().fits(variable.kind) {
+                return Err(self.error(
+                    value.span(),
+                    format!(
+                        "{}.{} is a structural parameter of type {} but the value {} is not",
+                        entry.name.get_ref(),
+                        variable.name,
+                        variable.kind.name(),
+                        value.get_ref()
+                    ),
+                ));
             }
-            let text = match (variable.kind, value.get_ref()) {
-                (VariableType::Integer | VariableType::Enumeration, Value::Integer(x)) => {
-                    x.to_string()
-                }
-                (VariableType::Real, Value::Real(x)) => format!("{x:?}"),
-                (VariableType::Real, Value::Integer(x)) => x.to_string(),
-                (VariableType::Boolean, Value::Boolean(b)) => b.to_string(),
-                (VariableType::String, Value::String(text)) => text.clone(),
-                _ => {
-                    return Err(self.error(
-                        value.span(),
-                        format!(
-                            "{}.{} is a structural parameter of type {} but the value {} is not",
-                            entry.name.get_ref(),
-                            variable.name,
-                            variable.kind.name(),
-                            value.get_ref()
-                        ),
-                    ));
-                }
+            let text = match value.get_ref() {
+                Value::Real(x) => format!("{x:?}"),
+                Value::Integer(x) => x.to_string(),
+                Value::Boolean(b) => b.to_string(),
+                Value::String(text) => text.clone(),
             };
             out.push((variable.name.clone(), text));
         }
         Ok(out)
     }
 
+    /// Check the parameters of FMU `index`: each must exist, be a parameter or an
+    /// input, and have a value of its type. Returns (variable, value).
     pub fn parameters(
         &self,
         index: usize,
@@ -737,17 +751,7 @@ impl System {
                     ),
                 ));
             }
-            let fits = matches!(
-                (variable.kind, value.get_ref()),
-                (VariableType::Real, Value::Real(_) | Value::Integer(_))
-                    | (
-                        VariableType::Integer | VariableType::Enumeration,
-                        Value::Integer(_)
-                    )
-                    | (VariableType::Boolean, Value::Boolean(_))
-                    | (VariableType::String, Value::String(_))
-            );
-            if !fits {
+            if !value.get_ref().fits(variable.kind) {
                 return Err(self.error(
                     value.span(),
                     format!(
