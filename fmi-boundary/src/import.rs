@@ -186,13 +186,7 @@ extern "C" fn fmi_boundary_log_sink(
             return;
         }
         let sink = unsafe { &*(environment as *const LogSink) };
-        let text = |p: *const c_char| {
-            if p.is_null() {
-                String::new()
-            } else {
-                unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
-            }
-        };
+        let text = |p: *const c_char| unsafe { text_of(p) };
         sink.receive(LogMessage {
             instance: text(instance_name),
             status: Status::from_raw(status as fmi2Status),
@@ -226,6 +220,19 @@ pub(crate) fn open_checked(
     Ok(library)
 }
 
+/// The text of a C string an FMU handed over (empty for a null pointer; bytes that
+/// are not UTF-8 replaced).
+///
+/// # Safety
+/// `p` is null or points to a NUL-terminated string.
+pub(crate) unsafe fn text_of(p: *const c_char) -> String {
+    if p.is_null() {
+        String::new()
+    } else {
+        unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+    }
+}
+
 /// A loaded FMU shared library.
 pub struct Library {
     binding: Fmi2Binding,
@@ -249,14 +256,7 @@ impl Library {
 
     pub fn version(&self) -> String {
         match &self.binding.fmi2GetVersion {
-            Ok(f) => {
-                let p = unsafe { f() };
-                if p.is_null() {
-                    String::new()
-                } else {
-                    unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
-                }
-            }
+            Ok(f) => unsafe { text_of(f()) },
             Err(_) => String::new(),
         }
     }

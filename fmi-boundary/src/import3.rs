@@ -7,9 +7,9 @@
 //! fmi3Boolean values are passed as bytes, so that an FMU writing another value than 0
 //! or 1 cannot create an invalid Rust `bool`.
 
-use crate::import::{CallError, LoadError, LogMessage, LogSink, Status};
+use crate::import::{CallError, LoadError, LogMessage, LogSink, Status, text_of};
 use fmi_sys::fmi3::*;
-use std::ffi::{CStr, CString, c_char, c_void};
+use std::ffi::{CString, c_char, c_void};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -61,14 +61,7 @@ impl Library3 {
 
     pub fn version(&self) -> String {
         match &self.binding.fmi3GetVersion {
-            Ok(f) => {
-                let p = unsafe { f() };
-                if p.is_null() {
-                    String::new()
-                } else {
-                    unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
-                }
-            }
+            Ok(f) => unsafe { text_of(f()) },
             Err(_) => String::new(),
         }
     }
@@ -106,13 +99,7 @@ unsafe extern "C" fn log_message(
             return;
         }
         let environment = unsafe { &*(environment as *const Environment) };
-        let text = |p: *const c_char| {
-            if p.is_null() {
-                String::new()
-            } else {
-                unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
-            }
-        };
+        let text = |p: *const c_char| unsafe { text_of(p) };
         environment.sink.receive(LogMessage {
             instance: environment.name.clone(),
             status: status(raw_status),
@@ -345,16 +332,7 @@ impl Fmu3Instance {
             pointers.as_mut_ptr(),
             pointers.len()
         )?;
-        Ok(pointers
-            .iter()
-            .map(|p| {
-                if p.is_null() {
-                    String::new()
-                } else {
-                    unsafe { CStr::from_ptr(*p) }.to_string_lossy().into_owned()
-                }
-            })
-            .collect())
+        Ok(pointers.iter().map(|p| unsafe { text_of(*p) }).collect())
     }
 
     /// fmi3SetString (each value without NUL).
