@@ -139,13 +139,7 @@ macro_rules! export_fmu3 {
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3EnterEventMode(i: fmi3Instance) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3EnterEventMode",
-                        "the FMU has no Event Mode (hasEventMode=\"false\")",
-                    )
-                }
+                unsafe { e::not_provided::<M>(i, "fmi3EnterEventMode", e::NO_EVENT_MODE) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetFloat64(
@@ -564,9 +558,7 @@ macro_rules! export_fmu3 {
                 _a: *mut f64,
                 _q: *mut fmi3IntervalQualifier,
             ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(i, "fmi3GetIntervalDecimal", "the FMU has no clocks")
-                }
+                unsafe { e::not_provided::<M>(i, "fmi3GetIntervalDecimal", e::NO_CLOCKS) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetIntervalFraction(
@@ -577,9 +569,7 @@ macro_rules! export_fmu3 {
                 _b: *mut u64,
                 _q: *mut fmi3IntervalQualifier,
             ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(i, "fmi3GetIntervalFraction", "the FMU has no clocks")
-                }
+                unsafe { e::not_provided::<M>(i, "fmi3GetIntervalFraction", e::NO_CLOCKS) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetShiftDecimal(
@@ -588,7 +578,7 @@ macro_rules! export_fmu3 {
                 _n: usize,
                 _a: *mut f64,
             ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3GetShiftDecimal", "the FMU has no clocks") }
+                unsafe { e::not_provided::<M>(i, "fmi3GetShiftDecimal", e::NO_CLOCKS) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetShiftFraction(
@@ -598,7 +588,7 @@ macro_rules! export_fmu3 {
                 _a: *mut u64,
                 _b: *mut u64,
             ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3GetShiftFraction", "the FMU has no clocks") }
+                unsafe { e::not_provided::<M>(i, "fmi3GetShiftFraction", e::NO_CLOCKS) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3SetIntervalDecimal(
@@ -607,9 +597,7 @@ macro_rules! export_fmu3 {
                 _n: usize,
                 _a: *const f64,
             ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(i, "fmi3SetIntervalDecimal", "the FMU has no clocks")
-                }
+                unsafe { e::not_provided::<M>(i, "fmi3SetIntervalDecimal", e::NO_CLOCKS) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3SetIntervalFraction(
@@ -619,9 +607,7 @@ macro_rules! export_fmu3 {
                 _a: *const u64,
                 _b: *const u64,
             ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(i, "fmi3SetIntervalFraction", "the FMU has no clocks")
-                }
+                unsafe { e::not_provided::<M>(i, "fmi3SetIntervalFraction", e::NO_CLOCKS) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3SetShiftDecimal(
@@ -630,7 +616,7 @@ macro_rules! export_fmu3 {
                 _n: usize,
                 _a: *const f64,
             ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3SetShiftDecimal", "the FMU has no clocks") }
+                unsafe { e::not_provided::<M>(i, "fmi3SetShiftDecimal", e::NO_CLOCKS) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3SetShiftFraction(
@@ -640,7 +626,7 @@ macro_rules! export_fmu3 {
                 _a: *const u64,
                 _b: *const u64,
             ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3SetShiftFraction", "the FMU has no clocks") }
+                unsafe { e::not_provided::<M>(i, "fmi3SetShiftFraction", e::NO_CLOCKS) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(i: fmi3Instance) -> fmi3Status {
@@ -662,22 +648,12 @@ macro_rules! export_fmu3 {
                 _e: *mut Boolean,
                 _f: *mut f64,
             ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3UpdateDiscreteStates",
-                        "the FMU has no Event Mode (hasEventMode=\"false\")",
-                    )
-                }
+                unsafe { e::not_provided::<M>(i, "fmi3UpdateDiscreteStates", e::NO_EVENT_MODE) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(i: fmi3Instance) -> fmi3Status {
                 unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3EnterContinuousTimeMode",
-                        "the FMU is co-simulation only (no ModelExchange interface)",
-                    )
+                    e::not_provided::<M>(i, "fmi3EnterContinuousTimeMode", e::NO_MODEL_EXCHANGE)
                 }
             }
             #[unsafe(no_mangle)]
@@ -688,22 +664,12 @@ macro_rules! export_fmu3 {
                 _c: *mut Boolean,
             ) -> fmi3Status {
                 unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3CompletedIntegratorStep",
-                        "the FMU is co-simulation only (no ModelExchange interface)",
-                    )
+                    e::not_provided::<M>(i, "fmi3CompletedIntegratorStep", e::NO_MODEL_EXCHANGE)
                 }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3SetTime(i: fmi3Instance, _t: f64) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3SetTime",
-                        "the FMU is co-simulation only (no ModelExchange interface)",
-                    )
-                }
+                unsafe { e::not_provided::<M>(i, "fmi3SetTime", e::NO_MODEL_EXCHANGE) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3SetContinuousStates(
@@ -711,13 +677,7 @@ macro_rules! export_fmu3 {
                 _x: *const f64,
                 _n: usize,
             ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3SetContinuousStates",
-                        "the FMU is co-simulation only (no ModelExchange interface)",
-                    )
-                }
+                unsafe { e::not_provided::<M>(i, "fmi3SetContinuousStates", e::NO_MODEL_EXCHANGE) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(
@@ -729,7 +689,7 @@ macro_rules! export_fmu3 {
                     e::not_provided::<M>(
                         i,
                         "fmi3GetContinuousStateDerivatives",
-                        "the FMU is co-simulation only (no ModelExchange interface)",
+                        e::NO_MODEL_EXCHANGE,
                     )
                 }
             }
@@ -739,13 +699,7 @@ macro_rules! export_fmu3 {
                 _x: *mut f64,
                 _n: usize,
             ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3GetEventIndicators",
-                        "the FMU is co-simulation only (no ModelExchange interface)",
-                    )
-                }
+                unsafe { e::not_provided::<M>(i, "fmi3GetEventIndicators", e::NO_MODEL_EXCHANGE) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetContinuousStates(
@@ -753,13 +707,7 @@ macro_rules! export_fmu3 {
                 _x: *mut f64,
                 _n: usize,
             ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3GetContinuousStates",
-                        "the FMU is co-simulation only (no ModelExchange interface)",
-                    )
-                }
+                unsafe { e::not_provided::<M>(i, "fmi3GetContinuousStates", e::NO_MODEL_EXCHANGE) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(
@@ -771,7 +719,7 @@ macro_rules! export_fmu3 {
                     e::not_provided::<M>(
                         i,
                         "fmi3GetNominalsOfContinuousStates",
-                        "the FMU is co-simulation only (no ModelExchange interface)",
+                        e::NO_MODEL_EXCHANGE,
                     )
                 }
             }
@@ -781,11 +729,7 @@ macro_rules! export_fmu3 {
                 _n: *mut usize,
             ) -> fmi3Status {
                 unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3GetNumberOfEventIndicators",
-                        "the FMU is co-simulation only (no ModelExchange interface)",
-                    )
+                    e::not_provided::<M>(i, "fmi3GetNumberOfEventIndicators", e::NO_MODEL_EXCHANGE)
                 }
             }
             #[unsafe(no_mangle)]
@@ -794,22 +738,12 @@ macro_rules! export_fmu3 {
                 _n: *mut usize,
             ) -> fmi3Status {
                 unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3GetNumberOfContinuousStates",
-                        "the FMU is co-simulation only (no ModelExchange interface)",
-                    )
+                    e::not_provided::<M>(i, "fmi3GetNumberOfContinuousStates", e::NO_MODEL_EXCHANGE)
                 }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3EnterStepMode(i: fmi3Instance) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3EnterStepMode",
-                        "the FMU has no Event Mode (hasEventMode=\"false\")",
-                    )
-                }
+                unsafe { e::not_provided::<M>(i, "fmi3EnterStepMode", e::NO_EVENT_MODE) }
             }
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetOutputDerivatives(

@@ -540,6 +540,12 @@ pub unsafe fn reset<M: Model>(instance: fmi3Instance) -> fmi3Status {
     })
 }
 
+/// Why the functions of an interface the FMUs do not have are refused (for
+/// [`not_provided`]).
+pub const NO_MODEL_EXCHANGE: &str = "the FMU is co-simulation only (no ModelExchange interface)";
+pub const NO_EVENT_MODE: &str = "the FMU has no Event Mode (hasEventMode=\"false\")";
+pub const NO_CLOCKS: &str = "the FMU has no clocks";
+
 /// A function of a feature these FMUs do not have: fmi3Error, logged with its name and
 /// the modelDescription attribute that says so.
 ///
