@@ -187,6 +187,21 @@ const PLATFORMS: [Platform; 3] = [
     },
 ];
 
+/// The functions of `required` that the binary `file` does not export.
+fn not_exported<'a>(file: &object::File, required: &[&'a str]) -> Vec<&'a str> {
+    let exports: BTreeSet<String> = file
+        .exports()
+        .unwrap()
+        .iter()
+        .map(|e| String::from_utf8_lossy(e.name()).into_owned())
+        .collect();
+    required
+        .iter()
+        .copied()
+        .filter(|f| !exports.contains(*f))
+        .collect()
+}
+
 fn archive_entries(model: &str) -> Vec<(String, Vec<u8>)> {
     let path = integration_tests::workspace()
         .join("target/fmu")
@@ -237,17 +252,7 @@ fn every_fmu_has_one_binary_per_platform_exporting_every_fmi2_function() {
                 platform.architecture,
                 "{model}.fmu {name}: machine"
             );
-            let exports: BTreeSet<String> = file
-                .exports()
-                .unwrap()
-                .iter()
-                .map(|e| String::from_utf8_lossy(e.name()).into_owned())
-                .collect();
-            let missing: Vec<&str> = FMI2_COSIMULATION_FUNCTIONS
-                .iter()
-                .copied()
-                .filter(|f| !exports.contains(*f))
-                .collect();
+            let missing = not_exported(&file, &FMI2_COSIMULATION_FUNCTIONS);
             assert!(
                 missing.is_empty(),
                 "{model}.fmu {name} does not export {missing:?}"
@@ -304,17 +309,7 @@ fn every_fmi3_archive_has_the_same_binaries_under_platform_tuples_exporting_ever
                 "fmi3/{model}.fmu {name3} is not the binary of {model}.fmu"
             );
             let file = object::File::parse(bytes.as_slice()).unwrap();
-            let exports: BTreeSet<String> = file
-                .exports()
-                .unwrap()
-                .iter()
-                .map(|e| String::from_utf8_lossy(e.name()).into_owned())
-                .collect();
-            let missing: Vec<&str> = FMI3_FUNCTIONS
-                .iter()
-                .copied()
-                .filter(|f| !exports.contains(*f))
-                .collect();
+            let missing = not_exported(&file, &FMI3_FUNCTIONS);
             assert!(
                 missing.is_empty(),
                 "fmi3/{model}.fmu {name3} does not export {missing:?}"
