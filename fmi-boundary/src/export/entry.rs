@@ -158,3 +158,37 @@ pub(crate) unsafe fn slice_mut<'a, T>(
         Ok(unsafe { std::slice::from_raw_parts_mut(pointer, n) })
     }
 }
+
+/// The arguments of a DoStep (`function` names it: fmi2DoStep, fmi3DoStep) against the
+/// instance's time and stop time: a step size > 0 and finite, a communication point at
+/// the end of the previous step and a step that ends by the stop time, both within 1e-9
+/// of the larger of |time|, h and 1. Plain comparisons, false for NaN: a NaN is refused
+/// with the rest.
+pub(crate) fn check_step(
+    function: &str,
+    time: f64,
+    stop_time: Option<f64>,
+    t: f64,
+    h: f64,
+) -> Result<(), String> {
+    if !(h > 0.0 && h <= f64::MAX) {
+        return Err(format!(
+            "{function}: expected communicationStepSize > 0 but was {h}"
+        ));
+    }
+    let tolerance = 1e-9 * time.abs().max(h).max(1.0);
+    if !((t - time).abs() <= tolerance) {
+        return Err(format!(
+            "{function}: expected currentCommunicationPoint = {time} (the end of the previous step) but was {t}"
+        ));
+    }
+    if let Some(stop) = stop_time {
+        if t + h > stop + tolerance {
+            return Err(format!(
+                "{function}: the step to {} goes past stopTime = {stop}",
+                t + h
+            ));
+        }
+    }
+    Ok(())
+}

@@ -369,31 +369,7 @@ pub unsafe fn do_step<M: Model>(
 ) -> fmi2Status {
     enter::<M>(c, Function::DoStep, |instance| {
         let (t, h) = (current_communication_point, communication_step_size);
-        // plain comparisons: false for NaN, so a NaN is refused with the rest
-        if !(h > 0.0 && h <= f64::MAX) {
-            return Err(format!(
-                "fmi2DoStep: expected communicationStepSize > 0 but was {h}"
-            ));
-        }
-        // 1e-9 of the larger of |time|, h and 1 (all finite here)
-        let scale = instance.time.abs();
-        let scale = if h > scale { h } else { scale };
-        let tolerance = 1e-9 * if scale > 1.0 { scale } else { 1.0 };
-        let off = (t - instance.time).abs();
-        if off > tolerance || off.is_nan() {
-            return Err(format!(
-                "fmi2DoStep: expected currentCommunicationPoint = {} (the end of the previous step) but was {t}",
-                instance.time
-            ));
-        }
-        if let Some(stop) = instance.stop_time {
-            if t + h > stop + tolerance {
-                return Err(format!(
-                    "fmi2DoStep: the step to {} goes past stopTime = {stop}",
-                    t + h
-                ));
-            }
-        }
+        check_step("fmi2DoStep", instance.time, instance.stop_time, t, h)?;
         instance.events.enabled = instance.log_events;
         let outcome = instance.model.do_step(t, h, &mut instance.events);
         if !instance.events.messages.is_empty() {

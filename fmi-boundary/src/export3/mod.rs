@@ -978,28 +978,7 @@ pub unsafe fn do_step<M: Model>(
         };
         report(false, instance.time);
         let (t, h) = (current_communication_point, communication_step_size);
-        if !(h > 0.0 && h <= f64::MAX) {
-            return Err(format!(
-                "fmi3DoStep: expected communicationStepSize > 0 but was {h}"
-            ));
-        }
-        let scale = instance.time.abs().max(h).max(1.0);
-        let tolerance = 1e-9 * scale;
-        let off = (t - instance.time).abs();
-        if !(off <= tolerance) {
-            return Err(format!(
-                "fmi3DoStep: expected currentCommunicationPoint = {} (the end of the previous step) but was {t}",
-                instance.time
-            ));
-        }
-        if let Some(stop) = instance.stop_time {
-            if t + h > stop + tolerance {
-                return Err(format!(
-                    "fmi3DoStep: the step to {} goes past stopTime = {stop}",
-                    t + h
-                ));
-            }
-        }
+        crate::export::check_step("fmi3DoStep", instance.time, instance.stop_time, t, h)?;
         instance.events.enabled = instance.log_events;
         let outcome = instance.model.do_step(t, h, &mut instance.events);
         if !instance.events.messages.is_empty() {
