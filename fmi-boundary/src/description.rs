@@ -13,6 +13,28 @@ pub const LOG_CATEGORIES: [(&str, &str); 3] = [
     ("logStatusError", "Errors (always logged)"),
 ];
 
+/// A variable's ` min="..." max="..."` attributes, where it has them: integers without a
+/// fraction, reals as Rust prints them exactly.
+pub(crate) fn write_range<M: Model>(
+    attributes: &mut String,
+    variable: &Variable<M>,
+    integer: bool,
+) {
+    let number = |v: f64| {
+        if integer {
+            format!("{}", v as i64)
+        } else {
+            format!("{v:?}")
+        }
+    };
+    if let Some(min) = variable.min {
+        let _ = write!(attributes, r#" min="{}""#, number(min));
+    }
+    if let Some(max) = variable.max {
+        let _ = write!(attributes, r#" max="{}""#, number(max));
+    }
+}
+
 pub(crate) fn escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.chars() {
@@ -150,20 +172,11 @@ fn description_with_guid<M: Model>(guid: &str) -> String {
             let _ = write!(type_attributes, r#" unit="{}""#, escape(unit));
         }
         if variable.base_type() != VariableType::Boolean {
-            let integer = variable.base_type() == VariableType::Integer;
-            let number = |v: f64| {
-                if integer {
-                    format!("{}", v as i64)
-                } else {
-                    format!("{v:?}")
-                }
-            };
-            if let Some(min) = variable.min {
-                let _ = write!(type_attributes, r#" min="{}""#, number(min));
-            }
-            if let Some(max) = variable.max {
-                let _ = write!(type_attributes, r#" max="{}""#, number(max));
-            }
+            write_range(
+                &mut type_attributes,
+                variable,
+                variable.base_type() == VariableType::Integer,
+            );
         }
         if variable.has_start() {
             let _ = write!(

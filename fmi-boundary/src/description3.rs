@@ -6,7 +6,8 @@
 //! variable `time` that FMI 3.0 asks every FMU to declare.
 
 use crate::description::{
-    escape, initial, instantiation_token, start_text, write_units_categories_experiment,
+    escape, initial, instantiation_token, start_text, write_range,
+    write_units_categories_experiment,
 };
 use crate::model::{Access, Causality, Model, Variability, Variable};
 use std::fmt::Write;
@@ -83,20 +84,7 @@ pub(crate) fn description_with_token<M: Model>(token: &str) -> String {
             let _ = write!(attributes, r#" unit="{}""#, escape(unit));
         }
         if matches!(kind, "Float64" | "Int32" | "UInt64") {
-            let integer = kind != "Float64";
-            let number = |v: f64| {
-                if integer {
-                    format!("{}", v as i64)
-                } else {
-                    format!("{v:?}")
-                }
-            };
-            if let Some(min) = variable.min {
-                let _ = write!(attributes, r#" min="{}""#, number(min));
-            }
-            if let Some(max) = variable.max {
-                let _ = write!(attributes, r#" max="{}""#, number(max));
-            }
+            write_range(&mut attributes, variable, kind != "Float64");
         }
         let start = variable
             .has_start()
