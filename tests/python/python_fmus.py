@@ -24,11 +24,12 @@ def skip_without_shared_libpython():
         pytest.skip(NO_SHARED_LIBPYTHON)
 
 
-def build(folder, name, source):
-    """`name`.fmu built in `folder` from the pythonfmu class `name` in `source`."""
+def build(folder, name, source, exporter="pythonfmu"):
+    """`name`.fmu built in `folder` from the class `name` in `source` by `exporter`
+    (pythonfmu: FMI 2.0, pythonfmu3: FMI 3.0)."""
     folder = pathlib.Path(folder)
     (folder / f"{name}.py").write_text(source)
-    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", f"{name}.py", "-d", "."],
+    subprocess.run([sys.executable, "-m", exporter, "build", "-f", f"{name}.py", "-d", "."],
                    cwd=folder, check=True, capture_output=True)
     return folder / f"{name}.fmu"
 
@@ -42,8 +43,4 @@ def host_environment():
 
 def build3(folder, name, source):
     """`name`.fmu (FMI 3.0) built in `folder` with pythonfmu3 from the class `name` in `source`."""
-    folder = pathlib.Path(folder)
-    (folder / f"{name}.py").write_text(source)
-    subprocess.run([sys.executable, "-m", "pythonfmu3", "build", "-f", f"{name}.py", "-d", "."],
-                   cwd=folder, check=True, capture_output=True)
-    return folder / f"{name}.fmu"
+    return build(folder, name, source, exporter="pythonfmu3")

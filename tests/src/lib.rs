@@ -2,7 +2,7 @@
 #![forbid(unsafe_code)]
 
 use fmi_boundary::import::{FmuInstance, Library, LogMessage, LogSink};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
 
 /// The GUIDs, derived from the modelDescription as the FMUs derive them.
@@ -22,13 +22,13 @@ pub fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// Unpack target/fmu/<name>.fmu once per test process and load its library.
-pub fn library(name: &str) -> Arc<Library> {
-    static UNPACKED: OnceLock<tempfile::TempDir> = OnceLock::new();
-    let dir = UNPACKED.get_or_init(|| {
+/// The three FMUs of `folder` (target/fmu or target/fmu/fmi3), unpacked into `cell`'s
+/// temporary folder once per test process.
+fn unpacked(cell: &'static OnceLock<tempfile::TempDir>, folder: &str) -> &'static Path {
+    cell.get_or_init(|| {
         let dir = tempfile::tempdir().expect("temporary folder");
         for model in ["FesPlant", "FesController", "FesStimulator"] {
-            let fmu = workspace().join("target/fmu").join(format!("{model}.fmu"));
+            let fmu = workspace().join(folder).join(format!("{model}.fmu"));
             let file = std::fs::File::open(&fmu).unwrap_or_else(|e| {
                 panic!(
                     "{}: {e}; build the FMUs first with scripts/build-fmus",
@@ -41,9 +41,14 @@ pub fn library(name: &str) -> Arc<Library> {
                 .unwrap();
         }
         dir
-    });
-    let so = dir
-        .path()
+    })
+    .path()
+}
+
+/// Unpack target/fmu/<name>.fmu once per test process and load its library.
+pub fn library(name: &str) -> Arc<Library> {
+    static UNPACKED: OnceLock<tempfile::TempDir> = OnceLock::new();
+    let so = unpacked(&UNPACKED, "target/fmu")
         .join(name)
         .join("binaries/linux64")
         .join(format!("{name}.so"));
@@ -54,27 +59,7 @@ pub fn library(name: &str) -> Arc<Library> {
 /// target/fmu/fmi3/<name>.fmu's x86_64-linux folder.
 pub fn library3(name: &str) -> Arc<fmi_boundary::import3::Library3> {
     static UNPACKED: OnceLock<tempfile::TempDir> = OnceLock::new();
-    let dir = UNPACKED.get_or_init(|| {
-        let dir = tempfile::tempdir().expect("temporary folder");
-        for model in ["FesPlant", "FesController", "FesStimulator"] {
-            let fmu = workspace()
-                .join("target/fmu/fmi3")
-                .join(format!("{model}.fmu"));
-            let file = std::fs::File::open(&fmu).unwrap_or_else(|e| {
-                panic!(
-                    "{}: {e}; build the FMUs first with scripts/build-fmus",
-                    fmu.display()
-                )
-            });
-            zip::ZipArchive::new(file)
-                .unwrap()
-                .extract(dir.path().join(model))
-                .unwrap();
-        }
-        dir
-    });
-    let so = dir
-        .path()
+    let so = unpacked(&UNPACKED, "target/fmu/fmi3")
         .join(name)
         .join("binaries/x86_64-linux")
         .join(format!("{name}.so"));
