@@ -51,6 +51,13 @@ pub enum Error {
     Input(String),
     #[error("{0}")]
     Simulation(String),
+    /// the run was stopped from outside (a signal): its exit status is the reason's
+    /// (130 for SIGINT, 143 for SIGTERM, 129 for SIGHUP)
+    #[error("{message}")]
+    Stopped {
+        reason: master::StopReason,
+        message: String,
+    },
 }
 
 impl Error {
@@ -58,8 +65,40 @@ impl Error {
         match self {
             Error::Input(_) => 2,
             Error::Simulation(_) => 1,
+            Error::Stopped { reason, .. } => reason.exit_status(),
         }
     }
+
+    /// The same error with `suffix` added to its message.
+    pub fn with_suffix(self, suffix: &str) -> Error {
+        match self {
+            Error::Input(m) => Error::Input(m + suffix),
+            Error::Simulation(m) => Error::Simulation(m + suffix),
+            Error::Stopped { reason, message } => Error::Stopped {
+                reason,
+                message: message + suffix,
+            },
+        }
+    }
+
+    /// A run's failure as an error: [`Error::Stopped`] when the process was asked to
+    /// stop (the message is then the run's own, which names the reason and the point),
+    /// otherwise [`Error::Simulation`].
+    pub fn of_run(message: String) -> Error {
+        match master::StopFlag::process().reason() {
+            Some(reason) => Error::Stopped { reason, message },
+            None => Error::Simulation(message),
+        }
+    }
+}
+
+/// Write a line to stderr, never failing the command: a closed stderr (`... 2>&1 |
+/// true`) must not turn a finished run into a panic.
+pub fn say(text: &str) {
+    use std::io::Write;
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_all(text.as_bytes());
+    let _ = err.write_all(b"\n");
 }
 
 /// An I/O error in the same words on every platform: the operating system's own text

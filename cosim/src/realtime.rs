@@ -146,12 +146,18 @@ impl Default for PacingOptions {
     }
 }
 
+/// The real-time factors a run may be paced at: from 100 wall-clock seconds per
+/// simulated second to 10,000 simulated seconds per wall-clock second. Within it no
+/// deadline can wrap ([`RealTimePacer`] computes deadlines in saturating nanoseconds).
+pub const FACTOR_RANGE: (f64, f64) = (0.01, 10_000.0);
+
 impl PacingOptions {
     pub fn check(&self) -> Result<(), Error> {
-        if !(self.factor.is_finite() && self.factor > 0.0) {
+        let (low, high) = FACTOR_RANGE;
+        if !(self.factor.is_finite() && self.factor >= low && self.factor <= high) {
             return Err(Error::Input(format!(
-                "--real-time-factor: expected a finite number > 0, got {}",
-                self.factor
+                "--real-time-factor: expected a number from {low} to {high} (simulated seconds per wall-clock second), got {}",
+                fmi_boundary::model::short_number(self.factor)
             )));
         }
         Ok(())
@@ -329,9 +335,18 @@ impl RealTimePacer {
         self
     }
 
+    /// When a point at simulated `time` is due (ns of [`clock::now`]): saturating, so
+    /// that no span and factor can wrap a deadline into the past.
     fn due(&self, time: f64) -> u64 {
         let (start, t0) = self.start.unwrap_or((0, time));
-        start + ((time - t0) / self.options.factor * 1e9).round().max(0.0) as u64
+        let offset = ((time - t0) / self.options.factor * 1e9).round();
+        // NaN and negative offsets are the start; beyond u64 (centuries) saturates
+        let offset = if offset > 0.0 {
+            offset.min(u64::MAX as f64) as u64
+        } else {
+            0
+        };
+        start.saturating_add(offset)
     }
 
     pub fn summary(&self) -> TimingSummary {
@@ -351,8 +366,17 @@ impl RealTimePacer {
     }
 }
 
+/// The longest a pacer sleeps before it looks at the stop request again.
+pub const STOP_POLL: Duration = Duration::from_millis(2);
+
 impl Pacer for RealTimePacer {
-    fn begin_point(&mut self, _n: u64, time: f64) {
+    fn begin_point(
+        &mut self,
+        n: u64,
+        time: f64,
+        next: Option<f64>,
+        stop: Option<&crate::master::StopFlag>,
+    ) -> Result<(), String> {
         if self.start.is_none() {
             clock::tighten_timer_slack();
             self.start = Some((clock::now(), time));
@@ -367,8 +391,19 @@ impl Pacer for RealTimePacer {
             (self.options.factor.recip() * 1e9 * (time - self.last_begin_time).abs()) as u64;
         self.last_begin_time = time;
         let spin = (self.options.spin.as_nanos() as u64).min(period / 2);
-        if clock::now() + spin < self.deadline {
-            clock::sleep_until(self.deadline - spin);
+        // the sleep in slices of at most STOP_POLL, so that a stop request is seen
+        // within that long whatever the period
+        let poll = STOP_POLL.as_nanos() as u64;
+        loop {
+            if stop.is_some_and(|s| s.is_requested()) {
+                self.began = clock::now().max(self.deadline);
+                return Ok(());
+            }
+            let now = clock::now();
+            if now.saturating_add(spin) >= self.deadline {
+                break;
+            }
+            clock::sleep_until((self.deadline - spin).min(now.saturating_add(poll)));
         }
         // no PAUSE instruction in this wait: a hypervisor takes a vCPU that spins on PAUSE
         // for a waiter on a lock and may deschedule it for milliseconds
@@ -377,6 +412,22 @@ impl Pacer for RealTimePacer {
             now = clock::now();
         }
         self.began = now;
+        // a point that begins after the next one is due has overrun before it began:
+        // under --on-overrun stop it sends nothing
+        if let (OnOverrun::Stop, Some(next)) = (self.options.on_overrun, next) {
+            let next_deadline = self.due(next);
+            if now > next_deadline {
+                self.overruns += 1;
+                self.first_overrun.get_or_insert(n);
+                return Err(format!(
+                    "real-time overrun at point {n} (t = {time} s): it began {:.3} ms after its deadline, {:.3} ms after point {}'s, so nothing of it was exchanged or sent (--on-overrun stop)",
+                    (now - self.deadline) as f64 * 1e-6,
+                    (now - next_deadline) as f64 * 1e-6,
+                    n + 1
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn end_point(&mut self, n: u64, time: f64, next: Option<f64>) -> Result<(), String> {
@@ -710,7 +761,7 @@ mod tests {
         let started = std::time::Instant::now();
         for n in 0..40u64 {
             let t = n as f64 * h;
-            pacer.begin_point(n, t);
+            pacer.begin_point(n, t, Some(t + h), None).unwrap();
             if n == 10 {
                 std::thread::sleep(Duration::from_millis(12));
             }
@@ -732,7 +783,7 @@ mod tests {
             on_overrun: OnOverrun::Stop,
             ..Default::default()
         });
-        pacer.begin_point(0, 0.0);
+        pacer.begin_point(0, 0.0, Some(h), None).unwrap();
         std::thread::sleep(Duration::from_millis(8));
         let e = pacer.end_point(0, 0.0, Some(h)).unwrap_err();
         assert!(e.contains("overrun at point 0"), "{e}");

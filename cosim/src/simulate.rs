@@ -426,6 +426,7 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
         steps: (times.len() - 1) as u64,
         ordering: Ordering::Jacobi,
         times: Some(times),
+        stop: Some(crate::master::StopFlag::process()),
     };
     let mut recorder = Recorder::default();
     let end = execution.run(&config, &mut [&mut recorder]);

@@ -731,7 +731,39 @@ pub struct RunResult {
     pub stepping_seconds: f64,
 }
 
+/// The model identifiers of FMUs that drive a device at a patient (FesStimulator: a
+/// RehaStim 2): a system with one runs only paced to the wall clock.
+pub const DEVICE_MODELS: [&str; 1] = ["FesStimulator"];
+
 impl LoadedSystem {
+    /// The system's FMUs that drive a device ([`DEVICE_MODELS`]), by their names.
+    pub fn devices(&self) -> Vec<String> {
+        self.fmus
+            .iter()
+            .zip(&self.system.spec.fmu)
+            .filter(|(f, _)| {
+                DEVICE_MODELS.contains(&f.description.co_simulation.model_identifier.as_str())
+            })
+            .map(|(_, e)| e.name.get_ref().clone())
+            .collect()
+    }
+
+    /// Refuse to run a system that drives a device faster than the wall clock (every
+    /// command but a paced one): before any FMU is instantiated, so before any port
+    /// is opened.
+    pub fn refuse_devices_unpaced(&self, command: &str) -> Result<(), Error> {
+        let devices = self.devices();
+        if devices.is_empty() {
+            return Ok(());
+        }
+        Err(Error::Input(format!(
+            "{}: {} drives a stimulator at a patient ({}), which {command} would run faster than the wall clock; run it with --real-time (fes-ilc run or session)",
+            self.system.file.display(),
+            devices.join(", "),
+            DEVICE_MODELS.join(", ")
+        )))
+    }
+
     /// The files this system was loaded from (its description and its FMUs), which a
     /// command's outputs must not replace.
     pub fn input_files(&self) -> Vec<std::path::PathBuf> {
@@ -1293,6 +1325,7 @@ impl LoadedSystem {
             steps,
             ordering: options.ordering.unwrap_or(Ordering::GaussSeidel),
             times: None,
+            stop: Some(crate::master::StopFlag::process()),
         };
         let started = std::time::Instant::now();
         let mut end = execution.run_paced(&config, observers, pacer);

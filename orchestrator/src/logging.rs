@@ -18,7 +18,7 @@ impl Log for StderrLog {
                 Level::Debug => "debug",
                 Level::Trace => "trace",
             };
-            eprintln!("{level}: {}", record.args());
+            cosim::say(&format!("{level}: {}", record.args()));
         }
     }
     fn flush(&self) {}

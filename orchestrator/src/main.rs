@@ -1,6 +1,21 @@
 //! fes-ilc: the command line.
 #![forbid(unsafe_code)]
 
+// stdout may be a closed pipe (`fes-ilc paper | head`): what is printed is a courtesy,
+// never a reason for a finished command to panic
+macro_rules! println {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+macro_rules! print {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout(), $($t)*);
+    }};
+}
+
 use clap::{Args, Parser, Subcommand};
 use cosim::master::Ordering;
 use cosim::output::ResultsFolder;
@@ -712,6 +727,66 @@ fn run(cli: Cli) -> Result<(), Error> {
     }
 }
 
+/// How long a stopping run has, after the first signal, to set its safe inputs,
+/// terminate its FMUs and keep its record before the process ends regardless.
+const STOPPING_GRACE: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// What a signal (SIGINT, SIGTERM, SIGHUP; Ctrl-C and Ctrl-Break on Windows) does.
+/// During `run`, `session` and `simulate` it asks the run to stop as a fault does (the
+/// master sees it before the next point or step: safe inputs, fmi2Terminate, the record
+/// kept) and the command exits 128 + the signal's number; a second signal while
+/// stopping is said and ignored, and a run still going after [`STOPPING_GRACE`] is
+/// ended. During any other command the process cleans its temporary folders and ends.
+fn on_signal(signal: i32) {
+    let reason = cosim::master::StopReason::Signal(signal);
+    if !cosim::master::stop::armed() {
+        cosim::archive::remove_live_folders();
+        cosim::output::remove_live_outputs();
+        cosim::say(&format!("stopped by {reason}"));
+        std::process::exit(reason.exit_status());
+    }
+    if cosim::master::StopFlag::process().request(reason) {
+        cosim::say(&format!(
+            "{reason}: stopping the run (safe inputs, every FMU terminated, the record kept)"
+        ));
+        std::thread::spawn(move || {
+            std::thread::sleep(STOPPING_GRACE);
+            cosim::archive::remove_live_folders();
+            cosim::output::remove_live_outputs();
+            cosim::say(&format!(
+                "{reason}: the run did not stop within {} s; ending the process",
+                STOPPING_GRACE.as_secs()
+            ));
+            std::process::exit(reason.exit_status());
+        });
+    } else {
+        cosim::say(&format!(
+            "{reason}: already stopping; the run's stop is under way"
+        ));
+    }
+}
+
+#[cfg(unix)]
+fn catch_signals() {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    match signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) {
+        Ok(mut signals) => {
+            std::thread::spawn(move || {
+                for signal in signals.forever() {
+                    on_signal(signal);
+                }
+            });
+        }
+        Err(e) => log::warn!("could not catch SIGINT, SIGTERM and SIGHUP: {e}"),
+    }
+}
+
+#[cfg(not(unix))]
+fn catch_signals() {
+    // Ctrl-C, Ctrl-Break and the console's close, all as SIGINT (2)
+    let _ = ctrlc::set_handler(|| on_signal(2));
+}
+
 fn main() {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
@@ -727,22 +802,21 @@ fn main() {
         cli.verbosity.verbose as i32
     };
     orchestrator::logging::init(verbosity);
-    // SIGINT and SIGTERM: remove this process's unpacked FMUs, then stop; folders that
-    // a SIGKILL or an abort left behind are removed by the next run
-    let _ = ctrlc::set_handler(|| {
-        cosim::archive::remove_live_folders();
-        cosim::output::remove_live_outputs();
-        eprintln!("interrupted");
-        std::process::exit(130);
-    });
+    catch_signals();
     let stale = cosim::archive::remove_stale_folders();
     if stale > 0 {
         log::info!("removed {stale} temporary FMU folders left by processes that no longer run");
     }
+    // these commands stop their run on a signal and keep its record (see on_signal)
+    let _armed = matches!(
+        cli.command,
+        Command::Run { .. } | Command::Session { .. } | Command::Simulate { .. }
+    )
+    .then(cosim::master::stop::arm);
     let code = match run(cli) {
         Ok(()) => 0,
         Err(e) => {
-            eprintln!("error: {e}");
+            cosim::say(&format!("error: {e}"));
             e.exit_code()
         }
     };

@@ -46,7 +46,7 @@ pub fn write_timing_summary(
     name: &str,
     summary: &realtime::TimingSummary,
 ) -> Result<(), Error> {
-    eprintln!("{}", summary.describe());
+    cosim::say(&format!("{}", summary.describe()));
     let json = serde_json::to_string_pretty(summary).map_err(|e| Error::Input(e.to_string()))?;
     write_atomically(&folder.join(name), json.as_bytes())
 }
@@ -57,6 +57,7 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
     if let Some(real_time) = &command.real_time {
         return run_real_time(command, real_time, &loaded);
     }
+    loaded.refuse_devices_unpaced("run without --real-time")?;
     // the results folder is written whole when the run has succeeded, or not at all
     let inputs = loaded.input_files();
     let folder = ResultsFolder::begin(
@@ -89,7 +90,7 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
     if let Some(observer) = trials {
         write_trials(&loaded, observer, out)?;
     }
-    if let RunEnd::Failed { time, message } = &result.end {
+    if let RunEnd::Failed { time, message } | RunEnd::Stopped { time, message } = &result.end {
         // the folder's earlier results stay; what was recorded up to the failure goes
         // beside it, in <out>.failed
         let kept = match folder.commit_failed() {
@@ -108,8 +109,13 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
             ),
             _ => String::new(),
         };
-        return Err(Error::Simulation(format!(
-            "the run failed at t = {time}: {message} ({} was left as it was{kept}){hint}",
+        let what = if matches!(result.end, RunEnd::Stopped { .. }) {
+            "the run was stopped"
+        } else {
+            "the run failed"
+        };
+        return Err(Error::of_run(format!(
+            "{what} at t = {time}: {message} ({} was left as it was{kept}){hint}",
             command.out.display()
         )));
     }
@@ -163,14 +169,21 @@ fn run_real_time(
         ..Default::default()
     };
     let inputs = loaded.input_files();
-    // refusals first (parameters; the safe inputs were checked at loading): nothing is
-    // written for a refused run
-    let slaves = loaded.initialise(&options)?;
+    // the folder's refusals (a stale OUT.unfinished, a user's folder) before anything
+    // is instantiated, so before a stimulator opens its port; a run refused at
+    // initialisation (its parameters) takes its folder back
     let folder = ResultsFolder::begin_streaming(
         &command.out,
         &format!("run {} --real-time", command.system.display()),
         &inputs,
     )?;
+    let slaves = match loaded.initialise(&options) {
+        Ok(slaves) => slaves,
+        Err(e) => {
+            folder.discard();
+            return Err(e);
+        }
+    };
     let stream = match RecordStream::start(folder.path(), realtime::FLUSH_INTERVAL) {
         Ok(s) => s,
         Err(e) => {
@@ -213,7 +226,7 @@ fn run_real_time(
         Some(failed) => format!("; its record up to then is in {}", failed.display()),
         None => String::new(),
     };
-    Err(Error::Simulation(format!(
+    Err(Error::of_run(format!(
         "the real-time run ended at t = {time}: {message} ({} was left as it was{kept})",
         command.out.display()
     )))

@@ -130,6 +130,9 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
         )));
     }
     let loaded = LoadedSystem::load(system, options.max_unpacked_bytes)?;
+    if options.real_time.is_none() {
+        loaded.refuse_devices_unpaced("session without --real-time")?;
+    }
     let controller = loaded
         .system
         .fmu_named("controller")
@@ -164,20 +167,60 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
             overrides,
             ..Default::default()
         };
-        let result = match &options.real_time {
-            None => loaded.run(&run_options, |_| {})?,
-            Some(real_time) => {
-                let (result, summary) =
-                    paced_run(&loaded, &run_options, real_time, folder.path(), name)?;
-                timings.push((name, summary));
-                result
-            }
+        let outcome = match &options.real_time {
+            None => loaded.run(&run_options, |_| {}),
+            Some(real_time) => paced_run(&loaded, &run_options, real_time, folder.path(), name)
+                .map(|(result, summary)| {
+                    timings.push((name, summary));
+                    result
+                }),
         };
-        if let RunEnd::Failed { time, message } = &result.end {
-            return Err(Error::Simulation(format!(
-                "{file} ({name}): the run failed at t = {time}: {message}"
-            )));
-        }
+        let outcome = outcome.and_then(|result| match &result.end {
+            RunEnd::Failed { time, message } | RunEnd::Stopped { time, message } => {
+                let what = if matches!(result.end, RunEnd::Stopped { .. }) {
+                    "was stopped"
+                } else {
+                    "failed"
+                };
+                Err(Error::of_run(format!(
+                    "{file} ({name}): the run {what} at t = {time}: {message}"
+                )))
+            }
+            _ => Ok(result),
+        });
+        let result = match outcome {
+            Ok(result) => result,
+            // a finished run's results are never thrown away: they go to OUT.failed
+            Err(e) if !runs.is_empty() => {
+                let session = Session {
+                    system: file.clone(),
+                    step,
+                    bound,
+                    runs,
+                };
+                let kept = write_outputs(&session, folder.path())
+                    .ok()
+                    .and_then(|_| folder.commit_failed());
+                let kept = match kept {
+                    Some(failed) => format!(
+                        "; the finished run's results ({}) are in {}",
+                        session
+                            .runs
+                            .iter()
+                            .map(|r| r.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", "),
+                        failed.display()
+                    ),
+                    None => String::new(),
+                };
+                return Err(e.with_suffix(&format!(
+                    " ({} was left as it was{kept})",
+                    options.out.display()
+                )));
+            }
+            Err(e) => return Err(e),
+        };
         step = result.step;
         let r = &result.recording;
         let columns = r.columns();
@@ -253,14 +296,8 @@ fn paced_run(
     let csv = folder.join(format!("timing-{name}.csv"));
     std::fs::rename(run_folder.join("timing.csv"), &csv).map_err(|e| cosim::io_error(&csv, &e))?;
     std::fs::remove_dir_all(&run_folder).map_err(|e| cosim::io_error(&run_folder, &e))?;
-    eprintln!("{name}: {}", summary.describe());
+    cosim::say(&format!("{name}: {}", summary.describe()));
     result.recording = recorder.recording;
-    if let RunEnd::Stopped { time, message } = &result.end {
-        return Err(Error::Simulation(format!(
-            "{} ({name}): the real-time run was stopped at t = {time}: {message}",
-            loaded.system.file.display()
-        )));
-    }
     Ok((result, summary))
 }
 

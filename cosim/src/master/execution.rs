@@ -15,8 +15,8 @@
 use super::batch::Batch;
 use super::observer::{Observed, Observer};
 use super::{
-    Connection, Feedthrough, Ordering, Pacer, RunConfig, RunEnd, Slave, StepResult, Transformation,
-    VariableRef,
+    Connection, Feedthrough, Ordering, Pacer, RunConfig, RunEnd, Slave, StepResult, StopFlag,
+    Transformation, VariableRef,
 };
 use fmi_boundary::model::non_finite_sign;
 use std::collections::HashSet;
@@ -323,11 +323,25 @@ impl<S: Slave + ?Sized> Execution<S> {
         pacer: &mut Option<&mut dyn Pacer>,
     ) -> RunEnd {
         let mut plan = self.plan(config.ordering);
+        let stop = config.stop.as_ref();
+        let stopped = |n: u64, time: f64| {
+            stop.and_then(StopFlag::reason)
+                .map(|reason| RunEnd::Stopped {
+                    time,
+                    message: format!("stopped by {reason} at point {n} (t = {time} s)"),
+                })
+        };
         for n in 0..=config.steps {
             let time = config.time(n);
             let fail = |message: String| RunEnd::Failed { time, message };
             if let Some(p) = pacer.as_deref_mut() {
-                p.begin_point(n, time);
+                let next = (n < config.steps).then(|| config.time(n + 1));
+                if let Err(message) = p.begin_point(n, time, next, stop) {
+                    return RunEnd::Stopped { time, message };
+                }
+            }
+            if let Some(end) = stopped(n, time) {
+                return end;
             }
             if let Err(message) = self.exchange(&mut plan, n == 0) {
                 return fail(message);
@@ -357,6 +371,10 @@ impl<S: Slave + ?Sized> Execution<S> {
             }
             let step = config.time(n + 1) - time;
             for slave in self.slaves.iter_mut() {
+                // no step begins after a stop request: a stimulator's step is a pulse
+                if let Some(end) = stopped(n, time) {
+                    return end;
+                }
                 match slave.do_step(time, step) {
                     Ok(StepResult::Completed) => {}
                     Ok(StepResult::Discarded { terminate: true }) => {

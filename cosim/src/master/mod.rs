@@ -12,12 +12,14 @@ mod batch;
 pub mod execution;
 pub mod observer;
 pub mod schedule;
+pub mod stop;
 #[cfg(test)]
 mod tests;
 
 pub use execution::Execution;
 pub use observer::{Column, Observed, Observer, Recorder, Recording};
 pub use schedule::exchange_order;
+pub use stop::{StopFlag, StopReason};
 
 /// The type a value is exchanged as (an Enumeration as an Integer).
 pub use fmi_boundary::model::VariableType;
@@ -222,6 +224,9 @@ pub struct RunConfig {
     /// the communication points, when they are not start + n step (an FMU stepped to
     /// input events): steps + 1 times, increasing
     pub times: Option<Vec<f64>>,
+    /// read before every point and every slave's step: a request ends the run as
+    /// [`RunEnd::Stopped`] before anything more is exchanged or stepped
+    pub stop: Option<StopFlag>,
 }
 
 impl RunConfig {
@@ -237,8 +242,17 @@ impl RunConfig {
 /// What paces a run to a clock (the wall clock in [`crate::realtime`]): the master calls
 /// it around every communication point, and the algorithm stays free of any clock.
 pub trait Pacer {
-    /// Before point `n` (at simulated `time`): wait until the point is due.
-    fn begin_point(&mut self, n: u64, time: f64);
+    /// Before point `n` (at simulated `time`; `next` the next point's, None for the
+    /// last): wait until the point is due, returning early when `stop` is requested.
+    /// An error stops the run before the point's exchange ([`RunEnd::Stopped`]): a
+    /// point that begins too late to be of use sends nothing.
+    fn begin_point(
+        &mut self,
+        n: u64,
+        time: f64,
+        next: Option<f64>,
+        stop: Option<&StopFlag>,
+    ) -> Result<(), String>;
     /// After point `n`'s exchange, observers and fmi2DoSteps; `next` is the next
     /// point's simulated time (None after the last point). An error stops the run
     /// ([`RunEnd::Stopped`]).
@@ -249,8 +263,9 @@ pub trait Pacer {
 #[derive(Debug, Clone, PartialEq)]
 pub enum RunEnd {
     Completed,
-    /// the master stopped the run (a real-time overrun under `--on-overrun stop`); the
-    /// FMUs are in no error state: they get their safe inputs and fmi2Terminate
+    /// the master stopped the run (a real-time overrun under `--on-overrun stop`, a
+    /// stop request such as a signal); the FMUs are in no error state: they get their
+    /// safe inputs and fmi2Terminate
     Stopped {
         time: f64,
         message: String,

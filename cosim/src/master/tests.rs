@@ -213,6 +213,7 @@ fn two_mocks_with(ordering: Ordering, transformation: Transformation) -> Recordi
             steps: 3,
             ordering,
             times: None,
+            stop: None,
         },
     );
     assert_eq!(end, RunEnd::Completed);
@@ -300,6 +301,7 @@ fn a_failing_step_keeps_what_was_recorded() {
             steps: 10,
             ordering: Ordering::GaussSeidel,
             times: None,
+            stop: None,
         },
     );
     assert_eq!(r.time.len(), 3);
@@ -335,6 +337,7 @@ fn nan_stops_the_run() {
             steps: 10,
             ordering: Ordering::GaussSeidel,
             times: None,
+            stop: None,
         },
     );
     assert!(r.time.is_empty());
@@ -376,6 +379,7 @@ fn the_recording_has_one_column_per_signal_in_order() {
             steps: 4,
             ordering: Ordering::GaussSeidel,
             times: None,
+            stop: None,
         },
     );
     assert_eq!(end, RunEnd::Completed);
@@ -431,6 +435,7 @@ fn an_input_is_set_again_only_when_its_value_changes() {
             steps: 5,
             ordering: Ordering::GaussSeidel,
             times: None,
+            stop: None,
         },
     );
     assert_eq!(end, RunEnd::Completed);

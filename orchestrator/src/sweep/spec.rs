@@ -133,6 +133,9 @@ impl Sweep {
             system.spec.stop_time = None;
         }
         let loaded = LoadedSystem::load(system, max_unpacked_bytes)?;
+        // a sweep is never paced: a system at a patient's stimulator is refused here,
+        // before any configuration is instantiated
+        loaded.refuse_devices_unpaced("a sweep")?;
         let resolve = |name: &Spanned<String>| -> Result<(Varied, Option<f64>), Error> {
             let err = |m: String| line_error(path, &text, name.span(), m);
             let (fmu, variable) = name.get_ref().split_once('.').ok_or_else(|| {
