@@ -110,10 +110,27 @@ pub struct Rehastim2 {
     /// device repeats Init every 0.1 s until it reads the InitAck) is answered again,
     /// not taken for a restart
     acknowledged_at: Option<Instant>,
+    /// Some(mode) when the device sent no Init (a session before this one had
+    /// acknowledged it) and was resumed through GetStimulationMode
+    pub resumed_from_mode: Option<u8>,
+}
+
+/// What asking a silent device for its mode found.
+enum Resumed {
+    /// it answered and is ready for InitChannelListMode
+    Ready,
+    /// nothing answered: wait for an Init again
+    NoAnswer,
+    /// an Init came instead (the device had just been switched on): to be answered
+    Init(u8),
 }
 
 /// How long after the InitAck a repeated Init is one that crossed it on the line.
 const INIT_CROSSING: Duration = Duration::from_millis(250);
+
+/// How long the host waits for an Init before it asks an already initialised device
+/// (which sends none) for its mode.
+const INIT_WAIT: Duration = Duration::from_millis(300);
 
 /// How long the line must stay quiet after an Init before it is answered, so that the
 /// Inits the device queued before the port was opened are all read first.
@@ -137,30 +154,77 @@ impl Rehastim2 {
             initialised: false,
             stimulating: false,
             acknowledged_at: None,
+            resumed_from_mode: None,
         };
         let deadline = Instant::now() + init_timeout;
         loop {
-            match device.next_answer(deadline)? {
-                Some(Answer::Init { mut number }) => {
-                    // the Inits sent before the port was opened wait on the line: the
-                    // last of them is answered
-                    while let Some(Answer::Init { number: later }) =
-                        device.next_answer(Instant::now() + INIT_QUIET)?
-                    {
-                        number = later;
-                    }
-                    device.send(&sm::init_ack(number))?;
-                    device.acknowledged_at = Some(Instant::now());
-                    return Ok(device);
-                }
+            // a device that was just switched on (or reset) sends Init every 0.1 s until
+            // it is acknowledged; one that a session before this one acknowledged sends
+            // none, and is asked what it is doing instead (GetStimulationMode)
+            let wait_for_init = (Instant::now() + INIT_WAIT).min(deadline);
+            let init = match device.next_answer(wait_for_init)? {
+                Some((_, Answer::Init { number })) => number,
                 Some(_) => continue,
-                None => {
+                None if Instant::now() >= deadline => {
                     return Err(DeviceError::NoAnswer(format!(
-                        "{}: the RehaStim 2 sent no Init within {} s (is it on, and is this its port?)",
+                        "{}: the RehaStim 2 sent no Init within {} s and did not answer GetStimulationMode (is it on, and is this its port?)",
                         port,
                         init_timeout.as_secs_f64()
                     )));
                 }
+                None => match device.resume_initialised()? {
+                    Resumed::Ready => return Ok(device),
+                    Resumed::NoAnswer => continue,
+                    Resumed::Init(number) => number,
+                },
+            };
+            // the Inits sent before the port was opened wait on the line: the last of
+            // them is answered
+            let mut number = init;
+            while let Some((_, Answer::Init { number: later })) =
+                device.next_answer(Instant::now() + INIT_QUIET)?
+            {
+                number = later;
+            }
+            device.send(&sm::init_ack(number))?;
+            device.acknowledged_at = Some(Instant::now());
+            return Ok(device);
+        }
+    }
+
+    /// Ask a device that sends no Init what it is doing (GetStimulationMode): an
+    /// initialised device answers; one still in the channel list mode (a session
+    /// before this one that ended without a Stop) is stopped first.
+    fn resume_initialised(&mut self) -> Result<Resumed, DeviceError> {
+        // this one packet's header is stuffed as the protocol says: the number is read
+        // as it is
+        let sent = self.number;
+        self.send(&sm::get_stimulation_mode(self.number))?;
+        let deadline = Instant::now() + self.answer_timeout;
+        loop {
+            match self.next_answer(deadline)? {
+                None => return Ok(Resumed::NoAnswer),
+                Some((_, Answer::Init { number })) => return Ok(Resumed::Init(number)),
+                Some((number, Answer::GetStimulationModeAck { result, mode }))
+                    if number == sent =>
+                {
+                    if result != 0 {
+                        return Err(DeviceError::Protocol(format!(
+                            "{}: the RehaStim 2 refused GetStimulationMode (result {result})",
+                            self.port
+                        )));
+                    }
+                    if mode != 0 {
+                        // in the channel list mode of a session before this one (which
+                        // ended without a Stop): stopped before this session initialises
+                        // its own channels
+                        self.initialised = true;
+                        self.stop_channel_list_mode()?;
+                    }
+                    self.resumed_from_mode = Some(mode);
+                    return Ok(Resumed::Ready);
+                }
+                Some(_) => continue,
             }
         }
     }
@@ -171,8 +235,8 @@ impl Rehastim2 {
         Ok(())
     }
 
-    /// The next answer before `deadline`, None when none came.
-    fn next_answer(&mut self, deadline: Instant) -> Result<Option<Answer>, DeviceError> {
+    /// The next answer before `deadline` with its packet number, None when none came.
+    fn next_answer(&mut self, deadline: Instant) -> Result<Option<(u8, Answer)>, DeviceError> {
         loop {
             // a whole packet already received?
             if let Some(start) = self.received.iter().position(|b| *b == sm::START) {
@@ -187,7 +251,7 @@ impl Rehastim2 {
                 match sm::decode(&self.received) {
                     Ok((frame, used)) => {
                         self.received.drain(..used);
-                        return Ok(Some(Answer::from_frame(&frame)));
+                        return Ok(Some((frame.number, Answer::from_frame(&frame))));
                     }
                     Err(DecodeError::Invalid(why)) => {
                         self.received.clear();
@@ -227,10 +291,13 @@ impl Rehastim2 {
         what: &str,
         expected: fn(&Answer) -> Option<i8>,
     ) -> Result<(), DeviceError> {
+        // the device echoes the packet number it read (a reserved number goes out in
+        // pysciencemode's form, XORed in place, and is read and echoed so)
+        let sent = sm::number_as_sent(self.number);
         self.send(&packet)?;
         let deadline = Instant::now() + self.answer_timeout;
         loop {
-            let Some(answer) = self.next_answer(deadline)? else {
+            let Some((number, answer)) = self.next_answer(deadline)? else {
                 return Err(DeviceError::NoAnswer(format!(
                     "{}: the RehaStim 2 did not acknowledge {what} within {} s",
                     self.port,
@@ -251,6 +318,14 @@ impl Rehastim2 {
                 });
             }
             if let Some(result) = expected(&answer) {
+                if number != sent {
+                    // an acknowledgement of an earlier packet (or of none): the
+                    // device and this host disagree on what was answered
+                    return Err(DeviceError::Protocol(format!(
+                        "{}: the RehaStim 2 acknowledged packet {number} while {what} (packet {sent}) was awaited: an answer to nothing this host is waiting for",
+                        self.port
+                    )));
+                }
                 if result == 0 {
                     return Ok(());
                 }
@@ -269,7 +344,7 @@ impl Rehastim2 {
                 )));
             }
             // an Init that crossed the handshake's InitAck: answered again
-            if let Answer::Init { number } = answer {
+            if let Answer::Init { .. } = answer {
                 if self
                     .acknowledged_at
                     .is_some_and(|at| at.elapsed() <= INIT_CROSSING)

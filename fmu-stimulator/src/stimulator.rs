@@ -6,7 +6,7 @@ use fmi_boundary::model::{DefaultExperiment, Events, Model, StepError, Unit, Var
 use sciencemode2::{self as sm, ChannelListMode, ChannelPulse, PulseMode};
 use serde::{Deserialize, Serialize};
 use std::sync::{Arc, Mutex};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// `deviceState`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -67,6 +67,9 @@ pub struct FesStimulator {
     pub answer_timeout: f64,
     /// s the device has to send its Init after the port is opened
     pub init_timeout: f64,
+    /// how many times faster than the wall clock simulated time may reach the device
+    /// (1 at a patient; more only against an emulator)
+    pub real_time_factor: f64,
     /// inputs
     pub stimulation: f64,
     pub enable: bool,
@@ -78,7 +81,23 @@ pub struct FesStimulator {
     pub session: Session,
     #[serde(skip, default = "default_opener")]
     pub opener: LinkOpener,
+    /// the stimulator's own clock: the wall-clock instant and the simulated time of the
+    /// first step (set again after fmi2SetFMUstate)
+    #[serde(skip)]
+    clock: Option<(Instant, f64)>,
+    /// when the last step ended (its last packet went out)
+    #[serde(skip)]
+    last_step_end: Option<Instant>,
 }
+
+/// A step may arrive this much before the wall clock reaches its time (the master's
+/// jitter between points), no more.
+pub const CLOCK_TOLERANCE: Duration = Duration::from_millis(20);
+
+/// The longest wall-clock gap between two steps (from the end of one to the start of
+/// the next) that the device bridges: below its own watchdog (about 1 s), which stops
+/// it without a word after a longer silence.
+pub const MAX_STEP_GAP: Duration = Duration::from_millis(750);
 
 fn default_opener() -> LinkOpener {
     open_serial
@@ -98,6 +117,7 @@ impl Default for FesStimulator {
             stimulation_interval: 25.0,
             answer_timeout: 0.1,
             init_timeout: 2.0,
+            real_time_factor: 1.0,
             stimulation: 0.0,
             enable: true,
             pulse_width: 0.0,
@@ -105,6 +125,8 @@ impl Default for FesStimulator {
             device_state: DeviceState::NotConnected,
             session: Session::default(),
             opener: open_serial,
+            clock: None,
+            last_step_end: None,
         }
     }
 }
@@ -174,6 +196,12 @@ impl FesStimulator {
             return Err(format!(
                 "parameter initTimeout must be > 0 and at most 60 s, got {}",
                 self.init_timeout
+            ));
+        }
+        if !(self.real_time_factor >= 1.0 && self.real_time_factor <= 10.0) {
+            return Err(format!(
+                "parameter realTimeFactor must be 1 (at a patient) to 10 (against an emulator), got {}",
+                self.real_time_factor
             ));
         }
         self.channel_list_mode()
@@ -312,7 +340,56 @@ impl Model for FesStimulator {
         Ok(())
     }
 
-    fn do_step(&mut self, _time: f64, step: f64, _events: &mut Events) -> Result<(), StepError> {
+    fn do_step(&mut self, time: f64, step: f64, _events: &mut Events) -> Result<(), StepError> {
+        let result = self.step_at(time, step, Instant::now());
+        self.last_step_end = Some(Instant::now());
+        result
+    }
+
+    fn fail_safe(&mut self) {
+        // the instance enters the error state (a refused input, a failed step): the
+        // Stop goes out at once, without waiting for an answer; a fault's state stays
+        let state = match self.device_state {
+            DeviceState::Ready | DeviceState::Stimulating | DeviceState::NotConnected => {
+                DeviceState::Stopped
+            }
+            fault => fault,
+        };
+        self.stop(state, false);
+    }
+
+    fn state_restored(&mut self) {
+        // a saved state's deviceState is what the device did then: say what it does now
+        self.device_state = self.live_state();
+        // the restored time is not the wall clock's: the next step starts the clock anew
+        self.clock = None;
+    }
+
+    fn release(&mut self) {
+        self.stop(DeviceState::Stopped, true);
+        // the port closes with the last holder of the session
+        self.session
+            .0
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take();
+    }
+}
+
+impl FesStimulator {
+    /// What the device is doing, from the session itself.
+    fn live_state(&self) -> DeviceState {
+        let session = self.session.0.lock().unwrap_or_else(|e| e.into_inner());
+        match session.as_ref() {
+            None => DeviceState::NotConnected,
+            Some(d) if d.stimulating => DeviceState::Stimulating,
+            Some(d) if d.initialised => DeviceState::Ready,
+            Some(_) => DeviceState::Stopped,
+        }
+    }
+
+    /// The step from `time`, arriving at the wall-clock instant `now`.
+    fn step_at(&mut self, time: f64, step: f64, now: Instant) -> Result<(), StepError> {
         // the device stops by itself when the host has sent nothing for about 1 s: a
         // step that long would let it stop between steps
         if step > 0.5 {
@@ -321,6 +398,36 @@ impl Model for FesStimulator {
                 "communication step {step} s: at most 0.5 s, so that every step reaches the RehaStim 2 within its watchdog (about 1 s); stimulation stopped"
             )));
         }
+        // a master that hung (or paces too slowly): the device's watchdog may have
+        // stopped it in the gap, and a Start now would restart it unannounced
+        if let Some(end) = self.last_step_end {
+            let gap = now.saturating_duration_since(end);
+            if gap > MAX_STEP_GAP {
+                self.stop(DeviceState::Stopped, false);
+                return Err(StepError::Error(format!(
+                    "fmi2DoStep at t = {time} s came {:.3} s after the previous step ended, more than {} s: the RehaStim 2's own watchdog (about 1 s) may have stopped it unannounced; stimulation stopped (a new session needs a new instance, or fmi2Reset and a new initialisation)",
+                    gap.as_secs_f64(),
+                    MAX_STEP_GAP.as_secs_f64()
+                )));
+            }
+        }
+        // never faster than the wall clock (times realTimeFactor), whatever the master
+        match self.clock {
+            None => self.clock = Some((now, time)),
+            Some((wall, start)) => {
+                let due = (time - start) / self.real_time_factor;
+                let elapsed = now.saturating_duration_since(wall).as_secs_f64();
+                if elapsed + CLOCK_TOLERANCE.as_secs_f64() < due {
+                    self.stop(DeviceState::Stopped, false);
+                    return Err(StepError::Error(format!(
+                        "fmi2DoStep at t = {time} s arrived {:.1} ms before the wall clock reached it ({elapsed:.3} s after the first step at t = {start} s, realTimeFactor {}; tolerance {} ms): a stimulator at a patient must be stepped in real time (fes-ilc run --real-time); stimulation stopped",
+                        (due - elapsed) * 1e3,
+                        self.real_time_factor,
+                        CLOCK_TOLERANCE.as_millis()
+                    )));
+                }
+            }
+        }
         if !self.enable {
             if self.device_state != DeviceState::Stopped {
                 self.stop(DeviceState::Stopped, true);
@@ -328,7 +435,11 @@ impl Model for FesStimulator {
             return Ok(());
         }
         let s = self.stimulation;
-        let (primary, antagonist) = if s >= 0.0 || self.antagonist_channel == 0 {
+        // beyond [-1, 1] stops, with or without an antagonist (without one a negative
+        // stimulation within it is no pulse)
+        let (primary, antagonist) = if !(-1.0..=1.0).contains(&s) {
+            (None, None)
+        } else if s >= 0.0 || self.antagonist_channel == 0 {
             (pulse_width_of(s, self.max_pulse_width), Some(0))
         } else {
             (Some(0), pulse_width_of(-s, self.max_pulse_width))
@@ -350,27 +461,5 @@ impl Model for FesStimulator {
             DeviceState::Ready
         };
         Ok(())
-    }
-
-    fn fail_safe(&mut self) {
-        // the instance enters the error state (a refused input, a failed step): the
-        // Stop goes out at once, without waiting for an answer; a fault's state stays
-        let state = match self.device_state {
-            DeviceState::Ready | DeviceState::Stimulating | DeviceState::NotConnected => {
-                DeviceState::Stopped
-            }
-            fault => fault,
-        };
-        self.stop(state, false);
-    }
-
-    fn release(&mut self) {
-        self.stop(DeviceState::Stopped, true);
-        // the port closes with the last holder of the session
-        self.session
-            .0
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .take();
     }
 }

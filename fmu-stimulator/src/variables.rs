@@ -34,6 +34,8 @@ pub static VARIABLES: &[V] = &[
         real_field!(S, answer_timeout)).unit("s").range(Some(0.0), Some(10.0)),
     V::parameter("initTimeout", 8, "How long the device has to send its Init after the port is opened (s)",
         real_field!(S, init_timeout)).unit("s").range(Some(0.0), Some(60.0)),
+    V::parameter("realTimeFactor", 9, "How many times faster than the wall clock simulated time may reach the device: 1 at a patient; up to 10 only against an emulator. A step that arrives more than 20 ms before its time on the stimulator's own clock (started at the first step) is refused with stimulation stopped; so is one that comes more than 0.75 s after the previous step ended (the device's own watchdog stops it after about 1 s)",
+        real_field!(S, real_time_factor)).range(Some(1.0), Some(10.0)),
     V::input("stimulation", 10, CONTINUOUS, "From the controller: the normalised pulse width in [0, 1] (its stimulation with linearisation on, for the whole muscle); pulse width = stimulation x maxPulseWidth, none below the device's 20 us; negative: none, or the antagonist's; beyond 1, or not finite: stimulation stopped and an error",
         real_field!(S, stimulation)),
     V::input("enable", 11, DISCRETE, "The operator's switch: false stops stimulation (StopChannelListMode) at that step; true again starts it anew",

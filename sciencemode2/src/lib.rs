@@ -98,6 +98,16 @@ fn stuffed(b: u8) -> u8 {
     b ^ STUFFING_KEY
 }
 
+/// The packet number as a device reads it from [`packet`]: a reserved value goes out
+/// XORed with 0x55 in place (pysciencemode's form), and is read (and echoed) so.
+pub fn number_as_sent(number: u8) -> u8 {
+    if RESERVED.contains(&number) {
+        stuffed(number)
+    } else {
+        number
+    }
+}
+
 /// A packet from the host: `number` (0-255, incremented by the sender per packet),
 /// the command and its data.
 pub fn packet(number: u8, command: Command, data: &[u8]) -> Vec<u8> {
@@ -268,8 +278,31 @@ pub fn watchdog(number: u8) -> Vec<u8> {
     packet(number, Command::Watchdog, &[])
 }
 
+/// GetStimulationMode, with its header stuffed as the protocol says (81, then the byte
+/// XOR 0x55) rather than in pysciencemode's form: its command byte, 0x0A, is reserved,
+/// and pysciencemode's packet (the command as 0x5F in place) reads as command 95, which
+/// no device knows. The packet number is stuffed alike, so the device reads (and
+/// echoes) `number` itself.
 pub fn get_stimulation_mode(number: u8) -> Vec<u8> {
-    packet(number, Command::GetStimulationMode, &[])
+    let mut payload = Vec::with_capacity(4);
+    for b in [number, Command::GetStimulationMode as u8] {
+        if RESERVED.contains(&b) {
+            payload.push(STUFFING);
+            payload.push(stuffed(b));
+        } else {
+            payload.push(b);
+        }
+    }
+    let mut out = vec![
+        START,
+        STUFFING,
+        stuffed(crc8(&payload)),
+        STUFFING,
+        stuffed(payload.len() as u8),
+    ];
+    out.extend_from_slice(&payload);
+    out.push(STOP);
+    out
 }
 
 /// InitAck, answering the device's Init: its packet number, result 0.

@@ -10,8 +10,12 @@ client expect, and records with timestamps what it would deliver.
   (wrong mode) for a start before the channels are initialised.
 - Its watchdog: stimulating and no packet for WATCHDOG seconds (the "about a second" of
   the device's description; 1.0 s here), it stops stimulating (`watchdog_stop`).
+- Every answer carries the packet number of the command it answers (Init, the
+  device's own packet, its own count); GetStimulationMode is answered at any time, so
+  a host that opens the port of a device a session before it acknowledged (it sends no
+  Init then) can find out what the device is doing.
 - Faults, after the n-th StartChannelListMode: `electrode_error` (it answers with
-  StimulationError -2 and stops), `silent` (it answers nothing more, but still records
+  StimulationError -2 and stops), `extra_ack` (its acknowledgement twice), `silent` (it answers nothing more, but still records
   what it hears), `garbage` (bytes that are no packet instead of the acknowledgement),
   `close` (the line is closed: the device is unplugged).
 
@@ -107,11 +111,15 @@ class Emulator:
             except OSError:
                 pass
 
-    def send(self, command, data=()):
+    def send(self, command, data=(), number=None):
+        """A packet from the device: an answer carries the number of the command it
+        answers (`number`); a packet of the device's own (Init) its own count."""
         if self.silent or self.closed:
             return
-        os.write(self.master, device_packet(self.number, command, data))
-        self.number = (self.number + 1) % 256
+        if number is None:
+            number = self.number
+            self.number = (self.number + 1) % 256
+        os.write(self.master, device_packet(number, command, data))
 
     def _run(self):
         buffer = b""
@@ -159,7 +167,8 @@ class Emulator:
             self.record("watchdog_packet", number=number)
         elif command == 10:  # GetStimulationMode
             mode = 2 if self.stimulating else (1 if self.channels else 0)
-            self.send(11, [0, mode])
+            self.record("get_mode", number=number, mode=mode)
+            self.send(11, [0, mode], number)
         elif command == 30:  # InitChannelListMode
             self._init_channel_list(number, data)
         elif command == 32:  # StartChannelListMode
@@ -168,10 +177,10 @@ class Emulator:
             self.stimulating = False
             self.channels = []
             self.record("stop", number=number)
-            self.send(35, [0])
+            self.send(35, [0], number)
         else:
             self.record("unknown_command", command=command)
-            self.send(3, [])
+            self.send(3, [], number)
 
     def _init_channel_list(self, number, data):
         ok = len(data) == 7
@@ -181,21 +190,21 @@ class Emulator:
             ok = factor <= 7 and bits != 0 and low_bits & ~bits == 0 and 8.0 <= interval <= 1025.0 and mode == 0
         if not ok:
             self.record("init_channel_list", number=number, refused=list(data))
-            self.send(31, [-2])
+            self.send(31, [-2], number)
             return
         self.channels = [c + 1 for c in range(8) if bits >> c & 1]
         self.record("init_channel_list", number=number, channels=self.channels, interval=interval,
                     inter_pulse=inter_pulse / 2 + 1.5)
-        self.send(31, [0])
+        self.send(31, [0], number)
 
     def _start(self, number, data):
         if not self.channels:
             self.record("start_refused", number=number, why="not initialised")
-            self.send(33, [-3])
+            self.send(33, [-3], number)
             return
         if len(data) != 4 * len(self.channels):
             self.record("start_refused", number=number, why="channel count")
-            self.send(33, [-2])
+            self.send(33, [-2], number)
             return
         pulses = []
         for i, channel in enumerate(self.channels):
@@ -203,7 +212,7 @@ class Emulator:
             width = (msb << 8) | lsb
             if mode > 2 or width > 500 or current > 130:
                 self.record("start_refused", number=number, why=f"channel {channel}: {list(data[4 * i:4 * i + 4])}")
-                self.send(33, [-2])
+                self.send(33, [-2], number)
                 return
             pulses.append(dict(channel=channel, mode=mode, pulse_width=width, current=current))
         self.starts += 1
@@ -232,7 +241,11 @@ class Emulator:
             os.close(self.master)
             os.close(self.slave)
             return
-        self.send(33, [0])
+        self.send(33, [0], number)
+        if fault == "extra_ack":
+            # one acknowledgement too many: this Start's, again
+            self.record("extra_ack", number=number)
+            self.send(33, [0], number)
 
 
 if __name__ == "__main__":

@@ -39,6 +39,22 @@ def mapping(stimulation, max_pulse_width=300.0):
     return 0 if width < 20 else width
 
 
+def paced():
+    """An fmpy step_finished callback that holds each step until the wall clock has
+    reached its time: FesStimulator refuses a step that comes early."""
+    origin = []
+
+    def step_finished(t, recorder):
+        if not origin:
+            # the first call follows the first step, from t - H: that step began now
+            origin.append(time.monotonic() - (t - H))
+        delay = origin[0] + t - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        return True
+    return step_finished
+
+
 @pytest.fixture
 def emulator():
     e = Emulator()
@@ -78,7 +94,8 @@ def test_fmpy_validates_the_stimulator_and_runs_it_against_the_emulator(emulator
     signals = np.array(list(zip(t, stimulation, [True] * len(t))),
                        dtype=[("time", np.float64), ("stimulation", np.float64), ("enable", np.bool_)])
     result = simulate_fmu(str(STIMULATOR), start_time=0, stop_time=1.0, step_size=H, output_interval=H,
-                          input=signals, start_values={"port": emulator.path, "current": 25})
+                          input=signals, start_values={"port": emulator.path, "current": 25},
+                          step_finished=paced())
     starts = emulator.events("start")
     assert len(starts) == 20
     for k, start in enumerate(starts):
@@ -101,7 +118,7 @@ def test_the_inits_queued_before_the_port_was_opened_are_all_answered(emulator):
     signals = np.array(list(zip(t, [0.5] * len(t), [True] * len(t))),
                        dtype=[("time", np.float64), ("stimulation", np.float64), ("enable", np.bool_)])
     simulate_fmu(str(STIMULATOR), start_time=0, stop_time=0.5, step_size=H, output_interval=H,
-                 input=signals, start_values={"port": emulator.path, "current": 25})
+                 input=signals, start_values={"port": emulator.path, "current": 25}, step_finished=paced())
     assert len(emulator.events("start")) == 10
     assert len(emulator.events("init_channel_list")) == 1
 
@@ -137,12 +154,14 @@ def stop_within(emulator, before, after):
     return stops[0]["t"] - before
 
 
-@pytest.mark.parametrize("fault", ["enable", "nan", "infinite", "beyond", "terminate", "reset", "free"])
+@pytest.mark.parametrize("fault", ["enable", "nan", "infinite", "beyond", "beyond_negative", "terminate",
+                                   "reset", "free"])
 def test_each_fault_stops_stimulation_in_that_same_call(emulator, fault):
     fmu, vr = instantiate(emulator)
     fmu.setReal([vr["stimulation"]], [0.5])
     for k in range(3):
         fmu.doStep(k * H, H)
+        time.sleep(H)
     assert emulator.stimulating
     before = time.monotonic()
     error = None
@@ -152,8 +171,9 @@ def test_each_fault_stops_stimulation_in_that_same_call(emulator, fault):
             fmu.doStep(3 * H, H)
         elif fault in ("nan", "infinite"):
             fmu.setReal([vr["stimulation"]], [float("nan") if fault == "nan" else float("inf")])
-        elif fault == "beyond":
-            fmu.setReal([vr["stimulation"]], [1.5])
+        elif fault in ("beyond", "beyond_negative"):
+            # -1.5 without an antagonist channel stops as 1.5 does: it is no pulse width
+            fmu.setReal([vr["stimulation"]], [1.5 if fault == "beyond" else -1.5])
             fmu.doStep(3 * H, H)
         elif fault == "terminate":
             fmu.terminate()
@@ -166,7 +186,7 @@ def test_each_fault_stops_stimulation_in_that_same_call(emulator, fault):
     after = time.monotonic()
     took = stop_within(emulator, before, after)
     assert not emulator.stimulating
-    if fault in ("nan", "infinite", "beyond"):
+    if fault in ("nan", "infinite", "beyond", "beyond_negative"):
         assert error is not None, "the fault is an error"
     print(f"{fault}: Stop {took * 1e3:.2f} ms into the call")
     if fault != "free":
@@ -181,6 +201,8 @@ def rig_system(folder, port, trials=1, extra=""):
     text = text.replace("trials = 16", f"trials = {trials}")
     text = text.replace("../../target/fmu/", str(ROOT / "target" / "fmu") + "/")
     text = text.replace("/dev/ttyUSB0", port)
+    # the tests run the rig FACTOR times faster than the wall clock, against the emulator
+    text = text.replace("stimulationInterval = 25.0 }", f"stimulationInterval = 25.0, realTimeFactor = {FACTOR} }}")
     path = folder / "rig.toml"
     path.write_text(text + extra)
     return path
@@ -366,7 +388,7 @@ def test_a_port_without_a_device_is_refused_naming_the_port_and_what_did_not_ans
                               f'[[fmu]]\nname = "stimulator"\npath = {json.dumps(str(STIMULATOR))}\n'
                               f'parameters = {{ port = {json.dumps(port)}, initTimeout = 0.3 }}\n')
             started = time.monotonic()
-            done = fes_ilc("run", system, "--out", tmp_path / "out")
+            done = fes_ilc("run", system, "--real-time", "--out", tmp_path / "out")
             assert time.monotonic() - started < 5.0
             assert done.returncode != 0 and words in done.stderr, done.stderr
     finally:

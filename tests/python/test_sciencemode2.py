@@ -99,8 +99,7 @@ def test_init_channel_list_mode_is_pysciencemodes_byte_for_byte(packets):
 def test_the_commands_without_data_are_pysciencemodes_for_every_packet_number(packets):
     lines, expected = [], []
     for number in range(256):
-        for ours, theirs in [("stop", "StopChannelListMode"), ("watchdog", "Watchdog"),
-                             ("getmode", "GetStimulationMode")]:
+        for ours, theirs in [("stop", "StopChannelListMode"), ("watchdog", "Watchdog")]:
             lines.append(f"{ours} {number}")
             expected.append(hex_of(packet_construction(number, theirs)))
         # InitAck answers the device's Init with its number and result 0, as pysciencemode's _init_ack
@@ -139,3 +138,17 @@ def test_the_devices_answers_are_read_as_pysciencemode_reads_them(packets):
     for line, o, e in zip(lines, ours, expected):
         words = o.split(" | ", 1)[1]
         assert words == e, f"{line}: ours {o!r}, pysciencemode {e!r}"
+
+
+def test_get_stimulation_mode_is_stuffed_as_the_protocol_says_where_pysciencemodes_is_not(packets):
+    """GetStimulationMode's command byte (0x0A) is reserved: pysciencemode puts it in place
+    as 0x5F, which a decoder that follows the protocol (81, then XOR 0x55) reads as
+    command 95; ours stuffs it (81 5F) and reads as 10, with the packet number itself."""
+    from rehastim2_emulator import decode
+    numbers = list(range(256))
+    ours = packets([f"getmode {n}" for n in numbers])
+    for n, o in zip(numbers, ours):
+        number, command, data = decode(bytes.fromhex(o.replace(" ", "")))
+        assert (number, command, data) == (n, 10, []), (n, o)
+        theirs = bytes(packet_construction(n, "GetStimulationMode"))
+        assert decode(theirs)[1] == 95
