@@ -414,7 +414,9 @@ impl Pacer for RealTimePacer {
         self.began = now;
         // a point that begins after the next one is due has overrun before it began:
         // under --on-overrun stop it sends nothing
-        if let (OnOverrun::Stop, Some(next)) = (self.options.on_overrun, next) {
+        // (point 0 begins the schedule: it is never late)
+        let first = self.start.is_some_and(|(_, t0)| t0 == time);
+        if let (OnOverrun::Stop, Some(next), false) = (self.options.on_overrun, next, first) {
             let next_deadline = self.due(next);
             if now > next_deadline {
                 self.overruns += 1;
@@ -787,5 +789,91 @@ mod tests {
         std::thread::sleep(Duration::from_millis(8));
         let e = pacer.end_point(0, 0.0, Some(h)).unwrap_err();
         assert!(e.contains("overrun at point 0"), "{e}");
+    }
+
+    #[test]
+    fn factors_outside_the_range_are_refused_and_deadlines_cannot_wrap() {
+        for factor in [
+            1e-300,
+            2e-12,
+            0.009,
+            10_001.0,
+            1e300,
+            f64::NAN,
+            f64::INFINITY,
+            0.0,
+            -1.0,
+        ] {
+            let e = PacingOptions {
+                factor,
+                ..Default::default()
+            }
+            .check()
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("from 0.01 to 10000"), "{factor}: {e}");
+            // a short message: no 301 digits
+            assert!(e.len() < 160, "{e}");
+        }
+        for factor in [0.01, 0.04, 1.0, 10_000.0] {
+            PacingOptions {
+                factor,
+                ..Default::default()
+            }
+            .check()
+            .unwrap();
+        }
+        // at the slowest factor, a span of centuries saturates instead of wrapping into
+        // the past: every later point is due later
+        let mut pacer = RealTimePacer::new(PacingOptions {
+            factor: 0.01,
+            ..Default::default()
+        });
+        pacer.start = Some((clock::now(), 0.0));
+        let mut last = 0;
+        for t in [0.0, 1.0, 1e6, 1e9, 1e12, 1e300] {
+            let due = pacer.due(t);
+            assert!(due >= last, "{t}: {due} < {last}");
+            last = due;
+        }
+        assert_eq!(pacer.due(1e300), u64::MAX);
+    }
+
+    #[test]
+    fn a_stop_request_ends_the_wait_and_a_late_point_is_refused_before_its_exchange() {
+        // a period of 10 s: the wait for point 1 ends when the stop is requested
+        let mut pacer = RealTimePacer::new(PacingOptions::default());
+        let flag = crate::master::StopFlag::new();
+        pacer.begin_point(0, 0.0, Some(10.0), Some(&flag)).unwrap();
+        pacer.end_point(0, 0.0, Some(10.0)).unwrap();
+        let requester = flag.clone();
+        let started = std::time::Instant::now();
+        let thread = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(50));
+            requester.request(crate::master::StopReason::Signal(2));
+        });
+        pacer.begin_point(1, 10.0, Some(20.0), Some(&flag)).unwrap();
+        thread.join().unwrap();
+        // not the 10 s of the schedule (a generous bound for a loaded machine)
+        assert!(
+            started.elapsed() < Duration::from_secs(5),
+            "{:?}",
+            started.elapsed()
+        );
+        // under --on-overrun stop, a point that begins after the next one's deadline
+        // is refused before anything of it happens
+        let mut pacer = RealTimePacer::new(PacingOptions {
+            on_overrun: OnOverrun::Stop,
+            ..Default::default()
+        });
+        let h = 0.005;
+        pacer.begin_point(0, 0.0, Some(h), None).unwrap();
+        pacer.end_point(0, 0.0, Some(h)).unwrap();
+        std::thread::sleep(Duration::from_millis(15));
+        let e = pacer.begin_point(1, h, Some(2.0 * h), None).unwrap_err();
+        assert!(
+            e.contains("overrun at point 1") && e.contains("nothing of it was exchanged or sent"),
+            "{e}"
+        );
     }
 }

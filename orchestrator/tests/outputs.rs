@@ -343,7 +343,7 @@ fn two_runs_into_one_folder_at_once_never_mix() {
 }
 
 #[test]
-fn an_interrupted_run_leaves_the_folder_as_it_was_and_nothing_beside_it() {
+fn an_interrupted_run_leaves_the_folder_as_it_was_and_its_record_beside_it() {
     let dir = tempfile::tempdir().unwrap();
     let short = system(dir.path(), "short.toml", 1, 0.1, true);
     let long = system(dir.path(), "long.toml", 2000, 0.1, true);
@@ -372,12 +372,51 @@ fn an_interrupted_run_leaves_the_folder_as_it_was_and_nothing_beside_it() {
             .unwrap()
             .success()
     );
-    let status = child.wait().unwrap();
-    assert_eq!(status.code(), Some(130));
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(130), "{stderr}");
     assert_eq!(std::fs::read(out.join("signals.csv")).unwrap(), signals);
+    // stopped as a fault stops a run: the safe inputs set, the record up to the
+    // stopping point kept beside D, every point of it
+    assert!(stderr.contains("stopped by SIGINT at point "), "{stderr}");
+    assert!(
+        stderr.contains("set plant.stimulation = 0 (read back 0)"),
+        "{stderr}"
+    );
+    let point: usize = stderr
+        .split("stopped by SIGINT at point ")
+        .nth(1)
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap();
+    let kept = std::fs::read_to_string(dir.path().join("D.failed/signals.csv")).unwrap();
+    assert_eq!(
+        kept.lines().count(),
+        2 + point,
+        "the header and points 0 to {point}"
+    );
     let beside: Vec<String> = names(dir.path())
         .into_iter()
         .filter(|n| n.starts_with(".D"))
         .collect();
     assert_eq!(beside, [".D.lock"], "left beside the folder");
+}
+
+#[test]
+fn a_closed_stderr_does_not_fail_a_finished_run() {
+    // `fes-ilc run ... 2>&1 | true`: every message meets a closed pipe
+    let dir = tempfile::tempdir().unwrap();
+    let short = system(dir.path(), "short.toml", 1, 0.1, true);
+    let out = dir.path().join("D");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fes-ilc"))
+        .args(["-v", "run", s(&short), "--out", s(&out)])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    drop(child.stderr.take());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0));
+    assert!(out.join("signals.csv").is_file() && out.join(".fes-ilc-results").is_file());
 }

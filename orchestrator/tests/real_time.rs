@@ -169,13 +169,13 @@ fn a_run_stopped_on_an_overrun_sets_the_stimulation_to_0_and_exits_1_naming_the_
     let dir = tempfile::tempdir().unwrap();
     let system = one_trial(dir.path());
     let out = dir.path().join("stopped");
-    // factor 1e6: a point is due every 50 ns, which no step meets
+    // factor 1e4 (the largest allowed): a point is due every 5 us, which no step meets
     let o = fes_ilc(&[
         "run",
         s(&system),
         "--real-time",
         "--real-time-factor",
-        "1e6",
+        "1e4",
         "--on-overrun",
         "stop",
         "--out",
@@ -206,27 +206,47 @@ fn a_run_stopped_on_an_overrun_sets_the_stimulation_to_0_and_exits_1_naming_the_
         s(&system),
         "--real-time",
         "--real-time-factor",
-        "1e6",
+        "1e4",
         "--out",
         s(&dir.path().join("counted")),
     ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let summary = json(&dir.path().join("counted/timing.json"));
-    assert!(summary["overruns"].as_u64().unwrap() >= 200, "{summary}");
+    assert!(summary["overruns"].as_u64().unwrap() >= 100, "{summary}");
 }
 
 #[test]
 fn real_time_options_are_checked() {
     let dir = tempfile::tempdir().unwrap();
     let system = one_trial(dir.path());
-    let o = fes_ilc(&["run", s(&system), "--real-time", "--real-time-factor", "0"]);
-    assert_eq!(o.code, 2);
-    assert!(
-        o.stderr
-            .contains("--real-time-factor: expected a finite number > 0, got 0"),
-        "{}",
-        o.stderr
-    );
+    // factors outside the documented range, whose deadlines once wrapped into the past
+    // (1e-300, 2e-12: an unpaced run with exit 0) or printed 301 digits (1e300)
+    for (factor, shown) in [
+        ("0", "0"),
+        ("1e-300", "1e-300"),
+        ("2e-12", "2e-12"),
+        ("1e300", "1e300"),
+    ] {
+        let out = dir.path().join("refused");
+        let o = fes_ilc(&[
+            "run",
+            s(&system),
+            "--real-time",
+            "--real-time-factor",
+            factor,
+            "--out",
+            s(&out),
+        ]);
+        assert_eq!(o.code, 2, "{factor}: {}", o.stderr);
+        assert!(
+            o.stderr.contains(&format!(
+                "--real-time-factor: expected a number from 0.01 to 10000 (simulated seconds per wall-clock second), got {shown}"
+            )),
+            "{}",
+            o.stderr
+        );
+        assert!(!out.exists() && !dir.path().join("refused.unfinished").exists());
+    }
     // the pacing options need --real-time
     let o = fes_ilc(&["run", s(&system), "--real-time-factor", "2"]);
     assert_eq!(o.code, 2);

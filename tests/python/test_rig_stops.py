@@ -68,7 +68,7 @@ def test_a_signal_stops_the_rig_as_a_fault_does(emulator, tmp_path, name, status
     failed = out.parent / "rig.failed"
     header, rows = read_signals(failed / "signals.csv")
     point = int(stderr.split(f"stopped by {name} at point ")[1].split()[0])
-    assert len(rows) == point, (len(rows), point)
+    assert len(rows) == point + 1, (len(rows), point)
     assert np.allclose(rows[:, 0], np.arange(len(rows)) * H), "every point, none lost"
     assert not out.exists()
 

@@ -324,11 +324,18 @@ impl<S: Slave + ?Sized> Execution<S> {
     ) -> RunEnd {
         let mut plan = self.plan(config.ordering);
         let stop = config.stop.as_ref();
-        let stopped = |n: u64, time: f64| {
+        // `recorded`: the last point the observers saw, None before point 0
+        let stopped = |recorded: Option<u64>, time: f64| {
             stop.and_then(StopFlag::reason)
                 .map(|reason| RunEnd::Stopped {
                     time,
-                    message: format!("stopped by {reason} at point {n} (t = {time} s)"),
+                    message: match recorded {
+                        Some(n) => format!(
+                            "stopped by {reason} at point {n} (t = {} s), the last one recorded",
+                            config.time(n)
+                        ),
+                        None => format!("stopped by {reason} before point 0 (nothing recorded)"),
+                    },
                 })
         };
         for n in 0..=config.steps {
@@ -340,7 +347,7 @@ impl<S: Slave + ?Sized> Execution<S> {
                     return RunEnd::Stopped { time, message };
                 }
             }
-            if let Some(end) = stopped(n, time) {
+            if let Some(end) = stopped(n.checked_sub(1), time) {
                 return end;
             }
             if let Err(message) = self.exchange(&mut plan, n == 0) {
@@ -372,7 +379,7 @@ impl<S: Slave + ?Sized> Execution<S> {
             let step = config.time(n + 1) - time;
             for slave in self.slaves.iter_mut() {
                 // no step begins after a stop request: a stimulator's step is a pulse
-                if let Some(end) = stopped(n, time) {
+                if let Some(end) = stopped(Some(n), time) {
                     return end;
                 }
                 match slave.do_step(time, step) {

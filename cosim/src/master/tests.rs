@@ -446,3 +446,109 @@ fn an_input_is_set_again_only_when_its_value_changes() {
     );
     assert_eq!((c_sets.load(SeqCst), d_sets.load(SeqCst)), (1, 6));
 }
+
+/// A slave that asks the run to stop during its step at `at` (as a signal handler's
+/// thread would while the master is inside a step), counting its steps.
+struct Requester {
+    flag: StopFlag,
+    at: Option<f64>,
+    steps: Arc<AtomicUsize>,
+}
+
+impl Slave for Requester {
+    fn name(&self) -> &str {
+        "requester"
+    }
+    fn get_real(&mut self, _: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
+        values.fill(0.0);
+        Ok(())
+    }
+    fn set_real(&mut self, _: &[u32], _: &[f64]) -> Result<(), SlaveError> {
+        Ok(())
+    }
+    fn get_integer(&mut self, _: &[u32], _: &mut [i32]) -> Result<(), SlaveError> {
+        Ok(())
+    }
+    fn set_integer(&mut self, _: &[u32], _: &[i32]) -> Result<(), SlaveError> {
+        Ok(())
+    }
+    fn get_boolean(&mut self, _: &[u32], _: &mut [bool]) -> Result<(), SlaveError> {
+        Ok(())
+    }
+    fn set_boolean(&mut self, _: &[u32], _: &[bool]) -> Result<(), SlaveError> {
+        Ok(())
+    }
+    fn do_step(&mut self, time: f64, _step: f64) -> Result<StepResult, SlaveError> {
+        self.steps.fetch_add(1, SeqCst);
+        if self.at.is_some_and(|t| (t - time).abs() < 1e-9) {
+            self.flag.request(StopReason::Signal(15));
+        }
+        Ok(StepResult::Completed)
+    }
+}
+
+#[test]
+fn a_stop_request_ends_the_run_before_the_next_step_of_any_slave() {
+    let flag = StopFlag::new();
+    let (first, second) = (Arc::new(AtomicUsize::new(0)), Arc::new(AtomicUsize::new(0)));
+    let slaves: Vec<Box<dyn Slave>> = vec![
+        Box::new(Requester {
+            flag: flag.clone(),
+            at: Some(0.3),
+            steps: first.clone(),
+        }),
+        Box::new(Requester {
+            flag: flag.clone(),
+            at: None,
+            steps: second.clone(),
+        }),
+    ];
+    let mut e: Execution = Execution {
+        slaves,
+        connections: vec![],
+        order: vec![],
+        feedthrough: vec![],
+        outputs: HashSet::new(),
+        observed: vec![("requester.y".into(), var(0, 1))],
+    };
+    let config = RunConfig {
+        start_time: 0.0,
+        step: 0.1,
+        steps: 10,
+        ordering: Ordering::GaussSeidel,
+        times: None,
+        stop: Some(flag.clone()),
+    };
+    let (r, end) = run_recorded(&mut e, &config);
+    // the first slave asked during its step at point 3: the second is not stepped there
+    assert_eq!(first.load(SeqCst), 4);
+    assert_eq!(second.load(SeqCst), 3);
+    // every point that was exchanged is recorded: 0 to 3
+    assert_eq!(r.time.len(), 4);
+    match end {
+        RunEnd::Stopped { time, message } => {
+            assert!((time - 0.3).abs() < 1e-12, "{time}");
+            assert_eq!(
+                message,
+                "stopped by SIGTERM at point 3 (t = 0.30000000000000004 s), the last one recorded"
+            );
+        }
+        other => panic!("{other:?}"),
+    }
+    // a later request keeps the first reason
+    assert!(!flag.request(StopReason::Signal(2)));
+    assert_eq!(flag.reason(), Some(StopReason::Signal(15)));
+    assert_eq!(StopReason::Signal(15).exit_status(), 143);
+    // a flag requested before the run: nothing is stepped at all
+    first.store(0, SeqCst);
+    let (r, end) = run_recorded(&mut e, &config);
+    assert_eq!(first.load(SeqCst), 0);
+    assert!(r.time.is_empty());
+    assert_eq!(
+        end,
+        RunEnd::Stopped {
+            time: 0.0,
+            message: "stopped by SIGTERM before point 0 (nothing recorded)".into()
+        }
+    );
+}
