@@ -187,36 +187,97 @@ pub struct FolderLock {
     name: String,
 }
 
+/// Open (or make) the lock file without following a link and without writing into it:
+/// a link planted as `.D.lock` (to a user's file, to a block device) is refused, as is
+/// anything but a regular file.
+fn open_lock(lock_path: &Path) -> Result<std::fs::File, Error> {
+    let refuse = |what: &str| {
+        Error::Input(format!(
+            "{}: {what}; fes-ilc locks only a regular file of its own there (remove it)",
+            lock_path.display()
+        ))
+    };
+    let mut options = std::fs::OpenOptions::new();
+    options.create(true).truncate(false).read(true).write(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        // O_NONBLOCK: a FIFO planted there does not hang the open
+        options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK | libc::O_CLOEXEC);
+    }
+    #[cfg(not(unix))]
+    if std::fs::symlink_metadata(lock_path).is_ok_and(|m| m.file_type().is_symlink()) {
+        return Err(refuse("is a symbolic link"));
+    }
+    let lock = match options.open(lock_path) {
+        Ok(f) => f,
+        #[cfg(unix)]
+        Err(e) if e.raw_os_error() == Some(libc::ELOOP) => {
+            return Err(refuse("is a symbolic link"));
+        }
+        Err(e) => return Err(io_error(lock_path, &e)),
+    };
+    match lock.metadata() {
+        Ok(m) if m.is_file() => Ok(lock),
+        Ok(_) => Err(refuse(
+            "is not a regular file (a device, a FIFO or a socket)",
+        )),
+        Err(e) => Err(io_error(lock_path, &e)),
+    }
+}
+
+/// Who holds the lock on `lock`: its process and command line, read from the system
+/// (Linux: /proc/locks and /proc/PID/cmdline), so that nothing is written into the lock.
+fn holder_of(lock: &std::fs::File) -> Option<String> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::fs::MetadataExt;
+        let inode = lock.metadata().ok()?.ino();
+        let locks = std::fs::read_to_string("/proc/locks").ok()?;
+        let pid = locks.lines().find_map(|line| {
+            let fields: Vec<&str> = line.split_whitespace().collect();
+            // "1: FLOCK ADVISORY WRITE 1234 08:01:5678 0 EOF"
+            let at = fields.iter().position(|f| *f == "FLOCK")?;
+            let pid = fields.get(at + 3)?;
+            let device_inode = fields.get(at + 4)?;
+            (device_inode.rsplit(':').next()? == inode.to_string()).then(|| pid.to_string())
+        })?;
+        let command = std::fs::read(format!("/proc/{pid}/cmdline"))
+            .ok()
+            .map(|c| {
+                c.split(|b| *b == 0)
+                    .filter(|a| !a.is_empty())
+                    .map(|a| String::from_utf8_lossy(a).into_owned())
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            })
+            .unwrap_or_default();
+        Some(format!("process {pid}: {command}"))
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        let _ = lock;
+        None
+    }
+}
+
 impl FolderLock {
     pub fn take(target: &Path, command: &str) -> Result<FolderLock, Error> {
+        let _ = command;
         let (parent, name) = parent_and_name(target)?;
         let lock_path = parent.join(format!(".{name}.lock"));
-        let lock = std::fs::OpenOptions::new()
-            .create(true)
-            .truncate(false)
-            .read(true)
-            .write(true)
-            .open(&lock_path)
-            .map_err(|e| io_error(&lock_path, &e))?;
+        let lock = open_lock(&lock_path)?;
         match lock.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
-                let holder = std::fs::read_to_string(&lock_path).unwrap_or_default();
                 return Err(Error::Input(format!(
                     "--out {}: another command is writing this folder{}; wait for it, or give another folder",
                     target.display(),
-                    if holder.trim().is_empty() {
-                        String::new()
-                    } else {
-                        format!(" ({})", holder.trim())
-                    }
+                    holder_of(&lock).map_or(String::new(), |h| format!(" ({h})"))
                 )));
             }
             Err(std::fs::TryLockError::Error(e)) => return Err(io_error(&lock_path, &e)),
         }
-        let mut holder = &lock;
-        let _ = lock.set_len(0);
-        let _ = write!(holder, "process {}: fes-ilc {command}", std::process::id());
         Ok(FolderLock {
             _file: lock,
             parent,
@@ -293,26 +354,18 @@ impl ResultsFolder {
             _ => target.to_path_buf(),
         };
         refuse_inputs(&target, inputs, Output::Folder)?;
-        if target.is_dir() && !is_replaceable(&target)? {
-            return Err(Error::Input(format!(
-                "--out {}: the folder holds files that fes-ilc did not write (it has no {MARKER}); \
-                 give a new or empty folder, so that nothing of yours is replaced",
-                target.display()
-            )));
+        if target.is_dir() {
+            if let Err(why) = replaceable(&target)? {
+                return Err(Error::Input(format!(
+                    "--out {}: {why}; fes-ilc replaces only a folder that is empty or holds exactly what it wrote there, so that nothing of yours is lost: move that away, or give a new or empty folder",
+                    target.display()
+                )));
+            }
+            refuse_mount_point(&target)?;
         }
         let lock = FolderLock::take(&target, command)?;
-        let (parent, name) = (&lock.parent, &lock.name);
-        // under the lock, whatever a killed writer left is stale
-        if let Ok(entries) = std::fs::read_dir(parent) {
-            for entry in entries.filter_map(|e| e.ok()) {
-                let file_name = entry.file_name().to_string_lossy().into_owned();
-                if file_name.starts_with(&format!(".{name}.partial-"))
-                    || file_name.starts_with(&format!(".{name}.previous-"))
-                {
-                    let _ = std::fs::remove_dir_all(entry.path());
-                }
-            }
-        }
+        recover_stale(&target, &lock.parent, &lock.name);
+        let name = lock.name.clone();
         let staging = if streaming {
             let unfinished = target.with_file_name(format!("{name}.unfinished"));
             if std::fs::symlink_metadata(&unfinished).is_ok() {
@@ -371,7 +424,7 @@ impl ResultsFolder {
         let failed = self.target.with_file_name(format!("{name}.failed"));
         let replaceable = match std::fs::symlink_metadata(&failed) {
             Err(_) => true,
-            Ok(m) => m.is_dir() && is_replaceable(&failed).unwrap_or(false),
+            Ok(m) => m.is_dir() && matches!(replaceable(&failed), Ok(Ok(()))),
         };
         if !replaceable {
             return None;
@@ -383,37 +436,200 @@ impl ResultsFolder {
     }
 
     fn swap_into(&mut self, target: &Path) -> Result<(), Error> {
-        let mut files: Vec<String> = std::fs::read_dir(&self.staging)
-            .map_err(|e| io_error(&self.staging, &e))?
-            .filter_map(|e| e.ok())
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .collect();
-        files.sort();
+        let files = listing(&self.staging)?;
         let marker = format!(
-            "written by fes-ilc {} {}\n{}\n",
+            "written by fes-ilc {} {}\n{}",
             env!("CARGO_PKG_VERSION"),
             self.command,
-            files.join("\n")
+            files
+                .iter()
+                .map(|(name, size)| format!("{name}\t{size}\n"))
+                .collect::<String>()
         );
         write_file(&self.staging.join(MARKER), marker.as_bytes())?;
-        let previous = sibling(target, "previous");
-        let had_target = target.exists();
-        if had_target {
-            std::fs::rename(target, &previous).map_err(|e| io_error(target, &e))?;
-        }
-        if let Err(e) = std::fs::rename(&self.staging, target) {
-            if had_target {
-                let _ = std::fs::rename(&previous, target);
+        if target.exists() {
+            // one atomic exchange where the system has it: D is never missing
+            match exchange(&self.staging, target) {
+                Ok(()) => {
+                    forget_live(&self.staging);
+                    self.committed = true;
+                    // the staging path now holds the previous D
+                    let _ = std::fs::remove_dir_all(&self.staging);
+                    return Ok(());
+                }
+                Err(e) if !exchange_unsupported(&e) => return Err(io_error(target, &e)),
+                Err(_) => {}
             }
-            return Err(io_error(target, &e));
+            // the fallback (no RENAME_EXCHANGE: not Linux, or a file system without it):
+            // two renames; a process killed between them leaves .D.previous-PID, which
+            // the next command into D puts back (see recover_stale)
+            let previous = sibling(target, "previous");
+            std::fs::rename(target, &previous).map_err(|e| io_error(target, &e))?;
+            if let Err(e) = std::fs::rename(&self.staging, target) {
+                let _ = std::fs::rename(&previous, target);
+                return Err(io_error(target, &e));
+            }
+            forget_live(&self.staging);
+            self.committed = true;
+            let _ = std::fs::remove_dir_all(&previous);
+            return Ok(());
         }
+        std::fs::rename(&self.staging, target).map_err(|e| io_error(target, &e))?;
         forget_live(&self.staging);
         self.committed = true;
-        if had_target {
-            let _ = std::fs::remove_dir_all(&previous);
+        Ok(())
+    }
+}
+
+/// Swap two existing paths in one step (Linux: renameat2 with RENAME_EXCHANGE).
+#[cfg(target_os = "linux")]
+#[allow(unsafe_code)]
+fn exchange(a: &Path, b: &Path) -> std::io::Result<()> {
+    use std::os::unix::ffi::OsStrExt;
+    let a = std::ffi::CString::new(a.as_os_str().as_bytes())?;
+    let b = std::ffi::CString::new(b.as_os_str().as_bytes())?;
+    // SAFETY: two NUL-terminated paths that live across the call
+    let r = unsafe {
+        libc::renameat2(
+            libc::AT_FDCWD,
+            a.as_ptr(),
+            libc::AT_FDCWD,
+            b.as_ptr(),
+            libc::RENAME_EXCHANGE,
+        )
+    };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn exchange(_: &Path, _: &Path) -> std::io::Result<()> {
+    Err(std::io::Error::from(std::io::ErrorKind::Unsupported))
+}
+
+/// Whether an exchange failed only because the system or file system lacks it.
+fn exchange_unsupported(e: &std::io::Error) -> bool {
+    #[cfg(target_os = "linux")]
+    if matches!(e.raw_os_error(), Some(libc::EINVAL) | Some(libc::ENOSYS)) {
+        return true;
+    }
+    e.kind() == std::io::ErrorKind::Unsupported
+}
+
+/// Under the lock on D: what a writer killed mid-command left beside D. Only this
+/// name's own `.D.partial-PID` and `.D.previous-PID` (PID all digits: a run into
+/// `D.partial-1` stages in `.D.partial-1.partial-PID`, which is not D's), of processes
+/// that are gone; a `.D.previous-PID` whose D is missing (killed between the fallback's
+/// two renames) is put back as D.
+fn recover_stale(target: &Path, parent: &Path, name: &str) {
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    for entry in entries.filter_map(|e| e.ok()) {
+        let file_name = entry.file_name().to_string_lossy().into_owned();
+        let Some((what, pid)) = [".partial-", ".previous-"].iter().find_map(|what| {
+            let pid = file_name.strip_prefix(&format!(".{name}{what}"))?;
+            let pid: u32 = (!pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()))
+                .then(|| pid.parse().ok())??;
+            Some((*what, pid))
+        }) else {
+            continue;
+        };
+        if pid == std::process::id() || process_alive(pid) == Some(true) {
+            continue;
+        }
+        if what == ".previous-" && !target.exists() {
+            if std::fs::rename(entry.path(), target).is_ok() {
+                log::warn!(
+                    "{}: put back from {} (a command was stopped while it swapped the folder in)",
+                    target.display(),
+                    entry.path().display()
+                );
+            }
+            continue;
+        }
+        let _ = std::fs::remove_dir_all(entry.path());
+    }
+}
+
+/// Whether process `pid` runs (None where this platform cannot tell).
+#[allow(unsafe_code)]
+fn process_alive(pid: u32) -> Option<bool> {
+    #[cfg(unix)]
+    {
+        let Ok(pid) = libc::pid_t::try_from(pid) else {
+            return Some(false);
+        };
+        // SAFETY: signal 0 checks for the process and sends nothing
+        if unsafe { libc::kill(pid, 0) } == 0 {
+            return Some(true);
+        }
+        Some(std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = pid;
+        None
+    }
+}
+
+/// A mount point cannot be swapped by a rename (EBUSY), which would fail only after the
+/// whole run: refused before it.
+fn refuse_mount_point(target: &Path) -> Result<(), Error> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        let parent = resolved(target).parent().map(Path::to_path_buf);
+        if let (Ok(t), Some(Ok(p))) = (
+            std::fs::metadata(target),
+            parent.as_ref().map(std::fs::metadata),
+        ) {
+            if t.dev() != p.dev() {
+                return Err(Error::Input(format!(
+                    "--out {}: is a mount point, which a results folder cannot replace (it is swapped in by a rename); give a folder inside it",
+                    target.display()
+                )));
+            }
+        }
+    }
+    let _ = target;
+    Ok(())
+}
+
+/// Every file under `folder` but the marker, as a path relative to it (`/`-separated)
+/// and a size, sorted; a folder is listed with size `-` and its files after it.
+fn listing(folder: &Path) -> Result<Vec<(String, String)>, Error> {
+    fn walk(root: &Path, at: &Path, out: &mut Vec<(String, String)>) -> Result<(), Error> {
+        for entry in std::fs::read_dir(at).map_err(|e| io_error(at, &e))? {
+            let entry = entry.map_err(|e| io_error(at, &e))?;
+            let path = entry.path();
+            let relative = path
+                .strip_prefix(root)
+                .unwrap_or(&path)
+                .components()
+                .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                .collect::<Vec<_>>()
+                .join("/");
+            if relative == MARKER {
+                continue;
+            }
+            let meta = std::fs::symlink_metadata(&path).map_err(|e| io_error(&path, &e))?;
+            if meta.is_dir() {
+                out.push((relative, "-".into()));
+                walk(root, &path, out)?;
+            } else {
+                out.push((relative, meta.len().to_string()));
+            }
         }
         Ok(())
     }
+    let mut out = Vec::new();
+    walk(folder, folder, &mut out)?;
+    out.sort();
+    Ok(out)
 }
 
 impl Drop for ResultsFolder {
@@ -425,13 +641,51 @@ impl Drop for ResultsFolder {
     }
 }
 
-/// Whether an existing folder may be replaced: it is empty, or it is ours.
-fn is_replaceable(folder: &Path) -> Result<bool, Error> {
+/// Whether an existing folder may be replaced: it is empty, or it holds exactly what
+/// its marker lists (names and sizes; a marker of an earlier version lists names only).
+/// Err names what is in the way.
+fn replaceable(folder: &Path) -> Result<Result<(), String>, Error> {
     let mut entries = std::fs::read_dir(folder).map_err(|e| io_error(folder, &e))?;
     if entries.next().is_none() {
-        return Ok(true);
+        return Ok(Ok(()));
     }
-    Ok(folder.join(MARKER).is_file())
+    let marker = folder.join(MARKER);
+    let Ok(text) = std::fs::read_to_string(&marker) else {
+        return Ok(Err(format!(
+            "the folder holds files that fes-ilc did not write (it has no {MARKER})"
+        )));
+    };
+    let listed: Vec<(String, Option<String>)> = text
+        .lines()
+        .skip(1)
+        .filter(|l| !l.is_empty())
+        .map(|l| match l.rsplit_once('\t') {
+            Some((name, size)) => (name.to_string(), Some(size.to_string())),
+            None => (l.to_string(), None),
+        })
+        .collect();
+    let sized = listed.iter().all(|(_, size)| size.is_some());
+    let present = listing(folder)?;
+    for (name, size) in &present {
+        // an old marker lists only the top level's names
+        if !sized && name.contains('/') {
+            continue;
+        }
+        match listed.iter().find(|(n, _)| n == name) {
+            None => {
+                return Ok(Err(format!(
+                    "it holds {name}, which its {MARKER} does not list"
+                )));
+            }
+            Some((_, Some(expected))) if expected != size => {
+                return Ok(Err(format!(
+                    "{name} is not what fes-ilc wrote there (its size is {size}, {expected} when written)"
+                )));
+            }
+            _ => {}
+        }
+    }
+    Ok(Ok(()))
 }
 
 #[cfg(test)]
@@ -499,12 +753,11 @@ mod tests {
             .err()
             .unwrap()
             .to_string();
+        assert!(e.contains("another command is writing this folder"), "{e}");
+        // the holder named from the system's own record of the lock (Linux)
+        #[cfg(target_os = "linux")]
         assert!(
-            e.contains("another command is writing this folder")
-                && e.contains(&format!(
-                    "process {}: fes-ilc run a.toml",
-                    std::process::id()
-                )),
+            e.contains(&format!("(process {}: ", std::process::id())),
             "{e}"
         );
         first.commit().unwrap();
@@ -582,5 +835,121 @@ mod tests {
         assert!(e.is_err());
         assert_eq!(std::fs::read_to_string(&path).unwrap(), "good");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_folder_is_replaced_only_when_it_holds_exactly_what_its_marker_lists() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("results");
+        let first = ResultsFolder::begin(&target, "test", NO_INPUTS).unwrap();
+        std::fs::write(first.path().join("signals.csv"), "1,2\n").unwrap();
+        std::fs::create_dir(first.path().join("figures")).unwrap();
+        std::fs::write(first.path().join("figures/a.svg"), "<svg/>").unwrap();
+        first.commit().unwrap();
+        let marker = std::fs::read_to_string(target.join(MARKER)).unwrap();
+        assert!(
+            marker.contains("signals.csv\t4\n") && marker.contains("figures/a.svg\t6\n"),
+            "{marker}"
+        );
+        // as written: replaceable
+        ResultsFolder::begin(&target, "test", NO_INPUTS).unwrap();
+        // a file the user added, at the top or inside: refused, naming it, and kept
+        for added in ["thesis.tex", "figures/notes.txt"] {
+            std::fs::write(target.join(added), "mine").unwrap();
+            let e = ResultsFolder::begin(&target, "test", NO_INPUTS)
+                .err()
+                .unwrap()
+                .to_string();
+            assert!(
+                e.contains(&format!(
+                    "it holds {added}, which its {MARKER} does not list"
+                )),
+                "{e}"
+            );
+            assert!(target.join(added).exists());
+            std::fs::remove_file(target.join(added)).unwrap();
+        }
+        // a file the user edited: refused
+        std::fs::write(target.join("signals.csv"), "1,2,3\n").unwrap();
+        let e = ResultsFolder::begin(&target, "test", NO_INPUTS)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("signals.csv is not what fes-ilc wrote there"),
+            "{e}"
+        );
+        // a marker copied into a folder of the user's does not make it replaceable
+        let thesis = dir.path().join("thesis");
+        std::fs::create_dir(&thesis).unwrap();
+        std::fs::write(thesis.join("thesis.tex"), "x").unwrap();
+        std::fs::copy(target.join(MARKER), thesis.join(MARKER)).unwrap();
+        let e = ResultsFolder::begin(&thesis, "test", NO_INPUTS)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("it holds thesis.tex"), "{e}");
+        assert!(thesis.join("thesis.tex").exists());
+    }
+
+    #[test]
+    fn only_this_names_stale_folders_of_gone_processes_are_cleaned_and_a_lost_folder_comes_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("r");
+        // a process id that no process has (above the kernel's pid_max)
+        let gone = 4_194_304 + 17;
+        let stale = dir.path().join(format!(".r.partial-{gone}"));
+        std::fs::create_dir(&stale).unwrap();
+        // the live staging folder of a run into r.partial-1: not r's
+        let other = dir.path().join(format!(".r.partial-1.partial-{gone}"));
+        std::fs::create_dir(&other).unwrap();
+        // a run killed between the fallback's two renames: r is missing, its previous
+        // contents are in .r.previous-PID
+        let previous = dir.path().join(format!(".r.previous-{gone}"));
+        std::fs::create_dir(&previous).unwrap();
+        std::fs::write(previous.join("signals.csv"), "good").unwrap();
+        std::fs::write(
+            previous.join(MARKER),
+            "written by fes-ilc test\nsignals.csv\t4\n",
+        )
+        .unwrap();
+        let folder = ResultsFolder::begin(&target, "test", NO_INPUTS).unwrap();
+        assert!(!stale.exists());
+        assert!(other.exists(), "another folder's staging was removed");
+        assert_eq!(
+            std::fs::read_to_string(target.join("signals.csv")).unwrap(),
+            "good"
+        );
+        drop(folder);
+        assert_eq!(
+            std::fs::read_to_string(target.join("signals.csv")).unwrap(),
+            "good"
+        );
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn the_commit_exchanges_the_folders_in_one_step() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("results");
+        for k in 0..3 {
+            let f = ResultsFolder::begin(&target, "test", NO_INPUTS).unwrap();
+            std::fs::write(f.path().join("n.txt"), k.to_string()).unwrap();
+            f.commit().unwrap();
+        }
+        assert_eq!(std::fs::read_to_string(target.join("n.txt")).unwrap(), "2");
+        let beside: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n != "results" && n != ".results.lock")
+            .collect();
+        assert!(beside.is_empty(), "{beside:?}");
+        // the exchange itself: both paths exist throughout, contents swapped
+        let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+        std::fs::create_dir(&a).unwrap();
+        std::fs::create_dir(&b).unwrap();
+        std::fs::write(a.join("x"), "a").unwrap();
+        exchange(&a, &b).unwrap();
+        assert!(a.exists() && b.join("x").exists() && !a.join("x").exists());
     }
 }

@@ -275,10 +275,8 @@ fn a_second_writer_of_a_folder_is_refused_naming_the_first() {
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(
         o.stderr.contains("another command is writing this folder")
-            && o.stderr.contains(&format!(
-                "process {}: fes-ilc run other.toml",
-                std::process::id()
-            )),
+            && o.stderr
+                .contains(&format!("(process {}: ", std::process::id())),
         "{}",
         o.stderr
     );
@@ -419,4 +417,44 @@ fn a_closed_stderr_does_not_fail_a_finished_run() {
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(0));
     assert!(out.join("signals.csv").is_file() && out.join(".fes-ilc-results").is_file());
+}
+
+#[cfg(unix)]
+#[test]
+fn the_lock_is_never_opened_through_a_link_nor_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let paper = system(dir.path(), "paper.toml", 1, 0.1, true);
+    let out = dir.path().join("D");
+    // a link planted as the lock, to a user's file: refused, the file untouched
+    let users = dir.path().join("notes.txt");
+    std::fs::write(&users, "my notes").unwrap();
+    std::os::unix::fs::symlink(&users, dir.path().join(".D.lock")).unwrap();
+    let o = fes_ilc(&["run", s(&paper), "--out", s(&out)]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr.contains(".D.lock: is a symbolic link"),
+        "{}",
+        o.stderr
+    );
+    assert_eq!(std::fs::read_to_string(&users).unwrap(), "my notes");
+    assert!(!out.exists());
+    // a FIFO planted there: refused, without hanging
+    std::fs::remove_file(dir.path().join(".D.lock")).unwrap();
+    assert!(
+        Command::new("mkfifo")
+            .arg(dir.path().join(".D.lock"))
+            .status()
+            .unwrap()
+            .success()
+    );
+    let o = fes_ilc(&["run", s(&paper), "--out", s(&out)]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(o.stderr.contains("is not a regular file"), "{}", o.stderr);
+    // a real lock: nothing is ever written into it
+    std::fs::remove_file(dir.path().join(".D.lock")).unwrap();
+    assert_eq!(fes_ilc(&["run", s(&paper), "--out", s(&out)]).code, 0);
+    assert_eq!(
+        std::fs::metadata(dir.path().join(".D.lock")).unwrap().len(),
+        0
+    );
 }
