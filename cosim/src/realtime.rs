@@ -252,6 +252,9 @@ pub struct TimingSummary {
     pub first_overrun: Option<u64>,
     /// CPU time of the process over the run's wall time (the waiting's cost included)
     pub cpu_load: f64,
+    /// the record's writer failed (a full disk): what it said; the run was stopped
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub record_error: Option<String>,
 }
 
 impl TimingSummary {
@@ -307,6 +310,23 @@ pub struct RealTimePacer {
     overruns: u64,
     first_overrun: Option<u64>,
     stream: Option<mpsc::Sender<StreamMessage>>,
+    failure: Option<StreamFailure>,
+}
+
+/// What the record's writer thread failed with, shared with the pacer, which stops the
+/// run at the next point.
+#[derive(Clone, Default)]
+pub struct StreamFailure(std::sync::Arc<std::sync::Mutex<Option<String>>>);
+
+impl StreamFailure {
+    fn set(&self, message: String) {
+        let mut m = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        m.get_or_insert(message);
+    }
+
+    pub fn get(&self) -> Option<String> {
+        self.0.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
 }
 
 impl RealTimePacer {
@@ -326,12 +346,14 @@ impl RealTimePacer {
             overruns: 0,
             first_overrun: None,
             stream: None,
+            failure: None,
         }
     }
 
     /// Stream every point's timing to `stream`'s timing.csv.
     pub fn streaming_to(mut self, stream: &RecordStream) -> RealTimePacer {
         self.stream = Some(stream.sender());
+        self.failure = Some(stream.failure.clone());
         self
     }
 
@@ -362,6 +384,7 @@ impl RealTimePacer {
             overruns: self.overruns,
             first_overrun: self.first_overrun,
             cpu_load: if wall > 0.0 { cpu / wall } else { 0.0 },
+            record_error: self.failure.as_ref().and_then(|f| f.get()),
         }
     }
 }
@@ -449,6 +472,11 @@ impl Pacer for RealTimePacer {
                 compute: compute as f64 / 1e9,
             }));
         }
+        if let Some(message) = self.failure.as_ref().and_then(StreamFailure::get) {
+            return Err(format!(
+                "the record could not be written at point {n} (t = {time} s): {message}; the run was stopped so that nothing goes unrecorded"
+            ));
+        }
         let Some(next) = next else { return Ok(()) };
         let next_deadline = self.due(next);
         if now > next_deadline {
@@ -499,6 +527,7 @@ pub fn plain_sleep_loop(step: f64, points: u64) -> TimingSummary {
         } else {
             0.0
         },
+        record_error: None,
     }
 }
 
@@ -544,6 +573,7 @@ pub struct RecordStream {
     sender: Option<mpsc::Sender<StreamMessage>>,
     writer: Option<std::thread::JoinHandle<Result<(), Error>>>,
     folder: PathBuf,
+    failure: StreamFailure,
 }
 
 struct StreamFiles {
@@ -553,6 +583,10 @@ struct StreamFiles {
     /// the last point written to each file
     last_signal: Option<f64>,
     last_timing: Option<u64>,
+    /// bytes handed to each file, and on disk at the last sync (whole lines)
+    signal_bytes: u64,
+    timing_bytes: u64,
+    synced: (u64, u64),
 }
 
 fn create(path: &Path) -> Result<std::io::BufWriter<std::fs::File>, Error> {
@@ -575,6 +609,7 @@ impl StreamFiles {
                 line.push('\n');
                 file.write_all(line.as_bytes())
                     .map_err(|e| io_error(&signals_path(), &e))?;
+                self.signal_bytes = line.len() as u64;
                 self.signals = Some(file);
             }
             StreamMessage::Point(time, values) => {
@@ -588,6 +623,7 @@ impl StreamFiles {
                 if let Some(file) = self.signals.as_mut() {
                     file.write_all(line.as_bytes())
                         .map_err(|e| io_error(&path, &e))?;
+                    self.signal_bytes += line.len() as u64;
                 }
                 self.last_signal = Some(time);
             }
@@ -602,6 +638,7 @@ impl StreamFiles {
                 self.timing
                     .write_all(line.as_bytes())
                     .map_err(|e| io_error(&self.folder.join("timing.csv"), &e))?;
+                self.timing_bytes += line.len() as u64;
                 self.last_timing = Some(t.point);
             }
         }
@@ -628,7 +665,24 @@ impl StreamFiles {
             self.last_timing
                 .map_or("(none)".to_string(), |p| p.to_string()),
         );
-        crate::output::write_file(&self.folder.join(UNFINISHED), text.as_bytes())
+        crate::output::write_file(&self.folder.join(UNFINISHED), text.as_bytes())?;
+        self.synced = (self.signal_bytes, self.timing_bytes);
+        Ok(())
+    }
+
+    /// After a failed write: each file cut back to what the last sync put on disk, so
+    /// that it ends in a whole line and the UNFINISHED file of that sync is true; what
+    /// is still buffered is dropped (a full disk would only tear it).
+    fn cut_back(self) {
+        let (signals, timing) = self.synced;
+        if let Some(s) = self.signals {
+            let (file, _) = s.into_parts();
+            let _ = file.set_len(signals);
+            let _ = file.sync_all();
+        }
+        let (file, _) = self.timing.into_parts();
+        let _ = file.set_len(timing);
+        let _ = file.sync_all();
     }
 }
 
@@ -654,14 +708,19 @@ impl RecordStream {
             timing,
             last_signal: None,
             last_timing: None,
+            signal_bytes: 0,
+            timing_bytes: "point,deadline,lateness,compute\n".len() as u64,
+            synced: (0, 0),
         };
         files.sync()?;
         let (sender, receiver) = mpsc::channel::<StreamMessage>();
+        let failure = StreamFailure::default();
+        let failed = failure.clone();
         let writer = std::thread::Builder::new()
             .name("record-stream".into())
             .spawn(move || {
                 let mut last_sync = std::time::Instant::now();
-                loop {
+                let result: Result<(), Error> = (|| loop {
                     let wait = flush_interval.saturating_sub(last_sync.elapsed());
                     match receiver.recv_timeout(wait) {
                         Ok(message) => files.write(message)?,
@@ -675,13 +734,22 @@ impl RecordStream {
                         files.sync()?;
                         last_sync = std::time::Instant::now();
                     }
+                })();
+                if let Err(e) = &result {
+                    // the run stops at its next point; the files end in whole lines
+                    failed.set(e.to_string());
+                    files.cut_back();
+                    // what is still sent goes nowhere (the senders must not block)
+                    while receiver.recv().is_ok() {}
                 }
+                result
             })
             .map_err(|e| Error::Input(format!("could not start the record's writer: {e}")))?;
         Ok(RecordStream {
             sender: Some(sender),
             writer: Some(writer),
             folder: folder.to_path_buf(),
+            failure,
         })
     }
 

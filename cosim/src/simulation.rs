@@ -1290,7 +1290,13 @@ impl LoadedSystem {
         let summary = pacer.summary();
         // the stream's writer ends when every sender is gone
         drop((pacer, signals));
-        stream.finish(true)?;
+        if summary.record_error.is_some() {
+            // the writer failed (a full disk) and the run was stopped: the record stays
+            // as its last sync left it, with its UNFINISHED file
+            let _ = stream.finish(false);
+        } else {
+            stream.finish(true)?;
+        }
         Ok((result?, summary))
     }
 

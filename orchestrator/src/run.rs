@@ -211,6 +211,22 @@ fn run_real_time(
         )?
     };
     let out = folder.path();
+    if let Some(error) = &summary.record_error {
+        // nothing more is written onto a disk that refused the record: it stays in
+        // OUT.unfinished as its last sync left it
+        cosim::say(&summary.describe());
+        let (time, message) = match &result.end {
+            RunEnd::Failed { time, message } | RunEnd::Stopped { time, message } => {
+                (*time, message.clone())
+            }
+            _ => (f64::NAN, error.clone()),
+        };
+        return Err(Error::of_run(format!(
+            "the real-time run ended at t = {time}: {message}; its record up to the last point on disk is in {} (its {} file names that point)",
+            out.display(),
+            cosim::realtime::UNFINISHED
+        )));
+    }
     write_timing_summary(out, "timing.json", &summary)?;
     if let Some(observer) = trials {
         write_trials(loaded, observer, out)?;

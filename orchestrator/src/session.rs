@@ -297,6 +297,12 @@ fn paced_run(
     std::fs::rename(run_folder.join("timing.csv"), &csv).map_err(|e| cosim::io_error(&csv, &e))?;
     std::fs::remove_dir_all(&run_folder).map_err(|e| cosim::io_error(&run_folder, &e))?;
     cosim::say(&format!("{name}: {}", summary.describe()));
+    if let Some(error) = &summary.record_error {
+        return Err(Error::Simulation(format!(
+            "{} ({name}): the real-time run's timing could not be written: {error}",
+            loaded.system.file.display()
+        )));
+    }
     result.recording = recorder.recording;
     Ok((result, summary))
 }

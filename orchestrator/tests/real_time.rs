@@ -272,3 +272,113 @@ fn real_time_options_are_checked() {
     );
     assert!(!out.exists() && !dir.path().join("never.unfinished").exists());
 }
+
+/// A tmpfs of `size` mounted at `at` for the test's life (root only: None elsewhere,
+/// and the test says it did not run).
+struct Tmpfs(PathBuf);
+
+impl Tmpfs {
+    fn mount(at: &Path, size: &str) -> Option<Tmpfs> {
+        std::fs::create_dir_all(at).unwrap();
+        let ok = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs", s(at)])
+            .status()
+            .is_ok_and(|st| st.success());
+        if !ok {
+            eprintln!("not run: mounting a tmpfs needs root");
+            return None;
+        }
+        Some(Tmpfs(at.to_path_buf()))
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[test]
+fn a_full_disk_stops_the_real_time_run_and_leaves_whole_lines_and_a_true_unfinished() {
+    let _serial = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let system = dir.path().join("twenty.toml");
+    std::fs::write(
+        &system,
+        paper_system_text().replace("trials = 16", "trials = 20"),
+    )
+    .unwrap();
+    let Some(_disk) = Tmpfs::mount(&dir.path().join("small"), "256k") else {
+        return;
+    };
+    let out = dir.path().join("small/rig");
+    // 4,020 points of about 150 bytes in 5 s: the 256 kB disk fills after several of
+    // the record's syncs (every 0.5 s), less than half the way
+    let o = fes_ilc(&[
+        "run",
+        s(&system),
+        "--real-time",
+        "--real-time-factor",
+        "40",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.code, 1, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("the record could not be written")
+            && o.stderr.contains("No space left on device")
+            && o.stderr.contains("small/rig.unfinished"),
+        "{}",
+        o.stderr
+    );
+    let unfinished = dir.path().join("small/rig.unfinished");
+    let signals = std::fs::read_to_string(unfinished.join("signals.csv")).unwrap();
+    let timing = std::fs::read_to_string(unfinished.join("timing.csv")).unwrap();
+    assert!(
+        signals.ends_with('\n') && timing.ends_with('\n'),
+        "torn lines: {} and {} bytes:\n{}\n{}",
+        signals.len(),
+        timing.len(),
+        &signals[signals.len().saturating_sub(200)..],
+        &timing[timing.len().saturating_sub(200)..]
+    );
+    let marker = std::fs::read_to_string(unfinished.join("UNFINISHED")).unwrap();
+    // what UNFINISHED names is what the files end with
+    let last_time = signals.lines().last().unwrap().split(',').next().unwrap();
+    let last_point = timing.lines().last().unwrap().split(',').next().unwrap();
+    assert!(
+        marker.contains(&format!("up to t = {last_time} s"))
+            && marker.contains(&format!("up to point {last_point},")),
+        "{marker}\nlast signals row at {last_time}, last timing row {last_point}"
+    );
+    // stopped, not run on unrecorded: the run's last point is far from its end
+    let stopped_at: f64 = o
+        .stderr
+        .split("ended at t = ")
+        .nth(1)
+        .and_then(|t| t.split(':').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap();
+    assert!(stopped_at < 150.0, "{stopped_at}");
+    // and within one flush interval of the last point on disk (0.5 s of wall time,
+    // 20 s simulated at factor 40, and the 64 kB the writer holds between syncs)
+    let on_disk: f64 = last_time.parse().unwrap();
+    assert!(
+        stopped_at - on_disk <= 20.0 + 64.0 * 1024.0 / 150.0 * 0.05,
+        "{stopped_at} {on_disk}"
+    );
+}
+
+#[test]
+fn a_mount_point_as_out_is_refused_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = one_trial(dir.path());
+    let Some(_mount) = Tmpfs::mount(&dir.path().join("mnt"), "1m") else {
+        return;
+    };
+    let started = Instant::now();
+    let o = fes_ilc(&["run", s(&system), "--out", s(&dir.path().join("mnt"))]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(o.stderr.contains("is a mount point"), "{}", o.stderr);
+    assert!(started.elapsed() < Duration::from_secs(30));
+}
