@@ -312,9 +312,15 @@ pub fn remove_stale_folders() -> usize {
 /// owner file, or when this platform cannot tell (then nothing is removed).
 #[cfg(not(windows))]
 fn owner_is_alive(folder: &Path) -> Option<bool> {
+    let from_name = || {
+        let name = folder.file_name()?.to_string_lossy().into_owned();
+        let rest = name.strip_prefix(FOLDER_PREFIX)?;
+        rest.split_once('-')?.0.parse::<u32>().ok()
+    };
     let pid = std::fs::read_to_string(folder.join(OWNER_FILE))
         .ok()
-        .and_then(|t| t.trim().parse::<u32>().ok())?;
+        .and_then(|t| t.trim().parse::<u32>().ok())
+        .or_else(from_name)?;
     if !Path::new("/proc/self").exists() {
         return None;
     }
@@ -588,8 +594,10 @@ impl PrivateFolder {
 
 /// A new [`PrivateFolder`] under the system's temporary folder.
 pub fn private_folder() -> Result<PrivateFolder, Error> {
+    // the owner's process id in the name too: a folder made just before a signal, whose
+    // owner file was not yet written, is still known as this process's
     let directory = tempfile::Builder::new()
-        .prefix(FOLDER_PREFIX)
+        .prefix(&format!("{FOLDER_PREFIX}{}-", std::process::id()))
         .tempdir()
         .map_err(|e| Error::Input(format!("cannot create a temporary folder: {e}")))?;
     let owner = write_owner_file(&directory.path().join(OWNER_FILE));
@@ -856,7 +864,20 @@ mod tests {
             .tempdir()
             .unwrap();
         assert_eq!(owner_is_alive(unowned.path()), None);
+        // one made by a process killed before it wrote its owner file: its name says
+        // whose it was (Linux)
+        #[cfg(not(windows))]
+        let unwritten = {
+            let unwritten = tempfile::Builder::new()
+                .prefix(&format!("{FOLDER_PREFIX}4294967295-"))
+                .tempdir()
+                .unwrap();
+            assert_eq!(owner_is_alive(unwritten.path()), Some(false));
+            unwritten
+        };
         assert!(remove_stale_folders() >= 1);
+        #[cfg(not(windows))]
+        assert!(!unwritten.path().exists());
         assert!(!dead.path().exists());
         assert!(live.path().join(OWNER_FILE).exists() && unowned.path().exists());
         let path = live.path().to_path_buf();

@@ -227,9 +227,13 @@ pub struct Recorder {
 
 impl Observer for Recorder {
     fn start(&mut self, names: &[String], points: u64) {
+        // until the first point, a recording of no rows whose signals are in order (a
+        // run that fails at point 0 is an empty recording, not one without positions)
         self.recording = Recording {
             time: Vec::with_capacity(points as usize),
             names: names.to_vec(),
+            width: names.len(),
+            positions: (0..names.len()).collect(),
             ..Recording::default()
         };
     }

@@ -552,3 +552,13 @@ fn a_stop_request_ends_the_run_before_the_next_step_of_any_slave() {
         }
     );
 }
+
+#[test]
+fn a_run_that_fails_before_its_first_point_is_an_empty_recording() {
+    // (fes-ilc simulate once panicked reading the columns of such a run)
+    let mut recorder = Recorder::default();
+    recorder.start(&["a.y".to_string(), "b.y".to_string()], 11);
+    let r = &recorder.recording;
+    assert_eq!(r.columns(), vec![Vec::<f64>::new(), Vec::new()]);
+    assert_eq!(r.column("b.y").map(|c| c.len()), Some(0));
+}
