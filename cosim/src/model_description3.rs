@@ -485,8 +485,10 @@ pub fn parse_configured(
     let mut places: Vec<Fmi3Place> = Vec::new();
     let mut arrays = Vec::new();
     let mut elements_of: HashMap<u32, Vec<usize>> = HashMap::new();
-    /// the most elements all arrays of one FMU may expand to
-    const MAX_ELEMENTS: usize = 10_000_000;
+    /// the most elements all arrays of one FMU may expand to: each becomes a variable of
+    /// its own for the master (a name, a description, about 500 bytes), so that an
+    /// FMU's description stays under half a gigabyte; checked before any is made
+    const MAX_ELEMENTS: usize = 1_000_000;
     for d in &declared {
         let mut start_values: Vec<String> = match &d.start {
             None => Vec::new(),
@@ -536,10 +538,29 @@ pub fn parse_configured(
         let count = dimensions
             .iter()
             .try_fold(1usize, |a, n| a.checked_mul(*n))
-            .filter(|c| variables.len() + c <= MAX_ELEMENTS)
             .ok_or_else(|| {
-                error(d.line, format!("variable {}: its dimensions {dimensions:?} give more than {MAX_ELEMENTS} elements", d.name))
+                error(d.line, format!("variable {}: its dimensions {dimensions:?} give more elements than a number can count", d.name))
             })?;
+        let sizes = sizes_from.join(" x ");
+        if count == 0 {
+            return Err(error(
+                d.line,
+                format!(
+                    "variable {}: its size ({sizes}) is 0, an array of no elements, which the master can neither exchange nor record: give {sizes} a value of 1 or more",
+                    d.name
+                ),
+            ));
+        }
+        if count > MAX_ELEMENTS - variables.len().min(MAX_ELEMENTS) {
+            return Err(error(
+                d.line,
+                format!(
+                    "variable {}: its {count} elements ({sizes}) would make {} variables of this FMU; at most {MAX_ELEMENTS} are allowed (each element is a variable of its own for the master)",
+                    d.name,
+                    variables.len().saturating_add(count)
+                ),
+            ));
+        }
         let resized = d
             .dimensions
             .iter()
@@ -798,6 +819,16 @@ mod tests {
         assert!(e.message.contains("no variable samples"), "{e}");
         let e = parse_configured(text, &[("samplesPerTrial".into(), "-1".into())]).unwrap_err();
         assert!(e.message.contains("no start value that is a size"), "{e}");
+        // sizes bounded before any element is made, with the true count; 0 named as 0
+        for (n, words) in [
+            ("18446744073709551615", "its 18446744073709551615 elements (samplesPerTrial) would make 18446744073709551615 variables"),
+            ("1000001", "its 1000001 elements (samplesPerTrial) would make 1000021 variables"),
+            ("300000", "variable initialConstraintProfile: its 300000 elements (samplesPerTrial) would make 1200020 variables"),
+            ("0", "variable trialLearnedOffset: its size (samplesPerTrial) is 0, an array of no elements"),
+        ] {
+            let e = parse_configured(text, &[("samplesPerTrial".into(), n.into())]).unwrap_err();
+            assert!(e.message.contains(words), "{n}: {e}");
+        }
     }
 
     #[test]
