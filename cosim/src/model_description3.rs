@@ -373,6 +373,20 @@ pub fn parse_configured(
     })?;
     let root = root.ok_or(error(1, "no <fmiModelDescription> root element".into()))?;
     let fmi_version = root.get("fmiVersion").cloned().unwrap_or_default();
+    // FMI 3.0 and its patch releases (3.0.1, 3.0.2: the same schema); a later minor
+    // version or a pre-release may change what this reader does not know
+    let known = fmi_version == "3.0"
+        || fmi_version
+            .strip_prefix("3.0.")
+            .is_some_and(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()));
+    if !known {
+        return Err(error(
+            1,
+            format!(
+                "fmiVersion=\"{fmi_version}\": this program reads FMI 2.0 (\"2.0\") and FMI 3.0 (\"3.0\", \"3.0.1\", ...) modelDescriptions, not this version"
+            ),
+        ));
+    }
     let token = root.get("instantiationToken").cloned().ok_or(error(
         1,
         "<fmiModelDescription> has no instantiationToken attribute".into(),
@@ -817,6 +831,12 @@ mod tests {
         assert!(e.message.contains("not a structural parameter"), "{e}");
         let e = parse_configured(text, &[("samples".into(), "5".into())]).unwrap_err();
         assert!(e.message.contains("no variable samples"), "{e}");
+        for version in ["3.1", "3.0-beta.2", "3.0.", "3"] {
+            let e = parse(&text.replacen("fmiVersion=\"3.0\"", &format!("fmiVersion=\"{version}\""), 1))
+                .unwrap_err();
+            assert!(e.message.contains(&format!("fmiVersion=\"{version}\": this program reads")), "{e}");
+        }
+        assert!(parse(&text.replacen("fmiVersion=\"3.0\"", "fmiVersion=\"3.0.2\"", 1)).is_ok());
         let e = parse_configured(text, &[("samplesPerTrial".into(), "-1".into())]).unwrap_err();
         assert!(e.message.contains("no start value that is a size"), "{e}");
         // sizes bounded before any element is made, with the true count; 0 named as 0
