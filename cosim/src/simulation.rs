@@ -1227,7 +1227,8 @@ impl LoadedSystem {
     }
 
     /// The system's safe inputs (`safe_inputs`), checked once when the system is
-    /// loaded: each a Real input of its FMU, with a finite value.
+    /// loaded: each an input of its FMU (Real, Integer or Boolean) with a value of its
+    /// type, a Real one finite.
     fn safe_inputs(
         &self,
         descriptions: &[&ModelDescription],
@@ -1237,13 +1238,36 @@ impl LoadedSystem {
         for (name, value) in &system.spec.safe_inputs {
             let e = system.endpoint(name.get_ref(), name.span(), descriptions)?;
             let v = &descriptions[e.component].variables[e.variable];
-            if v.causality != Causality::Input || exchanged_as(v.kind) != VariableType::Real {
+            let kind = exchanged_as(v.kind);
+            if v.causality != Causality::Input || kind == VariableType::String {
                 return Err(system.error(
                     name.span(),
-                    format!("safe_inputs: {} is not a Real input", name.get_ref()),
+                    format!(
+                        "safe_inputs: {} is not a Real, Integer or Boolean input (it is a {:?} {:?})",
+                        name.get_ref(),
+                        v.kind,
+                        v.causality
+                    ),
                 ));
             }
-            if !value.get_ref().is_finite() {
+            let number = match value.get_ref() {
+                crate::system::Value::Real(x) if kind == VariableType::Real => *x,
+                crate::system::Value::Integer(i) if value.get_ref().fits(kind) => *i as f64,
+                crate::system::Value::Boolean(b) if kind == VariableType::Boolean => {
+                    if *b { 1.0 } else { 0.0 }
+                }
+                other => {
+                    return Err(system.error(
+                        value.span(),
+                        format!(
+                            "safe_inputs: {} is a {:?} input, but its safe value {other} is not of that type",
+                            name.get_ref(),
+                            v.kind
+                        ),
+                    ));
+                }
+            };
+            if !number.is_finite() {
                 return Err(system.error(
                     value.span(),
                     format!("safe_inputs: {} must be a finite number", name.get_ref()),
@@ -1253,10 +1277,10 @@ impl LoadedSystem {
                 name.get_ref().trim().to_string(),
                 VariableRef {
                     slave: e.component,
-                    kind: VariableType::Real,
+                    kind,
                     vr: v.value_reference,
                 },
-                *value.get_ref(),
+                number,
             ));
         }
         Ok(safe)
@@ -1345,11 +1369,13 @@ impl LoadedSystem {
                     .set_numbers(v.kind, &[v.vr], &[*value])
                     .and_then(|_| slave.get_numbers(v.kind, &[v.vr], &mut back));
                 done.push(match result {
-                    Ok(()) => format!(
-                        "{name} = {} (read back {})",
-                        fmi_boundary::model::short_number(*value),
-                        fmi_boundary::model::short_number(back[0])
-                    ),
+                    Ok(()) => {
+                        let shown = |x: f64| match v.kind {
+                            VariableType::Boolean => (x != 0.0).to_string(),
+                            _ => fmi_boundary::model::short_number(x),
+                        };
+                        format!("{name} = {} (read back {})", shown(*value), shown(back[0]))
+                    }
                     Err(e) => format!("{name}: could not be set ({})", e.message),
                 });
             }

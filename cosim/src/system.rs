@@ -135,7 +135,8 @@ pub struct SystemFile {
     /// real-time overrun under `--on-overrun stop`), before every FMU is terminated:
     /// `"plant.stimulation" = 0.0`, so that the stimulator is left at rest
     #[serde(default)]
-    pub safe_inputs: BTreeMap<Spanned<String>, Spanned<f64>>,
+    /// (a Real, Integer or Boolean input: `"stimulator.enable" = false` too)
+    pub safe_inputs: BTreeMap<Spanned<String>, Spanned<Value>>,
 }
 
 /// A parsed system description with the text it came from, for line numbers.

@@ -266,7 +266,7 @@ fn real_time_options_are_checked() {
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(
         o.stderr
-            .contains("safe_inputs: plant.position is not a Real input"),
+            .contains("safe_inputs: plant.position is not a Real, Integer or Boolean input (it is a Real Output)"),
         "{}",
         o.stderr
     );

@@ -55,7 +55,8 @@ def test_a_signal_stops_the_rig_as_a_fault_does(emulator, tmp_path, name, status
     assert process.returncode == status, stderr
     assert f"stopped by {name} at point" in stderr, stderr
     # the safe inputs set and read back, every FMU terminated
-    assert "set plant.stimulation = 0 (read back 0), stimulator.stimulation = 0 (read back 0)" in stderr, stderr
+    assert ("set plant.stimulation = 0 (read back 0), stimulator.enable = false (read back false), "
+            "stimulator.stimulation = 0 (read back 0)") in stderr, stderr
     stops = [e for e in emulator.log if e["event"] == "stop" and e["t"] >= signalled]
     assert stops, emulator.log[-5:]
     took = stops[0]["t"] - signalled
