@@ -832,19 +832,39 @@ mod tests {
         let e = parse_configured(text, &[("samples".into(), "5".into())]).unwrap_err();
         assert!(e.message.contains("no variable samples"), "{e}");
         for version in ["3.1", "3.0-beta.2", "3.0.", "3"] {
-            let e = parse(&text.replacen("fmiVersion=\"3.0\"", &format!("fmiVersion=\"{version}\""), 1))
-                .unwrap_err();
-            assert!(e.message.contains(&format!("fmiVersion=\"{version}\": this program reads")), "{e}");
+            let e = parse(&text.replacen(
+                "fmiVersion=\"3.0\"",
+                &format!("fmiVersion=\"{version}\""),
+                1,
+            ))
+            .unwrap_err();
+            assert!(
+                e.message
+                    .contains(&format!("fmiVersion=\"{version}\": this program reads")),
+                "{e}"
+            );
         }
         assert!(parse(&text.replacen("fmiVersion=\"3.0\"", "fmiVersion=\"3.0.2\"", 1)).is_ok());
         let e = parse_configured(text, &[("samplesPerTrial".into(), "-1".into())]).unwrap_err();
         assert!(e.message.contains("no start value that is a size"), "{e}");
         // sizes bounded before any element is made, with the true count; 0 named as 0
         for (n, words) in [
-            ("18446744073709551615", "its 18446744073709551615 elements (samplesPerTrial) would make 18446744073709551615 variables"),
-            ("1000001", "its 1000001 elements (samplesPerTrial) would make 1000021 variables"),
-            ("300000", "variable initialConstraintProfile: its 300000 elements (samplesPerTrial) would make 1200020 variables"),
-            ("0", "variable trialLearnedOffset: its size (samplesPerTrial) is 0, an array of no elements"),
+            (
+                "18446744073709551615",
+                "its 18446744073709551615 elements (samplesPerTrial) would make 18446744073709551615 variables",
+            ),
+            (
+                "1000001",
+                "its 1000001 elements (samplesPerTrial) would make 1000021 variables",
+            ),
+            (
+                "300000",
+                "variable initialConstraintProfile: its 300000 elements (samplesPerTrial) would make 1200020 variables",
+            ),
+            (
+                "0",
+                "variable trialLearnedOffset: its size (samplesPerTrial) is 0, an array of no elements",
+            ),
         ] {
             let e = parse_configured(text, &[("samplesPerTrial".into(), n.into())]).unwrap_err();
             assert!(e.message.contains(words), "{n}: {e}");

@@ -1254,7 +1254,11 @@ impl LoadedSystem {
                 crate::system::Value::Real(x) if kind == VariableType::Real => *x,
                 crate::system::Value::Integer(i) if value.get_ref().fits(kind) => *i as f64,
                 crate::system::Value::Boolean(b) if kind == VariableType::Boolean => {
-                    if *b { 1.0 } else { 0.0 }
+                    if *b {
+                        1.0
+                    } else {
+                        0.0
+                    }
                 }
                 other => {
                     return Err(system.error(

@@ -103,6 +103,11 @@ enum Command {
         /// instead of the dependency order (Gauss-Seidel)
         #[arg(long)]
         jacobi: bool,
+        /// fmu.variable=value: a parameter of any FMU of the system for this run
+        /// (repeatable; an array whole as "fmu.gains=1 0.5 -2"); structural parameters
+        /// are refused (set them in the system file)
+        #[arg(long = "set")]
+        set: Vec<String>,
         #[command(flatten)]
         real_time: RealTimeArgs,
     },
@@ -415,11 +420,13 @@ fn run(cli: Cli) -> Result<(), Error> {
             out,
             step,
             jacobi,
+            set,
             real_time,
         } => orchestrator::run::run(&orchestrator::run::RunCommand {
             system,
             out,
             step,
+            set,
             ordering: ordering(jacobi),
             logging_on,
             max_unpacked_bytes: cli.max_unpacked_bytes,

@@ -19,6 +19,8 @@ pub struct RunCommand {
     pub system: PathBuf,
     pub out: PathBuf,
     pub step: Option<f64>,
+    /// `--set fmu.variable=value`, as `simulate --set` and `ssp export --set` take them
+    pub set: Vec<String>,
     pub ordering: Ordering,
     pub logging_on: bool,
     pub max_unpacked_bytes: u64,
@@ -54,8 +56,13 @@ pub fn write_timing_summary(
 pub fn run(command: &RunCommand) -> Result<(), Error> {
     let system = System::load_any(&command.system, command.max_unpacked_bytes)?;
     let loaded = LoadedSystem::load(system, command.max_unpacked_bytes)?;
+    let overrides = command
+        .set
+        .iter()
+        .map(|s| loaded.parse_override(s))
+        .collect::<Result<Vec<_>, _>>()?;
     if let Some(real_time) = &command.real_time {
-        return run_real_time(command, real_time, &loaded);
+        return run_real_time(command, real_time, &loaded, overrides);
     }
     loaded.refuse_devices_unpaced("run without --real-time")?;
     // the results folder is written whole when the run has succeeded, or not at all
@@ -69,6 +76,7 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
         ordering: Some(command.ordering),
         step: command.step,
         logging_on: command.logging_on,
+        overrides,
         ..Default::default()
     };
     let mut recorder = Recorder::default();
@@ -160,12 +168,14 @@ fn run_real_time(
     command: &RunCommand,
     real_time: &RealTime,
     loaded: &LoadedSystem,
+    overrides: Vec<(String, String, cosim::system::Value)>,
 ) -> Result<(), Error> {
     real_time.pacing.check()?;
     let options = RunOptions {
         ordering: Some(command.ordering),
         step: command.step,
         logging_on: command.logging_on,
+        overrides,
         ..Default::default()
     };
     let inputs = loaded.input_files();

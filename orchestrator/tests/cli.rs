@@ -986,3 +986,49 @@ fn simulate_with_an_out_of_range_parameter_exits_2_not_hangs() {
         );
     }
 }
+
+#[test]
+fn run_set_overrides_a_parameter_as_the_system_file_would() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = paper_system_text().replace("trials = 16", "trials = 2");
+    let system = dir.path().join("paper.toml");
+    std::fs::write(&system, &base).unwrap();
+    let edited = dir.path().join("edited.toml");
+    std::fs::write(&edited, base.replace("L = 0.1,", "L = 0.2,")).unwrap();
+    let p = |x: &Path| x.to_str().unwrap().to_string();
+    let by_set = dir.path().join("by-set");
+    let o = fes_ilc(&[
+        "run",
+        &p(&system),
+        "--set",
+        "controller.L=0.2",
+        "--out",
+        &p(&by_set),
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let by_file = dir.path().join("by-file");
+    let o = fes_ilc(&["run", &p(&edited), "--out", &p(&by_file)]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let read = |d: &Path| std::fs::read(d.join("signals.csv")).unwrap();
+    assert_eq!(read(&by_set), read(&by_file), "the same series to the bit");
+    let plain = dir.path().join("plain");
+    assert_eq!(fes_ilc(&["run", &p(&system), "--out", &p(&plain)]).code, 0);
+    assert_ne!(read(&plain), read(&by_set), "the override took effect");
+    // bad overrides are refused by name before anything runs
+    for (set, words) in [
+        ("controller.noSuch=1", "noSuch"),
+        ("nobody.L=1", "nobody"),
+        ("controller.L", "expected fmu.variable=value"),
+    ] {
+        let o = fes_ilc(&[
+            "run",
+            &p(&system),
+            "--set",
+            set,
+            "--out",
+            &p(&dir.path().join("x")),
+        ]);
+        assert_eq!(o.code, 2, "{set}: {}", o.stderr);
+        assert!(o.stderr.contains(words), "{set}: {}", o.stderr);
+    }
+}
