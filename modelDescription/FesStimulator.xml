@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FesStimulator" guid="{42e32ad1-b355-4c15-3037-fe882c6396f8}" description="HASOMED RehaStim 2 over ScienceMode2's channel list mode: the controller's stimulation (the normalised pulse width of the whole muscle) as the pulse width of a channel at a fixed current, stopped on every fault" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FesStimulator" guid="{c95d1fb1-1409-f68f-8d03-4b34d1da7704}" description="HASOMED RehaStim 2 over ScienceMode2's channel list mode: the controller's stimulation (the normalised pulse width of the whole muscle) as the pulse width of a channel at a fixed current, stopped on every fault" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FesStimulator" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="s">
@@ -56,42 +56,46 @@
       <Real unit="s" min="0.0" max="60.0" start="2.0"/>
     </ScalarVariable>
     <!-- index 10 -->
+    <ScalarVariable name="realTimeFactor" valueReference="9" causality="parameter" variability="fixed" initial="exact" description="How many times faster than the wall clock simulated time may reach the device: 1 at a patient; up to 10 only against an emulator. A step that arrives more than 20 ms before its time on the stimulator's own clock (started at the first step) is refused with stimulation stopped; so is one that comes more than 0.75 s after the previous step ended (the device's own watchdog stops it after about 1 s)">
+      <Real min="1.0" max="10.0" start="1.0"/>
+    </ScalarVariable>
+    <!-- index 11 -->
     <ScalarVariable name="stimulation" valueReference="10" causality="input" variability="continuous" description="From the controller: the normalised pulse width in [0, 1] (its stimulation with linearisation on, for the whole muscle); pulse width = stimulation x maxPulseWidth, none below the device's 20 us; negative: none, or the antagonist's; beyond 1, or not finite: stimulation stopped and an error">
       <Real start="0.0"/>
     </ScalarVariable>
-    <!-- index 11 -->
+    <!-- index 12 -->
     <ScalarVariable name="enable" valueReference="11" causality="input" variability="discrete" description="The operator's switch: false stops stimulation (StopChannelListMode) at that step; true again starts it anew">
       <Boolean start="true"/>
     </ScalarVariable>
-    <!-- index 12 -->
+    <!-- index 13 -->
     <ScalarVariable name="pulseWidth" valueReference="20" causality="output" variability="discrete" initial="calculated" description="The pulse width sent to channel by the last step (us)">
       <Real unit="us"/>
     </ScalarVariable>
-    <!-- index 13 -->
+    <!-- index 14 -->
     <ScalarVariable name="antagonistPulseWidth" valueReference="21" causality="output" variability="discrete" initial="calculated" description="The pulse width sent to antagonistChannel by the last step (us)">
       <Real unit="us"/>
     </ScalarVariable>
-    <!-- index 14 -->
+    <!-- index 15 -->
     <ScalarVariable name="stimulating" valueReference="22" causality="output" variability="discrete" initial="calculated" description="Whether the last step sent a pulse width above 0">
       <Boolean/>
     </ScalarVariable>
-    <!-- index 15 -->
+    <!-- index 16 -->
     <ScalarVariable name="deviceState" valueReference="23" causality="output" variability="discrete" initial="calculated" description="0 ready, 1 stimulating, 2 stopped (enable false, a refused input, fmi2Terminate, fmi2Reset), 3 no answer, 4 electrode error, 5 protocol error, 6 device error (emergency switch, stimulation module), 7 not connected (before fmi2ExitInitializationMode)">
       <Integer/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="12" dependencies="" dependenciesKind=""/>
       <Unknown index="13" dependencies="" dependenciesKind=""/>
       <Unknown index="14" dependencies="" dependenciesKind=""/>
       <Unknown index="15" dependencies="" dependenciesKind=""/>
+      <Unknown index="16" dependencies="" dependenciesKind=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="12"/>
       <Unknown index="13"/>
       <Unknown index="14"/>
       <Unknown index="15"/>
+      <Unknown index="16"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -146,7 +146,17 @@ pub fn controller_of(
 /// Set the controller's parameters by their FMI names (the system's values in force).
 pub fn controller_with(parameters: &[(String, f64)]) -> Result<FesController, Error> {
     let mut c = FesController::default();
+    // FMI 3.0 array elements (`initialLearnedOffset[3]`), set once the sizes are known
+    let mut elements: std::collections::BTreeMap<&str, Vec<(usize, f64)>> = Default::default();
     for (name, value) in parameters {
+        if let Some((base, index)) = name
+            .strip_suffix(']')
+            .and_then(|n| n.split_once('['))
+            .and_then(|(base, i)| Some((base, i.parse::<usize>().ok()?)))
+        {
+            elements.entry(base).or_default().push((index, *value));
+            continue;
+        }
         let v = FesController::variables()
             .iter()
             .find(|v| v.name == name)
@@ -155,8 +165,41 @@ pub fn controller_with(parameters: &[(String, f64)]) -> Result<FesController, Er
             Access::Real { set: Some(set), .. } => set(&mut c, *value),
             Access::Integer { set: Some(set), .. } => set(&mut c, value.round() as i32),
             Access::Boolean { set: Some(set), .. } => set(&mut c, *value != 0.0),
+            // FMI 3.0's structural parameter samplesPerTrial
+            Access::UInt64 { set: Some(set), .. } => {
+                if !(*value >= 0.0 && value.fract() == 0.0 && *value <= u64::MAX as f64) {
+                    return Err(Error::Input(format!(
+                        "FesController.{name} = {value}: expected a whole number >= 0"
+                    )));
+                }
+                set(&mut c, *value as u64)
+            }
             _ => return Err(Error::Input(format!("FesController.{name} cannot be set"))),
         }
+    }
+    for (base, values) in elements {
+        let v = FesController::variables().iter().find(|v| v.name == base);
+        let Some(Access::RealArray {
+            get,
+            set: Some(set),
+            ..
+        }) = v.map(|v| &v.access)
+        else {
+            return Err(Error::Input(format!(
+                "FesController has no array parameter {base}"
+            )));
+        };
+        let mut array = get(&c).to_vec();
+        for (index, x) in values {
+            if index == 0 || index > array.len() {
+                return Err(Error::Input(format!(
+                    "FesController.{base}[{index}]: the array has elements 1 to {}",
+                    array.len()
+                )));
+            }
+            array[index - 1] = x;
+        }
+        set(&mut c, &array);
     }
     c.exit_initialization(0.0, None)
         .map_err(|e| Error::Input(format!("the controller's parameters: {e}")))?;
@@ -509,7 +552,7 @@ pub fn table(a: &Analysis) -> String {
     if let Some(c) = &a.update_seconds {
         let _ = write!(
             t,
-            " One between-trial update costs {:.1} us (norm-optimal), {:.1} us (gradient) and {:.1} ms (constrained, Clarabel), \
+            " One between-trial update costs {:.1} us (norm-optimal), {:.1} us (gradient) and {:.1} ms (constrained, the FMU's active-set solver), \
              against {:.1} us for one trial of the nominal loop in process.",
             c.norm_optimal * 1e6,
             c.gradient * 1e6,

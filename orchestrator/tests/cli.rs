@@ -1032,3 +1032,45 @@ fn run_set_overrides_a_parameter_as_the_system_file_would() {
         assert!(o.stderr.contains(words), "{set}: {}", o.stderr);
     }
 }
+
+#[test]
+fn convergence_reads_an_fmi3_controller_as_run_does() {
+    // the FMI 3.0 controller with its structural parameter and an array element: the
+    // analysis is the FMI 2.0 one's (an element set to its default changes nothing)
+    let dir = tempfile::tempdir().unwrap();
+    let fmi2 = dir.path().join("fmi2.toml");
+    std::fs::write(&fmi2, paper_system_text()).unwrap();
+    let fmi3 = dir.path().join("fmi3.toml");
+    let controller3 = fmu("FesController")
+        .parent()
+        .unwrap()
+        .join("fmi3/FesController.fmu");
+    std::fs::write(
+        &fmi3,
+        paper_system_text()
+            .replace(
+                fmu("FesController").to_str().unwrap(),
+                controller3.to_str().unwrap(),
+            )
+            .replace(
+                "L = 0.1,",
+                "L = 0.1, samplesPerTrial = 201, \"initialLearnedOffset[3]\" = 0.0,",
+            ),
+    )
+    .unwrap();
+    let analysis = |system: &Path| {
+        let o = fes_ilc(&["convergence", "--system", system.to_str().unwrap()]);
+        assert_eq!(o.code, 0, "{}", o.stderr);
+        // the measured update times differ from run to run
+        o.stdout
+            .lines()
+            .map(|l| {
+                l.split(" One between-trial update costs")
+                    .next()
+                    .unwrap()
+                    .to_string()
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(analysis(&fmi3), analysis(&fmi2));
+}

@@ -348,7 +348,7 @@ fn an_interrupted_run_leaves_the_folder_as_it_was_and_its_record_beside_it() {
     let out = dir.path().join("D");
     assert_eq!(fes_ilc(&["run", s(&short), "--out", s(&out)]).code, 0);
     let signals = std::fs::read(out.join("signals.csv")).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_fes-ilc"))
+    let child = Command::new(env!("CARGO_BIN_EXE_fes-ilc"))
         .args(["run", s(&long), "--out", s(&out)])
         .stderr(std::process::Stdio::piped())
         .spawn()

@@ -563,3 +563,28 @@ fn a_resumed_folder_with_a_row_beyond_the_sweep_is_refused_naming_the_line() {
         o.stderr
     );
 }
+
+#[test]
+fn a_relative_spread_around_0_is_refused() {
+    // 0 x (1 +- r) is 0: every configuration would be the same, silently
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(
+        dir.path(),
+        "[monte_carlo]\nsamples = 4\nseed = 1\n[[monte_carlo.parameter]]\nparameter = \"plant.K_B2\"\ndistribution = \"normal\"\nrelative = 0.1\n",
+    );
+    let system = dir.path().join("system.toml");
+    let text = std::fs::read_to_string(&system).unwrap().replace(
+        "name = \"plant\"\n",
+        "name = \"plant\"\nparameters = { K_B2 = 0.0 }\n",
+    );
+    std::fs::write(&system, text).unwrap();
+    exits_2(
+        &[
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            dir.path().join("o").to_str().unwrap(),
+        ],
+        "plant.K_B2: its value in force is 0, and a spread relative to 0 is 0",
+    );
+}

@@ -201,3 +201,19 @@ def test_device_state_after_a_restored_state_says_what_the_device_does(emulator)
     assert not emulator.stimulating
     fmu.freeFMUstate(state)
     fmu.freeInstance()
+
+
+def test_the_rig_through_ssp_keeps_its_port_and_its_safe_inputs(emulator, tmp_path):
+    system = rig_system(tmp_path, emulator.path, trials=2)
+    archive = tmp_path / "rig.ssp"
+    done = fes_ilc("ssp", "export", system, "--out", archive)
+    assert done.returncode == 0, done.stderr
+    process = subprocess.Popen([FES_ILC, "run", str(archive), "--real-time", "--real-time-factor", str(FACTOR),
+                                "--out", str(tmp_path / "rig")], stderr=subprocess.PIPE, text=True)
+    wait_for_starts(emulator, 30)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=15)
+    assert process.returncode == 130, stderr
+    assert ("set plant.stimulation = 0 (read back 0), stimulator.enable = false (read back false), "
+            "stimulator.stimulation = 0 (read back 0)") in stderr, stderr
+    assert emulator.log[-1]["event"] == "stop" or not emulator.stimulating

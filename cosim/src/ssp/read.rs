@@ -140,6 +140,7 @@ struct ExperimentAnnotation {
     trials: Option<u64>,
     record: Vec<(String, Range<usize>)>,
     metrics: Option<TrialMetrics>,
+    safe_inputs: std::collections::BTreeMap<Spanned<String>, Spanned<Value>>,
 }
 
 /// A connector of a component or a system.
@@ -362,7 +363,7 @@ impl Reader<'_> {
             record,
             fmu,
             metrics: annotation.metrics,
-            safe_inputs: Default::default(),
+            safe_inputs: annotation.safe_inputs,
         })
     }
 
@@ -416,6 +417,32 @@ impl Reader<'_> {
                             found
                                 .record
                                 .push((d.required(r, "variable")?.to_string(), d.span(r)));
+                        }
+                        for input in x.children_named(Namespace::FesIlc, "SafeInput") {
+                            let variable = d.required(input, "variable")?.to_string();
+                            let text = d.required(input, "value")?;
+                            let value = match d.required(input, "type")? {
+                                "Real" => {
+                                    Value::Real(d.number(input, "value")?.unwrap_or(f64::NAN))
+                                }
+                                "Integer" => Value::Integer(text.trim().parse().map_err(|_| {
+                                    d.error(input, format!("value=\"{text}\" is not an integer"))
+                                })?),
+                                "Boolean" => {
+                                    Value::Boolean(d.boolean(input, "value")?.unwrap_or(false))
+                                }
+                                other => {
+                                    return Err(d.error(
+                                        input,
+                                        format!("type=\"{other}\": a safe input is Real, Integer or Boolean"),
+                                    ));
+                                }
+                            };
+                            let span = d.span(input);
+                            found.safe_inputs.insert(
+                                Spanned::new(span.clone(), variable),
+                                Spanned::new(span, value),
+                            );
                         }
                         if let Some(m) = x.child(Namespace::FesIlc, "Metrics") {
                             let get = |name: &str| -> Result<Spanned<String>, Error> {
@@ -1141,7 +1168,7 @@ fn parameter_set(
                     let [t] = typed.as_slice() else {
                         return Err(d.error(
                             p,
-                            "must hold exactly one value (ssv:Real, ssv:Integer or ssv:Boolean)",
+                            "must hold exactly one value (ssv:Real, ssv:Integer, ssv:Boolean or ssv:String)",
                         ));
                     };
                     let text = d.required(t, "value")?;
@@ -1159,11 +1186,13 @@ fn parameter_set(
                             d.error(t, format!("value=\"{text}\" is not an integer"))
                         })?),
                         "Boolean" => Value::Boolean(d.boolean(t, "value")?.unwrap_or(false)),
+                        // a serial port's name (FesStimulator's port): what ssp export writes
+                        "String" => Value::String(text.to_string()),
                         other => {
                             return Err(d.error(
                                 t,
                                 format!(
-                                    "{other} parameters are not supported (Real, Integer, Boolean)"
+                                    "{other} parameters are not supported (Real, Integer, Boolean, String)"
                                 ),
                             ));
                         }

@@ -266,6 +266,20 @@ pub fn export(loaded: &LoadedSystem, options: &RunOptions, out: &Path) -> Result
             .iter()
             .map(|r| Node::new("fes:Record").attribute("variable", r.clone())),
     );
+    // the system's safe inputs: what the master sets when it stops a run (a rig's
+    // stimulator must not lose them on the way through SSP)
+    experiment = experiment.children(spec.safe_inputs.iter().map(|(name, value)| {
+        let (kind, text) = match value.get_ref() {
+            crate::system::Value::Real(x) => ("Real", number(*x)),
+            crate::system::Value::Integer(i) => ("Integer", i.to_string()),
+            crate::system::Value::Boolean(b) => ("Boolean", b.to_string()),
+            crate::system::Value::String(t) => ("String", t.clone()),
+        };
+        Node::new("fes:SafeInput")
+            .attribute("variable", name.get_ref().trim().to_string())
+            .attribute("type", kind)
+            .attribute("value", text)
+    }));
     if let Some(m) = &spec.metrics {
         let mut metrics = Node::new("fes:Metrics")
             .attribute("trial", m.trial.get_ref().trim().to_string())

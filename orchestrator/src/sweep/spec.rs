@@ -348,6 +348,11 @@ impl Sweep {
                             let x = start.ok_or_else(|| {
                                 err("has no start value to vary relatively".into())
                             })?;
+                            if x == 0.0 && r != 0.0 {
+                                return Err(err(
+                                    "its value in force is 0, and a spread relative to 0 is 0: every configuration would be the same; give low and high (uniform) or mean and sd (normal) instead".into(),
+                                ));
+                            }
                             if let Some((min, max)) = declared_range(&loaded, &v) {
                                 if x < min || x > max {
                                     return Err(err(format!(
