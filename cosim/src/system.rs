@@ -688,7 +688,18 @@ impl System {
                         "{}.{} is a structural parameter of type {} but the value {} is not",
                         entry.name.get_ref(),
                         variable.name,
-                        variable.kind.name(),
+                        // FMI 3.0's integer types are exchanged as Integers: say which it is
+                        description
+                            .variables
+                            .iter()
+                            .position(|v| std::ptr::eq(v, variable))
+                            .and_then(|i| description.fmi3.as_ref()?.places.get(i))
+                            .map_or(variable.kind.name().to_string(), |p| match p.kind {
+                                crate::model_description3::Fmi3Type::UInt64 => {
+                                    "UInt64 (a whole number >= 0)".to_string()
+                                }
+                                kind => format!("{kind:?}"),
+                            }),
                         value.get_ref()
                     ),
                 ));
@@ -729,14 +740,25 @@ impl System {
                 continue;
             }
             let v = found.ok_or_else(|| {
-                self.error(
-                    name.span(),
-                    format!(
+                // an FMI 3.0 array named whole: its elements are the variables
+                let array = description.fmi3.as_ref().and_then(|l| {
+                    l.arrays.iter().find(|a| a.name == name.get_ref().trim())
+                });
+                let message = match array {
+                    Some(a) => {
+                        let count: usize = a.dimensions.iter().product();
+                        format!(
+                            "{fmu}.{0} is an array of {count} elements: set its elements under their quoted names (\"{0}[1]\" to \"{0}[{count}]\"), or the whole array with run --set \"{fmu}.{0}=v1 v2 ...\"",
+                            a.name
+                        )
+                    }
+                    None => format!(
                         "{fmu} ({}) has no parameter {}",
                         description.model_name,
                         name.get_ref()
                     ),
-                )
+                };
+                self.error(name.span(), message)
             })?;
             let variable = &description.variables[v];
             if !matches!(
@@ -809,7 +831,14 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Re
         let line = e.span().map(|s| line_of(text, s.start)).unwrap_or(0);
         // serde's words for a value that is none of a Value's kinds: most often a table
         // made by an unquoted dotted name (plantModel.K_B2 = 1)
-        let message = if e.message().contains("untagged enum Value") {
+        let at = e
+            .span()
+            .and_then(|s| text.get(s.start..))
+            .map(str::trim_start)
+            .unwrap_or("");
+        let message = if e.message().contains("untagged enum Value") && at.starts_with('[') {
+            "a parameter's value is one number, true/false or a string, not a list: an FMI 3.0 array's elements are set one by one under their quoted names (\"initialLearnedOffset[3]\" = 0.01), or the whole array with run --set \"fmu.name=v1 v2 ...\"".to_string()
+        } else if e.message().contains("untagged enum Value") {
             "a value must be a number or true/false; a name with a dot in it must be quoted (\"plantModel.K_B2\" = 1), or TOML reads it as a table".to_string()
         } else {
             e.message().to_string()

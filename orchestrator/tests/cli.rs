@@ -824,7 +824,8 @@ fn temporary_folders_are_removed_on_sigterm_and_after_a_sigkill() {
     assert_eq!(ours(tmp.path()), 2, "two FMUs unpacked");
     signal(child.id(), "TERM");
     let status = child.wait().unwrap();
-    assert_eq!(status.code(), Some(130));
+    // 128 + SIGTERM's 15
+    assert_eq!(status.code(), Some(143));
     assert_eq!(ours(tmp.path()), 0, "SIGTERM removes the unpacked FMUs");
     let mut child = start(&out.path().join("b"));
     signal(child.id(), "KILL");
@@ -1073,4 +1074,48 @@ fn convergence_reads_an_fmi3_controller_as_run_does() {
             .collect::<Vec<_>>()
     };
     assert_eq!(analysis(&fmi3), analysis(&fmi2));
+}
+
+#[test]
+fn fmi3_parameters_written_wrongly_in_toml_say_what_to_write() {
+    let dir = tempfile::tempdir().unwrap();
+    let controller3 = fmu("FesController")
+        .parent()
+        .unwrap()
+        .join("fmi3/FesController.fmu");
+    let base = paper_system_text()
+        .replace("trials = 16", "trials = 1")
+        .replace(
+            fmu("FesController").to_str().unwrap(),
+            controller3.to_str().unwrap(),
+        );
+    for (edit, words) in [
+        (
+            "samplesPerTrial = 201.5,",
+            "controller.samplesPerTrial is a structural parameter of type UInt64 (a whole number >= 0) but the value 201.5 is not",
+        ),
+        (
+            "initialLearnedOffset = [0.0, 0.1],",
+            "not a list: an FMI 3.0 array's elements are set one by one under their quoted names",
+        ),
+        (
+            "initialLearnedOffset = 0.1,",
+            "controller.initialLearnedOffset is an array of 201 elements: set its elements under their quoted names (\"initialLearnedOffset[1]\" to \"initialLearnedOffset[201]\")",
+        ),
+    ] {
+        let system = dir.path().join("s.toml");
+        std::fs::write(
+            &system,
+            base.replace("L = 0.1,", &format!("L = 0.1, {edit}")),
+        )
+        .unwrap();
+        let o = fes_ilc(&[
+            "run",
+            system.to_str().unwrap(),
+            "--out",
+            dir.path().join("o").to_str().unwrap(),
+        ]);
+        assert_eq!(o.code, 2, "{edit}: {}", o.stderr);
+        assert!(o.stderr.contains(words), "{edit}: {}", o.stderr);
+    }
 }

@@ -233,7 +233,12 @@ fn a_successful_command_leaves_exactly_its_own_outputs() {
         marker.contains("run ") && marker.contains("plain.toml"),
         "{marker}"
     );
-    assert!(marker.lines().any(|l| l == "signals.csv"), "{marker}");
+    // each file with its size
+    let size = std::fs::metadata(out.join("signals.csv")).unwrap().len();
+    assert!(
+        marker.lines().any(|l| l == format!("signals.csv\t{size}")),
+        "{marker}"
+    );
     // beside the folder: its lock, and nothing left of the swap
     let beside: Vec<String> = names(dir.path())
         .into_iter()
