@@ -558,8 +558,19 @@ pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> 
         // the declared sizes may lie: count what is really inflated
         // one byte beyond the limit tells a larger entry; saturating, for a limit of u64::MAX
         let mut limited = (&mut entry).take((max_bytes - written).saturating_add(1));
-        let copied = std::io::copy(&mut limited, &mut out)
-            .map_err(|e| refuse(archive, format!("entry {name:?} cannot be unpacked ({e})")))?;
+        let copied = std::io::copy(&mut limited, &mut out).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::StorageFull || e.raw_os_error() == Some(28) {
+                // the archive is fine: the temporary folder is full
+                Error::Input(format!(
+                    "{}: no space left while unpacking {} into {} ({e}): free space there, or point TMPDIR at a larger disk",
+                    archive.display(),
+                    name,
+                    into.display()
+                ))
+            } else {
+                refuse(archive, format!("entry {name:?} cannot be unpacked ({e})"))
+            }
+        })?;
         written += copied;
         if written > max_bytes {
             return Err(refuse(

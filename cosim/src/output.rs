@@ -163,8 +163,37 @@ pub fn write_file_with(
     })
 }
 
+/// `path` with each `x/..` whose `x` does not exist taken out (`newparent/../F` is `F`):
+/// a missing name cannot be a link, so the result names what the system would reach,
+/// and making the parent folders makes no folder that the path only passes through.
+fn without_missing_detours(path: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out = PathBuf::new();
+    let mut made_up = 0usize;
+    for c in path.components() {
+        match c {
+            Component::ParentDir if made_up > 0 => {
+                out.pop();
+                made_up -= 1;
+            }
+            Component::Normal(name) => {
+                out.push(name);
+                if made_up > 0 || !out.exists() {
+                    made_up += 1;
+                }
+            }
+            other => {
+                out.push(other.as_os_str());
+                made_up = 0;
+            }
+        }
+    }
+    out
+}
+
 /// The folder that holds `target` (made if missing) and `target`'s own name.
 fn parent_and_name(target: &Path) -> Result<(PathBuf, String), Error> {
+    let target = &without_missing_detours(target);
     let parent = match target.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
@@ -334,6 +363,7 @@ impl ResultsFolder {
         if target.as_os_str().is_empty() {
             return Err(Error::Input("--out: give a folder name".into()));
         }
+        let target = &without_missing_detours(target);
         // a link to a folder (results -> /data/results) is followed, not replaced
         let target = match std::fs::symlink_metadata(target) {
             Ok(m) if m.file_type().is_symlink() => match target.canonicalize() {

@@ -938,6 +938,54 @@ impl LoadedSystem {
         })
     }
 
+    /// `fmu.variable=value` as overrides: one, or for an FMI 3.0 array named whole
+    /// (`fmu.gains=1 0.5 -2`) one per element, its values in order (or one for all).
+    pub fn parse_overrides(&self, text: &str) -> Result<Vec<(String, String, Value)>, Error> {
+        let Some((target, value)) = text.split_once('=') else {
+            return Ok(vec![self.parse_override(text)?]);
+        };
+        let target = target.trim();
+        let array = self.system.fmu_of(target).and_then(|index| {
+            let fmu = self.system.spec.fmu[index].name.get_ref();
+            let name = target.get(fmu.len() + 1..)?;
+            let description = &self.fmus[index].description;
+            description.variable(name).is_none().then_some(())?;
+            let layout = description.fmi3.as_ref()?;
+            layout.arrays.iter().find(|a| a.name == name)?;
+            let prefix = format!("{name}[");
+            let elements: Vec<String> = description
+                .variables
+                .iter()
+                .filter(|v| v.name.starts_with(&prefix))
+                .map(|v| v.name.clone())
+                .collect();
+            Some((fmu.clone(), name.to_string(), elements))
+        });
+        let Some((fmu, name, elements)) = array else {
+            return Ok(vec![self.parse_override(text)?]);
+        };
+        let values: Vec<&str> = value.split_whitespace().collect();
+        if !(values.len() == 1 || values.len() == elements.len()) {
+            return Err(Error::Input(format!(
+                "--set {text}: {fmu}.{name} is an array of {} elements: give one value for all, or {} values",
+                elements.len(),
+                elements.len()
+            )));
+        }
+        elements
+            .iter()
+            .enumerate()
+            .map(|(k, element)| {
+                let v = if values.len() == 1 {
+                    values[0]
+                } else {
+                    values[k]
+                };
+                self.parse_override(&format!("{fmu}.{element}={v}"))
+            })
+            .collect()
+    }
+
     /// `fmu.variable=value` as an override, the value read as the variable's type.
     pub fn parse_override(&self, text: &str) -> Result<(String, String, Value), Error> {
         let (target, value) = text

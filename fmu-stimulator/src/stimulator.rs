@@ -151,6 +151,12 @@ pub fn pulse_width_of(stimulation: f64, max_pulse_width: f64) -> Option<u16> {
 
 impl FesStimulator {
     fn check_parameters(&self) -> Result<(), String> {
+        if self.port.trim().is_empty() || self.port.chars().any(char::is_control) {
+            return Err(format!(
+                "parameter port = {:?}: expected the device's path alone (/dev/ttyUSB0, COM3), without control characters such as a newline",
+                self.port
+            ));
+        }
         if !(1..=8).contains(&self.channel) {
             return Err(format!(
                 "parameter channel must be 1 to 8, got {}",

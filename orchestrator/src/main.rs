@@ -598,10 +598,10 @@ fn run(cli: Cli) -> Result<(), Error> {
         } => {
             let system = System::load_any(&system, cli.max_unpacked_bytes)?;
             let loaded = LoadedSystem::load(system, cli.max_unpacked_bytes)?;
-            let overrides = set
-                .iter()
-                .map(|s| loaded.parse_override(s))
-                .collect::<Result<Vec<_>, _>>()?;
+            let mut overrides = Vec::new();
+            for s in &set {
+                overrides.extend(loaded.parse_overrides(s)?);
+            }
             let options = RunOptions {
                 step,
                 overrides,

@@ -56,11 +56,10 @@ pub fn write_timing_summary(
 pub fn run(command: &RunCommand) -> Result<(), Error> {
     let system = System::load_any(&command.system, command.max_unpacked_bytes)?;
     let loaded = LoadedSystem::load(system, command.max_unpacked_bytes)?;
-    let overrides = command
-        .set
-        .iter()
-        .map(|s| loaded.parse_override(s))
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut overrides = Vec::new();
+    for s in &command.set {
+        overrides.extend(loaded.parse_overrides(s)?);
+    }
     if let Some(real_time) = &command.real_time {
         return run_real_time(command, real_time, &loaded, overrides);
     }
@@ -106,17 +105,15 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
                 "; the signals recorded up to the failure are in {}",
                 failed.display()
             ),
-            None => String::new(),
+            None => format!(
+                "; the record up to the failure was not kept: {}.failed holds files fes-ilc did not write",
+                command.out.display()
+            ),
         };
         // a step given on the command line reaches the master, not an FMU's own step
         // parameter: say so when the run fails at its first step
         let start = loaded.system.spec.start_time.unwrap_or(0.0);
-        let hint = match command.step {
-            Some(h) if *time == start => format!(
-                "; --step {h} sets the master's step only: an FMU with a step parameter of its own (FesController's communicationStep) must be given the same value in the system"
-            ),
-            _ => String::new(),
-        };
+        let hint = step_hint(command.step, *time == start);
         let what = if matches!(result.end, RunEnd::Stopped { .. }) {
             "the run was stopped"
         } else {
@@ -129,6 +126,17 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
     }
     folder.commit()?;
     Ok(())
+}
+
+/// A step given on the command line reaches the master, not an FMU's own step
+/// parameter: said when a run fails at its first step.
+fn step_hint(step: Option<f64>, at_start: bool) -> String {
+    match step {
+        Some(h) if at_start => format!(
+            "; --step {h} sets the master's step only: an FMU with a step parameter of its own (FesController's communicationStep) must be given the same value in the system (or with --set)"
+        ),
+        _ => String::new(),
+    }
 }
 
 fn trial_observer(loaded: &LoadedSystem) -> Option<TrialObserver> {
@@ -248,12 +256,20 @@ fn run_real_time(
             return Ok(());
         }
     };
+    let unfinished = folder.path().to_path_buf();
     let kept = match folder.commit_failed() {
         Some(failed) => format!("; its record up to then is in {}", failed.display()),
-        None => String::new(),
+        // OUT.failed holds files of the user's: the record stays where it streamed
+        None => format!(
+            "; its record up to then stays in {} ({}.failed holds files fes-ilc did not write)",
+            unfinished.display(),
+            command.out.display()
+        ),
     };
+    let start = loaded.system.spec.start_time.unwrap_or(0.0);
+    let hint = step_hint(command.step, *time == start);
     Err(Error::of_run(format!(
-        "the real-time run ended at t = {time}: {message} ({} was left as it was{kept})",
+        "the real-time run ended at t = {time}: {message} ({} was left as it was{kept}){hint}",
         command.out.display()
     )))
 }

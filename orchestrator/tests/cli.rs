@@ -1119,3 +1119,57 @@ fn fmi3_parameters_written_wrongly_in_toml_say_what_to_write() {
         assert!(o.stderr.contains(words), "{edit}: {}", o.stderr);
     }
 }
+
+#[test]
+fn run_set_takes_a_whole_fmi3_array() {
+    let dir = tempfile::tempdir().unwrap();
+    let controller3 = fmu("FesController")
+        .parent()
+        .unwrap()
+        .join("fmi3/FesController.fmu");
+    let base = paper_system_text()
+        .replace("trials = 16", "trials = 2")
+        .replace(
+            fmu("FesController").to_str().unwrap(),
+            controller3.to_str().unwrap(),
+        );
+    let system = dir.path().join("s.toml");
+    std::fs::write(&system, &base).unwrap();
+    // the same array written element by element in the system file
+    let elements: String = (1..=201)
+        .map(|k| format!("\"initialLearnedOffset[{k}]\" = {}, ", 1e-4 * k as f64))
+        .collect();
+    let by_element = dir.path().join("elements.toml");
+    std::fs::write(
+        &by_element,
+        base.replace("L = 0.1,", &format!("L = 0.1, {elements}")),
+    )
+    .unwrap();
+    let values: Vec<String> = (1..=201).map(|k| format!("{}", 1e-4 * k as f64)).collect();
+    let p = |x: &Path| x.to_str().unwrap().to_string();
+    let a = dir.path().join("a");
+    let set = format!("controller.initialLearnedOffset={}", values.join(" "));
+    let o = fes_ilc(&["run", &p(&system), "--set", &set, "--out", &p(&a)]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let b = dir.path().join("b");
+    let o = fes_ilc(&["run", &p(&by_element), "--out", &p(&b)]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let read = |d: &Path| std::fs::read(d.join("signals.csv")).unwrap();
+    assert_eq!(read(&a), read(&b));
+    // a wrong count is refused, naming the size
+    let o = fes_ilc(&[
+        "run",
+        &p(&system),
+        "--set",
+        "controller.initialLearnedOffset=0.1 0.2",
+        "--out",
+        &p(&dir.path().join("c")),
+    ]);
+    assert_eq!(o.code, 2, "{}", o.stderr);
+    assert!(
+        o.stderr
+            .contains("is an array of 201 elements: give one value for all, or 201 values"),
+        "{}",
+        o.stderr
+    );
+}

@@ -463,3 +463,57 @@ fn the_lock_is_never_opened_through_a_link_nor_written() {
         0
     );
 }
+
+#[test]
+fn a_failed_run_says_where_its_record_is_and_the_step_hint_holds_in_real_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let paper = system(dir.path(), "paper.toml", 1, 0.1, true);
+    let out = dir.path().join("D");
+    // D.failed holds a file of the user's: the record cannot go there, and the message
+    // says so instead of naming a folder that does not hold it
+    std::fs::create_dir(dir.path().join("D.failed")).unwrap();
+    std::fs::write(dir.path().join("D.failed/notes.txt"), "mine").unwrap();
+    let o = fes_ilc(&["run", s(&paper), "--step", "0.1", "--out", s(&out)]);
+    assert_eq!(o.code, 1, "{}", o.stderr);
+    assert!(
+        o.stderr
+            .contains("the record up to the failure was not kept")
+            && o.stderr
+                .contains("D.failed holds files fes-ilc did not write"),
+        "{}",
+        o.stderr
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("D.failed/notes.txt")).unwrap(),
+        "mine"
+    );
+    // in real time: the record stays in D.unfinished, said so, with the --step hint
+    let o = fes_ilc(&[
+        "run",
+        s(&paper),
+        "--real-time",
+        "--step",
+        "0.1",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.code, 1, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("its record up to then stays in")
+            && o.stderr.contains("D.unfinished")
+            && o.stderr.contains("--step 0.1 sets the master's step only"),
+        "{}",
+        o.stderr
+    );
+    assert!(dir.path().join("D.unfinished/signals.csv").is_file());
+}
+
+#[test]
+fn an_out_through_a_missing_folder_makes_no_stray_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let paper = system(dir.path(), "paper.toml", 1, 0.1, true);
+    let out = dir.path().join("newparent/../F");
+    assert_eq!(fes_ilc(&["run", s(&paper), "--out", s(&out)]).code, 0);
+    assert!(dir.path().join("F/signals.csv").is_file());
+    assert!(!dir.path().join("newparent").exists(), "a stray folder");
+}

@@ -382,3 +382,24 @@ fn a_mount_point_as_out_is_refused_before_the_run() {
     assert!(o.stderr.contains("is a mount point"), "{}", o.stderr);
     assert!(started.elapsed() < Duration::from_secs(30));
 }
+
+#[test]
+fn a_full_temporary_disk_is_named_as_such_not_as_a_refused_archive() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(_disk) = Tmpfs::mount(&dir.path().join("tmp"), "16k") else {
+        return;
+    };
+    let plant = common::fmu("FesPlant");
+    let o = Command::new(env!("CARGO_BIN_EXE_fes-ilc"))
+        .args(["info", s(&plant)])
+        .env("TMPDIR", dir.path().join("tmp"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("no space left while unpacking") && stderr.contains("TMPDIR"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("refused"), "{stderr}");
+}

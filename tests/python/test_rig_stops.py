@@ -217,3 +217,13 @@ def test_the_rig_through_ssp_keeps_its_port_and_its_safe_inputs(emulator, tmp_pa
     assert ("set plant.stimulation = 0 (read back 0), stimulator.enable = false (read back false), "
             "stimulator.stimulation = 0 (read back 0)") in stderr, stderr
     assert emulator.log[-1]["event"] == "stop" or not emulator.stimulating
+
+
+def test_a_port_name_with_a_newline_is_refused_by_name(tmp_path):
+    system = tmp_path / "stimulator.toml"
+    system.write_text('step = 0.05\nstop_time = 0.5\nconnections = []\nrecord = ["stimulator.deviceState"]\n'
+                      f'[[fmu]]\nname = "stimulator"\npath = "{STIMULATOR}"\n'
+                      'parameters = { port = "/dev/ttyUSB0\\n" }\n')
+    done = fes_ilc("run", system, "--real-time", "--out", tmp_path / "out")
+    assert done.returncode != 0
+    assert 'parameter port = "/dev/ttyUSB0\\n": expected the device\'s path alone' in done.stderr, done.stderr

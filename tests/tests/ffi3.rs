@@ -129,6 +129,18 @@ fn arrays_are_read_and_set_whole_sized_by_the_structural_parameter() {
     let mut n = [0u64];
     c.get_uint64(&[SAMPLES_PER_TRIAL], &mut n).unwrap();
     assert_eq!(n[0], 201);
+    // a NaN in an array bounded on one side: the bound it has, not "in [0, inf]"
+    let (mut bad, messages) = instantiate3("FesController", "bad");
+    bad.enter_initialization_mode().unwrap();
+    let mut nan = vec![0.0; 201];
+    nan[7] = f64::NAN;
+    assert!(bad.set_float64(&[131], &nan).is_err());
+    assert!(
+        text(&messages)
+            .contains("initialConstraintProfile = NaN is refused: expected a finite value >= 0"),
+        "{}",
+        text(&messages)
+    );
     let offset: Vec<f64> = (0..201).map(|k| 1e-4 * k as f64).collect();
     c.set_float64(&[INITIAL_LEARNED_OFFSET], &offset).unwrap();
     c.exit_initialization_mode().unwrap();

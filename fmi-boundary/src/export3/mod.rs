@@ -828,11 +828,23 @@ pub unsafe fn set_values<M: Model, T: Scalar>(
                 let min = variable.min.unwrap_or(f64::MIN).max(f64::MIN);
                 let max = variable.max.unwrap_or(f64::MAX).min(f64::MAX);
                 if let Some(bad) = given[range.clone()].iter().find(|v| !v.within(min, max)) {
+                    let expected = match (variable.min, variable.max) {
+                        (None, None) => "a finite number".to_string(),
+                        (Some(min), None) => {
+                            format!("a finite value >= {}", crate::model::short_number(min))
+                        }
+                        (None, Some(max)) => {
+                            format!("a finite value <= {}", crate::model::short_number(max))
+                        }
+                        (Some(min), Some(max)) => format!(
+                            "a finite value in [{}, {}]",
+                            crate::model::short_number(min),
+                            crate::model::short_number(max)
+                        ),
+                    };
                     return Err(format!(
-                        "{function}: {} = {bad} is refused: expected a finite value in [{}, {}]",
-                        variable.name,
-                        crate::model::short_number(variable.min.unwrap_or(f64::NEG_INFINITY)),
-                        crate::model::short_number(variable.max.unwrap_or(f64::INFINITY)),
+                        "{function}: {} = {bad} is refused: expected {expected}",
+                        variable.name
                     ));
                 }
                 plan.push((variable, range));
