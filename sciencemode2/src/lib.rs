@@ -116,22 +116,32 @@ pub fn packet(number: u8, command: Command, data: &[u8]) -> Vec<u8> {
         payload.push(if RESERVED.contains(&b) { stuffed(b) } else { b });
     }
     for &b in data {
-        if RESERVED.contains(&b) {
-            payload.push(STUFFING);
-            payload.push(stuffed(b));
-        } else {
-            payload.push(b);
-        }
+        push_stuffed(&mut payload, b);
     }
+    framed(&payload)
+}
+
+/// `b` onto a payload as the protocol stuffs it: a reserved byte as 81, then b XOR 0x55.
+fn push_stuffed(payload: &mut Vec<u8>, b: u8) {
+    if RESERVED.contains(&b) {
+        payload.push(STUFFING);
+        payload.push(stuffed(b));
+    } else {
+        payload.push(b);
+    }
+}
+
+/// A payload (as sent) in its frame: start, checksum and length (stuffed), stop.
+fn framed(payload: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(payload.len() + 6);
     out.extend_from_slice(&[
         START,
         STUFFING,
-        stuffed(crc8(&payload)),
+        stuffed(crc8(payload)),
         STUFFING,
         stuffed(payload.len() as u8),
     ]);
-    out.extend_from_slice(&payload);
+    out.extend_from_slice(payload);
     out.push(STOP);
     out
 }
@@ -286,23 +296,9 @@ pub fn watchdog(number: u8) -> Vec<u8> {
 pub fn get_stimulation_mode(number: u8) -> Vec<u8> {
     let mut payload = Vec::with_capacity(4);
     for b in [number, Command::GetStimulationMode as u8] {
-        if RESERVED.contains(&b) {
-            payload.push(STUFFING);
-            payload.push(stuffed(b));
-        } else {
-            payload.push(b);
-        }
+        push_stuffed(&mut payload, b);
     }
-    let mut out = vec![
-        START,
-        STUFFING,
-        stuffed(crc8(&payload)),
-        STUFFING,
-        stuffed(payload.len() as u8),
-    ];
-    out.extend_from_slice(&payload);
-    out.push(STOP);
-    out
+    framed(&payload)
 }
 
 /// InitAck, answering the device's Init: its packet number, result 0.
