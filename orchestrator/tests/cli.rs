@@ -1173,3 +1173,30 @@ fn run_set_takes_a_whole_fmi3_array() {
         o.stderr
     );
 }
+
+#[test]
+fn simulate_after_a_refused_fmi3_getter_fails_without_a_panic() {
+    // trialDuration = 5 makes 101 samples while samplesPerTrial stays 201: the FMU
+    // refuses the first read of its arrays, at point 0 (this once panicked, exit 101)
+    let dir = tempfile::tempdir().unwrap();
+    let controller3 = fmu("FesController")
+        .parent()
+        .unwrap()
+        .join("fmi3/FesController.fmu");
+    let out = dir.path().join("x.csv");
+    let o = fes_ilc(&[
+        "simulate",
+        controller3.to_str().unwrap(),
+        "--set",
+        "trialDuration=5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.code, 1, "{}", o.stderr);
+    assert!(
+        o.stderr.contains("fmi3GetFloat64") && o.stderr.contains("was not written"),
+        "{}",
+        o.stderr
+    );
+    assert!(!out.exists());
+}

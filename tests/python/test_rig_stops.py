@@ -227,3 +227,41 @@ def test_a_port_name_with_a_newline_is_refused_by_name(tmp_path):
     done = fes_ilc("run", system, "--real-time", "--out", tmp_path / "out")
     assert done.returncode != 0
     assert 'parameter port = "/dev/ttyUSB0\\n": expected the device\'s path alone' in done.stderr, done.stderr
+
+
+def session_system(tmp_path, port):
+    system = rig_system(tmp_path, port)
+    text = system.read_text().replace(
+        "record = [", 'record = [\n    "controller.resting", "controller.torqueDemand", "plant.fitness",')
+    system.write_text(text)
+    return system
+
+
+def test_a_session_whose_second_run_fails_keeps_the_first_runs_results(tmp_path):
+    # each run of the session is one trial: 201 steps; an electrode error in the
+    # second run's 50th Start
+    emulator = Emulator(faults={"electrode_error": 201 + 50})
+    try:
+        system = session_system(tmp_path, emulator.path)
+        out = tmp_path / "session"
+        done = fes_ilc("session", "--system", system, "--real-time", "--real-time-factor", FACTOR, "--out", out)
+        assert done.returncode == 1, done.stderr
+        assert "Electrode error" in done.stderr and "the finished run's results (pd) are in" in done.stderr, \
+            done.stderr
+        import json
+        kept = json.loads((tmp_path / "session.failed" / "session.json").read_text())
+        assert [r["name"] for r in kept["runs"]] == ["pd"]
+        assert len(kept["runs"][0]["trials"]) == 1
+        assert not out.exists()
+    finally:
+        emulator.close()
+
+
+def test_a_stale_unfinished_record_is_refused_before_the_port_is_opened(emulator, tmp_path):
+    system = rig_system(tmp_path, emulator.path)
+    (tmp_path / "rig.unfinished").mkdir()
+    done = fes_ilc("run", system, "--real-time", "--real-time-factor", FACTOR, "--out", tmp_path / "rig")
+    assert done.returncode == 2, done.stderr
+    assert "holds an earlier real-time run that did not finish" in done.stderr, done.stderr
+    time.sleep(0.1)
+    assert not [e for e in emulator.log if e["event"] != "init_sent"], "the port was opened"
