@@ -176,16 +176,46 @@ pub fn heatmap(
     value: &dyn Fn(usize, usize) -> f64,
 ) -> Result<(), Error> {
     let fail = |e: String| Error::Input(format!("{}: cannot draw the figure: {e}", path.display()));
+    // an axis whose cells' edges are not finite numbers (a sweep up to 1e308: its last
+    // edge overflows) cannot be drawn to scale, and plotters never finishes its ticks:
+    // such an axis is drawn by index, and says so
+    let by_index = |v: &[f64], label: &str| -> (Vec<f64>, String) {
+        let step = if v.len() > 1 {
+            (v[v.len() - 1] - v[0]).abs() / (v.len() - 1) as f64
+        } else {
+            1.0
+        };
+        let drawable = v.iter().all(|x| x.is_finite())
+            && step.is_finite()
+            && (v[0] - step).is_finite()
+            && (v[v.len() - 1] + step).is_finite()
+            && v.iter().all(|x| x.abs() < 1e100);
+        if drawable {
+            (v.to_vec(), label.to_string())
+        } else {
+            (
+                (1..=v.len()).map(|i| i as f64).collect(),
+                format!("{label} (by index: its values do not fit a linear axis)"),
+            )
+        }
+    };
+    let (xs, x_label) = &by_index(xs, x_label);
+    let (ys, y_label) = &by_index(ys, y_label);
+    let (xs, ys) = (xs.as_slice(), ys.as_slice());
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
     for i in 0..xs.len() {
         for j in 0..ys.len() {
             let v = value(i, j);
-            if v.is_finite() {
+            // values beyond any scale (a diverged run) are drawn grey, as non-finite ones
+            if v.is_finite() && v.abs() < 1e100 {
                 lo = lo.min(v);
                 hi = hi.max(v);
             }
         }
+    }
+    if !(lo.is_finite() && hi.is_finite()) {
+        (lo, hi) = (0.0, 1.0);
     }
     let half = |v: &[f64], k: usize| {
         if v.len() > 1 {
@@ -225,7 +255,7 @@ pub fn heatmap(
     for (i, x) in xs.iter().enumerate() {
         for (j, y) in ys.iter().enumerate() {
             let v = value(i, j);
-            let color = if v.is_finite() {
+            let color = if v.is_finite() && v.abs() < 1e100 {
                 ramp((v - lo) / span)
             } else {
                 RGBColor(190, 190, 190)

@@ -588,3 +588,23 @@ fn a_relative_spread_around_0_is_refused() {
         "plant.K_B2: its value in force is 0, and a spread relative to 0 is 0",
     );
 }
+
+#[test]
+fn a_sweep_up_to_1e308_draws_its_figures_by_index_instead_of_hanging() {
+    // the last cell's edge overflowed to infinity and plotters never finished its ticks
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(
+        dir.path(),
+        "set = { \"controller.mode\" = 2 }\n[[grid]]\nparameter = \"controller.L\"\nvalues = [0.1, 0.5]\n[[grid]]\nparameter = \"controller.psi\"\nrange = { from = 0.0, to = 1e308, count = 3 }\n",
+    );
+    let out = dir.path().join("out");
+    run(&sweep, &out, &["--threads", "1"]);
+    let svg = std::fs::read_to_string(out.join("heatmap_final_rmse.svg")).unwrap();
+    assert!(svg.contains("by index: its values do not fit a linear axis"));
+    // and the range's points: 0, 5e307 and 1e308 (its last point once overflowed to inf)
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    for psi in [",0.0,", ",5e307,", ",1e308,"] {
+        assert!(csv.contains(psi), "{psi}: {csv}");
+    }
+    assert!(!csv.contains("inf"), "{csv}");
+}

@@ -226,7 +226,17 @@ impl Sweep {
                             } else {
                                 (0..r.count)
                                     .map(|i| {
-                                        r.from + (r.to - r.from) * i as f64 / (r.count - 1) as f64
+                                        let x = r.from
+                                            + (r.to - r.from) * i as f64 / (r.count - 1) as f64;
+                                        if x.is_finite() {
+                                            x
+                                        } else {
+                                            // near the largest numbers the span or its
+                                            // multiple overflows: a weighted mean does not
+                                            // (the same points wherever the first is finite)
+                                            let t = i as f64 / (r.count - 1) as f64;
+                                            r.from * (1.0 - t) + r.to * t
+                                        }
                                     })
                                     .collect()
                             }
