@@ -212,7 +212,10 @@ fn a_run_stopped_on_an_overrun_sets_the_stimulation_to_0_and_exits_1_naming_the_
     ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     let summary = json(&dir.path().join("counted/timing.json"));
-    assert!(summary["overruns"].as_u64().unwrap() >= 100, "{summary}");
+    // (at 5 us a point, how many overrun depends on the machine: point 0, which sets
+    // every input, always does, as the stopped run above shows)
+    assert!(summary["overruns"].as_u64().unwrap() >= 1, "{summary}");
+    assert_eq!(summary["points"], 202, "{summary}");
 }
 
 #[test]
