@@ -321,10 +321,7 @@ fn owner_is_alive(folder: &Path) -> Option<bool> {
         .ok()
         .and_then(|t| t.trim().parse::<u32>().ok())
         .or_else(from_name)?;
-    if !Path::new("/proc/self").exists() {
-        return None;
-    }
-    Some(Path::new(&format!("/proc/{pid}")).exists())
+    crate::process::alive(pid)
 }
 
 /// On Windows the owner holds its owner file open and shared with no one, so that

@@ -38,6 +38,7 @@ pub mod metrics;
 pub mod model_description;
 pub mod model_description3;
 pub mod output;
+pub mod process;
 pub mod realtime;
 pub mod simulate;
 pub mod simulation;

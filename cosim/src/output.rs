@@ -568,7 +568,7 @@ fn recover_stale(target: &Path, parent: &Path, name: &str) {
         }) else {
             continue;
         };
-        if pid == std::process::id() || process_alive(pid) == Some(true) {
+        if pid == std::process::id() || crate::process::alive(pid) == Some(true) {
             continue;
         }
         if what == ".previous-" && !target.exists() {
@@ -582,27 +582,6 @@ fn recover_stale(target: &Path, parent: &Path, name: &str) {
             continue;
         }
         let _ = std::fs::remove_dir_all(entry.path());
-    }
-}
-
-/// Whether process `pid` runs (None where this platform cannot tell).
-#[allow(unsafe_code)]
-fn process_alive(pid: u32) -> Option<bool> {
-    #[cfg(unix)]
-    {
-        let Ok(pid) = libc::pid_t::try_from(pid) else {
-            return Some(false);
-        };
-        // SAFETY: signal 0 checks for the process and sends nothing
-        if unsafe { libc::kill(pid, 0) } == 0 {
-            return Some(true);
-        }
-        Some(std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM))
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = pid;
-        None
     }
 }
 
