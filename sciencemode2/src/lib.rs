@@ -98,8 +98,9 @@ fn stuffed(b: u8) -> u8 {
     b ^ STUFFING_KEY
 }
 
-/// The packet number as a device reads it from [`packet`]: a reserved value goes out
-/// XORed with 0x55 in place (pysciencemode's form), and is read (and echoed) so.
+/// A header byte (the packet number, the command) as [`packet`] sends it and a device
+/// reads it: a reserved value goes out XORed with 0x55 in place (pysciencemode's form),
+/// and is read (and a number echoed) so.
 pub fn number_as_sent(number: u8) -> u8 {
     if RESERVED.contains(&number) {
         stuffed(number)
@@ -112,8 +113,9 @@ pub fn number_as_sent(number: u8) -> u8 {
 /// the command and its data.
 pub fn packet(number: u8, command: Command, data: &[u8]) -> Vec<u8> {
     let mut payload = Vec::with_capacity(2 + 2 * data.len());
+    // the header in pysciencemode's form: a reserved byte XORed in place
     for b in [number, command as u8] {
-        payload.push(if RESERVED.contains(&b) { stuffed(b) } else { b });
+        payload.push(number_as_sent(b));
     }
     for &b in data {
         push_stuffed(&mut payload, b);
