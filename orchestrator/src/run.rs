@@ -6,7 +6,7 @@
 //! record streams to disk as it goes (signals.csv, timing.csv) in `OUT.unfinished`, and
 //! the run's timing summary goes to timing.json and stderr.
 
-use cosim::master::{Observer, Ordering, Recorder, RunEnd};
+use cosim::master::{Observer, Ordering, Recorder};
 use cosim::metrics::{TrialObserver, TrialSignals};
 use cosim::output::ResultsFolder;
 use cosim::realtime::{self, PacingOptions, RecordStream};
@@ -97,7 +97,7 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
     if let Some(observer) = trials {
         write_trials(&loaded, observer, out)?;
     }
-    if let RunEnd::Failed { time, message } | RunEnd::Stopped { time, message } = &result.end {
+    if let Some((time, message, what)) = result.end.cut_short() {
         // the folder's earlier results stay; what was recorded up to the failure goes
         // beside it, in <out>.failed
         let kept = match folder.commit_failed() {
@@ -113,14 +113,9 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
         // a step given on the command line reaches the master, not an FMU's own step
         // parameter: say so when the run fails at its first step
         let start = loaded.system.spec.start_time.unwrap_or(0.0);
-        let hint = step_hint(command.step, *time == start);
-        let what = if matches!(result.end, RunEnd::Stopped { .. }) {
-            "the run was stopped"
-        } else {
-            "the run failed"
-        };
+        let hint = step_hint(command.step, time == start);
         return Err(Error::of_run(format!(
-            "{what} at t = {time}: {message} ({} was left as it was{kept}){hint}",
+            "the run {what} at t = {time}: {message} ({} was left as it was{kept}){hint}",
             command.out.display()
         )));
     }
@@ -233,12 +228,12 @@ fn run_real_time(
         // nothing more is written onto a disk that refused the record: it stays in
         // OUT.unfinished as its last sync left it
         cosim::say(&summary.describe());
-        let (time, message) = match &result.end {
-            RunEnd::Failed { time, message } | RunEnd::Stopped { time, message } => {
-                (*time, message.clone())
-            }
-            _ => (f64::NAN, error.clone()),
-        };
+        let (time, message) = result
+            .end
+            .cut_short()
+            .map_or((f64::NAN, error.as_str()), |(time, message, _)| {
+                (time, message)
+            });
         return Err(Error::of_run(format!(
             "the real-time run ended at t = {time}: {message}; its record up to the last point on disk is in {} (its {} file names that point)",
             out.display(),
@@ -249,12 +244,9 @@ fn run_real_time(
     if let Some(observer) = trials {
         write_trials(loaded, observer, out)?;
     }
-    let (time, message) = match &result.end {
-        RunEnd::Failed { time, message } | RunEnd::Stopped { time, message } => (time, message),
-        _ => {
-            folder.commit()?;
-            return Ok(());
-        }
+    let Some((time, message, _)) = result.end.cut_short() else {
+        folder.commit()?;
+        return Ok(());
     };
     let unfinished = folder.path().to_path_buf();
     let kept = match folder.commit_failed() {
@@ -267,7 +259,7 @@ fn run_real_time(
         ),
     };
     let start = loaded.system.spec.start_time.unwrap_or(0.0);
-    let hint = step_hint(command.step, *time == start);
+    let hint = step_hint(command.step, time == start);
     Err(Error::of_run(format!(
         "the real-time run ended at t = {time}: {message} ({} was left as it was{kept}){hint}",
         command.out.display()

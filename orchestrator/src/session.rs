@@ -5,7 +5,7 @@
 //! stimulation and torque demand, the fitness, and the points at the stimulation's bound.
 
 use crate::plots::{self, PALETTE, Series};
-use cosim::master::{Ordering, RunEnd};
+use cosim::master::Ordering;
 use cosim::metrics;
 use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::{System, Value};
@@ -175,18 +175,11 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
                     result
                 }),
         };
-        let outcome = outcome.and_then(|result| match &result.end {
-            RunEnd::Failed { time, message } | RunEnd::Stopped { time, message } => {
-                let what = if matches!(result.end, RunEnd::Stopped { .. }) {
-                    "was stopped"
-                } else {
-                    "failed"
-                };
-                Err(Error::of_run(format!(
-                    "{file} ({name}): the run {what} at t = {time}: {message}"
-                )))
-            }
-            _ => Ok(result),
+        let outcome = outcome.and_then(|result| match result.end.cut_short() {
+            Some((time, message, what)) => Err(Error::of_run(format!(
+                "{file} ({name}): the run {what} at t = {time}: {message}"
+            ))),
+            None => Ok(result),
         });
         let result = match outcome {
             Ok(result) => result,

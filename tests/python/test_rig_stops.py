@@ -18,17 +18,11 @@ from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from rehastim2_emulator import Emulator
-from test_rig import FACTOR, H, ROOT, STIMULATOR, fes_ilc, instantiate, read_signals, rig_system
+# the emulator fixture and the recording latency are test_rig's
+from test_rig import (FACTOR, H, RECORDING_LATENCY, ROOT, STIMULATOR, emulator, fes_ilc,  # noqa: F401
+                      instantiate, read_signals, rig_system)
 
-RECORDING_LATENCY = 0.02
 FES_ILC = str(ROOT / "target" / "release" / "fes-ilc")
-
-
-@pytest.fixture
-def emulator():
-    e = Emulator()
-    yield e
-    e.close()
 
 
 def start_rig(system, out, *extra):

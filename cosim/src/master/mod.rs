@@ -259,6 +259,18 @@ pub trait Pacer {
     fn end_point(&mut self, n: u64, time: f64, next: Option<f64>) -> Result<(), String>;
 }
 
+impl RunEnd {
+    /// A run that did not reach its end, stopped by the master or failed by a slave:
+    /// when, why, and which in words ("was stopped", "failed").
+    pub fn cut_short(&self) -> Option<(f64, &str, &'static str)> {
+        match self {
+            RunEnd::Stopped { time, message } => Some((*time, message, "was stopped")),
+            RunEnd::Failed { time, message } => Some((*time, message, "failed")),
+            RunEnd::Completed | RunEnd::Terminated { .. } => None,
+        }
+    }
+}
+
 /// How a run ended.
 #[derive(Debug, Clone, PartialEq)]
 pub enum RunEnd {
