@@ -2,13 +2,14 @@
 //! named output file replaces only a regular file that is none of the command's inputs.
 //!
 //! A results folder (`fes-ilc paper`, `run`, `session`, ... `--out D`) is written into a
-//! private staging folder beside it, `.D.partial-<pid>`, and swapped in by two renames
-//! when the command has succeeded: D then holds exactly this command's outputs, and a
-//! failed or interrupted command leaves D as it was. Writers of one D are serialised by
-//! a lock on `.D.lock` beside it (the second is refused, naming the holder); under the
-//! lock, what a killed writer left (`.D.partial-*`, `.D.previous-*`) is removed. D is
-//! replaced only when it is empty or marked as ours (its `.fes-ilc-results` file), so
-//! that `--out ~/Documents` cannot wipe a folder of the user's.
+//! private staging folder beside it, `.D.partial-<pid>`, and swapped in when the command
+//! has succeeded (one atomic exchange on Linux, two renames elsewhere): D then holds
+//! exactly this command's outputs, and a failed or interrupted command leaves D as it
+//! was. Writers of one D are serialised by a lock on `.D.lock` beside it (the second is
+//! refused, naming the holder); under the lock, what a killed writer of D left
+//! (`.D.partial-PID`, `.D.previous-PID`) is removed or put back. D is replaced only when
+//! it is empty or holds exactly what its `.fes-ilc-results` file lists (names and
+//! sizes), so that `--out ~/Documents` cannot wipe a folder of the user's.
 
 use crate::{Error, io_error};
 use std::io::Write;
@@ -207,8 +208,9 @@ fn parent_and_name(target: &Path) -> Result<(PathBuf, String), Error> {
 }
 
 /// A lock on a folder that a command writes, held until dropped: `.D.lock` beside D,
-/// with the holder's process and command in it. A second writer is refused, naming the
-/// holder; the operating system releases the lock when the holder ends, however it ends.
+/// empty (nothing is ever written into it). A second writer is refused, naming the
+/// holder's process and command line as the system records them; the operating system
+/// releases the lock when the holder ends, however it ends.
 pub struct FolderLock {
     _file: std::fs::File,
     /// the folder holding the locked one, and the locked one's name
@@ -291,8 +293,7 @@ fn holder_of(lock: &std::fs::File) -> Option<String> {
 }
 
 impl FolderLock {
-    pub fn take(target: &Path, command: &str) -> Result<FolderLock, Error> {
-        let _ = command;
+    pub fn take(target: &Path) -> Result<FolderLock, Error> {
         let (parent, name) = parent_and_name(target)?;
         let lock_path = parent.join(format!(".{name}.lock"));
         let lock = open_lock(&lock_path)?;
@@ -393,7 +394,7 @@ impl ResultsFolder {
             }
             refuse_mount_point(&target)?;
         }
-        let lock = FolderLock::take(&target, command)?;
+        let lock = FolderLock::take(&target)?;
         recover_stale(&target, &lock.parent, &lock.name);
         let name = lock.name.clone();
         let staging = if streaming {

@@ -275,7 +275,7 @@ fn a_second_writer_of_a_folder_is_refused_naming_the_first() {
     let paper = system(dir.path(), "paper.toml", 1, 0.1, true);
     let out = dir.path().join("D");
     // this test process holds the folder, as a running fes-ilc would
-    let held = cosim::output::FolderLock::take(&out, "run other.toml").unwrap();
+    let held = cosim::output::FolderLock::take(&out).unwrap();
     let o = fes_ilc(&["run", s(&paper), "--out", s(&out)]);
     assert_eq!(o.code, 2, "{}", o.stderr);
     assert!(

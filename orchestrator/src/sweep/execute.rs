@@ -265,7 +265,7 @@ impl Drop for Undo {
 pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error> {
     let started = std::time::Instant::now();
     // one sweep at a time in a folder (its shards go to folders of their own)
-    let _lock = cosim::output::FolderLock::take(&options.out, "sweep")?;
+    let _lock = cosim::output::FolderLock::take(&options.out)?;
     let created_folder = !options.out.exists();
     std::fs::create_dir_all(&options.out)
         .map_err(|e| Error::Input(format!("{}: {e}", options.out.display())))?;
