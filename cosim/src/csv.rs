@@ -1,7 +1,7 @@
 //! CSV files, read and written with the `csv` crate: output goes to a temporary file
 //! that is renamed, so nothing is half-written.
 
-use crate::Error;
+use cosim_base::error::Error;
 use std::path::Path;
 
 /// Write a header and columns of equal length; numbers in shortest round-trip form.
@@ -27,7 +27,7 @@ pub fn write_table(
     quote_header: bool,
 ) -> Result<(), Error> {
     // whole or not at all: a partial file of this process, renamed at the end
-    crate::output::write_file_with(path, |file| {
+    cosim_base::atomic::write_file_with(path, |file| {
         let mut out = csv::WriterBuilder::new()
             .quote_style(if quote_header {
                 csv::QuoteStyle::NonNumeric
@@ -49,16 +49,16 @@ pub fn write_table(
 
 /// Read a CSV of numbers (and true/false) with a header row; errors name the line and
 /// the column.
-/// A CSV error, its I/O part in the words of [`crate::io_error_text`].
+/// A CSV error, its I/O part in the words of [`cosim_base::error::io_error_text`].
 fn csv_error_text(e: &csv::Error) -> String {
     match e.kind() {
-        csv::ErrorKind::Io(io) => crate::io_error_text(io),
+        csv::ErrorKind::Io(io) => cosim_base::error::io_error_text(io),
         _ => e.to_string(),
     }
 }
 
 pub fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Error> {
-    crate::check_input_file(path)?;
+    cosim_base::input::check_input_file(path)?;
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .flexible(true)

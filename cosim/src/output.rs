@@ -11,42 +11,22 @@
 //! it is empty or holds exactly what its `.fes-ilc-results` file lists (names and
 //! sizes), so that `--out ~/Documents` cannot wipe a folder of the user's.
 
-use crate::{Error, io_error};
-use std::io::Write;
+use cosim_base::atomic::{forget_live, keep_live, sibling, write_file};
+use cosim_base::error::{Error, io_error};
 use std::path::{Path, PathBuf};
 
 /// The file that marks a folder as a fes-ilc results folder: what wrote it and the files
 /// it holds, one per line.
 pub const MARKER: &str = ".fes-ilc-results";
 
-/// For a command with no input files to protect.
-pub const NO_INPUTS: &[&Path] = &[];
-
-/// Staging folders and partial files of this process, removed on SIGINT and SIGTERM.
-static LIVE: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
-
-fn keep_live(path: &Path) {
-    LIVE.lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .push(path.to_path_buf());
-}
-
-fn forget_live(path: &Path) {
-    LIVE.lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .retain(|p| p != path);
-}
+/// The file in a real-time run's folder while it is not finished: the last point on disk.
+pub const UNFINISHED: &str = "UNFINISHED";
 
 /// Remove this process's staging folders and partial files (on an interrupt, before exit).
-pub fn remove_live_outputs() {
-    for path in LIVE.lock().unwrap_or_else(|e| e.into_inner()).iter() {
-        if path.is_dir() {
-            let _ = std::fs::remove_dir_all(path);
-        } else {
-            let _ = std::fs::remove_file(path);
-        }
-    }
-}
+pub use cosim_base::atomic::remove_live_outputs;
+
+/// For a command with no input files to protect.
+pub const NO_INPUTS: &[&Path] = &[];
 
 /// `path` made absolute and with its links resolved as far as it exists, so that two
 /// spellings of one file compare equal.
@@ -125,43 +105,6 @@ pub fn check_output_file<P: AsRef<Path>>(out: &Path, inputs: &[P]) -> Result<(),
         _ => {}
     }
     refuse_inputs(out, inputs, Output::File)
-}
-
-/// The sibling `.<name>.<what>-<pid>` of `path`.
-fn sibling(path: &Path, what: &str) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    path.with_file_name(format!(".{name}.{what}-{}", std::process::id()))
-}
-
-/// Write `bytes` to the file `path` whole or not at all: through a partial file of this
-/// process beside it and a rename; a failure removes the partial file.
-pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), Error> {
-    write_file_with(path, |file| file.write_all(bytes))
-}
-
-/// As [`write_file`], the content written by `fill`.
-pub fn write_file_with(
-    path: &Path,
-    fill: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
-) -> Result<(), Error> {
-    let partial = sibling(path, "partial");
-    keep_live(&partial);
-    let written = (|| {
-        let file = std::fs::File::create(&partial)?;
-        let mut out = std::io::BufWriter::new(file);
-        fill(&mut out)?;
-        out.flush()?;
-        drop(out);
-        std::fs::rename(&partial, path)
-    })();
-    forget_live(&partial);
-    written.map_err(|e| {
-        let _ = std::fs::remove_file(&partial);
-        io_error(path, &e)
-    })
 }
 
 /// `path` with each `x/..` whose `x` does not exist taken out (`newparent/../F` is `F`):
@@ -403,7 +346,7 @@ impl ResultsFolder {
                 return Err(Error::Input(format!(
                     "{}: holds an earlier real-time run that did not finish (its {} file names its last point on disk); move it away or remove it first",
                     unfinished.display(),
-                    crate::realtime::UNFINISHED
+                    UNFINISHED
                 )));
             }
             unfinished
@@ -569,7 +512,7 @@ fn recover_stale(target: &Path, parent: &Path, name: &str) {
         }) else {
             continue;
         };
-        if pid == std::process::id() || crate::process::alive(pid) == Some(true) {
+        if pid == std::process::id() || cosim_base::process::alive(pid) == Some(true) {
             continue;
         }
         if what == ".previous-" && !target.exists() {
@@ -834,17 +777,6 @@ mod tests {
             let e = check_output_file(&link, NO_INPUTS).unwrap_err().to_string();
             assert!(e.contains("symbolic link"), "{e}");
         }
-    }
-
-    #[test]
-    fn a_failed_file_write_leaves_the_old_file_and_no_partial() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("out.csv");
-        std::fs::write(&path, "good").unwrap();
-        let e = write_file_with(&path, |_| Err(std::io::Error::other("disk full")));
-        assert!(e.is_err());
-        assert_eq!(std::fs::read_to_string(&path).unwrap(), "good");
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 
     #[test]

@@ -18,16 +18,17 @@
 //!   flushed and fsynced) within `flush_interval` plus one write, and the folder's
 //!   [`UNFINISHED`] file names the last point on disk until the run has finished.
 
-use crate::master::{Observed, Observer, Pacer};
-use crate::{Error, io_error};
+use cosim_algorithm::{Observed, Observer, Pacer};
+use cosim_base::error::{Error, io_error};
 use serde::Serialize;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::Duration;
 
-/// The file in a real-time run's folder while it is not finished: the last point on disk.
-pub const UNFINISHED: &str = "UNFINISHED";
+/// The file that names the last point on disk until the run has finished (kept with
+/// the results folders, which refuse to replace a folder holding it).
+pub use crate::output::UNFINISHED;
 
 /// Every point of a real-time run is on disk within this long (plus one write).
 pub const FLUSH_INTERVAL: Duration = Duration::from_millis(500);
@@ -398,7 +399,7 @@ impl Pacer for RealTimePacer {
         n: u64,
         time: f64,
         next: Option<f64>,
-        stop: Option<&crate::master::StopFlag>,
+        stop: Option<&cosim_algorithm::StopFlag>,
     ) -> Result<(), String> {
         if self.start.is_none() {
             clock::tighten_timer_slack();
@@ -665,7 +666,7 @@ impl StreamFiles {
             self.last_timing
                 .map_or("(none)".to_string(), |p| p.to_string()),
         );
-        crate::output::write_file(&self.folder.join(UNFINISHED), text.as_bytes())?;
+        cosim_base::atomic::write_file(&self.folder.join(UNFINISHED), text.as_bytes())?;
         self.synced = (self.signal_bytes, self.timing_bytes);
         Ok(())
     }
@@ -911,14 +912,14 @@ mod tests {
     fn a_stop_request_ends_the_wait_and_a_late_point_is_refused_before_its_exchange() {
         // a period of 10 s: the wait for point 1 ends when the stop is requested
         let mut pacer = RealTimePacer::new(PacingOptions::default());
-        let flag = crate::master::StopFlag::new();
+        let flag = cosim_algorithm::StopFlag::new();
         pacer.begin_point(0, 0.0, Some(10.0), Some(&flag)).unwrap();
         pacer.end_point(0, 0.0, Some(10.0)).unwrap();
         let requester = flag.clone();
         let started = std::time::Instant::now();
         let thread = std::thread::spawn(move || {
             std::thread::sleep(Duration::from_millis(50));
-            requester.request(crate::master::StopReason::Signal(2));
+            requester.request(cosim_algorithm::StopReason::Signal(2));
         });
         pacer.begin_point(1, 10.0, Some(20.0), Some(&flag)).unwrap();
         thread.join().unwrap();

@@ -7,16 +7,16 @@
 //! point, fmi2Discard with fmi2Terminated ending the run cleanly at the FMU's last
 //! successful time. A Discard without it is an error, never a silent retry.
 
-use crate::Error;
-use crate::archive;
-use crate::master::{
+use crate::simulation::{FmuSlave, exchanged_as};
+use cosim_algorithm::{
     Connection, Execution, Ordering, Recorder, RunConfig, RunEnd, Slave, SlaveError, StepResult,
     Transformation, VariableRef,
 };
-use crate::model_description::{Causality, Variability};
-use crate::model_description::{ScalarVariable, VariableType};
-use crate::simulation::{FmuSlave, exchanged_as};
-use crate::system::Value;
+use cosim_base::error::Error;
+use cosim_fmu::archive;
+use cosim_fmu::description::{Causality, Variability};
+use cosim_fmu::description::{ScalarVariable, VariableType};
+use cosim_system::value::{Value, parse_value};
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -132,7 +132,7 @@ fn settable(assignment: &str, v: &ScalarVariable) -> Result<(), Error> {
 
 /// FMI 3.0: the variables (indices) of the array `name`'s elements, in order.
 pub(crate) fn array_elements(
-    d: &crate::model_description::ModelDescription,
+    d: &cosim_fmu::description::ModelDescription,
     name: &str,
 ) -> Option<Vec<usize>> {
     let layout = d.fmi3.as_ref()?;
@@ -146,28 +146,6 @@ pub(crate) fn array_elements(
             .map(|(i, _)| i)
             .collect(),
     )
-}
-
-pub(crate) fn parse_value(variable: &ScalarVariable, text: &str) -> Result<Value, Error> {
-    let bad = || {
-        Error::Input(format!(
-            "--set {}={text}: expected a {} value",
-            variable.name,
-            variable.kind.name()
-        ))
-    };
-    Ok(match variable.kind {
-        VariableType::Real => Value::Real(text.trim().parse().map_err(|_| bad())?),
-        VariableType::Integer | VariableType::Enumeration => {
-            Value::Integer(text.trim().parse().map_err(|_| bad())?)
-        }
-        VariableType::Boolean => Value::Boolean(match text.trim() {
-            "true" | "1" => true,
-            "false" | "0" => false,
-            _ => return Err(bad()),
-        }),
-        VariableType::String => Value::String(text.to_string()),
-    })
 }
 
 /// Result of a simulation: a time column and one column per output.
@@ -218,7 +196,7 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
         .step
         .or(d.default_experiment.step_size)
         .unwrap_or((stop - start) / 500.0);
-    let steps = crate::limits::steps("--start/--stop/--step", start, stop, step)?;
+    let steps = cosim_fmu::limits::steps("--start/--stop/--step", start, stop, step)?;
     let outputs: Vec<usize> = match &options.output {
         // by default every output but the String ones, as fmpy records by default
         None => (0..d.variables.len())
@@ -251,7 +229,7 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
             d.variables[*i].name
         )));
     }
-    crate::limits::recorded("--start/--stop/--step", steps, outputs.len())?;
+    cosim_fmu::limits::recorded("--start/--stop/--step", steps, outputs.len())?;
     let mut assignments = Vec::new();
     for s in set {
         let (name, value) = s
@@ -426,7 +404,7 @@ pub fn simulate(options: &SimulateOptions) -> Result<SimulationResult, Error> {
         steps: (times.len() - 1) as u64,
         ordering: Ordering::Jacobi,
         times: Some(times),
-        stop: Some(crate::master::StopFlag::process()),
+        stop: Some(cosim_algorithm::StopFlag::process()),
     };
     let mut recorder = Recorder::default();
     let end = execution.run(&config, &mut [&mut recorder]);

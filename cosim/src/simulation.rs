@@ -1,17 +1,18 @@
 //! From a system description to a running [`Execution`]: load the FMUs, instantiate
 //! and initialise them, resolve connections and recorded signals once.
 
-use crate::Error;
-use crate::archive::FmuLibrary;
-use crate::archive::{self, LoadedFmu};
-use crate::master::observer::Progress;
-use crate::master::{
+use cosim_algorithm::observer::Progress;
+use cosim_algorithm::{
     self, Connection, Execution, Feedthrough, Observer, Ordering, Recorder, Recording, RunConfig,
     RunEnd, Slave, SlaveError, StepResult, VariableRef, VariableType,
 };
-use crate::model_description::{Causality, ModelDescription};
-use crate::model_description3::{Fmi3Place, Fmi3Type};
-use crate::system::{System, Value};
+use cosim_base::error::Error;
+use cosim_fmu::archive::FmuLibrary;
+use cosim_fmu::archive::{self, LoadedFmu};
+use cosim_fmu::description::{Causality, ModelDescription};
+use cosim_fmu::description::{Fmi3Place, Fmi3Type};
+use cosim_system::system::System;
+use cosim_system::value::Value;
 use fmi_boundary::import::{CallError, FmuInstance, LogSink, StepOutcome};
 use fmi_boundary::import3::{Fmu3Instance, StepReport};
 use std::collections::HashMap;
@@ -258,7 +259,7 @@ impl FmuSlave {
                 .iter()
                 .position(|v| &v.name == parameter)
                 .expect("a configured copy has its structural parameters");
-            let value = crate::simulate::parse_value(&fmu.description.variables[i], text)?;
+            let value = cosim_system::value::parse_value(&fmu.description.variables[i], text)?;
             self.set_value(i, &value)?;
         }
         let Instance::V3(instance) = &mut self.instance else {
@@ -566,7 +567,7 @@ impl FmuSlave {
 }
 
 /// A number from a variable's start value text (0 where it has none or it is not one).
-fn start_number(v: &crate::model_description::ScalarVariable) -> f64 {
+fn start_number(v: &cosim_fmu::description::ScalarVariable) -> f64 {
     match v.start.as_deref().map(str::trim) {
         Some("true") => 1.0,
         Some("false") => 0.0,
@@ -782,7 +783,7 @@ impl LoadedSystem {
         for i in 0..system.spec.fmu.len() {
             let path = system.fmu_path(i);
             // missing, a folder or not a regular file: named at the entry's line
-            if let Err(problem) = crate::check_input_file(&path) {
+            if let Err(problem) = cosim_base::input::check_input_file(&path) {
                 let entry = &system.spec.fmu[i];
                 return Err(system.error(entry.path.span(), format!("FMU file {problem}")));
             }
@@ -851,7 +852,7 @@ impl LoadedSystem {
 
     fn resolve(&self, descriptions: &[&ModelDescription]) -> Result<Resolved, Error> {
         let spec = &self.system.spec;
-        let reference = |e: &crate::system::Endpoint| {
+        let reference = |e: &cosim_system::system::Endpoint| {
             let v = &descriptions[e.component].variables[e.variable];
             VariableRef {
                 slave: e.component,
@@ -904,7 +905,7 @@ impl LoadedSystem {
                 var.map_or("?", |x| x.name.as_str())
             )
         };
-        let order = master::exchange_order(&connections, &feedthrough, &name_of)
+        let order = cosim_algorithm::exchange_order(&connections, &feedthrough, &name_of)
             .map_err(|e| Error::Input(format!("{}: {e}", self.system.file.display())))?;
         Ok(Resolved {
             connections,
@@ -1018,14 +1019,14 @@ impl LoadedSystem {
             )));
         }
         if !matches!(variable.causality, Causality::Parameter | Causality::Input)
-            || variable.variability == crate::model_description::Variability::Constant
+            || variable.variability == cosim_fmu::description::Variability::Constant
         {
             return Err(Error::Input(format!(
                 "--set {text}: {fmu}.{name} cannot be set: it is a {} {}",
                 variable.variability, variable.causality
             )));
         }
-        let value = crate::simulate::parse_value(variable, value)?;
+        let value = cosim_system::value::parse_value(variable, value)?;
         let number = match &value {
             Value::Real(x) => Some(*x),
             Value::Integer(i) => Some(*i as f64),
@@ -1159,7 +1160,7 @@ impl LoadedSystem {
         let spec = &self.system.spec;
         let step = self.step(options)?;
         // the step first: the stop time of a trial-counted run is computed from it
-        crate::limits::check_step(&self.system.file.display().to_string(), step)?;
+        cosim_fmu::limits::check_step(&self.system.file.display().to_string(), step)?;
         let start = spec.start_time.unwrap_or(0.0);
         let stop = match (spec.stop_time, spec.trials) {
             (Some(stop), _) => stop,
@@ -1184,8 +1185,8 @@ impl LoadedSystem {
                 })?,
         };
         let file = self.system.file.display().to_string();
-        let count = crate::limits::steps(&file, start, stop, step)?;
-        crate::limits::recorded(&file, count, spec.record.len())?;
+        let count = cosim_fmu::limits::steps(&file, start, stop, step)?;
+        cosim_fmu::limits::recorded(&file, count, spec.record.len())?;
         let steps = count as f64;
         if ((stop - start) / step - steps).abs() >= 1e-6 {
             return Err(Error::Input(format!(
@@ -1299,9 +1300,9 @@ impl LoadedSystem {
                 ));
             }
             let number = match value.get_ref() {
-                crate::system::Value::Real(x) if kind == VariableType::Real => *x,
-                crate::system::Value::Integer(i) if value.get_ref().fits(kind) => *i as f64,
-                crate::system::Value::Boolean(b) if kind == VariableType::Boolean => {
+                cosim_system::value::Value::Real(x) if kind == VariableType::Real => *x,
+                cosim_system::value::Value::Integer(i) if value.get_ref().fits(kind) => *i as f64,
+                cosim_system::value::Value::Boolean(b) if kind == VariableType::Boolean => {
                     if *b {
                         1.0
                     } else {
@@ -1384,7 +1385,7 @@ impl LoadedSystem {
         slaves: Vec<FmuSlave>,
         options: &RunOptions,
         observers: &mut [&mut dyn Observer],
-        pacer: Option<&mut dyn crate::master::Pacer>,
+        pacer: Option<&mut dyn cosim_algorithm::Pacer>,
     ) -> Result<RunResult, Error> {
         let safe = &self.resolved.safe_inputs;
         let (start, _, step, steps) = self.timing(options)?;
@@ -1407,7 +1408,7 @@ impl LoadedSystem {
             steps,
             ordering: options.ordering.unwrap_or(Ordering::GaussSeidel),
             times: None,
-            stop: Some(crate::master::StopFlag::process()),
+            stop: Some(cosim_algorithm::StopFlag::process()),
         };
         let started = std::time::Instant::now();
         let mut end = execution.run_paced(&config, observers, pacer);

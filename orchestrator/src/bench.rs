@@ -451,7 +451,7 @@ pub fn run(options: &BenchOptions) -> Result<BenchReport, Error> {
     let mut parse = Vec::new();
     for _ in 0..3 {
         let started = Instant::now();
-        cosim::model_description::parse(&text).map_err(|e| Error::Input(e.to_string()))?;
+        cosim::description::parse(&text).map_err(|e| Error::Input(e.to_string()))?;
         parse.push(started.elapsed().as_secs_f64());
     }
     // 4. fes-ilc paper as a whole

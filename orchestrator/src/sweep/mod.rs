@@ -19,9 +19,9 @@
 //! # absolute: low = 1.0, high = 2.0 (uniform) or mean = 1.5, sd = 0.1 (normal)
 //! ```
 
+use cosim::description::VariableType;
 use cosim::master::RunEnd;
 use cosim::metrics;
-use cosim::model_description::VariableType;
 use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::{System, Value};
 use cosim::{Error, write_atomically};

@@ -158,7 +158,7 @@ impl Sweep {
                     d.model_name
                 ))
             })?;
-            if v.causality != cosim::model_description::Causality::Parameter
+            if v.causality != cosim::description::Causality::Parameter
                 || !matches!(v.kind, VariableType::Real | VariableType::Integer)
             {
                 return Err(err(format!(

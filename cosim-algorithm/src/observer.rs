@@ -1,6 +1,6 @@
 //! Observers in libcosim's sense: the master hands every communication point (after
 //! its exchange) to each observer, which keeps what it needs: the whole series
-//! ([`Recorder`]), per-trial metrics (`crate::metrics::TrialObserver`), or progress.
+//! ([`Recorder`]), per-trial metrics ([`crate::metrics::TrialObserver`]), or progress.
 
 /// What the master calls at each communication point.
 pub trait Observer {

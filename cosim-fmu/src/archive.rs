@@ -1,9 +1,9 @@
 //! Opening an FMU archive: unpack it, refusing anything unsafe, into a private
 //! temporary folder; read its modelDescription.xml; load its binary for this platform.
 
-use crate::Error;
-use crate::model_description::{self, Causality, ModelDescription};
-use crate::model_description3::Fmi3Type;
+use crate::description::{self, Causality, Fmi3Type, ModelDescription};
+use cosim_base::error::{Error, io_error};
+use cosim_base::input::check_input_file;
 use fmi_boundary::import::Library;
 use fmi_boundary::import3::Library3;
 use std::io::{Read, Write};
@@ -103,7 +103,7 @@ impl LoadedFmu {
         file_uri(&self.directory.path().join("resources"))
     }
 
-    /// FMI 3.0: the variable exchanged under `id` (see [`crate::model_description3`]).
+    /// FMI 3.0: the variable exchanged under `id` (see [`crate::description::fmi3`]).
     pub fn index_of_exchange_id(&self, id: u32) -> Option<usize> {
         self.description.fmi3.as_ref()?.variable_of(id)
     }
@@ -174,7 +174,7 @@ impl LoadedFmu {
             all.retain(|(n, _)| n != name);
             all.push((name.clone(), text.trim().to_string()));
         }
-        let description = crate::model_description3::parse_configured(&self.description_text, &all)
+        let description = description::fmi3::parse_configured(&self.description_text, &all)
             .map_err(|e| bad(format!("configuring {}: {e}", self.description.model_name)))?;
         Ok(LoadedFmu {
             path: self.path.clone(),
@@ -321,7 +321,7 @@ fn owner_is_alive(folder: &Path) -> Option<bool> {
         .ok()
         .and_then(|t| t.trim().parse::<u32>().ok())
         .or_else(from_name)?;
-    crate::process::alive(pid)
+    cosim_base::process::alive(pid)
 }
 
 /// On Windows the owner holds its owner file open and shared with no one, so that
@@ -488,11 +488,11 @@ impl Names {
 /// archives whose unpacked size exceeds `max_bytes`. Nothing is written before every
 /// entry has been checked.
 pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> {
-    crate::check_input_file(archive)?;
+    check_input_file(archive)?;
     if let Some(problem) = duplicate_entry(archive) {
         return Err(refuse(archive, problem));
     }
-    let file = std::fs::File::open(archive).map_err(|e| crate::io_error(archive, &e))?;
+    let file = std::fs::File::open(archive).map_err(|e| io_error(archive, &e))?;
     let mut zip = zip::ZipArchive::new(file)
         .map_err(|e| refuse(archive, format!("not a ZIP archive ({e})")))?;
     let mut declared: u64 = 0;
@@ -542,16 +542,16 @@ pub fn unpack(archive: &Path, into: &Path, max_bytes: u64) -> Result<(), Error> 
     for (i, (name, is_dir)) in names.iter().enumerate() {
         let target = into.join(name);
         if *is_dir {
-            std::fs::create_dir_all(&target).map_err(|e| crate::io_error(&target, &e))?;
+            std::fs::create_dir_all(&target).map_err(|e| io_error(&target, &e))?;
             continue;
         }
         if let Some(parent) = target.parent() {
-            std::fs::create_dir_all(parent).map_err(|e| crate::io_error(parent, &e))?;
+            std::fs::create_dir_all(parent).map_err(|e| io_error(parent, &e))?;
         }
         let mut entry = zip
             .by_index(i)
             .map_err(|e| refuse(archive, format!("entry {name:?}: {e}")))?;
-        let mut out = std::fs::File::create(&target).map_err(|e| crate::io_error(&target, &e))?;
+        let mut out = std::fs::File::create(&target).map_err(|e| io_error(&target, &e))?;
         // the declared sizes may lie: count what is really inflated
         // one byte beyond the limit tells a larger entry; saturating, for a limit of u64::MAX
         let mut limited = (&mut entry).take((max_bytes - written).saturating_add(1));
@@ -680,7 +680,7 @@ pub fn load(path: &Path, max_unpacked_bytes: u64) -> Result<LoadedFmu, Error> {
             ),
         )
     })?;
-    let description = model_description::parse(&text).map_err(|e| refuse(path, e))?;
+    let description = description::parse(&text).map_err(|e| refuse(path, e))?;
     let identifier = &description.co_simulation.model_identifier;
     if !is_c_identifier(identifier) {
         return Err(refuse(

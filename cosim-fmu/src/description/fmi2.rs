@@ -1,259 +1,15 @@
-//! modelDescription.xml of an FMI 2.0 or FMI 3.0 FMU (the latter in
-//! [`crate::model_description3`]), read with quick-xml. Every error names the element
-//! or attribute and its line.
+//! modelDescription.xml of an FMI 2.0 FMU, read with quick-xml into a
+//! [`ModelDescription`]. Every error names the element or attribute and its line.
 
-use quick_xml::XmlVersion;
-use quick_xml::events::{BytesStart, Event};
+use super::model_description::{
+    Causality, CoSimulation, DefaultExperiment, DescriptionError, ModelDescription,
+    OutputDependencies, ScalarVariable, Variability, VariableType,
+};
+use super::xml::{flag, number, walk};
 use std::collections::HashMap;
 
-/// The variable type, causality and variability: the project's one enum each.
-pub use fmi_boundary::model::{Causality, Variability, VariableType};
-
-#[derive(Debug, Clone)]
-pub struct ScalarVariable {
-    pub name: String,
-    pub value_reference: u32,
-    pub causality: Causality,
-    pub variability: Variability,
-    pub initial: Option<String>,
-    pub kind: VariableType,
-    pub start: Option<String>,
-    pub unit: Option<String>,
-    /// the declared min and max of the type element, where given
-    pub min: Option<f64>,
-    pub max: Option<f64>,
-    pub description: Option<String>,
-    pub line: usize,
-}
-
-#[derive(Debug, Clone, Default)]
-pub struct CoSimulation {
-    pub model_identifier: String,
-    pub can_handle_variable_communication_step_size: bool,
-    pub can_get_and_set_fmu_state: bool,
-    pub can_serialize_fmu_state: bool,
-    pub can_interpolate_inputs: bool,
-    pub provides_directional_derivative: bool,
-    pub can_be_instantiated_only_once_per_process: bool,
-}
-
-#[derive(Debug, Clone, Default)]
-pub struct DefaultExperiment {
-    pub start_time: Option<f64>,
-    pub stop_time: Option<f64>,
-    pub step_size: Option<f64>,
-}
-
-/// An output in ModelStructure/Outputs: its variable (0-based) and the variables it
-/// depends on directly (None: the attribute is absent, so it depends on all inputs).
-#[derive(Debug, Clone)]
-pub struct OutputDependencies {
-    pub variable: usize,
-    pub dependencies: Option<Vec<usize>>,
-}
-
-#[derive(Debug, Clone)]
-pub struct ModelDescription {
-    pub fmi_version: String,
-    pub model_name: String,
-    pub guid: String,
-    pub description: Option<String>,
-    pub generation_tool: Option<String>,
-    pub co_simulation: CoSimulation,
-    pub default_experiment: DefaultExperiment,
-    pub variables: Vec<ScalarVariable>,
-    pub outputs: Vec<OutputDependencies>,
-    /// FMI 3.0: each variable's value reference, type and array element
-    pub fmi3: Option<crate::model_description3::Fmi3Layout>,
-}
-
-impl ModelDescription {
-    /// An FMI 3.0 FMU.
-    pub fn is_fmi3(&self) -> bool {
-        self.fmi3.is_some()
-    }
-
-    pub fn variable(&self, name: &str) -> Option<&ScalarVariable> {
-        self.variables.iter().find(|v| v.name == name)
-    }
-
-    /// The inputs (variable indices) each output depends on directly.
-    pub fn feedthrough(&self) -> Vec<(usize, Vec<usize>)> {
-        let inputs: Vec<usize> = (0..self.variables.len())
-            .filter(|i| self.variables[*i].causality == Causality::Input)
-            .collect();
-        self.outputs
-            .iter()
-            .map(|o| {
-                let deps = match &o.dependencies {
-                    Some(list) => list
-                        .iter()
-                        .copied()
-                        .filter(|d| inputs.contains(d))
-                        .collect(),
-                    None => inputs.clone(),
-                };
-                (o.variable, deps)
-            })
-            .collect()
-    }
-}
-
-/// A problem with modelDescription.xml.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DescriptionError {
-    pub line: usize,
-    pub message: String,
-}
-
-impl std::fmt::Display for DescriptionError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "modelDescription.xml, line {}: {}",
-            self.line, self.message
-        )
-    }
-}
-
-/// The deepest element nesting accepted (a modelDescription needs five).
-pub(crate) const MAX_DEPTH: usize = 64;
-
-fn line_of(text: &str, position: u64) -> usize {
-    crate::system::line_of(text, position as usize)
-}
-
-pub(crate) fn attributes(
-    element: &BytesStart,
-    line: usize,
-) -> Result<HashMap<String, String>, DescriptionError> {
-    let mut map = HashMap::new();
-    let tag = element.name().as_ref().to_string();
-    for attribute in element.attributes() {
-        let attribute = attribute.map_err(|e| DescriptionError {
-            line,
-            message: format!("malformed attribute in <{tag}>: {e}"),
-        })?;
-        let key = attribute.key.as_ref().to_string();
-        let value = attribute
-            .normalized_value(XmlVersion::Implicit1_0)
-            .map_err(|e| DescriptionError {
-                line,
-                message: format!("<{tag}> attribute {key}: {e}"),
-            })?;
-        map.insert(key, value.into_owned());
-    }
-    Ok(map)
-}
-
-pub(crate) fn flag(map: &HashMap<String, String>, name: &str) -> bool {
-    map.get(name).is_some_and(|v| v == "true" || v == "1")
-}
-
-pub(crate) fn number(
-    map: &HashMap<String, String>,
-    name: &str,
-    tag: &str,
-    line: usize,
-) -> Result<Option<f64>, DescriptionError> {
-    map.get(name)
-        .map(|v| {
-            v.trim().parse::<f64>().map_err(|_| DescriptionError {
-                line,
-                message: format!("<{tag}> attribute {name}=\"{v}\" is not a number"),
-            })
-        })
-        .transpose()
-}
-
-/// The fmiVersion attribute of the root element, if the text starts with one.
-fn root_version(text: &str) -> Option<String> {
-    let mut reader = quick_xml::Reader::from_str(text);
-    loop {
-        match reader.read_event().ok()? {
-            Event::Start(e) | Event::Empty(e) => {
-                return attributes(&e, 1).ok()?.get("fmiVersion").cloned();
-            }
-            Event::Eof => return None,
-            _ => {}
-        }
-    }
-}
-
-/// One element of a modelDescription as [`walk`] hands it over.
-pub(crate) struct Element<'a> {
-    pub(crate) tag: &'a str,
-    pub(crate) map: HashMap<String, String>,
-    pub(crate) parent: Option<&'a str>,
-    pub(crate) grandparent: Option<&'a str>,
-    pub(crate) line: usize,
-}
-
-/// Every start or empty element of `text`, in order, with its attributes, its parent's
-/// and grandparent's tags and its line (counted as the reader advances: linear in the
-/// text); nesting deeper than [`MAX_DEPTH`] and malformed XML are errors with their line.
-pub(crate) fn walk(
-    text: &str,
-    mut visit: impl FnMut(&Element) -> Result<(), DescriptionError>,
-) -> Result<(), DescriptionError> {
-    let mut reader = quick_xml::Reader::from_str(text);
-    let mut stack: Vec<String> = Vec::new();
-    let (mut counted_to, mut line) = (0usize, 1usize);
-    loop {
-        let position = reader.buffer_position() as usize;
-        let event = reader.read_event().map_err(|e| DescriptionError {
-            line: line_of(text, reader.error_position()),
-            message: format!("malformed XML: {e}"),
-        })?;
-        let upto = position.min(text.len());
-        if upto > counted_to {
-            line += text.as_bytes()[counted_to..upto]
-                .iter()
-                .filter(|b| **b == b'\n')
-                .count();
-            counted_to = upto;
-        }
-        let (element, empty) = match &event {
-            Event::Start(e) => (e, false),
-            Event::Empty(e) => (e, true),
-            Event::End(_) => {
-                stack.pop();
-                continue;
-            }
-            Event::Eof => return Ok(()),
-            _ => continue,
-        };
-        let tag = element.name().as_ref().to_string();
-        if stack.len() >= MAX_DEPTH {
-            return Err(DescriptionError {
-                line,
-                message: format!("<{tag}> is nested deeper than {MAX_DEPTH} elements"),
-            });
-        }
-        let map = attributes(element, line)?;
-        let n = stack.len();
-        visit(&Element {
-            tag: &tag,
-            map,
-            parent: n.checked_sub(1).map(|i| stack[i].as_str()),
-            grandparent: n.checked_sub(2).map(|i| stack[i].as_str()),
-            line,
-        })?;
-        if !empty {
-            stack.push(tag);
-        }
-    }
-}
-
-/// Parse and check modelDescription.xml text, of FMI 2.0 or 3.0.
+/// Parse and check an FMI 2.0 modelDescription.xml.
 pub fn parse(text: &str) -> Result<ModelDescription, DescriptionError> {
-    match root_version(text) {
-        Some(v) if v.starts_with("3.") => crate::model_description3::parse(text),
-        _ => parse2(text),
-    }
-}
-
-fn parse2(text: &str) -> Result<ModelDescription, DescriptionError> {
     let mut root: Option<HashMap<String, String>> = None;
     let mut co_simulation: Option<CoSimulation> = None;
     let mut experiment = DefaultExperiment::default();
@@ -478,10 +234,12 @@ fn parse2(text: &str) -> Result<ModelDescription, DescriptionError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    // both versions, as a description is read
+    use crate::description::parse;
 
     #[test]
     fn reads_our_plant_description() {
-        let text = include_str!("../../modelDescription/FesPlant.xml");
+        let text = include_str!("../../../modelDescription/FesPlant.xml");
         let d = parse(text).unwrap();
         assert_eq!(d.co_simulation.model_identifier, "FesPlant");
         let position = d.variable("position").unwrap();
@@ -494,7 +252,7 @@ mod tests {
 
     #[test]
     fn controller_stimulation_depends_on_the_measurement() {
-        let d = parse(include_str!("../../modelDescription/FesController.xml")).unwrap();
+        let d = parse(include_str!("../../../modelDescription/FesController.xml")).unwrap();
         let stimulation = d
             .variables
             .iter()

@@ -14,13 +14,13 @@
 //!   the recorded signals and the per-trial metrics, so that `fes-ilc run` of the archive
 //!   is the run of the system it came from).
 
-use super::read::{FES_ILC_ANNOTATION, OSP_ANNOTATION, SSD_NAME};
-use super::xml::{self, Node};
-use crate::Error;
-use crate::master::Transformation;
-use crate::model_description::VariableType;
 use crate::simulation::{LoadedSystem, RunOptions};
-use crate::system::Value;
+use cosim_algorithm::Transformation;
+use cosim_base::error::Error;
+use cosim_fmu::description::VariableType;
+use cosim_system::ssp::read::{FES_ILC_ANNOTATION, OSP_ANNOTATION, SSD_NAME};
+use cosim_system::ssp::xml::{self, Node};
+use cosim_system::value::Value;
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
@@ -206,7 +206,7 @@ pub fn export(loaded: &LoadedSystem, options: &RunOptions, out: &Path) -> Result
     }
 
     let connection_nodes = connections.iter().map(|c| {
-        let variable = |e: &crate::system::Endpoint| {
+        let variable = |e: &cosim_system::system::Endpoint| {
             descriptions[e.component].variables[e.variable].name.clone()
         };
         let mut node = Node::new("ssd:Connection")
@@ -270,10 +270,10 @@ pub fn export(loaded: &LoadedSystem, options: &RunOptions, out: &Path) -> Result
     // stimulator must not lose them on the way through SSP)
     experiment = experiment.children(spec.safe_inputs.iter().map(|(name, value)| {
         let (kind, text) = match value.get_ref() {
-            crate::system::Value::Real(x) => ("Real", number(*x)),
-            crate::system::Value::Integer(i) => ("Integer", i.to_string()),
-            crate::system::Value::Boolean(b) => ("Boolean", b.to_string()),
-            crate::system::Value::String(t) => ("String", t.clone()),
+            cosim_system::value::Value::Real(x) => ("Real", number(*x)),
+            cosim_system::value::Value::Integer(i) => ("Integer", i.to_string()),
+            cosim_system::value::Value::Boolean(b) => ("Boolean", b.to_string()),
+            cosim_system::value::Value::String(t) => ("String", t.clone()),
         };
         Node::new("fes:SafeInput")
             .attribute("variable", name.get_ref().trim().to_string())
@@ -358,7 +358,7 @@ pub fn export(loaded: &LoadedSystem, options: &RunOptions, out: &Path) -> Result
         std::fs::create_dir_all(parent)
             .map_err(|e| Error::Input(format!("{}: {e}", parent.display())))?;
     }
-    crate::write_atomically(out, &bytes)?;
+    cosim_base::atomic::write_file(out, &bytes)?;
     Ok(Exported {
         components: spec.fmu.len(),
         connections: connections.len(),

@@ -14,122 +14,12 @@
 //!   Scheduled Execution only) are refused by name; Binary variables are listed but not
 //!   exchanged.
 
-use crate::model_description::{
-    Causality, CoSimulation, DefaultExperiment, DescriptionError, ModelDescription,
-    OutputDependencies, ScalarVariable, Variability, VariableType, flag, number, walk,
+use super::model_description::{
+    ArrayVariable, Causality, CoSimulation, DefaultExperiment, DescriptionError, Fmi3Layout,
+    Fmi3Place, Fmi3Type, ModelDescription, OutputDependencies, ScalarVariable, Variability,
 };
+use super::xml::{flag, number, walk};
 use std::collections::HashMap;
-
-/// An FMI 3.0 variable type.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Fmi3Type {
-    Float32,
-    Float64,
-    Int8,
-    UInt8,
-    Int16,
-    UInt16,
-    Int32,
-    UInt32,
-    Int64,
-    UInt64,
-    Boolean,
-    String,
-    /// an Enumeration, read and written as an Int64
-    Enumeration,
-}
-
-impl Fmi3Type {
-    fn parse(tag: &str) -> Option<Fmi3Type> {
-        use Fmi3Type::*;
-        Some(match tag {
-            "Float32" => Float32,
-            "Float64" => Float64,
-            "Int8" => Int8,
-            "UInt8" => UInt8,
-            "Int16" => Int16,
-            "UInt16" => UInt16,
-            "Int32" => Int32,
-            "UInt32" => UInt32,
-            "Int64" => Int64,
-            "UInt64" => UInt64,
-            "Boolean" => Boolean,
-            "String" => String,
-            "Enumeration" => Enumeration,
-            _ => return None,
-        })
-    }
-
-    pub fn name(self) -> &'static str {
-        use Fmi3Type::*;
-        match self {
-            Float32 => "Float32",
-            Float64 => "Float64",
-            Int8 => "Int8",
-            UInt8 => "UInt8",
-            Int16 => "Int16",
-            UInt16 => "UInt16",
-            Int32 => "Int32",
-            UInt32 => "UInt32",
-            Int64 => "Int64",
-            UInt64 => "UInt64",
-            Boolean => "Boolean",
-            String => "String",
-            Enumeration => "Enumeration",
-        }
-    }
-
-    /// The type its values are exchanged as.
-    pub fn exchanged(self) -> VariableType {
-        use Fmi3Type::*;
-        match self {
-            Float32 | Float64 => VariableType::Real,
-            Int8 | UInt8 | Int16 | UInt16 | Int32 | UInt32 | Int64 | UInt64 => {
-                VariableType::Integer
-            }
-            Boolean => VariableType::Boolean,
-            String => VariableType::String,
-            Enumeration => VariableType::Enumeration,
-        }
-    }
-
-    /// The smallest and largest value of an integer type (None for the others).
-    pub fn integer_range(self) -> Option<(f64, f64)> {
-        use Fmi3Type::*;
-        Some(match self {
-            Int8 => (i8::MIN as f64, i8::MAX as f64),
-            UInt8 => (0.0, u8::MAX as f64),
-            Int16 => (i16::MIN as f64, i16::MAX as f64),
-            UInt16 => (0.0, u16::MAX as f64),
-            Int32 => (i32::MIN as f64, i32::MAX as f64),
-            UInt32 => (0.0, u32::MAX as f64),
-            Int64 | Enumeration => (i64::MIN as f64, i64::MAX as f64),
-            UInt64 => (0.0, u64::MAX as f64),
-            _ => return None,
-        })
-    }
-}
-
-/// Where a variable of an FMI 3.0 FMU sits: its value reference and type, and for an
-/// element of an array, its index (0-based, flat) and the array's number of values.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Fmi3Place {
-    pub vr: u32,
-    pub kind: Fmi3Type,
-    pub element: Option<(usize, usize)>,
-}
-
-/// An array variable as declared (for `fes-ilc info`).
-#[derive(Debug, Clone)]
-pub struct ArrayVariable {
-    pub name: String,
-    pub value_reference: u32,
-    pub kind: Fmi3Type,
-    pub causality: Causality,
-    pub dimensions: Vec<usize>,
-    /// what each dimension's size comes from: a number or a structural parameter's name
-    pub sizes_from: Vec<String>,
-}
 
 /// One variable element as read, before arrays are expanded.
 struct Declared {
@@ -685,62 +575,15 @@ pub fn parse_configured(
     })
 }
 
-/// What an FMI 3.0 description adds to [`ModelDescription`]: each variable's place (by
-/// the index of the variable), the arrays as declared, the Binary variables' names.
-#[derive(Debug, Clone, Default)]
-pub struct Fmi3Layout {
-    pub places: Vec<Fmi3Place>,
-    pub arrays: Vec<ArrayVariable>,
-    pub binaries: Vec<String>,
-    /// exchange id (the variable's `value_reference`) -> variable index
-    pub by_id: HashMap<u32, usize>,
-}
-
-impl Fmi3Layout {
-    fn new(
-        variables: &[ScalarVariable],
-        places: Vec<Fmi3Place>,
-        arrays: Vec<ArrayVariable>,
-        binaries: Vec<String>,
-    ) -> Fmi3Layout {
-        let by_id = variables
-            .iter()
-            .enumerate()
-            .map(|(i, v)| (v.value_reference, i))
-            .collect();
-        Fmi3Layout {
-            places,
-            arrays,
-            binaries,
-            by_id,
-        }
-    }
-
-    /// The variable exchanged under `id`.
-    pub fn variable_of(&self, id: u32) -> Option<usize> {
-        self.by_id.get(&id).copied()
-    }
-
-    /// Whether every id is a scalar Float64 (exchanged under its own value reference,
-    /// so that one fmi3GetFloat64 reads them all).
-    pub fn all_scalar_float64(&self, ids: &[u32]) -> bool {
-        ids.iter().all(|id| {
-            self.variable_of(*id).is_some_and(|i| {
-                let p = self.places[i];
-                p.kind == Fmi3Type::Float64 && p.element.is_none()
-            })
-        })
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::description::VariableType;
 
     #[test]
     fn reads_our_controller_with_its_arrays() {
-        let d = crate::model_description::parse(include_str!(
-            "../../modelDescription/fmi3/FesController.xml"
+        let d = crate::description::parse(include_str!(
+            "../../../modelDescription/fmi3/FesController.xml"
         ))
         .unwrap();
         assert_eq!(d.fmi_version, "3.0");
@@ -779,17 +622,17 @@ mod tests {
     fn clocks_and_model_exchange_only_are_refused_by_name() {
         let clock = r#"<fmiModelDescription fmiVersion="3.0" instantiationToken="t"><CoSimulation modelIdentifier="m"/>
 <ModelVariables><Clock name="tick" valueReference="1" causality="input"/></ModelVariables></fmiModelDescription>"#;
-        let e = crate::model_description::parse(clock).unwrap_err();
+        let e = crate::description::parse(clock).unwrap_err();
         assert!(e.message.contains("tick is a Clock"), "{e}");
         assert_eq!(e.line, 2);
         let me = r#"<fmiModelDescription fmiVersion="3.0" instantiationToken="t"><ModelExchange modelIdentifier="m"/></fmiModelDescription>"#;
-        let e = crate::model_description::parse(me).unwrap_err();
+        let e = crate::description::parse(me).unwrap_err();
         assert!(e.message.contains("ModelExchange only"), "{e}");
     }
 
     #[test]
     fn a_configured_structural_parameter_resizes_its_arrays() {
-        let text = include_str!("../../modelDescription/fmi3/FesController.xml");
+        let text = include_str!("../../../modelDescription/fmi3/FesController.xml");
         let configured = [("samplesPerTrial".to_string(), "101".to_string())];
         let d = parse_configured(text, &configured).unwrap();
         let layout = d.fmi3.as_ref().unwrap();
@@ -875,7 +718,7 @@ mod tests {
     fn two_dimensional_arrays_expand_row_major() {
         let text = r#"<fmiModelDescription fmiVersion="3.0" instantiationToken="t"><CoSimulation modelIdentifier="m"/>
 <ModelVariables><Float64 name="A" valueReference="3" causality="parameter" variability="tunable" start="1 2 3 4 5 6"><Dimension start="2"/><Dimension start="3"/></Float64></ModelVariables></fmiModelDescription>"#;
-        let d = crate::model_description::parse(text).unwrap();
+        let d = crate::description::parse(text).unwrap();
         let names: Vec<&str> = d.variables.iter().map(|v| v.name.as_str()).collect();
         assert_eq!(
             names,
@@ -883,7 +726,7 @@ mod tests {
         );
         assert_eq!(d.variable("A[2,1]").unwrap().start.as_deref(), Some("4"));
         let bad = text.replace("1 2 3 4 5 6", "1 2");
-        let e = crate::model_description::parse(&bad).unwrap_err();
+        let e = crate::description::parse(&bad).unwrap_err();
         assert!(
             e.message.contains("2 start values for an array of 6"),
             "{e}"

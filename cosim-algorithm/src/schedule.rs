@@ -1,6 +1,7 @@
 //! The exchange schedule: connections in dependency levels (Gauss-Seidel order).
 
-use super::{Connection, Feedthrough, VariableRef};
+use crate::connection::{Connection, Feedthrough};
+use crate::slave::VariableRef;
 use std::collections::HashMap;
 
 /// Schedule the connections in levels so that each output is read only after every

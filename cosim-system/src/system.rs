@@ -32,52 +32,18 @@
 //! rest = "controller.resting"  # optional: points where it is true are not counted
 //! ```
 
-use crate::Error;
-use crate::master::Transformation;
-use crate::model_description::{Causality, ModelDescription, Variability, VariableType};
+/// A value given to a variable (kept here too, where systems are read).
+pub use crate::value::Value;
+use cosim_algorithm::connection::Transformation;
+use cosim_base::error::Error;
+use cosim_base::input::read_input_text;
+use cosim_base::text::line_of;
+use cosim_fmu::description::{Causality, ModelDescription, Variability, VariableType};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
-
-#[derive(Debug, Clone, Deserialize, PartialEq)]
-#[serde(untagged)]
-pub enum Value {
-    Boolean(bool),
-    Integer(i64),
-    Real(f64),
-    /// a String parameter (a serial port's name)
-    String(String),
-}
-
-impl Value {
-    /// Whether this value can be given to a variable of type `kind` (a Real takes an
-    /// integer too).
-    pub fn fits(&self, kind: VariableType) -> bool {
-        matches!(
-            (kind, self),
-            (VariableType::Real, Value::Real(_) | Value::Integer(_))
-                | (
-                    VariableType::Integer | VariableType::Enumeration,
-                    Value::Integer(_)
-                )
-                | (VariableType::Boolean, Value::Boolean(_))
-                | (VariableType::String, Value::String(_))
-        )
-    }
-}
-
-impl std::fmt::Display for Value {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Value::Boolean(b) => write!(f, "{b}"),
-            Value::Integer(i) => write!(f, "{i}"),
-            Value::Real(r) => write!(f, "{}", fmi_boundary::model::short_number(*r)),
-            Value::String(text) => write!(f, "{text:?}"),
-        }
-    }
-}
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -157,7 +123,7 @@ pub struct System {
     /// FMU names may be paths through nested systems (`sub.component`)
     pub hierarchical_names: bool,
     /// the unpacked archive the FMU paths point into, kept as long as the system
-    pub unpacked: Option<std::sync::Arc<crate::archive::PrivateFolder>>,
+    pub unpacked: Option<std::sync::Arc<cosim_fmu::archive::PrivateFolder>>,
     /// FMU names to their index, made on first use (`fmu_of` would otherwise scan every
     /// FMU for every signal: quadratic in a system of 10,000 components)
     pub names: NameIndex,
@@ -235,18 +201,8 @@ pub struct ResolvedConnection {
 
 impl System {
     pub fn load(path: &Path) -> Result<System, Error> {
-        let text = crate::read_input_text(path)?;
+        let text = read_input_text(path)?;
         Self::parse(path, text)
-    }
-
-    /// Load a system description in either format: SSP 1.0 (an `.ssp` archive, an
-    /// `.ssd`, or a folder holding SystemStructure.ssd) or this program's TOML.
-    pub fn load_any(path: &Path, max_unpacked_bytes: u64) -> Result<System, Error> {
-        if crate::ssp::is_ssp(path) {
-            crate::ssp::read(path, max_unpacked_bytes)
-        } else {
-            Self::load(path)
-        }
     }
 
     pub fn parse(path: &Path, text: String) -> Result<System, Error> {
@@ -665,7 +621,7 @@ impl System {
     }
 
     /// FMI 3.0: the parameters of FMU `index` that are structural parameters of its
-    /// description (name, value as text), for [`crate::archive::LoadedFmu::configured`];
+    /// description (name, value as text), for [`cosim_fmu::archive::LoadedFmu::configured`];
     /// a value of the wrong kind is refused at its line.
     pub fn structural_parameters(
         &self,
@@ -695,7 +651,7 @@ impl System {
                             .position(|v| std::ptr::eq(v, variable))
                             .and_then(|i| description.fmi3.as_ref()?.places.get(i))
                             .map_or(variable.kind.name().to_string(), |p| match p.kind {
-                                crate::model_description3::Fmi3Type::UInt64 => {
+                                cosim_fmu::description::Fmi3Type::UInt64 => {
                                     "UInt64 (a whole number >= 0)".to_string()
                                 }
                                 kind => format!("{kind:?}"),
@@ -859,12 +815,4 @@ pub fn error_at(
         path.display(),
         line_of(text, span.start)
     ))
-}
-
-pub fn line_of(text: &str, offset: usize) -> usize {
-    text.as_bytes()[..offset.min(text.len())]
-        .iter()
-        .filter(|b| **b == b'\n')
-        .count()
-        + 1
 }

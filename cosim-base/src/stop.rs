@@ -1,7 +1,7 @@
 //! A request from outside the master to stop a run: a signal (SIGINT, SIGTERM, SIGHUP)
 //! caught by the program, or any other stop a program wires to it. The master looks at
 //! it before every point and before every slave's step, so that no step begins after
-//! the request; a run that sees it ends as a fault does ([`super::RunEnd::Stopped`]: the
+//! the request; a run that sees it ends as a fault does (`RunEnd::Stopped` in the algorithm: the
 //! safe inputs set and read back, every FMU terminated, the record kept).
 //!
 //! The flag is only read by the algorithm: who sets it (a signal handler in `fes-ilc`,

@@ -1,7 +1,7 @@
 //! `fes-ilc info`: what an FMU offers.
 
-use crate::Error;
 use crate::archive;
+use cosim_base::error::Error;
 use std::fmt::Write;
 use std::path::Path;
 

@@ -140,7 +140,7 @@ pub fn parse(text: &str) -> Result<Element, XmlError> {
             Err(e) => {
                 let at = (reader.error_position() as usize).min(text.len());
                 return Err(XmlError {
-                    line: crate::system::line_of(text, at),
+                    line: cosim_base::text::line_of(text, at),
                     message: format!("malformed XML: {e}"),
                 });
             }

@@ -12,12 +12,12 @@
 //! batch whose values are, bit for bit, those it was last given is not set again: a
 //! discrete input such as a reset flag costs a call only when it changes.
 
-use super::batch::Batch;
-use super::observer::{Observed, Observer};
-use super::{
-    Connection, Feedthrough, Ordering, Pacer, RunConfig, RunEnd, Slave, StepResult, StopFlag,
-    Transformation, VariableRef,
-};
+use crate::batch::Batch;
+use crate::connection::{Connection, Feedthrough, Transformation};
+use crate::observer::{Observed, Observer};
+use crate::run::{Ordering, Pacer, RunConfig, RunEnd};
+use crate::slave::{Slave, StepResult, VariableRef};
+use cosim_base::stop::StopFlag;
 use fmi_boundary::model::non_finite_sign;
 use std::collections::HashSet;
 

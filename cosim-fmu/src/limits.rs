@@ -2,7 +2,7 @@
 //! allocated, so that a mistyped number (a stop time of 1e300, a step of 1e-300, a grid
 //! of 1e12 points) is an error naming it, never an abort, a hang or a full memory.
 
-use crate::Error;
+use cosim_base::error::Error;
 use fmi_boundary::model::short_number;
 
 /// Communication steps in one run: 10 million (three days of 0.05 s steps, 500 hours of

@@ -6,13 +6,14 @@
 //! uses that cannot be run as written is refused with the element and its line.
 
 use super::xml::{self, Element, Namespace};
-use crate::Error;
-use crate::master::Transformation;
-use crate::model_description::VariableType;
 use crate::system::{
     ConnectionEntry, ConnectorKind, DeclaredConnector, FmuEntry, Source, System, SystemFile,
-    TrialMetrics, Value,
+    TrialMetrics,
 };
+use crate::value::Value;
+use cosim_algorithm::connection::Transformation;
+use cosim_base::error::Error;
+use cosim_fmu::description::VariableType;
 use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
 use std::path::{Component, Path, PathBuf};
@@ -212,8 +213,8 @@ pub fn read(path: &Path, max_unpacked_bytes: u64) -> Result<System, Error> {
         if !path.is_file() {
             return Err(Error::Input(format!("{}: no such file", path.display())));
         }
-        let folder = crate::archive::private_folder()?;
-        crate::archive::unpack(path, folder.path(), max_unpacked_bytes)?;
+        let folder = cosim_fmu::archive::private_folder()?;
+        cosim_fmu::archive::unpack(path, folder.path(), max_unpacked_bytes)?;
         let ssd = folder.path().join(SSD_NAME);
         if !ssd.is_file() {
             return Err(Error::Input(format!(
@@ -229,7 +230,7 @@ pub fn read(path: &Path, max_unpacked_bytes: u64) -> Result<System, Error> {
     } else {
         (path.to_path_buf(), path.display().to_string(), None)
     };
-    let bytes = crate::read_input_bytes(&ssd_path, &label)?;
+    let bytes = cosim_base::input::read_input_bytes(&ssd_path, &label)?;
     let text = String::from_utf8(bytes).map_err(|e| {
         Error::Input(format!(
             "{label}: not UTF-8 (byte {} is invalid)",

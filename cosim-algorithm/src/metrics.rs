@@ -1,7 +1,7 @@
 //! Per-trial metrics: RMSE and NRMSE (eqs 23, 24) and peaks, of a recorded run or, as
 //! the run goes, by an observer ([`TrialObserver`]) that keeps no series.
 
-use crate::master::{Observed, Observer};
+use crate::observer::{Observed, Observer};
 use serde::Serialize;
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
