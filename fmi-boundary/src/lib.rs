@@ -13,7 +13,6 @@
 //! Model crates and the orchestrator forbid `unsafe`; it is confined here.
 
 pub mod description;
-pub mod description3;
 pub mod export;
 pub mod export3;
 #[cfg(feature = "import")]

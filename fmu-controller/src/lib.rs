@@ -20,6 +20,7 @@ pub mod controller;
 pub mod lead_compensator;
 pub mod learning;
 pub mod lifted;
+pub mod parameters;
 pub mod plant_model;
 pub mod reference;
 pub mod variables;

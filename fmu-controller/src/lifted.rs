@@ -11,8 +11,8 @@
 //! every column against its own simulation. Between trials e_{k+1} = e_k - G dU.
 
 use crate::active_set::{ActiveBound, Budget, RowBoundedQp, Status};
-use crate::controller::Parameters;
 use crate::lead_compensator::LeadCompensator;
+use crate::parameters::{Parameters, Weights};
 use fes_plant::plant::DiscretePlant;
 use linear_dynamics::Discretisation;
 use nalgebra::{DMatrix, DVector};
@@ -121,30 +121,6 @@ impl LiftedModel {
             stimulation: toeplitz(&r.stimulation),
             velocity: toeplitz(&r.velocity),
         })
-    }
-}
-
-/// The weights and step of the model-based laws.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Weights {
-    /// q: weight of the next trial's tracking error
-    pub error: f64,
-    /// r: weight of the change of the learned offset
-    pub change: f64,
-    /// s: weight of the change of the stimulation
-    pub stimulation_change: f64,
-    /// beta: the gradient law's step
-    pub gradient_step: f64,
-}
-
-impl Default for Weights {
-    fn default() -> Self {
-        Weights {
-            error: 1.0,
-            change: 1e-5,
-            stimulation_change: 1e-4,
-            gradient_step: 1.0,
-        }
     }
 }
 

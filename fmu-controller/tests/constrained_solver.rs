@@ -12,7 +12,8 @@
 use fes_controller::FesController;
 use fes_controller::active_set::{Budget, Status};
 use fes_controller::closed_loop::{self, Ordering};
-use fes_controller::lifted::{Law, ModelBasedLaw, ReferenceSolution, Weights};
+use fes_controller::lifted::{Law, ModelBasedLaw, ReferenceSolution};
+use fes_controller::parameters::Weights;
 use fes_plant::FesPlant;
 use nalgebra::DVector;
 

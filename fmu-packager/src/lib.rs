@@ -160,7 +160,7 @@ pub fn fmus() -> [FmuSpec; 3] {
             model_identifier: fes_plant::FesPlant::MODEL_IDENTIFIER,
             model_description: model_description::<fes_plant::FesPlant>,
             documentation: || documentation::<fes_plant::FesPlant>(fes_plant::DOCUMENTATION),
-            model_description_fmi3: fmi_boundary::description3::model_description::<
+            model_description_fmi3: fmi_boundary::description::model_description3::<
                 fes_plant::FesPlant,
             >,
             diagram: diagram::<fes_plant::FesPlant>,
@@ -171,7 +171,7 @@ pub fn fmus() -> [FmuSpec; 3] {
             documentation: || {
                 documentation::<fes_controller::FesController>(fes_controller::DOCUMENTATION)
             },
-            model_description_fmi3: fmi_boundary::description3::model_description::<
+            model_description_fmi3: fmi_boundary::description::model_description3::<
                 fes_controller::FesController,
             >,
             diagram: diagram::<fes_controller::FesController>,
@@ -182,7 +182,7 @@ pub fn fmus() -> [FmuSpec; 3] {
             documentation: || {
                 documentation::<fes_stimulator::FesStimulator>(fes_stimulator::DOCUMENTATION)
             },
-            model_description_fmi3: fmi_boundary::description3::model_description::<
+            model_description_fmi3: fmi_boundary::description::model_description3::<
                 fes_stimulator::FesStimulator,
             >,
             diagram: diagram::<fes_stimulator::FesStimulator>,

@@ -41,7 +41,7 @@ fn variable_tables_are_consistent() {
         check_table::<fes_stimulator::FesStimulator>(),
         Vec::<String>::new()
     );
-    use fmi_boundary::description3::check_table as check_fmi3;
+    use fmi_boundary::description::fmi3::check_table as check_fmi3;
     assert_eq!(check_fmi3::<fes_plant::FesPlant>(), Vec::<String>::new());
     assert_eq!(
         check_fmi3::<fes_controller::FesController>(),

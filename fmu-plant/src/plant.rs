@@ -337,6 +337,10 @@ pub fn hill_step(
     s
 }
 
+/// The plant's variable table, the single truth for its modelDescription.
+static VARIABLES: &[Variable<FesPlant>] =
+    crate::variables::variable_table!(FesPlant, position: POSITION, velocity: VELOCITY);
+
 impl Model for FesPlant {
     const MODEL_NAME: &'static str = "FesPlant";
     const MODEL_IDENTIFIER: &'static str = "FesPlant";
@@ -344,7 +348,7 @@ impl Model for FesPlant {
     const VARIABLE_STEP: bool = true;
 
     fn variables() -> &'static [Variable<Self>] {
-        crate::variables::VARIABLES
+        VARIABLES
     }
 
     fn units() -> &'static [Unit] {

@@ -1,8 +1,6 @@
 //! FesPlant's variable table: names, value references, causality, units, descriptions.
 
-use crate::plant::FesPlant;
-use fmi_boundary::model::{Access, Unit, Variability, Variable};
-use fmi_boundary::{boolean_field, integer_field, real_field};
+use fmi_boundary::model::Unit;
 
 pub static UNITS: &[Unit] = &[
     Unit::new("kg", 1, 0, 0, 0),
@@ -15,16 +13,6 @@ pub static UNITS: &[Unit] = &[
     Unit::new("N.m.s", 1, 2, -1, 0),
     Unit::new("s", 0, 0, 1, 0),
 ];
-
-const fn read(get: fn(&FesPlant) -> f64) -> Access<FesPlant> {
-    Access::Real {
-        get,
-        set: None,
-        field: None,
-    }
-}
-
-type V = Variable<FesPlant>;
 
 /// The plant's parameter rows (Table 1, eqs 3 to 5.8), written once and used twice:
 /// by the plant's own table (`plant_parameter_table!(FesPlant, [], "", "", 10, [..], [..])`)
@@ -123,126 +111,149 @@ macro_rules! plant_parameter_table {
     };
 }
 
-pub static VARIABLES: &[V] = plant_parameter_table!(
-    FesPlant,
-    [],
-    "",
-    "",
-    10,
-    [
-        V::input(
-            "stimulation",
-            0,
-            Variability::Continuous,
-            "W_PD: stimulation from the controller (pulse-width duty, dimensionless), held over each step",
-            real_field!(FesPlant, stimulation)
-        ),
-        V::input(
-            "reset",
-            0,
-            Variability::Discrete,
-            "While true over a step, the arm is returned to rest at the start of the task line by the end of that step (the reset of the reset-test-run trials)",
-            boolean_field!(FesPlant, reset)
+/// The variable table of the model type `$model`, which the model's `impl Model` passes
+/// in with the indices of position and velocity in its state, so that this file names
+/// nothing of the model it describes and the model's file is the one that ties the two:
+/// `static VARIABLES: &[Variable<FesPlant>] = variable_table!(FesPlant, position:
+/// POSITION, velocity: VELOCITY);`.
+macro_rules! variable_table {
+    ($model:ty, position: $position:expr, velocity: $velocity:expr) => {{
+        use ::fmi_boundary::model::{Access, Variability, Variable};
+        use ::fmi_boundary::{boolean_field, integer_field, real_field};
+        const fn read(get: fn(&$model) -> f64) -> Access<$model> {
+            Access::Real {
+                get,
+                set: None,
+                field: None,
+            }
+        }
+
+        type V = Variable<$model>;
+
+
+        $crate::plant_parameter_table!(
+            $model,
+            [],
+            "",
+            "",
+            10,
+            [
+                V::input(
+                    "stimulation",
+                    0,
+                    Variability::Continuous,
+                    "W_PD: stimulation from the controller (pulse-width duty, dimensionless), held over each step",
+                    real_field!($model, stimulation)
+                ),
+                V::input(
+                    "reset",
+                    0,
+                    Variability::Discrete,
+                    "While true over a step, the arm is returned to rest at the start of the task line by the end of that step (the reset of the reset-test-run trials)",
+                    boolean_field!($model, reset)
+                )
+                // FMI 2.0 numbers per type (Real 0 is the stimulation); FMI 3.0 wants one number
+                // per variable
+                .fmi3_value_reference(6),
+                V::output(
+                    "position",
+                    1,
+                    Variability::Continuous,
+                    "Displacement along the task line (the plant output of eqs 2 and 4)",
+                    ::fmi_boundary::real_element!($model, state: [f64; 4], $position)
+                )
+                .unit("m"),
+                V::output(
+                    "velocity",
+                    2,
+                    Variability::Continuous,
+                    "Velocity along the task line",
+                    ::fmi_boundary::real_element!($model, state: [f64; 4], $velocity)
+                )
+                .unit("m/s"),
+                V::output(
+                    "torque",
+                    3,
+                    Variability::Continuous,
+                    "T_beta: the muscle torque (eq 5.7 for the linear muscle; eq 5, fitness g(W_PD) F_ma + F_mp, for the Hill muscle)",
+                    read(|m| m.torque())
+                )
+                .unit("N.m"),
+                V::output(
+                    "fitness",
+                    4,
+                    Variability::Continuous,
+                    "Muscle fitness (Riener and Veltink 1998), which scales the active torque; 1 while fatigue is off",
+                    read(|m| m.fitness)
+                ),
+                V::output(
+                    "activation",
+                    5,
+                    Variability::Continuous,
+                    "The recruitment curve's output H_irc(W_PD) / a1 (eq 5.2), the fraction of the muscle recruited, over the last step (for the linear muscle, of |W_PD|: what tires it)",
+                    read(|m| m.activation())
+                ),
+            ],
+            [
+                V::calculated_parameter(
+                    "b_a3",
+                    30,
+                    "Eq 3: m_f l_f1^2 + I_f + I_e (sin gamma / (1 - cos^2 elbowAngle cos^2 gamma))^2",
+                    read(|m| m.arm_robot.b_a3())
+                )
+                .unit("kg.m2"),
+                V::calculated_parameter(
+                    "inertia",
+                    31,
+                    "Total inertia b_a3 + K_M2, the s^2 coefficient of eq 2 (0.5571 in eq 4)",
+                    read(|m| m.arm_robot.total_inertia())
+                )
+                .unit("kg.m2"),
+                V::parameter(
+                    "muscleModel",
+                    60,
+                    "0: the linearised muscle of eq 5.8 (the paper's, the default); 1: the Hill-type muscle of eq 5 (eqs 5.1 to 5.5), whose stimulation is the normalised pulse width in [0, 1]",
+                    integer_field!($model, muscle_model)
+                )
+                .range(Some(0.0), Some(1.0)),
+                V::parameter(
+                    "fatigue",
+                    61,
+                    "Muscle fatigue on: a fitness state scales the active torque, falling while the muscle is activated and recovering at rest (Riener and Veltink 1998); not reset by the reset input",
+                    boolean_field!($model, fatigue.enabled)
+                ),
+                V::parameter(
+                    "minimumFitness",
+                    62,
+                    "Fitness of a fully fatigued muscle (0.2, as cocofest's Riener-Veltink model)",
+                    real_field!($model, fatigue.minimum_fitness)
+                )
+                .range(Some(0.0), Some(1.0)),
+                V::parameter(
+                    "fatigueTimeConstant",
+                    63,
+                    "Time constant of fatigue under full activation (30 s, as cocofest's Riener-Veltink model)",
+                    real_field!($model, fatigue.fatigue_time_constant)
+                )
+                .unit("s")
+                .range(Some(0.0), None),
+                V::parameter(
+                    "recoveryTimeConstant",
+                    64,
+                    "Time constant of recovery at rest (50 s, as cocofest's Riener-Veltink model)",
+                    real_field!($model, fatigue.recovery_time_constant)
+                )
+                .unit("s")
+                .range(Some(0.0), None),
+                V::parameter(
+                    "initialFitness",
+                    65,
+                    "Fitness at the start of the simulation (with fatigue on)",
+                    real_field!($model, fatigue.initial_fitness)
+                )
+                .range(Some(0.0), Some(1.0)),
+            ]
         )
-        // FMI 2.0 numbers per type (Real 0 is the stimulation); FMI 3.0 wants one number
-        // per variable
-        .fmi3_value_reference(6),
-        V::output(
-            "position",
-            1,
-            Variability::Continuous,
-            "Displacement along the task line (the plant output of eqs 2 and 4)",
-            fmi_boundary::real_element!(FesPlant, state: [f64; 4], crate::plant::POSITION)
-        )
-        .unit("m"),
-        V::output(
-            "velocity",
-            2,
-            Variability::Continuous,
-            "Velocity along the task line",
-            fmi_boundary::real_element!(FesPlant, state: [f64; 4], crate::plant::VELOCITY)
-        )
-        .unit("m/s"),
-        V::output(
-            "torque",
-            3,
-            Variability::Continuous,
-            "T_beta: the muscle torque (eq 5.7 for the linear muscle; eq 5, fitness g(W_PD) F_ma + F_mp, for the Hill muscle)",
-            read(|m| m.torque())
-        )
-        .unit("N.m"),
-        V::output(
-            "fitness",
-            4,
-            Variability::Continuous,
-            "Muscle fitness (Riener and Veltink 1998), which scales the active torque; 1 while fatigue is off",
-            read(|m| m.fitness)
-        ),
-        V::output(
-            "activation",
-            5,
-            Variability::Continuous,
-            "The recruitment curve's output H_irc(W_PD) / a1 (eq 5.2), the fraction of the muscle recruited, over the last step (for the linear muscle, of |W_PD|: what tires it)",
-            read(|m| m.activation())
-        ),
-    ],
-    [
-        V::calculated_parameter(
-            "b_a3",
-            30,
-            "Eq 3: m_f l_f1^2 + I_f + I_e (sin gamma / (1 - cos^2 elbowAngle cos^2 gamma))^2",
-            read(|m| m.arm_robot.b_a3())
-        )
-        .unit("kg.m2"),
-        V::calculated_parameter(
-            "inertia",
-            31,
-            "Total inertia b_a3 + K_M2, the s^2 coefficient of eq 2 (0.5571 in eq 4)",
-            read(|m| m.arm_robot.total_inertia())
-        )
-        .unit("kg.m2"),
-        V::parameter(
-            "muscleModel",
-            60,
-            "0: the linearised muscle of eq 5.8 (the paper's, the default); 1: the Hill-type muscle of eq 5 (eqs 5.1 to 5.5), whose stimulation is the normalised pulse width in [0, 1]",
-            integer_field!(FesPlant, muscle_model)
-        )
-        .range(Some(0.0), Some(1.0)),
-        V::parameter(
-            "fatigue",
-            61,
-            "Muscle fatigue on: a fitness state scales the active torque, falling while the muscle is activated and recovering at rest (Riener and Veltink 1998); not reset by the reset input",
-            boolean_field!(FesPlant, fatigue.enabled)
-        ),
-        V::parameter(
-            "minimumFitness",
-            62,
-            "Fitness of a fully fatigued muscle (0.2, as cocofest's Riener-Veltink model)",
-            real_field!(FesPlant, fatigue.minimum_fitness)
-        )
-        .range(Some(0.0), Some(1.0)),
-        V::parameter(
-            "fatigueTimeConstant",
-            63,
-            "Time constant of fatigue under full activation (30 s, as cocofest's Riener-Veltink model)",
-            real_field!(FesPlant, fatigue.fatigue_time_constant)
-        )
-        .unit("s")
-        .range(Some(0.0), None),
-        V::parameter(
-            "recoveryTimeConstant",
-            64,
-            "Time constant of recovery at rest (50 s, as cocofest's Riener-Veltink model)",
-            real_field!(FesPlant, fatigue.recovery_time_constant)
-        )
-        .unit("s")
-        .range(Some(0.0), None),
-        V::parameter(
-            "initialFitness",
-            65,
-            "Fitness at the start of the simulation (with fatigue on)",
-            real_field!(FesPlant, fatigue.initial_fitness)
-        )
-        .range(Some(0.0), Some(1.0)),
-    ]
-);
+    }};
+}
+pub(crate) use variable_table;

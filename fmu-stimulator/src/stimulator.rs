@@ -150,6 +150,11 @@ pub fn pulse_width_of(stimulation: f64, max_pulse_width: f64) -> Option<u16> {
 }
 
 impl FesStimulator {
+    /// Whether the last step sent a pulse width above 0 (the `stimulating` output).
+    pub fn is_stimulating(&self) -> bool {
+        self.device_state == DeviceState::Stimulating
+    }
+
     fn check_parameters(&self) -> Result<(), String> {
         if self.port.trim().is_empty() || self.port.chars().any(char::is_control) {
             return Err(format!(
@@ -302,6 +307,9 @@ impl FesStimulator {
     }
 }
 
+/// The stimulator's variable table, the single truth for its modelDescription.
+static VARIABLES: &[Variable<FesStimulator>] = crate::variables::variable_table!(FesStimulator);
+
 impl Model for FesStimulator {
     const MODEL_NAME: &'static str = "FesStimulator";
     const MODEL_IDENTIFIER: &'static str = "FesStimulator";
@@ -309,7 +317,7 @@ impl Model for FesStimulator {
     const VARIABLE_STEP: bool = true;
 
     fn variables() -> &'static [Variable<Self>] {
-        crate::variables::VARIABLES
+        VARIABLES
     }
 
     fn units() -> &'static [Unit] {

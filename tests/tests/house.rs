@@ -410,7 +410,10 @@ fn named_paths(code: &str, children: &[String]) -> Vec<Vec<String>> {
     let mut i = 0;
     while i < chars.len() {
         if is_ident_char(chars[i]) && (i == 0 || !is_ident_char(chars[i - 1])) {
-            let preceded_by_path = i >= 2 && chars[i - 1] == ':' && chars[i - 2] == ':';
+            // `$crate::` in a macro's body names where the macro is expanded, not an
+            // import of the file the macro is written in
+            let preceded_by_path = (i >= 2 && chars[i - 1] == ':' && chars[i - 2] == ':')
+                || (i >= 1 && chars[i - 1] == '$');
             let mut segments = Vec::new();
             let mut j = i;
             loop {

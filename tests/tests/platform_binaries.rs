@@ -330,15 +330,15 @@ fn every_fmi3_archive_has_the_same_binaries_under_platform_tuples_exporting_ever
     for (model, generated) in [
         (
             "FesPlant",
-            fmi_boundary::description3::model_description::<fes_plant::FesPlant>(),
+            fmi_boundary::description::model_description3::<fes_plant::FesPlant>(),
         ),
         (
             "FesController",
-            fmi_boundary::description3::model_description::<fes_controller::FesController>(),
+            fmi_boundary::description::model_description3::<fes_controller::FesController>(),
         ),
         (
             "FesStimulator",
-            fmi_boundary::description3::model_description::<fes_stimulator::FesStimulator>(),
+            fmi_boundary::description::model_description3::<fes_stimulator::FesStimulator>(),
         ),
     ] {
         let entries = archive_entries(&format!("fmi3/{model}"));

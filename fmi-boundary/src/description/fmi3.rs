@@ -1,14 +1,11 @@
 //! The FMI 3.0 modelDescription.xml, generated from the same variable table as the FMI
-//! 2.0 one ([`crate::description`]): the same names, units, ranges, start values and
+//! 2.0 one ([`super::fmi2`]): the same names, units, ranges, start values and
 //! dependencies; FMI 3.0's type names (Float64, Int32, Boolean, String, UInt64), value
 //! references unique over all types ([`Variable::fmi3_vr`]), the rows only FMI 3.0 can
 //! carry (arrays sized by a structural parameter), display units, and the independent
 //! variable `time` that FMI 3.0 asks every FMU to declare.
 
-use crate::description::{
-    escape, initial, instantiation_token, start_text, write_range,
-    write_units_categories_experiment,
-};
+use super::text::{escape, initial, start_text, write_range, write_units_categories_experiment};
 use crate::model::{Access, Causality, Model, Variability, Variable};
 use std::fmt::Write;
 
@@ -18,12 +15,8 @@ fn initial3<M>(variable: &Variable<M>) -> Option<&'static str> {
     initial(variable)
 }
 
-/// The FMI 3.0 modelDescription.xml of a model.
-pub fn model_description<M: Model>() -> String {
-    description_with_token::<M>(&instantiation_token::<M>())
-}
-
-pub(crate) fn description_with_token<M: Model>(token: &str) -> String {
+/// The FMI 3.0 modelDescription.xml with `token` as its instantiationToken.
+pub fn description_with_token<M: Model>(token: &str) -> String {
     let defaults = M::default();
     let variables = M::variables();
     let mut xml = String::new();
@@ -150,7 +143,7 @@ pub(crate) fn description_with_token<M: Model>(token: &str) -> String {
 
 /// The problems of a table that only FMI 3.0 sees: the time variable's value reference
 /// taken, a Boolean or Integer declared continuous (FMI 3.0 allows that for Float64
-/// only). [`crate::description::check_table`] checks the rest.
+/// only). [`super::fmi2::check_table`] checks the rest.
 pub fn check_table<M: Model>() -> Vec<String> {
     let mut problems = Vec::new();
     for variable in M::variables() {
