@@ -1,6 +1,11 @@
 //! The figures after the paper's Figs 9 to 15, as SVG.
 
-use super::*;
+use super::settings::*;
+use super::summary::{ScenarioRun, Summary, find};
+use crate::paper_tables::PaperTables;
+use crate::plots::{self, PALETTE, Series};
+use cosim::Error;
+use std::path::Path;
 
 pub const FIGURES: [(&str, &str); 7] = [
     (

@@ -2,8 +2,11 @@
 //! the controller's inverse-dynamics linearisation (eq 5.6) with exact estimates, beside
 //! the linear muscle of eq 5.8, and how far the linearisation is from exact.
 
-use super::*;
+use super::settings::*;
+use super::summary::{ScenarioRun, Summary, find};
+use crate::paper_tables::PaperTables;
 use fes_plant::FesPlant;
+use std::fmt::Write as _;
 
 /// The largest linearisation residual |T_beta - H_lad(W_PD)| of each trial (N.m): the
 /// plant's torque against eq 5.7's H_lad driven by the controller's torque demand,

@@ -1,14 +1,10 @@
 //! The report: Tables 2, 3, 4 and 4b beside the paper's, scenario 3's checks, report.md.
 
-use super::*;
-
-pub(crate) fn find<'a>(summary: &'a Summary, name: &str) -> &'a ScenarioSummary {
-    summary
-        .scenarios
-        .iter()
-        .find(|s| s.name == name)
-        .unwrap_or_else(|| panic!("scenario {name} is run"))
-}
+use super::figures::FIGURES;
+use super::settings::*;
+use super::summary::{Summary, find};
+use crate::paper_tables::PaperTables;
+use std::fmt::Write as _;
 
 pub(crate) fn signed(v: f64) -> String {
     format!("{v:+.4}")

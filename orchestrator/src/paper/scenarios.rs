@@ -1,7 +1,8 @@
 //! The paper's scenarios: the controller's mode, gain, constraint rule, feedthrough and
 //! learning law of each run.
 
-use super::*;
+use super::settings::*;
+use cosim::system::Value;
 
 /// The controller's mode in a scenario (its `mode` parameter).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,7 +1,13 @@
 //! What each run gives: per-trial metrics (RMSE at the paper's instants, peaks), the
 //! configuration, summary.json, and one CSV of signals per scenario.
 
-use super::*;
+use super::scenarios::Scenario;
+use super::settings::*;
+use cosim::Error;
+use cosim::master::Recording;
+use cosim::metrics;
+use serde::Serialize;
+use std::path::Path;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct TrialSummary {
@@ -162,4 +168,12 @@ pub(crate) fn write_csv(run: &ScenarioRun, path: &Path) -> Result<(), Error> {
         "torque",
     ];
     cosim::csv::write_columns(path, &header, &columns, false)
+}
+
+pub(crate) fn find<'a>(summary: &'a Summary, name: &str) -> &'a ScenarioSummary {
+    summary
+        .scenarios
+        .iter()
+        .find(|s| s.name == name)
+        .unwrap_or_else(|| panic!("scenario {name} is run"))
 }

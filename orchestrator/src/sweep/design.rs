@@ -2,7 +2,7 @@
 //! stream per configuration index (so that values do not depend on threads, shards or
 //! resumption).
 
-use super::*;
+use super::spec::{Design, Draw};
 
 /// SplitMix64: a small, well-mixed generator; one stream per configuration index so
 /// a configuration's values do not depend on threads, shards or resumption.

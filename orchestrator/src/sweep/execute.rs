@@ -1,7 +1,16 @@
 //! Running the configurations in parallel: each a full multi-trial run observed by
 //! the per-trial metrics only, reduced to one row.
 
-use super::*;
+use super::spec::Sweep;
+use super::store::{FINGERPRINT_FILE, done, fingerprint, header, valid_row, write_sorted};
+use cosim::master::RunEnd;
+use cosim::metrics;
+use cosim::simulation::RunOptions;
+use cosim::{Error, write_atomically};
+use rayon::prelude::*;
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Mutex;
 
 /// Metrics of one configuration.
 #[derive(Debug, Clone, PartialEq)]
@@ -22,19 +31,6 @@ pub struct ConfigurationMetrics {
     pub final_velocity_ratio: f64,
     pub monotonic: bool,
 }
-
-pub const METRICS_HEADER: [&str; 10] = [
-    "status",
-    "rmse_first",
-    "rmse_last",
-    "best_rmse",
-    "best_trial",
-    "growth_ratio",
-    "peak_velocity_ratio",
-    "final_velocity_ratio",
-    "monotonic",
-    "message",
-];
 
 pub(crate) fn number(v: f64) -> String {
     format!("{v:?}")

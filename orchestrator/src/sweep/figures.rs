@@ -1,6 +1,9 @@
 //! Heatmaps or histograms of a finished sweep, and its text summary.
 
-use super::*;
+use super::spec::{Design, Sweep};
+use super::store::read_rows;
+use cosim::Error;
+use std::path::Path;
 
 /// Configurations whose last trial is within 10 % of their best (no transient growth
 /// at the end) and within 2 % of the velocity limit.

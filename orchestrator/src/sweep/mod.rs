@@ -19,28 +19,12 @@
 //! # absolute: low = 1.0, high = 2.0 (uniform) or mean = 1.5, sd = 0.1 (normal)
 //! ```
 
-use cosim::description::VariableType;
-use cosim::master::RunEnd;
-use cosim::metrics;
-use cosim::simulation::{LoadedSystem, RunOptions};
-use cosim::system::{System, Value};
-use cosim::{Error, write_atomically};
-use rayon::prelude::*;
-use serde::Deserialize;
-use std::collections::BTreeMap;
-use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use toml::Spanned;
-
 mod design;
 mod execute;
 mod figures;
 mod spec;
 mod store;
 
-#[allow(unused_imports)]
-use design::*;
 pub use execute::*;
 pub use figures::*;
 pub use spec::*;

@@ -1,7 +1,14 @@
 //! The sweep file: its format, its checks against the system (every error naming the
 //! file and line), and the checked [`Sweep`].
 
-use super::*;
+use cosim::Error;
+use cosim::description::VariableType;
+use cosim::simulation::LoadedSystem;
+use cosim::system::{System, Value};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -1,7 +1,25 @@
 //! The results on disk: the fingerprint of the sweep, rows streamed and resumed, the
 //! sorted sweep.csv, and the merge of shards.
 
-use super::*;
+use super::spec::Sweep;
+use cosim::{Error, write_atomically};
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The columns of the metrics each row of sweep.csv ends with.
+pub const METRICS_HEADER: [&str; 10] = [
+    "status",
+    "rmse_first",
+    "rmse_last",
+    "best_rmse",
+    "best_trial",
+    "growth_ratio",
+    "peak_velocity_ratio",
+    "final_velocity_ratio",
+    "monotonic",
+    "message",
+];
 
 pub fn header(sweep: &Sweep) -> String {
     let mut h = vec!["index".to_string()];
