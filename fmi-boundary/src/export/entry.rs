@@ -1,7 +1,15 @@
 //! The common entry of every fmi2* call: the panic guard, the live-instance check, the
 //! state table, the argument slices.
 
-use super::*;
+use crate::model::Model;
+use crate::registry;
+use crate::sys::*;
+use std::ffi::CStr;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+use super::instance::ModelInstance;
+use super::state::{Function, MachineState};
+use super::status::ERROR;
 
 thread_local! {
     /// The message of the last panic on this thread, for the log (see [`silence_panics`]).

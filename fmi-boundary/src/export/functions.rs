@@ -1,7 +1,16 @@
 //! The bodies of the other fmi2* functions: instantiation, the experiment,
 //! initialisation, stepping, status and the FMU state.
 
-use super::*;
+use crate::model::{Events, Fresh, Model, StepError};
+use crate::registry;
+use crate::sys::*;
+use std::ffi::{CString, c_char};
+
+use super::entry::{check_step, enter, guard, slice, slice_mut, text};
+use super::instance::{Index, ModelInstance};
+use super::snapshots::Snapshots;
+use super::state::{Function, MachineState};
+use super::status::{DISCARD, ERROR, OK, WARNING};
 
 pub fn get_types_platform() -> *const c_char {
     c"default".as_ptr()

@@ -2,7 +2,43 @@
 //! deserialization), for both API versions: `S` is the version's machine state. A state
 //! pointer is only ever followed if this store made it and has not freed it.
 
-use super::*;
+use crate::model::Model;
+use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
+
+use super::state::MachineState;
+
+/// The layout of a serialized FMU state (fmi2SerializeFMUstate): raised whenever the
+/// snapshot's fields change, so that an old state is refused with a message instead of
+/// being misread.
+pub const SNAPSHOT_FORMAT: u32 = 1;
+
+/// The part of a serialized state read before the rest, to refuse other formats clearly.
+#[derive(Deserialize)]
+pub(crate) struct SnapshotHeader {
+    pub(crate) format_version: Option<u32>,
+    /// the GUID (FMI 2.0) or instantiationToken (FMI 3.0) of the instance that saved it
+    #[serde(default)]
+    pub(crate) guid: Option<String>,
+}
+
+/// What fmi2GetFMUstate saves: the model (with its learning memory) and the
+/// instance's time and state.
+/// The FMI 3.0 layer saves the same, with its own machine state `S`.
+#[derive(Clone, Serialize, Deserialize)]
+#[serde(bound = "M: Model, S: Serialize + serde::de::DeserializeOwned")]
+pub(crate) struct Snapshot<M: Model, S = MachineState> {
+    /// [`SNAPSHOT_FORMAT`]: a serialized state of another layout is refused by name
+    pub(crate) format_version: u32,
+    pub(crate) guid: String,
+    pub(crate) model: M,
+    pub(crate) time: f64,
+    pub(crate) start_time: f64,
+    pub(crate) stop_time: Option<f64>,
+    pub(crate) machine_state: S,
+    pub(crate) terminate_requested: bool,
+}
+
 use serde::de::DeserializeOwned;
 
 /// The states of one instance, by address; all freed with the store.

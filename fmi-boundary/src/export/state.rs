@@ -1,7 +1,7 @@
 //! The state machine of FMI 2.0 co-simulation (standard, section 4.2.4) and the table of
 //! which function may be called in which state.
 
-use super::*;
+use serde::{Deserialize, Serialize};
 
 /// The FMI 2.0 co-simulation states (standard, section 4.2.4) this layer uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -1,7 +1,16 @@
 //! fmi2Get* and fmi2Set*: the values, checked (finite outputs, settable variables,
 //! declared ranges).
 
-use super::*;
+use crate::model::{
+    Access, Causality, Model, Variable, VariableType, non_finite_sign, short_number,
+};
+use crate::sys::*;
+use std::ffi::CString;
+
+use super::entry::{enter, slice, slice_mut};
+use super::instance::{Getter, Index, Slot};
+use super::state::Function;
+use super::status::OK;
 
 /// The values of one base type as the getters and setters check them.
 pub(crate) trait Exchanged: Copy + std::fmt::Display {
