@@ -688,3 +688,113 @@ fn the_reader_finds_a_circle_it_is_shown() {
         ]
     );
 }
+
+/// The workspace crates each crate depends on (`[dependencies]`, the target-specific ones
+/// too; path dependencies only): package name -> (folder, dependencies' package names).
+fn crate_graph() -> BTreeMap<String, (String, BTreeSet<String>)> {
+    let members = members();
+    let folder_to_name: BTreeMap<PathBuf, String> = members
+        .iter()
+        .map(|(folder, manifest)| {
+            let name = manifest["package"]["name"].as_str().unwrap().to_string();
+            (workspace().join(folder).canonicalize().unwrap(), name)
+        })
+        .collect();
+    let mut graph = BTreeMap::new();
+    for (folder, manifest) in &members {
+        let name = manifest["package"]["name"].as_str().unwrap().to_string();
+        let mut tables: Vec<&toml::Table> = Vec::new();
+        if let Some(d) = manifest.get("dependencies").and_then(|d| d.as_table()) {
+            tables.push(d);
+        }
+        if let Some(targets) = manifest.get("target").and_then(|t| t.as_table()) {
+            for target in targets.values() {
+                if let Some(d) = target.get("dependencies").and_then(|d| d.as_table()) {
+                    tables.push(d);
+                }
+            }
+        }
+        let mut deps = BTreeSet::new();
+        for table in tables {
+            for spec in table.values() {
+                if let Some(path) = spec.get("path").and_then(|p| p.as_str()) {
+                    let target = workspace().join(folder).join(path).canonicalize().unwrap();
+                    deps.insert(folder_to_name[&target].clone());
+                }
+            }
+        }
+        graph.insert(name, (folder.clone(), deps));
+    }
+    graph
+}
+
+/// The floors of the workspace, from Cargo.toml files: a crate stands one floor above the
+/// highest crate it depends on; floor 1 depends on no crate of the workspace. As text, the
+/// top floor first, each crate with the crates it stands on.
+fn floors_diagram() -> String {
+    let graph = crate_graph();
+    fn floor(
+        name: &str,
+        graph: &BTreeMap<String, (String, BTreeSet<String>)>,
+        known: &mut BTreeMap<String, usize>,
+    ) -> usize {
+        if let Some(f) = known.get(name) {
+            return *f;
+        }
+        let f = 1 + graph[name]
+            .1
+            .iter()
+            .map(|d| floor(d, graph, known))
+            .max()
+            .unwrap_or(0);
+        known.insert(name.to_string(), f);
+        f
+    }
+    let mut known = BTreeMap::new();
+    for name in graph.keys() {
+        floor(name, &graph, &mut known);
+    }
+    let top = known.values().copied().max().unwrap_or(0);
+    let mut text = String::new();
+    for level in (1..=top).rev() {
+        for (name, (folder, deps)) in &graph {
+            if known[name] != level {
+                continue;
+            }
+            let on: Vec<&str> = deps.iter().map(|d| d.as_str()).collect();
+            let label = if *name == folder.replace('/', "-") || name == folder {
+                name.clone()
+            } else {
+                format!("{name} ({folder}/)")
+            };
+            let line = format!(
+                "floor {level}  {label:<30}{}",
+                if on.is_empty() {
+                    String::new()
+                } else {
+                    format!("on {}", on.join(", "))
+                }
+            );
+            text += line.trim_end();
+            text.push('\n');
+        }
+    }
+    text
+}
+
+#[test]
+fn the_readme_draws_the_floors_as_cargo_keeps_them() {
+    let readme = std::fs::read_to_string(workspace().join("README.md")).unwrap();
+    let begin = "<!-- floors: drawn from the Cargo.toml files; tests/tests/house.rs checks it -->\n```text\n";
+    let start = readme
+        .find(begin)
+        .expect("README.md has a Layout section with the floors' diagram")
+        + begin.len();
+    let end = start + readme[start..].find("```").unwrap();
+    let drawn = &readme[start..end];
+    let expected = floors_diagram();
+    assert_eq!(
+        drawn, expected,
+        "README.md's floors differ from the Cargo.toml files; the diagram as they are:\n{expected}"
+    );
+}
