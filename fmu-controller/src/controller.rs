@@ -11,7 +11,7 @@
 use crate::active_set::{ActiveBound, Budget, Status};
 use crate::lead_compensator::LeadCompensator;
 use crate::learning::{LearningLaw, QFilter};
-use crate::lifted::{CONSTRAINED_WORK_BUDGET, Law, ModelBasedLaw};
+use crate::lifted::{CONSTRAINED_WORK_BUDGET, ConstrainedProblem, Law, ModelBasedLaw};
 pub use crate::parameters::Feedthrough;
 use crate::parameters::{
     MAX_SAMPLES_MODEL_BASED, MAX_SAMPLES_PER_TRIAL, Parameters, derived_samples,
@@ -680,15 +680,15 @@ impl FesController {
                                         + std::time::Duration::from_secs_f64(p.update_deadline)
                                 }),
                             };
-                            let (change, outcome) = m.constrained_change(
-                                &r.errors,
-                                &r.stimulations,
-                                &r.velocities,
-                                p.max_stimulation,
-                                limit,
-                                &r.constrained_active,
-                                budget,
-                            );
+                            let problem = ConstrainedProblem {
+                                error: &r.errors,
+                                stimulation: &r.stimulations,
+                                velocity: &r.velocities,
+                                stimulation_limit: p.max_stimulation,
+                                velocity_limit: limit,
+                            };
+                            let (change, outcome) =
+                                m.constrained_change(&problem, &r.constrained_active, budget);
                             events.log(|| {
                                 format!(
                                     "trial {trial}: constrained update {} in {} steps ({} multiply-adds), {} bounds active (velocity limit {limit} m/s)",

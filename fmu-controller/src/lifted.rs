@@ -124,6 +124,19 @@ impl LiftedModel {
     }
 }
 
+/// One trial's constrained update problem, as the constrained law, the Clarabel
+/// reference and the benchmark all take it: the error e_k of trial k, its stimulation s_k
+/// and velocity v_k (one value per sample), and the bounds |s_k + G_s dU| <=
+/// `stimulation_limit`, |v_k + G_v dU| <= `velocity_limit` the next trial must keep.
+#[derive(Clone, Copy, Debug)]
+pub struct ConstrainedProblem<'a> {
+    pub error: &'a [f64],
+    pub stimulation: &'a [f64],
+    pub velocity: &'a [f64],
+    pub stimulation_limit: f64,
+    pub velocity_limit: f64,
+}
+
 /// A model-based law, ready between trials: its matrices are built once.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelBasedLaw {
@@ -254,14 +267,17 @@ impl ModelBasedLaw {
     /// runs out of its `budget`, the change is 0.
     pub fn constrained_change(
         &self,
-        error: &[f64],
-        stimulation: &[f64],
-        velocity: &[f64],
-        stimulation_limit: f64,
-        velocity_limit: f64,
+        problem: &ConstrainedProblem,
         warm: &[ActiveBound],
         budget: Budget,
     ) -> (DVector<f64>, QpOutcome) {
+        let ConstrainedProblem {
+            error,
+            stimulation,
+            velocity,
+            stimulation_limit,
+            velocity_limit,
+        } = *problem;
         let n = error.len();
         let Some(qp) = &self.qp else {
             let outcome = QpOutcome {
@@ -306,54 +322,31 @@ impl ModelBasedLaw {
     #[cfg(any(test, feature = "reference-solver"))]
     pub fn reference_constrained_change(
         &self,
-        error: &[f64],
-        stimulation: &[f64],
-        velocity: &[f64],
-        stimulation_limit: f64,
-        velocity_limit: f64,
+        problem: &ConstrainedProblem,
     ) -> Option<ReferenceSolution> {
-        self.clarabel_change(
-            error,
-            stimulation,
-            velocity,
-            stimulation_limit,
-            velocity_limit,
-            true,
-        )
+        self.clarabel_change(problem, true)
     }
 
     /// Clarabel with its default settings and no polishing: what the constrained law
     /// solved inside the FMU before the active-set solver (for `fes-ilc bench`).
     #[cfg(any(test, feature = "reference-solver"))]
-    pub fn clarabel_change_as_before(
-        &self,
-        error: &[f64],
-        stimulation: &[f64],
-        velocity: &[f64],
-        stimulation_limit: f64,
-        velocity_limit: f64,
-    ) -> Option<DVector<f64>> {
-        self.clarabel_change(
-            error,
-            stimulation,
-            velocity,
-            stimulation_limit,
-            velocity_limit,
-            false,
-        )
-        .map(|r| r.raw)
+    pub fn clarabel_change_as_before(&self, problem: &ConstrainedProblem) -> Option<DVector<f64>> {
+        self.clarabel_change(problem, false).map(|r| r.raw)
     }
 
     #[cfg(any(test, feature = "reference-solver"))]
     fn clarabel_change(
         &self,
-        error: &[f64],
-        stimulation: &[f64],
-        velocity: &[f64],
-        stimulation_limit: f64,
-        velocity_limit: f64,
+        problem: &ConstrainedProblem,
         reference: bool,
     ) -> Option<ReferenceSolution> {
+        let ConstrainedProblem {
+            error,
+            stimulation,
+            velocity,
+            stimulation_limit,
+            velocity_limit,
+        } = *problem;
         use clarabel::algebra::CscMatrix;
         use clarabel::solver::{
             DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -583,8 +576,17 @@ mod tests {
         let e: Vec<f64> = (0..N).map(|i| 2e-3 * (i as f64 / 30.0).sin()).collect();
         let (s0, v0) = (vec![0.0; N], vec![0.0; N]);
         // loose bounds: the unconstrained solution
-        let (du, outcome) =
-            law.constrained_change(&e, &s0, &v0, 1e6, 1e6, &[], Budget::work(u64::MAX));
+        let (du, outcome) = law.constrained_change(
+            &ConstrainedProblem {
+                error: &e,
+                stimulation: &s0,
+                velocity: &v0,
+                stimulation_limit: 1e6,
+                velocity_limit: 1e6,
+            },
+            &[],
+            Budget::work(u64::MAX),
+        );
         assert!(outcome.solved());
         let free = law.change(&e);
         assert!(
@@ -598,8 +600,17 @@ mod tests {
             0.5 * (&law.model.stimulation * &free).amax(),
             0.5 * (&law.model.velocity * &free).amax(),
         );
-        let (du, outcome) =
-            law.constrained_change(&e, &s0, &v0, limit_s, limit_v, &[], Budget::work(u64::MAX));
+        let (du, outcome) = law.constrained_change(
+            &ConstrainedProblem {
+                error: &e,
+                stimulation: &s0,
+                velocity: &v0,
+                stimulation_limit: limit_s,
+                velocity_limit: limit_v,
+            },
+            &[],
+            Budget::work(u64::MAX),
+        );
         assert!(outcome.solved());
         let s = &law.model.stimulation * &du;
         let v = &law.model.velocity * &du;

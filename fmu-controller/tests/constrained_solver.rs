@@ -12,7 +12,7 @@
 use fes_controller::FesController;
 use fes_controller::active_set::{Budget, Status};
 use fes_controller::closed_loop::{self, Ordering};
-use fes_controller::lifted::{Law, ModelBasedLaw, ReferenceSolution};
+use fes_controller::lifted::{ConstrainedProblem, Law, ModelBasedLaw, ReferenceSolution};
 use fes_controller::parameters::Weights;
 use fes_plant::FesPlant;
 use nalgebra::DVector;
@@ -95,24 +95,26 @@ fn compare_run(configure_plant: impl FnOnce(&mut FesPlant)) -> (usize, usize) {
                 );
                 let limit = r.law_velocity_limit.unwrap();
                 let reference = law
-                    .reference_constrained_change(
-                        &r.errors,
-                        &r.stimulations,
-                        &r.velocities,
-                        max_stimulation,
-                        limit,
-                    )
+                    .reference_constrained_change(&ConstrainedProblem {
+                        error: &r.errors,
+                        stimulation: &r.stimulations,
+                        velocity: &r.velocities,
+                        stimulation_limit: max_stimulation,
+                        velocity_limit: limit,
+                    })
                     .expect("Clarabel solves the trial's problem");
                 if let Err(e) = agrees(&law, &r.errors, &ours, &reference) {
                     panic!("trial {} update: {e}", r.trial() - 1);
                 }
                 // the warm start did not change the answer either
                 let (cold, outcome) = law.constrained_change(
-                    &r.errors,
-                    &r.stimulations,
-                    &r.velocities,
-                    max_stimulation,
-                    limit,
+                    &ConstrainedProblem {
+                        error: &r.errors,
+                        stimulation: &r.stimulations,
+                        velocity: &r.velocities,
+                        stimulation_limit: max_stimulation,
+                        velocity_limit: limit,
+                    },
                     &[],
                     Budget::work(u64::MAX),
                 );
@@ -249,16 +251,23 @@ fn random_problems_with_active_inactive_and_infeasible_bounds_match_clarabel() {
             velocity[0] = 1.5 * limit_v;
         }
         let (ours, outcome) = law.constrained_change(
-            &error,
-            &stimulation,
-            &velocity,
-            limit_s,
-            limit_v,
+            &ConstrainedProblem {
+                error: &error,
+                stimulation: &stimulation,
+                velocity: &velocity,
+                stimulation_limit: limit_s,
+                velocity_limit: limit_v,
+            },
             &[],
             Budget::work(u64::MAX),
         );
-        let reference =
-            law.reference_constrained_change(&error, &stimulation, &velocity, limit_s, limit_v);
+        let reference = law.reference_constrained_change(&ConstrainedProblem {
+            error: &error,
+            stimulation: &stimulation,
+            velocity: &velocity,
+            stimulation_limit: limit_s,
+            velocity_limit: limit_v,
+        });
         match (outcome.status, reference) {
             (Status::Solved, Some(reference)) => {
                 agrees(&law, &error, &ours, &reference)
@@ -293,16 +302,27 @@ fn random_problems_with_active_inactive_and_infeasible_bounds_match_clarabel() {
     let zeros = vec![0.0; samples];
     let free = law.change(&error);
     let limit_s = 0.3 * (&law.model.stimulation * &free).amax();
-    let (change, outcome) =
-        law.constrained_change(&error, &zeros, &zeros, limit_s, 1e3, &[], Budget::work(1));
+    let (change, outcome) = law.constrained_change(
+        &ConstrainedProblem {
+            error: &error,
+            stimulation: &zeros,
+            velocity: &zeros,
+            stimulation_limit: limit_s,
+            velocity_limit: 1e3,
+        },
+        &[],
+        Budget::work(1),
+    );
     assert_eq!(outcome.status, Status::BudgetExceeded);
     assert!(change.iter().all(|v| *v == 0.0));
     let (_, outcome) = law.constrained_change(
-        &error,
-        &zeros,
-        &zeros,
-        limit_s,
-        1e3,
+        &ConstrainedProblem {
+            error: &error,
+            stimulation: &zeros,
+            velocity: &zeros,
+            stimulation_limit: limit_s,
+            velocity_limit: 1e3,
+        },
         &[],
         Budget::work(u64::MAX),
     );

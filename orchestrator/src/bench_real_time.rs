@@ -17,7 +17,7 @@ use cosim::simulation::{LoadedSystem, RunOptions};
 use cosim::system::System;
 use fes_controller::FesController;
 use fes_controller::closed_loop::{self, Ordering};
-use fes_controller::lifted::{Law, ModelBasedLaw};
+use fes_controller::lifted::{ConstrainedProblem, Law, ModelBasedLaw};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -181,18 +181,25 @@ pub fn constrained_update() -> Result<ConstrainedUpdateCost, Error> {
         fes_controller::active_set::Budget::work(fes_controller::lifted::CONSTRAINED_WORK_BUDGET);
     let mut previous = Vec::new();
     for (e, s, v, limit) in &problems {
-        let (_, outcome) = law.constrained_change(e, s, v, m, *limit, &previous, budget);
+        let problem = ConstrainedProblem {
+            error: e,
+            stimulation: s,
+            velocity: v,
+            stimulation_limit: m,
+            velocity_limit: *limit,
+        };
+        let (_, outcome) = law.constrained_change(&problem, &previous, budget);
         max_steps = max_steps.max(outcome.steps);
         max_active = max_active.max(outcome.active.len());
         max_work = max_work.max(outcome.work);
         warm.push(time(&mut || {
-            std::hint::black_box(law.constrained_change(e, s, v, m, *limit, &previous, budget));
+            std::hint::black_box(law.constrained_change(&problem, &previous, budget));
         }));
         cold.push(time(&mut || {
-            std::hint::black_box(law.constrained_change(e, s, v, m, *limit, &[], budget));
+            std::hint::black_box(law.constrained_change(&problem, &[], budget));
         }));
         clarabel.push(time(&mut || {
-            std::hint::black_box(law.clarabel_change_as_before(e, s, v, m, *limit));
+            std::hint::black_box(law.clarabel_change_as_before(&problem));
         }));
         previous = outcome.active;
     }
@@ -202,7 +209,14 @@ pub fn constrained_update() -> Result<ConstrainedUpdateCost, Error> {
     let mut full = (0.0, 0u64, 0u32);
     for _ in 0..3 {
         let started = Instant::now();
-        let (_, outcome) = law.constrained_change(e, s, v, 0.2 * m, 0.2 * limit, &[], budget);
+        let tight = ConstrainedProblem {
+            error: e,
+            stimulation: s,
+            velocity: v,
+            stimulation_limit: 0.2 * m,
+            velocity_limit: 0.2 * limit,
+        };
+        let (_, outcome) = law.constrained_change(&tight, &[], budget);
         let seconds = started.elapsed().as_secs_f64();
         if full.1 == 0 || seconds < full.0 {
             full = (seconds, outcome.work, outcome.steps);

@@ -483,11 +483,13 @@ pub fn update_cost(c: &FesController) -> Result<UpdateCost, Error> {
     let co = time(3, &mut || {
         sink += constrained
             .constrained_change(
-                &error,
-                &zeros,
-                &zeros,
-                p.max_stimulation,
-                0.05,
+                &lifted::ConstrainedProblem {
+                    error: &error,
+                    stimulation: &zeros,
+                    velocity: &zeros,
+                    stimulation_limit: p.max_stimulation,
+                    velocity_limit: 0.05,
+                },
                 &[],
                 fes_controller::active_set::Budget::work(u64::MAX),
             )
