@@ -295,21 +295,39 @@ pub struct PointTiming {
     pub compute: f64,
 }
 
+/// The clock a pacer waits on and reads: the system's monotonic clock
+/// ([`SystemClock`]), or in a test a clock that moves only when the test moves it, so that
+/// a schedule's overruns and lateness are asserted exactly whatever else the machine does.
+pub trait Clock {
+    /// Nanoseconds from an origin of this clock's own.
+    fn now(&self) -> u64;
+    /// Return at `deadline` (ns of [`Clock::now`]) or at once when it has passed.
+    fn sleep_until(&self, deadline: u64);
+}
+
+/// The monotonic clock ([`clock::now`], absolute sleeps with [`clock::sleep_until`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SystemClock;
+
+impl Clock for SystemClock {
+    fn now(&self) -> u64 {
+        clock::now()
+    }
+
+    fn sleep_until(&self, deadline: u64) {
+        clock::sleep_until(deadline)
+    }
+}
+
 /// Paces the master to the wall clock ([`Pacer`]), measuring every point.
-pub struct RealTimePacer {
+pub struct RealTimePacer<C: Clock = SystemClock> {
+    clock: C,
     options: PacingOptions,
     start: Option<(u64, f64)>,
     deadline: u64,
     began: u64,
-    ended: u64,
-    first_time: f64,
-    last_time: f64,
     last_begin_time: f64,
-    cpu_at_start: f64,
-    pub lateness: Histogram,
-    pub compute: Histogram,
-    overruns: u64,
-    first_overrun: Option<u64>,
+    measured: Measurement,
     stream: Option<mpsc::Sender<StreamMessage>>,
     failure: Option<StreamFailure>,
 }
@@ -332,27 +350,28 @@ impl StreamFailure {
 
 impl RealTimePacer {
     pub fn new(options: PacingOptions) -> RealTimePacer {
+        RealTimePacer::with_clock(options, SystemClock)
+    }
+}
+
+impl<C: Clock> RealTimePacer<C> {
+    /// A pacer on another clock than the system's (a test's).
+    pub fn with_clock(options: PacingOptions, clock: C) -> RealTimePacer<C> {
         RealTimePacer {
+            clock,
             options,
             start: None,
             deadline: 0,
             began: 0,
-            ended: 0,
-            first_time: 0.0,
-            last_time: 0.0,
             last_begin_time: 0.0,
-            cpu_at_start: 0.0,
-            lateness: Histogram::default(),
-            compute: Histogram::default(),
-            overruns: 0,
-            first_overrun: None,
+            measured: Measurement::default(),
             stream: None,
             failure: None,
         }
     }
 
     /// Stream every point's timing to `stream`'s timing.csv.
-    pub fn streaming_to(mut self, stream: &RecordStream) -> RealTimePacer {
+    pub fn streaming_to(mut self, stream: &RecordStream) -> RealTimePacer<C> {
         self.stream = Some(stream.sender());
         self.failure = Some(stream.failure.clone());
         self
@@ -373,19 +392,73 @@ impl RealTimePacer {
     }
 
     pub fn summary(&self) -> TimingSummary {
-        let wall = (self.ended.saturating_sub(self.start.map_or(0, |s| s.0))) as f64 / 1e9;
+        self.measured.summary(
+            self.options.factor,
+            self.failure.as_ref().and_then(|f| f.get()),
+        )
+    }
+}
+
+/// What a paced loop measures at its points, and the summary made of it: the pacer's and
+/// the plain-sleep baseline's ([`plain_sleep_loop`]) through the same code.
+#[derive(Default)]
+struct Measurement {
+    /// the loop's start and its last point's end, on [`clock::now`]
+    start: u64,
+    ended: u64,
+    /// the simulated times of the first point and of the last one ended
+    first_time: f64,
+    last_time: f64,
+    cpu_at_start: f64,
+    lateness: Histogram,
+    compute: Histogram,
+    overruns: u64,
+    first_overrun: Option<u64>,
+}
+
+impl Measurement {
+    fn begin(start: u64, time: f64) -> Measurement {
+        Measurement {
+            start,
+            ended: start,
+            first_time: time,
+            last_time: time,
+            cpu_at_start: clock::process_cpu_seconds(),
+            ..Measurement::default()
+        }
+    }
+
+    /// A point at simulated `time`, due at `deadline`, began at `began`, ended at
+    /// `ended` (ns of [`clock::now`]).
+    fn point(&mut self, time: f64, deadline: u64, began: u64, ended: u64) -> (u64, u64) {
+        self.ended = ended;
+        self.last_time = time;
+        let lateness = began.saturating_sub(deadline);
+        let compute = ended.saturating_sub(began);
+        self.lateness.record(lateness);
+        self.compute.record(compute);
+        (lateness, compute)
+    }
+
+    fn overrun(&mut self, n: u64) {
+        self.overruns += 1;
+        self.first_overrun.get_or_insert(n);
+    }
+
+    fn summary(&self, requested_factor: f64, record_error: Option<String>) -> TimingSummary {
+        let wall = self.ended.saturating_sub(self.start) as f64 / 1e9;
         let simulated = self.last_time - self.first_time;
         let cpu = clock::process_cpu_seconds() - self.cpu_at_start;
         TimingSummary {
             points: self.compute.count(),
-            requested_factor: self.options.factor,
+            requested_factor,
             achieved_factor: if wall > 0.0 { simulated / wall } else { 0.0 },
             lateness: self.lateness.quantiles(),
             compute: self.compute.quantiles(),
             overruns: self.overruns,
             first_overrun: self.first_overrun,
             cpu_load: if wall > 0.0 { cpu / wall } else { 0.0 },
-            record_error: self.failure.as_ref().and_then(|f| f.get()),
+            record_error,
         }
     }
 }
@@ -393,7 +466,7 @@ impl RealTimePacer {
 /// The longest a pacer sleeps before it looks at the stop request again.
 pub const STOP_POLL: Duration = Duration::from_millis(2);
 
-impl Pacer for RealTimePacer {
+impl<C: Clock> Pacer for RealTimePacer<C> {
     fn begin_point(
         &mut self,
         n: u64,
@@ -403,10 +476,10 @@ impl Pacer for RealTimePacer {
     ) -> Result<(), String> {
         if self.start.is_none() {
             clock::tighten_timer_slack();
-            self.start = Some((clock::now(), time));
-            self.first_time = time;
+            let now = self.clock.now();
+            self.start = Some((now, time));
             self.last_begin_time = time;
-            self.cpu_at_start = clock::process_cpu_seconds();
+            self.measured = Measurement::begin(now, time);
         }
         self.deadline = self.due(time);
         // the wait on the clock is at most half the period, so that a fast schedule
@@ -420,20 +493,21 @@ impl Pacer for RealTimePacer {
         let poll = STOP_POLL.as_nanos() as u64;
         loop {
             if stop.is_some_and(|s| s.is_requested()) {
-                self.began = clock::now().max(self.deadline);
+                self.began = self.clock.now().max(self.deadline);
                 return Ok(());
             }
-            let now = clock::now();
+            let now = self.clock.now();
             if now.saturating_add(spin) >= self.deadline {
                 break;
             }
-            clock::sleep_until((self.deadline - spin).min(now.saturating_add(poll)));
+            self.clock
+                .sleep_until((self.deadline - spin).min(now.saturating_add(poll)));
         }
         // no PAUSE instruction in this wait: a hypervisor takes a vCPU that spins on PAUSE
         // for a waiter on a lock and may deschedule it for milliseconds
-        let mut now = clock::now();
+        let mut now = self.clock.now();
         while now < self.deadline {
-            now = clock::now();
+            now = self.clock.now();
         }
         self.began = now;
         // a point that begins after the next one is due has overrun before it began:
@@ -443,8 +517,7 @@ impl Pacer for RealTimePacer {
         if let (OnOverrun::Stop, Some(next), false) = (self.options.on_overrun, next, first) {
             let next_deadline = self.due(next);
             if now > next_deadline {
-                self.overruns += 1;
-                self.first_overrun.get_or_insert(n);
+                self.measured.overrun(n);
                 return Err(format!(
                     "real-time overrun at point {n} (t = {time} s): it began {:.3} ms after its deadline, {:.3} ms after point {}'s, so nothing of it was exchanged or sent (--on-overrun stop)",
                     (now - self.deadline) as f64 * 1e-6,
@@ -457,13 +530,8 @@ impl Pacer for RealTimePacer {
     }
 
     fn end_point(&mut self, n: u64, time: f64, next: Option<f64>) -> Result<(), String> {
-        let now = clock::now();
-        self.ended = now;
-        self.last_time = time;
-        let lateness = self.began - self.deadline;
-        let compute = now - self.began;
-        self.lateness.record(lateness);
-        self.compute.record(compute);
+        let now = self.clock.now();
+        let (lateness, compute) = self.measured.point(time, self.deadline, self.began, now);
         if let Some(stream) = &self.stream {
             let start = self.start.map_or(0, |s| s.0);
             let _ = stream.send(StreamMessage::Timing(PointTiming {
@@ -481,8 +549,7 @@ impl Pacer for RealTimePacer {
         let Some(next) = next else { return Ok(()) };
         let next_deadline = self.due(next);
         if now > next_deadline {
-            self.overruns += 1;
-            self.first_overrun.get_or_insert(n);
+            self.measured.overrun(n);
             if self.options.on_overrun == OnOverrun::Stop {
                 return Err(format!(
                     "real-time overrun at point {n} (t = {time} s): its compute took {:.3} ms and ended {:.3} ms after point {}'s deadline (--on-overrun stop)",
@@ -498,38 +565,18 @@ impl Pacer for RealTimePacer {
 
 /// The baseline the pacer is measured against: a plain loop of absolute sleeps
 /// (`clock_nanosleep(TIMER_ABSTIME)` on Unix) to start + k `step`, nothing computed,
-/// the lateness of each wake-up measured as the pacer measures its points'.
+/// the lateness of each wake-up measured and summarised by the pacer's own code (a point
+/// that computes nothing: its compute is the time from waking to looking at the clock).
 pub fn plain_sleep_loop(step: f64, points: u64) -> TimingSummary {
-    let mut lateness = Histogram::default();
     let start = clock::now();
-    let cpu = clock::process_cpu_seconds();
-    let mut end = start;
+    let mut measured = Measurement::begin(start, 0.0);
     for k in 0..points {
         let deadline = start + (k as f64 * step * 1e9).round() as u64;
         clock::sleep_until(deadline);
-        end = clock::now();
-        lateness.record(end.saturating_sub(deadline));
+        let woke = clock::now();
+        measured.point(k as f64 * step, deadline, woke, clock::now());
     }
-    let wall = (end - start) as f64 / 1e9;
-    TimingSummary {
-        points,
-        requested_factor: 1.0,
-        achieved_factor: if wall > 0.0 {
-            (points.saturating_sub(1)) as f64 * step / wall
-        } else {
-            0.0
-        },
-        lateness: lateness.quantiles(),
-        compute: Histogram::default().quantiles(),
-        overruns: 0,
-        first_overrun: None,
-        cpu_load: if wall > 0.0 {
-            (clock::process_cpu_seconds() - cpu) / wall
-        } else {
-            0.0
-        },
-        record_error: None,
-    }
+    measured.summary(1.0, None)
 }
 
 /// Lock the process's memory and ask for the real-time scheduler (SCHED_FIFO); what the
@@ -806,6 +853,27 @@ impl Observer for StreamingRecorder {
 mod tests {
     use super::*;
 
+    /// A clock that moves only when told: by `advance` (a point's compute) and by a
+    /// pacer's sleep to a later deadline.
+    #[derive(Clone, Default)]
+    struct TestClock(std::rc::Rc<std::cell::Cell<u64>>);
+
+    impl TestClock {
+        fn advance(&self, ns: u64) {
+            self.0.set(self.0.get() + ns);
+        }
+    }
+
+    impl Clock for TestClock {
+        fn now(&self) -> u64 {
+            self.0.get()
+        }
+
+        fn sleep_until(&self, deadline: u64) {
+            self.0.set(self.0.get().max(deadline));
+        }
+    }
+
     #[test]
     fn quantiles_of_the_histogram_are_the_upper_edges_of_their_bins() {
         let mut h = Histogram::default();
@@ -824,13 +892,60 @@ mod tests {
 
     #[test]
     fn the_pacer_keeps_an_absolute_schedule() {
-        // 40 points 5 ms apart, one of which computes for 12 ms: it overruns (ends after
-        // point 11's deadline at 55 ms), point 11 begins late at 62 ms and ends after
-        // point 12's at 60 ms, an overrun too; point 12 is back on the schedule (no drift)
+        // on a test clock that moves only when a point computes or the pacer sleeps, so
+        // that the schedule is asserted exactly however loaded the machine is: 40 points
+        // 5 ms apart, one of which computes for 12 ms: it overruns (ends at 62 ms, after
+        // point 11's deadline at 55 ms), point 11 begins 7 ms late at 62 ms and its 1 ms
+        // of compute ends at 63 ms, after point 12's deadline at 60 ms: an overrun too;
+        // point 12 is back on the schedule (no drift)
+        let clock = TestClock::default();
+        let mut pacer = RealTimePacer::with_clock(
+            PacingOptions {
+                spin: Duration::ZERO,
+                ..PacingOptions::default()
+            },
+            clock.clone(),
+        );
+        let h = 0.005;
+        let ms = 1_000_000;
+        for n in 0..40u64 {
+            let t = n as f64 * h;
+            pacer.begin_point(n, t, Some(t + h), None).unwrap();
+            clock.advance(if n == 10 { 12 * ms } else { ms });
+            pacer.end_point(n, t, Some(t + h)).unwrap();
+        }
+        let s = pacer.summary();
+        assert_eq!(s.points, 40);
+        assert_eq!(s.overruns, 2);
+        assert_eq!(s.first_overrun, Some(10));
+        assert_eq!(s.lateness.max, 0.007, "{:?}", s.lateness);
+        // the last point began at 39 h exactly and computed 1 ms
+        assert_eq!(clock.now(), 39 * 5 * ms + ms);
+        // stopping on an overrun names the point
+        let mut pacer = RealTimePacer::with_clock(
+            PacingOptions {
+                on_overrun: OnOverrun::Stop,
+                spin: Duration::ZERO,
+                ..Default::default()
+            },
+            clock.clone(),
+        );
+        pacer.begin_point(0, 0.0, Some(h), None).unwrap();
+        clock.advance(8 * ms);
+        let e = pacer.end_point(0, 0.0, Some(h)).unwrap_err();
+        assert!(e.contains("overrun at point 0"), "{e}");
+    }
+
+    #[test]
+    fn the_pacer_on_the_system_clock_waits_for_its_schedule() {
+        // on the real clock, only what a machine twice as loaded keeps: a point that
+        // computes for 12 ms of a 5 ms period overruns, and the run never ends before its
+        // schedule (the exact schedule is the test above's, the measurements fes-ilc
+        // bench's)
         let mut pacer = RealTimePacer::new(PacingOptions::default());
         let h = 0.005;
         let started = std::time::Instant::now();
-        for n in 0..40u64 {
+        for n in 0..20u64 {
             let t = n as f64 * h;
             pacer.begin_point(n, t, Some(t + h), None).unwrap();
             if n == 10 {
@@ -840,24 +955,9 @@ mod tests {
         }
         let wall = started.elapsed().as_secs_f64();
         let s = pacer.summary();
-        assert_eq!(s.points, 40);
-        // at least those two (a loaded machine may make more points late), the first
-        // at point 10
-        assert!(s.overruns >= 2, "{}", s.overruns);
-        assert_eq!(s.first_overrun, Some(10));
-        assert!(s.lateness.max >= 0.006, "{:?}", s.lateness);
-        // the last point began at 39 h, not later: the late points caught up (a margin
-        // of 0.1 s for a loaded machine)
-        assert!(wall >= 39.0 * h && wall < 39.0 * h + 0.1, "{wall}");
-        // stopping on an overrun names the point
-        let mut pacer = RealTimePacer::new(PacingOptions {
-            on_overrun: OnOverrun::Stop,
-            ..Default::default()
-        });
-        pacer.begin_point(0, 0.0, Some(h), None).unwrap();
-        std::thread::sleep(Duration::from_millis(8));
-        let e = pacer.end_point(0, 0.0, Some(h)).unwrap_err();
-        assert!(e.contains("overrun at point 0"), "{e}");
+        assert_eq!(s.points, 20);
+        assert!(s.overruns >= 1, "{}", s.overruns);
+        assert!(wall >= 19.0 * h, "{wall}");
     }
 
     #[test]

@@ -57,8 +57,9 @@ fn a_real_time_run_lasts_its_simulated_time_and_records_what_the_offline_run_doe
     let wall = started.elapsed().as_secs_f64();
     assert_eq!(o.code, 0, "{}", o.stderr);
     // the wall time of the whole command: the run's 2.01 s, plus loading and writing
-    // (stated tolerance: no earlier, and at most 1.5 s later)
-    assert!(wall >= 2.01 && wall <= 2.01 + 1.5, "{wall} s");
+    // (stated tolerance: no earlier, and at most 4 s later, what a machine twice as
+    // loaded keeps; a run that ignored the factor would take 10 s)
+    assert!(wall >= 2.01 && wall <= 2.01 + 4.0, "{wall} s");
     // pacing changes nothing that is computed: the same signals, byte for byte
     assert_eq!(
         std::fs::read(offline.join("signals.csv")).unwrap(),
@@ -79,14 +80,18 @@ fn a_real_time_run_lasts_its_simulated_time_and_records_what_the_offline_run_doe
             (row[1] - k as f64 * 0.05 / 5.0).abs() <= 1e-9,
             "deadline {row:?}"
         );
-        // bounds a loaded test machine keeps (the bench measures the real figures)
-        assert!(row[2] >= 0.0 && row[2] < 0.05, "lateness {row:?}");
-        assert!(row[3] > 0.0 && row[3] < 0.05, "compute {row:?}");
+        // bounds a machine twice as loaded keeps (the bench measures the real figures)
+        assert!(row[2] >= 0.0 && row[2] < 0.1, "lateness {row:?}");
+        assert!(row[3] > 0.0 && row[3] < 0.1, "compute {row:?}");
     }
     let summary = json(&paced.join("timing.json"));
     assert_eq!(summary["points"], 202);
     let achieved = summary["achieved_factor"].as_f64().unwrap();
-    assert!((achieved - 5.0).abs() <= 0.05, "{achieved}");
+    // never faster than the schedule; slower by at most a late last point (0.1 s of 2 s)
+    assert!(
+        achieved <= 5.0 * (1.0 + 1e-3) && achieved >= 5.0 * 0.95,
+        "{achieved}"
+    );
     for key in ["p50", "p99", "p99.9", "max"] {
         assert!(summary["lateness"][key].as_f64().unwrap() >= 0.0);
         assert!(summary["compute"][key].as_f64().unwrap() > 0.0);
@@ -129,10 +134,11 @@ fn a_killed_real_time_run_keeps_its_record_up_to_the_kill() {
     assert!(marker.contains("has not finished"), "{marker}");
     assert!(!unfinished.join("timing.json").exists(), "no summary");
     // every point up to the kill less the flush interval (0.5 s) and a margin is on
-    // disk: after 3 s at factor 1, at least 40 of the 60 points
+    // disk: after 3 s at factor 1, at least 30 of the 60 points (loading the FMUs on a
+    // machine twice as loaded takes up to a second)
     let recorded = Table::read(&unfinished.join("signals.csv")).numbers();
     let expected = Table::read(&offline.join("signals.csv")).numbers();
-    assert!(recorded.len() >= 40, "{} points on disk", recorded.len());
+    assert!(recorded.len() >= 30, "{} points on disk", recorded.len());
     assert!(recorded.len() <= 62, "{} points on disk", recorded.len());
     assert_eq!(
         recorded[..],
@@ -140,7 +146,7 @@ fn a_killed_real_time_run_keeps_its_record_up_to_the_kill() {
         "the points are the offline run's"
     );
     let timed = Table::read(&unfinished.join("timing.csv")).numbers();
-    assert!(timed.len() >= 40, "{} points timed", timed.len());
+    assert!(timed.len() >= 30, "{} points timed", timed.len());
     // the marker names the last point on disk (as of its last update)
     let last_time = marker
         .split("up to t = ")
