@@ -4,7 +4,6 @@
 use crate::model::Model;
 use crate::registry;
 use crate::sys::*;
-use std::ffi::CStr;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use super::instance::ModelInstance;
@@ -115,56 +114,6 @@ fn panicked<M: Model>(instance: &mut ModelInstance<M>, function: Function) -> fm
         last_panic()
     );
     failed(instance, &message)
-}
-
-pub(crate) unsafe fn text(pointer: fmi2String) -> Option<String> {
-    if pointer.is_null() {
-        None
-    } else {
-        Some(
-            unsafe { CStr::from_ptr(pointer) }
-                .to_string_lossy()
-                .into_owned(),
-        )
-    }
-}
-
-/// The message for a null array argument that was announced to hold values.
-#[cold]
-#[inline(never)]
-fn null_array(what: &str, n: usize) -> String {
-    format!("{what} is a null pointer but {n} values were announced")
-}
-
-/// The `n` values at `pointer` (none when `n` is 0, whatever the pointer).
-#[inline]
-pub(crate) unsafe fn slice<'a, T>(
-    pointer: *const T,
-    n: usize,
-    what: &'static str,
-) -> Result<&'a [T], String> {
-    if n == 0 {
-        Ok(&[])
-    } else if pointer.is_null() {
-        Err(null_array(what, n))
-    } else {
-        Ok(unsafe { std::slice::from_raw_parts(pointer, n) })
-    }
-}
-
-#[inline]
-pub(crate) unsafe fn slice_mut<'a, T>(
-    pointer: *mut T,
-    n: usize,
-    what: &'static str,
-) -> Result<&'a mut [T], String> {
-    if n == 0 {
-        Ok(&mut [])
-    } else if pointer.is_null() {
-        Err(null_array(what, n))
-    } else {
-        Ok(unsafe { std::slice::from_raw_parts_mut(pointer, n) })
-    }
 }
 
 /// The arguments of a DoStep (`function` names it: fmi2DoStep, fmi3DoStep) against the

@@ -6,9 +6,10 @@ use crate::registry;
 use crate::sys::*;
 use std::ffi::{CString, c_char};
 
-use super::entry::{check_step, enter, guard, slice, slice_mut, text};
+use super::entry::{check_step, enter, guard};
 use super::instance::{Index, ModelInstance};
-use super::snapshots::Snapshots;
+use super::pointers::{slice, text};
+use super::snapshots::{FMI2_STATE_FUNCTIONS, Snapshots};
 use super::state::{Function, MachineState};
 use super::status::{DISCARD, ERROR, OK, WARNING};
 
@@ -221,14 +222,12 @@ pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
 /// FMI 2.0 pointers.
 pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     enter::<M>(c, Function::FmuState, |instance| {
-        if state.is_null() {
-            return Err("fmi2GetFMUstate: FMUstate is a null pointer".into());
-        }
         let snapshot = instance.snapshot();
-        let address = instance
-            .snapshots
-            .keep(unsafe { *state } as usize, snapshot);
-        unsafe { *state = address as fmi2FMUstate };
+        unsafe {
+            instance
+                .snapshots
+                .get_state(state, snapshot, &FMI2_STATE_FUNCTIONS)
+        }?;
         Ok(OK)
     })
 }
@@ -250,13 +249,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> 
 /// FMI 2.0 pointers.
 pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     enter::<M>(c, Function::FmuState, |instance| {
-        if state.is_null() || unsafe { *state }.is_null() {
-            return Ok(OK);
-        }
-        instance
-            .snapshots
-            .free(unsafe { *state } as usize, "fmi2FreeFMUstate")?;
-        unsafe { *state = std::ptr::null_mut() };
+        unsafe { instance.snapshots.free_state(state, &FMI2_STATE_FUNCTIONS) }?;
         Ok(OK)
     })
 }
@@ -269,13 +262,11 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     size: *mut usize,
 ) -> fmi2Status {
     enter::<M>(c, Function::FmuState, |instance| {
-        if size.is_null() {
-            return Err("fmi2SerializedFMUstateSize: size is a null pointer".into());
-        }
-        let bytes = instance
-            .snapshots
-            .serialize(state as usize, "fmi2SerializedFMUstateSize")?;
-        unsafe { *size = bytes.len() };
+        unsafe {
+            instance
+                .snapshots
+                .serialized_size(state, size, &FMI2_STATE_FUNCTIONS)
+        }?;
         Ok(OK)
     })
 }
@@ -289,18 +280,14 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     size: usize,
 ) -> fmi2Status {
     enter::<M>(c, Function::FmuState, |instance| {
-        let bytes = instance
-            .snapshots
-            .serialize(state as usize, "fmi2SerializeFMUstate")?;
-        if size < bytes.len() {
-            return Err(format!(
-                "fmi2SerializeFMUstate: expected a buffer of at least {} bytes but size was {size}",
-                bytes.len()
-            ));
-        }
-        let out =
-            unsafe { slice_mut(serialized_state as *mut u8, bytes.len(), "serializedState") }?;
-        out.copy_from_slice(&bytes);
+        unsafe {
+            instance.snapshots.serialize_into(
+                state,
+                serialized_state as *mut u8,
+                size,
+                &FMI2_STATE_FUNCTIONS,
+            )
+        }?;
         Ok(OK)
     })
 }
@@ -314,23 +301,19 @@ pub unsafe fn de_serialize_fmu_state<M: Model>(
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
     enter::<M>(c, Function::FmuState, |instance| {
-        if state.is_null() {
-            return Err("fmi2DeSerializeFMUstate: FMUstate is a null pointer".into());
-        }
-        let bytes = unsafe { slice(serialized_state as *const u8, size, "serializedState") }?;
-        let snapshot = Snapshots::<M, MachineState>::deserialize(
-            bytes,
-            "fmi2DeSerializeFMUstate",
-            &crate::description::guid::<M>(),
-            (
-                &crate::description::instantiation_token::<M>(),
-                "it is a state of this model's FMI 3.0 API: an FMI 3.0 state cannot be restored into an FMI 2.0 instance",
-            ),
-        )?;
-        let address = instance
-            .snapshots
-            .keep(unsafe { *state } as usize, snapshot);
-        unsafe { *state = address as fmi2FMUstate };
+        unsafe {
+            instance.snapshots.deserialize_state(
+                serialized_state as *const u8,
+                size,
+                state,
+                &FMI2_STATE_FUNCTIONS,
+                &crate::description::guid::<M>(),
+                (
+                    &crate::description::instantiation_token::<M>(),
+                    "it is a state of this model's FMI 3.0 API: an FMI 3.0 state cannot be restored into an FMI 2.0 instance",
+                ),
+            )
+        }?;
         Ok(OK)
     })
 }

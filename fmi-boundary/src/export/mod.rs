@@ -13,6 +13,7 @@ mod entry;
 mod functions;
 mod instance;
 mod macros;
+mod pointers;
 mod snapshots;
 mod state;
 mod status;
@@ -24,7 +25,8 @@ pub use functions::*;
 pub use instance::ModelInstance;
 #[allow(unused_imports)]
 pub(crate) use instance::*;
+pub(crate) use pointers::{slice, slice_mut, text};
 pub use snapshots::SNAPSHOT_FORMAT;
-pub(crate) use snapshots::{Snapshot, Snapshots};
+pub(crate) use snapshots::{FMI3_STATE_FUNCTIONS, Snapshot, Snapshots};
 pub use state::{Function, MachineState};
 pub use variables::*;

@@ -39,7 +39,9 @@ pub(crate) struct Snapshot<M: Model, S = MachineState> {
     pub(crate) terminate_requested: bool,
 }
 
+use super::pointers::{slice, slice_mut};
 use serde::de::DeserializeOwned;
+use std::ffi::c_void;
 
 /// The states of one instance, by address; all freed with the store.
 pub(crate) struct Snapshots<M: Model, S> {
@@ -127,6 +129,149 @@ impl<M: Model, S: Serialize + DeserializeOwned> Snapshots<M, S> {
             }
         }
         serde_json::from_slice(bytes).map_err(not_ours)
+    }
+}
+
+/// The names an API version gives its FMU-state functions and its state, for the
+/// store's messages.
+pub(crate) struct StateFunctions {
+    pub(crate) get: &'static str,
+    pub(crate) free: &'static str,
+    pub(crate) size: &'static str,
+    pub(crate) serialize: &'static str,
+    pub(crate) deserialize: &'static str,
+    /// what the standard calls the state: "FMUstate" (FMI 2.0), "FMUState" (FMI 3.0)
+    pub(crate) state: &'static str,
+}
+
+pub(crate) const FMI2_STATE_FUNCTIONS: StateFunctions = StateFunctions {
+    get: "fmi2GetFMUstate",
+    free: "fmi2FreeFMUstate",
+    size: "fmi2SerializedFMUstateSize",
+    serialize: "fmi2SerializeFMUstate",
+    deserialize: "fmi2DeSerializeFMUstate",
+    state: "FMUstate",
+};
+
+pub(crate) const FMI3_STATE_FUNCTIONS: StateFunctions = StateFunctions {
+    get: "fmi3GetFMUState",
+    free: "fmi3FreeFMUState",
+    size: "fmi3SerializedFMUStateSize",
+    serialize: "fmi3SerializeFMUState",
+    deserialize: "fmi3DeserializeFMUState",
+    state: "FMUState",
+};
+
+/// The FMU-state calls of both API versions over the store, each with its null-pointer
+/// and buffer checks (an FMU state is a `void*` in both; the functions' names come from
+/// `names`).
+impl<M: Model, S: Serialize + DeserializeOwned> Snapshots<M, S> {
+    /// fmi2GetFMUstate, fmi3GetFMUState: `snapshot` kept at `*state` (in place of the
+    /// state there when it is one of ours).
+    ///
+    /// # Safety
+    /// `state` is null or points to a state pointer.
+    pub(crate) unsafe fn get_state(
+        &mut self,
+        state: *mut *mut c_void,
+        snapshot: Snapshot<M, S>,
+        names: &StateFunctions,
+    ) -> Result<(), String> {
+        if state.is_null() {
+            return Err(format!("{}: {} is a null pointer", names.get, names.state));
+        }
+        let address = self.keep(unsafe { *state } as usize, snapshot);
+        unsafe { *state = address as *mut c_void };
+        Ok(())
+    }
+
+    /// fmi2FreeFMUstate, fmi3FreeFMUState: a null pointer, or a pointer to null, frees
+    /// nothing; `*state` is null afterwards.
+    ///
+    /// # Safety
+    /// `state` is null or points to a state pointer.
+    pub(crate) unsafe fn free_state(
+        &mut self,
+        state: *mut *mut c_void,
+        names: &StateFunctions,
+    ) -> Result<(), String> {
+        if state.is_null() || unsafe { *state }.is_null() {
+            return Ok(());
+        }
+        self.free(unsafe { *state } as usize, names.free)?;
+        unsafe { *state = std::ptr::null_mut() };
+        Ok(())
+    }
+
+    /// fmi2SerializedFMUstateSize, fmi3SerializedFMUStateSize.
+    ///
+    /// # Safety
+    /// `size` is null or points to a `size_t`.
+    pub(crate) unsafe fn serialized_size(
+        &self,
+        state: *mut c_void,
+        size: *mut usize,
+        names: &StateFunctions,
+    ) -> Result<(), String> {
+        if size.is_null() {
+            return Err(format!("{}: size is a null pointer", names.size));
+        }
+        let bytes = self.serialize(state as usize, names.size)?;
+        unsafe { *size = bytes.len() };
+        Ok(())
+    }
+
+    /// fmi2SerializeFMUstate, fmi3SerializeFMUState: into a buffer of `size` bytes,
+    /// refused when it is smaller than the state.
+    ///
+    /// # Safety
+    /// `buffer` is null or holds `size` bytes.
+    pub(crate) unsafe fn serialize_into(
+        &self,
+        state: *mut c_void,
+        buffer: *mut u8,
+        size: usize,
+        names: &StateFunctions,
+    ) -> Result<(), String> {
+        let bytes = self.serialize(state as usize, names.serialize)?;
+        if size < bytes.len() {
+            return Err(format!(
+                "{}: expected a buffer of at least {} bytes but size was {size}",
+                names.serialize,
+                bytes.len()
+            ));
+        }
+        let out = unsafe { slice_mut(buffer, bytes.len(), "serializedState") }?;
+        out.copy_from_slice(&bytes);
+        Ok(())
+    }
+
+    /// fmi2DeSerializeFMUstate, fmi3DeserializeFMUState: the `size` bytes at `buffer`
+    /// read back ([`Snapshots::deserialize`]) and kept at `*state`.
+    ///
+    /// # Safety
+    /// `buffer` is null or holds `size` bytes; `state` is null or points to a state
+    /// pointer.
+    pub(crate) unsafe fn deserialize_state(
+        &mut self,
+        buffer: *const u8,
+        size: usize,
+        state: *mut *mut c_void,
+        names: &StateFunctions,
+        identity: &str,
+        other: (&str, &str),
+    ) -> Result<(), String> {
+        if state.is_null() {
+            return Err(format!(
+                "{}: {} is a null pointer",
+                names.deserialize, names.state
+            ));
+        }
+        let bytes = unsafe { slice(buffer, size, "serializedState") }?;
+        let snapshot = Self::deserialize(bytes, names.deserialize, identity, other)?;
+        let address = self.keep(unsafe { *state } as usize, snapshot);
+        unsafe { *state = address as *mut c_void };
+        Ok(())
     }
 }
 

@@ -7,8 +7,9 @@ use crate::model::{
 use crate::sys::*;
 use std::ffi::CString;
 
-use super::entry::{enter, slice, slice_mut};
+use super::entry::enter;
 use super::instance::{Getter, Index, Slot};
+use super::pointers::{slice, slice_mut};
 use super::state::Function;
 use super::status::OK;
 

@@ -21,7 +21,7 @@
 //! fmi3Boolean is C's `bool`; it crosses this boundary as a byte (`u8`, nonzero true),
 //! so that a host passing another value cannot create an invalid Rust `bool`.
 
-use crate::export::{Snapshot, Snapshots, guard, slice, slice_mut, text};
+use crate::export::{FMI3_STATE_FUNCTIONS, Snapshot, Snapshots, guard, slice, slice_mut, text};
 use crate::model::{Access, Causality, Events, Fresh, Model, StepError, Variability, Variable};
 use crate::registry;
 use fmi_sys::fmi3::*;
@@ -1025,14 +1025,12 @@ pub unsafe fn get_fmu_state<M: Model>(
     state: *mut fmi3FMUState,
 ) -> fmi3Status {
     enter::<M>(instance, Function::FmuState, |instance| {
-        if state.is_null() {
-            return Err("fmi3GetFMUState: FMUState is a null pointer".into());
-        }
         let snapshot = instance.snapshot();
-        let address = instance
-            .snapshots
-            .keep(unsafe { *state } as usize, snapshot);
-        unsafe { *state = address as fmi3FMUState };
+        unsafe {
+            instance
+                .snapshots
+                .get_state(state, snapshot, &FMI3_STATE_FUNCTIONS)
+        }?;
         Ok(OK)
     })
 }
@@ -1057,13 +1055,7 @@ pub unsafe fn free_fmu_state<M: Model>(
     state: *mut fmi3FMUState,
 ) -> fmi3Status {
     enter::<M>(instance, Function::FmuState, |instance| {
-        if state.is_null() || unsafe { *state }.is_null() {
-            return Ok(OK);
-        }
-        instance
-            .snapshots
-            .free(unsafe { *state } as usize, "fmi3FreeFMUState")?;
-        unsafe { *state = std::ptr::null_mut() };
+        unsafe { instance.snapshots.free_state(state, &FMI3_STATE_FUNCTIONS) }?;
         Ok(OK)
     })
 }
@@ -1076,13 +1068,11 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
     size: *mut usize,
 ) -> fmi3Status {
     enter::<M>(instance, Function::FmuState, |instance| {
-        if size.is_null() {
-            return Err("fmi3SerializedFMUStateSize: size is a null pointer".into());
-        }
-        let bytes = instance
-            .snapshots
-            .serialize(state as usize, "fmi3SerializedFMUStateSize")?;
-        unsafe { *size = bytes.len() };
+        unsafe {
+            instance
+                .snapshots
+                .serialized_size(state, size, &FMI3_STATE_FUNCTIONS)
+        }?;
         Ok(OK)
     })
 }
@@ -1096,17 +1086,11 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     size: usize,
 ) -> fmi3Status {
     enter::<M>(instance, Function::FmuState, |instance| {
-        let bytes = instance
-            .snapshots
-            .serialize(state as usize, "fmi3SerializeFMUState")?;
-        if size < bytes.len() {
-            return Err(format!(
-                "fmi3SerializeFMUState: expected a buffer of at least {} bytes but size was {size}",
-                bytes.len()
-            ));
-        }
-        let out = unsafe { slice_mut(serialized_state, bytes.len(), "serializedState") }?;
-        out.copy_from_slice(&bytes);
+        unsafe {
+            instance
+                .snapshots
+                .serialize_into(state, serialized_state, size, &FMI3_STATE_FUNCTIONS)
+        }?;
         Ok(OK)
     })
 }
@@ -1120,23 +1104,19 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     state: *mut fmi3FMUState,
 ) -> fmi3Status {
     enter::<M>(instance, Function::FmuState, |instance| {
-        if state.is_null() {
-            return Err("fmi3DeserializeFMUState: FMUState is a null pointer".into());
-        }
-        let bytes = unsafe { slice(serialized_state, size, "serializedState") }?;
-        let snapshot = Snapshots::<M, MachineState>::deserialize(
-            bytes,
-            "fmi3DeserializeFMUState",
-            &crate::description::instantiation_token::<M>(),
-            (
-                &crate::description::guid::<M>(),
-                "it is a state of this model's FMI 2.0 API: an FMI 2.0 state cannot be restored into an FMI 3.0 instance",
-            ),
-        )?;
-        let address = instance
-            .snapshots
-            .keep(unsafe { *state } as usize, snapshot);
-        unsafe { *state = address as fmi3FMUState };
+        unsafe {
+            instance.snapshots.deserialize_state(
+                serialized_state,
+                size,
+                state,
+                &FMI3_STATE_FUNCTIONS,
+                &crate::description::instantiation_token::<M>(),
+                (
+                    &crate::description::guid::<M>(),
+                    "it is a state of this model's FMI 2.0 API: an FMI 2.0 state cannot be restored into an FMI 3.0 instance",
+                ),
+            )
+        }?;
         Ok(OK)
     })
 }
