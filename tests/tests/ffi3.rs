@@ -318,3 +318,47 @@ fn the_fmi3_api_gives_the_fmi2_series_of_the_same_binary() {
         c2.do_step(t, 0.05).unwrap();
     }
 }
+
+#[test]
+fn start_and_stop_times_follow_one_rule_in_both_api_versions() {
+    // fmi2SetupExperiment and fmi3EnterInitializationMode under the same rule: startTime
+    // finite; a defined stopTime finite and >= startTime (+inf refused: a run without an
+    // end has stopTimeDefined = false)
+    let cases: [(f64, Option<f64>, bool); 9] = [
+        (0.0, None, true),
+        (0.0, Some(10.0), true),
+        (2.0, Some(2.0), true),
+        (-1.0, Some(f64::MAX), true),
+        (0.0, Some(f64::INFINITY), false),
+        (0.0, Some(f64::NAN), false),
+        (1.0, Some(0.5), false),
+        (f64::NAN, None, false),
+        (f64::INFINITY, Some(f64::INFINITY), false),
+    ];
+    for (start, stop, accepted) in cases {
+        let (mut two, log2) = instantiate("FesController", "c");
+        let fmi2 = two.setup_experiment(start, stop);
+        let (mut three, log3) = instantiate3("FesController", "c");
+        three.setup_experiment(start, stop);
+        let fmi3 = three.enter_initialization_mode();
+        assert_eq!(fmi2.is_ok(), accepted, "FMI 2.0, {start} to {stop:?}");
+        assert_eq!(fmi3.is_ok(), accepted, "FMI 3.0, {start} to {stop:?}");
+        if !accepted {
+            // the same words, the function named
+            let (m2, m3) = (text(&log2), text(&log3));
+            let expected = if start.is_finite() {
+                "expected a finite stopTime >= startTime"
+            } else {
+                "startTime must be finite"
+            };
+            assert!(
+                m2.contains(&format!("fmi2SetupExperiment: {expected}")),
+                "{m2}"
+            );
+            assert!(
+                m3.contains(&format!("fmi3EnterInitializationMode: {expected}")),
+                "{m3}"
+            );
+        }
+    }
+}

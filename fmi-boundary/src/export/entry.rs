@@ -116,6 +116,33 @@ fn panicked<M: Model>(instance: &mut ModelInstance<M>, function: Function) -> fm
     failed(instance, &message)
 }
 
+/// The start and stop time an importer gives (fmi2SetupExperiment, and
+/// fmi3EnterInitializationMode: `function` names it), under one rule for both API
+/// versions: startTime finite; a defined stopTime finite and >= startTime (+inf is
+/// refused with the rest: a run without an end is asked for with stopTimeDefined =
+/// false). Returns the stop time in force, None when none was defined.
+pub(crate) fn check_experiment(
+    function: &str,
+    start_time: f64,
+    stop_time_defined: bool,
+    stop_time: f64,
+) -> Result<Option<f64>, String> {
+    if !start_time.is_finite() {
+        return Err(format!(
+            "{function}: startTime must be finite, got {start_time}"
+        ));
+    }
+    if !stop_time_defined {
+        return Ok(None);
+    }
+    if !(stop_time.is_finite() && stop_time >= start_time) {
+        return Err(format!(
+            "{function}: expected a finite stopTime >= startTime = {start_time} but got {stop_time} (without an end: stopTimeDefined = false)"
+        ));
+    }
+    Ok(Some(stop_time))
+}
+
 /// The arguments of a DoStep (`function` names it: fmi2DoStep, fmi3DoStep) against the
 /// instance's time and stop time: a step size > 0 and finite, a communication point at
 /// the end of the previous step and a step that ends by the stop time, both within 1e-9
@@ -148,4 +175,32 @@ pub(crate) fn check_step(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_rule_for_start_and_stop_times() {
+        assert_eq!(check_experiment("f", 0.0, false, f64::NAN), Ok(None));
+        assert_eq!(check_experiment("f", 0.0, true, 3.0), Ok(Some(3.0)));
+        assert_eq!(check_experiment("f", 3.0, true, 3.0), Ok(Some(3.0)));
+        for (start, stop) in [
+            (0.0, f64::INFINITY),
+            (0.0, f64::NEG_INFINITY),
+            (0.0, f64::NAN),
+            (1.0, 0.999),
+        ] {
+            let e = check_experiment("f", start, true, stop).unwrap_err();
+            assert!(
+                e.starts_with("f: expected a finite stopTime >= startTime"),
+                "{e}"
+            );
+        }
+        for start in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let e = check_experiment("f", start, false, 0.0).unwrap_err();
+            assert!(e.contains("startTime must be finite"), "{e}");
+        }
+    }
 }

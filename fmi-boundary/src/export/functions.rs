@@ -6,7 +6,7 @@ use crate::registry;
 use crate::sys::*;
 use std::ffi::{CString, c_char};
 
-use super::entry::{check_step, enter, guard};
+use super::entry::{check_experiment, check_step, enter, guard};
 use super::instance::{Index, ModelInstance};
 use super::pointers::{slice, text};
 use super::snapshots::{FMI2_STATE_FUNCTIONS, Snapshots};
@@ -152,19 +152,15 @@ pub unsafe fn setup_experiment<M: Model>(
     stop_time: fmi2Real,
 ) -> fmi2Status {
     enter::<M>(c, Function::SetupExperiment, |instance| {
-        if !start_time.is_finite() {
-            return Err(format!(
-                "fmi2SetupExperiment: startTime must be finite, got {start_time}"
-            ));
-        }
-        if stop_time_defined != 0 && !(stop_time.is_finite() && stop_time >= start_time) {
-            return Err(format!(
-                "fmi2SetupExperiment: expected stopTime >= startTime = {start_time} but got {stop_time}"
-            ));
-        }
+        let stop = check_experiment(
+            "fmi2SetupExperiment",
+            start_time,
+            stop_time_defined != 0,
+            stop_time,
+        )?;
         instance.start_time = start_time;
         instance.time = start_time;
-        instance.stop_time = (stop_time_defined != 0).then_some(stop_time);
+        instance.stop_time = stop;
         Ok(OK)
     })
 }

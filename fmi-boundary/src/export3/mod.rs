@@ -451,19 +451,12 @@ pub unsafe fn enter_initialization_mode<M: Model>(
     stop_time: f64,
 ) -> fmi3Status {
     enter::<M>(instance, Function::EnterInitializationMode, |instance| {
-        if !start_time.is_finite() {
-            return Err(format!(
-                "fmi3EnterInitializationMode: startTime must be finite, got {start_time}"
-            ));
-        }
-        let stop = (stop_time_defined != 0).then_some(stop_time);
-        if let Some(stop) = stop {
-            if !(stop >= start_time) {
-                return Err(format!(
-                    "fmi3EnterInitializationMode: stopTime = {stop} must be >= startTime = {start_time}"
-                ));
-            }
-        }
+        let stop = crate::export::check_experiment(
+            "fmi3EnterInitializationMode",
+            start_time,
+            stop_time_defined != 0,
+            stop_time,
+        )?;
         instance.start_time = start_time;
         instance.stop_time = stop;
         instance.time = start_time;
