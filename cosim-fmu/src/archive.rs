@@ -88,12 +88,54 @@ pub struct LoadedFmu {
     pub binary: String,
     /// every platform the archive has a binary for, sorted
     pub platforms: Vec<String>,
-    /// FMI 3.0: the structural parameters an instance is given in Configuration Mode
-    /// (name, value as text), already applied to `description`; empty when the
-    /// structural parameters keep their start values
-    pub configuration: Vec<(String, String)>,
+    /// FMI 3.0: the structural parameters an instance is given in Configuration Mode,
+    /// each parsed once when the copy was made and already applied to `description`;
+    /// empty when the structural parameters keep their start values
+    pub configuration: Vec<StructuralValue>,
     /// the modelDescription.xml as read, for configured copies
     description_text: Arc<str>,
+}
+
+/// A structural parameter of a configured copy ([`LoadedFmu::configured`]): which
+/// variable, its value parsed once in the parameter's type, and the text it was given.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StructuralValue {
+    pub name: String,
+    /// the variable's index in the description
+    pub variable: usize,
+    pub value: ConfiguredValue,
+    /// as given, trimmed (what the configured description was read with)
+    pub text: String,
+}
+
+/// A structural parameter's value in its FMI 3.0 type's kind.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ConfiguredValue {
+    /// any of the integer types (a UInt64 up to 2^64 - 1)
+    Integer(i128),
+    Real(f64),
+    Boolean(bool),
+    String(String),
+}
+
+/// `text` as a value of FMI 3.0 type `kind`, None when it is not one.
+fn structural_value(kind: Fmi3Type, text: &str) -> Option<ConfiguredValue> {
+    let text = text.trim();
+    Some(match kind.integer_range() {
+        Some((min, _)) if min == 0.0 => ConfiguredValue::Integer(text.parse::<u64>().ok()?.into()),
+        Some(_) => ConfiguredValue::Integer(text.parse::<i64>().ok()?.into()),
+        None => match kind {
+            Fmi3Type::Float32 | Fmi3Type::Float64 => {
+                ConfiguredValue::Real(text.parse::<f64>().ok().filter(|x| x.is_finite())?)
+            }
+            Fmi3Type::Boolean => ConfiguredValue::Boolean(match text {
+                "true" | "1" => true,
+                "false" | "0" => false,
+                _ => return None,
+            }),
+            _ => ConfiguredValue::String(text.to_string()),
+        },
+    })
 }
 
 impl LoadedFmu {
@@ -154,27 +196,25 @@ impl LoadedFmu {
                 )));
             }
             let kind = layout.places[i].kind;
-            let fits = match kind.integer_range() {
-                Some((min, _)) if min == 0.0 => text.trim().parse::<u64>().is_ok(),
-                Some(_) => text.trim().parse::<i64>().is_ok(),
-                None => match kind {
-                    Fmi3Type::Float32 | Fmi3Type::Float64 => {
-                        text.trim().parse::<f64>().is_ok_and(f64::is_finite)
-                    }
-                    Fmi3Type::Boolean => matches!(text.trim(), "true" | "false" | "1" | "0"),
-                    _ => true,
-                },
-            };
-            if !fits {
+            let Some(value) = structural_value(kind, text) else {
                 return Err(bad(format!(
                     "structural parameter {name} = {text}: expected a {} value",
                     kind.name()
                 )));
-            }
-            all.retain(|(n, _)| n != name);
-            all.push((name.clone(), text.trim().to_string()));
+            };
+            all.retain(|p| &p.name != name);
+            all.push(StructuralValue {
+                name: name.clone(),
+                variable: i,
+                value,
+                text: text.trim().to_string(),
+            });
         }
-        let description = description::fmi3::parse_configured(&self.description_text, &all)
+        let texts: Vec<(String, String)> = all
+            .iter()
+            .map(|p| (p.name.clone(), p.text.clone()))
+            .collect();
+        let description = description::fmi3::parse_configured(&self.description_text, &texts)
             .map_err(|e| bad(format!("configuring {}: {e}", self.description.model_name)))?;
         Ok(LoadedFmu {
             path: self.path.clone(),

@@ -8,7 +8,7 @@ use cosim_algorithm::{
 };
 use cosim_base::error::Error;
 use cosim_fmu::archive::FmuLibrary;
-use cosim_fmu::archive::{self, LoadedFmu};
+use cosim_fmu::archive::{self, ConfiguredValue, LoadedFmu};
 use cosim_fmu::description::{Causality, ModelDescription};
 use cosim_fmu::description::{Fmi3Place, Fmi3Type};
 use cosim_system::system::System;
@@ -252,15 +252,20 @@ impl FmuSlave {
         instance
             .enter_configuration_mode()
             .map_err(|e| refused("fmi3EnterConfigurationMode", e))?;
-        for (parameter, text) in &fmu.configuration {
-            let i = fmu
-                .description
-                .variables
-                .iter()
-                .position(|v| &v.name == parameter)
-                .expect("a configured copy has its structural parameters");
-            let value = cosim_system::value::parse_value(&fmu.description.variables[i], text)?;
-            self.set_value(i, &value)?;
+        for parameter in &fmu.configuration {
+            // the value as the copy parsed it, in the system's kinds (no text read again)
+            let value = match &parameter.value {
+                ConfiguredValue::Integer(x) => Value::Integer(i64::try_from(*x).map_err(|_| {
+                    Error::Input(format!(
+                        "{name}: structural parameter {} = {x} is beyond what a system value holds (2^63 - 1)",
+                        parameter.name
+                    ))
+                })?),
+                ConfiguredValue::Real(x) => Value::Real(*x),
+                ConfiguredValue::Boolean(b) => Value::Boolean(*b),
+                ConfiguredValue::String(text) => Value::String(text.clone()),
+            };
+            self.set_value(parameter.variable, &value)?;
         }
         let Instance::V3(instance) = &mut self.instance else {
             unreachable!()
