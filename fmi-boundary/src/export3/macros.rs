@@ -137,90 +137,11 @@ macro_rules! export_fmu3 {
             pub unsafe extern "C" fn fmi3ExitConfigurationMode(i: fmi3Instance) -> fmi3Status {
                 unsafe { e::exit_configuration_mode::<M>(i) }
             }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3EnterEventMode(i: fmi3Instance) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3EnterEventMode", e::NO_EVENT_MODE) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetFloat64(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                values: *mut f64,
-                n: usize,
-            ) -> fmi3Status {
-                unsafe { e::get_values::<M, f64>(i, "fmi3GetFloat64", vr, nvr, values, n) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetFloat64(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                values: *const f64,
-                n: usize,
-            ) -> fmi3Status {
-                unsafe { e::set_values::<M, f64>(i, "fmi3SetFloat64", vr, nvr, values, n) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetInt32(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                values: *mut i32,
-                n: usize,
-            ) -> fmi3Status {
-                unsafe { e::get_values::<M, i32>(i, "fmi3GetInt32", vr, nvr, values, n) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetInt32(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                values: *const i32,
-                n: usize,
-            ) -> fmi3Status {
-                unsafe { e::set_values::<M, i32>(i, "fmi3SetInt32", vr, nvr, values, n) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetUInt64(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                values: *mut u64,
-                n: usize,
-            ) -> fmi3Status {
-                unsafe { e::get_values::<M, u64>(i, "fmi3GetUInt64", vr, nvr, values, n) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetUInt64(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                values: *const u64,
-                n: usize,
-            ) -> fmi3Status {
-                unsafe { e::set_values::<M, u64>(i, "fmi3SetUInt64", vr, nvr, values, n) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetBoolean(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                values: *mut Boolean,
-                n: usize,
-            ) -> fmi3Status {
-                unsafe { e::get_values::<M, Boolean>(i, "fmi3GetBoolean", vr, nvr, values, n) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetBoolean(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                values: *const Boolean,
-                n: usize,
-            ) -> fmi3Status {
-                unsafe { e::set_values::<M, Boolean>(i, "fmi3SetBoolean", vr, nvr, values, n) }
-            }
+            $crate::fmi3_not_provided!(fmi3EnterEventMode() => e::NO_EVENT_MODE);
+            $crate::fmi3_values!(fmi3GetFloat64, fmi3SetFloat64, f64);
+            $crate::fmi3_values!(fmi3GetInt32, fmi3SetInt32, i32);
+            $crate::fmi3_values!(fmi3GetUInt64, fmi3SetUInt64, u64);
+            $crate::fmi3_values!(fmi3GetBoolean, fmi3SetBoolean, Boolean);
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetString(
                 i: fmi3Instance,
@@ -241,154 +162,20 @@ macro_rules! export_fmu3 {
             ) -> fmi3Status {
                 unsafe { e::set_string::<M>(i, vr, nvr, values, n) }
             }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetFloat32(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *mut f32,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe {
-                    e::no_variables_of_type::<M>(i, "fmi3GetFloat32", "Float32", vr, nvr, true)
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetFloat32(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *const f32,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe {
-                    e::no_variables_of_type::<M>(i, "fmi3SetFloat32", "Float32", vr, nvr, false)
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetInt8(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *mut i8,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe { e::no_variables_of_type::<M>(i, "fmi3GetInt8", "Int8", vr, nvr, true) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetInt8(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *const i8,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe { e::no_variables_of_type::<M>(i, "fmi3SetInt8", "Int8", vr, nvr, false) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetUInt8(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *mut u8,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe { e::no_variables_of_type::<M>(i, "fmi3GetUInt8", "UInt8", vr, nvr, true) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetUInt8(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *const u8,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe { e::no_variables_of_type::<M>(i, "fmi3SetUInt8", "UInt8", vr, nvr, false) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetInt16(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *mut i16,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe { e::no_variables_of_type::<M>(i, "fmi3GetInt16", "Int16", vr, nvr, true) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetInt16(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *const i16,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe { e::no_variables_of_type::<M>(i, "fmi3SetInt16", "Int16", vr, nvr, false) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetUInt16(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *mut u16,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe { e::no_variables_of_type::<M>(i, "fmi3GetUInt16", "UInt16", vr, nvr, true) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetUInt16(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *const u16,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe {
-                    e::no_variables_of_type::<M>(i, "fmi3SetUInt16", "UInt16", vr, nvr, false)
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetUInt32(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *mut u32,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe { e::no_variables_of_type::<M>(i, "fmi3GetUInt32", "UInt32", vr, nvr, true) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetUInt32(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *const u32,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe {
-                    e::no_variables_of_type::<M>(i, "fmi3SetUInt32", "UInt32", vr, nvr, false)
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetInt64(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *mut i64,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe { e::no_variables_of_type::<M>(i, "fmi3GetInt64", "Int64", vr, nvr, true) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetInt64(
-                i: fmi3Instance,
-                vr: *const fmi3ValueReference,
-                nvr: usize,
-                _values: *const i64,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe { e::no_variables_of_type::<M>(i, "fmi3SetInt64", "Int64", vr, nvr, false) }
-            }
+            $crate::fmi3_absent_type!(fmi3GetFloat32, *mut f32, "Float32", true);
+            $crate::fmi3_absent_type!(fmi3SetFloat32, *const f32, "Float32", false);
+            $crate::fmi3_absent_type!(fmi3GetInt8, *mut i8, "Int8", true);
+            $crate::fmi3_absent_type!(fmi3SetInt8, *const i8, "Int8", false);
+            $crate::fmi3_absent_type!(fmi3GetUInt8, *mut u8, "UInt8", true);
+            $crate::fmi3_absent_type!(fmi3SetUInt8, *const u8, "UInt8", false);
+            $crate::fmi3_absent_type!(fmi3GetInt16, *mut i16, "Int16", true);
+            $crate::fmi3_absent_type!(fmi3SetInt16, *const i16, "Int16", false);
+            $crate::fmi3_absent_type!(fmi3GetUInt16, *mut u16, "UInt16", true);
+            $crate::fmi3_absent_type!(fmi3SetUInt16, *const u16, "UInt16", false);
+            $crate::fmi3_absent_type!(fmi3GetUInt32, *mut u32, "UInt32", true);
+            $crate::fmi3_absent_type!(fmi3SetUInt32, *const u32, "UInt32", false);
+            $crate::fmi3_absent_type!(fmi3GetInt64, *mut i64, "Int64", true);
+            $crate::fmi3_absent_type!(fmi3SetInt64, *const i64, "Int64", false);
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetBinary(
                 i: fmi3Instance,
@@ -431,38 +218,8 @@ macro_rules! export_fmu3 {
             ) -> fmi3Status {
                 unsafe { e::no_variables_of_type::<M>(i, "fmi3SetClock", "Clock", vr, nvr, false) }
             }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
-                i: fmi3Instance,
-                _vr: fmi3ValueReference,
-                _n: *mut usize,
-            ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3GetNumberOfVariableDependencies",
-                        "the dependencies are in the modelDescription's ModelStructure",
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetVariableDependencies(
-                i: fmi3Instance,
-                _dependent: fmi3ValueReference,
-                _a: *mut usize,
-                _b: *mut fmi3ValueReference,
-                _c: *mut usize,
-                _d: *mut fmi3DependencyKind,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3GetVariableDependencies",
-                        "the dependencies are in the modelDescription's ModelStructure",
-                    )
-                }
-            }
+            $crate::fmi3_not_provided!(fmi3GetNumberOfVariableDependencies(_vr: fmi3ValueReference, _n: *mut usize) => "the dependencies are in the modelDescription's ModelStructure");
+            $crate::fmi3_not_provided!(fmi3GetVariableDependencies(_dependent: fmi3ValueReference, _a: *mut usize, _b: *mut fmi3ValueReference, _c: *mut usize, _d: *mut fmi3DependencyKind, _n: usize) => "the dependencies are in the modelDescription's ModelStructure");
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3GetFMUState(
                 i: fmi3Instance,
@@ -510,258 +267,30 @@ macro_rules! export_fmu3 {
             ) -> fmi3Status {
                 unsafe { e::deserialize_fmu_state::<M>(i, bytes, size, s) }
             }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
-                i: fmi3Instance,
-                _u: *const fmi3ValueReference,
-                _nu: usize,
-                _k: *const fmi3ValueReference,
-                _nk: usize,
-                _seed: *const f64,
-                _ns: usize,
-                _s: *mut f64,
-                _nsens: usize,
-            ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3GetDirectionalDerivative",
-                        "providesDirectionalDerivatives=\"false\"",
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetAdjointDerivative(
-                i: fmi3Instance,
-                _u: *const fmi3ValueReference,
-                _nu: usize,
-                _k: *const fmi3ValueReference,
-                _nk: usize,
-                _seed: *const f64,
-                _ns: usize,
-                _s: *mut f64,
-                _nsens: usize,
-            ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3GetAdjointDerivative",
-                        "providesAdjointDerivatives=\"false\"",
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetIntervalDecimal(
-                i: fmi3Instance,
-                _vr: *const fmi3ValueReference,
-                _n: usize,
-                _a: *mut f64,
-                _q: *mut fmi3IntervalQualifier,
-            ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3GetIntervalDecimal", e::NO_CLOCKS) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetIntervalFraction(
-                i: fmi3Instance,
-                _vr: *const fmi3ValueReference,
-                _n: usize,
-                _a: *mut u64,
-                _b: *mut u64,
-                _q: *mut fmi3IntervalQualifier,
-            ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3GetIntervalFraction", e::NO_CLOCKS) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetShiftDecimal(
-                i: fmi3Instance,
-                _vr: *const fmi3ValueReference,
-                _n: usize,
-                _a: *mut f64,
-            ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3GetShiftDecimal", e::NO_CLOCKS) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetShiftFraction(
-                i: fmi3Instance,
-                _vr: *const fmi3ValueReference,
-                _n: usize,
-                _a: *mut u64,
-                _b: *mut u64,
-            ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3GetShiftFraction", e::NO_CLOCKS) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetIntervalDecimal(
-                i: fmi3Instance,
-                _vr: *const fmi3ValueReference,
-                _n: usize,
-                _a: *const f64,
-            ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3SetIntervalDecimal", e::NO_CLOCKS) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetIntervalFraction(
-                i: fmi3Instance,
-                _vr: *const fmi3ValueReference,
-                _n: usize,
-                _a: *const u64,
-                _b: *const u64,
-            ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3SetIntervalFraction", e::NO_CLOCKS) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetShiftDecimal(
-                i: fmi3Instance,
-                _vr: *const fmi3ValueReference,
-                _n: usize,
-                _a: *const f64,
-            ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3SetShiftDecimal", e::NO_CLOCKS) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetShiftFraction(
-                i: fmi3Instance,
-                _vr: *const fmi3ValueReference,
-                _n: usize,
-                _a: *const u64,
-                _b: *const u64,
-            ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3SetShiftFraction", e::NO_CLOCKS) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(i: fmi3Instance) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3EvaluateDiscreteStates",
-                        "providesEvaluateDiscreteStates=\"false\"",
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
-                i: fmi3Instance,
-                _a: *mut Boolean,
-                _b: *mut Boolean,
-                _c: *mut Boolean,
-                _d: *mut Boolean,
-                _e: *mut Boolean,
-                _f: *mut f64,
-            ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3UpdateDiscreteStates", e::NO_EVENT_MODE) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(i: fmi3Instance) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(i, "fmi3EnterContinuousTimeMode", e::NO_MODEL_EXCHANGE)
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
-                i: fmi3Instance,
-                _a: Boolean,
-                _b: *mut Boolean,
-                _c: *mut Boolean,
-            ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(i, "fmi3CompletedIntegratorStep", e::NO_MODEL_EXCHANGE)
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetTime(i: fmi3Instance, _t: f64) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3SetTime", e::NO_MODEL_EXCHANGE) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3SetContinuousStates(
-                i: fmi3Instance,
-                _x: *const f64,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3SetContinuousStates", e::NO_MODEL_EXCHANGE) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(
-                i: fmi3Instance,
-                _x: *mut f64,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3GetContinuousStateDerivatives",
-                        e::NO_MODEL_EXCHANGE,
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetEventIndicators(
-                i: fmi3Instance,
-                _x: *mut f64,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3GetEventIndicators", e::NO_MODEL_EXCHANGE) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetContinuousStates(
-                i: fmi3Instance,
-                _x: *mut f64,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3GetContinuousStates", e::NO_MODEL_EXCHANGE) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(
-                i: fmi3Instance,
-                _x: *mut f64,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3GetNominalsOfContinuousStates",
-                        e::NO_MODEL_EXCHANGE,
-                    )
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(
-                i: fmi3Instance,
-                _n: *mut usize,
-            ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(i, "fmi3GetNumberOfEventIndicators", e::NO_MODEL_EXCHANGE)
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
-                i: fmi3Instance,
-                _n: *mut usize,
-            ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(i, "fmi3GetNumberOfContinuousStates", e::NO_MODEL_EXCHANGE)
-                }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3EnterStepMode(i: fmi3Instance) -> fmi3Status {
-                unsafe { e::not_provided::<M>(i, "fmi3EnterStepMode", e::NO_EVENT_MODE) }
-            }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3GetOutputDerivatives(
-                i: fmi3Instance,
-                _vr: *const fmi3ValueReference,
-                _nvr: usize,
-                _orders: *const i32,
-                _values: *mut f64,
-                _n: usize,
-            ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3GetOutputDerivatives",
-                        "maxOutputDerivativeOrder=\"0\"",
-                    )
-                }
-            }
+            $crate::fmi3_not_provided!(fmi3GetDirectionalDerivative(_u: *const fmi3ValueReference, _nu: usize, _k: *const fmi3ValueReference, _nk: usize, _seed: *const f64, _ns: usize, _s: *mut f64, _nsens: usize) => "providesDirectionalDerivatives=\"false\"");
+            $crate::fmi3_not_provided!(fmi3GetAdjointDerivative(_u: *const fmi3ValueReference, _nu: usize, _k: *const fmi3ValueReference, _nk: usize, _seed: *const f64, _ns: usize, _s: *mut f64, _nsens: usize) => "providesAdjointDerivatives=\"false\"");
+            $crate::fmi3_not_provided!(fmi3GetIntervalDecimal(_vr: *const fmi3ValueReference, _n: usize, _a: *mut f64, _q: *mut fmi3IntervalQualifier) => e::NO_CLOCKS);
+            $crate::fmi3_not_provided!(fmi3GetIntervalFraction(_vr: *const fmi3ValueReference, _n: usize, _a: *mut u64, _b: *mut u64, _q: *mut fmi3IntervalQualifier) => e::NO_CLOCKS);
+            $crate::fmi3_not_provided!(fmi3GetShiftDecimal(_vr: *const fmi3ValueReference, _n: usize, _a: *mut f64) => e::NO_CLOCKS);
+            $crate::fmi3_not_provided!(fmi3GetShiftFraction(_vr: *const fmi3ValueReference, _n: usize, _a: *mut u64, _b: *mut u64) => e::NO_CLOCKS);
+            $crate::fmi3_not_provided!(fmi3SetIntervalDecimal(_vr: *const fmi3ValueReference, _n: usize, _a: *const f64) => e::NO_CLOCKS);
+            $crate::fmi3_not_provided!(fmi3SetIntervalFraction(_vr: *const fmi3ValueReference, _n: usize, _a: *const u64, _b: *const u64) => e::NO_CLOCKS);
+            $crate::fmi3_not_provided!(fmi3SetShiftDecimal(_vr: *const fmi3ValueReference, _n: usize, _a: *const f64) => e::NO_CLOCKS);
+            $crate::fmi3_not_provided!(fmi3SetShiftFraction(_vr: *const fmi3ValueReference, _n: usize, _a: *const u64, _b: *const u64) => e::NO_CLOCKS);
+            $crate::fmi3_not_provided!(fmi3EvaluateDiscreteStates() => "providesEvaluateDiscreteStates=\"false\"");
+            $crate::fmi3_not_provided!(fmi3UpdateDiscreteStates(_a: *mut Boolean, _b: *mut Boolean, _c: *mut Boolean, _d: *mut Boolean, _e: *mut Boolean, _f: *mut f64) => e::NO_EVENT_MODE);
+            $crate::fmi3_not_provided!(fmi3EnterContinuousTimeMode() => e::NO_MODEL_EXCHANGE);
+            $crate::fmi3_not_provided!(fmi3CompletedIntegratorStep(_a: Boolean, _b: *mut Boolean, _c: *mut Boolean) => e::NO_MODEL_EXCHANGE);
+            $crate::fmi3_not_provided!(fmi3SetTime(_t: f64) => e::NO_MODEL_EXCHANGE);
+            $crate::fmi3_not_provided!(fmi3SetContinuousStates(_x: *const f64, _n: usize) => e::NO_MODEL_EXCHANGE);
+            $crate::fmi3_not_provided!(fmi3GetContinuousStateDerivatives(_x: *mut f64, _n: usize) => e::NO_MODEL_EXCHANGE);
+            $crate::fmi3_not_provided!(fmi3GetEventIndicators(_x: *mut f64, _n: usize) => e::NO_MODEL_EXCHANGE);
+            $crate::fmi3_not_provided!(fmi3GetContinuousStates(_x: *mut f64, _n: usize) => e::NO_MODEL_EXCHANGE);
+            $crate::fmi3_not_provided!(fmi3GetNominalsOfContinuousStates(_x: *mut f64, _n: usize) => e::NO_MODEL_EXCHANGE);
+            $crate::fmi3_not_provided!(fmi3GetNumberOfEventIndicators(_n: *mut usize) => e::NO_MODEL_EXCHANGE);
+            $crate::fmi3_not_provided!(fmi3GetNumberOfContinuousStates(_n: *mut usize) => e::NO_MODEL_EXCHANGE);
+            $crate::fmi3_not_provided!(fmi3EnterStepMode() => e::NO_EVENT_MODE);
+            $crate::fmi3_not_provided!(fmi3GetOutputDerivatives(_vr: *const fmi3ValueReference, _nvr: usize, _orders: *const i32, _values: *mut f64, _n: usize) => "maxOutputDerivativeOrder=\"0\"");
             #[unsafe(no_mangle)]
             pub unsafe extern "C" fn fmi3DoStep(
                 i: fmi3Instance,
@@ -786,20 +315,70 @@ macro_rules! export_fmu3 {
                     )
                 }
             }
-            #[unsafe(no_mangle)]
-            pub unsafe extern "C" fn fmi3ActivateModelPartition(
-                i: fmi3Instance,
-                _clock: fmi3ValueReference,
-                _t: f64,
-            ) -> fmi3Status {
-                unsafe {
-                    e::not_provided::<M>(
-                        i,
-                        "fmi3ActivateModelPartition",
-                        "the FMU has no ScheduledExecution interface",
-                    )
-                }
-            }
+            $crate::fmi3_not_provided!(fmi3ActivateModelPartition(_clock: fmi3ValueReference, _t: f64) => "the FMU has no ScheduledExecution interface");
+        }
+    };
+}
+
+/// One fmi3* function that this FMU does not provide (`$name`, its arguments after the
+/// instance): it refuses with fmi3Error and says why (`$why`). Used inside
+/// [`export_fmu3!`], where `e` is this crate's `export3` and `M` the model.
+#[doc(hidden)]
+#[macro_export]
+macro_rules! fmi3_not_provided {
+    ($name:ident($($arg:ident: $ty:ty),* $(,)?) => $why:expr) => {
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn $name(i: fmi3Instance, $($arg: $ty),*) -> fmi3Status {
+            unsafe { e::not_provided::<M>(i, stringify!($name), $why) }
+        }
+    };
+}
+
+/// A getter or setter (`$get` true for a getter) of an FMI 3.0 type no variable of
+/// these FMUs has (`$values` the C type of its values array): any value reference is
+/// refused by name. Used inside [`export_fmu3!`].
+#[doc(hidden)]
+#[macro_export]
+macro_rules! fmi3_absent_type {
+    ($name:ident, $values:ty, $type_name:literal, $get:literal) => {
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn $name(
+            i: fmi3Instance,
+            vr: *const fmi3ValueReference,
+            nvr: usize,
+            _values: $values,
+            _n: usize,
+        ) -> fmi3Status {
+            unsafe { e::no_variables_of_type::<M>(i, stringify!($name), $type_name, vr, nvr, $get) }
+        }
+    };
+}
+
+/// The getter and setter of one FMI 3.0 type these FMUs have (`$t` its Rust type).
+/// Used inside [`export_fmu3!`].
+#[doc(hidden)]
+#[macro_export]
+macro_rules! fmi3_values {
+    ($get:ident, $set:ident, $t:ty) => {
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn $get(
+            i: fmi3Instance,
+            vr: *const fmi3ValueReference,
+            nvr: usize,
+            values: *mut $t,
+            n: usize,
+        ) -> fmi3Status {
+            unsafe { e::get_values::<M, $t>(i, stringify!($get), vr, nvr, values, n) }
+        }
+        #[unsafe(no_mangle)]
+        pub unsafe extern "C" fn $set(
+            i: fmi3Instance,
+            vr: *const fmi3ValueReference,
+            nvr: usize,
+            values: *const $t,
+            n: usize,
+        ) -> fmi3Status {
+            unsafe { e::set_values::<M, $t>(i, stringify!($set), vr, nvr, values, n) }
         }
     };
 }
