@@ -178,13 +178,9 @@ pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Statu
 /// FMI 2.0 pointers.
 pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
     enter::<M>(c, Function::ExitInitializationMode, |instance| {
-        let (start, stop) = (instance.start_time, instance.stop_time);
         instance
-            .model
-            .change(|m| m.exit_initialization(start, stop))
-            .map_err(|e| format!("fmi2ExitInitializationMode: {e}"))?;
-        instance.time = instance.start_time;
-        instance.state = MachineState::StepComplete;
+            .run()
+            .exit_initialization("fmi2ExitInitializationMode", MachineState::StepComplete)?;
         Ok(OK)
     })
 }
@@ -193,8 +189,7 @@ pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status
 /// FMI 2.0 pointers.
 pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
     enter::<M>(c, Function::Terminate, |instance| {
-        instance.model.change(|m| m.release());
-        instance.state = MachineState::Terminated;
+        instance.run().terminate(MachineState::Terminated);
         Ok(OK)
     })
 }
@@ -203,13 +198,7 @@ pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
 /// FMI 2.0 pointers.
 pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
     enter::<M>(c, Function::Reset, |instance| {
-        instance.model.change(|m| m.release());
-        instance.model = Fresh::new(M::default());
-        instance.state = MachineState::Instantiated;
-        instance.start_time = 0.0;
-        instance.stop_time = None;
-        instance.time = 0.0;
-        instance.terminate_requested = false;
+        instance.run().reset(MachineState::Instantiated);
         Ok(OK)
     })
 }

@@ -7,7 +7,8 @@ use crate::model::{
 use crate::sys::*;
 use std::ffi::CString;
 
-use super::snapshots::{SNAPSHOT_FORMAT, Snapshot, Snapshots};
+use super::lifecycle::Run;
+use super::snapshots::{Snapshot, Snapshots};
 use super::state::MachineState;
 use super::status::{ERROR, OK};
 
@@ -280,27 +281,23 @@ impl<M: Model> ModelInstance<M> {
         }
     }
 
-    pub(crate) fn snapshot(&self) -> Snapshot<M> {
-        Snapshot {
-            format_version: SNAPSHOT_FORMAT,
-            guid: crate::description::guid::<M>(),
-            model: self.model.state().clone(),
-            time: self.time,
-            start_time: self.start_time,
-            stop_time: self.stop_time,
-            machine_state: self.state,
-            terminate_requested: self.terminate_requested,
+    /// The fields both API versions use alike, lent for one call.
+    pub(crate) fn run(&mut self) -> Run<'_, M, MachineState> {
+        Run {
+            model: &mut self.model,
+            state: &mut self.state,
+            start_time: &mut self.start_time,
+            stop_time: &mut self.stop_time,
+            time: &mut self.time,
+            terminate_requested: &mut self.terminate_requested,
         }
     }
 
+    pub(crate) fn snapshot(&mut self) -> Snapshot<M> {
+        self.run().snapshot(crate::description::guid::<M>())
+    }
+
     pub(crate) fn restore(&mut self, snapshot: &Snapshot<M>) {
-        let mut model = snapshot.model.clone();
-        model.state_restored();
-        self.model = Fresh::new(model);
-        self.time = snapshot.time;
-        self.start_time = snapshot.start_time;
-        self.stop_time = snapshot.stop_time;
-        self.state = snapshot.machine_state;
-        self.terminate_requested = snapshot.terminate_requested;
+        self.run().restore(snapshot)
     }
 }

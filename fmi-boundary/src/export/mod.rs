@@ -12,6 +12,7 @@
 mod entry;
 mod functions;
 mod instance;
+mod lifecycle;
 mod macros;
 mod pointers;
 mod snapshots;
@@ -25,6 +26,7 @@ pub use functions::*;
 pub use instance::ModelInstance;
 #[allow(unused_imports)]
 pub(crate) use instance::*;
+pub(crate) use lifecycle::Run;
 pub(crate) use pointers::{slice, slice_mut, text};
 pub use snapshots::SNAPSHOT_FORMAT;
 pub(crate) use snapshots::{FMI3_STATE_FUNCTIONS, Snapshot, Snapshots};

@@ -21,7 +21,9 @@
 //! fmi3Boolean is C's `bool`; it crosses this boundary as a byte (`u8`, nonzero true),
 //! so that a host passing another value cannot create an invalid Rust `bool`.
 
-use crate::export::{FMI3_STATE_FUNCTIONS, Snapshot, Snapshots, guard, slice, slice_mut, text};
+use crate::export::{
+    FMI3_STATE_FUNCTIONS, Run, Snapshot, Snapshots, guard, slice, slice_mut, text,
+};
 use crate::model::{Access, Causality, Events, Fresh, Model, StepError, Variability, Variable};
 use crate::registry;
 use fmi_sys::fmi3::*;
@@ -225,28 +227,25 @@ impl<M: Model> ModelInstance<M> {
         }
     }
 
-    fn snapshot(&self) -> Snapshot<M, MachineState> {
-        Snapshot {
-            format_version: crate::export::SNAPSHOT_FORMAT,
-            guid: crate::description::instantiation_token::<M>(),
-            model: self.model.state().clone(),
-            time: self.time,
-            start_time: self.start_time,
-            stop_time: self.stop_time,
-            machine_state: self.state,
-            terminate_requested: self.terminate_requested,
+    /// The fields both API versions use alike, lent for one call.
+    fn run(&mut self) -> Run<'_, M, MachineState> {
+        Run {
+            model: &mut self.model,
+            state: &mut self.state,
+            start_time: &mut self.start_time,
+            stop_time: &mut self.stop_time,
+            time: &mut self.time,
+            terminate_requested: &mut self.terminate_requested,
         }
     }
 
+    fn snapshot(&mut self) -> Snapshot<M, MachineState> {
+        self.run()
+            .snapshot(crate::description::instantiation_token::<M>())
+    }
+
     fn restore(&mut self, snapshot: &Snapshot<M, MachineState>) {
-        let mut model = snapshot.model.clone();
-        model.state_restored();
-        self.model = Fresh::new(model);
-        self.time = snapshot.time;
-        self.start_time = snapshot.start_time;
-        self.stop_time = snapshot.stop_time;
-        self.state = snapshot.machine_state;
-        self.terminate_requested = snapshot.terminate_requested;
+        self.run().restore(snapshot)
     }
 }
 
@@ -469,13 +468,9 @@ pub unsafe fn enter_initialization_mode<M: Model>(
 /// FMI 3.0 pointers.
 pub unsafe fn exit_initialization_mode<M: Model>(instance: fmi3Instance) -> fmi3Status {
     enter::<M>(instance, Function::ExitInitializationMode, |instance| {
-        let (start, stop) = (instance.start_time, instance.stop_time);
         instance
-            .model
-            .change(|m| m.exit_initialization(start, stop))
-            .map_err(|e| format!("fmi3ExitInitializationMode: {e}"))?;
-        instance.time = instance.start_time;
-        instance.state = MachineState::StepMode;
+            .run()
+            .exit_initialization("fmi3ExitInitializationMode", MachineState::StepMode)?;
         Ok(OK)
     })
 }
@@ -512,8 +507,7 @@ pub unsafe fn exit_configuration_mode<M: Model>(instance: fmi3Instance) -> fmi3S
 /// FMI 3.0 pointers.
 pub unsafe fn terminate<M: Model>(instance: fmi3Instance) -> fmi3Status {
     enter::<M>(instance, Function::Terminate, |instance| {
-        instance.model.change(|m| m.release());
-        instance.state = MachineState::Terminated;
+        instance.run().terminate(MachineState::Terminated);
         Ok(OK)
     })
 }
@@ -522,13 +516,7 @@ pub unsafe fn terminate<M: Model>(instance: fmi3Instance) -> fmi3Status {
 /// FMI 3.0 pointers.
 pub unsafe fn reset<M: Model>(instance: fmi3Instance) -> fmi3Status {
     enter::<M>(instance, Function::Reset, |instance| {
-        instance.model.change(|m| m.release());
-        instance.model = Fresh::new(M::default());
-        instance.state = MachineState::Instantiated;
-        instance.start_time = 0.0;
-        instance.stop_time = None;
-        instance.time = 0.0;
-        instance.terminate_requested = false;
+        instance.run().reset(MachineState::Instantiated);
         Ok(OK)
     })
 }
