@@ -206,10 +206,8 @@ fn missing_binaries_and_symbols_are_refused() {
 }
 
 /// The paper system with absolute FMU paths and `edit` applied to its text.
-fn system_file(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
-    let path = dir.join("system.toml");
-    std::fs::write(&path, edit(paper_system_text())).unwrap();
-    path
+fn system_file(dir: &Path, edit: impl FnOnce(String) -> String) -> PathBuf {
+    common::paper_system(dir, "system.toml", edit)
 }
 
 fn line_of(path: &Path, needle: &str) -> usize {
@@ -427,7 +425,7 @@ fn run_paper(step: &str) -> serde_json::Value {
     ] {
         assert!(out.join(file).is_file(), "{file} written");
     }
-    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    common::json(&out.join("summary.json"))
 }
 
 fn scenario<'a>(summary: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
@@ -1039,8 +1037,7 @@ fn convergence_reads_an_fmi3_controller_as_run_does() {
     // the FMI 3.0 controller with its structural parameter and an array element: the
     // analysis is the FMI 2.0 one's (an element set to its default changes nothing)
     let dir = tempfile::tempdir().unwrap();
-    let fmi2 = dir.path().join("fmi2.toml");
-    std::fs::write(&fmi2, paper_system_text()).unwrap();
+    let fmi2 = common::paper_system(dir.path(), "fmi2.toml", |text| text);
     let fmi3 = dir.path().join("fmi3.toml");
     let controller3 = fmu("FesController")
         .parent()

@@ -19,9 +19,7 @@ fn predicted_classes_agree_with_simulated_trials() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
-    let analysis: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("convergence.json")).unwrap())
-            .unwrap();
+    let analysis: serde_json::Value = common::json(&out.join("convergence.json"));
     assert!(out.join("convergence.svg").is_file());
     let predicted: Vec<(f64, String)> = analysis["gains"]
         .as_array()
@@ -98,9 +96,7 @@ fn predicted_classes_agree_with_simulated_trials() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
-    let paper: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("convergence.json")).unwrap())
-            .unwrap();
+    let paper: serde_json::Value = common::json(&out.join("convergence.json"));
     let g = paper["gains"].as_array().unwrap();
     assert_eq!(g[0]["class"], "turns-up");
     assert_eq!(g[0]["best_trial"], 8);
@@ -118,9 +114,7 @@ fn predicted_classes_agree_with_simulated_trials() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
-    let gradient: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("convergence.json")).unwrap())
-            .unwrap();
+    let gradient: serde_json::Value = common::json(&out.join("convergence.json"));
     let bound = gradient["gradient_bound"].as_f64().unwrap();
     assert!(0.5 < bound && bound < 1.5, "{bound}");
     // below: no direction grows (the norm is 1: G is singular, its first row is 0, so

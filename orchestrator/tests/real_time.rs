@@ -9,17 +9,11 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{Table, fes_ilc, paper_system_text, s};
+use common::{Table, fes_ilc, json, paper_system, s, with_trials};
 
 /// The paper system with one trial (201 steps + the reset step: 10.05 s simulated).
 fn one_trial(dir: &Path) -> PathBuf {
-    let path = dir.join("one-trial.toml");
-    std::fs::write(
-        &path,
-        paper_system_text().replace("trials = 16", "trials = 1"),
-    )
-    .unwrap();
-    path
+    paper_system(dir, "one-trial.toml", |text| with_trials(text, 1))
 }
 
 /// The tests measure time: one at a time, so that they do not load each other's runs.
@@ -27,10 +21,6 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 #[test]
@@ -261,15 +251,12 @@ fn real_time_options_are_checked() {
     assert_eq!(o.code, 2);
     assert!(o.stderr.contains("--real-time"), "{}", o.stderr);
     // a safe input that is not an input is refused before anything is written
-    let bad = dir.path().join("bad.toml");
-    std::fs::write(
-        &bad,
-        paper_system_text().replace(
+    let bad = paper_system(dir.path(), "bad.toml", |text| {
+        text.replace(
             "safe_inputs = { \"plant.stimulation\" = 0.0 }",
             "safe_inputs = { \"plant.position\" = 0.0 }",
-        ),
-    )
-    .unwrap();
+        )
+    });
     let out = dir.path().join("never");
     let o = fes_ilc(&["run", s(&bad), "--real-time", "--out", s(&out)]);
     assert_eq!(o.code, 2, "{}", o.stderr);
@@ -311,12 +298,7 @@ impl Drop for Tmpfs {
 fn a_full_disk_stops_the_real_time_run_and_leaves_whole_lines_and_a_true_unfinished() {
     let _serial = serial();
     let dir = tempfile::tempdir().unwrap();
-    let system = dir.path().join("twenty.toml");
-    std::fs::write(
-        &system,
-        paper_system_text().replace("trials = 16", "trials = 20"),
-    )
-    .unwrap();
+    let system = paper_system(dir.path(), "twenty.toml", |text| with_trials(text, 20));
     let Some(_disk) = Tmpfs::mount(&dir.path().join("small"), "256k") else {
         return;
     };

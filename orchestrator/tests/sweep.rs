@@ -1,50 +1,18 @@
 //! fes-ilc sweep: the same file whatever the threads or shards, resumption, refusals
 //! before any run, failed configurations recorded.
 
+mod common;
+use common::{Outcome, fes_ilc, paper_system, with_parameters};
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn workspace() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-struct Outcome {
-    code: i32,
-    stdout: String,
-    stderr: String,
-}
-
-fn fes_ilc(args: &[&str]) -> Outcome {
-    let o = Command::new(env!("CARGO_BIN_EXE_fes-ilc"))
-        .args(args)
-        .output()
-        .unwrap();
-    Outcome {
-        code: o.status.code().unwrap_or(-1),
-        stdout: String::from_utf8_lossy(&o.stdout).into_owned(),
-        stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
-    }
-}
 
 /// A sweep file next to a copy of the paper system (with absolute FMU paths).
 fn sweep_file(dir: &Path, body: &str) -> PathBuf {
-    let system =
-        std::fs::read_to_string(workspace().join("orchestrator/systems/paper.toml")).unwrap();
-    let fmu = |n: &str| {
-        workspace()
-            .join("target/fmu")
-            .join(n)
-            .to_str()
-            .unwrap()
-            .to_string()
-    };
-    let system = system
-        .replace("../../target/fmu/FesPlant.fmu", &fmu("FesPlant.fmu"))
-        .replace(
-            "../../target/fmu/FesController.fmu",
-            &fmu("FesController.fmu"),
-        );
-    std::fs::write(dir.join("system.toml"), system).unwrap();
+    sweep_file_on(dir, body, |text| text)
+}
+
+/// As [`sweep_file`], the system as `edit` makes it.
+fn sweep_file_on(dir: &Path, body: &str, edit: impl FnOnce(String) -> String) -> PathBuf {
+    paper_system(dir, "system.toml", edit);
     let path = dir.join("sweep.toml");
     std::fs::write(
         &path,
@@ -301,17 +269,12 @@ fn sweeps_beyond_the_limits_or_with_wrong_kinds_of_values_are_refused_before_any
 #[test]
 fn a_relative_sweep_refuses_a_base_value_outside_the_declared_range() {
     let dir = tempfile::tempdir().unwrap();
-    let sweep = sweep_file(
+    // the system sets K_B2 beyond its declared maximum of 1000
+    let sweep = sweep_file_on(
         dir.path(),
         "[monte_carlo]\nsamples = 4\nseed = 1\n[[monte_carlo.parameter]]\nparameter = \"plant.K_B2\"\ndistribution = \"uniform\"\nrelative = 0.1\n",
+        |text| with_parameters(text, "plant", "K_B2 = 5000.0"),
     );
-    // the system sets K_B2 beyond its declared maximum of 1000
-    let system = dir.path().join("system.toml");
-    let text = std::fs::read_to_string(&system).unwrap().replace(
-        "name = \"plant\"\n",
-        "name = \"plant\"\nparameters = { K_B2 = 5000.0 }\n",
-    );
-    std::fs::write(&system, text).unwrap();
     exits_2(
         &[
             "sweep",
@@ -568,16 +531,11 @@ fn a_resumed_folder_with_a_row_beyond_the_sweep_is_refused_naming_the_line() {
 fn a_relative_spread_around_0_is_refused() {
     // 0 x (1 +- r) is 0: every configuration would be the same, silently
     let dir = tempfile::tempdir().unwrap();
-    let sweep = sweep_file(
+    let sweep = sweep_file_on(
         dir.path(),
         "[monte_carlo]\nsamples = 4\nseed = 1\n[[monte_carlo.parameter]]\nparameter = \"plant.K_B2\"\ndistribution = \"normal\"\nrelative = 0.1\n",
+        |text| with_parameters(text, "plant", "K_B2 = 0.0"),
     );
-    let system = dir.path().join("system.toml");
-    let text = std::fs::read_to_string(&system).unwrap().replace(
-        "name = \"plant\"\n",
-        "name = \"plant\"\nparameters = { K_B2 = 0.0 }\n",
-    );
-    std::fs::write(&system, text).unwrap();
     exits_2(
         &[
             "sweep",

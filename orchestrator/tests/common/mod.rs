@@ -35,6 +35,36 @@ pub fn paper_system_text() -> String {
         )
 }
 
+/// A system: the paper system's text as `edit` makes it, written to `dir/name`.
+pub fn paper_system(dir: &Path, name: &str, edit: impl FnOnce(String) -> String) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, edit(paper_system_text())).unwrap();
+    path
+}
+
+/// The paper system's text with `trials` trials instead of 16.
+pub fn with_trials(text: String, trials: usize) -> String {
+    assert!(
+        text.contains("trials = 16"),
+        "the paper system runs 16 trials"
+    );
+    text.replace("trials = 16", &format!("trials = {trials}"))
+}
+
+/// A system text with `parameters` (an inline TOML table's body, `K_B2 = 5.0`) given to
+/// the FMU named `fmu`, which must have none in the text yet.
+pub fn with_parameters(text: String, fmu: &str, parameters: &str) -> String {
+    let entry = format!("name = \"{fmu}\"\n");
+    assert!(text.contains(&entry), "no FMU named {fmu}");
+    text.replace(&entry, &format!("{entry}parameters = {{ {parameters} }}\n"))
+}
+
+/// A JSON file fes-ilc wrote.
+pub fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 /// A copy of the packaged FMU `name` with `description` as its modelDescription.xml,
 /// written to `path`: the same binaries under another description.
 pub fn fmu_with_description(name: &str, description: &str, path: &Path) -> PathBuf {
@@ -121,6 +151,13 @@ pub fn fes_ilc(args: &[&str]) -> Outcome {
         stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
         stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
     }
+}
+
+/// Run fes-ilc ([`fes_ilc`]), which must succeed; its outcome.
+pub fn fes_ilc_ok(args: &[&str]) -> Outcome {
+    let o = fes_ilc(args);
+    assert_eq!(o.code, 0, "fes-ilc {}: {}", args.join(" "), o.stderr);
+    o
 }
 
 /// A path as the &str that fes-ilc's arguments take.
