@@ -341,8 +341,11 @@ pub fn package_version(
         let file = std::fs::File::create(&partial)
             .with_context(|| format!("creating {}", partial.display()))?;
         let mut zip = zip::ZipWriter::new(file);
+        // every entry at the zip format's first date (1980-01-01 00:00), not at the build's
+        // time: the same sources give the same archive, byte for byte
         let options = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated);
+            .compression_method(zip::CompressionMethod::Deflated)
+            .last_modified_time(zip::DateTime::default());
         zip.start_file("modelDescription.xml", options)?;
         let description = match version {
             FmiVersion::V2 => (spec.model_description)(),

@@ -1,4 +1,4 @@
-//! The FMI 2.0 co-simulation API, generic over a [`Model`].
+//! The FMI 2.0 co-simulation API, generic over a [`Model`](crate::model::Model).
 //!
 //! Each public function here is the body of one `fmi2*` export; [`crate::export_fmu!`]
 //! generates the `extern "C"` symbols that call them. Every entry:
