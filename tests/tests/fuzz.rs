@@ -1,6 +1,7 @@
 //! The call-sequence fuzzer (src/bin/fuzz-calls.rs) over the packaged FMUs, through
 //! their FMI 2.0 and FMI 3.0 APIs: every
-//! sequence in its own child process, failing on a signal, a hang over 5 s, a non-finite
+//! sequence in its own child process, failing on a signal, a hang (5 s of CPU time, or 120 s
+//! alive), a non-finite
 //! Real returned with fmi2OK, a stimulation outside its bounds, or any text on stderr.
 //! Run millions locally with `target/debug/fuzz-calls run --fmu FesController
 //! --sequences 1000000 --seed N`.

@@ -34,7 +34,24 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+/// A child is a hang when it has computed this long (CPU time: a busy loop, such as the
+/// K_B2 = 1e40 one this fuzzer found), or when it has been alive [`WALL_TIMEOUT`] (a
+/// child blocked on something). CPU time, not wall time, so that a loaded machine, on
+/// which a child of a few milliseconds' work may wait seconds for a core, does not make
+/// hangs of quick sequences.
 const TIMEOUT: Duration = Duration::from_secs(5);
+const WALL_TIMEOUT: Duration = Duration::from_secs(120);
+
+/// The CPU time process `pid` has used (user and system), from /proc (Linux; in
+/// USER_HZ, 100 a second on every Linux); None when it cannot be read (the child ended).
+fn cpu_time(pid: u32) -> Option<Duration> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // the fields after the command's name, which is in parentheses and may hold spaces
+    let fields: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
+    // utime and stime are fields 14 and 15 of stat(5): 12th and 13th after the name
+    let ticks: u64 = fields.get(11)?.parse::<u64>().ok()? + fields.get(12)?.parse::<u64>().ok()?;
+    Some(Duration::from_millis(ticks * 10))
+}
 
 /// For `child --stats`: how deep the sequence got.
 static STEPS: AtomicUsize = AtomicUsize::new(0);
@@ -952,10 +969,18 @@ fn judge(mut child: std::process::Child) -> Result<(), String> {
                     None => Err(format!("killed by a signal ({status})")),
                 };
             }
-            Ok(None) if started.elapsed() > TIMEOUT => {
+            Ok(None)
+                if cpu_time(child.id()).is_some_and(|t| t > TIMEOUT)
+                    || started.elapsed() > WALL_TIMEOUT =>
+            {
+                let cpu = cpu_time(child.id()).unwrap_or_default();
                 let _ = child.kill();
                 let _ = child.wait();
-                return Err(format!("no answer in {} s (hang)", TIMEOUT.as_secs()));
+                return Err(format!(
+                    "no answer after {:.1} s of CPU time, {:.0} s in all (hang)",
+                    cpu.as_secs_f64(),
+                    started.elapsed().as_secs_f64()
+                ));
             }
             Ok(None) => std::thread::sleep(Duration::from_micros(200)),
             Err(e) => return Err(format!("wait: {e}")),
