@@ -144,7 +144,13 @@ def test_a_point_that_begins_too_late_sends_nothing(emulator, tmp_path):
     process.send_signal(signal.SIGCONT)
     _, stderr = process.communicate(timeout=15)
     assert process.returncode == 1, stderr
-    assert "nothing of it was exchanged or sent" in stderr, stderr
+    # where the stop lands is the machine's business: in the wait before a point (that
+    # point is refused before its exchange), or, on a loaded machine, inside a point's
+    # compute (that point is stopped at its end, its exchange already sent before the
+    # stop); either way the run stops at once and nothing is sent after it (the refusal
+    # before the exchange is asserted exactly by cosim's pacer tests)
+    assert ("nothing of it was exchanged or sent" in stderr
+            or "ended" in stderr and "after point" in stderr and "--on-overrun stop" in stderr), stderr
     assert not [e for e in emulator.events("start") if e["t"] > resumed], "a Start after the late point"
     assert [e for e in emulator.log if e["event"] == "stop" and e["t"] >= resumed]
 
