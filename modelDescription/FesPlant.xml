@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FesPlant" guid="{21b11dab-f55e-b67b-ae98-3cdb8aa67c76}" description="Hill-type muscle, linearised (eq 5.8, the default) or whole (eq 5, muscleModel = 1, with optional fatigue), in series with the arm-robot interaction model (eqs 2-4) of the FES + PULSR rehabilitation scheme" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FesPlant" guid="{a50ebe14-8a4c-ae07-1df7-aa38b4472762}" description="Hill-type muscle, linearised (eq 5.8, the default) or whole (eq 5, muscleModel = 1, with optional fatigue), in series with the arm-robot interaction model (eqs 2-4) of the FES + PULSR rehabilitation scheme" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FesPlant" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="kg">
@@ -29,6 +29,9 @@
     <Unit name="s">
       <BaseUnit s="1"/>
     </Unit>
+    <Unit name="Hz">
+      <BaseUnit s="-1"/>
+    </Unit>
   </UnitDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Trial boundaries, learning updates and other model events"/>
@@ -46,11 +49,11 @@
       <Boolean start="false"/>
     </ScalarVariable>
     <!-- index 3 -->
-    <ScalarVariable name="position" valueReference="1" causality="output" variability="continuous" initial="calculated" description="Displacement along the task line (the plant output of eqs 2 and 4)">
+    <ScalarVariable name="position" valueReference="1" causality="output" variability="continuous" initial="calculated" description="Displacement along the task line (the plant output of eqs 2 and 4), as the robot's encoder measures it: truePosition plus the noise of standard deviation positionNoise (none by default)">
       <Real unit="m"/>
     </ScalarVariable>
     <!-- index 4 -->
-    <ScalarVariable name="velocity" valueReference="2" causality="output" variability="continuous" initial="calculated" description="Velocity along the task line">
+    <ScalarVariable name="velocity" valueReference="2" causality="output" variability="continuous" initial="calculated" description="Velocity along the task line, as the robot estimates it: trueVelocity plus the noise of standard deviation velocityNoise (none by default)">
       <Real unit="m/s"/>
     </ScalarVariable>
     <!-- index 5 -->
@@ -66,136 +69,176 @@
       <Real/>
     </ScalarVariable>
     <!-- index 8 -->
+    <ScalarVariable name="truePosition" valueReference="7" causality="output" variability="continuous" initial="calculated" description="Displacement along the task line without the sensor's noise (for evaluation: no controller at the rig has it)">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- index 9 -->
+    <ScalarVariable name="trueVelocity" valueReference="8" causality="output" variability="continuous" initial="calculated" description="Velocity along the task line without the estimate's noise (for evaluation)">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- index 10 -->
+    <ScalarVariable name="patientTorque" valueReference="9" causality="output" variability="continuous" initial="calculated" description="The patient's own torque held over the coming step: the voluntary effort effortTorque sin^2(pi s / effortDuration) at the time s into the trial plus the random torque (0 by default)">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- index 11 -->
     <ScalarVariable name="m_f" valueReference="10" causality="parameter" variability="fixed" initial="exact" description="Mass of forearm (Table 1)">
       <Real unit="kg" min="0.0" max="50.0" start="0.84"/>
     </ScalarVariable>
-    <!-- index 9 -->
+    <!-- index 12 -->
     <ScalarVariable name="l_f1" valueReference="11" causality="parameter" variability="fixed" initial="exact" description="Length of forearm from the olecranon joint to the forearm centre of gravity (Table 1)">
       <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
-    <!-- index 10 -->
+    <!-- index 13 -->
     <ScalarVariable name="l_f2" valueReference="12" causality="parameter" variability="fixed" initial="exact" description="Length of forearm from the centre of gravity to the thumb web (Table 1)">
       <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
-    <!-- index 11 -->
+    <!-- index 14 -->
     <ScalarVariable name="l_u1" valueReference="13" causality="parameter" variability="fixed" initial="exact" description="Length of upper arm from the shoulder joint to its centre of gravity (Table 1; not used by eq 3)">
       <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
-    <!-- index 12 -->
+    <!-- index 15 -->
     <ScalarVariable name="l_u2" valueReference="14" causality="parameter" variability="fixed" initial="exact" description="Length of upper arm from its centre of gravity to the olecranon (Table 1; not used by eq 3)">
       <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
-    <!-- index 13 -->
+    <!-- index 16 -->
     <ScalarVariable name="I_f" valueReference="15" causality="parameter" variability="fixed" initial="exact" description="Inertia of forearm (Table 1)">
       <Real unit="kg.m2" min="0.0" max="10.0" start="0.12"/>
     </ScalarVariable>
-    <!-- index 14 -->
+    <!-- index 17 -->
     <ScalarVariable name="I_e" valueReference="16" causality="parameter" variability="fixed" initial="exact" description="Moment of forearm (Table 1)">
       <Real unit="kg.m2" min="0.0" max="10.0" start="0.15"/>
     </ScalarVariable>
-    <!-- index 15 -->
+    <!-- index 18 -->
     <ScalarVariable name="gamma" valueReference="17" causality="parameter" variability="fixed" initial="exact" description="Constrained forearm elevation angle (Table 1)">
       <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="1.0472"/>
     </ScalarVariable>
-    <!-- index 16 -->
+    <!-- index 19 -->
     <ScalarVariable name="elbowAngle" valueReference="18" causality="parameter" variability="fixed" initial="exact" description="Elbow angle at which eq 3's c_f is evaluated">
       <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="0.0"/>
     </ScalarVariable>
-    <!-- index 17 -->
+    <!-- index 20 -->
     <ScalarVariable name="K_M2" valueReference="19" causality="parameter" variability="fixed" initial="exact" description="Robot end-effector virtual mass gain; the default makes b_a3 + K_M2 = 0.5571 (eq 4)">
       <Real unit="kg.m2" min="-10.0" max="10.0" start="0.20248500552452275"/>
     </ScalarVariable>
-    <!-- index 18 -->
+    <!-- index 21 -->
     <ScalarVariable name="K_B2" valueReference="20" causality="parameter" variability="fixed" initial="exact" description="Robot end-effector virtual damping gain; the default 5.78 is eq 4's">
       <Real unit="N.m.s" min="0.0" max="1000.0" start="5.78"/>
     </ScalarVariable>
-    <!-- index 19 -->
+    <!-- index 22 -->
     <ScalarVariable name="wn" valueReference="21" causality="parameter" variability="fixed" initial="exact" description="Muscle natural frequency; the default sqrt(7.129) is eq 5.8's">
       <Real unit="rad/s" min="0.0" max="1000.0" start="2.6700187265260893"/>
     </ScalarVariable>
-    <!-- index 20 -->
+    <!-- index 23 -->
     <ScalarVariable name="zeta" valueReference="22" causality="parameter" variability="fixed" initial="exact" description="Muscle damping ratio; the default 1 gives eq 5.8's 5.34 = 2 zeta wn">
       <Real min="0.0" max="100.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index 21 -->
+    <!-- index 24 -->
     <ScalarVariable name="a1" valueReference="40" causality="parameter" variability="fixed" initial="exact" description="Recruitment curve asymptote a1 of eq 5.2, the largest isometric torque (illustrative: the paper gives no value; 2 N.m)">
       <Real unit="N.m" min="0.0" max="1000.0" start="2.0"/>
     </ScalarVariable>
-    <!-- index 22 -->
+    <!-- index 25 -->
     <ScalarVariable name="a2" valueReference="41" causality="parameter" variability="fixed" initial="exact" description="Recruitment curve rate a2 of eq 5.2 per unit normalised pulse width (illustrative: chosen so that a1 a2 / (1 + a3) F_ma(0) = 1, eq 5.8's static gain at rest)">
       <Real min="0.0" max="700.0" start="2.5008192517672923"/>
     </ScalarVariable>
-    <!-- index 23 -->
+    <!-- index 26 -->
     <ScalarVariable name="a3" valueReference="42" causality="parameter" variability="fixed" initial="exact" description="Recruitment curve shape a3 of eq 5.2 (&gt; -1; &gt; 1 is a sigmoid with its inflection at ln(a3) / a2; illustrative: 4)">
       <Real min="-1.0" max="1000000.0" start="4.0"/>
     </ScalarVariable>
-    <!-- index 24 -->
+    <!-- index 27 -->
     <ScalarVariable name="forceVelocityGain" valueReference="43" causality="parameter" variability="fixed" initial="exact" description="Eq 5.4's 0.54 (F_ma = gain atan(slope v + shift) + offset; the paper, from its ref 24)">
       <Real min="-100.0" max="100.0" start="0.54"/>
     </ScalarVariable>
-    <!-- index 25 -->
+    <!-- index 28 -->
     <ScalarVariable name="forceVelocitySlope" valueReference="44" causality="parameter" variability="fixed" initial="exact" description="Eq 5.4's 5.69">
       <Real min="-1000.0" max="1000.0" start="5.69"/>
     </ScalarVariable>
-    <!-- index 26 -->
+    <!-- index 29 -->
     <ScalarVariable name="forceVelocityShift" valueReference="45" causality="parameter" variability="fixed" initial="exact" description="Eq 5.4's 0.51">
       <Real min="-100.0" max="100.0" start="0.51"/>
     </ScalarVariable>
-    <!-- index 27 -->
+    <!-- index 30 -->
     <ScalarVariable name="forceVelocityOffset" valueReference="46" causality="parameter" variability="fixed" initial="exact" description="Eq 5.4's 0.745">
       <Real min="-100.0" max="100.0" start="0.745"/>
     </ScalarVariable>
-    <!-- index 28 -->
+    <!-- index 31 -->
     <ScalarVariable name="maxVelocity" valueReference="47" causality="parameter" variability="fixed" initial="exact" description="Arm velocity along the task line at which the muscle shortens at its maximum velocity; eq 5.4's v = -velocity / maxVelocity (illustrative: 1 m/s)">
       <Real unit="m/s" min="0.0" max="1000.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index 29 -->
+    <!-- index 32 -->
     <ScalarVariable name="epsilon" valueReference="48" causality="parameter" variability="fixed" initial="exact" description="Shape factor epsilon of the force-length relation, eq 5.5 (sqrt(0.45): Thelen 2003's exp(-(l - 1)^2 / 0.45))">
       <Real min="0.0" max="100.0" start="0.6708203932499369"/>
     </ScalarVariable>
-    <!-- index 30 -->
+    <!-- index 33 -->
     <ScalarVariable name="restLength" valueReference="49" causality="parameter" variability="fixed" initial="exact" description="Muscle length at the start of the task line; eq 5.5's l = (restLength - position) / maxLength (illustrative: 0.44 m)">
       <Real unit="m" min="-100.0" max="100.0" start="0.44"/>
     </ScalarVariable>
-    <!-- index 31 -->
+    <!-- index 34 -->
     <ScalarVariable name="maxLength" valueReference="50" causality="parameter" variability="fixed" initial="exact" description="Muscle length at which eq 5.5 peaks, which normalises the length (illustrative: 0.3 m)">
       <Real unit="m" min="0.0" max="100.0" start="0.3"/>
     </ScalarVariable>
-    <!-- index 32 -->
+    <!-- index 35 -->
     <ScalarVariable name="passiveTorque" valueReference="51" causality="parameter" variability="fixed" initial="exact" description="The torque F_mp = 1 stands for in eq 5 (the paper adds F_mp unscaled; 0: no passive torque, a relaxed muscle holds the arm still)">
       <Real unit="N.m" min="-1000.0" max="1000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 33 -->
+    <!-- index 36 -->
     <ScalarVariable name="b_a3" valueReference="30" causality="calculatedParameter" variability="fixed" initial="calculated" description="Eq 3: m_f l_f1^2 + I_f + I_e (sin gamma / (1 - cos^2 elbowAngle cos^2 gamma))^2">
       <Real unit="kg.m2"/>
     </ScalarVariable>
-    <!-- index 34 -->
+    <!-- index 37 -->
     <ScalarVariable name="inertia" valueReference="31" causality="calculatedParameter" variability="fixed" initial="calculated" description="Total inertia b_a3 + K_M2, the s^2 coefficient of eq 2 (0.5571 in eq 4)">
       <Real unit="kg.m2"/>
     </ScalarVariable>
-    <!-- index 35 -->
+    <!-- index 38 -->
     <ScalarVariable name="muscleModel" valueReference="60" causality="parameter" variability="fixed" initial="exact" description="0: the linearised muscle of eq 5.8 (the paper's, the default); 1: the Hill-type muscle of eq 5 (eqs 5.1 to 5.5), whose stimulation is the normalised pulse width in [0, 1]">
       <Integer min="0" max="1" start="0"/>
     </ScalarVariable>
-    <!-- index 36 -->
+    <!-- index 39 -->
     <ScalarVariable name="fatigue" valueReference="61" causality="parameter" variability="fixed" initial="exact" description="Muscle fatigue on: a fitness state scales the active torque, falling while the muscle is activated and recovering at rest (Riener and Veltink 1998); not reset by the reset input">
       <Boolean start="false"/>
     </ScalarVariable>
-    <!-- index 37 -->
+    <!-- index 40 -->
     <ScalarVariable name="minimumFitness" valueReference="62" causality="parameter" variability="fixed" initial="exact" description="Fitness of a fully fatigued muscle (0.2, as cocofest's Riener-Veltink model)">
       <Real min="0.0" max="1.0" start="0.2"/>
     </ScalarVariable>
-    <!-- index 38 -->
+    <!-- index 41 -->
     <ScalarVariable name="fatigueTimeConstant" valueReference="63" causality="parameter" variability="fixed" initial="exact" description="Time constant of fatigue under full activation (30 s, as cocofest's Riener-Veltink model)">
       <Real unit="s" min="0.0" start="30.0"/>
     </ScalarVariable>
-    <!-- index 39 -->
+    <!-- index 42 -->
     <ScalarVariable name="recoveryTimeConstant" valueReference="64" causality="parameter" variability="fixed" initial="exact" description="Time constant of recovery at rest (50 s, as cocofest's Riener-Veltink model)">
       <Real unit="s" min="0.0" start="50.0"/>
     </ScalarVariable>
-    <!-- index 40 -->
+    <!-- index 43 -->
     <ScalarVariable name="initialFitness" valueReference="65" causality="parameter" variability="fixed" initial="exact" description="Fitness at the start of the simulation (with fatigue on)">
       <Real min="0.0" max="1.0" start="1.0"/>
+    </ScalarVariable>
+    <!-- index 44 -->
+    <ScalarVariable name="positionNoise" valueReference="66" causality="parameter" variability="fixed" initial="exact" description="Standard deviation of the white Gaussian noise added to the position output at every communication point (0: a perfect encoder, the default)">
+      <Real unit="m" min="0.0" max="1.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 45 -->
+    <ScalarVariable name="velocityNoise" valueReference="67" causality="parameter" variability="fixed" initial="exact" description="Standard deviation of the white Gaussian noise added to the velocity output at every communication point (0: a perfect estimate, the default)">
+      <Real unit="m/s" min="0.0" max="10.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 46 -->
+    <ScalarVariable name="noiseSeed" valueReference="68" causality="parameter" variability="fixed" initial="exact" description="Seed of the random generator (ChaCha8) of the sensor noise and the random torque: the same seed gives the same numbers on every platform and in both FMI versions">
+      <Integer start="1"/>
+    </ScalarVariable>
+    <!-- index 47 -->
+    <ScalarVariable name="effortTorque" valueReference="69" causality="parameter" variability="fixed" initial="exact" description="Peak of the patient's voluntary torque, the same in every trial: effortTorque sin^2(pi s / effortDuration) at the time s into the trial; positive pushes forward along the task line (with the stimulated muscle), negative resists (0: none, the default)">
+      <Real unit="N.m" min="-10.0" max="10.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 48 -->
+    <ScalarVariable name="effortDuration" valueReference="70" causality="parameter" variability="fixed" initial="exact" description="Duration of the voluntary effort's rise and fall in each trial (the paper's trial: 10 s); after it, no effort">
+      <Real unit="s" min="0.0" start="10.0"/>
+    </ScalarVariable>
+    <!-- index 49 -->
+    <ScalarVariable name="disturbanceTorque" valueReference="71" causality="parameter" variability="fixed" initial="exact" description="Stationary standard deviation of the random torque, a first-order Gauss-Markov process new in every trial (0: none, the default)">
+      <Real unit="N.m" min="0.0" max="10.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 50 -->
+    <ScalarVariable name="disturbanceBandwidth" valueReference="72" causality="parameter" variability="fixed" initial="exact" description="Corner frequency of the random torque (its spectrum falls by half at this frequency)">
+      <Real unit="Hz" min="0.0" start="1.0"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
@@ -205,6 +248,9 @@
       <Unknown index="5" dependencies="" dependenciesKind=""/>
       <Unknown index="6" dependencies="" dependenciesKind=""/>
       <Unknown index="7" dependencies="" dependenciesKind=""/>
+      <Unknown index="8" dependencies="" dependenciesKind=""/>
+      <Unknown index="9" dependencies="" dependenciesKind=""/>
+      <Unknown index="10" dependencies="" dependenciesKind=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="3"/>
@@ -212,8 +258,11 @@
       <Unknown index="5"/>
       <Unknown index="6"/>
       <Unknown index="7"/>
-      <Unknown index="33"/>
-      <Unknown index="34"/>
+      <Unknown index="8"/>
+      <Unknown index="9"/>
+      <Unknown index="10"/>
+      <Unknown index="36"/>
+      <Unknown index="37"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

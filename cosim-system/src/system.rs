@@ -52,6 +52,17 @@ pub struct FmuEntry {
     pub path: Spanned<String>,
     #[serde(default)]
     pub parameters: BTreeMap<Spanned<String>, Spanned<Value>>,
+    /// a TOML file (relative to this one) whose `[parameters]` table is added to
+    /// `parameters`: a parameter set kept apart from the system, such as the patient
+    /// model `fes-ilc identify` writes (patient.toml); a parameter in both is refused
+    pub parameters_file: Option<Spanned<String>>,
+}
+
+/// A parameter file's content: the `[parameters]` table; other tables (what wrote it,
+/// how well) are for people and scripts, and not read.
+#[derive(Debug, Clone, Deserialize)]
+pub struct ParameterFile {
+    pub parameters: BTreeMap<Spanned<String>, Spanned<Value>>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -207,7 +218,7 @@ impl System {
 
     pub fn parse(path: &Path, text: String) -> Result<System, Error> {
         let spec: SystemFile = parse_toml(path, &text)?;
-        let system = System {
+        let mut system = System {
             file: path.to_path_buf(),
             sources: vec![Source {
                 start: 0,
@@ -221,8 +232,58 @@ impl System {
             unpacked: None,
             names: NameIndex::default(),
         };
+        system.include_parameter_files()?;
         system.check_experiment()?;
         Ok(system)
+    }
+
+    /// Read each `[[fmu]]`'s `parameters_file` into its parameters. The file's text is
+    /// appended to [`System::text`] as a source of its own, so that an error in one of
+    /// its parameters names that file and line.
+    fn include_parameter_files(&mut self) -> Result<(), Error> {
+        for index in 0..self.spec.fmu.len() {
+            let Some(name) = self.spec.fmu[index].parameters_file.clone() else {
+                continue;
+            };
+            let included = self
+                .file
+                .parent()
+                .unwrap_or(Path::new("."))
+                .join(name.get_ref());
+            if !included.is_file() {
+                return Err(self.error(
+                    name.span(),
+                    format!("parameters_file {} does not exist", included.display()),
+                ));
+            }
+            let text = read_input_text(&included)?;
+            let file: ParameterFile = parse_toml(&included, &text)?;
+            let start = self.text.len() + 1;
+            self.text.push('\n');
+            self.text.push_str(&text);
+            self.sources.push(Source {
+                start,
+                label: included.display().to_string(),
+            });
+            let shift = |r: Range<usize>| r.start + start..r.end + start;
+            for (key, value) in file.parameters {
+                let key = Spanned::new(shift(key.span()), key.into_inner());
+                let value = Spanned::new(shift(value.span()), value.into_inner());
+                if let Some((earlier, _)) = self.spec.fmu[index].parameters.get_key_value(&key) {
+                    return Err(self.error(
+                        key.span(),
+                        format!(
+                            "parameter {} of {} is given here and at {}: give it once",
+                            key.get_ref(),
+                            self.spec.fmu[index].name.get_ref(),
+                            self.location(&earlier.span())
+                        ),
+                    ));
+                }
+                self.spec.fmu[index].parameters.insert(key, value);
+            }
+        }
+        Ok(())
     }
 
     /// "file, line N" of a span.

@@ -7,12 +7,16 @@
 //!   of eq 5.6 and the muscle fitness of Riener and Veltink's fatigue model.
 //! * [`plant`]: both in series as one state-space model, integrated exactly over each
 //!   communication step for a held stimulation (ZOH via the matrix exponential).
+//! * [`identification`]: the linear patient fitted to one trial (output error, Levenberg-Marquardt).
+//! * [`patient`]: the virtual patient's noisy sensors, voluntary effort and random torque.
 //! * [`variables`]: the FMI variable table, the single truth for the modelDescription.
 #![forbid(unsafe_code)]
 
 pub mod arm_robot;
 pub mod hill;
+pub mod identification;
 pub mod muscle;
+pub mod patient;
 pub mod plant;
 pub mod variables;
 

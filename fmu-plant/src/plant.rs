@@ -3,6 +3,7 @@
 use crate::arm_robot::ArmRobotParameters;
 use crate::hill::{FatigueParameters, HillParameters, deliverable};
 use crate::muscle::MuscleParameters;
+use crate::patient::{PatientParameters, PatientState};
 use fmi_boundary::model::{DefaultExperiment, Events, Model, StepError, Unit, Variable};
 use linear_dynamics::{Discretisation, StateSpace};
 use nalgebra::{DMatrix, DVector};
@@ -76,6 +77,22 @@ impl DiscretePlant {
         }
         next
     }
+}
+
+/// How a torque held over one step of `step` seconds at the arm (the patient's own, beside
+/// the muscle's) moves the state: the zero-order-hold input column of
+/// J p'' + K_B2 p' = tau, for the state [T_beta, dT_beta/dt, position, velocity].
+pub fn torque_input_column(
+    arm_robot: &ArmRobotParameters,
+    muscle: &MuscleParameters,
+    step: f64,
+) -> Result<[f64; 4], String> {
+    let mut model = dynamics(arm_robot, muscle);
+    model.b = DVector::from_row_slice(&[0.0, 0.0, 0.0, 1.0 / arm_robot.total_inertia()]);
+    let d = model
+        .discretise(step, Discretisation::ZeroOrderHold)
+        .map_err(|e| format!("the patient's torque input cannot be discretised: {e}"))?;
+    Ok([d.b[0], d.b[1], d.b[2], d.b[3]])
 }
 
 /// Continuous-time model of muscle and arm-robot in series, from W_PD to
@@ -153,8 +170,15 @@ pub struct FesPlant {
     /// while true over a step, the arm is back at rest at the start of the line at its end
     pub reset: bool,
     pub state: [f64; 4],
+    /// the virtual patient's noise, effort and disturbance (all off by default)
+    pub patient: PatientParameters,
+    /// their generator, torque, trial clock and the measured outputs
+    pub patient_state: PatientState,
     #[serde(skip)]
     discrete: Option<DiscretePlant>,
+    /// the patient's torque input column for the discretisation's step
+    #[serde(skip)]
+    torque_column: Option<(f64, [f64; 4])>,
     #[serde(skip)]
     discretisations: u64,
 }
@@ -172,7 +196,10 @@ impl Default for FesPlant {
             stimulation: 0.0,
             reset: false,
             state: [0.0; 4],
+            patient: PatientParameters::default(),
+            patient_state: PatientState::default(),
             discrete: None,
+            torque_column: None,
             discretisations: 0,
         }
     }
@@ -227,12 +254,27 @@ impl FesPlant {
         let fatigue = self.fatigue.enabled.then_some(self.fatigue);
         let fitness = self.fitness;
         let mean_fitness = fatigue.map_or(1.0, |f| f.mean_over(fitness, activation, step));
+        // the patient's own torque, held over the step (0 unless switched on)
+        let patient_torque = if self.patient.torque_on() {
+            self.patient_state.torque(&self.patient)
+        } else {
+            0.0
+        };
         if self.reset {
             self.state = [0.0; 4];
         } else {
             let x = self.state;
             self.state = match model {
-                MuscleModel::Linear => self.discrete_for(step)?.next(&x, mean_fitness * w),
+                MuscleModel::Linear => {
+                    let mut next = self.discrete_for(step)?.next(&x, mean_fitness * w);
+                    if patient_torque != 0.0 {
+                        let column = self.torque_column_for(step)?;
+                        for (n, c) in next.iter_mut().zip(column) {
+                            *n += c * patient_torque;
+                        }
+                    }
+                    next
+                }
                 MuscleModel::Hill => {
                     if !(step <= MAX_HILL_STEP) {
                         return Err(format!(
@@ -247,6 +289,7 @@ impl FesPlant {
                         x,
                         deliverable(w),
                         fitness_at,
+                        patient_torque,
                         step,
                     )
                 }
@@ -255,7 +298,35 @@ impl FesPlant {
         if let Some(f) = fatigue {
             self.fitness = f.after(fitness, activation, step);
         }
+        let truth = [self.position(), self.velocity()];
+        self.patient_state
+            .after_step(&self.patient, step, self.reset, truth);
         Ok(())
+    }
+
+    fn torque_column_for(&mut self, step: f64) -> Result<[f64; 4], String> {
+        match self.torque_column {
+            Some((h, column)) if (h - step).abs() <= STEP_REUSE_TOLERANCE * h => Ok(column),
+            _ => {
+                let column = torque_input_column(&self.arm_robot, &self.muscle, step)?;
+                self.torque_column = Some((step, column));
+                Ok(column)
+            }
+        }
+    }
+
+    /// The measured position: the true one plus the sensor's noise.
+    pub fn measured_position(&self) -> f64 {
+        self.patient_state.measured[0]
+    }
+    /// The measured velocity: the true one plus the estimate's noise.
+    pub fn measured_velocity(&self) -> f64 {
+        self.patient_state.measured[1]
+    }
+    /// The patient's own torque (effort and random torque) at the current point, held
+    /// over the coming step (N.m).
+    pub fn patient_torque(&self) -> f64 {
+        self.patient_state.torque(&self.patient)
     }
 
     pub fn position(&self) -> f64 {
@@ -290,13 +361,15 @@ impl FesPlant {
 /// The Hill muscle and the arm over one step, the pulse width `u` held, by classical
 /// Runge-Kutta over internal steps of at most [`HILL_INTEGRATION_STEP`]. The state is
 /// [z, dz/dt, position, velocity], z = H_lad(H_irc(u)) (N.m):
-/// z'' = wn^2 (H_irc(u) - z) - 2 zeta wn z', J p'' + K_B2 p' = fitness z F_ma(v) + F_mp(p).
+/// z'' = wn^2 (H_irc(u) - z) - 2 zeta wn z',
+/// J p'' + K_B2 p' = fitness z F_ma(v) + F_mp(p) + patient_torque (held).
 pub fn hill_step(
     arm_robot: &ArmRobotParameters,
     muscle: &MuscleParameters,
     x: [f64; 4],
     u: f64,
     fitness_at: impl Fn(f64) -> f64,
+    patient_torque: f64,
     step: f64,
 ) -> [f64; 4] {
     let hill: &HillParameters = &muscle.hill;
@@ -305,7 +378,13 @@ pub fn hill_step(
     let j = arm_robot.total_inertia();
     let damping = arm_robot.virtual_damping;
     let derivative = |t: f64, s: &[f64; 4]| -> [f64; 4] {
-        let torque = hill.torque(s[0], fitness_at(t), s[2], s[3]);
+        let muscle_torque = hill.torque(s[0], fitness_at(t), s[2], s[3]);
+        // added only when there is one, so that the patient's absence changes no bit
+        let torque = if patient_torque != 0.0 {
+            muscle_torque + patient_torque
+        } else {
+            muscle_torque
+        };
         [
             s[1],
             wn * wn * (recruited - s[0]) - 2.0 * zeta * wn * s[1],
@@ -372,6 +451,7 @@ impl Model for FesPlant {
         self.muscle.validate()?;
         MuscleModel::from_index(self.muscle_model)?;
         self.fatigue.validate()?;
+        self.patient.validate()?;
         self.fitness = if self.fatigue.enabled {
             self.fatigue.initial_fitness
         } else {
@@ -380,7 +460,9 @@ impl Model for FesPlant {
         self.last_stimulation = 0.0;
         self.hill_step = None;
         self.discrete = None;
+        self.torque_column = None;
         self.discretisations = 0;
+        self.patient_state = PatientState::start(&self.patient, [self.position(), self.velocity()]);
         Ok(())
     }
 
@@ -701,6 +783,199 @@ mod tests {
                 .unwrap_err()
                 .contains("muscleModel")
         );
+    }
+
+    fn virtual_patient() -> PatientParameters {
+        PatientParameters {
+            position_noise: 0.0005,
+            velocity_noise: 0.005,
+            noise_seed: 17,
+            effort_torque: 0.05,
+            effort_duration: 10.0,
+            disturbance_torque: 0.005,
+            disturbance_bandwidth: 1.0,
+        }
+    }
+
+    /// A run of `points` steps of 0.05 s with a sinusoidal stimulation and a reset every
+    /// 201st step: [measured position, measured velocity, true position, true velocity].
+    fn run_patient(plant: &mut FesPlant, points: usize) -> Vec<[f64; 4]> {
+        plant.exit_initialization(0.0, None).unwrap();
+        let mut out = Vec::new();
+        for k in 0..points {
+            plant.reset = k % 201 == 200;
+            plant.stimulation = 0.3 + 0.2 * (k as f64 * 0.05).sin();
+            plant.advance(0.05).unwrap();
+            out.push([
+                plant.measured_position(),
+                plant.measured_velocity(),
+                plant.position(),
+                plant.velocity(),
+            ]);
+        }
+        out
+    }
+
+    #[test]
+    fn a_constant_torque_at_the_arm_moves_it_as_the_closed_form_says() {
+        // from rest with no stimulation, J p'' + K_B2 p' = tau:
+        // p(t) = tau / K_B2 (t - J / K_B2 (1 - exp(-K_B2 t / J)))
+        let plant = FesPlant::default();
+        let (j, k) = (
+            plant.arm_robot.total_inertia(),
+            plant.arm_robot.virtual_damping,
+        );
+        let discrete = DiscretePlant::new(&plant.arm_robot, &plant.muscle, 0.05).unwrap();
+        let column = torque_input_column(&plant.arm_robot, &plant.muscle, 0.05).unwrap();
+        let tau = 0.05;
+        let mut x = [0.0; 4];
+        let mut worst: f64 = 0.0;
+        for n in 1..=200 {
+            let next = discrete.next(&x, 0.0);
+            x = [0.0, 1.0, 2.0, 3.0].map(|i: f64| next[i as usize] + column[i as usize] * tau);
+            let t = n as f64 * 0.05;
+            let exact = tau / k * (t - j / k * (1.0 - (-k * t / j).exp()));
+            let exact_velocity = tau / k * (1.0 - (-k * t / j).exp());
+            worst = worst
+                .max((x[POSITION] - exact).abs())
+                .max((x[VELOCITY] - exact_velocity).abs());
+        }
+        assert!(worst < 1e-13, "worst {worst:e}");
+    }
+
+    #[test]
+    fn both_muscles_carry_the_patients_effort_alike() {
+        // with no stimulation and no passive torque the Hill muscle pulls nothing, so both
+        // plants are the arm under the patient's effort: the linear one exact, the Hill one
+        // by Runge-Kutta
+        let patient = PatientParameters {
+            effort_torque: -0.05,
+            ..PatientParameters::default()
+        };
+        let mut linear = FesPlant {
+            patient,
+            ..FesPlant::default()
+        };
+        let mut hill = FesPlant {
+            patient,
+            muscle_model: 1,
+            ..FesPlant::default()
+        };
+        for plant in [&mut linear, &mut hill] {
+            plant.exit_initialization(0.0, None).unwrap();
+        }
+        let mut largest: f64 = 0.0;
+        for _ in 0..200 {
+            linear.advance(0.05).unwrap();
+            hill.advance(0.05).unwrap();
+            assert!((linear.position() - hill.position()).abs() < 1e-9);
+            largest = largest.max(linear.position().abs());
+        }
+        // the resisting effort moved the arm backwards
+        assert!(largest > 0.01 && linear.position() < 0.0, "{largest}");
+        // with fatigue on as well, the run is finite and the effort still acts
+        let mut tired = FesPlant {
+            patient: virtual_patient(),
+            muscle_model: 1,
+            ..FesPlant::default()
+        };
+        tired.fatigue.enabled = true;
+        let series = run_patient(&mut tired, 600);
+        assert!(series.iter().flatten().all(|x| x.is_finite()));
+        assert!(tired.fitness < 1.0);
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_patient_and_noise_is_as_large_as_asked() {
+        let mut a = FesPlant {
+            patient: virtual_patient(),
+            ..FesPlant::default()
+        };
+        let mut b = a.clone();
+        let first = run_patient(&mut a, 2000);
+        let second = run_patient(&mut b, 2000);
+        assert_eq!(first, second);
+        // a state saved mid-run (as fmi2SerializeFMUstate does, through JSON) and
+        // restored repeats the same numbers
+        let mut c = FesPlant {
+            patient: virtual_patient(),
+            ..FesPlant::default()
+        };
+        c.exit_initialization(0.0, None).unwrap();
+        let mut continued = Vec::new();
+        let mut saved = None;
+        for k in 0..400 {
+            if k == 150 {
+                saved = Some(serde_json_roundtrip(&c));
+            }
+            c.reset = k % 201 == 200;
+            c.stimulation = 0.3 + 0.2 * (k as f64 * 0.05).sin();
+            c.advance(0.05).unwrap();
+            if k >= 150 {
+                continued.push(c.measured_position());
+            }
+        }
+        let mut restored = saved.unwrap();
+        let mut again = Vec::new();
+        for k in 150..400 {
+            restored.reset = k % 201 == 200;
+            restored.stimulation = 0.3 + 0.2 * (k as f64 * 0.05).sin();
+            restored.advance(0.05).unwrap();
+            again.push(restored.measured_position());
+        }
+        assert_eq!(continued, again);
+        // another seed, another patient
+        let mut other = FesPlant {
+            patient: PatientParameters {
+                noise_seed: 18,
+                ..virtual_patient()
+            },
+            ..FesPlant::default()
+        };
+        assert_ne!(run_patient(&mut other, 10)[0], first[0]);
+        // the noise's standard deviations, from the measured minus the true outputs
+        let n = first.len() as f64;
+        let sd = |i: usize| {
+            (first.iter().map(|r| (r[i] - r[i + 2]).powi(2)).sum::<f64>() / n).sqrt()
+        };
+        // 2000 samples: the sample standard deviation is within 3 % (2 sigma) of the true one
+        assert!((sd(0) / 0.0005 - 1.0).abs() < 0.05, "{}", sd(0));
+        assert!((sd(1) / 0.005 - 1.0).abs() < 0.05, "{}", sd(1));
+    }
+
+    fn serde_json_roundtrip(plant: &FesPlant) -> FesPlant {
+        let text = serde_json::to_string(plant).unwrap();
+        serde_json::from_str(&text).unwrap()
+    }
+
+    #[test]
+    fn the_effort_repeats_in_every_trial_and_the_disturbance_does_not() {
+        let mut plant = FesPlant {
+            patient: PatientParameters {
+                position_noise: 0.0,
+                velocity_noise: 0.0,
+                ..virtual_patient()
+            },
+            ..FesPlant::default()
+        };
+        plant.exit_initialization(0.0, None).unwrap();
+        // two trials of 200 steps, each followed by a reset step
+        let mut torques = vec![Vec::new(), Vec::new()];
+        for trial in 0..2 {
+            for k in 0..=200 {
+                plant.reset = k == 200;
+                if k < 200 {
+                    torques[trial].push(plant.patient_torque());
+                }
+                plant.advance(0.05).unwrap();
+            }
+        }
+        let effort = |k: usize| 0.05 * (std::f64::consts::PI * k as f64 * 0.05 / 10.0).sin().powi(2);
+        let differences: Vec<f64> = (0..200).map(|k| torques[0][k] - torques[1][k]).collect();
+        // the effort is the same in both, the random torques differ
+        assert!(differences.iter().any(|d| d.abs() > 1e-3));
+        let mean_0 = (0..200).map(|k| torques[0][k] - effort(k)).sum::<f64>() / 200.0;
+        assert!(mean_0.abs() < 0.005, "{mean_0}");
     }
 
     #[test]

@@ -12,6 +12,7 @@ pub static UNITS: &[Unit] = &[
     Unit::new("N.m", 1, 2, -2, 0),
     Unit::new("N.m.s", 1, 2, -1, 0),
     Unit::new("s", 0, 0, 1, 0),
+    Unit::new("Hz", 0, 0, -1, 0),
 ];
 
 /// The plant's parameter rows (Table 1, eqs 3 to 5.8), written once and used twice:
@@ -159,16 +160,16 @@ macro_rules! variable_table {
                     "position",
                     1,
                     Variability::Continuous,
-                    "Displacement along the task line (the plant output of eqs 2 and 4)",
-                    ::fmi_boundary::real_element!($model, state: [f64; 4], $position)
+                    "Displacement along the task line (the plant output of eqs 2 and 4), as the robot's encoder measures it: truePosition plus the noise of standard deviation positionNoise (none by default)",
+                    read(|m| m.measured_position())
                 )
                 .unit("m"),
                 V::output(
                     "velocity",
                     2,
                     Variability::Continuous,
-                    "Velocity along the task line",
-                    ::fmi_boundary::real_element!($model, state: [f64; 4], $velocity)
+                    "Velocity along the task line, as the robot estimates it: trueVelocity plus the noise of standard deviation velocityNoise (none by default)",
+                    read(|m| m.measured_velocity())
                 )
                 .unit("m/s"),
                 V::output(
@@ -193,6 +194,30 @@ macro_rules! variable_table {
                     "The recruitment curve's output H_irc(W_PD) / a1 (eq 5.2), the fraction of the muscle recruited, over the last step (for the linear muscle, of |W_PD|: what tires it)",
                     read(|m| m.activation())
                 ),
+                V::output(
+                    "truePosition",
+                    7,
+                    Variability::Continuous,
+                    "Displacement along the task line without the sensor's noise (for evaluation: no controller at the rig has it)",
+                    ::fmi_boundary::real_element!($model, state: [f64; 4], $position)
+                )
+                .unit("m"),
+                V::output(
+                    "trueVelocity",
+                    8,
+                    Variability::Continuous,
+                    "Velocity along the task line without the estimate's noise (for evaluation)",
+                    ::fmi_boundary::real_element!($model, state: [f64; 4], $velocity)
+                )
+                .unit("m/s"),
+                V::output(
+                    "patientTorque",
+                    9,
+                    Variability::Continuous,
+                    "The patient's own torque held over the coming step: the voluntary effort effortTorque sin^2(pi s / effortDuration) at the time s into the trial plus the random torque (0 by default)",
+                    read(|m| m.patient_torque())
+                )
+                .unit("N.m"),
             ],
             [
                 V::calculated_parameter(
@@ -252,6 +277,60 @@ macro_rules! variable_table {
                     real_field!($model, fatigue.initial_fitness)
                 )
                 .range(Some(0.0), Some(1.0)),
+                V::parameter(
+                    "positionNoise",
+                    66,
+                    "Standard deviation of the white Gaussian noise added to the position output at every communication point (0: a perfect encoder, the default)",
+                    real_field!($model, patient.position_noise)
+                )
+                .unit("m")
+                .range(Some(0.0), Some(1.0)),
+                V::parameter(
+                    "velocityNoise",
+                    67,
+                    "Standard deviation of the white Gaussian noise added to the velocity output at every communication point (0: a perfect estimate, the default)",
+                    real_field!($model, patient.velocity_noise)
+                )
+                .unit("m/s")
+                .range(Some(0.0), Some(10.0)),
+                V::parameter(
+                    "noiseSeed",
+                    68,
+                    "Seed of the random generator (ChaCha8) of the sensor noise and the random torque: the same seed gives the same numbers on every platform and in both FMI versions",
+                    integer_field!($model, patient.noise_seed)
+                ),
+                V::parameter(
+                    "effortTorque",
+                    69,
+                    "Peak of the patient's voluntary torque, the same in every trial: effortTorque sin^2(pi s / effortDuration) at the time s into the trial; positive pushes forward along the task line (with the stimulated muscle), negative resists (0: none, the default)",
+                    real_field!($model, patient.effort_torque)
+                )
+                .unit("N.m")
+                .range(Some(-10.0), Some(10.0)),
+                V::parameter(
+                    "effortDuration",
+                    70,
+                    "Duration of the voluntary effort's rise and fall in each trial (the paper's trial: 10 s); after it, no effort",
+                    real_field!($model, patient.effort_duration)
+                )
+                .unit("s")
+                .range(Some(0.0), None),
+                V::parameter(
+                    "disturbanceTorque",
+                    71,
+                    "Stationary standard deviation of the random torque, a first-order Gauss-Markov process new in every trial (0: none, the default)",
+                    real_field!($model, patient.disturbance_torque)
+                )
+                .unit("N.m")
+                .range(Some(0.0), Some(10.0)),
+                V::parameter(
+                    "disturbanceBandwidth",
+                    72,
+                    "Corner frequency of the random torque (its spectrum falls by half at this frequency)",
+                    real_field!($model, patient.disturbance_bandwidth)
+                )
+                .unit("Hz")
+                .range(Some(0.0), None),
             ]
         )
     }};

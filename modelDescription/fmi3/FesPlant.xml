@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="FesPlant" instantiationToken="{618e2acf-1b14-a9be-e18e-a3b84d1c8b89}" description="Hill-type muscle, linearised (eq 5.8, the default) or whole (eq 5, muscleModel = 1, with optional fatigue), in series with the arm-robot interaction model (eqs 2-4) of the FES + PULSR rehabilitation scheme" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="FesPlant" instantiationToken="{a111be36-3718-816f-3890-4b9a079914ea}" description="Hill-type muscle, linearised (eq 5.8, the default) or whole (eq 5, muscleModel = 1, with optional fatigue), in series with the arm-robot interaction model (eqs 2-4) of the FES + PULSR rehabilitation scheme" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="FesPlant" canHandleVariableCommunicationStepSize="true" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" hasEventMode="false" maxOutputDerivativeOrder="0" canReturnEarlyAfterIntermediateUpdate="false" providesIntermediateUpdate="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="kg">
@@ -33,6 +33,9 @@
     <Unit name="s">
       <BaseUnit s="1"/>
     </Unit>
+    <Unit name="Hz">
+      <BaseUnit s="-1"/>
+    </Unit>
   </UnitDefinitions>
   <LogCategories>
     <Category name="logEvents" description="Trial boundaries, learning updates and other model events"/>
@@ -44,11 +47,14 @@
     <Float64 name="time" valueReference="999999" causality="independent" variability="continuous" description="Simulation time" unit="s"/>
     <Float64 name="stimulation" valueReference="0" causality="input" variability="continuous" description="W_PD: stimulation from the controller (pulse-width duty, dimensionless), held over each step" start="0.0"/>
     <Boolean name="reset" valueReference="6" causality="input" variability="discrete" description="While true over a step, the arm is returned to rest at the start of the task line by the end of that step (the reset of the reset-test-run trials)" start="false"/>
-    <Float64 name="position" valueReference="1" causality="output" variability="continuous" initial="calculated" description="Displacement along the task line (the plant output of eqs 2 and 4)" unit="m"/>
-    <Float64 name="velocity" valueReference="2" causality="output" variability="continuous" initial="calculated" description="Velocity along the task line" unit="m/s"/>
+    <Float64 name="position" valueReference="1" causality="output" variability="continuous" initial="calculated" description="Displacement along the task line (the plant output of eqs 2 and 4), as the robot's encoder measures it: truePosition plus the noise of standard deviation positionNoise (none by default)" unit="m"/>
+    <Float64 name="velocity" valueReference="2" causality="output" variability="continuous" initial="calculated" description="Velocity along the task line, as the robot estimates it: trueVelocity plus the noise of standard deviation velocityNoise (none by default)" unit="m/s"/>
     <Float64 name="torque" valueReference="3" causality="output" variability="continuous" initial="calculated" description="T_beta: the muscle torque (eq 5.7 for the linear muscle; eq 5, fitness g(W_PD) F_ma + F_mp, for the Hill muscle)" unit="N.m"/>
     <Float64 name="fitness" valueReference="4" causality="output" variability="continuous" initial="calculated" description="Muscle fitness (Riener and Veltink 1998), which scales the active torque; 1 while fatigue is off"/>
     <Float64 name="activation" valueReference="5" causality="output" variability="continuous" initial="calculated" description="The recruitment curve's output H_irc(W_PD) / a1 (eq 5.2), the fraction of the muscle recruited, over the last step (for the linear muscle, of |W_PD|: what tires it)"/>
+    <Float64 name="truePosition" valueReference="7" causality="output" variability="continuous" initial="calculated" description="Displacement along the task line without the sensor's noise (for evaluation: no controller at the rig has it)" unit="m"/>
+    <Float64 name="trueVelocity" valueReference="8" causality="output" variability="continuous" initial="calculated" description="Velocity along the task line without the estimate's noise (for evaluation)" unit="m/s"/>
+    <Float64 name="patientTorque" valueReference="9" causality="output" variability="continuous" initial="calculated" description="The patient's own torque held over the coming step: the voluntary effort effortTorque sin^2(pi s / effortDuration) at the time s into the trial plus the random torque (0 by default)" unit="N.m"/>
     <Float64 name="m_f" valueReference="10" causality="parameter" variability="fixed" initial="exact" description="Mass of forearm (Table 1)" unit="kg" min="0.0" max="50.0" start="0.84"/>
     <Float64 name="l_f1" valueReference="11" causality="parameter" variability="fixed" initial="exact" description="Length of forearm from the olecranon joint to the forearm centre of gravity (Table 1)" unit="m" min="0.0" max="2.0" start="0.203"/>
     <Float64 name="l_f2" valueReference="12" causality="parameter" variability="fixed" initial="exact" description="Length of forearm from the centre of gravity to the thumb web (Table 1)" unit="m" min="0.0" max="2.0" start="0.203"/>
@@ -82,6 +88,13 @@
     <Float64 name="fatigueTimeConstant" valueReference="63" causality="parameter" variability="fixed" initial="exact" description="Time constant of fatigue under full activation (30 s, as cocofest's Riener-Veltink model)" unit="s" min="0.0" start="30.0"/>
     <Float64 name="recoveryTimeConstant" valueReference="64" causality="parameter" variability="fixed" initial="exact" description="Time constant of recovery at rest (50 s, as cocofest's Riener-Veltink model)" unit="s" min="0.0" start="50.0"/>
     <Float64 name="initialFitness" valueReference="65" causality="parameter" variability="fixed" initial="exact" description="Fitness at the start of the simulation (with fatigue on)" min="0.0" max="1.0" start="1.0"/>
+    <Float64 name="positionNoise" valueReference="66" causality="parameter" variability="fixed" initial="exact" description="Standard deviation of the white Gaussian noise added to the position output at every communication point (0: a perfect encoder, the default)" unit="m" min="0.0" max="1.0" start="0.0"/>
+    <Float64 name="velocityNoise" valueReference="67" causality="parameter" variability="fixed" initial="exact" description="Standard deviation of the white Gaussian noise added to the velocity output at every communication point (0: a perfect estimate, the default)" unit="m/s" min="0.0" max="10.0" start="0.0"/>
+    <Int32 name="noiseSeed" valueReference="68" causality="parameter" variability="fixed" initial="exact" description="Seed of the random generator (ChaCha8) of the sensor noise and the random torque: the same seed gives the same numbers on every platform and in both FMI versions" start="1"/>
+    <Float64 name="effortTorque" valueReference="69" causality="parameter" variability="fixed" initial="exact" description="Peak of the patient's voluntary torque, the same in every trial: effortTorque sin^2(pi s / effortDuration) at the time s into the trial; positive pushes forward along the task line (with the stimulated muscle), negative resists (0: none, the default)" unit="N.m" min="-10.0" max="10.0" start="0.0"/>
+    <Float64 name="effortDuration" valueReference="70" causality="parameter" variability="fixed" initial="exact" description="Duration of the voluntary effort's rise and fall in each trial (the paper's trial: 10 s); after it, no effort" unit="s" min="0.0" start="10.0"/>
+    <Float64 name="disturbanceTorque" valueReference="71" causality="parameter" variability="fixed" initial="exact" description="Stationary standard deviation of the random torque, a first-order Gauss-Markov process new in every trial (0: none, the default)" unit="N.m" min="0.0" max="10.0" start="0.0"/>
+    <Float64 name="disturbanceBandwidth" valueReference="72" causality="parameter" variability="fixed" initial="exact" description="Corner frequency of the random torque (its spectrum falls by half at this frequency)" unit="Hz" min="0.0" start="1.0"/>
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="1" dependencies="" dependenciesKind=""/>
@@ -89,11 +102,17 @@
     <Output valueReference="3" dependencies="" dependenciesKind=""/>
     <Output valueReference="4" dependencies="" dependenciesKind=""/>
     <Output valueReference="5" dependencies="" dependenciesKind=""/>
+    <Output valueReference="7" dependencies="" dependenciesKind=""/>
+    <Output valueReference="8" dependencies="" dependenciesKind=""/>
+    <Output valueReference="9" dependencies="" dependenciesKind=""/>
     <InitialUnknown valueReference="1"/>
     <InitialUnknown valueReference="2"/>
     <InitialUnknown valueReference="3"/>
     <InitialUnknown valueReference="4"/>
     <InitialUnknown valueReference="5"/>
+    <InitialUnknown valueReference="7"/>
+    <InitialUnknown valueReference="8"/>
+    <InitialUnknown valueReference="9"/>
     <InitialUnknown valueReference="30"/>
     <InitialUnknown valueReference="31"/>
   </ModelStructure>

@@ -1101,6 +1101,7 @@ impl Reader<'_> {
                 name: Spanned::new(c.span.clone(), c.path.clone()),
                 path: Spanned::new(c.span.clone(), c.fmu.display().to_string()),
                 parameters,
+                parameters_file: None,
             })
             .collect())
     }

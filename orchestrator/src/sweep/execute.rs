@@ -2,7 +2,9 @@
 //! the per-trial metrics only, reduced to one row.
 
 use super::spec::Sweep;
-use super::store::{FINGERPRINT_FILE, done, fingerprint, header, valid_row, write_sorted};
+use super::store::{
+    FINGERPRINT_FILE, done, fingerprint, header, status_column, valid_row, write_sorted,
+};
 use cosim::master::RunEnd;
 use cosim::metrics;
 use cosim::simulation::RunOptions;
@@ -30,6 +32,13 @@ pub struct ConfigurationMetrics {
     pub peak_velocity_ratio: f64,
     pub final_velocity_ratio: f64,
     pub monotonic: bool,
+    /// the first trial (1-based) whose RMSE is at or below the sweep's target; None when
+    /// none is (or no target is given)
+    pub trials_to_target: Option<usize>,
+    /// the largest |stimulation| over the run, when the sweep names the signal
+    pub peak_stimulation: Option<f64>,
+    /// the RMSE of every complete trial
+    pub rmse_per_trial: Vec<f64>,
 }
 
 pub(crate) fn number(v: f64) -> String {
@@ -37,7 +46,9 @@ pub(crate) fn number(v: f64) -> String {
 }
 
 impl Row {
-    pub fn to_csv(&self) -> String {
+    /// The row as sweep.csv holds it: `trials` per-trial RMSE columns (empty beyond the
+    /// trials the run completed), `target` whether the sweep gives a target RMSE.
+    pub fn to_csv(&self, trials: usize, target: bool) -> String {
         let mut fields = vec![self.index.to_string()];
         fields.extend(self.values.iter().map(|v| number(*v)));
         match &self.outcome {
@@ -54,11 +65,20 @@ impl Row {
                     .map(number),
                 );
                 fields.push(m.monotonic.to_string());
+                fields.push(match (target, m.trials_to_target) {
+                    (false, _) => String::new(),
+                    (true, Some(k)) => k.to_string(),
+                    (true, None) => "never".into(),
+                });
+                fields.push(m.peak_stimulation.map(number).unwrap_or_default());
+                fields.extend(
+                    (0..trials).map(|k| m.rmse_per_trial.get(k).map(|v| number(*v)).unwrap_or_default()),
+                );
                 fields.push(String::new());
             }
             Err(message) => {
                 fields.push("failed".into());
-                fields.extend(std::iter::repeat_n(String::new(), 8));
+                fields.extend(std::iter::repeat_n(String::new(), 10 + trials));
                 // one row per line (resumption reads whole lines): line breaks become
                 // spaces; quotes and commas are kept, quoted as CSV says
                 fields.push(message.replace(['\n', '\r'], " "));
@@ -117,14 +137,19 @@ pub(crate) fn run_metrics(
         .as_ref()
         .expect("checked at load");
     // only the metrics' signals are read, and no series is kept
+    let evaluation = &sweep.evaluation;
     let signals = metrics::TrialSignals {
         trial: spec.trial.get_ref().trim().to_string(),
         reference: spec.reference.get_ref().trim().to_string(),
-        output: spec.output.get_ref().trim().to_string(),
-        velocity: spec
-            .velocity
-            .as_ref()
-            .map(|v| v.get_ref().trim().to_string()),
+        output: evaluation
+            .output
+            .clone()
+            .unwrap_or_else(|| spec.output.get_ref().trim().to_string()),
+        velocity: evaluation.velocity.clone().or_else(|| {
+            spec.velocity
+                .as_ref()
+                .map(|v| v.get_ref().trim().to_string())
+        }),
         last_value: spec
             .velocity_limit
             .as_ref()
@@ -138,14 +163,28 @@ pub(crate) fn run_metrics(
             .chain(signals.velocity.iter())
             .chain(signals.last_value.iter())
             .chain(signals.rest.iter())
+            .chain(evaluation.stimulation.iter())
             .cloned()
             .collect(),
     );
+    // the stimulation's peak per trial, by a second observer whose "velocity" it is
+    let mut stimulation_observer = evaluation.stimulation.as_ref().map(|s| {
+        metrics::TrialObserver::new(metrics::TrialSignals {
+            velocity: Some(s.clone()),
+            last_value: None,
+            ..signals.clone()
+        })
+    });
     let mut observer = metrics::TrialObserver::new(signals);
-    let result = sweep
-        .loaded
-        .run_initialised(slaves, &options, &mut [&mut observer])
-        .map_err(|e| e.to_string())?;
+    let result = match &mut stimulation_observer {
+        Some(second) => sweep
+            .loaded
+            .run_initialised(slaves, &options, &mut [&mut observer, second]),
+        None => sweep
+            .loaded
+            .run_initialised(slaves, &options, &mut [&mut observer]),
+    }
+    .map_err(|e| e.to_string())?;
     if let RunEnd::Failed { time, message } = &result.end {
         return Err(format!("t = {time}: {message}"));
     }
@@ -183,6 +222,18 @@ pub(crate) fn run_metrics(
         peak_velocity_ratio,
         final_velocity_ratio,
         monotonic: rmse.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-9)),
+        trials_to_target: evaluation
+            .target_rmse
+            .and_then(|target| rmse.iter().position(|r| *r <= target))
+            .map(|k| k + 1),
+        peak_stimulation: match stimulation_observer {
+            Some(second) => {
+                let (_, stimulation_peaks, _) = second.finish()?;
+                Some(stimulation_peaks.iter().fold(0.0f64, |m, p| m.max(*p)))
+            }
+            None => None,
+        },
+        rmse_per_trial: rmse.clone(),
     })
 }
 
@@ -304,11 +355,12 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
         let text = std::fs::read_to_string(&partial_path)
             .map_err(|e| Error::Input(format!("{}: {e}", partial_path.display())))?;
         let fields = header.split(',').count();
+        let status_at = status_column(&header).unwrap_or(0);
         let mut kept = String::new();
         for (i, line) in text.split_inclusive('\n').enumerate() {
             let whole = line.ends_with('\n');
             if (i == 0 && whole && line.trim_end() == header)
-                || (i > 0 && whole && valid_row(line.trim_end(), fields))
+                || (i > 0 && whole && valid_row(line.trim_end(), fields, status_at))
             {
                 kept.push_str(line);
             }
@@ -366,7 +418,7 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
         todo.par_iter()
             .map(|index| {
                 let row = evaluate(sweep, *index)?;
-                let line = row.to_csv();
+                let line = row.to_csv(sweep.evaluation.trials, sweep.evaluation.target_rmse.is_some());
                 // one write per row, newline included: a kill leaves whole rows or a
                 // torn last one, which the next run drops
                 if let Ok(mut f) = partial.lock() {

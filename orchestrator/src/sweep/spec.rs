@@ -46,6 +46,21 @@ pub struct MonteCarlo {
     pub parameter: Vec<RandomParameter>,
 }
 
+/// `[evaluate]`: what the per-trial figures are computed on, when it is not the
+/// system's `[metrics]` (for a noisy patient, the true position, not the measured one).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvaluateFile {
+    /// the signal whose error against the metrics' reference is every RMSE of the row
+    pub output: Option<Spanned<String>>,
+    /// the signal whose peak per trial is the peak velocity
+    pub velocity: Option<Spanned<String>>,
+    /// the signal whose largest magnitude over the run is `peak_stimulation`
+    pub stimulation: Option<Spanned<String>>,
+    /// the RMSE (m) whose first trial at or below it is `trials_to_target`
+    pub target_rmse: Option<Spanned<f64>>,
+}
+
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepFile {
@@ -57,6 +72,19 @@ pub struct SweepFile {
     #[serde(default)]
     pub grid: Vec<GridAxis>,
     pub monte_carlo: Option<MonteCarlo>,
+    pub evaluate: Option<EvaluateFile>,
+}
+
+/// The checked `[evaluate]` table, and the number of trials each row gives an RMSE of.
+#[derive(Debug, Clone, Default)]
+pub struct Evaluation {
+    pub output: Option<String>,
+    pub velocity: Option<String>,
+    pub stimulation: Option<String>,
+    pub target_rmse: Option<f64>,
+    /// the system's trial count (0 for a system that runs to a stop time: no per-trial
+    /// columns then)
+    pub trials: usize,
 }
 
 /// One varied parameter: FMU name, variable name, and its type.
@@ -94,6 +122,7 @@ pub struct Sweep {
     pub fixed: Vec<(String, String, Value)>,
     pub varied: Vec<Varied>,
     pub design: Design,
+    pub evaluation: Evaluation,
 }
 
 /// The declared min and max of a varied parameter (unbounded sides as infinities), if
@@ -448,12 +477,14 @@ impl Sweep {
                 system_path.display()
             )));
         }
+        let evaluation = evaluation(path, &text, &spec, &loaded)?;
         Ok(Sweep {
             file: path.to_path_buf(),
             loaded,
             fixed,
             varied,
             design,
+            evaluation,
         })
     }
 
@@ -469,4 +500,71 @@ impl Sweep {
         }));
         out
     }
+}
+
+/// Check `[evaluate]`: each signal a variable of the system, the target a positive number.
+fn evaluation(
+    path: &Path,
+    text: &str,
+    spec: &SweepFile,
+    loaded: &LoadedSystem,
+) -> Result<Evaluation, Error> {
+    let trials = loaded.system.spec.trials.unwrap_or(0) as usize;
+    let Some(e) = &spec.evaluate else {
+        return Ok(Evaluation {
+            trials,
+            ..Default::default()
+        });
+    };
+    let signal = |name: &Option<Spanned<String>>, what: &str| -> Result<Option<String>, Error> {
+        let Some(name) = name else {
+            return Ok(None);
+        };
+        let err = |m: String| line_error(path, text, name.span(), format!("evaluate.{what}: {m}"));
+        let (fmu, variable) = name
+            .get_ref()
+            .trim()
+            .split_once('.')
+            .ok_or_else(|| err(format!("{:?} is not of the form fmu.variable", name.get_ref())))?;
+        let index = loaded
+            .system
+            .spec
+            .fmu
+            .iter()
+            .position(|f| f.name.get_ref() == fmu)
+            .ok_or_else(|| err(format!("the system has no FMU named {fmu}")))?;
+        let d = &loaded.fmus[index].description;
+        let v = d.variable(variable).ok_or_else(|| {
+            err(format!("{fmu} ({}) has no variable {variable}", d.model_name))
+        })?;
+        if v.kind != VariableType::Real {
+            return Err(err(format!(
+                "{fmu}.{variable} is a {} variable, not a Real one",
+                v.kind.name()
+            )));
+        }
+        Ok(Some(format!("{fmu}.{variable}")))
+    };
+    let target_rmse = match &e.target_rmse {
+        Some(t) if !(t.get_ref().is_finite() && *t.get_ref() > 0.0) => {
+            return Err(line_error(
+                path,
+                text,
+                t.span(),
+                format!(
+                    "evaluate.target_rmse = {}: must be a positive number of metres",
+                    fmi_boundary::model::short_number(*t.get_ref())
+                ),
+            ));
+        }
+        Some(t) => Some(*t.get_ref()),
+        None => None,
+    };
+    Ok(Evaluation {
+        output: signal(&e.output, "output")?,
+        velocity: signal(&e.velocity, "velocity")?,
+        stimulation: signal(&e.stimulation, "stimulation")?,
+        target_rmse,
+        trials,
+    })
 }

@@ -7,8 +7,9 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// The columns of the metrics each row of sweep.csv ends with.
-pub const METRICS_HEADER: [&str; 10] = [
+/// The columns of the metrics each row of sweep.csv gives after its parameters, before
+/// the per-trial RMSE columns `rmse_trial_1` ... and the `message` that ends it.
+pub const METRICS_HEADER: [&str; 11] = [
     "status",
     "rmse_first",
     "rmse_last",
@@ -18,14 +19,22 @@ pub const METRICS_HEADER: [&str; 10] = [
     "peak_velocity_ratio",
     "final_velocity_ratio",
     "monotonic",
-    "message",
+    "trials_to_target",
+    "peak_stimulation",
 ];
 
 pub fn header(sweep: &Sweep) -> String {
     let mut h = vec!["index".to_string()];
     h.extend(sweep.varied.iter().map(|v| v.label.clone()));
     h.extend(METRICS_HEADER.iter().map(|s| s.to_string()));
+    h.extend((1..=sweep.evaluation.trials).map(|k| format!("rmse_trial_{k}")));
+    h.push("message".into());
     h.join(",")
+}
+
+/// The position of `status` in a header: after the index and the varied parameters.
+pub(crate) fn status_column(header: &str) -> Option<usize> {
+    header.split(',').position(|name| name == "status")
 }
 
 /// The file in an output folder that says which sweep wrote it.
@@ -71,17 +80,17 @@ pub(crate) fn fields_of(line: &str) -> Option<Vec<String>> {
 /// A stored row is whole: its index, one field per varied parameter and metric, a known
 /// status, and (for failures) a message. A line two writes ran together into, or the
 /// start of one a kill cut short, is not.
-pub(crate) fn valid_row(line: &str, header_fields: usize) -> bool {
+pub(crate) fn valid_row(line: &str, header_fields: usize, status_at: usize) -> bool {
     let Some(fields) = fields_of(line) else {
         return false;
     };
-    if fields.len() != header_fields {
+    if fields.len() != header_fields || status_at == 0 || status_at >= header_fields {
         return false;
     }
-    let status = fields[header_fields - 10].as_str();
+    let status = fields[status_at].as_str();
     let message = &fields[header_fields - 1];
     fields[0].parse::<usize>().is_ok()
-        && fields[1..header_fields - 10]
+        && fields[1..status_at]
             .iter()
             .all(|f| f.parse::<f64>().is_ok())
         && match status {
@@ -113,9 +122,10 @@ pub(crate) fn done(dir: &Path, header: &str, total: u64) -> Result<BTreeMap<usiz
             None => continue,
         }
         let fields = header.split(',').count();
+        let status_at = status_column(header).unwrap_or(0);
         for (number, line) in lines.enumerate() {
             // only complete, whole lines count: a run killed mid-write leaves a partial one
-            if !line.ends_with('\n') || !valid_row(line.trim_end(), fields) {
+            if !line.ends_with('\n') || !valid_row(line.trim_end(), fields, status_at) {
                 continue;
             }
             if let Some(index) = line.split(',').next().and_then(|i| i.parse::<usize>().ok()) {

@@ -1,0 +1,598 @@
+//! The patient's linear model from one trial: an output-error fit of the plant's own
+//! discretisation to the measured position.
+//!
+//! The model is the plant of eq 5.8 in series with the arm-robot of eq 4, exactly as the
+//! FMU integrates it ([`DiscretePlant`], zero-order hold through the matrix exponential):
+//! from the stimulation W_PD held over each step to the position. Its unknowns are the
+//! total inertia J = b_a3 + K_M2, the damping K_B2, and the muscle's wn and zeta. (A
+//! static gain k of the muscle is not among them: the transfer function is
+//! k wn^2 / ((s^2 + 2 zeta wn s + wn^2) s (J s + K_B2)), so k and J, K_B2 only appear
+//! as k / J and K_B2 / J, and a gain is indistinguishable from a change of inertia and
+//! damping. With k = 1, as eq 5.8 has it, the fitted J and K_B2 give the patient's
+//! transfer function, which is all the controller's lifted model depends on.)
+//!
+//! The fit minimises the sum of squared differences between the measured position and
+//! the model's position simulated from rest with the measured stimulation (the output
+//! error), by Levenberg-Marquardt on the logarithms of the four parameters (so that they
+//! stay positive), with a forward-difference Jacobian. On closed-loop data (the paper's
+//! trial 1, PD alone, computes the stimulation from the noisy measured position) the
+//! output-error estimate stays consistent for white measurement noise, because the
+//! plant is strictly proper: the stimulation held before point k depends on the noise
+//! before k only, never on the noise at k. A torque of the patient's own (an effort, a
+//! disturbance) is not in the model, and biases the estimate.
+//!
+//! Uncertainty: the covariance sigma^2 (J^T J)^-1 from the Jacobian at the optimum and
+//! the residual variance sigma^2 = SSR / (N - 4), carried to the parameters by the delta
+//! method; 95 % intervals with Student's t at N - 4 degrees of freedom. The residuals'
+//! whiteness by the Ljung-Box test. The prediction on data not used to fit: the model
+//! fitted on the first 70 % of the trial, simulated over the whole trial, compared on
+//! the last 30 % as MATLAB's `compare` does (fit = 100 (1 - |y - y_hat| / |y - mean y|)).
+
+use crate::arm_robot::ArmRobotParameters;
+use crate::muscle::MuscleParameters;
+use crate::plant::{DiscretePlant, POSITION};
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+use statrs::distribution::{ChiSquared, ContinuousCDF, StudentsT};
+
+/// The fitted parameters, in the order of [`PARAMETER_NAMES`].
+pub const PARAMETERS: usize = 4;
+/// Each parameter's name as the controller's nominal model calls it.
+pub const PARAMETER_NAMES: [&str; PARAMETERS] = ["inertia", "K_B2", "wn", "zeta"];
+
+/// The fewest samples a trial may have: 2 s at the paper's 0.05 s.
+pub const MIN_SAMPLES: usize = 40;
+
+/// One recorded trial from rest: `stimulation[k]` held over [t_k, t_k+1],
+/// `position[k]` measured at t_k (position[0] at the start, the arm at rest), so
+/// `position` has one more sample than `stimulation`.
+#[derive(Clone, Debug)]
+pub struct TrialData {
+    pub step: f64,
+    pub stimulation: Vec<f64>,
+    pub position: Vec<f64>,
+}
+
+/// The four parameters of the linear patient.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LinearPatient {
+    /// b_a3 + K_M2 (kg m^2)
+    pub inertia: f64,
+    /// K_B2 (N m s)
+    pub damping: f64,
+    /// wn (rad/s)
+    pub natural_frequency: f64,
+    /// zeta
+    pub damping_ratio: f64,
+}
+
+impl LinearPatient {
+    pub fn from_models(arm_robot: &ArmRobotParameters, muscle: &MuscleParameters) -> Self {
+        LinearPatient {
+            inertia: arm_robot.total_inertia(),
+            damping: arm_robot.virtual_damping,
+            natural_frequency: muscle.natural_frequency,
+            damping_ratio: muscle.damping_ratio,
+        }
+    }
+
+    pub fn as_array(&self) -> [f64; PARAMETERS] {
+        [
+            self.inertia,
+            self.damping,
+            self.natural_frequency,
+            self.damping_ratio,
+        ]
+    }
+
+    pub fn from_array(x: [f64; PARAMETERS]) -> Self {
+        LinearPatient {
+            inertia: x[0],
+            damping: x[1],
+            natural_frequency: x[2],
+            damping_ratio: x[3],
+        }
+    }
+
+    /// The arm-robot and muscle with these parameters, the inertia through K_M2 over the
+    /// anthropometry of `base` (whose b_a3 stays).
+    pub fn models(
+        &self,
+        base: &ArmRobotParameters,
+        muscle: &MuscleParameters,
+    ) -> (ArmRobotParameters, MuscleParameters) {
+        let mut arm_robot = base.clone();
+        arm_robot.virtual_mass = self.inertia - base.b_a3();
+        arm_robot.virtual_damping = self.damping;
+        let mut muscle = muscle.clone();
+        muscle.natural_frequency = self.natural_frequency;
+        muscle.damping_ratio = self.damping_ratio;
+        (arm_robot, muscle)
+    }
+
+    /// The position at every point of the trial, simulated from rest with the
+    /// stimulation held over each step, by the plant's own discretisation.
+    pub fn simulate(&self, step: f64, stimulation: &[f64]) -> Result<Vec<f64>, String> {
+        let (arm_robot, muscle) =
+            self.models(&ArmRobotParameters::default(), &MuscleParameters::default());
+        let discrete = DiscretePlant::new(&arm_robot, &muscle, step)?;
+        let mut x = [0.0; 4];
+        let mut out = Vec::with_capacity(stimulation.len() + 1);
+        out.push(0.0);
+        for w in stimulation {
+            x = discrete.next(&x, *w);
+            out.push(x[POSITION]);
+        }
+        Ok(out)
+    }
+}
+
+/// One parameter's estimate.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Estimate {
+    pub name: &'static str,
+    pub value: f64,
+    pub standard_error: f64,
+    /// the 95 % interval
+    pub low: f64,
+    pub high: f64,
+}
+
+/// The Ljung-Box test of the residuals' whiteness.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Whiteness {
+    pub lags: usize,
+    pub statistic: f64,
+    /// the probability of a statistic this large for white residuals
+    pub p_value: f64,
+    /// p_value >= 0.05
+    pub white: bool,
+}
+
+/// What one trial tells about the patient.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Identification {
+    pub patient: LinearPatient,
+    pub estimates: Vec<Estimate>,
+    /// points fitted (the start at rest is not one)
+    pub samples: usize,
+    /// the residuals' standard deviation (m)
+    pub residual_sd: f64,
+    /// fit % (as MATLAB's `compare`) on the whole trial
+    pub fit_percent: f64,
+    /// fit % on the last 30 % of the trial, of the model fitted on the first 70 %
+    pub validation_fit_percent: f64,
+    pub whiteness: Whiteness,
+    /// Levenberg-Marquardt iterations of the final fit
+    pub iterations: usize,
+}
+
+/// The fit's settings.
+#[derive(Clone, Copy, Debug)]
+pub struct Settings {
+    /// the share of the trial fitted for the validation (the rest is predicted)
+    pub estimation_share: f64,
+    pub max_iterations: usize,
+    /// the Ljung-Box test's lags (at most a quarter of the samples)
+    pub whiteness_lags: usize,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            estimation_share: 0.7,
+            max_iterations: 200,
+            whiteness_lags: 20,
+        }
+    }
+}
+
+/// Refuse data that cannot identify the model; the message says why.
+pub fn check_data(data: &TrialData) -> Result<(), String> {
+    if !(data.step.is_finite() && data.step > 0.0) {
+        return Err(format!(
+            "the communication step {} s is not a positive number",
+            data.step
+        ));
+    }
+    if data.position.len() != data.stimulation.len() + 1 {
+        return Err(format!(
+            "{} positions for {} stimulation steps: a trial has one position more (the start at rest)",
+            data.position.len(),
+            data.stimulation.len()
+        ));
+    }
+    if data.stimulation.len() < MIN_SAMPLES {
+        return Err(format!(
+            "too short: {} steps, at least {MIN_SAMPLES} are needed ({} s at h = {} s)",
+            data.stimulation.len(),
+            MIN_SAMPLES as f64 * data.step,
+            data.step
+        ));
+    }
+    if let Some(k) = data.stimulation.iter().position(|w| !w.is_finite()) {
+        return Err(format!(
+            "the stimulation at step {k} is {}: non-finite samples",
+            data.stimulation[k]
+        ));
+    }
+    if let Some(k) = data.position.iter().position(|p| !p.is_finite()) {
+        return Err(format!(
+            "the position at point {k} is {}: non-finite samples",
+            data.position[k]
+        ));
+    }
+    let (low, high) = data
+        .stimulation
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), w| {
+            (a.min(*w), b.max(*w))
+        });
+    if high - low <= 1e-9 * high.abs().max(low.abs()).max(1e-12) || high == low {
+        return Err(format!(
+            "no excitation: the stimulation is constant ({}) over the trial",
+            low
+        ));
+    }
+    // a stimulation pinned at its bounds most of the time excites nothing in between
+    let at_bound = data
+        .stimulation
+        .iter()
+        .filter(|w| **w == low || **w == high)
+        .count();
+    if at_bound as f64 > 0.9 * data.stimulation.len() as f64 {
+        return Err(format!(
+            "no excitation: the stimulation is saturated, at its least ({low}) or largest ({high}) value in {at_bound} of {} steps",
+            data.stimulation.len()
+        ));
+    }
+    Ok(())
+}
+
+/// Residuals of `patient` on the points 1..=n of the trial.
+fn residuals(
+    patient: &LinearPatient,
+    data: &TrialData,
+    n: usize,
+) -> Result<DVector<f64>, String> {
+    let simulated = patient.simulate(data.step, &data.stimulation[..n])?;
+    Ok(DVector::from_iterator(
+        n,
+        (1..=n).map(|k| data.position[k] - simulated[k]),
+    ))
+}
+
+/// Levenberg-Marquardt on the logarithms of the parameters, over the first `n` steps.
+/// Returns the parameters, the final Jacobian (of the residuals with respect to the
+/// logarithms) and the residuals, and the iterations.
+fn fit(
+    start: LinearPatient,
+    data: &TrialData,
+    n: usize,
+    settings: &Settings,
+) -> Result<(LinearPatient, DMatrix<f64>, DVector<f64>, usize), String> {
+    let to_patient = |z: &DVector<f64>| {
+        LinearPatient::from_array([z[0].exp(), z[1].exp(), z[2].exp(), z[3].exp()])
+    };
+    let cost = |r: &DVector<f64>| r.norm_squared();
+    let mut z = DVector::from_iterator(PARAMETERS, start.as_array().iter().map(|x| x.ln()));
+    let mut r = residuals(&to_patient(&z), data, n)?;
+    let mut lambda = 1e-3;
+    let jacobian = |z: &DVector<f64>, r: &DVector<f64>| -> Result<DMatrix<f64>, String> {
+        let mut j = DMatrix::zeros(n, PARAMETERS);
+        for i in 0..PARAMETERS {
+            let delta = 1e-7;
+            let mut moved = z.clone();
+            moved[i] += delta;
+            let r_moved = residuals(&to_patient(&moved), data, n)?;
+            j.set_column(i, &((r_moved - r) / delta));
+        }
+        Ok(j)
+    };
+    let mut j = jacobian(&z, &r)?;
+    let mut iterations = 0;
+    while iterations < settings.max_iterations {
+        iterations += 1;
+        let jt_j = j.transpose() * &j;
+        let gradient = j.transpose() * &r;
+        let mut improved = false;
+        for _ in 0..30 {
+            let mut damped = jt_j.clone();
+            for i in 0..PARAMETERS {
+                damped[(i, i)] += lambda * jt_j[(i, i)].max(1e-30);
+            }
+            let Some(step) = damped.lu().solve(&(-&gradient)) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let candidate = &z + &step;
+            if candidate.iter().any(|x| !x.is_finite() || x.abs() > 30.0) {
+                lambda *= 10.0;
+                continue;
+            }
+            let r_candidate = match residuals(&to_patient(&candidate), data, n) {
+                Ok(r) if r.iter().all(|x| x.is_finite()) => r,
+                _ => {
+                    lambda *= 10.0;
+                    continue;
+                }
+            };
+            if cost(&r_candidate) < cost(&r) {
+                let decrease = (cost(&r) - cost(&r_candidate)) / cost(&r).max(1e-300);
+                let step_size = step.amax();
+                z = candidate;
+                r = r_candidate;
+                lambda = (lambda / 10.0).max(1e-12);
+                improved = decrease > 1e-14 && step_size > 1e-10;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        j = jacobian(&z, &r)?;
+        if !improved {
+            break;
+        }
+    }
+    Ok((to_patient(&z), j, r, iterations))
+}
+
+/// fit % of `simulated` against `measured` (as MATLAB's `compare`).
+pub fn fit_percent(measured: &[f64], simulated: &[f64]) -> f64 {
+    let mean = measured.iter().sum::<f64>() / measured.len() as f64;
+    let error: f64 = measured
+        .iter()
+        .zip(simulated)
+        .map(|(y, s)| (y - s).powi(2))
+        .sum();
+    let spread: f64 = measured.iter().map(|y| (y - mean).powi(2)).sum();
+    100.0 * (1.0 - (error / spread).sqrt())
+}
+
+/// The Ljung-Box statistic of `residuals` over `lags` lags and its p-value.
+pub fn ljung_box(residuals: &[f64], lags: usize) -> Whiteness {
+    let n = residuals.len();
+    let mean = residuals.iter().sum::<f64>() / n as f64;
+    let centred: Vec<f64> = residuals.iter().map(|r| r - mean).collect();
+    let variance: f64 = centred.iter().map(|r| r * r).sum();
+    let mut statistic = 0.0;
+    for k in 1..=lags {
+        let c: f64 = (k..n).map(|i| centred[i] * centred[i - k]).sum();
+        let rho = if variance > 0.0 { c / variance } else { 0.0 };
+        statistic += rho * rho / (n - k) as f64;
+    }
+    statistic *= n as f64 * (n as f64 + 2.0);
+    let p_value = ChiSquared::new(lags as f64)
+        .map(|d| d.sf(statistic))
+        .unwrap_or(f64::NAN);
+    Whiteness {
+        lags,
+        statistic,
+        p_value,
+        white: p_value >= 0.05,
+    }
+}
+
+/// Identify the linear patient from one trial, starting the search at `start` (the
+/// controller's nominal model) and, should that fit poorly, from a few spread starts.
+pub fn identify(
+    data: &TrialData,
+    start: LinearPatient,
+    settings: &Settings,
+) -> Result<Identification, String> {
+    check_data(data)?;
+    let n = data.stimulation.len();
+    let best_from = |count: usize| -> Result<(LinearPatient, DMatrix<f64>, DVector<f64>, usize), String> {
+        let mut best = fit(start, data, count, settings)?;
+        let spread_of = |r: &DVector<f64>| (r.norm_squared() / r.len() as f64).sqrt();
+        // a poor fit (residuals above a hundredth of the motion) is retried from
+        // other starts: the output-error cost has local minima across wn and J
+        let motion = data.position[..=count]
+            .iter()
+            .fold(0.0f64, |m, p| m.max(p.abs()));
+        if spread_of(&best.2) > 0.01 * motion {
+            for inertia in [0.6, 1.5] {
+                for frequency in [0.6, 1.5] {
+                    let other = LinearPatient {
+                        inertia: start.inertia * inertia,
+                        natural_frequency: start.natural_frequency * frequency,
+                        ..start
+                    };
+                    if let Ok(candidate) = fit(other, data, count, settings) {
+                        if candidate.2.norm_squared() < best.2.norm_squared() {
+                            best = candidate;
+                        }
+                    }
+                }
+            }
+        }
+        Ok(best)
+    };
+    // validation: fitted on the first share, predicted over the rest
+    let estimation = ((n as f64 * settings.estimation_share).round() as usize).clamp(PARAMETERS + 1, n);
+    let (partial, _, _, _) = best_from(estimation)?;
+    let predicted = partial.simulate(data.step, &data.stimulation)?;
+    let validation_fit_percent = if estimation < n {
+        fit_percent(&data.position[estimation + 1..], &predicted[estimation + 1..])
+    } else {
+        f64::NAN
+    };
+    // the estimate: all of the trial, from the partial fit and the usual starts
+    let from_partial = fit(partial, data, n, settings)?;
+    let from_start = best_from(n)?;
+    let (patient, jacobian, residual, iterations) =
+        if from_partial.2.norm_squared() <= from_start.2.norm_squared() {
+            from_partial
+        } else {
+            from_start
+        };
+    let freedom = n - PARAMETERS;
+    let variance = residual.norm_squared() / freedom as f64;
+    let information = jacobian.transpose() * &jacobian;
+    let covariance = information
+        .try_inverse()
+        .ok_or_else(|| "the parameters cannot be told apart from this trial: the fit's information matrix is singular".to_string())?
+        * variance;
+    let t = StudentsT::new(0.0, 1.0, freedom as f64)
+        .map(|d| d.inverse_cdf(0.975))
+        .map_err(|e| format!("Student's t: {e}"))?;
+    let values = patient.as_array();
+    let mut estimates = Vec::with_capacity(PARAMETERS);
+    for i in 0..PARAMETERS {
+        // d theta = theta d(ln theta): the delta method
+        let standard_error = values[i] * covariance[(i, i)].max(0.0).sqrt();
+        let estimate = Estimate {
+            name: PARAMETER_NAMES[i],
+            value: values[i],
+            standard_error,
+            low: values[i] - t * standard_error,
+            high: values[i] + t * standard_error,
+        };
+        if !(estimate.high - estimate.low <= values[i].abs()) {
+            return Err(format!(
+                "the trial does not determine {}: its 95 % interval [{:.4}, {:.4}] is wider than the value {:.4} itself",
+                estimate.name, estimate.low, estimate.high, estimate.value
+            ));
+        }
+        estimates.push(estimate);
+    }
+    let simulated = patient.simulate(data.step, &data.stimulation)?;
+    let lags = settings.whiteness_lags.min(n / 4).max(1);
+    Ok(Identification {
+        patient,
+        estimates,
+        samples: n,
+        residual_sd: variance.sqrt(),
+        fit_percent: fit_percent(&data.position[1..], &simulated[1..]),
+        validation_fit_percent,
+        whiteness: ljung_box(residual.as_slice(), lags),
+        iterations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A trial from rest of a patient under a multisine stimulation (0.5 to 16 rad/s,
+    /// Schroeder phases), which excites all four parameters.
+    fn trial(patient: &LinearPatient, noise: f64, seed: i32) -> TrialData {
+        let step = 0.05;
+        let count = 12;
+        let stimulation: Vec<f64> = (0..200)
+            .map(|k| {
+                let t = k as f64 * step;
+                1.5 + (1..=count)
+                    .map(|i| {
+                        let phase = -std::f64::consts::PI * (i * (i - 1)) as f64 / count as f64;
+                        0.25 * (0.5 * (32.0f64).powf((i - 1) as f64 / (count - 1) as f64) * t + phase).sin()
+                    })
+                    .sum::<f64>()
+            })
+            .collect();
+        let mut position = patient.simulate(step, &stimulation).unwrap();
+        let mut generator = crate::patient::PatientState::new(seed);
+        for p in position.iter_mut().skip(1) {
+            *p += noise * generator.gaussian();
+        }
+        TrialData {
+            step,
+            stimulation,
+            position,
+        }
+    }
+
+    fn nominal() -> LinearPatient {
+        LinearPatient::from_models(&ArmRobotParameters::default(), &MuscleParameters::default())
+    }
+
+    #[test]
+    fn a_noise_free_patient_is_recovered_to_one_part_in_a_million() {
+        let truth = LinearPatient {
+            inertia: 0.78,
+            damping: 3.4,
+            natural_frequency: 3.6,
+            damping_ratio: 0.62,
+        };
+        let identified = identify(&trial(&truth, 0.0, 1), nominal(), &Settings::default()).unwrap();
+        for (got, want) in identified.patient.as_array().iter().zip(truth.as_array()) {
+            assert!((got / want - 1.0).abs() < 1e-6, "{got} vs {want}");
+        }
+        assert!(identified.validation_fit_percent > 99.99);
+    }
+
+    #[test]
+    fn intervals_cover_the_truth_about_95_times_in_100() {
+        let truth = LinearPatient {
+            inertia: 0.45,
+            damping: 7.0,
+            natural_frequency: 2.2,
+            damping_ratio: 1.3,
+        };
+        let mut inside = [0usize; PARAMETERS];
+        let runs = 100;
+        let mut white = 0;
+        for seed in 0..runs {
+            let identified =
+                identify(&trial(&truth, 0.0005, seed), nominal(), &Settings::default()).unwrap();
+            for (i, e) in identified.estimates.iter().enumerate() {
+                if e.low <= truth.as_array()[i] && truth.as_array()[i] <= e.high {
+                    inside[i] += 1;
+                }
+            }
+            white += identified.whiteness.white as usize;
+        }
+        // 95 of 100 with a binomial standard error of 2.2: within 88 and 100
+        for (i, count) in inside.iter().enumerate() {
+            assert!(*count >= 88, "{}: {count} of {runs}", PARAMETER_NAMES[i]);
+        }
+        // white noise passes the 5 % whiteness test about 95 times in 100
+        assert!(white >= 85, "{white}");
+    }
+
+    #[test]
+    fn data_that_cannot_identify_is_refused_with_the_reason() {
+        let truth = nominal();
+        let good = trial(&truth, 0.0, 1);
+        let settings = Settings::default();
+        let short = TrialData {
+            step: 0.05,
+            stimulation: good.stimulation[..20].to_vec(),
+            position: good.position[..21].to_vec(),
+        };
+        assert!(identify(&short, truth, &settings).unwrap_err().contains("too short"));
+        let constant = TrialData {
+            stimulation: vec![1.0; 200],
+            ..good.clone()
+        };
+        assert!(identify(&constant, truth, &settings).unwrap_err().contains("constant"));
+        let mut saturated = good.clone();
+        for (k, w) in saturated.stimulation.iter_mut().enumerate() {
+            *w = if k == 7 { 0.5 } else if k % 2 == 0 { 0.0 } else { 3.0 };
+        }
+        assert!(identify(&saturated, truth, &settings).unwrap_err().contains("saturated"));
+        let mut broken = good.clone();
+        broken.position[50] = f64::NAN;
+        assert!(identify(&broken, truth, &settings).unwrap_err().contains("non-finite"));
+        // noise a hundred times the motion: no parameter is determined
+        let drowned = trial(&truth, 30.0, 3);
+        let message = identify(&drowned, truth, &settings).unwrap_err();
+        assert!(
+            message.contains("wider than the value") || message.contains("cannot be told apart"),
+            "{message}"
+        );
+    }
+
+    #[test]
+    fn the_ljung_box_test_tells_white_from_coloured() {
+        let mut generator = crate::patient::PatientState::new(5);
+        let white: Vec<f64> = (0..500).map(|_| generator.gaussian()).collect();
+        assert!(ljung_box(&white, 20).white);
+        let mut coloured = vec![0.0];
+        for w in &white {
+            let last = *coloured.last().unwrap();
+            coloured.push(0.8 * last + w);
+        }
+        let test = ljung_box(&coloured, 20);
+        assert!(!test.white && test.p_value < 1e-6, "{test:?}");
+    }
+}
