@@ -190,6 +190,7 @@ impl Runtime {
         non_negative("psi", p.psi)?;
         non_negative("velocityLimit", p.velocity_limit)?;
         non_negative("initialConstraint", p.initial_constraint)?;
+        non_negative("identificationExcitation", p.identification_excitation)?;
         if !(p.update_deadline >= 0.0 && p.update_deadline.is_finite()) {
             return Err(format!(
                 "parameter updateDeadline must be a finite number >= 0 s, got {}",
@@ -537,6 +538,13 @@ impl FesController {
         let (saturated, constraint, constraint_applied) = match (&r.constraint, self.constrains()) {
             (Some(c), true) => (c.saturate(pd_output), c.level.min(max), true),
             _ => (pd_output, max, false),
+        };
+        // the first trial's designed excitation, on top of the PD output after SAT
+        let excitation = self.parameters.identification_excitation;
+        let saturated = if excitation > 0.0 && r.trial_index == 0 {
+            saturated + excitation * crate::excitation::multisine(j as f64 * r.step, r.line.duration)
+        } else {
+            saturated
         };
         // The hard limit of the stimulator, whatever the learners did; never NaN.
         let torque_demand = if self.halted || !saturated.is_finite() {

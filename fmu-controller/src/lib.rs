@@ -7,6 +7,7 @@
 //!   laws (norm-optimal, gradient, constrained norm-optimal).
 //! * [`active_set`]: the constrained law's QP solver (dual active set, H factored once).
 //! * [`velocity_constraint`]: the learning velocity constraint, eqs 15 to 19.
+//! * [`excitation`]: the first trial's multisine for identifying the patient.
 //! * [`plant_model`]: the controller's nominal plant model and its one-step position
 //!   prediction (the `predicted` feedthrough, for masters of any ordering).
 //! * [`closed_loop`]: the pair stepped in process (tests and the benchmark's floor).
@@ -17,6 +18,7 @@
 pub mod active_set;
 pub mod closed_loop;
 pub mod controller;
+pub mod excitation;
 pub mod lead_compensator;
 pub mod learning;
 pub mod lifted;

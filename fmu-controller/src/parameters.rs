@@ -64,6 +64,9 @@ pub struct Parameters {
     /// trial (s); 0: none, the counted work budget only (results the same on every
     /// machine)
     pub update_deadline: f64,
+    /// the RMS of the multisine added to the first trial's torque demand, so that the
+    /// trial identifies the patient (0: none, the paper's trial 1)
+    pub identification_excitation: f64,
     /// FMI 3.0 `samplesPerTrial`, where the importer set it (it must then equal
     /// trialDuration / communicationStep + 1); None: derived from those two
     #[serde(default)]
@@ -144,6 +147,7 @@ impl Default for Parameters {
             linearisation: false,
             rest_duration: 0.0,
             update_deadline: 0.0,
+            identification_excitation: 0.0,
             samples_per_trial: None,
             initial_learned_offset: Vec::new(),
             initial_constraint_profile: Vec::new(),

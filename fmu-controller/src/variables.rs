@@ -159,6 +159,9 @@ macro_rules! variable_table {
             V::parameter("updateDeadline", 129,
                 "The wall-clock time a constrained update (learningLaw 3) may take before it is left for the next trial, logged (s); 0 (the default): none, only the counted work budget of 2 million multiply-adds, so that results are the same on every machine. At the rig: 5 % of h",
                 real_field!(C, parameters.update_deadline)).unit("s").range(NON_NEGATIVE, None),
+            V::parameter("identificationExcitation", 132,
+                "RMS of a multisine added to the torque demand in the first trial only (after SAT, before the +-maxStimulation limit), so that the trial identifies the patient (fes-ilc identify): 12 sines from 0.5 to 16 rad/s, log-spaced, Schroeder phases, each of amplitude identificationExcitation / sqrt(6), faded in and out over the first and last second; 0 (the default): none, the paper's trial 1",
+                real_field!(C, parameters.identification_excitation)).range(Some(0.0), Some(10.0)),
         ], [])
     }};
 }

@@ -30,7 +30,7 @@
 
 use crate::arm_robot::ArmRobotParameters;
 use crate::muscle::MuscleParameters;
-use crate::plant::{DiscretePlant, POSITION};
+use crate::plant::{DiscretePlant, POSITION, torque_input_column};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 use statrs::distribution::{ChiSquared, ContinuousCDF, StudentsT};
@@ -39,6 +39,10 @@ use statrs::distribution::{ChiSquared, ContinuousCDF, StudentsT};
 pub const PARAMETERS: usize = 4;
 /// Each parameter's name as the controller's nominal model calls it.
 pub const PARAMETER_NAMES: [&str; PARAMETERS] = ["inertia", "K_B2", "wn", "zeta"];
+
+/// The effort model's coefficients: a constant torque, and the cosine and sine over
+/// the trial's length (N.m).
+pub const EFFORT_NAMES: [&str; 3] = ["effortConstant", "effortCosine", "effortSine"];
 
 /// The fewest samples a trial may have: 2 s at the paper's 0.05 s.
 pub const MIN_SAMPLES: usize = 40;
@@ -113,14 +117,35 @@ impl LinearPatient {
     /// The position at every point of the trial, simulated from rest with the
     /// stimulation held over each step, by the plant's own discretisation.
     pub fn simulate(&self, step: f64, stimulation: &[f64]) -> Result<Vec<f64>, String> {
+        self.simulate_with_torque(step, stimulation, &[])
+    }
+
+    /// As [`LinearPatient::simulate`], with the patient's own torque `torque[k]` held
+    /// over step k at the arm as well (none when `torque` is empty).
+    pub fn simulate_with_torque(
+        &self,
+        step: f64,
+        stimulation: &[f64],
+        torque: &[f64],
+    ) -> Result<Vec<f64>, String> {
         let (arm_robot, muscle) =
             self.models(&ArmRobotParameters::default(), &MuscleParameters::default());
         let discrete = DiscretePlant::new(&arm_robot, &muscle, step)?;
+        let column = if torque.is_empty() {
+            [0.0; 4]
+        } else {
+            torque_input_column(&arm_robot, &muscle, step)?
+        };
         let mut x = [0.0; 4];
         let mut out = Vec::with_capacity(stimulation.len() + 1);
         out.push(0.0);
-        for w in stimulation {
+        for (k, w) in stimulation.iter().enumerate() {
             x = discrete.next(&x, *w);
+            if let Some(tau) = torque.get(k) {
+                for (state, c) in x.iter_mut().zip(column) {
+                    *state += c * tau;
+                }
+            }
             out.push(x[POSITION]);
         }
         Ok(out)
@@ -154,6 +179,8 @@ pub struct Whiteness {
 pub struct Identification {
     pub patient: LinearPatient,
     pub estimates: Vec<Estimate>,
+    /// the coefficients of the patient's own repeating torque (N.m), [`EFFORT_NAMES`]
+    pub effort: Vec<Estimate>,
     /// points fitted (the start at rest is not one)
     pub samples: usize,
     /// the residuals' standard deviation (m)
@@ -175,6 +202,9 @@ pub struct Settings {
     pub max_iterations: usize,
     /// the Ljung-Box test's lags (at most a quarter of the samples)
     pub whiteness_lags: usize,
+    /// terms of the patient's own repeating torque fitted with the parameters: 0 (none),
+    /// 1 (a constant) or 3 (a constant and the first harmonic over the trial)
+    pub effort_terms: usize,
 }
 
 impl Default for Settings {
@@ -183,6 +213,7 @@ impl Default for Settings {
             estimation_share: 0.7,
             max_iterations: 200,
             whiteness_lags: 20,
+            effort_terms: 3,
         }
     }
 }
@@ -249,42 +280,75 @@ pub fn check_data(data: &TrialData) -> Result<(), String> {
     Ok(())
 }
 
-/// Residuals of `patient` on the points 1..=n of the trial.
-fn residuals(
-    patient: &LinearPatient,
-    data: &TrialData,
-    n: usize,
-) -> Result<DVector<f64>, String> {
-    let simulated = patient.simulate(data.step, &data.stimulation[..n])?;
+/// The patient's own repeating torque over the trial as the fit models it: a constant
+/// and the first harmonic over the trial's length (`terms` of them: 0, 1 or 3), whose
+/// coefficients are fitted with the four parameters. The virtual patient's effort,
+/// effortTorque sin^2(pi s / T) = effortTorque (1 - cos(2 pi s / T)) / 2, lies in it.
+fn effort_basis(k: usize, steps: usize, terms: usize) -> [f64; 3] {
+    let phase = std::f64::consts::TAU * k as f64 / steps as f64;
+    let all = [1.0, libm::cos(phase), libm::sin(phase)];
+    let mut out = [0.0; 3];
+    out[..terms].copy_from_slice(&all[..terms]);
+    out
+}
+
+/// The patient and the effort's coefficients of a point z of the search (the
+/// parameters' logarithms, then the coefficients).
+fn unpack(z: &DVector<f64>) -> (LinearPatient, Vec<f64>) {
+    (
+        LinearPatient::from_array([z[0].exp(), z[1].exp(), z[2].exp(), z[3].exp()]),
+        z.iter().skip(PARAMETERS).copied().collect(),
+    )
+}
+
+/// The effort (N.m) held over each of the trial's `steps` steps.
+fn effort_profile(coefficients: &[f64], steps: usize) -> Vec<f64> {
+    if coefficients.is_empty() {
+        return Vec::new();
+    }
+    (0..steps)
+        .map(|k| {
+            let basis = effort_basis(k, steps, coefficients.len());
+            coefficients.iter().zip(basis).map(|(c, b)| c * b).sum()
+        })
+        .collect()
+}
+
+/// Residuals of the model at z on the points 1..=n of the trial.
+fn residuals(z: &DVector<f64>, data: &TrialData, n: usize) -> Result<DVector<f64>, String> {
+    let (patient, coefficients) = unpack(z);
+    let torque = effort_profile(&coefficients, data.stimulation.len());
+    let simulated = patient.simulate_with_torque(
+        data.step,
+        &data.stimulation[..n],
+        torque.get(..n).unwrap_or(&[]),
+    )?;
     Ok(DVector::from_iterator(
         n,
         (1..=n).map(|k| data.position[k] - simulated[k]),
     ))
 }
 
-/// Levenberg-Marquardt on the logarithms of the parameters, over the first `n` steps.
-/// Returns the parameters, the final Jacobian (of the residuals with respect to the
-/// logarithms) and the residuals, and the iterations.
+/// Levenberg-Marquardt from z over the first `n` steps. Returns the final z, the
+/// Jacobian of the residuals with respect to z there, the residuals and the iterations.
 fn fit(
-    start: LinearPatient,
+    start: DVector<f64>,
     data: &TrialData,
     n: usize,
     settings: &Settings,
-) -> Result<(LinearPatient, DMatrix<f64>, DVector<f64>, usize), String> {
-    let to_patient = |z: &DVector<f64>| {
-        LinearPatient::from_array([z[0].exp(), z[1].exp(), z[2].exp(), z[3].exp()])
-    };
+) -> Result<(DVector<f64>, DMatrix<f64>, DVector<f64>, usize), String> {
+    let unknowns = start.len();
     let cost = |r: &DVector<f64>| r.norm_squared();
-    let mut z = DVector::from_iterator(PARAMETERS, start.as_array().iter().map(|x| x.ln()));
-    let mut r = residuals(&to_patient(&z), data, n)?;
+    let mut z = start;
+    let mut r = residuals(&z, data, n)?;
     let mut lambda = 1e-3;
     let jacobian = |z: &DVector<f64>, r: &DVector<f64>| -> Result<DMatrix<f64>, String> {
-        let mut j = DMatrix::zeros(n, PARAMETERS);
-        for i in 0..PARAMETERS {
+        let mut j = DMatrix::zeros(n, unknowns);
+        for i in 0..unknowns {
             let delta = 1e-7;
             let mut moved = z.clone();
             moved[i] += delta;
-            let r_moved = residuals(&to_patient(&moved), data, n)?;
+            let r_moved = residuals(&moved, data, n)?;
             j.set_column(i, &((r_moved - r) / delta));
         }
         Ok(j)
@@ -298,7 +362,7 @@ fn fit(
         let mut improved = false;
         for _ in 0..30 {
             let mut damped = jt_j.clone();
-            for i in 0..PARAMETERS {
+            for i in 0..unknowns {
                 damped[(i, i)] += lambda * jt_j[(i, i)].max(1e-30);
             }
             let Some(step) = damped.lu().solve(&(-&gradient)) else {
@@ -310,7 +374,7 @@ fn fit(
                 lambda *= 10.0;
                 continue;
             }
-            let r_candidate = match residuals(&to_patient(&candidate), data, n) {
+            let r_candidate = match residuals(&candidate, data, n) {
                 Ok(r) if r.iter().all(|x| x.is_finite()) => r,
                 _ => {
                     lambda *= 10.0;
@@ -333,7 +397,7 @@ fn fit(
             break;
         }
     }
-    Ok((to_patient(&z), j, r, iterations))
+    Ok((z, j, r, iterations))
 }
 
 /// fit % of `simulated` against `measured` (as MATLAB's `compare`).
@@ -380,9 +444,27 @@ pub fn identify(
     settings: &Settings,
 ) -> Result<Identification, String> {
     check_data(data)?;
+    if ![0, 1, 3].contains(&settings.effort_terms) {
+        return Err(format!(
+            "effort_terms = {}: the effort's model has 0, 1 or 3 terms",
+            settings.effort_terms
+        ));
+    }
     let n = data.stimulation.len();
-    let best_from = |count: usize| -> Result<(LinearPatient, DMatrix<f64>, DVector<f64>, usize), String> {
-        let mut best = fit(start, data, count, settings)?;
+    let terms = settings.effort_terms;
+    let pack = |patient: &LinearPatient, coefficients: &[f64]| {
+        DVector::from_iterator(
+            PARAMETERS + terms,
+            patient
+                .as_array()
+                .iter()
+                .map(|x| x.ln())
+                .chain(coefficients.iter().copied()),
+        )
+    };
+    let zeros = vec![0.0; terms];
+    let best_from = |count: usize| -> Result<(DVector<f64>, DMatrix<f64>, DVector<f64>, usize), String> {
+        let mut best = fit(pack(&start, &zeros), data, count, settings)?;
         let spread_of = |r: &DVector<f64>| (r.norm_squared() / r.len() as f64).sqrt();
         // a poor fit (residuals above a hundredth of the motion) is retried from
         // other starts: the output-error cost has local minima across wn and J
@@ -397,7 +479,7 @@ pub fn identify(
                         natural_frequency: start.natural_frequency * frequency,
                         ..start
                     };
-                    if let Ok(candidate) = fit(other, data, count, settings) {
+                    if let Ok(candidate) = fit(pack(&other, &zeros), data, count, settings) {
                         if candidate.2.norm_squared() < best.2.norm_squared() {
                             best = candidate;
                         }
@@ -408,9 +490,13 @@ pub fn identify(
         Ok(best)
     };
     // validation: fitted on the first share, predicted over the rest
-    let estimation = ((n as f64 * settings.estimation_share).round() as usize).clamp(PARAMETERS + 1, n);
+    let estimation = ((n as f64 * settings.estimation_share).round() as usize)
+        .clamp(PARAMETERS + terms + 1, n);
     let (partial, _, _, _) = best_from(estimation)?;
-    let predicted = partial.simulate(data.step, &data.stimulation)?;
+    let predicted = {
+        let (patient, coefficients) = unpack(&partial);
+        patient.simulate_with_torque(data.step, &data.stimulation, &effort_profile(&coefficients, n))?
+    };
     let validation_fit_percent = if estimation < n {
         fit_percent(&data.position[estimation + 1..], &predicted[estimation + 1..])
     } else {
@@ -419,13 +505,14 @@ pub fn identify(
     // the estimate: all of the trial, from the partial fit and the usual starts
     let from_partial = fit(partial, data, n, settings)?;
     let from_start = best_from(n)?;
-    let (patient, jacobian, residual, iterations) =
+    let (z, jacobian, residual, iterations) =
         if from_partial.2.norm_squared() <= from_start.2.norm_squared() {
             from_partial
         } else {
             from_start
         };
-    let freedom = n - PARAMETERS;
+    let (patient, coefficients) = unpack(&z);
+    let freedom = n - PARAMETERS - terms;
     let variance = residual.norm_squared() / freedom as f64;
     let information = jacobian.transpose() * &jacobian;
     let covariance = information
@@ -455,11 +542,27 @@ pub fn identify(
         }
         estimates.push(estimate);
     }
-    let simulated = patient.simulate(data.step, &data.stimulation)?;
+    let effort: Vec<Estimate> = coefficients
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let standard_error = covariance[(PARAMETERS + i, PARAMETERS + i)].max(0.0).sqrt();
+            Estimate {
+                name: EFFORT_NAMES[i],
+                value: *c,
+                standard_error,
+                low: c - t * standard_error,
+                high: c + t * standard_error,
+            }
+        })
+        .collect();
+    let simulated =
+        patient.simulate_with_torque(data.step, &data.stimulation, &effort_profile(&coefficients, n))?;
     let lags = settings.whiteness_lags.min(n / 4).max(1);
     Ok(Identification {
         patient,
         estimates,
+        effort,
         samples: n,
         residual_sd: variance.sqrt(),
         fit_percent: fit_percent(&data.position[1..], &simulated[1..]),
@@ -521,6 +624,36 @@ mod tests {
     }
 
     #[test]
+    fn a_patients_repeating_effort_is_fitted_with_the_parameters() {
+        let truth = LinearPatient {
+            inertia: 0.62,
+            damping: 4.4,
+            natural_frequency: 3.1,
+            damping_ratio: 0.8,
+        };
+        let mut data = trial(&truth, 0.0, 1);
+        // the virtual patient's effort, -0.04 sin^2(pi s / T) over the trial
+        let n = data.stimulation.len();
+        let effort: Vec<f64> = (0..n)
+            .map(|k| -0.04 * (std::f64::consts::PI * k as f64 / n as f64).sin().powi(2))
+            .collect();
+        data.position = truth
+            .simulate_with_torque(data.step, &data.stimulation, &effort)
+            .unwrap();
+        let identified = identify(&data, nominal(), &Settings::default()).unwrap();
+        for (got, want) in identified.patient.as_array().iter().zip(truth.as_array()) {
+            assert!((got / want - 1.0).abs() < 1e-6, "{got} vs {want}");
+        }
+        // -0.04 sin^2 = -0.02 + 0.02 cos
+        assert!((identified.effort[0].value + 0.02).abs() < 1e-7);
+        assert!((identified.effort[1].value - 0.02).abs() < 1e-7);
+        assert!(identified.effort[2].value.abs() < 1e-7);
+        // without the effort's model the same data gives another patient
+        let blind = identify(&data, nominal(), &Settings { effort_terms: 0, ..Settings::default() });
+        assert!(blind.map_or(true, |b| (b.patient.damping / 4.4 - 1.0).abs() > 1e-3));
+    }
+
+    #[test]
     fn intervals_cover_the_truth_about_95_times_in_100() {
         let truth = LinearPatient {
             inertia: 0.45,
@@ -531,9 +664,13 @@ mod tests {
         let mut inside = [0usize; PARAMETERS];
         let runs = 100;
         let mut white = 0;
+        // the data has no effort of the patient's: the model without one
+        let settings = Settings {
+            effort_terms: 0,
+            ..Settings::default()
+        };
         for seed in 0..runs {
-            let identified =
-                identify(&trial(&truth, 0.0005, seed), nominal(), &Settings::default()).unwrap();
+            let identified = identify(&trial(&truth, 0.0005, seed), nominal(), &settings).unwrap();
             for (i, e) in identified.estimates.iter().enumerate() {
                 if e.low <= truth.as_array()[i] && truth.as_array()[i] <= e.high {
                     inside[i] += 1;

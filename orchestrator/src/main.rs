@@ -220,9 +220,36 @@ enum Command {
         /// Trials of the finite-horizon prediction
         #[arg(long, default_value_t = 16)]
         trials: usize,
+        /// A patient's parameter file (patient.toml from fes-ilc identify): its
+        /// [parameters] set the controller's nominal model before the analysis
+        #[arg(long)]
+        patient: Option<PathBuf>,
         /// Write convergence.json, convergence.md and convergence.svg here
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// Identify the patient's linear model (inertia, K_B2, wn, zeta) from one recorded trial: estimates, standard errors, 95 % intervals, the fit on unseen data, a whiteness test; writes patient.toml (a parameter file for the controller) and patient.json
+    #[command(
+        after_help = "Examples:\n  fes-ilc identify results/run/signals.csv --trial 1 --out results/patient\n  fes-ilc identify trial.csv --stimulation controller.stimulation --position plant.position\n\nRefused with exit status 2, naming why: a trial too short, a constant or saturated stimulation, non-finite samples, a reset inside the trial, a parameter the trial does not determine (its 95 % interval wider than its value)."
+    )]
+    Identify {
+        /// A signals.csv (a run's record) with a time column, the stimulation and the measured position
+        signals: PathBuf,
+        /// The trial to fit (1-based; needed when the file holds several)
+        #[arg(long)]
+        trial: Option<usize>,
+        /// The stimulation column (default: controller.stimulation, else stimulation)
+        #[arg(long)]
+        stimulation: Option<String>,
+        /// The measured position column (default: plant.position, else position)
+        #[arg(long)]
+        position: Option<String>,
+        /// The trial-index column (default: controller.trial, else trial)
+        #[arg(long = "trial-column")]
+        trial_column: Option<String>,
+        /// Write patient.toml and patient.json here
+        #[arg(long, default_value = "results/patient")]
+        out: PathBuf,
     },
     /// A therapy session with a tiring muscle: the session system with PD alone and with PD + P-ILC, per-trial RMSE, peak stimulation and fitness
     #[command(
@@ -648,6 +675,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             gains,
             range,
             trials,
+            patient,
             out,
         } => {
             let system = system.unwrap_or_else(default_paper_system);
@@ -655,8 +683,14 @@ fn run(cli: Cli) -> Result<(), Error> {
                 System::load_any(&system, cli.max_unpacked_bytes)?,
                 cli.max_unpacked_bytes,
             )?;
-            let controller = orchestrator::convergence::controller_of(&loaded, &[])?;
-            let inputs = loaded.input_files();
+            let patient_parameters = match &patient {
+                Some(file) => orchestrator::identify::read_parameters(file)?,
+                None => Vec::new(),
+            };
+            let controller =
+                orchestrator::convergence::controller_of(&loaded, &patient_parameters)?;
+            let mut inputs = loaded.input_files();
+            inputs.extend(patient.iter().cloned());
             let folder = out
                 .as_ref()
                 .map(|out| ResultsFolder::begin(out, "convergence", &inputs))
@@ -724,6 +758,26 @@ fn run(cli: Cli) -> Result<(), Error> {
                     orchestrator::convergence::plot(&analysis, &staging.join("convergence.svg"))?;
                 }
                 folder.commit()?;
+            }
+            Ok(())
+        }
+        Command::Identify {
+            signals,
+            trial,
+            stimulation,
+            position,
+            trial_column,
+            out,
+        } => {
+            let columns = orchestrator::identify::Columns {
+                stimulation,
+                position,
+                trial: trial_column,
+            };
+            let (_, _, text) = orchestrator::identify::run(&signals, &columns, trial, &out)?;
+            if !cli.verbosity.quiet {
+                println!("{text}");
+                println!("wrote {}", out.join("patient.toml").display());
             }
             Ok(())
         }

@@ -1,0 +1,341 @@
+//! `fes-ilc identify`: the patient's linear model from one recorded trial, written as a
+//! parameter file a system includes (patient.toml) and as JSON.
+
+use cosim::Error;
+use fes_plant::arm_robot::ArmRobotParameters;
+use fes_plant::identification::{self, Identification, LinearPatient, Settings, TrialData};
+use fes_plant::muscle::MuscleParameters;
+use std::path::Path;
+
+/// Which columns of the CSV hold what (each the first of its names that the file has,
+/// unless given).
+#[derive(Debug, Clone, Default)]
+pub struct Columns {
+    pub stimulation: Option<String>,
+    pub position: Option<String>,
+    pub trial: Option<String>,
+}
+
+const STIMULATION: [&str; 2] = ["controller.stimulation", "stimulation"];
+const POSITION: [&str; 2] = ["plant.position", "position"];
+const TRIAL: [&str; 2] = ["controller.trial", "trial"];
+const RESET: [&str; 3] = ["controller.resetPlant", "plant.reset", "reset"];
+
+/// The trial's data read from a signals.csv: the rows of trial `trial` (1-based) or,
+/// when the file holds one trial, all of them.
+pub fn read_trial(
+    path: &Path,
+    columns: &Columns,
+    trial: Option<usize>,
+) -> Result<(TrialData, usize), Error> {
+    let text = cosim::read_input_text(path)?;
+    let refuse = |m: String| Error::Input(format!("{}: {m}", path.display()));
+    let mut reader = csv::ReaderBuilder::new().from_reader(text.as_bytes());
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| refuse(e.to_string()))?
+        .iter()
+        .map(|h| h.trim().to_string())
+        .collect();
+    let find = |given: &Option<String>, names: &[&str], what: &str| -> Result<usize, Error> {
+        match given {
+            Some(name) => header.iter().position(|h| h == name).ok_or_else(|| {
+                refuse(format!("has no column {name} (the {what}); its columns: {}", header.join(", ")))
+            }),
+            None => names
+                .iter()
+                .find_map(|n| header.iter().position(|h| h == n))
+                .ok_or_else(|| {
+                    refuse(format!(
+                        "has no {what} column ({}); name it with --{what}",
+                        names.join(" or ")
+                    ))
+                }),
+        }
+    };
+    let time_at = header
+        .iter()
+        .position(|h| h == "time")
+        .ok_or_else(|| refuse("has no time column".into()))?;
+    let stimulation_at = find(&columns.stimulation, &STIMULATION, "stimulation")?;
+    let position_at = find(&columns.position, &POSITION, "position")?;
+    let trial_at = match &columns.trial {
+        Some(_) => Some(find(&columns.trial, &TRIAL, "trial")?),
+        None => TRIAL.iter().find_map(|n| header.iter().position(|h| h == n)),
+    };
+    let reset_at = RESET
+        .iter()
+        .find_map(|n| header.iter().position(|h| h == n));
+    let mut rows: Vec<(f64, f64, f64, f64, bool)> = Vec::new();
+    for (number, record) in reader.records().enumerate() {
+        let line = number + 2;
+        let record = record.map_err(|e| refuse(format!("line {line}: {e}")))?;
+        let number_in = |at: usize, what: &str| -> Result<f64, Error> {
+            let field = record.get(at).unwrap_or("").trim();
+            match field {
+                "true" => Ok(1.0),
+                "false" => Ok(0.0),
+                _ => field.parse::<f64>().map_err(|_| {
+                    refuse(format!("line {line}: the {what} {field:?} is not a number"))
+                }),
+            }
+        };
+        let reset = match reset_at {
+            Some(at) => number_in(at, "reset")? != 0.0,
+            None => false,
+        };
+        rows.push((
+            number_in(time_at, "time")?,
+            number_in(stimulation_at, "stimulation")?,
+            number_in(position_at, "position")?,
+            match trial_at {
+                Some(at) => number_in(at, "trial")?,
+                None => 0.0,
+            },
+            reset,
+        ));
+    }
+    if rows.is_empty() {
+        return Err(refuse("holds no rows".into()));
+    }
+    let trials: std::collections::BTreeSet<i64> = rows.iter().map(|r| r.3 as i64).collect();
+    let chosen = match trial {
+        Some(n) => {
+            let index = n as i64 - 1;
+            if !trials.contains(&index) {
+                return Err(refuse(format!(
+                    "has no trial {n} (its trials: {})",
+                    trials
+                        .iter()
+                        .map(|t| (t + 1).to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )));
+            }
+            index
+        }
+        None if trials.len() > 1 => {
+            return Err(refuse(format!(
+                "holds trials {} to {}: a reset inside; choose one with --trial",
+                trials.first().map_or(0, |t| t + 1),
+                trials.last().map_or(0, |t| t + 1)
+            )));
+        }
+        None => *trials.first().unwrap_or(&0),
+    };
+    let selected: Vec<&(f64, f64, f64, f64, bool)> =
+        rows.iter().filter(|r| r.3 as i64 == chosen).collect();
+    // the trial's points must be one run of consecutive rows
+    let first = rows.iter().position(|r| r.3 as i64 == chosen).unwrap_or(0);
+    if rows[first..first + selected.len()]
+        .iter()
+        .any(|r| r.3 as i64 != chosen)
+    {
+        return Err(refuse(format!(
+            "trial {} is not one run of rows: another trial's rows lie inside it",
+            chosen + 1
+        )));
+    }
+    // a reset raised before the trial's last point returns the arm to rest inside it
+    if let Some(k) = selected[..selected.len().saturating_sub(1)]
+        .iter()
+        .position(|r| r.4)
+    {
+        return Err(refuse(format!(
+            "the reset is raised at t = {} s inside trial {}: the trial does not run from rest to its end",
+            selected[k].0,
+            chosen + 1
+        )));
+    }
+    if selected.len() < 3 {
+        return Err(refuse(format!(
+            "trial {} has {} points: too short",
+            chosen + 1,
+            selected.len()
+        )));
+    }
+    let step = selected[1].0 - selected[0].0;
+    if let Some(w) = selected
+        .windows(2)
+        .find(|w| ((w[1].0 - w[0].0) - step).abs() > 1e-6 * step.abs().max(1e-12))
+    {
+        return Err(refuse(format!(
+            "the time steps are not even: {} s then {} s at t = {} s; identify needs a fixed communication step",
+            step,
+            w[1].0 - w[0].0,
+            w[0].0
+        )));
+    }
+    // the position at each point; the stimulation of each point held over the step after
+    // it (the trial's last point's is held over the reset step, which is not fitted)
+    let position: Vec<f64> = selected.iter().map(|r| r.2).collect();
+    let stimulation: Vec<f64> = selected[..selected.len() - 1].iter().map(|r| r.1).collect();
+    Ok((
+        TrialData {
+            step,
+            stimulation,
+            position,
+        },
+        (chosen + 1) as usize,
+    ))
+}
+
+/// The controller's nominal model as a linear patient: the search's start.
+pub fn nominal() -> LinearPatient {
+    LinearPatient::from_models(&ArmRobotParameters::default(), &MuscleParameters::default())
+}
+
+/// patient.toml: the `[parameters]` a system's controller includes (`parameters_file`)
+/// and, for people and scripts, `[identification]`.
+pub fn patient_toml(result: &Identification, source: &Path, trial: usize, step: f64) -> String {
+    let b_a3 = ArmRobotParameters::default().b_a3();
+    let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
+    let p = &result.patient;
+    let mut out = format!(
+        "# The patient's model, identified by `fes-ilc identify` from {} (trial {trial}, {} steps of {step} s):\n\
+         # an output-error fit of eq 5.8 in series with eq 4 to the measured position.\n\
+         # A system includes it beside the controller's other parameters:\n\
+         #   [[fmu]]\n\
+         #   name = \"controller\"\n\
+         #   path = \"...FesController.fmu\"\n\
+         #   parameters_file = \"patient.toml\"\n\
+         # The inertia is b_a3 + K_M2 with the default anthropometry's b_a3 = {b_a3:?} kg.m2.\n\
+         [parameters]\n\
+         \"plantModel.K_M2\" = {:?}\n\
+         \"plantModel.K_B2\" = {:?}\n\
+         \"plantModel.wn\" = {:?}\n\
+         \"plantModel.zeta\" = {:?}\n\
+         \n\
+         [identification]\n\
+         source = {}\n\
+         trial = {trial}\n\
+         samples = {}\n\
+         step = {step:?}\n\
+         residual_sd = {:?}\n\
+         fit_percent = {:?}\n\
+         validation_fit_percent = {:?}\n\
+         whiteness_lags = {}\n\
+         whiteness_statistic = {:?}\n\
+         whiteness_p_value = {:?}\n\
+         white = {}\n",
+        source.display(),
+        result.samples,
+        p.inertia - b_a3,
+        p.damping,
+        p.natural_frequency,
+        p.damping_ratio,
+        quoted(&source.display().to_string()),
+        result.samples,
+        result.residual_sd,
+        result.fit_percent,
+        result.validation_fit_percent,
+        result.whiteness.lags,
+        result.whiteness.statistic,
+        result.whiteness.p_value,
+        result.whiteness.white,
+    );
+    for e in &result.estimates {
+        out.push_str(&format!(
+            "\n[identification.{}]\nvalue = {:?}\nstandard_error = {:?}\nlow = {:?}\nhigh = {:?}\n",
+            e.name, e.value, e.standard_error, e.low, e.high
+        ));
+    }
+    out
+}
+
+/// What the clinician reads: each estimate with its interval, the fits and the test.
+pub fn table(result: &Identification, trial: usize) -> String {
+    let mut out = format!(
+        "patient identified from trial {trial} ({} steps)\n\
+         | parameter | estimate | standard error | 95 % interval | relative half-width |\n\
+         |---|---|---|---|---|\n",
+        result.samples
+    );
+    for e in &result.estimates {
+        out.push_str(&format!(
+            "| {} | {:.5} | {:.2e} | [{:.5}, {:.5}] | {:.2} % |\n",
+            e.name,
+            e.value,
+            e.standard_error,
+            e.low,
+            e.high,
+            50.0 * (e.high - e.low) / e.value.abs()
+        ));
+    }
+    out.push_str(&format!(
+        "residual sd {:.3e} m; fit {:.2} % (whole trial), {:.2} % on its last 30 % predicted by the fit of its first 70 %; \
+         Ljung-Box over {} lags: Q = {:.1}, p = {:.3} ({})\n",
+        result.residual_sd,
+        result.fit_percent,
+        result.validation_fit_percent,
+        result.whiteness.lags,
+        result.whiteness.statistic,
+        result.whiteness.p_value,
+        if result.whiteness.white {
+            "white: the model explains the data down to noise"
+        } else {
+            "not white: something the model lacks is in the residuals (an effort, a disturbance, the muscle's nonlinearity)"
+        }
+    ));
+    out
+}
+
+/// Identify from `path` and write patient.toml and patient.json into `out`.
+pub fn run(
+    path: &Path,
+    columns: &Columns,
+    trial: Option<usize>,
+    out: &Path,
+) -> Result<(Identification, usize, String), Error> {
+    let (data, trial) = read_trial(path, columns, trial)?;
+    let result = identification::identify(&data, nominal(), &Settings::default())
+        .map_err(|e| Error::Input(format!("{}, trial {trial}: cannot identify the patient: {e}", path.display())))?;
+    let folder = cosim::output::ResultsFolder::begin(out, "identify", &[path.to_path_buf()])?;
+    let staging = folder.path();
+    crate::write_atomically(
+        &staging.join("patient.toml"),
+        patient_toml(&result, path, trial, data.step).as_bytes(),
+    )?;
+    let json = serde_json::to_string_pretty(&serde_json::json!({
+        "source": path.display().to_string(),
+        "trial": trial,
+        "step": data.step,
+        "identification": result,
+        "parameters": {
+            "plantModel.K_M2": result.patient.inertia - ArmRobotParameters::default().b_a3(),
+            "plantModel.K_B2": result.patient.damping,
+            "plantModel.wn": result.patient.natural_frequency,
+            "plantModel.zeta": result.patient.damping_ratio,
+        }
+    }))
+    .map_err(|e| Error::Input(e.to_string()))?;
+    crate::write_atomically(&staging.join("patient.json"), json.as_bytes())?;
+    folder.commit()?;
+    let text = table(&result, trial);
+    Ok((result, trial, text))
+}
+
+/// A parameter file's `[parameters]` as (name, value) pairs (the controller's
+/// `plantModel.*` from patient.toml), for `convergence --patient`.
+pub fn read_parameters(path: &Path) -> Result<Vec<(String, f64)>, Error> {
+    let text = cosim::read_input_text(path)?;
+    let file: cosim::system::ParameterFile = cosim::system::parse_toml(path, &text)?;
+    let mut out = Vec::new();
+    for (name, value) in file.parameters {
+        let x = match value.get_ref() {
+            cosim::system::Value::Real(x) => *x,
+            cosim::system::Value::Integer(i) => *i as f64,
+            cosim::system::Value::Boolean(b) => *b as i32 as f64,
+            cosim::system::Value::String(_) => {
+                return Err(cosim::system::error_at(
+                    path,
+                    &text,
+                    value.span(),
+                    format!("{}: a string; the controller's parameters are numbers", name.get_ref()),
+                ));
+            }
+        };
+        out.push((name.get_ref().clone(), x));
+    }
+    Ok(out)
+}
