@@ -22,8 +22,9 @@
 //! disturbance) is not in the model, and biases the estimate.
 //!
 //! Uncertainty: the covariance sigma^2 (J^T J)^-1 from the Jacobian at the optimum and
-//! the residual variance sigma^2 = SSR / (N - 4), carried to the parameters by the delta
-//! method; 95 % intervals with Student's t at N - 4 degrees of freedom. The residuals'
+//! the residual variance sigma^2 = SSR / (N - p), or, where it is larger, the Newey-West
+//! covariance that allows for correlated residuals (a random torque the model lacks
+//! leaves them so), carried to the parameters by the delta method; 95 % intervals with Student's t at N - 4 degrees of freedom. The residuals'
 //! whiteness by the Ljung-Box test. The prediction on data not used to fit: the model
 //! fitted on the first 70 % of the trial, simulated over the whole trial, compared on
 //! the last 30 % as MATLAB's `compare` does (fit = 100 (1 - |y - y_hat| / |y - mean y|)).
@@ -202,6 +203,8 @@ pub struct Settings {
     pub max_iterations: usize,
     /// the Ljung-Box test's lags (at most a quarter of the samples)
     pub whiteness_lags: usize,
+    /// lags of the residuals' correlation the standard errors allow for (Newey-West)
+    pub correlation_lags: usize,
     /// terms of the patient's own repeating torque fitted with the parameters: 0 (none),
     /// 1 (a constant) or 3 (a constant and the first harmonic over the trial)
     pub effort_terms: usize,
@@ -214,6 +217,7 @@ impl Default for Settings {
             max_iterations: 200,
             whiteness_lags: 20,
             effort_terms: 3,
+            correlation_lags: 10,
         }
     }
 }
@@ -515,10 +519,37 @@ pub fn identify(
     let freedom = n - PARAMETERS - terms;
     let variance = residual.norm_squared() / freedom as f64;
     let information = jacobian.transpose() * &jacobian;
-    let covariance = information
+    let inverse = information
         .try_inverse()
-        .ok_or_else(|| "the parameters cannot be told apart from this trial: the fit's information matrix is singular".to_string())?
-        * variance;
+        .ok_or_else(|| "the parameters cannot be told apart from this trial: the fit's information matrix is singular".to_string())?;
+    // the covariance for white residuals, sigma^2 (J^T J)^-1, and, since a torque the
+    // model lacks (a disturbance) leaves them correlated, the Newey-West estimate
+    // (J^T J)^-1 S (J^T J)^-1 with S the Bartlett-weighted sum of the residuals'
+    // cross products over `correlation_lags` lags; each parameter takes the larger
+    let white_covariance = &inverse * variance;
+    let unknowns = PARAMETERS + terms;
+    let mut middle = DMatrix::<f64>::zeros(unknowns, unknowns);
+    let lags = settings.correlation_lags.min(n / 4);
+    for lag in 0..=lags {
+        let weight = 1.0 - lag as f64 / (lags + 1) as f64;
+        for k in lag..n {
+            let a = jacobian.row(k).transpose() * residual[k];
+            let b = jacobian.row(k - lag).transpose() * residual[k - lag];
+            let product = &a * b.transpose();
+            if lag == 0 {
+                middle += product;
+            } else {
+                middle += (&product + product.transpose()) * weight;
+            }
+        }
+    }
+    let robust_covariance = &inverse * middle * &inverse * (n as f64 / freedom as f64);
+    let mut covariance = white_covariance.clone();
+    for i in 0..unknowns {
+        if robust_covariance[(i, i)] > covariance[(i, i)] {
+            covariance[(i, i)] = robust_covariance[(i, i)];
+        }
+    }
     let t = StudentsT::new(0.0, 1.0, freedom as f64)
         .map(|d| d.inverse_cdf(0.975))
         .map_err(|e| format!("Student's t: {e}"))?;

@@ -1,0 +1,251 @@
+//! Virtual patients end to end: a run of a mismatched, noisy patient through the FMUs,
+//! `fes-ilc identify` on its record, the patient file a system includes, the sweep's
+//! per-trial figures on a named signal.
+
+mod common;
+use common::{Table, fes_ilc, fes_ilc_ok, paper_system, s, with_parameters, with_trials};
+
+/// The mismatched patient of these tests (the paper's: K_M2 0.2025, K_B2 5.78, wn 2.67,
+/// zeta 1).
+const PATIENT: &str = "K_M2 = 0.45, K_B2 = 4.2, wn = 3.3, zeta = 0.7";
+
+fn record_truth(text: String) -> String {
+    text.replace(
+        "\"controller.trial\",",
+        "\"controller.trial\",\n    \"plant.truePosition\",\n    \"plant.trueVelocity\",",
+    )
+}
+
+#[test]
+fn identify_recovers_a_noise_free_patient_from_the_pd_trial() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = paper_system(dir.path(), "patient.toml", |t| {
+        with_parameters(with_trials(t, 2), "plant", PATIENT).replace("mode = 1,", "mode = 0,")
+    });
+    let run = dir.path().join("run");
+    fes_ilc_ok(&["-q", "run", s(&system), "--out", s(&run)]);
+    let out = dir.path().join("identified");
+    fes_ilc_ok(&[
+        "-q",
+        "identify",
+        s(&run.join("signals.csv")),
+        "--trial",
+        "1",
+        "--out",
+        s(&out),
+    ]);
+    let identified = common::json(&out.join("patient.json"));
+    // the truth: the plant's parameters, the inertia b_a3 + K_M2 with eq 3's b_a3
+    let b_a3 = fes_plant::arm_robot::ArmRobotParameters::default().b_a3();
+    let truth = [
+        ("plantModel.K_M2", 0.45),
+        ("plantModel.K_B2", 4.2),
+        ("plantModel.wn", 3.3),
+        ("plantModel.zeta", 0.7),
+    ];
+    for (name, want) in truth {
+        let got = identified["parameters"][name].as_f64().unwrap();
+        assert!((got / want - 1.0).abs() < 1e-6, "{name}: {got} vs {want}");
+    }
+    let inertia = identified["identification"]["patient"]["inertia"].as_f64().unwrap();
+    assert!((inertia / (0.45 + b_a3) - 1.0).abs() < 1e-6);
+
+    // the patient file configures the controller's model: included by a system, the
+    // controller's nominal model is the patient's (the predicted feedthrough equals the
+    // direct one only with the exact model)
+    let included = paper_system(dir.path(), "with-patient.toml", |t| {
+        with_parameters(with_trials(t, 2), "plant", PATIENT).replace(
+            "parameters = { mode = 1,",
+            &format!(
+                "parameters_file = \"{}\"\nparameters = {{ mode = 1, feedthrough = 1,",
+                s(&out.join("patient.toml"))
+            ),
+        )
+    });
+    let direct = paper_system(dir.path(), "direct.toml", |t| {
+        with_parameters(with_trials(t, 2), "plant", PATIENT)
+    });
+    fes_ilc_ok(&["-q", "run", s(&included), "--out", s(&dir.path().join("a"))]);
+    fes_ilc_ok(&["-q", "run", s(&direct), "--out", s(&dir.path().join("b"))]);
+    let a = Table::read(&dir.path().join("a/signals.csv"));
+    let b = Table::read(&dir.path().join("b/signals.csv"));
+    let (pa, pb) = (a.column("plant.position"), b.column("plant.position"));
+    let worst = a
+        .numbers()
+        .iter()
+        .zip(b.numbers())
+        .map(|(x, y)| (x[pa] - y[pb]).abs())
+        .fold(0.0, f64::max);
+    // one-step predictions of an exact model: equal to rounding (the paper's model
+    // would differ by millimetres on this patient)
+    assert!(worst < 1e-9, "worst {worst:e}");
+
+    // a parameter given twice, in the system and in the file, is refused naming both
+    let twice = paper_system(dir.path(), "twice.toml", |t| {
+        with_trials(t, 2).replace(
+            "parameters = { mode = 1,",
+            &format!(
+                "parameters_file = \"{}\"\nparameters = {{ \"plantModel.wn\" = 2.0, mode = 1,",
+                s(&out.join("patient.toml"))
+            ),
+        )
+    });
+    let refused = fes_ilc(&["-q", "run", s(&twice), "--out", s(&dir.path().join("c"))]);
+    assert_eq!(refused.code, 2, "{}", refused.stderr);
+    assert!(
+        refused.stderr.contains("plantModel.wn") && refused.stderr.contains("patient.toml"),
+        "{}",
+        refused.stderr
+    );
+
+    // convergence reads the patient file too: its analysis differs from the paper's model
+    let with = fes_ilc_ok(&["convergence", "--patient", s(&out.join("patient.toml"))]);
+    let without = fes_ilc_ok(&["convergence"]);
+    assert!(!with.stdout.is_empty());
+    assert_ne!(with.stdout, without.stdout, "the analysis is the patient's model's");
+}
+
+#[test]
+fn identify_refuses_data_that_cannot_identify_naming_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = paper_system(dir.path(), "patient.toml", |t| {
+        with_parameters(with_trials(t, 2), "plant", PATIENT).replace("mode = 1,", "mode = 0,")
+    });
+    let run = dir.path().join("run");
+    fes_ilc_ok(&["-q", "run", s(&system), "--out", s(&run)]);
+    let signals = run.join("signals.csv");
+    let out = dir.path().join("out");
+    // two trials: a reset inside
+    let o = fes_ilc(&["-q", "identify", s(&signals), "--out", s(&out)]);
+    assert_eq!(o.code, 2);
+    assert!(o.stderr.contains("reset inside"), "{}", o.stderr);
+    assert!(!out.exists(), "nothing written for a refusal");
+    // a trial the file does not have
+    let o = fes_ilc(&["-q", "identify", s(&signals), "--trial", "5", "--out", s(&out)]);
+    assert_eq!(o.code, 2);
+    assert!(o.stderr.contains("no trial 5"), "{}", o.stderr);
+    // a constant stimulation, a short trial, a non-finite sample: written by hand
+    let write = |name: &str, rows: &dyn Fn(usize) -> String, count: usize| {
+        let path = dir.path().join(name);
+        let mut text = String::from("time,controller.stimulation,plant.position\n");
+        for k in 0..count {
+            text.push_str(&format!("{},{}\n", k as f64 * 0.05, rows(k)));
+        }
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    let constant = write("constant.csv", &|k| format!("1.0,{}", 0.001 * k as f64), 201);
+    let short = write("short.csv", &|k| format!("{},{}", (k as f64).sin(), 0.0), 20);
+    let broken = write(
+        "broken.csv",
+        &|k| format!("{},{}", (k as f64).sin(), if k == 30 { "NaN".into() } else { "0".to_string() }),
+        201,
+    );
+    for (file, why) in [
+        (&constant, "constant"),
+        (&short, "too short"),
+        (&broken, "non-finite"),
+    ] {
+        let o = fes_ilc(&["-q", "identify", s(file), "--out", s(&out)]);
+        assert_eq!(o.code, 2, "{}: {}", file.display(), o.stderr);
+        assert!(o.stderr.contains(why), "{}: {}", file.display(), o.stderr);
+        assert!(o.stderr.contains(s(file)), "the file is named: {}", o.stderr);
+    }
+}
+
+#[test]
+fn a_sweep_reports_every_trials_rmse_on_the_signal_it_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = paper_system(dir.path(), "system.toml", |t| {
+        record_truth(with_trials(t, 4)).replace(
+            "name = \"plant\"\n",
+            "name = \"plant\"\nparameters = { positionNoise = 0.0005, velocityNoise = 0.005, noiseSeed = 9, effortTorque = 0.03 }\n",
+        )
+    });
+    let sweep = dir.path().join("sweep.toml");
+    std::fs::write(
+        &sweep,
+        "system = \"system.toml\"\n\
+         [evaluate]\n\
+         output = \"plant.truePosition\"\n\
+         velocity = \"plant.trueVelocity\"\n\
+         stimulation = \"controller.stimulation\"\n\
+         target_rmse = 0.01\n\
+         [[grid]]\n\
+         parameter = \"controller.L\"\n\
+         values = [0.0, 0.1]\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    fes_ilc_ok(&["-q", "sweep", s(&sweep), "--out", s(&out)]);
+    let text = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let column = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("sweep.csv has no column {name}: {header:?}"))
+    };
+    // the ok rows hold no quoted field: split at commas
+    let rows: Vec<Vec<String>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let number = |row: &Vec<String>, name: &str| row[column(name)].parse::<f64>().unwrap();
+    // the same runs recorded whole: every trial's RMSE of truePosition against the
+    // reference, computed here from the record
+    for (row, gain) in rows.iter().zip(["0.0", "0.1"]) {
+        let single = paper_system(dir.path(), &format!("L{gain}.toml"), |_| {
+            std::fs::read_to_string(&system)
+                .unwrap()
+                .replace("L = 0.1,", &format!("L = {gain},"))
+        });
+        let run = dir.path().join(format!("run{gain}"));
+        fes_ilc_ok(&["-q", "run", s(&single), "--out", s(&run)]);
+        let record = Table::read(&run.join("signals.csv"));
+        let (trial, reference, truth, measured) = (
+            record.column("controller.trial"),
+            record.column("controller.reference"),
+            record.column("plant.truePosition"),
+            record.column("plant.position"),
+        );
+        let rows = record.numbers();
+        let mut first_below = None;
+        for k in 0..4 {
+            let points: Vec<&Vec<f64>> = rows.iter().filter(|r| r[trial] == k as f64).collect();
+            let rmse = |column: usize| {
+                (points.iter().map(|r| (r[reference] - r[column]).powi(2)).sum::<f64>()
+                    / points.len() as f64)
+                    .sqrt()
+            };
+            let reported = number(row, &format!("rmse_trial_{}", k + 1));
+            assert!(
+                (reported - rmse(truth)).abs() <= 1e-12 * rmse(truth),
+                "L = {gain}, trial {}: {reported} vs {}",
+                k + 1,
+                rmse(truth)
+            );
+            // and not the noisy measurement's
+            assert!((reported - rmse(measured)).abs() > 1e-9);
+            if first_below.is_none() && rmse(truth) <= 0.01 {
+                first_below = Some(k + 1);
+            }
+        }
+        let field = &row[column("trials_to_target")];
+        match first_below {
+            Some(k) => assert_eq!(*field, k.to_string()),
+            None => assert_eq!(*field, "never"),
+        }
+        assert!(number(row, "peak_stimulation") > 0.0);
+    }
+    // a signal the system does not have is refused, naming the line
+    std::fs::write(
+        &sweep,
+        "system = \"system.toml\"\n[evaluate]\noutput = \"plant.nothing\"\n[[grid]]\nparameter = \"controller.L\"\nvalues = [0.1]\n",
+    )
+    .unwrap();
+    let o = fes_ilc(&["-q", "sweep", s(&sweep), "--out", s(&dir.path().join("bad"))]);
+    assert_eq!(o.code, 2);
+    assert!(o.stderr.contains("line 3") && o.stderr.contains("nothing"), "{}", o.stderr);
+}
