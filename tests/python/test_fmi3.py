@@ -438,3 +438,57 @@ def test_fes_ilc_simulate_configures_the_structural_parameter_as_a_configuration
     assert worst <= 1e-9, worst
     # the arrays acted: the learned offset of the second trial is not zero
     assert max(abs(e[f"trialLearnedOffset[{i}]"]) for e in expected[110:] for i in range(1, 102)) > 1e-4
+
+
+VIRTUAL_PATIENT = dict(positionNoise=0.0005, velocityNoise=0.005, noiseSeed=11, effortTorque=0.03,
+                       disturbanceTorque=0.005, K_B2=4.2)
+
+
+def test_a_noisy_virtual_patient_is_the_same_series_in_both_fmi_versions(plant_fmu, controller_fmu):
+    """The seeded noise, effort and disturbance of FesPlant: the FMI 3.0 archive gives
+    the FMI 2.0 one's series sample by sample, and the series is not the quiet one."""
+    parameters = dict(mode=1, L=0.1)
+    reference, _ = fmpy_master.run(plant_fmu, controller_fmu, parameters, 3, plant_parameters=VIRTUAL_PATIENT)
+    rows, _ = fmpy_master.run(fmu3("FesPlant"), fmu3("FesController"), parameters, 3,
+                              plant_parameters=VIRTUAL_PATIENT)
+    assert rows == reference
+    quiet, _ = fmpy_master.run(plant_fmu, controller_fmu, parameters, 3, plant_parameters=dict(K_B2=4.2))
+    # the measured position (column 4) differs from the quiet run's from the first point on
+    assert rows[1][4] != quiet[1][4]
+    other, _ = fmpy_master.run(plant_fmu, controller_fmu, parameters, 3,
+                               plant_parameters=dict(VIRTUAL_PATIENT, noiseSeed=12))
+    assert other[1][4] != rows[1][4]
+
+
+def test_a_virtual_patients_state_restored_repeats_its_random_numbers():
+    messages = []
+    plant, p, directory = instantiate(fmu3("FesPlant"), "plant", messages)
+    plant.enterInitializationMode(startTime=0.0)
+    for name, value in VIRTUAL_PATIENT.items():
+        if name == "noiseSeed":
+            plant.setInt32([p[name]], [value])
+        else:
+            plant.setFloat64([p[name]], [value])
+    plant.exitInitializationMode()
+
+    def steps(start, stop):
+        out = []
+        for n in range(start, stop):
+            plant.setFloat64([p["stimulation"]], [0.3 + 0.1 * (n % 7)])
+            plant.doStep(n * 0.05, 0.05)
+            out.append(tuple(plant.getFloat64([p["position"], p["velocity"], p["truePosition"], p["patientTorque"]])))
+        return out
+
+    steps(0, 150)
+    state = plant.getFMUState()
+    serialized = plant.serializeFMUState(state)
+    expected = steps(150, 400)
+    plant.setFMUState(state)
+    assert steps(150, 400) == expected
+    plant.setFMUState(plant.deserializeFMUState(serialized))
+    assert steps(150, 400) == expected
+    # the noise is there: measured and true positions differ
+    assert any(abs(a[0] - a[2]) > 1e-5 for a in expected)
+    plant.terminate()
+    plant.freeInstance()
+    shutil.rmtree(directory, ignore_errors=True)

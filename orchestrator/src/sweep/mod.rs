@@ -17,7 +17,17 @@
 //! distribution = "uniform"     # or "normal"
 //! relative = 0.3               # +-30 % of the start value (normal: standard deviation 30 %)
 //! # absolute: low = 1.0, high = 2.0 (uniform) or mean = 1.5, sd = 0.1 (normal)
+//!
+//! [evaluate]                   # optional: what the row's figures are computed on
+//! output = "plant.truePosition"         # every RMSE (default: the system's [metrics] output)
+//! velocity = "plant.trueVelocity"       # the peak velocity (default: [metrics] velocity)
+//! stimulation = "controller.stimulation" # peak_stimulation, the largest |value| of the run
+//! target_rmse = 0.002                   # trials_to_target: the first trial at or below it (m)
 //! ```
+//!
+//! Each row of sweep.csv gives, after the metrics, `trials_to_target` (empty without a
+//! target, `never` when no trial reaches it), `peak_stimulation` (empty without the
+//! signal) and `rmse_trial_1` ... `rmse_trial_N`, the RMSE of every trial of the system.
 
 mod design;
 mod execute;
