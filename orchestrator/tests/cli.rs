@@ -133,16 +133,22 @@ fn bad_model_descriptions_are_refused_with_their_line() {
     let fmi3 = String::from_utf8(plant_description())
         .unwrap()
         .replace("fmiVersion=\"2.0\"", "fmiVersion=\"3.0\"");
+    let fmi3_text = fmi3.clone();
     let a = archive(
         dir.path(),
         "fmi3.fmu",
         vec![Entry::File("modelDescription.xml", fmi3.into_bytes())],
     );
-    // read as FMI 3.0, which has no <ScalarVariable>: refused by line
+    // read as FMI 3.0, which has no <ScalarVariable>: refused by the line of the first
+    let first = fmi3_text
+        .lines()
+        .position(|l| l.contains("<ScalarVariable"))
+        .unwrap()
+        + 1;
     refused(
         &a,
         &[],
-        "line 41: <ScalarVariable> is FMI 2.0's: an FMI 3.0 description names each variable by its type",
+        &format!("line {first}: <ScalarVariable> is FMI 2.0's: an FMI 3.0 description names each variable by its type"),
     );
     let old = String::from_utf8(plant_description())
         .unwrap()
