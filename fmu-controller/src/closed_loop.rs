@@ -27,8 +27,12 @@ pub struct Point {
     pub reset_step: bool,
     /// a point of the rest between trials (restDuration), not part of the trial
     pub resting: bool,
+    /// the plant's outputs, as measured
     pub position: f64,
     pub velocity: f64,
+    /// the state without the sensors' noise
+    pub true_position: f64,
+    pub true_velocity: f64,
     pub reference: f64,
     pub pd_output: f64,
     /// W_PD, which the stimulation stands for (equal to it without linearisation)
@@ -66,9 +70,16 @@ pub fn run_timed(
         let t = n as f64 * h;
         // Jacobi reads the controller's outputs before its inputs are set
         let before = controller.read().cached.outputs;
-        let (position, velocity) = {
+        // the plant's outputs: the measured position and velocity (the true ones while
+        // the virtual patient's sensors are noise-free)
+        let (position, velocity, true_position, true_velocity) = {
             let p = plant.read();
-            (p.position(), p.velocity())
+            (
+                p.measured_position(),
+                p.measured_velocity(),
+                p.position(),
+                p.velocity(),
+            )
         };
         controller.change(|c| {
             c.position = position;
@@ -86,6 +97,8 @@ pub fn run_timed(
             resting: c.runtime.is_resting(),
             position,
             velocity,
+            true_position,
+            true_velocity,
             reference: o.reference,
             pd_output: o.pd_output,
             torque_demand: o.torque_demand,

@@ -51,6 +51,9 @@ pub struct Runtime {
     pub errors: Vec<f64>,
     pub speeds: Vec<f64>,
     pub pd_outputs: Vec<f64>,
+    /// the first trial's excitation was stopped: the measured |velocity| exceeded
+    /// excitationVelocityLimit (for the rest of the trial)
+    pub excitation_stopped: bool,
     /// the constraint learner, once its limits are known (set through
     /// [`Runtime::set_constraint`] only)
     pub constraint: Option<VelocityConstraint>,
@@ -191,6 +194,16 @@ impl Runtime {
         non_negative("velocityLimit", p.velocity_limit)?;
         non_negative("initialConstraint", p.initial_constraint)?;
         non_negative("identificationExcitation", p.identification_excitation)?;
+        positive("excitationVelocityLimit", p.excitation_velocity_limit)?;
+        if !(p.excitation_lowest_frequency > 0.0
+            && p.excitation_lowest_frequency < crate::excitation::HIGHEST)
+        {
+            return Err(format!(
+                "parameter excitationLowestFrequency must be above 0 and below {} rad/s, got {}",
+                crate::excitation::HIGHEST,
+                p.excitation_lowest_frequency
+            ));
+        }
         if !(p.update_deadline >= 0.0 && p.update_deadline.is_finite()) {
             return Err(format!(
                 "parameter updateDeadline must be a finite number >= 0 s, got {}",
@@ -403,6 +416,7 @@ impl Runtime {
             errors: vec![0.0; samples],
             speeds: vec![0.0; samples],
             pd_outputs: vec![0.0; samples],
+            excitation_stopped: false,
             constraint: None,
             identified_velocity_limit: 0.0,
             identified_initial_constraint: 0.0,
@@ -541,8 +555,17 @@ impl FesController {
         };
         // the first trial's designed excitation, on top of the PD output after SAT
         let excitation = self.parameters.identification_excitation;
-        let saturated = if excitation > 0.0 && r.trial_index == 0 {
-            saturated + excitation * crate::excitation::multisine(j as f64 * r.step, r.line.duration)
+        let saturated = if excitation > 0.0
+            && r.trial_index == 0
+            && !r.excitation_stopped
+            && self.measured_velocity().abs() <= self.parameters.excitation_velocity_limit
+        {
+            saturated + excitation
+                    * crate::excitation::multisine(
+                        j as f64 * r.step,
+                        r.line.duration,
+                        self.parameters.excitation_lowest_frequency,
+                    )
         } else {
             saturated
         };
@@ -822,6 +845,9 @@ impl Model for FesController {
         let r = &mut self.runtime;
         r.errors[j] = out.reference - position;
         r.speeds[j] = velocity.abs();
+        if velocity.abs() > self.parameters.excitation_velocity_limit {
+            r.excitation_stopped = true;
+        }
         // the lifted model and the predictor are the linear loop: the W_PD it asks for
         r.stimulations[j] = out.torque_demand;
         r.velocities[j] = velocity;

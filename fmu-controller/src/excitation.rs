@@ -7,14 +7,15 @@
 
 /// Sines in the multisine.
 pub const SINES: usize = 12;
-/// The lowest and highest frequencies (rad/s).
+/// The default lowest frequency and the highest (rad/s).
 pub const LOWEST: f64 = 0.5;
 pub const HIGHEST: f64 = 16.0;
 /// The fade at each end of the trial (s).
 pub const FADE: f64 = 1.0;
 
-/// The excitation of unit RMS (before the fades) at time `t` of a trial of `duration` s.
-pub fn multisine(t: f64, duration: f64) -> f64 {
+/// The excitation of unit RMS (before the fades) at time `t` of a trial of `duration` s,
+/// its sines log-spaced from `lowest` to [`HIGHEST`] rad/s.
+pub fn multisine(t: f64, duration: f64, lowest: f64) -> f64 {
     if !(t >= 0.0 && t <= duration) {
         return 0.0;
     }
@@ -22,7 +23,7 @@ pub fn multisine(t: f64, duration: f64) -> f64 {
     let sum: f64 = (1..=SINES)
         .map(|i| {
             let frequency =
-                LOWEST * (HIGHEST / LOWEST).powf((i - 1) as f64 / (SINES - 1) as f64);
+                lowest * (HIGHEST / lowest).powf((i - 1) as f64 / (SINES - 1) as f64);
             let phase = -std::f64::consts::PI * (i * (i - 1)) as f64 / SINES as f64;
             (frequency * t + phase).sin()
         })
@@ -48,16 +49,16 @@ mod tests {
         let duration = 2000.0;
         let n = 400_000;
         let squares: f64 = (0..n)
-            .map(|k| multisine(FADE + k as f64 * 0.005, duration).powi(2))
+            .map(|k| multisine(FADE + k as f64 * 0.005, duration, LOWEST).powi(2))
             .sum();
         let rms = (squares / n as f64).sqrt();
         assert!((rms - 1.0).abs() < 0.02, "{rms}");
-        assert_eq!(multisine(0.0, 10.0), 0.0);
-        assert!(multisine(10.0, 10.0).abs() < 1e-15);
-        assert_eq!(multisine(10.5, 10.0), 0.0);
+        assert_eq!(multisine(0.0, 10.0, LOWEST), 0.0);
+        assert!(multisine(10.0, 10.0, LOWEST).abs() < 1e-15);
+        assert_eq!(multisine(10.5, 10.0, LOWEST), 0.0);
         // Schroeder's phases keep the crest factor low: |x| <= sqrt(2 * 12) * amplitude
         let peak = (0..20_000)
-            .map(|k| multisine(k as f64 * 0.0005, 10.0).abs())
+            .map(|k| multisine(k as f64 * 0.0005, 10.0, LOWEST).abs())
             .fold(0.0, f64::max);
         assert!(peak < 3.5, "{peak}");
     }

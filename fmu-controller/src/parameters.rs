@@ -67,6 +67,11 @@ pub struct Parameters {
     /// the RMS of the multisine added to the first trial's torque demand, so that the
     /// trial identifies the patient (0: none, the paper's trial 1)
     pub identification_excitation: f64,
+    /// the multisine's lowest frequency (rad/s)
+    pub excitation_lowest_frequency: f64,
+    /// the measured |velocity| (m/s) above which the excitation stops for the rest of
+    /// the first trial
+    pub excitation_velocity_limit: f64,
     /// FMI 3.0 `samplesPerTrial`, where the importer set it (it must then equal
     /// trialDuration / communicationStep + 1); None: derived from those two
     #[serde(default)]
@@ -148,6 +153,8 @@ impl Default for Parameters {
             rest_duration: 0.0,
             update_deadline: 0.0,
             identification_excitation: 0.0,
+            excitation_lowest_frequency: 0.5,
+            excitation_velocity_limit: 0.1,
             samples_per_trial: None,
             initial_learned_offset: Vec::new(),
             initial_constraint_profile: Vec::new(),

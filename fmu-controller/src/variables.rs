@@ -160,8 +160,14 @@ macro_rules! variable_table {
                 "The wall-clock time a constrained update (learningLaw 3) may take before it is left for the next trial, logged (s); 0 (the default): none, only the counted work budget of 2 million multiply-adds, so that results are the same on every machine. At the rig: 5 % of h",
                 real_field!(C, parameters.update_deadline)).unit("s").range(NON_NEGATIVE, None),
             V::parameter("identificationExcitation", 132,
-                "RMS of a multisine added to the torque demand in the first trial only (after SAT, before the +-maxStimulation limit), so that the trial identifies the patient (fes-ilc identify): 12 sines from 0.5 to 16 rad/s, log-spaced, Schroeder phases, each of amplitude identificationExcitation / sqrt(6), faded in and out over the first and last second; 0 (the default): none, the paper's trial 1",
+                "RMS of a multisine added to the torque demand in the first trial only (after SAT, before the +-maxStimulation limit), so that the trial identifies the patient (fes-ilc identify): 12 sines from excitationLowestFrequency to 16 rad/s, log-spaced, Schroeder phases, each of amplitude identificationExcitation / sqrt(6), faded in and out over the first and last second; 0 (the default): none, the paper's trial 1",
                 real_field!(C, parameters.identification_excitation)).range(Some(0.0), Some(10.0)),
+            V::parameter("excitationLowestFrequency", 133,
+                "The lowest frequency of the first trial's multisine (identificationExcitation); the highest is 16 rad/s",
+                real_field!(C, parameters.excitation_lowest_frequency)).unit("rad/s").range(Some(0.0), Some(16.0)),
+            V::parameter("excitationVelocityLimit", 134,
+                "The safe velocity of the first trial's excitation: from the first point whose measured |velocity| exceeds it, the excitation stops for the rest of the trial (the PD goes on); 0.1 m/s, 3.5 times the paper's reference speed",
+                real_field!(C, parameters.excitation_velocity_limit)).unit("m/s").range(Some(0.0), None),
         ], [])
     }};
 }

@@ -99,6 +99,52 @@ impl LinearPatient {
         }
     }
 
+    /// Every patient with the same transfer function from stimulation to position. For an
+    /// underdamped muscle (zeta < 1) there is one, this one. For an overdamped one the
+    /// muscle's two poles and the arm's K_B2 / J are three real poles, and any of them
+    /// can be the arm's: G(s) = (wn^2 / J) / ((s + p1)(s + p2) s (s + a)) keeps its poles
+    /// and its gain wn^2 / J (hence K_B2 = a J too) whichever of p1, p2, a is called the
+    /// arm's. Those three are the same patient to every controller.
+    pub fn equivalents(&self) -> Vec<LinearPatient> {
+        let (wn, zeta) = (self.natural_frequency, self.damping_ratio);
+        if zeta < 1.0 {
+            return vec![*self];
+        }
+        let root = (zeta * zeta - 1.0).sqrt();
+        let poles = [
+            wn * (zeta - root),
+            wn * (zeta + root),
+            self.damping / self.inertia,
+        ];
+        let gain = wn * wn / self.inertia;
+        let mut out = vec![*self];
+        for arm in [0, 1] {
+            let muscle: Vec<f64> = (0..3).filter(|i| *i != arm).map(|i| poles[i]).collect();
+            let frequency = (muscle[0] * muscle[1]).sqrt();
+            if !(frequency > 0.0 && frequency.is_finite()) {
+                continue;
+            }
+            let inertia = frequency * frequency / gain;
+            out.push(LinearPatient {
+                inertia,
+                damping: poles[arm] * inertia,
+                natural_frequency: frequency,
+                damping_ratio: (muscle[0] + muscle[1]) / (2.0 * frequency),
+            });
+        }
+        out
+    }
+
+    /// The distance between two patients in logarithms of their parameters.
+    pub fn log_distance(&self, other: &LinearPatient) -> f64 {
+        self.as_array()
+            .iter()
+            .zip(other.as_array())
+            .map(|(a, b)| (a / b).ln().powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
     /// The arm-robot and muscle with these parameters, the inertia through K_M2 over the
     /// anthropometry of `base` (whose b_a3 stays).
     pub fn models(
@@ -182,9 +228,13 @@ pub struct Identification {
     pub estimates: Vec<Estimate>,
     /// the coefficients of the patient's own repeating torque (N.m), [`EFFORT_NAMES`]
     pub effort: Vec<Estimate>,
+    /// the noise model the likelihood chose: the random torque's standard deviation
+    /// (N.m) and corner frequency (Hz)
+    pub disturbance_torque: f64,
+    pub disturbance_bandwidth: f64,
     /// points fitted (the start at rest is not one)
     pub samples: usize,
-    /// the residuals' standard deviation (m)
+    /// the measurement noise's standard deviation (m), estimated
     pub residual_sd: f64,
     /// fit % (as MATLAB's `compare`) on the whole trial
     pub fit_percent: f64,
@@ -203,8 +253,14 @@ pub struct Settings {
     pub max_iterations: usize,
     /// the Ljung-Box test's lags (at most a quarter of the samples)
     pub whiteness_lags: usize,
-    /// lags of the residuals' correlation the standard errors allow for (Newey-West)
-    pub correlation_lags: usize,
+    /// the random torque's model (Kalman filter) chosen by the likelihood among these
+    /// ratios of its standard deviation to the measurement noise's (N.m per m; 0:
+    /// none, the output-error fit) and these corner frequencies (Hz)
+    pub disturbance_ratios: &'static [f64],
+    pub disturbance_bandwidths: &'static [f64],
+    /// the chosen random torque's model refined with the parameters (else held at its
+    /// grid point)
+    pub refine_disturbance: bool,
     /// terms of the patient's own repeating torque fitted with the parameters: 0 (none),
     /// 1 (a constant) or 3 (a constant and the first harmonic over the trial)
     pub effort_terms: usize,
@@ -217,7 +273,9 @@ impl Default for Settings {
             max_iterations: 200,
             whiteness_lags: 20,
             effort_terms: 3,
-            correlation_lags: 10,
+            disturbance_ratios: &[1.0, 3.0, 10.0, 30.0, 100.0],
+            disturbance_bandwidths: &[0.3, 1.0, 3.0],
+            refine_disturbance: true,
         }
     }
 }
@@ -296,8 +354,7 @@ fn effort_basis(k: usize, steps: usize, terms: usize) -> [f64; 3] {
     out
 }
 
-/// The patient and the effort's coefficients of a point z of the search (the
-/// parameters' logarithms, then the coefficients).
+/// z: the four parameters' logarithms, then the effort's coefficients.
 fn unpack(z: &DVector<f64>) -> (LinearPatient, Vec<f64>) {
     (
         LinearPatient::from_array([z[0].exp(), z[1].exp(), z[2].exp(), z[3].exp()]),
@@ -318,33 +375,145 @@ fn effort_profile(coefficients: &[f64], steps: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Residuals of the model at z on the points 1..=n of the trial.
-fn residuals(z: &DVector<f64>, data: &TrialData, n: usize) -> Result<DVector<f64>, String> {
-    let (patient, coefficients) = unpack(z);
-    let torque = effort_profile(&coefficients, data.stimulation.len());
-    let simulated = patient.simulate_with_torque(
-        data.step,
-        &data.stimulation[..n],
-        torque.get(..n).unwrap_or(&[]),
-    )?;
-    Ok(DVector::from_iterator(
-        n,
-        (1..=n).map(|k| data.position[k] - simulated[k]),
-    ))
+/// The random torque's model: a Gauss-Markov torque d at the arm, d_(k+1) = phi d_k + w,
+/// of stationary standard deviation `ratio` times the measurement noise's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Disturbance {
+    ratio: f64,
+    bandwidth: f64,
 }
 
-/// Levenberg-Marquardt from z over the first `n` steps. Returns the final z, the
-/// Jacobian of the residuals with respect to z there, the residuals and the iterations.
-fn fit(
-    start: DVector<f64>,
+/// The normalised one-step prediction errors r_k = eps_k / sqrt(s_k) of a Kalman filter
+/// over the model at z and its random torque, on the points 1..=n, with the sum of
+/// ln s_k (the likelihood's other term). The scale of every variance is the measurement
+/// noise's, which the caller estimates as mean(r^2). Without a random torque (ratio 0)
+/// the filter is the simulation and r the output error.
+fn residuals(
+    z: &DVector<f64>,
     data: &TrialData,
     n: usize,
+    disturbance: Disturbance,
+) -> Result<(DVector<f64>, f64), String> {
+    let (patient, coefficients) = unpack(z);
+    let torque = effort_profile(&coefficients, data.stimulation.len());
+    if disturbance.ratio == 0.0 {
+        let simulated = patient.simulate_with_torque(
+            data.step,
+            &data.stimulation[..n],
+            torque.get(..n).unwrap_or(&[]),
+        )?;
+        return Ok((
+            DVector::from_iterator(n, (1..=n).map(|k| data.position[k] - simulated[k])),
+            0.0,
+        ));
+    }
+    let (arm_robot, muscle) =
+        patient.models(&ArmRobotParameters::default(), &MuscleParameters::default());
+    let discrete = DiscretePlant::new(&arm_robot, &muscle, data.step)?;
+    let (a, b) = discrete.matrices();
+    let column = torque_input_column(&arm_robot, &muscle, data.step)?;
+    let phi = (-std::f64::consts::TAU * disturbance.bandwidth * data.step).exp();
+    let variance = disturbance.ratio * disturbance.ratio;
+    // the augmented state [T, T', p, v, d] and its transition
+    let mut f = [[0.0; 5]; 5];
+    for i in 0..4 {
+        f[i][..4].copy_from_slice(&a[i]);
+        f[i][4] = column[i];
+    }
+    f[4][4] = phi;
+    let mut x = [0.0; 5];
+    // from rest, the random torque drawn from its stationary distribution
+    let mut p = [[0.0; 5]; 5];
+    p[4][4] = variance;
+    let process = variance * (1.0 - phi * phi);
+    let mut out = DVector::zeros(n);
+    let mut log_sum = 0.0;
+    for k in 0..n {
+        // predict over step k
+        let w = data.stimulation[k];
+        let tau = torque.get(k).copied().unwrap_or(0.0);
+        let mut next = [0.0; 5];
+        for i in 0..5 {
+            let mut sum = 0.0;
+            for j in 0..5 {
+                sum += f[i][j] * x[j];
+            }
+            if i < 4 {
+                sum += b[i] * w + column[i] * tau;
+            }
+            next[i] = sum;
+        }
+        let mut fp = [[0.0; 5]; 5];
+        for i in 0..5 {
+            for j in 0..5 {
+                fp[i][j] = (0..5).map(|l| f[i][l] * p[l][j]).sum();
+            }
+        }
+        for i in 0..5 {
+            for j in 0..5 {
+                p[i][j] = (0..5).map(|l| fp[i][l] * f[j][l]).sum();
+            }
+        }
+        p[4][4] += process;
+        // the measurement of point k + 1: the position, with unit noise variance
+        let innovation = data.position[k + 1] - next[POSITION];
+        let s = p[POSITION][POSITION] + 1.0;
+        out[k] = innovation / s.sqrt();
+        log_sum += s.ln();
+        let gain: [f64; 5] = std::array::from_fn(|i| p[i][POSITION] / s);
+        for i in 0..5 {
+            next[i] += gain[i] * innovation;
+        }
+        let row = p[POSITION];
+        for i in 0..5 {
+            for j in 0..5 {
+                p[i][j] -= gain[i] * row[j];
+            }
+        }
+        x = next;
+    }
+    Ok((out, log_sum))
+}
+
+/// The concentrated negative log-likelihood of a fit: n ln(mean r^2) + sum ln s_k.
+fn likelihood(r: &DVector<f64>, log_sum: f64) -> f64 {
+    let n = r.len() as f64;
+    n * (r.norm_squared() / n).max(1e-300).ln() + log_sum
+}
+
+/// The residuals of the whole likelihood at v = [z, ln ratio, ln bandwidth]: the
+/// normalised prediction errors times the geometric mean of sqrt(s_k), whose sum of
+/// squares is the concentrated likelihood's n ln(mean r^2) + sum ln s_k up to a monotone
+/// map, so that Levenberg-Marquardt fits the noise model with the parameters.
+fn likelihood_residuals(
+    v: &DVector<f64>,
+    data: &TrialData,
+    n: usize,
+) -> Result<(DVector<f64>, f64), String> {
+    let m = v.len();
+    let z = v.rows(0, m - 2).into_owned();
+    let disturbance = Disturbance {
+        ratio: v[m - 2].exp(),
+        bandwidth: v[m - 1].exp(),
+    };
+    let (r, log_sum) = residuals(&z, data, n, disturbance)?;
+    let scale = (log_sum / (2.0 * n as f64)).exp();
+    Ok((r * scale, log_sum))
+}
+
+/// Levenberg-Marquardt on the residuals `evaluate` gives, from `start`. Returns the
+/// final point, the Jacobian of the residuals there, the residuals, the evaluation's
+/// second value (the sum of ln s_k) and the iterations.
+fn fit(
+    start: DVector<f64>,
+    evaluate: &dyn Fn(&DVector<f64>) -> Result<(DVector<f64>, f64), String>,
     settings: &Settings,
-) -> Result<(DVector<f64>, DMatrix<f64>, DVector<f64>, usize), String> {
+) -> Result<(DVector<f64>, DMatrix<f64>, DVector<f64>, f64, usize), String> {
     let unknowns = start.len();
     let cost = |r: &DVector<f64>| r.norm_squared();
     let mut z = start;
-    let mut r = residuals(&z, data, n)?;
+    let (mut r, mut log_sum) = evaluate(&z)?;
+    let n = r.len();
     let mut lambda = 1e-3;
     let jacobian = |z: &DVector<f64>, r: &DVector<f64>| -> Result<DMatrix<f64>, String> {
         let mut j = DMatrix::zeros(n, unknowns);
@@ -352,7 +521,7 @@ fn fit(
             let delta = 1e-7;
             let mut moved = z.clone();
             moved[i] += delta;
-            let r_moved = residuals(&moved, data, n)?;
+            let (r_moved, _) = evaluate(&moved)?;
             j.set_column(i, &((r_moved - r) / delta));
         }
         Ok(j)
@@ -378,8 +547,8 @@ fn fit(
                 lambda *= 10.0;
                 continue;
             }
-            let r_candidate = match residuals(&candidate, data, n) {
-                Ok(r) if r.iter().all(|x| x.is_finite()) => r,
+            let (r_candidate, log_candidate) = match evaluate(&candidate) {
+                Ok(r) if r.0.iter().all(|x| x.is_finite()) => r,
                 _ => {
                     lambda *= 10.0;
                     continue;
@@ -390,6 +559,7 @@ fn fit(
                 let step_size = step.amax();
                 z = candidate;
                 r = r_candidate;
+                log_sum = log_candidate;
                 lambda = (lambda / 10.0).max(1e-12);
                 improved = decrease > 1e-14 && step_size > 1e-10;
                 break;
@@ -401,7 +571,25 @@ fn fit(
             break;
         }
     }
-    Ok((z, j, r, iterations))
+    Ok((z, j, r, log_sum, iterations))
+}
+
+impl Identification {
+    /// The position the identified model predicts for a trial from rest with this
+    /// stimulation (the patient's repeating effort as fitted included; a trial of the
+    /// same length as the fitted one, for the effort's harmonic).
+    pub fn predict(&self, step: f64, stimulation: &[f64]) -> Result<Vec<f64>, String> {
+        let coefficients: Vec<f64> = self.effort.iter().map(|e| e.value).collect();
+        let torque = effort_profile(&coefficients, self.samples);
+        let torque: Vec<f64> = (0..stimulation.len())
+            .map(|k| torque.get(k).copied().unwrap_or(0.0))
+            .collect();
+        self.patient.simulate_with_torque(
+            step,
+            stimulation,
+            if coefficients.is_empty() { &[] } else { &torque },
+        )
+    }
 }
 
 /// fit % of `simulated` against `measured` (as MATLAB's `compare`).
@@ -440,8 +628,15 @@ pub fn ljung_box(residuals: &[f64], lags: usize) -> Whiteness {
     }
 }
 
+/// One fit: the point, the Jacobian and the residuals there, the iterations, the
+/// concentrated negative log-likelihood, and the random torque's model (None: the
+/// output-error fit).
+type Fitted = (DVector<f64>, DMatrix<f64>, DVector<f64>, usize, f64, Option<Disturbance>);
+
 /// Identify the linear patient from one trial, starting the search at `start` (the
-/// controller's nominal model) and, should that fit poorly, from a few spread starts.
+/// controller's nominal model) and, should that fit poorly, from a few spread starts;
+/// the random torque's model is the one of the settings' grid with the largest
+/// likelihood.
 pub fn identify(
     data: &TrialData,
     start: LinearPatient,
@@ -467,38 +662,126 @@ pub fn identify(
         )
     };
     let zeros = vec![0.0; terms];
-    let best_from = |count: usize| -> Result<(DVector<f64>, DMatrix<f64>, DVector<f64>, usize), String> {
-        let mut best = fit(pack(&start, &zeros), data, count, settings)?;
-        let spread_of = |r: &DVector<f64>| (r.norm_squared() / r.len() as f64).sqrt();
-        // a poor fit (residuals above a hundredth of the motion) is retried from
-        // other starts: the output-error cost has local minima across wn and J
-        let motion = data.position[..=count]
-            .iter()
-            .fold(0.0f64, |m, p| m.max(p.abs()));
-        if spread_of(&best.2) > 0.01 * motion {
-            for inertia in [0.6, 1.5] {
-                for frequency in [0.6, 1.5] {
-                    let other = LinearPatient {
-                        inertia: start.inertia * inertia,
-                        natural_frequency: start.natural_frequency * frequency,
-                        ..start
-                    };
-                    if let Ok(candidate) = fit(pack(&other, &zeros), data, count, settings) {
-                        if candidate.2.norm_squared() < best.2.norm_squared() {
-                            best = candidate;
+    let models: Vec<Disturbance> = settings
+        .disturbance_ratios
+        .iter()
+        .flat_map(|ratio| {
+            let bandwidths: &[f64] = if *ratio == 0.0 { &[1.0] } else { settings.disturbance_bandwidths };
+            bandwidths.iter().map(move |bandwidth| Disturbance {
+                ratio: *ratio,
+                bandwidth: *bandwidth,
+            })
+        })
+        .collect();
+    if models.is_empty() {
+        return Err("the settings give no random torque's model".into());
+    }
+    // the output-error fit first (from the nominal model and spread starts); then, from
+    // it, each random torque's model of the grid with the parameters alone; then, from
+    // the most likely, the parameters and the noise model together by the likelihood.
+    // Returns the point [z, ln ratio, ln bandwidth] (no noise model: the output-error
+    // fit alone, when the likelihood prefers it), the Jacobian, the residuals, the
+    // iterations and the concentrated negative log-likelihood.
+    let output_error = Disturbance {
+        ratio: 0.0,
+        bandwidth: 1.0,
+    };
+    let fit_count = |count: usize,
+                     from: Option<&DVector<f64>>,
+                     noise_model: bool|
+     -> Result<Fitted, String> {
+        let simulated_error =
+            |z: &DVector<f64>| residuals(z, data, count, output_error);
+        let seed = match from {
+            Some(z) => z.clone(),
+            None => {
+                // the output-error cost has local minima across J, wn and zeta: the
+                // search starts from the nominal model and from 8 starts around it, and
+                // keeps the best (measured on 40 closed-loop patients: from the nominal
+                // start alone, 1 in 20 ended at 3 times the true inertia)
+                let mut best = fit(pack(&start, &zeros), &simulated_error, settings)?;
+                for inertia in [0.7, 1.4] {
+                    for frequency in [0.7, 1.4] {
+                        for damping_ratio in [0.6, 1.5] {
+                            let other = LinearPatient {
+                                inertia: start.inertia * inertia,
+                                natural_frequency: start.natural_frequency * frequency,
+                                damping_ratio: start.damping_ratio * damping_ratio,
+                                ..start
+                            };
+                            if let Ok(candidate) =
+                                fit(pack(&other, &zeros), &simulated_error, settings)
+                            {
+                                if candidate.2.norm_squared() < best.2.norm_squared() {
+                                    best = candidate;
+                                }
+                            }
                         }
                     }
+                }
+                // of the equivalent patients (an overdamped muscle's poles and the arm's
+                // can swap), the one nearest the nominal model
+                let (found, effort) = unpack(&best.0);
+                let nearest = found
+                    .equivalents()
+                    .into_iter()
+                    .min_by(|a, b| a.log_distance(&start).total_cmp(&b.log_distance(&start)))
+                    .unwrap_or(found);
+                pack(&nearest, &effort)
+            }
+        };
+        let (z, j, r, log_sum, iterations) = fit(seed.clone(), &simulated_error, settings)?;
+        let mut best: Fitted = (z, j, r.clone(), iterations, likelihood(&r, log_sum), None);
+        let mut most_likely: Option<(DVector<f64>, Disturbance, f64)> = None;
+        if !noise_model {
+            return Ok(best);
+        }
+        // each model's likelihood at the output-error fit: the most likely one is where
+        // the joint fit starts
+        for model in &models {
+            let Ok((r, log_sum)) = residuals(&best.0, data, count, *model) else {
+                continue;
+            };
+            let value = likelihood(&r, log_sum);
+            if value.is_finite() && most_likely.as_ref().is_none_or(|b| value < b.2) {
+                most_likely = Some((best.0.clone(), *model, value));
+            }
+        }
+        if let (false, Some((z, model, value))) = (settings.refine_disturbance, &most_likely) {
+            if *value < best.4 {
+                let evaluate = |z: &DVector<f64>| residuals(z, data, count, *model);
+                let (z, j, r, _, iterations) = fit(z.clone(), &evaluate, settings)?;
+                best = (z, j, r, iterations, *value, Some(*model));
+            }
+        } else if let Some((z, model, _)) = most_likely {
+            let v = DVector::from_iterator(
+                z.len() + 2,
+                z.iter().copied().chain([model.ratio.ln(), model.bandwidth.ln()]),
+            );
+            let evaluate = |v: &DVector<f64>| likelihood_residuals(v, data, count);
+            if let Ok((v, j, r, log_sum, iterations)) = fit(v, &evaluate, settings) {
+                let m = v.len();
+                let z = v.rows(0, m - 2).into_owned();
+                let model = Disturbance {
+                    ratio: v[m - 2].exp(),
+                    bandwidth: v[m - 1].exp(),
+                };
+                let (plain, _) = residuals(&z, data, count, model)?;
+                let value = likelihood(&plain, log_sum);
+                if value < best.4 {
+                    best = (v, j, r, iterations, value, Some(model));
                 }
             }
         }
         Ok(best)
     };
-    // validation: fitted on the first share, predicted over the rest
+    // validation: the output-error fit of the first share, simulated over the whole
+    // trial, compared on the rest
     let estimation = ((n as f64 * settings.estimation_share).round() as usize)
-        .clamp(PARAMETERS + terms + 1, n);
-    let (partial, _, _, _) = best_from(estimation)?;
+        .clamp(PARAMETERS + terms + 3, n);
+    let partial = fit_count(estimation, None, false)?;
     let predicted = {
-        let (patient, coefficients) = unpack(&partial);
+        let (patient, coefficients) = unpack(&partial.0.rows(0, PARAMETERS + terms).into_owned());
         patient.simulate_with_torque(data.step, &data.stimulation, &effort_profile(&coefficients, n))?
     };
     let validation_fit_percent = if estimation < n {
@@ -506,50 +789,34 @@ pub fn identify(
     } else {
         f64::NAN
     };
-    // the estimate: all of the trial, from the partial fit and the usual starts
-    let from_partial = fit(partial, data, n, settings)?;
-    let from_start = best_from(n)?;
-    let (z, jacobian, residual, iterations) =
-        if from_partial.2.norm_squared() <= from_start.2.norm_squared() {
-            from_partial
-        } else {
-            from_start
-        };
-    let (patient, coefficients) = unpack(&z);
-    let freedom = n - PARAMETERS - terms;
+    // the estimate: all of the trial, the noise model's likelihood included
+    let (v, jacobian, residual, iterations, _, disturbance) = fit_count(n, None, true)?;
+    let (patient, coefficients) = unpack(&v.rows(0, PARAMETERS + terms).into_owned());
+    let unknowns = v.len();
+    let freedom = n - unknowns;
+    // the scale of the residuals (for the noise model's fit, times the geometric mean of
+    // sqrt(s_k)); the covariance of every unknown, the noise model's included
     let variance = residual.norm_squared() / freedom as f64;
     let information = jacobian.transpose() * &jacobian;
-    let inverse = information
-        .try_inverse()
-        .ok_or_else(|| "the parameters cannot be told apart from this trial: the fit's information matrix is singular".to_string())?;
-    // the covariance for white residuals, sigma^2 (J^T J)^-1, and, since a torque the
-    // model lacks (a disturbance) leaves them correlated, the Newey-West estimate
-    // (J^T J)^-1 S (J^T J)^-1 with S the Bartlett-weighted sum of the residuals'
-    // cross products over `correlation_lags` lags; each parameter takes the larger
-    let white_covariance = &inverse * variance;
-    let unknowns = PARAMETERS + terms;
-    let mut middle = DMatrix::<f64>::zeros(unknowns, unknowns);
-    let lags = settings.correlation_lags.min(n / 4);
-    for lag in 0..=lags {
-        let weight = 1.0 - lag as f64 / (lags + 1) as f64;
-        for k in lag..n {
-            let a = jacobian.row(k).transpose() * residual[k];
-            let b = jacobian.row(k - lag).transpose() * residual[k - lag];
-            let product = &a * b.transpose();
-            if lag == 0 {
-                middle += product;
-            } else {
-                middle += (&product + product.transpose()) * weight;
-            }
+    // a noise model that went to a limit (no random torque left, a corner frequency far
+    // outside the data's band) carries no information: the parameters' covariance is
+    // then the one with the noise model held where it is
+    let covariance = match information.clone().try_inverse() {
+        Some(inverse) if inverse.iter().all(|x| x.is_finite()) => inverse * variance,
+        _ => {
+            let parameters = jacobian.columns(0, PARAMETERS + terms).into_owned();
+            let block = (parameters.transpose() * &parameters)
+                .try_inverse()
+                .ok_or_else(|| "the parameters cannot be told apart from this trial: the fit's information matrix is singular".to_string())?;
+            let mut full = DMatrix::zeros(unknowns, unknowns);
+            full.view_mut((0, 0), (PARAMETERS + terms, PARAMETERS + terms))
+                .copy_from(&(block * variance));
+            full
         }
-    }
-    let robust_covariance = &inverse * middle * &inverse * (n as f64 / freedom as f64);
-    let mut covariance = white_covariance.clone();
-    for i in 0..unknowns {
-        if robust_covariance[(i, i)] > covariance[(i, i)] {
-            covariance[(i, i)] = robust_covariance[(i, i)];
-        }
-    }
+    };
+    // the measurement noise's standard deviation and the normalised innovations
+    let disturbance = disturbance.unwrap_or(output_error);
+    let (innovations, _) = residuals(&v.rows(0, PARAMETERS + terms).into_owned(), data, n, disturbance)?;
     let t = StudentsT::new(0.0, 1.0, freedom as f64)
         .map(|d| d.inverse_cdf(0.975))
         .map_err(|e| format!("Student's t: {e}"))?;
@@ -590,15 +857,18 @@ pub fn identify(
     let simulated =
         patient.simulate_with_torque(data.step, &data.stimulation, &effort_profile(&coefficients, n))?;
     let lags = settings.whiteness_lags.min(n / 4).max(1);
+    let noise_sd = (innovations.norm_squared() / freedom as f64).sqrt();
     Ok(Identification {
         patient,
         estimates,
         effort,
+        disturbance_torque: disturbance.ratio * noise_sd,
+        disturbance_bandwidth: disturbance.bandwidth,
         samples: n,
-        residual_sd: variance.sqrt(),
+        residual_sd: noise_sd,
         fit_percent: fit_percent(&data.position[1..], &simulated[1..]),
         validation_fit_percent,
-        whiteness: ljung_box(residual.as_slice(), lags),
+        whiteness: ljung_box(innovations.as_slice(), lags),
         iterations,
     })
 }
@@ -748,6 +1018,41 @@ mod tests {
             message.contains("wider than the value") || message.contains("cannot be told apart"),
             "{message}"
         );
+    }
+
+    #[test]
+    fn an_overdamped_muscle_has_three_equivalent_patients() {
+        // the paper's zeta = 1 and one above: the three assignments of the real poles
+        // give the same position for the same stimulation (to rounding), and K_B2
+        // stays, since K_B2 = (arm pole) J with J scaled as the gain wn^2 / J requires
+        for zeta in [1.0, 1.3] {
+            let patient = LinearPatient {
+                damping_ratio: zeta,
+                ..nominal()
+            };
+            let equivalents = patient.equivalents();
+            assert_eq!(equivalents.len(), 3);
+            assert_eq!(equivalents[0], patient);
+            let data = trial(&patient, 0.0, 1);
+            let reference = patient.simulate(data.step, &data.stimulation).unwrap();
+            let largest = reference.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+            for other in &equivalents[1..] {
+                assert!(other.log_distance(&patient) > 0.1, "{other:?}");
+                let positions = other.simulate(data.step, &data.stimulation).unwrap();
+                let worst = positions
+                    .iter()
+                    .zip(&reference)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                assert!(worst < 1e-9 * largest, "{other:?}: {worst:e}");
+            }
+        }
+        // an underdamped muscle's complex pair cannot be an arm's pole
+        let underdamped = LinearPatient {
+            damping_ratio: 0.7,
+            ..nominal()
+        };
+        assert_eq!(underdamped.equivalents(), vec![underdamped]);
     }
 
     #[test]

@@ -65,6 +65,11 @@ impl DiscretePlant {
         (self.step - step).abs() <= STEP_REUSE_TOLERANCE * self.step
     }
 
+    /// The transition matrix and the stimulation's input column.
+    pub fn matrices(&self) -> ([[f64; 4]; 4], [f64; 4]) {
+        (self.a, self.b)
+    }
+
     /// The state one step later with the stimulation `w` held over the step.
     pub fn next(&self, x: &[f64; 4], w: f64) -> [f64; 4] {
         let mut next = [0.0; 4];

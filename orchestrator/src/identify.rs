@@ -211,7 +211,10 @@ pub fn patient_toml(result: &Identification, source: &Path, trial: usize, step: 
          trial = {trial}\n\
          samples = {}\n\
          step = {step:?}\n\
-         residual_sd = {:?}\n\
+         measurement_noise = {:?}\n\
+         disturbance_torque = {:?}\n\
+         disturbance_bandwidth = {:?}\n\
+         equivalent_patients = {}\n\
          fit_percent = {:?}\n\
          validation_fit_percent = {:?}\n\
          whiteness_lags = {}\n\
@@ -227,6 +230,9 @@ pub fn patient_toml(result: &Identification, source: &Path, trial: usize, step: 
         quoted(&source.display().to_string()),
         result.samples,
         result.residual_sd,
+        result.disturbance_torque,
+        result.disturbance_bandwidth,
+        result.patient.equivalents().len(),
         result.fit_percent,
         result.validation_fit_percent,
         result.whiteness.lags,
@@ -234,7 +240,7 @@ pub fn patient_toml(result: &Identification, source: &Path, trial: usize, step: 
         result.whiteness.p_value,
         result.whiteness.white,
     );
-    for e in &result.estimates {
+    for e in result.estimates.iter().chain(&result.effort) {
         out.push_str(&format!(
             "\n[identification.{}]\nvalue = {:?}\nstandard_error = {:?}\nlow = {:?}\nhigh = {:?}\n",
             e.name, e.value, e.standard_error, e.low, e.high
@@ -262,8 +268,23 @@ pub fn table(result: &Identification, trial: usize) -> String {
             50.0 * (e.high - e.low) / e.value.abs()
         ));
     }
+    if result.patient.equivalents().len() > 1 {
+        out.push_str(
+            "the muscle is overdamped (zeta >= 1): its two poles and the arm's K_B2 / J are three real poles, \
+             and two other patients with the same transfer function exist (the one nearest the paper's is given; \
+             to a controller they are the same patient)\n",
+        );
+    }
     out.push_str(&format!(
-        "residual sd {:.3e} m; fit {:.2} % (whole trial), {:.2} % on its last 30 % predicted by the fit of its first 70 %; \
+        "patient's own torque: {:.4} + {:.4} cos + {:.4} sin over the trial (N.m); random torque {:.2e} N.m at {:.2} Hz; ",
+        result.effort.first().map_or(0.0, |e| e.value),
+        result.effort.get(1).map_or(0.0, |e| e.value),
+        result.effort.get(2).map_or(0.0, |e| e.value),
+        result.disturbance_torque,
+        result.disturbance_bandwidth,
+    ));
+    out.push_str(&format!(
+        "measurement noise sd {:.3e} m; fit {:.2} % (whole trial), {:.2} % on its last 30 % predicted by the fit of its first 70 %; \
          Ljung-Box over {} lags: Q = {:.1}, p = {:.3} ({})\n",
         result.residual_sd,
         result.fit_percent,
@@ -280,16 +301,66 @@ pub fn table(result: &Identification, trial: usize) -> String {
     out
 }
 
-/// Identify from `path` and write patient.toml and patient.json into `out`.
+/// How well the identified model predicts another trial of the same file: its
+/// position simulated from the trial's stimulation against a column (the true position
+/// of a virtual patient, or the measured one).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Prediction {
+    pub trial: usize,
+    pub against: String,
+    pub rmse: f64,
+    pub fit_percent: f64,
+}
+
+pub fn predict(
+    path: &Path,
+    columns: &Columns,
+    result: &Identification,
+    trial: usize,
+    against: Option<&str>,
+) -> Result<Prediction, Error> {
+    let against = match against {
+        Some(name) => name.to_string(),
+        None => columns.position.clone().unwrap_or_else(|| "plant.position".into()),
+    };
+    let other = Columns {
+        position: Some(against.clone()),
+        ..columns.clone()
+    };
+    let (data, trial) = read_trial(path, &other, Some(trial))?;
+    let predicted = result
+        .predict(data.step, &data.stimulation)
+        .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+    let n = data.position.len() - 1;
+    let rmse = ((1..=n)
+        .map(|k| (data.position[k] - predicted[k]).powi(2))
+        .sum::<f64>()
+        / n as f64)
+        .sqrt();
+    Ok(Prediction {
+        trial,
+        against,
+        rmse,
+        fit_percent: identification::fit_percent(&data.position[1..], &predicted[1..]),
+    })
+}
+
+/// Identify from `path` and write patient.toml and patient.json into `out`; with
+/// `predict_trial`, also how well the model predicts that trial (against `truth`).
 pub fn run(
     path: &Path,
     columns: &Columns,
     trial: Option<usize>,
+    predict_trial: Option<usize>,
+    truth: Option<&str>,
     out: &Path,
 ) -> Result<(Identification, usize, String), Error> {
     let (data, trial) = read_trial(path, columns, trial)?;
     let result = identification::identify(&data, nominal(), &Settings::default())
         .map_err(|e| Error::Input(format!("{}, trial {trial}: cannot identify the patient: {e}", path.display())))?;
+    let prediction = predict_trial
+        .map(|other| predict(path, columns, &result, other, truth))
+        .transpose()?;
     let folder = cosim::output::ResultsFolder::begin(out, "identify", &[path.to_path_buf()])?;
     let staging = folder.path();
     crate::write_atomically(
@@ -301,6 +372,7 @@ pub fn run(
         "trial": trial,
         "step": data.step,
         "identification": result,
+        "prediction": prediction,
         "parameters": {
             "plantModel.K_M2": result.patient.inertia - ArmRobotParameters::default().b_a3(),
             "plantModel.K_B2": result.patient.damping,
@@ -311,7 +383,13 @@ pub fn run(
     .map_err(|e| Error::Input(e.to_string()))?;
     crate::write_atomically(&staging.join("patient.json"), json.as_bytes())?;
     folder.commit()?;
-    let text = table(&result, trial);
+    let mut text = table(&result, trial);
+    if let Some(p) = &prediction {
+        text.push_str(&format!(
+            "predicts trial {} ({}): RMSE {:.3e} m, fit {:.2} %\n",
+            p.trial, p.against, p.rmse, p.fit_percent
+        ));
+    }
     Ok((result, trial, text))
 }
 

@@ -247,6 +247,13 @@ enum Command {
         /// The trial-index column (default: controller.trial, else trial)
         #[arg(long = "trial-column")]
         trial_column: Option<String>,
+        /// Also predict this trial of the file (1-based) with the identified model
+        #[arg(long = "predict-trial")]
+        predict_trial: Option<usize>,
+        /// The column the prediction is compared with (default: the position column;
+        /// for a virtual patient plant.truePosition)
+        #[arg(long)]
+        truth: Option<String>,
         /// Write patient.toml and patient.json here
         #[arg(long, default_value = "results/patient")]
         out: PathBuf,
@@ -767,6 +774,8 @@ fn run(cli: Cli) -> Result<(), Error> {
             stimulation,
             position,
             trial_column,
+            predict_trial,
+            truth,
             out,
         } => {
             let columns = orchestrator::identify::Columns {
@@ -774,7 +783,14 @@ fn run(cli: Cli) -> Result<(), Error> {
                 position,
                 trial: trial_column,
             };
-            let (_, _, text) = orchestrator::identify::run(&signals, &columns, trial, &out)?;
+            let (_, _, text) = orchestrator::identify::run(
+                &signals,
+                &columns,
+                trial,
+                predict_trial,
+                truth.as_deref(),
+                &out,
+            )?;
             if !cli.verbosity.quiet {
                 println!("{text}");
                 println!("wrote {}", out.join("patient.toml").display());
