@@ -1061,6 +1061,28 @@ impl LoadedSystem {
         self.fmus.iter().map(|f| &f.description).collect()
     }
 
+    /// Observe `name` (an FMU's variable, `fmu.variable`) in every run as well, if it is
+    /// not observed already: a sweep's figures on a signal the system does not record.
+    pub fn observe(&mut self, name: &str) -> Result<(), Error> {
+        let name = name.trim();
+        if self.resolved.observed.iter().any(|(n, _)| n == name) {
+            return Ok(());
+        }
+        let descriptions = self.descriptions();
+        let e = self.system.endpoint(name, 0..0, &descriptions)?;
+        let v = &descriptions[e.component].variables[e.variable];
+        if matches!(v.kind, VariableType::String) {
+            return Err(Error::Input(format!("{name} is a String and cannot be observed")));
+        }
+        let reference = VariableRef {
+            slave: e.component,
+            kind: exchanged_as(v.kind),
+            vr: v.value_reference,
+        };
+        self.resolved.observed.push((name.to_string(), reference));
+        Ok(())
+    }
+
     pub(crate) fn recorded(
         &self,
         descriptions: &[&ModelDescription],

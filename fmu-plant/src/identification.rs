@@ -779,7 +779,9 @@ pub fn identify(
     // trial, compared on the rest
     let estimation = ((n as f64 * settings.estimation_share).round() as usize)
         .clamp(PARAMETERS + terms + 3, n);
-    let partial = fit_count(estimation, None, false)?;
+    let partial = fit_count(estimation, None, false).map_err(|e| {
+        format!("the fit left the range of patients the plant's model can hold ({e})")
+    })?;
     let predicted = {
         let (patient, coefficients) = unpack(&partial.0.rows(0, PARAMETERS + terms).into_owned());
         patient.simulate_with_torque(data.step, &data.stimulation, &effort_profile(&coefficients, n))?
@@ -790,7 +792,11 @@ pub fn identify(
         f64::NAN
     };
     // the estimate: all of the trial, the noise model's likelihood included
-    let (v, jacobian, residual, iterations, _, disturbance) = fit_count(n, None, true)?;
+    let leaves = |e: String| {
+        format!("the fit left the range of patients the plant's model can hold ({e})")
+    };
+    let (v, jacobian, residual, iterations, _, disturbance) =
+        fit_count(n, None, true).map_err(leaves)?;
     let (patient, coefficients) = unpack(&v.rows(0, PARAMETERS + terms).into_owned());
     let unknowns = v.len();
     let freedom = n - unknowns;

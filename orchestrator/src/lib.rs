@@ -7,6 +7,7 @@
 pub mod bench;
 pub mod bench_real_time;
 pub mod convergence;
+pub mod identification_study;
 pub mod identify;
 pub mod logging;
 pub mod paper;

@@ -228,6 +228,24 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// How well one trial identifies a population of virtual patients, for each first-trial design (PD alone, PD + multisine): errors, interval coverage, prediction of an unseen trial, peak velocity, time
+    #[command(
+        after_help = "Example:\n  fes-ilc identification-study --patients 300 --hill-patients 100 --out docs/sweeps/patients"
+    )]
+    IdentificationStudy {
+        /// Virtual patients of the linear population
+        #[arg(long, default_value_t = 300)]
+        patients: usize,
+        /// Hill patients (a1, a2, a3 +-30 % on top), identified with the chosen design
+        #[arg(long = "hill-patients", default_value_t = 100)]
+        hill_patients: usize,
+        /// The population's seed
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+        /// Write identification.md and identification.json here
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Identify the patient's linear model (inertia, K_B2, wn, zeta) from one recorded trial: estimates, standard errors, 95 % intervals, the fit on unseen data, a whiteness test; writes patient.toml (a parameter file for the controller) and patient.json
     #[command(
         after_help = "Examples:\n  fes-ilc identify results/run/signals.csv --trial 1 --out results/patient\n  fes-ilc identify trial.csv --stimulation controller.stimulation --position plant.position\n\nRefused with exit status 2, naming why: a trial too short, a constant or saturated stimulation, non-finite samples, a reset inside the trial, a parameter the trial does not determine (its 95 % interval wider than its value)."
@@ -765,6 +783,32 @@ fn run(cli: Cli) -> Result<(), Error> {
                     orchestrator::convergence::plot(&analysis, &staging.join("convergence.svg"))?;
                 }
                 folder.commit()?;
+            }
+            Ok(())
+        }
+        Command::IdentificationStudy {
+            patients,
+            hill_patients,
+            seed,
+            out,
+        } => {
+            if !(1..=100_000).contains(&patients) || hill_patients > 100_000 {
+                return Err(Error::Input(format!(
+                    "--patients must be 1 to 100000 and --hill-patients at most 100000, got {patients} and {hill_patients}"
+                )));
+            }
+            let summaries = orchestrator::identification_study::run(patients, hill_patients, seed)?;
+            let text = orchestrator::identification_study::table(&summaries);
+            if !cli.verbosity.quiet {
+                println!("{text}");
+            }
+            if let Some(out) = out {
+                std::fs::create_dir_all(&out)
+                    .map_err(|e| Error::Input(format!("{}: {e}", out.display())))?;
+                let json = serde_json::to_string_pretty(&summaries)
+                    .map_err(|e| Error::Input(e.to_string()))?;
+                orchestrator::write_atomically(&out.join("identification.json"), json.as_bytes())?;
+                orchestrator::write_atomically(&out.join("identification.md"), text.as_bytes())?;
             }
             Ok(())
         }

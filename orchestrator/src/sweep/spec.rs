@@ -478,6 +478,15 @@ impl Sweep {
             )));
         }
         let evaluation = evaluation(path, &text, &spec, &loaded)?;
+        // the signals the figures are computed on are observed whether the system
+        // records them or not
+        let mut loaded = loaded;
+        for name in [&evaluation.output, &evaluation.velocity, &evaluation.stimulation]
+            .into_iter()
+            .flatten()
+        {
+            loaded.observe(name)?;
+        }
         Ok(Sweep {
             file: path.to_path_buf(),
             loaded,
