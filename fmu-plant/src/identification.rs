@@ -1,4 +1,4 @@
-//! The patient's linear model from one trial: an output-error fit of the plant's own
+//! The patient's linear model from one trial: a prediction-error fit of the plant's own
 //! discretisation to the measured position.
 //!
 //! The model is the plant of eq 5.8 in series with the arm-robot of eq 4, exactly as the
@@ -9,25 +9,26 @@
 //! k wn^2 / ((s^2 + 2 zeta wn s + wn^2) s (J s + K_B2)), so k and J, K_B2 only appear
 //! as k / J and K_B2 / J, and a gain is indistinguishable from a change of inertia and
 //! damping. With k = 1, as eq 5.8 has it, the fitted J and K_B2 give the patient's
-//! transfer function, which is all the controller's lifted model depends on.)
+//! transfer function, which is all the controller's lifted model depends on. For an
+//! overdamped muscle three patients share one transfer function:
+//! [`LinearPatient::equivalents`].)
 //!
-//! The fit minimises the sum of squared differences between the measured position and
-//! the model's position simulated from rest with the measured stimulation (the output
-//! error), by Levenberg-Marquardt on the logarithms of the four parameters (so that they
-//! stay positive), with a forward-difference Jacobian. On closed-loop data (the paper's
-//! trial 1, PD alone, computes the stimulation from the noisy measured position) the
-//! output-error estimate stays consistent for white measurement noise, because the
-//! plant is strictly proper: the stimulation held before point k depends on the noise
-//! before k only, never on the noise at k. A torque of the patient's own (an effort, a
-//! disturbance) is not in the model, and biases the estimate.
+//! Beside them: the patient's own repeating torque (a constant and the first harmonic
+//! over the trial, [`EFFORT_NAMES`]) and a Gauss-Markov random torque at the arm, whose
+//! size and corner frequency the likelihood chooses. The one-step prediction errors come
+//! from a Kalman filter over the state [T, T', position, velocity, random torque]; the
+//! search is Levenberg-Marquardt (forward-difference Jacobian) on the parameters'
+//! logarithms, first as an output-error fit from 9 starts, then with the noise model.
+//! On closed-loop data (the paper's trial 1 computes the stimulation from the noisy
+//! measured position) the prediction-error estimate stays consistent, because the
+//! prediction at point k uses data before k only.
 //!
-//! Uncertainty: the covariance sigma^2 (J^T J)^-1 from the Jacobian at the optimum and
-//! the residual variance sigma^2 = SSR / (N - p), or, where it is larger, the Newey-West
-//! covariance that allows for correlated residuals (a random torque the model lacks
-//! leaves them so), carried to the parameters by the delta method; 95 % intervals with Student's t at N - 4 degrees of freedom. The residuals'
-//! whiteness by the Ljung-Box test. The prediction on data not used to fit: the model
-//! fitted on the first 70 % of the trial, simulated over the whole trial, compared on
-//! the last 30 % as MATLAB's `compare` does (fit = 100 (1 - |y - y_hat| / |y - mean y|)).
+//! Uncertainty: the Gauss-Newton covariance sigma^2 (J^T J)^-1 of every unknown at the
+//! optimum, carried to the parameters by the delta method; 95 % intervals with Student's
+//! t. The innovations' whiteness by the Ljung-Box test. The prediction on data not used
+//! to fit: the output-error fit of the first 70 % of the trial, simulated over the whole
+//! trial, compared on the last 30 % as MATLAB's `compare` does
+//! (fit = 100 (1 - |y - y_hat| / |y - mean y|)).
 
 use crate::arm_robot::ArmRobotParameters;
 use crate::muscle::MuscleParameters;
@@ -697,8 +698,7 @@ pub fn identify(
             None => {
                 // the output-error cost has local minima across J, wn and zeta: the
                 // search starts from the nominal model and from 8 starts around it, and
-                // keeps the best (measured on 40 closed-loop patients: from the nominal
-                // start alone, 1 in 20 ended at 3 times the true inertia)
+                // keeps the best
                 let mut best = fit(pack(&start, &zeros), &simulated_error, settings)?;
                 for inertia in [0.7, 1.4] {
                     for frequency in [0.7, 1.4] {

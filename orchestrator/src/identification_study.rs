@@ -295,7 +295,12 @@ pub fn summarise(design: &Design, population: &str, outcomes: &[Outcome]) -> Sum
             let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
             for reason in outcomes.iter().filter_map(|o| o.refused.as_ref()) {
                 // the reason without its numbers: "the trial does not determine inertia"
-                let key: String = reason.split(':').next().unwrap_or(reason).to_string();
+                let end = [reason.find(':'), reason.find(" (")]
+                    .into_iter()
+                    .flatten()
+                    .min()
+                    .unwrap_or(reason.len());
+                let key = reason[..end].to_string();
                 *counts.entry(key).or_default() += 1;
             }
             let mut list: Vec<(String, usize)> = counts.into_iter().collect();

@@ -349,7 +349,8 @@ fn two_runs_into_one_folder_at_once_never_mix() {
 fn an_interrupted_run_leaves_the_folder_as_it_was_and_its_record_beside_it() {
     let dir = tempfile::tempdir().unwrap();
     let short = system(dir.path(), "short.toml", 1, 0.1, true);
-    let long = system(dir.path(), "long.toml", 2000, 0.1, true);
+    // long enough to be under way when the signal comes, however fast the build
+    let long = system(dir.path(), "long.toml", 20000, 0.1, true);
     let out = dir.path().join("D");
     assert_eq!(fes_ilc(&["run", s(&short), "--out", s(&out)]).code, 0);
     let signals = std::fs::read(out.join("signals.csv")).unwrap();
