@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FesController" guid="{2f68df3a-eb6e-c855-e193-ef68b1813514}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FesController" guid="{9c252759-128a-279c-76f4-a5016ab6b8d3}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FesController" canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -241,7 +241,7 @@
       <Real unit="rad/s" min="0.0" max="16.0" start="0.5"/>
     </ScalarVariable>
     <!-- index 51 -->
-    <ScalarVariable name="excitationVelocityLimit" valueReference="134" causality="parameter" variability="fixed" initial="exact" description="The safe velocity of the first trial's excitation: from the first point whose measured |velocity| exceeds it, the excitation stops for the rest of the trial (the PD goes on); 0.1 m/s, 3.5 times the paper's reference speed">
+    <ScalarVariable name="excitationVelocityLimit" valueReference="134" causality="parameter" variability="fixed" initial="exact" description="The safe velocity of the first trial's excitation: the excitation is scaled by 1 - |velocity| / excitationVelocityLimit at each point (the measured velocity), and from the first point whose |velocity| exceeds the limit it stops for the rest of the trial (the PD goes on); 0.1 m/s, 3.5 times the paper's reference speed">
       <Real unit="m/s" min="0.0" start="0.1"/>
     </ScalarVariable>
     <!-- index 52 -->

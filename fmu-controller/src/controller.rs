@@ -555,12 +555,15 @@ impl FesController {
         };
         // the first trial's designed excitation, on top of the PD output after SAT
         let excitation = self.parameters.identification_excitation;
+        // it fades as the measured |velocity| nears excitationVelocityLimit, and stops
+        // for the rest of the trial once it has been exceeded
+        let headroom = 1.0 - self.measured_velocity().abs() / self.parameters.excitation_velocity_limit;
         let saturated = if excitation > 0.0
             && r.trial_index == 0
             && !r.excitation_stopped
-            && self.measured_velocity().abs() <= self.parameters.excitation_velocity_limit
+            && headroom > 0.0
         {
-            saturated + excitation
+            saturated + excitation * headroom.min(1.0)
                     * crate::excitation::multisine(
                         j as f64 * r.step,
                         r.line.duration,

@@ -166,7 +166,7 @@ macro_rules! variable_table {
                 "The lowest frequency of the first trial's multisine (identificationExcitation); the highest is 16 rad/s",
                 real_field!(C, parameters.excitation_lowest_frequency)).unit("rad/s").range(Some(0.0), Some(16.0)),
             V::parameter("excitationVelocityLimit", 134,
-                "The safe velocity of the first trial's excitation: from the first point whose measured |velocity| exceeds it, the excitation stops for the rest of the trial (the PD goes on); 0.1 m/s, 3.5 times the paper's reference speed",
+                "The safe velocity of the first trial's excitation: the excitation is scaled by 1 - |velocity| / excitationVelocityLimit at each point (the measured velocity), and from the first point whose |velocity| exceeds the limit it stops for the rest of the trial (the PD goes on); 0.1 m/s, 3.5 times the paper's reference speed",
                 real_field!(C, parameters.excitation_velocity_limit)).unit("m/s").range(Some(0.0), None),
         ], [])
     }};

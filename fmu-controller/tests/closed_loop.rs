@@ -374,3 +374,48 @@ fn the_constrained_law_keeps_the_velocity_within_one_percent_of_the_identified_l
     println!("unconstrained norm-optimal: peak velocity / limit, worst {free_worst:.5}");
     assert!(free_worst > 1.01, "{free_worst}");
 }
+
+/// The first trial's excitation for identifying the patient: (torque demand, PD output,
+/// measured velocity) at every point of two trials of PD alone.
+fn excited(excitation: f64, limit: f64) -> Vec<(f64, f64, f64)> {
+    let (controller, plant) = closed_loop::initialised(|c| {
+        c.parameters.mode = 0;
+        c.parameters.identification_excitation = excitation;
+        c.parameters.excitation_lowest_frequency = 4.0;
+        c.parameters.excitation_velocity_limit = limit;
+    })
+    .unwrap();
+    let mut out = Vec::new();
+    closed_loop::run(controller, plant, Ordering::GaussSeidel, 2, |p, _| {
+        out.push((p.torque_demand, p.pd_output, p.velocity));
+    })
+    .unwrap();
+    out
+}
+
+#[test]
+fn the_first_trials_excitation_acts_in_it_alone_within_the_limits() {
+    let period = 201;
+    let quiet = excited(0.0, 0.1);
+    let loud = excited(1.0, 10.0);
+    // the first trial differs by the multisine (nearly all of it: it is faded in over
+    // the first second), the second is PD alone from rest in both runs: the same
+    let differing = (0..period).filter(|k| loud[*k].0 != quiet[*k].0).count();
+    assert!(differing > 150, "{differing}");
+    assert_eq!(&loud[period..], &quiet[period..]);
+    // within +-maxStimulation (5) whatever it adds
+    assert!(loud.iter().all(|(w, _, _)| w.is_finite() && w.abs() <= 5.0));
+    // with a low velocity limit the excitation fades, then stops for the rest of the
+    // trial at the first point over the limit: from there on the torque demand is the
+    // PD output (PD alone: no SAT, no learning)
+    let limit = 0.02;
+    let capped = excited(1.0, limit);
+    let first_over = (0..period)
+        .find(|k| capped[*k].2.abs() > limit)
+        .expect("the velocity passes 0.02 m/s");
+    for k in first_over + 1..period {
+        assert_eq!(capped[k].0, capped[k].1.clamp(-5.0, 5.0), "point {k}");
+    }
+    // and before it, it was acting
+    assert!((0..first_over).any(|k| capped[k].0 != capped[k].1));
+}

@@ -35,14 +35,14 @@ pub const DESIGNS: [Design; 3] = [
         velocity_limit: 0.1,
     },
     Design {
-        name: "PD + multisine, RMS 0.5, 4-16 rad/s",
-        excitation: 0.5,
+        name: "PD + multisine, RMS 1.0, 4-16 rad/s",
+        excitation: 1.0,
         lowest_frequency: 4.0,
         velocity_limit: 0.1,
     },
     Design {
-        name: "PD + multisine, RMS 1.0, 4-16 rad/s",
-        excitation: 1.0,
+        name: "PD + multisine, RMS 2.0, 4-16 rad/s",
+        excitation: 2.0,
         lowest_frequency: 4.0,
         velocity_limit: 0.1,
     },
@@ -322,7 +322,8 @@ pub fn run(patients: usize, hill_patients: usize, seed: u64) -> Result<Vec<Summa
         out.push(summarise(design, &format!("{patients} linear patients"), &outcomes));
     }
     if hill_patients > 0 {
-        let design = &DESIGNS[DESIGNS.len() - 1];
+        // the design chosen for the linear patients (README: The patient at hand)
+        let design = &DESIGNS[1];
         let outcomes: Result<Vec<Outcome>, String> =
             hill.par_iter().map(|p| evaluate(p, design)).collect();
         let outcomes = outcomes.map_err(Error::Input)?;
