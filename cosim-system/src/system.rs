@@ -24,6 +24,7 @@
 //! name = "controller"
 //! path = "../../target/fmu/FesController.fmu"
 //! parameters = { mode = 1, L = 0.1 }
+//! parameters_file = "patient.toml"        # optional: its [parameters] table added (fes-ilc identify writes one)
 //!
 //! [metrics]                   # per-trial metrics (optional)
 //! trial = "controller.trial"
