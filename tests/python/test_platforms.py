@@ -320,3 +320,31 @@ def test_a_failing_command_fails_alike_on_every_platform(command, linux, wine, q
         assert (outcome.returncode, outcome.stderr) == (reference.returncode, reference.stderr), \
             (platform, outcome.stderr)
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_a_virtual_patients_noise_and_torques_are_the_same_series_on_every_platform(linux, wine, qemu, tmp_path):
+    """FesPlant's seeded noise, voluntary effort and random torque (ChaCha8 and the
+    pure-Rust libm): the win64 and aarch64-linux binaries give linux64's series bit for
+    bit, and the series is the noisy one."""
+    fmu = str(ROOT / "target" / "fmu" / "FesPlant.fmu")
+    stimulation = tmp_path / "stimulation.csv"
+    stimulation.write_text("time,stimulation\n0,0\n1,0\n1,0.5\n10,0.5\n")
+    outputs = {}
+    for name, run in [("linux", linux), ("wine", wine), ("qemu", qemu)]:
+        out = tmp_path / f"{name}.csv"
+        path = (lambda p: wine.windows_path(p)) if name == "wine" else str
+        result = run(["-q", "simulate", fmu, "--stop", "10", "--step", "0.05",
+                      "--set", "positionNoise=0.0005", "--set", "velocityNoise=0.005", "--set", "noiseSeed=7",
+                      "--set", "effortTorque=0.03", "--set", "disturbanceTorque=0.005",
+                      "--input", path(stimulation),
+                      "--output", "position,velocity,truePosition,trueVelocity,patientTorque",
+                      "--out", path(out)])
+        assert result.returncode == 0, f"{name}: {result.stderr}"
+        outputs[name] = out.read_text()
+    assert outputs["linux"].count("\n") == 1 + 201
+    assert outputs["wine"] == outputs["linux"]
+    assert outputs["qemu"] == outputs["linux"]
+    from csv import DictReader
+    rows = list(DictReader(outputs["linux"].splitlines()))
+    assert any(abs(float(r["position"]) - float(r["truePosition"])) > 1e-5 for r in rows)
+    assert any(float(r["patientTorque"]) != 0.0 for r in rows)
