@@ -16,6 +16,8 @@ pub use crate::parameters::Feedthrough;
 use crate::parameters::{
     MAX_SAMPLES_MODEL_BASED, MAX_SAMPLES_PER_TRIAL, Parameters, derived_samples,
 };
+use crate::patient_identification::{PatientIdentification, Worker, start_of};
+use fes_plant::identification::TrialData;
 use crate::plant_model::PositionPredictor;
 use crate::reference::{Profile, TaskLine};
 use crate::velocity_constraint::{UpdateRule, VelocityConstraint};
@@ -73,6 +75,12 @@ pub struct Runtime {
     /// linearisation uses under feedthrough predicted and delayed (so that
     /// `stimulation` keeps not depending on the inputs of its own point)
     pub held_measurement: (f64, f64),
+    /// the patient identified from the first trial (identifyPatient), its measured
+    /// positions recorded while it runs, and the fit's thread (not part of the state)
+    pub patient_identification: PatientIdentification,
+    pub identification_positions: Vec<f64>,
+    #[serde(skip)]
+    pub identification_worker: Worker,
     /// the learning law between trials
     pub learning_law: Law,
     /// the stimulation emitted and the (signed) velocity measured during the trial, for
@@ -425,6 +433,9 @@ impl Runtime {
             predictor,
             held_pd_output: 0.0,
             held_measurement: (0.0, 0.0),
+            patient_identification: PatientIdentification::Waiting,
+            identification_positions: Vec::new(),
+            identification_worker: Worker::default(),
             learning_law,
             stimulations: vec![0.0; samples],
             velocities: vec![0.0; samples],
@@ -663,6 +674,32 @@ impl FesController {
     /// End of a trial: learn U and V, clear the lead state.
     fn end_trial(&mut self, events: &mut Events) -> Result<(), StepError> {
         let trial = self.runtime.trial();
+        if self.parameters.identify_patient {
+            let start = start_of(&self.parameters.plant_model);
+            let r = &mut self.runtime;
+            match trial {
+                0 => {
+                    // the points 0 ..= samples - 1 and the steps between them (the last
+                    // point's step is this reset step, not fitted)
+                    let data = TrialData {
+                        step: r.step,
+                        stimulation: r.stimulations[..r.samples - 1].to_vec(),
+                        position: std::mem::take(&mut r.identification_positions),
+                    };
+                    r.patient_identification =
+                        PatientIdentification::begin(data, start, &r.identification_worker);
+                }
+                1 => {
+                    if let Some(message) = r
+                        .patient_identification
+                        .publish(start, &r.identification_worker)
+                    {
+                        events.log(|| format!("trial {trial}: {message}"));
+                    }
+                }
+                _ => {}
+            }
+        }
         let constrains = self.constrains();
         let learns = self.learns();
         let p = &self.parameters;
@@ -848,6 +885,9 @@ impl Model for FesController {
         let r = &mut self.runtime;
         r.errors[j] = out.reference - position;
         r.speeds[j] = velocity.abs();
+        if self.parameters.identify_patient && r.trial_index == 0 {
+            r.identification_positions.push(position);
+        }
         if velocity.abs() > self.parameters.excitation_velocity_limit {
             r.excitation_stopped = true;
         }

@@ -8,6 +8,7 @@
 //! * [`active_set`]: the constrained law's QP solver (dual active set, H factored once).
 //! * [`velocity_constraint`]: the learning velocity constraint, eqs 15 to 19.
 //! * [`excitation`]: the first trial's multisine for identifying the patient.
+//! * [`patient_identification`]: the patient identified from the first trial by the controller itself.
 //! * [`plant_model`]: the controller's nominal plant model and its one-step position
 //!   prediction (the `predicted` feedthrough, for masters of any ordering).
 //! * [`closed_loop`]: the pair stepped in process (tests and the benchmark's floor).
@@ -23,6 +24,7 @@ pub mod lead_compensator;
 pub mod learning;
 pub mod lifted;
 pub mod parameters;
+pub mod patient_identification;
 pub mod plant_model;
 pub mod reference;
 pub mod variables;

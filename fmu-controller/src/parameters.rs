@@ -67,6 +67,8 @@ pub struct Parameters {
     /// the RMS of the multisine added to the first trial's torque demand, so that the
     /// trial identifies the patient (0: none, the paper's trial 1)
     pub identification_excitation: f64,
+    /// identify the patient from trial 0 (published at the end of trial 1)
+    pub identify_patient: bool,
     /// the multisine's lowest frequency (rad/s)
     pub excitation_lowest_frequency: f64,
     /// the measured |velocity| (m/s) above which the excitation stops for the rest of
@@ -153,6 +155,7 @@ impl Default for Parameters {
             rest_duration: 0.0,
             update_deadline: 0.0,
             identification_excitation: 0.0,
+            identify_patient: false,
             excitation_lowest_frequency: 0.5,
             excitation_velocity_limit: 0.1,
             samples_per_trial: None,

@@ -419,3 +419,94 @@ fn the_first_trials_excitation_acts_in_it_alone_within_the_limits() {
     // and before it, it was acting
     assert!((0..first_over).any(|k| capped[k].0 != capped[k].1));
 }
+
+#[test]
+fn the_controller_identifies_the_patient_as_identify_does_and_a_restored_state_too() {
+    use fes_controller::patient_identification::PatientIdentification;
+    use fes_plant::identification::{Settings, TrialData, identify};
+    let configure = |c: &mut FesController| {
+        c.parameters.mode = 0;
+        c.parameters.identify_patient = true;
+        c.parameters.identification_excitation = 1.0;
+        c.parameters.excitation_lowest_frequency = 4.0;
+    };
+    let configure_plant = |p: &mut fes_plant::FesPlant| {
+        p.arm_robot.virtual_mass = 0.45;
+        p.arm_robot.virtual_damping = 4.2;
+        p.muscle.natural_frequency = 3.3;
+        p.muscle.damping_ratio = 0.7;
+        p.patient.position_noise = 0.0005;
+        p.patient.velocity_noise = 0.005;
+        p.patient.noise_seed = 3;
+        p.patient.disturbance_torque = 0.005;
+    };
+    let (controller, plant) = closed_loop::initialised_pair(configure, configure_plant).unwrap();
+    // trial 0's record, as a master would write it: the torque demand held over each
+    // step, the measured position at each point
+    let mut stimulation = Vec::new();
+    let mut position = Vec::new();
+    let mut saved = None;
+    let mut statuses = Vec::new();
+    let mut n = 0;
+    let (controller, _) = closed_loop::run(controller, plant, Ordering::GaussSeidel, 3, |p, c| {
+        if n < 201 {
+            position.push(if p.sample == 0 { 0.0 } else { p.position });
+            if p.sample < 200 {
+                stimulation.push(p.torque_demand);
+            }
+        }
+        if n == 201 + 50 {
+            // an FMU state saved while the fit runs: JSON, as fmi2SerializeFMUstate
+            saved = Some(serde_json::to_string(c).unwrap());
+        }
+        statuses.push(c.runtime.patient_identification.status());
+        n += 1;
+    })
+    .unwrap();
+    // nothing is published before the end of trial 1
+    assert!(statuses[..402].iter().all(|s| *s == 0));
+    let expected = identify(
+        &TrialData {
+            step: 0.05,
+            stimulation,
+            position,
+        },
+        fes_controller::patient_identification::start_of(&controller.parameters.plant_model),
+        &Settings::default(),
+    )
+    .unwrap();
+    let PatientIdentification::Identified { values, low, high } =
+        &controller.runtime.patient_identification
+    else {
+        panic!("{:?}", controller.runtime.patient_identification);
+    };
+    for i in 0..4 {
+        assert_eq!(values[i], expected.estimates[i].value);
+        assert_eq!(low[i], expected.estimates[i].low);
+        assert_eq!(high[i], expected.estimates[i].high);
+    }
+    // near the truth (J = 0.45 + b_a3): within 10 % (the intervals themselves are not
+    // yet honest under the random torque: README, The patient at hand)
+    let b_a3 = fes_plant::arm_robot::ArmRobotParameters::default().b_a3();
+    for (i, truth) in [0.45 + b_a3, 4.2, 3.3, 0.7].iter().enumerate() {
+        assert!((values[i] / truth - 1.0).abs() < 0.1, "{i}: {} against {truth}", values[i]);
+    }
+    // the state saved while the fit ran has no thread: restored, it fits again at the
+    // publication point, with the same result
+    let mut restored: FesController = serde_json::from_str(&saved.unwrap()).unwrap();
+    let mut events = fmi_boundary::model::Events::default();
+    let mut plant = fes_plant::FesPlant::default();
+    configure_plant(&mut plant);
+    use fmi_boundary::model::Model;
+    plant.exit_initialization(0.0, None).unwrap();
+    // step the restored controller through the rest of trial 1 (its inputs do not
+    // matter for the published result: trial 0 is over)
+    for k in 251..402 {
+        restored.refresh();
+        restored.do_step(k as f64 * 0.05, 0.05, &mut events).unwrap();
+    }
+    assert_eq!(
+        restored.runtime.patient_identification,
+        controller.runtime.patient_identification
+    );
+}

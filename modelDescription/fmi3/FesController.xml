@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="FesController" instantiationToken="{5f4ccfe9-5b1a-ecc4-c600-d5e76d4750b1}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="FesController" instantiationToken="{6779abd3-b706-f1b4-fdd6-829288b2196b}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="FesController" canHandleVariableCommunicationStepSize="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" hasEventMode="false" maxOutputDerivativeOrder="0" canReturnEarlyAfterIntermediateUpdate="false" providesIntermediateUpdate="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -62,6 +62,19 @@
     <Float64 name="plantX" valueReference="22" causality="output" variability="continuous" initial="calculated" description="Task-plane x of the plant's point on the line" unit="m"/>
     <Float64 name="plantY" valueReference="23" causality="output" variability="continuous" initial="calculated" description="Task-plane y of the plant's point on the line" unit="m"/>
     <Float64 name="torqueDemand" valueReference="24" causality="output" variability="continuous" initial="calculated" description="W_PD: the PD output after SAT and the +-maxStimulation limit, the torque asked of the (linearised) muscle; equals stimulation while linearisation is off" unit="N.m"/>
+    <Int32 name="identificationStatus" valueReference="40" causality="output" variability="discrete" initial="calculated" description="The controller's own identification of the patient (identifyPatient): 0 not yet (it is fitted during trial 1 and published at its end), 1 identified (the identified* outputs hold the estimates and their 95 % intervals), 2 trial 0 could not identify the patient (logged with the reason; the previous model is kept)"/>
+    <Float64 name="identifiedInertia" valueReference="41" causality="output" variability="discrete" initial="calculated" description="The patient's the total inertia b_a3 + K_M2, identified from trial 0 by the controller (identifyPatient; 0 until identificationStatus is 1)" unit="kg.m2"/>
+    <Float64 name="identifiedInertiaLow" valueReference="45" causality="output" variability="discrete" initial="calculated" description="The low end of the 95 % interval of identifiedInertia" unit="kg.m2"/>
+    <Float64 name="identifiedInertiaHigh" valueReference="49" causality="output" variability="discrete" initial="calculated" description="The high end of the 95 % interval of identifiedInertia" unit="kg.m2"/>
+    <Float64 name="identifiedK_B2" valueReference="42" causality="output" variability="discrete" initial="calculated" description="The patient's K_B2, identified from trial 0 by the controller (identifyPatient; 0 until identificationStatus is 1)" unit="N.m.s"/>
+    <Float64 name="identifiedK_B2Low" valueReference="46" causality="output" variability="discrete" initial="calculated" description="The low end of the 95 % interval of identifiedK_B2" unit="N.m.s"/>
+    <Float64 name="identifiedK_B2High" valueReference="50" causality="output" variability="discrete" initial="calculated" description="The high end of the 95 % interval of identifiedK_B2" unit="N.m.s"/>
+    <Float64 name="identifiedWn" valueReference="43" causality="output" variability="discrete" initial="calculated" description="The patient's wn, identified from trial 0 by the controller (identifyPatient; 0 until identificationStatus is 1)" unit="rad/s"/>
+    <Float64 name="identifiedWnLow" valueReference="47" causality="output" variability="discrete" initial="calculated" description="The low end of the 95 % interval of identifiedWn" unit="rad/s"/>
+    <Float64 name="identifiedWnHigh" valueReference="51" causality="output" variability="discrete" initial="calculated" description="The high end of the 95 % interval of identifiedWn" unit="rad/s"/>
+    <Float64 name="identifiedZeta" valueReference="44" causality="output" variability="discrete" initial="calculated" description="The patient's zeta, identified from trial 0 by the controller (identifyPatient; 0 until identificationStatus is 1)"/>
+    <Float64 name="identifiedZetaLow" valueReference="48" causality="output" variability="discrete" initial="calculated" description="The low end of the 95 % interval of identifiedZeta"/>
+    <Float64 name="identifiedZetaHigh" valueReference="52" causality="output" variability="discrete" initial="calculated" description="The high end of the 95 % interval of identifiedZeta"/>
     <Boolean name="resting" valueReference="25" causality="output" variability="discrete" initial="calculated" description="True during the rest after a trial's reset step (restDuration): no stimulation, the muscle recovers; not part of the trial's metrics"/>
     <UInt64 name="samplesPerTrial" valueReference="30" causality="structuralParameter" variability="fixed" initial="exact" description="FMI 3.0: the samples of a trial, S + 1 = trialDuration / communicationStep + 1 (201 by default): the size of the arrays below; it must agree with trialDuration and communicationStep (checked at fmi3ExitInitializationMode)" min="2" max="1000001" start="201"/>
     <Float64 name="trialLearnedOffset" valueReference="31" causality="output" variability="discrete" initial="calculated" description="FMI 3.0: U over the samples of the trial in progress; after a trial's reset step, the U learned for the next trial. Read it after the last trial of a session and give it to the next session's initialLearnedOffset to carry the learning on" unit="m">
@@ -108,6 +121,7 @@
     <Float64 name="updateDeadline" valueReference="129" causality="parameter" variability="fixed" initial="exact" description="The wall-clock time a constrained update (learningLaw 3) may take before it is left for the next trial, logged (s); 0 (the default): none, only the counted work budget of 2 million multiply-adds, so that results are the same on every machine. At the rig: 5 % of h" unit="s" min="0.0" start="0.0"/>
     <Float64 name="identificationExcitation" valueReference="132" causality="parameter" variability="fixed" initial="exact" description="RMS of a multisine added to the torque demand in the first trial only (after SAT, before the +-maxStimulation limit), so that the trial identifies the patient (fes-ilc identify): 12 sines from excitationLowestFrequency to 16 rad/s, log-spaced, Schroeder phases, each of amplitude identificationExcitation / sqrt(6), faded in and out over the first and last second; 0 (the default): none, the paper's trial 1" min="0.0" max="10.0" start="0.0"/>
     <Float64 name="excitationLowestFrequency" valueReference="133" causality="parameter" variability="fixed" initial="exact" description="The lowest frequency of the first trial's multisine (identificationExcitation); the highest is 16 rad/s" unit="rad/s" min="0.0" max="16.0" start="0.5"/>
+    <Boolean name="identifyPatient" valueReference="135" causality="parameter" variability="fixed" initial="exact" description="The controller identifies the patient's linear model (inertia, K_B2, wn, zeta) from trial 0 by itself, as fes-ilc identify does from its record: the fit runs on a thread of its own during trial 1 and is published at trial 1's end (identificationStatus and the identified* outputs, and the log); run trial 0 with identificationExcitation" start="false"/>
     <Float64 name="excitationVelocityLimit" valueReference="134" causality="parameter" variability="fixed" initial="exact" description="The safe velocity of the first trial's excitation: the excitation is scaled by 1 - |velocity| / excitationVelocityLimit at each point (the measured velocity), and from the first point whose |velocity| exceeds the limit it stops for the rest of the trial (the PD goes on); 0.1 m/s, 3.5 times the paper's reference speed" unit="m/s" min="0.0" start="0.1"/>
     <Float64 name="plantModel.m_f" valueReference="200" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Mass of forearm (Table 1)" unit="kg" min="0.0" max="50.0" start="0.84"/>
     <Float64 name="plantModel.l_f1" valueReference="201" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of forearm from the olecranon joint to the forearm centre of gravity (Table 1)" unit="m" min="0.0" max="2.0" start="0.203"/>
@@ -151,6 +165,19 @@
     <Output valueReference="22" dependencies="0" dependenciesKind="dependent"/>
     <Output valueReference="23" dependencies="0" dependenciesKind="dependent"/>
     <Output valueReference="24" dependencies="0" dependenciesKind="dependent"/>
+    <Output valueReference="40" dependencies="" dependenciesKind=""/>
+    <Output valueReference="41" dependencies="" dependenciesKind=""/>
+    <Output valueReference="45" dependencies="" dependenciesKind=""/>
+    <Output valueReference="49" dependencies="" dependenciesKind=""/>
+    <Output valueReference="42" dependencies="" dependenciesKind=""/>
+    <Output valueReference="46" dependencies="" dependenciesKind=""/>
+    <Output valueReference="50" dependencies="" dependenciesKind=""/>
+    <Output valueReference="43" dependencies="" dependenciesKind=""/>
+    <Output valueReference="47" dependencies="" dependenciesKind=""/>
+    <Output valueReference="51" dependencies="" dependenciesKind=""/>
+    <Output valueReference="44" dependencies="" dependenciesKind=""/>
+    <Output valueReference="48" dependencies="" dependenciesKind=""/>
+    <Output valueReference="52" dependencies="" dependenciesKind=""/>
     <Output valueReference="25" dependencies="" dependenciesKind=""/>
     <Output valueReference="31" dependencies="" dependenciesKind=""/>
     <Output valueReference="32" dependencies="" dependenciesKind=""/>
@@ -169,6 +196,19 @@
     <InitialUnknown valueReference="22"/>
     <InitialUnknown valueReference="23"/>
     <InitialUnknown valueReference="24"/>
+    <InitialUnknown valueReference="40"/>
+    <InitialUnknown valueReference="41"/>
+    <InitialUnknown valueReference="45"/>
+    <InitialUnknown valueReference="49"/>
+    <InitialUnknown valueReference="42"/>
+    <InitialUnknown valueReference="46"/>
+    <InitialUnknown valueReference="50"/>
+    <InitialUnknown valueReference="43"/>
+    <InitialUnknown valueReference="47"/>
+    <InitialUnknown valueReference="51"/>
+    <InitialUnknown valueReference="44"/>
+    <InitialUnknown valueReference="48"/>
+    <InitialUnknown valueReference="52"/>
     <InitialUnknown valueReference="25"/>
     <InitialUnknown valueReference="31"/>
     <InitialUnknown valueReference="32"/>

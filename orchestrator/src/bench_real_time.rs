@@ -36,6 +36,12 @@ pub struct ControllerStepCost {
     pub boundary_max: f64,
     /// steps over 10 % of h
     pub over_budget: usize,
+    /// identifyPatient on (trial 0 with the multisine): the fit runs on its own thread
+    /// during trial 1, whose ten seconds at the rig are stood in for by a pause of
+    /// `pause` seconds in its middle; the fit's own seconds, measured on trial 0's data
+    pub identify_patient: bool,
+    pub pause: f64,
+    pub fit_seconds: Option<f64>,
 }
 
 /// Item 11: seconds per constrained update, over the run's updates.
@@ -95,27 +101,67 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
 }
 
 /// Item 10 for one mode and law: a warm-up run, then the measured one.
-pub fn controller_steps(mode: i32, learning_law: i32) -> Result<ControllerStepCost, Error> {
+pub fn controller_steps(
+    mode: i32,
+    learning_law: i32,
+    identify_patient: bool,
+) -> Result<ControllerStepCost, Error> {
     let configure = |c: &mut FesController| {
         c.parameters.mode = mode;
         c.parameters.learning_law = learning_law;
+        if identify_patient {
+            c.parameters.identify_patient = true;
+            c.parameters.identification_excitation = 1.0;
+            c.parameters.excitation_lowest_frequency = 4.0;
+        }
     };
+    // a pause that stands in for part of trial 1's ten seconds at the rig
+    let pause = if identify_patient { 2.0 } else { 0.0 };
     let fail =
         |e: String| Error::Simulation(format!("mode {mode}, learningLaw {learning_law}: {e}"));
     let mut measured = (Vec::new(), Vec::new(), 0.0);
+    let mut fit_seconds = None;
     for _ in 0..2 {
         let (controller, plant) = closed_loop::initialised(configure).map_err(fail)?;
         let h = controller.parameters.communication_step;
         let (mut times, mut boundary) = (Vec::new(), Vec::new());
+        let mut trial_0 = (Vec::new(), Vec::new());
+        let mut n = 0usize;
         closed_loop::run_timed(
             controller,
             plant,
             Ordering::GaussSeidel,
             16,
-            |point, _| boundary.push(point.reset_step),
+            |point, _| {
+                boundary.push(point.reset_step);
+                if identify_patient && n < 201 {
+                    trial_0.1.push(if point.sample == 0 { 0.0 } else { point.position });
+                    if point.sample < 200 {
+                        trial_0.0.push(point.torque_demand);
+                    }
+                }
+                if pause > 0.0 && n == 201 + 100 {
+                    std::thread::sleep(std::time::Duration::from_secs_f64(pause));
+                }
+                n += 1;
+            },
             Some(&mut times),
         )
         .map_err(|e| fail(format!("{e:?}")))?;
+        if identify_patient {
+            let data = fes_plant::identification::TrialData {
+                step: h,
+                stimulation: trial_0.0,
+                position: trial_0.1,
+            };
+            let started = std::time::Instant::now();
+            let _ = fes_plant::identification::identify(
+                &data,
+                crate::identify::nominal(),
+                &fes_plant::identification::Settings::default(),
+            );
+            fit_seconds = Some(started.elapsed().as_secs_f64());
+        }
         measured = (times, boundary, h);
     }
     let (times, boundary, h) = measured;
@@ -136,6 +182,9 @@ pub fn controller_steps(mode: i32, learning_law: i32) -> Result<ControllerStepCo
         max: *sorted.last().unwrap_or(&0.0),
         boundary_max,
         over_budget,
+        identify_patient,
+        pause,
+        fit_seconds,
     })
 }
 
@@ -394,12 +443,13 @@ pub fn run(system: &Path, seconds: f64) -> Result<RealTimeReport, Error> {
     let limit = cosim::archive::DEFAULT_MAX_UNPACKED_BYTES;
     let loaded = LoadedSystem::load(System::load(system)?, limit)?;
     let mut controller = Vec::new();
-    controller.push(controller_steps(0, 0)?);
+    controller.push(controller_steps(0, 0, false)?);
     for mode in [1, 2] {
         for law in 0..4 {
-            controller.push(controller_steps(mode, law)?);
+            controller.push(controller_steps(mode, law, false)?);
         }
     }
+    controller.push(controller_steps(0, 0, true)?);
     let constrained_update = constrained_update()?;
     let pacing = vec![
         pacing(&loaded, 0.05, seconds)?,
@@ -441,6 +491,13 @@ pub fn describe(r: &RealTimeReport) -> String {
             c.over_budget,
             c.steps
         ));
+        if c.identify_patient {
+            t.push_str(&format!(
+                "      (the row above with identifyPatient: the fit ran on its own thread during trial 1, whose ten seconds at the rig were stood in for by a {:.0} s pause; the fit alone took {})\n",
+                c.pause,
+                c.fit_seconds.map_or("-".into(), ms)
+            ));
+        }
     }
     let u = &r.constrained_update;
     t.push_str(&format!(

@@ -249,3 +249,54 @@ fn a_sweep_reports_every_trials_rmse_on_the_signal_it_names() {
     assert_eq!(o.code, 2);
     assert!(o.stderr.contains("line 3") && o.stderr.contains("nothing"), "{}", o.stderr);
 }
+
+#[test]
+fn the_controllers_own_identification_equals_identify_on_its_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = paper_system(dir.path(), "identify.toml", |t| {
+        with_parameters(
+            with_trials(t, 3),
+            "plant",
+            &format!("{PATIENT}, positionNoise = 0.0005, velocityNoise = 0.005, noiseSeed = 5, disturbanceTorque = 0.005"),
+        )
+        .replace(
+            "mode = 1,",
+            "mode = 0, identifyPatient = true, identificationExcitation = 1.0, excitationLowestFrequency = 4.0,",
+        )
+        .replace(
+            "\"controller.trial\",",
+            "\"controller.trial\",\n    \"controller.identificationStatus\",\n    \"controller.identifiedInertia\",\n    \"controller.identifiedK_B2\",\n    \"controller.identifiedWn\",\n    \"controller.identifiedZeta\",\n    \"controller.identifiedInertiaLow\",\n    \"controller.identifiedZetaHigh\",",
+        )
+    });
+    let run = dir.path().join("run");
+    let o = fes_ilc_ok(&["-vv", "run", s(&system), "--out", s(&run)]);
+    assert!(o.stderr.contains("the patient identified from trial 0"), "{}", o.stderr);
+    let record = Table::read(&run.join("signals.csv"));
+    let rows = record.numbers();
+    let status = record.column("controller.identificationStatus");
+    // published at the end of trial 1 (0-based): 0 before, 1 after
+    assert_eq!(rows[401][status], 0.0);
+    let last = rows.last().unwrap();
+    assert_eq!(last[status], 1.0);
+    let out = dir.path().join("identified");
+    fes_ilc_ok(&["-q", "identify", s(&run.join("signals.csv")), "--trial", "1", "--out", s(&out)]);
+    let identified = common::json(&out.join("patient.json"));
+    let estimates = identified["identification"]["estimates"].as_array().unwrap();
+    for (i, column) in [
+        "controller.identifiedInertia",
+        "controller.identifiedK_B2",
+        "controller.identifiedWn",
+        "controller.identifiedZeta",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let cli = estimates[i]["value"].as_f64().unwrap();
+        let own = last[record.column(column)];
+        assert!((own - cli).abs() <= 1e-9 * cli.abs(), "{column}: {own} against {cli}");
+    }
+    let low = estimates[0]["low"].as_f64().unwrap();
+    assert!((last[record.column("controller.identifiedInertiaLow")] - low).abs() <= 1e-9 * low);
+    let high = estimates[3]["high"].as_f64().unwrap();
+    assert!((last[record.column("controller.identifiedZetaHigh")] - high).abs() <= 1e-9 * high);
+}
