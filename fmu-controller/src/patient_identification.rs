@@ -40,7 +40,26 @@ pub enum PatientIdentification {
 /// The running fit's thread (not part of the FMU state; a clone shares it, and whoever
 /// joins it first takes its result, the other computes it again).
 #[derive(Clone, Default)]
-pub struct Worker(Arc<Mutex<Option<JoinHandle<Result<Identification, String>>>>>);
+pub struct Worker(Arc<Slot>);
+
+/// The thread's handle. When the last instance holding it goes (fmi2FreeInstance,
+/// fmi2Reset), the thread is waited for: no thread of ours outlives its instance, so a
+/// host that unloads the library after freeing the instance never unloads code a thread
+/// still runs (the wait is at most the fit's time, 0.6 s on the study's patients).
+#[derive(Default)]
+pub struct Slot(Mutex<Option<JoinHandle<Result<Identification, String>>>>);
+
+impl Drop for Slot {
+    fn drop(&mut self) {
+        let handle = match self.0.get_mut() {
+            Ok(slot) => slot.take(),
+            Err(poisoned) => poisoned.into_inner().take(),
+        };
+        if let Some(handle) = handle {
+            let _ = handle.join();
+        }
+    }
+}
 
 impl std::fmt::Debug for Worker {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -67,7 +86,7 @@ impl PatientIdentification {
         let handle = std::thread::Builder::new()
             .name("patient identification".into())
             .spawn(move || identify(&copy, start, &Settings::default()));
-        if let (Ok(handle), Ok(mut slot)) = (handle, worker.0.lock()) {
+        if let (Ok(handle), Ok(mut slot)) = (handle, worker.0.0.lock()) {
             *slot = Some(handle);
         }
         PatientIdentification::Running {
@@ -88,7 +107,7 @@ impl PatientIdentification {
         else {
             return None;
         };
-        let handle = worker.0.lock().ok().and_then(|mut slot| slot.take());
+        let handle = worker.0.0.lock().ok().and_then(|mut slot| slot.take());
         let result = match handle.map(JoinHandle::join) {
             Some(Ok(result)) => result,
             _ => identify(
