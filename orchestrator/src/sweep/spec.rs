@@ -537,10 +537,7 @@ fn evaluation(
             .ok_or_else(|| err(format!("{:?} is not of the form fmu.variable", name.get_ref())))?;
         let index = loaded
             .system
-            .spec
-            .fmu
-            .iter()
-            .position(|f| f.name.get_ref() == fmu)
+            .fmu_named(fmu)
             .ok_or_else(|| err(format!("the system has no FMU named {fmu}")))?;
         let d = &loaded.fmus[index].description;
         let v = d.variable(variable).ok_or_else(|| {
