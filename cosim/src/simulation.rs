@@ -1072,7 +1072,9 @@ impl LoadedSystem {
         let e = self.system.endpoint(name, 0..0, &descriptions)?;
         let v = &descriptions[e.component].variables[e.variable];
         if matches!(v.kind, VariableType::String) {
-            return Err(Error::Input(format!("{name} is a String and cannot be observed")));
+            return Err(Error::Input(format!(
+                "{name} is a String and cannot be observed"
+            )));
         }
         let reference = VariableRef {
             slave: e.component,
@@ -1183,7 +1185,7 @@ impl LoadedSystem {
     }
 
     /// The run's start, stop, step and number of steps.
-    pub(crate) fn timing(&self, options: &RunOptions) -> Result<(f64, f64, f64, u64), Error> {
+    pub fn timing(&self, options: &RunOptions) -> Result<(f64, f64, f64, u64), Error> {
         let spec = &self.system.spec;
         let step = self.step(options)?;
         // the step first: the stop time of a trial-counted run is computed from it

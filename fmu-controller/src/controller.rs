@@ -17,10 +17,10 @@ use crate::parameters::{
     MAX_SAMPLES_MODEL_BASED, MAX_SAMPLES_PER_TRIAL, Parameters, derived_samples,
 };
 use crate::patient_identification::{PatientIdentification, Worker, start_of};
-use fes_plant::identification::TrialData;
 use crate::plant_model::PositionPredictor;
 use crate::reference::{Profile, TaskLine};
 use crate::velocity_constraint::{UpdateRule, VelocityConstraint};
+use fes_plant::identification::TrialData;
 use fmi_boundary::model::{DefaultExperiment, Events, Model, StepError, Unit, Variable};
 use linear_dynamics::Discretisation;
 use serde::{Deserialize, Serialize};
@@ -568,21 +568,21 @@ impl FesController {
         let excitation = self.parameters.identification_excitation;
         // it fades as the measured |velocity| nears excitationVelocityLimit, and stops
         // for the rest of the trial once it has been exceeded
-        let headroom = 1.0 - self.measured_velocity().abs() / self.parameters.excitation_velocity_limit;
-        let saturated = if excitation > 0.0
-            && r.trial_index == 0
-            && !r.excitation_stopped
-            && headroom > 0.0
-        {
-            saturated + excitation * headroom.min(1.0)
-                    * crate::excitation::multisine(
-                        j as f64 * r.step,
-                        r.line.duration,
-                        self.parameters.excitation_lowest_frequency,
-                    )
-        } else {
-            saturated
-        };
+        let headroom =
+            1.0 - self.measured_velocity().abs() / self.parameters.excitation_velocity_limit;
+        let saturated =
+            if excitation > 0.0 && r.trial_index == 0 && !r.excitation_stopped && headroom > 0.0 {
+                saturated
+                    + excitation
+                        * headroom.min(1.0)
+                        * crate::excitation::multisine(
+                            j as f64 * r.step,
+                            r.line.duration,
+                            self.parameters.excitation_lowest_frequency,
+                        )
+            } else {
+                saturated
+            };
         // The hard limit of the stimulator, whatever the learners did; never NaN.
         let torque_demand = if self.halted || !saturated.is_finite() {
             0.0

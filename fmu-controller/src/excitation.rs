@@ -22,8 +22,7 @@ pub fn multisine(t: f64, duration: f64, lowest: f64) -> f64 {
     let amplitude = (2.0 / SINES as f64).sqrt();
     let sum: f64 = (1..=SINES)
         .map(|i| {
-            let frequency =
-                lowest * (HIGHEST / lowest).powf((i - 1) as f64 / (SINES - 1) as f64);
+            let frequency = lowest * (HIGHEST / lowest).powf((i - 1) as f64 / (SINES - 1) as f64);
             let phase = -std::f64::consts::PI * (i * (i - 1)) as f64 / SINES as f64;
             (frequency * t + phase).sin()
         })

@@ -136,7 +136,9 @@ impl PatientIdentification {
                 id.estimates[3].low,
                 id.estimates[3].high
             ),
-            Err(reason) => format!("trial 0 did not identify the patient, the previous model is kept: {reason}"),
+            Err(reason) => format!(
+                "trial 0 did not identify the patient, the previous model is kept: {reason}"
+            ),
         };
         *self = match result {
             Ok(id) => PatientIdentification::Identified {

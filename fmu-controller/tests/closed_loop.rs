@@ -489,7 +489,11 @@ fn the_controller_identifies_the_patient_as_identify_does_and_a_restored_state_t
     // yet honest under the random torque: README, The patient at hand)
     let b_a3 = fes_plant::arm_robot::ArmRobotParameters::default().b_a3();
     for (i, truth) in [0.45 + b_a3, 4.2, 3.3, 0.7].iter().enumerate() {
-        assert!((values[i] / truth - 1.0).abs() < 0.1, "{i}: {} against {truth}", values[i]);
+        assert!(
+            (values[i] / truth - 1.0).abs() < 0.1,
+            "{i}: {} against {truth}",
+            values[i]
+        );
     }
     // the state saved while the fit ran has no thread: restored, it fits again at the
     // publication point, with the same result
@@ -503,7 +507,9 @@ fn the_controller_identifies_the_patient_as_identify_does_and_a_restored_state_t
     // matter for the published result: trial 0 is over)
     for k in 251..402 {
         restored.refresh();
-        restored.do_step(k as f64 * 0.05, 0.05, &mut events).unwrap();
+        restored
+            .do_step(k as f64 * 0.05, 0.05, &mut events)
+            .unwrap();
     }
     assert_eq!(
         restored.runtime.patient_identification,

@@ -588,7 +588,11 @@ impl Identification {
         self.patient.simulate_with_torque(
             step,
             stimulation,
-            if coefficients.is_empty() { &[] } else { &torque },
+            if coefficients.is_empty() {
+                &[]
+            } else {
+                &torque
+            },
         )
     }
 }
@@ -632,7 +636,14 @@ pub fn ljung_box(residuals: &[f64], lags: usize) -> Whiteness {
 /// One fit: the point, the Jacobian and the residuals there, the iterations, the
 /// concentrated negative log-likelihood, and the random torque's model (None: the
 /// output-error fit).
-type Fitted = (DVector<f64>, DMatrix<f64>, DVector<f64>, usize, f64, Option<Disturbance>);
+type Fitted = (
+    DVector<f64>,
+    DMatrix<f64>,
+    DVector<f64>,
+    usize,
+    f64,
+    Option<Disturbance>,
+);
 
 /// Identify the linear patient from one trial, starting the search at `start` (the
 /// controller's nominal model) and, should that fit poorly, from a few spread starts;
@@ -667,7 +678,11 @@ pub fn identify(
         .disturbance_ratios
         .iter()
         .flat_map(|ratio| {
-            let bandwidths: &[f64] = if *ratio == 0.0 { &[1.0] } else { settings.disturbance_bandwidths };
+            let bandwidths: &[f64] = if *ratio == 0.0 {
+                &[1.0]
+            } else {
+                settings.disturbance_bandwidths
+            };
             bandwidths.iter().map(move |bandwidth| Disturbance {
                 ratio: *ratio,
                 bandwidth: *bandwidth,
@@ -687,114 +702,119 @@ pub fn identify(
         ratio: 0.0,
         bandwidth: 1.0,
     };
-    let fit_count = |count: usize,
-                     from: Option<&DVector<f64>>,
-                     noise_model: bool|
-     -> Result<Fitted, String> {
-        let simulated_error =
-            |z: &DVector<f64>| residuals(z, data, count, output_error);
-        let seed = match from {
-            Some(z) => z.clone(),
-            None => {
-                // the output-error cost has local minima across J, wn and zeta: the
-                // search starts from the nominal model and from 8 starts around it, and
-                // keeps the best
-                let mut best = fit(pack(&start, &zeros), &simulated_error, settings)?;
-                for inertia in [0.7, 1.4] {
-                    for frequency in [0.7, 1.4] {
-                        for damping_ratio in [0.6, 1.5] {
-                            let other = LinearPatient {
-                                inertia: start.inertia * inertia,
-                                natural_frequency: start.natural_frequency * frequency,
-                                damping_ratio: start.damping_ratio * damping_ratio,
-                                ..start
-                            };
-                            if let Ok(candidate) =
-                                fit(pack(&other, &zeros), &simulated_error, settings)
-                            {
-                                if candidate.2.norm_squared() < best.2.norm_squared() {
-                                    best = candidate;
+    let fit_count =
+        |count: usize, from: Option<&DVector<f64>>, noise_model: bool| -> Result<Fitted, String> {
+            let simulated_error = |z: &DVector<f64>| residuals(z, data, count, output_error);
+            let seed = match from {
+                Some(z) => z.clone(),
+                None => {
+                    // the output-error cost has local minima across J, wn and zeta: the
+                    // search starts from the nominal model and from 8 starts around it, and
+                    // keeps the best
+                    let mut best = fit(pack(&start, &zeros), &simulated_error, settings)?;
+                    for inertia in [0.7, 1.4] {
+                        for frequency in [0.7, 1.4] {
+                            for damping_ratio in [0.6, 1.5] {
+                                let other = LinearPatient {
+                                    inertia: start.inertia * inertia,
+                                    natural_frequency: start.natural_frequency * frequency,
+                                    damping_ratio: start.damping_ratio * damping_ratio,
+                                    ..start
+                                };
+                                if let Ok(candidate) =
+                                    fit(pack(&other, &zeros), &simulated_error, settings)
+                                {
+                                    if candidate.2.norm_squared() < best.2.norm_squared() {
+                                        best = candidate;
+                                    }
                                 }
                             }
                         }
                     }
+                    // of the equivalent patients (an overdamped muscle's poles and the arm's
+                    // can swap), the one nearest the nominal model
+                    let (found, effort) = unpack(&best.0);
+                    let nearest = found
+                        .equivalents()
+                        .into_iter()
+                        .min_by(|a, b| a.log_distance(&start).total_cmp(&b.log_distance(&start)))
+                        .unwrap_or(found);
+                    pack(&nearest, &effort)
                 }
-                // of the equivalent patients (an overdamped muscle's poles and the arm's
-                // can swap), the one nearest the nominal model
-                let (found, effort) = unpack(&best.0);
-                let nearest = found
-                    .equivalents()
-                    .into_iter()
-                    .min_by(|a, b| a.log_distance(&start).total_cmp(&b.log_distance(&start)))
-                    .unwrap_or(found);
-                pack(&nearest, &effort)
-            }
-        };
-        let (z, j, r, log_sum, iterations) = fit(seed.clone(), &simulated_error, settings)?;
-        let mut best: Fitted = (z, j, r.clone(), iterations, likelihood(&r, log_sum), None);
-        let mut most_likely: Option<(DVector<f64>, Disturbance, f64)> = None;
-        if !noise_model {
-            return Ok(best);
-        }
-        // each model's likelihood at the output-error fit: the most likely one is where
-        // the joint fit starts
-        for model in &models {
-            let Ok((r, log_sum)) = residuals(&best.0, data, count, *model) else {
-                continue;
             };
-            let value = likelihood(&r, log_sum);
-            if value.is_finite() && most_likely.as_ref().is_none_or(|b| value < b.2) {
-                most_likely = Some((best.0.clone(), *model, value));
+            let (z, j, r, log_sum, iterations) = fit(seed.clone(), &simulated_error, settings)?;
+            let mut best: Fitted = (z, j, r.clone(), iterations, likelihood(&r, log_sum), None);
+            let mut most_likely: Option<(DVector<f64>, Disturbance, f64)> = None;
+            if !noise_model {
+                return Ok(best);
             }
-        }
-        if let (false, Some((z, model, value))) = (settings.refine_disturbance, &most_likely) {
-            if *value < best.4 {
-                let evaluate = |z: &DVector<f64>| residuals(z, data, count, *model);
-                let (z, j, r, _, iterations) = fit(z.clone(), &evaluate, settings)?;
-                best = (z, j, r, iterations, *value, Some(*model));
-            }
-        } else if let Some((z, model, _)) = most_likely {
-            let v = DVector::from_iterator(
-                z.len() + 2,
-                z.iter().copied().chain([model.ratio.ln(), model.bandwidth.ln()]),
-            );
-            let evaluate = |v: &DVector<f64>| likelihood_residuals(v, data, count);
-            if let Ok((v, j, r, log_sum, iterations)) = fit(v, &evaluate, settings) {
-                let m = v.len();
-                let z = v.rows(0, m - 2).into_owned();
-                let model = Disturbance {
-                    ratio: v[m - 2].exp(),
-                    bandwidth: v[m - 1].exp(),
+            // each model's likelihood at the output-error fit: the most likely one is where
+            // the joint fit starts
+            for model in &models {
+                let Ok((r, log_sum)) = residuals(&best.0, data, count, *model) else {
+                    continue;
                 };
-                let (plain, _) = residuals(&z, data, count, model)?;
-                let value = likelihood(&plain, log_sum);
-                if value < best.4 {
-                    best = (v, j, r, iterations, value, Some(model));
+                let value = likelihood(&r, log_sum);
+                if value.is_finite() && most_likely.as_ref().is_none_or(|b| value < b.2) {
+                    most_likely = Some((best.0.clone(), *model, value));
                 }
             }
-        }
-        Ok(best)
-    };
+            if let (false, Some((z, model, value))) = (settings.refine_disturbance, &most_likely) {
+                if *value < best.4 {
+                    let evaluate = |z: &DVector<f64>| residuals(z, data, count, *model);
+                    let (z, j, r, _, iterations) = fit(z.clone(), &evaluate, settings)?;
+                    best = (z, j, r, iterations, *value, Some(*model));
+                }
+            } else if let Some((z, model, _)) = most_likely {
+                let v = DVector::from_iterator(
+                    z.len() + 2,
+                    z.iter()
+                        .copied()
+                        .chain([model.ratio.ln(), model.bandwidth.ln()]),
+                );
+                let evaluate = |v: &DVector<f64>| likelihood_residuals(v, data, count);
+                if let Ok((v, j, r, log_sum, iterations)) = fit(v, &evaluate, settings) {
+                    let m = v.len();
+                    let z = v.rows(0, m - 2).into_owned();
+                    let model = Disturbance {
+                        ratio: v[m - 2].exp(),
+                        bandwidth: v[m - 1].exp(),
+                    };
+                    let (plain, _) = residuals(&z, data, count, model)?;
+                    let value = likelihood(&plain, log_sum);
+                    if value < best.4 {
+                        best = (v, j, r, iterations, value, Some(model));
+                    }
+                }
+            }
+            Ok(best)
+        };
     // validation: the output-error fit of the first share, simulated over the whole
     // trial, compared on the rest
-    let estimation = ((n as f64 * settings.estimation_share).round() as usize)
-        .clamp(PARAMETERS + terms + 3, n);
+    let estimation =
+        ((n as f64 * settings.estimation_share).round() as usize).clamp(PARAMETERS + terms + 3, n);
     let partial = fit_count(estimation, None, false).map_err(|e| {
         format!("the fit left the range of patients the plant's model can hold ({e})")
     })?;
     let predicted = {
         let (patient, coefficients) = unpack(&partial.0.rows(0, PARAMETERS + terms).into_owned());
-        patient.simulate_with_torque(data.step, &data.stimulation, &effort_profile(&coefficients, n))?
+        patient.simulate_with_torque(
+            data.step,
+            &data.stimulation,
+            &effort_profile(&coefficients, n),
+        )?
     };
     let validation_fit_percent = if estimation < n {
-        fit_percent(&data.position[estimation + 1..], &predicted[estimation + 1..])
+        fit_percent(
+            &data.position[estimation + 1..],
+            &predicted[estimation + 1..],
+        )
     } else {
         f64::NAN
     };
     // the estimate: all of the trial, the noise model's likelihood included
-    let leaves = |e: String| {
-        format!("the fit left the range of patients the plant's model can hold ({e})")
-    };
+    let leaves =
+        |e: String| format!("the fit left the range of patients the plant's model can hold ({e})");
     let (v, jacobian, residual, iterations, _, disturbance) =
         fit_count(n, None, true).map_err(leaves)?;
     let (patient, coefficients) = unpack(&v.rows(0, PARAMETERS + terms).into_owned());
@@ -822,7 +842,12 @@ pub fn identify(
     };
     // the measurement noise's standard deviation and the normalised innovations
     let disturbance = disturbance.unwrap_or(output_error);
-    let (innovations, _) = residuals(&v.rows(0, PARAMETERS + terms).into_owned(), data, n, disturbance)?;
+    let (innovations, _) = residuals(
+        &v.rows(0, PARAMETERS + terms).into_owned(),
+        data,
+        n,
+        disturbance,
+    )?;
     let t = StudentsT::new(0.0, 1.0, freedom as f64)
         .map(|d| d.inverse_cdf(0.975))
         .map_err(|e| format!("Student's t: {e}"))?;
@@ -860,8 +885,11 @@ pub fn identify(
             }
         })
         .collect();
-    let simulated =
-        patient.simulate_with_torque(data.step, &data.stimulation, &effort_profile(&coefficients, n))?;
+    let simulated = patient.simulate_with_torque(
+        data.step,
+        &data.stimulation,
+        &effort_profile(&coefficients, n),
+    )?;
     let lags = settings.whiteness_lags.min(n / 4).max(1);
     let noise_sd = (innovations.norm_squared() / freedom as f64).sqrt();
     Ok(Identification {
@@ -894,7 +922,9 @@ mod tests {
                 1.5 + (1..=count)
                     .map(|i| {
                         let phase = -std::f64::consts::PI * (i * (i - 1)) as f64 / count as f64;
-                        0.25 * (0.5 * (32.0f64).powf((i - 1) as f64 / (count - 1) as f64) * t + phase).sin()
+                        0.25 * (0.5 * (32.0f64).powf((i - 1) as f64 / (count - 1) as f64) * t
+                            + phase)
+                            .sin()
                     })
                     .sum::<f64>()
             })
@@ -956,7 +986,14 @@ mod tests {
         assert!((identified.effort[1].value - 0.02).abs() < 1e-7);
         assert!(identified.effort[2].value.abs() < 1e-7);
         // without the effort's model the same data gives another patient
-        let blind = identify(&data, nominal(), &Settings { effort_terms: 0, ..Settings::default() });
+        let blind = identify(
+            &data,
+            nominal(),
+            &Settings {
+                effort_terms: 0,
+                ..Settings::default()
+            },
+        );
         assert!(blind.map_or(true, |b| (b.patient.damping / 4.4 - 1.0).abs() > 1e-3));
     }
 
@@ -1003,20 +1040,42 @@ mod tests {
             stimulation: good.stimulation[..20].to_vec(),
             position: good.position[..21].to_vec(),
         };
-        assert!(identify(&short, truth, &settings).unwrap_err().contains("too short"));
+        assert!(
+            identify(&short, truth, &settings)
+                .unwrap_err()
+                .contains("too short")
+        );
         let constant = TrialData {
             stimulation: vec![1.0; 200],
             ..good.clone()
         };
-        assert!(identify(&constant, truth, &settings).unwrap_err().contains("constant"));
+        assert!(
+            identify(&constant, truth, &settings)
+                .unwrap_err()
+                .contains("constant")
+        );
         let mut saturated = good.clone();
         for (k, w) in saturated.stimulation.iter_mut().enumerate() {
-            *w = if k == 7 { 0.5 } else if k % 2 == 0 { 0.0 } else { 3.0 };
+            *w = if k == 7 {
+                0.5
+            } else if k % 2 == 0 {
+                0.0
+            } else {
+                3.0
+            };
         }
-        assert!(identify(&saturated, truth, &settings).unwrap_err().contains("saturated"));
+        assert!(
+            identify(&saturated, truth, &settings)
+                .unwrap_err()
+                .contains("saturated")
+        );
         let mut broken = good.clone();
         broken.position[50] = f64::NAN;
-        assert!(identify(&broken, truth, &settings).unwrap_err().contains("non-finite"));
+        assert!(
+            identify(&broken, truth, &settings)
+                .unwrap_err()
+                .contains("non-finite")
+        );
         // noise a hundred times the motion: no parameter is determined
         let drowned = trial(&truth, 30.0, 3);
         let message = identify(&drowned, truth, &settings).unwrap_err();

@@ -216,7 +216,10 @@ mod tests {
         let xs: Vec<f64> = (0..n).map(|_| state.gaussian()).collect();
         let mean = xs.iter().sum::<f64>() / n as f64;
         let variance = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
-        let lag1 = xs.windows(2).map(|w| (w[0] - mean) * (w[1] - mean)).sum::<f64>()
+        let lag1 = xs
+            .windows(2)
+            .map(|w| (w[0] - mean) * (w[1] - mean))
+            .sum::<f64>()
             / (n as f64 * variance);
         // standard errors: mean 1/sqrt(n) = 0.0022, variance sqrt(2/n) = 0.0032
         assert!(mean.abs() < 0.01, "mean {mean}");
@@ -250,7 +253,8 @@ mod tests {
         );
         // the autocorrelation at lag k is phi^k = exp(-2 pi f_c k h)
         for k in [1usize, 4, 10] {
-            let c = ds.windows(k + 1).map(|w| w[0] * w[k]).sum::<f64>() / ((n - k as f64) * variance);
+            let c =
+                ds.windows(k + 1).map(|w| w[0] * w[k]).sum::<f64>() / ((n - k as f64) * variance);
             let exact = (-std::f64::consts::TAU * 1.0 * k as f64 * h).exp();
             assert!((c - exact).abs() < 0.03, "lag {k}: {c} vs {exact}");
         }

@@ -940,9 +940,8 @@ mod tests {
         assert_ne!(run_patient(&mut other, 10)[0], first[0]);
         // the noise's standard deviations, from the measured minus the true outputs
         let n = first.len() as f64;
-        let sd = |i: usize| {
-            (first.iter().map(|r| (r[i] - r[i + 2]).powi(2)).sum::<f64>() / n).sqrt()
-        };
+        let sd =
+            |i: usize| (first.iter().map(|r| (r[i] - r[i + 2]).powi(2)).sum::<f64>() / n).sqrt();
         // 2000 samples: the sample standard deviation is within 3 % (2 sigma) of the true one
         assert!((sd(0) / 0.0005 - 1.0).abs() < 0.05, "{}", sd(0));
         assert!((sd(1) / 0.005 - 1.0).abs() < 0.05, "{}", sd(1));
@@ -975,7 +974,11 @@ mod tests {
                 plant.advance(0.05).unwrap();
             }
         }
-        let effort = |k: usize| 0.05 * (std::f64::consts::PI * k as f64 * 0.05 / 10.0).sin().powi(2);
+        let effort = |k: usize| {
+            0.05 * (std::f64::consts::PI * k as f64 * 0.05 / 10.0)
+                .sin()
+                .powi(2)
+        };
         let differences: Vec<f64> = (0..200).map(|k| torques[0][k] - torques[1][k]).collect();
         // the effort is the same in both, the random torques differ
         assert!(differences.iter().any(|d| d.abs() > 1e-3));

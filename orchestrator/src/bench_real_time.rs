@@ -135,7 +135,11 @@ pub fn controller_steps(
             |point, _| {
                 boundary.push(point.reset_step);
                 if identify_patient && n < 201 {
-                    trial_0.1.push(if point.sample == 0 { 0.0 } else { point.position });
+                    trial_0.1.push(if point.sample == 0 {
+                        0.0
+                    } else {
+                        point.position
+                    });
                     if point.sample < 200 {
                         trial_0.0.push(point.torque_demand);
                     }

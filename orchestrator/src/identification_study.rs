@@ -8,7 +8,9 @@
 use cosim::Error;
 use fes_controller::closed_loop::{self, Ordering};
 use fes_plant::arm_robot::ArmRobotParameters;
-use fes_plant::identification::{self, LinearPatient, PARAMETER_NAMES, PARAMETERS, Settings, TrialData};
+use fes_plant::identification::{
+    self, LinearPatient, PARAMETER_NAMES, PARAMETERS, Settings, TrialData,
+};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -180,16 +182,26 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
     let rmse = |predicted: &[f64]| {
         let truth = &trials[1].2;
         let m = truth.len().min(predicted.len());
-        ((1..m).map(|k| (truth[k] - predicted[k]).powi(2)).sum::<f64>() / (m - 1) as f64).sqrt()
+        ((1..m)
+            .map(|k| (truth[k] - predicted[k]).powi(2))
+            .sum::<f64>()
+            / (m - 1) as f64)
+            .sqrt()
     };
     let true_effort: Vec<f64> = (0..samples - 1)
         .map(|k| {
             patient.effort
-                * (std::f64::consts::PI * k as f64 * 0.05 / 10.0).sin().powi(2)
+                * (std::f64::consts::PI * k as f64 * 0.05 / 10.0)
+                    .sin()
+                    .powi(2)
         })
         .collect();
     let floor = truth.simulate_with_torque(0.05, &trials[1].0, &true_effort)?;
-    let floor_rmse = if patient.hill.is_some() { f64::NAN } else { rmse(&floor) };
+    let floor_rmse = if patient.hill.is_some() {
+        f64::NAN
+    } else {
+        rmse(&floor)
+    };
     match identified {
         Err(reason) => Ok(Outcome {
             refused: Some(reason),
@@ -204,7 +216,10 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
             let nearest = truth
                 .equivalents()
                 .into_iter()
-                .min_by(|a, b| a.log_distance(&id.patient).total_cmp(&b.log_distance(&id.patient)))
+                .min_by(|a, b| {
+                    a.log_distance(&id.patient)
+                        .total_cmp(&b.log_distance(&id.patient))
+                })
                 .unwrap_or(truth);
             let values = nearest.as_array();
             let predicted = id.predict(0.05, &trials[1].0)?;
@@ -267,7 +282,8 @@ pub fn summarise(design: &Design, population: &str, outcomes: &[Outcome]) -> Sum
             count as f64 / fitted.len() as f64
         }
     };
-    let errors = |i: usize| -> Vec<f64> { fitted.iter().map(|o| o.relative_errors[i].abs()).collect() };
+    let errors =
+        |i: usize| -> Vec<f64> { fitted.iter().map(|o| o.relative_errors[i].abs()).collect() };
     let predictions: Vec<f64> = fitted.iter().map(|o| o.prediction_rmse).collect();
     let floors: Vec<f64> = outcomes.iter().map(|o| o.floor_rmse).collect();
     let peaks: Vec<f64> = outcomes.iter().map(|o| o.peak_velocity).collect();
@@ -278,7 +294,9 @@ pub fn summarise(design: &Design, population: &str, outcomes: &[Outcome]) -> Sum
         patients: outcomes.len(),
         refused: outcomes.len() - fitted.len(),
         median_error: (0..PARAMETERS).map(|i| quantile(&errors(i), 0.5)).collect(),
-        p95_error: (0..PARAMETERS).map(|i| quantile(&errors(i), 0.95)).collect(),
+        p95_error: (0..PARAMETERS)
+            .map(|i| quantile(&errors(i), 0.95))
+            .collect(),
         coverage: (0..PARAMETERS)
             .map(|i| share(fitted.iter().filter(|o| o.inside[i]).count()))
             .collect(),
@@ -319,7 +337,11 @@ pub fn run(patients: usize, hill_patients: usize, seed: u64) -> Result<Vec<Summa
         let outcomes: Result<Vec<Outcome>, String> =
             linear.par_iter().map(|p| evaluate(p, design)).collect();
         let outcomes = outcomes.map_err(Error::Input)?;
-        out.push(summarise(design, &format!("{patients} linear patients"), &outcomes));
+        out.push(summarise(
+            design,
+            &format!("{patients} linear patients"),
+            &outcomes,
+        ));
     }
     if hill_patients > 0 {
         // the design chosen for the linear patients (README: The patient at hand)

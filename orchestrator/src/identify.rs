@@ -40,7 +40,10 @@ pub fn read_trial(
     let find = |given: &Option<String>, names: &[&str], what: &str| -> Result<usize, Error> {
         match given {
             Some(name) => header.iter().position(|h| h == name).ok_or_else(|| {
-                refuse(format!("has no column {name} (the {what}); its columns: {}", header.join(", ")))
+                refuse(format!(
+                    "has no column {name} (the {what}); its columns: {}",
+                    header.join(", ")
+                ))
             }),
             None => names
                 .iter()
@@ -61,7 +64,9 @@ pub fn read_trial(
     let position_at = find(&columns.position, &POSITION, "position")?;
     let trial_at = match &columns.trial {
         Some(_) => Some(find(&columns.trial, &TRIAL, "trial")?),
-        None => TRIAL.iter().find_map(|n| header.iter().position(|h| h == n)),
+        None => TRIAL
+            .iter()
+            .find_map(|n| header.iter().position(|h| h == n)),
     };
     let reset_at = RESET
         .iter()
@@ -321,7 +326,10 @@ pub fn predict(
 ) -> Result<Prediction, Error> {
     let against = match against {
         Some(name) => name.to_string(),
-        None => columns.position.clone().unwrap_or_else(|| "plant.position".into()),
+        None => columns
+            .position
+            .clone()
+            .unwrap_or_else(|| "plant.position".into()),
     };
     let other = Columns {
         position: Some(against.clone()),
@@ -356,8 +364,12 @@ pub fn run(
     out: &Path,
 ) -> Result<(Identification, usize, String), Error> {
     let (data, trial) = read_trial(path, columns, trial)?;
-    let result = identification::identify(&data, nominal(), &Settings::default())
-        .map_err(|e| Error::Input(format!("{}, trial {trial}: cannot identify the patient: {e}", path.display())))?;
+    let result = identification::identify(&data, nominal(), &Settings::default()).map_err(|e| {
+        Error::Input(format!(
+            "{}, trial {trial}: cannot identify the patient: {e}",
+            path.display()
+        ))
+    })?;
     let prediction = predict_trial
         .map(|other| predict(path, columns, &result, other, truth))
         .transpose()?;
@@ -409,7 +421,10 @@ pub fn read_parameters(path: &Path) -> Result<Vec<(String, f64)>, Error> {
                     path,
                     &text,
                     value.span(),
-                    format!("{}: a string; the controller's parameters are numbers", name.get_ref()),
+                    format!(
+                        "{}: a string; the controller's parameters are numbers",
+                        name.get_ref()
+                    ),
                 ));
             }
         };

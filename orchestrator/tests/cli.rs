@@ -148,7 +148,9 @@ fn bad_model_descriptions_are_refused_with_their_line() {
     refused(
         &a,
         &[],
-        &format!("line {first}: <ScalarVariable> is FMI 2.0's: an FMI 3.0 description names each variable by its type"),
+        &format!(
+            "line {first}: <ScalarVariable> is FMI 2.0's: an FMI 3.0 description names each variable by its type"
+        ),
     );
     let old = String::from_utf8(plant_description())
         .unwrap()

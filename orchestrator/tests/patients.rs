@@ -47,7 +47,9 @@ fn identify_recovers_a_noise_free_patient_from_the_pd_trial() {
         let got = identified["parameters"][name].as_f64().unwrap();
         assert!((got / want - 1.0).abs() < 1e-6, "{name}: {got} vs {want}");
     }
-    let inertia = identified["identification"]["patient"]["inertia"].as_f64().unwrap();
+    let inertia = identified["identification"]["patient"]["inertia"]
+        .as_f64()
+        .unwrap();
     assert!((inertia / (0.45 + b_a3) - 1.0).abs() < 1e-6);
 
     // the patient file configures the controller's model: included by a system, the
@@ -102,7 +104,10 @@ fn identify_recovers_a_noise_free_patient_from_the_pd_trial() {
     let with = fes_ilc_ok(&["convergence", "--patient", s(&out.join("patient.toml"))]);
     let without = fes_ilc_ok(&["convergence"]);
     assert!(!with.stdout.is_empty());
-    assert_ne!(with.stdout, without.stdout, "the analysis is the patient's model's");
+    assert_ne!(
+        with.stdout, without.stdout,
+        "the analysis is the patient's model's"
+    );
 }
 
 #[test]
@@ -121,7 +126,15 @@ fn identify_refuses_data_that_cannot_identify_naming_why() {
     assert!(o.stderr.contains("reset inside"), "{}", o.stderr);
     assert!(!out.exists(), "nothing written for a refusal");
     // a trial the file does not have
-    let o = fes_ilc(&["-q", "identify", s(&signals), "--trial", "5", "--out", s(&out)]);
+    let o = fes_ilc(&[
+        "-q",
+        "identify",
+        s(&signals),
+        "--trial",
+        "5",
+        "--out",
+        s(&out),
+    ]);
     assert_eq!(o.code, 2);
     assert!(o.stderr.contains("no trial 5"), "{}", o.stderr);
     // a constant stimulation, a short trial, a non-finite sample: written by hand
@@ -134,11 +147,29 @@ fn identify_refuses_data_that_cannot_identify_naming_why() {
         std::fs::write(&path, text).unwrap();
         path
     };
-    let constant = write("constant.csv", &|k| format!("1.0,{}", 0.001 * k as f64), 201);
-    let short = write("short.csv", &|k| format!("{},{}", (k as f64).sin(), 0.0), 20);
+    let constant = write(
+        "constant.csv",
+        &|k| format!("1.0,{}", 0.001 * k as f64),
+        201,
+    );
+    let short = write(
+        "short.csv",
+        &|k| format!("{},{}", (k as f64).sin(), 0.0),
+        20,
+    );
     let broken = write(
         "broken.csv",
-        &|k| format!("{},{}", (k as f64).sin(), if k == 30 { "NaN".into() } else { "0".to_string() }),
+        &|k| {
+            format!(
+                "{},{}",
+                (k as f64).sin(),
+                if k == 30 {
+                    "NaN".into()
+                } else {
+                    "0".to_string()
+                }
+            )
+        },
         201,
     );
     for (file, why) in [
@@ -149,7 +180,11 @@ fn identify_refuses_data_that_cannot_identify_naming_why() {
         let o = fes_ilc(&["-q", "identify", s(file), "--out", s(&out)]);
         assert_eq!(o.code, 2, "{}: {}", file.display(), o.stderr);
         assert!(o.stderr.contains(why), "{}: {}", file.display(), o.stderr);
-        assert!(o.stderr.contains(s(file)), "the file is named: {}", o.stderr);
+        assert!(
+            o.stderr.contains(s(file)),
+            "the file is named: {}",
+            o.stderr
+        );
     }
 }
 
@@ -215,7 +250,10 @@ fn a_sweep_reports_every_trials_rmse_on_the_signal_it_names() {
         for k in 0..4 {
             let points: Vec<&Vec<f64>> = rows.iter().filter(|r| r[trial] == k as f64).collect();
             let rmse = |column: usize| {
-                (points.iter().map(|r| (r[reference] - r[column]).powi(2)).sum::<f64>()
+                (points
+                    .iter()
+                    .map(|r| (r[reference] - r[column]).powi(2))
+                    .sum::<f64>()
                     / points.len() as f64)
                     .sqrt()
             };
@@ -245,9 +283,19 @@ fn a_sweep_reports_every_trials_rmse_on_the_signal_it_names() {
         "system = \"system.toml\"\n[evaluate]\noutput = \"plant.nothing\"\n[[grid]]\nparameter = \"controller.L\"\nvalues = [0.1]\n",
     )
     .unwrap();
-    let o = fes_ilc(&["-q", "sweep", s(&sweep), "--out", s(&dir.path().join("bad"))]);
+    let o = fes_ilc(&[
+        "-q",
+        "sweep",
+        s(&sweep),
+        "--out",
+        s(&dir.path().join("bad")),
+    ]);
     assert_eq!(o.code, 2);
-    assert!(o.stderr.contains("line 3") && o.stderr.contains("nothing"), "{}", o.stderr);
+    assert!(
+        o.stderr.contains("line 3") && o.stderr.contains("nothing"),
+        "{}",
+        o.stderr
+    );
 }
 
 #[test]
@@ -270,7 +318,11 @@ fn the_controllers_own_identification_equals_identify_on_its_record() {
     });
     let run = dir.path().join("run");
     let o = fes_ilc_ok(&["-vv", "run", s(&system), "--out", s(&run)]);
-    assert!(o.stderr.contains("the patient identified from trial 0"), "{}", o.stderr);
+    assert!(
+        o.stderr.contains("the patient identified from trial 0"),
+        "{}",
+        o.stderr
+    );
     let record = Table::read(&run.join("signals.csv"));
     let rows = record.numbers();
     let status = record.column("controller.identificationStatus");
@@ -279,9 +331,19 @@ fn the_controllers_own_identification_equals_identify_on_its_record() {
     let last = rows.last().unwrap();
     assert_eq!(last[status], 1.0);
     let out = dir.path().join("identified");
-    fes_ilc_ok(&["-q", "identify", s(&run.join("signals.csv")), "--trial", "1", "--out", s(&out)]);
+    fes_ilc_ok(&[
+        "-q",
+        "identify",
+        s(&run.join("signals.csv")),
+        "--trial",
+        "1",
+        "--out",
+        s(&out),
+    ]);
     let identified = common::json(&out.join("patient.json"));
-    let estimates = identified["identification"]["estimates"].as_array().unwrap();
+    let estimates = identified["identification"]["estimates"]
+        .as_array()
+        .unwrap();
     for (i, column) in [
         "controller.identifiedInertia",
         "controller.identifiedK_B2",
@@ -293,7 +355,10 @@ fn the_controllers_own_identification_equals_identify_on_its_record() {
     {
         let cli = estimates[i]["value"].as_f64().unwrap();
         let own = last[record.column(column)];
-        assert!((own - cli).abs() <= 1e-9 * cli.abs(), "{column}: {own} against {cli}");
+        assert!(
+            (own - cli).abs() <= 1e-9 * cli.abs(),
+            "{column}: {own} against {cli}"
+        );
     }
     let low = estimates[0]["low"].as_f64().unwrap();
     assert!((last[record.column("controller.identifiedInertiaLow")] - low).abs() <= 1e-9 * low);

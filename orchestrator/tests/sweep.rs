@@ -251,6 +251,41 @@ fn sweeps_beyond_the_limits_or_with_wrong_kinds_of_values_are_refused_before_any
         "configuration 1 (controller.communicationStep = 1e-9) is refused",
         None,
     );
+    // trials beyond the step limit: refused by the run's length, before the header
+    // would give each of 999999999999 trials a column (a 24 TB allocation once)
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = sweep_file(dir.path(), GRID);
+    let text = std::fs::read_to_string(&sweep)
+        .unwrap()
+        .replace("trials = 3", "trials = 999999999999");
+    std::fs::write(&sweep, text).unwrap();
+    exits_2(
+        &[
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            dir.path().join("o").to_str().unwrap(),
+        ],
+        "steps; at most 10000000 are allowed",
+    );
+    assert!(!dir.path().join("o").exists(), "no run started");
+    // within the step limit, beyond the columns a row can carry
+    let dir = tempfile::tempdir().unwrap();
+    // 20000 trials of 10.05 s at 0.05 s: 4.02e6 steps
+    let sweep = sweep_file(dir.path(), GRID);
+    let text = std::fs::read_to_string(&sweep)
+        .unwrap()
+        .replace("trials = 3", "trials = 20000");
+    std::fs::write(&sweep, text).unwrap();
+    exits_2(
+        &[
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            dir.path().join("o").to_str().unwrap(),
+        ],
+        "trials = 20000: a sweep's row has a column per trial; at most 10000 trials are allowed",
+    );
     let dir = tempfile::tempdir().unwrap();
     let sweep = sweep_file(dir.path(), GRID);
     exits_2(

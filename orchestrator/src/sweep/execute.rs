@@ -71,9 +71,12 @@ impl Row {
                     (true, None) => "never".into(),
                 });
                 fields.push(m.peak_stimulation.map(number).unwrap_or_default());
-                fields.extend(
-                    (0..trials).map(|k| m.rmse_per_trial.get(k).map(|v| number(*v)).unwrap_or_default()),
-                );
+                fields.extend((0..trials).map(|k| {
+                    m.rmse_per_trial
+                        .get(k)
+                        .map(|v| number(*v))
+                        .unwrap_or_default()
+                }));
                 fields.push(String::new());
             }
             Err(message) => {
@@ -177,9 +180,11 @@ pub(crate) fn run_metrics(
     });
     let mut observer = metrics::TrialObserver::new(signals);
     let result = match &mut stimulation_observer {
-        Some(second) => sweep
-            .loaded
-            .run_initialised(slaves, &options, &mut [&mut observer, second]),
+        Some(second) => {
+            sweep
+                .loaded
+                .run_initialised(slaves, &options, &mut [&mut observer, second])
+        }
         None => sweep
             .loaded
             .run_initialised(slaves, &options, &mut [&mut observer]),
@@ -418,7 +423,10 @@ pub fn run(sweep: &Sweep, options: &SweepOptions) -> Result<SweepOutcome, Error>
         todo.par_iter()
             .map(|index| {
                 let row = evaluate(sweep, *index)?;
-                let line = row.to_csv(sweep.evaluation.trials, sweep.evaluation.target_rmse.is_some());
+                let line = row.to_csv(
+                    sweep.evaluation.trials,
+                    sweep.evaluation.target_rmse.is_some(),
+                );
                 // one write per row, newline included: a kill leaves whole rows or a
                 // torn last one, which the next run drops
                 if let Ok(mut f) = partial.lock() {

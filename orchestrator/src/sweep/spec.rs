@@ -481,9 +481,13 @@ impl Sweep {
         // the signals the figures are computed on are observed whether the system
         // records them or not
         let mut loaded = loaded;
-        for name in [&evaluation.output, &evaluation.velocity, &evaluation.stimulation]
-            .into_iter()
-            .flatten()
+        for name in [
+            &evaluation.output,
+            &evaluation.velocity,
+            &evaluation.stimulation,
+        ]
+        .into_iter()
+        .flatten()
         {
             loaded.observe(name)?;
         }
@@ -511,6 +515,9 @@ impl Sweep {
     }
 }
 
+/// The most trials a sweep's configuration runs (each is a column `rmse_trial_k`).
+pub const MAX_TRIALS: usize = 10_000;
+
 /// Check `[evaluate]`: each signal a variable of the system, the target a positive number.
 fn evaluation(
     path: &Path,
@@ -518,7 +525,18 @@ fn evaluation(
     spec: &SweepFile,
     loaded: &LoadedSystem,
 ) -> Result<Evaluation, Error> {
+    // the run's length checked once here (at most cosim_fmu::limits::MAX_STEPS steps),
+    // before the header gives every trial a column
+    loaded
+        .timing(&cosim::simulation::RunOptions::default())
+        .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
     let trials = loaded.system.spec.trials.unwrap_or(0) as usize;
+    if trials > MAX_TRIALS {
+        return Err(Error::Input(format!(
+            "{}: trials = {trials}: a sweep's row has a column per trial; at most {MAX_TRIALS} trials are allowed",
+            path.display()
+        )));
+    }
     let Some(e) = &spec.evaluate else {
         return Ok(Evaluation {
             trials,
@@ -530,18 +548,22 @@ fn evaluation(
             return Ok(None);
         };
         let err = |m: String| line_error(path, text, name.span(), format!("evaluate.{what}: {m}"));
-        let (fmu, variable) = name
-            .get_ref()
-            .trim()
-            .split_once('.')
-            .ok_or_else(|| err(format!("{:?} is not of the form fmu.variable", name.get_ref())))?;
+        let (fmu, variable) = name.get_ref().trim().split_once('.').ok_or_else(|| {
+            err(format!(
+                "{:?} is not of the form fmu.variable",
+                name.get_ref()
+            ))
+        })?;
         let index = loaded
             .system
             .fmu_named(fmu)
             .ok_or_else(|| err(format!("the system has no FMU named {fmu}")))?;
         let d = &loaded.fmus[index].description;
         let v = d.variable(variable).ok_or_else(|| {
-            err(format!("{fmu} ({}) has no variable {variable}", d.model_name))
+            err(format!(
+                "{fmu} ({}) has no variable {variable}",
+                d.model_name
+            ))
         })?;
         if v.kind != VariableType::Real {
             return Err(err(format!(
