@@ -246,6 +246,12 @@ pub struct Identification {
     pub iterations: usize,
 }
 
+/// The random torque the fit assumes at least by default (N.m): the size the project's
+/// virtual patient population has (0.005 N.m at 1 Hz); see [`Settings::random_torque_floor`].
+pub const DEFAULT_RANDOM_TORQUE_FLOOR: f64 = 0.005;
+/// Its corner frequency (Hz).
+pub const DEFAULT_RANDOM_TORQUE_FLOOR_BANDWIDTH: f64 = 1.0;
+
 /// The fit's settings.
 #[derive(Clone, Copy, Debug)]
 pub struct Settings {
@@ -262,6 +268,15 @@ pub struct Settings {
     /// the chosen random torque's model refined with the parameters (else held at its
     /// grid point)
     pub refine_disturbance: bool,
+    /// the random torque assumed at least (N.m, stationary standard deviation; 0: the
+    /// likelihood may choose none). One trial cannot tell a small random torque's drift
+    /// from a change of the parameters (on closed-loop data the output-error fit absorbs
+    /// it), so without a floor the intervals understate the uncertainty; see the README.
+    pub random_torque_floor: f64,
+    /// the corner frequency (Hz) of the floor's random torque: the floor holds the
+    /// random torque's power at low frequencies (variance / corner frequency, which
+    /// decides its drift over a trial) at or above this torque's
+    pub random_torque_floor_bandwidth: f64,
     /// terms of the patient's own repeating torque fitted with the parameters: 0 (none),
     /// 1 (a constant) or 3 (a constant and the first harmonic over the trial)
     pub effort_terms: usize,
@@ -277,6 +292,8 @@ impl Default for Settings {
             disturbance_ratios: &[1.0, 3.0, 10.0, 30.0, 100.0],
             disturbance_bandwidths: &[0.3, 1.0, 3.0],
             refine_disturbance: true,
+            random_torque_floor: DEFAULT_RANDOM_TORQUE_FLOOR,
+            random_torque_floor_bandwidth: DEFAULT_RANDOM_TORQUE_FLOOR_BANDWIDTH,
         }
     }
 }
@@ -490,6 +507,7 @@ fn likelihood_residuals(
     v: &DVector<f64>,
     data: &TrialData,
     n: usize,
+    (floor_ratio, floor_bandwidth): (f64, f64),
 ) -> Result<(DVector<f64>, f64), String> {
     let m = v.len();
     let z = v.rows(0, m - 2).into_owned();
@@ -497,9 +515,128 @@ fn likelihood_residuals(
         ratio: v[m - 2].exp(),
         bandwidth: v[m - 1].exp(),
     };
+    // the noise model within what one trial can tell: a corner frequency from a tenth
+    // of the trial's lowest frequency to the sampling's Nyquist frequency (beyond it the
+    // random torque is white and its bandwidth undetermined), a ratio within 1e-3-1e4
+    let nyquist = 0.5 / data.step;
+    let lowest = 0.1 / (data.step * n as f64);
+    if !(lowest..=nyquist).contains(&disturbance.bandwidth)
+        || !(1e-3..=1e4).contains(&disturbance.ratio)
+        || disturbance.ratio
+            < floor_ratio * (disturbance.bandwidth / floor_bandwidth).sqrt() * (1.0 - 1e-12)
+    {
+        return Err(format!(
+            "the random torque's model left its range (ratio {}, {} Hz)",
+            disturbance.ratio, disturbance.bandwidth
+        ));
+    }
     let (r, log_sum) = residuals(&z, data, n, disturbance)?;
     let scale = (log_sum / (2.0 * n as f64)).exp();
     Ok((r * scale, log_sum))
+}
+
+/// From the output-error fit `output_error`, the fit with a random torque: each model
+/// of the grid fitted with the parameters, the most likely one refined with them (the
+/// noise model's two numbers then free within their range). With
+/// `settings.random_torque_floor` > 0 the random torque is held at or above it (N.m;
+/// its ratio to the measurement noise's standard deviation, which the fit estimates, is
+/// set again from the estimate once) and the output-error fit is not a candidate;
+/// without, the output-error fit stays if it is the most likely.
+fn fit_noise_model(
+    output_error: Fitted,
+    models: &[Disturbance],
+    data: &TrialData,
+    count: usize,
+    settings: &Settings,
+) -> Result<Fitted, String> {
+    let floor = settings.random_torque_floor;
+    // the measurement noise's standard deviation: first the output error's (an upper
+    // bound: it holds the random torque's effect too), then the innovations'
+    let mut noise_sd = (output_error.2.norm_squared() / count as f64).sqrt();
+    let mut start = output_error.0.clone();
+    let mut best: Option<Fitted> = (floor == 0.0).then_some(output_error);
+    for _pass in 0..2 {
+        // (at most the ratio's range: on noise-free data the floor has no scale)
+        let floor_ratio = if floor > 0.0 {
+            (floor / noise_sd.max(1e-300)).min(1e3)
+        } else {
+            0.0
+        };
+        let mut most_likely: Option<Fitted> = None;
+        for model in models {
+            let model = Disturbance {
+                ratio: model
+                    .ratio
+                    .max(floor_ratio * (model.bandwidth / settings.random_torque_floor_bandwidth).sqrt()),
+                ..*model
+            };
+            let evaluate = |z: &DVector<f64>| residuals(z, data, count, model);
+            let Ok((z, j, r, log_sum, iterations)) = fit(start.clone(), &evaluate, settings) else {
+                continue;
+            };
+            let value = likelihood(&r, log_sum);
+            if value.is_finite() && most_likely.as_ref().is_none_or(|b| value < b.4) {
+                most_likely = Some((z, j, r, iterations, value, Some(model)));
+            }
+        }
+        let Some(mut candidate) = most_likely else {
+            break;
+        };
+        if settings.refine_disturbance {
+            let model = candidate.5.unwrap_or(Disturbance {
+                ratio: floor_ratio,
+                bandwidth: 1.0,
+            });
+            let v = DVector::from_iterator(
+                candidate.0.len() + 2,
+                candidate
+                    .0
+                    .iter()
+                    .copied()
+                    .chain([model.ratio.ln(), model.bandwidth.ln()]),
+            );
+            let evaluate = |v: &DVector<f64>| {
+                likelihood_residuals(
+                    v,
+                    data,
+                    count,
+                    (floor_ratio, settings.random_torque_floor_bandwidth),
+                )
+            };
+            if let Ok((v, j, r, log_sum, iterations)) = fit(v, &evaluate, settings) {
+                let m = v.len();
+                let z = v.rows(0, m - 2).into_owned();
+                let model = Disturbance {
+                    ratio: v[m - 2].exp(),
+                    bandwidth: v[m - 1].exp(),
+                };
+                let (plain, _) = residuals(&z, data, count, model)?;
+                let value = likelihood(&plain, log_sum);
+                if value < candidate.4 {
+                    candidate = (v, j, r, iterations, value, Some(model));
+                }
+            }
+        }
+        // the innovations' standard deviation at the candidate: the measurement noise's
+        let z = candidate.0.rows(0, start.len()).into_owned();
+        let model = candidate.5.unwrap_or(Disturbance {
+            ratio: 0.0,
+            bandwidth: 1.0,
+        });
+        let (innovations, _) = residuals(&z, data, count, model)?;
+        let previous = noise_sd;
+        noise_sd = (innovations.norm_squared() / count as f64).sqrt();
+        start = z;
+        let replaced = best.as_ref().is_none_or(|b| candidate.4 < b.4);
+        if replaced {
+            best = Some(candidate);
+        }
+        // without a floor, or with one whose ratio barely moved, one pass is all
+        if floor == 0.0 || (noise_sd / previous - 1.0).abs() < 0.02 {
+            break;
+        }
+    }
+    best.ok_or_else(|| "no random torque's model could be fitted to this trial".to_string())
 }
 
 /// Levenberg-Marquardt on the residuals `evaluate` gives, from `start`. Returns the
@@ -743,51 +880,11 @@ pub fn identify(
                 }
             };
             let (z, j, r, log_sum, iterations) = fit(seed.clone(), &simulated_error, settings)?;
-            let mut best: Fitted = (z, j, r.clone(), iterations, likelihood(&r, log_sum), None);
-            let mut most_likely: Option<(DVector<f64>, Disturbance, f64)> = None;
+            let best: Fitted = (z, j, r.clone(), iterations, likelihood(&r, log_sum), None);
             if !noise_model {
                 return Ok(best);
             }
-            // each model's likelihood at the output-error fit: the most likely one is where
-            // the joint fit starts
-            for model in &models {
-                let Ok((r, log_sum)) = residuals(&best.0, data, count, *model) else {
-                    continue;
-                };
-                let value = likelihood(&r, log_sum);
-                if value.is_finite() && most_likely.as_ref().is_none_or(|b| value < b.2) {
-                    most_likely = Some((best.0.clone(), *model, value));
-                }
-            }
-            if let (false, Some((z, model, value))) = (settings.refine_disturbance, &most_likely) {
-                if *value < best.4 {
-                    let evaluate = |z: &DVector<f64>| residuals(z, data, count, *model);
-                    let (z, j, r, _, iterations) = fit(z.clone(), &evaluate, settings)?;
-                    best = (z, j, r, iterations, *value, Some(*model));
-                }
-            } else if let Some((z, model, _)) = most_likely {
-                let v = DVector::from_iterator(
-                    z.len() + 2,
-                    z.iter()
-                        .copied()
-                        .chain([model.ratio.ln(), model.bandwidth.ln()]),
-                );
-                let evaluate = |v: &DVector<f64>| likelihood_residuals(v, data, count);
-                if let Ok((v, j, r, log_sum, iterations)) = fit(v, &evaluate, settings) {
-                    let m = v.len();
-                    let z = v.rows(0, m - 2).into_owned();
-                    let model = Disturbance {
-                        ratio: v[m - 2].exp(),
-                        bandwidth: v[m - 1].exp(),
-                    };
-                    let (plain, _) = residuals(&z, data, count, model)?;
-                    let value = likelihood(&plain, log_sum);
-                    if value < best.4 {
-                        best = (v, j, r, iterations, value, Some(model));
-                    }
-                }
-            }
-            Ok(best)
+            fit_noise_model(best, &models, data, count, settings)
         };
     // validation: the output-error fit of the first share, simulated over the whole
     // trial, compared on the rest
@@ -913,7 +1010,7 @@ mod tests {
 
     /// A trial from rest of a patient under a multisine stimulation (0.5 to 16 rad/s,
     /// Schroeder phases), which excites all four parameters.
-    fn trial(patient: &LinearPatient, noise: f64, seed: i32) -> TrialData {
+    pub(super) fn trial(patient: &LinearPatient, noise: f64, seed: i32) -> TrialData {
         let step = 0.05;
         let count = 12;
         let stimulation: Vec<f64> = (0..200)
@@ -941,7 +1038,7 @@ mod tests {
         }
     }
 
-    fn nominal() -> LinearPatient {
+    pub(super) fn nominal() -> LinearPatient {
         LinearPatient::from_models(&ArmRobotParameters::default(), &MuscleParameters::default())
     }
 
@@ -1132,5 +1229,75 @@ mod tests {
         }
         let test = ljung_box(&coloured, 20);
         assert!(!test.white && test.p_value < 1e-6, "{test:?}");
+    }
+
+    /// A multisine trial of `truth` with a Gauss-Markov random torque (0.005 N.m
+    /// standard deviation, 1 Hz, ZOH over each step as the plant holds it) and 0.5 mm
+    /// position noise, the torque and the noise from `seed`.
+    fn trial_with_random_torque(truth: &LinearPatient, seed: i32) -> TrialData {
+        let mut data = trial(truth, 0.0, seed);
+        let n = data.stimulation.len();
+        let mut generator = crate::patient::PatientState::new(seed + 1000);
+        let phi = (-std::f64::consts::TAU * 1.0 * data.step).exp();
+        let mut d = 0.005 * generator.gaussian();
+        let torque: Vec<f64> = (0..n)
+            .map(|_| {
+                let held = d;
+                d = phi * d + 0.005 * (1.0 - phi * phi).sqrt() * generator.gaussian();
+                held
+            })
+            .collect();
+        data.position = truth
+            .simulate_with_torque(data.step, &data.stimulation, &torque)
+            .unwrap();
+        for p in data.position.iter_mut().skip(1) {
+            *p += 0.0005 * generator.gaussian();
+        }
+        data
+    }
+
+    #[test]
+    fn intervals_cover_the_truth_under_a_random_torque() {
+        let truth = LinearPatient {
+            inertia: 0.6,
+            damping: 4.0,
+            natural_frequency: 3.0,
+            damping_ratio: 0.8,
+        };
+        let runs = 100;
+        let coverage = |settings: &Settings| {
+            let mut inside = [0usize; PARAMETERS];
+            for seed in 0..runs {
+                let data = trial_with_random_torque(&truth, seed);
+                if let Ok(identified) = identify(&data, nominal(), settings) {
+                    for (i, e) in identified.estimates.iter().enumerate() {
+                        let t = truth.as_array()[i];
+                        inside[i] += (e.low <= t && t <= e.high) as usize;
+                    }
+                }
+            }
+            inside
+        };
+        let settings = Settings {
+            effort_terms: 0,
+            ..Settings::default()
+        };
+        // with the floor at the random torque's size: within 88 and 100 of 100 (95 with
+        // a binomial standard error of 2.2)
+        let floored = coverage(&settings);
+        for (i, count) in floored.iter().enumerate() {
+            assert!(*count >= 88, "{}: {count} of {runs}", PARAMETER_NAMES[i]);
+        }
+        // without it, the likelihood often takes the random torque's drift for the
+        // parameters, and the intervals cover less
+        let free = coverage(&Settings {
+            random_torque_floor: 0.0,
+            ..settings
+        });
+        assert!(
+            free.iter().sum::<usize>() < floored.iter().sum::<usize>(),
+            "{free:?} against {floored:?}"
+        );
+        println!("coverage with the floor {floored:?}, without {free:?}");
     }
 }

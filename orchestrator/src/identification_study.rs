@@ -103,6 +103,11 @@ pub struct Outcome {
     /// muscle's equivalent patients: the one nearest the estimate)
     pub relative_errors: Vec<f64>,
     pub inside: Vec<bool>,
+    /// (estimate - truth) / standard error per parameter: standard normal if the
+    /// intervals are honest
+    pub z_scores: Vec<f64>,
+    /// the random torque's model found (N.m, Hz) and the innovations' Ljung-Box p value
+    pub noise_model: (f64, f64, f64),
     /// the second trial predicted from its stimulation, RMSE against the true position
     pub prediction_rmse: f64,
     /// the same prediction by the true model: what the random torque alone leaves
@@ -207,6 +212,8 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
             refused: Some(reason),
             relative_errors: Vec::new(),
             inside: Vec::new(),
+            z_scores: Vec::new(),
+            noise_model: (f64::NAN, f64::NAN, f64::NAN),
             prediction_rmse: f64::NAN,
             floor_rmse,
             peak_velocity: peak,
@@ -231,6 +238,10 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
                 inside: (0..PARAMETERS)
                     .map(|i| id.estimates[i].low <= values[i] && values[i] <= id.estimates[i].high)
                     .collect(),
+                z_scores: (0..PARAMETERS)
+                    .map(|i| (id.estimates[i].value - values[i]) / id.estimates[i].standard_error)
+                    .collect(),
+                noise_model: (id.disturbance_torque, id.disturbance_bandwidth, id.whiteness.p_value),
                 prediction_rmse: rmse(&predicted),
                 floor_rmse,
                 peak_velocity: peak,
