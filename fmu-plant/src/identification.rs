@@ -233,6 +233,9 @@ pub struct Identification {
     /// (N.m) and corner frequency (Hz)
     pub disturbance_torque: f64,
     pub disturbance_bandwidth: f64,
+    /// the random torque assumed at least (N.m, Hz): [`Settings::random_torque_floor`]
+    pub random_torque_floor: f64,
+    pub random_torque_floor_bandwidth: f64,
     /// points fitted (the start at rest is not one)
     pub samples: usize,
     /// the measurement noise's standard deviation (m), estimated
@@ -563,13 +566,20 @@ fn fit_noise_model(
             0.0
         };
         let mut most_likely: Option<Fitted> = None;
+        // the grid's models raised to the floor, each once
+        let mut raised: Vec<Disturbance> = Vec::new();
         for model in models {
             let model = Disturbance {
-                ratio: model
-                    .ratio
-                    .max(floor_ratio * (model.bandwidth / settings.random_torque_floor_bandwidth).sqrt()),
+                ratio: model.ratio.max(
+                    floor_ratio * (model.bandwidth / settings.random_torque_floor_bandwidth).sqrt(),
+                ),
                 ..*model
             };
+            if !raised.contains(&model) {
+                raised.push(model);
+            }
+        }
+        for model in raised {
             let evaluate = |z: &DVector<f64>| residuals(z, data, count, model);
             let Ok((z, j, r, log_sum, iterations)) = fit(start.clone(), &evaluate, settings) else {
                 continue;
@@ -995,6 +1005,8 @@ pub fn identify(
         effort,
         disturbance_torque: disturbance.ratio * noise_sd,
         disturbance_bandwidth: disturbance.bandwidth,
+        random_torque_floor: settings.random_torque_floor,
+        random_torque_floor_bandwidth: settings.random_torque_floor_bandwidth,
         samples: n,
         residual_sd: noise_sd,
         fit_percent: fit_percent(&data.position[1..], &simulated[1..]),

@@ -241,7 +241,11 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
                 z_scores: (0..PARAMETERS)
                     .map(|i| (id.estimates[i].value - values[i]) / id.estimates[i].standard_error)
                     .collect(),
-                noise_model: (id.disturbance_torque, id.disturbance_bandwidth, id.whiteness.p_value),
+                noise_model: (
+                    id.disturbance_torque,
+                    id.disturbance_bandwidth,
+                    id.whiteness.p_value,
+                ),
                 prediction_rmse: rmse(&predicted),
                 floor_rmse,
                 peak_velocity: peak,

@@ -219,6 +219,8 @@ pub fn patient_toml(result: &Identification, source: &Path, trial: usize, step: 
          measurement_noise = {:?}\n\
          disturbance_torque = {:?}\n\
          disturbance_bandwidth = {:?}\n\
+         random_torque_floor = {:?}\n\
+         random_torque_floor_bandwidth = {:?}\n\
          equivalent_patients = {}\n\
          fit_percent = {:?}\n\
          validation_fit_percent = {:?}\n\
@@ -237,6 +239,8 @@ pub fn patient_toml(result: &Identification, source: &Path, trial: usize, step: 
         result.residual_sd,
         result.disturbance_torque,
         result.disturbance_bandwidth,
+        result.random_torque_floor,
+        result.random_torque_floor_bandwidth,
         result.patient.equivalents().len(),
         result.fit_percent,
         result.validation_fit_percent,
@@ -281,12 +285,14 @@ pub fn table(result: &Identification, trial: usize) -> String {
         );
     }
     out.push_str(&format!(
-        "patient's own torque: {:.4} + {:.4} cos + {:.4} sin over the trial (N.m); random torque {:.2e} N.m at {:.2} Hz; ",
+        "patient's own torque: {:.4} + {:.4} cos + {:.4} sin over the trial (N.m); random torque {:.2e} N.m at {:.2} Hz (assumed at least {:.2e} N.m at {:.2} Hz); ",
         result.effort.first().map_or(0.0, |e| e.value),
         result.effort.get(1).map_or(0.0, |e| e.value),
         result.effort.get(2).map_or(0.0, |e| e.value),
         result.disturbance_torque,
         result.disturbance_bandwidth,
+        result.random_torque_floor,
+        result.random_torque_floor_bandwidth,
     ));
     out.push_str(&format!(
         "measurement noise sd {:.3e} m; fit {:.2} % (whole trial), {:.2} % on its last 30 % predicted by the fit of its first 70 %; \
@@ -353,6 +359,41 @@ pub fn predict(
     })
 }
 
+/// The random torque the fit assumes at least (`--random-torque`, N.m, and
+/// `--random-torque-bandwidth`, Hz): see `Settings::random_torque_floor`.
+#[derive(Clone, Copy, Debug)]
+pub struct RandomTorqueFloor {
+    pub torque: f64,
+    pub bandwidth: f64,
+}
+
+impl Default for RandomTorqueFloor {
+    fn default() -> Self {
+        RandomTorqueFloor {
+            torque: identification::DEFAULT_RANDOM_TORQUE_FLOOR,
+            bandwidth: identification::DEFAULT_RANDOM_TORQUE_FLOOR_BANDWIDTH,
+        }
+    }
+}
+
+impl RandomTorqueFloor {
+    fn check(&self) -> Result<(), Error> {
+        if !(self.torque.is_finite() && (0.0..=10.0).contains(&self.torque)) {
+            return Err(Error::Input(format!(
+                "--random-torque {}: give the random torque assumed at least, 0 to 10 N.m",
+                self.torque
+            )));
+        }
+        if !(self.bandwidth.is_finite() && self.bandwidth > 0.0 && self.bandwidth <= 100.0) {
+            return Err(Error::Input(format!(
+                "--random-torque-bandwidth {}: give its corner frequency, above 0 and at most 100 Hz",
+                self.bandwidth
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// Identify from `path` and write patient.toml and patient.json into `out`; with
 /// `predict_trial`, also how well the model predicts that trial (against `truth`).
 pub fn run(
@@ -361,10 +402,17 @@ pub fn run(
     trial: Option<usize>,
     predict_trial: Option<usize>,
     truth: Option<&str>,
+    random_torque: RandomTorqueFloor,
     out: &Path,
 ) -> Result<(Identification, usize, String), Error> {
+    random_torque.check()?;
     let (data, trial) = read_trial(path, columns, trial)?;
-    let result = identification::identify(&data, nominal(), &Settings::default()).map_err(|e| {
+    let settings = Settings {
+        random_torque_floor: random_torque.torque,
+        random_torque_floor_bandwidth: random_torque.bandwidth,
+        ..Settings::default()
+    };
+    let result = identification::identify(&data, nominal(), &settings).map_err(|e| {
         Error::Input(format!(
             "{}, trial {trial}: cannot identify the patient: {e}",
             path.display()

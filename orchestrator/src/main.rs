@@ -272,6 +272,14 @@ enum Command {
         /// for a virtual patient plant.truePosition)
         #[arg(long)]
         truth: Option<String>,
+        /// The random torque the fit assumes at least (N.m, standard deviation): one trial
+        /// cannot tell a smaller one's drift from the parameters, so the intervals are
+        /// honest only for patients with at least this much (0: the likelihood chooses)
+        #[arg(long = "random-torque", default_value_t = fes_plant::identification::DEFAULT_RANDOM_TORQUE_FLOOR)]
+        random_torque: f64,
+        /// Its corner frequency (Hz): the floor is on the power below it
+        #[arg(long = "random-torque-bandwidth", default_value_t = fes_plant::identification::DEFAULT_RANDOM_TORQUE_FLOOR_BANDWIDTH)]
+        random_torque_bandwidth: f64,
         /// Write patient.toml and patient.json here
         #[arg(long, default_value = "results/patient")]
         out: PathBuf,
@@ -820,6 +828,8 @@ fn run(cli: Cli) -> Result<(), Error> {
             trial_column,
             predict_trial,
             truth,
+            random_torque,
+            random_torque_bandwidth,
             out,
         } => {
             let columns = orchestrator::identify::Columns {
@@ -833,6 +843,10 @@ fn run(cli: Cli) -> Result<(), Error> {
                 trial,
                 predict_trial,
                 truth.as_deref(),
+                orchestrator::identify::RandomTorqueFloor {
+                    torque: random_torque,
+                    bandwidth: random_torque_bandwidth,
+                },
                 &out,
             )?;
             if !cli.verbosity.quiet {

@@ -137,6 +137,34 @@ fn identify_refuses_data_that_cannot_identify_naming_why() {
     ]);
     assert_eq!(o.code, 2);
     assert!(o.stderr.contains("no trial 5"), "{}", o.stderr);
+    // a random torque floor that is no torque, or a corner frequency of none
+    for (flag, value, expected) in [
+        (
+            "--random-torque",
+            "-0.1",
+            "--random-torque -0.1: give the random torque assumed at least, 0 to 10 N.m",
+        ),
+        (
+            "--random-torque-bandwidth",
+            "0",
+            "--random-torque-bandwidth 0: give its corner frequency, above 0 and at most 100 Hz",
+        ),
+    ] {
+        let given = format!("{flag}={value}");
+        let o = fes_ilc(&[
+            "-q",
+            "identify",
+            s(&signals),
+            "--trial",
+            "1",
+            &given,
+            "--out",
+            s(&out),
+        ]);
+        assert_eq!(o.code, 2, "{}", o.stderr);
+        assert!(o.stderr.contains(expected), "{}", o.stderr);
+        assert!(!out.exists(), "nothing written for a refusal");
+    }
     // a constant stimulation, a short trial, a non-finite sample: written by hand
     let write = |name: &str, rows: &dyn Fn(usize) -> String, count: usize| {
         let path = dir.path().join(name);
