@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FesController" guid="{d3ab2881-b325-130e-02e1-3bb2d7d8ba5b}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FesController" guid="{265e420f-70d3-1182-ec58-46ed4b02a87f}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FesController" canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -161,242 +161,250 @@
       <Real/>
     </ScalarVariable>
     <!-- index 31 -->
-    <ScalarVariable name="resting" valueReference="25" causality="output" variability="discrete" initial="calculated" description="True during the rest after a trial's reset step (restDuration): no stimulation, the muscle recovers; not part of the trial's metrics">
+    <ScalarVariable name="velocityStopped" valueReference="26" causality="output" variability="discrete" initial="calculated" description="True from the point whose measured |velocity| exceeded velocityStopLimit on: the stimulation is 0 for the rest of the run (logged with the time); false while velocityStopLimit is 0">
       <Boolean/>
     </ScalarVariable>
     <!-- index 32 -->
+    <ScalarVariable name="resting" valueReference="25" causality="output" variability="discrete" initial="calculated" description="True during the rest after a trial's reset step (restDuration): no stimulation, the muscle recovers; not part of the trial's metrics">
+      <Boolean/>
+    </ScalarVariable>
+    <!-- index 33 -->
     <ScalarVariable name="mode" valueReference="100" causality="parameter" variability="fixed" initial="exact" description="0: PD only; 1: PD + P-ILC; 2: PD + P-ILC + learning velocity constraint">
       <Integer min="0" max="2" start="2"/>
     </ScalarVariable>
-    <!-- index 33 -->
+    <!-- index 34 -->
     <ScalarVariable name="Kp" valueReference="101" causality="parameter" variability="fixed" initial="exact" description="Proportional gain of the lead compensator (eq 6); 10 from eq 9">
       <Real min="0.0" start="10.0"/>
     </ScalarVariable>
-    <!-- index 34 -->
+    <!-- index 35 -->
     <ScalarVariable name="Kd" valueReference="102" causality="parameter" variability="fixed" initial="exact" description="Derivative gain; tau = Kd/Kp (eq 7); 2 from eq 9">
       <Real min="0.0" start="2.0"/>
     </ScalarVariable>
-    <!-- index 35 -->
+    <!-- index 36 -->
     <ScalarVariable name="varpi" valueReference="103" causality="parameter" variability="fixed" initial="exact" description="Lead ratio 0 &lt; varpi &lt; 1 (eq 7); 0.05 from eq 9">
       <Real min="0.0" max="1.0" start="0.05"/>
     </ScalarVariable>
-    <!-- index 36 -->
+    <!-- index 37 -->
     <ScalarVariable name="leadDiscretisation" valueReference="104" causality="parameter" variability="fixed" initial="exact" description="0: bilinear (Tustin) at the communication step; 1: exact zero-order hold">
       <Integer min="0" max="1" start="0"/>
     </ScalarVariable>
-    <!-- index 37 -->
+    <!-- index 38 -->
     <ScalarVariable name="L" valueReference="105" causality="parameter" variability="fixed" initial="exact" description="P-ILC proportional learning gain (eq 10)">
       <Real min="0.0" max="2.0" start="0.1"/>
     </ScalarVariable>
-    <!-- index 38 -->
+    <!-- index 39 -->
     <ScalarVariable name="qFilter" valueReference="106" causality="parameter" variability="fixed" initial="exact" description="Q of eq 10: 0 none (Q = 1); 1 causal first-order low-pass (eq 13); 2 zero-phase (forward-backward)">
       <Integer min="0" max="2" start="0"/>
     </ScalarVariable>
-    <!-- index 39 -->
+    <!-- index 40 -->
     <ScalarVariable name="qCutoff" valueReference="107" causality="parameter" variability="fixed" initial="exact" description="Cutoff of the Q filter (eq 12: 0.40 Hz)">
       <Real unit="Hz" min="0.0" start="0.4"/>
     </ScalarVariable>
-    <!-- index 40 -->
+    <!-- index 41 -->
     <ScalarVariable name="phaseLead" valueReference="108" causality="parameter" variability="fixed" initial="exact" description="m: learn from e_k(t + m h) (phase-lead ILC, the paper's ref 14); default 0">
       <Integer min="0" start="0"/>
     </ScalarVariable>
-    <!-- index 41 -->
+    <!-- index 42 -->
     <ScalarVariable name="constraintUpdate" valueReference="109" causality="parameter" variability="fixed" initial="exact" description="Update of V: 0 peak (scalar, tightens when violated); 1 paper (eqs 15, 17, 18 as printed)">
       <Integer min="0" max="1" start="0"/>
     </ScalarVariable>
-    <!-- index 42 -->
+    <!-- index 43 -->
     <ScalarVariable name="psi" valueReference="110" causality="parameter" variability="fixed" initial="exact" description="Slow derivative learning gain psi of eq 15 (the paper gives none)">
       <Real min="0.0" start="10.0"/>
     </ScalarVariable>
-    <!-- index 43 -->
+    <!-- index 44 -->
     <ScalarVariable name="velocityLimit" valueReference="111" causality="parameter" variability="fixed" initial="exact" description="r_max; 0 identifies it as the peak |velocity| of trial 0 under PD alone">
       <Real unit="m/s" min="0.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 44 -->
+    <!-- index 45 -->
     <ScalarVariable name="initialConstraintGiven" valueReference="112" causality="parameter" variability="fixed" initial="exact" description="V_0; 0 identifies it as the peak |PD output| of trial 0">
       <Real min="0.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 45 -->
+    <!-- index 46 -->
     <ScalarVariable name="maxStimulation" valueReference="113" causality="parameter" variability="fixed" initial="exact" description="Hard limit on |stimulation|: what the stimulator may ever deliver">
       <Real min="0.0" start="5.0"/>
     </ScalarVariable>
-    <!-- index 46 -->
+    <!-- index 47 -->
     <ScalarVariable name="trialDuration" valueReference="114" causality="parameter" variability="fixed" initial="exact" description="Duration of the task in each trial (a trial lasts trialDuration + communicationStep)">
       <Real unit="s" min="0.0" start="10.0"/>
     </ScalarVariable>
-    <!-- index 47 -->
+    <!-- index 48 -->
     <ScalarVariable name="communicationStep" valueReference="115" causality="parameter" variability="fixed" initial="exact" description="The fixed communication step h the controller runs at; must divide trialDuration">
       <Real unit="s" min="0.0" start="0.05"/>
     </ScalarVariable>
-    <!-- index 48 -->
+    <!-- index 49 -->
     <ScalarVariable name="startX" valueReference="116" causality="parameter" variability="fixed" initial="exact" description="Task-plane x of the line's start point (eqs 20-22)">
       <Real unit="m" min="-10.0" max="10.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 49 -->
+    <!-- index 50 -->
     <ScalarVariable name="startY" valueReference="117" causality="parameter" variability="fixed" initial="exact" description="Task-plane y of the line's start point">
       <Real unit="m" min="-10.0" max="10.0" start="0.1"/>
     </ScalarVariable>
-    <!-- index 50 -->
+    <!-- index 51 -->
     <ScalarVariable name="endX" valueReference="118" causality="parameter" variability="fixed" initial="exact" description="Task-plane x of the line's end point">
       <Real unit="m" min="-10.0" max="10.0" start="0.2"/>
     </ScalarVariable>
-    <!-- index 51 -->
+    <!-- index 52 -->
     <ScalarVariable name="endY" valueReference="119" causality="parameter" variability="fixed" initial="exact" description="Task-plane y of the line's end point">
       <Real unit="m" min="-10.0" max="10.0" start="0.3"/>
     </ScalarVariable>
-    <!-- index 52 -->
+    <!-- index 53 -->
     <ScalarVariable name="referenceProfile" valueReference="120" causality="parameter" variability="fixed" initial="exact" description="0: constant velocity (ramp); 1: minimum jerk">
       <Integer min="0" max="1" start="0"/>
     </ScalarVariable>
-    <!-- index 53 -->
+    <!-- index 54 -->
     <ScalarVariable name="feedthrough" valueReference="121" causality="parameter" variability="fixed" initial="exact" description="When stimulation is computed. 0 direct: from position at the same communication point (the paper's loop; needs a master that orders the exchange by the declared dependency). 1 predicted: at the end of fmi2DoStep, from the inputs of the step's start and a one-step position prediction by the plantModel.* parameters (ordering-independent; equal to 0 with the nominal model). 2 delayed: at the end of fmi2DoStep, the output for the inputs of the step's start (ordering-independent; a one-sample computation delay)">
       <Integer min="0" max="2" start="0"/>
     </ScalarVariable>
-    <!-- index 54 -->
+    <!-- index 55 -->
     <ScalarVariable name="learningLaw" valueReference="122" causality="parameter" variability="fixed" initial="exact" description="The learning law between trials (mode &gt;= 1). 0 P-ILC (eq 10, the paper's); 1 norm-optimal ILC: dU minimises errorWeight |e_next|^2 + changeWeight |dU|^2 + stimulationChangeWeight |G_s dU|^2 over the lifted (trial-long) model of the nominal loop (plantModel.*); 2 gradient ILC: dU = gradientStep G^T e; 3 the norm-optimal objective subject to |stimulation| &lt;= maxStimulation and |velocity| &lt;= velocityLimit (else trial 0's peak), predicted by the lifted model, a quadratic programme solved by a dual active-set method on a Hessian factored once. 1 to 3 need feedthrough 0 or 1">
       <Integer min="0" max="3" start="0"/>
     </ScalarVariable>
-    <!-- index 55 -->
+    <!-- index 56 -->
     <ScalarVariable name="errorWeight" valueReference="123" causality="parameter" variability="fixed" initial="exact" description="q: weight of the next trial's predicted tracking error (learningLaw 1 and 3)">
       <Real min="0.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index 56 -->
+    <!-- index 57 -->
     <ScalarVariable name="changeWeight" valueReference="124" causality="parameter" variability="fixed" initial="exact" description="r: weight of the change of the learned offset (learningLaw 1 and 3; 1/m2 relative to errorWeight)">
       <Real min="0.0" start="1e-5"/>
     </ScalarVariable>
-    <!-- index 57 -->
+    <!-- index 58 -->
     <ScalarVariable name="stimulationChangeWeight" valueReference="125" causality="parameter" variability="fixed" initial="exact" description="s: weight of the change of the stimulation it asks for (learningLaw 1 and 3)">
       <Real min="0.0" start="0.0001"/>
     </ScalarVariable>
-    <!-- index 58 -->
+    <!-- index 59 -->
     <ScalarVariable name="gradientStep" valueReference="126" causality="parameter" variability="fixed" initial="exact" description="beta: the gradient law's step (learningLaw 2); monotonic below 2 / sigma_max(G)^2 (fes-ilc convergence)">
       <Real min="0.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index 59 -->
+    <!-- index 60 -->
     <ScalarVariable name="linearisation" valueReference="127" causality="parameter" variability="fixed" initial="exact" description="The inverse-dynamics linearisation of eq 5.6 after SAT: stimulation = H_irc^-1((W_PD - F_mp) / F_ma) with the nominal model's Hill parameters (plantModel.a1 ... plantModel.passiveTorque) at the measured position and velocity, for a Hill plant (muscleModel = 1)">
       <Boolean start="false"/>
     </ScalarVariable>
-    <!-- index 60 -->
+    <!-- index 61 -->
     <ScalarVariable name="restDuration" valueReference="128" causality="parameter" variability="fixed" initial="exact" description="Rest after each trial's reset step (a whole number of communication steps): stimulation 0, resetPlant held, the muscle recovers; 0 (the default) is the paper's sequence">
       <Real unit="s" min="0.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 61 -->
+    <!-- index 62 -->
     <ScalarVariable name="updateDeadline" valueReference="129" causality="parameter" variability="fixed" initial="exact" description="The wall-clock time a constrained update (learningLaw 3) may take before it is left for the next trial, logged (s); 0 (the default): none, only the counted work budget of 2 million multiply-adds, so that results are the same on every machine. At the rig: 5 % of h">
       <Real unit="s" min="0.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 62 -->
+    <!-- index 63 -->
     <ScalarVariable name="identificationExcitation" valueReference="132" causality="parameter" variability="fixed" initial="exact" description="RMS of a multisine added to the torque demand in the first trial only (after SAT, before the +-maxStimulation limit), so that the trial identifies the patient (fes-ilc identify): 12 sines from excitationLowestFrequency to 16 rad/s, log-spaced, Schroeder phases, each of amplitude identificationExcitation / sqrt(6), faded in and out over the first and last second; 0 (the default): none, the paper's trial 1">
       <Real min="0.0" max="10.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 63 -->
+    <!-- index 64 -->
     <ScalarVariable name="excitationLowestFrequency" valueReference="133" causality="parameter" variability="fixed" initial="exact" description="The lowest frequency of the first trial's multisine (identificationExcitation); the highest is 16 rad/s">
       <Real unit="rad/s" min="0.0" max="16.0" start="0.5"/>
     </ScalarVariable>
-    <!-- index 64 -->
+    <!-- index 65 -->
     <ScalarVariable name="identifyPatient" valueReference="135" causality="parameter" variability="fixed" initial="exact" description="The controller identifies the patient's linear model (inertia, K_B2, wn, zeta) from trial 0 by itself, as fes-ilc identify does from its record: the fit runs on a thread of its own during trial 1 and is published at trial 1's end (identificationStatus and the identified* outputs, and the log); run trial 0 with identificationExcitation">
       <Boolean start="false"/>
     </ScalarVariable>
-    <!-- index 65 -->
+    <!-- index 66 -->
     <ScalarVariable name="excitationVelocityLimit" valueReference="134" causality="parameter" variability="fixed" initial="exact" description="The safe velocity of the first trial's excitation: the excitation is scaled by 1 - |velocity| / excitationVelocityLimit at each point (the measured velocity), and from the first point whose |velocity| exceeds the limit it stops for the rest of the trial (the PD goes on); 0.1 m/s, 3.5 times the paper's reference speed">
       <Real unit="m/s" min="0.0" start="0.1"/>
     </ScalarVariable>
-    <!-- index 66 -->
+    <!-- index 67 -->
+    <ScalarVariable name="velocityStopLimit" valueReference="136" causality="parameter" variability="fixed" initial="exact" description="A safety stop: from the first point whose measured |velocity| exceeds this (m/s), in any trial, the stimulation is 0 for the rest of the run (velocityStopped; logged), whatever the law or the excitation ask; a non-finite measured velocity trips it too. 0 (the default): no stop, the paper's controller. The arm then coasts to rest through its damping and the muscle's decay, so the true peak exceeds the limit by what the patient's muscle still delivers (measured in the README)">
+      <Real unit="m/s" min="0.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 68 -->
     <ScalarVariable name="plantModel.m_f" valueReference="200" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Mass of forearm (Table 1)">
       <Real unit="kg" min="0.0" max="50.0" start="0.84"/>
     </ScalarVariable>
-    <!-- index 67 -->
+    <!-- index 69 -->
     <ScalarVariable name="plantModel.l_f1" valueReference="201" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of forearm from the olecranon joint to the forearm centre of gravity (Table 1)">
       <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
-    <!-- index 68 -->
+    <!-- index 70 -->
     <ScalarVariable name="plantModel.l_f2" valueReference="202" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of forearm from the centre of gravity to the thumb web (Table 1)">
       <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
-    <!-- index 69 -->
+    <!-- index 71 -->
     <ScalarVariable name="plantModel.l_u1" valueReference="203" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of upper arm from the shoulder joint to its centre of gravity (Table 1; not used by eq 3)">
       <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
-    <!-- index 70 -->
+    <!-- index 72 -->
     <ScalarVariable name="plantModel.l_u2" valueReference="204" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of upper arm from its centre of gravity to the olecranon (Table 1; not used by eq 3)">
       <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
-    <!-- index 71 -->
+    <!-- index 73 -->
     <ScalarVariable name="plantModel.I_f" valueReference="205" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Inertia of forearm (Table 1)">
       <Real unit="kg.m2" min="0.0" max="10.0" start="0.12"/>
     </ScalarVariable>
-    <!-- index 72 -->
+    <!-- index 74 -->
     <ScalarVariable name="plantModel.I_e" valueReference="206" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Moment of forearm (Table 1)">
       <Real unit="kg.m2" min="0.0" max="10.0" start="0.15"/>
     </ScalarVariable>
-    <!-- index 73 -->
+    <!-- index 75 -->
     <ScalarVariable name="plantModel.gamma" valueReference="207" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Constrained forearm elevation angle (Table 1)">
       <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="1.0472"/>
     </ScalarVariable>
-    <!-- index 74 -->
+    <!-- index 76 -->
     <ScalarVariable name="plantModel.elbowAngle" valueReference="208" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Elbow angle at which eq 3's c_f is evaluated">
       <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="0.0"/>
     </ScalarVariable>
-    <!-- index 75 -->
+    <!-- index 77 -->
     <ScalarVariable name="plantModel.K_M2" valueReference="209" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Robot end-effector virtual mass gain; the default makes b_a3 + K_M2 = 0.5571 (eq 4)">
       <Real unit="kg.m2" min="-10.0" max="10.0" start="0.20248500552452275"/>
     </ScalarVariable>
-    <!-- index 76 -->
+    <!-- index 78 -->
     <ScalarVariable name="plantModel.K_B2" valueReference="210" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Robot end-effector virtual damping gain; the default 5.78 is eq 4's">
       <Real unit="N.m.s" min="0.0" max="1000.0" start="5.78"/>
     </ScalarVariable>
-    <!-- index 77 -->
+    <!-- index 79 -->
     <ScalarVariable name="plantModel.wn" valueReference="211" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Muscle natural frequency; the default sqrt(7.129) is eq 5.8's">
       <Real unit="rad/s" min="0.0" max="1000.0" start="2.6700187265260893"/>
     </ScalarVariable>
-    <!-- index 78 -->
+    <!-- index 80 -->
     <ScalarVariable name="plantModel.zeta" valueReference="212" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Muscle damping ratio; the default 1 gives eq 5.8's 5.34 = 2 zeta wn">
       <Real min="0.0" max="100.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index 79 -->
+    <!-- index 81 -->
     <ScalarVariable name="plantModel.a1" valueReference="230" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Recruitment curve asymptote a1 of eq 5.2, the largest isometric torque (illustrative: the paper gives no value; 2 N.m)">
       <Real unit="N.m" min="0.0" max="1000.0" start="2.0"/>
     </ScalarVariable>
-    <!-- index 80 -->
+    <!-- index 82 -->
     <ScalarVariable name="plantModel.a2" valueReference="231" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Recruitment curve rate a2 of eq 5.2 per unit normalised pulse width (illustrative: chosen so that a1 a2 / (1 + a3) F_ma(0) = 1, eq 5.8's static gain at rest)">
       <Real min="0.0" max="700.0" start="2.5008192517672923"/>
     </ScalarVariable>
-    <!-- index 81 -->
+    <!-- index 83 -->
     <ScalarVariable name="plantModel.a3" valueReference="232" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Recruitment curve shape a3 of eq 5.2 (&gt; -1; &gt; 1 is a sigmoid with its inflection at ln(a3) / a2; illustrative: 4)">
       <Real min="-1.0" max="1000000.0" start="4.0"/>
     </ScalarVariable>
-    <!-- index 82 -->
+    <!-- index 84 -->
     <ScalarVariable name="plantModel.forceVelocityGain" valueReference="233" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Eq 5.4's 0.54 (F_ma = gain atan(slope v + shift) + offset; the paper, from its ref 24)">
       <Real min="-100.0" max="100.0" start="0.54"/>
     </ScalarVariable>
-    <!-- index 83 -->
+    <!-- index 85 -->
     <ScalarVariable name="plantModel.forceVelocitySlope" valueReference="234" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Eq 5.4's 5.69">
       <Real min="-1000.0" max="1000.0" start="5.69"/>
     </ScalarVariable>
-    <!-- index 84 -->
+    <!-- index 86 -->
     <ScalarVariable name="plantModel.forceVelocityShift" valueReference="235" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Eq 5.4's 0.51">
       <Real min="-100.0" max="100.0" start="0.51"/>
     </ScalarVariable>
-    <!-- index 85 -->
+    <!-- index 87 -->
     <ScalarVariable name="plantModel.forceVelocityOffset" valueReference="236" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Eq 5.4's 0.745">
       <Real min="-100.0" max="100.0" start="0.745"/>
     </ScalarVariable>
-    <!-- index 86 -->
+    <!-- index 88 -->
     <ScalarVariable name="plantModel.maxVelocity" valueReference="237" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Arm velocity along the task line at which the muscle shortens at its maximum velocity; eq 5.4's v = -velocity / maxVelocity (illustrative: 1 m/s)">
       <Real unit="m/s" min="0.0" max="1000.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index 87 -->
+    <!-- index 89 -->
     <ScalarVariable name="plantModel.epsilon" valueReference="238" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Shape factor epsilon of the force-length relation, eq 5.5 (sqrt(0.45): Thelen 2003's exp(-(l - 1)^2 / 0.45))">
       <Real min="0.0" max="100.0" start="0.6708203932499369"/>
     </ScalarVariable>
-    <!-- index 88 -->
+    <!-- index 90 -->
     <ScalarVariable name="plantModel.restLength" valueReference="239" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Muscle length at the start of the task line; eq 5.5's l = (restLength - position) / maxLength (illustrative: 0.44 m)">
       <Real unit="m" min="-100.0" max="100.0" start="0.44"/>
     </ScalarVariable>
-    <!-- index 89 -->
+    <!-- index 91 -->
     <ScalarVariable name="plantModel.maxLength" valueReference="240" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Muscle length at which eq 5.5 peaks, which normalises the length (illustrative: 0.3 m)">
       <Real unit="m" min="0.0" max="100.0" start="0.3"/>
     </ScalarVariable>
-    <!-- index 90 -->
+    <!-- index 92 -->
     <ScalarVariable name="plantModel.passiveTorque" valueReference="241" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): The torque F_mp = 1 stands for in eq 5 (the paper adds F_mp unscaled; 0: no passive torque, a relaxed muscle holds the arm still)">
       <Real unit="N.m" min="-1000.0" max="1000.0" start="0.0"/>
     </ScalarVariable>
@@ -432,6 +440,7 @@
       <Unknown index="29" dependencies="" dependenciesKind=""/>
       <Unknown index="30" dependencies="" dependenciesKind=""/>
       <Unknown index="31" dependencies="" dependenciesKind=""/>
+      <Unknown index="32" dependencies="" dependenciesKind=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="3"/>
@@ -463,6 +472,7 @@
       <Unknown index="29"/>
       <Unknown index="30"/>
       <Unknown index="31"/>
+      <Unknown index="32"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -399,14 +399,23 @@ pub enum StepError {
     Error(String),
 }
 
-/// Messages a model wants logged under the `logEvents` category.
+/// Messages a model wants logged: events under the `logEvents` category (when that
+/// logging is on), warnings under `logStatusWarning` always.
 #[derive(Default)]
 pub struct Events {
     pub enabled: bool,
     pub messages: Vec<String>,
+    pub warnings: Vec<String>,
 }
 
 impl Events {
+    /// Log a warning (status Warning, category `logStatusWarning`) whether or not event
+    /// logging is on: something the user must hear of, such as a safety stop. The step
+    /// itself still returns OK.
+    pub fn warn(&mut self, message: String) {
+        self.warnings.push(message);
+    }
+
     /// Log a message; the closure is only called when event logging is on, so the hot
     /// path pays no formatting cost.
     pub fn log(&mut self, message: impl FnOnce() -> String) {

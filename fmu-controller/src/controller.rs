@@ -56,6 +56,12 @@ pub struct Runtime {
     /// the first trial's excitation was stopped: the measured |velocity| exceeded
     /// excitationVelocityLimit (for the rest of the trial)
     pub excitation_stopped: bool,
+    /// the stimulation was stopped for the rest of the run: the measured |velocity|
+    /// exceeded velocityStopLimit (at `velocity_stop_time`)
+    #[serde(default)]
+    pub velocity_stopped: bool,
+    #[serde(default)]
+    pub velocity_stop_time: f64,
     /// the constraint learner, once its limits are known (set through
     /// [`Runtime::set_constraint`] only)
     pub constraint: Option<VelocityConstraint>,
@@ -203,6 +209,7 @@ impl Runtime {
         non_negative("initialConstraint", p.initial_constraint)?;
         non_negative("identificationExcitation", p.identification_excitation)?;
         positive("excitationVelocityLimit", p.excitation_velocity_limit)?;
+        non_negative("velocityStopLimit", p.velocity_stop_limit)?;
         if !(p.excitation_lowest_frequency > 0.0
             && p.excitation_lowest_frequency < crate::excitation::HIGHEST)
         {
@@ -425,6 +432,8 @@ impl Runtime {
             speeds: vec![0.0; samples],
             pd_outputs: vec![0.0; samples],
             excitation_stopped: false,
+            velocity_stopped: false,
+            velocity_stop_time: 0.0,
             constraint: None,
             identified_velocity_limit: 0.0,
             identified_initial_constraint: 0.0,
@@ -583,13 +592,16 @@ impl FesController {
             } else {
                 saturated
             };
-        // The hard limit of the stimulator, whatever the learners did; never NaN.
-        let torque_demand = if self.halted || !saturated.is_finite() {
+        // The hard limit of the stimulator, whatever the learners did; never NaN. None at
+        // all once the velocity stop has tripped, from the very point whose measured
+        // |velocity| exceeds velocityStopLimit.
+        let stopped = self.velocity_stopped();
+        let torque_demand = if self.halted || stopped || !saturated.is_finite() {
             0.0
         } else {
             saturated.clamp(-max, max)
         };
-        let stimulation = if self.parameters.linearisation && !self.halted {
+        let stimulation = if self.parameters.linearisation && !self.halted && !stopped {
             // eq 5.6 after SAT (Fig 2 then Fig 3): the pulse width, within [0, 1] and
             // the hard limit, that the nominal Hill muscle turns into torque_demand
             let (position, velocity) = match r.feedthrough {
@@ -658,6 +670,15 @@ impl FesController {
 
     pub fn identified_initial_constraint(&self) -> f64 {
         self.runtime.identified_initial_constraint
+    }
+
+    /// velocityStopped: the velocity stop tripped earlier in the run, or trips on the
+    /// measured velocity now (the stimulation is then 0 from this point on).
+    pub fn velocity_stopped(&self) -> bool {
+        let limit = self.parameters.velocity_stop_limit;
+        self.runtime.velocity_stopped
+            || (limit > 0.0 && self.measured_velocity().abs() > limit)
+            || (limit > 0.0 && !self.measured_velocity().is_finite())
     }
 
     /// The first point of a trial: the plant is at rest at the line's start.
@@ -890,6 +911,16 @@ impl Model for FesController {
         }
         if velocity.abs() > self.parameters.excitation_velocity_limit {
             r.excitation_stopped = true;
+        }
+        let limit = self.parameters.velocity_stop_limit;
+        if limit > 0.0 && !r.velocity_stopped && velocity.abs() > limit {
+            r.velocity_stopped = true;
+            r.velocity_stop_time = time;
+            let trial = r.trial_index;
+            events.warn(format!(
+                "trial {trial}, t = {time} s: the measured |velocity| {} m/s exceeded velocityStopLimit {limit} m/s; the stimulation is stopped for the rest of the run (velocityStopped)",
+                velocity.abs()
+            ));
         }
         // the lifted model and the predictor are the linear loop: the W_PD it asks for
         r.stimulations[j] = out.torque_demand;

@@ -74,6 +74,10 @@ pub struct Parameters {
     /// the measured |velocity| (m/s) above which the excitation stops for the rest of
     /// the first trial
     pub excitation_velocity_limit: f64,
+    /// the measured |velocity| (m/s) above which the stimulation stops for the rest of
+    /// the run, in any trial (0: never; the default, the paper's controller)
+    #[serde(default)]
+    pub velocity_stop_limit: f64,
     /// FMI 3.0 `samplesPerTrial`, where the importer set it (it must then equal
     /// trialDuration / communicationStep + 1); None: derived from those two
     #[serde(default)]
@@ -158,6 +162,7 @@ impl Default for Parameters {
             identify_patient: false,
             excitation_lowest_frequency: 0.5,
             excitation_velocity_limit: 0.1,
+            velocity_stop_limit: 0.0,
             samples_per_trial: None,
             initial_learned_offset: Vec::new(),
             initial_constraint_profile: Vec::new(),

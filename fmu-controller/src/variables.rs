@@ -102,6 +102,9 @@ macro_rules! variable_table {
                 Access::Real { get: |m| m.runtime.patient_identification.value(3, crate::patient_identification::Bound::Low), set: None, field: None }),
             V::output("identifiedZetaHigh", 52, DISCRETE, "The high end of the 95 % interval of identifiedZeta",
                 Access::Real { get: |m| m.runtime.patient_identification.value(3, crate::patient_identification::Bound::High), set: None, field: None }),
+            V::output("velocityStopped", 26, DISCRETE,
+                "True from the point whose measured |velocity| exceeded velocityStopLimit on: the stimulation is 0 for the rest of the run (logged with the time); false while velocityStopLimit is 0",
+                Access::Boolean { get: |m| m.velocity_stopped(), set: None }),
             V::output("resting", 25, DISCRETE,
                 "True during the rest after a trial's reset step (restDuration): no stimulation, the muscle recovers; not part of the trial's metrics",
                 Access::Boolean { get: |m| m.runtime.is_resting(), set: None }),
@@ -198,6 +201,9 @@ macro_rules! variable_table {
             V::parameter("excitationVelocityLimit", 134,
                 "The safe velocity of the first trial's excitation: the excitation is scaled by 1 - |velocity| / excitationVelocityLimit at each point (the measured velocity), and from the first point whose |velocity| exceeds the limit it stops for the rest of the trial (the PD goes on); 0.1 m/s, 3.5 times the paper's reference speed",
                 real_field!(C, parameters.excitation_velocity_limit)).unit("m/s").range(Some(0.0), None),
+            V::parameter("velocityStopLimit", 136,
+                "A safety stop: from the first point whose measured |velocity| exceeds this (m/s), in any trial, the stimulation is 0 for the rest of the run (velocityStopped; logged), whatever the law or the excitation ask; a non-finite measured velocity trips it too. 0 (the default): no stop, the paper's controller. The arm then coasts to rest through its damping and the muscle's decay, so the true peak exceeds the limit by what the patient's muscle still delivers (measured in the README)",
+                real_field!(C, parameters.velocity_stop_limit)).unit("m/s").range(Some(0.0), None),
         ], [])
     }};
 }

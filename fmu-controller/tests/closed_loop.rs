@@ -420,6 +420,72 @@ fn the_first_trials_excitation_acts_in_it_alone_within_the_limits() {
     assert!((0..first_over).any(|k| capped[k].0 != capped[k].1));
 }
 
+/// Two trials of PD with the first trial's excitation on a patient whose PD loop is
+/// unstable (patient 63 of `fes-ilc identification-study`'s population: a heavy arm,
+/// little damping, a slow and lightly damped muscle), the velocity stop at `stop`:
+/// (stimulation, measured velocity, true velocity, velocityStopped) at every point.
+fn unstable_patient(stop: f64) -> Vec<(f64, f64, f64, bool)> {
+    let b_a3 = fes_plant::arm_robot::ArmRobotParameters::default().b_a3();
+    let (controller, plant) = closed_loop::initialised_pair(
+        |c| {
+            c.parameters.mode = 0;
+            c.parameters.identification_excitation = 1.0;
+            c.parameters.excitation_lowest_frequency = 4.0;
+            c.parameters.velocity_stop_limit = stop;
+        },
+        |p| {
+            p.arm_robot.virtual_mass = 0.72 - b_a3;
+            p.arm_robot.virtual_damping = 3.19;
+            p.muscle.natural_frequency = 1.99;
+            p.muscle.damping_ratio = 0.526;
+            p.patient.position_noise = 0.0005;
+            p.patient.velocity_noise = 0.005;
+            p.patient.noise_seed = 64;
+            p.patient.disturbance_torque = 0.005;
+            p.patient.disturbance_bandwidth = 1.0;
+        },
+    )
+    .unwrap();
+    let mut out = Vec::new();
+    closed_loop::run(controller, plant, Ordering::GaussSeidel, 2, |p, c| {
+        out.push((
+            p.stimulation,
+            p.velocity,
+            p.true_velocity,
+            c.velocity_stopped(),
+        ));
+    })
+    .unwrap();
+    out
+}
+
+#[test]
+fn the_velocity_stop_ends_the_stimulation_from_the_point_over_the_limit() {
+    // without a stop the loop's oscillation grows to several times the stop's level
+    let free = unstable_patient(0.0);
+    let free_peak = free.iter().fold(0.0f64, |m, p| m.max(p.2.abs()));
+    assert!(free_peak > 0.4, "{free_peak}");
+    assert!(free.iter().all(|p| !p.3));
+    let stop = 0.15;
+    let stopped = unstable_patient(stop);
+    let first_over = stopped
+        .iter()
+        .position(|p| p.1.abs() > stop)
+        .expect("the measured velocity passes the stop");
+    // identical up to that point, no stimulation from it on, the flag set from it on
+    assert_eq!(&stopped[..first_over], &free[..first_over]);
+    for (k, p) in stopped.iter().enumerate().skip(first_over) {
+        assert_eq!(p.0, 0.0, "point {k}");
+        assert!(p.3, "point {k}");
+    }
+    // the arm coasts to rest on its damping and the muscle's decay: the true peak stays
+    // within a third above the stop (0.184 m/s measured), against 0.7 m/s without it
+    let peak = stopped.iter().fold(0.0f64, |m, p| m.max(p.2.abs()));
+    assert!(peak < stop * 4.0 / 3.0, "{peak}");
+    let last = stopped.last().unwrap().2.abs();
+    assert!(last < 0.01, "at rest at the end: {last}");
+}
+
 #[test]
 fn the_controller_identifies_the_patient_as_identify_does_and_a_restored_state_too() {
     use fes_controller::patient_identification::PatientIdentification;

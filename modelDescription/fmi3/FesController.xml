@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="FesController" instantiationToken="{6779abd3-b706-f1b4-fdd6-829288b2196b}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="FesController" instantiationToken="{86f6d2f3-41c0-36b6-3aa7-e485a0c49af3}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="FesController" canHandleVariableCommunicationStepSize="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" hasEventMode="false" maxOutputDerivativeOrder="0" canReturnEarlyAfterIntermediateUpdate="false" providesIntermediateUpdate="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -75,6 +75,7 @@
     <Float64 name="identifiedZeta" valueReference="44" causality="output" variability="discrete" initial="calculated" description="The patient's zeta, identified from trial 0 by the controller (identifyPatient; 0 until identificationStatus is 1)"/>
     <Float64 name="identifiedZetaLow" valueReference="48" causality="output" variability="discrete" initial="calculated" description="The low end of the 95 % interval of identifiedZeta"/>
     <Float64 name="identifiedZetaHigh" valueReference="52" causality="output" variability="discrete" initial="calculated" description="The high end of the 95 % interval of identifiedZeta"/>
+    <Boolean name="velocityStopped" valueReference="26" causality="output" variability="discrete" initial="calculated" description="True from the point whose measured |velocity| exceeded velocityStopLimit on: the stimulation is 0 for the rest of the run (logged with the time); false while velocityStopLimit is 0"/>
     <Boolean name="resting" valueReference="25" causality="output" variability="discrete" initial="calculated" description="True during the rest after a trial's reset step (restDuration): no stimulation, the muscle recovers; not part of the trial's metrics"/>
     <UInt64 name="samplesPerTrial" valueReference="30" causality="structuralParameter" variability="fixed" initial="exact" description="FMI 3.0: the samples of a trial, S + 1 = trialDuration / communicationStep + 1 (201 by default): the size of the arrays below; it must agree with trialDuration and communicationStep (checked at fmi3ExitInitializationMode)" min="2" max="1000001" start="201"/>
     <Float64 name="trialLearnedOffset" valueReference="31" causality="output" variability="discrete" initial="calculated" description="FMI 3.0: U over the samples of the trial in progress; after a trial's reset step, the U learned for the next trial. Read it after the last trial of a session and give it to the next session's initialLearnedOffset to carry the learning on" unit="m">
@@ -123,6 +124,7 @@
     <Float64 name="excitationLowestFrequency" valueReference="133" causality="parameter" variability="fixed" initial="exact" description="The lowest frequency of the first trial's multisine (identificationExcitation); the highest is 16 rad/s" unit="rad/s" min="0.0" max="16.0" start="0.5"/>
     <Boolean name="identifyPatient" valueReference="135" causality="parameter" variability="fixed" initial="exact" description="The controller identifies the patient's linear model (inertia, K_B2, wn, zeta) from trial 0 by itself, as fes-ilc identify does from its record: the fit runs on a thread of its own during trial 1 and is published at trial 1's end (identificationStatus and the identified* outputs, and the log); run trial 0 with identificationExcitation" start="false"/>
     <Float64 name="excitationVelocityLimit" valueReference="134" causality="parameter" variability="fixed" initial="exact" description="The safe velocity of the first trial's excitation: the excitation is scaled by 1 - |velocity| / excitationVelocityLimit at each point (the measured velocity), and from the first point whose |velocity| exceeds the limit it stops for the rest of the trial (the PD goes on); 0.1 m/s, 3.5 times the paper's reference speed" unit="m/s" min="0.0" start="0.1"/>
+    <Float64 name="velocityStopLimit" valueReference="136" causality="parameter" variability="fixed" initial="exact" description="A safety stop: from the first point whose measured |velocity| exceeds this (m/s), in any trial, the stimulation is 0 for the rest of the run (velocityStopped; logged), whatever the law or the excitation ask; a non-finite measured velocity trips it too. 0 (the default): no stop, the paper's controller. The arm then coasts to rest through its damping and the muscle's decay, so the true peak exceeds the limit by what the patient's muscle still delivers (measured in the README)" unit="m/s" min="0.0" start="0.0"/>
     <Float64 name="plantModel.m_f" valueReference="200" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Mass of forearm (Table 1)" unit="kg" min="0.0" max="50.0" start="0.84"/>
     <Float64 name="plantModel.l_f1" valueReference="201" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of forearm from the olecranon joint to the forearm centre of gravity (Table 1)" unit="m" min="0.0" max="2.0" start="0.203"/>
     <Float64 name="plantModel.l_f2" valueReference="202" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of forearm from the centre of gravity to the thumb web (Table 1)" unit="m" min="0.0" max="2.0" start="0.203"/>
@@ -178,6 +180,7 @@
     <Output valueReference="44" dependencies="" dependenciesKind=""/>
     <Output valueReference="48" dependencies="" dependenciesKind=""/>
     <Output valueReference="52" dependencies="" dependenciesKind=""/>
+    <Output valueReference="26" dependencies="" dependenciesKind=""/>
     <Output valueReference="25" dependencies="" dependenciesKind=""/>
     <Output valueReference="31" dependencies="" dependenciesKind=""/>
     <Output valueReference="32" dependencies="" dependenciesKind=""/>
@@ -209,6 +212,7 @@
     <InitialUnknown valueReference="44"/>
     <InitialUnknown valueReference="48"/>
     <InitialUnknown valueReference="52"/>
+    <InitialUnknown valueReference="26"/>
     <InitialUnknown valueReference="25"/>
     <InitialUnknown valueReference="31"/>
     <InitialUnknown valueReference="32"/>

@@ -26,27 +26,39 @@ pub struct Design {
     pub lowest_frequency: f64,
     /// excitationVelocityLimit (m/s)
     pub velocity_limit: f64,
+    /// velocityStopLimit (m/s; 0: no stop)
+    pub velocity_stop_limit: f64,
 }
 
 /// The designs compared.
-pub const DESIGNS: [Design; 3] = [
+pub const DESIGNS: [Design; 4] = [
     Design {
         name: "PD alone (the paper's trial 1)",
         excitation: 0.0,
         lowest_frequency: 4.0,
         velocity_limit: 0.1,
+        velocity_stop_limit: 0.0,
     },
     Design {
         name: "PD + multisine, RMS 1.0, 4-16 rad/s",
         excitation: 1.0,
         lowest_frequency: 4.0,
         velocity_limit: 0.1,
+        velocity_stop_limit: 0.0,
     },
     Design {
         name: "PD + multisine, RMS 2.0, 4-16 rad/s",
         excitation: 2.0,
         lowest_frequency: 4.0,
         velocity_limit: 0.1,
+        velocity_stop_limit: 0.0,
+    },
+    Design {
+        name: "PD + multisine, RMS 1.0, 4-16 rad/s, velocityStopLimit 0.15 m/s",
+        excitation: 1.0,
+        lowest_frequency: 4.0,
+        velocity_limit: 0.1,
+        velocity_stop_limit: 0.15,
     },
 ];
 
@@ -113,6 +125,8 @@ pub struct Outcome {
     /// the same prediction by the true model: what the random torque alone leaves
     pub floor_rmse: f64,
     pub peak_velocity: f64,
+    /// the velocity stop (velocityStopLimit) tripped in the first trial
+    pub stopped: bool,
     pub seconds: f64,
 }
 
@@ -126,6 +140,7 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
             c.parameters.identification_excitation = design.excitation;
             c.parameters.excitation_lowest_frequency = design.lowest_frequency;
             c.parameters.excitation_velocity_limit = design.velocity_limit;
+            c.parameters.velocity_stop_limit = design.velocity_stop_limit;
             if patient.hill.is_some() {
                 c.parameters.linearisation = true;
             }
@@ -156,7 +171,8 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
     let mut trials = vec![(Vec::new(), Vec::new(), Vec::new()); 2];
     let mut peak: f64 = 0.0;
     let mut n = 0usize;
-    closed_loop::run(controller, plant, Ordering::GaussSeidel, 2, |point, _| {
+    let mut stopped = false;
+    closed_loop::run(controller, plant, Ordering::GaussSeidel, 2, |point, c| {
         let trial = n / period;
         n += 1;
         let Some(t) = trials.get_mut(trial) else {
@@ -172,6 +188,7 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
         }
         if trial == 0 {
             peak = peak.max(point.true_velocity.abs());
+            stopped |= c.velocity_stopped();
         }
     })
     .map_err(|e| format!("{e:?}"))?;
@@ -217,6 +234,7 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
             prediction_rmse: f64::NAN,
             floor_rmse,
             peak_velocity: peak,
+            stopped,
             seconds,
         }),
         Ok(id) => {
@@ -249,6 +267,7 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
                 prediction_rmse: rmse(&predicted),
                 floor_rmse,
                 peak_velocity: peak,
+                stopped,
                 seconds,
             })
         }
@@ -282,6 +301,8 @@ pub struct Summary {
     pub floor_p95: f64,
     pub peak_velocity_median: f64,
     pub peak_velocity_max: f64,
+    /// patients whose first trial tripped the velocity stop
+    pub stopped: usize,
     pub seconds_median: f64,
     pub seconds_max: f64,
     /// the refusals' reasons, the most common first: (the reason's first words, count)
@@ -322,6 +343,7 @@ pub fn summarise(design: &Design, population: &str, outcomes: &[Outcome]) -> Sum
         floor_p95: quantile(&floors, 0.95),
         peak_velocity_median: quantile(&peaks, 0.5),
         peak_velocity_max: peaks.iter().copied().fold(0.0, f64::max),
+        stopped: outcomes.iter().filter(|o| o.stopped).count(),
         seconds_median: quantile(&seconds, 0.5),
         seconds_max: seconds.iter().copied().fold(0.0, f64::max),
         refusals: {
@@ -376,12 +398,12 @@ pub fn run(patients: usize, hill_patients: usize, seed: u64) -> Result<Vec<Summa
 /// The study's table (Markdown).
 pub fn table(summaries: &[Summary]) -> String {
     let mut out = String::from(
-        "| first trial | population | refused | median / 95th-percentile relative error: inertia, K_B2, wn, zeta | true value inside the 95 % interval: inertia, K_B2, wn, zeta | trial-2 prediction RMSE median / worst, share <= 1 mm | the true model's own (median / 95th) | trial-1 peak velocity median / max (m/s) | identify's time median / max (ms) |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| first trial | population | refused | median / 95th-percentile relative error: inertia, K_B2, wn, zeta | true value inside the 95 % interval: inertia, K_B2, wn, zeta | trial-2 prediction RMSE median / worst, share <= 1 mm | the true model's own (median / 95th) | trial-1 peak velocity median / max (m/s), velocity stops | identify's time median / max (ms) |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     let percent = |x: f64| format!("{:.1} %", 100.0 * x);
     for s in summaries {
         out.push_str(&format!(
-            "| {} | {} | {} of {} | {} | {} | {:.2} / {:.2} mm, {} | {:.2} / {:.2} mm | {:.3} / {:.3} | {:.0} / {:.0} |\n",
+            "| {} | {} | {} of {} | {} | {} | {:.2} / {:.2} mm, {} | {:.2} / {:.2} mm | {:.3} / {:.3}, {} | {:.0} / {:.0} |\n",
             s.design.name,
             s.population,
             s.refused,
@@ -401,6 +423,7 @@ pub fn table(summaries: &[Summary]) -> String {
             1000.0 * s.floor_p95,
             s.peak_velocity_median,
             s.peak_velocity_max,
+            s.stopped,
             1000.0 * s.seconds_median,
             1000.0 * s.seconds_max,
         ));

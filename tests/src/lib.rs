@@ -134,6 +134,8 @@ pub mod vr {
     pub const CONSTRAINT: u32 = 14;
     pub const TRIAL: u32 = 16;
     pub const RESET_PLANT: u32 = 17;
+    pub const VELOCITY_STOPPED: u32 = 26;
+    pub const VELOCITY_STOP_LIMIT: u32 = 136;
     pub const MODE: u32 = 100;
     pub const L: u32 = 105;
     pub const MAX_STIMULATION: u32 = 113;

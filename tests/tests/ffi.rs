@@ -443,6 +443,93 @@ fn instances_are_independent() {
 }
 
 #[test]
+fn the_velocity_stop_holds_the_stimulation_at_zero_through_a_saved_state_until_reset() {
+    let (mut c, messages) = instantiate("FesController", "c");
+    c.setup_experiment(0.0, None).unwrap();
+    c.enter_initialization_mode().unwrap();
+    c.set_real(&[vr::VELOCITY_STOP_LIMIT], &[0.1]).unwrap();
+    c.exit_initialization_mode().unwrap();
+    let stimulation = |c: &mut FmuInstance| {
+        let mut v = [f64::NAN];
+        c.get_real(&[vr::STIMULATION], &mut v).unwrap();
+        v[0]
+    };
+    let stopped = |c: &mut FmuInstance| {
+        let mut b = [-1];
+        c.get_boolean(&[vr::VELOCITY_STOPPED], &mut b).unwrap();
+        b[0] != 0
+    };
+    // the arm behind the reference, slower than the limit: the PD stimulates
+    let mut t = 0.0;
+    for _ in 0..10 {
+        c.set_real(
+            &[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY],
+            &[0.0, 0.05],
+        )
+        .unwrap();
+        c.do_step(t, 0.05).unwrap();
+        t += 0.05;
+    }
+    c.set_real(
+        &[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY],
+        &[0.0, 0.05],
+    )
+    .unwrap();
+    assert!(stimulation(&mut c) > 0.0);
+    assert!(!stopped(&mut c));
+    // over the limit: no stimulation from this very point on, and the flag
+    c.set_real(
+        &[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY],
+        &[0.0, -0.2],
+    )
+    .unwrap();
+    assert_eq!(stimulation(&mut c), 0.0);
+    assert!(stopped(&mut c));
+    c.do_step(t, 0.05).unwrap();
+    t += 0.05;
+    assert!(
+        messages_text(&messages).contains("exceeded velocityStopLimit 0.1 m/s"),
+        "{}",
+        messages_text(&messages)
+    );
+    // slow again: still stopped, for the rest of the run, and in a saved state
+    c.set_real(
+        &[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY],
+        &[0.0, 0.0],
+    )
+    .unwrap();
+    assert_eq!(stimulation(&mut c), 0.0);
+    let saved = c.get_state().unwrap();
+    c.reset().unwrap();
+    c.setup_experiment(0.0, None).unwrap();
+    c.enter_initialization_mode().unwrap();
+    c.set_real(&[vr::VELOCITY_STOP_LIMIT], &[0.1]).unwrap();
+    c.exit_initialization_mode().unwrap();
+    c.set_real(
+        &[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY],
+        &[0.0, 0.05],
+    )
+    .unwrap();
+    c.do_step(0.0, 0.05).unwrap();
+    c.set_real(
+        &[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY],
+        &[0.0, 0.05],
+    )
+    .unwrap();
+    assert!(!stopped(&mut c), "fmi2Reset clears the stop");
+    assert!(stimulation(&mut c) > 0.0);
+    c.set_state(&saved).unwrap();
+    assert!(stopped(&mut c), "the saved state holds the stop");
+    c.set_real(
+        &[vr::CONTROLLER_POSITION, vr::CONTROLLER_VELOCITY],
+        &[0.0, 0.0],
+    )
+    .unwrap();
+    assert_eq!(stimulation(&mut c), 0.0);
+    c.do_step(t, 0.05).unwrap();
+}
+
+#[test]
 fn reset_returns_to_instantiated() {
     let mut l = Loop::new(1, 0.1);
     let first: Vec<[f64; 4]> = (0..250).map(|_| l.step()).collect();

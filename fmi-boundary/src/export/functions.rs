@@ -349,7 +349,7 @@ pub unsafe fn do_step<M: Model>(
         check_step("fmi2DoStep", instance.time, instance.stop_time, t, h)?;
         instance.events.enabled = instance.log_events;
         let outcome = instance.model.do_step(t, h, &mut instance.events);
-        if !instance.events.messages.is_empty() {
+        if !(instance.events.messages.is_empty() && instance.events.warnings.is_empty()) {
             instance.flush_events();
         }
         match outcome {

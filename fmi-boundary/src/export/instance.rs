@@ -10,7 +10,7 @@ use std::ffi::CString;
 use super::lifecycle::Run;
 use super::snapshots::{Snapshot, Snapshots};
 use super::state::MachineState;
-use super::status::{ERROR, OK};
+use super::status::{ERROR, OK, WARNING};
 
 /// One FMU instance: the model and what the FMI layer needs around it.
 pub struct ModelInstance<M: Model> {
@@ -236,6 +236,10 @@ impl<M: Model> ModelInstance<M> {
         let messages = std::mem::take(&mut self.events.messages);
         for message in &messages {
             self.log(OK, "logEvents", message);
+        }
+        let warnings = std::mem::take(&mut self.events.warnings);
+        for message in &warnings {
+            self.log(WARNING, "logStatusWarning", message);
         }
     }
 

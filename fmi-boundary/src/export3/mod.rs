@@ -36,6 +36,7 @@ mod macros;
 
 pub(crate) const OK: fmi3Status = fmi3Status_fmi3OK;
 pub(crate) const DISCARD: fmi3Status = fmi3Status_fmi3Discard;
+pub(crate) const WARNING: fmi3Status = fmi3Status_fmi3Warning;
 pub(crate) const ERROR: fmi3Status = fmi3Status_fmi3Error;
 
 /// fmi3Boolean as it crosses the boundary.
@@ -162,6 +163,10 @@ impl<M: Model> ModelInstance<M> {
         let messages = std::mem::take(&mut self.events.messages);
         for message in &messages {
             self.log(OK, "logEvents", message);
+        }
+        let warnings = std::mem::take(&mut self.events.warnings);
+        for message in &warnings {
+            self.log(WARNING, "logStatusWarning", message);
         }
     }
 
@@ -974,7 +979,7 @@ pub unsafe fn do_step<M: Model>(
         crate::export::check_step("fmi3DoStep", instance.time, instance.stop_time, t, h)?;
         instance.events.enabled = instance.log_events;
         let outcome = instance.model.do_step(t, h, &mut instance.events);
-        if !instance.events.messages.is_empty() {
+        if !(instance.events.messages.is_empty() && instance.events.warnings.is_empty()) {
             instance.flush_events();
         }
         match outcome {
