@@ -384,7 +384,7 @@ fn unpack(z: &DVector<f64>) -> (LinearPatient, Vec<f64>) {
 }
 
 /// The effort (N.m) held over each of the trial's `steps` steps.
-fn effort_profile(coefficients: &[f64], steps: usize) -> Vec<f64> {
+pub(crate) fn effort_profile(coefficients: &[f64], steps: usize) -> Vec<f64> {
     if coefficients.is_empty() {
         return Vec::new();
     }
@@ -497,7 +497,7 @@ fn residuals(
 }
 
 /// The concentrated negative log-likelihood of a fit: n ln(mean r^2) + sum ln s_k.
-fn likelihood(r: &DVector<f64>, log_sum: f64) -> f64 {
+pub(crate) fn likelihood(r: &DVector<f64>, log_sum: f64) -> f64 {
     let n = r.len() as f64;
     n * (r.norm_squared() / n).max(1e-300).ln() + log_sum
 }
@@ -652,7 +652,7 @@ fn fit_noise_model(
 /// Levenberg-Marquardt on the residuals `evaluate` gives, from `start`. Returns the
 /// final point, the Jacobian of the residuals there, the residuals, the evaluation's
 /// second value (the sum of ln s_k) and the iterations.
-fn fit(
+pub(crate) fn fit(
     start: DVector<f64>,
     evaluate: &dyn Fn(&DVector<f64>) -> Result<(DVector<f64>, f64), String>,
     settings: &Settings,

@@ -14,6 +14,7 @@
 
 pub mod arm_robot;
 pub mod hill;
+pub mod hill_identification;
 pub mod identification;
 pub mod muscle;
 pub mod patient;

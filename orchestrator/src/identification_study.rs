@@ -8,9 +8,8 @@
 use cosim::Error;
 use fes_controller::closed_loop::{self, Ordering};
 use fes_plant::arm_robot::ArmRobotParameters;
-use fes_plant::identification::{
-    self, LinearPatient, PARAMETER_NAMES, PARAMETERS, Settings, TrialData,
-};
+use fes_plant::hill_identification::{HILL_PARAMETER_NAMES, HillPatient, identify_hill};
+use fes_plant::identification::{self, LinearPatient, PARAMETER_NAMES, Settings, TrialData};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -184,7 +183,12 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
         t.1.push(point.position);
         t.2.push(point.true_position);
         if point.sample + 1 < samples {
-            t.0.push(point.torque_demand);
+            // the linear fit's input is W_PD; the whole muscle's the pulse width it got
+            t.0.push(if patient.hill.is_some() {
+                point.stimulation
+            } else {
+                point.torque_demand
+            });
         }
         if trial == 0 {
             peak = peak.max(point.true_velocity.abs());
@@ -197,10 +201,6 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
         stimulation: trials[0].0.clone(),
         position: trials[0].1.clone(),
     };
-    let started = std::time::Instant::now();
-    let identified =
-        identification::identify(&data, crate::identify::nominal(), &Settings::default());
-    let seconds = started.elapsed().as_secs_f64();
     let rmse = |predicted: &[f64]| {
         let truth = &trials[1].2;
         let m = truth.len().min(predicted.len());
@@ -210,20 +210,78 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
             / (m - 1) as f64)
             .sqrt()
     };
-    let true_effort: Vec<f64> = (0..samples - 1)
-        .map(|k| {
-            patient.effort
-                * (std::f64::consts::PI * k as f64 * 0.05 / 10.0)
-                    .sin()
-                    .powi(2)
-        })
-        .collect();
-    let floor = truth.simulate_with_torque(0.05, &trials[1].0, &true_effort)?;
-    let floor_rmse = if patient.hill.is_some() {
-        f64::NAN
-    } else {
-        rmse(&floor)
+    let true_effort = |scale: f64| -> Vec<f64> {
+        (0..samples - 1)
+            .map(|k| {
+                scale
+                    * patient.effort
+                    * (std::f64::consts::PI * k as f64 * 0.05 / 10.0)
+                        .sin()
+                        .powi(2)
+            })
+            .collect()
     };
+    // what each fit gives, the same for both muscles: the estimates, the truth they are
+    // compared with, the noise model found and the second trial predicted
+    type Fitted = (
+        Vec<identification::Estimate>,
+        Vec<f64>,
+        (f64, f64, f64),
+        Vec<f64>,
+    );
+    let started = std::time::Instant::now();
+    let (identified, floor_rmse): (Result<Fitted, String>, f64) = match patient.hill {
+        None => {
+            let identified =
+                identification::identify(&data, crate::identify::nominal(), &Settings::default());
+            let floor = truth.simulate_with_torque(0.05, &trials[1].0, &true_effort(1.0))?;
+            let fitted = identified.and_then(|id| {
+                let nearest = truth
+                    .equivalents()
+                    .into_iter()
+                    .min_by(|a, b| {
+                        a.log_distance(&id.patient)
+                            .total_cmp(&b.log_distance(&id.patient))
+                    })
+                    .unwrap_or(truth);
+                let predicted = id.predict(0.05, &trials[1].0)?;
+                Ok((
+                    id.estimates.clone(),
+                    nearest.as_array().to_vec(),
+                    (
+                        id.disturbance_torque,
+                        id.disturbance_bandwidth,
+                        id.whiteness.p_value,
+                    ),
+                    predicted,
+                ))
+            });
+            (fitted, rmse(&floor))
+        }
+        Some((a1, a2, a3)) => {
+            // the fit holds a1 at its default: the truth it estimates is the patient with
+            // the default a1 that moves as this one (J, K_B2 and the torques scaled)
+            let equivalent = HillPatient::with_default_a1(truth, a1, a2, a3);
+            let scale = fes_plant::hill::DEFAULT_A1 / a1;
+            let identified = identify_hill(&data, HillPatient::nominal(), &Settings::default());
+            let floor = equivalent.simulate_with_torque(0.05, &trials[1].0, &true_effort(scale))?;
+            let fitted = identified.and_then(|id| {
+                let predicted = id.predict(0.05, &trials[1].0)?;
+                Ok((
+                    id.estimates.clone(),
+                    equivalent.as_array().to_vec(),
+                    (
+                        id.disturbance_torque,
+                        id.disturbance_bandwidth,
+                        id.whiteness.p_value,
+                    ),
+                    predicted,
+                ))
+            });
+            (fitted, rmse(&floor))
+        }
+    };
+    let seconds = started.elapsed().as_secs_f64();
     match identified {
         Err(reason) => Ok(Outcome {
             refused: Some(reason),
@@ -237,40 +295,24 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
             stopped,
             seconds,
         }),
-        Ok(id) => {
-            let nearest = truth
-                .equivalents()
-                .into_iter()
-                .min_by(|a, b| {
-                    a.log_distance(&id.patient)
-                        .total_cmp(&b.log_distance(&id.patient))
-                })
-                .unwrap_or(truth);
-            let values = nearest.as_array();
-            let predicted = id.predict(0.05, &trials[1].0)?;
-            Ok(Outcome {
-                refused: None,
-                relative_errors: (0..PARAMETERS)
-                    .map(|i| id.estimates[i].value / values[i] - 1.0)
-                    .collect(),
-                inside: (0..PARAMETERS)
-                    .map(|i| id.estimates[i].low <= values[i] && values[i] <= id.estimates[i].high)
-                    .collect(),
-                z_scores: (0..PARAMETERS)
-                    .map(|i| (id.estimates[i].value - values[i]) / id.estimates[i].standard_error)
-                    .collect(),
-                noise_model: (
-                    id.disturbance_torque,
-                    id.disturbance_bandwidth,
-                    id.whiteness.p_value,
-                ),
-                prediction_rmse: rmse(&predicted),
-                floor_rmse,
-                peak_velocity: peak,
-                stopped,
-                seconds,
-            })
-        }
+        Ok((estimates, values, noise_model, predicted)) => Ok(Outcome {
+            refused: None,
+            relative_errors: (0..values.len())
+                .map(|i| estimates[i].value / values[i] - 1.0)
+                .collect(),
+            inside: (0..values.len())
+                .map(|i| estimates[i].low <= values[i] && values[i] <= estimates[i].high)
+                .collect(),
+            z_scores: (0..values.len())
+                .map(|i| (estimates[i].value - values[i]) / estimates[i].standard_error)
+                .collect(),
+            noise_model,
+            prediction_rmse: rmse(&predicted),
+            floor_rmse,
+            peak_velocity: peak,
+            stopped,
+            seconds,
+        }),
     }
 }
 
@@ -311,6 +353,8 @@ pub struct Summary {
 
 pub fn summarise(design: &Design, population: &str, outcomes: &[Outcome]) -> Summary {
     let fitted: Vec<&Outcome> = outcomes.iter().filter(|o| o.refused.is_none()).collect();
+    // 4 parameters for the linear fit, 6 for the whole muscle's
+    let parameters = fitted.first().map_or(0, |o| o.relative_errors.len());
     let share = |count: usize| {
         if fitted.is_empty() {
             f64::NAN
@@ -329,11 +373,11 @@ pub fn summarise(design: &Design, population: &str, outcomes: &[Outcome]) -> Sum
         population: population.to_string(),
         patients: outcomes.len(),
         refused: outcomes.len() - fitted.len(),
-        median_error: (0..PARAMETERS).map(|i| quantile(&errors(i), 0.5)).collect(),
-        p95_error: (0..PARAMETERS)
+        median_error: (0..parameters).map(|i| quantile(&errors(i), 0.5)).collect(),
+        p95_error: (0..parameters)
             .map(|i| quantile(&errors(i), 0.95))
             .collect(),
-        coverage: (0..PARAMETERS)
+        coverage: (0..parameters)
             .map(|i| share(fitted.iter().filter(|o| o.inside[i]).count()))
             .collect(),
         prediction_median: quantile(&predictions, 0.5),
@@ -382,13 +426,13 @@ pub fn run(patients: usize, hill_patients: usize, seed: u64) -> Result<Vec<Summa
     }
     if hill_patients > 0 {
         // the design chosen for the linear patients (README: The patient at hand)
-        let design = &DESIGNS[1];
+        let design = &DESIGNS[3];
         let outcomes: Result<Vec<Outcome>, String> =
             hill.par_iter().map(|p| evaluate(p, design)).collect();
         let outcomes = outcomes.map_err(Error::Input)?;
         out.push(summarise(
             design,
-            &format!("{hill_patients} Hill patients (a1, a2, a3 +-30 %; linearisation on)"),
+            &format!("{hill_patients} Hill patients (a1, a2, a3 +-30 %; linearisation on; the whole muscle's fit)"),
             &outcomes,
         ));
     }
@@ -408,11 +452,11 @@ pub fn table(summaries: &[Summary]) -> String {
             s.population,
             s.refused,
             s.patients,
-            (0..PARAMETERS)
+            (0..s.median_error.len())
                 .map(|i| format!("{} / {}", percent(s.median_error[i]), percent(s.p95_error[i])))
                 .collect::<Vec<_>>()
                 .join(", "),
-            (0..PARAMETERS)
+            (0..s.coverage.len())
                 .map(|i| percent(s.coverage[i]))
                 .collect::<Vec<_>>()
                 .join(", "),
@@ -441,8 +485,9 @@ pub fn table(summaries: &[Summary]) -> String {
         ));
     }
     out.push_str(&format!(
-        "\n\nParameters in the order {}; errors against the true patient or, for an overdamped muscle, its equivalent patient nearest the estimate.\n",
-        PARAMETER_NAMES.join(", ")
+        "\n\nParameters in the order {} (for the Hill patients {}: the whole muscle's fit, a1 held at its default and the truth the patient with the default a1 that moves as the true one); errors against the true patient or, for an overdamped muscle in the linear fit, its equivalent patient nearest the estimate.\n",
+        PARAMETER_NAMES.join(", "),
+        HILL_PARAMETER_NAMES.join(", ")
     ));
     out
 }

@@ -3,6 +3,7 @@
 
 use cosim::Error;
 use fes_plant::arm_robot::ArmRobotParameters;
+use fes_plant::hill_identification::{HillIdentification, HillPatient, identify_hill};
 use fes_plant::identification::{self, Identification, LinearPatient, Settings, TrialData};
 use fes_plant::muscle::MuscleParameters;
 use std::path::Path;
@@ -190,28 +191,121 @@ pub fn nominal() -> LinearPatient {
     LinearPatient::from_models(&ArmRobotParameters::default(), &MuscleParameters::default())
 }
 
+/// What either fit (the linear muscle's, the whole muscle's) reports, as patient.toml,
+/// the table and patient.json show it.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Report {
+    /// "linear (eq 5.8)" or "whole (eq 5)"
+    pub muscle: &'static str,
+    /// the controller's `plantModel.*` parameters, in order
+    pub parameters: Vec<(String, f64)>,
+    pub estimates: Vec<identification::Estimate>,
+    pub effort: Vec<identification::Estimate>,
+    pub samples: usize,
+    pub measurement_noise: f64,
+    pub disturbance_torque: f64,
+    pub disturbance_bandwidth: f64,
+    pub random_torque_floor: f64,
+    pub random_torque_floor_bandwidth: f64,
+    pub equivalent_patients: usize,
+    pub fit_percent: f64,
+    pub validation_fit_percent: f64,
+    pub whiteness: identification::Whiteness,
+}
+
+impl Report {
+    pub fn linear(result: &Identification) -> Report {
+        let b_a3 = ArmRobotParameters::default().b_a3();
+        let p = &result.patient;
+        Report {
+            muscle: "linear (eq 5.8)",
+            parameters: vec![
+                ("plantModel.K_M2".into(), p.inertia - b_a3),
+                ("plantModel.K_B2".into(), p.damping),
+                ("plantModel.wn".into(), p.natural_frequency),
+                ("plantModel.zeta".into(), p.damping_ratio),
+            ],
+            estimates: result.estimates.clone(),
+            effort: result.effort.clone(),
+            samples: result.samples,
+            measurement_noise: result.residual_sd,
+            disturbance_torque: result.disturbance_torque,
+            disturbance_bandwidth: result.disturbance_bandwidth,
+            random_torque_floor: result.random_torque_floor,
+            random_torque_floor_bandwidth: result.random_torque_floor_bandwidth,
+            equivalent_patients: p.equivalents().len(),
+            fit_percent: result.fit_percent,
+            validation_fit_percent: result.validation_fit_percent,
+            whiteness: result.whiteness.clone(),
+        }
+    }
+
+    pub fn whole(result: &HillIdentification) -> Report {
+        let b_a3 = ArmRobotParameters::default().b_a3();
+        let p = &result.patient;
+        Report {
+            muscle: "whole (eq 5)",
+            parameters: vec![
+                ("plantModel.K_M2".into(), p.linear.inertia - b_a3),
+                ("plantModel.K_B2".into(), p.linear.damping),
+                ("plantModel.wn".into(), p.linear.natural_frequency),
+                ("plantModel.zeta".into(), p.linear.damping_ratio),
+                ("plantModel.a1".into(), result.a1),
+                ("plantModel.a2".into(), p.a2),
+                ("plantModel.a3".into(), p.a3),
+            ],
+            estimates: result.estimates.clone(),
+            effort: result.effort.clone(),
+            samples: result.samples,
+            measurement_noise: result.residual_sd,
+            disturbance_torque: result.disturbance_torque,
+            disturbance_bandwidth: result.disturbance_bandwidth,
+            random_torque_floor: result.random_torque_floor,
+            random_torque_floor_bandwidth: result.random_torque_floor_bandwidth,
+            equivalent_patients: 1,
+            fit_percent: result.fit_percent,
+            validation_fit_percent: result.validation_fit_percent,
+            whiteness: result.whiteness.clone(),
+        }
+    }
+}
+
 /// patient.toml: the `[parameters]` a system's controller includes (`parameters_file`)
 /// and, for people and scripts, `[identification]`.
-pub fn patient_toml(result: &Identification, source: &Path, trial: usize, step: f64) -> String {
+pub fn patient_toml(report: &Report, source: &Path, trial: usize, step: f64) -> String {
     let b_a3 = ArmRobotParameters::default().b_a3();
     let quoted = |s: &str| toml::Value::String(s.to_string()).to_string();
-    let p = &result.patient;
     let mut out = format!(
         "# The patient's model, identified by `fes-ilc identify` from {} (trial {trial}, {} steps of {step} s):\n\
-         # an output-error fit of eq 5.8 in series with eq 4 to the measured position.\n\
+         # a prediction-error fit of the {} muscle in series with eq 4 to the measured position.\n\
          # A system includes it beside the controller's other parameters:\n\
          #   [[fmu]]\n\
          #   name = \"controller\"\n\
          #   path = \"...FesController.fmu\"\n\
          #   parameters_file = \"patient.toml\"\n\
-         # The inertia is b_a3 + K_M2 with the default anthropometry's b_a3 = {b_a3:?} kg.m2.\n\
-         [parameters]\n\
-         \"plantModel.K_M2\" = {:?}\n\
-         \"plantModel.K_B2\" = {:?}\n\
-         \"plantModel.wn\" = {:?}\n\
-         \"plantModel.zeta\" = {:?}\n\
-         \n\
-         [identification]\n\
+         # The inertia is b_a3 + K_M2 with the default anthropometry's b_a3 = {b_a3:?} kg.m2.\n",
+        source.display(),
+        report.samples,
+        report.muscle,
+    );
+    if report
+        .parameters
+        .iter()
+        .any(|(name, _)| name == "plantModel.a1")
+    {
+        out.push_str(
+            "# The whole muscle's a1 is held at its default: one trial determines J / a1, K_B2 / a1, wn, zeta,\n\
+             # a2 and a3, so J and K_B2 are those of the patient with the default a1 that moves as this one.\n",
+        );
+    }
+    out.push_str("[parameters]\n");
+    for (name, value) in &report.parameters {
+        out.push_str(&format!("\"{name}\" = {value:?}\n"));
+    }
+    let w = &report.whiteness;
+    out.push_str(&format!(
+        "\n[identification]\n\
+         muscle = {}\n\
          source = {}\n\
          trial = {trial}\n\
          samples = {}\n\
@@ -228,28 +322,23 @@ pub fn patient_toml(result: &Identification, source: &Path, trial: usize, step: 
          whiteness_statistic = {:?}\n\
          whiteness_p_value = {:?}\n\
          white = {}\n",
-        source.display(),
-        result.samples,
-        p.inertia - b_a3,
-        p.damping,
-        p.natural_frequency,
-        p.damping_ratio,
+        quoted(report.muscle),
         quoted(&source.display().to_string()),
-        result.samples,
-        result.residual_sd,
-        result.disturbance_torque,
-        result.disturbance_bandwidth,
-        result.random_torque_floor,
-        result.random_torque_floor_bandwidth,
-        result.patient.equivalents().len(),
-        result.fit_percent,
-        result.validation_fit_percent,
-        result.whiteness.lags,
-        result.whiteness.statistic,
-        result.whiteness.p_value,
-        result.whiteness.white,
-    );
-    for e in result.estimates.iter().chain(&result.effort) {
+        report.samples,
+        report.measurement_noise,
+        report.disturbance_torque,
+        report.disturbance_bandwidth,
+        report.random_torque_floor,
+        report.random_torque_floor_bandwidth,
+        report.equivalent_patients,
+        report.fit_percent,
+        report.validation_fit_percent,
+        w.lags,
+        w.statistic,
+        w.p_value,
+        w.white,
+    ));
+    for e in report.estimates.iter().chain(&report.effort) {
         out.push_str(&format!(
             "\n[identification.{}]\nvalue = {:?}\nstandard_error = {:?}\nlow = {:?}\nhigh = {:?}\n",
             e.name, e.value, e.standard_error, e.low, e.high
@@ -259,14 +348,14 @@ pub fn patient_toml(result: &Identification, source: &Path, trial: usize, step: 
 }
 
 /// What the clinician reads: each estimate with its interval, the fits and the test.
-pub fn table(result: &Identification, trial: usize) -> String {
+pub fn table(report: &Report, trial: usize) -> String {
     let mut out = format!(
-        "patient identified from trial {trial} ({} steps)\n\
+        "patient identified from trial {trial} ({} steps, the {} muscle)\n\
          | parameter | estimate | standard error | 95 % interval | relative half-width |\n\
          |---|---|---|---|---|\n",
-        result.samples
+        report.samples, report.muscle
     );
-    for e in &result.estimates {
+    for e in &report.estimates {
         out.push_str(&format!(
             "| {} | {:.5} | {:.2e} | [{:.5}, {:.5}] | {:.2} % |\n",
             e.name,
@@ -277,33 +366,44 @@ pub fn table(result: &Identification, trial: usize) -> String {
             50.0 * (e.high - e.low) / e.value.abs()
         ));
     }
-    if result.patient.equivalents().len() > 1 {
+    if report.equivalent_patients > 1 {
         out.push_str(
             "the muscle is overdamped (zeta >= 1): its two poles and the arm's K_B2 / J are three real poles, \
              and two other patients with the same transfer function exist (the one nearest the paper's is given; \
              to a controller they are the same patient)\n",
         );
     }
+    if report
+        .parameters
+        .iter()
+        .any(|(name, _)| name == "plantModel.a1")
+    {
+        out.push_str(
+            "a1 is held at its default: the inertia and K_B2 are those of the patient with the default a1 who moves as this one\n",
+        );
+    }
+    let effort = |i: usize| report.effort.get(i).map_or(0.0, |e| e.value);
     out.push_str(&format!(
         "patient's own torque: {:.4} + {:.4} cos + {:.4} sin over the trial (N.m); random torque {:.2e} N.m at {:.2} Hz (assumed at least {:.2e} N.m at {:.2} Hz); ",
-        result.effort.first().map_or(0.0, |e| e.value),
-        result.effort.get(1).map_or(0.0, |e| e.value),
-        result.effort.get(2).map_or(0.0, |e| e.value),
-        result.disturbance_torque,
-        result.disturbance_bandwidth,
-        result.random_torque_floor,
-        result.random_torque_floor_bandwidth,
+        effort(0),
+        effort(1),
+        effort(2),
+        report.disturbance_torque,
+        report.disturbance_bandwidth,
+        report.random_torque_floor,
+        report.random_torque_floor_bandwidth,
     ));
+    let w = &report.whiteness;
     out.push_str(&format!(
         "measurement noise sd {:.3e} m; fit {:.2} % (whole trial), {:.2} % on its last 30 % predicted by the fit of its first 70 %; \
          Ljung-Box over {} lags: Q = {:.1}, p = {:.3} ({})\n",
-        result.residual_sd,
-        result.fit_percent,
-        result.validation_fit_percent,
-        result.whiteness.lags,
-        result.whiteness.statistic,
-        result.whiteness.p_value,
-        if result.whiteness.white {
+        report.measurement_noise,
+        report.fit_percent,
+        report.validation_fit_percent,
+        w.lags,
+        w.statistic,
+        w.p_value,
+        if w.white {
             "white: the model explains the data down to noise"
         } else {
             "not white: something the model lacks is in the residuals (an effort, a disturbance, the muscle's nonlinearity)"
@@ -326,7 +426,7 @@ pub struct Prediction {
 pub fn predict(
     path: &Path,
     columns: &Columns,
-    result: &Identification,
+    result: &Fitted,
     trial: usize,
     against: Option<&str>,
 ) -> Result<Prediction, Error> {
@@ -394,8 +494,43 @@ impl RandomTorqueFloor {
     }
 }
 
+/// The muscle model a trial is fitted with (`--muscle`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Muscle {
+    /// eq 5.8 (the plant's default): inertia, K_B2, wn, zeta from W_PD
+    Linear,
+    /// eq 5, the Hill-type muscle: also the recruitment curve's a2 and a3 (a1 held), from
+    /// the pulse width the muscle received
+    Whole,
+}
+
+/// Either fit's result.
+#[derive(Debug, Clone, serde::Serialize)]
+#[serde(untagged)]
+pub enum Fitted {
+    Linear(Identification),
+    Whole(HillIdentification),
+}
+
+impl Fitted {
+    pub fn report(&self) -> Report {
+        match self {
+            Fitted::Linear(r) => Report::linear(r),
+            Fitted::Whole(r) => Report::whole(r),
+        }
+    }
+
+    pub fn predict(&self, step: f64, stimulation: &[f64]) -> Result<Vec<f64>, String> {
+        match self {
+            Fitted::Linear(r) => r.predict(step, stimulation),
+            Fitted::Whole(r) => r.predict(step, stimulation),
+        }
+    }
+}
+
 /// Identify from `path` and write patient.toml and patient.json into `out`; with
 /// `predict_trial`, also how well the model predicts that trial (against `truth`).
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     path: &Path,
     columns: &Columns,
@@ -403,8 +538,9 @@ pub fn run(
     predict_trial: Option<usize>,
     truth: Option<&str>,
     random_torque: RandomTorqueFloor,
+    muscle: Muscle,
     out: &Path,
-) -> Result<(Identification, usize, String), Error> {
+) -> Result<(Fitted, usize, String), Error> {
     random_torque.check()?;
     let (data, trial) = read_trial(path, columns, trial)?;
     let settings = Settings {
@@ -412,12 +548,17 @@ pub fn run(
         random_torque_floor_bandwidth: random_torque.bandwidth,
         ..Settings::default()
     };
-    let result = identification::identify(&data, nominal(), &settings).map_err(|e| {
+    let result = match muscle {
+        Muscle::Linear => identification::identify(&data, nominal(), &settings).map(Fitted::Linear),
+        Muscle::Whole => identify_hill(&data, HillPatient::nominal(), &settings).map(Fitted::Whole),
+    }
+    .map_err(|e| {
         Error::Input(format!(
             "{}, trial {trial}: cannot identify the patient: {e}",
             path.display()
         ))
     })?;
+    let report = result.report();
     let prediction = predict_trial
         .map(|other| predict(path, columns, &result, other, truth))
         .transpose()?;
@@ -425,25 +566,26 @@ pub fn run(
     let staging = folder.path();
     crate::write_atomically(
         &staging.join("patient.toml"),
-        patient_toml(&result, path, trial, data.step).as_bytes(),
+        patient_toml(&report, path, trial, data.step).as_bytes(),
     )?;
+    let parameters: serde_json::Map<String, serde_json::Value> = report
+        .parameters
+        .iter()
+        .map(|(name, value)| (name.clone(), serde_json::json!(value)))
+        .collect();
     let json = serde_json::to_string_pretty(&serde_json::json!({
         "source": path.display().to_string(),
         "trial": trial,
         "step": data.step,
+        "muscle": report.muscle,
         "identification": result,
         "prediction": prediction,
-        "parameters": {
-            "plantModel.K_M2": result.patient.inertia - ArmRobotParameters::default().b_a3(),
-            "plantModel.K_B2": result.patient.damping,
-            "plantModel.wn": result.patient.natural_frequency,
-            "plantModel.zeta": result.patient.damping_ratio,
-        }
+        "parameters": parameters,
     }))
     .map_err(|e| Error::Input(e.to_string()))?;
     crate::write_atomically(&staging.join("patient.json"), json.as_bytes())?;
     folder.commit()?;
-    let mut text = table(&result, trial);
+    let mut text = table(&report, trial);
     if let Some(p) = &prediction {
         text.push_str(&format!(
             "predicts trial {} ({}): RMSE {:.3e} m, fit {:.2} %\n",

@@ -280,6 +280,11 @@ enum Command {
         /// Its corner frequency (Hz): the floor is on the power below it
         #[arg(long = "random-torque-bandwidth", default_value_t = fes_plant::identification::DEFAULT_RANDOM_TORQUE_FLOOR_BANDWIDTH)]
         random_torque_bandwidth: f64,
+        /// The muscle model fitted: linear (eq 5.8, from W_PD; the stimulation column) or
+        /// whole (eq 5, also a2 and a3 of the recruitment curve, a1 held; from the pulse
+        /// width the muscle received, the stimulation column of a Hill run)
+        #[arg(long, value_enum, default_value = "linear")]
+        muscle: orchestrator::identify::Muscle,
         /// Write patient.toml and patient.json here
         #[arg(long, default_value = "results/patient")]
         out: PathBuf,
@@ -830,6 +835,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             truth,
             random_torque,
             random_torque_bandwidth,
+            muscle,
             out,
         } => {
             let columns = orchestrator::identify::Columns {
@@ -847,6 +853,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                     torque: random_torque,
                     bandwidth: random_torque_bandwidth,
                 },
+                muscle,
                 &out,
             )?;
             if !cli.verbosity.quiet {

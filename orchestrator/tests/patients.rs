@@ -111,6 +111,55 @@ fn identify_recovers_a_noise_free_patient_from_the_pd_trial() {
 }
 
 #[test]
+fn identify_recovers_a_noise_free_whole_muscle_with_its_recruitment_curve() {
+    // the whole muscle (muscleModel = 1) with its own recruitment curve, the controller
+    // linearising with the default one and exciting trial 1: --muscle whole from the
+    // pulse width the muscle got recovers J, K_B2, wn, zeta, a2, a3 (a1 held at 2)
+    let dir = tempfile::tempdir().unwrap();
+    let system = paper_system(dir.path(), "hill.toml", |t| {
+        with_parameters(
+            with_trials(t, 1),
+            "plant",
+            "K_M2 = 0.45, K_B2 = 4.2, wn = 3.3, zeta = 0.7, muscleModel = 1, a2 = 3.0, a3 = 5.1",
+        )
+        .replace(
+            "mode = 1,",
+            "mode = 0, linearisation = true, identificationExcitation = 1.0, excitationLowestFrequency = 4.0,",
+        )
+    });
+    let run = dir.path().join("run");
+    fes_ilc_ok(&["-q", "run", s(&system), "--out", s(&run)]);
+    let out = dir.path().join("identified");
+    fes_ilc_ok(&[
+        "-q",
+        "identify",
+        s(&run.join("signals.csv")),
+        "--trial",
+        "1",
+        "--muscle",
+        "whole",
+        "--random-torque=0",
+        "--out",
+        s(&out),
+    ]);
+    let identified = common::json(&out.join("patient.json"));
+    for (name, want) in [
+        ("plantModel.K_M2", 0.45),
+        ("plantModel.K_B2", 4.2),
+        ("plantModel.wn", 3.3),
+        ("plantModel.zeta", 0.7),
+        ("plantModel.a1", 2.0),
+        ("plantModel.a2", 3.0),
+        ("plantModel.a3", 5.1),
+    ] {
+        let got = identified["parameters"][name].as_f64().unwrap();
+        assert!((got / want - 1.0).abs() < 1e-6, "{name}: {got} vs {want}");
+    }
+    let text = std::fs::read_to_string(out.join("patient.toml")).unwrap();
+    assert!(text.contains("muscle = \"whole (eq 5)\""), "{text}");
+}
+
+#[test]
 fn identify_refuses_data_that_cannot_identify_naming_why() {
     let dir = tempfile::tempdir().unwrap();
     let system = paper_system(dir.path(), "patient.toml", |t| {
