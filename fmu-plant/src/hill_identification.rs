@@ -109,7 +109,7 @@ impl HillPatient {
             x = hill_step(&arm_robot, &muscle, x, *w, |_| 1.0, tau, step);
             if !x.iter().all(|v| v.is_finite()) {
                 return Err(format!(
-                    "the whole muscle's state is not finite at step {k}"
+                    "the whole muscle's state is not finite (at step {k})"
                 ));
             }
             out.push(x[POSITION]);
@@ -243,7 +243,7 @@ fn residuals(
         let mut next = [mean[0], mean[1], mean[2], mean[3], phi * x[4]];
         if !next.iter().all(|v| v.is_finite()) {
             return Err(format!(
-                "the whole muscle's state is not finite at step {k}"
+                "the whole muscle's state is not finite (at step {k})"
             ));
         }
         let mut fp = [[0.0; 5]; 5];

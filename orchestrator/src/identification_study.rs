@@ -316,6 +316,17 @@ pub fn evaluate(patient: &Patient, design: &Design) -> Result<Outcome, String> {
     }
 }
 
+/// metres as millimetres to 2 decimals, or in powers of ten beyond 10 m (a prediction
+/// that diverged)
+fn millimetres(metres: f64) -> String {
+    let mm = 1000.0 * metres;
+    if mm.abs() < 1e4 {
+        format!("{mm:.2}")
+    } else {
+        format!("{mm:.1e}")
+    }
+}
+
 fn quantile(values: &[f64], q: f64) -> f64 {
     let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
     if v.is_empty() {
@@ -447,7 +458,7 @@ pub fn table(summaries: &[Summary]) -> String {
     let percent = |x: f64| format!("{:.1} %", 100.0 * x);
     for s in summaries {
         out.push_str(&format!(
-            "| {} | {} | {} of {} | {} | {} | {:.2} / {:.2} mm, {} | {:.2} / {:.2} mm | {:.3} / {:.3}, {} | {:.0} / {:.0} |\n",
+            "| {} | {} | {} of {} | {} | {} | {} / {} mm, {} | {:.2} / {:.2} mm | {:.3} / {:.3}, {} | {:.0} / {:.0} |\n",
             s.design.name,
             s.population,
             s.refused,
@@ -460,8 +471,8 @@ pub fn table(summaries: &[Summary]) -> String {
                 .map(|i| percent(s.coverage[i]))
                 .collect::<Vec<_>>()
                 .join(", "),
-            1000.0 * s.prediction_median,
-            1000.0 * s.prediction_worst,
+            millimetres(s.prediction_median),
+            millimetres(s.prediction_worst),
             percent(s.prediction_within_1mm),
             1000.0 * s.floor_median,
             1000.0 * s.floor_p95,
