@@ -26,7 +26,7 @@ use crate::arm_robot::ArmRobotParameters;
 use crate::hill::DEFAULT_A1;
 use crate::identification::{
     EFFORT_NAMES, Estimate, LinearPatient, MIN_SAMPLES, Settings, TrialData, Whiteness, check_data,
-    effort_profile, fit, fit_percent, likelihood, ljung_box,
+    effort_profile, fit, fit_percent, kalman_step, likelihood, ljung_box,
 };
 use crate::muscle::MuscleParameters;
 use crate::plant::{POSITION, hill_step};
@@ -240,39 +240,17 @@ fn residuals(
             }
         }
         f[4][4] = phi;
-        let mut next = [mean[0], mean[1], mean[2], mean[3], phi * x[4]];
+        let next = [mean[0], mean[1], mean[2], mean[3], phi * x[4]];
         if !next.iter().all(|v| v.is_finite()) {
             return Err(format!(
                 "the whole muscle's state is not finite (at step {k})"
             ));
         }
-        let mut fp = [[0.0; 5]; 5];
-        for i in 0..5 {
-            for j in 0..5 {
-                fp[i][j] = (0..5).map(|l| f[i][l] * p[l][j]).sum();
-            }
-        }
-        for i in 0..5 {
-            for j in 0..5 {
-                p[i][j] = (0..5).map(|l| fp[i][l] * f[j][l]).sum();
-            }
-        }
-        p[4][4] += process;
-        let innovation = data.position[k + 1] - next[POSITION];
-        let s = p[POSITION][POSITION] + 1.0;
-        out[k] = innovation / s.sqrt();
-        log_sum += s.ln();
-        let gain: [f64; 5] = std::array::from_fn(|i| p[i][POSITION] / s);
-        for i in 0..5 {
-            next[i] += gain[i] * innovation;
-        }
-        let row = p[POSITION];
-        for i in 0..5 {
-            for j in 0..5 {
-                p[i][j] -= gain[i] * row[j];
-            }
-        }
-        x = next;
+        let (updated, normalised, log_s) =
+            kalman_step(&f, &mut p, process, next, data.position[k + 1]);
+        out[k] = normalised;
+        log_sum += log_s;
+        x = updated;
     }
     Ok((out, log_sum))
 }

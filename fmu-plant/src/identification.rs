@@ -464,36 +464,53 @@ fn residuals(
             }
             next[i] = sum;
         }
-        let mut fp = [[0.0; 5]; 5];
-        for i in 0..5 {
-            for j in 0..5 {
-                fp[i][j] = (0..5).map(|l| f[i][l] * p[l][j]).sum();
-            }
-        }
-        for i in 0..5 {
-            for j in 0..5 {
-                p[i][j] = (0..5).map(|l| fp[i][l] * f[j][l]).sum();
-            }
-        }
-        p[4][4] += process;
         // the measurement of point k + 1: the position, with unit noise variance
-        let innovation = data.position[k + 1] - next[POSITION];
-        let s = p[POSITION][POSITION] + 1.0;
-        out[k] = innovation / s.sqrt();
-        log_sum += s.ln();
-        let gain: [f64; 5] = std::array::from_fn(|i| p[i][POSITION] / s);
-        for i in 0..5 {
-            next[i] += gain[i] * innovation;
-        }
-        let row = p[POSITION];
-        for i in 0..5 {
-            for j in 0..5 {
-                p[i][j] -= gain[i] * row[j];
-            }
-        }
-        x = next;
+        let (updated, normalised, log_s) =
+            kalman_step(&f, &mut p, process, next, data.position[k + 1]);
+        out[k] = normalised;
+        log_sum += log_s;
+        x = updated;
     }
     Ok((out, log_sum))
+}
+
+/// One step of the Kalman filter over the augmented state [T, T', p, v, d] (the linear
+/// muscle's and the whole muscle's): the covariance `p` carried through the transition
+/// `f` with the random torque's `process` variance, then updated by the measured
+/// position (unit noise variance) against the predicted state `next`. Returns the
+/// updated state, the normalised innovation and ln s of its variance s.
+pub(crate) fn kalman_step(
+    f: &[[f64; 5]; 5],
+    p: &mut [[f64; 5]; 5],
+    process: f64,
+    mut next: [f64; 5],
+    measured: f64,
+) -> ([f64; 5], f64, f64) {
+    let mut fp = [[0.0; 5]; 5];
+    for i in 0..5 {
+        for j in 0..5 {
+            fp[i][j] = (0..5).map(|l| f[i][l] * p[l][j]).sum();
+        }
+    }
+    for i in 0..5 {
+        for j in 0..5 {
+            p[i][j] = (0..5).map(|l| fp[i][l] * f[j][l]).sum();
+        }
+    }
+    p[4][4] += process;
+    let innovation = measured - next[POSITION];
+    let s = p[POSITION][POSITION] + 1.0;
+    let gain: [f64; 5] = std::array::from_fn(|i| p[i][POSITION] / s);
+    for i in 0..5 {
+        next[i] += gain[i] * innovation;
+    }
+    let row = p[POSITION];
+    for i in 0..5 {
+        for j in 0..5 {
+            p[i][j] -= gain[i] * row[j];
+        }
+    }
+    (next, innovation / s.sqrt(), s.ln())
 }
 
 /// The concentrated negative log-likelihood of a fit: n ln(mean r^2) + sum ln s_k.
