@@ -1033,6 +1033,150 @@ pub fn identify(
     })
 }
 
+/// The patient fitted again from several trials at once (each from rest, each with its
+/// own random torque; the patient's repeating effort the same in all), starting at an
+/// earlier identification and holding its noise model: the parameters and the effort's
+/// coefficients by Levenberg-Marquardt on the stacked one-step prediction errors of
+/// every trial's own Kalman filter. The intervals are the Gauss-Newton covariance of the
+/// stacked fit (more data, narrower intervals); refused, as [`identify`] refuses, when
+/// an interval is wider than its value. The validation fit % is the last trial's as the
+/// fit of the trials before it predicts it (NaN with one trial).
+pub fn refine(
+    trials: &[TrialData],
+    previous: &Identification,
+    settings: &Settings,
+) -> Result<Identification, String> {
+    let Some(last) = trials.last() else {
+        return Err("no trial to fit".into());
+    };
+    for (i, data) in trials.iter().enumerate() {
+        check_data(data).map_err(|e| format!("trial {i} of the fit: {e}"))?;
+        let first = &trials[0];
+        if data.stimulation.len() != first.stimulation.len() || data.step != first.step {
+            return Err(format!(
+                "trial {i} of the fit has {} steps of {} s, the first {} of {} s: the trials must be alike",
+                data.stimulation.len(),
+                data.step,
+                first.stimulation.len(),
+                first.step
+            ));
+        }
+    }
+    let n = last.stimulation.len();
+    let terms = previous.effort.len();
+    let disturbance = Disturbance {
+        ratio: if previous.residual_sd > 0.0 {
+            previous.disturbance_torque / previous.residual_sd
+        } else {
+            0.0
+        },
+        bandwidth: previous.disturbance_bandwidth,
+    };
+    let stacked = |z: &DVector<f64>, trials: &[TrialData]| -> Result<(DVector<f64>, f64), String> {
+        let mut out = DVector::zeros(n * trials.len());
+        let mut log_sum = 0.0;
+        for (i, data) in trials.iter().enumerate() {
+            let (r, l) = residuals(z, data, n, disturbance)?;
+            out.rows_mut(i * n, n).copy_from(&r);
+            log_sum += l;
+        }
+        Ok((out, log_sum))
+    };
+    let start = DVector::from_iterator(
+        PARAMETERS + terms,
+        previous
+            .patient
+            .as_array()
+            .iter()
+            .map(|x| x.ln())
+            .chain(previous.effort.iter().map(|e| e.value)),
+    );
+    let leaves =
+        |e: String| format!("the fit left the range of patients the plant's model can hold ({e})");
+    let evaluate = |z: &DVector<f64>| stacked(z, trials);
+    let (z, jacobian, residual, _, iterations) = fit(start.clone(), &evaluate, settings).map_err(leaves)?;
+    let validation_fit_percent = if trials.len() > 1 {
+        let earlier = &trials[..trials.len() - 1];
+        let evaluate = |z: &DVector<f64>| stacked(z, earlier);
+        let (w, ..) = fit(start, &evaluate, settings).map_err(leaves)?;
+        let (patient, coefficients) = unpack(&w);
+        let predicted =
+            patient.simulate_with_torque(last.step, &last.stimulation, &effort_profile(&coefficients, n))?;
+        fit_percent(&last.position[1..], &predicted[1..])
+    } else {
+        f64::NAN
+    };
+    let (patient, coefficients) = unpack(&z);
+    let unknowns = z.len();
+    let total = residual.len();
+    let freedom = total - unknowns;
+    let variance = residual.norm_squared() / freedom as f64;
+    let covariance = (jacobian.transpose() * &jacobian)
+        .try_inverse()
+        .filter(|c| c.iter().all(|x| x.is_finite()))
+        .ok_or_else(|| {
+            "the parameters cannot be told apart from these trials: the fit's information matrix is singular"
+                .to_string()
+        })?
+        * variance;
+    let t = StudentsT::new(0.0, 1.0, freedom as f64)
+        .map(|d| d.inverse_cdf(0.975))
+        .map_err(|e| format!("Student's t: {e}"))?;
+    let values = patient.as_array();
+    let mut estimates = Vec::with_capacity(PARAMETERS);
+    for i in 0..PARAMETERS {
+        let standard_error = values[i] * covariance[(i, i)].max(0.0).sqrt();
+        let estimate = Estimate {
+            name: PARAMETER_NAMES[i],
+            value: values[i],
+            standard_error,
+            low: values[i] - t * standard_error,
+            high: values[i] + t * standard_error,
+        };
+        if !(estimate.high - estimate.low <= values[i].abs()) {
+            return Err(format!(
+                "the trials do not determine {}: its 95 % interval [{:.4}, {:.4}] is wider than the value {:.4} itself",
+                estimate.name, estimate.low, estimate.high, estimate.value
+            ));
+        }
+        estimates.push(estimate);
+    }
+    let effort = coefficients
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let standard_error = covariance[(PARAMETERS + i, PARAMETERS + i)].max(0.0).sqrt();
+            Estimate {
+                name: EFFORT_NAMES[i],
+                value: *c,
+                standard_error,
+                low: c - t * standard_error,
+                high: c + t * standard_error,
+            }
+        })
+        .collect();
+    let (innovations, _) = stacked(&z, trials)?;
+    let noise_sd = (innovations.norm_squared() / freedom as f64).sqrt();
+    let simulated =
+        patient.simulate_with_torque(last.step, &last.stimulation, &effort_profile(&coefficients, n))?;
+    let lags = settings.whiteness_lags.min(total / 4).max(1);
+    Ok(Identification {
+        patient,
+        estimates,
+        effort,
+        disturbance_torque: disturbance.ratio * noise_sd,
+        disturbance_bandwidth: disturbance.bandwidth,
+        random_torque_floor: previous.random_torque_floor,
+        random_torque_floor_bandwidth: previous.random_torque_floor_bandwidth,
+        samples: n,
+        residual_sd: noise_sd,
+        fit_percent: fit_percent(&last.position[1..], &simulated[1..]),
+        validation_fit_percent,
+        whiteness: ljung_box(innovations.as_slice(), lags),
+        iterations,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1069,6 +1213,39 @@ mod tests {
 
     pub(super) fn nominal() -> LinearPatient {
         LinearPatient::from_models(&ArmRobotParameters::default(), &MuscleParameters::default())
+    }
+
+    #[test]
+    fn refining_on_several_trials_recovers_the_patient_and_narrows_the_intervals() {
+        let truth = LinearPatient {
+            inertia: 0.55,
+            damping: 4.1,
+            natural_frequency: 3.9,
+            damping_ratio: 0.7,
+        };
+        // noise-free: from the nominal model's identification of another patient, two
+        // trials give the truth back
+        let first = identify(&trial(&nominal(), 0.001, 3), nominal(), &Settings::default()).unwrap();
+        let trials = [trial(&truth, 0.0, 1), trial(&truth, 0.0, 2)];
+        let refined = refine(&trials, &first, &Settings::default()).unwrap();
+        for (got, want) in refined.patient.as_array().iter().zip(truth.as_array()) {
+            assert!((got / want - 1.0).abs() < 1e-6, "{got} vs {want}");
+        }
+        assert!(refined.validation_fit_percent > 99.99);
+        // noisy: three trials' intervals are narrower than one's, by about sqrt(3)
+        let noisy: Vec<TrialData> = (0..3).map(|i| trial(&truth, 0.0005, 10 + i)).collect();
+        let one = identify(&noisy[0], nominal(), &Settings::default()).unwrap();
+        let three = refine(&noisy, &one, &Settings::default()).unwrap();
+        for (a, b) in one.estimates.iter().zip(&three.estimates) {
+            let ratio = a.standard_error / b.standard_error;
+            assert!((1.3..2.5).contains(&ratio), "{}: {ratio}", a.name);
+        }
+        // trials of different lengths are refused, naming the trial
+        let mut short = trial(&truth, 0.0, 1);
+        short.stimulation.truncate(100);
+        short.position.truncate(101);
+        let error = refine(&[trials[0].clone(), short], &first, &Settings::default()).unwrap_err();
+        assert!(error.contains("trial 1"), "{error}");
     }
 
     #[test]
