@@ -17,6 +17,7 @@ use crate::parameters::{
     MAX_SAMPLES_MODEL_BASED, MAX_SAMPLES_PER_TRIAL, Parameters, derived_samples,
 };
 use crate::patient_identification::{PatientIdentification, Worker, start_of};
+use crate::patient_model::{PatientModel, PreviousUpdate, RecordedTrial, without_excitation};
 use crate::plant_model::PositionPredictor;
 use crate::reference::{Profile, TaskLine};
 use crate::velocity_constraint::{UpdateRule, VelocityConstraint};
@@ -104,6 +105,12 @@ pub struct Runtime {
     /// start (part of the state, so that a restored run solves as the original did)
     #[serde(default)]
     pub constrained_active: Vec<ActiveBound>,
+    /// learningModel 1: the patient's model, its fits and the excitation added at each
+    /// sample of the current trial (empty otherwise)
+    #[serde(default)]
+    pub patient_model: PatientModel,
+    #[serde(default)]
+    pub excitations: Vec<f64>,
 }
 
 /// Values of the outputs at the current communication point.
@@ -117,6 +124,8 @@ pub struct Outputs {
     pub stimulation: f64,
     pub constraint: f64,
     pub constraint_applied: bool,
+    /// the first trial's excitation in torque_demand (after the hard limit)
+    pub excitation: f64,
 }
 
 /// The outputs as the FMI getters read them, computed once per change of the
@@ -186,7 +195,8 @@ impl Runtime {
     /// state restored from its serialized form): rebuilt from the same parameters.
     fn build_model_based(&mut self, p: &Parameters) -> Result<(), String> {
         if self.learning_law != Law::Proportional && self.model_based.is_none() {
-            let built = ModelBasedLaw::new(self.learning_law, p, self.samples, p.weights)?;
+            let q = self.patient_model.parameters(p);
+            let built = ModelBasedLaw::new(self.learning_law, &q, self.samples, p.weights)?;
             self.model_based = Some(Box::new(built));
         }
         Ok(())
@@ -240,6 +250,7 @@ impl Runtime {
             ("referenceProfile", p.reference_profile, 1),
             ("feedthrough", p.feedthrough, 2),
             ("learningLaw", p.learning_law, 3),
+            ("learningModel", p.learning_model, 1),
         ] {
             if !(0..=max).contains(&value) {
                 return Err(format!(
@@ -318,6 +329,14 @@ impl Runtime {
             _ => None,
         };
         let learning_law = Law::from_index(p.learning_law);
+        if p.learning_model == 1
+            && !(p.mode >= 1 && matches!(learning_law, Law::NormOptimal | Law::Constrained))
+        {
+            return Err(format!(
+                "parameter learningModel = 1 needs mode >= 1 and learningLaw 1 or 3 (the laws built on a lifted model), got mode = {} and learningLaw = {}",
+                p.mode, p.learning_law
+            ));
+        }
         let model_based = if learning_law == Law::Proportional {
             None
         } else {
@@ -451,6 +470,12 @@ impl Runtime {
             law_velocity_limit: (p.velocity_limit > 0.0).then_some(p.velocity_limit),
             model_based,
             constrained_active: Vec::new(),
+            patient_model: PatientModel::default(),
+            excitations: if p.learning_model == 1 {
+                vec![0.0; samples]
+            } else {
+                Vec::new()
+            },
         };
         if let Some(c) = constraint {
             runtime.set_constraint(c);
@@ -579,6 +604,7 @@ impl FesController {
         // for the rest of the trial once it has been exceeded
         let headroom =
             1.0 - self.measured_velocity().abs() / self.parameters.excitation_velocity_limit;
+        let before_excitation = saturated;
         let saturated =
             if excitation > 0.0 && r.trial_index == 0 && !r.excitation_stopped && headroom > 0.0 {
                 saturated
@@ -601,6 +627,11 @@ impl FesController {
         } else {
             saturated.clamp(-max, max)
         };
+        let added_excitation = if torque_demand == 0.0 || !before_excitation.is_finite() {
+            0.0
+        } else {
+            torque_demand - before_excitation.clamp(-max, max)
+        };
         let stimulation = if self.parameters.linearisation && !self.halted && !stopped {
             // eq 5.6 after SAT (Fig 2 then Fig 3): the pulse width, within [0, 1] and
             // the hard limit, that the nominal Hill muscle turns into torque_demand
@@ -622,6 +653,7 @@ impl FesController {
             stimulation,
             constraint,
             constraint_applied,
+            excitation: added_excitation,
         }
     }
 
@@ -695,7 +727,7 @@ impl FesController {
     /// End of a trial: learn U and V, clear the lead state.
     fn end_trial(&mut self, events: &mut Events) -> Result<(), StepError> {
         let trial = self.runtime.trial();
-        if self.parameters.identify_patient {
+        if self.parameters.identify_patient && self.parameters.learning_model == 0 {
             let start = start_of(&self.parameters.plant_model);
             let r = &mut self.runtime;
             match trial {
@@ -751,14 +783,66 @@ impl FesController {
                 }
             }
         }
+        // learningModel 1: the patient's model published, trial 0's excitation taken out
+        // of what is learned from, and the update's step
+        let learning_model = p.learning_model == 1 && learns;
+        let mut corrected = None;
+        let mut step = 1.0;
+        let mut excitation = Vec::new();
+        if learning_model {
+            let data = RecordedTrial {
+                stimulation: r.stimulations[..r.samples - 1].to_vec(),
+                position: std::mem::take(&mut r.identification_positions),
+            };
+            if !r.patient_model.record(trial, data) {
+                events.log(|| format!("trial {trial}: its stimulation never changed (stopped?), left out of the patient's fit"));
+            }
+            if let Some((message, built)) =
+                r.patient_model
+                    .publish(p, r.learning_law, r.samples, r.step)
+            {
+                if let Some(built) = built {
+                    r.model_based = Some(Box::new(built));
+                }
+                events.log(|| format!("trial {trial}: {message}"));
+                r.patient_identification = match &r.patient_model.current {
+                    Some(c) => PatientIdentification::Identified {
+                        values: c.start.patient.as_array(),
+                        low: c.low,
+                        high: c.high,
+                    },
+                    None => PatientIdentification::Refused(message),
+                };
+            }
+            r.build_model_based(p).map_err(StepError::Error)?;
+            excitation = std::mem::replace(&mut r.excitations, vec![0.0; r.samples]);
+            let model = r.patient_model.parameters(p);
+            if excitation.iter().any(|x| *x != 0.0) {
+                match without_excitation(&model, &excitation, &r.errors, &r.stimulations, &r.velocities) {
+                    Ok(signals) => corrected = Some(signals),
+                    Err(reason) => events.log(|| format!("trial {trial}: the excitation's response could not be taken out, learned from as measured: {reason}")),
+                }
+            }
+            if let Some(m) = &r.model_based {
+                let error = corrected.as_ref().map_or(&r.errors, |c| &c.error);
+                step = r
+                    .patient_model
+                    .step(m, p, error)
+                    .unwrap_or(crate::patient_model::CAUTIOUS_STEP);
+            }
+        }
         if learns {
             match r.learning_law {
                 Law::Proportional => r.law.update(&mut r.offset, &r.errors, r.step),
                 law => {
                     // built at fmi2SetFMUstate already, unless that failed: reported here
                     r.build_model_based(p).map_err(StepError::Error)?;
+                    let (errors, stimulations, velocities) = match &corrected {
+                        Some(c) => (&c.error, &c.stimulation, &c.velocity),
+                        None => (&r.errors, &r.stimulations, &r.velocities),
+                    };
                     let limit = *r.law_velocity_limit.get_or_insert_with(|| {
-                        r.velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+                        velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()))
                     });
                     if let Some(m) = &r.model_based {
                         let change = if law == Law::Constrained {
@@ -773,9 +857,9 @@ impl FesController {
                                 }),
                             };
                             let problem = ConstrainedProblem {
-                                error: &r.errors,
-                                stimulation: &r.stimulations,
-                                velocity: &r.velocities,
+                                error: errors,
+                                stimulation: stimulations,
+                                velocity: velocities,
                                 stimulation_limit: p.max_stimulation,
                                 velocity_limit: limit,
                             };
@@ -799,14 +883,42 @@ impl FesController {
                             }
                             change
                         } else {
-                            m.change(&r.errors)
+                            m.change(errors)
                         };
-                        for (u, d) in r.offset.iter_mut().zip(change.iter()) {
-                            *u += d;
+                        if learning_model {
+                            // the step scales the change; for the constrained law the
+                            // scaled change keeps the bounds (between the change and none)
+                            let change = change * step;
+                            for (u, d) in r.offset.iter_mut().zip(change.iter()) {
+                                *u += d;
+                            }
+                            events.log(|| {
+                                format!(
+                                    "trial {trial}: update taken with step {step:.3} ({})",
+                                    if r.patient_model.current.is_some() {
+                                        "the identified model"
+                                    } else {
+                                        "the nominal model, cautious"
+                                    }
+                                )
+                            });
+                            r.patient_model.previous = Some(PreviousUpdate {
+                                error: r.errors.clone(),
+                                excitation: std::mem::take(&mut excitation),
+                                change: change.as_slice().to_vec(),
+                            });
+                        } else {
+                            for (u, d) in r.offset.iter_mut().zip(change.iter()) {
+                                *u += d;
+                            }
                         }
                     }
                 }
             }
+        }
+        if learning_model {
+            r.patient_model
+                .begin(p, r.learning_law, r.samples, r.step);
         }
         r.lead.clear();
         let finite = r.offset.iter().all(|v| v.is_finite())
@@ -906,8 +1018,12 @@ impl Model for FesController {
         let r = &mut self.runtime;
         r.errors[j] = out.reference - position;
         r.speeds[j] = velocity.abs();
-        if self.parameters.identify_patient && r.trial_index == 0 {
+        let learning_model = self.parameters.learning_model == 1;
+        if (self.parameters.identify_patient && r.trial_index == 0) || learning_model {
             r.identification_positions.push(position);
+        }
+        if learning_model {
+            r.excitations[j] = out.excitation;
         }
         if velocity.abs() > self.parameters.excitation_velocity_limit {
             r.excitation_stopped = true;

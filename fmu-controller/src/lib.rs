@@ -9,6 +9,8 @@
 //! * [`velocity_constraint`]: the learning velocity constraint, eqs 15 to 19.
 //! * [`excitation`]: the first trial's multisine for identifying the patient.
 //! * [`patient_identification`]: the patient identified from the first trial by the controller itself.
+//! * [`patient_model`]: learning with the patient at hand (`learningModel`): the laws'
+//!   model identified from the trials and fitted again after every one.
 //! * [`plant_model`]: the controller's nominal plant model and its one-step position
 //!   prediction (the `predicted` feedthrough, for masters of any ordering).
 //! * [`closed_loop`]: the pair stepped in process (tests and the benchmark's floor).
@@ -25,6 +27,7 @@ pub mod learning;
 pub mod lifted;
 pub mod parameters;
 pub mod patient_identification;
+pub mod patient_model;
 pub mod plant_model;
 pub mod reference;
 pub mod variables;

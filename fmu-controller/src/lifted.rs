@@ -58,6 +58,27 @@ pub fn simulate(
     offset: &[f64],
     with_reference: bool,
 ) -> Result<LoopResponse, String> {
+    simulate_with(p, samples, offset, with_reference, None)
+}
+
+/// The loop's response to a stimulation `excitation` added after the PD (the first
+/// trial's multisine), from rest, without reference or learned offset: the position,
+/// the whole stimulation (PD and excitation) and the velocity it causes.
+pub fn excitation_response(
+    p: &Parameters,
+    samples: usize,
+    excitation: &[f64],
+) -> Result<LoopResponse, String> {
+    simulate_with(p, samples, &vec![0.0; samples], false, Some(excitation))
+}
+
+fn simulate_with(
+    p: &Parameters,
+    samples: usize,
+    offset: &[f64],
+    with_reference: bool,
+    added: Option<&[f64]>,
+) -> Result<LoopResponse, String> {
     let h = p.communication_step;
     let method = if p.lead_discretisation == 1 {
         Discretisation::ZeroOrderHold
@@ -86,7 +107,10 @@ pub fn simulate(
             0.0
         };
         let input = reference + u - x[2];
-        let s = lead.output(input);
+        let s = match added {
+            Some(added) => lead.output(input) + added.get(j).copied().unwrap_or(0.0),
+            None => lead.output(input),
+        };
         lead.advance(input);
         out.position.push(x[2]);
         out.velocity.push(x[3]);

@@ -78,6 +78,11 @@ pub struct Parameters {
     /// the run, in any trial (0: never; the default, the paper's controller)
     #[serde(default)]
     pub velocity_stop_limit: f64,
+    /// the model-based laws' model: 0 the nominal one (`plantModel.*`), 1 the patient
+    /// identified from the trials and fitted again after every trial
+    /// ([`crate::patient_model`])
+    #[serde(default)]
+    pub learning_model: i32,
     /// FMI 3.0 `samplesPerTrial`, where the importer set it (it must then equal
     /// trialDuration / communicationStep + 1); None: derived from those two
     #[serde(default)]
@@ -163,6 +168,7 @@ impl Default for Parameters {
             excitation_lowest_frequency: 0.5,
             excitation_velocity_limit: 0.1,
             velocity_stop_limit: 0.0,
+            learning_model: 0,
             samples_per_trial: None,
             initial_learned_offset: Vec::new(),
             initial_constraint_profile: Vec::new(),

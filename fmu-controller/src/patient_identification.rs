@@ -37,19 +37,17 @@ pub enum PatientIdentification {
     Refused(String),
 }
 
-/// The running fit's thread (not part of the FMU state; a clone shares it, and whoever
-/// joins it first takes its result, the other computes it again).
-#[derive(Clone, Default)]
-pub struct Worker(Arc<Slot>);
+/// A fit's thread (not part of the FMU state; a clone shares it, and whoever joins it
+/// first takes its result, the other computes it again).
+pub struct Worker<T = Result<Identification, String>>(Arc<Slot<T>>);
 
 /// The thread's handle. When the last instance holding it goes (fmi2FreeInstance,
 /// fmi2Reset), the thread is waited for: no thread of ours outlives its instance, so a
 /// host that unloads the library after freeing the instance never unloads code a thread
 /// still runs (the wait is at most the fit's time, 0.6 s on the study's patients).
-#[derive(Default)]
-pub struct Slot(Mutex<Option<JoinHandle<Result<Identification, String>>>>);
+pub struct Slot<T>(Mutex<Option<JoinHandle<T>>>);
 
-impl Drop for Slot {
+impl<T> Drop for Slot<T> {
     fn drop(&mut self) {
         let handle = match self.0.get_mut() {
             Ok(slot) => slot.take(),
@@ -61,16 +59,46 @@ impl Drop for Slot {
     }
 }
 
-impl std::fmt::Debug for Worker {
+impl<T> Default for Worker<T> {
+    fn default() -> Self {
+        Worker(Arc::new(Slot(Mutex::new(None))))
+    }
+}
+
+impl<T> Clone for Worker<T> {
+    fn clone(&self) -> Self {
+        Worker(Arc::clone(&self.0))
+    }
+}
+
+impl<T> std::fmt::Debug for Worker<T> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str("Worker")
     }
 }
 
-impl PartialEq for Worker {
+impl<T> PartialEq for Worker<T> {
     /// The thread is how the result is computed, not what it is.
-    fn eq(&self, _other: &Worker) -> bool {
+    fn eq(&self, _other: &Worker<T>) -> bool {
         true
+    }
+}
+
+impl<T: Send + 'static> Worker<T> {
+    /// Run `job` on a thread of its own (named `name`); if no thread can be started, the
+    /// result is computed when it is taken.
+    pub fn start(&self, name: &str, job: impl FnOnce() -> T + Send + 'static) {
+        let handle = std::thread::Builder::new().name(name.into()).spawn(job);
+        if let (Ok(handle), Ok(mut slot)) = (handle, self.0.0.lock()) {
+            *slot = Some(handle);
+        }
+    }
+
+    /// The thread's result, waited for; None if there is no thread (a restored state,
+    /// or none could be started) or it panicked: the caller computes it again.
+    pub fn take(&self) -> Option<T> {
+        let handle = self.0.0.lock().ok().and_then(|mut slot| slot.take());
+        handle.and_then(|h| h.join().ok())
     }
 }
 
@@ -83,12 +111,9 @@ impl PatientIdentification {
     /// The first trial is over: start fitting its data.
     pub fn begin(data: TrialData, start: LinearPatient, worker: &Worker) -> PatientIdentification {
         let copy = data.clone();
-        let handle = std::thread::Builder::new()
-            .name("patient identification".into())
-            .spawn(move || identify(&copy, start, &Settings::default()));
-        if let (Ok(handle), Ok(mut slot)) = (handle, worker.0.0.lock()) {
-            *slot = Some(handle);
-        }
+        worker.start("patient identification", move || {
+            identify(&copy, start, &Settings::default())
+        });
         PatientIdentification::Running {
             step: data.step,
             stimulation: data.stimulation,
@@ -107,10 +132,9 @@ impl PatientIdentification {
         else {
             return None;
         };
-        let handle = worker.0.0.lock().ok().and_then(|mut slot| slot.take());
-        let result = match handle.map(JoinHandle::join) {
-            Some(Ok(result)) => result,
-            _ => identify(
+        let result = match worker.take() {
+            Some(result) => result,
+            None => identify(
                 &TrialData {
                     step: *step,
                     stimulation: stimulation.clone(),

@@ -204,6 +204,9 @@ macro_rules! variable_table {
             V::parameter("velocityStopLimit", 136,
                 "A safety stop: from the first point whose measured |velocity| exceeds this (m/s), in any trial, the stimulation is 0 for the rest of the run (velocityStopped; logged), whatever the law or the excitation ask; a non-finite measured velocity trips it too. 0 (the default): no stop, the paper's controller. The arm then coasts to rest through its damping and the muscle's decay, so the true peak exceeds the limit by what the patient's muscle still delivers (measured in the README)",
                 real_field!(C, parameters.velocity_stop_limit)).unit("m/s").range(Some(0.0), None),
+            V::parameter("learningModel", 137,
+                "The model the model-based laws (learningLaw 1 and 3) learn with. 0 (the default): the nominal plantModel.*. 1: the patient at hand: identified from trial 0 (run it with identificationExcitation) on a thread during trial 1, then fitted again after every trial from the last 4 trials; each fit's patient rebuilds the lifted model, published at the next trial's end (never waited for at the rig). The update is taken with a step: 0.5 on the nominal model (before the first identification), then 1 - floor^2 / mean(e^2), at least 0.1, where floor^2 is half the mean square of what the model failed to predict of this trial's error (noise, random torque, the model's error), so that the noise does not accumulate in the learned offset. Trial 0's excitation is taken out of what is learned from. The identified* outputs show the model in force. Needs mode >= 1 and learningLaw 1 or 3",
+                integer_field!(C, parameters.learning_model)).range(NON_NEGATIVE, Some(1.0)),
         ], [])
     }};
 }

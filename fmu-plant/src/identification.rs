@@ -34,7 +34,7 @@ use crate::arm_robot::ArmRobotParameters;
 use crate::muscle::MuscleParameters;
 use crate::plant::{DiscretePlant, POSITION, torque_input_column};
 use nalgebra::{DMatrix, DVector};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use statrs::distribution::{ChiSquared, ContinuousCDF, StudentsT};
 
 /// The fitted parameters, in the order of [`PARAMETER_NAMES`].
@@ -60,7 +60,7 @@ pub struct TrialData {
 }
 
 /// The four parameters of the linear patient.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LinearPatient {
     /// b_a3 + K_M2 (kg m^2)
     pub inertia: f64,
@@ -283,6 +283,25 @@ pub struct Settings {
     /// terms of the patient's own repeating torque fitted with the parameters: 0 (none),
     /// 1 (a constant) or 3 (a constant and the first harmonic over the trial)
     pub effort_terms: usize,
+    /// [`refine`] only: a parameter whose interval is wider than its value is kept (its
+    /// interval says how little the trials tell) rather than refused. For a learning
+    /// law, which needs the trials' response rather than each parameter: a stiff,
+    /// overdamped patient's inertia barely changes the response, so the trials cannot
+    /// determine it and need not.
+    pub keep_undetermined: bool,
+    /// [`refine`] only: a log-normal prior on the four parameters (the fit then is the
+    /// maximum a posteriori estimate and its intervals the posterior's): what keeps a
+    /// parameter the trials cannot determine near the population's centre instead of
+    /// wherever the noise pushes it.
+    pub prior: Option<Prior>,
+}
+
+/// A log-normal prior on the linear patient's parameters: ln(parameter) is normal about
+/// ln(centre's) with standard deviation `log_sd`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prior {
+    pub centre: LinearPatient,
+    pub log_sd: f64,
 }
 
 impl Default for Settings {
@@ -297,6 +316,8 @@ impl Default for Settings {
             refine_disturbance: true,
             random_torque_floor: DEFAULT_RANDOM_TORQUE_FLOOR,
             random_torque_floor_bandwidth: DEFAULT_RANDOM_TORQUE_FLOOR_BANDWIDTH,
+            keep_undetermined: false,
+            prior: None,
         }
     }
 }
@@ -1033,6 +1054,50 @@ pub fn identify(
     })
 }
 
+/// Where [`refine`] starts: an earlier fit's patient, effort and noise model.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitStart {
+    pub patient: LinearPatient,
+    /// the effort's coefficients ([`EFFORT_NAMES`])
+    pub effort: Vec<f64>,
+    pub disturbance_torque: f64,
+    pub disturbance_bandwidth: f64,
+    pub residual_sd: f64,
+    pub random_torque_floor: f64,
+    pub random_torque_floor_bandwidth: f64,
+}
+
+impl FitStart {
+    /// A start without an earlier fit: `patient` (the nominal model), no effort, and
+    /// the noise model of `settings`' floor: the random torque at its floor against a
+    /// measurement noise of `position_noise` (m, standard deviation).
+    pub fn nominal(patient: LinearPatient, settings: &Settings, position_noise: f64) -> FitStart {
+        FitStart {
+            patient,
+            effort: vec![0.0; settings.effort_terms],
+            disturbance_torque: settings.random_torque_floor,
+            disturbance_bandwidth: settings.random_torque_floor_bandwidth,
+            residual_sd: position_noise,
+            random_torque_floor: settings.random_torque_floor,
+            random_torque_floor_bandwidth: settings.random_torque_floor_bandwidth,
+        }
+    }
+}
+
+impl From<&Identification> for FitStart {
+    fn from(id: &Identification) -> FitStart {
+        FitStart {
+            patient: id.patient,
+            effort: id.effort.iter().map(|e| e.value).collect(),
+            disturbance_torque: id.disturbance_torque,
+            disturbance_bandwidth: id.disturbance_bandwidth,
+            residual_sd: id.residual_sd,
+            random_torque_floor: id.random_torque_floor,
+            random_torque_floor_bandwidth: id.random_torque_floor_bandwidth,
+        }
+    }
+}
+
 /// The patient fitted again from several trials at once (each from rest, each with its
 /// own random torque; the patient's repeating effort the same in all), starting at an
 /// earlier identification and holding its noise model: the parameters and the effort's
@@ -1043,7 +1108,7 @@ pub fn identify(
 /// fit of the trials before it predicts it (NaN with one trial).
 pub fn refine(
     trials: &[TrialData],
-    previous: &Identification,
+    previous: &FitStart,
     settings: &Settings,
 ) -> Result<Identification, String> {
     let Some(last) = trials.last() else {
@@ -1089,15 +1154,31 @@ pub fn refine(
             .as_array()
             .iter()
             .map(|x| x.ln())
-            .chain(previous.effort.iter().map(|e| e.value)),
+            .chain(previous.effort.iter().copied()),
     );
     let leaves =
         |e: String| format!("the fit left the range of patients the plant's model can hold ({e})");
-    let evaluate = |z: &DVector<f64>| stacked(z, trials);
+    // the prior's rows: (ln x - ln centre) / log_sd in the units of the innovations
+    // (the measurement noise's standard deviation, the previous fit's)
+    let with_prior = |z: &DVector<f64>, trials: &[TrialData]| -> Result<(DVector<f64>, f64), String> {
+        let (r, l) = stacked(z, trials)?;
+        let Some(prior) = settings.prior else {
+            return Ok((r, l));
+        };
+        let scale = previous.residual_sd / prior.log_sd;
+        let centre = prior.centre.as_array();
+        let rows = r.len();
+        let mut out = r.resize_vertically(rows + PARAMETERS, 0.0);
+        for i in 0..PARAMETERS {
+            out[rows + i] = (z[i] - centre[i].ln()) * scale;
+        }
+        Ok((out, l))
+    };
+    let evaluate = |z: &DVector<f64>| with_prior(z, trials);
     let (z, jacobian, residual, _, iterations) = fit(start.clone(), &evaluate, settings).map_err(leaves)?;
     let validation_fit_percent = if trials.len() > 1 {
         let earlier = &trials[..trials.len() - 1];
-        let evaluate = |z: &DVector<f64>| stacked(z, earlier);
+        let evaluate = |z: &DVector<f64>| with_prior(z, earlier);
         let (w, ..) = fit(start, &evaluate, settings).map_err(leaves)?;
         let (patient, coefficients) = unpack(&w);
         let predicted =
@@ -1133,7 +1214,7 @@ pub fn refine(
             low: values[i] - t * standard_error,
             high: values[i] + t * standard_error,
         };
-        if !(estimate.high - estimate.low <= values[i].abs()) {
+        if !settings.keep_undetermined && !(estimate.high - estimate.low <= values[i].abs()) {
             return Err(format!(
                 "the trials do not determine {}: its 95 % interval [{:.4}, {:.4}] is wider than the value {:.4} itself",
                 estimate.name, estimate.low, estimate.high, estimate.value
@@ -1227,7 +1308,7 @@ mod tests {
         // trials give the truth back
         let first = identify(&trial(&nominal(), 0.001, 3), nominal(), &Settings::default()).unwrap();
         let trials = [trial(&truth, 0.0, 1), trial(&truth, 0.0, 2)];
-        let refined = refine(&trials, &first, &Settings::default()).unwrap();
+        let refined = refine(&trials, &(&first).into(), &Settings::default()).unwrap();
         for (got, want) in refined.patient.as_array().iter().zip(truth.as_array()) {
             assert!((got / want - 1.0).abs() < 1e-6, "{got} vs {want}");
         }
@@ -1235,7 +1316,7 @@ mod tests {
         // noisy: three trials' intervals are narrower than one's, by about sqrt(3)
         let noisy: Vec<TrialData> = (0..3).map(|i| trial(&truth, 0.0005, 10 + i)).collect();
         let one = identify(&noisy[0], nominal(), &Settings::default()).unwrap();
-        let three = refine(&noisy, &one, &Settings::default()).unwrap();
+        let three = refine(&noisy, &(&one).into(), &Settings::default()).unwrap();
         for (a, b) in one.estimates.iter().zip(&three.estimates) {
             let ratio = a.standard_error / b.standard_error;
             assert!((1.3..2.5).contains(&ratio), "{}: {ratio}", a.name);
@@ -1244,7 +1325,7 @@ mod tests {
         let mut short = trial(&truth, 0.0, 1);
         short.stimulation.truncate(100);
         short.position.truncate(101);
-        let error = refine(&[trials[0].clone(), short], &first, &Settings::default()).unwrap_err();
+        let error = refine(&[trials[0].clone(), short], &(&first).into(), &Settings::default()).unwrap_err();
         assert!(error.contains("trial 1"), "{error}");
     }
 

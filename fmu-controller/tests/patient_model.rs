@@ -1,0 +1,244 @@
+//! Learning with the patient at hand (learningModel 1) in process: the scheme's updates
+//! against an independent computation from the same data, and its convergence on
+//! patients far from the nominal model, with noise.
+
+use fes_controller::FesController;
+use fes_controller::closed_loop::{self, Ordering};
+use fes_controller::active_set::Budget;
+use fes_controller::lifted::{CONSTRAINED_WORK_BUDGET, ConstrainedProblem, Law, ModelBasedLaw};
+use fes_plant::FesPlant;
+use nalgebra::DVector;
+
+/// A virtual patient: (total inertia, K_B2, wn, zeta, effort), noisy sensors and a random
+/// torque as the study's population has.
+fn patient(
+    inertia: f64,
+    damping: f64,
+    frequency: f64,
+    ratio: f64,
+    effort: f64,
+    seed: i32,
+) -> impl Fn(&mut FesPlant) {
+    move |p: &mut FesPlant| {
+        let b_a3 = fes_plant::arm_robot::ArmRobotParameters::default().b_a3();
+        p.arm_robot.virtual_mass = inertia - b_a3;
+        p.arm_robot.virtual_damping = damping;
+        p.muscle.natural_frequency = frequency;
+        p.muscle.damping_ratio = ratio;
+        p.patient.position_noise = 0.0005;
+        p.patient.velocity_noise = 0.005;
+        p.patient.noise_seed = seed;
+        p.patient.disturbance_torque = 0.005;
+        p.patient.disturbance_bandwidth = 1.0;
+        p.patient.effort_torque = effort;
+    }
+}
+
+fn scheme(learning_model: i32, law: i32) -> impl Fn(&mut FesController) {
+    move |c: &mut FesController| {
+        c.parameters.mode = 1;
+        c.parameters.learning_law = law;
+        c.parameters.learning_model = learning_model;
+        c.parameters.identification_excitation = 1.0;
+        c.parameters.excitation_lowest_frequency = 4.0;
+        c.parameters.velocity_stop_limit = 0.0;
+    }
+}
+
+/// The true RMSE of every trial (against the true position).
+fn true_rmse(
+    controller: impl Fn(&mut FesController),
+    plant: impl Fn(&mut FesPlant),
+    trials: usize,
+) -> (Vec<f64>, FesController) {
+    let (c, p) = closed_loop::initialised_pair(controller, plant).unwrap();
+    let samples = c.runtime.samples as f64;
+    let mut out = Vec::new();
+    let mut sum = 0.0;
+    let (c, _) = closed_loop::run(c, p, Ordering::GaussSeidel, trials, |point, _| {
+        let e = point.reference - point.true_position;
+        sum += e * e;
+        if point.reset_step {
+            out.push((sum / samples).sqrt());
+            sum = 0.0;
+        }
+    })
+    .unwrap();
+    (out, c)
+}
+
+/// What the test sees of one trial boundary: the trial's data before the update, the
+/// offset after it and the model the update used.
+struct Boundary {
+    trial: u64,
+    errors: Vec<f64>,
+    stimulations: Vec<f64>,
+    velocities: Vec<f64>,
+    limit: Option<f64>,
+    active: Vec<fes_controller::active_set::ActiveBound>,
+    before: Vec<f64>,
+    after: Vec<f64>,
+    patient: Option<fes_plant::identification::LinearPatient>,
+}
+
+fn boundaries(
+    controller: impl Fn(&mut FesController),
+    plant: impl Fn(&mut FesPlant),
+    trials: usize,
+) -> Vec<Boundary> {
+    let (c, p) = closed_loop::initialised_pair(controller, plant).unwrap();
+    let mut out: Vec<Boundary> = Vec::new();
+    let mut waiting = false;
+    closed_loop::run(c, p, Ordering::GaussSeidel, trials, |point, c| {
+        let r = &c.runtime;
+        if waiting && !point.reset_step {
+            // the first point after the reset step: the update is in
+            let last = out.last_mut().unwrap();
+            last.after = r.offset.clone();
+            // the reset step's own do_step records the trial's last sample
+            last.errors = r.errors.clone();
+            last.stimulations = r.stimulations.clone();
+            last.velocities = r.velocities.clone();
+            last.limit = r.law_velocity_limit;
+            last.patient = r.patient_model.patient();
+            waiting = false;
+        }
+        if point.reset_step {
+            out.push(Boundary {
+                trial: r.trial_index,
+                errors: r.errors.clone(),
+                stimulations: r.stimulations.clone(),
+                velocities: r.velocities.clone(),
+                limit: None,
+                active: r.constrained_active.clone(),
+                before: r.offset.clone(),
+                after: Vec::new(),
+                patient: None,
+            });
+            waiting = true;
+        }
+    })
+    .unwrap();
+    out.retain(|b| !b.after.is_empty());
+    out
+}
+
+/// The lifted law built from a patient by hand: the nominal parameters with the
+/// patient's arm and muscle in place.
+fn law_for(
+    c: &FesController,
+    law: Law,
+    patient: &fes_plant::identification::LinearPatient,
+) -> ModelBasedLaw {
+    let mut p = c.parameters.clone();
+    let (arm_robot, muscle) = patient.models(&p.plant_model.arm_robot, &p.plant_model.muscle);
+    p.plant_model.arm_robot = arm_robot;
+    p.plant_model.muscle = muscle;
+    ModelBasedLaw::new(law, &p, c.runtime.samples, p.weights).unwrap()
+}
+
+/// From the third trial on (no excitation left to take out), every update of
+/// learningModel 1 is the lifted law rebuilt from the model in force times the step
+/// 1 - mean(m^2) / (2 mean(e^2)) within [0.1, 1], m being what the model failed to
+/// predict of this trial's error from the previous trial's and the change taken: the
+/// model built here by hand, the change by the law's own norm-optimal gain or by the
+/// constrained solver from a cold start, the previous change read from the offsets.
+fn updates_equal_the_independent_computation(law_index: i32, law: Law, velocity_limit: f64) {
+    let configure = |c: &mut FesController| {
+        scheme(1, law_index)(c);
+        c.parameters.velocity_limit = velocity_limit;
+    };
+    let (reference, _) = closed_loop::initialised_pair(configure, |_| {}).unwrap();
+    let seen = boundaries(configure, patient(0.45, 4.2, 3.3, 0.7, 0.02, 5), 7);
+    assert_eq!(seen.len(), 6);
+    let mut checked = 0;
+    let mut active = 0;
+    for pair in seen.windows(2).skip(1) {
+        let (previous, this) = (&pair[0], &pair[1]);
+        let Some(patient) = this.patient else { continue };
+        let model = law_for(&reference, law, &patient);
+        let n = this.errors.len();
+        let taken: Vec<f64> = previous.after.iter().zip(&previous.before).map(|(a, b)| a - b).collect();
+        let predicted = DVector::from_column_slice(&previous.errors)
+            - &model.model.position * DVector::from_column_slice(&taken);
+        let missed = this.errors.iter().zip(predicted.iter()).map(|(e, q)| (e - q).powi(2)).sum::<f64>() / n as f64;
+        let energy = this.errors.iter().map(|e| e * e).sum::<f64>() / n as f64;
+        let step = (1.0 - 0.5 * missed / energy).clamp(0.1, 1.0);
+        let change = match law {
+            Law::Constrained => {
+                let problem = ConstrainedProblem {
+                    error: &this.errors,
+                    stimulation: &this.stimulations,
+                    velocity: &this.velocities,
+                    stimulation_limit: reference.parameters.max_stimulation,
+                    velocity_limit: this.limit.unwrap(),
+                };
+                // the scheme's warm start and work budget: an update not solved within
+                // it is no change
+                let (change, outcome) =
+                    model.constrained_change(&problem, &this.active, Budget::work(CONSTRAINED_WORK_BUDGET));
+                if outcome.solved() {
+                    active += outcome.active.len();
+                    // the same optimum as from a cold start with no budget
+                    let (cold, _) = model.constrained_change(&problem, &[], Budget::work(u64::MAX / 4));
+                    assert!((&cold - &change).amax() <= 1e-9, "trial {}: warm and cold solves differ", this.trial);
+                    change
+                } else {
+                    change * 0.0
+                }
+            }
+            _ => model.change(&this.errors),
+        };
+        let worst = this
+            .after
+            .iter()
+            .zip(&this.before)
+            .zip(change.iter())
+            .map(|((a, b), d)| (a - (b + step * d)).abs())
+            .fold(0.0f64, f64::max);
+        let taken_now: f64 = this.after.iter().zip(&this.before).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        assert!(worst <= 1e-9, "trial {}: the update differs by {worst:e} (taken {taken_now}, computed {} times {step})", this.trial, change.norm());
+        checked += 1;
+    }
+    assert!(checked >= 4, "only {checked} updates with an identified model");
+    if law == Law::Constrained {
+        assert!(active > 0, "no bound was active: the constrained check is the norm-optimal one (peak velocity {})", seen.iter().flat_map(|b| b.velocities.iter()).fold(0.0f64, |m, v| m.max(v.abs())));
+    }
+}
+
+#[test]
+fn norm_optimal_updates_equal_the_independent_computation() {
+    updates_equal_the_independent_computation(1, Law::NormOptimal, 0.0);
+}
+
+#[test]
+fn constrained_updates_equal_the_independent_computation() {
+    updates_equal_the_independent_computation(3, Law::Constrained, 0.03);
+}
+
+/// Patients far from the nominal model (inertia 0.38-0.84 kg m^2, K_B2, wn and zeta up
+/// to +-50 % off, with effort): learningModel 1 is at 2 mm by the third trial and stays
+/// there, where the norm-optimal law on the nominal model is several times worse.
+#[test]
+fn far_patients_are_tracked_to_2_mm_by_the_third_trial() {
+    for (i, (j, k, w, z, effort)) in [
+        (0.38, 7.0, 6.5, 1.2, 0.0),
+        (0.45, 4.2, 3.3, 0.7, 0.02),
+        (0.70, 6.0, 2.2, 1.3, 0.05),
+        (0.84, 3.0, 4.5, 0.9, -0.03),
+        (0.50, 5.0, 2.0, 0.6, 0.0),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let (nominal, _) = true_rmse(scheme(0, 1), patient(j, k, w, z, effort, 20 + i as i32), 3);
+        let (learned, c) = true_rmse(scheme(1, 1), patient(j, k, w, z, effort, 20 + i as i32), 10);
+        let mm: Vec<f64> = learned.iter().map(|r| r * 1000.0).collect();
+        println!("patient {i}: nominal model {:.2} mm at trial 3, the patient's model {mm:.2?}", nominal[2] * 1000.0);
+        assert!(c.runtime.patient_model.current.is_some(), "patient {i}: never identified");
+        assert!(mm[2] <= 2.0, "patient {i}: {:.2} mm at trial 3", mm[2]);
+        assert!(mm[2..].iter().all(|r| *r <= 2.0), "patient {i}: over 2 mm after trial 3: {mm:.2?}");
+        assert!(learned[2] < 0.5 * nominal[2], "patient {i}: not better than the nominal model's");
+    }
+}
+
