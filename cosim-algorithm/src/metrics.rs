@@ -81,6 +81,9 @@ pub struct TrialSignals {
     pub last_value: Option<String>,
     /// a signal that is non-zero during the rest between trials: such points are skipped
     pub rest: Option<String>,
+    /// signals whose values at each trial's end (the first point after it: what the
+    /// trial boundary decided) are said with the trial's RMSE, on stderr as the run goes
+    pub at_trial_end: Vec<String>,
 }
 
 /// Per-trial metrics computed as the run goes: the same numbers as [`per_trial`] and
@@ -91,6 +94,9 @@ pub struct TrialObserver {
     pub signals: TrialSignals,
     at: Option<(usize, usize, usize, Option<usize>, Option<usize>)>,
     rest_at: Option<usize>,
+    at_trial_end: Vec<usize>,
+    /// the lines said at each trial's end (kept, so that a caller can show them too)
+    pub said: Vec<String>,
     /// a name the run does not observe (reported by [`TrialObserver::finish`])
     missing: Option<String>,
     current: Option<f64>,
@@ -111,10 +117,25 @@ impl TrialObserver {
         }
     }
 
-    fn close(&mut self) {
+    fn close(&mut self, values: Option<Observed<'_>>) {
         if let Some(k) = self.current {
             let rmse = (self.sum / self.samples as f64).sqrt();
             let range = self.range.1 - self.range.0;
+            // (at the run's end, the point that opens a next trial is no trial)
+            let complete = self.trials.first().is_none_or(|t| self.samples >= t.samples);
+            if !self.at_trial_end.is_empty() && complete {
+                let mut line = format!("trial {}: RMSE {:.3} mm", k as usize + 1, rmse * 1e3);
+                match values {
+                    Some(v) => {
+                        for (name, i) in self.signals.at_trial_end.iter().zip(&self.at_trial_end) {
+                            line.push_str(&format!(", {} {:.6}", name.trim(), v.get(*i)));
+                        }
+                    }
+                    None => line.push_str(" (the run ended)"),
+                }
+                eprintln!("{line}");
+                self.said.push(line);
+            }
             self.trials.push(TrialMetrics {
                 trial: k as usize + 1,
                 rmse,
@@ -131,7 +152,7 @@ impl TrialObserver {
         if let Some(name) = self.missing {
             return Err(format!("[metrics] uses {name}, which is not recorded"));
         }
-        self.close();
+        self.close(None);
         let trials = complete_trials(self.trials);
         let mut peaks = self.peaks;
         peaks.truncate(trials.len());
@@ -162,6 +183,18 @@ impl Observer for TrialObserver {
             s.last_value.as_deref().and_then(find),
         ));
         self.rest_at = s.rest.as_deref().and_then(find);
+        let mut at_trial_end = Vec::new();
+        for name in &s.at_trial_end {
+            match find(name) {
+                Some(i) => at_trial_end.push(i),
+                None => {
+                    self.missing = Some(name.trim().to_string());
+                    self.at = None;
+                    return;
+                }
+            }
+        }
+        self.at_trial_end = at_trial_end;
     }
 
     fn observe(&mut self, _n: u64, _time: f64, values: Observed<'_>) {
@@ -173,7 +206,7 @@ impl Observer for TrialObserver {
         }
         let k = values.get(t);
         if self.current != Some(k) {
-            self.close();
+            self.close(Some(values));
             self.current = Some(k);
             self.sum = -0.0;
             self.samples = 0;
@@ -227,6 +260,7 @@ mod tests {
             velocity: Some("v".into()),
             last_value: Some("r".into()),
             rest: None,
+            at_trial_end: vec!["v".into()],
         });
         o.start(&names, n as u64);
         for i in 0..n {
@@ -239,6 +273,7 @@ mod tests {
                 ),
             );
         }
+        let o_said = o.said.clone();
         let (trials, peaks_seen, last) = o.finish().unwrap();
         assert_eq!(
             trials,
@@ -246,6 +281,17 @@ mod tests {
         );
         assert_eq!(peaks_seen, peaks(&trial, &velocity)[..3].to_vec());
         assert_eq!(last, Some(reference[n - 1]));
+        // each trial's line has its RMSE and the value at the first point after it
+        assert_eq!(o_said.len(), 3);
+        for (k, line) in o_said.iter().take(3).enumerate() {
+            let expected = format!(
+                "trial {}: RMSE {:.3} mm, v {:.6}",
+                k + 1,
+                trials[k].rmse * 1e3,
+                velocity[5 * (k + 1)]
+            );
+            assert_eq!(line, &expected);
+        }
         // rest points (the 4th and 5th of each trial) are left out: the metrics of the
         // series without them
         let rest: Vec<f64> = (0..n).map(|i| if i % 5 >= 3 { 1.0 } else { 0.0 }).collect();

@@ -31,6 +31,7 @@
 //! reference = "controller.reference"
 //! output = "plant.position"
 //! rest = "controller.resting"  # optional: points where it is true are not counted
+//! at_trial_end = ["controller.identifiedK_B2"]  # optional: said with each trial's RMSE as the run goes
 //! ```
 
 /// A value given to a variable (kept here too, where systems are read).
@@ -79,6 +80,9 @@ pub struct TrialMetrics {
     /// a Boolean signal true during the rest between trials (`controller.resting`):
     /// those points belong to no trial's metrics
     pub rest: Option<Spanned<String>>,
+    /// recorded variables said with each trial's RMSE as the run goes, at the first
+    /// point after the trial (what its boundary decided: `controller.identifiedK_B2`)
+    pub at_trial_end: Option<Vec<Spanned<String>>>,
 }
 
 /// A connection in the long form (`[[connection]]`), with an optional transformation.

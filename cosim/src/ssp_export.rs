@@ -294,6 +294,10 @@ pub fn export(loaded: &LoadedSystem, options: &RunOptions, out: &Path) -> Result
         if let Some(v) = &m.rest {
             metrics = metrics.attribute("rest", v.get_ref().trim().to_string());
         }
+        if let Some(names) = m.at_trial_end.as_ref().filter(|n| !n.is_empty()) {
+            let joined: Vec<&str> = names.iter().map(|v| v.get_ref().trim()).collect();
+            metrics = metrics.attribute("atTrialEnd", joined.join(" "));
+        }
         experiment = experiment.child(metrics);
     }
     let annotations = Node::new("ssd:Annotations")

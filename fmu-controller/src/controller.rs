@@ -111,6 +111,9 @@ pub struct Runtime {
     pub patient_model: PatientModel,
     #[serde(default)]
     pub excitations: Vec<f64>,
+    /// learningModel 1: the step of the last update (0: none taken)
+    #[serde(default)]
+    pub learning_step: f64,
 }
 
 /// Values of the outputs at the current communication point.
@@ -476,6 +479,7 @@ impl Runtime {
             } else {
                 Vec::new()
             },
+            learning_step: 0.0,
         };
         if let Some(c) = constraint {
             runtime.set_constraint(c);
@@ -799,7 +803,7 @@ impl FesController {
             }
             if let Some((message, built)) =
                 r.patient_model
-                    .publish(p, r.learning_law, r.samples, r.step)
+                    .publish(p, r.learning_law, r.samples, r.step, p.update_deadline == 0.0)
             {
                 if let Some(built) = built {
                     r.model_based = Some(Box::new(built));
@@ -889,18 +893,22 @@ impl FesController {
                             // the step scales the change; for the constrained law the
                             // scaled change keeps the bounds (between the change and none)
                             let change = change * step;
+                            r.learning_step = if change.iter().all(|d| *d == 0.0) { 0.0 } else { step };
                             for (u, d) in r.offset.iter_mut().zip(change.iter()) {
                                 *u += d;
                             }
+                            let taken = r.learning_step > 0.0;
                             events.log(|| {
-                                format!(
-                                    "trial {trial}: update taken with step {step:.3} ({})",
-                                    if r.patient_model.current.is_some() {
-                                        "the identified model"
-                                    } else {
-                                        "the nominal model, cautious"
-                                    }
-                                )
+                                let model = if r.patient_model.current.is_some() {
+                                    "the identified model"
+                                } else {
+                                    "the nominal model, cautious"
+                                };
+                                if taken {
+                                    format!("trial {trial}: update taken with step {step:.3} ({model})")
+                                } else {
+                                    format!("trial {trial}: no change taken ({model})")
+                                }
                             });
                             r.patient_model.previous = Some(PreviousUpdate {
                                 error: r.errors.clone(),

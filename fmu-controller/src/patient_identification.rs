@@ -94,6 +94,14 @@ impl<T: Send + 'static> Worker<T> {
         }
     }
 
+    /// Whether taking the result would not wait: the thread is done, or there is none.
+    pub fn finished(&self) -> bool {
+        match self.0.0.lock() {
+            Ok(slot) => slot.as_ref().is_none_or(|h| h.is_finished()),
+            Err(_) => true,
+        }
+    }
+
     /// The thread's result, waited for; None if there is no thread (a restored state,
     /// or none could be started) or it panicked: the caller computes it again.
     pub fn take(&self) -> Option<T> {

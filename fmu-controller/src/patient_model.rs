@@ -35,7 +35,7 @@ use crate::lifted::{Law, ModelBasedLaw, excitation_response};
 use crate::parameters::Parameters;
 use crate::patient_identification::{Worker, start_of};
 use fes_plant::identification::{
-    FitStart, Identification, LinearPatient, PARAMETERS, Prior, Settings, TrialData, identify, refine,
+    FitStart, Identification, LinearPatient, PARAMETERS, PARAMETER_NAMES, Prior, Settings, TrialData, identify, refine,
 };
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
@@ -50,6 +50,9 @@ pub const LEAST_STEP: f64 = 0.1;
 /// The prior's spread about the nominal model, in ln(parameter): the standard deviation
 /// of a parameter uniform within +-50 % of its nominal value is 0.32.
 pub const PRIOR_LOG_SD: f64 = 0.35;
+/// A fit further than this many prior standard deviations from the nominal model in
+/// any parameter (a factor of 2.86) is refused: the population's +-50 % is 2 of them.
+pub const PLAUSIBLE_DISTANCE: f64 = 3.0;
 /// The measurement noise (m) assumed by a refit that starts from the nominal model (the
 /// first identification refused, so no noise model was estimated): the population's.
 pub const NOMINAL_POSITION_NOISE: f64 = 0.0005;
@@ -157,6 +160,22 @@ pub fn compute(job: &Job, p: &Parameters, law: Law, samples: usize, step: f64) -
             }),
         (Some(start), Some(_)) => refine(&data, start, &refit_settings(p)),
     };
+    // a patient outside the population's range is a fit gone wrong (a muscle the
+    // linear model cannot hold), not a patient: refused, the model in force kept
+    let nominal = start_of(&p.plant_model).as_array();
+    let fitted = fitted.and_then(|id| {
+        let values = id.patient.as_array();
+        for (i, name) in PARAMETER_NAMES.iter().enumerate() {
+            let distance = (values[i] / nominal[i]).ln().abs() / PRIOR_LOG_SD;
+            if !(distance <= PLAUSIBLE_DISTANCE) {
+                return Err(format!(
+                    "the fitted {name} {:.4} is {distance:.1} prior standard deviations from the nominal {:.4} (at most {PLAUSIBLE_DISTANCE}): not a patient the population holds, the linear model does not describe this plant",
+                    values[i], nominal[i]
+                ));
+            }
+        }
+        Ok(id)
+    });
     let rebuilt = fitted
         .as_ref()
         .ok()
@@ -193,10 +212,11 @@ impl PatientModel {
         true
     }
 
-    /// Start the next fit on its thread: the first identification (trial 0, or the
-    /// latest trial while none succeeded), else the window refitted from the model.
+    /// Start the next fit on its thread (unless one is still running): the first
+    /// identification (trial 0), else the window refitted from the model in force (from
+    /// the nominal model while none was identified).
     pub fn begin(&mut self, p: &Parameters, law: Law, samples: usize, step: f64) {
-        if self.window.is_empty() {
+        if self.window.is_empty() || self.job.is_some() {
             return;
         }
         // the first trial alone by identify; once that was refused, the window refitted
@@ -226,13 +246,24 @@ impl PatientModel {
     /// Publish the fit under way (waited for; computed here if its thread is gone):
     /// the new model and the law rebuilt from it, or the reason it was refused (the
     /// previous model kept). Returns the log's line, and the law when rebuilt.
+    ///
+    /// With `wait` false (the rig: updateDeadline > 0) a fit not finished yet is left
+    /// running and the model in force kept for one more trial: the trial never waits.
+    /// Offline runs wait, so that their results do not depend on the machine's speed.
     pub fn publish(
         &mut self,
         p: &Parameters,
         law: Law,
         samples: usize,
         step: f64,
+        wait: bool,
     ) -> Option<(String, Option<ModelBasedLaw>)> {
+        if !wait && self.job.is_some() && !self.worker.finished() {
+            return Some((
+                "the patient's fit is not finished, the model in force is kept for one more trial".into(),
+                None,
+            ));
+        }
         let job = self.job.take()?;
         let (fitted, rebuilt) = match self.worker.take() {
             Some(result) => result,

@@ -207,6 +207,9 @@ macro_rules! variable_table {
             V::parameter("learningModel", 137,
                 "The model the model-based laws (learningLaw 1 and 3) learn with. 0 (the default): the nominal plantModel.*. 1: the patient at hand: identified from trial 0 (run it with identificationExcitation) on a thread during trial 1, then fitted again after every trial from the last 4 trials; each fit's patient rebuilds the lifted model, published at the next trial's end (never waited for at the rig). The update is taken with a step: 0.5 on the nominal model (before the first identification), then 1 - floor^2 / mean(e^2), at least 0.1, where floor^2 is half the mean square of what the model failed to predict of this trial's error (noise, random torque, the model's error), so that the noise does not accumulate in the learned offset. Trial 0's excitation is taken out of what is learned from. The identified* outputs show the model in force. Needs mode >= 1 and learningLaw 1 or 3",
                 integer_field!(C, parameters.learning_model)).range(NON_NEGATIVE, Some(1.0)),
+            V::output("learningStep", 138, DISCRETE,
+                "learningModel 1: the step the last trial boundary's update was taken with (0.5 on the nominal model, then within [0.1, 1]; see learningModel); 0 before the first update and when no change was taken (a constrained update not solved within its budget, a trial without learning)",
+                Access::Real { get: |m| m.runtime.learning_step, set: None, field: None }),
         ], [])
     }};
 }

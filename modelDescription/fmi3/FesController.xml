@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="3.0" modelName="FesController" instantiationToken="{4b4c18b8-8dc5-4292-edd7-5a8a095c2147}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat">
+<fmiModelDescription fmiVersion="3.0" modelName="FesController" instantiationToken="{332cb70a-6d9e-8f0d-54e7-ec076da90a12}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat">
   <CoSimulation modelIdentifier="FesController" canHandleVariableCommunicationStepSize="false" canGetAndSetFMUState="true" canSerializeFMUState="true" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" hasEventMode="false" maxOutputDerivativeOrder="0" canReturnEarlyAfterIntermediateUpdate="false" providesIntermediateUpdate="false" providesEvaluateDiscreteStates="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -126,6 +126,7 @@
     <Float64 name="excitationVelocityLimit" valueReference="134" causality="parameter" variability="fixed" initial="exact" description="The safe velocity of the first trial's excitation: the excitation is scaled by 1 - |velocity| / excitationVelocityLimit at each point (the measured velocity), and from the first point whose |velocity| exceeds the limit it stops for the rest of the trial (the PD goes on); 0.1 m/s, 3.5 times the paper's reference speed" unit="m/s" min="0.0" start="0.1"/>
     <Float64 name="velocityStopLimit" valueReference="136" causality="parameter" variability="fixed" initial="exact" description="A safety stop: from the first point whose measured |velocity| exceeds this (m/s), in any trial, the stimulation is 0 for the rest of the run (velocityStopped; logged), whatever the law or the excitation ask; a non-finite measured velocity trips it too. 0 (the default): no stop, the paper's controller. The arm then coasts to rest through its damping and the muscle's decay, so the true peak exceeds the limit by what the patient's muscle still delivers (measured in the README)" unit="m/s" min="0.0" start="0.0"/>
     <Int32 name="learningModel" valueReference="137" causality="parameter" variability="fixed" initial="exact" description="The model the model-based laws (learningLaw 1 and 3) learn with. 0 (the default): the nominal plantModel.*. 1: the patient at hand: identified from trial 0 (run it with identificationExcitation) on a thread during trial 1, then fitted again after every trial from the last 4 trials; each fit's patient rebuilds the lifted model, published at the next trial's end (never waited for at the rig). The update is taken with a step: 0.5 on the nominal model (before the first identification), then 1 - floor^2 / mean(e^2), at least 0.1, where floor^2 is half the mean square of what the model failed to predict of this trial's error (noise, random torque, the model's error), so that the noise does not accumulate in the learned offset. Trial 0's excitation is taken out of what is learned from. The identified* outputs show the model in force. Needs mode &gt;= 1 and learningLaw 1 or 3" min="0" max="1" start="0"/>
+    <Float64 name="learningStep" valueReference="138" causality="output" variability="discrete" initial="calculated" description="learningModel 1: the step the last trial boundary's update was taken with (0.5 on the nominal model, then within [0.1, 1]; see learningModel); 0 before the first update and when no change was taken (a constrained update not solved within its budget, a trial without learning)"/>
     <Float64 name="plantModel.m_f" valueReference="200" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Mass of forearm (Table 1)" unit="kg" min="0.0" max="50.0" start="0.84"/>
     <Float64 name="plantModel.l_f1" valueReference="201" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of forearm from the olecranon joint to the forearm centre of gravity (Table 1)" unit="m" min="0.0" max="2.0" start="0.203"/>
     <Float64 name="plantModel.l_f2" valueReference="202" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of forearm from the centre of gravity to the thumb web (Table 1)" unit="m" min="0.0" max="2.0" start="0.203"/>
@@ -185,6 +186,7 @@
     <Output valueReference="25" dependencies="" dependenciesKind=""/>
     <Output valueReference="31" dependencies="" dependenciesKind=""/>
     <Output valueReference="32" dependencies="" dependenciesKind=""/>
+    <Output valueReference="138" dependencies="" dependenciesKind=""/>
     <InitialUnknown valueReference="10"/>
     <InitialUnknown valueReference="11"/>
     <InitialUnknown valueReference="12"/>
@@ -217,5 +219,6 @@
     <InitialUnknown valueReference="25"/>
     <InitialUnknown valueReference="31"/>
     <InitialUnknown valueReference="32"/>
+    <InitialUnknown valueReference="138"/>
   </ModelStructure>
 </fmiModelDescription>

@@ -141,6 +141,12 @@ fn trial_observer(loaded: &LoadedSystem) -> Option<TrialObserver> {
             reference: m.reference.get_ref().trim().to_string(),
             output: m.output.get_ref().trim().to_string(),
             rest: m.rest.as_ref().map(|v| v.get_ref().trim().to_string()),
+            at_trial_end: m
+                .at_trial_end
+                .iter()
+                .flatten()
+                .map(|v| v.get_ref().trim().to_string())
+                .collect(),
             ..Default::default()
         })
     })

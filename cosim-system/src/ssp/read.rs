@@ -460,6 +460,12 @@ impl Reader<'_> {
                                 velocity: optional("velocity"),
                                 velocity_limit: optional("velocityLimit"),
                                 rest: optional("rest"),
+                                // whitespace-separated variable names
+                                at_trial_end: m.attribute("atTrialEnd").map(|v| {
+                                    v.split_whitespace()
+                                        .map(|name| Spanned::new(d.span(m), name.to_string()))
+                                        .collect()
+                                }),
                             });
                         }
                     }

@@ -158,6 +158,8 @@ pub(crate) fn run_metrics(
             .as_ref()
             .map(|v| v.get_ref().trim().to_string()),
         rest: spec.rest.as_ref().map(|v| v.get_ref().trim().to_string()),
+        // a sweep's runs say nothing per trial
+        at_trial_end: Vec::new(),
     };
     let mut options = options.clone();
     options.record_only = Some(
