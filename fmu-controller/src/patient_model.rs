@@ -105,6 +105,9 @@ pub struct PatientModel {
     pub current: Option<CurrentModel>,
     pub job: Option<Job>,
     pub previous: Option<PreviousUpdate>,
+    /// the trial boundaries whose fit was not finished (the model in force kept)
+    #[serde(default)]
+    pub not_ready: u64,
     #[serde(skip)]
     pub worker: Worker<FitResult>,
 }
@@ -259,6 +262,7 @@ impl PatientModel {
         wait: bool,
     ) -> Option<(String, Option<ModelBasedLaw>)> {
         if !wait && self.job.is_some() && !self.worker.finished() {
+            self.not_ready += 1;
             return Some((
                 "the patient's fit is not finished, the model in force is kept for one more trial".into(),
                 None,

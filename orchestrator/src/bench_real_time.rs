@@ -42,6 +42,17 @@ pub struct ControllerStepCost {
     pub identify_patient: bool,
     pub pause: f64,
     pub fit_seconds: Option<f64>,
+    /// learningModel 1 (the patient's model, mode 2 and the constrained law, as
+    /// orchestrator/systems/patient.toml and rig.toml): a fit on its own thread over
+    /// every trial, never waited for (updateDeadline set, as at the rig); every trial's
+    /// ten seconds stood in for by a pause of `pause` seconds in its middle; the last
+    /// fit's seconds (4 trials) measured alone
+    #[serde(default)]
+    pub learning_model: bool,
+    /// learningModel 1: the updates that used a fit not finished in time (kept the
+    /// model in force)
+    #[serde(default)]
+    pub fits_not_ready: usize,
 }
 
 /// Item 11: seconds per constrained update, over the run's updates.
@@ -106,17 +117,44 @@ pub fn controller_steps(
     learning_law: i32,
     identify_patient: bool,
 ) -> Result<ControllerStepCost, Error> {
+    controller_steps_with(mode, learning_law, identify_patient, false)
+}
+
+/// Item 10 with learningModel 1 (mode 2, the constrained law).
+pub fn controller_steps_learning_model() -> Result<ControllerStepCost, Error> {
+    controller_steps_with(2, 3, false, true)
+}
+
+fn controller_steps_with(
+    mode: i32,
+    learning_law: i32,
+    identify_patient: bool,
+    learning_model: bool,
+) -> Result<ControllerStepCost, Error> {
     let configure = |c: &mut FesController| {
         c.parameters.mode = mode;
         c.parameters.learning_law = learning_law;
-        if identify_patient {
-            c.parameters.identify_patient = true;
+        if identify_patient || learning_model {
+            c.parameters.identify_patient = identify_patient;
             c.parameters.identification_excitation = 1.0;
             c.parameters.excitation_lowest_frequency = 4.0;
         }
+        if learning_model {
+            c.parameters.learning_model = 1;
+            // the rig's: the fit is never waited for
+            c.parameters.update_deadline = 0.0025;
+        }
     };
-    // a pause that stands in for part of trial 1's ten seconds at the rig
-    let pause = if identify_patient { 2.0 } else { 0.0 };
+    // a pause that stands in for part of trial 1's ten seconds at the rig (every
+    // trial's with learningModel)
+    let pause = if identify_patient {
+        2.0
+    } else if learning_model {
+        0.5
+    } else {
+        0.0
+    };
+    let mut fits_not_ready = 0;
     let fail =
         |e: String| Error::Simulation(format!("mode {mode}, learningLaw {learning_law}: {e}"));
     let mut measured = (Vec::new(), Vec::new(), 0.0);
@@ -127,7 +165,7 @@ pub fn controller_steps(
         let (mut times, mut boundary) = (Vec::new(), Vec::new());
         let mut trial_0 = (Vec::new(), Vec::new());
         let mut n = 0usize;
-        closed_loop::run_timed(
+        let (last, _) = closed_loop::run_timed(
             controller,
             plant,
             Ordering::GaussSeidel,
@@ -144,7 +182,10 @@ pub fn controller_steps(
                         trial_0.0.push(point.torque_demand);
                     }
                 }
-                if pause > 0.0 && n == 201 + 100 {
+                if identify_patient && n == 201 + 100 {
+                    std::thread::sleep(std::time::Duration::from_secs_f64(pause));
+                }
+                if learning_model && n % 201 == 100 {
                     std::thread::sleep(std::time::Duration::from_secs_f64(pause));
                 }
                 n += 1;
@@ -165,6 +206,21 @@ pub fn controller_steps(
                 &fes_plant::identification::Settings::default(),
             );
             fit_seconds = Some(started.elapsed().as_secs_f64());
+        }
+        if learning_model {
+            let r = &last.runtime;
+            fits_not_ready = r.patient_model.not_ready as usize;
+            if let Some(job) = &r.patient_model.job {
+                let started = std::time::Instant::now();
+                let _ = fes_controller::patient_model::compute(
+                    job,
+                    &last.parameters,
+                    r.learning_law,
+                    r.samples,
+                    h,
+                );
+                fit_seconds = Some(started.elapsed().as_secs_f64());
+            }
         }
         measured = (times, boundary, h);
     }
@@ -189,6 +245,8 @@ pub fn controller_steps(
         identify_patient,
         pause,
         fit_seconds,
+        learning_model,
+        fits_not_ready,
     })
 }
 
@@ -454,6 +512,7 @@ pub fn run(system: &Path, seconds: f64) -> Result<RealTimeReport, Error> {
         }
     }
     controller.push(controller_steps(0, 0, true)?);
+    controller.push(controller_steps_learning_model()?);
     let constrained_update = constrained_update()?;
     let pacing = vec![
         pacing(&loaded, 0.05, seconds)?,
@@ -495,6 +554,14 @@ pub fn describe(r: &RealTimeReport) -> String {
             c.over_budget,
             c.steps
         ));
+        if c.learning_model {
+            t.push_str(&format!(
+                "      (the row above with learningModel 1: a fit of the patient on its own thread over every trial, never waited for; each trial's ten seconds at the rig stood in for by a {:.1} s pause; {} of 15 boundaries kept the model in force for a fit not finished; the last fit (4 trials) and the law's rebuild alone took {})\n",
+                c.pause,
+                c.fits_not_ready,
+                c.fit_seconds.map_or("-".into(), ms)
+            ));
+        }
         if c.identify_patient {
             t.push_str(&format!(
                 "      (the row above with identifyPatient: the fit ran on its own thread during trial 1, whose ten seconds at the rig were stood in for by a {:.0} s pause; the fit alone took {})\n",

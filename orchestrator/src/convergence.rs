@@ -92,6 +92,182 @@ pub struct Analysis {
     /// of the nominal loop, where measured (`fes-ilc convergence` does; the paper's
     /// report, which must not depend on the machine's speed, does not)
     pub update_seconds: Option<UpdateCost>,
+    /// the worst case over an identified patient's 95 % interval box (`--patient` with
+    /// a patient.toml that has its intervals)
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robust: Option<RobustAnalysis>,
+}
+
+/// The norm-optimal law built on an identified patient's model, applied to every plant
+/// of the 95 % interval box (its 16 corners and its centre): the trial-to-trial map of
+/// the error, e_{k+1} = (I - alpha G_plant K) e_k, K the law's gain on the model, for
+/// each step alpha (learningModel's step).
+#[derive(Debug, Clone, Serialize)]
+pub struct RobustAnalysis {
+    /// [inertia, K_B2, wn, zeta]: the model's and the box's ends (a low end at or below
+    /// 0 is taken at 1 % of the value: no plant has a zero or negative parameter)
+    pub model: [f64; 4],
+    pub low: [f64; 4],
+    pub high: [f64; 4],
+    pub plants: usize,
+    pub steps: Vec<RobustStep>,
+    /// the largest step whose map has 2-norm at most 1 for every plant of the box: the
+    /// error does not grow in any direction from trial to trial, whichever of them the
+    /// patient is (None: none of the steps)
+    pub recommended_step: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RobustStep {
+    pub step: f64,
+    pub worst_spectral_radius: f64,
+    pub worst_norm: f64,
+    /// the plant of the worst 2-norm
+    pub worst_plant: [f64; 4],
+}
+
+/// The 2-norm that counts as at most 1 (G's first row is 0, so 1 is the least a map
+/// can have: the first sample's error is the PD's whatever is learned).
+pub const MONOTONIC_NORM: f64 = 1.0 + 1e-9;
+
+/// The worst case of the norm-optimal law on `c`'s model (the identified patient's)
+/// over the plants of the box [low, high] of [inertia, K_B2, wn, zeta].
+pub fn robust(
+    c: &FesController,
+    low: [f64; 4],
+    high: [f64; 4],
+    steps: &[f64],
+) -> Result<RobustAnalysis, Error> {
+    use fes_plant::identification::LinearPatient;
+    let p = &c.parameters;
+    let n = c.runtime.samples;
+    let model = LinearPatient::from_models(&p.plant_model.arm_robot, &p.plant_model.muscle);
+    let centre = model.as_array();
+    let fail = |e: String| Error::Input(format!("the interval box's analysis: {e}"));
+    let law = ModelBasedLaw::new(Law::NormOptimal, p, n, p.weights).map_err(fail)?;
+    let k = law.gain_matrix();
+    let low: [f64; 4] = std::array::from_fn(|i| if low[i] > 0.0 { low[i] } else { 0.01 * centre[i] });
+    for i in 0..4 {
+        if !(low[i] <= centre[i] && centre[i] <= high[i] && high[i].is_finite()) {
+            return Err(fail(format!(
+                "parameter {} of the model, {}, is not inside its interval [{}, {}]",
+                i, centre[i], low[i], high[i]
+            )));
+        }
+    }
+    let mut plants: Vec<[f64; 4]> = (0..16)
+        .map(|corner| std::array::from_fn(|i| if corner >> i & 1 == 1 { high[i] } else { low[i] }))
+        .collect();
+    plants.push(centre);
+    let identity = DMatrix::<f64>::identity(n, n);
+    let mut worst: Vec<RobustStep> = steps
+        .iter()
+        .map(|&step| RobustStep {
+            step,
+            worst_spectral_radius: 0.0,
+            worst_norm: 0.0,
+            worst_plant: centre,
+        })
+        .collect();
+    for plant in &plants {
+        let patient = LinearPatient {
+            inertia: plant[0],
+            damping: plant[1],
+            natural_frequency: plant[2],
+            damping_ratio: plant[3],
+        };
+        let mut q = p.clone();
+        let (arm_robot, muscle) = patient.models(&p.plant_model.arm_robot, &p.plant_model.muscle);
+        q.plant_model.arm_robot = arm_robot;
+        q.plant_model.muscle = muscle;
+        let g = LiftedModel::new(&q, n).map_err(fail)?.position;
+        let gk = &g * k;
+        for w in worst.iter_mut() {
+            let m = &identity - w.step * &gk;
+            // (the QR iteration does not always converge on these maps: then Gelfand's
+            // formula, ||M^k||^(1/k) for k = 1024)
+            let radius = spectral_radius(&m).unwrap_or_else(|_| gelfand_radius(&m));
+            let norm = largest_singular_value(&m, "the error's trial-to-trial map").map_err(fail)?;
+            w.worst_spectral_radius = w.worst_spectral_radius.max(radius);
+            if norm > w.worst_norm {
+                w.worst_norm = norm;
+                w.worst_plant = *plant;
+            }
+        }
+    }
+    let recommended_step = worst
+        .iter()
+        .filter(|w| w.worst_norm <= MONOTONIC_NORM)
+        .map(|w| w.step)
+        .fold(None, |m: Option<f64>, s| Some(m.map_or(s, |m| m.max(s))));
+    Ok(RobustAnalysis {
+        model: centre,
+        low,
+        high,
+        plants: plants.len(),
+        steps: worst,
+        recommended_step,
+    })
+}
+
+/// The spectral radius by Gelfand's formula, ||M^k||^(1/k) with k = 2^10, by repeated
+/// squaring with the scale carried in logarithms (an upper estimate that converges to
+/// the radius as k grows).
+fn gelfand_radius(m: &DMatrix<f64>) -> f64 {
+    let mut a = m.clone();
+    let mut log_scale = 0.0;
+    let mut power = 1.0;
+    for _ in 0..10 {
+        let norm = a.norm();
+        if !(norm > 0.0) {
+            return 0.0;
+        }
+        a /= norm;
+        log_scale += norm.ln() / power;
+        a = &a * &a;
+        power *= 2.0;
+    }
+    (log_scale + a.norm().ln() / power).exp()
+}
+
+/// The robust analysis as the table `fes-ilc convergence` prints.
+pub fn robust_table(r: &RobustAnalysis) -> String {
+    use std::fmt::Write;
+    let names = fes_plant::identification::PARAMETER_NAMES;
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "\nThe norm-optimal law on the identified patient, applied to the {} plants of its 95 % interval box (its corners and its centre): the error's trial-to-trial map I - alpha G_plant K\n",
+        r.plants
+    );
+    for i in 0..4 {
+        let _ = writeln!(t, "- {}: model {:.4}, box [{:.4}, {:.4}]", names[i], r.model[i], r.low[i], r.high[i]);
+    }
+    let _ = writeln!(t, "\n| step alpha | worst spectral radius | worst 2-norm | at the plant (inertia, K_B2, wn, zeta) | monotonic for every plant |");
+    let _ = writeln!(t, "|---|---|---|---|---|");
+    for w in &r.steps {
+        let _ = writeln!(
+            t,
+            "| {} | {:.6} | {:.6} | {:.4}, {:.4}, {:.4}, {:.4} | {} |",
+            w.step,
+            w.worst_spectral_radius,
+            w.worst_norm,
+            w.worst_plant[0],
+            w.worst_plant[1],
+            w.worst_plant[2],
+            w.worst_plant[3],
+            if w.worst_norm <= MONOTONIC_NORM { "yes" } else { "no" }
+        );
+    }
+    let _ = writeln!(
+        t,
+        "\nRecommended: {}",
+        match r.recommended_step {
+            Some(s) => format!("the step alpha = {s} (the largest with the worst 2-norm at most 1: the error falls monotonically, in the 2-norm, for every plant of the box), with the weights as they are"),
+            None => "no step of these keeps every plant of the box monotonic: raise changeWeight (r) or identify the patient from more trials".into(),
+        }
+    );
+    t
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -445,6 +621,7 @@ pub fn analyse(
         frequencies_hz: frequencies,
         frequency_maps: maps,
         update_seconds: None,
+        robust: None,
     })
 }
 
@@ -563,6 +740,9 @@ pub fn table(a: &Analysis) -> String {
         );
     }
     let _ = writeln!(t);
+    if let Some(r) = &a.robust {
+        t.push_str(&robust_table(r));
+    }
     t
 }
 
@@ -671,4 +851,25 @@ pub fn paper_section(a: &Analysis, figure: &str) -> String {
         "\nThe paper's Table 3 shows the same: L = 0.2 turning up after trial 8, L = 0.8 and 0.9 growing after their early best trial."
     );
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Gelfand's estimate against matrices whose spectral radius is known in closed form:
+    /// a non-normal Jordan-like block (radius 0.9, 2-norm above 1) and a scaled rotation
+    /// (radius 0.8): from above, within 2 % (k = 1024: the Jordan block's factor
+    /// (k^2 25 / 0.81)^(1/k) is 1.017).
+    #[test]
+    fn gelfand_radius_matches_closed_forms() {
+        let jordan = DMatrix::from_row_slice(3, 3, &[0.9, 5.0, 0.0, 0.0, 0.9, 5.0, 0.0, 0.0, 0.9]);
+        let r = gelfand_radius(&jordan);
+        assert!(r >= 0.9 && r / 0.9 - 1.0 < 0.02, "{r}");
+        assert!(largest_singular_value(&jordan, "").unwrap() > 1.0);
+        let (c, s) = (0.8 * 0.3f64.cos(), 0.8 * 0.3f64.sin());
+        let rotation = DMatrix::from_row_slice(2, 2, &[c, -s, s, c]);
+        let r = gelfand_radius(&rotation);
+        assert!(r >= 0.8 * (1.0 - 1e-12) && r / 0.8 - 1.0 < 0.02, "{r}");
+    }
 }

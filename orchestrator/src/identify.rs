@@ -622,3 +622,45 @@ pub fn read_parameters(path: &Path) -> Result<Vec<(String, f64)>, Error> {
     }
     Ok(out)
 }
+
+/// The 95 % intervals of [inertia, K_B2, wn, zeta] a patient.toml holds
+/// (`[identification.<name>]`'s low and high), for `convergence --patient`; None when
+/// the file has none (a parameter file written by hand).
+pub fn read_intervals(path: &Path) -> Result<Option<([f64; 4], [f64; 4])>, Error> {
+    let text = cosim::read_input_text(path)?;
+    let value: toml::Value = toml::from_str(&text)
+        .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+    let Some(identification) = value.get("identification") else {
+        return Ok(None);
+    };
+    let mut low = [0.0; 4];
+    let mut high = [0.0; 4];
+    for (i, name) in fes_plant::identification::PARAMETER_NAMES.iter().enumerate() {
+        let Some(table) = identification.get(name) else {
+            return Ok(None);
+        };
+        let end = |key: &str| -> Result<f64, Error> {
+            table
+                .get(key)
+                .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| {
+                    Error::Input(format!(
+                        "{}: [identification.{name}] has no finite number {key}",
+                        path.display()
+                    ))
+                })
+        };
+        low[i] = end("low")?;
+        high[i] = end("high")?;
+        if !(low[i] <= high[i]) {
+            return Err(Error::Input(format!(
+                "{}: [identification.{name}] low {} is above high {}",
+                path.display(),
+                low[i],
+                high[i]
+            )));
+        }
+    }
+    Ok(Some((low, high)))
+}

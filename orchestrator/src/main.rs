@@ -782,6 +782,17 @@ fn run(cli: Cli) -> Result<(), Error> {
             let mut analysis =
                 orchestrator::convergence::analyse(&controller, law, &gains, trials)?;
             analysis.update_seconds = Some(orchestrator::convergence::update_cost(&controller)?);
+            // an identified patient with its intervals: the worst case over them
+            if let Some(file) = &patient {
+                if let Some((low, high)) = orchestrator::identify::read_intervals(file)? {
+                    analysis.robust = Some(orchestrator::convergence::robust(
+                        &controller,
+                        low,
+                        high,
+                        &[1.0, 0.75, 0.5, 0.25, 0.1],
+                    )?);
+                }
+            }
             let text = orchestrator::convergence::table(&analysis);
             if !cli.verbosity.quiet {
                 println!("{text}");
