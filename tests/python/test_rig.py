@@ -232,7 +232,9 @@ def test_the_rig_in_real_time_stimulates_what_the_controller_asks(emulator, tmp_
     assert len(starts) == len(rows) - 1 == 201
     sent = [s["pulses"][0]["pulse_width"] for s in starts]
     assert sent == [mapping(s) for s in stimulation[:-1]]
-    assert max(sent) >= 50 and sum(1 for w in sent if w > 0) > 150, "the rig stimulated"
+    # (trial 1 carries the identification's multisine, which the linearisation turns
+    # into pulses on its positive half: about a third of the steps)
+    assert max(sent) >= 50 and sum(1 for w in sent if w > 0) > 50, "the rig stimulated"
     assert list(rows[1:, header.index("stimulator.pulseWidth")]) == sent
     # paced: the steps reached the device h / F apart on average
     span = starts[-1]["t"] - starts[0]["t"]
