@@ -122,7 +122,10 @@ impl TrialObserver {
             let rmse = (self.sum / self.samples as f64).sqrt();
             let range = self.range.1 - self.range.0;
             // (at the run's end, the point that opens a next trial is no trial)
-            let complete = self.trials.first().is_none_or(|t| self.samples >= t.samples);
+            let complete = self
+                .trials
+                .first()
+                .is_none_or(|t| self.samples >= t.samples);
             if !self.at_trial_end.is_empty() && complete {
                 let mut line = format!("trial {}: RMSE {:.3} mm", k as usize + 1, rmse * 1e3);
                 match values {

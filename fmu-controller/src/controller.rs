@@ -801,10 +801,13 @@ impl FesController {
             if !r.patient_model.record(trial, data) {
                 events.log(|| format!("trial {trial}: its stimulation never changed (stopped?), left out of the patient's fit"));
             }
-            if let Some((message, built)) =
-                r.patient_model
-                    .publish(p, r.learning_law, r.samples, r.step, p.update_deadline == 0.0)
-            {
+            if let Some((message, built)) = r.patient_model.publish(
+                p,
+                r.learning_law,
+                r.samples,
+                r.step,
+                p.update_deadline == 0.0,
+            ) {
                 if let Some(built) = built {
                     r.model_based = Some(Box::new(built));
                 }
@@ -893,7 +896,11 @@ impl FesController {
                             // the step scales the change; for the constrained law the
                             // scaled change keeps the bounds (between the change and none)
                             let change = change * step;
-                            r.learning_step = if change.iter().all(|d| *d == 0.0) { 0.0 } else { step };
+                            r.learning_step = if change.iter().all(|d| *d == 0.0) {
+                                0.0
+                            } else {
+                                step
+                            };
                             for (u, d) in r.offset.iter_mut().zip(change.iter()) {
                                 *u += d;
                             }
@@ -905,7 +912,9 @@ impl FesController {
                                     "the nominal model, cautious"
                                 };
                                 if taken {
-                                    format!("trial {trial}: update taken with step {step:.3} ({model})")
+                                    format!(
+                                        "trial {trial}: update taken with step {step:.3} ({model})"
+                                    )
                                 } else {
                                     format!("trial {trial}: no change taken ({model})")
                                 }
@@ -925,8 +934,7 @@ impl FesController {
             }
         }
         if learning_model {
-            r.patient_model
-                .begin(p, r.learning_law, r.samples, r.step);
+            r.patient_model.begin(p, r.learning_law, r.samples, r.step);
         }
         r.lead.clear();
         let finite = r.offset.iter().all(|v| v.is_finite())

@@ -11,10 +11,17 @@
 //! - the update for trial k + 1 is computed with the model in force, times a step
 //!   alpha (below);
 //! - the next fit starts on its thread: trial 0 alone by [`identify`] (the first
-//!   identification, from the nominal model), later the window by [`refine`] from the
-//!   model in force. It has all of trial k + 1 to finish; the result is the same however
-//!   long it takes (the fit is deterministic), so offline runs repeat exactly and the
-//!   trial never waits at the rig (a 0.3 s fit against a 10 s trial).
+//!   identification, from the nominal model; where one trial cannot determine every
+//!   parameter, the trial refitted as below from the nominal model), later the window by
+//!   [`refine`] from the model in force. The refit is a maximum a posteriori estimate:
+//!   a log-normal prior about the nominal model ([`PRIOR_LOG_SD`]) holds what the
+//!   trials hardly see, an undetermined parameter is kept with its wide interval, and a
+//!   fit further than [`PLAUSIBLE_DISTANCE`] prior standard deviations from the nominal
+//!   model is refused (a plant the linear model does not describe). The fit has all of
+//!   trial k + 1 to finish; the result is the same however long it takes (the fit is
+//!   deterministic), so offline runs repeat exactly (they wait for it). At the rig
+//!   (updateDeadline > 0) a fit not finished is not waited for: the model in force
+//!   stays one more trial, and the trial never waits.
 //!
 //! The step alpha: before the patient is identified (the update at the end of trial 0,
 //! on the nominal model, which may be 50 % wrong) [`CAUTIOUS_STEP`]. Afterwards the
@@ -35,7 +42,8 @@ use crate::lifted::{Law, ModelBasedLaw, excitation_response};
 use crate::parameters::Parameters;
 use crate::patient_identification::{Worker, start_of};
 use fes_plant::identification::{
-    FitStart, Identification, LinearPatient, PARAMETERS, PARAMETER_NAMES, Prior, Settings, TrialData, identify, refine,
+    FitStart, Identification, LinearPatient, PARAMETER_NAMES, PARAMETERS, Prior, Settings,
+    TrialData, identify, refine,
 };
 use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
@@ -86,7 +94,10 @@ pub struct Job {
 }
 
 /// What a fit's thread returns: the identification and, from it, the law rebuilt.
-pub type FitResult = (Result<Identification, String>, Option<Result<ModelBasedLaw, String>>);
+pub type FitResult = (
+    Result<Identification, String>,
+    Option<Result<ModelBasedLaw, String>>,
+);
 
 /// The update before the last: the error it learned from (as measured), that trial's
 /// excitation and the change taken.
@@ -264,7 +275,8 @@ impl PatientModel {
         if !wait && self.job.is_some() && !self.worker.finished() {
             self.not_ready += 1;
             return Some((
-                "the patient's fit is not finished, the model in force is kept for one more trial".into(),
+                "the patient's fit is not finished, the model in force is kept for one more trial"
+                    .into(),
                 None,
             ));
         }
@@ -280,7 +292,11 @@ impl PatientModel {
         } else {
             format!(
                 "trials {}",
-                job.trial_numbers.iter().map(|k| k.to_string()).collect::<Vec<_>>().join(", ")
+                job.trial_numbers
+                    .iter()
+                    .map(|k| k.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )
         };
         let outcome = match (fitted, rebuilt) {
@@ -304,7 +320,9 @@ impl PatientModel {
                 )
             }
             (Ok(_), Some(Err(reason))) | (Err(reason), _) => (
-                format!("{trials} did not identify the patient, the model in force is kept: {reason}"),
+                format!(
+                    "{trials} did not identify the patient, the model in force is kept: {reason}"
+                ),
                 None,
             ),
             (Ok(_), None) => (format!("{trials}: no law rebuilt"), None),
@@ -360,7 +378,11 @@ pub fn without_excitation(
 ) -> Result<TrialSignals, String> {
     let response = excitation_response(p, error.len(), excitation)?;
     Ok(TrialSignals {
-        error: error.iter().zip(&response.position).map(|(e, y)| e + y).collect(),
+        error: error
+            .iter()
+            .zip(&response.position)
+            .map(|(e, y)| e + y)
+            .collect(),
         stimulation: stimulation
             .iter()
             .zip(&response.stimulation)

@@ -3,8 +3,8 @@
 //! patients far from the nominal model, with noise.
 
 use fes_controller::FesController;
-use fes_controller::closed_loop::{self, Ordering};
 use fes_controller::active_set::Budget;
+use fes_controller::closed_loop::{self, Ordering};
 use fes_controller::lifted::{CONSTRAINED_WORK_BUDGET, ConstrainedProblem, Law, ModelBasedLaw};
 use fes_plant::FesPlant;
 use nalgebra::DVector;
@@ -155,13 +155,26 @@ fn updates_equal_the_independent_computation(law_index: i32, law: Law, velocity_
     let mut active = 0;
     for pair in seen.windows(2).skip(1) {
         let (previous, this) = (&pair[0], &pair[1]);
-        let Some(patient) = this.patient else { continue };
+        let Some(patient) = this.patient else {
+            continue;
+        };
         let model = law_for(&reference, law, &patient);
         let n = this.errors.len();
-        let taken: Vec<f64> = previous.after.iter().zip(&previous.before).map(|(a, b)| a - b).collect();
+        let taken: Vec<f64> = previous
+            .after
+            .iter()
+            .zip(&previous.before)
+            .map(|(a, b)| a - b)
+            .collect();
         let predicted = DVector::from_column_slice(&previous.errors)
             - &model.model.position * DVector::from_column_slice(&taken);
-        let missed = this.errors.iter().zip(predicted.iter()).map(|(e, q)| (e - q).powi(2)).sum::<f64>() / n as f64;
+        let missed = this
+            .errors
+            .iter()
+            .zip(predicted.iter())
+            .map(|(e, q)| (e - q).powi(2))
+            .sum::<f64>()
+            / n as f64;
         let energy = this.errors.iter().map(|e| e * e).sum::<f64>() / n as f64;
         let step = (1.0 - 0.5 * missed / energy).clamp(0.1, 1.0);
         let change = match law {
@@ -175,13 +188,21 @@ fn updates_equal_the_independent_computation(law_index: i32, law: Law, velocity_
                 };
                 // the scheme's warm start and work budget: an update not solved within
                 // it is no change
-                let (change, outcome) =
-                    model.constrained_change(&problem, &this.active, Budget::work(CONSTRAINED_WORK_BUDGET));
+                let (change, outcome) = model.constrained_change(
+                    &problem,
+                    &this.active,
+                    Budget::work(CONSTRAINED_WORK_BUDGET),
+                );
                 if outcome.solved() {
                     active += outcome.active.len();
                     // the same optimum as from a cold start with no budget
-                    let (cold, _) = model.constrained_change(&problem, &[], Budget::work(u64::MAX / 4));
-                    assert!((&cold - &change).amax() <= 1e-9, "trial {}: warm and cold solves differ", this.trial);
+                    let (cold, _) =
+                        model.constrained_change(&problem, &[], Budget::work(u64::MAX / 4));
+                    assert!(
+                        (&cold - &change).amax() <= 1e-9,
+                        "trial {}: warm and cold solves differ",
+                        this.trial
+                    );
                     change
                 } else {
                     change * 0.0
@@ -196,13 +217,33 @@ fn updates_equal_the_independent_computation(law_index: i32, law: Law, velocity_
             .zip(change.iter())
             .map(|((a, b), d)| (a - (b + step * d)).abs())
             .fold(0.0f64, f64::max);
-        let taken_now: f64 = this.after.iter().zip(&this.before).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
-        assert!(worst <= 1e-9, "trial {}: the update differs by {worst:e} (taken {taken_now}, computed {} times {step})", this.trial, change.norm());
+        let taken_now: f64 = this
+            .after
+            .iter()
+            .zip(&this.before)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(
+            worst <= 1e-9,
+            "trial {}: the update differs by {worst:e} (taken {taken_now}, computed {} times {step})",
+            this.trial,
+            change.norm()
+        );
         checked += 1;
     }
-    assert!(checked >= 4, "only {checked} updates with an identified model");
+    assert!(
+        checked >= 4,
+        "only {checked} updates with an identified model"
+    );
     if law == Law::Constrained {
-        assert!(active > 0, "no bound was active: the constrained check is the norm-optimal one (peak velocity {})", seen.iter().flat_map(|b| b.velocities.iter()).fold(0.0f64, |m, v| m.max(v.abs())));
+        assert!(
+            active > 0,
+            "no bound was active: the constrained check is the norm-optimal one (peak velocity {})",
+            seen.iter()
+                .flat_map(|b| b.velocities.iter())
+                .fold(0.0f64, |m, v| m.max(v.abs()))
+        );
     }
 }
 
@@ -234,11 +275,22 @@ fn far_patients_are_tracked_to_2_mm_by_the_third_trial() {
         let (nominal, _) = true_rmse(scheme(0, 1), patient(j, k, w, z, effort, 20 + i as i32), 3);
         let (learned, c) = true_rmse(scheme(1, 1), patient(j, k, w, z, effort, 20 + i as i32), 10);
         let mm: Vec<f64> = learned.iter().map(|r| r * 1000.0).collect();
-        println!("patient {i}: nominal model {:.2} mm at trial 3, the patient's model {mm:.2?}", nominal[2] * 1000.0);
-        assert!(c.runtime.patient_model.current.is_some(), "patient {i}: never identified");
+        println!(
+            "patient {i}: nominal model {:.2} mm at trial 3, the patient's model {mm:.2?}",
+            nominal[2] * 1000.0
+        );
+        assert!(
+            c.runtime.patient_model.current.is_some(),
+            "patient {i}: never identified"
+        );
         assert!(mm[2] <= 2.0, "patient {i}: {:.2} mm at trial 3", mm[2]);
-        assert!(mm[2..].iter().all(|r| *r <= 2.0), "patient {i}: over 2 mm after trial 3: {mm:.2?}");
-        assert!(learned[2] < 0.5 * nominal[2], "patient {i}: not better than the nominal model's");
+        assert!(
+            mm[2..].iter().all(|r| *r <= 2.0),
+            "patient {i}: over 2 mm after trial 3: {mm:.2?}"
+        );
+        assert!(
+            learned[2] < 0.5 * nominal[2],
+            "patient {i}: not better than the nominal model's"
+        );
     }
 }
-

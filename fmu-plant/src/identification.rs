@@ -1160,29 +1160,34 @@ pub fn refine(
         |e: String| format!("the fit left the range of patients the plant's model can hold ({e})");
     // the prior's rows: (ln x - ln centre) / log_sd in the units of the innovations
     // (the measurement noise's standard deviation, the previous fit's)
-    let with_prior = |z: &DVector<f64>, trials: &[TrialData]| -> Result<(DVector<f64>, f64), String> {
-        let (r, l) = stacked(z, trials)?;
-        let Some(prior) = settings.prior else {
-            return Ok((r, l));
+    let with_prior =
+        |z: &DVector<f64>, trials: &[TrialData]| -> Result<(DVector<f64>, f64), String> {
+            let (r, l) = stacked(z, trials)?;
+            let Some(prior) = settings.prior else {
+                return Ok((r, l));
+            };
+            let scale = previous.residual_sd / prior.log_sd;
+            let centre = prior.centre.as_array();
+            let rows = r.len();
+            let mut out = r.resize_vertically(rows + PARAMETERS, 0.0);
+            for i in 0..PARAMETERS {
+                out[rows + i] = (z[i] - centre[i].ln()) * scale;
+            }
+            Ok((out, l))
         };
-        let scale = previous.residual_sd / prior.log_sd;
-        let centre = prior.centre.as_array();
-        let rows = r.len();
-        let mut out = r.resize_vertically(rows + PARAMETERS, 0.0);
-        for i in 0..PARAMETERS {
-            out[rows + i] = (z[i] - centre[i].ln()) * scale;
-        }
-        Ok((out, l))
-    };
     let evaluate = |z: &DVector<f64>| with_prior(z, trials);
-    let (z, jacobian, residual, _, iterations) = fit(start.clone(), &evaluate, settings).map_err(leaves)?;
+    let (z, jacobian, residual, _, iterations) =
+        fit(start.clone(), &evaluate, settings).map_err(leaves)?;
     let validation_fit_percent = if trials.len() > 1 {
         let earlier = &trials[..trials.len() - 1];
         let evaluate = |z: &DVector<f64>| with_prior(z, earlier);
         let (w, ..) = fit(start, &evaluate, settings).map_err(leaves)?;
         let (patient, coefficients) = unpack(&w);
-        let predicted =
-            patient.simulate_with_torque(last.step, &last.stimulation, &effort_profile(&coefficients, n))?;
+        let predicted = patient.simulate_with_torque(
+            last.step,
+            &last.stimulation,
+            &effort_profile(&coefficients, n),
+        )?;
         fit_percent(&last.position[1..], &predicted[1..])
     } else {
         f64::NAN
@@ -1238,8 +1243,11 @@ pub fn refine(
         .collect();
     let (innovations, _) = stacked(&z, trials)?;
     let noise_sd = (innovations.norm_squared() / freedom as f64).sqrt();
-    let simulated =
-        patient.simulate_with_torque(last.step, &last.stimulation, &effort_profile(&coefficients, n))?;
+    let simulated = patient.simulate_with_torque(
+        last.step,
+        &last.stimulation,
+        &effort_profile(&coefficients, n),
+    )?;
     let lags = settings.whiteness_lags.min(total / 4).max(1);
     Ok(Identification {
         patient,
@@ -1306,7 +1314,12 @@ mod tests {
         };
         // noise-free: from the nominal model's identification of another patient, two
         // trials give the truth back
-        let first = identify(&trial(&nominal(), 0.001, 3), nominal(), &Settings::default()).unwrap();
+        let first = identify(
+            &trial(&nominal(), 0.001, 3),
+            nominal(),
+            &Settings::default(),
+        )
+        .unwrap();
         let trials = [trial(&truth, 0.0, 1), trial(&truth, 0.0, 2)];
         let refined = refine(&trials, &(&first).into(), &Settings::default()).unwrap();
         for (got, want) in refined.patient.as_array().iter().zip(truth.as_array()) {
@@ -1325,7 +1338,12 @@ mod tests {
         let mut short = trial(&truth, 0.0, 1);
         short.stimulation.truncate(100);
         short.position.truncate(101);
-        let error = refine(&[trials[0].clone(), short], &(&first).into(), &Settings::default()).unwrap_err();
+        let error = refine(
+            &[trials[0].clone(), short],
+            &(&first).into(),
+            &Settings::default(),
+        )
+        .unwrap_err();
         assert!(error.contains("trial 1"), "{error}");
     }
 

@@ -146,7 +146,13 @@ pub fn robust(
     let fail = |e: String| Error::Input(format!("the interval box's analysis: {e}"));
     let law = ModelBasedLaw::new(Law::NormOptimal, p, n, p.weights).map_err(fail)?;
     let k = law.gain_matrix();
-    let low: [f64; 4] = std::array::from_fn(|i| if low[i] > 0.0 { low[i] } else { 0.01 * centre[i] });
+    let low: [f64; 4] = std::array::from_fn(|i| {
+        if low[i] > 0.0 {
+            low[i]
+        } else {
+            0.01 * centre[i]
+        }
+    });
     for i in 0..4 {
         if !(low[i] <= centre[i] && centre[i] <= high[i] && high[i].is_finite()) {
             return Err(fail(format!(
@@ -156,7 +162,15 @@ pub fn robust(
         }
     }
     let mut plants: Vec<[f64; 4]> = (0..16)
-        .map(|corner| std::array::from_fn(|i| if corner >> i & 1 == 1 { high[i] } else { low[i] }))
+        .map(|corner| {
+            std::array::from_fn(|i| {
+                if corner >> i & 1 == 1 {
+                    high[i]
+                } else {
+                    low[i]
+                }
+            })
+        })
         .collect();
     plants.push(centre);
     let identity = DMatrix::<f64>::identity(n, n);
@@ -187,7 +201,8 @@ pub fn robust(
             // (the QR iteration does not always converge on these maps: then Gelfand's
             // formula, ||M^k||^(1/k) for k = 1024)
             let radius = spectral_radius(&m).unwrap_or_else(|_| gelfand_radius(&m));
-            let norm = largest_singular_value(&m, "the error's trial-to-trial map").map_err(fail)?;
+            let norm =
+                largest_singular_value(&m, "the error's trial-to-trial map").map_err(fail)?;
             w.worst_spectral_radius = w.worst_spectral_radius.max(radius);
             if norm > w.worst_norm {
                 w.worst_norm = norm;
@@ -241,9 +256,16 @@ pub fn robust_table(r: &RobustAnalysis) -> String {
         r.plants
     );
     for i in 0..4 {
-        let _ = writeln!(t, "- {}: model {:.4}, box [{:.4}, {:.4}]", names[i], r.model[i], r.low[i], r.high[i]);
+        let _ = writeln!(
+            t,
+            "- {}: model {:.4}, box [{:.4}, {:.4}]",
+            names[i], r.model[i], r.low[i], r.high[i]
+        );
     }
-    let _ = writeln!(t, "\n| step alpha | worst spectral radius | worst 2-norm | at the plant (inertia, K_B2, wn, zeta) | monotonic for every plant |");
+    let _ = writeln!(
+        t,
+        "\n| step alpha | worst spectral radius | worst 2-norm | at the plant (inertia, K_B2, wn, zeta) | monotonic for every plant |"
+    );
     let _ = writeln!(t, "|---|---|---|---|---|");
     for w in &r.steps {
         let _ = writeln!(
@@ -256,7 +278,11 @@ pub fn robust_table(r: &RobustAnalysis) -> String {
             w.worst_plant[1],
             w.worst_plant[2],
             w.worst_plant[3],
-            if w.worst_norm <= MONOTONIC_NORM { "yes" } else { "no" }
+            if w.worst_norm <= MONOTONIC_NORM {
+                "yes"
+            } else {
+                "no"
+            }
         );
     }
     let _ = writeln!(

@@ -628,14 +628,17 @@ pub fn read_parameters(path: &Path) -> Result<Vec<(String, f64)>, Error> {
 /// the file has none (a parameter file written by hand).
 pub fn read_intervals(path: &Path) -> Result<Option<([f64; 4], [f64; 4])>, Error> {
     let text = cosim::read_input_text(path)?;
-    let value: toml::Value = toml::from_str(&text)
-        .map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+    let value: toml::Value =
+        toml::from_str(&text).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
     let Some(identification) = value.get("identification") else {
         return Ok(None);
     };
     let mut low = [0.0; 4];
     let mut high = [0.0; 4];
-    for (i, name) in fes_plant::identification::PARAMETER_NAMES.iter().enumerate() {
+    for (i, name) in fes_plant::identification::PARAMETER_NAMES
+        .iter()
+        .enumerate()
+    {
         let Some(table) = identification.get(name) else {
             return Ok(None);
         };

@@ -165,7 +165,11 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
         // the session compares PD alone with P-ILC whatever law the system's controller
         // has (rig.toml learns with the patient's model: learningLaw 1, learningModel 1)
         overrides.push(("controller".into(), "learningLaw".into(), Value::Integer(0)));
-        overrides.push(("controller".into(), "learningModel".into(), Value::Integer(0)));
+        overrides.push((
+            "controller".into(),
+            "learningModel".into(),
+            Value::Integer(0),
+        ));
         let run_options = RunOptions {
             ordering: Some(options.ordering),
             overrides,

@@ -447,9 +447,20 @@ fn the_controllers_own_identification_equals_identify_on_its_record() {
 fn sweep_rows(path: &std::path::Path) -> Vec<std::collections::HashMap<String, String>> {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
+    let header: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
     lines
-        .map(|l| header.iter().cloned().zip(l.split(',').map(str::to_string)).collect())
+        .map(|l| {
+            header
+                .iter()
+                .cloned()
+                .zip(l.split(',').map(str::to_string))
+                .collect()
+        })
         .collect()
 }
 
@@ -460,22 +471,34 @@ fn sweep_rows(path: &std::path::Path) -> Vec<std::collections::HashMap<String, S
 fn the_patients_model_tracks_the_population_by_the_third_trial() {
     let dir = tempfile::tempdir().unwrap();
     let sweeps = common::workspace().join("orchestrator").join("sweeps");
-    let paper = common::workspace().join("orchestrator").join("systems").join("paper.toml");
+    let paper = common::workspace()
+        .join("orchestrator")
+        .join("systems")
+        .join("paper.toml");
     let mut shares = Vec::new();
     for name in ["patients_identified", "patients_identified_light"] {
         let text = std::fs::read_to_string(sweeps.join(format!("{name}.toml")))
             .unwrap()
-            .replace("\"../systems/paper.toml\"", &format!("{:?}", paper.display().to_string()))
+            .replace(
+                "\"../systems/paper.toml\"",
+                &format!("{:?}", paper.display().to_string()),
+            )
             .replace("samples = 300", "samples = 40")
             .replace("trials = 30", "trials = 6");
-        assert!(text.contains("samples = 40") && text.contains("trials = 6"), "{name}: the sweep file changed");
+        assert!(
+            text.contains("samples = 40") && text.contains("trials = 6"),
+            "{name}: the sweep file changed"
+        );
         let file = dir.path().join(format!("{name}.toml"));
         std::fs::write(&file, text).unwrap();
         let out = dir.path().join(name);
         fes_ilc_ok(&["-q", "sweep", s(&file), "--out", s(&out)]);
         let rows = sweep_rows(&out.join("sweep.csv"));
         assert_eq!(rows.len(), 40);
-        assert!(rows.iter().all(|r| r["status"] == "ok"), "{name}: a run failed");
+        assert!(
+            rows.iter().all(|r| r["status"] == "ok"),
+            "{name}: a run failed"
+        );
         let rmse = |r: &std::collections::HashMap<String, String>, k: usize| -> f64 {
             r[&format!("rmse_trial_{k}")].parse().unwrap()
         };
@@ -494,7 +517,11 @@ fn the_patients_model_tracks_the_population_by_the_third_trial() {
     // 1.23 and 1.02 mm at trial 5), short of the goal (99 %, 1 mm): a guard against
     // losing it, and the nominal model's norm-optimal law is far below (39 %, 2.04 mm)
     for (name, at_3, median_5, _over) in shares {
-        let (least, most) = if name.ends_with("light") { (33, 0.0012) } else { (26, 0.0014) };
+        let (least, most) = if name.ends_with("light") {
+            (33, 0.0012)
+        } else {
+            (26, 0.0014)
+        };
         assert!(at_3 >= least, "{name}: {at_3} of 40 at 2 mm by trial 3");
         assert!(median_5 <= most, "{name}: median {median_5} m at trial 5");
     }
@@ -530,22 +557,47 @@ fn the_rig_and_the_recommended_system_share_the_controller_and_say_each_trial() 
     let text = std::fs::read_to_string(systems.join("patient.toml"))
         .unwrap()
         .replace("trials = 16", "trials = 4")
-        .replace("../../target/fmu/", &format!("{}/", common::workspace().join("target").join("fmu").display()));
+        .replace(
+            "../../target/fmu/",
+            &format!(
+                "{}/",
+                common::workspace().join("target").join("fmu").display()
+            ),
+        );
     let file = dir.path().join("patient.toml");
     std::fs::write(&file, text).unwrap();
     let out = dir.path().join("run");
     let run = fes_ilc_ok(&["run", s(&file), "--out", s(&out)]);
-    let said: Vec<&str> = run.stderr.lines().filter(|l| l.starts_with("trial ")).collect();
+    let said: Vec<&str> = run
+        .stderr
+        .lines()
+        .filter(|l| l.starts_with("trial "))
+        .collect();
     assert_eq!(said.len(), 4, "{}", run.stderr);
     // the lines' RMSE is trials.json's
     let trials = common::json(&out.join("trials.json"));
     for (k, line) in said.iter().enumerate() {
         let rmse = trials[k]["rmse"].as_f64().unwrap();
-        assert!(line.starts_with(&format!("trial {}: RMSE {:.3} mm, controller.identificationStatus", k + 1, rmse * 1e3)), "{line}");
-        assert!(line.contains("controller.identifiedK_B2Low") && line.contains("controller.learningStep"), "{line}");
+        assert!(
+            line.starts_with(&format!(
+                "trial {}: RMSE {:.3} mm, controller.identificationStatus",
+                k + 1,
+                rmse * 1e3
+            )),
+            "{line}"
+        );
+        assert!(
+            line.contains("controller.identifiedK_B2Low")
+                && line.contains("controller.learningStep"),
+            "{line}"
+        );
     }
     // trial 1's update is the cautious one on the nominal model
-    assert!(said[0].ends_with("controller.learningStep 0.500000"), "{}", said[0]);
+    assert!(
+        said[0].ends_with("controller.learningStep 0.500000"),
+        "{}",
+        said[0]
+    );
 }
 
 /// `fes-ilc convergence --patient` with an identified patient's intervals reports the
@@ -558,7 +610,12 @@ fn convergence_reports_the_worst_case_over_an_identified_patients_intervals() {
     // a patient file as fes-ilc identify writes it (the paper's K_M2 0.2025 with eq 3's
     // b_a3: inertia 0.5571), intervals of +-10 %
     let b_a3 = fes_plant::arm_robot::ArmRobotParameters::default().b_a3();
-    let values = [("inertia", 0.45 + b_a3), ("K_B2", 4.2), ("wn", 3.3), ("zeta", 0.7)];
+    let values = [
+        ("inertia", 0.45 + b_a3),
+        ("K_B2", 4.2),
+        ("wn", 3.3),
+        ("zeta", 0.7),
+    ];
     let mut text = format!(
         "[parameters]\n\"plantModel.K_M2\" = 0.45\n\"plantModel.K_B2\" = 4.2\n\"plantModel.wn\" = 3.3\n\"plantModel.zeta\" = 0.7\n\n[identification]\nmuscle = \"linear\"\n"
     );
@@ -572,7 +629,17 @@ fn convergence_reports_the_worst_case_over_an_identified_patients_intervals() {
     }
     std::fs::write(&patient, text).unwrap();
     let out = dir.path().join("convergence");
-    let run = fes_ilc_ok(&["convergence", "--law", "norm-optimal", "--gains", "1", "--patient", s(&patient), "--out", s(&out)]);
+    let run = fes_ilc_ok(&[
+        "convergence",
+        "--law",
+        "norm-optimal",
+        "--gains",
+        "1",
+        "--patient",
+        s(&patient),
+        "--out",
+        s(&out),
+    ]);
     assert!(run.stdout.contains("95 % interval box"), "{}", run.stdout);
     let analysis = common::json(&out.join("convergence.json"));
     let robust = &analysis["robust"];
@@ -590,7 +657,13 @@ fn convergence_reports_the_worst_case_over_an_identified_patients_intervals() {
     p.plant_model.muscle.natural_frequency = 3.3;
     p.plant_model.muscle.damping_ratio = 0.7;
     let n = 201;
-    let law = fes_controller::lifted::ModelBasedLaw::new(fes_controller::lifted::Law::NormOptimal, p, n, p.weights).unwrap();
+    let law = fes_controller::lifted::ModelBasedLaw::new(
+        fes_controller::lifted::Law::NormOptimal,
+        p,
+        n,
+        p.weights,
+    )
+    .unwrap();
     let worst_norm = |step: f64| -> f64 {
         let mut worst = 0.0f64;
         for corner in 0..16 {
@@ -600,7 +673,9 @@ fn convergence_reports_the_worst_case_over_an_identified_patients_intervals() {
             q.plant_model.arm_robot.virtual_damping = f(1) * 4.2;
             q.plant_model.muscle.natural_frequency = f(2) * 3.3;
             q.plant_model.muscle.damping_ratio = f(3) * 0.7;
-            let g = fes_controller::lifted::LiftedModel::new(&q, n).unwrap().position;
+            let g = fes_controller::lifted::LiftedModel::new(&q, n)
+                .unwrap()
+                .position;
             let m = nalgebra::DMatrix::<f64>::identity(n, n) - step * &g * law.gain_matrix();
             worst = worst.max(m.singular_values().max());
         }
@@ -612,7 +687,10 @@ fn convergence_reports_the_worst_case_over_an_identified_patients_intervals() {
             let reported = row["worst_norm"].as_f64().unwrap();
             let computed = worst_norm(step);
             // the centre is a plant of the box too, and no worse than the corners here
-            assert!((reported - computed).abs() <= 1e-6 * computed, "step {step}: {reported} vs {computed}");
+            assert!(
+                (reported - computed).abs() <= 1e-6 * computed,
+                "step {step}: {reported} vs {computed}"
+            );
         }
     }
     if let Some(step) = robust["recommended_step"].as_f64() {
