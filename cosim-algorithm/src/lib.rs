@@ -27,7 +27,7 @@ mod tests;
 pub use connection::{Connection, Feedthrough, Transformation};
 /// The process-wide request to stop a run (kept on the ground floor, where the errors'
 /// exit statuses read it too).
-pub use cosim_base::stop::{self, StopFlag, StopReason};
+pub use cosim_base::stop::{self, OperatorControl, StopFlag, StopReason};
 pub use execution::Execution;
 pub use observer::{Column, Observed, Observer, Recorder, Recording};
 pub use run::{Ordering, Pacer, RunConfig, RunEnd};

@@ -97,6 +97,10 @@ pub struct TrialObserver {
     at_trial_end: Vec<usize>,
     /// the lines said at each trial's end (kept, so that a caller can show them too)
     pub said: Vec<String>,
+    /// the values of `at_trial_end` said with each complete trial (trial number, values)
+    pub said_values: Vec<(usize, Vec<f64>)>,
+    /// keep the lines without saying them on stderr (a second observer of the same run)
+    pub quiet: bool,
     /// a name the run does not observe (reported by [`TrialObserver::finish`])
     missing: Option<String>,
     current: Option<f64>,
@@ -133,10 +137,14 @@ impl TrialObserver {
                         for (name, i) in self.signals.at_trial_end.iter().zip(&self.at_trial_end) {
                             line.push_str(&format!(", {} {:.6}", name.trim(), v.get(*i)));
                         }
+                        let said = self.at_trial_end.iter().map(|i| v.get(*i)).collect();
+                        self.said_values.push((k as usize + 1, said));
                     }
                     None => line.push_str(" (the run ended)"),
                 }
-                eprintln!("{line}");
+                if !self.quiet {
+                    eprintln!("{line}");
+                }
                 self.said.push(line);
             }
             self.trials.push(TrialMetrics {

@@ -554,6 +554,26 @@ fn a_stop_request_ends_the_run_before_the_next_step_of_any_slave() {
 }
 
 #[test]
+fn the_operators_stop_is_kept_apart_from_the_signals_and_exits_1() {
+    use crate::OperatorControl::{Key, Page};
+    for (reason, words, status) in [
+        (StopReason::Operator(Page), "the operator (page)", 1),
+        (StopReason::Operator(Key), "the operator (key)", 1),
+        (StopReason::Signal(2), "SIGINT", 130),
+        (StopReason::Signal(1), "SIGHUP", 129),
+    ] {
+        let flag = StopFlag::new();
+        assert!(flag.request(reason));
+        assert_eq!(flag.reason(), Some(reason));
+        assert_eq!(reason.to_string(), words);
+        assert_eq!(reason.exit_status(), status);
+        // the first request stands
+        assert!(!flag.request(StopReason::Signal(15)));
+        assert_eq!(flag.reason(), Some(reason));
+    }
+}
+
+#[test]
 fn a_run_that_fails_before_its_first_point_is_an_empty_recording() {
     // (fes-ilc simulate once panicked reading the columns of such a run)
     let mut recorder = Recorder::default();

@@ -16,14 +16,45 @@ use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 pub enum StopReason {
     /// a signal, by its number (2 SIGINT, 15 SIGTERM, 1 SIGHUP)
     Signal(i32),
+    /// the operator at the rig: the live page's stop button or the terminal's stop key
+    Operator(OperatorControl),
+}
+
+/// Where the operator asked for the stop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OperatorControl {
+    /// the stop button of the live page (`fes-ilc run --monitor`)
+    Page,
+    /// the stop key in the terminal `fes-ilc` runs in
+    Key,
 }
 
 impl StopReason {
     /// The exit status of a process that stopped for this reason (128 + the signal's
-    /// number, as a shell reports a process its signal ended).
+    /// number, as a shell reports a process its signal ended; 1 for the operator's
+    /// stop, as for a fault).
     pub fn exit_status(self) -> i32 {
         match self {
             StopReason::Signal(n) => 128 + n,
+            StopReason::Operator(_) => 1,
+        }
+    }
+
+    /// The flag's encoding: a signal's number, or a negative code for the operator.
+    fn code(self) -> i32 {
+        match self {
+            StopReason::Signal(n) => n.max(1),
+            StopReason::Operator(OperatorControl::Page) => -1,
+            StopReason::Operator(OperatorControl::Key) => -2,
+        }
+    }
+
+    fn of_code(code: i32) -> Option<StopReason> {
+        match code {
+            0 => None,
+            -1 => Some(StopReason::Operator(OperatorControl::Page)),
+            -2 => Some(StopReason::Operator(OperatorControl::Key)),
+            n => Some(StopReason::Signal(n)),
         }
     }
 }
@@ -35,6 +66,8 @@ impl std::fmt::Display for StopReason {
             StopReason::Signal(2) => f.write_str("SIGINT"),
             StopReason::Signal(15) => f.write_str("SIGTERM"),
             StopReason::Signal(n) => write!(f, "signal {n}"),
+            StopReason::Operator(OperatorControl::Page) => f.write_str("the operator (page)"),
+            StopReason::Operator(OperatorControl::Key) => f.write_str("the operator (key)"),
         }
     }
 }
@@ -60,18 +93,14 @@ impl StopFlag {
     /// Ask the run to stop; true for the first request (later ones keep the first
     /// reason, so that a second signal does not change what is being done).
     pub fn request(&self, reason: StopReason) -> bool {
-        let StopReason::Signal(n) = reason;
         self.0
-            .compare_exchange(0, n.max(1), Ordering::SeqCst, Ordering::SeqCst)
+            .compare_exchange(0, reason.code(), Ordering::SeqCst, Ordering::SeqCst)
             .is_ok()
     }
 
     /// The request, if any.
     pub fn reason(&self) -> Option<StopReason> {
-        match self.0.load(Ordering::SeqCst) {
-            0 => None,
-            n => Some(StopReason::Signal(n)),
-        }
+        StopReason::of_code(self.0.load(Ordering::SeqCst))
     }
 
     #[inline]

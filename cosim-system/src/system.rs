@@ -113,6 +113,9 @@ pub struct SystemFile {
     pub record: Vec<Spanned<String>>,
     pub fmu: Vec<FmuEntry>,
     pub metrics: Option<TrialMetrics>,
+    /// the patient's pseudonymous id, for the session's report (`patient = "P-017"`;
+    /// never a name)
+    pub patient: Option<Spanned<String>>,
     /// inputs the master sets when it stops a run that the FMUs did not fail (a
     /// real-time overrun under `--on-overrun stop`), before every FMU is terminated:
     /// `"plant.stimulation" = 0.0`, so that the stimulator is left at rest

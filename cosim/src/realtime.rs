@@ -330,7 +330,13 @@ pub struct RealTimePacer<C: Clock = SystemClock> {
     measured: Measurement,
     stream: Option<mpsc::Sender<StreamMessage>>,
     failure: Option<StreamFailure>,
+    tap: Option<TimingTap>,
 }
+
+/// What a pacer hands on of every point besides the record: its timing and whether it
+/// overran, on the loop's thread (a live view's feed, which must neither lock nor
+/// allocate there).
+pub type TimingTap = Box<dyn FnMut(&PointTiming, bool) + Send>;
 
 /// What the record's writer thread failed with, shared with the pacer, which stops the
 /// run at the next point.
@@ -367,7 +373,14 @@ impl<C: Clock> RealTimePacer<C> {
             measured: Measurement::default(),
             stream: None,
             failure: None,
+            tap: None,
         }
+    }
+
+    /// Hand every point's timing to `tap` as well (after the point's end).
+    pub fn tapped(mut self, tap: Option<TimingTap>) -> RealTimePacer<C> {
+        self.tap = tap;
+        self
     }
 
     /// Stream every point's timing to `stream`'s timing.csv.
@@ -532,22 +545,28 @@ impl<C: Clock> Pacer for RealTimePacer<C> {
     fn end_point(&mut self, n: u64, time: f64, next: Option<f64>) -> Result<(), String> {
         let now = self.clock.now();
         let (lateness, compute) = self.measured.point(time, self.deadline, self.began, now);
+        let start = self.start.map_or(0, |s| s.0);
+        let timing = PointTiming {
+            point: n,
+            deadline: (self.deadline - start) as f64 / 1e9,
+            lateness: lateness as f64 / 1e9,
+            compute: compute as f64 / 1e9,
+        };
         if let Some(stream) = &self.stream {
-            let start = self.start.map_or(0, |s| s.0);
-            let _ = stream.send(StreamMessage::Timing(PointTiming {
-                point: n,
-                deadline: (self.deadline - start) as f64 / 1e9,
-                lateness: lateness as f64 / 1e9,
-                compute: compute as f64 / 1e9,
-            }));
+            let _ = stream.send(StreamMessage::Timing(timing));
+        }
+        let next_deadline = next.map(|next| self.due(next));
+        if let Some(tap) = self.tap.as_mut() {
+            tap(&timing, next_deadline.is_some_and(|d| now > d));
         }
         if let Some(message) = self.failure.as_ref().and_then(StreamFailure::get) {
             return Err(format!(
                 "the record could not be written at point {n} (t = {time} s): {message}; the run was stopped so that nothing goes unrecorded"
             ));
         }
-        let Some(next) = next else { return Ok(()) };
-        let next_deadline = self.due(next);
+        let Some(next_deadline) = next_deadline else {
+            return Ok(());
+        };
         if now > next_deadline {
             self.measured.overrun(n);
             if self.options.on_overrun == OnOverrun::Stop {

@@ -1381,7 +1381,32 @@ impl LoadedSystem {
         stream_signals: bool,
         observers: &mut [&mut dyn Observer],
     ) -> Result<(RunResult, crate::realtime::TimingSummary), Error> {
-        let mut pacer = crate::realtime::RealTimePacer::new(pacing.clone()).streaming_to(&stream);
+        self.run_real_time_tapped(
+            slaves,
+            options,
+            pacing,
+            stream,
+            stream_signals,
+            observers,
+            None,
+        )
+    }
+
+    /// The same, every point's timing handed to `tap` too (a live view's feed).
+    #[allow(clippy::too_many_arguments)]
+    pub fn run_real_time_tapped(
+        &self,
+        slaves: Vec<FmuSlave>,
+        options: &RunOptions,
+        pacing: &crate::realtime::PacingOptions,
+        stream: crate::realtime::RecordStream,
+        stream_signals: bool,
+        observers: &mut [&mut dyn Observer],
+        tap: Option<crate::realtime::TimingTap>,
+    ) -> Result<(RunResult, crate::realtime::TimingSummary), Error> {
+        let mut pacer = crate::realtime::RealTimePacer::new(pacing.clone())
+            .streaming_to(&stream)
+            .tapped(tap);
         let mut signals = stream_signals.then(|| stream.recorder());
         let result = {
             let mut all: Vec<&mut dyn Observer> = Vec::with_capacity(observers.len() + 1);

@@ -10,11 +10,15 @@ pub mod convergence;
 pub mod identification_study;
 pub mod identify;
 pub mod logging;
+pub mod monitor;
+pub mod operator_keys;
 pub mod paper;
 pub mod paper_tables;
 pub mod plots;
+pub mod report;
 pub mod run;
 pub mod session;
+pub mod stopping;
 pub mod sweep;
 
 pub use cosim::{Error, write_atomically};

@@ -200,6 +200,11 @@ enum Command {
     /// Show an FMU's variables, default experiment and capabilities
     #[command(after_help = "Example:\n  fes-ilc info target/fmu/FesController.fmu")]
     Info { fmu: PathBuf },
+    /// Write the session's report (report.html: one self-contained page to open, print
+    /// or attach to a record) from a run's results folder, also a stopped or killed
+    /// run's (OUT.failed, OUT.unfinished)
+    #[command(after_help = "Example:\n  fes-ilc report results/rig.failed")]
+    Report { folder: PathBuf },
     /// Predict from the controller's nominal model whether a learning law converges: spectral radius, 2-norm, frequency map, trials
     #[command(
         after_help = "Examples:\n  fes-ilc convergence --gains 0.1,0.2,0.8,0.9 --out results/convergence\n  fes-ilc convergence --law gradient --gains 0.5,1,1.5\n  fes-ilc convergence --range 0.05:1:20"
@@ -339,6 +344,15 @@ struct RealTimeArgs {
     /// process may; where it may not, it says so once and goes on
     #[arg(long, requires = "real_time")]
     real_time_priority: bool,
+    /// Serve the run's live page (the movement, the stimulation, the velocity against
+    /// its limit, each trial's RMSE, the timing; a stop button) at ADDRESS:PORT,
+    /// loopback unless --monitor-remote; its address with the run's token is printed
+    #[arg(long, value_name = "ADDRESS:PORT", num_args = 0..=1, default_missing_value = orchestrator::monitor::DEFAULT_ADDRESS, requires = "real_time")]
+    monitor: Option<String>,
+    /// Let --monitor serve an address other than loopback (a tablet beside the rig):
+    /// anyone on that network with the address and its token can watch and stop
+    #[arg(long, requires = "monitor")]
+    monitor_remote: bool,
 }
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -359,6 +373,13 @@ impl RealTimeArgs {
                 ..Default::default()
             },
             priority: self.real_time_priority,
+            monitor: self
+                .monitor
+                .clone()
+                .map(|address| orchestrator::monitor::MonitorRequest {
+                    address,
+                    allow_remote: self.monitor_remote,
+                }),
         })
     }
 }
@@ -873,6 +894,13 @@ fn run(cli: Cli) -> Result<(), Error> {
             }
             Ok(())
         }
+        Command::Report { folder } => {
+            let path = orchestrator::report::write(&folder)?;
+            if !cli.verbosity.quiet {
+                println!("wrote {}", path.display());
+            }
+            Ok(())
+        }
         Command::Info { fmu } => {
             print!("{}", info::info(&fmu, cli.max_unpacked_bytes)?);
             Ok(())
@@ -880,43 +908,11 @@ fn run(cli: Cli) -> Result<(), Error> {
     }
 }
 
-/// How long a stopping run has, after the first signal, to set its safe inputs,
-/// terminate its FMUs and keep its record before the process ends regardless.
-const STOPPING_GRACE: std::time::Duration = std::time::Duration::from_secs(10);
-
-/// What a signal (SIGINT, SIGTERM, SIGHUP; Ctrl-C and Ctrl-Break on Windows) does.
-/// During `run`, `session` and `simulate` it asks the run to stop as a fault does (the
-/// master sees it before the next point or step: safe inputs, fmi2Terminate, the record
-/// kept) and the command exits 128 + the signal's number; a second signal while
-/// stopping is said and ignored, and a run still going after [`STOPPING_GRACE`] is
-/// ended. During any other command the process cleans its temporary folders and ends.
+/// What a signal (SIGINT, SIGTERM, SIGHUP; Ctrl-C and Ctrl-Break on Windows) does:
+/// the command's one stop ([`orchestrator::stopping`]), which the live page's button
+/// and the terminal's stop key ask for too; the process exits 128 + the signal's number.
 fn on_signal(signal: i32) {
-    let reason = cosim::master::StopReason::Signal(signal);
-    if !cosim::master::stop::armed() {
-        cosim::archive::remove_live_folders();
-        cosim::output::remove_live_outputs();
-        cosim::say(&format!("stopped by {reason}"));
-        std::process::exit(reason.exit_status());
-    }
-    if cosim::master::StopFlag::process().request(reason) {
-        cosim::say(&format!(
-            "{reason}: stopping the run (safe inputs, every FMU terminated, the record kept)"
-        ));
-        std::thread::spawn(move || {
-            std::thread::sleep(STOPPING_GRACE);
-            cosim::archive::remove_live_folders();
-            cosim::output::remove_live_outputs();
-            cosim::say(&format!(
-                "{reason}: the run did not stop within {} s; ending the process",
-                STOPPING_GRACE.as_secs()
-            ));
-            std::process::exit(reason.exit_status());
-        });
-    } else {
-        cosim::say(&format!(
-            "{reason}: already stopping; the run's stop is under way"
-        ));
-    }
+    orchestrator::stopping::request(cosim::master::StopReason::Signal(signal));
 }
 
 #[cfg(unix)]
@@ -973,6 +969,7 @@ fn main() {
             e.exit_code()
         }
     };
+    orchestrator::operator_keys::restore_terminal();
     // the FMUs are freed and every output is written: the loaded FMU libraries' own
     // teardown at exit is not run (see the function)
     cosim::archive::exit_without_library_teardown(code);

@@ -33,6 +33,8 @@ pub struct RealTime {
     pub pacing: PacingOptions,
     /// lock the memory and take the real-time scheduler where the process may
     pub priority: bool,
+    /// serve the live page of the run (`--monitor`)
+    pub monitor: Option<crate::monitor::MonitorRequest>,
 }
 
 /// Say once what the process may not do for `--real-time-priority`.
@@ -78,6 +80,10 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
         overrides,
         ..Default::default()
     };
+    let reported = loaded.system.spec.metrics.is_some();
+    if reported {
+        crate::report::write_run_facts(folder.path(), &loaded, &options, &command.system)?;
+    }
     let mut recorder = Recorder::default();
     let mut trials = trial_observer(&loaded);
     let result = {
@@ -96,6 +102,15 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
     cosim::csv::write_table(&out.join("signals.csv"), &header, r.points(), value, false)?;
     if let Some(observer) = trials {
         write_trials(&loaded, observer, out)?;
+    }
+    if reported {
+        let (how, words, time) = match result.end.cut_short() {
+            None => ("completed", "the run finished".to_string(), None),
+            Some((time, message, "was stopped")) => ("stopped", message.to_string(), Some(time)),
+            Some((time, message, _)) => ("failed", message.to_string(), Some(time)),
+        };
+        crate::report::write_end(out, how, &words, time);
+        write_report(out);
     }
     if let Some((time, message, what)) = result.end.cut_short() {
         // the folder's earlier results stay; what was recorded up to the failure goes
@@ -121,6 +136,16 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
     }
     folder.commit()?;
     Ok(())
+}
+
+/// report.html in `out`: a failure is said, and the run's record stands without it.
+fn write_report(out: &Path) {
+    if let Err(e) = crate::report::write(out) {
+        log::warn!(
+            "{}: the session's report could not be written: {e}",
+            out.display()
+        );
+    }
 }
 
 /// A step given on the command line reaches the master, not an FMU's own step
@@ -188,6 +213,11 @@ fn run_real_time(
         ..Default::default()
     };
     let inputs = loaded.input_files();
+    // the page's signals are checked before anything is written or opened
+    let monitor_signals = match &real_time.monitor {
+        Some(_) => Some(crate::monitor::signals(loaded, loaded.step(&options)?)?),
+        None => None,
+    };
     // the folder's refusals (a stale OUT.unfinished, a user's folder) before anything
     // is instantiated, so before a stimulator opens its port; a run refused at
     // initialisation (its parameters) takes its folder back
@@ -196,9 +226,25 @@ fn run_real_time(
         &format!("run {} --real-time", command.system.display()),
         &inputs,
     )?;
+    // the page is up before the stimulator's port opens, so that it can be opened
+    // (and the run stopped from it) from the first point
+    let (monitor, loop_side) = match (&real_time.monitor, monitor_signals) {
+        (Some(request), Some(signals)) => match crate::monitor::start(request, signals) {
+            Ok((m, side)) => (Some(m), Some(side)),
+            Err(e) => {
+                folder.discard();
+                return Err(e);
+            }
+        },
+        _ => (None, None),
+    };
+    crate::report::write_run_facts(folder.path(), loaded, &options, &command.system)?;
     let slaves = match loaded.initialise(&options) {
         Ok(slaves) => slaves,
         Err(e) => {
+            if let Some(m) = monitor {
+                m.close("failed", &e.to_string(), std::time::Duration::ZERO);
+            }
             folder.discard();
             return Err(e);
         }
@@ -214,22 +260,51 @@ fn run_real_time(
         raise_priority();
     }
     let mut trials = trial_observer(loaded);
+    let (mut feed, tap) = match loop_side {
+        Some(side) => {
+            let mut tap = side.tap;
+            let tap: realtime::TimingTap = Box::new(move |t: &realtime::PointTiming, overran| {
+                tap(t.point, t.lateness, t.compute, overran)
+            });
+            (Some(side.feed), Some(tap))
+        }
+        None => (None, None),
+    };
+    let keys = crate::operator_keys::listen();
     // the record is on disk before anything else is said of the run
-    let (result, summary) = {
+    let ran = {
         let mut observers: Vec<&mut dyn Observer> = Vec::new();
         if let Some(t) = trials.as_mut() {
             observers.push(t);
         }
-        loaded.run_real_time(
+        if let Some(f) = feed.as_mut() {
+            observers.push(f);
+        }
+        loaded.run_real_time_tapped(
             slaves,
             &options,
             &real_time.pacing,
             stream,
             true,
             &mut observers,
-        )?
+            tap,
+        )
     };
+    drop(keys);
     let out = folder.path();
+    let end_words = match &ran {
+        Ok((result, _)) => match result.end.cut_short() {
+            None => ("completed", "the run finished".to_string()),
+            Some((_, message, "was stopped")) => ("stopped", message.to_string()),
+            Some((_, message, _)) => ("failed", message.to_string()),
+        },
+        Err(e) => ("failed", e.to_string()),
+    };
+    crate::report::write_run_end(out, end_words.0, &end_words.1, &ran);
+    if let Some(m) = monitor {
+        m.close(end_words.0, &end_words.1, crate::monitor::LINGER);
+    }
+    let (result, summary) = ran?;
     if let Some(error) = &summary.record_error {
         // nothing more is written onto a disk that refused the record: it stays in
         // OUT.unfinished as its last sync left it
@@ -249,6 +324,9 @@ fn run_real_time(
     write_timing_summary(out, "timing.json", &summary)?;
     if let Some(observer) = trials {
         write_trials(loaded, observer, out)?;
+    }
+    if loaded.system.spec.metrics.is_some() {
+        write_report(out);
     }
     let Some((time, message, _)) = result.end.cut_short() else {
         folder.commit()?;

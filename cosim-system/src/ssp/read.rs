@@ -364,6 +364,7 @@ impl Reader<'_> {
             record,
             fmu,
             metrics: annotation.metrics,
+            patient: None,
             safe_inputs: annotation.safe_inputs,
         })
     }

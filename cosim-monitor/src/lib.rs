@@ -1,0 +1,296 @@
+//! The therapist's view of a real-time run: a page served by the running process that
+//! shows the movement, the stimulation, the velocity against its limit, each finished
+//! trial's RMSE and the loop's timing as they happen, with a stop button.
+//!
+//! Three parts, each on threads of its own beside the real-time loop:
+//! * [`feed`]: on the loop's thread, an observer and a pacer's tap that copy each point
+//!   into wait-free ring buffers (no lock, no allocation; a full ring loses the point);
+//! * [`hub`]: the monitor's thread, which drains the rings every 50 ms and hands every
+//!   page's stream its messages through a bounded queue (a slow page loses messages,
+//!   never the loop);
+//! * [`http`]: the server (loopback unless told otherwise, a per-run token on every
+//!   request, bounded requests and connections), whose stop button asks the run to stop
+//!   as a signal does ([`cosim_base::stop`]).
+//!
+//! Nothing here knows FMI: the signals are named by the program that starts the monitor.
+
+pub mod feed;
+pub mod http;
+pub mod hub;
+
+use cosim_base::error::Error;
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+pub use feed::MonitorFeed;
+
+/// The page's own files, the plotting library (uPlot 1.6.32 from the npm registry) and
+/// its licence, all served from the binary (the page needs no network).
+pub mod assets {
+    pub const INDEX_HTML: &str = include_str!("../page/index.html");
+    pub const MONITOR_JS: &str = include_str!("../page/monitor.js");
+    pub const MONITOR_CSS: &str = include_str!("../page/monitor.css");
+    pub const UPLOT_JS: &str = include_str!("../page/vendor/uplot-1.6.32/uPlot.iife.min.js");
+    pub const UPLOT_CSS: &str = include_str!("../page/vendor/uplot-1.6.32/uPlot.min.css");
+    pub const UPLOT_LICENSE: &str = include_str!("../page/vendor/uplot-1.6.32/LICENSE");
+}
+
+/// What the page shows, by the run's observed names (None: the run has no such signal).
+#[derive(Debug, Clone, Default)]
+pub struct MonitorSignals {
+    pub trial: String,
+    pub reference: String,
+    pub position: String,
+    pub velocity: Option<String>,
+    pub velocity_limit: Option<String>,
+    pub stimulation: Option<String>,
+    pub pulse_width: Option<String>,
+    pub device_state: Option<String>,
+    /// the device state's words by value (from the stimulator's own description)
+    pub device_states: Vec<(i64, String)>,
+    /// said with each finished trial's bar (the identified parameters)
+    pub at_trial_end: Vec<String>,
+    /// the communication step and a trial's duration (s)
+    pub step: f64,
+    pub trial_duration: Option<f64>,
+    pub trials: Option<u64>,
+    /// the system's file, as the page's title
+    pub system: String,
+}
+
+impl MonitorSignals {
+    /// The names in the order of a [`feed::Row`]'s values: trial, reference, position,
+    /// velocity, velocity limit, stimulation, pulse width, device state, then
+    /// `at_trial_end`. A signal the run does not have gets a name no run observes.
+    pub fn slots(&self) -> Vec<String> {
+        let absent = |i: usize| format!("\u{0}absent {i}");
+        let mut slots = vec![
+            self.trial.clone(),
+            self.reference.clone(),
+            self.position.clone(),
+        ];
+        for (i, s) in [
+            &self.velocity,
+            &self.velocity_limit,
+            &self.stimulation,
+            &self.pulse_width,
+            &self.device_state,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            slots.push(s.clone().unwrap_or_else(|| absent(i)));
+        }
+        slots.extend(self.at_trial_end.iter().cloned());
+        slots
+    }
+
+    /// Words for each value from a description of the form "0 ready, 1 stimulating, 2
+    /// stopped (...), ..." (FesStimulator's deviceState).
+    pub fn device_states_from(description: &str) -> Vec<(i64, String)> {
+        let mut states = Vec::new();
+        let mut depth = 0i32;
+        let mut part = String::new();
+        let mut parts = Vec::new();
+        for c in description.chars() {
+            match c {
+                '(' => depth += 1,
+                ')' => depth -= 1,
+                ',' if depth == 0 => {
+                    parts.push(std::mem::take(&mut part));
+                    continue;
+                }
+                _ => {}
+            }
+            part.push(c);
+        }
+        parts.push(part);
+        for p in parts {
+            let p = p.trim();
+            let Some((number, words)) = p.split_once(' ') else {
+                continue;
+            };
+            if let Ok(n) = number.parse::<i64>() {
+                // the words without their parenthesised detail
+                let words = words.split(" (").next().unwrap_or(words).trim();
+                states.push((n, words.to_string()));
+            }
+        }
+        states
+    }
+}
+
+/// Where the server listens and what it may do.
+#[derive(Debug, Clone)]
+pub struct MonitorOptions {
+    pub address: SocketAddr,
+    /// serve on an address other than loopback (the caller has warned the user)
+    pub allow_remote: bool,
+}
+
+/// A running monitor: its server and its hub, until [`Monitor::close`].
+pub struct Monitor {
+    url: String,
+    address: SocketAddr,
+    token: Arc<str>,
+    hub: Arc<std::sync::Mutex<hub::Hub>>,
+    closing: Arc<AtomicBool>,
+    hub_thread: Option<std::thread::JoinHandle<()>>,
+    server: http::Server,
+}
+
+/// What the run's loop is given: the observer and the pacer's tap.
+pub struct LoopSide {
+    pub feed: MonitorFeed,
+    pub tap: Box<dyn FnMut(u64, f64, f64, bool) + Send>,
+}
+
+impl Monitor {
+    /// Bind the server and start the hub; `on_stop` is what the stop button does (the
+    /// program's stop, the one its signals get).
+    pub fn start(
+        signals: MonitorSignals,
+        options: &MonitorOptions,
+        on_stop: Arc<dyn Fn() + Send + Sync>,
+    ) -> Result<(Monitor, LoopSide), Error> {
+        if signals.slots().len() > feed::MAX_SIGNALS {
+            return Err(Error::Input(format!(
+                "--monitor: the page shows at most {} signals; [metrics] at_trial_end names {}",
+                feed::MAX_SIGNALS - 8,
+                signals.at_trial_end.len()
+            )));
+        }
+        if !options.address.ip().is_loopback() && !options.allow_remote {
+            return Err(Error::Input(format!(
+                "--monitor {}: not a loopback address; serving the page (and its stop button) to the network needs --monitor-remote",
+                options.address
+            )));
+        }
+        let token: Arc<str> = new_token()?.into();
+        let (rows_in, rows_out) = rtrb::RingBuffer::new(feed::RING_CAPACITY);
+        let (timings_in, timings_out) = rtrb::RingBuffer::new(feed::RING_CAPACITY);
+        let shared = Arc::new(feed::Shared::default());
+        let clients = Arc::new(hub::Clients::default());
+        let feed = MonitorFeed::new(signals.slots(), rows_in, shared.clone());
+        let tap = feed::timing_tap(timings_in, shared.clone());
+        let hub = Arc::new(std::sync::Mutex::new(hub::Hub::new(
+            signals,
+            rows_out,
+            timings_out,
+            shared,
+            clients.clone(),
+        )));
+        // the first snapshot, so that a page opened before the first point has its layout
+        hub.lock().unwrap_or_else(|e| e.into_inner()).tick();
+        let server = http::Server::start(options.address, token.clone(), clients, on_stop)?;
+        let address = server.address();
+        let closing = Arc::new(AtomicBool::new(false));
+        let hub_thread = {
+            let hub = hub.clone();
+            let closing = closing.clone();
+            std::thread::Builder::new()
+                .name("monitor hub".into())
+                .spawn(move || {
+                    while !closing.load(Ordering::Acquire) {
+                        std::thread::sleep(hub::TICK);
+                        hub.lock().unwrap_or_else(|e| e.into_inner()).tick();
+                    }
+                })
+                .map_err(|e| Error::Simulation(format!("--monitor: no thread for the hub: {e}")))?
+        };
+        let host = if address.ip().is_unspecified() {
+            "127.0.0.1".to_string()
+        } else {
+            address.ip().to_string()
+        };
+        let host = if address.is_ipv6() {
+            format!("[{host}]")
+        } else {
+            host
+        };
+        let url = format!("http://{host}:{}/?token={token}", address.port());
+        Ok((
+            Monitor {
+                url,
+                address,
+                token,
+                hub,
+                closing,
+                hub_thread: Some(hub_thread),
+                server,
+            },
+            LoopSide { feed, tap },
+        ))
+    }
+
+    /// The page's address with its token.
+    pub fn url(&self) -> &str {
+        &self.url
+    }
+
+    pub fn address(&self) -> SocketAddr {
+        self.address
+    }
+
+    pub fn token(&self) -> &str {
+        &self.token
+    }
+
+    /// Say the run's end to every page (`how`: completed, stopped or failed), let the
+    /// pages read it for `linger`, and close the server.
+    pub fn close(mut self, how: &str, words: &str, linger: std::time::Duration) {
+        {
+            let mut hub = self.hub.lock().unwrap_or_else(|e| e.into_inner());
+            hub.tick();
+            hub.end(words, how);
+        }
+        std::thread::sleep(linger);
+        self.closing.store(true, Ordering::Release);
+        if let Some(t) = self.hub_thread.take() {
+            let _ = t.join();
+        }
+        self.server.close();
+    }
+}
+
+/// 128 random bits from the operating system, as 32 hex digits.
+fn new_token() -> Result<String, Error> {
+    let mut bytes = [0u8; 16];
+    getrandom::fill(&mut bytes).map_err(|e| {
+        Error::Simulation(format!(
+            "--monitor: no random token from the operating system: {e}"
+        ))
+    })?;
+    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_device_states_words_come_from_the_description() {
+        let d = "0 ready, 1 stimulating, 2 stopped (enable false, a refused input, fmi2Terminate, fmi2Reset), 3 no answer, 7 not connected (before fmi2ExitInitializationMode)";
+        let states = MonitorSignals::device_states_from(d);
+        assert_eq!(
+            states,
+            vec![
+                (0, "ready".to_string()),
+                (1, "stimulating".to_string()),
+                (2, "stopped".to_string()),
+                (3, "no answer".to_string()),
+                (7, "not connected".to_string()),
+            ]
+        );
+    }
+
+    #[test]
+    fn tokens_are_128_bits_and_differ() {
+        let a = new_token().unwrap();
+        let b = new_token().unwrap();
+        assert_eq!(a.len(), 32);
+        assert!(a.chars().all(|c| c.is_ascii_hexdigit()));
+        assert_ne!(a, b);
+    }
+}
