@@ -60,7 +60,7 @@
     mk("bars", [
       {},
       { label: "RMSE (mm)", stroke: "#1565c0", fill: "rgba(21,101,192,0.35)", width: 1, paths: uPlot.paths.bars({ size: [0.6, 60] }), points: { show: false } },
-    ], [{ label: "trial", labelSize: 16 }, axis("mm")], { x: { time: false, range: (u, lo, hi) => [lo - 0.6, hi + 0.6] }, y: { range: (u, lo, hi) => [0, Math.max(hi * 1.1, 1)] } });
+    ], [{ label: "trial", labelSize: 16, incrs: [1, 2, 5, 10, 20, 50] }, axis("mm")], { x: { time: false, range: (u, lo, hi) => [lo - 0.6, hi + 0.6] }, y: { range: (u, lo, hi) => [0, Math.max(hi * 1.1, 1)] } });
     window.addEventListener("resize", () => {
       for (const id in charts) charts[id].setSize(size($(id)));
     });

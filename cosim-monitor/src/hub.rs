@@ -4,8 +4,8 @@
 //! queue of its own. A page that does not keep up loses messages (counted, and said to
 //! it when it reads again); the loop never learns of it.
 
-use crate::MonitorSignals;
 use crate::feed::{Row, Shared, Timing};
+use crate::signals::MonitorSignals;
 use cosim_algorithm::metrics::{TrialObserver, TrialSignals};
 use cosim_algorithm::{Observed, Observer};
 use serde_json::{Value, json};
@@ -209,6 +209,17 @@ impl Hub {
             .lock()
             .unwrap_or_else(|e| e.into_inner()) = Some(self.snapshot().to_string().into());
         !(finished && self.ended.is_some())
+    }
+
+    /// The registry of the pages' streams.
+    pub fn clients(&self) -> Arc<Clients> {
+        self.clients.clone()
+    }
+
+    /// Send every page the snapshot (a new run begins on the same page).
+    pub fn announce(&mut self) {
+        let message: Arc<str> = self.snapshot().to_string().into();
+        self.clients.broadcast(&message);
     }
 
     /// The run's end in words (from the master), said to every page.

@@ -14,9 +14,11 @@
 //!
 //! Nothing here knows FMI: the signals are named by the program that starts the monitor.
 
+pub mod assets;
 pub mod feed;
 pub mod http;
 pub mod hub;
+pub mod signals;
 
 use cosim_base::error::Error;
 use std::net::SocketAddr;
@@ -24,102 +26,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 pub use feed::MonitorFeed;
-
-/// The page's own files, the plotting library (uPlot 1.6.32 from the npm registry) and
-/// its licence, all served from the binary (the page needs no network).
-pub mod assets {
-    pub const INDEX_HTML: &str = include_str!("../page/index.html");
-    pub const MONITOR_JS: &str = include_str!("../page/monitor.js");
-    pub const MONITOR_CSS: &str = include_str!("../page/monitor.css");
-    pub const UPLOT_JS: &str = include_str!("../page/vendor/uplot-1.6.32/uPlot.iife.min.js");
-    pub const UPLOT_CSS: &str = include_str!("../page/vendor/uplot-1.6.32/uPlot.min.css");
-    pub const UPLOT_LICENSE: &str = include_str!("../page/vendor/uplot-1.6.32/LICENSE");
-}
-
-/// What the page shows, by the run's observed names (None: the run has no such signal).
-#[derive(Debug, Clone, Default)]
-pub struct MonitorSignals {
-    pub trial: String,
-    pub reference: String,
-    pub position: String,
-    pub velocity: Option<String>,
-    pub velocity_limit: Option<String>,
-    pub stimulation: Option<String>,
-    pub pulse_width: Option<String>,
-    pub device_state: Option<String>,
-    /// the device state's words by value (from the stimulator's own description)
-    pub device_states: Vec<(i64, String)>,
-    /// said with each finished trial's bar (the identified parameters)
-    pub at_trial_end: Vec<String>,
-    /// the communication step and a trial's duration (s)
-    pub step: f64,
-    pub trial_duration: Option<f64>,
-    pub trials: Option<u64>,
-    /// the system's file, as the page's title
-    pub system: String,
-}
-
-impl MonitorSignals {
-    /// The names in the order of a [`feed::Row`]'s values: trial, reference, position,
-    /// velocity, velocity limit, stimulation, pulse width, device state, then
-    /// `at_trial_end`. A signal the run does not have gets a name no run observes.
-    pub fn slots(&self) -> Vec<String> {
-        let absent = |i: usize| format!("\u{0}absent {i}");
-        let mut slots = vec![
-            self.trial.clone(),
-            self.reference.clone(),
-            self.position.clone(),
-        ];
-        for (i, s) in [
-            &self.velocity,
-            &self.velocity_limit,
-            &self.stimulation,
-            &self.pulse_width,
-            &self.device_state,
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            slots.push(s.clone().unwrap_or_else(|| absent(i)));
-        }
-        slots.extend(self.at_trial_end.iter().cloned());
-        slots
-    }
-
-    /// Words for each value from a description of the form "0 ready, 1 stimulating, 2
-    /// stopped (...), ..." (FesStimulator's deviceState).
-    pub fn device_states_from(description: &str) -> Vec<(i64, String)> {
-        let mut states = Vec::new();
-        let mut depth = 0i32;
-        let mut part = String::new();
-        let mut parts = Vec::new();
-        for c in description.chars() {
-            match c {
-                '(' => depth += 1,
-                ')' => depth -= 1,
-                ',' if depth == 0 => {
-                    parts.push(std::mem::take(&mut part));
-                    continue;
-                }
-                _ => {}
-            }
-            part.push(c);
-        }
-        parts.push(part);
-        for p in parts {
-            let p = p.trim();
-            let Some((number, words)) = p.split_once(' ') else {
-                continue;
-            };
-            if let Ok(n) = number.parse::<i64>() {
-                // the words without their parenthesised detail
-                let words = words.split(" (").next().unwrap_or(words).trim();
-                states.push((n, words.to_string()));
-            }
-        }
-        states
-    }
-}
+pub use signals::MonitorSignals;
 
 /// Where the server listens and what it may do.
 #[derive(Debug, Clone)]
@@ -224,6 +131,29 @@ impl Monitor {
         ))
     }
 
+    /// The next run of the same command (a session's second run) on the same page: a
+    /// new feed for its loop; every open page is sent the new run's snapshot and starts
+    /// over from it.
+    pub fn next_run(&self, signals: MonitorSignals) -> Result<LoopSide, Error> {
+        if signals.slots().len() > feed::MAX_SIGNALS {
+            return Err(Error::Input(format!(
+                "--monitor: the page shows at most {} signals",
+                feed::MAX_SIGNALS - 8
+            )));
+        }
+        let (rows_in, rows_out) = rtrb::RingBuffer::new(feed::RING_CAPACITY);
+        let (timings_in, timings_out) = rtrb::RingBuffer::new(feed::RING_CAPACITY);
+        let shared = Arc::new(feed::Shared::default());
+        let feed = MonitorFeed::new(signals.slots(), rows_in, shared.clone());
+        let tap = feed::timing_tap(timings_in, shared.clone());
+        let mut hub = self.hub.lock().unwrap_or_else(|e| e.into_inner());
+        let clients = hub.clients();
+        *hub = hub::Hub::new(signals, rows_out, timings_out, shared, clients);
+        hub.tick();
+        hub.announce();
+        Ok(LoopSide { feed, tap })
+    }
+
     /// The page's address with its token.
     pub fn url(&self) -> &str {
         &self.url
@@ -268,22 +198,6 @@ fn new_token() -> Result<String, Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_device_states_words_come_from_the_description() {
-        let d = "0 ready, 1 stimulating, 2 stopped (enable false, a refused input, fmi2Terminate, fmi2Reset), 3 no answer, 7 not connected (before fmi2ExitInitializationMode)";
-        let states = MonitorSignals::device_states_from(d);
-        assert_eq!(
-            states,
-            vec![
-                (0, "ready".to_string()),
-                (1, "stimulating".to_string()),
-                (2, "stopped".to_string()),
-                (3, "no answer".to_string()),
-                (7, "not connected".to_string()),
-            ]
-        );
-    }
 
     #[test]
     fn tokens_are_128_bits_and_differ() {

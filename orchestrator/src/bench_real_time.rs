@@ -9,7 +9,10 @@
 //!     each beside a plain absolute-deadline sleep loop of the same length and step;
 //! 13. the peak memory of `run --real-time` (streaming) and of an offline run
 //!     (recorded in memory) over 1 and 10 hours of simulated time, at a high
-//!     real-time factor, each a child process whose VmHWM is read while it runs.
+//!     real-time factor, each a child process whose VmHWM is read while it runs;
+//! 14. the live page beside the loop: `run --real-time --monitor` at h = 0.05 s with
+//!     no page open and with five streams (one of them stalled: it never reads), side
+//!     by side in the same run.
 
 use crate::Error;
 use cosim::realtime::{self, PacingOptions, RecordStream, TimingSummary};
@@ -95,12 +98,136 @@ pub struct MemoryCost {
     pub offline_peak: Option<u64>,
 }
 
+/// Item 14: a paced run with the monitor serving `streams` pages.
+#[derive(Debug, Clone, Serialize)]
+pub struct MonitorCost {
+    pub streams: usize,
+    /// of them, the ones that never read
+    pub stalled: usize,
+    pub seconds: f64,
+    pub paced: TimingSummary,
+    /// bytes the reading streams received, each
+    pub received: Vec<u64>,
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct RealTimeReport {
     pub controller_steps: Vec<ControllerStepCost>,
     pub constrained_update: ConstrainedUpdateCost,
     pub pacing: Vec<PacingCost>,
     pub memory: Vec<MemoryCost>,
+    pub monitor: Vec<MonitorCost>,
+}
+
+/// Item 14 with `streams` pages open, `stalled` of them never reading.
+pub fn monitor_streams(
+    loaded: &LoadedSystem,
+    step: f64,
+    seconds: f64,
+    streams: usize,
+    stalled: usize,
+) -> Result<MonitorCost, Error> {
+    use std::io::{Read, Write};
+    let folder = tempfile::tempdir().map_err(|e| Error::Input(e.to_string()))?;
+    let trials = (seconds / (10.0 + step)).ceil().max(1.0) as u64;
+    let file = folder.path().join("system.toml");
+    std::fs::write(&file, paper_system_text(loaded, step, trials)?)
+        .map_err(|e| cosim::io_error(&file, &e))?;
+    let limit = cosim::archive::DEFAULT_MAX_UNPACKED_BYTES;
+    let system = LoadedSystem::load(System::load(&file)?, limit)?;
+    let signals = cosim_monitor::MonitorSignals {
+        trial: "controller.trial".into(),
+        reference: "controller.reference".into(),
+        position: "plant.position".into(),
+        velocity: Some("plant.velocity".into()),
+        stimulation: Some("controller.stimulation".into()),
+        step,
+        trial_duration: Some(10.0),
+        trials: Some(trials),
+        system: "bench".into(),
+        ..Default::default()
+    };
+    let (monitor, side) = cosim_monitor::Monitor::start(
+        signals,
+        &cosim_monitor::MonitorOptions {
+            address: "127.0.0.1:0".parse().expect("an address"),
+            allow_remote: false,
+        },
+        std::sync::Arc::new(|| {}),
+    )?;
+    let address = monitor.address();
+    let request = format!(
+        "GET /events?token={} HTTP/1.1\r\nHost: {address}\r\n\r\n",
+        monitor.token()
+    );
+    let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let mut readers = Vec::new();
+    let mut held = Vec::new();
+    for i in 0..streams {
+        let mut s = std::net::TcpStream::connect(address)
+            .map_err(|e| Error::Simulation(format!("bench 14: a stream: {e}")))?;
+        s.write_all(request.as_bytes())
+            .map_err(|e| Error::Simulation(format!("bench 14: a stream: {e}")))?;
+        if i < stalled {
+            // connected and asked, never read: its socket's buffers fill, then its queue
+            held.push(s);
+            continue;
+        }
+        let done = done.clone();
+        readers.push(std::thread::spawn(move || {
+            let _ = s.set_read_timeout(Some(std::time::Duration::from_millis(200)));
+            let mut buffer = [0u8; 16384];
+            let mut received = 0u64;
+            while !done.load(std::sync::atomic::Ordering::Relaxed) {
+                match s.read(&mut buffer) {
+                    Ok(0) => break,
+                    Ok(n) => received += n as u64,
+                    Err(_) => continue,
+                }
+            }
+            received
+        }));
+    }
+    let options = RunOptions::default();
+    let slaves = system.initialise(&options)?;
+    let stream_folder = folder.path().join("record");
+    std::fs::create_dir(&stream_folder).map_err(|e| cosim::io_error(&stream_folder, &e))?;
+    let stream = RecordStream::start(&stream_folder, realtime::FLUSH_INTERVAL)?;
+    let mut feed = side.feed;
+    let mut tap = side.tap;
+    let tap: realtime::TimingTap = Box::new(move |t: &realtime::PointTiming, overran| {
+        tap(t.point, t.lateness, t.compute, overran)
+    });
+    let (result, paced) = system.run_real_time_tapped(
+        slaves,
+        &options,
+        &PacingOptions::default(),
+        stream,
+        true,
+        &mut [&mut feed],
+        Some(tap),
+    )?;
+    monitor.close(
+        "completed",
+        "the bench's run finished",
+        std::time::Duration::ZERO,
+    );
+    done.store(true, std::sync::atomic::Ordering::Relaxed);
+    let received = readers.into_iter().map(|r| r.join().unwrap_or(0)).collect();
+    drop(held);
+    if !matches!(result.end, cosim::master::RunEnd::Completed) {
+        return Err(Error::Simulation(format!(
+            "the monitored run did not complete: {:?}",
+            result.end
+        )));
+    }
+    Ok(MonitorCost {
+        streams,
+        stalled,
+        seconds: trials as f64 * (10.0 + step),
+        paced,
+        received,
+    })
 }
 
 fn quantile(sorted: &[f64], q: f64) -> f64 {
@@ -522,11 +649,16 @@ pub fn run(system: &Path, seconds: f64) -> Result<RealTimeReport, Error> {
         memory(&loaded, 1.0, 2000.0)?,
         memory(&loaded, 10.0, 2000.0)?,
     ];
+    let monitor = vec![
+        monitor_streams(&loaded, 0.05, seconds, 0, 0)?,
+        monitor_streams(&loaded, 0.05, seconds, 5, 1)?,
+    ];
     Ok(RealTimeReport {
         controller_steps: controller,
         constrained_update,
         pacing,
         memory,
+        monitor,
     })
 }
 
@@ -630,6 +762,35 @@ pub fn describe(r: &RealTimeReport) -> String {
             m.real_time_factor,
             mb(m.real_time_peak),
             mb(m.offline_peak)
+        ));
+    }
+    for m in &r.monitor {
+        let s = &m.paced;
+        t.push_str(&format!(
+            "14. --monitor at h = 0.05 s over {:.1} s with {} streams ({} stalled): lateness p50 {}, p99 {}, max {}; {} overruns; CPU {:.0} %{}\n",
+            m.seconds,
+            m.streams,
+            m.stalled,
+            us(s.lateness.p50),
+            us(s.lateness.p99),
+            us(s.lateness.max),
+            s.overruns,
+            100.0 * s.cpu_load,
+            if m.received.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; the reading streams received {} kB each",
+                    m.received.iter().map(|b| format!("{:.0}", *b as f64 / 1e3)).collect::<Vec<_>>().join(", ")
+                )
+            }
+        ));
+    }
+    if let [none, five] = &r.monitor[..] {
+        t.push_str(&format!(
+            "    p99 with five streams minus p99 with none: {:+.1} us (target within 10 us); max {:+.1} us\n",
+            (five.paced.lateness.p99 - none.paced.lateness.p99) * 1e6,
+            (five.paced.lateness.max - none.paced.lateness.max) * 1e6
         ));
     }
     t

@@ -20,5 +20,6 @@ pub mod run;
 pub mod session;
 pub mod stopping;
 pub mod sweep;
+pub mod terminal;
 
 pub use cosim::{Error, write_atomically};

@@ -969,7 +969,7 @@ fn main() {
             e.exit_code()
         }
     };
-    orchestrator::operator_keys::restore_terminal();
+    orchestrator::terminal::restore();
     // the FMUs are freed and every output is written: the loaded FMU libraries' own
     // teardown at exit is not run (see the function)
     cosim::archive::exit_without_library_teardown(code);

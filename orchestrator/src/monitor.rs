@@ -27,12 +27,54 @@ pub struct MonitorRequest {
 
 /// The page's signals from the system (bad input if it has no `[metrics]`).
 pub fn signals(loaded: &LoadedSystem, step: f64) -> Result<MonitorSignals, Error> {
-    let spec = &loaded.system.spec;
-    let Some(metrics) = &spec.metrics else {
+    if loaded.system.spec.metrics.is_none() {
         return Err(Error::Input(format!(
             "--monitor: {} has no [metrics] section; the page draws its trial, reference and output (trial = ..., reference = ..., output = ...)",
             loaded.system.file.display()
         )));
+    }
+    signals_or(loaded, step, ["", "", ""])
+}
+
+/// A session's page: its system's `[metrics]` where it has them, else the session's
+/// own signals (controller.trial, controller.reference, plant.position); the run's
+/// name in the title.
+pub fn session_signals(
+    loaded: &LoadedSystem,
+    step: f64,
+    run: &str,
+) -> Result<MonitorSignals, Error> {
+    let mut s = signals_or(
+        loaded,
+        step,
+        ["controller.trial", "controller.reference", "plant.position"],
+    )?;
+    s.system = format!("{} (session: {run})", s.system);
+    Ok(s)
+}
+
+fn signals_or(
+    loaded: &LoadedSystem,
+    step: f64,
+    fallback: [&str; 3],
+) -> Result<MonitorSignals, Error> {
+    let spec = &loaded.system.spec;
+    let fallback_metrics;
+    let metrics = match &spec.metrics {
+        Some(m) => m,
+        None => {
+            let spanned = |s: &str| toml::Spanned::new(0..0, s.to_string());
+            fallback_metrics = cosim::system::TrialMetrics {
+                trial: spanned(fallback[0]),
+                reference: spanned(fallback[1]),
+                output: spanned(fallback[2]),
+                velocity: None,
+                velocity_limit: None,
+                rest: None,
+                at_trial_end: None,
+            };
+            &fallback_metrics
+        }
     };
     let observed: Vec<&str> = loaded
         .resolved

@@ -4,8 +4,8 @@
 //! The terminal is put out of canonical mode and echo (each key arrives at once, and
 //! is not printed), with its signals and its output processing left as they are:
 //! Ctrl-C is still SIGINT, and the run's lines still begin at the margin. It is given
-//! back on every way out: the guard's drop after the run, [`restore_terminal`] before
-//! any `process::exit` (a second signal, the grace period) and from the panic hook.
+//! back on every way out: the guard's drop after the run, [`crate::terminal::restore`] before
+//! any `process::exit` (a second signal, the grace period) and from the panic hook ([`crate::terminal`]).
 
 use cosim::master::{OperatorControl, StopReason};
 use std::sync::Arc;
@@ -13,9 +13,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The keys that stop the run.
 pub const STOP_KEYS: [u8; 3] = [b's', b'S', b' '];
-
-#[cfg(unix)]
-static SAVED: std::sync::Mutex<Option<nix::sys::termios::Termios>> = std::sync::Mutex::new(None);
 
 /// Listening for the stop key until dropped (then the terminal is as it was).
 pub struct StopKey {
@@ -39,10 +36,7 @@ pub fn listen() -> Option<StopKey> {
         .remove(LocalFlags::ICANON | LocalFlags::ECHO);
     keys.control_chars[SpecialCharacterIndices::VMIN as usize] = 1;
     keys.control_chars[SpecialCharacterIndices::VTIME as usize] = 0;
-    SAVED
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .get_or_insert(saved);
+    crate::terminal::keep(saved);
     tcsetattr(&stdin, SetArg::TCSANOW, &keys).ok()?;
     install_panic_restore();
     let listening = Arc::new(AtomicBool::new(true));
@@ -90,25 +84,12 @@ pub fn listen() -> Option<StopKey> {
     None
 }
 
-/// Give the terminal back as it was before [`listen`] (nothing if it was not taken).
-#[cfg(unix)]
-pub fn restore_terminal() {
-    let saved = SAVED.lock().unwrap_or_else(|e| e.into_inner()).take();
-    if let Some(t) = saved {
-        let _ =
-            nix::sys::termios::tcsetattr(std::io::stdin(), nix::sys::termios::SetArg::TCSANOW, &t);
-    }
-}
-
-#[cfg(not(unix))]
-pub fn restore_terminal() {}
-
 fn install_panic_restore() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         let previous = std::panic::take_hook();
         std::panic::set_hook(Box::new(move |info| {
-            restore_terminal();
+            crate::terminal::restore();
             previous(info);
         }));
     });
@@ -120,6 +101,6 @@ impl Drop for StopKey {
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
-        restore_terminal();
+        crate::terminal::restore();
     }
 }

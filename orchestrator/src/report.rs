@@ -121,6 +121,17 @@ pub fn write_run_facts(
     options: &RunOptions,
     system_file: &Path,
 ) -> Result<(), Error> {
+    let facts = run_facts(loaded, options, system_file)?;
+    let json = serde_json::to_string_pretty(&facts).map_err(|e| Error::Input(e.to_string()))?;
+    cosim::write_atomically(&folder.join(RUN_FACTS), json.as_bytes())
+}
+
+/// What run.json says of a run about to begin.
+pub fn run_facts(
+    loaded: &LoadedSystem,
+    options: &RunOptions,
+    system_file: &Path,
+) -> Result<RunFacts, Error> {
     let spec = &loaded.system.spec;
     let patient = check_patient(loaded)?;
     let fmus = loaded
@@ -180,8 +191,7 @@ pub fn write_run_facts(
             .map(cosim_monitor::MonitorSignals::device_states_from)
             .unwrap_or_default(),
     };
-    let json = serde_json::to_string_pretty(&facts).map_err(|e| Error::Input(e.to_string()))?;
-    cosim::write_atomically(&folder.join(RUN_FACTS), json.as_bytes())
+    Ok(facts)
 }
 
 /// end.json in `folder`, as the run ended (a failure to write it is said, not fatal:
@@ -337,6 +347,166 @@ fn read_json<T: for<'a> Deserialize<'a>>(path: &Path) -> Result<Option<T>, Error
     }
 }
 
+/// One run of a session, for its report: per trial (trial, RMSE, peak stimulation,
+/// fitness at the trial's end, points at the stimulation's bound).
+pub struct SessionRunRows {
+    pub name: String,
+    pub trials: Vec<(usize, f64, f64, f64, usize)>,
+}
+
+/// A session's report.html (`fes-ilc session`): its runs side by side, from
+/// session.json's numbers, with the set-up of run.json and how the session ended.
+pub fn write_session(
+    folder: &Path,
+    facts: &RunFacts,
+    runs: &[SessionRunRows],
+    how: &str,
+    words: &str,
+) -> Result<PathBuf, Error> {
+    let mut out = String::new();
+    let title = format!(
+        "Session report{}",
+        facts
+            .patient
+            .as_ref()
+            .map_or(String::new(), |p| format!(": patient {p}"))
+    );
+    let _ = write!(
+        out,
+        "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"><title>{t}</title><style>{STYLE}</style></head><body>\n<section id=\"run\"><h1>{t}</h1><table class=\"facts\"><tr><th>System</th><td>{}</td></tr><tr><th>Patient (pseudonymous id)</th><td>{}</td></tr><tr><th>Began (UTC)</th><td>{}</td></tr><tr><th>Ended</th><td class=\"{}\">{}: {} (at {})</td></tr><tr><th>Runs</th><td>{}</td></tr><tr><th>Software</th><td>{}</td></tr></table>",
+        escape(&facts.system_file),
+        escape(
+            facts
+                .patient
+                .as_deref()
+                .unwrap_or("not given by the system")
+        ),
+        escape(&facts.started),
+        escape(how),
+        escape(how),
+        escape(words),
+        utc_now(),
+        escape(
+            &runs
+                .iter()
+                .map(|r| r.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        escape(&facts.software),
+        t = escape(&title),
+    );
+    out.push_str("<h2>FMUs</h2><table><tr><th>Name</th><th>Model</th><th>FMI</th><th>GUID / instantiation token</th></tr>");
+    for f in &facts.fmus {
+        let _ = write!(
+            out,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td class=\"mono\">{}</td></tr>",
+            escape(&f.name),
+            escape(&f.model_identifier),
+            escape(&f.fmi_version),
+            escape(&f.guid)
+        );
+    }
+    out.push_str("</table></section>\n<section id=\"trials\"><h2>Trials</h2>");
+    let mut series = Vec::new();
+    for (i, r) in runs.iter().enumerate() {
+        let _ = write!(
+            out,
+            "<h3>{}</h3><table><tr><th>Trial</th><th>RMSE (mm)</th><th>Peak stimulation</th><th>Fitness at the end</th><th>Points at the bound</th></tr>",
+            escape(&r.name)
+        );
+        for (trial, rmse, peak, fitness, at_bound) in &r.trials {
+            let _ = write!(
+                out,
+                "<tr><td>{trial}</td><td>{}</td><td>{}</td><td>{}</td><td>{at_bound}</td></tr>",
+                number(rmse * 1e3, 3),
+                number(*peak, 3),
+                number(*fitness, 3)
+            );
+        }
+        out.push_str("</table>");
+        let mut line = plots::Series::line(
+            r.name.clone(),
+            r.trials.iter().map(|t| (t.0 as f64, t.1 * 1e3)).collect(),
+            PALETTE[i % PALETTE.len()],
+        );
+        line.markers_every = Some(1);
+        series.push(line);
+    }
+    if series.iter().any(|s| !s.points.is_empty()) {
+        out.push_str(&svg("RMSE per trial", "trial", "RMSE (mm)", &series)?);
+    }
+    out.push_str(
+        "</section>\n<section id=\"events\"><h2>Stops and faults</h2><table><tr><th>What</th></tr>",
+    );
+    if how == "completed" {
+        out.push_str("<tr><td>none: every run completed without a stop or a fault</td></tr>");
+    } else {
+        let _ = write!(
+            out,
+            "<tr><td class=\"over\">{}: {}</td></tr>",
+            escape(how),
+            escape(words)
+        );
+    }
+    out.push_str("</table></section>\n<section id=\"timing\"><h2>Timing</h2>");
+    match read_json::<serde_json::Value>(&folder.join("timing.json"))? {
+        Some(t) => {
+            out.push_str("<table><tr><th>Run</th><th>Lateness p99</th><th>Lateness max</th><th>Overruns</th></tr>");
+            if let Some(map) = t.as_object() {
+                for (name, s) in map {
+                    let q = |p: &str| {
+                        s["lateness"][p]
+                            .as_f64()
+                            .map_or("-".into(), |v| format!("{:.1} us", v * 1e6))
+                    };
+                    let _ = write!(
+                        out,
+                        "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                        escape(name),
+                        q("p99"),
+                        q("max"),
+                        s["overruns"]
+                    );
+                }
+            }
+            out.push_str("</table>");
+        }
+        None => out.push_str("<p>Not paced to the wall clock: no timing.</p>"),
+    }
+    out.push_str("</section>\n");
+    parameters_section(&mut out, facts);
+    out.push_str("</body></html>\n");
+    let path = folder.join(REPORT);
+    cosim::write_atomically(&path, out.as_bytes())?;
+    Ok(path)
+}
+
+fn parameters_section(out: &mut String, facts: &RunFacts) {
+    out.push_str("<section id=\"parameters\"><h2>Parameters</h2>");
+    for f in &facts.fmus {
+        let _ = write!(
+            out,
+            "<h3>{} ({})</h3><table>",
+            escape(&f.name),
+            escape(&f.model_identifier)
+        );
+        if f.parameters.is_empty() {
+            out.push_str("<tr><td>the FMU's own start values</td></tr>");
+        }
+        for (k, v) in &f.parameters {
+            let _ = write!(out, "<tr><th>{}</th><td>{}</td></tr>", escape(k), escape(v));
+        }
+        out.push_str("</table>");
+    }
+    let _ = write!(
+        out,
+        "<h3>The system file ({})</h3><pre>{}</pre></section>\n",
+        escape(&facts.system_file),
+        escape(&facts.system_text)
+    );
+}
+
 /// The report's HTML.
 pub fn render(folder: &Path) -> Result<String, Error> {
     let facts: RunFacts = read_json(&folder.join(RUN_FACTS))?.ok_or_else(|| {
@@ -472,13 +642,18 @@ pub fn render(folder: &Path) -> Result<String, Error> {
             // what the trial's boundary decided: the first point after it
             if !m.at_trial_end.is_empty() && b < signals.rows.len() {
                 let _ = write!(identified_rows, "<tr><td>{}</td>", t.trial);
-                for name in &m.at_trial_end {
-                    let value = signals.column(name).map_or(f64::NAN, |c| c[b]);
-                    let _ = write!(
-                        identified_rows,
-                        "<td>{}</td>",
-                        fmi_boundary::model::short_number(value)
-                    );
+                let at = |name: &str| signals.column(name).map_or(f64::NAN, |c| c[b]);
+                for (name, interval) in identified_columns(&m.at_trial_end) {
+                    let value = shown(at(&name));
+                    let _ = match interval {
+                        Some((low, high)) => write!(
+                            identified_rows,
+                            "<td>{value} <span class=\"interval\">[{}, {}]</span></td>",
+                            shown(at(&low)),
+                            shown(at(&high))
+                        ),
+                        None => write!(identified_rows, "<td>{value}</td>"),
+                    };
                 }
                 identified_rows.push_str("</tr>");
             }
@@ -613,11 +788,20 @@ pub fn render(folder: &Path) -> Result<String, Error> {
     if let Some(m) = &metrics {
         if !identified_rows.is_empty() {
             out.push_str("<section id=\"identified\"><h2>The patient's model, trial by trial</h2><p>At each trial's end (the first point after it: what its boundary decided).</p><table><tr><th>Trial</th>");
-            for name in &m.at_trial_end {
+            for (name, interval) in identified_columns(&m.at_trial_end) {
+                let short = name
+                    .split_once('.')
+                    .map_or(name.as_str(), |p| p.1)
+                    .to_string();
                 let _ = write!(
                     out,
-                    "<th>{}</th>",
-                    escape(name.split_once('.').map_or(name, |p| p.1))
+                    "<th>{}{}</th>",
+                    escape(&short),
+                    if interval.is_some() {
+                        " [95 % interval]"
+                    } else {
+                        ""
+                    }
                 );
             }
             out.push_str("</tr>");
@@ -667,32 +851,40 @@ pub fn render(folder: &Path) -> Result<String, Error> {
     out.push_str("</section>\n");
 
     // 7. parameters
-    out.push_str("<section id=\"parameters\"><h2>Parameters</h2>");
-    for f in &facts.fmus {
-        let _ = write!(
-            out,
-            "<h3>{} ({})</h3><table>",
-            escape(&f.name),
-            escape(&f.model_identifier)
-        );
-        if f.parameters.is_empty() {
-            out.push_str("<tr><td>the FMU's own start values</td></tr>");
-        }
-        for (k, v) in &f.parameters {
-            let _ = write!(out, "<tr><th>{}</th><td>{}</td></tr>", escape(k), escape(v));
-        }
-        out.push_str("</table>");
-    }
-    let _ = write!(
-        out,
-        "<h3>The system file ({})</h3><pre>{}</pre></section>\n</body></html>\n",
-        escape(&facts.system_file),
-        escape(&facts.system_text)
-    );
+    parameters_section(&mut out, &facts);
+    out.push_str("</body></html>\n");
     Ok(out)
 }
 
 const RGB_BLACK: plots::RGBColor = plots::RGBColor(30, 30, 30);
+
+/// A value to 4 significant digits (the identified parameters' table).
+fn shown(x: f64) -> String {
+    if !x.is_finite() {
+        return "-".into();
+    }
+    format!(
+        "{}",
+        fmi_boundary::model::short_number(format!("{x:.4e}").parse().unwrap_or(x))
+    )
+}
+
+/// The identified parameters' columns: a name with its `Low` and `High` beside it
+/// (`identifiedK_B2`, `identifiedK_B2Low`, `identifiedK_B2High`) as one column with its
+/// interval, every other name as it is.
+fn identified_columns(names: &[String]) -> Vec<(String, Option<(String, String)>)> {
+    let mut columns = Vec::new();
+    for name in names {
+        let base = name.strip_suffix("Low").or(name.strip_suffix("High"));
+        if base.is_some_and(|b| names.iter().any(|n| n == b)) {
+            continue;
+        }
+        let (low, high) = (format!("{name}Low"), format!("{name}High"));
+        let interval = (names.contains(&low) && names.contains(&high)).then_some((low, high));
+        columns.push((name.clone(), interval));
+    }
+    columns
+}
 
 /// The lateness quantiles of a timing.csv (a run that ended before its summary).
 fn timing_from_csv(path: &Path) -> Option<(usize, f64, f64, f64)> {
@@ -712,4 +904,4 @@ fn timing_from_csv(path: &Path) -> Option<(usize, f64, f64, f64)> {
     Some((lateness.len(), q(0.5), q(0.99), *lateness.last()?))
 }
 
-const STYLE: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;color:#222;max-width:60rem;margin:1rem auto;padding:0 1rem}h1{font-size:1.5rem}h2{font-size:1.2rem;border-bottom:1px solid #ccc;padding-bottom:.2rem}table{border-collapse:collapse;margin:.5rem 0;font-size:.9rem}th,td{border:1px solid #ddd;padding:.2rem .45rem;text-align:left;vertical-align:top}th{background:#f4f4f4}td.over,td.stopped,td.failed,td.unfinished{color:#b71c1c;font-weight:600}.mono{font-family:ui-monospace,monospace;font-size:.8rem;word-break:break-all}svg.figure{width:100%;height:auto;max-height:24rem;display:block;margin:.5rem 0}pre{white-space:pre-wrap;font-size:.75rem;background:#f8f8f8;padding:.5rem;border:1px solid #eee}@media print{body{max-width:none;margin:0}section{break-before:page}section:first-of-type{break-before:auto}tr,svg{break-inside:avoid}svg.figure{max-height:11cm}}";
+const STYLE: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;color:#222;max-width:60rem;margin:1rem auto;padding:0 1rem}h1{font-size:1.5rem}h2{font-size:1.2rem;border-bottom:1px solid #ccc;padding-bottom:.2rem}table{border-collapse:collapse;margin:.5rem 0;font-size:.85rem;max-width:100%}th,td{border:1px solid #ddd;padding:.2rem .4rem;text-align:left;vertical-align:top;overflow-wrap:break-word}.interval{color:#666;font-size:.75rem;white-space:nowrap}th{background:#f4f4f4}td.over,td.stopped,td.failed,td.unfinished{color:#b71c1c;font-weight:600}.mono{font-family:ui-monospace,monospace;font-size:.8rem;word-break:break-all}svg.figure{width:100%;height:auto;max-height:24rem;display:block;margin:.5rem 0}pre{white-space:pre-wrap;font-size:.75rem;background:#f8f8f8;padding:.5rem;border:1px solid #eee}@media print{body{max-width:none;margin:0}section{break-before:page}section:first-of-type{break-before:auto}tr,svg{break-inside:avoid}svg.figure{max-height:11cm}}";

@@ -120,6 +120,59 @@ pub fn per_trial(
 }
 
 pub fn run(options: &SessionOptions) -> Result<Session, Error> {
+    let mut monitor = None;
+    let result = run_with(options, &mut monitor);
+    if let Some(m) = monitor.take() {
+        let (how, words) = match &result {
+            Ok(_) => ("completed", "the session finished".to_string()),
+            Err(e @ Error::Stopped { .. }) => ("stopped", e.to_string()),
+            Err(e) => ("failed", e.to_string()),
+        };
+        m.close(how, &words, crate::monitor::LINGER);
+    }
+    result
+}
+
+/// The session's report from its numbers (a failure to write it is said, not fatal).
+fn write_report(
+    folder: &Path,
+    facts: &crate::report::RunFacts,
+    session: &Session,
+    how: &str,
+    words: &str,
+) {
+    let runs: Vec<crate::report::SessionRunRows> = session
+        .runs
+        .iter()
+        .map(|r| crate::report::SessionRunRows {
+            name: r.name.clone(),
+            trials: r
+                .trials
+                .iter()
+                .map(|t| {
+                    (
+                        t.trial,
+                        t.rmse,
+                        t.peak_stimulation,
+                        t.fitness_end,
+                        t.points_at_bound,
+                    )
+                })
+                .collect(),
+        })
+        .collect();
+    if let Err(e) = crate::report::write_session(folder, facts, &runs, how, words) {
+        log::warn!(
+            "{}: the session's report could not be written: {e}",
+            folder.display()
+        );
+    }
+}
+
+fn run_with(
+    options: &SessionOptions,
+    monitor: &mut Option<cosim_monitor::Monitor>,
+) -> Result<Session, Error> {
     let system = System::load_any(&options.system, options.max_unpacked_bytes)?;
     let file = system.file.display().to_string();
     let missing = system.unrecorded(&SESSION_SIGNALS);
@@ -153,6 +206,11 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
         crate::run::raise_priority();
     }
     let mut step = f64::NAN;
+    let facts = crate::report::run_facts(&loaded, &RunOptions::default(), &options.system)?;
+    let _keys = options
+        .real_time
+        .as_ref()
+        .and_then(|_| crate::operator_keys::listen());
     for (name, mode, gain) in [("pd", 0i64, None), ("pilc", 1, Some(options.gain))] {
         let mut overrides = vec![(
             "controller".to_string(),
@@ -175,13 +233,31 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
             overrides,
             ..Default::default()
         };
+        let side = match options.real_time.as_ref().and_then(|r| r.monitor.as_ref()) {
+            Some(request) => {
+                let signals =
+                    crate::monitor::session_signals(&loaded, loaded.step(&run_options)?, name)?;
+                match monitor.as_ref() {
+                    Some(m) => Some(m.next_run(signals)?),
+                    None => {
+                        let (m, side) = crate::monitor::start(request, signals)?;
+                        *monitor = Some(m);
+                        Some(side)
+                    }
+                }
+            }
+            None => None,
+        };
         let outcome = match &options.real_time {
             None => loaded.run(&run_options, |_| {}),
-            Some(real_time) => paced_run(&loaded, &run_options, real_time, folder.path(), name)
-                .map(|(result, summary)| {
-                    timings.push((name, summary));
-                    result
-                }),
+            Some(real_time) => {
+                paced_run(&loaded, &run_options, real_time, folder.path(), name, side).map(
+                    |(result, summary)| {
+                        timings.push((name, summary));
+                        result
+                    },
+                )
+            }
         };
         let outcome = outcome.and_then(|result| match result.end.cut_short() {
             Some((time, message, what)) => Err(Error::of_run(format!(
@@ -199,6 +275,12 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
                     bound,
                     runs,
                 };
+                let how = if matches!(e, Error::Stopped { .. }) {
+                    "stopped"
+                } else {
+                    "failed"
+                };
+                write_report(folder.path(), &facts, &session, how, &e.to_string());
                 let kept = write_outputs(&session, folder.path())
                     .ok()
                     .and_then(|_| folder.commit_failed());
@@ -264,6 +346,13 @@ pub fn run(options: &SessionOptions) -> Result<Session, Error> {
         .map_err(|e| Error::Input(e.to_string()))?;
         write_atomically(&folder.path().join("timing.json"), json.as_bytes())?;
     }
+    write_report(
+        folder.path(),
+        &facts,
+        &session,
+        "completed",
+        "the session finished",
+    );
     folder.commit()?;
     Ok(session)
 }
@@ -276,6 +365,7 @@ fn paced_run(
     real_time: &crate::run::RealTime,
     folder: &Path,
     name: &str,
+    monitor: Option<cosim_monitor::LoopSide>,
 ) -> Result<(cosim::simulation::RunResult, cosim::realtime::TimingSummary), Error> {
     use cosim::master::{Observer, Recorder};
     real_time.pacing.check()?;
@@ -285,14 +375,31 @@ fn paced_run(
     let stream =
         cosim::realtime::RecordStream::start(&run_folder, cosim::realtime::FLUSH_INTERVAL)?;
     let mut recorder = Recorder::default();
-    let (mut result, summary) = loaded.run_real_time(
+    let (mut feed, tap) = match monitor {
+        Some(side) => {
+            let mut tap = side.tap;
+            let tap: cosim::realtime::TimingTap =
+                Box::new(move |t: &cosim::realtime::PointTiming, overran| {
+                    tap(t.point, t.lateness, t.compute, overran)
+                });
+            (Some(side.feed), Some(tap))
+        }
+        None => (None, None),
+    };
+    let mut observers: Vec<&mut dyn Observer> = vec![&mut recorder];
+    if let Some(f) = feed.as_mut() {
+        observers.push(f);
+    }
+    let (mut result, summary) = loaded.run_real_time_tapped(
         slaves,
         options,
         &real_time.pacing,
         stream,
         false,
-        &mut [&mut recorder as &mut dyn Observer],
+        &mut observers,
+        tap,
     )?;
+    drop(observers);
     // timing-<name>/timing.csv -> timing-<name>.csv
     let csv = folder.join(format!("timing-{name}.csv"));
     std::fs::rename(run_folder.join("timing.csv"), &csv).map_err(|e| cosim::io_error(&csv, &e))?;

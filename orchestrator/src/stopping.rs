@@ -14,7 +14,7 @@ pub const STOPPING_GRACE: std::time::Duration = std::time::Duration::from_secs(1
 
 /// End the process now (its temporary folders cleaned, the terminal given back).
 pub fn exit_now(status: i32) -> ! {
-    crate::operator_keys::restore_terminal();
+    crate::terminal::restore();
     cosim::archive::remove_live_folders();
     cosim::output::remove_live_outputs();
     std::process::exit(status);
