@@ -114,7 +114,15 @@
     $("trial").textContent = s.trial === null ? "before the first point" : "trial " + (s.trial + 1) + trials;
     const left = Math.max(0, (s.points - s.point - 1) * L.step);
     $("left").textContent = "· " + Math.floor(left / 60) + " min " + Math.round(left % 60) + " s left";
-    $("device").textContent = L.deviceState && s.deviceState !== null ? "· stimulator: " + words(s.deviceState) : "";
+    if (L.deviceState && s.deviceState !== null) {
+      // after the run's end no point comes: the state is the last one the run read
+      $("device").textContent = state.end ? "· the stimulator's last state read: " + words(s.deviceState) :
+        "· stimulator: " + words(s.deviceState);
+    } else {
+      $("device").textContent = "";
+    }
+    $("limit-note").textContent = !L.velocityLimit ? "(the run has no velocity limit)" :
+      (s.velocityLimit ? "" : "(not identified yet)");
     const us = (x) => (x * 1e6).toFixed(0) + " us";
     $("timing").textContent = "lateness p99 " + us(s.latenessP99) + ", max " + us(s.latenessMax) + "; overruns " + s.overruns + "; pages open " + s.streams;
     const lostAtLoop = s.lostAtTheLoop || 0;

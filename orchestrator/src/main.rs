@@ -163,11 +163,11 @@ enum Command {
         /// Pairs of sweep runs, 1 thread and 2 threads back to back; 0 leaves item 8 out
         #[arg(long, default_value_t = 5)]
         sweep_pairs: usize,
-        /// Items 12's paced run at h = 0.05 s lasts this many seconds (and a sixth of it
-        /// at h = 0.001 s); 0 leaves the real-time items (10 to 13) out
+        /// Items 12 and 14's paced runs at h = 0.05 s last this many seconds (and a sixth of it
+        /// at h = 0.001 s); 0 leaves the real-time items (10 to 14) out
         #[arg(long, default_value_t = 60.0)]
         real_time_seconds: f64,
-        /// Run the real-time items (10 to 13) only
+        /// Run the real-time items (10 to 14) only
         #[arg(long)]
         real_time_only: bool,
         /// Write bench.json here

@@ -789,16 +789,18 @@ pub fn render(folder: &Path) -> Result<String, Error> {
         if !identified_rows.is_empty() {
             out.push_str("<section id=\"identified\"><h2>The patient's model, trial by trial</h2><p>At each trial's end (the first point after it: what its boundary decided).</p><table><tr><th>Trial</th>");
             for (name, interval) in identified_columns(&m.at_trial_end) {
-                let short = name
-                    .split_once('.')
-                    .map_or(name.as_str(), |p| p.1)
-                    .to_string();
+                let variable = name.split_once('.').map_or(name.as_str(), |p| p.1);
+                // identifiedK_B2 -> K_B2 (the section says what is identified)
+                let short = match variable.strip_prefix("identified") {
+                    Some(rest) if !rest.is_empty() => rest,
+                    _ => variable,
+                };
                 let _ = write!(
                     out,
                     "<th>{}{}</th>",
-                    escape(&short),
+                    escape(short),
                     if interval.is_some() {
-                        " [95 % interval]"
+                        "<br><span class=\"interval\">[95 % interval]</span>"
                     } else {
                         ""
                     }
@@ -904,4 +906,4 @@ fn timing_from_csv(path: &Path) -> Option<(usize, f64, f64, f64)> {
     Some((lateness.len(), q(0.5), q(0.99), *lateness.last()?))
 }
 
-const STYLE: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;color:#222;max-width:60rem;margin:1rem auto;padding:0 1rem}h1{font-size:1.5rem}h2{font-size:1.2rem;border-bottom:1px solid #ccc;padding-bottom:.2rem}table{border-collapse:collapse;margin:.5rem 0;font-size:.85rem;max-width:100%}th,td{border:1px solid #ddd;padding:.2rem .4rem;text-align:left;vertical-align:top;overflow-wrap:break-word}.interval{color:#666;font-size:.75rem;white-space:nowrap}th{background:#f4f4f4}td.over,td.stopped,td.failed,td.unfinished{color:#b71c1c;font-weight:600}.mono{font-family:ui-monospace,monospace;font-size:.8rem;word-break:break-all}svg.figure{width:100%;height:auto;max-height:24rem;display:block;margin:.5rem 0}pre{white-space:pre-wrap;font-size:.75rem;background:#f8f8f8;padding:.5rem;border:1px solid #eee}@media print{body{max-width:none;margin:0}section{break-before:page}section:first-of-type{break-before:auto}tr,svg{break-inside:avoid}svg.figure{max-height:11cm}}";
+const STYLE: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;color:#222;max-width:60rem;margin:1rem auto;padding:0 1rem}h1{font-size:1.5rem}h2{font-size:1.2rem;border-bottom:1px solid #ccc;padding-bottom:.2rem}table{border-collapse:collapse;margin:.5rem 0;font-size:.85rem;max-width:100%}th,td{border:1px solid #ddd;padding:.2rem .4rem;text-align:left;vertical-align:top;overflow-wrap:break-word}.interval{color:#666;font-size:.75rem}th{background:#f4f4f4}td.over,td.stopped,td.failed,td.unfinished{color:#b71c1c;font-weight:600}.mono{font-family:ui-monospace,monospace;font-size:.8rem;word-break:break-all}svg.figure{width:100%;height:auto;max-height:24rem;display:block;margin:.5rem 0}pre{white-space:pre-wrap;font-size:.75rem;background:#f8f8f8;padding:.5rem;border:1px solid #eee}@media print{body{max-width:none;margin:0}section{break-before:page}section:first-of-type{break-before:auto}tr,svg{break-inside:avoid}svg.figure{max-height:11cm}}";

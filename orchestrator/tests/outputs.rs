@@ -221,9 +221,17 @@ fn a_successful_command_leaves_exactly_its_own_outputs() {
         fes_ilc(&["run", s(&with_metrics), "--out", s(&out)]).code,
         0
     );
+    // with [metrics], the session's report and what it is made of beside the record
     assert_eq!(
         names(&out),
-        [".fes-ilc-results", "signals.csv", "trials.json"]
+        [
+            ".fes-ilc-results",
+            "end.json",
+            "report.html",
+            "run.json",
+            "signals.csv",
+            "trials.json"
+        ]
     );
     assert_eq!(fes_ilc(&["run", s(&without), "--out", s(&out)]).code, 0);
     // no trials.json of the earlier run beside the new signals
