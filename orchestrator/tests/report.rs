@@ -117,3 +117,36 @@ fn a_killed_runs_record_gets_its_report_from_what_reached_the_disk() {
     assert_eq!(o.code, 2);
     assert!(o.stderr.contains("no run.json"), "{}", o.stderr);
 }
+
+#[test]
+fn a_sessions_report_has_both_runs_trials_as_session_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("session");
+    let o = fes_ilc(&["-q", "session", "--out", s(&out)]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let session: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("session.json")).unwrap()).unwrap();
+    assert!(!html.contains("<script"));
+    for run in session["runs"].as_array().unwrap() {
+        let name = run["name"].as_str().unwrap();
+        let table = html
+            .split(&format!("<h3>{name}</h3>"))
+            .nth(1)
+            .and_then(|t| t.split("</table>").next())
+            .unwrap_or_else(|| panic!("a table for {name}"));
+        let trials = run["trials"].as_array().unwrap();
+        assert_eq!(table.matches("<tr>").count(), trials.len() + 1, "{name}");
+        for t in trials {
+            let row = format!(
+                "<tr><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.3}</td><td>{}</td></tr>",
+                t["trial"],
+                t["rmse"].as_f64().unwrap() * 1e3,
+                t["peak_stimulation"].as_f64().unwrap(),
+                t["fitness_end"].as_f64().unwrap(),
+                t["points_at_bound"]
+            );
+            assert!(table.contains(&row), "{name}: {row}");
+        }
+    }
+}
