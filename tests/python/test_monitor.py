@@ -330,3 +330,31 @@ def test_random_bytes_and_half_open_connections_never_touch_the_run_or_its_recor
     timing = json.loads((out / "timing.json").read_text())
     print(f"under the hammering: {timing['overruns']} overruns, lateness p99 {timing['lateness']['p99'] * 1e6:.0f} us")
     assert timing["points"] == len(rows), timing
+
+
+def test_a_killed_rigs_record_gets_its_report_from_what_reached_the_disk(emulator, tmp_path):
+    import signal
+    system = rig_system(tmp_path, emulator.path, trials=3)
+    out = tmp_path / "rig"
+    process = subprocess.Popen([str(FES_ILC), "run", str(system), "--real-time", "--real-time-factor", str(FACTOR),
+                                "--out", str(out)], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    # killed in its second trial (201 points a trial, a point every 10 ms)
+    deadline = time.monotonic() + 20
+    while len(emulator.events("start")) < 300 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    process.send_signal(signal.SIGKILL)
+    process.wait(timeout=10)
+    unfinished = out.with_name(out.name + ".unfinished")
+    assert (unfinished / "run.json").is_file() and not (unfinished / "end.json").exists()
+    done = subprocess.run([str(FES_ILC), "report", str(unfinished)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    html = (unfinished / "report.html").read_text()
+    points = len((unfinished / "signals.csv").read_text().splitlines()) - 1
+    assert "the run's end was not recorded" in html
+    found = re.search(r"made of the (\d+) points that reached the disk", html)
+    # a last line cut short by the kill is left out, no more
+    assert found and points - 1 <= int(found.group(1)) <= points, (found, points)
+    # trial 1 was whole: its row is there, trial 2's is not
+    rows = re.findall(r"<tr><td>(\d+)</td><td>([0-9.]+)</td>", html.split('id="trials"')[1].split("</table>")[0])
+    assert [r[0] for r in rows] == ["1"], rows
