@@ -358,3 +358,31 @@ def test_a_killed_rigs_record_gets_its_report_from_what_reached_the_disk(emulato
     # trial 1 was whole: its row is there, trial 2's is not
     rows = re.findall(r"<tr><td>(\d+)</td><td>([0-9.]+)</td>", html.split('id="trials"')[1].split("</table>")[0])
     assert [r[0] for r in rows] == ["1"], rows
+
+
+def test_a_sessions_page_serves_its_run_and_stops_it(tmp_path):
+    out = tmp_path / "session"
+    process = subprocess.Popen([str(FES_ILC), "session", "--real-time", "--real-time-factor", "20",
+                                "--monitor", "127.0.0.1:0", "--out", str(out)],
+                               stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = process.stderr.readline()
+        found = re.search(r"(http://127\.0\.0\.1:\d+/)\?token=([0-9a-f]{32})", line)
+        assert found, line
+        base, token = found.groups()
+        time.sleep(2.5)
+        with urllib.request.urlopen(f"{base}events?token={token}", timeout=5) as stream:
+            data = b""
+            while b"\n\n" not in data.split(b"data: ", 1)[-1]:
+                data += stream.read1(65536)
+        snapshot = json.loads(data.split(b"data: ", 1)[1].split(b"\n\n", 1)[0])
+        assert snapshot["type"] == "snapshot"
+        assert snapshot["layout"]["system"].endswith("(session: pd)"), snapshot["layout"]["system"]
+        assert snapshot["bars"], "the first trials' bars"
+        assert status_of(f"{base}stop?token={token}", "POST") == 200
+        _, stderr = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 1, stderr
+    assert "(pd): the run was stopped" in stderr and "stopped by the operator (page)" in stderr, stderr
