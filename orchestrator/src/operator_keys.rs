@@ -1,5 +1,6 @@
 //! The stop key: while a real-time run goes in a terminal, `s` or the space bar stops
-//! it as the page's button and the signals do ([`crate::stopping`]).
+//! it as the page's button and the signals do ([`crate::stopping`]). On Unix terminals; on
+//! Windows there is no stop key (yet): Ctrl-C and the page stop the run there.
 //!
 //! The terminal is put out of canonical mode and echo (each key arrives at once, and
 //! is not printed), with its signals and its output processing left as they are:
@@ -7,6 +8,7 @@
 //! back on every way out: the guard's drop after the run, [`crate::terminal::restore`] before
 //! any `process::exit` (a second signal, the grace period) and from the panic hook ([`crate::terminal`]).
 
+#[cfg(unix)]
 use cosim::master::{OperatorControl, StopReason};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -84,6 +86,7 @@ pub fn listen() -> Option<StopKey> {
     None
 }
 
+#[cfg(unix)]
 fn install_panic_restore() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
