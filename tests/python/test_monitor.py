@@ -373,7 +373,8 @@ def test_a_sessions_page_serves_its_run_and_stops_it(tmp_path):
         time.sleep(2.5)
         with urllib.request.urlopen(f"{base}events?token={token}", timeout=5) as stream:
             data = b""
-            while b"\n\n" not in data.split(b"data: ", 1)[-1]:
+            # ("retry: 1000" may come alone, then the snapshot's data line)
+            while b"data: " not in data or b"\n\n" not in data.split(b"data: ", 1)[1]:
                 data += stream.read1(65536)
         snapshot = json.loads(data.split(b"data: ", 1)[1].split(b"\n\n", 1)[0])
         assert snapshot["type"] == "snapshot"
