@@ -6,7 +6,8 @@
 //! ring (the monitor's thread starved of the CPU) loses the point and counts it, so that
 //! nothing the view does can hold the loop up.
 
-use cosim_algorithm::{Observed, Observer};
+use cosim::master::{Observed, Observer};
+use cosim::realtime::{PointTiming, TimingTap};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
@@ -26,14 +27,8 @@ pub struct Row {
     pub values: [f64; MAX_SIGNALS],
 }
 
-/// One point's timing, from the pacer.
-#[derive(Debug, Clone, Copy)]
-pub struct Timing {
-    pub point: u64,
-    pub lateness: f64,
-    pub compute: f64,
-    pub overran: bool,
-}
+/// One point's timing as the pacer measured it, and whether it overran.
+pub type Timing = (PointTiming, bool);
 
 /// What the loop's side and the monitor's thread share: counters and flags only.
 #[derive(Debug, Default)]
@@ -101,18 +96,9 @@ impl Observer for MonitorFeed {
 }
 
 /// The pacer's tap (on the loop's thread): every point's timing into its ring.
-pub(crate) fn timing_tap(
-    mut timings: rtrb::Producer<Timing>,
-    shared: Arc<Shared>,
-) -> Box<dyn FnMut(u64, f64, f64, bool) + Send> {
-    Box::new(move |point, lateness, compute, overran| {
-        let timing = Timing {
-            point,
-            lateness,
-            compute,
-            overran,
-        };
-        if timings.push(timing).is_err() {
+pub(crate) fn timing_tap(mut timings: rtrb::Producer<Timing>, shared: Arc<Shared>) -> TimingTap {
+    Box::new(move |timing: &PointTiming, overran| {
+        if timings.push((*timing, overran)).is_err() {
             shared.lost_timings.fetch_add(1, Ordering::Relaxed);
         }
     })

@@ -18,7 +18,7 @@
 
 use crate::assets;
 use crate::hub::Clients;
-use cosim_base::error::Error;
+use cosim::Error;
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::Arc;

@@ -6,8 +6,9 @@
 
 use crate::feed::{Row, Shared, Timing};
 use crate::signals::MonitorSignals;
-use cosim_algorithm::metrics::{TrialObserver, TrialSignals};
-use cosim_algorithm::{Observed, Observer};
+use cosim::master::{Observed, Observer};
+use cosim::metrics::{TrialObserver, TrialSignals};
+use cosim::realtime::Histogram;
 use serde_json::{Value, json};
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
@@ -21,12 +22,12 @@ pub const TICK: Duration = Duration::from_millis(50);
 /// Messages a page's queue holds (5 s of ticks) before its stream loses them.
 pub const CLIENT_QUEUE: usize = 100;
 
-/// Lateness histogram: 1 us bins up to 100 ms, as the pacer's own.
-const BINS: usize = 100_000;
-
 /// A page's stream, as the hub sees it.
 struct Client {
     queue: SyncSender<Arc<str>>,
+    /// not yet sent its snapshot: it is sent nothing else until the hub's next turn
+    /// sends it one
+    fresh: bool,
     /// messages this page lost since it last received one
     lost: u64,
     lost_total: u64,
@@ -36,40 +37,54 @@ struct Client {
 #[derive(Default)]
 pub struct Clients {
     clients: Mutex<Vec<Client>>,
-    /// the snapshot a new stream begins with (the hub's state at its last tick)
-    snapshot: Mutex<Option<Arc<str>>>,
 }
 
 impl Clients {
-    /// A new page's stream: its queue's receiving end, the snapshot first in it.
+    /// A new page's stream: its queue's receiving end. Its first message is the
+    /// snapshot of the hub's next turn.
     pub fn add(&self) -> Receiver<Arc<str>> {
         let (queue, receiver) = sync_channel(CLIENT_QUEUE);
-        if let Some(snapshot) = self
-            .snapshot
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .clone()
-        {
-            let _ = queue.try_send(snapshot);
-        }
-        self.clients
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .push(Client {
-                queue,
-                lost: 0,
-                lost_total: 0,
-            });
+        self.lock().push(Client {
+            queue,
+            fresh: true,
+            lost: 0,
+            lost_total: 0,
+        });
         receiver
     }
 
     pub fn count(&self) -> usize {
-        self.clients.lock().unwrap_or_else(|e| e.into_inner()).len()
+        self.lock().len()
     }
 
+    fn lock(&self) -> std::sync::MutexGuard<'_, Vec<Client>> {
+        self.clients.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Whether a page waits for its snapshot.
+    fn any_fresh(&self) -> bool {
+        self.lock().iter().any(|c| c.fresh)
+    }
+
+    /// Make every page start over from the next snapshot (a new run on the same page).
+    fn all_fresh(&self) {
+        for c in self.lock().iter_mut() {
+            c.fresh = true;
+        }
+    }
+
+    /// `message` to every page that has had its snapshot.
     fn broadcast(&self, message: &Arc<str>) {
-        let mut clients = self.clients.lock().unwrap_or_else(|e| e.into_inner());
-        clients.retain_mut(|c| {
+        self.send(message, false);
+    }
+
+    /// `message` to the pages that wait for their snapshot (`fresh`) or to the others.
+    fn send(&self, message: &Arc<str>, fresh: bool) {
+        self.lock().retain_mut(|c| {
+            if c.fresh != fresh {
+                return true;
+            }
+            c.fresh = false;
             if c.lost > 0 {
                 let note: Arc<str> =
                     json!({"type": "lost", "messages": c.lost, "total": c.lost_total})
@@ -93,6 +108,13 @@ impl Clients {
             }
         });
     }
+
+    /// The snapshot to every page that waits for one.
+    fn send_snapshot(&self, snapshot: impl FnOnce() -> Value) {
+        if self.any_fresh() {
+            self.send(&snapshot().to_string().into(), true);
+        }
+    }
 }
 
 /// What the hub knows of the run.
@@ -110,9 +132,8 @@ pub struct Hub {
     current: (f64, f64, Vec<[f64; 6]>),
     previous: Option<(f64, Vec<[f64; 6]>)>,
     bars: Vec<Value>,
-    lateness: Vec<u32>,
-    lateness_count: u64,
-    lateness_max: f64,
+    /// the pacer's own histogram (1 us bins up to 100 ms, the maximum exact)
+    lateness: Histogram,
     overruns: u64,
     last: Option<Row>,
     ended: Option<Value>,
@@ -150,65 +171,35 @@ impl Hub {
             current: (f64::NAN, f64::NAN, Vec::new()),
             previous: None,
             bars: Vec::new(),
-            lateness: vec![0; BINS],
-            lateness_count: 0,
-            lateness_max: 0.0,
+            lateness: Histogram::default(),
             overruns: 0,
             last: None,
             ended: None,
         }
     }
 
-    fn p99(&self) -> f64 {
-        if self.lateness_count == 0 {
-            return 0.0;
-        }
-        let rank = (0.99 * self.lateness_count as f64).ceil() as u64;
-        let mut seen = 0;
-        for (bin, count) in self.lateness.iter().enumerate() {
-            seen += *count as u64;
-            if seen >= rank {
-                return (bin as f64 + 1.0) * 1e-6;
-            }
-        }
-        self.lateness_max
-    }
-
-    /// One turn: what came from the loop, sent to every page. False once the run has
-    /// ended and everything it sent has gone out.
-    pub fn tick(&mut self) -> bool {
+    /// One turn: what came from the loop, sent to every page; a page opened since the
+    /// last turn gets the snapshot instead (which holds it).
+    pub fn tick(&mut self) {
         let finished = self.shared.finished.load(Ordering::Acquire);
         let mut points = Vec::new();
         while let Ok(row) = self.rows.pop() {
             self.take(&row, &mut points);
         }
-        while let Ok(t) = self.timings.pop() {
-            let us = (t.lateness * 1e6).floor();
-            let bin = if us.is_finite() && us >= 0.0 {
-                (us as usize).min(BINS - 1)
-            } else {
-                BINS - 1
-            };
-            self.lateness[bin] += 1;
-            self.lateness_count += 1;
-            self.lateness_max = self.lateness_max.max(t.lateness);
-            if t.overran {
+        while let Ok((t, overran)) = self.timings.pop() {
+            self.lateness.record((t.lateness * 1e9).round() as u64);
+            if overran {
                 self.overruns += 1;
             }
         }
-        let status = self.status();
         if !points.is_empty() || finished {
-            let message: Arc<str> = json!({"type": "points", "points": points, "status": status})
-                .to_string()
-                .into();
+            let message: Arc<str> =
+                json!({"type": "points", "points": points, "status": self.status()})
+                    .to_string()
+                    .into();
             self.clients.broadcast(&message);
         }
-        *self
-            .clients
-            .snapshot
-            .lock()
-            .unwrap_or_else(|e| e.into_inner()) = Some(self.snapshot().to_string().into());
-        !(finished && self.ended.is_some())
+        self.clients.send_snapshot(|| self.snapshot());
     }
 
     /// The registry of the pages' streams.
@@ -216,24 +207,19 @@ impl Hub {
         self.clients.clone()
     }
 
-    /// Send every page the snapshot (a new run begins on the same page).
+    /// Every page starts over from this hub's snapshot (a new run on the same page).
     pub fn announce(&mut self) {
-        let message: Arc<str> = self.snapshot().to_string().into();
-        self.clients.broadcast(&message);
+        self.clients.all_fresh();
+        self.clients.send_snapshot(|| self.snapshot());
     }
 
     /// The run's end in words (from the master), said to every page.
     pub fn end(&mut self, words: &str, how: &str) {
-        // the trial the run ended in, if it was a whole one
         let value = json!({"type": "end", "how": how, "words": words, "status": self.status()});
         let message: Arc<str> = value.to_string().into();
         self.ended = Some(value);
         self.clients.broadcast(&message);
-        *self
-            .clients
-            .snapshot
-            .lock()
-            .unwrap_or_else(|e| e.into_inner()) = Some(self.snapshot().to_string().into());
+        self.clients.send_snapshot(|| self.snapshot());
     }
 
     fn status(&self) -> Value {
@@ -249,8 +235,8 @@ impl Hub {
             "points": points,
             "velocityLimit": finite(self.last.map_or(f64::NAN, |r| r.values[4])),
             "deviceState": finite(self.last.map_or(f64::NAN, |r| r.values[7])),
-            "latenessP99": self.p99(),
-            "latenessMax": self.lateness_max,
+            "latenessP99": self.lateness.quantile(0.99),
+            "latenessMax": self.lateness.max(),
             "overruns": self.overruns,
             "lostAtTheLoop": self.shared.lost_rows.load(Ordering::Relaxed)
                 + self.shared.lost_timings.load(Ordering::Relaxed),

@@ -10,7 +10,7 @@
 //!   never the loop);
 //! * [`http`]: the server (loopback unless told otherwise, a per-run token on every
 //!   request, bounded requests and connections), whose stop button asks the run to stop
-//!   as a signal does ([`cosim_base::stop`]).
+//!   as a signal does ([`cosim::master::stop`]).
 //!
 //! Nothing here knows FMI: the signals are named by the program that starts the monitor.
 
@@ -20,7 +20,7 @@ pub mod http;
 pub mod hub;
 pub mod signals;
 
-use cosim_base::error::Error;
+use cosim::Error;
 use std::net::SocketAddr;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -50,7 +50,8 @@ pub struct Monitor {
 /// What the run's loop is given: the observer and the pacer's tap.
 pub struct LoopSide {
     pub feed: MonitorFeed,
-    pub tap: Box<dyn FnMut(u64, f64, f64, bool) + Send>,
+    /// for the pacer ([`cosim::realtime::RealTimePacer::tapped`])
+    pub tap: cosim::realtime::TimingTap,
 }
 
 impl Monitor {
@@ -61,35 +62,16 @@ impl Monitor {
         options: &MonitorOptions,
         on_stop: Arc<dyn Fn() + Send + Sync>,
     ) -> Result<(Monitor, LoopSide), Error> {
-        if signals.slots().len() > feed::MAX_SIGNALS {
-            return Err(Error::Input(format!(
-                "--monitor: the page shows at most {} signals; [metrics] at_trial_end names {}",
-                feed::MAX_SIGNALS - 8,
-                signals.at_trial_end.len()
-            )));
-        }
         if !options.address.ip().is_loopback() && !options.allow_remote {
             return Err(Error::Input(format!(
                 "--monitor {}: not a loopback address; serving the page (and its stop button) to the network needs --monitor-remote",
                 options.address
             )));
         }
-        let token: Arc<str> = new_token()?.into();
-        let (rows_in, rows_out) = rtrb::RingBuffer::new(feed::RING_CAPACITY);
-        let (timings_in, timings_out) = rtrb::RingBuffer::new(feed::RING_CAPACITY);
-        let shared = Arc::new(feed::Shared::default());
         let clients = Arc::new(hub::Clients::default());
-        let feed = MonitorFeed::new(signals.slots(), rows_in, shared.clone());
-        let tap = feed::timing_tap(timings_in, shared.clone());
-        let hub = Arc::new(std::sync::Mutex::new(hub::Hub::new(
-            signals,
-            rows_out,
-            timings_out,
-            shared,
-            clients.clone(),
-        )));
-        // the first snapshot, so that a page opened before the first point has its layout
-        hub.lock().unwrap_or_else(|e| e.into_inner()).tick();
+        let (hub, side) = new_run(signals, clients.clone())?;
+        let token: Arc<str> = new_token()?.into();
+        let hub = Arc::new(std::sync::Mutex::new(hub));
         let server = http::Server::start(options.address, token.clone(), clients, on_stop)?;
         let address = server.address();
         let closing = Arc::new(AtomicBool::new(false));
@@ -127,7 +109,7 @@ impl Monitor {
                 hub_thread: Some(hub_thread),
                 server,
             },
-            LoopSide { feed, tap },
+            side,
         ))
     }
 
@@ -135,23 +117,11 @@ impl Monitor {
     /// new feed for its loop; every open page is sent the new run's snapshot and starts
     /// over from it.
     pub fn next_run(&self, signals: MonitorSignals) -> Result<LoopSide, Error> {
-        if signals.slots().len() > feed::MAX_SIGNALS {
-            return Err(Error::Input(format!(
-                "--monitor: the page shows at most {} signals",
-                feed::MAX_SIGNALS - 8
-            )));
-        }
-        let (rows_in, rows_out) = rtrb::RingBuffer::new(feed::RING_CAPACITY);
-        let (timings_in, timings_out) = rtrb::RingBuffer::new(feed::RING_CAPACITY);
-        let shared = Arc::new(feed::Shared::default());
-        let feed = MonitorFeed::new(signals.slots(), rows_in, shared.clone());
-        let tap = feed::timing_tap(timings_in, shared.clone());
         let mut hub = self.hub.lock().unwrap_or_else(|e| e.into_inner());
-        let clients = hub.clients();
-        *hub = hub::Hub::new(signals, rows_out, timings_out, shared, clients);
-        hub.tick();
+        let (next, side) = new_run(signals, hub.clients())?;
+        *hub = next;
         hub.announce();
-        Ok(LoopSide { feed, tap })
+        Ok(side)
     }
 
     /// The page's address with its token.
@@ -182,6 +152,27 @@ impl Monitor {
         }
         self.server.close();
     }
+}
+
+/// A run's hub and its loop's side, joined by two new rings (the pages' registry kept).
+fn new_run(
+    signals: MonitorSignals,
+    clients: Arc<hub::Clients>,
+) -> Result<(hub::Hub, LoopSide), Error> {
+    if signals.slots().len() > feed::MAX_SIGNALS {
+        return Err(Error::Input(format!(
+            "--monitor: the page shows at most {} signals; [metrics] at_trial_end names {}",
+            feed::MAX_SIGNALS - 8,
+            signals.at_trial_end.len()
+        )));
+    }
+    let (rows_in, rows_out) = rtrb::RingBuffer::new(feed::RING_CAPACITY);
+    let (timings_in, timings_out) = rtrb::RingBuffer::new(feed::RING_CAPACITY);
+    let shared = Arc::new(feed::Shared::default());
+    let feed = MonitorFeed::new(signals.slots(), rows_in, shared.clone());
+    let tap = feed::timing_tap(timings_in, shared.clone());
+    let hub = hub::Hub::new(signals, rows_out, timings_out, shared, clients);
+    Ok((hub, LoopSide { feed, tap }))
 }
 
 /// 128 random bits from the operating system, as 32 hex digits.

@@ -1,7 +1,7 @@
 //! The monitor in process: rows fed through its observer as a master would, read back
 //! through its HTTP server as a page would, over real TCP sockets.
 
-use cosim_algorithm::{Observed, Observer};
+use cosim::master::{Observed, Observer};
 use cosim_monitor::{Monitor, MonitorOptions, MonitorSignals};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
@@ -299,7 +299,13 @@ fn the_stream_carries_every_point_and_each_trials_rmse_as_computed_from_the_poin
         let values = point(n);
         side.feed
             .observe(n, n as f64 * 0.05, Observed::new(&values, &positions));
-        (side.tap)(n, 1e-5 * n as f64, 1e-4, n == 7);
+        let timing = cosim::realtime::PointTiming {
+            point: n,
+            deadline: n as f64 * 0.05,
+            lateness: 1e-5 * n as f64,
+            compute: 1e-4,
+        };
+        (side.tap)(&timing, n == 7);
     }
     side.feed.finish();
     let mut received = 0;

@@ -58,6 +58,26 @@ fn csv_error_text(e: &csv::Error) -> String {
 }
 
 pub fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Error> {
+    read(path, Reading::Input)
+}
+
+/// Read a run's streamed record (its signals.csv or timing.csv) as [`read_columns`]
+/// does, but as the run wrote it: non-finite values are kept (a run that failed on a
+/// NaN recorded it), and a last line that a kill cut short is left out (only the last:
+/// a bad line with lines after it is refused, naming it).
+pub fn read_record(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Error> {
+    read(path, Reading::Record)
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Reading {
+    /// a user's input: every line whole, every value finite
+    Input,
+    /// a run's record as streamed to disk
+    Record,
+}
+
+fn read(path: &Path, reading: Reading) -> Result<(Vec<String>, Vec<Vec<f64>>), Error> {
     cosim_base::input::check_input_file(path)?;
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
@@ -84,50 +104,96 @@ pub fn read_columns(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Error> 
         }
     }
     let mut columns = vec![Vec::new(); header.len()];
-    for record in reader.records() {
+    let mut records = reader.records().peekable();
+    while let Some(record) = records.next() {
         let record = record.map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
         let line = record.position().map_or(0, |p| p.line());
         if record.iter().all(|f| f.is_empty()) {
             continue;
         }
-        if record.len() != header.len() {
-            return Err(Error::Input(format!(
-                "{}, line {line}: expected {} values but found {}",
-                path.display(),
-                header.len(),
-                record.len()
-            )));
-        }
-        for (i, f) in record.iter().enumerate() {
-            let v = match f {
-                "true" | "True" => 1.0,
-                "false" | "False" => 0.0,
-                other => other.parse::<f64>().map_err(|_| {
-                    Error::Input(format!(
-                        "{}, line {line}: {:?} in column {} is not a number",
-                        path.display(),
-                        other,
-                        header[i]
-                    ))
-                })?,
-            };
-            // NaN, inf and what overflows to it (1e400)
-            if !v.is_finite() {
+        match parse_record(&record, &header, reading) {
+            Ok(values) => {
+                for (column, v) in columns.iter_mut().zip(values) {
+                    column.push(v);
+                }
+            }
+            // a record's last line, cut short by a kill
+            Err(_) if reading == Reading::Record && records.peek().is_none() => break,
+            Err(problem) => {
                 return Err(Error::Input(format!(
-                    "{}, line {line}: {f:?} in column {} is not a finite number",
-                    path.display(),
-                    header[i]
+                    "{}, line {line}: {problem}",
+                    path.display()
                 )));
             }
-            columns[i].push(v);
         }
     }
     Ok((header, columns))
 }
 
+/// One line's values, or what is wrong with it.
+fn parse_record(
+    record: &csv::StringRecord,
+    header: &[String],
+    reading: Reading,
+) -> Result<Vec<f64>, String> {
+    if record.len() != header.len() {
+        return Err(format!(
+            "expected {} values but found {}",
+            header.len(),
+            record.len()
+        ));
+    }
+    record
+        .iter()
+        .zip(header)
+        .map(|(f, name)| {
+            let v = match f {
+                "true" | "True" => 1.0,
+                "false" | "False" => 0.0,
+                other => other
+                    .parse::<f64>()
+                    .map_err(|_| format!("{other:?} in column {name} is not a number"))?,
+            };
+            // NaN, inf and what overflows to it (1e400)
+            if !v.is_finite() && reading == Reading::Input {
+                return Err(format!("{f:?} in column {name} is not a finite number"));
+            }
+            Ok(v)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_record_keeps_non_finite_values_and_leaves_out_a_last_line_cut_short() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("signals.csv");
+        std::fs::write(&path, "time,y\n0,1\n0.5,NaN\n1,2.5").unwrap();
+        let (header, columns) = read_record(&path).unwrap();
+        assert_eq!(header, ["time", "y"]);
+        assert_eq!(columns[0], [0.0, 0.5, 1.0]);
+        assert!(columns[1][1].is_nan());
+        // killed in the middle of its last line
+        std::fs::write(&path, "time,y\n0,1\n0.5,2\n1,2.").unwrap();
+        assert_eq!(read_record(&path).unwrap().1[1], [1.0, 2.0, 2.0]);
+        std::fs::write(&path, "time,y\n0,1\n0.5,2\n1").unwrap();
+        assert_eq!(read_record(&path).unwrap().1[0], [0.0, 0.5]);
+        // only the last line may be cut: a bad one before others is refused by line
+        std::fs::write(&path, "time,y\n0,1\n0.5\n1,2\n").unwrap();
+        let e = read_record(&path).unwrap_err().to_string();
+        assert!(e.contains("line 3: expected 2 values but found 1"), "{e}");
+        // and an input refuses what a record keeps
+        std::fs::write(&path, "time,y\n0,NaN\n").unwrap();
+        assert!(
+            read_columns(&path)
+                .unwrap_err()
+                .to_string()
+                .contains("not a finite number")
+        );
+    }
 
     #[test]
     fn columns_round_trip_and_errors_name_the_line() {

@@ -220,6 +220,11 @@ impl Histogram {
         self.max as f64 / 1e9
     }
 
+    /// The largest value recorded (s).
+    pub fn max(&self) -> f64 {
+        self.max as f64 / 1e9
+    }
+
     pub fn quantiles(&self) -> Quantiles {
         Quantiles {
             p50: self.quantile(0.5),

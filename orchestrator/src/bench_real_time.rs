@@ -128,13 +128,7 @@ pub fn monitor_streams(
     stalled: usize,
 ) -> Result<MonitorCost, Error> {
     use std::io::{Read, Write};
-    let folder = tempfile::tempdir().map_err(|e| Error::Input(e.to_string()))?;
-    let trials = (seconds / (10.0 + step)).ceil().max(1.0) as u64;
-    let file = folder.path().join("system.toml");
-    std::fs::write(&file, paper_system_text(loaded, step, trials)?)
-        .map_err(|e| cosim::io_error(&file, &e))?;
-    let limit = cosim::archive::DEFAULT_MAX_UNPACKED_BYTES;
-    let system = LoadedSystem::load(System::load(&file)?, limit)?;
+    let (folder, system, trials) = paper_system(loaded, step, seconds)?;
     let signals = cosim_monitor::MonitorSignals {
         trial: "controller.trial".into(),
         reference: "controller.reference".into(),
@@ -188,25 +182,8 @@ pub fn monitor_streams(
             received
         }));
     }
-    let options = RunOptions::default();
-    let slaves = system.initialise(&options)?;
-    let stream_folder = folder.path().join("record");
-    std::fs::create_dir(&stream_folder).map_err(|e| cosim::io_error(&stream_folder, &e))?;
-    let stream = RecordStream::start(&stream_folder, realtime::FLUSH_INTERVAL)?;
     let mut feed = side.feed;
-    let mut tap = side.tap;
-    let tap: realtime::TimingTap = Box::new(move |t: &realtime::PointTiming, overran| {
-        tap(t.point, t.lateness, t.compute, overran)
-    });
-    let (result, paced) = system.run_real_time_tapped(
-        slaves,
-        &options,
-        &PacingOptions::default(),
-        stream,
-        true,
-        &mut [&mut feed],
-        Some(tap),
-    )?;
+    let paced = paced_run(&system, folder.path(), &mut [&mut feed], Some(side.tap));
     monitor.close(
         "completed",
         "the bench's run finished",
@@ -215,12 +192,7 @@ pub fn monitor_streams(
     done.store(true, std::sync::atomic::Ordering::Relaxed);
     let received = readers.into_iter().map(|r| r.join().unwrap_or(0)).collect();
     drop(held);
-    if !matches!(result.end, cosim::master::RunEnd::Completed) {
-        return Err(Error::Simulation(format!(
-            "the monitored run did not complete: {:?}",
-            result.end
-        )));
-    }
+    let paced = paced?;
     Ok(MonitorCost {
         streams,
         stalled,
@@ -523,9 +495,13 @@ parameters = {{ mode = 1, L = 0.1, communicationStep = {step}, trialDuration = 1
     ))
 }
 
-/// Item 12 at one step: the plain loop, then the paced run (streamed to a temporary
-/// folder, as `run --real-time` does), over about `seconds`.
-pub fn pacing(loaded: &LoadedSystem, step: f64, seconds: f64) -> Result<PacingCost, Error> {
+/// The paper system at `step` with the trials of about `seconds`, written to a temporary
+/// folder (kept while the returned guard lives) and loaded; and its number of trials.
+fn paper_system(
+    loaded: &LoadedSystem,
+    step: f64,
+    seconds: f64,
+) -> Result<(tempfile::TempDir, LoadedSystem, u64), Error> {
     let folder = tempfile::tempdir().map_err(|e| Error::Input(e.to_string()))?;
     let trials = (seconds / (10.0 + step)).ceil().max(1.0) as u64;
     let file = folder.path().join("system.toml");
@@ -533,27 +509,48 @@ pub fn pacing(loaded: &LoadedSystem, step: f64, seconds: f64) -> Result<PacingCo
         .map_err(|e| cosim::io_error(&file, &e))?;
     let limit = cosim::archive::DEFAULT_MAX_UNPACKED_BYTES;
     let system = LoadedSystem::load(System::load(&file)?, limit)?;
-    let points = (trials as f64 * (10.0 + step) / step).round() as u64 + 1;
-    let plain_sleep = realtime::plain_sleep_loop(step, points);
+    Ok((folder, system, trials))
+}
+
+/// One run of `system` paced to the wall clock, its record streamed to `folder`/record as
+/// `run --real-time` streams it, beside `observers` and the pacer's `tap`; a run that does
+/// not complete is an error.
+fn paced_run(
+    system: &LoadedSystem,
+    folder: &Path,
+    observers: &mut [&mut dyn cosim::master::Observer],
+    tap: Option<realtime::TimingTap>,
+) -> Result<TimingSummary, Error> {
     let options = RunOptions::default();
     let slaves = system.initialise(&options)?;
-    let stream_folder = folder.path().join("record");
+    let stream_folder = folder.join("record");
     std::fs::create_dir(&stream_folder).map_err(|e| cosim::io_error(&stream_folder, &e))?;
     let stream = RecordStream::start(&stream_folder, realtime::FLUSH_INTERVAL)?;
-    let (result, paced) = system.run_real_time(
+    let (result, paced) = system.run_real_time_tapped(
         slaves,
         &options,
         &PacingOptions::default(),
         stream,
         true,
-        &mut [],
+        observers,
+        tap,
     )?;
     if !matches!(result.end, cosim::master::RunEnd::Completed) {
         return Err(Error::Simulation(format!(
-            "the paced run at h = {step} did not complete: {:?}",
-            result.end
+            "the paced run at h = {} did not complete: {:?}",
+            result.step, result.end
         )));
     }
+    Ok(paced)
+}
+
+/// Item 12 at one step: the plain loop, then the paced run (streamed to a temporary
+/// folder, as `run --real-time` does), over about `seconds`.
+pub fn pacing(loaded: &LoadedSystem, step: f64, seconds: f64) -> Result<PacingCost, Error> {
+    let (folder, system, trials) = paper_system(loaded, step, seconds)?;
+    let points = (trials as f64 * (10.0 + step) / step).round() as u64 + 1;
+    let plain_sleep = realtime::plain_sleep_loop(step, points);
+    let paced = paced_run(&system, folder.path(), &mut [], None)?;
     Ok(PacingCost {
         step,
         seconds: trials as f64 * (10.0 + step),

@@ -10,7 +10,7 @@
 use crate::plots::{self, PALETTE, SeriesLabelPosition};
 use cosim::Error;
 use cosim::master::RunEnd;
-use cosim::simulation::{LoadedSystem, RunOptions, RunResult};
+use cosim::simulation::{LoadedSystem, RunOptions};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -194,32 +194,38 @@ pub fn run_facts(
     Ok(facts)
 }
 
-/// end.json in `folder`, as the run ended (a failure to write it is said, not fatal:
-/// the report then says the end was not recorded).
-pub fn write_run_end(
-    folder: &Path,
-    how: &str,
-    words: &str,
-    ran: &Result<(RunResult, cosim::realtime::TimingSummary), Error>,
-) {
-    let time = match ran {
-        Ok((r, _)) => match &r.end {
-            RunEnd::Stopped { time, .. } | RunEnd::Failed { time, .. } => Some(*time),
-            _ => None,
-        },
-        Err(_) => None,
-    };
-    write_end(folder, how, words, time);
+impl RunEndFacts {
+    /// How a run ended, in the report's words: completed, stopped (from outside: a signal,
+    /// the operator, an overrun) or failed, with the master's message and its time.
+    pub fn of(end: &RunEnd) -> RunEndFacts {
+        let (how, words, time) = match end.cut_short() {
+            None => ("completed", "the run finished".to_string(), None),
+            Some((time, message, "was stopped")) => ("stopped", message.to_string(), Some(time)),
+            Some((time, message, _)) => ("failed", message.to_string(), Some(time)),
+        };
+        RunEndFacts {
+            how: how.into(),
+            words,
+            time,
+            ended: utc_now(),
+        }
+    }
+
+    /// A run that ended in an error of the master's (no time to name).
+    pub fn failed(e: &Error) -> RunEndFacts {
+        RunEndFacts {
+            how: "failed".into(),
+            words: e.to_string(),
+            time: None,
+            ended: utc_now(),
+        }
+    }
 }
 
-pub fn write_end(folder: &Path, how: &str, words: &str, time: Option<f64>) {
-    let end = RunEndFacts {
-        how: how.into(),
-        words: words.into(),
-        time,
-        ended: utc_now(),
-    };
-    let written = serde_json::to_string_pretty(&end)
+/// end.json in `folder` (a failure to write it is said, not fatal: the report then says
+/// that the end was not recorded).
+pub fn write_end(folder: &Path, end: &RunEndFacts) {
+    let written = serde_json::to_string_pretty(end)
         .map_err(|e| Error::Input(e.to_string()))
         .and_then(|json| cosim::write_atomically(&folder.join(RUN_END), json.as_bytes()));
     if let Err(e) = written {
@@ -230,39 +236,27 @@ pub fn write_end(folder: &Path, how: &str, words: &str, time: Option<f64>) {
     }
 }
 
-/// The recorded signals: names and rows (a last line cut short by a kill is left out).
+/// The recorded signals, as the run streamed them ([`cosim::csv::read_record`]: a last
+/// line a kill cut short is left out).
 struct Signals {
     names: Vec<String>,
-    rows: Vec<Vec<f64>>,
+    columns: Vec<Vec<f64>>,
 }
 
 impl Signals {
     fn read(path: &Path) -> Result<Signals, Error> {
-        let text = std::fs::read_to_string(path).map_err(|e| cosim::io_error(path, &e))?;
-        let mut lines = text.lines();
-        let Some(header) = lines.next() else {
-            return Err(Error::Input(format!(
-                "{}: empty, no header",
-                path.display()
-            )));
-        };
-        let names: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
-        let mut rows = Vec::new();
-        for line in lines {
-            let row: Result<Vec<f64>, _> =
-                line.split(',').map(|v| v.trim().parse::<f64>()).collect();
-            match row {
-                Ok(r) if r.len() == names.len() => rows.push(r),
-                // only the last line can be cut short (a killed run's writer)
-                _ => break,
-            }
-        }
-        Ok(Signals { names, rows })
+        let (names, columns) = cosim::csv::read_record(path)?;
+        Ok(Signals { names, columns })
+    }
+
+    /// Points recorded.
+    fn points(&self) -> usize {
+        self.columns.first().map_or(0, Vec::len)
     }
 
     fn column(&self, name: &str) -> Option<Vec<f64>> {
         let i = self.names.iter().position(|n| n == name)?;
-        Some(self.rows.iter().map(|r| r[i]).collect())
+        Some(self.columns[i].clone())
     }
 
     /// The first recorded signal whose variable is `variable` (`controller.stimulation`).
@@ -275,11 +269,77 @@ impl Signals {
     }
 }
 
-fn escape(text: &str) -> String {
-    text.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
+use fmi_boundary::description::text::escape;
+
+/// The report's title: the patient's pseudonym where the system gives one.
+fn title(facts: &RunFacts) -> String {
+    format!(
+        "Session report{}",
+        facts
+            .patient
+            .as_ref()
+            .map_or(String::new(), |p| format!(": patient {p}"))
+    )
+}
+
+/// The page's head and opening, up to the body.
+fn open_page(out: &mut String, title: &str) {
+    let _ = write!(
+        out,
+        "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"><title>{}</title><style>{STYLE}</style></head><body>\n",
+        escape(title)
+    );
+}
+
+/// The first section: the system, the patient, when it began and how it ended, a row of
+/// the caller's (`extra`: its heading and its cell), the software, and the FMUs.
+fn run_section(
+    out: &mut String,
+    facts: &RunFacts,
+    (how, words, ended): (&str, &str, &str),
+    extra: (&str, String),
+) {
+    let _ = write!(
+        out,
+        "<section id=\"run\"><h1>{}</h1><table class=\"facts\"><tr><th>System</th><td>{}</td></tr><tr><th>Patient (pseudonymous id)</th><td>{}</td></tr><tr><th>Began (UTC)</th><td>{}</td></tr><tr><th>Ended</th><td class=\"{}\">{}: {}{}</td></tr><tr><th>{}</th><td>{}</td></tr><tr><th>Software</th><td>{}</td></tr></table>",
+        escape(&title(facts)),
+        escape(&facts.system_file),
+        escape(
+            facts
+                .patient
+                .as_deref()
+                .unwrap_or("not given by the system")
+        ),
+        escape(&facts.started),
+        escape(how),
+        escape(how),
+        escape(words),
+        if ended.is_empty() {
+            String::new()
+        } else {
+            format!(" (at {})", escape(ended))
+        },
+        escape(extra.0),
+        escape(&extra.1),
+        escape(&facts.software),
+    );
+    fmus_table(out, facts);
+}
+
+/// The FMUs with their GUIDs, closing the first section.
+fn fmus_table(out: &mut String, facts: &RunFacts) {
+    out.push_str("<h2>FMUs</h2><table><tr><th>Name</th><th>Model</th><th>FMI</th><th>GUID / instantiation token</th></tr>");
+    for f in &facts.fmus {
+        let _ = write!(
+            out,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td class=\"mono\">{}</td></tr>",
+            escape(&f.name),
+            escape(&f.model_identifier),
+            escape(&f.fmi_version),
+            escape(&f.guid)
+        );
+    }
+    out.push_str("</table></section>\n");
 }
 
 fn number(x: f64, digits: usize) -> String {
@@ -364,50 +424,15 @@ pub fn write_session(
     words: &str,
 ) -> Result<PathBuf, Error> {
     let mut out = String::new();
-    let title = format!(
-        "Session report{}",
-        facts
-            .patient
-            .as_ref()
-            .map_or(String::new(), |p| format!(": patient {p}"))
+    open_page(&mut out, &title(facts));
+    let names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
+    run_section(
+        &mut out,
+        facts,
+        (how, words, &utc_now()),
+        ("Runs", names.join(", ")),
     );
-    let _ = write!(
-        out,
-        "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"><title>{t}</title><style>{STYLE}</style></head><body>\n<section id=\"run\"><h1>{t}</h1><table class=\"facts\"><tr><th>System</th><td>{}</td></tr><tr><th>Patient (pseudonymous id)</th><td>{}</td></tr><tr><th>Began (UTC)</th><td>{}</td></tr><tr><th>Ended</th><td class=\"{}\">{}: {} (at {})</td></tr><tr><th>Runs</th><td>{}</td></tr><tr><th>Software</th><td>{}</td></tr></table>",
-        escape(&facts.system_file),
-        escape(
-            facts
-                .patient
-                .as_deref()
-                .unwrap_or("not given by the system")
-        ),
-        escape(&facts.started),
-        escape(how),
-        escape(how),
-        escape(words),
-        utc_now(),
-        escape(
-            &runs
-                .iter()
-                .map(|r| r.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-        escape(&facts.software),
-        t = escape(&title),
-    );
-    out.push_str("<h2>FMUs</h2><table><tr><th>Name</th><th>Model</th><th>FMI</th><th>GUID / instantiation token</th></tr>");
-    for f in &facts.fmus {
-        let _ = write!(
-            out,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td class=\"mono\">{}</td></tr>",
-            escape(&f.name),
-            escape(&f.model_identifier),
-            escape(&f.fmi_version),
-            escape(&f.guid)
-        );
-    }
-    out.push_str("</table></section>\n<section id=\"trials\"><h2>Trials</h2>");
+    out.push_str("<section id=\"trials\"><h2>Trials</h2>");
     let mut series = Vec::new();
     for (i, r) in runs.iter().enumerate() {
         let _ = write!(
@@ -522,18 +547,7 @@ pub fn render(folder: &Path) -> Result<String, Error> {
     let time = signals.column("time").unwrap_or_default();
 
     let mut out = String::new();
-    let title = format!(
-        "Session report{}",
-        facts
-            .patient
-            .as_ref()
-            .map_or(String::new(), |p| format!(": patient {p}"))
-    );
-    let _ = write!(
-        out,
-        "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" content=\"width=device-width, initial-scale=1\"><title>{}</title><style>{STYLE}</style></head><body>\n",
-        escape(&title)
-    );
+    open_page(&mut out, &title(&facts));
     // 1. the run
     let (how, words) = match &end {
         Some(e) => (e.how.clone(), e.words.clone()),
@@ -541,44 +555,24 @@ pub fn render(folder: &Path) -> Result<String, Error> {
             "unfinished".to_string(),
             format!(
                 "the run's end was not recorded (it was killed, or the machine stopped): this report is made of the {} points that reached the disk",
-                signals.rows.len()
+                signals.points()
             ),
         ),
     };
-    let _ = write!(
-        out,
-        "<section id=\"run\"><h1>{}</h1><table class=\"facts\"><tr><th>System</th><td>{}</td></tr><tr><th>Patient (pseudonymous id)</th><td>{}</td></tr><tr><th>Began (UTC)</th><td>{}</td></tr><tr><th>Ended</th><td class=\"{}\">{}: {}{}</td></tr><tr><th>Points recorded</th><td>{} (communication step {} s, {} s)</td></tr><tr><th>Software</th><td>{}</td></tr></table>",
-        escape(&title),
-        escape(&facts.system_file),
-        escape(
-            facts
-                .patient
-                .as_deref()
-                .unwrap_or("not given by the system")
+    run_section(
+        &mut out,
+        &facts,
+        (&how, &words, end.as_ref().map_or("", |e| e.ended.as_str())),
+        (
+            "Points recorded",
+            format!(
+                "{} (communication step {} s, {} s)",
+                signals.points(),
+                h,
+                number(time.last().copied().unwrap_or(f64::NAN), 2)
+            ),
         ),
-        escape(&facts.started),
-        escape(&how),
-        escape(&how),
-        escape(&words),
-        end.as_ref()
-            .map_or(String::new(), |e| format!(" (at {})", escape(&e.ended))),
-        signals.rows.len(),
-        h,
-        number(time.last().copied().unwrap_or(f64::NAN), 2),
-        escape(&facts.software),
     );
-    out.push_str("<h2>FMUs</h2><table><tr><th>Name</th><th>Model</th><th>FMI</th><th>GUID / instantiation token</th></tr>");
-    for f in &facts.fmus {
-        let _ = write!(
-            out,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td class=\"mono\">{}</td></tr>",
-            escape(&f.name),
-            escape(&f.model_identifier),
-            escape(&f.fmi_version),
-            escape(&f.guid)
-        );
-    }
-    out.push_str("</table></section>\n");
 
     // 2. trials
     let metrics = facts.metrics.clone();
@@ -640,7 +634,7 @@ pub fn render(folder: &Path) -> Result<String, Error> {
                     .map_or("-".into(), |f| number(f.1[b - 1], 3)),
             );
             // what the trial's boundary decided: the first point after it
-            if !m.at_trial_end.is_empty() && b < signals.rows.len() {
+            if !m.at_trial_end.is_empty() && b < signals.points() {
                 let _ = write!(identified_rows, "<tr><td>{}</td>", t.trial);
                 let at = |name: &str| signals.column(name).map_or(f64::NAN, |c| c[b]);
                 for (name, interval) in identified_columns(&m.at_trial_end) {

@@ -104,12 +104,7 @@ pub fn run(command: &RunCommand) -> Result<(), Error> {
         write_trials(&loaded, observer, out)?;
     }
     if reported {
-        let (how, words, time) = match result.end.cut_short() {
-            None => ("completed", "the run finished".to_string(), None),
-            Some((time, message, "was stopped")) => ("stopped", message.to_string(), Some(time)),
-            Some((time, message, _)) => ("failed", message.to_string(), Some(time)),
-        };
-        crate::report::write_end(out, how, &words, time);
+        crate::report::write_end(out, &crate::report::RunEndFacts::of(&result.end));
         write_report(out);
     }
     if let Some((time, message, what)) = result.end.cut_short() {
@@ -260,16 +255,7 @@ fn run_real_time(
         raise_priority();
     }
     let mut trials = trial_observer(loaded);
-    let (mut feed, tap) = match loop_side {
-        Some(side) => {
-            let mut tap = side.tap;
-            let tap: realtime::TimingTap = Box::new(move |t: &realtime::PointTiming, overran| {
-                tap(t.point, t.lateness, t.compute, overran)
-            });
-            (Some(side.feed), Some(tap))
-        }
-        None => (None, None),
-    };
+    let (mut feed, tap) = loop_side.map(|s| (s.feed, s.tap)).unzip();
     let keys = crate::operator_keys::listen();
     // the record is on disk before anything else is said of the run
     let ran = {
@@ -292,17 +278,13 @@ fn run_real_time(
     };
     drop(keys);
     let out = folder.path();
-    let end_words = match &ran {
-        Ok((result, _)) => match result.end.cut_short() {
-            None => ("completed", "the run finished".to_string()),
-            Some((_, message, "was stopped")) => ("stopped", message.to_string()),
-            Some((_, message, _)) => ("failed", message.to_string()),
-        },
-        Err(e) => ("failed", e.to_string()),
+    let end = match &ran {
+        Ok((result, _)) => crate::report::RunEndFacts::of(&result.end),
+        Err(e) => crate::report::RunEndFacts::failed(e),
     };
-    crate::report::write_run_end(out, end_words.0, &end_words.1, &ran);
+    crate::report::write_end(out, &end);
     if let Some(m) = monitor {
-        m.close(end_words.0, &end_words.1, crate::monitor::LINGER);
+        m.close(&end.how, &end.words, crate::monitor::LINGER);
     }
     let (result, summary) = ran?;
     if let Some(error) = &summary.record_error {

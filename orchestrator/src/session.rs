@@ -375,17 +375,7 @@ fn paced_run(
     let stream =
         cosim::realtime::RecordStream::start(&run_folder, cosim::realtime::FLUSH_INTERVAL)?;
     let mut recorder = Recorder::default();
-    let (mut feed, tap) = match monitor {
-        Some(side) => {
-            let mut tap = side.tap;
-            let tap: cosim::realtime::TimingTap =
-                Box::new(move |t: &cosim::realtime::PointTiming, overran| {
-                    tap(t.point, t.lateness, t.compute, overran)
-                });
-            (Some(side.feed), Some(tap))
-        }
-        None => (None, None),
-    };
+    let (mut feed, tap) = monitor.map(|s| (s.feed, s.tap)).unzip();
     let mut observers: Vec<&mut dyn Observer> = vec![&mut recorder];
     if let Some(f) = feed.as_mut() {
         observers.push(f);

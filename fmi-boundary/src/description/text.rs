@@ -37,7 +37,8 @@ pub(crate) fn write_range<M: Model>(
     }
 }
 
-pub(crate) fn escape(text: &str) -> String {
+/// Text for XML or HTML: `&`, `<`, `>` and `"` as their entities.
+pub fn escape(text: &str) -> String {
     let mut out = String::with_capacity(text.len());
     for c in text.chars() {
         match c {
