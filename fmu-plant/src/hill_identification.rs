@@ -25,14 +25,13 @@
 use crate::arm_robot::ArmRobotParameters;
 use crate::hill::DEFAULT_A1;
 use crate::identification::{
-    EFFORT_NAMES, Estimate, LinearPatient, MIN_SAMPLES, Settings, TrialData, Whiteness, check_data,
-    effort_profile, fit, fit_percent, kalman_step, likelihood, ljung_box,
+    Estimate, LinearPatient, MIN_SAMPLES, Settings, TrialData, Whiteness, check_data,
+    effort_profile, fit, fit_percent, intervals, kalman_step, likelihood, ljung_box,
 };
 use crate::muscle::MuscleParameters;
 use crate::plant::{POSITION, hill_step};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
-use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// The fitted parameters of the whole muscle, in the order of [`HILL_PARAMETER_NAMES`].
 pub const HILL_PARAMETERS: usize = 6;
@@ -370,46 +369,19 @@ pub fn identify_hill(
                 .to_string()
         })?
         * variance;
-    let t = StudentsT::new(0.0, 1.0, freedom as f64)
-        .map(|d| d.inverse_cdf(0.975))
-        .map_err(|e| format!("Student's t: {e}"))?;
     let values = patient.as_array();
-    let mut estimates = Vec::with_capacity(HILL_PARAMETERS);
-    for i in 0..HILL_PARAMETERS {
-        // the delta method: d theta = theta d(ln theta); for a3, d a3 = (a3 + 1) d ln(a3 + 1)
-        let scale = if i == 5 { values[i] + 1.0 } else { values[i] };
-        let standard_error = scale * covariance[(i, i)].max(0.0).sqrt();
-        let estimate = Estimate {
-            name: HILL_PARAMETER_NAMES[i],
-            value: values[i],
-            standard_error,
-            low: values[i] - t * standard_error,
-            high: values[i] + t * standard_error,
-        };
-        if !(estimate.high - estimate.low <= values[i].abs()) {
-            return Err(format!(
-                "the trial does not determine {}: its 95 % interval [{:.4}, {:.4}] is wider than the value {:.4} itself",
-                estimate.name, estimate.low, estimate.high, estimate.value
-            ));
-        }
-        estimates.push(estimate);
-    }
-    let effort = coefficients
-        .iter()
-        .enumerate()
-        .map(|(i, c)| {
-            let standard_error = covariance[(HILL_PARAMETERS + i, HILL_PARAMETERS + i)]
-                .max(0.0)
-                .sqrt();
-            Estimate {
-                name: EFFORT_NAMES[i],
-                value: *c,
-                standard_error,
-                low: c - t * standard_error,
-                high: c + t * standard_error,
-            }
-        })
-        .collect();
+    // a3 is fitted as ln(a3 + 1): d a3 = (a3 + 1) d ln(a3 + 1)
+    let mut scale = values;
+    scale[5] = values[5] + 1.0;
+    let (estimates, effort) = intervals(
+        &values,
+        &HILL_PARAMETER_NAMES,
+        &scale,
+        &coefficients,
+        &covariance,
+        freedom,
+        Some("the trial does"),
+    )?;
     let simulated = patient.simulate_with_torque(
         data.step,
         &data.stimulation,

@@ -200,6 +200,59 @@ impl LinearPatient {
     }
 }
 
+/// The 95 % intervals of a fit (Student's t with `freedom` degrees) from the covariance
+/// of its unknowns: first the parameters, fitted as logarithms, whose standard errors
+/// follow by the delta method (d theta = `scale` d ln(...): the value itself, or a3 + 1
+/// for the recruitment curve's a3); then the effort's coefficients, fitted as they are.
+/// With `refuse` ("the trial does"), a parameter whose interval is wider than its value
+/// is refused in those words.
+pub(crate) fn intervals(
+    values: &[f64],
+    names: &[&'static str],
+    scale: &[f64],
+    coefficients: &[f64],
+    covariance: &DMatrix<f64>,
+    freedom: usize,
+    refuse: Option<&str>,
+) -> Result<(Vec<Estimate>, Vec<Estimate>), String> {
+    let t = StudentsT::new(0.0, 1.0, freedom as f64)
+        .map(|d| d.inverse_cdf(0.975))
+        .map_err(|e| format!("Student's t: {e}"))?;
+    let estimate = |name, value: f64, standard_error: f64| Estimate {
+        name,
+        value,
+        standard_error,
+        low: value - t * standard_error,
+        high: value + t * standard_error,
+    };
+    let mut estimates = Vec::with_capacity(values.len());
+    for (i, (&value, &name)) in values.iter().zip(names).enumerate() {
+        let e = estimate(name, value, scale[i] * covariance[(i, i)].max(0.0).sqrt());
+        if let Some(subject) = refuse {
+            if !(e.high - e.low <= value.abs()) {
+                return Err(format!(
+                    "{subject} not determine {}: its 95 % interval [{:.4}, {:.4}] is wider than the value {:.4} itself",
+                    e.name, e.low, e.high, e.value
+                ));
+            }
+        }
+        estimates.push(e);
+    }
+    let k = values.len();
+    let effort = coefficients
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            estimate(
+                EFFORT_NAMES[i],
+                *c,
+                covariance[(k + i, k + i)].max(0.0).sqrt(),
+            )
+        })
+        .collect();
+    Ok((estimates, effort))
+}
+
 /// One parameter's estimate.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Estimate {
@@ -993,43 +1046,16 @@ pub fn identify(
         n,
         disturbance,
     )?;
-    let t = StudentsT::new(0.0, 1.0, freedom as f64)
-        .map(|d| d.inverse_cdf(0.975))
-        .map_err(|e| format!("Student's t: {e}"))?;
     let values = patient.as_array();
-    let mut estimates = Vec::with_capacity(PARAMETERS);
-    for i in 0..PARAMETERS {
-        // d theta = theta d(ln theta): the delta method
-        let standard_error = values[i] * covariance[(i, i)].max(0.0).sqrt();
-        let estimate = Estimate {
-            name: PARAMETER_NAMES[i],
-            value: values[i],
-            standard_error,
-            low: values[i] - t * standard_error,
-            high: values[i] + t * standard_error,
-        };
-        if !(estimate.high - estimate.low <= values[i].abs()) {
-            return Err(format!(
-                "the trial does not determine {}: its 95 % interval [{:.4}, {:.4}] is wider than the value {:.4} itself",
-                estimate.name, estimate.low, estimate.high, estimate.value
-            ));
-        }
-        estimates.push(estimate);
-    }
-    let effort: Vec<Estimate> = coefficients
-        .iter()
-        .enumerate()
-        .map(|(i, c)| {
-            let standard_error = covariance[(PARAMETERS + i, PARAMETERS + i)].max(0.0).sqrt();
-            Estimate {
-                name: EFFORT_NAMES[i],
-                value: *c,
-                standard_error,
-                low: c - t * standard_error,
-                high: c + t * standard_error,
-            }
-        })
-        .collect();
+    let (estimates, effort) = intervals(
+        &values,
+        &PARAMETER_NAMES,
+        &values,
+        &coefficients,
+        &covariance,
+        freedom,
+        Some("the trial does"),
+    )?;
     let simulated = patient.simulate_with_torque(
         data.step,
         &data.stimulation,
@@ -1205,42 +1231,16 @@ pub fn refine(
                 .to_string()
         })?
         * variance;
-    let t = StudentsT::new(0.0, 1.0, freedom as f64)
-        .map(|d| d.inverse_cdf(0.975))
-        .map_err(|e| format!("Student's t: {e}"))?;
     let values = patient.as_array();
-    let mut estimates = Vec::with_capacity(PARAMETERS);
-    for i in 0..PARAMETERS {
-        let standard_error = values[i] * covariance[(i, i)].max(0.0).sqrt();
-        let estimate = Estimate {
-            name: PARAMETER_NAMES[i],
-            value: values[i],
-            standard_error,
-            low: values[i] - t * standard_error,
-            high: values[i] + t * standard_error,
-        };
-        if !settings.keep_undetermined && !(estimate.high - estimate.low <= values[i].abs()) {
-            return Err(format!(
-                "the trials do not determine {}: its 95 % interval [{:.4}, {:.4}] is wider than the value {:.4} itself",
-                estimate.name, estimate.low, estimate.high, estimate.value
-            ));
-        }
-        estimates.push(estimate);
-    }
-    let effort = coefficients
-        .iter()
-        .enumerate()
-        .map(|(i, c)| {
-            let standard_error = covariance[(PARAMETERS + i, PARAMETERS + i)].max(0.0).sqrt();
-            Estimate {
-                name: EFFORT_NAMES[i],
-                value: *c,
-                standard_error,
-                low: c - t * standard_error,
-                high: c + t * standard_error,
-            }
-        })
-        .collect();
+    let (estimates, effort) = intervals(
+        &values,
+        &PARAMETER_NAMES,
+        &values,
+        &coefficients,
+        &covariance,
+        freedom,
+        (!settings.keep_undetermined).then_some("the trials do"),
+    )?;
     let (innovations, _) = stacked(&z, trials)?;
     let noise_sd = (innovations.norm_squared() / freedom as f64).sqrt();
     let simulated = patient.simulate_with_torque(
