@@ -129,6 +129,13 @@ pub struct Outputs {
     pub constraint_applied: bool,
     /// the first trial's excitation in torque_demand (after the hard limit)
     pub excitation: f64,
+    /// with the linearisation, the W_PD the controller's own muscle model says the pulse
+    /// width sent gives (`HillParameters::delivered`): torque_demand where the muscle can
+    /// give it, the nearest it can where not (a muscle cannot push); else torque_demand
+    pub delivered_demand: f64,
+    /// with the linearisation, what the excitation added to delivered_demand (the
+    /// delivered demand with it less the one without); else `excitation`
+    pub delivered_excitation: f64,
 }
 
 /// The outputs as the FMI getters read them, computed once per change of the
@@ -636,19 +643,31 @@ impl FesController {
         } else {
             torque_demand - before_excitation.clamp(-max, max)
         };
-        let stimulation = if self.parameters.linearisation && !self.halted && !stopped {
-            // eq 5.6 after SAT (Fig 2 then Fig 3): the pulse width, within [0, 1] and
-            // the hard limit, that the nominal Hill muscle turns into torque_demand
-            let (position, velocity) = match r.feedthrough {
-                Feedthrough::Direct => (self.measured_position(), self.measured_velocity()),
-                Feedthrough::Predicted | Feedthrough::Delayed => r.held_measurement,
+        let (stimulation, delivered_demand, delivered_excitation) =
+            if self.parameters.linearisation && !self.halted && !stopped {
+                // eq 5.6 after SAT (Fig 2 then Fig 3): the pulse width, within [0, 1] and
+                // the hard limit, that the nominal Hill muscle turns into torque_demand
+                let (position, velocity) = match r.feedthrough {
+                    Feedthrough::Direct => (self.measured_position(), self.measured_velocity()),
+                    Feedthrough::Predicted | Feedthrough::Delayed => r.held_measurement,
+                };
+                let hill = &self.parameters.plant_model.muscle.hill;
+                let pulse_width = |demand: f64| {
+                    hill.linearise(demand, position, velocity)
+                        .clamp(0.0, max.min(1.0))
+                };
+                let stimulation = pulse_width(torque_demand);
+                let delivered = hill.delivered(stimulation, position, velocity);
+                let delivered_excitation = if added_excitation == 0.0 {
+                    0.0
+                } else {
+                    let without = pulse_width(before_excitation.clamp(-max, max));
+                    delivered - hill.delivered(without, position, velocity)
+                };
+                (stimulation, delivered, delivered_excitation)
+            } else {
+                (torque_demand, torque_demand, added_excitation)
             };
-            let hill = &self.parameters.plant_model.muscle.hill;
-            hill.linearise(torque_demand, position, velocity)
-                .clamp(0.0, max.min(1.0))
-        } else {
-            torque_demand
-        };
         Outputs {
             reference,
             learned_offset,
@@ -658,6 +677,8 @@ impl FesController {
             constraint,
             constraint_applied,
             excitation: added_excitation,
+            delivered_demand,
+            delivered_excitation,
         }
     }
 
@@ -1039,7 +1060,7 @@ impl Model for FesController {
             r.identification_positions.push(position);
         }
         if learning_model {
-            r.excitations[j] = out.excitation;
+            r.excitations[j] = out.delivered_excitation;
         }
         if velocity.abs() > self.parameters.excitation_velocity_limit {
             r.excitation_stopped = true;
@@ -1054,8 +1075,14 @@ impl Model for FesController {
                 velocity.abs()
             ));
         }
-        // the lifted model and the predictor are the linear loop: the W_PD it asks for
-        r.stimulations[j] = out.torque_demand;
+        // the lifted model and the predictor are the linear loop: the W_PD it asks for;
+        // learningModel 1 behind the linearisation fits and learns from the W_PD the
+        // pulse width stood for (a demand below the passive torque was not given)
+        r.stimulations[j] = if learning_model {
+            out.delivered_demand
+        } else {
+            out.torque_demand
+        };
         r.velocities[j] = velocity;
         r.pd_outputs[j] = out.pd_output;
         let measured_input = out.reference + out.learned_offset - position;

@@ -294,3 +294,45 @@ fn far_patients_are_tracked_to_2_mm_by_the_third_trial() {
         );
     }
 }
+
+/// The whole muscle (eq 5) behind the linearisation, with patient.toml's controller
+/// settings and the study's noise: learningModel 1 fits and learns from the torque
+/// demand the pulse width stood for (a demand below the passive torque is not given: a
+/// muscle cannot push), so the first identification (half of trial 1's pulse widths at 0)
+/// describes the loop and the error is under 2 mm from the fourth trial on (measured:
+/// 21.3, 17.4, 14.0, 1.77, then 1.63-1.81 mm). Fitted and learned on W_PD as demanded,
+/// as before, the same run was at 11.0 mm at trial 3, 5.77 mm at trial 4 and 2.25 mm at
+/// trial 6, and this test failed.
+#[test]
+fn the_whole_muscle_is_learned_from_the_demand_it_was_given() {
+    let controller = |c: &mut FesController| {
+        scheme(1, 1)(c);
+        c.parameters.linearisation = true;
+        c.parameters.weights.change = 3e-6;
+        c.parameters.weights.stimulation_change = 3e-5;
+    };
+    // the paper's arm and muscle, whole, with the study's sensors and random torque
+    let plant = |p: &mut FesPlant| {
+        p.muscle_model = 1;
+        p.patient.position_noise = 0.0005;
+        p.patient.velocity_noise = 0.005;
+        p.patient.noise_seed = 7;
+        p.patient.disturbance_torque = 0.005;
+        p.patient.disturbance_bandwidth = 1.0;
+    };
+    let (rmse, c) = true_rmse(controller, plant, 8);
+    let mm: Vec<f64> = rmse.iter().map(|r| r * 1000.0).collect();
+    println!("the whole muscle, learningModel 1: {mm:.2?} mm");
+    assert!(
+        c.runtime.patient_model.current.is_some(),
+        "never identified"
+    );
+    assert!(
+        mm[3..].iter().all(|r| *r <= 2.0),
+        "over 2 mm from trial 4 on: {mm:.2?}"
+    );
+    assert!(
+        mm[3] < 0.2 * mm[0],
+        "trial 4 not a fifth of trial 1's: {mm:.2?}"
+    );
+}

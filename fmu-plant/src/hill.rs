@@ -176,6 +176,19 @@ impl HillParameters {
             .unwrap_or(0.0)
     }
 
+    /// The inverse of [`linearise`](Self::linearise): the torque demand W_PD that the
+    /// pulse width `stimulation` stands for at this position and velocity,
+    /// F_mp + F_ma H_irc(u). For a demand the muscle can give it is the demand itself; a
+    /// demand below the passive torque (the muscle cannot push) or beyond the curve's top
+    /// comes back as the nearest it can give. A non-finite measurement gives 0.
+    pub fn delivered(&self, stimulation: f64, position: f64, velocity: f64) -> f64 {
+        if !(position.is_finite() && velocity.is_finite()) {
+            return 0.0;
+        }
+        let factor = self.active_factor(velocity).max(MIN_FORCE_VELOCITY_FACTOR);
+        self.passive(position) + factor * self.recruitment(stimulation)
+    }
+
     pub fn validate_as(&self, prefix: &str) -> Result<(), String> {
         let checks: [(&str, f64, bool, &str); 12] = [
             ("a1", self.a1, self.a1 > 0.0, "> 0"),
@@ -454,6 +467,40 @@ mod tests {
         assert_eq!(p.linearise(f64::NAN, 0.0, 0.0), 0.0);
         assert_eq!(p.linearise(0.2, 0.0, f64::INFINITY), 0.0);
         assert_eq!(p.linearise(0.2, f64::NAN, 0.0), 0.0);
+    }
+
+    #[test]
+    fn delivered_demand_is_what_the_linearised_pulse_width_gives() {
+        let p = HillParameters {
+            passive_torque: 0.3,
+            ..HillParameters::default()
+        };
+        for (position, velocity) in [(0.0, 0.0), (0.1, 0.03), (0.25, -0.02), (0.14, 0.1)] {
+            let passive = p.passive(position);
+            let top = passive + p.active_factor(velocity) * p.max_recruitment();
+            for demand in [
+                -1.0,
+                passive - 0.01,
+                passive,
+                passive + 0.05,
+                0.5 * (passive + top),
+                top,
+                top + 1.0,
+            ] {
+                let u = p.linearise(demand, position, velocity);
+                let delivered = p.delivered(u, position, velocity);
+                // a demand the muscle can give comes back; below or above, the nearest bound
+                let expected = demand.clamp(passive, top);
+                assert!(
+                    (delivered - expected).abs() < 1e-12,
+                    "{demand} at ({position}, {velocity}): {delivered}, not {expected}"
+                );
+                // and it is the torque eq 5 gives for u once the activation settles
+                let torque = p.torque(p.recruitment(u), 1.0, position, velocity);
+                assert!((torque - delivered).abs() < 1e-12);
+            }
+        }
+        assert_eq!(p.delivered(0.5, f64::NAN, 0.0), 0.0);
     }
 
     #[test]
