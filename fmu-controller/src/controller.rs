@@ -11,7 +11,9 @@
 use crate::active_set::{ActiveBound, Budget, Status};
 use crate::lead_compensator::LeadCompensator;
 use crate::learning::{LearningLaw, QFilter};
-use crate::lifted::{CONSTRAINED_WORK_BUDGET, ConstrainedProblem, Law, ModelBasedLaw};
+use crate::lifted::{
+    CONSTRAINED_WORK_BUDGET, ConstrainedProblem, Law, ModelBasedLaw, StimulationBounds,
+};
 pub use crate::parameters::Feedthrough;
 use crate::parameters::{
     MAX_SAMPLES_MODEL_BASED, MAX_SAMPLES_PER_TRIAL, Parameters, derived_samples,
@@ -114,6 +116,13 @@ pub struct Runtime {
     /// learningModel 1: the step of the last update (0: none taken)
     #[serde(default)]
     pub learning_step: f64,
+    /// learningModel 1 behind the linearisation: the torque demands the muscle could
+    /// give at each sample (`Outputs::deliverable`), the constrained law's stimulation
+    /// bounds
+    #[serde(default)]
+    pub deliverable_low: Vec<f64>,
+    #[serde(default)]
+    pub deliverable_high: Vec<f64>,
 }
 
 /// Values of the outputs at the current communication point.
@@ -136,6 +145,10 @@ pub struct Outputs {
     /// with the linearisation, what the excitation added to delivered_demand (the
     /// delivered demand with it less the one without); else `excitation`
     pub delivered_excitation: f64,
+    /// with the linearisation, the torque demands the controller's muscle model can give
+    /// at this point, from no stimulation to the largest (F_mp, F_mp + F_ma H_irc(max));
+    /// else +-maxStimulation
+    pub deliverable: (f64, f64),
 }
 
 /// The outputs as the FMI getters read them, computed once per change of the
@@ -487,7 +500,13 @@ impl Runtime {
                 Vec::new()
             },
             learning_step: 0.0,
+            deliverable_low: Vec::new(),
+            deliverable_high: Vec::new(),
         };
+        if p.learning_model == 1 && p.linearisation {
+            runtime.deliverable_low = vec![0.0; samples];
+            runtime.deliverable_high = vec![0.0; samples];
+        }
         if let Some(c) = constraint {
             runtime.set_constraint(c);
         }
@@ -643,7 +662,7 @@ impl FesController {
         } else {
             torque_demand - before_excitation.clamp(-max, max)
         };
-        let (stimulation, delivered_demand, delivered_excitation) =
+        let (stimulation, delivered_demand, delivered_excitation, deliverable) =
             if self.parameters.linearisation && !self.halted && !stopped {
                 // eq 5.6 after SAT (Fig 2 then Fig 3): the pulse width, within [0, 1] and
                 // the hard limit, that the nominal Hill muscle turns into torque_demand
@@ -664,9 +683,13 @@ impl FesController {
                     let without = pulse_width(before_excitation.clamp(-max, max));
                     delivered - hill.delivered(without, position, velocity)
                 };
-                (stimulation, delivered, delivered_excitation)
+                let deliverable = (
+                    hill.delivered(0.0, position, velocity),
+                    hill.delivered(max.min(1.0), position, velocity),
+                );
+                (stimulation, delivered, delivered_excitation, deliverable)
             } else {
-                (torque_demand, torque_demand, added_excitation)
+                (torque_demand, torque_demand, added_excitation, (-max, max))
             };
         Outputs {
             reference,
@@ -679,6 +702,7 @@ impl FesController {
             excitation: added_excitation,
             delivered_demand,
             delivered_excitation,
+            deliverable,
         }
     }
 
@@ -891,8 +915,18 @@ impl FesController {
                                 stimulation_limit: p.max_stimulation,
                                 velocity_limit: limit,
                             };
-                            let (change, outcome) =
-                                m.constrained_change(&problem, &r.constrained_active, budget);
+                            // behind the linearisation, what the muscle can give
+                            let bounds = (learning_model && !r.deliverable_low.is_empty())
+                                .then_some(StimulationBounds {
+                                    low: &r.deliverable_low,
+                                    high: &r.deliverable_high,
+                                });
+                            let (change, outcome) = m.constrained_change_within(
+                                &problem,
+                                bounds,
+                                &r.constrained_active,
+                                budget,
+                            );
                             events.log(|| {
                                 format!(
                                     "trial {trial}: constrained update {} in {} steps ({} multiply-adds), {} bounds active (velocity limit {limit} m/s)",
@@ -1061,6 +1095,11 @@ impl Model for FesController {
         }
         if learning_model {
             r.excitations[j] = out.delivered_excitation;
+        }
+        if let (Some(low), Some(high)) =
+            (r.deliverable_low.get_mut(j), r.deliverable_high.get_mut(j))
+        {
+            (*low, *high) = out.deliverable;
         }
         if velocity.abs() > self.parameters.excitation_velocity_limit {
             r.excitation_stopped = true;

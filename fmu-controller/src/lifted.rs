@@ -161,6 +161,13 @@ pub struct ConstrainedProblem<'a> {
     pub velocity_limit: f64,
 }
 
+/// The stimulation's bounds per sample for [`ModelBasedLaw::constrained_change_within`].
+#[derive(Clone, Copy, Debug)]
+pub struct StimulationBounds<'a> {
+    pub low: &'a [f64],
+    pub high: &'a [f64],
+}
+
 /// A model-based law, ready between trials: its matrices are built once.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelBasedLaw {
@@ -295,6 +302,22 @@ impl ModelBasedLaw {
         warm: &[ActiveBound],
         budget: Budget,
     ) -> (DVector<f64>, QpOutcome) {
+        self.constrained_change_within(problem, None, warm, budget)
+    }
+
+    /// [`constrained_change`](Self::constrained_change) with the stimulation's bounds
+    /// given per sample, low_i <= s_k(i) + (G_s dU)(i) <= high_i, in place of
+    /// +-stimulation_limit where `bounds` is given (the whole muscle behind the
+    /// linearisation: the torque demand it can give at each sample, from none to full
+    /// stimulation). A sample of trial k outside its bounds widens them to itself, so
+    /// that no change stays feasible.
+    pub fn constrained_change_within(
+        &self,
+        problem: &ConstrainedProblem,
+        bounds: Option<StimulationBounds>,
+        warm: &[ActiveBound],
+        budget: Budget,
+    ) -> (DVector<f64>, QpOutcome) {
         let ConstrainedProblem {
             error,
             stimulation,
@@ -313,13 +336,24 @@ impl ModelBasedLaw {
             return (DVector::zeros(n), outcome);
         };
         let (mut lower, mut upper) = (Vec::with_capacity(2 * n), Vec::with_capacity(2 * n));
-        for (value, limit) in stimulation
-            .iter()
-            .map(|s| (s, stimulation_limit))
-            .chain(velocity.iter().map(|v| (v, velocity_limit)))
-        {
-            lower.push(-limit - value);
-            upper.push(limit - value);
+        match bounds {
+            Some(StimulationBounds { low, high }) if low.len() == n && high.len() == n => {
+                for ((value, low), high) in stimulation.iter().zip(low).zip(high) {
+                    let (low, high) = (low.max(-stimulation_limit), high.min(stimulation_limit));
+                    lower.push(low.min(*value) - value);
+                    upper.push(high.max(*value) - value);
+                }
+            }
+            _ => {
+                for value in stimulation {
+                    lower.push(-stimulation_limit - value);
+                    upper.push(stimulation_limit - value);
+                }
+            }
+        }
+        for value in velocity {
+            lower.push(-velocity_limit - value);
+            upper.push(velocity_limit - value);
         }
         let solution = qp.solve(&self.linear_term(error), &lower, &upper, warm, budget);
         let outcome = QpOutcome {
@@ -646,5 +680,75 @@ mod tests {
                 .any(|(a, b)| (a - b).abs() > 1e-6),
             "a bound was active"
         );
+    }
+
+    /// Bounds given per sample, low = c - L and high = c + L about a centre c that moves
+    /// from sample to sample, are the symmetric bound L on the stimulation s - c: the
+    /// change equals that problem's, solved by Clarabel from scratch (independent of
+    /// the active-set solver) within 1e-9 relative, and keeps every sample's bounds.
+    #[test]
+    fn per_sample_bounds_are_the_symmetric_bound_about_their_centre() {
+        let p = parameters();
+        let law = ModelBasedLaw::new(Law::Constrained, &p, N, Weights::default()).unwrap();
+        let e: Vec<f64> = (0..N).map(|i| 2e-3 * (i as f64 / 30.0).sin()).collect();
+        let s: Vec<f64> = (0..N).map(|i| 0.05 * (i as f64 / 17.0).cos()).collect();
+        let v0 = vec![0.0; N];
+        let free = law.change(&e);
+        let reach = (&law.model.stimulation * &free).amax();
+        let limit = 0.4 * reach;
+        // centres within limit of s, so that no change is feasible
+        let centre: Vec<f64> = s
+            .iter()
+            .enumerate()
+            .map(|(i, x)| x + 0.5 * limit * (i as f64 / 11.0).sin())
+            .collect();
+        let low: Vec<f64> = centre.iter().map(|c| c - limit).collect();
+        let high: Vec<f64> = centre.iter().map(|c| c + limit).collect();
+        let problem = ConstrainedProblem {
+            error: &e,
+            stimulation: &s,
+            velocity: &v0,
+            stimulation_limit: 1e6,
+            velocity_limit: 1e6,
+        };
+        let (du, outcome) = law.constrained_change_within(
+            &problem,
+            Some(StimulationBounds {
+                low: &low,
+                high: &high,
+            }),
+            &[],
+            Budget::work(u64::MAX),
+        );
+        assert!(outcome.solved());
+        assert!(!outcome.active.is_empty(), "no bound was active");
+        let shifted: Vec<f64> = s.iter().zip(&centre).map(|(x, c)| x - c).collect();
+        let symmetric = ConstrainedProblem {
+            stimulation: &shifted,
+            stimulation_limit: limit,
+            ..problem
+        };
+        let reference = law.reference_constrained_change(&symmetric).unwrap();
+        let reference = reference.polished.unwrap_or(reference.raw);
+        let difference = (&du - &reference).amax();
+        assert!(
+            difference <= 1e-9 * reference.amax(),
+            "{difference:e} against {:e}",
+            reference.amax()
+        );
+        let next = DVector::from_column_slice(&s) + &law.model.stimulation * &du;
+        for i in 0..N {
+            assert!(
+                next[i] >= low[i] - 1e-9 * limit && next[i] <= high[i] + 1e-9 * limit,
+                "sample {i}: {} outside [{}, {}]",
+                next[i],
+                low[i],
+                high[i]
+            );
+        }
+        // no bounds given: the symmetric problem's change, bit for bit
+        let (plain, _) = law.constrained_change(&problem, &[], Budget::work(u64::MAX));
+        let (none, _) = law.constrained_change_within(&problem, None, &[], Budget::work(u64::MAX));
+        assert_eq!(plain, none);
     }
 }
