@@ -56,6 +56,9 @@ pub struct ControllerStepCost {
     /// model in force)
     #[serde(default)]
     pub fits_not_ready: usize,
+    /// patient.toml's scheme: the whole muscle behind the linearisation, mode 1, the
+    /// constrained law bounded by what the muscle can give, multisine 0.3
+    pub whole_muscle: bool,
 }
 
 /// Item 11: seconds per constrained update, over the run's updates.
@@ -216,12 +219,18 @@ pub fn controller_steps(
     learning_law: i32,
     identify_patient: bool,
 ) -> Result<ControllerStepCost, Error> {
-    controller_steps_with(mode, learning_law, identify_patient, false)
+    controller_steps_with(mode, learning_law, identify_patient, false, false)
 }
 
 /// Item 10 with learningModel 1 (mode 2, the constrained law).
 pub fn controller_steps_learning_model() -> Result<ControllerStepCost, Error> {
-    controller_steps_with(2, 3, false, true)
+    controller_steps_with(2, 3, false, true, false)
+}
+
+/// Item 10 with patient.toml's and rig.toml's scheme: the whole muscle, learningModel 1,
+/// the constrained law with the muscle's bounds.
+pub fn controller_steps_whole_muscle() -> Result<ControllerStepCost, Error> {
+    controller_steps_with(1, 3, false, true, true)
 }
 
 fn controller_steps_with(
@@ -229,6 +238,7 @@ fn controller_steps_with(
     learning_law: i32,
     identify_patient: bool,
     learning_model: bool,
+    whole_muscle: bool,
 ) -> Result<ControllerStepCost, Error> {
     let configure = |c: &mut FesController| {
         c.parameters.mode = mode;
@@ -242,6 +252,18 @@ fn controller_steps_with(
             c.parameters.learning_model = 1;
             // the rig's: the fit is never waited for
             c.parameters.update_deadline = 0.0025;
+        }
+        if whole_muscle {
+            // rig.toml's controller
+            c.parameters.linearisation = true;
+            c.parameters.identification_excitation = 0.3;
+            c.parameters.weights.change = 3e-6;
+            c.parameters.weights.stimulation_change = 3e-5;
+        }
+    };
+    let configure_plant = |p: &mut fes_plant::FesPlant| {
+        if whole_muscle {
+            p.muscle_model = 1;
         }
     };
     // a pause that stands in for part of trial 1's ten seconds at the rig (every
@@ -259,7 +281,8 @@ fn controller_steps_with(
     let mut measured = (Vec::new(), Vec::new(), 0.0);
     let mut fit_seconds = None;
     for _ in 0..2 {
-        let (controller, plant) = closed_loop::initialised(configure).map_err(fail)?;
+        let (controller, plant) =
+            closed_loop::initialised_pair(configure, configure_plant).map_err(fail)?;
         let h = controller.parameters.communication_step;
         let (mut times, mut boundary) = (Vec::new(), Vec::new());
         let mut trial_0 = (Vec::new(), Vec::new());
@@ -346,6 +369,7 @@ fn controller_steps_with(
         fit_seconds,
         learning_model,
         fits_not_ready,
+        whole_muscle,
     })
 }
 
@@ -637,6 +661,7 @@ pub fn run(system: &Path, seconds: f64) -> Result<RealTimeReport, Error> {
     }
     controller.push(controller_steps(0, 0, true)?);
     controller.push(controller_steps_learning_model()?);
+    controller.push(controller_steps_whole_muscle()?);
     let constrained_update = constrained_update()?;
     let pacing = vec![
         pacing(&loaded, 0.05, seconds)?,
@@ -683,6 +708,9 @@ pub fn describe(r: &RealTimeReport) -> String {
             c.over_budget,
             c.steps
         ));
+        if c.whole_muscle {
+            t.push_str("      (the row above: patient.toml's and rig.toml's scheme, the whole muscle behind the linearisation, the constrained law bounded by what the muscle can give)\n");
+        }
         if c.learning_model {
             t.push_str(&format!(
                 "      (the row above with learningModel 1: a fit of the patient on its own thread over every trial, never waited for; each trial's ten seconds at the rig stood in for by a {:.1} s pause; {} of 15 boundaries kept the model in force for a fit not finished; the last fit (4 trials) and the law's rebuild alone took {})\n",
