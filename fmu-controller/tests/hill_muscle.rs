@@ -238,3 +238,90 @@ fn delayed_feedthrough_linearises_with_the_previous_measurement() {
     assert_eq!(c.read().cached.outputs.stimulation, before);
     assert!(before > 0.0);
 }
+
+/// The fatigue session's weak, tiring muscle (session-fatigue.toml: a1 = 0.6 N.m, fatigue,
+/// 5 s rests) with the whole muscle's scheme (patient.toml's controller): from trial 3 to
+/// trial 30 the RMSE stays at most 0.6 times P-ILC's at trial 30 (measured 3.1-3.4 mm
+/// against 6.9 mm) and never more than 5 % under what no stimulation can beat, the lag of
+/// the arm under full stimulation from t = 0 on the fresh muscle (computed here by the
+/// plant alone: 2.0 mm, so the 2 mm is out of this muscle's reach).
+#[test]
+fn a_tiring_weak_muscle_is_tracked_as_close_as_its_start_allows() {
+    const A1: f64 = 0.6;
+    const A2: f64 = 8.336064172557641;
+    let weak = |p: &mut FesPlant| {
+        p.muscle_model = 1;
+        p.fatigue.enabled = true;
+        p.muscle.hill.a1 = A1;
+        p.muscle.hill.a2 = A2;
+    };
+    let session = |c: &mut FesController| {
+        c.parameters.mode = 1;
+        c.parameters.learning_gain = 0.1;
+        c.parameters.linearisation = true;
+        c.parameters.rest_duration = 5.0;
+        c.parameters.plant_model.muscle.hill.a1 = A1;
+        c.parameters.plant_model.muscle.hill.a2 = A2;
+    };
+    let scheme = |c: &mut FesController| {
+        session(c);
+        c.parameters.learning_law = 3;
+        c.parameters.learning_model = 1;
+        c.parameters.weights.change = 3e-6;
+        c.parameters.weights.stimulation_change = 3e-5;
+        c.parameters.identification_excitation = 0.3;
+        c.parameters.excitation_lowest_frequency = 4.0;
+    };
+    let learned = run(scheme, weak, 30);
+    let pilc = run(session, weak, 30);
+    // the bound: the plant alone, full stimulation from rest, the fresh muscle
+    let mut fresh = FesPlant::default();
+    fresh.muscle_model = 1;
+    fresh.muscle.hill.a1 = A1;
+    fresh.muscle.hill.a2 = A2;
+    fresh.exit_initialization(0.0, None).unwrap();
+    let mut plant = Fresh::new(fresh);
+    let mut events = fmi_boundary::model::Events::default();
+    let trial: Vec<&Point> = learned
+        .points
+        .iter()
+        .filter(|p| !p.resting)
+        .take(201)
+        .collect();
+    let h = 0.05;
+    let mut lag = 0.0;
+    for (k, point) in trial.iter().enumerate() {
+        let position = plant.read().position();
+        lag += (point.reference - position).max(0.0).powi(2);
+        plant.change(|p| p.stimulation = 1.0);
+        plant.do_step(k as f64 * h, h, &mut events).unwrap();
+    }
+    let bound = (lag / trial.len() as f64).sqrt();
+    let mm = |v: &[f64]| v.iter().map(|r| r * 1000.0).collect::<Vec<_>>();
+    println!(
+        "the weak tiring muscle: the scheme {:.2?} mm, P-ILC {:.2?} mm, the start's bound {:.2} mm",
+        mm(&learned.rmse),
+        mm(&pilc.rmse),
+        bound * 1000.0
+    );
+    let pilc_last = pilc.rmse[29];
+    for (k, r) in learned.rmse.iter().enumerate().skip(2) {
+        assert!(
+            *r <= 0.6 * pilc_last,
+            "trial {}: {r} against P-ILC's {pilc_last}",
+            k + 1
+        );
+    }
+    for (k, r) in learned.rmse.iter().enumerate() {
+        assert!(
+            *r >= 0.95 * bound,
+            "trial {}: {r} under the bound {bound}",
+            k + 1
+        );
+    }
+    assert!(
+        learned.fitness[29] < 0.8,
+        "the muscle did not tire: {:?}",
+        learned.fitness
+    );
+}
