@@ -877,10 +877,17 @@ impl FesController {
             }
             if let Some(m) = &r.model_based {
                 let error = corrected.as_ref().map_or(&r.errors, |c| &c.error);
-                step = r
-                    .patient_model
-                    .step(m, p, error)
-                    .unwrap_or(crate::patient_model::CAUTIOUS_STEP);
+                step = if r.learning_law == Law::Constrained && r.patient_model.current.is_none() {
+                    // the constrained law keeps the velocity bound as its model predicts
+                    // it; the nominal model may be 50 % off the patient (a light one
+                    // moved 3.7 times trial 1's peak after a half step on it), so no
+                    // change until a model of the patient is in force
+                    0.0
+                } else {
+                    r.patient_model
+                        .step(m, p, error)
+                        .unwrap_or(crate::patient_model::CAUTIOUS_STEP)
+                };
             }
         }
         if learns {

@@ -241,7 +241,7 @@ fn delayed_feedthrough_linearises_with_the_previous_measurement() {
 
 /// The fatigue session's weak, tiring muscle (session-fatigue.toml: a1 = 0.6 N.m, fatigue,
 /// 5 s rests) with the whole muscle's scheme (patient.toml's controller): from trial 3 to
-/// trial 30 the RMSE stays at most 0.6 times P-ILC's at trial 30 (measured 3.1-3.4 mm
+/// trial 30 the RMSE stays at most 0.6 times P-ILC's at trial 30 (measured 3.1-3.45 mm
 /// against 6.9 mm) and never more than 5 % under what no stimulation can beat, the lag of
 /// the arm under full stimulation from t = 0 on the fresh muscle (computed here by the
 /// plant alone: 2.0 mm, so the 2 mm is out of this muscle's reach).

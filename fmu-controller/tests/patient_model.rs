@@ -336,3 +336,72 @@ fn the_whole_muscle_is_learned_from_the_demand_it_was_given() {
         "trial 4 not a fifth of trial 1's: {mm:.2?}"
     );
 }
+
+/// The constrained law with learningModel 1 takes no change until a model of the
+/// patient is in force: trial 1's boundary leaves the learned offset at 0, where the
+/// norm-optimal law takes its cautious half step on the nominal model. On the study's
+/// lightest patients (patients 21 and 57 of the population: K_M2 0.027 and 0.060, the
+/// inertia 0.28-0.31 of the nominal 0.56 kg m^2) no trial's true peak velocity is then
+/// more than 2 % above trial 1's measured one, the law's bound (measured: at most 0.055
+/// m/s after trial 1, the bound 0.129 and 0.149 m/s). With the half step on the nominal
+/// model, as before, the first patient's trial 2 peaked at 0.578 m/s, 4.5 times its bound,
+/// and this test failed.
+#[test]
+fn the_constrained_scheme_waits_for_the_patients_model_and_keeps_the_velocity_bound() {
+    let b_a3 = fes_plant::arm_robot::ArmRobotParameters::default().b_a3();
+    for (k, (mass, damping, frequency, ratio, effort, seed)) in [
+        (
+            0.026600084727826843,
+            3.2546277640248973,
+            2.299559274322855,
+            0.6140342685534461,
+            -0.000374,
+            286341,
+        ),
+        (
+            0.06027843607779959,
+            3.5596271711846508,
+            3.0363884914956287,
+            0.5540212459154916,
+            0.041948,
+            311923,
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let plant = patient(b_a3 + mass, damping, frequency, ratio, effort, seed);
+        let seen = boundaries(scheme(1, 3), &plant, 3);
+        assert!(
+            seen[0].after.iter().all(|u| *u == 0.0),
+            "patient {k}: trial 1's boundary changed the offset"
+        );
+        let nominal = boundaries(scheme(1, 1), &plant, 2);
+        assert!(nominal[0].after.iter().any(|u| *u != 0.0));
+        // the true peak velocity of every trial against the law's bound
+        let (c, p) = closed_loop::initialised_pair(scheme(1, 3), &plant).unwrap();
+        let mut peaks = vec![0.0f64];
+        let (c, _) = closed_loop::run(c, p, Ordering::GaussSeidel, 8, |point, _| {
+            let last = peaks.last_mut().unwrap();
+            *last = last.max(point.true_velocity.abs());
+            if point.reset_step {
+                peaks.push(0.0);
+            }
+        })
+        .unwrap();
+        peaks.pop();
+        let limit = c.runtime.law_velocity_limit.unwrap();
+        println!("patient {k}: bound {limit:.4} m/s, true peaks {peaks:.4?}");
+        for (t, v) in peaks.iter().enumerate() {
+            assert!(
+                *v <= 1.02 * limit,
+                "patient {k}, trial {}: {v} over {limit}",
+                t + 1
+            );
+        }
+        assert!(
+            c.runtime.patient_model.current.is_some(),
+            "patient {k}: never identified"
+        );
+    }
+}
