@@ -252,9 +252,13 @@ fn norm_optimal_updates_equal_the_independent_computation() {
     updates_equal_the_independent_computation(1, Law::NormOptimal, 0.0);
 }
 
+/// The velocity bound 0.04 m/s, above the reference's 0.028 m/s, with bounds active in
+/// the checked updates. At 0.03 m/s, since trial 2 became PD alone (no change before the
+/// patient's model), no checked update had an active bound, and the check would have
+/// been the norm-optimal one.
 #[test]
 fn constrained_updates_equal_the_independent_computation() {
-    updates_equal_the_independent_computation(3, Law::Constrained, 0.03);
+    updates_equal_the_independent_computation(3, Law::Constrained, 0.04);
 }
 
 /// Patients far from the nominal model (inertia 0.38-0.84 kg m^2, K_B2, wn and zeta up
