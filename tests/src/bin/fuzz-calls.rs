@@ -357,7 +357,17 @@ impl Child<'_> {
                                     _ => {}
                                 }
                                 if let Ok(restored) = instance.deserialize_state(&bytes) {
-                                    let _ = instance.set_state(&restored);
+                                    // a changed state that still reads restores its own
+                                    // parameters, maxStimulation among them (a flipped
+                                    // digit made it 9): the bound is the instance's again
+                                    if instance.set_state(&restored).is_ok() {
+                                        if let Some((_, max)) = t.stimulation {
+                                            let mut value = [0.0];
+                                            if instance.get_real(&[max], &mut value).is_ok() {
+                                                *max_stimulation = value[0];
+                                            }
+                                        }
+                                    }
                                 }
                             }
                         }
@@ -822,7 +832,16 @@ impl Child3 {
                                     bytes.truncate(r.below(bytes.len() + 1));
                                 }
                                 if let Ok(s) = instance.deserialize_state(&bytes) {
-                                    let _ = instance.set_state(&s);
+                                    // as in FMI 2.0: a changed state restores its own
+                                    // maxStimulation
+                                    if instance.set_state(&s).is_ok() {
+                                        if let Some((_, max)) = t.stimulation {
+                                            let mut value = [0.0];
+                                            if instance.get_float64(&[max], &mut value).is_ok() {
+                                                *max_stimulation = value[0];
+                                            }
+                                        }
+                                    }
                                     let _ = instance.free_state(s);
                                 }
                             }
