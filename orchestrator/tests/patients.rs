@@ -592,11 +592,18 @@ fn the_rig_and_the_recommended_system_share_the_controller_and_say_each_trial() 
             "{line}"
         );
     }
-    // trial 1's update is the cautious one on the nominal model
+    // the constrained law takes no change before a model of the patient is in force
+    // (trial 1's boundary), and takes one once it is (trial 2's, on trial 1's fit)
     assert!(
-        said[0].ends_with("controller.learningStep 0.500000"),
+        said[0].ends_with("controller.learningStep 0.000000"),
         "{}",
         said[0]
+    );
+    assert!(
+        said[1].contains("controller.identificationStatus 1.000000")
+            && !said[1].ends_with("controller.learningStep 0.000000"),
+        "{}",
+        said[1]
     );
 }
 
