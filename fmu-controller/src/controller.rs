@@ -138,15 +138,16 @@ pub struct Outputs {
     pub constraint_applied: bool,
     /// the first trial's excitation in torque_demand (after the hard limit)
     pub excitation: f64,
-    /// with the linearisation, the W_PD the controller's own muscle model says the pulse
-    /// width sent gives (`HillParameters::delivered`): torque_demand where the muscle can
+    /// with the linearisation and learningModel 1, the W_PD the controller's own muscle
+    /// model says the pulse width sent gives (`HillParameters::delivered`): torque_demand where the muscle can
     /// give it, the nearest it can where not (a muscle cannot push); else torque_demand
     pub delivered_demand: f64,
-    /// with the linearisation, what the excitation added to delivered_demand (the
-    /// delivered demand with it less the one without); else `excitation`
+    /// with the linearisation and learningModel 1, what the excitation added to
+    /// delivered_demand (the delivered demand with it less the one without); else
+    /// `excitation`
     pub delivered_excitation: f64,
-    /// with the linearisation, the torque demands the controller's muscle model can give
-    /// at this point, from no stimulation to the largest (F_mp, F_mp + F_ma H_irc(max));
+    /// with the linearisation and learningModel 1, the torque demands the controller's
+    /// muscle model can give at this point, from no stimulation to the largest (F_mp, F_mp + F_ma H_irc(max));
     /// else +-maxStimulation
     pub deliverable: (f64, f64),
 }
@@ -676,18 +677,24 @@ impl FesController {
                         .clamp(0.0, max.min(1.0))
                 };
                 let stimulation = pulse_width(torque_demand);
-                let delivered = hill.delivered(stimulation, position, velocity);
-                let delivered_excitation = if added_excitation == 0.0 {
-                    0.0
+                if self.parameters.learning_model != 1 {
+                    // only learningModel 1 reads what the muscle was given: no work for
+                    // it in every other step
+                    (stimulation, torque_demand, added_excitation, (-max, max))
                 } else {
-                    let without = pulse_width(before_excitation.clamp(-max, max));
-                    delivered - hill.delivered(without, position, velocity)
-                };
-                let deliverable = (
-                    hill.delivered(0.0, position, velocity),
-                    hill.delivered(max.min(1.0), position, velocity),
-                );
-                (stimulation, delivered, delivered_excitation, deliverable)
+                    let delivered = hill.delivered(stimulation, position, velocity);
+                    let delivered_excitation = if added_excitation == 0.0 {
+                        0.0
+                    } else {
+                        let without = pulse_width(before_excitation.clamp(-max, max));
+                        delivered - hill.delivered(without, position, velocity)
+                    };
+                    let deliverable = (
+                        hill.delivered(0.0, position, velocity),
+                        hill.delivered(max.min(1.0), position, velocity),
+                    );
+                    (stimulation, delivered, delivered_excitation, deliverable)
+                }
             } else {
                 (torque_demand, torque_demand, added_excitation, (-max, max))
             };
