@@ -139,16 +139,17 @@ pub struct Outputs {
     /// the first trial's excitation in torque_demand (after the hard limit)
     pub excitation: f64,
     /// with the linearisation and learningModel 1, the W_PD the controller's own muscle
-    /// model says the pulse width sent gives (`HillParameters::delivered`): torque_demand where the muscle can
-    /// give it, the nearest it can where not (a muscle cannot push); else torque_demand
+    /// model says the pulse width sent gives (`HillParameters::delivered`): torque_demand
+    /// where the muscle can give it, the nearest it can where not (a muscle cannot
+    /// push); else torque_demand
     pub delivered_demand: f64,
     /// with the linearisation and learningModel 1, what the excitation added to
     /// delivered_demand (the delivered demand with it less the one without); else
     /// `excitation`
     pub delivered_excitation: f64,
     /// with the linearisation and learningModel 1, the torque demands the controller's
-    /// muscle model can give at this point, from no stimulation to the largest (F_mp, F_mp + F_ma H_irc(max));
-    /// else +-maxStimulation
+    /// muscle model can give at this point, from no stimulation to the largest (F_mp,
+    /// F_mp + F_ma H_irc(max)); else +-maxStimulation
     pub deliverable: (f64, f64),
 }
 
