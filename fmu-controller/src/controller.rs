@@ -97,7 +97,8 @@ pub struct Runtime {
     pub stimulations: Vec<f64>,
     pub velocities: Vec<f64>,
     /// the velocity limit of the constrained law: `velocityLimit`, or the peak |velocity|
-    /// of trial 0 (under PD alone: U = 0 there)
+    /// of trial 0 (under PD alone: U = 0 there); with learningModel 1, the largest peak
+    /// of the trials before the first change taken (all PD alone)
     pub law_velocity_limit: Option<f64>,
     /// the lifted model and the law's matrices, built at initialisation (and again
     /// after a state restore, from the parameters: they are not part of the state)
@@ -908,9 +909,26 @@ impl FesController {
                         Some(c) => (&c.error, &c.stimulation, &c.velocity),
                         None => (&r.errors, &r.stimulations, &r.velocities),
                     };
-                    let limit = *r.law_velocity_limit.get_or_insert_with(|| {
-                        velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()))
-                    });
+                    let peak = || velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    let limit = match r.law_velocity_limit {
+                        // learningModel 1, the constrained law, no velocityLimit given:
+                        // every trial before the first change taken is PD alone (trial 0
+                        // with its excitation's response taken out), the paper's r_max;
+                        // the bound is the largest of their peaks. Trial 0's estimate
+                        // takes the excitation out on the nominal model, which may be
+                        // 50 % off: one patient's PD alone then moved 1.23 times it
+                        Some(known)
+                            if learning_model
+                                && law == Law::Constrained
+                                && p.velocity_limit == 0.0
+                                && r.offset.iter().all(|u| *u == 0.0) =>
+                        {
+                            known.max(peak())
+                        }
+                        Some(known) => known,
+                        None => peak(),
+                    };
+                    r.law_velocity_limit = Some(limit);
                     if let Some(m) = &r.model_based {
                         let change = if law == Law::Constrained {
                             // the counted work always; a wall-clock deadline where the

@@ -409,3 +409,55 @@ fn the_constrained_scheme_waits_for_the_patients_model_and_keeps_the_velocity_bo
         );
     }
 }
+
+/// With learningModel 1 the constrained law's velocity bound is the largest peak of the
+/// trials before its first change, each of them PD alone. Trial 1's estimate takes the
+/// multisine's response out on the nominal model, which may be 50 % off the patient: on
+/// the study's patient 186 (K_M2 0.23, K_B2 2.98, wn 1.51 rad/s, zeta 0.60) it was 0.210
+/// m/s, and trial 2, PD alone, then peaked at 0.258 m/s (1.27 times trial 1's true peak,
+/// the one patient of 300 over the bound). With trial 2's own peak in the bound, no
+/// trial's true peak is more than 2 % above it (measured: at most 0.061 m/s after trial
+/// 2), and the bound holds from the first change on. With the bound left at trial 1's
+/// estimate, as before, this test failed (the bound stayed 0.210 m/s).
+#[test]
+fn the_constrained_laws_bound_takes_in_every_trial_of_pd_alone() {
+    let b_a3 = fes_plant::arm_robot::ArmRobotParameters::default().b_a3();
+    let plant = patient(
+        b_a3 + 0.23039772849234608,
+        2.98109259331621,
+        1.5142522792407727,
+        0.6021459085965883,
+        0.017083940463030092,
+        100344,
+    );
+    let seen = boundaries(scheme(1, 3), &plant, 5);
+    let bound = |k: usize| seen[k].limit.expect("the bound is known from trial 1's boundary");
+    // trial 2 is PD alone (no change at trial 1's boundary), and its measured peak is in
+    // the bound; from trial 2's boundary on a change is taken and the bound holds
+    assert!(seen[0].after.iter().all(|u| *u == 0.0));
+    let trial_2_peak = seen[1].velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert_eq!(bound(1), bound(0).max(trial_2_peak));
+    assert!(seen[1].after.iter().any(|u| *u != 0.0), "trial 2's boundary took no change");
+    assert_eq!(bound(2), bound(1));
+    assert_eq!(bound(3), bound(1));
+    // the true peak of every trial against the bound in force
+    let (c, p) = closed_loop::initialised_pair(scheme(1, 3), &plant).unwrap();
+    let mut peaks = vec![0.0f64];
+    let (c, _) = closed_loop::run(c, p, Ordering::GaussSeidel, 8, |point, _| {
+        let last = peaks.last_mut().unwrap();
+        *last = last.max(point.true_velocity.abs());
+        if point.reset_step {
+            peaks.push(0.0);
+        }
+    })
+    .unwrap();
+    peaks.pop();
+    let limit = c.runtime.law_velocity_limit.unwrap();
+    println!(
+        "patient 186: trial 1's estimate {:.4} m/s, the bound {limit:.4} m/s, true peaks {peaks:.4?}",
+        bound(0)
+    );
+    for (t, v) in peaks.iter().enumerate() {
+        assert!(*v <= 1.02 * limit, "trial {}: {v} over {limit}", t + 1);
+    }
+}

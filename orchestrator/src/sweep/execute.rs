@@ -153,10 +153,11 @@ pub(crate) fn run_metrics(
                 .as_ref()
                 .map(|v| v.get_ref().trim().to_string())
         }),
-        last_value: spec
-            .velocity_limit
-            .as_ref()
-            .map(|v| v.get_ref().trim().to_string()),
+        last_value: evaluation.velocity_limit.clone().or_else(|| {
+            spec.velocity_limit
+                .as_ref()
+                .map(|v| v.get_ref().trim().to_string())
+        }),
         rest: spec.rest.as_ref().map(|v| v.get_ref().trim().to_string()),
         // a sweep's runs say nothing per trial
         at_trial_end: Vec::new(),

@@ -23,6 +23,8 @@
 //! velocity = "plant.trueVelocity"       # the peak velocity (default: [metrics] velocity)
 //! stimulation = "controller.stimulation" # peak_stimulation, the largest |value| of the run
 //! target_rmse = 0.002                   # trials_to_target: the first trial at or below it (m)
+//! velocity_limit = "controller.velocityBound" # its last value divides peak_velocity_ratio
+//!                                       # (default: [metrics] velocity_limit, else trial 1's peak)
 //! ```
 //!
 //! Each row of sweep.csv gives, after the metrics, `trials_to_target` (empty without a

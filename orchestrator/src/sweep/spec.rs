@@ -57,6 +57,10 @@ pub struct EvaluateFile {
     pub velocity: Option<Spanned<String>>,
     /// the signal whose largest magnitude over the run is `peak_stimulation`
     pub stimulation: Option<Spanned<String>>,
+    /// the signal whose last value is the limit `peak_velocity_ratio` divides by, when
+    /// it is not the system's `[metrics] velocity_limit` (the constrained law's bound,
+    /// `controller.velocityBound`)
+    pub velocity_limit: Option<Spanned<String>>,
     /// the RMSE (m) whose first trial at or below it is `trials_to_target`
     pub target_rmse: Option<Spanned<f64>>,
 }
@@ -81,6 +85,7 @@ pub struct Evaluation {
     pub output: Option<String>,
     pub velocity: Option<String>,
     pub stimulation: Option<String>,
+    pub velocity_limit: Option<String>,
     pub target_rmse: Option<f64>,
     /// the system's trial count (0 for a system that runs to a stop time: no per-trial
     /// columns then)
@@ -485,6 +490,7 @@ impl Sweep {
             &evaluation.output,
             &evaluation.velocity,
             &evaluation.stimulation,
+            &evaluation.velocity_limit,
         ]
         .into_iter()
         .flatten()
@@ -592,6 +598,7 @@ fn evaluation(
         output: signal(&e.output, "output")?,
         velocity: signal(&e.velocity, "velocity")?,
         stimulation: signal(&e.stimulation, "stimulation")?,
+        velocity_limit: signal(&e.velocity_limit, "velocity_limit")?,
         target_rmse,
         trials,
     })
