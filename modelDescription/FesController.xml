@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FesController" guid="{925b8807-1190-235f-981e-72f450c850b4}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FesController" guid="{e1df2457-bac8-e7cc-d9cc-c1f763043aa5}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FesController" canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -317,106 +317,110 @@
       <Real/>
     </ScalarVariable>
     <!-- index 70 -->
-    <ScalarVariable name="velocityBound" valueReference="139" causality="output" variability="discrete" initial="calculated" description="learningLaw 3: the velocity bound the constrained law keeps the predicted |velocity| under: velocityLimit, or the peak |velocity| of trial 0 (its excitation's response taken out); with learningModel 1, the largest peak of the trials before the first change taken, each of them PD alone (the paper's r_max); 0 until known">
-      <Real unit="m/s"/>
+    <ScalarVariable name="fitBeforeUpdate" valueReference="140" causality="parameter" variability="fixed" initial="exact" description="learningModel 1: the update at the end of trial k is made with the patient's model fitted to the trials up to k itself, waited for at the reset step (false, the default: the fit of the trials up to k - 1, which had all of trial k to finish on its thread). The first update is then on the patient identified from trial 0, with the cautious step 0.5, and the constrained law takes it too">
+      <Boolean start="false"/>
     </ScalarVariable>
     <!-- index 71 -->
+    <ScalarVariable name="velocityBound" valueReference="139" causality="output" variability="discrete" initial="calculated" description="learningLaw 3: the velocity bound the constrained law keeps the predicted |velocity| under: velocityLimit, or the peak |velocity| of trial 0 (its excitation's response taken out); with learningModel 1, the largest measured peak |velocity| of the trials before the first change taken (trial 0 with its excitation, then PD alone: the paper's r_max); 0 until known">
+      <Real unit="m/s"/>
+    </ScalarVariable>
+    <!-- index 72 -->
     <ScalarVariable name="plantModel.m_f" valueReference="200" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Mass of forearm (Table 1)">
       <Real unit="kg" min="0.0" max="50.0" start="0.84"/>
     </ScalarVariable>
-    <!-- index 72 -->
+    <!-- index 73 -->
     <ScalarVariable name="plantModel.l_f1" valueReference="201" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of forearm from the olecranon joint to the forearm centre of gravity (Table 1)">
       <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
-    <!-- index 73 -->
+    <!-- index 74 -->
     <ScalarVariable name="plantModel.l_f2" valueReference="202" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of forearm from the centre of gravity to the thumb web (Table 1)">
       <Real unit="m" min="0.0" max="2.0" start="0.203"/>
     </ScalarVariable>
-    <!-- index 74 -->
+    <!-- index 75 -->
     <ScalarVariable name="plantModel.l_u1" valueReference="203" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of upper arm from the shoulder joint to its centre of gravity (Table 1; not used by eq 3)">
       <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
-    <!-- index 75 -->
+    <!-- index 76 -->
     <ScalarVariable name="plantModel.l_u2" valueReference="204" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Length of upper arm from its centre of gravity to the olecranon (Table 1; not used by eq 3)">
       <Real unit="m" min="0.0" max="2.0" start="0.154"/>
     </ScalarVariable>
-    <!-- index 76 -->
+    <!-- index 77 -->
     <ScalarVariable name="plantModel.I_f" valueReference="205" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Inertia of forearm (Table 1)">
       <Real unit="kg.m2" min="0.0" max="10.0" start="0.12"/>
     </ScalarVariable>
-    <!-- index 77 -->
+    <!-- index 78 -->
     <ScalarVariable name="plantModel.I_e" valueReference="206" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Moment of forearm (Table 1)">
       <Real unit="kg.m2" min="0.0" max="10.0" start="0.15"/>
     </ScalarVariable>
-    <!-- index 78 -->
+    <!-- index 79 -->
     <ScalarVariable name="plantModel.gamma" valueReference="207" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Constrained forearm elevation angle (Table 1)">
       <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="1.0472"/>
     </ScalarVariable>
-    <!-- index 79 -->
+    <!-- index 80 -->
     <ScalarVariable name="plantModel.elbowAngle" valueReference="208" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Elbow angle at which eq 3's c_f is evaluated">
       <Real unit="rad" min="-6.283185307179586" max="6.283185307179586" start="0.0"/>
     </ScalarVariable>
-    <!-- index 80 -->
+    <!-- index 81 -->
     <ScalarVariable name="plantModel.K_M2" valueReference="209" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Robot end-effector virtual mass gain; the default makes b_a3 + K_M2 = 0.5571 (eq 4)">
       <Real unit="kg.m2" min="-10.0" max="10.0" start="0.20248500552452275"/>
     </ScalarVariable>
-    <!-- index 81 -->
+    <!-- index 82 -->
     <ScalarVariable name="plantModel.K_B2" valueReference="210" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Robot end-effector virtual damping gain; the default 5.78 is eq 4's">
       <Real unit="N.m.s" min="0.0" max="1000.0" start="5.78"/>
     </ScalarVariable>
-    <!-- index 82 -->
+    <!-- index 83 -->
     <ScalarVariable name="plantModel.wn" valueReference="211" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Muscle natural frequency; the default sqrt(7.129) is eq 5.8's">
       <Real unit="rad/s" min="0.0" max="1000.0" start="2.6700187265260893"/>
     </ScalarVariable>
-    <!-- index 83 -->
+    <!-- index 84 -->
     <ScalarVariable name="plantModel.zeta" valueReference="212" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Muscle damping ratio; the default 1 gives eq 5.8's 5.34 = 2 zeta wn">
       <Real min="0.0" max="100.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index 84 -->
+    <!-- index 85 -->
     <ScalarVariable name="plantModel.a1" valueReference="230" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Recruitment curve asymptote a1 of eq 5.2, the largest isometric torque (illustrative: the paper gives no value; 2 N.m)">
       <Real unit="N.m" min="0.0" max="1000.0" start="2.0"/>
     </ScalarVariable>
-    <!-- index 85 -->
+    <!-- index 86 -->
     <ScalarVariable name="plantModel.a2" valueReference="231" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Recruitment curve rate a2 of eq 5.2 per unit normalised pulse width (illustrative: chosen so that a1 a2 / (1 + a3) F_ma(0) = 1, eq 5.8's static gain at rest)">
       <Real min="0.0" max="700.0" start="2.5008192517672923"/>
     </ScalarVariable>
-    <!-- index 86 -->
+    <!-- index 87 -->
     <ScalarVariable name="plantModel.a3" valueReference="232" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Recruitment curve shape a3 of eq 5.2 (&gt; -1; &gt; 1 is a sigmoid with its inflection at ln(a3) / a2; illustrative: 4)">
       <Real min="-1.0" max="1000000.0" start="4.0"/>
     </ScalarVariable>
-    <!-- index 87 -->
+    <!-- index 88 -->
     <ScalarVariable name="plantModel.forceVelocityGain" valueReference="233" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Eq 5.4's 0.54 (F_ma = gain atan(slope v + shift) + offset; the paper, from its ref 24)">
       <Real min="-100.0" max="100.0" start="0.54"/>
     </ScalarVariable>
-    <!-- index 88 -->
+    <!-- index 89 -->
     <ScalarVariable name="plantModel.forceVelocitySlope" valueReference="234" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Eq 5.4's 5.69">
       <Real min="-1000.0" max="1000.0" start="5.69"/>
     </ScalarVariable>
-    <!-- index 89 -->
+    <!-- index 90 -->
     <ScalarVariable name="plantModel.forceVelocityShift" valueReference="235" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Eq 5.4's 0.51">
       <Real min="-100.0" max="100.0" start="0.51"/>
     </ScalarVariable>
-    <!-- index 90 -->
+    <!-- index 91 -->
     <ScalarVariable name="plantModel.forceVelocityOffset" valueReference="236" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Eq 5.4's 0.745">
       <Real min="-100.0" max="100.0" start="0.745"/>
     </ScalarVariable>
-    <!-- index 91 -->
+    <!-- index 92 -->
     <ScalarVariable name="plantModel.maxVelocity" valueReference="237" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Arm velocity along the task line at which the muscle shortens at its maximum velocity; eq 5.4's v = -velocity / maxVelocity (illustrative: 1 m/s)">
       <Real unit="m/s" min="0.0" max="1000.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index 92 -->
+    <!-- index 93 -->
     <ScalarVariable name="plantModel.epsilon" valueReference="238" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Shape factor epsilon of the force-length relation, eq 5.5 (sqrt(0.45): Thelen 2003's exp(-(l - 1)^2 / 0.45))">
       <Real min="0.0" max="100.0" start="0.6708203932499369"/>
     </ScalarVariable>
-    <!-- index 93 -->
+    <!-- index 94 -->
     <ScalarVariable name="plantModel.restLength" valueReference="239" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Muscle length at the start of the task line; eq 5.5's l = (restLength - position) / maxLength (illustrative: 0.44 m)">
       <Real unit="m" min="-100.0" max="100.0" start="0.44"/>
     </ScalarVariable>
-    <!-- index 94 -->
+    <!-- index 95 -->
     <ScalarVariable name="plantModel.maxLength" valueReference="240" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): Muscle length at which eq 5.5 peaks, which normalises the length (illustrative: 0.3 m)">
       <Real unit="m" min="0.0" max="100.0" start="0.3"/>
     </ScalarVariable>
-    <!-- index 95 -->
+    <!-- index 96 -->
     <ScalarVariable name="plantModel.passiveTorque" valueReference="241" causality="parameter" variability="fixed" initial="exact" description="The controller's nominal model of the plant (used by feedthrough = 1, learningLaw 1 to 3 and the linearisation; defaults as the plant's): The torque F_mp = 1 stands for in eq 5 (the paper adds F_mp unscaled; 0: no passive torque, a relaxed muscle holds the arm still)">
       <Real unit="N.m" min="-1000.0" max="1000.0" start="0.0"/>
     </ScalarVariable>
@@ -454,7 +458,7 @@
       <Unknown index="31" dependencies="" dependenciesKind=""/>
       <Unknown index="32" dependencies="" dependenciesKind=""/>
       <Unknown index="69" dependencies="" dependenciesKind=""/>
-      <Unknown index="70" dependencies="" dependenciesKind=""/>
+      <Unknown index="71" dependencies="" dependenciesKind=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="3"/>
@@ -488,7 +492,7 @@
       <Unknown index="31"/>
       <Unknown index="32"/>
       <Unknown index="69"/>
-      <Unknown index="70"/>
+      <Unknown index="71"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -97,8 +97,8 @@ pub struct Runtime {
     pub stimulations: Vec<f64>,
     pub velocities: Vec<f64>,
     /// the velocity limit of the constrained law: `velocityLimit`, or the peak |velocity|
-    /// of trial 0 (under PD alone: U = 0 there); with learningModel 1, the largest peak
-    /// of the trials before the first change taken (all PD alone)
+    /// of trial 0 (under PD alone: U = 0 there); with learningModel 1, the largest
+    /// measured peak of the trials before the first change taken
     pub law_velocity_limit: Option<f64>,
     /// the lifted model and the law's matrices, built at initialisation (and again
     /// after a state restore, from the parameters: they are not part of the state)
@@ -258,6 +258,12 @@ impl Runtime {
         if !(p.update_deadline >= 0.0 && p.update_deadline.is_finite()) {
             return Err(format!(
                 "parameter updateDeadline must be a finite number >= 0 s, got {}",
+                p.update_deadline
+            ));
+        }
+        if p.fit_before_update && p.update_deadline > 0.0 {
+            return Err(format!(
+                "parameter fitBeforeUpdate waits for the fit of the trial just ended at its reset step, which a run paced to the wall clock (updateDeadline = {} s) may not: give fitBeforeUpdate = false there",
                 p.update_deadline
             ));
         }
@@ -855,12 +861,16 @@ impl FesController {
             if !r.patient_model.record(trial, data) {
                 events.log(|| format!("trial {trial}: its stimulation never changed (stopped?), left out of the patient's fit"));
             }
+            if p.fit_before_update {
+                // the fit of the trials up to this one, for this boundary's update
+                r.patient_model.begin(p, r.learning_law, r.samples, r.step);
+            }
             if let Some((message, built)) = r.patient_model.publish(
                 p,
                 r.learning_law,
                 r.samples,
                 r.step,
-                p.update_deadline == 0.0,
+                p.update_deadline == 0.0 || p.fit_before_update,
             ) {
                 if let Some(built) = built {
                     r.model_based = Some(Box::new(built));
@@ -909,24 +919,24 @@ impl FesController {
                         Some(c) => (&c.error, &c.stimulation, &c.velocity),
                         None => (&r.errors, &r.stimulations, &r.velocities),
                     };
-                    let peak = || velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                    let limit = match r.law_velocity_limit {
-                        // learningModel 1, the constrained law, no velocityLimit given:
-                        // every trial before the first change taken is PD alone (trial 0
-                        // with its excitation's response taken out), the paper's r_max;
-                        // the bound is the largest of their peaks. Trial 0's estimate
-                        // takes the excitation out on the nominal model, which may be
-                        // 50 % off: one patient's PD alone then moved 1.23 times it
-                        Some(known)
-                            if learning_model
-                                && law == Law::Constrained
-                                && p.velocity_limit == 0.0
-                                && r.offset.iter().all(|u| *u == 0.0) =>
-                        {
-                            known.max(peak())
-                        }
-                        Some(known) => known,
-                        None => peak(),
+                    let limit = if learning_model
+                        && law == Law::Constrained
+                        && p.velocity_limit == 0.0
+                        && r.offset.iter().all(|u| *u == 0.0)
+                    {
+                        // learningModel 1, the constrained law, no velocityLimit given: the
+                        // bound is the largest measured peak of the trials before its first
+                        // change (trial 0 with its excitation, then PD alone: the paper's
+                        // r_max), the speeds this patient has moved at before any learned
+                        // input. Trial 0's peak with the excitation's response taken out on
+                        // the nominal model (50 % off the patient, perhaps) is not one: one
+                        // patient's PD-alone trial 1 moved 1.23 times it
+                        let measured = r.velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                        r.law_velocity_limit.map_or(measured, |known| known.max(measured))
+                    } else {
+                        *r.law_velocity_limit.get_or_insert_with(|| {
+                            velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+                        })
                     };
                     r.law_velocity_limit = Some(limit);
                     if let Some(m) = &r.model_based {
@@ -1021,7 +1031,7 @@ impl FesController {
                 }
             }
         }
-        if learning_model {
+        if learning_model && !p.fit_before_update {
             r.patient_model.begin(p, r.learning_law, r.samples, r.step);
         }
         r.lead.clear();

@@ -69,6 +69,10 @@ pub struct Parameters {
     pub identification_excitation: f64,
     /// identify the patient from trial 0 (published at the end of trial 1)
     pub identify_patient: bool,
+    /// learningModel 1: the update at the end of trial k uses the fit of the trials up to
+    /// k (waited for), not the one of the trials up to k - 1
+    #[serde(default)]
+    pub fit_before_update: bool,
     /// the multisine's lowest frequency (rad/s)
     pub excitation_lowest_frequency: f64,
     /// the measured |velocity| (m/s) above which the excitation stops for the rest of
@@ -165,6 +169,7 @@ impl Default for Parameters {
             update_deadline: 0.0,
             identification_excitation: 0.0,
             identify_patient: false,
+            fit_before_update: false,
             excitation_lowest_frequency: 0.5,
             excitation_velocity_limit: 0.1,
             velocity_stop_limit: 0.0,

@@ -210,8 +210,11 @@ macro_rules! variable_table {
             V::output("learningStep", 138, DISCRETE,
                 "learningModel 1: the step the last trial boundary's update was taken with (0.5 on the nominal model, then within [0.1, 1]; see learningModel); 0 before the first update and when no change was taken (a constrained update not solved within its budget, a trial without learning)",
                 Access::Real { get: |m| m.runtime.learning_step, set: None, field: None }),
+            V::parameter("fitBeforeUpdate", 140,
+                "learningModel 1: the update at the end of trial k is made with the patient's model fitted to the trials up to k itself, waited for at the reset step (false, the default: the fit of the trials up to k - 1, which had all of trial k to finish on its thread). The first update is then on the patient identified from trial 0, with the cautious step 0.5, and the constrained law takes it too",
+                fmi_boundary::boolean_field!(C, parameters.fit_before_update)),
             V::output("velocityBound", 139, DISCRETE,
-                "learningLaw 3: the velocity bound the constrained law keeps the predicted |velocity| under: velocityLimit, or the peak |velocity| of trial 0 (its excitation's response taken out); with learningModel 1, the largest peak of the trials before the first change taken, each of them PD alone (the paper's r_max); 0 until known",
+                "learningLaw 3: the velocity bound the constrained law keeps the predicted |velocity| under: velocityLimit, or the peak |velocity| of trial 0 (its excitation's response taken out); with learningModel 1, the largest measured peak |velocity| of the trials before the first change taken (trial 0 with its excitation, then PD alone: the paper's r_max); 0 until known",
                 Access::Real { get: |m| m.runtime.law_velocity_limit.unwrap_or(0.0), set: None, field: None }).unit("m/s"),
         ], [])
     }};

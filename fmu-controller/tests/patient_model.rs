@@ -410,15 +410,16 @@ fn the_constrained_scheme_waits_for_the_patients_model_and_keeps_the_velocity_bo
     }
 }
 
-/// With learningModel 1 the constrained law's velocity bound is the largest peak of the
-/// trials before its first change, each of them PD alone. Trial 1's estimate takes the
-/// multisine's response out on the nominal model, which may be 50 % off the patient: on
-/// the study's patient 186 (K_M2 0.23, K_B2 2.98, wn 1.51 rad/s, zeta 0.60) it was 0.210
-/// m/s, and trial 2, PD alone, then peaked at 0.258 m/s (1.27 times trial 1's true peak,
-/// the one patient of 300 over the bound). With trial 2's own peak in the bound, no
-/// trial's true peak is more than 2 % above it (measured: at most 0.061 m/s after trial
-/// 2), and the bound holds from the first change on. With the bound left at trial 1's
-/// estimate, as before, this test failed (the bound stayed 0.210 m/s).
+/// With learningModel 1 the constrained law's velocity bound is the largest measured peak
+/// of the trials before its first change: trial 1 with its multisine, then PD alone.
+/// Before, it was trial 1's peak with the multisine's response taken out on the nominal
+/// model, which may be 50 % off the patient: on the study's patient 186 (K_M2 0.23, K_B2
+/// 2.98, wn 1.51 rad/s, zeta 0.60) that was 0.210 m/s, and trial 2, PD alone, then peaked
+/// at 0.258 m/s (1.27 times trial 1's true peak, the one patient of 300 over the bound).
+/// With trial 2's own peak in the bound, no trial's true peak is more than 2 % above it
+/// (measured: at most 0.061 m/s after trial 2), and the bound holds from the first change
+/// on. With the bound left at trial 1's estimate, as before, this test failed (the bound
+/// stayed 0.210 m/s).
 #[test]
 fn the_constrained_laws_bound_takes_in_every_trial_of_pd_alone() {
     let b_a3 = fes_plant::arm_robot::ArmRobotParameters::default().b_a3();
@@ -435,8 +436,9 @@ fn the_constrained_laws_bound_takes_in_every_trial_of_pd_alone() {
     // trial 2 is PD alone (no change at trial 1's boundary), and its measured peak is in
     // the bound; from trial 2's boundary on a change is taken and the bound holds
     assert!(seen[0].after.iter().all(|u| *u == 0.0));
-    let trial_2_peak = seen[1].velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    assert_eq!(bound(1), bound(0).max(trial_2_peak));
+    let peak = |k: usize| seen[k].velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert_eq!(bound(0), peak(0));
+    assert_eq!(bound(1), peak(0).max(peak(1)));
     assert!(seen[1].after.iter().any(|u| *u != 0.0), "trial 2's boundary took no change");
     assert_eq!(bound(2), bound(1));
     assert_eq!(bound(3), bound(1));

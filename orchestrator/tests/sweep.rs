@@ -601,3 +601,80 @@ fn a_sweep_up_to_1e308_draws_its_figures_by_index_instead_of_hanging() {
     }
     assert!(!csv.contains("inf"), "{csv}");
 }
+
+/// A Boolean parameter may be given in `set` (it is applied: the controller's
+/// linearisation makes the stimulation a pulse width, and every RMSE changes), not varied;
+/// `[evaluate] velocity_from_trial` counts the peak velocity from that trial, and must be
+/// a trial of the system.
+#[test]
+fn a_boolean_is_set_not_varied_and_the_velocity_ratio_counts_from_its_trial() {
+    let dir = tempfile::tempdir().unwrap();
+    let rows = |name: &str, body: &str| -> Vec<Vec<String>> {
+        let folder = dir.path().join(name);
+        std::fs::create_dir_all(&folder).unwrap();
+        let sweep = sweep_file(&folder, body);
+        let out = folder.join("out");
+        run(&sweep, &out, &[]);
+        std::fs::read_to_string(out.join("sweep.csv"))
+            .unwrap()
+            .lines()
+            .map(|l| l.split(',').map(str::to_string).collect())
+            .collect()
+    };
+    let column = |rows: &[Vec<String>], name: &str| -> f64 {
+        let i = rows[0].iter().position(|c| c == name).unwrap();
+        rows[1][i].parse().unwrap()
+    };
+    let grid = "[[grid]]\nparameter = \"controller.L\"\nvalues = [0.1]\n";
+    let plain = rows("plain", &format!("set = {{ \"controller.mode\" = 1 }}\n{grid}"));
+    let linearised = rows(
+        "linearised",
+        &format!("set = {{ \"controller.mode\" = 1, \"controller.linearisation\" = true }}\n{grid}"),
+    );
+    assert_ne!(column(&plain, "rmse_trial_2"), column(&linearised, "rmse_trial_2"));
+    // against the peaks of the same run's recorded velocity (fes-ilc run): trials 2 and 3's
+    // larger over trial 1's
+    let from_2 = rows(
+        "from_2",
+        &format!("set = {{ \"controller.mode\" = 1 }}\n{grid}[evaluate]\nvelocity_from_trial = 2\n"),
+    );
+    let recorded = dir.path().join("recorded");
+    let o = fes_ilc(&[
+        "run",
+        dir.path().join("plain").join("system.toml").to_str().unwrap(),
+        "--out",
+        recorded.to_str().unwrap(),
+        "--set",
+        "controller.mode=1",
+        "--set",
+        "controller.L=0.1",
+    ]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let signals = std::fs::read_to_string(recorded.join("signals.csv")).unwrap();
+    let header: Vec<&str> = signals.lines().next().unwrap().split(',').collect();
+    let at = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    let (trial, velocity) = (at("controller.trial"), at("plant.velocity"));
+    let mut peaks = [0.0f64; 3];
+    for line in signals.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        if let Some(p) = peaks.get_mut(v[trial] as usize) {
+            *p = p.max(v[velocity].abs());
+        }
+    }
+    let expected = peaks[1].max(peaks[2]) / peaks[0];
+    let later = column(&from_2, "peak_velocity_ratio");
+    assert!((later - expected).abs() <= 1e-12 * expected, "from trial 2: {later}, the run's peaks {peaks:?}");
+    let all = column(&plain, "peak_velocity_ratio");
+    assert!((all - expected.max(1.0)).abs() <= 1e-12 * all, "every trial: {all}, the run's peaks {peaks:?}");
+    assert_eq!(column(&from_2, "rmse_trial_3"), column(&plain, "rmse_trial_3"));
+    refused(
+        "[[grid]]\nparameter = \"controller.linearisation\"\nvalues = [1]\n",
+        "controller.linearisation is a fixed Boolean parameter, not a Real or Integer parameter (a Boolean parameter may be given in set, not varied)",
+        Some(4),
+    );
+    refused(
+        &format!("{grid}[evaluate]\nvelocity_from_trial = 4\n"),
+        "evaluate.velocity_from_trial = 4: must be a trial of the system, 1 to 3",
+        Some(7),
+    );
+}

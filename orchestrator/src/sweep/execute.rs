@@ -214,8 +214,10 @@ pub(crate) fn run_metrics(
     let (peak_velocity_ratio, final_velocity_ratio) = if has_velocity {
         let identified = last_value.filter(|x| *x > 0.0);
         let reference = identified.unwrap_or(peaks[0]);
+        // the trials from [evaluate] velocity_from_trial on (every trial by default)
+        let from = (evaluation.velocity_from_trial.max(1) as usize - 1).min(peaks.len() - 1);
         (
-            peaks.iter().fold(0.0f64, |m, p| m.max(*p)) / reference,
+            peaks[from..].iter().fold(0.0f64, |m, p| m.max(*p)) / reference,
             peaks[peaks.len() - 1] / reference,
         )
     } else {

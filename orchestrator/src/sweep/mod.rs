@@ -25,6 +25,7 @@
 //! target_rmse = 0.002                   # trials_to_target: the first trial at or below it (m)
 //! velocity_limit = "controller.velocityBound" # its last value divides peak_velocity_ratio
 //!                                       # (default: [metrics] velocity_limit, else trial 1's peak)
+//! velocity_from_trial = 3               # the first trial the ratio counts (default 1)
 //! ```
 //!
 //! Each row of sweep.csv gives, after the metrics, `trials_to_target` (empty without a

@@ -61,6 +61,9 @@ pub struct EvaluateFile {
     /// it is not the system's `[metrics] velocity_limit` (the constrained law's bound,
     /// `controller.velocityBound`)
     pub velocity_limit: Option<Spanned<String>>,
+    /// the first trial `peak_velocity_ratio` counts (1, the default: every trial); the
+    /// trials before it are the ones the controller's bound is identified from
+    pub velocity_from_trial: Option<Spanned<u64>>,
     /// the RMSE (m) whose first trial at or below it is `trials_to_target`
     pub target_rmse: Option<Spanned<f64>>,
 }
@@ -86,6 +89,8 @@ pub struct Evaluation {
     pub velocity: Option<String>,
     pub stimulation: Option<String>,
     pub velocity_limit: Option<String>,
+    /// the first trial the peak velocity ratio counts, from 1
+    pub velocity_from_trial: u64,
     pub target_rmse: Option<f64>,
     /// the system's trial count (0 for a system that runs to a stop time: no per-trial
     /// columns then)
@@ -177,7 +182,8 @@ impl Sweep {
         // a sweep is never paced: a system at a patient's stimulator is refused here,
         // before any configuration is instantiated
         loaded.refuse_devices_unpaced("a sweep")?;
-        let resolve = |name: &Spanned<String>| -> Result<(Varied, Option<f64>), Error> {
+        // a Boolean parameter may be set for every configuration, not varied
+        let resolve_kind = |name: &Spanned<String>, boolean: bool| -> Result<(Varied, Option<f64>), Error> {
             let err = |m: String| line_error(path, &text, name.span(), m);
             let (fmu, variable) = name.get_ref().split_once('.').ok_or_else(|| {
                 err(format!(
@@ -200,13 +206,19 @@ impl Sweep {
                 ))
             })?;
             if v.causality != cosim::description::Causality::Parameter
-                || !matches!(v.kind, VariableType::Real | VariableType::Integer)
+                || !(matches!(v.kind, VariableType::Real | VariableType::Integer)
+                    || (boolean && v.kind == VariableType::Boolean))
             {
                 return Err(err(format!(
-                    "{fmu}.{variable} is a {} {} {}, not a Real or Integer parameter",
+                    "{fmu}.{variable} is a {} {} {}, not a Real or Integer parameter{}",
                     v.variability,
                     v.kind.name(),
-                    v.causality
+                    v.causality,
+                    if v.kind == VariableType::Boolean {
+                        " (a Boolean parameter may be given in set, not varied)"
+                    } else {
+                        ""
+                    }
                 )));
             }
             let start = loaded.value_in_force(index, variable);
@@ -220,6 +232,7 @@ impl Sweep {
                 start,
             ))
         };
+        let resolve = |name: &Spanned<String>| resolve_kind(name, false);
         let (varied, design) = match (&spec.monte_carlo, spec.grid.is_empty()) {
             (Some(_), false) => {
                 return Err(Error::Input(format!(
@@ -473,7 +486,7 @@ impl Sweep {
         };
         let mut fixed = Vec::new();
         for (name, value) in &spec.set {
-            let (v, _) = resolve(name)?;
+            let (v, _) = resolve_kind(name, true)?;
             fixed.push((v.fmu, v.variable, value.get_ref().clone()));
         }
         if loaded.system.spec.metrics.is_none() {
@@ -546,6 +559,7 @@ fn evaluation(
     let Some(e) = &spec.evaluate else {
         return Ok(Evaluation {
             trials,
+            velocity_from_trial: 1,
             ..Default::default()
         });
     };
@@ -579,6 +593,21 @@ fn evaluation(
         }
         Ok(Some(format!("{fmu}.{variable}")))
     };
+    let velocity_from_trial = match &e.velocity_from_trial {
+        Some(k) if *k.get_ref() < 1 || (trials > 0 && *k.get_ref() as usize > trials) => {
+            return Err(line_error(
+                path,
+                text,
+                k.span(),
+                format!(
+                    "evaluate.velocity_from_trial = {}: must be a trial of the system, 1 to {trials}",
+                    k.get_ref()
+                ),
+            ));
+        }
+        Some(k) => *k.get_ref(),
+        None => 1,
+    };
     let target_rmse = match &e.target_rmse {
         Some(t) if !(t.get_ref().is_finite() && *t.get_ref() > 0.0) => {
             return Err(line_error(
@@ -599,6 +628,7 @@ fn evaluation(
         velocity: signal(&e.velocity, "velocity")?,
         stimulation: signal(&e.stimulation, "stimulation")?,
         velocity_limit: signal(&e.velocity_limit, "velocity_limit")?,
+        velocity_from_trial,
         target_rmse,
         trials,
     })
