@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="FesController" guid="{e1df2457-bac8-e7cc-d9cc-c1f763043aa5}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="FesController" guid="{38f9a0d5-87b3-c307-bf60-dac3f86d793c}" description="Lead/PD feedback (eqs 6-8), P-ILC feed-forward (eq 10) and learning velocity constraint (D-ILC + bounded error algorithm + SAT, eqs 15-19) over repeated trials of a straight-line task (eqs 20-22)" generationTool="fes-ilc fmi-boundary 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="FesController" canHandleVariableCommunicationStepSize="false" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="m">
@@ -317,7 +317,7 @@
       <Real/>
     </ScalarVariable>
     <!-- index 70 -->
-    <ScalarVariable name="fitBeforeUpdate" valueReference="140" causality="parameter" variability="fixed" initial="exact" description="learningModel 1: the update at the end of trial k is made with the patient's model fitted to the trials up to k itself, waited for at the reset step (false, the default: the fit of the trials up to k - 1, which had all of trial k to finish on its thread). The first update is then on the patient identified from trial 0, with the cautious step 0.5, and the constrained law takes it too">
+    <ScalarVariable name="fitBeforeUpdate" valueReference="140" causality="parameter" variability="fixed" initial="exact" description="learningModel 1: the update at the end of trial k is made with the patient's model fitted to the trials up to k itself (false, the default: the fit of the trials up to k - 1, which had all of trial k to finish on its thread). Offline (updateDeadline 0) the fit is waited for at the reset step. At the rig (updateDeadline &gt; 0, which then needs restDuration &gt; 0) the fit runs on its thread during the rest and the update is taken at the first rest point at which it is finished; at the rest's last point, if it is not, with the model in force: the trial never waits. The first update is then on the patient identified from trial 0, with the cautious step 0.5, and the constrained law takes it too">
       <Boolean start="false"/>
     </ScalarVariable>
     <!-- index 71 -->

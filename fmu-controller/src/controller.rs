@@ -117,6 +117,10 @@ pub struct Runtime {
     /// learningModel 1: the step of the last update (0: none taken)
     #[serde(default)]
     pub learning_step: f64,
+    /// fitBeforeUpdate at the rig: the trial ended, its update waits in the rest for the
+    /// fit of the trial (taken by the rest's last point at the latest)
+    #[serde(default)]
+    pub update_pending: bool,
     /// learningModel 1 behind the linearisation: the torque demands the muscle could
     /// give at each sample (`Outputs::deliverable`), the constrained law's stimulation
     /// bounds
@@ -261,9 +265,9 @@ impl Runtime {
                 p.update_deadline
             ));
         }
-        if p.fit_before_update && p.update_deadline > 0.0 {
+        if p.fit_before_update && p.update_deadline > 0.0 && p.rest_duration == 0.0 {
             return Err(format!(
-                "parameter fitBeforeUpdate waits for the fit of the trial just ended at its reset step, which a run paced to the wall clock (updateDeadline = {} s) may not: give fitBeforeUpdate = false there",
+                "parameter fitBeforeUpdate with updateDeadline = {} s (the rig) needs restDuration > 0: the fit of the trial just ended runs during the rest, the trial never waits for it",
                 p.update_deadline
             ));
         }
@@ -509,6 +513,7 @@ impl Runtime {
                 Vec::new()
             },
             learning_step: 0.0,
+            update_pending: false,
             deliverable_low: Vec::new(),
             deliverable_high: Vec::new(),
         };
@@ -528,6 +533,20 @@ impl Runtime {
         self.identified_velocity_limit = c.velocity_limit;
         self.identified_initial_constraint = c.initial_constraint;
         self.constraint = Some(c);
+    }
+
+    /// The learned offset and the constraint still finite numbers after trial `trial`'s
+    /// update (else the run ends: a non-finite memory is not stimulated on).
+    fn check_learning_memory(&self, trial: u64) -> Result<(), StepError> {
+        let finite = self.offset.iter().all(|v| v.is_finite())
+            && self.constraint.as_ref().is_none_or(|c| c.level.is_finite());
+        if finite {
+            Ok(())
+        } else {
+            Err(StepError::Error(format!(
+                "the learning memory became non-finite at the end of trial {trial}"
+            )))
+        }
     }
 
     /// The feedback input r + U - y at sample j for the position y.
@@ -788,65 +807,13 @@ impl FesController {
         r.held_pd_output = r.trial_start_pd_output(learns);
     }
 
-    /// End of a trial: learn U and V, clear the lead state.
-    fn end_trial(&mut self, events: &mut Events) -> Result<(), StepError> {
-        let trial = self.runtime.trial();
-        if self.parameters.identify_patient && self.parameters.learning_model == 0 {
-            let start = start_of(&self.parameters.plant_model);
-            let r = &mut self.runtime;
-            match trial {
-                0 => {
-                    // the points 0 ..= samples - 1 and the steps between them (the last
-                    // point's step is this reset step, not fitted)
-                    let data = TrialData {
-                        step: r.step,
-                        stimulation: r.stimulations[..r.samples - 1].to_vec(),
-                        position: std::mem::take(&mut r.identification_positions),
-                    };
-                    r.patient_identification =
-                        PatientIdentification::begin(data, start, &r.identification_worker);
-                }
-                1 => {
-                    if let Some(message) = r
-                        .patient_identification
-                        .publish(start, &r.identification_worker)
-                    {
-                        events.log(|| format!("trial {trial}: {message}"));
-                    }
-                }
-                _ => {}
-            }
-        }
-        let constrains = self.constrains();
+    /// The learning update from trial `trial`'s data (at its reset step, or in the rest
+    /// that follows, see fitBeforeUpdate): the patient's model published (learningModel
+    /// 1), then the law's change to the learned offset.
+    fn learn_from_trial(&mut self, trial: u64, events: &mut Events) -> Result<(), StepError> {
         let learns = self.learns();
         let p = &self.parameters;
         let r = &mut self.runtime;
-        if constrains {
-            match &mut r.constraint {
-                Some(c) => c.update(&r.speeds),
-                None => {
-                    // trial 0 under PD alone identifies r_max and V_0 (unless given)
-                    let peak_speed = r.speeds.iter().fold(0.0f64, |m, v| m.max(*v));
-                    let peak_pd = r.pd_outputs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                    let limit = r.pending_limit.unwrap_or(peak_speed);
-                    let initial = if p.initial_constraint > 0.0 {
-                        p.initial_constraint
-                    } else {
-                        peak_pd
-                    };
-                    let mut c = VelocityConstraint::new(
-                        UpdateRule::from_index(p.constraint_update),
-                        p.psi,
-                        limit,
-                        initial,
-                        r.samples,
-                    );
-                    c.update(&r.speeds);
-                    events.log(|| format!("trial {trial}: identified velocity limit {limit} m/s and initial constraint {initial}"));
-                    r.set_constraint(c);
-                }
-            }
-        }
         // learningModel 1: the patient's model published, trial 0's excitation taken out
         // of what is learned from, and the update's step
         let learning_model = p.learning_model == 1 && learns;
@@ -854,23 +821,19 @@ impl FesController {
         let mut step = 1.0;
         let mut excitation = Vec::new();
         if learning_model {
-            let data = RecordedTrial {
-                stimulation: r.stimulations[..r.samples - 1].to_vec(),
-                position: std::mem::take(&mut r.identification_positions),
-            };
-            if !r.patient_model.record(trial, data) {
-                events.log(|| format!("trial {trial}: its stimulation never changed (stopped?), left out of the patient's fit"));
-            }
-            if p.fit_before_update {
+            let deferred = std::mem::take(&mut r.update_pending);
+            if p.fit_before_update && !deferred {
                 // the fit of the trials up to this one, for this boundary's update
+                // (offline: waited for here)
                 r.patient_model.begin(p, r.learning_law, r.samples, r.step);
             }
+            // waited for offline; at the rig a fit not finished leaves the model in force
             if let Some((message, built)) = r.patient_model.publish(
                 p,
                 r.learning_law,
                 r.samples,
                 r.step,
-                p.update_deadline == 0.0 || p.fit_before_update,
+                p.update_deadline == 0.0,
             ) {
                 if let Some(built) = built {
                     r.model_based = Some(Box::new(built));
@@ -1034,14 +997,84 @@ impl FesController {
         if learning_model && !p.fit_before_update {
             r.patient_model.begin(p, r.learning_law, r.samples, r.step);
         }
-        r.lead.clear();
-        let finite = r.offset.iter().all(|v| v.is_finite())
-            && r.constraint.as_ref().is_none_or(|c| c.level.is_finite());
-        if !finite {
-            return Err(StepError::Error(format!(
-                "the learning memory became non-finite at the end of trial {trial}"
-            )));
+        Ok(())
+    }
+
+    /// End of a trial: learn U and V, clear the lead state.
+    fn end_trial(&mut self, events: &mut Events) -> Result<(), StepError> {
+        let trial = self.runtime.trial();
+        if self.parameters.identify_patient && self.parameters.learning_model == 0 {
+            let start = start_of(&self.parameters.plant_model);
+            let r = &mut self.runtime;
+            match trial {
+                0 => {
+                    // the points 0 ..= samples - 1 and the steps between them (the last
+                    // point's step is this reset step, not fitted)
+                    let data = TrialData {
+                        step: r.step,
+                        stimulation: r.stimulations[..r.samples - 1].to_vec(),
+                        position: std::mem::take(&mut r.identification_positions),
+                    };
+                    r.patient_identification =
+                        PatientIdentification::begin(data, start, &r.identification_worker);
+                }
+                1 => {
+                    if let Some(message) = r
+                        .patient_identification
+                        .publish(start, &r.identification_worker)
+                    {
+                        events.log(|| format!("trial {trial}: {message}"));
+                    }
+                }
+                _ => {}
+            }
         }
+        let constrains = self.constrains();
+        let learns = self.learns();
+        let p = &self.parameters;
+        let r = &mut self.runtime;
+        if constrains {
+            match &mut r.constraint {
+                Some(c) => c.update(&r.speeds),
+                None => {
+                    // trial 0 under PD alone identifies r_max and V_0 (unless given)
+                    let peak_speed = r.speeds.iter().fold(0.0f64, |m, v| m.max(*v));
+                    let peak_pd = r.pd_outputs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    let limit = r.pending_limit.unwrap_or(peak_speed);
+                    let initial = if p.initial_constraint > 0.0 {
+                        p.initial_constraint
+                    } else {
+                        peak_pd
+                    };
+                    let mut c = VelocityConstraint::new(
+                        UpdateRule::from_index(p.constraint_update),
+                        p.psi,
+                        limit,
+                        initial,
+                        r.samples,
+                    );
+                    c.update(&r.speeds);
+                    events.log(|| format!("trial {trial}: identified velocity limit {limit} m/s and initial constraint {initial}"));
+                    r.set_constraint(c);
+                }
+            }
+        }
+        let learning_model = p.learning_model == 1 && learns;
+        if learning_model {
+            record_trial(r, trial, events);
+        }
+        if learning_model && p.fit_before_update && p.update_deadline > 0.0 {
+            // at the rig the fit of this trial runs on its thread during the rest, and
+            // the update is taken in the rest once it is finished (at the rest's last
+            // point whatever it is, with the model in force): the trial never waits
+            r.patient_model.begin(p, r.learning_law, r.samples, r.step);
+            r.update_pending = true;
+        } else {
+            self.learn_from_trial(trial, events)?;
+        }
+        let r = &mut self.runtime;
+        r.lead.clear();
+        r.check_learning_memory(trial)?;
         events.log(|| {
             let rmse = (r.errors.iter().map(|e| e * e).sum::<f64>() / r.samples as f64).sqrt();
             format!(
@@ -1052,6 +1085,18 @@ impl FesController {
             )
         });
         Ok(())
+    }
+}
+
+/// learningModel 1: trial `trial`'s stimulation and measured positions join the
+/// patient's fit (a trial whose stimulation never changed is left out, logged).
+fn record_trial(r: &mut Runtime, trial: u64, events: &mut Events) {
+    let data = RecordedTrial {
+        stimulation: r.stimulations[..r.samples - 1].to_vec(),
+        position: std::mem::take(&mut r.identification_positions),
+    };
+    if !r.patient_model.record(trial, data) {
+        events.log(|| format!("trial {trial}: its stimulation never changed (stopped?), left out of the patient's fit"));
     }
 }
 
@@ -1120,6 +1165,16 @@ impl Model for FesController {
         let out = self.cached.outputs;
         let j = self.runtime.sample();
         if self.runtime.is_resting() {
+            let r = &self.runtime;
+            // fitBeforeUpdate at the rig: the update waits for the trial's fit, at most
+            // until the rest's last point
+            if r.update_pending
+                && (r.sample() as u64 + 1 == r.period() || r.patient_model.fit_finished())
+            {
+                let trial = r.trial();
+                self.learn_from_trial(trial, events)?;
+                self.runtime.check_learning_memory(trial)?;
+            }
             let r = &mut self.runtime;
             r.advance();
             if r.sample() == 0 {

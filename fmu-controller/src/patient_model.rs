@@ -211,6 +211,12 @@ impl PatientModel {
         }
     }
 
+    /// No fit under way, or the one under way is finished (publishing it waits for
+    /// nothing).
+    pub fn fit_finished(&self) -> bool {
+        self.job.is_none() || self.worker.finished()
+    }
+
     /// Trial `trial` is over: keep its data in the window.
     /// A trial whose stimulation never changes (stopped, or halted) tells nothing about
     /// the patient and is left out (returns false).

@@ -463,3 +463,81 @@ fn the_constrained_laws_bound_takes_in_every_trial_of_pd_alone() {
         assert!(*v <= 1.02 * limit, "trial {}: {v} over {limit}", t + 1);
     }
 }
+
+/// The learned offset of every trial (at its first point) and whether each reset step
+/// left its update pending (seen at the point after it); with `wait_for_fit`, every point whose update is pending
+/// waits (as the rig's wall clock does through the rest) until the trial's fit is done.
+fn offsets_and_pending(
+    controller: impl Fn(&mut FesController),
+    plant: impl Fn(&mut FesPlant),
+    trials: usize,
+    wait_for_fit: bool,
+) -> (Vec<Vec<f64>>, Vec<bool>) {
+    let (c, p) = closed_loop::initialised_pair(controller, plant).unwrap();
+    let (mut offsets, mut pending) = (Vec::new(), Vec::new());
+    let mut after_reset = false;
+    // (called before each point's step)
+    closed_loop::run(c, p, Ordering::GaussSeidel, trials, |point, c| {
+        let r = &c.runtime;
+        if point.sample == 0 && !point.resting {
+            offsets.push(r.offset.clone());
+        }
+        if after_reset {
+            pending.push(r.update_pending);
+        }
+        after_reset = point.reset_step;
+        if wait_for_fit && r.update_pending {
+            let start = std::time::Instant::now();
+            while !r.patient_model.fit_finished() {
+                assert!(start.elapsed().as_secs() < 120, "the fit never finished");
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+        }
+    })
+    .unwrap();
+    (offsets, pending)
+}
+
+/// fitBeforeUpdate: each update is made on the fit of the trials up to the one just
+/// ended. Offline (updateDeadline 0) the fit is waited for at the reset step. At the rig
+/// (updateDeadline > 0) the reset step only starts it, and the update is taken in the
+/// rest, at the first point at which the fit is finished: where the rest gives the fit
+/// its time, the rig's offsets are the offline ones exactly. Where it does not (no wait
+/// here: the rest's 20 points pass in microseconds), the update is taken at the rest's
+/// last point with the model in force, and the run goes on. Without a rest the rig's
+/// configuration is refused.
+#[test]
+fn at_the_rig_the_update_waits_in_the_rest_for_the_fit_of_the_trial_just_ended() {
+    let b_a3 = fes_plant::arm_robot::ArmRobotParameters::default().b_a3();
+    let plant = patient(b_a3 + 0.2303977, 2.981, 1.514, 0.602, 0.017, 100344);
+    let with = |deadline: f64, rest: f64| {
+        move |c: &mut FesController| {
+            scheme(1, 3)(c);
+            c.parameters.fit_before_update = true;
+            c.parameters.rest_duration = rest;
+            c.parameters.update_deadline = deadline;
+        }
+    };
+    let (offline, offline_pending) = offsets_and_pending(with(0.0, 1.0), &plant, 4, false);
+    let (rig, rig_pending) = offsets_and_pending(with(0.0025, 1.0), &plant, 4, true);
+    assert!(offline_pending.iter().all(|p| !p), "offline waits at the reset step");
+    assert!(
+        rig_pending.iter().all(|p| *p),
+        "the rig's reset steps leave the update to the rest: {rig_pending:?}"
+    );
+    // the first update is taken (on the patient identified from trial 1)
+    assert!(offline[1].iter().any(|u| *u != 0.0));
+    assert_eq!(offline, rig);
+    // no time for the fit: the model in force (none yet: the constrained law takes no
+    // change), and the later trials' updates on the fits that finished meanwhile
+    let (hurried, _) = offsets_and_pending(with(0.0025, 1.0), &plant, 4, false);
+    assert!(hurried.iter().flatten().all(|u| u.is_finite()));
+    assert_ne!(hurried, offline);
+    // without a rest the rig's configuration is refused, naming the parameters
+    let refused = closed_loop::initialised_pair(with(0.0025, 0.0), &plant);
+    let message = format!("{:?}", refused.err().expect("refused"));
+    assert!(
+        message.contains("fitBeforeUpdate") && message.contains("restDuration > 0"),
+        "{message}"
+    );
+}
