@@ -233,6 +233,9 @@ pub fn controller_steps_whole_muscle() -> Result<ControllerStepCost, Error> {
     controller_steps_with(1, 3, false, true, true)
 }
 
+/// rig.toml's restDuration (s)
+const RIG_REST: f64 = 2.0;
+
 fn controller_steps_with(
     mode: i32,
     learning_law: i32,
@@ -254,11 +257,14 @@ fn controller_steps_with(
             c.parameters.update_deadline = 0.0025;
         }
         if whole_muscle {
-            // rig.toml's controller
+            // rig.toml's controller: each update on the fit of the trial just ended,
+            // taken in the rest that follows the trial
             c.parameters.linearisation = true;
             c.parameters.identification_excitation = 0.3;
             c.parameters.weights.change = 3e-6;
             c.parameters.weights.stimulation_change = 3e-5;
+            c.parameters.fit_before_update = true;
+            c.parameters.rest_duration = RIG_REST;
         }
     };
     let configure_plant = |p: &mut fes_plant::FesPlant| {
@@ -307,7 +313,12 @@ fn controller_steps_with(
                 if identify_patient && n == 201 + 100 {
                     std::thread::sleep(std::time::Duration::from_secs_f64(pause));
                 }
-                if learning_model && n % 201 == 100 {
+                // mid-trial, and (fitBeforeUpdate) at the rest's first point, where the
+                // fit of the trial just ended runs
+                if learning_model
+                    && ((point.sample == 100 && !point.resting)
+                        || (whole_muscle && point.resting && point.sample == 201))
+                {
                     std::thread::sleep(std::time::Duration::from_secs_f64(pause));
                 }
                 n += 1;
@@ -709,7 +720,7 @@ pub fn describe(r: &RealTimeReport) -> String {
             c.steps
         ));
         if c.whole_muscle {
-            t.push_str("      (the row above: patient.toml's and rig.toml's scheme, the whole muscle behind the linearisation, the constrained law bounded by what the muscle can give)\n");
+            t.push_str(&format!("      (the row above: patient.toml's and rig.toml's scheme, the whole muscle behind the linearisation, the constrained law bounded by what the muscle can give, fitBeforeUpdate: each update taken in the {RIG_REST:.0} s rest after its trial, on the fit of that trial, the rest's first point a pause as long as the trial's; its steps, in max, are not reset steps)\n"));
         }
         if c.learning_model {
             t.push_str(&format!(

@@ -592,16 +592,19 @@ fn the_rig_and_the_recommended_system_share_the_controller_and_say_each_trial() 
             "{line}"
         );
     }
-    // the constrained law takes no change before a model of the patient is in force
-    // (trial 1's boundary), and takes one once it is (trial 2's, on trial 1's fit)
+    // fitBeforeUpdate: trial 1's update is made in the rest after it, on the patient
+    // identified from trial 1, with the cautious half step; trial 2's on the fit of trials
+    // 1 and 2, with the step the model's prediction allows
+    assert!(patient["fitBeforeUpdate"].as_bool() == Some(true));
     assert!(
-        said[0].ends_with("controller.learningStep 0.000000"),
+        said[0].contains("controller.identificationStatus 1.000000")
+            && said[0].ends_with("controller.learningStep 0.500000"),
         "{}",
         said[0]
     );
     assert!(
-        said[1].contains("controller.identificationStatus 1.000000")
-            && !said[1].ends_with("controller.learningStep 0.000000"),
+        !said[1].ends_with("controller.learningStep 0.000000")
+            && !said[1].ends_with("controller.learningStep 0.500000"),
         "{}",
         said[1]
     );

@@ -28,6 +28,19 @@ import python_fmus
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 STIMULATOR = ROOT / "target" / "fmu" / "FesStimulator.fmu"
 FACTOR = 5.0  # the rig runs 5 times faster than the wall clock: a step every 10 ms
+
+
+def steps_per_trial():
+    """rig.toml's communication points per trial: its samples, the reset step and the rest."""
+    import tomllib
+    system = tomllib.loads((pathlib.Path(__file__).resolve().parents[2] / "orchestrator" / "systems" / "rig.toml")
+                           .read_text())
+    controller = next(f for f in system["fmu"] if f["name"] == "controller")["parameters"]
+    h = controller["communicationStep"]
+    return round(controller["trialDuration"] / h) + 1 + round(controller.get("restDuration", 0.0) / h)
+
+
+STEPS_PER_TRIAL = steps_per_trial()
 H = 0.05
 
 
@@ -228,8 +241,9 @@ def test_the_rig_in_real_time_stimulates_what_the_controller_asks(emulator, tmp_
     header, rows = read_signals(out / "signals.csv")
     stimulation = rows[:, header.index("controller.stimulation")]
     starts = emulator.events("start")
-    # one StartChannelListMode for each step (201 samples and the reset step)
-    assert len(starts) == len(rows) - 1 == 201
+    # one StartChannelListMode for each step (201 samples, the reset step and the rest's
+    # points, in which the stimulation is 0)
+    assert len(starts) == len(rows) - 1 == STEPS_PER_TRIAL
     sent = [s["pulses"][0]["pulse_width"] for s in starts]
     assert sent == [mapping(s) for s in stimulation[:-1]]
     # (trial 1 carries the identification's multisine, which the linearisation turns
@@ -238,7 +252,7 @@ def test_the_rig_in_real_time_stimulates_what_the_controller_asks(emulator, tmp_
     assert list(rows[1:, header.index("stimulator.pulseWidth")]) == sent
     # paced: the steps reached the device h / F apart on average
     span = starts[-1]["t"] - starts[0]["t"]
-    assert abs(span - 200 * H / FACTOR) < 0.1, span
+    assert abs(span - (STEPS_PER_TRIAL - 1) * H / FACTOR) < 0.1, span
     # fmi2Terminate at the end stopped it
     assert emulator.log[-1]["event"] == "stop"
 

@@ -19,7 +19,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from rehastim2_emulator import Emulator
 # the emulator fixture and the recording latency are test_rig's
-from test_rig import (FACTOR, H, RECORDING_LATENCY, ROOT, STIMULATOR, emulator, fes_ilc,  # noqa: F401
+from test_rig import (FACTOR, H, RECORDING_LATENCY, ROOT, STEPS_PER_TRIAL, STIMULATOR, emulator, fes_ilc,  # noqa: F401
                       instantiate, read_signals, rig_system)
 
 FES_ILC = str(ROOT / "target" / "release" / "fes-ilc")
@@ -181,7 +181,7 @@ def test_a_second_session_on_a_device_that_is_still_on(emulator, tmp_path):
     assert len(emulator.events("init_ack")) == 1
     assert emulator.events("get_mode"), "the second session asked the device's mode"
     assert len(emulator.events("init_channel_list")) == 2
-    assert len(emulator.events("start")) == 2 * 201
+    assert len(emulator.events("start")) == 2 * STEPS_PER_TRIAL
     assert emulator.log[-1]["event"] == "stop"
 
 
@@ -238,9 +238,9 @@ def session_system(tmp_path, port):
 
 
 def test_a_session_whose_second_run_fails_keeps_the_first_runs_results(tmp_path):
-    # each run of the session is one trial: 201 steps; an electrode error in the
-    # second run's 50th Start
-    emulator = Emulator(faults={"electrode_error": 201 + 50})
+    # each run of the session is one trial (its samples, the reset step and the rest);
+    # an electrode error in the second run's 50th Start
+    emulator = Emulator(faults={"electrode_error": STEPS_PER_TRIAL + 50})
     try:
         system = session_system(tmp_path, emulator.path)
         out = tmp_path / "session"
