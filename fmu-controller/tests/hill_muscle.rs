@@ -240,9 +240,10 @@ fn delayed_feedthrough_linearises_with_the_previous_measurement() {
 }
 
 /// The fatigue session's weak, tiring muscle (session-fatigue.toml: a1 = 0.6 N.m, fatigue,
-/// 5 s rests) with the whole muscle's scheme (patient.toml's controller): from trial 3 to
-/// trial 30 the RMSE stays at most 0.6 times P-ILC's at trial 30 (measured 3.1-3.45 mm
-/// against 6.9 mm) and never more than 5 % under what no stimulation can beat, the lag of
+/// 5 s rests) with the whole muscle's scheme (patient.toml's controller, each update in the
+/// rest on the fit of the trial just ended): from trial 3 to trial 30 the RMSE stays at
+/// most 0.6 times P-ILC's at trial 30 (measured 2.76-3.19 mm against 6.9 mm; 3.1-3.45 mm
+/// with the update on the fit one trial older) and never more than 5 % under what no stimulation can beat, the lag of
 /// the arm under full stimulation from t = 0 on the fresh muscle (computed here by the
 /// plant alone: 2.0 mm, so the 2 mm is out of this muscle's reach).
 #[test]
@@ -271,6 +272,7 @@ fn a_tiring_weak_muscle_is_tracked_as_close_as_its_start_allows() {
         c.parameters.weights.stimulation_change = 3e-5;
         c.parameters.identification_excitation = 0.3;
         c.parameters.excitation_lowest_frequency = 4.0;
+        c.parameters.fit_before_update = true;
     };
     let learned = run(scheme, weak, 30);
     let pilc = run(session, weak, 30);
