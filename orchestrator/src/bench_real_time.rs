@@ -343,7 +343,17 @@ fn controller_steps_with(
         if learning_model {
             let r = &last.runtime;
             fits_not_ready = r.patient_model.not_ready as usize;
-            if let Some(job) = &r.patient_model.job {
+            // the fit under way, or (fitBeforeUpdate: every fit is taken in its rest) the
+            // last window's, from the model in force
+            let job = r.patient_model.job.clone().or_else(|| {
+                Some(fes_controller::patient_model::Job {
+                    trial_numbers: r.patient_model.window.iter().map(|(k, _)| *k).collect(),
+                    trials: r.patient_model.window.iter().map(|(_, t)| t.clone()).collect(),
+                    start: r.patient_model.current.as_ref().map(|c| c.start.clone()),
+                })
+                .filter(|j| !j.trials.is_empty())
+            });
+            if let Some(job) = &job {
                 let started = std::time::Instant::now();
                 let _ = fes_controller::patient_model::compute(
                     job,

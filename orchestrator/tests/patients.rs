@@ -476,7 +476,11 @@ fn the_patients_model_tracks_the_population_by_the_third_trial() {
         .join("systems")
         .join("paper.toml");
     let mut shares = Vec::new();
-    for name in ["patients_identified", "patients_identified_light"] {
+    for name in [
+        "patients_identified",
+        "patients_identified_light",
+        "patients_identified_recommended",
+    ] {
         let text = std::fs::read_to_string(sweeps.join(format!("{name}.toml")))
             .unwrap()
             .replace(
@@ -513,12 +517,18 @@ fn the_patients_model_tracks_the_population_by_the_third_trial() {
         shares.push((name, at_3, median_5, over));
     }
     println!("{shares:?}");
-    // what the schemes reach today (the 300 patients: 70 % and 88 % by trial 3, medians
-    // 1.23 and 1.02 mm at trial 5), short of the goal (99 %, 1 mm): a guard against
-    // losing it, and the nominal model's norm-optimal law is far below (39 %, 2.04 mm)
-    for (name, at_3, median_5, _over) in shares {
+    // what the schemes reach today (the 300 patients: 70 %, 88 % and 97 % by trial 3,
+    // medians 1.23, 1.02 and 1.02 mm at trial 5), short of the goal (99 %, 1 mm): a guard
+    // against losing it, and the nominal model's norm-optimal law is far below (39 %,
+    // 2.04 mm). The recommended scheme (patient.toml's controller; on these 40: 39 at
+    // 2 mm by trial 3, median 1.01 mm at trial 5) keeps every learned trial within 2 % of
+    // its velocity bound
+    for (name, at_3, median_5, over) in shares {
         let (least, most) = if name.ends_with("light") {
             (33, 0.0012)
+        } else if name.ends_with("recommended") {
+            assert_eq!(over, 0, "{name}: {over} of 40 over the velocity bound");
+            (38, 0.0011)
         } else {
             (26, 0.0014)
         };
