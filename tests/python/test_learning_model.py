@@ -30,14 +30,29 @@ def read_csv(path):
     return [h.strip('"') for h in rows[0]], np.array([[float(x) for x in r] for r in rows[1:]])
 
 
+# patient.toml's controller for a linear muscle (the recommended scheme, offline: no rest,
+# the fit of the trial just ended waited for at the reset step)
+RECOMMENDED = dict(CONTROLLER, learningLaw=3, fitBeforeUpdate=True)
+
+
 def test_fmpy_fmi2_and_fmi3_loops_give_fes_ilcs_series(fes_ilc, plant_fmu, controller_fmu, tmp_path):
+    same_series(fes_ilc, plant_fmu, controller_fmu, tmp_path, CONTROLLER, exact_trials=2)
+
+
+def test_the_recommended_scheme_in_fmpy_loops_gives_fes_ilcs_series(fes_ilc, plant_fmu, controller_fmu, tmp_path):
+    # (its first update is on the identified patient already: trial 1 alone is exact)
+    same_series(fes_ilc, plant_fmu, controller_fmu, tmp_path, RECOMMENDED, exact_trials=1)
+
+
+def same_series(fes_ilc, plant_fmu, controller_fmu, tmp_path, controller_parameters, exact_trials):
     out = tmp_path / "run"
     text = (ROOT / "orchestrator" / "systems" / "paper.toml").read_text()
     assert "trials = 16" in text
     text = text.replace("trials = 16", f"trials = {TRIALS}").replace("../../target/fmu/", str(ROOT / "target" / "fmu") + "/")
     system = tmp_path / "paper.toml"
     system.write_text(text)
-    sets = [f"controller.{k}={v}" for k, v in CONTROLLER.items()] + [f"plant.{k}={v}" for k, v in PLANT.items()]
+    sets = [f"controller.{k}={str(v).lower() if isinstance(v, bool) else v}" for k, v in controller_parameters.items()]
+    sets += [f"plant.{k}={v}" for k, v in PLANT.items()]
     args = [fes_ilc, "-q", "run", str(system), "--out", str(out)]
     for s in sets:
         args += ["--set", s]
@@ -46,7 +61,7 @@ def test_fmpy_fmi2_and_fmi3_loops_give_fes_ilcs_series(fes_ilc, plant_fmu, contr
     series = []
     for plant, controller in [(plant_fmu, controller_fmu),
                               (str(FMI3 / "FesPlant.fmu"), str(FMI3 / "FesController.fmu"))]:
-        rows, _ = fmpy_master.run(plant, controller, CONTROLLER, trials=TRIALS, plant_parameters=PLANT)
+        rows, _ = fmpy_master.run(plant, controller, controller_parameters, trials=TRIALS, plant_parameters=PLANT)
         theirs = np.array(rows, dtype=float)
         series.append(theirs)
         # fes-ilc records the point that opens the next trial as well
@@ -59,7 +74,8 @@ def test_fmpy_fmi2_and_fmi3_loops_give_fes_ilcs_series(fes_ilc, plant_fmu, contr
             # there on within 1e-8 of the signal's range (measured: 3e-9 of the
             # stimulation's, the fit's result differing at 1e-10 between the fes-ilc
             # process and the Python one, each repeating itself exactly)
-            assert np.max(np.abs(a[:2 * (n // TRIALS)] - b[:2 * (n // TRIALS)])) <= 1e-12, f"{controller}: {name}"
+            exact = exact_trials * (n // TRIALS)
+            assert np.max(np.abs(a[:exact] - b[:exact])) <= 1e-12, f"{controller}: {name}"
             assert difference <= 1e-8 * max(np.ptp(a), 1e-3), f"{controller}: {name} differs by {difference}"
         # the scheme learned: the last trial's error is a fraction of the first's
         rmse = fmpy_master.rmse_per_trial(rows, n // TRIALS)
