@@ -154,7 +154,7 @@ impl Hub {
             output: slot_names[2].clone(),
             velocity: signals.velocity.clone().map(|_| slot_names[3].clone()),
             last_value: None,
-            rest: None,
+            rest: signals.rest.clone(),
             at_trial_end: signals.at_trial_end.clone(),
         });
         trials.quiet = true;

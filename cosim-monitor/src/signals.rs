@@ -15,6 +15,9 @@ pub struct MonitorSignals {
     pub device_states: Vec<(i64, String)>,
     /// said with each finished trial's bar (the identified parameters)
     pub at_trial_end: Vec<String>,
+    /// true at the points of the rest between trials ([metrics] rest): not part of a
+    /// trial's RMSE, as in trials.json
+    pub rest: Option<String>,
     /// the communication step and a trial's duration (s)
     pub step: f64,
     pub trial_duration: Option<f64>,
@@ -26,7 +29,8 @@ pub struct MonitorSignals {
 impl MonitorSignals {
     /// The names in the order of a [`feed::Row`]'s values: trial, reference, position,
     /// velocity, velocity limit, stimulation, pulse width, device state, then
-    /// `at_trial_end`. A signal the run does not have gets a name no run observes.
+    /// `at_trial_end`, then the rest (if any). A signal the run does not have gets a name
+    /// no run observes.
     pub fn slots(&self) -> Vec<String> {
         let absent = |i: usize| format!("\u{0}absent {i}");
         let mut slots = vec![
@@ -47,6 +51,7 @@ impl MonitorSignals {
             slots.push(s.clone().unwrap_or_else(|| absent(i)));
         }
         slots.extend(self.at_trial_end.iter().cloned());
+        slots.extend(self.rest.iter().cloned());
         slots
     }
 

@@ -25,10 +25,14 @@ fn signals() -> MonitorSignals {
 }
 
 fn start() -> (Monitor, cosim_monitor::LoopSide, Arc<AtomicUsize>) {
+    start_with(signals())
+}
+
+fn start_with(signals: MonitorSignals) -> (Monitor, cosim_monitor::LoopSide, Arc<AtomicUsize>) {
     let stops = Arc::new(AtomicUsize::new(0));
     let counted = stops.clone();
     let (monitor, side) = Monitor::start(
-        signals(),
+        signals,
         &MonitorOptions {
             address: "127.0.0.1:0".parse().unwrap(),
             allow_remote: false,
@@ -395,4 +399,61 @@ fn a_full_ring_loses_points_and_counts_them_without_blocking_the_loop() {
     assert!(lost > 0 && lost < 100_000, "{lost}");
     eprintln!("100,000 pushes in {pushed:?}, the slowest {slowest:?}; {lost} lost");
     monitor.close("completed", "done", Duration::ZERO);
+}
+
+/// With a rest signal ([metrics] rest), a trial's bar leaves the rest's points out of its
+/// RMSE, as trials.json does: here the last 3 of each trial's 10 points rest, with an
+/// error of 1 m that would dominate every bar.
+#[test]
+fn a_trials_rmse_leaves_out_the_points_of_its_rest() {
+    let (monitor, mut side, _) = start_with(MonitorSignals {
+        rest: Some("c.resting".into()),
+        ..signals()
+    });
+    let token = monitor.token().to_string();
+    let mut s = TcpStream::connect(monitor.address()).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    write!(
+        s,
+        "GET /events?token={token} HTTP/1.1\r\nHost: {}\r\n\r\n",
+        monitor.address()
+    )
+    .unwrap();
+    let mut reader = BufReader::new(s);
+    read_events(&mut reader, |_| true);
+    let mut names = names();
+    names.push("c.resting".into());
+    let positions: Vec<usize> = (0..names.len()).collect();
+    let resting = |n: u64| n % 10 >= 7;
+    let values = |n: u64| {
+        let mut v = point(n).to_vec();
+        if resting(n) {
+            v[2] = v[3] + 1.0;
+        }
+        v.push(if resting(n) { 1.0 } else { 0.0 });
+        v
+    };
+    side.feed.start(&names, 31);
+    for n in 0..31 {
+        let v = values(n);
+        side.feed
+            .observe(n, n as f64 * 0.05, Observed::new(&v, &positions));
+    }
+    side.feed.finish();
+    let events = read_events(&mut reader, |e| e["type"] == "trial" && e["bar"]["trial"] == 3);
+    let bars: Vec<&serde_json::Value> = events
+        .iter()
+        .filter(|e| e["type"] == "trial")
+        .map(|e| &e["bar"])
+        .collect();
+    assert_eq!(bars.len(), 3);
+    for (k, bar) in bars.iter().enumerate() {
+        let trial = 10 * k as u64..10 * k as u64 + 7;
+        let sum: f64 = trial.map(|n| (values(n)[3] - values(n)[2]).powi(2)).sum();
+        let rmse = (sum / 7.0).sqrt();
+        let got = bar["rmse"].as_f64().unwrap();
+        assert!((got - rmse).abs() <= 1e-15, "trial {}: {got} against {rmse}", k + 1);
+        assert_eq!(bar["samples"], 7);
+    }
+    monitor.close("completed", "the run finished", Duration::from_millis(200));
 }

@@ -123,6 +123,7 @@ fn signals_or(
             .flatten()
             .map(|s| s.get_ref().trim().to_string())
             .collect(),
+        rest: recorded(&metrics.rest),
         step,
         trial_duration: spec.trial_duration,
         trials: spec.trials,

@@ -55,6 +55,9 @@ pub struct MetricsFacts {
     pub velocity: Option<String>,
     pub velocity_limit: Option<String>,
     pub at_trial_end: Vec<String>,
+    /// true at the points of the rest between trials: left out of each trial's RMSE
+    #[serde(default)]
+    pub rest: Option<String>,
 }
 
 /// How the run ended (end.json).
@@ -181,6 +184,7 @@ pub fn run_facts(
             velocity: m.velocity.as_ref().map(trim),
             velocity_limit: m.velocity_limit.as_ref().map(trim),
             at_trial_end: m.at_trial_end.iter().flatten().map(trim).collect(),
+            rest: m.rest.as_ref().map(trim),
         }),
         device_states: loaded
             .descriptions()
@@ -591,8 +595,17 @@ pub fn render(folder: &Path) -> Result<String, Error> {
                 m.output
             )));
         };
-        let trials =
-            cosim::metrics::complete_trials(cosim::metrics::per_trial(&trial, &reference, &output));
+        // the RMSE over the points that are not rest, as trials.json has it
+        let resting = m.rest.as_ref().and_then(|r| signals.column(r));
+        let kept: Vec<usize> = (0..trial.len())
+            .filter(|n| resting.as_ref().is_none_or(|r| r[*n] == 0.0))
+            .collect();
+        let pick = |c: &[f64]| kept.iter().map(|n| c[*n]).collect::<Vec<f64>>();
+        let trials = cosim::metrics::complete_trials(cosim::metrics::per_trial(
+            &pick(&trial),
+            &pick(&reference),
+            &pick(&output),
+        ));
         let spans = trial_spans(&trial);
         let velocity = m.velocity.as_ref().and_then(|v| signals.column(v));
         let limit = m

@@ -32,7 +32,7 @@ import pytest
 from PIL import Image
 
 from rehastim2_emulator import Emulator
-from test_rig import FACTOR, H, ROOT, read_signals, rig_system
+from test_rig import FACTOR, H, ROOT, STEPS_PER_TRIAL, read_signals, rig_system
 
 FES_ILC = ROOT / "target" / "release" / "fes-ilc"
 ARTIFACTS = ROOT / "target" / "test-artifacts" / "monitor"
@@ -323,8 +323,9 @@ def test_random_bytes_and_half_open_connections_never_touch_the_run_or_its_recor
     assert sent["connections"] > 50 and sent["half_open"] > 10, sent
     assert code == 0, stderr
     header, rows = read_signals(out / "signals.csv")
-    # two trials of 201 points and the reset point: every point recorded
-    assert len(rows) == 2 * 201 + 1, len(rows)
+    # two trials (their samples, reset steps and rests) and the point that opens a third:
+    # every point recorded
+    assert len(rows) == 2 * STEPS_PER_TRIAL + 1, len(rows)
     # (the hammering threads take both cores: the loop may overrun, which is counted
     # and went on, as --on-overrun continue says; the record is whole all the same)
     timing = json.loads((out / "timing.json").read_text())
@@ -339,9 +340,9 @@ def test_a_killed_rigs_record_gets_its_report_from_what_reached_the_disk(emulato
     process = subprocess.Popen([str(FES_ILC), "run", str(system), "--real-time", "--real-time-factor", str(FACTOR),
                                 "--out", str(out)], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
-    # killed in its second trial (201 points a trial, a point every 10 ms)
+    # killed in its second trial (STEPS_PER_TRIAL points a trial, a point every 10 ms)
     deadline = time.monotonic() + 20
-    while len(emulator.events("start")) < 300 and time.monotonic() < deadline:
+    while len(emulator.events("start")) < STEPS_PER_TRIAL + 100 and time.monotonic() < deadline:
         time.sleep(0.01)
     process.send_signal(signal.SIGKILL)
     process.wait(timeout=10)
