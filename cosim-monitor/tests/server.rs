@@ -45,6 +45,20 @@ fn start_with(signals: MonitorSignals) -> (Monitor, cosim_monitor::LoopSide, Arc
     (monitor, side, stops)
 }
 
+/// The page's event stream, opened with the monitor's token.
+fn event_stream(monitor: &Monitor) -> BufReader<TcpStream> {
+    let token = monitor.token().to_string();
+    let mut s = TcpStream::connect(monitor.address()).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    write!(
+        s,
+        "GET /events?token={token} HTTP/1.1\r\nHost: {}\r\n\r\n",
+        monitor.address()
+    )
+    .unwrap();
+    BufReader::new(s)
+}
+
 fn request(monitor: &Monitor, text: &str) -> (u16, String) {
     let mut s = TcpStream::connect(monitor.address()).unwrap();
     s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
@@ -281,16 +295,7 @@ fn read_events(
 #[test]
 fn the_stream_carries_every_point_and_each_trials_rmse_as_computed_from_the_points() {
     let (monitor, mut side, _) = start();
-    let token = monitor.token().to_string();
-    let mut s = TcpStream::connect(monitor.address()).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    write!(
-        s,
-        "GET /events?token={token} HTTP/1.1\r\nHost: {}\r\n\r\n",
-        monitor.address()
-    )
-    .unwrap();
-    let mut reader = BufReader::new(s);
+    let mut reader = event_stream(&monitor);
     // the snapshot comes first, with the layout
     let first = read_events(&mut reader, |_| true);
     assert_eq!(first[0]["type"], "snapshot");
@@ -410,16 +415,7 @@ fn a_trials_rmse_leaves_out_the_points_of_its_rest() {
         rest: Some("c.resting".into()),
         ..signals()
     });
-    let token = monitor.token().to_string();
-    let mut s = TcpStream::connect(monitor.address()).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    write!(
-        s,
-        "GET /events?token={token} HTTP/1.1\r\nHost: {}\r\n\r\n",
-        monitor.address()
-    )
-    .unwrap();
-    let mut reader = BufReader::new(s);
+    let mut reader = event_stream(&monitor);
     read_events(&mut reader, |_| true);
     let mut names = names();
     names.push("c.resting".into());

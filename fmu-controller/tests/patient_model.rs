@@ -67,6 +67,26 @@ fn true_rmse(
     (out, c)
 }
 
+/// The true peak |velocity| of every trial, and the controller after them.
+fn true_peaks(
+    controller: impl Fn(&mut FesController),
+    plant: impl Fn(&mut FesPlant),
+    trials: usize,
+) -> (Vec<f64>, FesController) {
+    let (c, p) = closed_loop::initialised_pair(controller, plant).unwrap();
+    let mut peaks = vec![0.0f64];
+    let (c, _) = closed_loop::run(c, p, Ordering::GaussSeidel, trials, |point, _| {
+        let last = peaks.last_mut().unwrap();
+        *last = last.max(point.true_velocity.abs());
+        if point.reset_step {
+            peaks.push(0.0);
+        }
+    })
+    .unwrap();
+    peaks.pop();
+    (peaks, c)
+}
+
 /// What the test sees of one trial boundary: the trial's data before the update, the
 /// offset after it and the model the update used.
 struct Boundary {
@@ -383,17 +403,7 @@ fn the_constrained_scheme_waits_for_the_patients_model_and_keeps_the_velocity_bo
         let nominal = boundaries(scheme(1, 1), &plant, 2);
         assert!(nominal[0].after.iter().any(|u| *u != 0.0));
         // the true peak velocity of every trial against the law's bound
-        let (c, p) = closed_loop::initialised_pair(scheme(1, 3), &plant).unwrap();
-        let mut peaks = vec![0.0f64];
-        let (c, _) = closed_loop::run(c, p, Ordering::GaussSeidel, 8, |point, _| {
-            let last = peaks.last_mut().unwrap();
-            *last = last.max(point.true_velocity.abs());
-            if point.reset_step {
-                peaks.push(0.0);
-            }
-        })
-        .unwrap();
-        peaks.pop();
+        let (peaks, c) = true_peaks(scheme(1, 3), &plant, 8);
         let limit = c.runtime.law_velocity_limit.unwrap();
         println!("patient {k}: bound {limit:.4} m/s, true peaks {peaks:.4?}");
         for (t, v) in peaks.iter().enumerate() {
@@ -443,17 +453,7 @@ fn the_constrained_laws_bound_takes_in_every_trial_of_pd_alone() {
     assert_eq!(bound(2), bound(1));
     assert_eq!(bound(3), bound(1));
     // the true peak of every trial against the bound in force
-    let (c, p) = closed_loop::initialised_pair(scheme(1, 3), &plant).unwrap();
-    let mut peaks = vec![0.0f64];
-    let (c, _) = closed_loop::run(c, p, Ordering::GaussSeidel, 8, |point, _| {
-        let last = peaks.last_mut().unwrap();
-        *last = last.max(point.true_velocity.abs());
-        if point.reset_step {
-            peaks.push(0.0);
-        }
-    })
-    .unwrap();
-    peaks.pop();
+    let (peaks, c) = true_peaks(scheme(1, 3), &plant, 8);
     let limit = c.runtime.law_velocity_limit.unwrap();
     println!(
         "patient 186: trial 1's estimate {:.4} m/s, the bound {limit:.4} m/s, true peaks {peaks:.4?}",
