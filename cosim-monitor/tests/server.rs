@@ -436,7 +436,9 @@ fn a_trials_rmse_leaves_out_the_points_of_its_rest() {
             .observe(n, n as f64 * 0.05, Observed::new(&v, &positions));
     }
     side.feed.finish();
-    let events = read_events(&mut reader, |e| e["type"] == "trial" && e["bar"]["trial"] == 3);
+    let events = read_events(&mut reader, |e| {
+        e["type"] == "trial" && e["bar"]["trial"] == 3
+    });
     let bars: Vec<&serde_json::Value> = events
         .iter()
         .filter(|e| e["type"] == "trial")
@@ -448,7 +450,11 @@ fn a_trials_rmse_leaves_out_the_points_of_its_rest() {
         let sum: f64 = trial.map(|n| (values(n)[3] - values(n)[2]).powi(2)).sum();
         let rmse = (sum / 7.0).sqrt();
         let got = bar["rmse"].as_f64().unwrap();
-        assert!((got - rmse).abs() <= 1e-15, "trial {}: {got} against {rmse}", k + 1);
+        assert!(
+            (got - rmse).abs() <= 1e-15,
+            "trial {}: {got} against {rmse}",
+            k + 1
+        );
         assert_eq!(bar["samples"], 7);
     }
     monitor.close("completed", "the run finished", Duration::from_millis(200));

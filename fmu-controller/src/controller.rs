@@ -895,7 +895,8 @@ impl FesController {
                         // the nominal model (50 % off the patient, perhaps) is not one: one
                         // patient's PD-alone trial 1 moved 1.23 times it
                         let measured = r.velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                        r.law_velocity_limit.map_or(measured, |known| known.max(measured))
+                        r.law_velocity_limit
+                            .map_or(measured, |known| known.max(measured))
                     } else {
                         *r.law_velocity_limit.get_or_insert_with(|| {
                             velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()))

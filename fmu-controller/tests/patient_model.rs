@@ -442,14 +442,26 @@ fn the_constrained_laws_bound_takes_in_every_trial_of_pd_alone() {
         100344,
     );
     let seen = boundaries(scheme(1, 3), &plant, 5);
-    let bound = |k: usize| seen[k].limit.expect("the bound is known from trial 1's boundary");
+    let bound = |k: usize| {
+        seen[k]
+            .limit
+            .expect("the bound is known from trial 1's boundary")
+    };
     // trial 2 is PD alone (no change at trial 1's boundary), and its measured peak is in
     // the bound; from trial 2's boundary on a change is taken and the bound holds
     assert!(seen[0].after.iter().all(|u| *u == 0.0));
-    let peak = |k: usize| seen[k].velocities.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let peak = |k: usize| {
+        seen[k]
+            .velocities
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()))
+    };
     assert_eq!(bound(0), peak(0));
     assert_eq!(bound(1), peak(0).max(peak(1)));
-    assert!(seen[1].after.iter().any(|u| *u != 0.0), "trial 2's boundary took no change");
+    assert!(
+        seen[1].after.iter().any(|u| *u != 0.0),
+        "trial 2's boundary took no change"
+    );
     assert_eq!(bound(2), bound(1));
     assert_eq!(bound(3), bound(1));
     // the true peak of every trial against the bound in force
@@ -520,7 +532,10 @@ fn at_the_rig_the_update_waits_in_the_rest_for_the_fit_of_the_trial_just_ended()
     };
     let (offline, offline_pending) = offsets_and_pending(with(0.0, 1.0), &plant, 4, false);
     let (rig, rig_pending) = offsets_and_pending(with(0.0025, 1.0), &plant, 4, true);
-    assert!(offline_pending.iter().all(|p| !p), "offline waits at the reset step");
+    assert!(
+        offline_pending.iter().all(|p| !p),
+        "offline waits at the reset step"
+    );
     assert!(
         rig_pending.iter().all(|p| *p),
         "the rig's reset steps leave the update to the rest: {rig_pending:?}"

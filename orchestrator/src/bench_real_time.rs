@@ -348,7 +348,12 @@ fn controller_steps_with(
             let job = r.patient_model.job.clone().or_else(|| {
                 Some(fes_controller::patient_model::Job {
                     trial_numbers: r.patient_model.window.iter().map(|(k, _)| *k).collect(),
-                    trials: r.patient_model.window.iter().map(|(_, t)| t.clone()).collect(),
+                    trials: r
+                        .patient_model
+                        .window
+                        .iter()
+                        .map(|(_, t)| t.clone())
+                        .collect(),
                     start: r.patient_model.current.as_ref().map(|c| c.start.clone()),
                 })
                 .filter(|j| !j.trials.is_empty())

@@ -626,22 +626,36 @@ fn a_boolean_is_set_not_varied_and_the_velocity_ratio_counts_from_its_trial() {
         rows[1][i].parse().unwrap()
     };
     let grid = "[[grid]]\nparameter = \"controller.L\"\nvalues = [0.1]\n";
-    let plain = rows("plain", &format!("set = {{ \"controller.mode\" = 1 }}\n{grid}"));
+    let plain = rows(
+        "plain",
+        &format!("set = {{ \"controller.mode\" = 1 }}\n{grid}"),
+    );
     let linearised = rows(
         "linearised",
-        &format!("set = {{ \"controller.mode\" = 1, \"controller.linearisation\" = true }}\n{grid}"),
+        &format!(
+            "set = {{ \"controller.mode\" = 1, \"controller.linearisation\" = true }}\n{grid}"
+        ),
     );
-    assert_ne!(column(&plain, "rmse_trial_2"), column(&linearised, "rmse_trial_2"));
+    assert_ne!(
+        column(&plain, "rmse_trial_2"),
+        column(&linearised, "rmse_trial_2")
+    );
     // against the peaks of the same run's recorded velocity (fes-ilc run): trials 2 and 3's
     // larger over trial 1's
     let from_2 = rows(
         "from_2",
-        &format!("set = {{ \"controller.mode\" = 1 }}\n{grid}[evaluate]\nvelocity_from_trial = 2\n"),
+        &format!(
+            "set = {{ \"controller.mode\" = 1 }}\n{grid}[evaluate]\nvelocity_from_trial = 2\n"
+        ),
     );
     let recorded = dir.path().join("recorded");
     let o = fes_ilc(&[
         "run",
-        dir.path().join("plain").join("system.toml").to_str().unwrap(),
+        dir.path()
+            .join("plain")
+            .join("system.toml")
+            .to_str()
+            .unwrap(),
         "--out",
         recorded.to_str().unwrap(),
         "--set",
@@ -663,10 +677,19 @@ fn a_boolean_is_set_not_varied_and_the_velocity_ratio_counts_from_its_trial() {
     }
     let expected = peaks[1].max(peaks[2]) / peaks[0];
     let later = column(&from_2, "peak_velocity_ratio");
-    assert!((later - expected).abs() <= 1e-12 * expected, "from trial 2: {later}, the run's peaks {peaks:?}");
+    assert!(
+        (later - expected).abs() <= 1e-12 * expected,
+        "from trial 2: {later}, the run's peaks {peaks:?}"
+    );
     let all = column(&plain, "peak_velocity_ratio");
-    assert!((all - expected.max(1.0)).abs() <= 1e-12 * all, "every trial: {all}, the run's peaks {peaks:?}");
-    assert_eq!(column(&from_2, "rmse_trial_3"), column(&plain, "rmse_trial_3"));
+    assert!(
+        (all - expected.max(1.0)).abs() <= 1e-12 * all,
+        "every trial: {all}, the run's peaks {peaks:?}"
+    );
+    assert_eq!(
+        column(&from_2, "rmse_trial_3"),
+        column(&plain, "rmse_trial_3")
+    );
     refused(
         "[[grid]]\nparameter = \"controller.linearisation\"\nvalues = [1]\n",
         "controller.linearisation is a fixed Boolean parameter, not a Real or Integer parameter (a Boolean parameter may be given in set, not varied)",

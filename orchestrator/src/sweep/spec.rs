@@ -183,55 +183,56 @@ impl Sweep {
         // before any configuration is instantiated
         loaded.refuse_devices_unpaced("a sweep")?;
         // a Boolean parameter may be set for every configuration, not varied
-        let resolve_kind = |name: &Spanned<String>, boolean: bool| -> Result<(Varied, Option<f64>), Error> {
-            let err = |m: String| line_error(path, &text, name.span(), m);
-            let (fmu, variable) = name.get_ref().split_once('.').ok_or_else(|| {
-                err(format!(
-                    "{:?} is not of the form fmu.parameter",
-                    name.get_ref()
+        let resolve_kind =
+            |name: &Spanned<String>, boolean: bool| -> Result<(Varied, Option<f64>), Error> {
+                let err = |m: String| line_error(path, &text, name.span(), m);
+                let (fmu, variable) = name.get_ref().split_once('.').ok_or_else(|| {
+                    err(format!(
+                        "{:?} is not of the form fmu.parameter",
+                        name.get_ref()
+                    ))
+                })?;
+                let index = loaded
+                    .system
+                    .spec
+                    .fmu
+                    .iter()
+                    .position(|f| f.name.get_ref() == fmu)
+                    .ok_or_else(|| err(format!("the system has no FMU named {fmu}")))?;
+                let d = &loaded.fmus[index].description;
+                let v = d.variable(variable).ok_or_else(|| {
+                    err(format!(
+                        "{fmu} ({}) has no parameter {variable}",
+                        d.model_name
+                    ))
+                })?;
+                if v.causality != cosim::description::Causality::Parameter
+                    || !(matches!(v.kind, VariableType::Real | VariableType::Integer)
+                        || (boolean && v.kind == VariableType::Boolean))
+                {
+                    return Err(err(format!(
+                        "{fmu}.{variable} is a {} {} {}, not a Real or Integer parameter{}",
+                        v.variability,
+                        v.kind.name(),
+                        v.causality,
+                        if v.kind == VariableType::Boolean {
+                            " (a Boolean parameter may be given in set, not varied)"
+                        } else {
+                            ""
+                        }
+                    )));
+                }
+                let start = loaded.value_in_force(index, variable);
+                Ok((
+                    Varied {
+                        label: name.get_ref().clone(),
+                        fmu: fmu.to_string(),
+                        variable: variable.to_string(),
+                        kind: v.kind,
+                    },
+                    start,
                 ))
-            })?;
-            let index = loaded
-                .system
-                .spec
-                .fmu
-                .iter()
-                .position(|f| f.name.get_ref() == fmu)
-                .ok_or_else(|| err(format!("the system has no FMU named {fmu}")))?;
-            let d = &loaded.fmus[index].description;
-            let v = d.variable(variable).ok_or_else(|| {
-                err(format!(
-                    "{fmu} ({}) has no parameter {variable}",
-                    d.model_name
-                ))
-            })?;
-            if v.causality != cosim::description::Causality::Parameter
-                || !(matches!(v.kind, VariableType::Real | VariableType::Integer)
-                    || (boolean && v.kind == VariableType::Boolean))
-            {
-                return Err(err(format!(
-                    "{fmu}.{variable} is a {} {} {}, not a Real or Integer parameter{}",
-                    v.variability,
-                    v.kind.name(),
-                    v.causality,
-                    if v.kind == VariableType::Boolean {
-                        " (a Boolean parameter may be given in set, not varied)"
-                    } else {
-                        ""
-                    }
-                )));
-            }
-            let start = loaded.value_in_force(index, variable);
-            Ok((
-                Varied {
-                    label: name.get_ref().clone(),
-                    fmu: fmu.to_string(),
-                    variable: variable.to_string(),
-                    kind: v.kind,
-                },
-                start,
-            ))
-        };
+            };
         let resolve = |name: &Spanned<String>| resolve_kind(name, false);
         let (varied, design) = match (&spec.monte_carlo, spec.grid.is_empty()) {
             (Some(_), false) => {
